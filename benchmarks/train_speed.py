@@ -1,0 +1,104 @@
+"""Training speed on the toy: steps/s for GAN and GANDI, and the Trainer's overhead against a
+bare torch loop doing the same steps. Prints a table; run: python benchmarks/train_speed.py"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from gandi.callbacks import ModelCheckpoint, ProgressLog
+from gandi.data import ActionScaler
+from gandi.gan import GANModule, GanOptim
+from gandi.importance import RatioModule
+from gandi.logger import TensorBoardLogger
+from gandi.nets import ArchConfig
+from gandi.trainer import ShuffledBatches, Trainer, seed_everything
+
+ARCH = ArchConfig("dense", noise_dim=4, d_hidden=(64, 64), g_hidden=(64, 64), w_hidden=(64, 64),
+                  d_activation="leaky_relu")
+STABLE = GanOptim("stable", 2e-4, 2e-4, (0.5, 0.999), "leaky_relu", 0.999)
+
+
+def _data(n: int) -> tuple[torch.Tensor, torch.Tensor]:
+    rng = np.random.default_rng(0)
+    scaler = ActionScaler(np.array([-0.5, -0.5]), np.array([4.5, 3.5]))
+    a = scaler.to_unit(rng.normal([2.0, 1.0], 0.5, size=(n, 2)))
+    return torch.as_tensor(a, dtype=torch.float32), torch.zeros(n, 0)
+
+
+def _module() -> GANModule:
+    seed_everything(0)
+    return GANModule(ARCH.discriminator(2, (0,)), ARCH.generator(2, (0,)), STABLE)
+
+
+def bare_loop(data, steps: int, batch_size: int = 32) -> float:
+    """The same training_step calls with no Trainer: shuffle, slice, step. Returns seconds."""
+    module = _module()
+    opts = module.configure_optimizers()
+    g = torch.Generator().manual_seed(0)
+    n, done, t0 = len(data[0]), 0, time.perf_counter()
+    while done < steps:
+        perm = torch.randperm(n, generator=g)
+        for i in range(0, n, batch_size):
+            idx = perm[i:i + batch_size]
+            module.training_step((data[0][idx], data[1][idx]), opts)
+            done += 1
+            if done == steps:
+                break
+    return time.perf_counter() - t0
+
+
+def trainer_loop(data, steps: int, workdir: Path | None, batch_size: int = 32) -> float:
+    """The Trainer with the pipeline's callbacks (checkpoint every epoch, TensorBoard scalars,
+    progress lines) when ``workdir`` is given, or none."""
+    callbacks, logger = [], None
+    if workdir is not None:
+        logger = TensorBoardLogger(workdir / "tb", enabled_histograms=False)
+        callbacks = [ModelCheckpoint(workdir / "checkpoints"), ProgressLog("bench", 1e9)]
+    trainer = Trainer(max_epochs=None, max_steps=steps, seed=0, callbacks=callbacks, logger=logger)
+    t0 = time.perf_counter()
+    trainer.fit(_module(), ShuffledBatches(data, batch_size))
+    seconds = time.perf_counter() - t0
+    if logger is not None:
+        logger.close()
+    return seconds
+
+
+def ratio_steps_per_second(n_p: int, n_q: int, steps: int) -> float:
+    seed_everything(0)
+    module = RatioModule(ARCH.ratio(2, (0,)))
+    opt = module.configure_optimizers()
+    p, q = _data(n_p), _data(n_q)
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        module.training_step((p, q), opt)
+    return steps / (time.perf_counter() - t0)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--steps", type=int, default=3000)
+    parser.add_argument("--repeats", type=int, default=3, help="best of N for each timing")
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    print(f"torch {torch.__version__}, 1 thread, {args.steps} generator steps (1 D + 1 G update each), "
+          f"batch 32, dense 64-64 nets; best of {args.repeats}\n")
+    print(f"{'setting':44s} {'bare s':>8s} {'Trainer s':>10s} {'+ckpt/tb s':>11s} {'steps/s':>8s} {'overhead':>9s} {'w/ ckpt':>8s}")
+    for label, n in (("GANDI / gan_unweighted: 2030 rows, 64 b/epoch", 2030), ("GAN on Dp: 30 rows, 1 batch/epoch", 30)):
+        data = _data(n)
+        bare = min(bare_loop(data, args.steps) for _ in range(args.repeats))
+        plain = min(trainer_loop(data, args.steps, None) for _ in range(args.repeats))
+        with tempfile.TemporaryDirectory() as tmp:
+            full = min(trainer_loop(data, args.steps, Path(tmp) / str(i)) for i in range(args.repeats))
+        print(f"{label:44s} {bare:8.2f} {plain:10.2f} {full:11.2f} {args.steps / plain:8.0f} "
+              f"{100 * (plain / bare - 1):8.1f}% {100 * (full / bare - 1):7.1f}%")
+    print(f"\nimportance net (full batch, n_p=24, n_q=1600): {ratio_steps_per_second(24, 1600, 1000):.0f} steps/s")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,9 @@
+# The appendix's conv stacks over an (objects x pose) context: conv 2x2/2x1 (256), pool 2x1,
+# repeated, two conv 3x1 (256); merged with the action (D, w_hat) or noise (G).
+kind: conv
+noise_dim: 4
+d_hidden: [32, 256, 32]
+g_hidden: [32, 32, 32]
+w_hidden: [32, 32, 32]
+activation: relu
+conv_filters: 256

@@ -1,0 +1,8 @@
+# 3 dense layers (two hidden + output) for D, G and w_hat; context flattened and concatenated.
+kind: dense
+noise_dim: 4
+d_hidden: [64, 64]
+g_hidden: [64, 64]
+w_hidden: [64, 64]
+activation: relu
+conv_filters: 256   # unused by dense

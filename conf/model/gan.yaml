@@ -1,0 +1,2 @@
+# Standard GAN on the on-target actions only.
+name: gan

@@ -1,0 +1,2 @@
+# Ablation: GAN on the pooled on- and off-target actions, no importance weights.
+name: gan_unweighted

@@ -1,0 +1,2 @@
+# Uniform over the action box: the planner's default sampler, no training.
+name: uniform

@@ -1,0 +1,11 @@
+# GAN training budget: whichever of max_epochs / max_steps (generator steps) comes first.
+episodes: null          # planning domains: train on the first N collected episodes
+max_epochs: 100
+max_steps: null
+batch_size: 32
+checkpoint_every: 1     # epoch_XXX.pt stride (the paper tests every epoch)
+last_every_seconds: 10  # full training state (last.pt) at most this often, and at the end
+figure_every: 10        # TensorBoard scatter of generated vs target samples
+histograms: true        # weight and w_hat histograms in TensorBoard
+histogram_every: 10
+progress_every_seconds: 5

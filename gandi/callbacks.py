@@ -1,0 +1,144 @@
+"""Trainer callbacks: checkpoints, early stopping, progress lines, TensorBoard figures and histograms."""
+
+from __future__ import annotations
+
+import copy
+import logging
+import math
+import time
+from pathlib import Path
+from typing import Any, Callable
+
+import torch
+
+from gandi.checkpoint import GENERATOR_FORMAT, TRAINER_FORMAT, save_checkpoint
+from gandi.trainer import Callback, Trainer, TrainModule
+
+log = logging.getLogger(__name__)
+
+
+def epoch_checkpoint_name(epoch: int) -> str:
+    return f"epoch_{epoch:03d}.pt"
+
+
+class ModelCheckpoint(Callback):
+    """Saves the evaluator's weights every ``every_n_epochs`` (``epoch_XXX.pt``, weights only)
+    and the full training state in ``last.pt``.
+
+    ``last.pt`` is written at the first and the final epoch, when a callback stops training
+    with an exception, and otherwise at most every ``last_every_seconds``: a resume from any
+    epoch boundary continues identically, and saving the full state of tiny nets after every
+    one-batch epoch would double the cost of such epochs. A process killed mid-run loses at
+    most that many seconds of training.
+    """
+
+    def __init__(self, dirpath: str | Path, every_n_epochs: int = 1, meta: dict[str, Any] | None = None,
+                 last_every_seconds: float = 10.0):
+        self.dirpath = Path(dirpath)
+        self.every_n_epochs = every_n_epochs
+        self.meta = meta or {}
+        self.last_every_seconds = last_every_seconds
+        self._last_saved_at = -math.inf
+
+    @property
+    def last_path(self) -> Path:
+        return self.dirpath / "last.pt"
+
+    def on_epoch_end(self, trainer: Trainer, module: TrainModule, metrics: dict[str, float]) -> None:
+        final = trainer._budget_spent() or trainer.should_stop
+        if trainer.epoch % self.every_n_epochs == 0 or final:
+            payload = {"epoch": trainer.epoch, "global_step": trainer.global_step, "meta": self.meta}
+            payload.update(module.export_weights())
+            save_checkpoint(self.dirpath / epoch_checkpoint_name(trainer.epoch), payload, GENERATOR_FORMAT)
+        if final or time.monotonic() - self._last_saved_at >= self.last_every_seconds:
+            self.save_last(trainer)
+
+    def save_last(self, trainer: Trainer) -> None:
+        save_checkpoint(self.last_path, trainer.state_dict(), TRAINER_FORMAT)
+        self._last_saved_at = time.monotonic()
+
+    def on_exception(self, trainer: Trainer, module: TrainModule, error: BaseException) -> None:
+        self.save_last(trainer)
+
+
+class EarlyStopping(Callback):
+    """Stops when ``monitor`` has not improved by ``min_delta`` for ``patience`` epochs, and
+    puts back the module's best weights at the end."""
+
+    def __init__(self, monitor: str, patience: int, min_delta: float = 0.0, restore_best: bool = True):
+        self.monitor, self.patience, self.min_delta, self.restore_best = monitor, patience, min_delta, restore_best
+        self.best = math.inf
+        self.best_epoch = 0
+        self.best_state: dict[str, torch.Tensor] | None = None
+
+    def on_epoch_end(self, trainer: Trainer, module: TrainModule, metrics: dict[str, float]) -> None:
+        value = metrics[self.monitor]
+        if value < self.best - self.min_delta:
+            self.best, self.best_epoch = value, trainer.epoch
+            if self.restore_best:
+                self.best_state = copy.deepcopy(module.state_dict())
+        elif trainer.epoch - self.best_epoch >= self.patience:
+            trainer.should_stop = True
+
+    def on_fit_end(self, trainer: Trainer, module: TrainModule) -> None:
+        if self.restore_best and self.best_state is not None:
+            module.load_state_dict(self.best_state)
+
+    def state_dict(self) -> dict[str, Any]:
+        return {"best": self.best, "best_epoch": self.best_epoch, "best_state": self.best_state}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.best = state.get("best", math.inf)
+        self.best_epoch = state.get("best_epoch", 0)
+        self.best_state = state.get("best_state")
+
+
+class ProgressLog(Callback):
+    """A log line every ``every_seconds``: epoch, steps, rate and the latest metrics."""
+
+    def __init__(self, name: str, every_seconds: float = 5.0):
+        self.name, self.every_seconds = name, every_seconds
+
+    def on_fit_start(self, trainer: Trainer, module: TrainModule) -> None:
+        self._t0 = self._last = time.perf_counter()
+        self._step0 = trainer.global_step
+
+    def _line(self, trainer: Trainer, metrics: dict[str, float]) -> None:
+        elapsed = time.perf_counter() - self._t0
+        rate = (trainer.global_step - self._step0) / max(elapsed, 1e-9)
+        of = f"/{trainer.max_epochs}" if trainer.max_epochs else ""
+        shown = " ".join(f"{k}={v:.4g}" for k, v in metrics.items())
+        log.info("%s epoch %d%s step %d (%.0f steps/s) %s", self.name, trainer.epoch, of, trainer.global_step, rate, shown)
+
+    def on_epoch_end(self, trainer: Trainer, module: TrainModule, metrics: dict[str, float]) -> None:
+        now = time.perf_counter()
+        if now - self._last >= self.every_seconds:
+            self._last = now
+            self._line(trainer, metrics)
+        self._metrics = metrics
+
+    def on_fit_end(self, trainer: Trainer, module: TrainModule) -> None:
+        self._line(trainer, getattr(self, "_metrics", {}))
+
+
+class SampleFigures(Callback):
+    """Every ``every_n_epochs`` (and at the end) logs a scatter of generated vs target samples."""
+
+    def __init__(self, logger: Any, tag: str, every_n_epochs: int, draw: Callable[[TrainModule], Any]):
+        self.logger, self.tag, self.every_n_epochs, self.draw = logger, tag, every_n_epochs, draw
+
+    def on_epoch_end(self, trainer: Trainer, module: TrainModule, metrics: dict[str, float]) -> None:
+        if trainer.epoch % self.every_n_epochs == 0 or trainer._budget_spent():
+            self.logger.log_figure(self.tag, self.draw(module), step=trainer.epoch)
+
+
+class WeightHistograms(Callback):
+    """Every ``every_n_epochs`` logs a histogram of each parameter tensor of the module."""
+
+    def __init__(self, logger: Any, every_n_epochs: int, prefix: str = "weights/"):
+        self.logger, self.every_n_epochs, self.prefix = logger, every_n_epochs, prefix
+
+    def on_epoch_end(self, trainer: Trainer, module: TrainModule, metrics: dict[str, float]) -> None:
+        if trainer.epoch % self.every_n_epochs == 0 or trainer._budget_spent():
+            for name, p in module.named_parameters():
+                self.logger.log_histogram(self.prefix + name, p.detach(), step=trainer.epoch)

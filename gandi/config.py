@@ -1,0 +1,43 @@
+"""Checks of the composed config, run before anything is written, with errors naming the key."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import torch
+from omegaconf import DictConfig, OmegaConf
+
+from gandi.errors import ConfigError
+from gandi.learn import MODELS
+
+
+def _int(cfg: DictConfig, key: str, minimum: int, nullable: bool = False) -> None:
+    value: Any = OmegaConf.select(cfg, key, throw_on_missing=True)
+    if value is None and nullable:
+        return
+    if not isinstance(value, int) or isinstance(value, bool) or value < minimum:
+        null = " or null" if nullable else ""
+        raise ConfigError(f"{key} must be an integer >= {minimum}{null}, got {value!r}")
+
+
+def validate(cfg: DictConfig) -> None:
+    """Raise ConfigError naming the first bad key."""
+    _int(cfg, "seed", 0)
+    _int(cfg, "threads", 1)
+    _int(cfg, "train.episodes", 1, nullable=True)
+    _int(cfg, "train.max_epochs", 1, nullable=True)
+    _int(cfg, "train.max_steps", 1, nullable=True)
+    if cfg.train.max_epochs is None and cfg.train.max_steps is None:
+        raise ConfigError("train.max_epochs and train.max_steps are both null: set at least one")
+    for key in ("train.batch_size", "train.checkpoint_every", "train.figure_every", "train.histogram_every",
+                "eval.n_samples"):
+        _int(cfg, key, 1)
+    if cfg.model.name not in MODELS:
+        raise ConfigError(f"model.name must be one of {list(MODELS)}, got {cfg.model.name!r}")
+    if cfg.arch.kind not in ("dense", "conv"):
+        raise ConfigError(f"arch.kind must be 'dense' or 'conv', got {cfg.arch.kind!r}")
+    device = str(cfg.device)
+    if device.startswith("cuda") and not torch.cuda.is_available():
+        raise ConfigError(f"device={device} but torch sees no CUDA device on this machine; use device=cpu")
+    if not (device == "cpu" or device.startswith("cuda")):
+        raise ConfigError(f"device must be 'cpu' or 'cuda[:N]', got {device!r}")

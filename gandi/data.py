@@ -1,0 +1,70 @@
+"""Plain containers for what the learner learns from, and the action normalisation."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from gandi.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class ActionScaler:
+    """Affine map between the domain's action box [low, high] and [-1, 1]^d (what the nets see)."""
+
+    low: np.ndarray
+    high: np.ndarray
+
+    def __post_init__(self) -> None:
+        low, high = np.asarray(self.low, float), np.asarray(self.high, float)
+        if low.shape != high.shape or low.ndim != 1 or not np.all(high > low):
+            raise ConfigError(f"domain.action_low/action_high must be 1-D with high > low, got {low} and {high}")
+        object.__setattr__(self, "low", low)
+        object.__setattr__(self, "high", high)
+
+    @property
+    def dim(self) -> int:
+        return len(self.low)
+
+    def to_unit(self, a: np.ndarray) -> np.ndarray:
+        return 2.0 * (np.asarray(a, float) - self.low) / (self.high - self.low) - 1.0
+
+    def from_unit(self, u: np.ndarray) -> np.ndarray:
+        return self.low + (np.asarray(u, float) + 1.0) * 0.5 * (self.high - self.low)
+
+
+@dataclass(frozen=True)
+class LabelledActions:
+    """On-target (solution path) and off-target (rest of the tree) (action, context) pairs.
+
+    Contexts have shape (n, *context_shape); a problem without context has context_shape (0,).
+    """
+
+    on_actions: np.ndarray
+    on_contexts: np.ndarray
+    off_actions: np.ndarray
+    off_contexts: np.ndarray
+
+    def __post_init__(self) -> None:
+        for name, a, c in (("on", self.on_actions, self.on_contexts), ("off", self.off_actions, self.off_contexts)):
+            if a.ndim != 2 or len(c) != len(a):
+                raise ValueError(f"{name}-target actions {a.shape} and contexts {c.shape} do not line up")
+        if self.on_actions.shape[1] != self.off_actions.shape[1] or self.on_contexts.shape[1:] != self.off_contexts.shape[1:]:
+            raise ValueError("on- and off-target samples differ in action or context shape")
+
+    @classmethod
+    def without_context(cls, on: np.ndarray, off: np.ndarray) -> "LabelledActions":
+        return cls(on, np.zeros((len(on), 0)), off, np.zeros((len(off), 0)))
+
+    @property
+    def n_on(self) -> int:
+        return len(self.on_actions)
+
+    @property
+    def n_off(self) -> int:
+        return len(self.off_actions)
+
+    @property
+    def context_shape(self) -> tuple[int, ...]:
+        return tuple(self.on_contexts.shape[1:])

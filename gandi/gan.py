@@ -1,0 +1,112 @@
+"""The GAN trained on on-target (or bootstrapped) actions: standard objectives, two optimiser presets.
+
+D minimises BCE(D(real), 1) + BCE(D(G(z)), 0); G uses the non-saturating form
+BCE(D(G(z)), 1) (Goodfellow et al.'s practical choice). Each ``training_step`` is one D
+update followed by one G update on the same fake batch. The ``stable`` preset adds an
+exponential moving average of G's weights; with it, the EMA generator is what gets
+checkpointed and sampled.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass
+from typing import Any
+
+import torch
+import torch.nn.functional as F
+
+from gandi.errors import ConfigError
+from gandi.nets import ConditionalNet, NetSpec
+from gandi.trainer import TrainModule
+
+
+@dataclass(frozen=True)
+class GanOptim:
+    """One optimiser preset (the ``optim`` config group)."""
+
+    name: str
+    d_lr: float
+    g_lr: float
+    betas: tuple[float, float]
+    d_activation: str
+    ema_decay: float | None  # None: no EMA
+
+    def __post_init__(self) -> None:
+        for key in ("d_lr", "g_lr"):
+            if not getattr(self, key) > 0:
+                raise ConfigError(f"optim.{key} must be > 0, got {getattr(self, key)}")
+        if self.ema_decay is not None and not 0.0 <= self.ema_decay < 1.0:
+            raise ConfigError(f"optim.ema_decay must be in [0, 1) or null, got {self.ema_decay}")
+
+
+class GANModule(TrainModule):
+    """D, G and (optionally) an EMA copy of G, trained on (action, context) batches.
+
+    Actions are in the normalised space [-1, 1]^d; ``noise_dim`` is G's input size.
+    """
+
+    def __init__(self, d_spec: NetSpec, g_spec: NetSpec, optim: GanOptim):
+        super().__init__()
+        self.discriminator = ConditionalNet(d_spec)
+        self.generator = ConditionalNet(g_spec)
+        self.optim = optim
+        self.noise_dim = g_spec.in_dim
+        self.ema = None
+        if optim.ema_decay is not None:
+            self.ema = copy.deepcopy(self.generator).requires_grad_(False)
+        self.register_buffer("ema_updates", torch.zeros((), dtype=torch.long))
+
+    def configure_optimizers(self) -> dict[str, torch.optim.Optimizer]:
+        o = self.optim
+        return {
+            "d": torch.optim.Adam(self.discriminator.parameters(), lr=o.d_lr, betas=o.betas, foreach=True),
+            "g": torch.optim.Adam(self.generator.parameters(), lr=o.g_lr, betas=o.betas, foreach=True),
+        }
+
+    def training_step(self, batch: tuple[torch.Tensor, torch.Tensor], optimizers: dict) -> dict[str, torch.Tensor]:
+        real, context = batch
+        n = real.shape[0]
+        z = torch.randn(n, self.noise_dim, device=real.device)
+        fake = self.generator(z, context)
+
+        opt_d = optimizers["d"]
+        logits = self.discriminator(torch.cat([real, fake.detach()]), torch.cat([context, context]))
+        targets = torch.cat([torch.ones(n, 1, device=real.device), torch.zeros(n, 1, device=real.device)])
+        # mean over each class, summed: BCE(real, 1) + BCE(fake, 0)
+        loss_d = 2.0 * F.binary_cross_entropy_with_logits(logits, targets)
+        opt_d.zero_grad(set_to_none=True)
+        loss_d.backward()
+        opt_d.step()
+
+        opt_g = optimizers["g"]
+        loss_g = F.binary_cross_entropy_with_logits(self.discriminator(fake, context), targets[:n])
+        opt_g.zero_grad(set_to_none=True)
+        loss_g.backward()
+        opt_g.step()
+        if self.ema is not None:
+            self._update_ema()
+        return {"loss_d": loss_d.detach(), "loss_g": loss_g.detach()}
+
+    @torch.no_grad()
+    def _update_ema(self) -> None:
+        t = int(self.ema_updates)
+        decay = min(self.optim.ema_decay, (1.0 + t) / (10.0 + t))
+        torch._foreach_lerp_(list(self.ema.parameters()), list(self.generator.parameters()), 1.0 - decay)
+        self.ema_updates += 1
+
+    @property
+    def sampling_generator(self) -> ConditionalNet:
+        """The generator the evaluator uses: the EMA copy when there is one."""
+        return self.ema if self.ema is not None else self.generator
+
+    def export_weights(self) -> dict[str, Any]:
+        g = self.sampling_generator
+        return {"generator": g.state_dict(), "generator_spec": g.spec.to_dict()}
+
+    @torch.no_grad()
+    def sample(self, context: torch.Tensor) -> torch.Tensor:
+        """One normalised action per context row."""
+        g = self.sampling_generator
+        z = torch.randn(context.shape[0], self.noise_dim, device=context.device)
+        return g(z, context)

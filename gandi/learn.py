@@ -1,0 +1,155 @@
+"""From labelled search experience to a trained sampler: the four models of the paper's comparison.
+
+* ``uniform``: no training.
+* ``gan``: a GAN on the on-target actions Dp only.
+* ``gan_unweighted``: a GAN on the pool Dp u Dq, unweighted (isolates what the weights do).
+* ``gandi``: LSIF ratio w_hat = p/q, bootstrap of Dp u Dq with probability ~ w_hat, GAN on it.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from omegaconf import DictConfig, OmegaConf
+
+from gandi.callbacks import ModelCheckpoint, ProgressLog, SampleFigures, WeightHistograms
+from gandi.checkpoint import RATIO_FORMAT, load_checkpoint, save_checkpoint
+from gandi.data import ActionScaler, LabelledActions
+from gandi.errors import CheckpointError, ConfigError
+from gandi.gan import GANModule, GanOptim
+from gandi.importance import RatioModule, RatioTraining, bootstrap_indices, fit_ratio
+from gandi.logger import TensorBoardLogger
+from gandi.nets import ArchConfig
+from gandi.plots import sample_scatter
+from gandi.samplers import GeneratorSampler, Sampler, UniformSampler
+from gandi.trainer import ShuffledBatches, Trainer, seed_everything
+
+log = logging.getLogger(__name__)
+
+TRAINING_DATA = {"gan": "on_target", "gan_unweighted": "pool", "gandi": "bootstrap"}
+MODELS = ("uniform", *TRAINING_DATA)
+
+
+def arch_config(cfg: DictConfig) -> ArchConfig:
+    a = cfg.arch
+    return ArchConfig(kind=a.kind, noise_dim=int(a.noise_dim), d_hidden=tuple(a.d_hidden),
+                      g_hidden=tuple(a.g_hidden), w_hidden=tuple(a.w_hidden), activation=a.activation,
+                      d_activation=cfg.optim.d_activation, conv_filters=int(a.conv_filters))
+
+
+def gan_optim(cfg: DictConfig) -> GanOptim:
+    o = cfg.optim
+    return GanOptim(name=o.name, d_lr=float(o.d_lr), g_lr=float(o.g_lr), betas=tuple(o.betas),
+                    d_activation=o.d_activation, ema_decay=None if o.ema_decay is None else float(o.ema_decay))
+
+
+def ratio_training(cfg: DictConfig) -> RatioTraining:
+    return RatioTraining(**OmegaConf.to_container(cfg.model.importance))
+
+
+def training_fingerprint(cfg: DictConfig) -> dict[str, str]:
+    """What a resumed run must share with the run that wrote ``last.pt`` (flat, plain strings)."""
+    keys = ("domain", "model", "arch", "optim", "seed", "train.batch_size", "train.episodes")
+    out: dict[str, str] = {}
+    for key in keys:
+        value = OmegaConf.select(cfg, key)
+        value = OmegaConf.to_container(value, resolve=True) if isinstance(value, DictConfig) else value
+        out[key] = repr(value)
+    return out
+
+
+@dataclass
+class TrainedSampler:
+    sampler: Sampler
+    info: dict[str, Any] = field(default_factory=dict)
+    ratio: RatioModule | None = None  # gandi only, for measuring w_hat
+
+
+def _tensors(actions: np.ndarray, contexts: np.ndarray, scaler: ActionScaler, device: str) -> tuple[torch.Tensor, torch.Tensor]:
+    return (torch.as_tensor(scaler.to_unit(actions), dtype=torch.float32, device=device),
+            torch.as_tensor(contexts, dtype=torch.float32, device=device))
+
+
+def _fit_or_load_ratio(cfg: DictConfig, arch: ArchConfig, on, off, path: Path, logger) -> tuple[RatioModule, dict]:
+    spec = arch.ratio(on[0].shape[1], tuple(on[1].shape[1:]))
+    settings = ratio_training(cfg)
+    if path.is_file():  # a resumed run reuses its ratio net: the bootstrap set stays the same
+        state = load_checkpoint(path, RATIO_FORMAT, map_location=cfg.device)
+        module = RatioModule(spec, lr=settings.lr).to(cfg.device)
+        try:
+            module.load_state_dict(state["module"])
+        except RuntimeError as e:
+            raise CheckpointError(f"{path}: does not fit this importance net: {e}") from e
+        log.info("importance net loaded from %s", path)
+        return module, dict(state["summary"])
+    module, summary = fit_ratio(spec, on, off, settings, seed=int(cfg.seed), logger=logger,
+                                callbacks=[ProgressLog("importance", float(cfg.train.progress_every_seconds))],
+                                device=cfg.device)
+    save_checkpoint(path, {"module": module.state_dict(), "spec": spec.to_dict(), "summary": summary}, RATIO_FORMAT)
+    log.info("importance net: %d epochs, best held-out LSIF %.4f at epoch %d",
+             summary["epochs"], summary["val_loss_w"], summary["best_epoch"])
+    return module, summary
+
+
+def train_sampler(cfg: DictConfig, data: LabelledActions, scaler: ActionScaler, workdir: Path,
+                  logger: TensorBoardLogger | None) -> TrainedSampler:
+    """Train the sampler ``cfg.model.name`` on ``data``; checkpoints go to ``workdir/checkpoints``."""
+    name = cfg.model.name
+    if name == "uniform":
+        return TrainedSampler(UniformSampler(scaler), {"generator_steps": 0, "epochs": 0})
+    if name not in TRAINING_DATA:
+        raise ConfigError(f"model.name must be one of {list(MODELS)}, got {name!r}")
+    device, arch, optim = cfg.device, arch_config(cfg), gan_optim(cfg)
+    ckpt_dir = workdir / "checkpoints"
+    on = _tensors(data.on_actions, data.on_contexts, scaler, device)
+    off = _tensors(data.off_actions, data.off_contexts, scaler, device)
+    info: dict[str, Any] = {"n_on_target": data.n_on, "n_off_target": data.n_off}
+
+    ratio = None
+    if TRAINING_DATA[name] == "on_target":
+        targets = on
+    else:
+        pool = tuple(torch.cat([a, b]) for a, b in zip(on, off))
+        targets = pool
+        if TRAINING_DATA[name] == "bootstrap":
+            ratio, info["importance"] = _fit_or_load_ratio(cfg, arch, on, off, ckpt_dir / "ratio.pt", logger)
+            w_hat = ratio.weights(*pool).cpu().numpy()
+            idx = bootstrap_indices(w_hat, np.random.default_rng([int(cfg.seed), 1]))
+            targets = tuple(t[torch.as_tensor(idx, device=t.device)] for t in pool)
+            info["bootstrap_unique"] = int(len(np.unique(idx)))
+            if logger is not None:
+                logger.log_histogram("importance/w_hat", w_hat, step=0)
+    info["n_train"] = int(len(targets[0]))
+
+    action_dim, context_shape = scaler.dim, data.context_shape
+    seed_everything(int(cfg.seed))  # initial weights depend on the seed only
+    module = GANModule(arch.discriminator(action_dim, context_shape), arch.generator(action_dim, context_shape), optim)
+    tcfg = cfg.train
+    meta = {"model": name, "action_low": scaler.low.tolist(), "action_high": scaler.high.tolist()}
+    callbacks = [ModelCheckpoint(ckpt_dir, every_n_epochs=int(tcfg.checkpoint_every), meta=meta,
+                                 last_every_seconds=float(tcfg.last_every_seconds)),
+                 ProgressLog("gan", float(tcfg.progress_every_seconds))]
+    if logger is not None:
+        targets_np = scaler.from_unit(targets[0].cpu().numpy())
+        shown = slice(0, min(1000, len(targets[0])))
+
+        def draw(m: GANModule):
+            generated = scaler.from_unit(m.sample(targets[1][shown]).cpu().numpy())
+            return sample_scatter(targets_np[shown], generated, f"{name}: generated vs target", scaler.low, scaler.high)
+
+        callbacks.append(SampleFigures(logger, "samples/generated_vs_target", int(tcfg.figure_every), draw))
+        if tcfg.histograms:
+            callbacks.append(WeightHistograms(logger, int(tcfg.histogram_every)))
+    trainer = Trainer(max_epochs=tcfg.max_epochs, max_steps=tcfg.max_steps, seed=int(cfg.seed),
+                      callbacks=callbacks, logger=logger, device=device, fingerprint=training_fingerprint(cfg))
+    result = trainer.fit(module, ShuffledBatches(targets, int(tcfg.batch_size)), resume_from=ckpt_dir / "last.pt")
+    info.update(epochs=result.epochs, generator_steps=result.steps, train_seconds=round(result.seconds, 3),
+                resumed_from_epoch=result.resumed_from_epoch,
+                steps_per_second=round(result.steps_run / max(result.seconds, 1e-9), 1))
+    sampler = GeneratorSampler(module.sampling_generator, scaler, device)
+    return TrainedSampler(sampler, info, ratio)

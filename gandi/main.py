@@ -1,0 +1,74 @@
+"""Entry point: ``python -m gandi.main [overrides]`` (Hydra). Thin: validate, set up the run
+folder, dispatch to the domain's experiment, write results.json."""
+
+from __future__ import annotations
+
+import functools
+import json
+import logging
+import time
+from pathlib import Path
+from typing import Any, Callable
+
+import hydra
+import torch
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig, OmegaConf
+
+from gandi.config import validate
+from gandi.errors import ConfigError
+from gandi.io import atomic_write_json, atomic_write_text
+from gandi.logger import TensorBoardLogger
+
+log = logging.getLogger("gandi")
+
+HPARAM_KEYS = ("domain.name", "model.name", "arch.kind", "optim.name", "seed", "train.max_epochs",
+               "train.max_steps", "train.batch_size", "train.episodes")
+
+
+def _experiment(cfg: DictConfig) -> Callable[[DictConfig, Path, TensorBoardLogger], dict[str, Any]]:
+    """The domain's experiment, with the domain built (and so its settings checked) up front."""
+    if cfg.domain.name == "toy_gmm":
+        from gandi.run_toy import run_toy
+        from tasks.toy_gmm import ToyGMM
+
+        return functools.partial(run_toy, domain=ToyGMM.from_config(cfg.domain))
+    raise ConfigError(f"domain.name {cfg.domain.name!r} has no experiment; available: toy_gmm")
+
+
+def run(cfg: DictConfig, workdir: Path) -> dict[str, Any]:
+    """Run one experiment into ``workdir`` and return its results (also written to results.json)."""
+    validate(cfg)
+    experiment = _experiment(cfg)
+    results_path = workdir / "results.json"
+    if results_path.exists() and not cfg.overwrite:
+        raise ConfigError(f"{results_path} exists: this run is complete. Choose another hydra.run.dir, "
+                          "or pass overwrite=true to replace it")
+    torch.set_num_threads(int(cfg.threads))
+    atomic_write_text(workdir / "config_resolved.yaml", OmegaConf.to_yaml(cfg, resolve=True))
+    logger = TensorBoardLogger(workdir / "tb", enabled_histograms=bool(cfg.train.histograms))
+    t0 = time.perf_counter()
+    try:
+        results = experiment(cfg, workdir=workdir, logger=logger)
+        results = {"domain": cfg.domain.name, "model": cfg.model.name, "seed": int(cfg.seed), **results,
+                   "seconds": round(time.perf_counter() - t0, 3)}
+        scalars = {f"metrics/{k}": float(v) for k, v in results.items()
+                   if isinstance(v, (int, float)) and not isinstance(v, bool)}
+        logger.log_hparams({k: OmegaConf.select(cfg, k) for k in HPARAM_KEYS}, scalars)
+    finally:
+        logger.close()
+    atomic_write_json(results_path, results)
+    log.info("results: %s", json.dumps({k: v for k, v in results.items() if k != "training"}))
+    log.info("wrote %s", results_path)
+    return results
+
+
+@hydra.main(version_base="1.3", config_path="../conf", config_name="config")
+def main(cfg: DictConfig) -> float | None:
+    results = run(cfg, Path(HydraConfig.get().runtime.output_dir))
+    value = results.get("distance_to_p", results.get("success_rate"))
+    return None if value is None else float(value)
+
+
+if __name__ == "__main__":
+    main()

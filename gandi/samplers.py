@@ -1,0 +1,71 @@
+"""Action samplers: ``sample(context, k, rng)`` returns k actions for one context.
+
+The planner (and the toy's evaluation) knows a sampler only through this call.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Protocol
+
+import numpy as np
+import torch
+
+from gandi.checkpoint import GENERATOR_FORMAT, load_checkpoint
+from gandi.data import ActionScaler
+from gandi.errors import CheckpointError
+from gandi.nets import ConditionalNet, NetSpec
+
+
+class Sampler(Protocol):
+    def sample(self, context: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
+        """k actions, shape (k, action_dim), for one context of shape context_shape."""
+
+
+class UniformSampler:
+    """Uniform over the domain's action box."""
+
+    def __init__(self, scaler: ActionScaler):
+        self.scaler = scaler
+
+    def sample(self, context: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
+        return rng.uniform(self.scaler.low, self.scaler.high, size=(k, self.scaler.dim))
+
+
+class GeneratorSampler:
+    """Samples from a trained generator G(z, c), mapped back from [-1, 1] to the action box.
+
+    Noise comes from ``rng`` (numpy), so a sampler call is reproducible from the caller's
+    generator and does not touch torch's global random state.
+    """
+
+    def __init__(self, generator: ConditionalNet, scaler: ActionScaler, device: str = "cpu"):
+        self.generator = generator.to(device).eval()
+        self.scaler, self.device = scaler, torch.device(device)
+        self.spec = generator.spec
+
+    @classmethod
+    def from_checkpoint(cls, path: str | Path, scaler: ActionScaler, device: str = "cpu") -> "GeneratorSampler":
+        ckpt = load_checkpoint(path, GENERATOR_FORMAT, map_location=device)
+        try:
+            net = ConditionalNet(NetSpec.from_dict(ckpt["generator_spec"]))
+            net.load_state_dict(ckpt["generator"])
+        except (KeyError, RuntimeError, TypeError) as e:
+            raise CheckpointError(f"{path}: generator weights do not load: {e}") from e
+        return cls(net, scaler, device)
+
+    def sample(self, context: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
+        context = np.asarray(context, dtype=np.float32)
+        if context.shape != self.spec.context_shape:
+            raise ValueError(
+                f"context has shape {context.shape}, expected {self.spec.context_shape} (domain.context_shape)"
+            )
+        return self.sample_batch(np.repeat(context[None], k, axis=0), rng)
+
+    @torch.no_grad()
+    def sample_batch(self, contexts: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """One action per context row: contexts of shape (n, *context_shape)."""
+        n = len(contexts)
+        z = torch.as_tensor(rng.standard_normal((n, self.spec.in_dim), dtype=np.float32), device=self.device)
+        c = torch.as_tensor(np.ascontiguousarray(contexts, dtype=np.float32), device=self.device)
+        return self.scaler.from_unit(self.generator(z, c).cpu().numpy())

@@ -1,0 +1,112 @@
+"""The paper's illustrative domain: on-target p and off-target q are known Gaussian mixtures.
+
+p: two Gaussians at (1, 1) and (3, 1); q: three at (1, 1), (3, 1) and (2, 2) with larger
+variances. Because both are known, the true ratio w = p/q and fresh samples of p are
+available, so a learned ratio and a learned sampler can be measured exactly.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+
+class ToyConfigError(ValueError):
+    """A toy-domain setting is invalid; the message names the key."""
+
+
+@dataclass(frozen=True)
+class GaussianMixture:
+    means: np.ndarray  # (K, d)
+    covs: np.ndarray  # (K, d, d)
+    weights: np.ndarray  # (K,), sums to 1
+
+    @classmethod
+    def from_config(cls, cfg: Mapping[str, Any], key: str) -> "GaussianMixture":
+        """Build from ``means``, ``weights`` and either ``covs`` (K full matrices) or ``stds``
+        (K isotropic standard deviations); ``key`` names the block in error messages."""
+        means = np.asarray(cfg["means"], dtype=float)
+        if means.ndim != 2 or len(means) == 0:
+            raise ToyConfigError(f"{key}.means must be a non-empty list of points, got {cfg['means']}")
+        k, d = means.shape
+        if cfg.get("covs") is not None:
+            covs = np.asarray(cfg["covs"], dtype=float)
+            if covs.shape != (k, d, d):
+                raise ToyConfigError(f"{key}.covs must have shape ({k}, {d}, {d}), got {covs.shape}")
+        else:
+            stds = np.asarray(cfg["stds"], dtype=float)
+            if stds.shape != (k,) or np.any(stds <= 0):
+                raise ToyConfigError(f"{key}.stds must be {k} positive numbers, got {cfg['stds']}")
+            covs = stds[:, None, None] ** 2 * np.eye(d)
+        try:
+            np.linalg.cholesky(covs)
+        except np.linalg.LinAlgError as e:
+            raise ToyConfigError(f"{key}.covs must be symmetric positive definite") from e
+        weights = np.asarray(cfg["weights"], dtype=float)
+        if weights.shape != (k,) or np.any(weights < 0) or weights.sum() <= 0:
+            raise ToyConfigError(f"{key}.weights must be {k} non-negative numbers with a positive sum")
+        return cls(means, covs, weights / weights.sum())
+
+    @property
+    def dim(self) -> int:
+        return self.means.shape[1]
+
+    def sample(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        comp = rng.choice(len(self.weights), size=n, p=self.weights)
+        chol = np.linalg.cholesky(self.covs)
+        z = rng.standard_normal((n, self.dim))
+        return self.means[comp] + np.einsum("nij,nj->ni", chol[comp], z)
+
+    def component_log_densities(self, x: np.ndarray) -> np.ndarray:
+        """log(weight_k * N(x; mean_k, cov_k)), shape (n, K)."""
+        x = np.atleast_2d(x)
+        inv = np.linalg.inv(self.covs)
+        _, logdet = np.linalg.slogdet(self.covs)
+        diff = x[:, None, :] - self.means[None]
+        maha = np.einsum("nki,kij,nkj->nk", diff, inv, diff)
+        log_norm = -0.5 * (self.dim * np.log(2 * np.pi) + logdet)
+        with np.errstate(divide="ignore"):
+            return np.log(self.weights) + log_norm - 0.5 * maha
+
+    def log_pdf(self, x: np.ndarray) -> np.ndarray:
+        return np.logaddexp.reduce(self.component_log_densities(x), axis=1)
+
+
+class ToyGMM:
+    """p (on-target) and q (off-target) mixtures, with n_p and n_q samples per data set."""
+
+    name = "toy_gmm"
+
+    def __init__(self, p: GaussianMixture, q: GaussianMixture, n_p: int, n_q: int,
+                 action_low: Sequence[float], action_high: Sequence[float]):
+        if p.dim != q.dim:
+            raise ToyConfigError(f"domain.p and domain.q have different dimensions ({p.dim} vs {q.dim})")
+        for key, n in (("domain.n_p", n_p), ("domain.n_q", n_q)):
+            if not isinstance(n, int) or isinstance(n, bool) or n < 2:
+                raise ToyConfigError(f"{key} must be an integer >= 2, got {n!r}")
+        self.p, self.q, self.n_p, self.n_q = p, q, n_p, n_q
+        self.action_low = np.asarray(action_low, float)
+        self.action_high = np.asarray(action_high, float)
+        if self.action_low.shape != (p.dim,) or self.action_high.shape != (p.dim,):
+            raise ToyConfigError(f"domain.action_low/action_high must each have {p.dim} entries")
+        # q's components whose mean is not a mean of p: the modes p lacks
+        self.off_modes = np.array([not np.any(np.all(np.isclose(m, p.means), axis=1)) for m in q.means])
+
+    @classmethod
+    def from_config(cls, cfg: Mapping[str, Any]) -> "ToyGMM":
+        return cls(GaussianMixture.from_config(cfg["p"], "domain.p"), GaussianMixture.from_config(cfg["q"], "domain.q"),
+                   cfg["n_p"], cfg["n_q"], cfg["action_low"], cfg["action_high"])
+
+    def sample_experience(self, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        """(on-target samples from p, off-target samples from q)."""
+        return self.p.sample(self.n_p, rng), self.q.sample(self.n_q, rng)
+
+    def true_ratio(self, x: np.ndarray) -> np.ndarray:
+        return np.exp(self.p.log_pdf(x) - self.q.log_pdf(x))
+
+    def off_mode_fraction(self, x: np.ndarray) -> float:
+        """Share of samples whose most responsible q component is a mode p lacks."""
+        owner = self.q.component_log_densities(x).argmax(axis=1)
+        return float(self.off_modes[owner].mean())

@@ -1,0 +1,122 @@
+"""The CLI for real: Hydra launches in subprocesses, runs write their folders, TensorBoard
+files read back, multirun with the basic and joblib launchers, resume on the same folder."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+from gandi.checkpoint import GENERATOR_FORMAT, load_checkpoint
+
+ROOT = Path(__file__).resolve().parents[1]
+SMALL = ["train.max_epochs=3", "eval.n_samples=300", "eval.ratio_points=300"]
+
+
+def gandi_cli(*args: str, cwd: Path, check: bool = True) -> subprocess.CompletedProcess:
+    env = {**os.environ, "HYDRA_FULL_ERROR": "0"}
+    proc = subprocess.run([sys.executable, "-m", "gandi.main", *args], cwd=cwd, env=env,
+                          capture_output=True, text=True, timeout=300)
+    if check and proc.returncode != 0:
+        raise AssertionError(f"gandi.main failed ({proc.returncode}):\n{proc.stdout}\n{proc.stderr}")
+    return proc
+
+
+@pytest.fixture(scope="module")
+def gandi_run(tmp_path_factory) -> Path:
+    """One small GANDI run through the CLI, with figures and histograms on."""
+    out = tmp_path_factory.mktemp("run") / "gandi"
+    gandi_cli(f"hydra.run.dir={out}", "model=gandi", *SMALL, "model.importance.max_epochs=60", "train.figure_every=1", "train.histogram_every=1",
+              cwd=ROOT)
+    return out
+
+
+def test_a_run_writes_its_folder(gandi_run):
+    names = {p.name for p in gandi_run.iterdir()}
+    assert {"results.json", "config_resolved.yaml", "main.log", "tb", "checkpoints", ".hydra"} <= names
+    results = json.loads((gandi_run / "results.json").read_text())
+    assert {"domain", "model", "n_p", "n_q", "episodes", "seed", "distance_to_p", "distance_metric", "w_error",
+            "w_error_metric", "off_mode_fraction"} <= set(results)
+    assert (results["domain"], results["model"], results["n_p"], results["n_q"]) == ("toy_gmm", "gandi", 30, 2000)
+    assert 0.0 <= results["off_mode_fraction"] <= 1.0 and results["w_error"] >= 0.0
+    ckpts = sorted(p.name for p in (gandi_run / "checkpoints").iterdir())
+    assert ckpts == ["epoch_001.pt", "epoch_002.pt", "epoch_003.pt", "last.pt", "ratio.pt"]
+    assert "results:" in (gandi_run / "main.log").read_text()
+
+
+def test_tensorboard_holds_losses_figures_histograms_and_hparams(gandi_run):
+    events = list((gandi_run / "tb").glob("events.out.tfevents.*"))
+    assert len(events) == 1
+    acc = EventAccumulator(str(gandi_run / "tb"), size_guidance={"scalars": 0, "images": 0, "histograms": 0})
+    acc.Reload()
+    tags = acc.Tags()
+    assert {"train/loss_d", "train/loss_g", "train/loss_w", "val/loss_w", "metrics/distance_to_p"} <= set(tags["scalars"])
+    assert [e.step for e in acc.Scalars("train/loss_d")] == [1, 2, 3]
+    assert "samples/generated_vs_target" in tags["images"] and "samples/final_vs_fresh_p" in tags["images"]
+    assert "importance/w_hat" in tags["histograms"]
+    assert any(t.startswith("weights/generator.") for t in tags["histograms"])
+    assert any(t.startswith("weights/discriminator.") for t in tags["histograms"])
+    hparams = acc.PluginTagToContent("hparams")
+    assert "_hparams_/experiment" in hparams and "_hparams_/session_start_info" in hparams
+
+
+def test_histograms_can_be_turned_off(tmp_path):
+    gandi_cli(f"hydra.run.dir={tmp_path}", "model=gan", *SMALL, "train.histograms=false", cwd=ROOT)
+    acc = EventAccumulator(str(tmp_path / "tb"), size_guidance={"histograms": 0})
+    acc.Reload()
+    assert acc.Tags()["histograms"] == []
+    assert "train/loss_d" in acc.Tags()["scalars"]
+
+
+def test_a_stopped_run_resumes_on_the_same_folder(tmp_path):
+    """A run that stopped after 2 epochs (last.pt there, no results.json), started again on the
+    same folder with the full budget, ends with the weights of an uninterrupted run."""
+    straight, resumed = tmp_path / "straight", tmp_path / "resumed"
+    common = ["model=gan_unweighted", "eval.n_samples=300", "train.histograms=false"]
+    gandi_cli(f"hydra.run.dir={straight}", *common, "train.max_epochs=4", cwd=ROOT)
+    gandi_cli(f"hydra.run.dir={resumed}", *common, "train.max_epochs=2", cwd=ROOT)
+    (resumed / "results.json").unlink()  # as if the process had been stopped after epoch 2
+    gandi_cli(f"hydra.run.dir={resumed}", *common, "train.max_epochs=4", cwd=ROOT)
+    results = json.loads((resumed / "results.json").read_text())
+    assert results["training"]["resumed_from_epoch"] == 2
+    a = load_checkpoint(straight / "checkpoints" / "epoch_004.pt", GENERATOR_FORMAT)["generator"]
+    b = load_checkpoint(resumed / "checkpoints" / "epoch_004.pt", GENERATOR_FORMAT)["generator"]
+    for k in a:
+        torch.testing.assert_close(a[k], b[k], rtol=0, atol=0)
+    assert json.loads((straight / "results.json").read_text())["distance_to_p"] == results["distance_to_p"]
+
+
+def test_resume_with_other_settings_is_refused(tmp_path):
+    gandi_cli(f"hydra.run.dir={tmp_path}", "model=gan", *SMALL, cwd=ROOT)
+    (tmp_path / "results.json").unlink()
+    proc = gandi_cli(f"hydra.run.dir={tmp_path}", "model=gan", *SMALL, "optim=paper", cwd=ROOT, check=False)
+    assert proc.returncode != 0
+    assert "different configuration" in proc.stderr and "optim" in proc.stderr
+
+
+@pytest.mark.parametrize("launcher", ["basic", "joblib"])
+def test_multirun_writes_one_results_file_per_job(tmp_path, launcher):
+    extra = ["hydra/launcher=joblib", "hydra.launcher.n_jobs=2"] if launcher == "joblib" else []
+    gandi_cli("--multirun", f"hydra.sweep.dir={tmp_path}", "model=uniform,gan", *SMALL, *extra, cwd=ROOT)
+    results = sorted(tmp_path.glob("*/results.json"))
+    assert len(results) == 2
+    assert sorted(json.loads(p.read_text())["model"] for p in results) == ["gan", "uniform"]
+
+
+def test_unknown_option_fails_with_a_message_naming_it(tmp_path):
+    proc = gandi_cli(f"hydra.run.dir={tmp_path}", "model=nosuchmodel", cwd=ROOT, check=False)
+    assert proc.returncode != 0
+    assert "nosuchmodel" in proc.stderr and "model" in proc.stderr
+    assert not (tmp_path / "results.json").exists()
+
+
+def test_negative_count_fails_naming_the_key(tmp_path):
+    proc = gandi_cli(f"hydra.run.dir={tmp_path}", "domain.n_p=-1", cwd=ROOT, check=False)
+    assert proc.returncode != 0 and "domain.n_p" in proc.stderr
+    assert not (tmp_path / "results.json").exists() and not (tmp_path / "checkpoints").exists()

@@ -1,0 +1,65 @@
+"""Config composition and bad input: clear errors that name the key, nothing half-written."""
+
+from __future__ import annotations
+
+import itertools
+
+import pytest
+from hydra.errors import MissingConfigException
+
+from gandi.errors import ConfigError
+from gandi.learn import arch_config, gan_optim, ratio_training
+from gandi.main import run
+from gandi.nets import ConditionalNet
+
+MODELS = ("uniform", "gan", "gan_unweighted", "gandi")
+ARCHS = ("dense", "conv")
+OPTIMS = ("stable", "paper")
+
+
+@pytest.mark.parametrize("model, arch, optim", list(itertools.product(MODELS, ARCHS, OPTIMS)))
+def test_every_model_arch_and_optimiser_preset_composes(compose_cfg, model, arch, optim):
+    cfg = compose_cfg(f"model={model}", f"arch={arch}", f"optim={optim}")
+    assert (cfg.model.name, cfg.arch.kind, cfg.optim.name) == (model, arch, optim)
+    # the composed values build real nets (the conv stack on a matrix context, as stow will use)
+    a, o = arch_config(cfg), gan_optim(cfg)
+    context = (10, 2) if arch == "conv" else (0,)
+    for spec in (a.discriminator(2, context), a.generator(2, context), a.ratio(2, context)):
+        ConditionalNet(spec)
+    assert o.ema_decay is None if optim == "paper" else 0 < o.ema_decay < 1
+    if model == "gandi":
+        assert ratio_training(cfg).lr == 1.0
+
+
+def test_paper_presets_match_the_appendix(compose_cfg):
+    cfg = compose_cfg("optim=paper", "train=paper", "arch=conv")
+    assert (cfg.optim.d_lr, cfg.optim.g_lr, cfg.train.batch_size, cfg.train.max_epochs) == (1e-3, 1e-3, 32, 500)
+    assert list(cfg.arch.d_hidden) == [32, 256, 32] and list(cfg.arch.g_hidden) == [32, 32, 32]
+
+
+def test_unknown_group_option_names_the_group(compose_cfg):
+    with pytest.raises(MissingConfigException, match=r"model.*nosuchmodel"):
+        compose_cfg("model=nosuchmodel")
+
+
+@pytest.mark.parametrize("override, key", [
+    ("domain.n_p=-5", "domain.n_p"),
+    ("domain.n_q=0", "domain.n_q"),
+    ("train.episodes=-3", "train.episodes"),
+    ("train.max_epochs=0", "train.max_epochs"),
+    ("train.batch_size=0", "train.batch_size"),
+    ("seed=-1", "seed"),
+    ("domain.p.stds=[0.2]", "domain.p.stds"),
+])
+def test_bad_values_name_the_key_and_write_nothing(compose_cfg, tmp_path, override, key):
+    cfg = compose_cfg(override)
+    with pytest.raises(ValueError, match=key.replace(".", r"\.")):
+        run(cfg, tmp_path)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_finished_run_is_not_overwritten(compose_cfg, tmp_path):
+    (tmp_path / "results.json").write_text('{"mine": 1}')
+    with pytest.raises(ConfigError, match=r"results.json exists.*overwrite=true"):
+        run(compose_cfg("model=uniform"), tmp_path)
+    assert (tmp_path / "results.json").read_text() == '{"mine": 1}'

@@ -1,0 +1,94 @@
+"""LSIF ratio estimation against known ratios, and the bootstrap's frequencies."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from gandi.importance import RatioTraining, bootstrap_indices, fit_ratio, lsif_loss
+from gandi.metrics import ratio_nmse
+from gandi.nets import ArchConfig
+from tasks.toy_gmm import GaussianMixture, ToyGMM
+
+ARCH = ArchConfig("dense", noise_dim=4, d_hidden=(64, 64), g_hidden=(64, 64), w_hidden=(64, 64))
+FIT = RatioTraining(max_epochs=3000, patience=200)
+
+
+def _no_context(x: np.ndarray) -> tuple[torch.Tensor, torch.Tensor]:
+    return torch.as_tensor(x, dtype=torch.float32), torch.zeros(len(x), 0)
+
+
+def _fit(p_samples: np.ndarray, q_samples: np.ndarray, seed: int = 0):
+    spec = ARCH.ratio(p_samples.shape[1], (0,))
+    module, _ = fit_ratio(spec, _no_context(p_samples), _no_context(q_samples), FIT, seed=seed)
+    return lambda x: module.weights(*_no_context(x)).numpy()
+
+
+def test_lsif_minimiser_is_the_ratio():
+    # mean form: for a constant w_hat = c with p = q, J(c) = c^2/2 - c is smallest at c = 1
+    ones = torch.ones(100, 1)
+    values = {c: float(lsif_loss(c * ones, c * ones)) for c in (0.5, 1.0, 1.5)}
+    assert min(values, key=values.get) == 1.0
+
+
+def test_lsif_recovers_an_analytic_gaussian_ratio():
+    # p = N(0, 0.5^2), q = N(0, 1): w(x) = 2 exp(-1.5 x^2)
+    rng = np.random.default_rng(0)
+    p, q, held = 0.5 * rng.standard_normal((2000, 1)), rng.standard_normal((2000, 1)), rng.standard_normal((5000, 1))
+    w_hat = _fit(p, q)(held)
+    w = 2.0 * np.exp(-1.5 * held[:, 0] ** 2)
+    # measured 0.004-0.013 over 4 seeds; an estimate that ignores x (w_hat = 1) scores 0.34
+    assert ratio_nmse(w_hat, w) < 0.05
+
+
+def test_ratio_is_one_when_p_equals_q():
+    rng = np.random.default_rng(1)
+    p, q, held = (rng.standard_normal((2000, 2)) for _ in range(3))
+    w_hat = _fit(p, q)(held)
+    # measured over 4 seeds: mean w_hat 0.97-1.01, mean |w_hat - 1| 0.06-0.10
+    assert abs(w_hat.mean() - 1.0) < 0.1
+    assert np.mean(np.abs(w_hat - 1.0)) < 0.15
+
+
+def test_log_ratio_is_higher_on_p_than_on_q():
+    toy = ToyGMM(
+        GaussianMixture.from_config({"means": [[1, 1], [3, 1]], "stds": [0.2, 0.2], "weights": [1, 1]}, "p"),
+        GaussianMixture.from_config({"means": [[1, 1], [3, 1], [2, 2]], "stds": [0.4] * 3, "weights": [1] * 3}, "q"),
+        n_p=100, n_q=2000, action_low=[-0.5, -0.5], action_high=[4.5, 3.5])
+    on, off = toy.sample_experience(np.random.default_rng(2))
+    w_hat = _fit(on, off)
+    rng = np.random.default_rng(3)
+    log_w = lambda x: np.log(np.maximum(w_hat(x), 1e-6)).mean()  # noqa: E731
+    # true mean log w: ~1.2 on p, ~-1.5 on q; require a clear gap
+    assert log_w(toy.p.sample(2000, rng)) > log_w(toy.q.sample(2000, rng)) + 1.0
+
+
+def _chi_square(counts: np.ndarray, probs: np.ndarray) -> float:
+    expected = probs * counts.sum()
+    return float(((counts - expected) ** 2 / expected).sum())
+
+
+def test_bootstrap_frequencies_match_normalised_weights():
+    weights = np.array([0.0, 0.5, 1.0, 2.0, 4.0, -1.0, 0.25, 3.0, 1.5, 0.75])  # a negative one counts as 0
+    idx = bootstrap_indices(weights, np.random.default_rng(7), size=200_000)
+    counts = np.bincount(idx, minlength=len(weights))
+    assert counts[0] == 0 and counts[5] == 0
+    keep = weights > 0
+    probs = weights[keep] / weights[keep].sum()
+    # 7 categories -> df = 6; the 0.999 quantile of chi-square(6) is 22.46
+    assert _chi_square(counts[keep], probs) < 22.46
+    # the same draw is far from the unweighted distribution: the test has power
+    assert _chi_square(counts[keep], np.full(keep.sum(), 1 / keep.sum())) > 1000
+
+
+def test_bootstrap_defaults_to_the_pool_size_and_is_seeded():
+    w = np.random.default_rng(0).random(50)
+    a = bootstrap_indices(w, np.random.default_rng(5))
+    assert len(a) == 50
+    np.testing.assert_array_equal(a, bootstrap_indices(w, np.random.default_rng(5)))
+
+
+def test_bootstrap_refuses_all_zero_weights():
+    with pytest.raises(ValueError, match="every importance weight is zero"):
+        bootstrap_indices(np.array([0.0, -1.0]), np.random.default_rng(0))
