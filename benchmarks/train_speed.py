@@ -21,7 +21,7 @@ from gandi.trainer import ShuffledBatches, Trainer, seed_everything
 
 ARCH = ArchConfig("dense", noise_dim=4, d_hidden=(64, 64), g_hidden=(64, 64), w_hidden=(64, 64),
                   d_activation="leaky_relu")
-STABLE = GanOptim("stable", 2e-4, 2e-4, (0.5, 0.999), "leaky_relu", 0.999)
+STABLE = GanOptim("stable", 2e-4, 2e-4, (0.5, 0.999), 0.999)
 
 
 def _data(n: int) -> tuple[torch.Tensor, torch.Tensor]:
@@ -91,10 +91,13 @@ def main() -> None:
     print(f"{'setting':44s} {'bare s':>8s} {'Trainer s':>10s} {'+ckpt/tb s':>11s} {'steps/s':>8s} {'overhead':>9s} {'w/ ckpt':>8s}")
     for label, n in (("GANDI / gan_unweighted: 2030 rows, 64 b/epoch", 2030), ("GAN on Dp: 30 rows, 1 batch/epoch", 30)):
         data = _data(n)
-        bare = min(bare_loop(data, args.steps) for _ in range(args.repeats))
-        plain = min(trainer_loop(data, args.steps, None) for _ in range(args.repeats))
+        times: dict[str, list[float]] = {"bare": [], "plain": [], "full": []}
         with tempfile.TemporaryDirectory() as tmp:
-            full = min(trainer_loop(data, args.steps, Path(tmp) / str(i)) for i in range(args.repeats))
+            for i in range(args.repeats):  # interleaved, so drift in machine load hits all three alike
+                times["bare"].append(bare_loop(data, args.steps))
+                times["plain"].append(trainer_loop(data, args.steps, None))
+                times["full"].append(trainer_loop(data, args.steps, Path(tmp) / str(i)))
+        bare, plain, full = (min(times[k]) for k in ("bare", "plain", "full"))
         print(f"{label:44s} {bare:8.2f} {plain:10.2f} {full:11.2f} {args.steps / plain:8.0f} "
               f"{100 * (plain / bare - 1):8.1f}% {100 * (full / bare - 1):7.1f}%")
     print(f"\nimportance net (full batch, n_p=24, n_q=1600): {ratio_steps_per_second(24, 1600, 1000):.0f} steps/s")

@@ -45,7 +45,7 @@ class ModelCheckpoint(Callback):
         return self.dirpath / "last.pt"
 
     def on_epoch_end(self, trainer: Trainer, module: TrainModule, metrics: dict[str, float]) -> None:
-        final = trainer._budget_spent() or trainer.should_stop
+        final = trainer.budget_spent() or trainer.should_stop
         if trainer.epoch % self.every_n_epochs == 0 or final:
             payload = {"epoch": trainer.epoch, "global_step": trainer.global_step, "meta": self.meta}
             payload.update(module.export_weights())
@@ -128,7 +128,7 @@ class SampleFigures(Callback):
         self.logger, self.tag, self.every_n_epochs, self.draw = logger, tag, every_n_epochs, draw
 
     def on_epoch_end(self, trainer: Trainer, module: TrainModule, metrics: dict[str, float]) -> None:
-        if trainer.epoch % self.every_n_epochs == 0 or trainer._budget_spent():
+        if trainer.epoch % self.every_n_epochs == 0 or trainer.budget_spent():
             self.logger.log_figure(self.tag, self.draw(module), step=trainer.epoch)
 
 
@@ -139,6 +139,6 @@ class WeightHistograms(Callback):
         self.logger, self.every_n_epochs, self.prefix = logger, every_n_epochs, prefix
 
     def on_epoch_end(self, trainer: Trainer, module: TrainModule, metrics: dict[str, float]) -> None:
-        if trainer.epoch % self.every_n_epochs == 0 or trainer._budget_spent():
+        if trainer.epoch % self.every_n_epochs == 0 or trainer.budget_spent():
             for name, p in module.named_parameters():
                 self.logger.log_histogram(self.prefix + name, p.detach(), step=trainer.epoch)

@@ -29,7 +29,6 @@ class GanOptim:
     d_lr: float
     g_lr: float
     betas: tuple[float, float]
-    d_activation: str
     ema_decay: float | None  # None: no EMA
 
     def __post_init__(self) -> None:

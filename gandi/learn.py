@@ -45,7 +45,7 @@ def arch_config(cfg: DictConfig) -> ArchConfig:
 def gan_optim(cfg: DictConfig) -> GanOptim:
     o = cfg.optim
     return GanOptim(name=o.name, d_lr=float(o.d_lr), g_lr=float(o.g_lr), betas=tuple(o.betas),
-                    d_activation=o.d_activation, ema_decay=None if o.ema_decay is None else float(o.ema_decay))
+                    ema_decay=None if o.ema_decay is None else float(o.ema_decay))
 
 
 def ratio_training(cfg: DictConfig) -> RatioTraining:

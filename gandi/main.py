@@ -26,13 +26,22 @@ HPARAM_KEYS = ("domain.name", "model.name", "arch.kind", "optim.name", "seed", "
                "train.max_steps", "train.batch_size", "train.episodes")
 
 
+def _check_context_shape(cfg: DictConfig, actual: tuple[int, ...]) -> None:
+    configured = tuple(cfg.domain.context_shape)
+    if configured != actual:
+        raise ConfigError(f"domain.context_shape is {list(configured)} but {cfg.domain.name} produces contexts "
+                          f"of shape {list(actual)}")
+
+
 def _experiment(cfg: DictConfig) -> Callable[[DictConfig, Path, TensorBoardLogger], dict[str, Any]]:
     """The domain's experiment, with the domain built (and so its settings checked) up front."""
     if cfg.domain.name == "toy_gmm":
         from gandi.run_toy import run_toy
         from tasks.toy_gmm import ToyGMM
 
-        return functools.partial(run_toy, domain=ToyGMM.from_config(cfg.domain))
+        domain = ToyGMM.from_config(cfg.domain)
+        _check_context_shape(cfg, domain.context_shape)
+        return functools.partial(run_toy, domain=domain)
     raise ConfigError(f"domain.name {cfg.domain.name!r} has no experiment; available: toy_gmm")
 
 

@@ -175,7 +175,7 @@ class Trainer:
         self.module: TrainModule | None = None
 
     # ---- budget -------------------------------------------------------------------------
-    def _budget_spent(self) -> bool:
+    def budget_spent(self) -> bool:
         return (self.max_epochs is not None and self.epoch >= self.max_epochs) or (
             self.max_steps is not None and self.global_step >= self.max_steps
         )
@@ -264,7 +264,7 @@ class Trainer:
         for cb in self.callbacks:
             cb.on_fit_start(self, module)
         metrics: dict[str, float] = {}
-        while not self._budget_spent() and not self.should_stop:
+        while not self.budget_spent() and not self.should_stop:
             metrics = self._run_epoch(module, train, val)
             try:
                 for cb in self.callbacks:

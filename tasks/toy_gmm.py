@@ -78,6 +78,7 @@ class ToyGMM:
     """p (on-target) and q (off-target) mixtures, with n_p and n_q samples per data set."""
 
     name = "toy_gmm"
+    context_shape = (0,)  # the toy is unconditional
 
     def __init__(self, p: GaussianMixture, q: GaussianMixture, n_p: int, n_q: int,
                  action_low: Sequence[float], action_high: Sequence[float]):

@@ -50,6 +50,7 @@ def test_unknown_group_option_names_the_group(compose_cfg):
     ("train.batch_size=0", "train.batch_size"),
     ("seed=-1", "seed"),
     ("domain.p.stds=[0.2]", "domain.p.stds"),
+    ("domain.context_shape=[3]", "domain.context_shape"),
 ])
 def test_bad_values_name_the_key_and_write_nothing(compose_cfg, tmp_path, override, key):
     cfg = compose_cfg(override)

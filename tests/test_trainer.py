@@ -16,7 +16,7 @@ from gandi.trainer import Callback, ShuffledBatches, Trainer
 
 ARCH = ArchConfig("dense", noise_dim=4, d_hidden=(32, 32), g_hidden=(32, 32), w_hidden=(32, 32),
                   d_activation="leaky_relu")
-STABLE = GanOptim("stable", 2e-4, 2e-4, (0.5, 0.999), "leaky_relu", 0.999)
+STABLE = GanOptim("stable", 2e-4, 2e-4, (0.5, 0.999), 0.999)
 
 
 def _data(n: int = 100) -> ShuffledBatches:
