@@ -4,6 +4,7 @@ defaults:
   - model: gandi
   - arch: dense
   - optim: stable
+  - planner: dfs
   - train: default
   - eval: default
   - _self_
@@ -12,6 +13,13 @@ seed: 0
 device: cpu        # or cuda / cuda:N
 threads: 1         # torch intra-op threads; the nets are tiny, a second thread does not help
 overwrite: false   # refuse to replace an existing results.json unless true
+stage: all         # all | collect (planning domains: only collect search experience)
+
+collect:                   # search experience with the uniform sampler (planning domains)
+  cache_dir: outputs/cache # shared by runs; keyed by domain, planner and seeds
+  seed_start: 0            # training instances use seeds from here on
+  max_searches: 10000      # give up if this many searches yield too few successes
+  progress_every_seconds: 5
 
 hydra:
   run:

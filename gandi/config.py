@@ -34,6 +34,8 @@ def validate(cfg: DictConfig) -> None:
         _int(cfg, key, 1)
     if cfg.model.name not in MODELS:
         raise ConfigError(f"model.name must be one of {list(MODELS)}, got {cfg.model.name!r}")
+    if cfg.stage not in ("all", "collect"):
+        raise ConfigError(f"stage must be 'all' or 'collect', got {cfg.stage!r}")
     if cfg.arch.kind not in ("dense", "conv"):
         raise ConfigError(f"arch.kind must be 'dense' or 'conv', got {cfg.arch.kind!r}")
     device = str(cfg.device)

@@ -35,6 +35,29 @@ class ActionScaler:
 
 
 @dataclass(frozen=True)
+class ContextScaler:
+    """Standardises contexts feature-wise (e.g. omega = [n_obj, size] spans 5-8 and 0.05-0.11)
+    with the training data's mean and std; constant features are only centred."""
+
+    mean: np.ndarray
+    std: np.ndarray
+
+    @classmethod
+    def fit(cls, contexts: np.ndarray) -> "ContextScaler":
+        c = np.asarray(contexts, float)
+        mean = c.mean(axis=0) if len(c) else np.zeros(c.shape[1:])
+        std = c.std(axis=0) if len(c) else np.ones(c.shape[1:])
+        return cls(mean, np.where(std > 1e-8, std, 1.0))
+
+    @classmethod
+    def from_lists(cls, mean: list, std: list) -> "ContextScaler":
+        return cls(np.asarray(mean, float), np.asarray(std, float))
+
+    def apply(self, contexts: np.ndarray) -> np.ndarray:
+        return (np.asarray(contexts, float) - self.mean) / self.std
+
+
+@dataclass(frozen=True)
 class LabelledActions:
     """On-target (solution path) and off-target (rest of the tree) (action, context) pairs.
 

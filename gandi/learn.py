@@ -19,7 +19,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from gandi.callbacks import ModelCheckpoint, ProgressLog, SampleFigures, WeightHistograms
 from gandi.checkpoint import RATIO_FORMAT, load_checkpoint, save_checkpoint
-from gandi.data import ActionScaler, LabelledActions
+from gandi.data import ActionScaler, ContextScaler, LabelledActions
 from gandi.errors import CheckpointError, ConfigError
 from gandi.gan import GANModule, GanOptim
 from gandi.importance import RatioModule, RatioTraining, bootstrap_indices, fit_ratio
@@ -70,9 +70,10 @@ class TrainedSampler:
     ratio: RatioModule | None = None  # gandi only, for measuring w_hat
 
 
-def _tensors(actions: np.ndarray, contexts: np.ndarray, scaler: ActionScaler, device: str) -> tuple[torch.Tensor, torch.Tensor]:
+def _tensors(actions: np.ndarray, contexts: np.ndarray, scaler: ActionScaler, context_scaler: ContextScaler,
+             device: str) -> tuple[torch.Tensor, torch.Tensor]:
     return (torch.as_tensor(scaler.to_unit(actions), dtype=torch.float32, device=device),
-            torch.as_tensor(contexts, dtype=torch.float32, device=device))
+            torch.as_tensor(context_scaler.apply(contexts), dtype=torch.float32, device=device))
 
 
 def _fit_or_load_ratio(cfg: DictConfig, arch: ArchConfig, on, off, path: Path, logger) -> tuple[RatioModule, dict]:
@@ -106,8 +107,9 @@ def train_sampler(cfg: DictConfig, data: LabelledActions, scaler: ActionScaler, 
         raise ConfigError(f"model.name must be one of {list(MODELS)}, got {name!r}")
     device, arch, optim = cfg.device, arch_config(cfg), gan_optim(cfg)
     ckpt_dir = workdir / "checkpoints"
-    on = _tensors(data.on_actions, data.on_contexts, scaler, device)
-    off = _tensors(data.off_actions, data.off_contexts, scaler, device)
+    context_scaler = ContextScaler.fit(np.concatenate([data.on_contexts, data.off_contexts]))
+    on = _tensors(data.on_actions, data.on_contexts, scaler, context_scaler, device)
+    off = _tensors(data.off_actions, data.off_contexts, scaler, context_scaler, device)
     info: dict[str, Any] = {"n_on_target": data.n_on, "n_off_target": data.n_off}
 
     ratio = None
@@ -130,7 +132,8 @@ def train_sampler(cfg: DictConfig, data: LabelledActions, scaler: ActionScaler, 
     seed_everything(int(cfg.seed))  # initial weights depend on the seed only
     module = GANModule(arch.discriminator(action_dim, context_shape), arch.generator(action_dim, context_shape), optim)
     tcfg = cfg.train
-    meta = {"model": name, "action_low": scaler.low.tolist(), "action_high": scaler.high.tolist()}
+    meta = {"model": name, "action_low": scaler.low.tolist(), "action_high": scaler.high.tolist(),
+            "context_mean": context_scaler.mean.tolist(), "context_std": context_scaler.std.tolist()}
     callbacks = [ModelCheckpoint(ckpt_dir, every_n_epochs=int(tcfg.checkpoint_every), meta=meta,
                                  last_every_seconds=float(tcfg.last_every_seconds)),
                  ProgressLog("gan", float(tcfg.progress_every_seconds))]
@@ -151,5 +154,5 @@ def train_sampler(cfg: DictConfig, data: LabelledActions, scaler: ActionScaler, 
     info.update(epochs=result.epochs, generator_steps=result.steps, train_seconds=round(result.seconds, 3),
                 resumed_from_epoch=result.resumed_from_epoch,
                 steps_per_second=round(result.steps_run / max(result.seconds, 1e-9), 1))
-    sampler = GeneratorSampler(module.sampling_generator, scaler, device)
+    sampler = GeneratorSampler(module.sampling_generator, scaler, context_scaler, device)
     return TrainedSampler(sampler, info, ratio)

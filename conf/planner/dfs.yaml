@@ -1,0 +1,9 @@
+# Algorithm 1, depth-first (the paper's planner for bin packing and stow); budget from the domain config.
+policy: dfs
+k: 3                      # actions sampled per expansion
+reconsider: true          # push the popped node back (probabilistic completeness)
+reconsider_penalty: 0.0  # added to greedy/A* keys per earlier expansion of a node
+budget:
+  seconds: ${oc.select:domain.budget.seconds,null}
+  max_samples: ${oc.select:domain.budget.max_samples,null}
+  max_expansions: ${oc.select:domain.budget.max_expansions,null}

@@ -1,0 +1,179 @@
+"""The paper's Algorithm 1: heuristic search in continuous state-action spaces.
+
+Pop the best node by the queue policy; if it is a goal, return; sample k actions at once from
+the sampler; push the feasible successors; push the popped node back (reconsideration, which
+makes the search probabilistically complete). The search ends as a failure when a budget runs
+out: wall-clock seconds, sampled actions or expansions, whichever comes first; with a count
+budget and a seeded rng the search is identical on every machine.
+"""
+
+from __future__ import annotations
+
+import heapq
+import time
+from collections import Counter
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import numpy as np
+
+from gandi.errors import ConfigError
+from gandi.samplers import Sampler
+from tasks.base import PlanningDomain
+
+
+@dataclass
+class Node:
+    id: int
+    parent: int | None
+    action: np.ndarray | None  # the action that led here from the parent
+    context: np.ndarray | None  # the parent's context the action was sampled for
+    state: Any
+    depth: int
+    g: float  # path cost (one per action)
+    h: float
+    expansions: int = 0  # times this node was expanded (reconsideration re-expands)
+
+
+@dataclass(frozen=True)
+class Budget:
+    """Any of the limits may be None; at least one must be set."""
+
+    seconds: float | None = None
+    max_samples: int | None = None
+    max_expansions: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.seconds is None and self.max_samples is None and self.max_expansions is None:
+            raise ConfigError("planner.budget: set at least one of seconds, max_samples, max_expansions")
+        for key in ("seconds", "max_samples", "max_expansions"):
+            value = getattr(self, key)
+            if value is not None and value <= 0:
+                raise ConfigError(f"planner.budget.{key} must be > 0 or null, got {value}")
+
+
+@dataclass
+class SearchStats:
+    expansions: int = 0
+    sampled_actions: int = 0
+    infeasible: Counter = field(default_factory=Counter)  # reason -> count
+    seconds: float = 0.0
+    sampler_seconds: float = 0.0
+    transition_seconds: float = 0.0
+    stop: str = ""  # "goal" | "seconds" | "max_samples" | "max_expansions" | "empty_queue"
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"expansions": self.expansions, "sampled_actions": self.sampled_actions,
+                "infeasible": dict(self.infeasible), "seconds": self.seconds,
+                "sampler_seconds": self.sampler_seconds, "transition_seconds": self.transition_seconds,
+                "stop": self.stop}
+
+
+@dataclass
+class SearchResult:
+    success: bool
+    nodes: list[Node]  # the search tree; nodes[i].id == i, nodes[0] is the root
+    goal: int | None
+    stats: SearchStats
+
+    @property
+    def path(self) -> list[int]:
+        """Node ids from the root to the goal (empty on failure)."""
+        if self.goal is None:
+            return []
+        ids, n = [], self.goal
+        while n is not None:
+            ids.append(n)
+            n = self.nodes[n].parent
+        return ids[::-1]
+
+    @property
+    def plan(self) -> list[np.ndarray]:
+        return [self.nodes[i].action for i in self.path[1:]]
+
+
+# Queue policies: the key ranks nodes (smallest pops first); ``order`` is the push counter.
+# With reconsideration a popped node goes back into the queue, so each policy must still let
+# its children come first:
+# * dfs: deepest first (newest among equals); a node is retried until its subtree succeeds,
+#   which is how dead ends waste a uniform sampler's time in the paper;
+# * bfs: a FIFO queue over pushes, so a reconsidered node waits behind its new children (keying
+#   on depth instead would re-expand the root for ever);
+# * greedy on H (the paper's Algorithm 1) and A* on g + H, each plus ``penalty`` per earlier
+#   expansion of the node. With continuous actions an A* root has the smallest g + H there is
+#   and would be re-expanded for ever without it; penalty 0 gives the paper's pure greedy.
+QUEUE_POLICIES: dict[str, Callable[[Node, int, float], tuple]] = {
+    "greedy": lambda n, order, penalty: (n.h + penalty * n.expansions, -order),
+    "astar": lambda n, order, penalty: (n.g + n.h + penalty * n.expansions, -order),
+    "dfs": lambda n, order, penalty: (-n.depth, -order),
+    "bfs": lambda n, order, penalty: (order,),
+}
+
+
+def search(
+    domain: PlanningDomain,
+    instance: Any,
+    sampler: Sampler,
+    rng: np.random.Generator,
+    *,
+    k: int = 3,
+    policy: str = "dfs",
+    budget: Budget,
+    reconsider: bool = True,
+    reconsider_penalty: float = 0.0,
+) -> SearchResult:
+    """Run Algorithm 1 on one instance; returns the tree, the goal node (if found) and stats."""
+    if policy not in QUEUE_POLICIES:
+        raise ConfigError(f"planner.policy must be one of {sorted(QUEUE_POLICIES)}, got {policy!r}")
+    if k < 1:
+        raise ConfigError(f"planner.k must be >= 1, got {k}")
+    key = QUEUE_POLICIES[policy]
+    stats = SearchStats()
+    t0 = time.perf_counter()
+    s0 = domain.initial_state(instance)
+    nodes = [Node(0, None, None, None, s0, 0, 0.0, domain.heuristic(instance, s0))]
+    queue: list[tuple[tuple, int]] = []
+    pushes = 0
+
+    def push(node: Node) -> None:
+        nonlocal pushes
+        heapq.heappush(queue, (key(node, pushes, reconsider_penalty), node.id))
+        pushes += 1
+
+    def finish(stop: str, goal: int | None) -> SearchResult:
+        stats.stop, stats.seconds = stop, time.perf_counter() - t0
+        return SearchResult(goal is not None, nodes, goal, stats)
+
+    push(nodes[0])
+    while True:
+        if not queue:
+            return finish("empty_queue", None)
+        node = nodes[heapq.heappop(queue)[1]]
+        if domain.is_goal(instance, node.state):
+            return finish("goal", node.id)
+        if budget.seconds is not None and time.perf_counter() - t0 >= budget.seconds:
+            return finish("seconds", None)
+        if budget.max_expansions is not None and stats.expansions >= budget.max_expansions:
+            return finish("max_expansions", None)
+        if budget.max_samples is not None and stats.sampled_actions >= budget.max_samples:
+            return finish("max_samples", None)
+        stats.expansions += 1
+        node.expansions += 1
+        context = domain.context(instance, node.state)
+        t = time.perf_counter()
+        actions = sampler.sample(context, k, rng)
+        t_sampled = time.perf_counter()
+        transitions = domain.step_many(instance, node.state, actions)
+        stats.sampler_seconds += t_sampled - t
+        stats.transition_seconds += time.perf_counter() - t_sampled
+        stats.sampled_actions += len(actions)
+        for action, tr in zip(actions, transitions):
+            if not tr.feasible:
+                stats.infeasible[tr.reason or "infeasible"] += 1
+                continue
+            child = Node(len(nodes), node.id, np.asarray(action), context, tr.state, node.depth + 1,
+                         node.g + 1.0, domain.heuristic(instance, tr.state))
+            nodes.append(child)
+            push(child)
+        if reconsider:
+            push(node)

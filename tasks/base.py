@@ -1,0 +1,56 @@
+"""The interface a planning domain offers the planner and the learner.
+
+The planner (``gandi.search``) knows a domain only through these methods, and a sampler only
+through ``sample(context, k, rng)``. Domains know nothing of learning.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Protocol, Sequence
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Transition:
+    """The result of applying an action: the next state, or why the action is infeasible."""
+
+    state: Any | None
+    reason: str | None = None  # e.g. "outside_bin", "overlap", "no_ik", "arm_collision", "approach_blocked"
+
+    @property
+    def feasible(self) -> bool:
+        return self.state is not None
+
+
+class PlanningDomain(Protocol):
+    """A family of planning problems: instances from seeds, a transition, a goal, a heuristic."""
+
+    name: str
+    action_low: np.ndarray  # (action_dim,)
+    action_high: np.ndarray
+    context_shape: tuple[int, ...]  # what the learned sampler conditions on
+
+    def instance(self, seed: int) -> Any:
+        """Problem parameters omega for a seed (deterministic)."""
+
+    def initial_state(self, instance: Any) -> Any:
+        """s0 for the instance."""
+
+    def is_goal(self, instance: Any, state: Any) -> bool: ...
+
+    def step(self, instance: Any, state: Any, action: np.ndarray) -> Transition:
+        """Apply one action; infeasible actions return a Transition with state None and a reason."""
+
+    def step_many(self, instance: Any, state: Any, actions: np.ndarray) -> Sequence[Transition]:
+        """Apply k actions from the same state (domains may batch cheap pre-checks)."""
+
+    def heuristic(self, instance: Any, state: Any) -> float:
+        """Estimated cost-to-go H(s)."""
+
+    def context(self, instance: Any, state: Any) -> np.ndarray:
+        """The vector or matrix the networks condition on, of shape context_shape."""
+
+    def omega(self, instance: Any) -> np.ndarray:
+        """The instance parameters as a plain vector, stored with each episode."""

@@ -1,0 +1,406 @@
+"""The paper's bin packing domain: a fixed Panda packs n identical square objects into a shelf.
+
+Task (paper, "Bin packing problem"): place 5, 6, 7 or 8 identical objects with a square
+footprint of side ``size`` into a 1 m (x, width) by 0.3 m (y, depth) region; omega =
+[n_obj, size]; a state is the tuple of placements (x, y) so far; an action is the (x, y) of
+the next object's centre on the bin floor. Only side grasps from the open front are allowed, so
+objects placed at the front early block the back: the dead ends the learned sampler must avoid.
+
+Layout (world frame, metres; y points into the bin, z up):
+
+- Bin: a shelf open at the front (y = 0): floor, back wall, two side walls and a top cover,
+  all 2 cm thick. The placement region is x in [-0.5, 0.5], y in [0, 0.3]; the side walls
+  stand 5 cm outside it (inner width 1.1 m) so the 0.2 m wide hand reaches most of the region.
+  Floor top at z = 0.40, cover underside at z = 0.65 (0.25 m clearance; 0.20 m makes the
+  elbow hit it in the back rows).
+- Panda: link 0 at (0, -0.30, 0), yaw +90 degrees, so the arm faces +y.
+- Objects: square footprint of side ``size``, a fixed height of 0.12 m (the paper gives no
+  height). The grasp target (link ``panda_grasptarget``) sits at the object's centre, 6 cm
+  above the floor, hand pointing +y, fingers closing along x, either way up. A lower grasp
+  (the centre of a 5 cm cube) puts the wrist into the floor in most back-row solutions.
+- The Panda opens only 0.08 m and its palm is 4 cm behind the grasp point, so objects wider
+  than 0.08 m cannot really be held: the held object is not modelled in the arm check (at
+  its placement it fits in the bin and overlaps nothing by the cheaper checks). The fingers
+  are opened to min(size / 2, 0.04) each and are checked against everything else.
+
+A placement is feasible iff, checked cheapest first (each failure has its own reason):
+
+1. ``outside_bin``: the footprint lies inside the placement region;
+2. ``overlap``: it overlaps no placed object (exact square-footprint overlap);
+3. ``approach_blocked``: the strip the hand sweeps from the open front is clear of placed
+   objects: x within +-0.10 m of the grasp, y from the front edge to the palm's front face
+   (4 cm behind the grasp). Every object has the same height, so the strip's +-3 cm in z
+   always meets them and needs no test. The final hand pose is left to the arm check.
+4. ``no_ik``: a side grasp has an IK solution whose forward kinematics is within 3 mm and
+   0.1 rad of the target pose;
+5. ``arm_collision``: that arm configuration touches neither the bin, nor a placed object,
+   nor itself (``getClosestPoints`` at distance 0).
+
+Checks 4 and 5 are fast because IK starts from an IK seed table: collision-free solutions
+(against the empty bin) on a 2.5 cm grid of placements, built once per process by continuation
+from neighbouring cells. A query tries the stored solutions of the four surrounding grid
+points as seeds, in order of distance, and accepts the first that passes both checks. The
+slow ``reference_arm_check`` (many random restarts) measures how often this misses.
+
+Instances: n_obj uniform in {5, 6, 7, 8}; size uniform in [0.05, SIZE_MAX[n_obj]] with
+SIZE_MAX = {5: 0.11, 6: 0.10, 7: 0.09, 8: 0.08}, redrawn (from the same generator) until the
+greedy back-to-front packing ``greedy_pack`` places all n objects, which proves the instance
+solvable. Everything is deterministic from the seed.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Mapping, Sequence
+
+import numpy as np
+
+from tasks import pybullet_world as pw
+from tasks.base import Transition
+
+REGION_LOW = np.array([-0.5, 0.0])  # placement region on the bin floor, (x, y)
+REGION_HIGH = np.array([0.5, 0.3])
+WALL_MARGIN = 0.05  # side walls stand this far outside the placement region
+WALL_THICKNESS = 0.02
+FLOOR_HEIGHT = 0.40  # floor top, above the Panda's link 0
+COVER_CLEARANCE = 0.25  # floor top to cover underside
+PANDA_BASE_POSITION = (0.0, -0.30, 0.0)
+PANDA_BASE_YAW = np.pi / 2
+OBJECT_HEIGHT = 0.12
+GRASP_HEIGHT = OBJECT_HEIGHT / 2  # above the floor
+HAND_HALF_WIDTH = 0.10
+PALM_SETBACK = 0.04  # palm front face behind the grasp point, along the approach
+POSITION_TOLERANCE = 3e-3
+ANGLE_TOLERANCE = 0.1
+N_OBJ_CHOICES = (5, 6, 7, 8)
+SIZE_MIN = 0.05
+SIZE_MAX = {5: 0.11, 6: 0.10, 7: 0.09, 8: 0.08}
+SEED_GRID_STEP = 0.025
+MAX_OBJECTS = 40  # a bound on placements per state (greedy_pack may test more than n_obj)
+# Hand pointing +y, fingers closing along x: palm x-axis up, or (rotated about the approach) down.
+GRASP_ORIENTATIONS = (np.array([0.5, 0.5, 0.5, -0.5]), np.array([-0.5, 0.5, 0.5, 0.5]))
+_PARKED = (0.0, 0.0, -10.0)  # where unused object bodies wait
+
+Placement = tuple[float, float]
+State = tuple[Placement, ...]
+
+
+@dataclass(frozen=True)
+class BinPackingInstance:
+    seed: int
+    n_obj: int
+    size: float
+
+
+def inside_region(xy: np.ndarray, size: float) -> np.ndarray:
+    """(k,) bools: the square footprints centred at xy (k, 2) lie inside the placement region."""
+    half = size / 2
+    return np.all((xy - half >= REGION_LOW - 1e-9) & (xy + half <= REGION_HIGH + 1e-9), axis=-1)
+
+
+def overlaps_placed(xy: np.ndarray, placed: np.ndarray, size: float) -> np.ndarray:
+    """(k,) bools: the candidate squares overlap (with positive area) any placed square."""
+    if len(placed) == 0:
+        return np.zeros(len(xy), bool)
+    gap = np.abs(xy[:, None, :] - placed[None, :, :])
+    return np.any(np.all(gap < size - 1e-9, axis=-1), axis=1)
+
+
+def approach_blocked(xy: np.ndarray, placed: np.ndarray, size: float) -> np.ndarray:
+    """(k,) bools: a placed square meets the strip the hand sweeps from the open front."""
+    if len(placed) == 0:
+        return np.zeros(len(xy), bool)
+    half = size / 2
+    dx = np.abs(placed[None, :, 0] - xy[:, None, 0])
+    hits_x = dx - half < HAND_HALF_WIDTH
+    strip_end = xy[:, None, 1] - PALM_SETBACK
+    hits_y = placed[None, :, 1] - half < strip_end
+    return np.any(hits_x & hits_y, axis=1)
+
+
+def numpy_rejection(xy: np.ndarray, placed: np.ndarray, size: float) -> list[str | None]:
+    """The reason each candidate fails the cheap checks, or None if it passes them all."""
+    reasons: list[str | None] = [None] * len(xy)
+    for name, failed in (("approach_blocked", approach_blocked(xy, placed, size)),
+                         ("overlap", overlaps_placed(xy, placed, size)),
+                         ("outside_bin", ~inside_region(xy, size))):
+        for i in np.flatnonzero(failed):
+            reasons[i] = name  # later names overwrite: the cheapest-first order wins
+    return reasons
+
+
+def grasp_position(x: float, y: float) -> np.ndarray:
+    return np.array([x, y, FLOOR_HEIGHT + GRASP_HEIGHT])
+
+
+@dataclass
+class ArmCheck:
+    """Outcome of the IK and collision checks for one placement."""
+
+    reason: str | None  # None, "no_ik" or "arm_collision"
+    joints: np.ndarray | None = None
+    orientation: np.ndarray | None = None
+    ik_seconds: float = 0.0
+    collision_seconds: float = 0.0
+
+
+@dataclass
+class BinWorld:
+    """The pybullet scene for bin packing, built once per process and re-posed per check."""
+
+    client: int
+    robot: int
+    bin_body: int
+    object_bodies: list[int] = field(default_factory=list)
+    object_size: float | None = None
+    posed_state: State | None = None
+    seed_table: dict[tuple[int, int], list[tuple[np.ndarray, int]]] = field(default_factory=dict)
+
+    @classmethod
+    def build(cls) -> "BinWorld":
+        client = pw.connect_direct()
+        robot = pw.load_panda(client, PANDA_BASE_POSITION, PANDA_BASE_YAW)
+        world = cls(client, robot, pw.create_compound_box(client, bin_parts()))
+        world.seed_table = build_seed_table(world)
+        return world
+
+    def set_objects(self, state: State, size: float) -> None:
+        """Pose one body per placed object, creating bodies as needed (anew when the size changes)."""
+        if size != self.object_size:
+            for body in self.object_bodies:
+                pw.remove_body(self.client, body)
+            self.object_bodies, self.object_size, self.posed_state = [], size, None
+        if state == self.posed_state:
+            return
+        if len(state) > MAX_OBJECTS:
+            raise ValueError(f"state has {len(state)} placements, more than MAX_OBJECTS={MAX_OBJECTS}")
+        half = (size / 2, size / 2, OBJECT_HEIGHT / 2)
+        while len(self.object_bodies) < len(state):
+            self.object_bodies.append(pw.create_box(self.client, half, _PARKED))
+        for i, body in enumerate(self.object_bodies):
+            if i < len(state):
+                x, y = state[i]
+                pw.set_pose(self.client, body, (x, y, FLOOR_HEIGHT + OBJECT_HEIGHT / 2))
+            else:
+                pw.set_pose(self.client, body, _PARKED)
+        self.posed_state = state
+        pw.set_joint_positions(self.client, self.robot, pw.PANDA_FINGER_JOINTS,
+                               [min(size / 2, pw.PANDA_FINGER_MAX_OPENING)] * 2)
+
+    def arm_collides(self, n_placed: int) -> bool:
+        """True if the arm, as posed now, touches the bin, one of the placed objects or itself."""
+        c, robot = self.client, self.robot
+        return (pw.pairwise_collision(c, robot, self.bin_body)
+                or any(pw.pairwise_collision(c, robot, body) for body in self.object_bodies[:n_placed])
+                or pw.self_collision(c, robot))
+
+    def solve_grasp(self, x: float, y: float, seed: np.ndarray, orientation: int, rounds: int) -> np.ndarray | None:
+        return pw.inverse_kinematics(self.client, self.robot, grasp_position(x, y), GRASP_ORIENTATIONS[orientation],
+                                     seed, rounds=rounds, position_tolerance=POSITION_TOLERANCE,
+                                     angle_tolerance=ANGLE_TOLERANCE)
+
+
+def bin_parts() -> list[tuple[tuple[float, float, float], tuple[float, float, float]]]:
+    """(half_extents, centre) of the floor, back wall, side walls and cover."""
+    t = WALL_THICKNESS
+    inner_half_width = REGION_HIGH[0] + WALL_MARGIN
+    depth = REGION_HIGH[1]
+    full_half_width = inner_half_width + t
+    mid_y, half_y = (depth + t) / 2, (depth + t) / 2
+    wall_z = FLOOR_HEIGHT + COVER_CLEARANCE / 2
+    return [
+        ((full_half_width, half_y, t / 2), (0.0, mid_y, FLOOR_HEIGHT - t / 2)),
+        ((full_half_width, t / 2, COVER_CLEARANCE / 2), (0.0, depth + t / 2, wall_z)),
+        ((t / 2, half_y, COVER_CLEARANCE / 2), (-inner_half_width - t / 2, mid_y, wall_z)),
+        ((t / 2, half_y, COVER_CLEARANCE / 2), (inner_half_width + t / 2, mid_y, wall_z)),
+        ((full_half_width, half_y, t / 2), (0.0, mid_y, FLOOR_HEIGHT + COVER_CLEARANCE + t / 2)),
+    ]
+
+
+def seed_grid_axes() -> tuple[np.ndarray, np.ndarray]:
+    """Grid of placement centres the seed table covers (every centre a 5 cm object can take)."""
+    half = SIZE_MIN / 2
+    xs = np.arange(REGION_LOW[0] + half, REGION_HIGH[0] - half + 1e-9, SEED_GRID_STEP)
+    ys = np.arange(REGION_LOW[1] + half, REGION_HIGH[1] - half + 1e-9, SEED_GRID_STEP)
+    return xs, ys
+
+
+def build_seed_table(world: BinWorld, restarts: int = 40, per_cell: int = 3) -> dict[tuple[int, int], list[tuple[np.ndarray, int]]]:
+    """Collision-free grasp solutions (joints, orientation index) per grid cell, empty bin.
+
+    Cells are visited front row first; each is seeded from its already-built neighbours and
+    falls back to random restarts only when continuation finds nothing. Up to ``per_cell``
+    distinct solutions are kept, so a placed object blocking one arm branch may leave another.
+    """
+    rng = np.random.default_rng(0)
+    xs, ys = seed_grid_axes()
+    world.set_objects((), SIZE_MIN)
+    table: dict[tuple[int, int], list[tuple[np.ndarray, int]]] = {}
+    for iy, y in enumerate(ys):
+        for ix, x in enumerate(xs):
+            seeds = [s for cell in ((ix - 1, iy), (ix, iy - 1), (ix - 1, iy - 1), (ix + 1, iy - 1))
+                     for s in table.get(cell, [])]
+            found: list[tuple[np.ndarray, int]] = []
+            for joints, orientation in seeds:
+                _add_distinct(found, world, x, y, joints, orientation, per_cell, rounds=2)
+            attempts = 0
+            while not found and attempts < restarts:
+                _add_distinct(found, world, x, y, rng.uniform(pw.PANDA_LOWER, pw.PANDA_UPPER), attempts % 2,
+                              per_cell, rounds=3)
+                attempts += 1
+            table[(ix, iy)] = found
+    return table
+
+
+def _add_distinct(found: list[tuple[np.ndarray, int]], world: BinWorld, x: float, y: float,
+                  seed: np.ndarray, orientation: int, limit: int, rounds: int) -> None:
+    """Solve from ``seed``; keep the solution if collision-free and unlike those found."""
+    if len(found) >= limit:
+        return
+    joints = world.solve_grasp(x, y, seed, orientation, rounds)
+    if joints is None or world.arm_collides(0):
+        return
+    if all(np.max(np.abs(joints - other)) > 0.3 for other, _ in found):
+        found.append((joints, orientation))
+
+
+def table_seeds(world: BinWorld, x: float, y: float) -> list[tuple[np.ndarray, int]]:
+    """Stored solutions of the four grid points around (x, y), nearest first."""
+    xs, ys = seed_grid_axes()
+    fx = (x - xs[0]) / SEED_GRID_STEP
+    fy = (y - ys[0]) / SEED_GRID_STEP
+    ix0 = int(np.clip(np.floor(fx), 0, len(xs) - 2))
+    iy0 = int(np.clip(np.floor(fy), 0, len(ys) - 2))
+    corners = [(ix0 + dx, iy0 + dy) for dx in (0, 1) for dy in (0, 1)]
+    corners.sort(key=lambda c: (c[0] - fx) ** 2 + (c[1] - fy) ** 2)
+    return [seed for corner in corners for seed in world.seed_table[corner]]
+
+
+def fast_arm_check(world: BinWorld, x: float, y: float, n_placed: int) -> ArmCheck:
+    """IK from the seed table plus the arm collision check; objects must already be posed."""
+    result = ArmCheck("no_ik")
+    for seed, orientation in table_seeds(world, x, y):
+        start = time.perf_counter()
+        joints = world.solve_grasp(x, y, seed, orientation, rounds=1)
+        mid = time.perf_counter()
+        result.ik_seconds += mid - start
+        if joints is None:
+            continue
+        collides = world.arm_collides(n_placed)
+        result.collision_seconds += time.perf_counter() - mid
+        if not collides:
+            return ArmCheck(None, joints, GRASP_ORIENTATIONS[orientation], result.ik_seconds, result.collision_seconds)
+        result.reason = "arm_collision"
+    return result
+
+
+def reference_arm_check(world: BinWorld, x: float, y: float, n_placed: int, rng: np.random.Generator,
+                        restarts: int = 100) -> ArmCheck:
+    """Slow check for benchmarking: table seeds, then many random restarts in both orientations."""
+    fast = fast_arm_check(world, x, y, n_placed)
+    if fast.reason is None:
+        return fast
+    reason = fast.reason
+    for attempt in range(restarts):
+        orientation = attempt % 2
+        joints = world.solve_grasp(x, y, rng.uniform(pw.PANDA_LOWER, pw.PANDA_UPPER), orientation, rounds=4)
+        if joints is None:
+            continue
+        if not world.arm_collides(n_placed):
+            return ArmCheck(None, joints, GRASP_ORIENTATIONS[orientation])
+        reason = "arm_collision"
+    return ArmCheck(reason)
+
+
+def bin_world() -> BinWorld:
+    """This process's bin packing world (built on first use, ~3 s with its seed table)."""
+    return pw.cached_world("bin_packing", BinWorld.build)
+
+
+def greedy_pack(n_obj: int, size: float, step: float = 0.01) -> State | None:
+    """Place objects back row first, left to right, each at the first feasible candidate.
+
+    Returns the full state, or None when fewer than ``n_obj`` objects fit this way.
+    """
+    half = size / 2
+    xs = np.arange(REGION_LOW[0] + half, REGION_HIGH[0] - half + 1e-9, step)
+    ys = np.arange(REGION_HIGH[1] - half, REGION_LOW[1] + half - 1e-9, -step)
+    candidates = np.array([(x, y) for y in ys for x in xs])
+    domain = BinPacking()
+    instance = BinPackingInstance(-1, n_obj, size)
+    state: State = ()
+    start = 0
+    while len(state) < n_obj:
+        for i in range(start, len(candidates)):
+            transition = domain.step(instance, state, candidates[i])
+            if transition.feasible:
+                state, start = transition.state, i + 1
+                break
+        else:
+            return None
+    return state
+
+
+class BinPacking:
+    """The domain the planner and the learner see (see the module docstring for the rules)."""
+
+    name = "bin_packing"
+    action_low = REGION_LOW.copy()
+    action_high = REGION_HIGH.copy()
+    context_shape = (2,)
+
+    def __init__(self, n_obj_choices: Sequence[int] = N_OBJ_CHOICES, size_max: Mapping[int, float] = SIZE_MAX):
+        """``size_max[n]`` bounds the object size of n-object instances (sizes start at SIZE_MIN)."""
+        for n in n_obj_choices:
+            if not 1 <= n <= MAX_OBJECTS:
+                raise ValueError(f"n_obj_choices must lie in [1, {MAX_OBJECTS}], got {n}")
+            if n not in size_max or not SIZE_MIN <= size_max[n] <= REGION_HIGH[1]:
+                raise ValueError(f"size_max must give a size in [{SIZE_MIN}, {REGION_HIGH[1]}] for n_obj={n}")
+        self.n_obj_choices = tuple(int(n) for n in n_obj_choices)
+        self.size_max = {int(n): float(size_max[n]) for n in self.n_obj_choices}
+
+    def instance(self, seed: int) -> BinPackingInstance:
+        rng = np.random.default_rng(seed)
+        n_obj = int(rng.choice(self.n_obj_choices))
+        for _ in range(100):
+            size = float(rng.uniform(SIZE_MIN, self.size_max[n_obj]))
+            if greedy_pack(n_obj, size) is not None:
+                return BinPackingInstance(seed, n_obj, size)
+        raise RuntimeError(f"no solvable size found for n_obj={n_obj} in 100 draws (seed {seed})")
+
+    def initial_state(self, instance: BinPackingInstance) -> State:
+        return ()
+
+    def is_goal(self, instance: BinPackingInstance, state: State) -> bool:
+        return len(state) == instance.n_obj
+
+    def step(self, instance: BinPackingInstance, state: State, action: np.ndarray) -> Transition:
+        return self.step_many(instance, state, np.asarray(action, float)[None])[0]
+
+    def step_many(self, instance: BinPackingInstance, state: State, actions: np.ndarray) -> list[Transition]:
+        actions = np.asarray(actions, float).reshape(-1, 2)
+        if len(state) >= instance.n_obj:
+            raise ValueError(f"state already holds all {instance.n_obj} objects; no action applies")
+        placed = np.array(state, float).reshape(-1, 2)
+        reasons = numpy_rejection(actions, placed, instance.size)
+        world = bin_world()
+        transitions = []
+        for (x, y), reason in zip(actions, reasons):
+            if reason is None:
+                world.set_objects(state, instance.size)
+                reason = fast_arm_check(world, float(x), float(y), len(state)).reason
+            if reason is None:
+                transitions.append(Transition(state + ((float(x), float(y)),)))
+            else:
+                transitions.append(Transition(None, reason))
+        return transitions
+
+    def heuristic(self, instance: BinPackingInstance, state: State) -> float:
+        return float(instance.n_obj - len(state))
+
+    def context(self, instance: BinPackingInstance, state: State) -> np.ndarray:
+        return self.omega(instance)
+
+    def omega(self, instance: BinPackingInstance) -> np.ndarray:
+        return np.array([instance.n_obj, instance.size], dtype=np.float32)

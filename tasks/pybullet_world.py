@@ -1,0 +1,190 @@
+"""A shared pybullet world: a Franka Panda and mass-0 boxes, with small verb_noun helpers.
+
+Every helper takes the physics client id explicitly; nothing here touches pybullet's global
+client. A world is built once per process and re-posed afterwards (a fresh world costs ~90 ms,
+re-posing a body ~2 µs): ``cached_world(key, build)`` keeps one per (process id, key).
+
+Facts about pybullet this module works around:
+
+- ``resetBasePositionAndOrientation`` places the base's inertial frame, which on the Panda
+  sits 5 cm above link 0; ``set_base_link_pose`` adds that offset back.
+- ``performCollisionDetection`` misses contacts between two mass-0 bodies, so collisions are
+  tested with ``getClosestPoints`` at distance 0.
+- ``calculateInverseKinematics`` with joint limits converges slowly and without them breaks
+  the limits; rounds of a few dozen iterations with ``restPoses`` set to the current solution,
+  clipped to the real Panda limits after each round, converge well.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Callable, Sequence, TypeVar
+
+import numpy as np
+import pybullet
+import pybullet_data
+
+PANDA_URDF = "franka_panda/panda.urdf"
+PANDA_ARM_JOINTS = (0, 1, 2, 3, 4, 5, 6)
+PANDA_FINGER_JOINTS = (9, 10)
+PANDA_HAND_LINK = 8
+PANDA_GRASP_LINK = 11  # panda_grasptarget, between the fingertips
+PANDA_FINGER_MAX_OPENING = 0.04  # per finger; the gripper opens 0.08 m in all
+# The robot's datasheet limits, tighter than the URDF's (joint 4 <= -0.07, joint 6 >= -0.02).
+PANDA_LOWER = np.array([-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973])
+PANDA_UPPER = np.array([2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973])
+PANDA_HOME = np.array([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.785])
+# Panda link pairs that are not neighbours in the chain and can meet: hand and fingers
+# against the upper arm, the wrist against the shoulder. (link 6, hand) always touches.
+PANDA_SELF_COLLISION_PAIRS = tuple(
+    (a, b) for a in (PANDA_HAND_LINK, 9, 10) for b in (0, 1, 2, 3, 4)
+) + ((5, 0), (5, 1), (6, 0), (6, 1), (6, 2))
+
+Pose = tuple[np.ndarray, np.ndarray]  # position (3,), quaternion xyzw (4,)
+WorldT = TypeVar("WorldT")
+
+_worlds: dict[tuple[int, str], object] = {}
+
+
+def cached_world(key: str, build: Callable[[], WorldT]) -> WorldT:
+    """The world for ``key`` in this process, built by ``build()`` on first use.
+
+    Keyed by process id too, so a forked worker builds its own instead of sharing a client.
+    """
+    slot = (os.getpid(), key)
+    if slot not in _worlds:
+        _worlds[slot] = build()
+    return _worlds[slot]  # type: ignore[return-value]
+
+
+def connect_direct() -> int:
+    """A new headless physics client; returns its id."""
+    client = pybullet.connect(pybullet.DIRECT)
+    if client < 0:
+        raise RuntimeError("pybullet.connect(DIRECT) failed to create a physics client")
+    pybullet.setAdditionalSearchPath(pybullet_data.getDataPath(), physicsClientId=client)
+    return client
+
+
+def yaw_quaternion(yaw: float) -> np.ndarray:
+    """Quaternion (xyzw) of a rotation by ``yaw`` radians about world z."""
+    return np.array([0.0, 0.0, np.sin(yaw / 2), np.cos(yaw / 2)])
+
+
+def load_panda(client: int, base_position: Sequence[float], base_yaw: float) -> int:
+    """Load the fixed-base Panda with link 0's frame at ``base_position``, rotated by ``base_yaw``."""
+    robot = pybullet.loadURDF(PANDA_URDF, useFixedBase=True, physicsClientId=client)
+    set_base_link_pose(client, robot, base_position, yaw_quaternion(base_yaw))
+    return robot
+
+
+def set_base_link_pose(client: int, body: int, position: Sequence[float], orientation: Sequence[float]) -> None:
+    """Place the base link's frame (not its inertial frame, which pybullet's reset uses)."""
+    inertial_offset = pybullet.getDynamicsInfo(body, -1, physicsClientId=client)[3]
+    shifted, _ = pybullet.multiplyTransforms(position, orientation, inertial_offset, (0, 0, 0, 1))
+    pybullet.resetBasePositionAndOrientation(body, shifted, orientation, physicsClientId=client)
+
+
+def create_box(client: int, half_extents: Sequence[float], position: Sequence[float],
+               rgba: Sequence[float] = (0.8, 0.5, 0.2, 1.0)) -> int:
+    """A static (mass-0) box body whose frame is its centre, placed at ``position``."""
+    body = create_compound_box(client, [(half_extents, (0.0, 0.0, 0.0))], rgba)
+    set_pose(client, body, position)
+    return body
+
+
+def create_compound_box(client: int, parts: Sequence[tuple[Sequence[float], Sequence[float]]],
+                        rgba: Sequence[float] = (0.6, 0.6, 0.6, 1.0)) -> int:
+    """One static body made of axis-aligned boxes, each given as (half_extents, centre)."""
+    half_extents = [list(h) for h, _ in parts]
+    centres = [list(c) for _, c in parts]
+    collision = pybullet.createCollisionShapeArray(
+        [pybullet.GEOM_BOX] * len(parts), halfExtents=half_extents, collisionFramePositions=centres,
+        physicsClientId=client)
+    visual = pybullet.createVisualShapeArray(
+        [pybullet.GEOM_BOX] * len(parts), halfExtents=half_extents, visualFramePositions=centres,
+        rgbaColors=[list(rgba)] * len(parts), physicsClientId=client)
+    return pybullet.createMultiBody(0, collision, visual, physicsClientId=client)
+
+
+def remove_body(client: int, body: int) -> None:
+    pybullet.removeBody(body, physicsClientId=client)
+
+
+def set_pose(client: int, body: int, position: Sequence[float],
+             orientation: Sequence[float] = (0.0, 0.0, 0.0, 1.0)) -> None:
+    """Move a body whose inertial frame is its base frame (true of bodies made by create_box)."""
+    pybullet.resetBasePositionAndOrientation(body, position, orientation, physicsClientId=client)
+
+
+def get_link_pose(client: int, body: int, link: int) -> Pose:
+    """World pose of a link's frame, recomputed from the current joint positions."""
+    state = pybullet.getLinkState(body, link, computeForwardKinematics=True, physicsClientId=client)
+    return np.array(state[4]), np.array(state[5])
+
+
+def set_joint_positions(client: int, body: int, joints: Sequence[int], values: Sequence[float]) -> None:
+    for joint, value in zip(joints, values):
+        pybullet.resetJointState(body, joint, float(value), physicsClientId=client)
+
+
+def get_joint_positions(client: int, body: int, joints: Sequence[int]) -> np.ndarray:
+    return np.array([s[0] for s in pybullet.getJointStates(body, joints, physicsClientId=client)])
+
+
+def pairwise_collision(client: int, body_a: int, body_b: int, link_a: int | None = None,
+                       link_b: int | None = None) -> bool:
+    """True if the bodies (or the given links) touch or interpenetrate."""
+    kwargs = {}
+    if link_a is not None:
+        kwargs["linkIndexA"] = link_a
+    if link_b is not None:
+        kwargs["linkIndexB"] = link_b
+    return len(pybullet.getClosestPoints(body_a, body_b, 0.0, physicsClientId=client, **kwargs)) > 0
+
+
+def self_collision(client: int, robot: int, link_pairs: Sequence[tuple[int, int]] = PANDA_SELF_COLLISION_PAIRS) -> bool:
+    """True if any of the given link pairs of one body touch."""
+    return any(pairwise_collision(client, robot, robot, a, b) for a, b in link_pairs)
+
+
+def quaternion_angle(q1: np.ndarray, q2: np.ndarray) -> float:
+    """Angle in radians of the rotation between two unit quaternions (xyzw)."""
+    return float(2.0 * np.arccos(np.clip(abs(np.dot(q1, q2)), 0.0, 1.0)))
+
+
+def link_pose_error(client: int, robot: int, link: int, position: Sequence[float],
+                    orientation: Sequence[float]) -> tuple[float, float]:
+    """(metres, radians) between the link's current pose and the target, by forward kinematics."""
+    pos, quat = get_link_pose(client, robot, link)
+    return float(np.linalg.norm(pos - np.asarray(position))), quaternion_angle(quat, np.asarray(orientation))
+
+
+def inverse_kinematics(client: int, robot: int, position: Sequence[float], orientation: Sequence[float],
+                       seed: np.ndarray, *, link: int = PANDA_GRASP_LINK, rounds: int = 3,
+                       iterations: int = 50, position_tolerance: float = 3e-3,
+                       angle_tolerance: float = 0.1) -> np.ndarray | None:
+    """Panda arm joints putting ``link`` at the target pose within tolerance, or None.
+
+    Starts from ``seed`` and runs ``rounds`` of damped IK, each restarting from the previous
+    round's solution (also its rest pose) clipped to the real limits. A solution is accepted
+    only when forward kinematics puts the link within the tolerances. Leaves the arm at the
+    last configuration tried; finger joints are not moved.
+    """
+    fingers = get_joint_positions(client, robot, PANDA_FINGER_JOINTS)
+    lower = list(PANDA_LOWER) + [0.0, 0.0]
+    upper = list(PANDA_UPPER) + [PANDA_FINGER_MAX_OPENING] * 2
+    ranges = [u - lo for lo, u in zip(lower, upper)]
+    q = np.clip(seed, PANDA_LOWER, PANDA_UPPER)
+    for _ in range(rounds):
+        set_joint_positions(client, robot, PANDA_ARM_JOINTS, q)
+        solution = pybullet.calculateInverseKinematics(
+            robot, link, position, orientation, lowerLimits=lower, upperLimits=upper,
+            jointRanges=ranges, restPoses=list(q) + list(fingers), maxNumIterations=iterations,
+            residualThreshold=1e-5, physicsClientId=client)
+        q = np.clip(np.array(solution[:7]), PANDA_LOWER, PANDA_UPPER)
+        set_joint_positions(client, robot, PANDA_ARM_JOINTS, q)
+        pos_err, ang_err = link_pose_error(client, robot, link, position, orientation)
+        if pos_err <= position_tolerance and ang_err <= angle_tolerance:
+            return q
+    return None

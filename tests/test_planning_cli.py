@@ -1,0 +1,39 @@
+"""Bin packing through the CLI: the uniform sampler evaluated on held-out instances, and a
+learned sampler collected, trained and evaluated, with pybullet really checking placements."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from test_cli import ROOT, gandi_cli
+
+KEYS = {"domain", "model", "episodes", "seed", "success_rate", "ci95_low", "ci95_high", "repetitions", "budget",
+        "mean_planning_seconds", "mean_expansions"}
+
+
+def test_uniform_sampler_success_rate_on_held_out_instances(tmp_path):
+    gandi_cli(f"hydra.run.dir={tmp_path}", "domain=bin_packing", "model=uniform", "eval.repetitions=8", cwd=ROOT)
+    r = json.loads((tmp_path / "results.json").read_text())
+    assert KEYS <= set(r) and r["repetitions"] == 8 and r["model"] == "uniform"
+    assert r["ci95_low"] <= r["success_rate"] <= r["ci95_high"]
+    assert r["budget"]["max_samples"] > 0
+
+
+@pytest.mark.parametrize("model", ["gan", "gandi"])
+def test_learned_sampler_collects_trains_and_evaluates(tmp_path, model):
+    cache = tmp_path / "cache"
+    args = [f"collect.cache_dir={cache}", "domain=bin_packing", f"model={model}", "train.episodes=3",
+            "train.max_epochs=2", "eval.repetitions=4", "train.histograms=false"]
+    gandi_cli(f"hydra.run.dir={tmp_path / 'run'}", *args, cwd=ROOT)
+    r = json.loads((tmp_path / "run" / "results.json").read_text())
+    assert KEYS <= set(r) and r["episodes"] == 3 and r["experience"]["episodes"] == 3
+    assert r["training"]["n_on_target"] >= 3 * 5  # 5-8 placements per solved episode
+    manifest = json.loads(next(cache.glob("bin_packing/*/manifest.json")).read_text())
+    assert len(manifest["episodes"]) == 3 and all(e["seed"] < 1_000_000 for e in manifest["episodes"])
+    # a second run reuses the cache instead of collecting again
+    gandi_cli(f"hydra.run.dir={tmp_path / 'again'}", *args, cwd=ROOT)
+    again = (tmp_path / "again" / "main.log").read_text()
+    assert "3 episodes there, 3 wanted" in again

@@ -1,0 +1,103 @@
+"""Algorithm 1 on a domain whose answer is known."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from gandi.data import ActionScaler
+from gandi.errors import ConfigError
+from gandi.experience import Episode
+from gandi.samplers import UniformSampler
+from gandi.search import QUEUE_POLICIES, Budget, search
+from line_domain import LineDomain
+
+UNIFORM = UniformSampler(ActionScaler(np.array([-1.0]), np.array([1.0])))
+
+
+def _search(domain, seed=0, **kw):
+    kw.setdefault("budget", Budget(max_samples=20_000))
+    if kw.get("policy") == "astar":
+        kw.setdefault("reconsider_penalty", 1.0)
+    return search(domain, domain.instance(seed), UNIFORM, np.random.default_rng(seed), **kw)
+
+
+@pytest.mark.parametrize("policy", sorted(QUEUE_POLICIES))
+def test_every_queue_policy_reaches_the_goal(policy):
+    domain = LineDomain(min_step=0.0)
+    result = _search(domain, policy=policy)
+    assert result.success and result.stats.stop == "goal"
+    x = sum(float(a[0]) for a in result.plan)
+    assert 3.0 <= x <= 4.0 and all(a[0] >= 0 for a in result.plan)
+    assert result.nodes[result.goal].state == pytest.approx(x)
+
+
+def test_breadth_first_expands_shallow_nodes_first():
+    result = _search(LineDomain(min_step=0.0), policy="bfs", k=3)
+    assert result.success
+    # FIFO: the goal is found before any node deeper than it is expanded
+    goal_depth = result.nodes[result.goal].depth
+    assert all(n.expansions == 0 for n in result.nodes if n.depth >= goal_depth)
+
+
+def test_astar_without_a_reconsideration_penalty_is_stuck_at_the_root():
+    result = _search(LineDomain(min_step=0.0), policy="astar", reconsider_penalty=0.0, budget=Budget(max_expansions=200))
+    assert not result.success and result.nodes[0].expansions == 200
+
+
+def test_reconsideration_rescues_a_search_that_would_empty_its_queue():
+    domain = LineDomain(min_step=0.9)  # 5% of uniform samples are feasible
+    without = [_search(domain, seed=s, reconsider=False, budget=Budget(max_samples=5000)) for s in range(5)]
+    with_ = [_search(domain, seed=s, reconsider=True, budget=Budget(max_samples=5000)) for s in range(5)]
+    assert all(not r.success and r.stats.stop == "empty_queue" for r in without)
+    assert all(r.success for r in with_)
+
+
+def test_labels_are_exactly_the_solution_path_and_the_rest():
+    result = _search(LineDomain(min_step=0.0), policy="dfs")
+    episode = Episode.from_search(0, np.zeros(2), 0.0, result)
+    np.testing.assert_array_equal(episode.on_actions, np.stack(result.plan))
+    path = result.path
+    np.testing.assert_array_equal(episode.on_contexts[:, 0], [result.nodes[i].state for i in path[:-1]])
+    off_ids = [n.id for n in result.nodes[1:] if n.id not in set(path)]
+    np.testing.assert_array_equal(episode.off_actions, np.stack([result.nodes[i].action for i in off_ids]))
+    assert len(episode.on_actions) + len(episode.off_actions) == len(result.nodes) - 1
+    assert len(episode.off_actions) > 0
+
+
+def test_same_seed_and_count_budget_give_an_identical_search():
+    domain = LineDomain(min_step=0.5)
+    a, b = _search(domain, seed=4, budget=Budget(max_samples=300)), _search(domain, seed=4, budget=Budget(max_samples=300))
+    assert [n.state for n in a.nodes] == [n.state for n in b.nodes]
+    assert a.stats.to_dict() | {"seconds": 0, "sampler_seconds": 0, "transition_seconds": 0} == \
+        b.stats.to_dict() | {"seconds": 0, "sampler_seconds": 0, "transition_seconds": 0}
+
+
+@pytest.mark.parametrize("budget, stop", [(Budget(max_samples=30), "max_samples"),
+                                          (Budget(max_expansions=7), "max_expansions"),
+                                          (Budget(seconds=0.05), "seconds")])
+def test_budgets_end_the_search_as_a_failure(budget, stop):
+    domain = LineDomain(min_step=0.0, goal=(1e6, 1e6 + 1), limit=1e9)  # unreachable in time
+    result = _search(domain, budget=budget, k=3)
+    assert not result.success and result.stats.stop == stop and result.plan == []
+    if stop == "max_samples":
+        assert result.stats.sampled_actions == 30
+    if stop == "max_expansions":
+        assert result.stats.expansions == 7
+
+
+def test_infeasible_samples_are_counted_by_reason():
+    result = _search(LineDomain(min_step=0.9), budget=Budget(max_samples=300))
+    reasons = result.stats.infeasible
+    assert set(reasons) == {"too_small"}
+    feasible = len(result.nodes) - 1
+    assert reasons["too_small"] + feasible == result.stats.sampled_actions
+
+
+def test_bad_planner_settings_are_named():
+    with pytest.raises(ConfigError, match="planner.policy"):
+        _search(LineDomain(), policy="best_first")
+    with pytest.raises(ConfigError, match="planner.budget"):
+        Budget()
+    with pytest.raises(ConfigError, match="planner.k"):
+        _search(LineDomain(), k=0)
