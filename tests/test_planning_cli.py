@@ -37,3 +37,13 @@ def test_learned_sampler_collects_trains_and_evaluates(tmp_path, model):
     gandi_cli(f"hydra.run.dir={tmp_path / 'again'}", *args, cwd=ROOT)
     again = (tmp_path / "again" / "main.log").read_text()
     assert "3 episodes there, 3 wanted" in again
+
+
+def test_collect_stage_only_collects(compose_cfg, tmp_path):
+    from gandi.main import run
+
+    cfg = compose_cfg("domain=bin_packing", "stage=collect", "train.episodes=2", f"collect.cache_dir={tmp_path / 'cache'}")
+    r = run(cfg, tmp_path / "run")
+    assert r["experience"]["episodes"] == 2 and "success_rate" not in r
+    assert not (tmp_path / "run" / "checkpoints").exists()
+    assert len(list((tmp_path / "cache").glob("bin_packing/*/episode_*.npz"))) == 2
