@@ -1,6 +1,7 @@
-# gandi: compose with domain=, model=, arch=, optim=, train=, eval= (see README).
+# gandi: compose with domain=, model=, arch=, optim=, planner=, train=, eval= (see README).
+# The default run: GANDI on bin packing, 20 training episodes, against the uniform sampler.
 defaults:
-  - domain: toy_gmm
+  - domain: bin_packing
   - model: gandi
   - arch: dense
   - optim: stable
@@ -8,6 +9,7 @@ defaults:
   - train: default
   - eval: default
   - _self_
+  - experiment: null   # experiment=<name>: a paper set-up from conf/experiment/
 
 seed: 0
 device: cpu        # or cuda / cuda:N

@@ -10,6 +10,8 @@ its sha256, so a half-written or corrupted file is detected and named.
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import hashlib
 import io
 import json
@@ -17,7 +19,7 @@ import logging
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Iterator
 
 import numpy as np
 
@@ -105,6 +107,19 @@ class ExperienceCache:
         if m.get("format") != FORMAT or m.get("key") != self.key:
             raise ExperienceError(f"{self.manifest_path}: not the manifest of experience key {self.key}")
         return m
+
+    @contextlib.contextmanager
+    def locked(self) -> Iterator[None]:
+        """Hold an exclusive lock on this cache (other processes wait), with the manifest
+        re-read inside, since another process may have extended it meanwhile."""
+        self.dir.mkdir(parents=True, exist_ok=True)
+        with open(self.dir / ".lock", "w") as handle:
+            fcntl.flock(handle, fcntl.LOCK_EX)
+            try:
+                self.manifest = self._load_manifest()
+                yield
+            finally:
+                fcntl.flock(handle, fcntl.LOCK_UN)
 
     @property
     def n_success(self) -> int:

@@ -16,6 +16,7 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
 from gandi.config import validate
+from gandi.domains import PLANNING_DOMAINS, check_context_shape, make_planning_domain
 from gandi.errors import ConfigError
 from gandi.io import atomic_write_json, atomic_write_text
 from gandi.logger import TensorBoardLogger
@@ -26,28 +27,6 @@ HPARAM_KEYS = ("domain.name", "model.name", "arch.kind", "optim.name", "seed", "
                "train.max_steps", "train.batch_size", "train.episodes")
 
 
-def _bin_packing(domain_cfg: DictConfig):
-    from tasks.bin_packing import BinPacking
-
-    n_obj, size_max = list(domain_cfg.n_obj_choices), list(domain_cfg.size_max)
-    if len(n_obj) != len(size_max):
-        raise ConfigError(f"domain.size_max needs one entry per domain.n_obj_choices ({len(n_obj)}), got {len(size_max)}")
-    try:
-        return BinPacking(n_obj_choices=n_obj, size_max=dict(zip(n_obj, size_max)))
-    except ValueError as e:
-        raise ConfigError(f"domain (bin_packing): {e}") from e
-
-
-PLANNING_DOMAINS = {"bin_packing": _bin_packing}
-
-
-def _check_context_shape(cfg: DictConfig, actual: tuple[int, ...]) -> None:
-    configured = tuple(cfg.domain.context_shape)
-    if configured != actual:
-        raise ConfigError(f"domain.context_shape is {list(configured)} but {cfg.domain.name} produces contexts "
-                          f"of shape {list(actual)}")
-
-
 def _experiment(cfg: DictConfig) -> Callable[[DictConfig, Path, TensorBoardLogger], dict[str, Any]]:
     """The domain's experiment, with the domain built (and so its settings checked) up front."""
     if cfg.domain.name == "toy_gmm":
@@ -55,14 +34,14 @@ def _experiment(cfg: DictConfig) -> Callable[[DictConfig, Path, TensorBoardLogge
         from tasks.toy_gmm import ToyGMM
 
         domain = ToyGMM.from_config(cfg.domain)
-        _check_context_shape(cfg, domain.context_shape)
+        check_context_shape(cfg.domain, domain.context_shape)
         return functools.partial(run_toy, domain=domain)
     if cfg.domain.name in PLANNING_DOMAINS:
-        from gandi.run_planning import planner_budget, run_planning
+        from gandi.evaluate import PlannerSettings
+        from gandi.run_planning import run_planning
 
-        domain = PLANNING_DOMAINS[cfg.domain.name](cfg.domain)
-        _check_context_shape(cfg, domain.context_shape)
-        planner_budget(cfg)  # a bad budget fails before anything is written
+        domain = make_planning_domain(OmegaConf.to_container(cfg.domain, resolve=True))
+        PlannerSettings.from_cfg(cfg)  # a bad planner setting fails before anything is written
         return functools.partial(run_planning, domain=domain)
     raise ConfigError(f"domain.name {cfg.domain.name!r} has no experiment; available: "
                       f"{', '.join(['toy_gmm', *PLANNING_DOMAINS])}")

@@ -1,11 +1,17 @@
-"""The planning experiment: collect search experience with the uniform sampler, train the
-configured sampler on the first ``train.episodes`` episodes, and measure the planner's
-success rate with it on held-out instances."""
+"""The planning experiment, stage by stage:
+
+1. collect: successful uniform-sampler searches on training instances (cached, see experience);
+2. train: the configured sampler on the first ``train.episodes`` episodes, a checkpoint an epoch;
+3. select (the paper's protocol): every ``eval.select_every``-th epoch's weights plan
+   ``eval.select_trials`` selection instances; the epoch with the most successes is chosen;
+4. evaluate: the chosen weights plan ``eval.repetitions`` held-out instances; success rate
+   with a 95% Wilson interval. ``model=uniform`` skips 1-3.
+"""
 
 from __future__ import annotations
 
 import logging
-import time
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
@@ -14,26 +20,15 @@ from omegaconf import DictConfig, OmegaConf
 
 from gandi.data import ActionScaler
 from gandi.errors import ConfigError
+from gandi.evaluate import (UNIFORM, PlannerSettings, TrialRunner, check_seed_ranges, checkpoint_epochs, eval_seeds,
+                            select_epoch, selection_epochs, selection_seeds, summarize)
 from gandi.experience import Episode, ExperienceCache, collect, labelled_actions
 from gandi.learn import train_sampler
 from gandi.logger import TensorBoardLogger
-from gandi.samplers import BufferedSampler, GeneratorSampler, Sampler, UniformSampler
-from gandi.search import Budget, SearchResult, search
-from gandi.stats import wilson_interval
+from gandi.samplers import UniformSampler
 from tasks.base import PlanningDomain
 
 log = logging.getLogger(__name__)
-
-
-def planner_budget(cfg: DictConfig) -> Budget:
-    b = cfg.planner.budget
-    return Budget(seconds=b.seconds, max_samples=b.max_samples, max_expansions=b.max_expansions)
-
-
-def plan(cfg: DictConfig, domain: PlanningDomain, instance: Any, sampler: Sampler, rng: np.random.Generator) -> SearchResult:
-    p = cfg.planner
-    return search(domain, instance, sampler, rng, k=int(p.k), policy=p.policy, budget=planner_budget(cfg),
-                  reconsider=bool(p.reconsider), reconsider_penalty=float(p.reconsider_penalty))
 
 
 def experience_cache(cfg: DictConfig, domain: PlanningDomain) -> ExperienceCache:
@@ -49,67 +44,78 @@ def collect_experience(cfg: DictConfig, domain: PlanningDomain, n_episodes: int)
     """The first ``n_episodes`` successful uniform-sampler episodes (collected or from the cache)."""
     cache = experience_cache(cfg, domain)
     uniform = UniformSampler(ActionScaler(domain.action_low, domain.action_high))
+    planner = PlannerSettings.from_cfg(cfg)
 
     def run_episode(seed: int) -> Episode | None:
         instance = domain.instance(seed)
-        result = plan(cfg, domain, instance, uniform, np.random.default_rng([seed, 7]))
+        result = planner.plan(domain, instance, uniform, np.random.default_rng([seed, 7]))
         if not result.success:
             return None
         return Episode.from_search(seed, domain.omega(instance), domain.initial_state(instance), result)
 
-    log.info("experience cache %s: %d episodes there, %d wanted", cache.dir, cache.n_success, n_episodes)
-    episodes = collect(cache, n_episodes, run_episode, max_searches=cfg.collect.max_searches,
-                       progress_every_seconds=float(cfg.collect.progress_every_seconds))
-    if int(cache.manifest["next_seed"]) > int(cfg.eval.seed_start):
-        raise ConfigError(f"training seeds reached {cache.manifest['next_seed']}, past eval.seed_start="
-                          f"{cfg.eval.seed_start}: evaluation instances would overlap training data")
+    with cache.locked():  # parallel sweep jobs share the cache
+        log.info("experience cache %s: %d episodes there, %d wanted", cache.dir, cache.n_success, n_episodes)
+        episodes = collect(cache, n_episodes, run_episode, max_searches=cfg.collect.max_searches,
+                           progress_every_seconds=float(cfg.collect.progress_every_seconds))
+        check_seed_ranges(cfg, int(cache.manifest["next_seed"]))
     return episodes, cache
 
 
-def evaluate(cfg: DictConfig, domain: PlanningDomain, sampler: Sampler) -> dict[str, Any]:
-    """Success rate of the planner with ``sampler`` on ``eval.repetitions`` held-out instances."""
-    n, start = int(cfg.eval.repetitions), int(cfg.eval.seed_start)
-    results = []
-    t0 = last = time.perf_counter()
-    for r in range(n):
-        seed = start + r
-        results.append(plan(cfg, domain, domain.instance(seed), sampler, np.random.default_rng([int(cfg.seed), seed])))
-        now = time.perf_counter()
-        if now - last >= float(cfg.collect.progress_every_seconds) or r == n - 1:
-            last = now
-            log.info("evaluate: %d/%d instances, %d solved, %.1f instances/s", r + 1, n,
-                     sum(x.success for x in results), (r + 1) / (now - t0))
-    successes = sum(x.success for x in results)
-    low, high = wilson_interval(successes, n)
-    return {
-        "success_rate": successes / n, "ci95_low": low, "ci95_high": high, "ci_method": "wilson",
-        "repetitions": n, "budget": OmegaConf.to_container(cfg.planner.budget, resolve=True),
-        "mean_planning_seconds": float(np.mean([x.stats.seconds for x in results])),
-        "mean_expansions": float(np.mean([x.stats.expansions for x in results])),
-        "mean_sampled_actions": float(np.mean([x.stats.sampled_actions for x in results])),
-    }
+def select_checkpoint(cfg: DictConfig, runner: TrialRunner, ckpt_dir: Path,
+                      logger: TensorBoardLogger | None) -> tuple[int, dict[int, float]]:
+    """The paper's selection: test the weights of every ``eval.select_every``-th epoch."""
+    available = checkpoint_epochs(ckpt_dir)
+    epochs = selection_epochs(list(available), cfg.eval.select_every)
+    if not epochs:
+        raise ConfigError(f"{ckpt_dir}: no epoch_XXX.pt checkpoints to select from")
+    seeds = selection_seeds(cfg)
+    successes: dict[int, int] = {}
+    for epoch in epochs:
+        trials = runner.run(str(available[epoch]), seeds)
+        successes[epoch] = sum(t.success for t in trials)
+        if logger is not None:
+            logger.log_metrics({"eval/success_rate": successes[epoch] / len(seeds)}, step=epoch)
+    chosen = select_epoch(successes)
+    log.info("selection: %d epochs x %d trials; best epoch %d (%d/%d solved)", len(epochs), len(seeds), chosen,
+             successes[chosen], len(seeds))
+    return chosen, {e: s / len(seeds) for e, s in successes.items()}
+
+
+def print_side_by_side(model: str, learned: dict[str, Any], uniform: dict[str, Any]) -> None:
+    rows = [(model, learned), ("uniform", uniform)]
+    lines = [f"{'sampler':16s} {'success':>8s}  95% CI (Wilson)"]
+    lines += [f"{name:16s} {r['success_rate']:8.2f}  [{r['ci95_low']:.2f}, {r['ci95_high']:.2f}]" for name, r in rows]
+    print("\n".join(lines), flush=True)
 
 
 def run_planning(cfg: DictConfig, domain: PlanningDomain, workdir: Path, logger: TensorBoardLogger | None) -> dict[str, Any]:
-    scaler = ActionScaler(domain.action_low, domain.action_high)
-    episodes_wanted = cfg.train.episodes
-    out: dict[str, Any] = {"episodes": episodes_wanted}
+    planner = PlannerSettings.from_cfg(cfg, time_limit=cfg.eval.time_limit)
+    out: dict[str, Any] = {"episodes": cfg.train.episodes, "budget": asdict(planner.budget)}
+    spec = UNIFORM
     if cfg.stage == "collect" or cfg.model.name != "uniform":
-        if episodes_wanted is None:
+        if cfg.train.episodes is None:
             raise ConfigError(f"train.episodes must be set for model={cfg.model.name} on {domain.name}")
-        episodes, cache = collect_experience(cfg, domain, int(episodes_wanted))
+        episodes, cache = collect_experience(cfg, domain, int(cfg.train.episodes))
         out["experience"] = {"cache": str(cache.dir), "episodes": len(episodes),
                              "failed_searches": len(cache.manifest["failed_seeds"])}
         if cfg.stage == "collect":
             return out
-        data = labelled_actions(episodes)
-        trained = train_sampler(cfg, data, scaler, workdir, logger)
-        assert isinstance(trained.sampler, GeneratorSampler)
-        sampler: Sampler = BufferedSampler(trained.sampler)
+        trained = train_sampler(cfg, labelled_actions(episodes), ActionScaler(domain.action_low, domain.action_high),
+                                workdir, logger)
         out["training"] = trained.info
-    else:
-        sampler = UniformSampler(scaler)
-    out.update(evaluate(cfg, domain, sampler))
+    runner = TrialRunner(OmegaConf.to_container(cfg.domain, resolve=True), planner, int(cfg.seed),
+                         workers=cfg.eval.workers, progress_every_seconds=float(cfg.collect.progress_every_seconds))
+    try:
+        if cfg.model.name != "uniform":
+            out["chosen_epoch"], out["selection"] = select_checkpoint(cfg, runner, workdir / "checkpoints", logger)
+            spec = str(checkpoint_epochs(workdir / "checkpoints")[out["chosen_epoch"]])
+        out.update(summarize(runner.run(spec, eval_seeds(cfg), label=f"evaluate {cfg.model.name}")))
+        if cfg.eval.compare_uniform and cfg.model.name != "uniform":
+            uniform = summarize(runner.run(UNIFORM, eval_seeds(cfg), label="evaluate uniform"))
+            out["uniform"] = {k: uniform[k] for k in ("success_rate", "ci95_low", "ci95_high", "repetitions")}
+            print_side_by_side(cfg.model.name, out, uniform)
+    finally:
+        runner.close()
     if logger is not None:
-        logger.log_metrics({"eval/success_rate": out["success_rate"]}, step=0)
+        logger.log_metrics({"eval/final_success_rate": out["success_rate"]}, step=int(out.get("chosen_epoch", 0)))
     return out

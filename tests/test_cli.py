@@ -16,7 +16,7 @@ from tensorboard.backend.event_processing.event_accumulator import EventAccumula
 from gandi.checkpoint import GENERATOR_FORMAT, load_checkpoint
 
 ROOT = Path(__file__).resolve().parents[1]
-SMALL = ["train.max_epochs=3", "eval.n_samples=300", "eval.ratio_points=300"]
+SMALL = ["domain=toy_gmm", "train.max_epochs=3", "eval.n_samples=300", "eval.ratio_points=300"]
 
 
 def gandi_cli(*args: str, cwd: Path, check: bool = True) -> subprocess.CompletedProcess:
@@ -78,7 +78,7 @@ def test_a_stopped_run_resumes_on_the_same_folder(tmp_path):
     """A run that stopped after 2 epochs (last.pt there, no results.json), started again on the
     same folder with the full budget, ends with the weights of an uninterrupted run."""
     straight, resumed = tmp_path / "straight", tmp_path / "resumed"
-    common = ["model=gan_unweighted", "eval.n_samples=300", "train.histograms=false"]
+    common = ["domain=toy_gmm", "model=gan_unweighted", "eval.n_samples=300", "train.histograms=false"]
     gandi_cli(f"hydra.run.dir={straight}", *common, "train.max_epochs=4", cwd=ROOT)
     gandi_cli(f"hydra.run.dir={resumed}", *common, "train.max_epochs=2", cwd=ROOT)
     (resumed / "results.json").unlink()  # as if the process had been stopped after epoch 2
@@ -117,6 +117,6 @@ def test_unknown_option_fails_with_a_message_naming_it(tmp_path):
 
 
 def test_negative_count_fails_naming_the_key(tmp_path):
-    proc = gandi_cli(f"hydra.run.dir={tmp_path}", "domain.n_p=-1", cwd=ROOT, check=False)
+    proc = gandi_cli(f"hydra.run.dir={tmp_path}", "domain=toy_gmm", "domain.n_p=-1", cwd=ROOT, check=False)
     assert proc.returncode != 0 and "domain.n_p" in proc.stderr
     assert not (tmp_path / "results.json").exists() and not (tmp_path / "checkpoints").exists()

@@ -53,7 +53,24 @@ def test_unknown_group_option_names_the_group(compose_cfg):
     ("domain.context_shape=[3]", "domain.context_shape"),
 ])
 def test_bad_values_name_the_key_and_write_nothing(compose_cfg, tmp_path, override, key):
-    cfg = compose_cfg(override)
+    cfg = compose_cfg("domain=toy_gmm", override)
+    with pytest.raises(ValueError, match=key.replace(".", r"\.")):
+        run(cfg, tmp_path)
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("override, key", [
+    ("train.episodes=0", "train.episodes"),
+    ("eval.time_limit=-5", "eval.time_limit"),
+    ("eval.workers=0", "eval.workers"),
+    ("eval.select_every=0", "eval.select_every"),
+    ("planner.k=0", "planner.k"),
+    ("planner.policy=best_first", "planner.policy"),
+    ("planner.budget.max_samples=-5", "planner.budget.max_samples"),
+    ("domain.size_max=[0.1]", "domain.size_max"),
+])
+def test_bad_planning_values_name_the_key_and_write_nothing(compose_cfg, tmp_path, override, key):
+    cfg = compose_cfg("domain=bin_packing", override)
     with pytest.raises(ValueError, match=key.replace(".", r"\.")):
         run(cfg, tmp_path)
     assert list(tmp_path.iterdir()) == []

@@ -9,9 +9,7 @@ import pytest
 
 from gandi.errors import ConfigError
 from gandi.experience import ExperienceError, labelled_actions
-from gandi.run_planning import collect_experience, evaluate, experience_cache
-from gandi.samplers import UniformSampler
-from gandi.data import ActionScaler
+from gandi.run_planning import collect_experience, experience_cache
 from line_domain import LineDomain
 
 DOMAIN = LineDomain(min_step=0.6)  # 20% of samples feasible: ~40% of searches succeed in 20 samples
@@ -84,12 +82,5 @@ def test_a_foreign_manifest_is_named(cfg):
 
 def test_evaluation_seeds_must_not_overlap_training(compose_cfg, tmp_path):
     cfg = compose_cfg(f"collect.cache_dir={tmp_path}", "planner.budget.max_samples=20", "eval.seed_start=3")
-    with pytest.raises(ConfigError, match="eval.seed_start"):
+    with pytest.raises(ConfigError, match=r"seeds overlap: collect.seed_start.*eval.seed_start"):
         collect_experience(cfg, DOMAIN, 5)
-
-
-def test_evaluate_reports_a_success_rate_with_a_wilson_interval(cfg):
-    out = evaluate(cfg, DOMAIN, UniformSampler(ActionScaler(DOMAIN.action_low, DOMAIN.action_high)))
-    assert out["repetitions"] == 20 and 0.0 < out["success_rate"] < 1.0
-    assert out["ci95_low"] < out["success_rate"] < out["ci95_high"]
-    assert out["budget"]["max_samples"] == 20

@@ -4,7 +4,6 @@ learned sampler collected, trained and evaluated, with pybullet really checking 
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import pytest
 

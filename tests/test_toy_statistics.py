@@ -26,7 +26,7 @@ import pytest
 from gandi.main import run
 
 SEEDS = range(5)
-QUIET = ["train.max_epochs=100", "train.histograms=false", "train.figure_every=1000000",
+QUIET = ["domain=toy_gmm", "train.max_epochs=100", "train.histograms=false", "train.figure_every=1000000",
          "train.checkpoint_every=1000000"]
 
 

@@ -1,5 +1,12 @@
 n_samples: 2000       # generated samples (and fresh p samples) for the toy's metrics
 mmd_bandwidth: 0.2    # Gaussian-kernel bandwidth of distance_to_p (p's std by default)
 ratio_points: 5000    # fresh q points for w_error
-repetitions: 100      # planning domains: held-out instances solved per evaluation
-seed_start: 1000000   # held-out instance seeds start here (disjoint from collect.seed_start)
+# planning domains
+repetitions: 100          # held-out instances in the final evaluation
+seed_start: 1000000       # their seeds start here (disjoint from training and selection)
+select_every: 10          # test every N-th epoch's weights (the paper: every epoch); null = last only
+select_trials: 10         # selection instances per tested epoch (the paper: 10)
+select_seed_start: 2000000
+time_limit: null          # seconds per search (the paper: 5); null = the planner's count budget
+workers: 1                # processes for selection and evaluation, each with its own pybullet world
+compare_uniform: true     # also evaluate the uniform sampler on the same instances, side by side

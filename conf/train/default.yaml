@@ -1,5 +1,5 @@
 # GAN training budget: whichever of max_epochs / max_steps (generator steps) comes first.
-episodes: null          # planning domains: train on the first N collected episodes
+episodes: 20            # planning domains: train on the first N collected episodes
 max_epochs: 100
 max_steps: null
 batch_size: 32

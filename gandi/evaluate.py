@@ -1,0 +1,194 @@
+"""Evaluating samplers by planning: trials, the paper's checkpoint selection, success rates.
+
+A trial plans one instance (seed s) with a sampler and a planner rng seeded by (run seed, s),
+and a fresh sampler buffer, so its outcome under a count budget depends on nothing else: the
+trials can run in any order, in any number of worker processes, with identical results.
+Workers are spawned processes, each with its own pybullet world, domain and samplers.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+from omegaconf import DictConfig
+
+from gandi.data import ActionScaler
+from gandi.domains import make_planning_domain
+from gandi.errors import ConfigError
+from gandi.samplers import BufferedSampler, GeneratorSampler, Sampler, UniformSampler
+from gandi.search import QUEUE_POLICIES, Budget, SearchResult, search
+from gandi.stats import wilson_interval
+
+log = logging.getLogger(__name__)
+
+UNIFORM = "uniform"  # sampler spec for the uniform sampler; any other spec is a checkpoint path
+
+
+@dataclass(frozen=True)
+class PlannerSettings:
+    """Algorithm 1's settings as plain values (they travel to worker processes)."""
+
+    policy: str
+    k: int
+    reconsider: bool
+    reconsider_penalty: float
+    budget: Budget
+
+    @classmethod
+    def from_cfg(cls, cfg: DictConfig, time_limit: float | None = None) -> "PlannerSettings":
+        """``cfg.planner``; with ``time_limit`` the budget is that many wall-clock seconds only."""
+        p = cfg.planner
+        if p.policy not in QUEUE_POLICIES:
+            raise ConfigError(f"planner.policy must be one of {sorted(QUEUE_POLICIES)}, got {p.policy!r}")
+        if not isinstance(p.k, int) or p.k < 1:
+            raise ConfigError(f"planner.k must be an integer >= 1, got {p.k!r}")
+        b = p.budget
+        budget = Budget(seconds=float(time_limit)) if time_limit is not None else \
+            Budget(seconds=b.seconds, max_samples=b.max_samples, max_expansions=b.max_expansions)
+        return cls(p.policy, int(p.k), bool(p.reconsider), float(p.reconsider_penalty), budget)
+
+    def plan(self, domain: Any, instance: Any, sampler: Sampler, rng: np.random.Generator) -> SearchResult:
+        return search(domain, instance, sampler, rng, k=self.k, policy=self.policy, budget=self.budget,
+                      reconsider=self.reconsider, reconsider_penalty=self.reconsider_penalty)
+
+
+@dataclass(frozen=True)
+class Trial:
+    seed: int
+    success: bool
+    seconds: float
+    expansions: int
+    sampled_actions: int
+
+
+# Per-process caches: a worker builds its domain once, loads each checkpoint once, and makes
+# each instance once (a bin packing instance costs a solvability check).
+_domains: dict[str, Any] = {}
+_instances: dict[tuple[str, int], Any] = {}
+_generators: dict[str, GeneratorSampler] = {}
+
+
+def _domain(domain_cfg: Mapping[str, Any]) -> tuple[str, Any]:
+    key = json.dumps(domain_cfg, sort_keys=True)
+    if key not in _domains:
+        _domains[key] = make_planning_domain(domain_cfg)
+    return key, _domains[key]
+
+
+def _sampler(spec: str, domain: Any) -> Sampler:
+    if spec == UNIFORM:
+        return UniformSampler(ActionScaler(domain.action_low, domain.action_high))
+    if spec not in _generators:
+        _generators[spec] = GeneratorSampler.from_checkpoint(spec)
+    return BufferedSampler(_generators[spec])  # a fresh buffer per trial keeps trials independent
+
+
+def run_trial(domain_cfg: Mapping[str, Any], sampler_spec: str, planner: PlannerSettings, run_seed: int,
+              seed: int) -> Trial:
+    """Plan instance ``seed`` once."""
+    key, domain = _domain(domain_cfg)
+    if (key, seed) not in _instances:
+        _instances[(key, seed)] = domain.instance(seed)
+    result = planner.plan(domain, _instances[(key, seed)], _sampler(sampler_spec, domain),
+                          np.random.default_rng([run_seed, seed]))
+    s = result.stats
+    return Trial(seed, result.success, s.seconds, s.expansions, s.sampled_actions)
+
+
+def _run_trial_args(args: tuple) -> Trial:
+    return run_trial(*args)
+
+
+class TrialRunner:
+    """Runs trials serially or on ``workers`` spawned processes (kept for the runner's life)."""
+
+    def __init__(self, domain_cfg: Mapping[str, Any], planner: PlannerSettings, run_seed: int, workers: int = 1,
+                 progress_every_seconds: float = 5.0):
+        if not isinstance(workers, int) or workers < 1:
+            raise ConfigError(f"eval.workers must be an integer >= 1, got {workers!r}")
+        self.domain_cfg, self.planner, self.run_seed = dict(domain_cfg), planner, run_seed
+        self.progress_every_seconds = progress_every_seconds
+        self.pool = ProcessPoolExecutor(workers, mp_context=get_context("spawn")) if workers > 1 else None
+
+    def run(self, sampler_spec: str, seeds: Sequence[int], label: str = "") -> list[Trial]:
+        jobs = [(self.domain_cfg, sampler_spec, self.planner, self.run_seed, int(s)) for s in seeds]
+        results = map(_run_trial_args, jobs) if self.pool is None else self.pool.map(_run_trial_args, jobs)
+        trials: list[Trial] = []
+        t0 = last = time.perf_counter()
+        for trial in results:
+            trials.append(trial)
+            now = time.perf_counter()
+            if label and (now - last >= self.progress_every_seconds or len(trials) == len(jobs)):
+                last = now
+                log.info("%s: %d/%d instances, %d solved, %.1f instances/s", label, len(trials), len(jobs),
+                         sum(t.success for t in trials), len(trials) / max(now - t0, 1e-9))
+        return trials
+
+    def close(self) -> None:
+        if self.pool is not None:
+            self.pool.shutdown()
+
+
+def select_epoch(successes: Mapping[int, int]) -> int:
+    """The epoch with the most successful selection trials; ties go to the earliest epoch."""
+    if not successes:
+        raise ValueError("no checkpoints to select from")
+    best = max(successes.values())
+    return min(e for e, s in successes.items() if s == best)
+
+
+def selection_epochs(available: Sequence[int], every: int | None) -> list[int]:
+    """Epochs tested by selection: every ``every``-th epoch that has a checkpoint, and the last.
+    ``every`` None tests only the last epoch (no selection)."""
+    available = sorted(available)
+    if not available:
+        return []
+    if every is None:
+        return [available[-1]]
+    return sorted({e for e in available if e % every == 0} | {available[-1]})
+
+
+def checkpoint_epochs(ckpt_dir: Path) -> dict[int, Path]:
+    return {int(p.stem.split("_")[1]): p for p in ckpt_dir.glob("epoch_*.pt")}
+
+
+def summarize(trials: Sequence[Trial]) -> dict[str, Any]:
+    n, successes = len(trials), sum(t.success for t in trials)
+    low, high = wilson_interval(successes, n)
+    return {"success_rate": successes / n, "ci95_low": low, "ci95_high": high, "ci_method": "wilson",
+            "repetitions": n, "successes": successes,
+            "mean_planning_seconds": float(np.mean([t.seconds for t in trials])),
+            "mean_expansions": float(np.mean([t.expansions for t in trials])),
+            "mean_sampled_actions": float(np.mean([t.sampled_actions for t in trials]))}
+
+
+def eval_seeds(cfg: DictConfig) -> list[int]:
+    start = int(cfg.eval.seed_start)
+    return list(range(start, start + int(cfg.eval.repetitions)))
+
+
+def selection_seeds(cfg: DictConfig) -> list[int]:
+    start = int(cfg.eval.select_seed_start)
+    return list(range(start, start + int(cfg.eval.select_trials)))
+
+
+def check_seed_ranges(cfg: DictConfig, training_end: int) -> None:
+    """Training [collect.seed_start, training_end), selection and final evaluation seeds must not meet."""
+    ranges = {"collect.seed_start": (int(cfg.collect.seed_start), training_end),
+              "eval.select_seed_start": (int(cfg.eval.select_seed_start), int(cfg.eval.select_seed_start) + int(cfg.eval.select_trials)),
+              "eval.seed_start": (int(cfg.eval.seed_start), int(cfg.eval.seed_start) + int(cfg.eval.repetitions))}
+    names = list(ranges)
+    for i, a in enumerate(names):
+        for b in names[i + 1:]:
+            (a0, a1), (b0, b1) = ranges[a], ranges[b]
+            if a0 < b1 and b0 < a1:
+                raise ConfigError(f"instance seeds overlap: {a} range [{a0}, {a1}) meets {b} range [{b0}, {b1}); "
+                                  "training, selection and evaluation instances must be disjoint")

@@ -1,0 +1,83 @@
+"""Checkpoint selection, seed ranges, and parallel evaluation equal to serial."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+from omegaconf import OmegaConf
+
+from gandi.callbacks import epoch_checkpoint_name
+from gandi.checkpoint import GENERATOR_FORMAT, save_checkpoint
+from gandi.errors import ConfigError
+from gandi.evaluate import (UNIFORM, PlannerSettings, TrialRunner, check_seed_ranges, select_epoch,
+                            selection_epochs, summarize)
+from gandi.gan import GANModule, GanOptim
+from gandi.nets import ArchConfig
+
+
+def test_selection_picks_the_argmax_of_fabricated_scores():
+    assert select_epoch({10: 3, 20: 7, 30: 5, 40: 6}) == 20
+    assert select_epoch({1: 0}) == 1
+    with pytest.raises(ValueError):
+        select_epoch({})
+
+
+def test_selection_ties_go_to_the_earliest_epoch():
+    assert select_epoch({30: 6, 10: 6, 20: 2, 40: 6}) == 10
+
+
+def test_selection_epochs_follow_the_stride_and_keep_the_last():
+    assert selection_epochs(range(1, 26), 10) == [10, 20, 25]
+    assert selection_epochs(range(1, 21), 10) == [10, 20]
+    assert selection_epochs(range(1, 6), None) == [5]
+    assert selection_epochs([], 10) == []
+
+
+def test_training_selection_and_evaluation_seeds_must_be_disjoint(compose_cfg):
+    cfg = compose_cfg("domain=bin_packing")
+    check_seed_ranges(cfg, training_end=500)
+    with pytest.raises(ConfigError, match=r"collect.seed_start.*eval.select_seed_start"):
+        check_seed_ranges(compose_cfg("domain=bin_packing", "eval.select_seed_start=100"), training_end=500)
+    with pytest.raises(ConfigError, match=r"eval.select_seed_start.*eval.seed_start"):
+        check_seed_ranges(compose_cfg("domain=bin_packing", "eval.seed_start=2000005"), training_end=500)
+
+
+@pytest.fixture(scope="module")
+def generator_checkpoint(tmp_path_factory):
+    """An untrained (seeded) generator for bin packing, saved as the Trainer would save it."""
+    torch.manual_seed(0)
+    arch = ArchConfig("dense", noise_dim=4, d_hidden=(32,), g_hidden=(32, 32), w_hidden=(32,))
+    module = GANModule(arch.discriminator(2, (2,)), arch.generator(2, (2,)), GanOptim("stable", 2e-4, 2e-4, (0.5, 0.999), None))
+    path = tmp_path_factory.mktemp("ckpt") / epoch_checkpoint_name(1)
+    meta = {"action_low": [-0.5, 0.0], "action_high": [0.5, 0.3], "context_mean": [6.5, 0.08], "context_std": [1.1, 0.02]}
+    save_checkpoint(path, {"epoch": 1, "global_step": 1, "meta": meta, **module.export_weights()}, GENERATOR_FORMAT)
+    return str(path)
+
+
+def test_parallel_and_serial_evaluation_agree(compose_cfg, generator_checkpoint):
+    cfg = compose_cfg("domain=bin_packing", "planner.budget.max_samples=60")
+    domain_cfg = OmegaConf.to_container(cfg.domain, resolve=True)
+    planner = PlannerSettings.from_cfg(cfg)
+    seeds = list(range(1_000_000, 1_000_008))
+    serial = TrialRunner(domain_cfg, planner, run_seed=3, workers=1)
+    parallel = TrialRunner(domain_cfg, planner, run_seed=3, workers=2)
+    try:
+        for spec in (UNIFORM, generator_checkpoint):
+            a, b = serial.run(spec, seeds), parallel.run(spec, seeds)
+            strip = lambda ts: [(t.seed, t.success, t.expansions, t.sampled_actions) for t in ts]  # noqa: E731
+            assert strip(a) == strip(b)
+        # and order does not matter: the same trials in reverse give the same outcomes
+        assert strip(serial.run(UNIFORM, seeds[::-1]))[::-1] == strip(serial.run(UNIFORM, seeds))
+    finally:
+        serial.close()
+        parallel.close()
+    outcomes = [t.success for t in a]
+    assert summarize(a)["success_rate"] == np.mean(outcomes)
+
+
+def test_a_time_limit_replaces_the_count_budget(compose_cfg):
+    cfg = compose_cfg("domain=bin_packing", "eval.time_limit=5")
+    planner = PlannerSettings.from_cfg(cfg, time_limit=cfg.eval.time_limit)
+    assert (planner.budget.seconds, planner.budget.max_samples) == (5.0, None)
+    assert PlannerSettings.from_cfg(cfg).budget.max_samples == 35

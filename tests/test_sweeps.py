@@ -1,0 +1,55 @@
+"""Sweeps through the CLI with the basic, joblib and submitit_local launchers, and the report."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import pytest
+
+from test_cli import ROOT, gandi_cli
+
+TINY = ["domain=bin_packing", "train.max_epochs=2", "eval.repetitions=4", "eval.select_trials=2",
+        "eval.select_every=1", "eval.compare_uniform=false", "train.histograms=false", "train.figure_every=100"]
+
+
+def _report(sweep, *extra):
+    import subprocess
+    import sys
+
+    return subprocess.run([sys.executable, "-m", "gandi.report", str(sweep), *extra], cwd=ROOT, capture_output=True,
+                          text=True, timeout=300)
+
+
+@pytest.mark.parametrize("launcher", [
+    [],
+    ["hydra/launcher=joblib", "hydra.launcher.n_jobs=2"],
+    ["hydra/launcher=local"],  # submitit's local executor, the Slurm code path without Slurm
+])
+def test_a_tiny_sweep_produces_the_csv_and_the_figure(tmp_path, launcher):
+    sweep = tmp_path / "sweep"
+    gandi_cli("--multirun", f"hydra.sweep.dir={sweep}", f"collect.cache_dir={tmp_path / 'cache'}",
+              "model=uniform,gandi", "train.episodes=2,3", *TINY, *launcher, cwd=ROOT)
+    results = [json.loads(p.read_text()) for p in sweep.glob("*/results.json")]
+    assert sorted((r["model"], r["episodes"]) for r in results) == [("gandi", 2), ("gandi", 3), ("uniform", 2), ("uniform", 3)]
+    proc = _report(sweep)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    with open(sweep / "results.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 4 and {r["model"] for r in rows} == {"uniform", "gandi"}
+    png = (sweep / "success_rate.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 5000
+
+
+def test_a_failed_job_leaves_the_others_and_is_named_by_the_report(tmp_path):
+    sweep = tmp_path / "sweep"
+    proc = gandi_cli("--multirun", f"hydra.sweep.dir={sweep}", f"collect.cache_dir={tmp_path / 'cache'}",
+                     "model=gan", "train.episodes=2,-1", *TINY, cwd=ROOT, check=False)
+    assert proc.returncode != 0 and "train.episodes" in proc.stderr
+    finished = [json.loads(p.read_text()) for p in sweep.glob("*/results.json")]
+    assert [r["episodes"] for r in finished] == [2]
+    report = _report(sweep)
+    assert report.returncode == 0, report.stdout + report.stderr
+    assert "train.episodes=-1" in report.stdout
+    with open(sweep / "results.csv") as f:
+        assert [r["episodes"] for r in csv.DictReader(f)] == ["2"]
