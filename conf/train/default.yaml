@@ -1,6 +1,6 @@
 # GAN training budget: whichever of max_epochs / max_steps (generator steps) comes first.
 episodes: 20            # planning domains: train on the first N collected episodes
-max_epochs: 100
+max_epochs: ${oc.select:domain.train_epochs,100}   # the domain's choice, else 100
 max_steps: null
 batch_size: 32
 checkpoint_every: 1     # epoch_XXX.pt stride (the paper tests every epoch)
