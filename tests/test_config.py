@@ -42,35 +42,27 @@ def test_unknown_group_option_names_the_group(compose_cfg):
         compose_cfg("model=nosuchmodel")
 
 
-@pytest.mark.parametrize("override, key", [
-    ("domain.n_p=-5", "domain.n_p"),
-    ("domain.n_q=0", "domain.n_q"),
-    ("train.episodes=-3", "train.episodes"),
-    ("train.max_epochs=0", "train.max_epochs"),
-    ("train.batch_size=0", "train.batch_size"),
-    ("seed=-1", "seed"),
-    ("domain.p.stds=[0.2]", "domain.p.stds"),
-    ("domain.context_shape=[3]", "domain.context_shape"),
+@pytest.mark.parametrize("domain, override, key", [
+    ("toy_gmm", "domain.n_p=-5", "domain.n_p"),
+    ("toy_gmm", "domain.n_q=0", "domain.n_q"),
+    ("toy_gmm", "train.episodes=-3", "train.episodes"),
+    ("toy_gmm", "train.max_epochs=0", "train.max_epochs"),
+    ("toy_gmm", "train.batch_size=0", "train.batch_size"),
+    ("toy_gmm", "seed=-1", "seed"),
+    ("toy_gmm", "domain.p.stds=[0.2]", "domain.p.stds"),
+    ("toy_gmm", "domain.context_shape=[3]", "domain.context_shape"),
+    ("bin_packing", "train.episodes=0", "train.episodes"),
+    ("bin_packing", "eval.time_limit=-5", "eval.time_limit"),
+    ("bin_packing", "eval.workers=0", "eval.workers"),
+    ("bin_packing", "eval.select_every=0", "eval.select_every"),
+    ("bin_packing", "planner.k=0", "planner.k"),
+    ("bin_packing", "planner.policy=best_first", "planner.policy"),
+    ("bin_packing", "planner.budget.max_samples=-5", "planner.budget.max_samples"),
+    ("bin_packing", "domain.size_max=[0.1]", "domain.size_max"),
+    ("bin_packing", "domain.context_shape=[3]", "domain.context_shape"),
 ])
-def test_bad_values_name_the_key_and_write_nothing(compose_cfg, tmp_path, override, key):
-    cfg = compose_cfg("domain=toy_gmm", override)
-    with pytest.raises(ValueError, match=key.replace(".", r"\.")):
-        run(cfg, tmp_path)
-    assert list(tmp_path.iterdir()) == []
-
-
-@pytest.mark.parametrize("override, key", [
-    ("train.episodes=0", "train.episodes"),
-    ("eval.time_limit=-5", "eval.time_limit"),
-    ("eval.workers=0", "eval.workers"),
-    ("eval.select_every=0", "eval.select_every"),
-    ("planner.k=0", "planner.k"),
-    ("planner.policy=best_first", "planner.policy"),
-    ("planner.budget.max_samples=-5", "planner.budget.max_samples"),
-    ("domain.size_max=[0.1]", "domain.size_max"),
-])
-def test_bad_planning_values_name_the_key_and_write_nothing(compose_cfg, tmp_path, override, key):
-    cfg = compose_cfg("domain=bin_packing", override)
+def test_bad_values_name_the_key_and_write_nothing(compose_cfg, tmp_path, domain, override, key):
+    cfg = compose_cfg(f"domain={domain}", override)
     with pytest.raises(ValueError, match=key.replace(".", r"\.")):
         run(cfg, tmp_path)
     assert list(tmp_path.iterdir()) == []
