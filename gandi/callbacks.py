@@ -122,14 +122,20 @@ class ProgressLog(Callback):
 
 
 class SampleFigures(Callback):
-    """Every ``every_n_epochs`` (and at the end) logs a scatter of generated vs target samples."""
+    """Every ``every_n_epochs`` (and at the end) logs a scatter of generated vs target samples.
+
+    Drawing samples uses torch's random stream; it runs on a forked copy, so logging figures
+    never changes what is trained.
+    """
 
     def __init__(self, logger: Any, tag: str, every_n_epochs: int, draw: Callable[[TrainModule], Any]):
         self.logger, self.tag, self.every_n_epochs, self.draw = logger, tag, every_n_epochs, draw
 
     def on_epoch_end(self, trainer: Trainer, module: TrainModule, metrics: dict[str, float]) -> None:
         if trainer.epoch % self.every_n_epochs == 0 or trainer.budget_spent():
-            self.logger.log_figure(self.tag, self.draw(module), step=trainer.epoch)
+            with torch.random.fork_rng(devices=[]):
+                figure = self.draw(module)
+            self.logger.log_figure(self.tag, figure, step=trainer.epoch)
 
 
 class WeightHistograms(Callback):

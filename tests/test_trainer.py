@@ -127,3 +127,25 @@ def test_a_trainer_checkpoint_is_not_a_generator_checkpoint(tmp_path):
 def test_bad_budgets_are_named(kw, key):
     with pytest.raises(ConfigError, match=key):
         Trainer(**kw)
+
+
+def test_logging_figures_does_not_change_training(tmp_path):
+    from gandi.callbacks import SampleFigures
+
+    class Figures:  # a stand-in TensorBoard sink that only keeps what it is given
+        def __init__(self):
+            self.figures = []
+
+        def log_figure(self, tag, figure, step):
+            self.figures.append(step)
+
+    def draw(module):
+        return module.sample(torch.zeros(50, 0))  # consumes torch's random stream
+
+    sink = Figures()
+    _fit(tmp_path / "plain", max_epochs=4)
+    _fit(tmp_path / "figures", max_epochs=4, callbacks=[SampleFigures(sink, "t", 1, draw)])
+    assert sink.figures == [1, 2, 3, 4]
+    a = _generator_weights(tmp_path / "plain" / "epoch_004.pt")
+    b = _generator_weights(tmp_path / "figures" / "epoch_004.pt")
+    assert all(torch.equal(a[k], b[k]) for k in a)
