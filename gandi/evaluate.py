@@ -20,10 +20,9 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 from omegaconf import DictConfig
 
-from gandi.data import ActionScaler
 from gandi.domains import make_planning_domain
 from gandi.errors import ConfigError
-from gandi.samplers import BufferedSampler, GeneratorSampler, Sampler, UniformSampler
+from gandi.samplers import BufferedSampler, GeneratorSampler, Sampler, domain_uniform_sampler
 from gandi.search import QUEUE_POLICIES, Budget, SearchResult, search
 from gandi.stats import wilson_interval
 
@@ -85,7 +84,7 @@ def _domain(domain_cfg: Mapping[str, Any]) -> tuple[str, Any]:
 
 def _sampler(spec: str, domain: Any) -> Sampler:
     if spec == UNIFORM:
-        return UniformSampler(ActionScaler(domain.action_low, domain.action_high))
+        return domain_uniform_sampler(domain)
     if spec not in _generators:
         _generators[spec] = GeneratorSampler.from_checkpoint(spec)
     return BufferedSampler(_generators[spec])  # a fresh buffer per trial keeps trials independent

@@ -25,7 +25,7 @@ from gandi.evaluate import (UNIFORM, PlannerSettings, TrialRunner, check_seed_ra
 from gandi.experience import Episode, ExperienceCache, collect, labelled_actions
 from gandi.learn import train_sampler
 from gandi.logger import TensorBoardLogger
-from gandi.samplers import UniformSampler
+from gandi.samplers import domain_uniform_sampler
 from tasks.base import PlanningDomain
 
 log = logging.getLogger(__name__)
@@ -43,7 +43,7 @@ def experience_cache(cfg: DictConfig, domain: PlanningDomain) -> ExperienceCache
 def collect_experience(cfg: DictConfig, domain: PlanningDomain, n_episodes: int) -> tuple[list[Episode], ExperienceCache]:
     """The first ``n_episodes`` successful uniform-sampler episodes (collected or from the cache)."""
     cache = experience_cache(cfg, domain)
-    uniform = UniformSampler(ActionScaler(domain.action_low, domain.action_high))
+    uniform = domain_uniform_sampler(domain)
     planner = PlannerSettings.from_cfg(cfg)
 
     def run_episode(seed: int) -> Episode | None:

@@ -32,6 +32,15 @@ class UniformSampler:
         return rng.uniform(self.scaler.low, self.scaler.high, size=(k, self.scaler.dim))
 
 
+def domain_uniform_sampler(domain: object) -> Sampler:
+    """The domain's own uninformed sampler when it has one (stow: a uniform placement, then
+    uniform base poses until one reaches it, as in the paper), else uniform over the action box."""
+    make = getattr(domain, "uniform_sampler", None)
+    if callable(make):
+        return make()
+    return UniformSampler(ActionScaler(np.asarray(domain.action_low), np.asarray(domain.action_high)))
+
+
 class GeneratorSampler:
     """Samples from a trained generator G(z, c), mapped back from [-1, 1] to the action box.
 

@@ -54,3 +54,7 @@ class PlanningDomain(Protocol):
 
     def omega(self, instance: Any) -> np.ndarray:
         """The instance parameters as a plain vector, stored with each episode."""
+
+    # Optional: ``uniform_sampler()`` returning a sampler (``sample(context, k, rng)``) that
+    # replaces uniform sampling over the action box as the uninformed baseline and the
+    # collector of experience (the paper's stow sampler draws base poses until one reaches).

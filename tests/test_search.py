@@ -101,3 +101,19 @@ def test_bad_planner_settings_are_named():
         Budget()
     with pytest.raises(ConfigError, match="planner.k"):
         _search(LineDomain(), k=0)
+
+
+def test_a_domain_may_bring_its_own_uninformed_sampler():
+    from gandi.samplers import UniformSampler, domain_uniform_sampler
+
+    class Forward:
+        def sample(self, context, k, rng):
+            return rng.uniform(0.5, 1.0, size=(k, 1))
+
+    class LineWithSampler(LineDomain):
+        def uniform_sampler(self):
+            return Forward()
+
+    assert isinstance(domain_uniform_sampler(LineDomain()), UniformSampler)
+    own = domain_uniform_sampler(LineWithSampler())
+    assert isinstance(own, Forward) and np.all(own.sample(None, 5, np.random.default_rng(0)) >= 0.5)
