@@ -20,7 +20,13 @@ def _bin_packing(domain_cfg: Mapping[str, Any]) -> PlanningDomain:
         raise ConfigError(f"domain (bin_packing): {e}") from e
 
 
-PLANNING_DOMAINS = {"bin_packing": _bin_packing}
+def _stow(domain_cfg: Mapping[str, Any]) -> PlanningDomain:
+    from tasks.stow import Stow
+
+    return Stow()
+
+
+PLANNING_DOMAINS = {"bin_packing": _bin_packing, "stow": _stow}
 
 
 def make_planning_domain(domain_cfg: Mapping[str, Any]) -> PlanningDomain:

@@ -58,6 +58,7 @@ import numpy as np
 
 from tasks import pybullet_world as pw
 from tasks.base import Transition
+from tasks.side_grasp import ArmCheck, first_failures
 
 REGION_LOW = np.array([-0.5, 0.0])  # placement region on the bin floor, (x, y)
 REGION_HIGH = np.array([0.5, 0.3])
@@ -121,28 +122,13 @@ def approach_blocked(xy: np.ndarray, placed: np.ndarray, size: float) -> np.ndar
 
 def numpy_rejection(xy: np.ndarray, placed: np.ndarray, size: float) -> list[str | None]:
     """The reason each candidate fails the cheap checks, or None if it passes them all."""
-    reasons: list[str | None] = [None] * len(xy)
-    for name, failed in (("approach_blocked", approach_blocked(xy, placed, size)),
-                         ("overlap", overlaps_placed(xy, placed, size)),
-                         ("outside_bin", ~inside_region(xy, size))):
-        for i in np.flatnonzero(failed):
-            reasons[i] = name  # later names overwrite: the cheapest-first order wins
-    return reasons
+    return first_failures(len(xy), (("outside_bin", ~inside_region(xy, size)),
+                                     ("overlap", overlaps_placed(xy, placed, size)),
+                                     ("approach_blocked", approach_blocked(xy, placed, size))))
 
 
 def grasp_position(x: float, y: float) -> np.ndarray:
     return np.array([x, y, FLOOR_HEIGHT + GRASP_HEIGHT])
-
-
-@dataclass
-class ArmCheck:
-    """Outcome of the IK and collision checks for one placement."""
-
-    reason: str | None  # None, "no_ik" or "arm_collision"
-    joints: np.ndarray | None = None
-    orientation: np.ndarray | None = None
-    ik_seconds: float = 0.0
-    collision_seconds: float = 0.0
 
 
 @dataclass

@@ -73,3 +73,13 @@ def test_a_finished_run_is_not_overwritten(compose_cfg, tmp_path):
     with pytest.raises(ConfigError, match=r"results.json exists.*overwrite=true"):
         run(compose_cfg("model=uniform"), tmp_path)
     assert (tmp_path / "results.json").read_text() == '{"mine": 1}'
+
+
+@pytest.mark.parametrize("experiment, domain, arch", [("paper_bin_packing", "bin_packing", "dense"),
+                                                      ("paper_bin_packing_equal_steps", "bin_packing", "dense"),
+                                                      ("paper_stow", "stow", "conv")])
+def test_experiment_presets_compose(compose_cfg, experiment, domain, arch):
+    cfg = compose_cfg(f"experiment={experiment}")
+    assert (cfg.domain.name, cfg.arch.kind, cfg.train.max_epochs) == (domain, arch, 500 if "equal" not in experiment else None)
+    spec = arch_config(cfg).generator(2, tuple(cfg.domain.context_shape))
+    ConditionalNet(spec)

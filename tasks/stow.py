@@ -1,0 +1,483 @@
+"""The paper's stow domain: a Panda on a movable base stows 8 objects into three crowded bins.
+
+Task (paper, "Stowing objects into crowded bins"): place 8 identical objects with a 0.07 m
+square footprint into three 0.4 m (x) by 0.3 m (y) bins that already hold 10 obstacles with a
+0.05 m square footprint, each at a random position in a random bin; omega = the obstacles'
+(x, y). A state is the tuple of object placements (x, y) so far (the robot's base pose is not
+part of it); an action is (object x, object y, base x, base y), so a plan has 8 x 4 = 32
+continuous decision variables. As in bin packing only side grasps from the open fronts are
+allowed, so early placements can block later ones; in addition the placement must be within
+reach of the sampled base pose, the constraint a uniform sampler does not know.
+
+Layout (world frame, metres; y points into the bins, z up, the Panda's link 0 at z = 0):
+
+- Bins: placement regions x in [c - 0.2, c + 0.2], y in [0, 0.3] for centres c = -0.5, 0, 0.5
+  (their union's bounding box is x in [-0.7, 0.7]). Each bin is one body: floor, back wall, two
+  side walls and a cover, 2 cm thick, open at the front (y = 0). The side walls stand 3 cm
+  outside the region, so neighbouring bins' walls meet in the 0.1 m gaps. Floor top at
+  z = 0.40, cover underside at z = 0.65.
+- Panda: yaw fixed at +90 degrees (the arm faces +y); link 0 at (base x, base y, 0) with
+  base x in [-2.0, 2.0], base y in [-1.5, -0.3], i.e. at least 0.3 m in front of the bins.
+- Objects and obstacles: 0.12 m tall. The grasp target (link ``panda_grasptarget``) sits at
+  the object's centre, 6 cm above the floor, hand pointing +y, fingers closing along x, either
+  way up; the fingers are opened to 0.035 m each. The held object is not modelled in the arm
+  check (at its placement it fits in a bin and overlaps nothing by the cheaper checks).
+
+A placement is feasible iff, checked cheapest first (each failure has its own reason):
+
+1. ``outside_bin``: the object's footprint lies inside one bin's placement region;
+2. ``overlap``: it overlaps no obstacle and no placed object (exact square overlap);
+3. ``approach_blocked``: the strip the hand sweeps from the open front is clear of obstacles
+   and placed objects: x within +-0.10 m of the grasp, y from the front edge to the palm's
+   front face (4 cm behind the grasp). Everything is 0.12 m tall, so no z test is needed; the
+   strip never reaches a neighbouring bin's region;
+4. ``base_outside``: the base pose lies in the base region;
+5. ``no_ik``: a side grasp from that base has an IK solution whose forward kinematics is
+   within 3 mm and 0.1 rad of the target pose;
+6. ``arm_collision``: that arm configuration touches neither a bin, an obstacle, a placed
+   object, nor itself (``getClosestPoints`` at distance 0).
+
+Checks 5 and 6 use an IK seed table keyed by the placement's offset from the base
+(dx, dy): self-collision-free solutions on a 2.5 cm grid of offsets up to 1.15 m, built once
+per process (~11 s) far from the bins by continuation from neighbouring cells. With the yaw
+fixed, a solution depends only on this offset. A query tries the stored solutions of the four
+surrounding grid points, nearest first (at most 12 seeds, one IK round each), and accepts the
+first that passes the collision check. Offsets beyond the table's reach fail at once.
+
+Instances: 10 obstacles, each in a bin drawn uniformly, at a uniform position with its
+footprint inside the region and overlapping no earlier obstacle. The draw is repeated (from
+the same generator ``np.random.default_rng(seed)``) until ``greedy_stow`` places all 8
+objects, which proves the instance solvable: candidates on a 2 cm grid, back row first and
+left to right across the bins, each tried from the few bases of ``GREEDY_BASE_OFFSETS``; the
+first feasible (placement, base) is taken. Everything is deterministic from the seed. The
+obstacles are stored sorted by x then y, so omega and the context are canonical.
+"""
+
+from __future__ import annotations
+
+import collections
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from tasks import pybullet_world as pw
+from tasks.base import Transition
+from tasks.side_grasp import ArmCheck, first_failures
+
+BIN_CENTRES_X = (-0.5, 0.0, 0.5)
+BIN_HALF_WIDTH = 0.2
+BIN_DEPTH = 0.3
+REGION_LOW = np.array([-0.7, 0.0])  # bounding box of the three placement regions, (x, y)
+REGION_HIGH = np.array([0.7, 0.3])
+BASE_LOW = np.array([-2.0, -1.5])  # region of the Panda's link 0, (x, y)
+BASE_HIGH = np.array([2.0, -0.3])
+WALL_MARGIN = 0.03  # side walls stand this far outside each placement region
+WALL_THICKNESS = 0.02
+FLOOR_HEIGHT = 0.40  # floor top, above the Panda's link 0
+COVER_CLEARANCE = 0.25  # floor top to cover underside
+PANDA_BASE_YAW = np.pi / 2
+N_OBJECTS = 8
+OBJECT_SIZE = 0.07
+N_OBSTACLES = 10
+OBSTACLE_SIZE = 0.05
+BODY_HEIGHT = 0.12  # objects and obstacles
+GRASP_HEIGHT = BODY_HEIGHT / 2  # above the floor
+HAND_HALF_WIDTH = 0.10
+PALM_SETBACK = 0.04  # palm front face behind the grasp point, along the approach
+POSITION_TOLERANCE = 3e-3
+ANGLE_TOLERANCE = 0.1
+SEED_GRID_STEP = 0.025
+SEED_TABLE_REACH = 1.15  # largest |(dx, dy)| the table covers
+SEED_TABLE_MIN_DY = 0.275  # bases stand >= 0.3 m in front of the nearest placement
+SEEDS_PER_CELL = 6
+MAX_SEEDS_PER_CHECK = 12
+TABLE_BASE = (0.0, -5.0)  # where the base stands while the table is built, far from the bins
+SAMPLER_BASE_TRIES = 50
+GREEDY_STEP = 0.02
+GREEDY_BASE_OFFSETS = ((0.0, 0.60), (0.0, 0.70), (-0.15, 0.65), (0.15, 0.65))  # placement - base
+MAX_INSTANCE_DRAWS = 100
+# Hand pointing +y, fingers closing along x: palm x-axis up, or (rotated about the approach) down.
+GRASP_ORIENTATIONS = (np.array([0.5, 0.5, 0.5, -0.5]), np.array([-0.5, 0.5, 0.5, 0.5]))
+_PARKED = (0.0, 0.0, -10.0)  # where unused bodies wait
+
+Placement = tuple[float, float]
+State = tuple[Placement, ...]
+Cell = tuple[int, int]
+SeedTable = dict[Cell, list[tuple[np.ndarray, int]]]
+
+
+@dataclass(frozen=True)
+class StowInstance:
+    seed: int
+    obstacles: tuple[Placement, ...]  # (x, y) centres, sorted by x then y
+
+
+def bin_of(xy: np.ndarray) -> np.ndarray:
+    """(k,) index of the bin whose placement region holds each object footprint, or -1."""
+    half = OBJECT_SIZE / 2
+    centres = np.array(BIN_CENTRES_X)
+    inside_x = np.abs(xy[:, None, 0] - centres[None, :]) <= BIN_HALF_WIDTH - half + 1e-9
+    inside_y = (xy[:, 1] >= half - 1e-9) & (xy[:, 1] <= BIN_DEPTH - half + 1e-9)
+    inside = inside_x & inside_y[:, None]
+    return np.where(inside.any(axis=1), inside.argmax(axis=1), -1)
+
+
+def blockers(obstacles: np.ndarray, placed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Centres (m, 2) and half sizes (m,) of everything already standing in the bins."""
+    centres = np.concatenate([obstacles.reshape(-1, 2), placed.reshape(-1, 2)])
+    halves = np.concatenate([np.full(len(obstacles), OBSTACLE_SIZE / 2), np.full(len(placed), OBJECT_SIZE / 2)])
+    return centres, halves
+
+
+def overlaps(xy: np.ndarray, centres: np.ndarray, halves: np.ndarray) -> np.ndarray:
+    """(k,) bools: the candidate footprints overlap (with positive area) any blocker."""
+    if len(centres) == 0:
+        return np.zeros(len(xy), bool)
+    gap = np.abs(xy[:, None, :] - centres[None, :, :])
+    reach = (OBJECT_SIZE / 2 + halves)[None, :, None]
+    return np.any(np.all(gap < reach - 1e-9, axis=-1), axis=1)
+
+
+def approach_blocked(xy: np.ndarray, centres: np.ndarray, halves: np.ndarray) -> np.ndarray:
+    """(k,) bools: a blocker meets the strip the hand sweeps from the open front."""
+    if len(centres) == 0:
+        return np.zeros(len(xy), bool)
+    hits_x = np.abs(centres[None, :, 0] - xy[:, None, 0]) - halves[None, :] < HAND_HALF_WIDTH
+    hits_y = centres[None, :, 1] - halves[None, :] < xy[:, None, 1] - PALM_SETBACK
+    return np.any(hits_x & hits_y, axis=1)
+
+
+def base_inside(base_xy: np.ndarray) -> np.ndarray:
+    """(k,) bools: the base poses lie in the base region."""
+    return np.all((base_xy >= BASE_LOW - 1e-9) & (base_xy <= BASE_HIGH + 1e-9), axis=-1)
+
+
+def numpy_rejection(actions: np.ndarray, obstacles: np.ndarray, placed: np.ndarray) -> list[str | None]:
+    """The reason each action (k, 4) fails the cheap checks, or None if it passes them all."""
+    xy = actions[:, :2]
+    centres, halves = blockers(obstacles, placed)
+    return first_failures(len(actions), (("outside_bin", bin_of(xy) < 0),
+                                          ("overlap", overlaps(xy, centres, halves)),
+                                          ("approach_blocked", approach_blocked(xy, centres, halves)),
+                                          ("base_outside", ~base_inside(actions[:, 2:]))))
+
+
+def grasp_position(x: float, y: float) -> np.ndarray:
+    return np.array([x, y, FLOOR_HEIGHT + GRASP_HEIGHT])
+
+
+@dataclass
+class StowWorld:
+    """The pybullet scene for stowing, built once per process and re-posed per check."""
+
+    client: int
+    robot: int
+    bin_bodies: list[int]
+    obstacle_bodies: list[int]
+    object_bodies: list[int]
+    posed_scene: tuple[tuple[Placement, ...], State] | None = None
+    scene_bodies: list[int] = field(default_factory=list)  # bins and the posed obstacles and objects
+    seed_table: SeedTable = field(default_factory=dict)
+
+    @classmethod
+    def build(cls) -> "StowWorld":
+        client = pw.connect_direct()
+        robot = pw.load_panda(client, (*TABLE_BASE, 0.0), PANDA_BASE_YAW)
+        pw.set_joint_positions(client, robot, pw.PANDA_FINGER_JOINTS, [OBJECT_SIZE / 2] * 2)
+        bins = [pw.create_compound_box(client, bin_parts(cx)) for cx in BIN_CENTRES_X]
+        obstacles = [pw.create_box(client, (OBSTACLE_SIZE / 2, OBSTACLE_SIZE / 2, BODY_HEIGHT / 2), _PARKED)
+                     for _ in range(N_OBSTACLES)]
+        objects = [pw.create_box(client, (OBJECT_SIZE / 2, OBJECT_SIZE / 2, BODY_HEIGHT / 2), _PARKED,
+                                 rgba=(0.2, 0.5, 0.8, 1.0)) for _ in range(N_OBJECTS)]
+        world = cls(client, robot, bins, obstacles, objects)
+        world.seed_table = build_seed_table(world)
+        return world
+
+    def pose_scene(self, obstacles: tuple[Placement, ...], state: State) -> None:
+        """Pose the obstacles and the placed objects (a no-op when they are posed already)."""
+        if (obstacles, state) == self.posed_scene:
+            return
+        if len(obstacles) > N_OBSTACLES or len(state) > N_OBJECTS:
+            raise ValueError(f"scene has {len(obstacles)} obstacles and {len(state)} objects; "
+                             f"at most {N_OBSTACLES} and {N_OBJECTS} fit the world")
+        for bodies, centres in ((self.obstacle_bodies, obstacles), (self.object_bodies, state)):
+            for i, body in enumerate(bodies):
+                if i < len(centres):
+                    pw.set_pose(self.client, body, (*centres[i], FLOOR_HEIGHT + BODY_HEIGHT / 2))
+                else:
+                    pw.set_pose(self.client, body, _PARKED)
+        self.posed_scene = (obstacles, state)
+        self.scene_bodies = (self.bin_bodies + self.obstacle_bodies[:len(obstacles)]
+                             + self.object_bodies[:len(state)])
+
+    def set_base(self, x: float, y: float) -> None:
+        pw.set_base_link_pose(self.client, self.robot, (x, y, 0.0), pw.yaw_quaternion(PANDA_BASE_YAW))
+
+    def arm_collides(self) -> bool:
+        """True if the arm, as posed now, touches a bin, an obstacle, a placed object or itself."""
+        c, robot = self.client, self.robot
+        return any(pw.pairwise_collision(c, robot, body) for body in self.scene_bodies) or pw.self_collision(c, robot)
+
+    def solve_grasp(self, x: float, y: float, seed: np.ndarray, orientation: int, rounds: int) -> np.ndarray | None:
+        return pw.inverse_kinematics(self.client, self.robot, grasp_position(x, y), GRASP_ORIENTATIONS[orientation],
+                                     seed, rounds=rounds, position_tolerance=POSITION_TOLERANCE,
+                                     angle_tolerance=ANGLE_TOLERANCE)
+
+
+def bin_parts(centre_x: float) -> list[tuple[tuple[float, float, float], tuple[float, float, float]]]:
+    """(half_extents, centre) of one bin's floor, back wall, side walls and cover."""
+    t = WALL_THICKNESS
+    inner_half_width = BIN_HALF_WIDTH + WALL_MARGIN
+    full_half_width = inner_half_width + t
+    mid_y = half_y = (BIN_DEPTH + t) / 2
+    wall_z = FLOOR_HEIGHT + COVER_CLEARANCE / 2
+    return [
+        ((full_half_width, half_y, t / 2), (centre_x, mid_y, FLOOR_HEIGHT - t / 2)),
+        ((full_half_width, t / 2, COVER_CLEARANCE / 2), (centre_x, BIN_DEPTH + t / 2, wall_z)),
+        ((t / 2, half_y, COVER_CLEARANCE / 2), (centre_x - inner_half_width - t / 2, mid_y, wall_z)),
+        ((t / 2, half_y, COVER_CLEARANCE / 2), (centre_x + inner_half_width + t / 2, mid_y, wall_z)),
+        ((full_half_width, half_y, t / 2), (centre_x, mid_y, FLOOR_HEIGHT + COVER_CLEARANCE + t / 2)),
+    ]
+
+
+def table_cells() -> set[Cell]:
+    """Grid offsets (i, j) = (dx, dy) / SEED_GRID_STEP the seed table covers."""
+    reach = int(SEED_TABLE_REACH / SEED_GRID_STEP)
+    j_min = int(np.floor(SEED_TABLE_MIN_DY / SEED_GRID_STEP))
+    return {(i, j) for i in range(-reach, reach + 1) for j in range(j_min, reach + 1)
+            if np.hypot(i, j) * SEED_GRID_STEP <= SEED_TABLE_REACH}
+
+
+def build_seed_table(world: StowWorld, per_cell: int = SEEDS_PER_CELL) -> SeedTable:
+    """Self-collision-free grasp solutions (joints, orientation index) per offset cell.
+
+    The base stands at TABLE_BASE, far from every other body. Random restarts find solutions
+    for a start cell straight ahead; the rest is filled breadth first, each cell seeded from its
+    built neighbours (two IK rounds), with four random restarts when continuation finds nothing.
+    Cells without a solution stay empty and stop the spread.
+    """
+    rng = np.random.default_rng(0)
+    world.pose_scene((), ())
+    world.set_base(*TABLE_BASE)
+    cells = table_cells()
+    start = (0, int(round(0.55 / SEED_GRID_STEP)))
+    table: SeedTable = {start: []}
+    for attempt in range(300):
+        if len(table[start]) >= per_cell:
+            break
+        _add_distinct(table[start], world, start, rng.uniform(pw.PANDA_LOWER, pw.PANDA_UPPER), attempt % 2,
+                      per_cell, rounds=4)
+    queue = collections.deque([start])
+    while queue:
+        i, j = queue.popleft()
+        for cell in ((i + di, j + dj) for di in (-1, 0, 1) for dj in (-1, 0, 1)):
+            if cell in table or cell not in cells:
+                continue
+            found: list[tuple[np.ndarray, int]] = []
+            neighbours = [s for di in (-1, 0, 1) for dj in (-1, 0, 1)
+                          for s in table.get((cell[0] + di, cell[1] + dj), [])]
+            for joints, orientation in neighbours[:9]:
+                _add_distinct(found, world, cell, joints, orientation, per_cell, rounds=2)
+            for attempt in range(4):
+                if found:
+                    break
+                _add_distinct(found, world, cell, rng.uniform(pw.PANDA_LOWER, pw.PANDA_UPPER), attempt % 2,
+                              per_cell, rounds=3)
+            table[cell] = found
+            if found:
+                queue.append(cell)
+    return table
+
+
+def _add_distinct(found: list[tuple[np.ndarray, int]], world: StowWorld, cell: Cell, seed: np.ndarray,
+                  orientation: int, limit: int, rounds: int) -> None:
+    """Solve for the cell's offset from TABLE_BASE; keep a self-collision-free new solution."""
+    if len(found) >= limit:
+        return
+    x, y = TABLE_BASE[0] + cell[0] * SEED_GRID_STEP, TABLE_BASE[1] + cell[1] * SEED_GRID_STEP
+    joints = world.solve_grasp(x, y, seed, orientation, rounds)
+    if joints is None or pw.self_collision(world.client, world.robot):
+        return
+    if all(np.max(np.abs(joints - other)) > 0.3 for other, _ in found):
+        found.append((joints, orientation))
+
+
+def table_seeds(world: StowWorld, dx: float, dy: float) -> list[tuple[np.ndarray, int]]:
+    """Stored solutions of the four grid offsets around (dx, dy), nearest first, at most MAX_SEEDS_PER_CHECK."""
+    fx, fy = dx / SEED_GRID_STEP, dy / SEED_GRID_STEP
+    ix0, iy0 = int(np.floor(fx)), int(np.floor(fy))
+    corners = sorted(((ix0 + a, iy0 + b) for a in (0, 1) for b in (0, 1)),
+                     key=lambda c: (c[0] - fx) ** 2 + (c[1] - fy) ** 2)
+    seeds = [seed for corner in corners for seed in world.seed_table.get(corner, [])]
+    return seeds[:MAX_SEEDS_PER_CHECK]
+
+
+def fast_arm_check(world: StowWorld, x: float, y: float, base_x: float, base_y: float) -> ArmCheck:
+    """IK from the seed table plus the arm collision check; the scene must already be posed."""
+    seeds = table_seeds(world, x - base_x, y - base_y)
+    result = ArmCheck("no_ik")
+    if not seeds:
+        return result
+    world.set_base(base_x, base_y)
+    for seed, orientation in seeds:
+        start = time.perf_counter()
+        joints = world.solve_grasp(x, y, seed, orientation, rounds=1)
+        mid = time.perf_counter()
+        result.ik_seconds += mid - start
+        if joints is None:
+            continue
+        collides = world.arm_collides()
+        result.collision_seconds += time.perf_counter() - mid
+        if not collides:
+            return ArmCheck(None, joints, GRASP_ORIENTATIONS[orientation], result.ik_seconds, result.collision_seconds)
+        result.reason = "arm_collision"
+    return result
+
+
+def stow_world() -> StowWorld:
+    """This process's stow world (built on first use, ~11 s with its seed table)."""
+    return pw.cached_world("stow", StowWorld.build)
+
+
+def draw_obstacles(rng: np.random.Generator) -> tuple[Placement, ...]:
+    """N_OBSTACLES non-overlapping obstacle centres, each in a uniformly drawn bin, sorted by x then y."""
+    half = OBSTACLE_SIZE / 2
+    centres: list[np.ndarray] = []
+    while len(centres) < N_OBSTACLES:
+        cx = BIN_CENTRES_X[rng.integers(len(BIN_CENTRES_X))]
+        candidate = rng.uniform((cx - BIN_HALF_WIDTH + half, half), (cx + BIN_HALF_WIDTH - half, BIN_DEPTH - half))
+        if all(np.max(np.abs(candidate - other)) >= OBSTACLE_SIZE for other in centres):
+            centres.append(candidate)
+    return tuple(sorted((float(x), float(y)) for x, y in centres))
+
+
+def greedy_candidates() -> np.ndarray:
+    """(m, 2) placements on a GREEDY_STEP grid in every bin, back row first, left to right."""
+    half = OBJECT_SIZE / 2
+    offsets = np.arange(-BIN_HALF_WIDTH + half, BIN_HALF_WIDTH - half + 1e-9, GREEDY_STEP)
+    xs = [cx + dx for cx in BIN_CENTRES_X for dx in offsets]
+    ys = np.arange(BIN_DEPTH - half, half - 1e-9, -GREEDY_STEP)
+    return np.array([(x, y) for y in ys for x in xs])
+
+
+def greedy_stow(obstacles: tuple[Placement, ...]) -> State | None:
+    """Place the objects one by one at the first candidate reachable from a greedy base.
+
+    Placing an object only removes options, so the scan never revisits earlier candidates.
+    Returns the full state, or None when fewer than N_OBJECTS objects fit this way.
+    """
+    domain = Stow()
+    instance = StowInstance(-1, obstacles)
+    candidates = greedy_candidates()
+    offsets = np.array(GREEDY_BASE_OFFSETS)
+    state: State = ()
+    start = 0
+    while len(state) < N_OBJECTS:
+        for i in range(start, len(candidates)):
+            actions = np.hstack([np.repeat(candidates[i][None], len(offsets), 0), candidates[i] - offsets])
+            feasible = [t.state for t in domain.step_many(instance, state, actions) if t.feasible]
+            if feasible:
+                state, start = feasible[0], i + 1
+                break
+        else:
+            return None
+    return state
+
+
+@dataclass
+class UniformStowSampler:
+    """The paper's uniform sampler: a uniform placement, then a uniform base that reaches it.
+
+    For each action the placement is uniform over the placement box; base poses are then drawn
+    uniformly from the base region until one passes ``fast_arm_check`` against the bins and the
+    context's obstacles (placed objects are not in the context and are ignored), at most
+    ``tries`` times; when none does, the last base tried is returned and the planner rejects
+    the action. Placements failing the numpy checks against the obstacles (outside every bin,
+    overlapping or behind an obstacle) are infeasible from any base: they get one uniform base
+    without a search.
+    """
+
+    tries: int = SAMPLER_BASE_TRIES
+    exhausted: int = 0  # actions whose base search found no reaching base
+    searched: int = 0  # actions whose placement passed the numpy checks and got a base search
+
+    def sample(self, context: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
+        obstacles = np.asarray(context, float).reshape(-1, 2)
+        world = stow_world()
+        world.pose_scene(tuple(map(tuple, obstacles)), ())
+        placements = rng.uniform(REGION_LOW, REGION_HIGH, (k, 2))
+        inside = np.tile((BASE_LOW + BASE_HIGH) / 2, (k, 1))
+        reasons = numpy_rejection(np.hstack([placements, inside]), obstacles, np.zeros((0, 2)))
+        actions = np.empty((k, 4))
+        for i, ((x, y), reason) in enumerate(zip(placements, reasons)):
+            if reason is None:
+                actions[i] = (x, y, *self._reaching_base(world, float(x), float(y), rng))
+            else:
+                actions[i] = (x, y, *rng.uniform(BASE_LOW, BASE_HIGH))
+        return actions
+
+    def _reaching_base(self, world: StowWorld, x: float, y: float, rng: np.random.Generator) -> np.ndarray:
+        self.searched += 1
+        for _ in range(self.tries):
+            base = rng.uniform(BASE_LOW, BASE_HIGH)
+            if fast_arm_check(world, x, y, float(base[0]), float(base[1])).reason is None:
+                return base
+        self.exhausted += 1
+        return base
+
+
+class Stow:
+    """The domain the planner and the learner see (see the module docstring for the rules)."""
+
+    name = "stow"
+    action_low = np.concatenate([REGION_LOW, BASE_LOW])
+    action_high = np.concatenate([REGION_HIGH, BASE_HIGH])
+    context_shape = (N_OBSTACLES, 2)
+
+    def instance(self, seed: int) -> StowInstance:
+        rng = np.random.default_rng(seed)
+        for _ in range(MAX_INSTANCE_DRAWS):
+            obstacles = draw_obstacles(rng)
+            if greedy_stow(obstacles) is not None:
+                return StowInstance(seed, obstacles)
+        raise RuntimeError(f"no solvable obstacle layout found in {MAX_INSTANCE_DRAWS} draws (seed {seed})")
+
+    def initial_state(self, instance: StowInstance) -> State:
+        return ()
+
+    def is_goal(self, instance: StowInstance, state: State) -> bool:
+        return len(state) == N_OBJECTS
+
+    def step(self, instance: StowInstance, state: State, action: np.ndarray) -> Transition:
+        return self.step_many(instance, state, np.asarray(action, float)[None])[0]
+
+    def step_many(self, instance: StowInstance, state: State, actions: np.ndarray) -> list[Transition]:
+        actions = np.asarray(actions, float).reshape(-1, 4)
+        if len(state) >= N_OBJECTS:
+            raise ValueError(f"state already holds all {N_OBJECTS} objects; no action applies")
+        obstacles = np.array(instance.obstacles, float).reshape(-1, 2)
+        reasons = numpy_rejection(actions, obstacles, np.array(state, float).reshape(-1, 2))
+        world = stow_world()
+        transitions = []
+        for (x, y, base_x, base_y), reason in zip(actions, reasons):
+            if reason is None:
+                world.pose_scene(instance.obstacles, state)
+                reason = fast_arm_check(world, float(x), float(y), float(base_x), float(base_y)).reason
+            if reason is None:
+                transitions.append(Transition(state + ((float(x), float(y)),)))
+            else:
+                transitions.append(Transition(None, reason))
+        return transitions
+
+    def heuristic(self, instance: StowInstance, state: State) -> float:
+        return float(N_OBJECTS - len(state))
+
+    def context(self, instance: StowInstance, state: State) -> np.ndarray:
+        return np.array(instance.obstacles, dtype=np.float32).reshape(self.context_shape)
+
+    def omega(self, instance: StowInstance) -> np.ndarray:
+        return self.context(instance, ()).ravel()
+
+    def uniform_sampler(self) -> UniformStowSampler:
+        return UniformStowSampler()

@@ -1,0 +1,159 @@
+"""The stow domain with pybullet really running: reach from a moving base, blocked placements,
+reasons, IK by forward kinematics, instances, the uniform sampler and a greedy solve."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tasks import pybullet_world as pw
+from tasks import stow as st
+
+
+@pytest.fixture(scope="module")
+def domain() -> st.Stow:
+    st.stow_world()  # build the world and its seed table once (~11 s)
+    return st.Stow()
+
+
+@pytest.fixture()
+def empty() -> st.StowInstance:
+    return st.StowInstance(seed=-1, obstacles=())
+
+
+def action(x: float, y: float, base_x: float, base_y: float) -> np.ndarray:
+    return np.array([x, y, base_x, base_y])
+
+
+def test_placement_reachable_from_a_base_in_front_is_unreachable_from_a_far_base(domain, empty):
+    assert domain.step(empty, (), action(0.0, 0.15, 0.0, -0.5)).feasible
+    assert domain.step(empty, (), action(0.0, 0.15, 1.9, -1.4)).reason == "no_ik"
+    assert domain.step(empty, (), action(0.5, 0.25, 0.5, -0.4)).feasible
+    assert domain.step(empty, (), action(0.5, 0.25, -0.5, -0.4)).reason == "no_ik"
+
+
+def test_outside_bin_is_rejected(domain, empty):
+    for x, y in ([0.25, 0.15], [0.0, 0.29], [0.0, 0.01], [-0.68, 0.15], [0.19, 0.15]):
+        assert domain.step(empty, (), action(x, y, x, -0.5)).reason == "outside_bin"
+
+
+def test_overlap_with_an_obstacle_or_a_placed_object_is_rejected(domain):
+    instance = st.StowInstance(-1, ((0.0, 0.15),))
+    assert domain.step(instance, (), action(0.05, 0.18, 0.0, -0.5)).reason == "overlap"
+    assert domain.step(instance, (), action(0.065, 0.18, 0.0, -0.5)).reason != "overlap"
+    state = domain.step(instance, (), action(-0.5, 0.2, -0.5, -0.5)).state
+    assert state is not None
+    assert domain.step(instance, state, action(-0.45, 0.15, -0.5, -0.5)).reason == "overlap"
+
+
+def test_approach_blocked_by_an_obstacle_in_front(domain):
+    instance = st.StowInstance(-1, ((0.0, 0.05),))
+    assert domain.step(instance, (), action(0.05, 0.22, 0.0, -0.5)).reason == "approach_blocked"
+    assert domain.step(instance, (), action(0.0, 0.13, 0.0, -0.5)).reason == "approach_blocked"
+    # the same placement with the obstacle moved to the next bin is fine
+    elsewhere = st.StowInstance(-1, ((0.5, 0.05),))
+    assert domain.step(elsewhere, (), action(0.05, 0.22, 0.0, -0.5)).feasible
+
+
+def test_base_outside_its_region_is_rejected(domain, empty):
+    for base in ([0.0, -0.2], [2.1, -0.5], [0.0, -1.6]):
+        assert domain.step(empty, (), action(0.0, 0.15, *base)).reason == "base_outside"
+
+
+def test_arm_collisions_with_a_wall_and_a_touching_neighbour(domain, empty):
+    # next to the side wall in the back row the 0.2 m wide hand meets the wall
+    assert domain.step(empty, (), action(0.15, 0.255, 0.15, -0.45)).reason == "arm_collision"
+    state = domain.step(empty, (), action(0.0, 0.2, 0.0, -0.5)).state
+    assert state is not None
+    assert domain.step(empty, state, action(0.07, 0.2, 0.07, -0.5)).reason == "arm_collision"
+    assert domain.step(empty, state, action(0.12, 0.2, 0.12, -0.5)).feasible
+
+
+def test_accepted_ik_is_within_tolerance_by_forward_kinematics(domain):
+    world = st.stow_world()
+    world.pose_scene((), ())
+    for x, y, base_x, base_y in ([0.0, 0.25, 0.0, -0.4], [-0.5, 0.1, -0.3, -0.6], [0.55, 0.05, 0.9, -0.5]):
+        check = st.fast_arm_check(world, x, y, base_x, base_y)
+        assert check.reason is None
+        assert np.all(check.joints >= pw.PANDA_LOWER) and np.all(check.joints <= pw.PANDA_UPPER)
+        world.set_base(base_x, base_y)
+        pw.set_joint_positions(world.client, world.robot, pw.PANDA_ARM_JOINTS, check.joints)
+        pos_err, ang_err = pw.link_pose_error(world.client, world.robot, pw.PANDA_GRASP_LINK,
+                                              st.grasp_position(x, y), check.orientation)
+        assert pos_err <= st.POSITION_TOLERANCE and ang_err <= st.ANGLE_TOLERANCE
+
+
+def test_step_many_agrees_with_step(domain):
+    instance = domain.instance(0)
+    rng = np.random.default_rng(3)
+    actions = domain.uniform_sampler().sample(domain.context(instance, ()), 10, rng)
+    many = domain.step_many(instance, (), actions)
+    assert [t.reason for t in many] == [domain.step(instance, (), a).reason for a in actions]
+
+
+def test_instances_are_deterministic_with_obstacles_in_bins(domain):
+    for seed in range(3):
+        instance = domain.instance(seed)
+        assert instance == domain.instance(seed)
+        obstacles = np.array(instance.obstacles)
+        assert obstacles.shape == (st.N_OBSTACLES, 2)
+        assert [tuple(o) for o in obstacles] == sorted(map(tuple, obstacles))
+        half = st.OBSTACLE_SIZE / 2
+        in_a_bin = [any(abs(x - cx) <= st.BIN_HALF_WIDTH - half for cx in st.BIN_CENTRES_X)
+                    and half <= y <= st.BIN_DEPTH - half for x, y in obstacles]
+        assert all(in_a_bin)
+        gaps = np.max(np.abs(obstacles[:, None] - obstacles[None]), axis=-1) + np.eye(len(obstacles))
+        assert np.all(gaps >= st.OBSTACLE_SIZE - 1e-12)
+        context = domain.context(instance, ())
+        assert context.shape == domain.context_shape == (10, 2) and context.dtype == np.float32
+        np.testing.assert_array_equal(domain.omega(instance), context.ravel())
+    assert domain.instance(0) != domain.instance(1)
+
+
+def test_uniform_sampler_bases_reach_more_often_than_uniform_bases(domain):
+    instance = st.StowInstance(-1, ((-0.55, 0.25), (0.4, 0.2)))  # an almost empty scene
+    rng = np.random.default_rng(0)
+    sampler = domain.uniform_sampler()
+    actions = sampler.sample(np.array(instance.obstacles), 40, rng)
+    assert actions.shape == (40, 4)
+    assert np.all(actions >= domain.action_low) and np.all(actions <= domain.action_high)
+    blind = actions.copy()
+    blind[:, 2:] = rng.uniform(st.BASE_LOW, st.BASE_HIGH, (40, 2))
+    sampled_ok = sum(t.feasible for t in domain.step_many(instance, (), actions))
+    blind_ok = sum(t.feasible for t in domain.step_many(instance, (), blind))
+    assert sampled_ok == sampler.searched - sampler.exhausted  # nothing placed: the sampler's check is the domain's
+    assert sampled_ok > max(2 * blind_ok, 5)
+    assert 0 <= sampler.exhausted <= sampler.searched <= 40
+
+
+def test_uniform_sampler_counts_exhausted_searches(domain):
+    # a placement deep behind the side wall's reach: no base passes, every search is exhausted
+    sampler = st.UniformStowSampler(tries=5)
+    world = st.stow_world()
+    world.pose_scene((), ())
+    rng = np.random.default_rng(1)
+    base = sampler._reaching_base(world, 0.16, 0.26, rng)
+    assert sampler.exhausted == 1 and sampler.searched == 1
+    assert np.all(base >= st.BASE_LOW) and np.all(base <= st.BASE_HIGH)
+
+
+def test_greedy_loop_through_step_many_solves_an_instance(domain):
+    instance = domain.instance(1)
+    state = domain.initial_state(instance)
+    offsets = np.array(st.GREEDY_BASE_OFFSETS)
+    for placement in st.greedy_candidates():
+        if domain.is_goal(instance, state):
+            break
+        actions = np.hstack([np.tile(placement, (len(offsets), 1)), placement - offsets])
+        feasible = [t.state for t in domain.step_many(instance, state, actions) if t.feasible]
+        if feasible:
+            assert domain.heuristic(instance, feasible[0]) == domain.heuristic(instance, state) - 1
+            state = feasible[0]
+    assert domain.is_goal(instance, state)
+    assert domain.heuristic(instance, state) == 0
+    with pytest.raises(ValueError, match="all 8 objects"):
+        domain.step(instance, state, action(0.0, 0.15, 0.0, -0.5))
+
+
+def test_world_is_cached_per_process(domain):
+    assert st.stow_world() is st.stow_world()
