@@ -50,7 +50,6 @@ solvable. Everything is deterministic from the seed.
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass, field
 from typing import Mapping, Sequence
 
@@ -58,7 +57,7 @@ import numpy as np
 
 from tasks import pybullet_world as pw
 from tasks.base import Transition
-from tasks.side_grasp import ArmCheck, first_failures
+from tasks.side_grasp import GRASP_ORIENTATIONS, ArmCheck, first_collision_free, first_failures
 
 REGION_LOW = np.array([-0.5, 0.0])  # placement region on the bin floor, (x, y)
 REGION_HIGH = np.array([0.5, 0.3])
@@ -79,8 +78,6 @@ SIZE_MIN = 0.05
 SIZE_MAX = {5: 0.11, 6: 0.10, 7: 0.09, 8: 0.08}
 SEED_GRID_STEP = 0.025
 MAX_OBJECTS = 40  # a bound on placements per state (greedy_pack may test more than n_obj)
-# Hand pointing +y, fingers closing along x: palm x-axis up, or (rotated about the approach) down.
-GRASP_ORIENTATIONS = (np.array([0.5, 0.5, 0.5, -0.5]), np.array([-0.5, 0.5, 0.5, 0.5]))
 _PARKED = (0.0, 0.0, -10.0)  # where unused object bodies wait
 
 Placement = tuple[float, float]
@@ -265,20 +262,9 @@ def table_seeds(world: BinWorld, x: float, y: float) -> list[tuple[np.ndarray, i
 
 def fast_arm_check(world: BinWorld, x: float, y: float, n_placed: int) -> ArmCheck:
     """IK from the seed table plus the arm collision check; objects must already be posed."""
-    result = ArmCheck("no_ik")
-    for seed, orientation in table_seeds(world, x, y):
-        start = time.perf_counter()
-        joints = world.solve_grasp(x, y, seed, orientation, rounds=1)
-        mid = time.perf_counter()
-        result.ik_seconds += mid - start
-        if joints is None:
-            continue
-        collides = world.arm_collides(n_placed)
-        result.collision_seconds += time.perf_counter() - mid
-        if not collides:
-            return ArmCheck(None, joints, GRASP_ORIENTATIONS[orientation], result.ik_seconds, result.collision_seconds)
-        result.reason = "arm_collision"
-    return result
+    return first_collision_free(table_seeds(world, x, y),
+                                lambda seed, orientation: world.solve_grasp(x, y, seed, orientation, rounds=1),
+                                lambda: world.arm_collides(n_placed), GRASP_ORIENTATIONS)
 
 
 def reference_arm_check(world: BinWorld, x: float, y: float, n_placed: int, rng: np.random.Generator,

@@ -56,14 +56,13 @@ obstacles are stored sorted by x then y, so omega and the context are canonical.
 from __future__ import annotations
 
 import collections
-import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from tasks import pybullet_world as pw
 from tasks.base import Transition
-from tasks.side_grasp import ArmCheck, first_failures
+from tasks.side_grasp import GRASP_ORIENTATIONS, ArmCheck, first_collision_free, first_failures
 
 BIN_CENTRES_X = (-0.5, 0.0, 0.5)
 BIN_HALF_WIDTH = 0.2
@@ -97,8 +96,6 @@ SAMPLER_BASE_TRIES = 50
 GREEDY_STEP = 0.02
 GREEDY_BASE_OFFSETS = ((0.0, 0.60), (0.0, 0.70), (-0.15, 0.65), (0.15, 0.65))  # placement - base
 MAX_INSTANCE_DRAWS = 100
-# Hand pointing +y, fingers closing along x: palm x-axis up, or (rotated about the approach) down.
-GRASP_ORIENTATIONS = (np.array([0.5, 0.5, 0.5, -0.5]), np.array([-0.5, 0.5, 0.5, 0.5]))
 _PARKED = (0.0, 0.0, -10.0)  # where unused bodies wait
 
 Placement = tuple[float, float]
@@ -316,23 +313,11 @@ def table_seeds(world: StowWorld, dx: float, dy: float) -> list[tuple[np.ndarray
 def fast_arm_check(world: StowWorld, x: float, y: float, base_x: float, base_y: float) -> ArmCheck:
     """IK from the seed table plus the arm collision check; the scene must already be posed."""
     seeds = table_seeds(world, x - base_x, y - base_y)
-    result = ArmCheck("no_ik")
     if not seeds:
-        return result
+        return ArmCheck("no_ik")
     world.set_base(base_x, base_y)
-    for seed, orientation in seeds:
-        start = time.perf_counter()
-        joints = world.solve_grasp(x, y, seed, orientation, rounds=1)
-        mid = time.perf_counter()
-        result.ik_seconds += mid - start
-        if joints is None:
-            continue
-        collides = world.arm_collides()
-        result.collision_seconds += time.perf_counter() - mid
-        if not collides:
-            return ArmCheck(None, joints, GRASP_ORIENTATIONS[orientation], result.ik_seconds, result.collision_seconds)
-        result.reason = "arm_collision"
-    return result
+    return first_collision_free(seeds, lambda seed, orientation: world.solve_grasp(x, y, seed, orientation, rounds=1),
+                                world.arm_collides, GRASP_ORIENTATIONS)
 
 
 def stow_world() -> StowWorld:
