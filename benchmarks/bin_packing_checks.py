@@ -15,26 +15,11 @@ import collections
 import time
 
 import numpy as np
+from planning_states import random_states
 
 from tasks import bin_packing as bp
 
 State = bp.State
-
-
-def random_states(domain: bp.BinPacking, count: int, rng: np.random.Generator) -> list[tuple[bp.BinPackingInstance, State]]:
-    """States reached by placing a random number of objects at uniformly sampled feasible spots."""
-    states = []
-    for seed in range(count):
-        instance = domain.instance(seed)
-        state: State = ()
-        for _ in range(rng.integers(0, instance.n_obj)):
-            actions = rng.uniform(domain.action_low, domain.action_high, (50, 2))
-            feasible = [t.state for t in domain.step_many(instance, state, actions) if t.feasible]
-            if not feasible:
-                break
-            state = feasible[0]
-        states.append((instance, state))
-    return states
 
 
 def full_check_candidates(domain: bp.BinPacking, states, per_state: int, rng: np.random.Generator):
@@ -65,7 +50,7 @@ def main() -> None:
     print(f"world + seed table: {time.perf_counter() - start:.2f} s")
     domain = bp.BinPacking()
     rng = np.random.default_rng(0)
-    states = random_states(domain, args.states, rng)
+    states = random_states(domain, args.states, 50, rng)
     candidates, numpy_per_candidate = full_check_candidates(domain, states, args.per_state, rng)
 
     ik_s = collision_s = pose_s = 0.0

@@ -16,27 +16,11 @@ import collections
 import time
 
 import numpy as np
+from planning_states import random_states
 
 from tasks import stow as st
 
 ROWS = {"front": 0.045, "middle": 0.15, "back": 0.255}
-
-
-def random_states(domain: st.Stow, count: int, rng: np.random.Generator) -> list[tuple[st.StowInstance, st.State]]:
-    """States reached by placing a random number of objects at uniform-sampler actions found feasible."""
-    states = []
-    sampler = domain.uniform_sampler()
-    for seed in range(count):
-        instance = domain.instance(seed)
-        state: st.State = ()
-        for _ in range(rng.integers(0, st.N_OBJECTS)):
-            actions = sampler.sample(domain.context(instance, state), 20, rng)
-            feasible = [t.state for t in domain.step_many(instance, state, actions) if t.feasible]
-            if not feasible:
-                break
-            state = feasible[0]
-        states.append((instance, state))
-    return states
 
 
 def time_step_many(domain: st.Stow, batches) -> tuple[float, collections.Counter]:
@@ -96,7 +80,7 @@ def main() -> None:
     domain = st.Stow()
     rng = np.random.default_rng(0)
     start = time.perf_counter()
-    states = random_states(domain, args.states, rng)
+    states = random_states(domain, args.states, 20, rng)
     print(f"{len(states)} instances and random states: {time.perf_counter() - start:.1f} s, "
           f"placed objects {[len(s) for _, s in states]}")
 
