@@ -21,6 +21,7 @@ collect:                   # search experience with the uniform sampler (plannin
   cache_dir: outputs/cache # shared by runs; keyed by domain, planner and seeds
   seed_start: 0            # training instances use seeds from here on
   max_searches: 10000      # give up if this many searches yield too few successes
+  cache_instances: true    # keep costly instances (stow) under cache_dir/instances, shared by runs
   progress_every_seconds: 5
 
 hydra:

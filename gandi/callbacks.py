@@ -62,18 +62,23 @@ class ModelCheckpoint(Callback):
 
 
 class EarlyStopping(Callback):
-    """Stops when ``monitor`` has not improved by ``min_delta`` for ``patience`` epochs, and
-    puts back the module's best weights at the end."""
+    """Stops when ``monitor`` has not improved by ``min_delta`` for ``patience`` epochs, or at
+    once when it is not finite (a diverged fit does not come back), and puts back the module's
+    best weights at the end."""
 
     def __init__(self, monitor: str, patience: int, min_delta: float = 0.0, restore_best: bool = True):
         self.monitor, self.patience, self.min_delta, self.restore_best = monitor, patience, min_delta, restore_best
         self.best = math.inf
         self.best_epoch = 0
         self.best_state: dict[str, torch.Tensor] | None = None
+        self.stopped_non_finite = False
 
     def on_epoch_end(self, trainer: Trainer, module: TrainModule, metrics: dict[str, float]) -> None:
         value = metrics[self.monitor]
-        if value < self.best - self.min_delta:
+        if not math.isfinite(value):
+            trainer.should_stop = True
+            self.stopped_non_finite = True
+        elif value < self.best - self.min_delta:
             self.best, self.best_epoch = value, trainer.epoch
             if self.restore_best:
                 self.best_state = copy.deepcopy(module.state_dict())

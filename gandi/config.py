@@ -30,14 +30,17 @@ def validate(cfg: DictConfig) -> None:
     if cfg.train.max_epochs is None and cfg.train.max_steps is None:
         raise ConfigError("train.max_epochs and train.max_steps are both null: set at least one")
     for key in ("train.batch_size", "train.checkpoint_every", "train.figure_every", "train.histogram_every",
-                "eval.n_samples", "eval.repetitions", "eval.select_trials", "eval.workers"):
+                "eval.n_samples", "eval.repetitions", "eval.select_trials", "eval.workers", "eval.sampler_buffer"):
         _int(cfg, key, 1)
     _int(cfg, "eval.select_every", 1, nullable=True)
+    _int(cfg, "eval.sampler_lookahead", 0)
     limit = cfg.eval.time_limit
     if limit is not None and (isinstance(limit, bool) or not isinstance(limit, (int, float)) or limit <= 0):
         raise ConfigError(f"eval.time_limit must be a positive number of seconds or null, got {limit!r}")
     if cfg.model.name not in MODELS:
         raise ConfigError(f"model.name must be one of {list(MODELS)}, got {cfg.model.name!r}")
+    if not isinstance(cfg.collect.cache_instances, bool):
+        raise ConfigError(f"collect.cache_instances must be true or false, got {cfg.collect.cache_instances!r}")
     if cfg.stage not in ("all", "collect"):
         raise ConfigError(f"stage must be 'all' or 'collect', got {cfg.stage!r}")
     if cfg.arch.kind not in ("dense", "conv"):

@@ -26,7 +26,20 @@ def _stow(domain_cfg: Mapping[str, Any]) -> PlanningDomain:
     return Stow()
 
 
-PLANNING_DOMAINS = {"bin_packing": _bin_packing, "stow": _stow}
+def _reconfiguration(domain_cfg: Mapping[str, Any]) -> PlanningDomain:
+    from tasks.reconfiguration import Reconfiguration
+
+    try:
+        return Reconfiguration(min_blockers=int(domain_cfg["min_blockers"]))
+    except ValueError as e:
+        raise ConfigError(f"domain (reconfiguration): {e}") from e
+
+
+# Domain config keys that change no uniform-sampler search: how learned samplers are batched
+# at evaluation. Caches of instances and experience leave them out of their keys.
+SAMPLER_ONLY_KEYS = ("sampler_buffer", "sampler_lookahead")
+
+PLANNING_DOMAINS = {"bin_packing": _bin_packing, "stow": _stow, "reconfiguration": _reconfiguration}
 
 
 def make_planning_domain(domain_cfg: Mapping[str, Any]) -> PlanningDomain:

@@ -18,11 +18,12 @@ from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 import numpy as np
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 from gandi.domains import make_planning_domain
 from gandi.errors import ConfigError
-from gandi.samplers import BufferedSampler, GeneratorSampler, Sampler, domain_uniform_sampler
+from gandi.instances import InstanceStore
+from gandi.samplers import BufferedSampler, GeneratorSampler, Sampler, domain_uniform_sampler, planning_sampler
 from gandi.search import QUEUE_POLICIES, Budget, SearchResult, search
 from gandi.stats import wilson_interval
 
@@ -66,6 +67,25 @@ class Trial:
     seconds: float
     expansions: int
     sampled_actions: int
+    no_progress: int = 0
+
+
+@dataclass(frozen=True)
+class TrialSetup:
+    """What all trials of a runner share, as plain values (it travels to worker processes)."""
+
+    domain_cfg: Mapping[str, Any]
+    planner: PlannerSettings
+    run_seed: int
+    instance_dir: str | None = None  # the instance cache (gandi.instances), or None
+    sampler_buffer: int = 256  # generated actions per context and refill (BufferedSampler)
+    sampler_lookahead: int = 0  # queued nodes whose buffers one network call fills (BufferedSampler)
+
+    @classmethod
+    def from_cfg(cls, cfg: DictConfig, planner: PlannerSettings, instance_dir: str | Path | None) -> "TrialSetup":
+        return cls(OmegaConf.to_container(cfg.domain, resolve=True), planner, int(cfg.seed),
+                   None if instance_dir is None else str(instance_dir), int(cfg.eval.sampler_buffer),
+                   int(cfg.eval.sampler_lookahead))
 
 
 # Per-process caches: a worker builds its domain once, loads each checkpoint once, and makes
@@ -82,24 +102,24 @@ def _domain(domain_cfg: Mapping[str, Any]) -> tuple[str, Any]:
     return key, _domains[key]
 
 
-def _sampler(spec: str, domain: Any) -> Sampler:
+def _sampler(spec: str, domain: Any, setup: TrialSetup) -> Sampler:
     if spec == UNIFORM:
         return domain_uniform_sampler(domain)
     if spec not in _generators:
         _generators[spec] = GeneratorSampler.from_checkpoint(spec)
-    return BufferedSampler(_generators[spec])  # a fresh buffer per trial keeps trials independent
+    # a fresh buffer per trial keeps trials independent
+    return planning_sampler(domain, BufferedSampler(_generators[spec], setup.sampler_buffer, setup.sampler_lookahead))
 
 
-def run_trial(domain_cfg: Mapping[str, Any], sampler_spec: str, planner: PlannerSettings, run_seed: int,
-              seed: int) -> Trial:
+def run_trial(setup: TrialSetup, sampler_spec: str, seed: int) -> Trial:
     """Plan instance ``seed`` once."""
-    key, domain = _domain(domain_cfg)
+    key, domain = _domain(setup.domain_cfg)
     if (key, seed) not in _instances:
-        _instances[(key, seed)] = domain.instance(seed)
-    result = planner.plan(domain, _instances[(key, seed)], _sampler(sampler_spec, domain),
-                          np.random.default_rng([run_seed, seed]))
+        _instances[(key, seed)] = InstanceStore(domain, setup.instance_dir).get(seed)
+    result = setup.planner.plan(domain, _instances[(key, seed)], _sampler(sampler_spec, domain, setup),
+                                np.random.default_rng([setup.run_seed, seed]))
     s = result.stats
-    return Trial(seed, result.success, s.seconds, s.expansions, s.sampled_actions)
+    return Trial(seed, result.success, s.seconds, s.expansions, s.sampled_actions, s.no_progress)
 
 
 def _run_trial_args(args: tuple) -> Trial:
@@ -109,16 +129,14 @@ def _run_trial_args(args: tuple) -> Trial:
 class TrialRunner:
     """Runs trials serially or on ``workers`` spawned processes (kept for the runner's life)."""
 
-    def __init__(self, domain_cfg: Mapping[str, Any], planner: PlannerSettings, run_seed: int, workers: int = 1,
-                 progress_every_seconds: float = 5.0):
+    def __init__(self, setup: TrialSetup, workers: int = 1, progress_every_seconds: float = 5.0):
         if not isinstance(workers, int) or workers < 1:
             raise ConfigError(f"eval.workers must be an integer >= 1, got {workers!r}")
-        self.domain_cfg, self.planner, self.run_seed = dict(domain_cfg), planner, run_seed
-        self.progress_every_seconds = progress_every_seconds
+        self.setup, self.progress_every_seconds = setup, progress_every_seconds
         self.pool = ProcessPoolExecutor(workers, mp_context=get_context("spawn")) if workers > 1 else None
 
     def run(self, sampler_spec: str, seeds: Sequence[int], label: str = "") -> list[Trial]:
-        jobs = [(self.domain_cfg, sampler_spec, self.planner, self.run_seed, int(s)) for s in seeds]
+        jobs = [(self.setup, sampler_spec, int(s)) for s in seeds]
         results = map(_run_trial_args, jobs) if self.pool is None else self.pool.map(_run_trial_args, jobs)
         trials: list[Trial] = []
         t0 = last = time.perf_counter()
@@ -166,7 +184,8 @@ def summarize(trials: Sequence[Trial]) -> dict[str, Any]:
             "repetitions": n, "successes": successes,
             "mean_planning_seconds": float(np.mean([t.seconds for t in trials])),
             "mean_expansions": float(np.mean([t.expansions for t in trials])),
-            "mean_sampled_actions": float(np.mean([t.sampled_actions for t in trials]))}
+            "mean_sampled_actions": float(np.mean([t.sampled_actions for t in trials])),
+            "mean_no_progress": float(np.mean([t.no_progress for t in trials]))}
 
 
 def eval_seeds(cfg: DictConfig) -> list[int]:

@@ -183,7 +183,7 @@ def collect(
     return cache.load(n_success)
 
 
-def labelled_actions(episodes: list[Episode]) -> LabelledActions:
-    """Pool the episodes' on- and off-target pairs."""
-    return LabelledActions(np.concatenate([e.on_actions for e in episodes]), np.concatenate([e.on_contexts for e in episodes]),
-                           np.concatenate([e.off_actions for e in episodes]), np.concatenate([e.off_contexts for e in episodes]))
+def labelled_actions(episodes: list[Episode], columns: Callable[[np.ndarray], np.ndarray] = lambda a: a) -> LabelledActions:
+    """Pool the episodes' on- and off-target pairs; ``columns`` picks the action columns to learn."""
+    cat = lambda attr: np.concatenate([getattr(e, attr) for e in episodes])  # noqa: E731
+    return LabelledActions(columns(cat("on_actions")), cat("on_contexts"), columns(cat("off_actions")), cat("off_contexts"))

@@ -116,7 +116,8 @@ def fit_ratio(
         val=(pick(on_target, va_p), pick(off_target, va_q)),
     )
     summary = {"epochs": result.epochs, "best_epoch": stopper.best_epoch, "val_loss_w": stopper.best,
-               "seconds": result.seconds}
+               "seconds": result.seconds, "diverged": stopper.stopped_non_finite,
+               "n_on_train": len(tr_p), "n_off_train": len(tr_q)}
     return module, summary
 
 

@@ -94,6 +94,9 @@ def _fit_or_load_ratio(cfg: DictConfig, arch: ArchConfig, on, off, path: Path, l
     save_checkpoint(path, {"module": module.state_dict(), "spec": spec.to_dict(), "summary": summary}, RATIO_FORMAT)
     log.info("importance net: %d epochs, best held-out LSIF %.4f at epoch %d",
              summary["epochs"], summary["val_loss_w"], summary["best_epoch"])
+    if summary["diverged"]:
+        log.warning("importance net: the LSIF fit diverged (%d off-target training samples: too few to bound "
+                    "it); the weights of its best held-out epoch are used", summary["n_off_train"])
     return module, summary
 
 

@@ -119,6 +119,12 @@ class ConvContext(nn.Module):
         return h.flatten(1)
 
     def forward(self, c: torch.Tensor) -> torch.Tensor:
+        # Rows often share a context (a planner node's k samples; an episode's actions all see
+        # its omega), and the conv stack is the costly part: encode each distinct context once.
+        if c.shape[0] > 1:
+            unique, inverse = torch.unique(c.reshape(c.shape[0], -1), dim=0, return_inverse=True)
+            if len(unique) < c.shape[0]:
+                return self._features(unique.reshape(-1, *c.shape[1:]))[inverse]
         return self._features(c)
 
 

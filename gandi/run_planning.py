@@ -20,19 +20,23 @@ from omegaconf import DictConfig, OmegaConf
 
 from gandi.data import ActionScaler
 from gandi.errors import ConfigError
-from gandi.evaluate import (UNIFORM, PlannerSettings, TrialRunner, check_seed_ranges, checkpoint_epochs, eval_seeds,
-                            select_epoch, selection_epochs, selection_seeds, summarize)
+from gandi.domains import SAMPLER_ONLY_KEYS
+from gandi.evaluate import (UNIFORM, PlannerSettings, TrialRunner, TrialSetup, check_seed_ranges, checkpoint_epochs,
+                            eval_seeds, select_epoch, selection_epochs, selection_seeds, summarize)
 from gandi.experience import Episode, ExperienceCache, collect, labelled_actions
+from gandi.instances import InstanceStore, instance_cache_dir
 from gandi.learn import train_sampler
 from gandi.logger import TensorBoardLogger
-from gandi.samplers import domain_uniform_sampler
+from gandi.samplers import domain_uniform_sampler, learned_actions
 from tasks.base import PlanningDomain
 
 log = logging.getLogger(__name__)
 
 
 def experience_cache(cfg: DictConfig, domain: PlanningDomain) -> ExperienceCache:
-    fields = {"domain": OmegaConf.to_container(cfg.domain, resolve=True),
+    domain_fields = {k: v for k, v in OmegaConf.to_container(cfg.domain, resolve=True).items()
+                     if k not in SAMPLER_ONLY_KEYS}
+    fields = {"domain": domain_fields,
               "planner": OmegaConf.to_container(cfg.planner, resolve=True),
               "seed_start": int(cfg.collect.seed_start), "sampler": "uniform"}
     if fields["planner"]["budget"].get("seconds") is not None:
@@ -40,14 +44,22 @@ def experience_cache(cfg: DictConfig, domain: PlanningDomain) -> ExperienceCache
     return ExperienceCache(Path(cfg.collect.cache_dir) / domain.name, fields)
 
 
+def instance_dir(cfg: DictConfig) -> Path | None:
+    """Where instances are cached (``collect.cache_instances``), keyed by the domain config."""
+    if not cfg.collect.cache_instances:
+        return None
+    return instance_cache_dir(cfg.collect.cache_dir, OmegaConf.to_container(cfg.domain, resolve=True))
+
+
 def collect_experience(cfg: DictConfig, domain: PlanningDomain, n_episodes: int) -> tuple[list[Episode], ExperienceCache]:
     """The first ``n_episodes`` successful uniform-sampler episodes (collected or from the cache)."""
     cache = experience_cache(cfg, domain)
     uniform = domain_uniform_sampler(domain)
     planner = PlannerSettings.from_cfg(cfg)
+    instances = InstanceStore(domain, instance_dir(cfg))
 
     def run_episode(seed: int) -> Episode | None:
-        instance = domain.instance(seed)
+        instance = instances.get(seed)
         result = planner.plan(domain, instance, uniform, np.random.default_rng([seed, 7]))
         if not result.success:
             return None
@@ -100,11 +112,12 @@ def run_planning(cfg: DictConfig, domain: PlanningDomain, workdir: Path, logger:
                              "failed_searches": len(cache.manifest["failed_seeds"])}
         if cfg.stage == "collect":
             return out
-        trained = train_sampler(cfg, labelled_actions(episodes), ActionScaler(domain.action_low, domain.action_high),
+        data = labelled_actions(episodes, lambda actions: learned_actions(domain, actions))
+        trained = train_sampler(cfg, data, ActionScaler(domain.action_low, domain.action_high),
                                 workdir, logger)
         out["training"] = trained.info
-    runner = TrialRunner(OmegaConf.to_container(cfg.domain, resolve=True), planner, int(cfg.seed),
-                         workers=cfg.eval.workers, progress_every_seconds=float(cfg.collect.progress_every_seconds))
+    runner = TrialRunner(TrialSetup.from_cfg(cfg, planner, instance_dir(cfg)), workers=cfg.eval.workers,
+                         progress_every_seconds=float(cfg.collect.progress_every_seconds))
     try:
         if cfg.model.name != "uniform":
             out["chosen_epoch"], out["selection"] = select_checkpoint(cfg, runner, workdir / "checkpoints", logger)

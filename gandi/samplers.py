@@ -41,6 +41,38 @@ def domain_uniform_sampler(domain: object) -> Sampler:
     return UniformSampler(ActionScaler(np.asarray(domain.action_low), np.asarray(domain.action_high)))
 
 
+class UniformChoice:
+    """For domains whose action starts with a discrete choice (``domain.n_choices``, e.g. which
+    object to move): the choice is drawn uniformly, as the paper does for every sampler, and the
+    wrapped sampler supplies the continuous rest. Returns (k, 1 + continuous dims)."""
+
+    def __init__(self, inner: Sampler, n_choices: int):
+        self.inner, self.n_choices = inner, int(n_choices)
+        self.lookahead = getattr(inner, "lookahead", 0)  # batching passes through (BufferedSampler)
+
+    def needs_refill(self, context: np.ndarray, k: int) -> bool:
+        return self.inner.needs_refill(context, k)
+
+    def prefetch(self, contexts: list[np.ndarray], k: int, rng: np.random.Generator) -> None:
+        self.inner.prefetch(contexts, k, rng)
+
+    def sample(self, context: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
+        choices = rng.integers(self.n_choices, size=k)
+        return np.column_stack([choices.astype(float), self.inner.sample(context, k, rng)])
+
+
+def planning_sampler(domain: object, learned: Sampler) -> Sampler:
+    """A learned sampler of the continuous action as the planner calls it: with the domain's
+    discrete choice drawn uniformly in front where the domain has one."""
+    n_choices = getattr(domain, "n_choices", None)
+    return learned if n_choices is None else UniformChoice(learned, n_choices)
+
+
+def learned_actions(domain: object, actions: np.ndarray) -> np.ndarray:
+    """The columns of planner actions that learned samplers model (drops a leading discrete choice)."""
+    return actions if getattr(domain, "n_choices", None) is None else actions[:, 1:]
+
+
 class GeneratorSampler:
     """Samples from a trained generator G(z, c), mapped back from [-1, 1] to the action box.
 
@@ -92,18 +124,47 @@ class GeneratorSampler:
 class BufferedSampler:
     """Wraps a GeneratorSampler with a buffer of generated actions per context, so a planner
     node whose context was seen before (bin packing and stow condition on omega, fixed within
-    a problem) costs no network call. Refills draw ``buffer_size`` actions at once."""
+    a problem) costs no network call. Refills draw ``buffer_size`` actions at once.
 
-    def __init__(self, inner: GeneratorSampler, buffer_size: int = 256):
-        self.inner, self.buffer_size = inner, buffer_size
+    Where contexts change per node (reconfiguration), ``lookahead`` > 0 lets the planner batch:
+    when a node's buffer runs dry it passes the contexts of the next ``lookahead`` queued nodes
+    to ``prefetch``, which fills all their buffers in one network call."""
+
+    def __init__(self, inner: GeneratorSampler, buffer_size: int = 256, lookahead: int = 0):
+        self.inner, self.buffer_size, self.lookahead = inner, buffer_size, lookahead
         self._buffers: dict[bytes, tuple[np.ndarray, int]] = {}
+
+    def _remaining(self, key: bytes) -> int:
+        actions, used = self._buffers.get(key, (None, 0))
+        return 0 if actions is None else len(actions) - used
+
+    def needs_refill(self, context: np.ndarray, k: int) -> bool:
+        return self._remaining(np.asarray(context, dtype=np.float32).tobytes()) < k
+
+    def prefetch(self, contexts: list[np.ndarray], k: int, rng: np.random.Generator) -> None:
+        """Refill, in one network call, every distinct context with fewer than k actions left."""
+        dry: dict[bytes, np.ndarray] = {}
+        for c in contexts:
+            c = np.asarray(c, dtype=np.float32)
+            key = c.tobytes()
+            if key not in dry and self._remaining(key) < k:
+                dry[key] = c
+        if not dry:
+            return
+        size = max(self.buffer_size, k)
+        fresh = self.inner.sample_batch(np.repeat(np.stack(list(dry.values())), size, axis=0), rng)
+        for i, key in enumerate(dry):
+            self._append(key, fresh[i * size:(i + 1) * size])
+
+    def _append(self, key: bytes, fresh: np.ndarray) -> None:
+        actions, used = self._buffers.get(key, (np.zeros((0, self.inner.scaler.dim)), 0))
+        self._buffers[key] = (np.concatenate([actions[used:], fresh]), 0)
 
     def sample(self, context: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
         context = np.asarray(context, dtype=np.float32)
         key = context.tobytes()
-        actions, used = self._buffers.get(key, (np.zeros((0, self.inner.scaler.dim)), 0))
-        if used + k > len(actions):
-            fresh = self.inner.sample(context, max(self.buffer_size, k), rng)
-            actions, used = np.concatenate([actions[used:], fresh]), 0
+        if self._remaining(key) < k:
+            self._append(key, self.inner.sample(context, max(self.buffer_size, k), rng))
+        actions, used = self._buffers[key]
         self._buffers[key] = (actions, used + k)
         return actions[used:used + k]

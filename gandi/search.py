@@ -56,6 +56,7 @@ class Budget:
 class SearchStats:
     expansions: int = 0
     sampled_actions: int = 0
+    no_progress: int = 0  # feasible successors whose heuristic equals their parent's
     infeasible: Counter = field(default_factory=Counter)  # reason -> count
     seconds: float = 0.0
     sampler_seconds: float = 0.0
@@ -64,7 +65,7 @@ class SearchStats:
 
     def to_dict(self) -> dict[str, Any]:
         return {"expansions": self.expansions, "sampled_actions": self.sampled_actions,
-                "infeasible": dict(self.infeasible), "seconds": self.seconds,
+                "no_progress": self.no_progress, "infeasible": dict(self.infeasible), "seconds": self.seconds,
                 "sampler_seconds": self.sampler_seconds, "transition_seconds": self.transition_seconds,
                 "stop": self.stop}
 
@@ -128,6 +129,7 @@ def search(
     if k < 1:
         raise ConfigError(f"planner.k must be >= 1, got {k}")
     key = QUEUE_POLICIES[policy]
+    lookahead = int(getattr(sampler, "lookahead", 0))  # a batching sampler (BufferedSampler)
     stats = SearchStats()
     t0 = time.perf_counter()
     s0 = domain.initial_state(instance)
@@ -161,6 +163,9 @@ def search(
         node.expansions += 1
         context = domain.context(instance, node.state)
         t = time.perf_counter()
+        if lookahead and sampler.needs_refill(context, k):  # one network call for the next nodes too
+            upcoming = [nodes[i].state for _, i in heapq.nsmallest(lookahead, queue)]
+            sampler.prefetch([context, *(domain.context(instance, s) for s in upcoming)], k, rng)
         actions = sampler.sample(context, k, rng)
         t_sampled = time.perf_counter()
         transitions = domain.step_many(instance, node.state, actions)
@@ -174,6 +179,7 @@ def search(
             child = Node(len(nodes), node.id, np.asarray(action), context, tr.state, node.depth + 1,
                          node.g + 1.0, domain.heuristic(instance, tr.state))
             nodes.append(child)
+            stats.no_progress += child.h == node.h
             push(child)
         if reconsider:
             push(node)

@@ -184,21 +184,10 @@ class BinWorld:
                                      angle_tolerance=ANGLE_TOLERANCE)
 
 
-def bin_parts() -> list[tuple[tuple[float, float, float], tuple[float, float, float]]]:
+def bin_parts() -> list[pw.BoxPart]:
     """(half_extents, centre) of the floor, back wall, side walls and cover."""
-    t = WALL_THICKNESS
-    inner_half_width = REGION_HIGH[0] + WALL_MARGIN
-    depth = REGION_HIGH[1]
-    full_half_width = inner_half_width + t
-    mid_y, half_y = (depth + t) / 2, (depth + t) / 2
-    wall_z = FLOOR_HEIGHT + COVER_CLEARANCE / 2
-    return [
-        ((full_half_width, half_y, t / 2), (0.0, mid_y, FLOOR_HEIGHT - t / 2)),
-        ((full_half_width, t / 2, COVER_CLEARANCE / 2), (0.0, depth + t / 2, wall_z)),
-        ((t / 2, half_y, COVER_CLEARANCE / 2), (-inner_half_width - t / 2, mid_y, wall_z)),
-        ((t / 2, half_y, COVER_CLEARANCE / 2), (inner_half_width + t / 2, mid_y, wall_z)),
-        ((full_half_width, half_y, t / 2), (0.0, mid_y, FLOOR_HEIGHT + COVER_CLEARANCE + t / 2)),
-    ]
+    return pw.shelf_bin_parts(0.0, REGION_HIGH[0] + WALL_MARGIN, REGION_HIGH[1], WALL_THICKNESS, FLOOR_HEIGHT,
+                              COVER_CLEARANCE)
 
 
 def seed_grid_axes() -> tuple[np.ndarray, np.ndarray]:
@@ -372,7 +361,13 @@ class BinPacking:
         return float(instance.n_obj - len(state))
 
     def context(self, instance: BinPackingInstance, state: State) -> np.ndarray:
-        return self.omega(instance)
+        return self.omega(instance).astype(np.float32)
 
     def omega(self, instance: BinPackingInstance) -> np.ndarray:
-        return np.array([instance.n_obj, instance.size], dtype=np.float32)
+        return np.array([instance.n_obj, instance.size], dtype=float)  # float64: it rebuilds the instance exactly
+
+    def instance_from_omega(self, seed: int, omega: np.ndarray) -> BinPackingInstance:
+        """The inverse of ``omega`` (instances cached on disk are rebuilt this way)."""
+        if np.shape(omega) != (2,):
+            raise ValueError(f"a bin packing omega is [n_obj, size], got shape {np.shape(omega)}")
+        return BinPackingInstance(seed, int(omega[0]), float(omega[1]))

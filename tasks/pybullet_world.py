@@ -107,6 +107,27 @@ def create_compound_box(client: int, parts: Sequence[tuple[Sequence[float], Sequ
     return pybullet.createMultiBody(0, collision, visual, physicsClientId=client)
 
 
+BoxPart = tuple[tuple[float, float, float], tuple[float, float, float]]
+
+
+def shelf_bin_parts(centre_x: float, inner_half_width: float, depth: float, thickness: float,
+                    floor_height: float, cover_clearance: float) -> list[BoxPart]:
+    """(half_extents, centre) of a shelf bin's floor, back wall, side walls and cover, open at
+    the front (y = 0): the inner space spans x in centre_x +- inner_half_width, y in [0, depth],
+    z from the floor top ``floor_height`` up ``cover_clearance``; every part ``thickness`` thick."""
+    t = thickness
+    full_half_width = inner_half_width + t
+    mid_y = half_y = (depth + t) / 2
+    wall_z = floor_height + cover_clearance / 2
+    return [
+        ((full_half_width, half_y, t / 2), (centre_x, mid_y, floor_height - t / 2)),
+        ((full_half_width, t / 2, cover_clearance / 2), (centre_x, depth + t / 2, wall_z)),
+        ((t / 2, half_y, cover_clearance / 2), (centre_x - inner_half_width - t / 2, mid_y, wall_z)),
+        ((t / 2, half_y, cover_clearance / 2), (centre_x + inner_half_width + t / 2, mid_y, wall_z)),
+        ((full_half_width, half_y, t / 2), (centre_x, mid_y, floor_height + cover_clearance + t / 2)),
+    ]
+
+
 def remove_body(client: int, body: int) -> None:
     pybullet.removeBody(body, physicsClientId=client)
 

@@ -222,20 +222,10 @@ class StowWorld:
                                      angle_tolerance=ANGLE_TOLERANCE)
 
 
-def bin_parts(centre_x: float) -> list[tuple[tuple[float, float, float], tuple[float, float, float]]]:
+def bin_parts(centre_x: float) -> list[pw.BoxPart]:
     """(half_extents, centre) of one bin's floor, back wall, side walls and cover."""
-    t = WALL_THICKNESS
-    inner_half_width = BIN_HALF_WIDTH + WALL_MARGIN
-    full_half_width = inner_half_width + t
-    mid_y = half_y = (BIN_DEPTH + t) / 2
-    wall_z = FLOOR_HEIGHT + COVER_CLEARANCE / 2
-    return [
-        ((full_half_width, half_y, t / 2), (centre_x, mid_y, FLOOR_HEIGHT - t / 2)),
-        ((full_half_width, t / 2, COVER_CLEARANCE / 2), (centre_x, BIN_DEPTH + t / 2, wall_z)),
-        ((t / 2, half_y, COVER_CLEARANCE / 2), (centre_x - inner_half_width - t / 2, mid_y, wall_z)),
-        ((t / 2, half_y, COVER_CLEARANCE / 2), (centre_x + inner_half_width + t / 2, mid_y, wall_z)),
-        ((full_half_width, half_y, t / 2), (centre_x, mid_y, FLOOR_HEIGHT + COVER_CLEARANCE + t / 2)),
-    ]
+    return pw.shelf_bin_parts(centre_x, BIN_HALF_WIDTH + WALL_MARGIN, BIN_DEPTH, WALL_THICKNESS, FLOOR_HEIGHT,
+                              COVER_CLEARANCE)
 
 
 def table_cells() -> set[Cell]:
@@ -462,7 +452,14 @@ class Stow:
         return np.array(instance.obstacles, dtype=np.float32).reshape(self.context_shape)
 
     def omega(self, instance: StowInstance) -> np.ndarray:
-        return self.context(instance, ()).ravel()
+        return np.array(instance.obstacles, dtype=float).ravel()  # float64: it rebuilds the instance exactly
+
+    def instance_from_omega(self, seed: int, omega: np.ndarray) -> StowInstance:
+        """The inverse of ``omega`` (instances cached on disk are rebuilt this way)."""
+        xy = np.asarray(omega, float).reshape(-1, 2)
+        if xy.shape != (N_OBSTACLES, 2):
+            raise ValueError(f"a stow omega holds {N_OBSTACLES} obstacle (x, y), got shape {np.shape(omega)}")
+        return StowInstance(seed, tuple((float(x), float(y)) for x, y in xy))
 
     def uniform_sampler(self) -> UniformStowSampler:
         return UniformStowSampler()

@@ -92,7 +92,8 @@ def test_instances_are_deterministic_and_in_range(domain):
         assert bp.SIZE_MIN <= instance.size <= bp.SIZE_MAX[instance.n_obj]
         omega = domain.omega(instance)
         assert omega.shape == domain.context_shape
-        np.testing.assert_allclose(omega, [instance.n_obj, instance.size], rtol=1e-6)
+        np.testing.assert_array_equal(omega, [instance.n_obj, instance.size])
+        assert domain.instance_from_omega(seed, omega) == instance
 
 
 def test_greedy_back_to_front_loop_solves_an_instance(domain):
@@ -109,7 +110,7 @@ def test_greedy_back_to_front_loop_solves_an_instance(domain):
             state = transition.state
     assert domain.is_goal(instance, state)
     assert domain.heuristic(instance, state) == 0
-    np.testing.assert_array_equal(domain.context(instance, state), domain.omega(instance))
+    np.testing.assert_allclose(domain.context(instance, state), domain.omega(instance), rtol=1e-6)
 
 
 def test_world_is_cached_per_process(domain):

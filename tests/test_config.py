@@ -60,6 +60,9 @@ def test_unknown_group_option_names_the_group(compose_cfg):
     ("bin_packing", "planner.budget.max_samples=-5", "planner.budget.max_samples"),
     ("bin_packing", "domain.size_max=[0.1]", "domain.size_max"),
     ("bin_packing", "domain.context_shape=[3]", "domain.context_shape"),
+    ("bin_packing", "collect.cache_instances=maybe", "collect.cache_instances"),
+    ("bin_packing", "eval.sampler_buffer=0", "eval.sampler_buffer"),
+    ("bin_packing", "eval.sampler_lookahead=-1", "eval.sampler_lookahead"),
 ])
 def test_bad_values_name_the_key_and_write_nothing(compose_cfg, tmp_path, domain, override, key):
     cfg = compose_cfg(f"domain={domain}", override)
@@ -77,7 +80,8 @@ def test_a_finished_run_is_not_overwritten(compose_cfg, tmp_path):
 
 @pytest.mark.parametrize("experiment, domain, arch", [("paper_bin_packing", "bin_packing", "dense"),
                                                       ("paper_bin_packing_equal_steps", "bin_packing", "dense"),
-                                                      ("paper_stow", "stow", "conv")])
+                                                      ("paper_stow", "stow", "conv"),
+                                                      ("paper_reconfiguration", "reconfiguration", "conv")])
 def test_experiment_presets_compose(compose_cfg, experiment, domain, arch):
     cfg = compose_cfg(f"experiment={experiment}")
     assert (cfg.domain.name, cfg.arch.kind, cfg.train.max_epochs) == (domain, arch, 500 if "equal" not in experiment else None)

@@ -10,7 +10,7 @@ from omegaconf import OmegaConf
 from gandi.callbacks import epoch_checkpoint_name
 from gandi.checkpoint import GENERATOR_FORMAT, save_checkpoint
 from gandi.errors import ConfigError
-from gandi.evaluate import (UNIFORM, PlannerSettings, TrialRunner, check_seed_ranges, select_epoch,
+from gandi.evaluate import (UNIFORM, PlannerSettings, TrialRunner, TrialSetup, check_seed_ranges, select_epoch,
                             selection_epochs, summarize)
 from gandi.gan import GANModule, GanOptim
 from gandi.nets import ArchConfig
@@ -57,11 +57,10 @@ def generator_checkpoint(tmp_path_factory):
 
 def test_parallel_and_serial_evaluation_agree(compose_cfg, generator_checkpoint):
     cfg = compose_cfg("domain=bin_packing", "planner.budget.max_samples=60")
-    domain_cfg = OmegaConf.to_container(cfg.domain, resolve=True)
-    planner = PlannerSettings.from_cfg(cfg)
+    setup = TrialSetup(OmegaConf.to_container(cfg.domain, resolve=True), PlannerSettings.from_cfg(cfg), run_seed=3)
     seeds = list(range(1_000_000, 1_000_008))
-    serial = TrialRunner(domain_cfg, planner, run_seed=3, workers=1)
-    parallel = TrialRunner(domain_cfg, planner, run_seed=3, workers=2)
+    serial = TrialRunner(setup, workers=1)
+    parallel = TrialRunner(setup, workers=2)
     try:
         for spec in (UNIFORM, generator_checkpoint):
             a, b = serial.run(spec, seeds), parallel.run(spec, seeds)

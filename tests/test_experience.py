@@ -55,6 +55,9 @@ def test_the_key_follows_the_settings(cfg, compose_cfg, tmp_path):
     other = compose_cfg(f"collect.cache_dir={tmp_path / 'cache'}", "planner.budget.max_samples=21")
     assert experience_cache(cfg, DOMAIN).key != experience_cache(other, DOMAIN).key
     assert experience_cache(cfg, DOMAIN).key == experience_cache(cfg, DOMAIN).key
+    batching = compose_cfg(f"collect.cache_dir={tmp_path / 'cache'}", "planner.budget.max_samples=20",
+                           "+domain.sampler_lookahead=64")  # learned-sampler batching changes no search
+    assert experience_cache(batching, DOMAIN).key == experience_cache(cfg, DOMAIN).key
 
 
 def test_a_corrupted_episode_is_named(cfg):

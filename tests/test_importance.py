@@ -6,9 +6,11 @@ import numpy as np
 import pytest
 import torch
 
+from gandi.callbacks import EarlyStopping
 from gandi.importance import RatioTraining, bootstrap_indices, fit_ratio, lsif_loss
 from gandi.metrics import ratio_nmse
 from gandi.nets import ArchConfig
+from gandi.trainer import ShuffledBatches, Trainer, TrainModule
 from tasks.toy_gmm import GaussianMixture, ToyGMM
 
 ARCH = ArchConfig("dense", noise_dim=4, d_hidden=(64, 64), g_hidden=(64, 64), w_hidden=(64, 64))
@@ -92,3 +94,31 @@ def test_bootstrap_defaults_to_the_pool_size_and_is_seeded():
 def test_bootstrap_refuses_all_zero_weights():
     with pytest.raises(ValueError, match="every importance weight is zero"):
         bootstrap_indices(np.array([0.0, -1.0]), np.random.default_rng(0))
+
+
+
+class Diverging(TrainModule):
+    """A scalar that walks down by one per step; its held-out metric turns NaN at step 4."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.x = torch.nn.Parameter(torch.zeros(()))
+
+    def configure_optimizers(self):
+        return {"x": torch.optim.SGD([self.x], lr=1.0)}
+
+    def training_step(self, batch, optimizers):
+        with torch.no_grad():
+            self.x -= 1.0
+        return {"loss": self.x.detach().clone()}
+
+    def validation_step(self, batch):
+        return {"loss": self.x.item() if self.x.item() > -4 else float("nan")}
+
+
+def test_early_stopping_stops_at_a_non_finite_metric_and_restores_the_best_weights():
+    # LSIF is unbounded below when the off-target set is tiny (stow), and a fit can diverge
+    stopper, module = EarlyStopping("val/loss", patience=1000), Diverging()
+    result = Trainer(max_epochs=100, callbacks=[stopper]).fit(module, ShuffledBatches((torch.zeros(1),), 1), val=())
+    assert stopper.stopped_non_finite and result.epochs == 4
+    assert (stopper.best, stopper.best_epoch, module.x.item()) == (-3.0, 3, -3.0)

@@ -46,6 +46,25 @@ def test_output_depends_on_context():
     assert not torch.allclose(out[0], out[1])
 
 
+def test_shared_contexts_are_encoded_once_with_the_same_outputs_and_gradients():
+    torch.manual_seed(1)
+    d = ConditionalNet(CONV.discriminator(4, (6, 2)))
+    x, c = torch.randn(12, 4), torch.randn(3, 6, 2).repeat(4, 1, 1)  # 12 rows, 3 distinct contexts
+    calls = []
+    hook = d.context.conv1.register_forward_hook(lambda m, args, out: calls.append(out.shape[0]))
+    batched = d(x, c)
+    batched.sum().backward()
+    grads = [p.grad.clone() for p in d.parameters()]
+    d.zero_grad()
+    one_by_one = torch.cat([d(x[i:i + 1], c[i:i + 1]) for i in range(12)])
+    one_by_one.sum().backward()
+    hook.remove()
+    assert calls[0] == 3  # the batched call encoded 3 contexts, not 12
+    torch.testing.assert_close(batched, one_by_one, rtol=1e-5, atol=1e-6)
+    for g, p in zip(grads, d.parameters()):
+        torch.testing.assert_close(g, p.grad, rtol=1e-4, atol=1e-6)
+
+
 def test_conv_needs_a_matrix_context():
     with pytest.raises(ConfigError, match=r"arch=conv.*domain.context_shape"):
         ConditionalNet(CONV.generator(2, (0,)))

@@ -14,7 +14,8 @@ KEYS = {"domain", "model", "episodes", "seed", "success_rate", "ci95_low", "ci95
 
 
 def test_uniform_sampler_success_rate_on_held_out_instances(tmp_path):
-    gandi_cli(f"hydra.run.dir={tmp_path}", "domain=bin_packing", "model=uniform", "eval.repetitions=8", cwd=ROOT)
+    gandi_cli(f"hydra.run.dir={tmp_path}", f"collect.cache_dir={tmp_path / 'cache'}", "domain=bin_packing",
+              "model=uniform", "eval.repetitions=8", cwd=ROOT)
     r = json.loads((tmp_path / "results.json").read_text())
     assert KEYS <= set(r) and r["repetitions"] == 8 and r["model"] == "uniform"
     assert r["ci95_low"] <= r["success_rate"] <= r["ci95_high"]

@@ -17,7 +17,13 @@ from gandi.checkpoint import GENERATOR_FORMAT, save_checkpoint
 from gandi.experience import Episode
 from gandi.gan import GANModule, GanOptim
 from gandi.nets import ArchConfig
-from gandi.report import ReportError, aggregate, csv_rows, expected_jobs, gather, main, success_curves
+from gandi.report import aggregate, csv_rows, main, sample_jobs, success_curves
+from gandi.sample_figure import choose_episode, plotted_actions, root_context, sample_data, sample_layout
+from gandi.sweep_results import ReportError, expected_jobs, gather
+from gandi.samplers import GeneratorSampler
+from tasks.bin_packing import BinPacking
+from tasks.reconfiguration import Reconfiguration
+from tasks.scenes import reconfiguration_moves, reconfiguration_unreachable
 
 ARCH = ArchConfig("dense", noise_dim=4, d_hidden=(16,), g_hidden=(16,), w_hidden=(16,))
 OPTIM = GanOptim("stable", 2e-4, 2e-4, (0.5, 0.999), 0.999)
@@ -28,11 +34,14 @@ SWEEP = ["domain=bin_packing", "model=uniform,gan,gandi", "train.episodes=10,20"
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 
-def write_generator_checkpoint(path: Path) -> None:
+def write_generator_checkpoint(path: Path, low=ACTION_LOW, high=ACTION_HIGH, context_mean=(6.0, 0.08),
+                               context_std=(1.0, 0.01)) -> None:
+    """A tiny dense generator; its action box (low, high) and context shape (context_mean's) as given."""
     torch.manual_seed(0)
-    module = GANModule(ARCH.discriminator(2, (2,)), ARCH.generator(2, (2,)), OPTIM)
-    meta = {"model": "gan", "action_low": ACTION_LOW, "action_high": ACTION_HIGH,
-            "context_mean": [6.0, 0.08], "context_std": [1.0, 0.01]}
+    shape = np.shape(context_mean)
+    module = GANModule(ARCH.discriminator(len(low), shape), ARCH.generator(len(low), shape), OPTIM)
+    meta = {"model": "gan", "action_low": list(low), "action_high": list(high),
+            "context_mean": np.asarray(context_mean).tolist(), "context_std": np.asarray(context_std).tolist()}
     save_checkpoint(path, {"epoch": 7, "global_step": 7, "meta": meta, **module.export_weights()}, GENERATOR_FORMAT)
 
 
@@ -188,3 +197,145 @@ def test_results_without_a_success_rate_name_the_file(tmp_path):
     (job / "results.json").write_text(json.dumps({"domain": "toy_gmm", "model": "uniform", "seed": 0}))
     with pytest.raises(ReportError, match=str(job / "results.json")):
         gather(tmp_path)
+
+
+def test_bin_packing_samples_are_for_the_root_context_of_an_n_obj_episode(sweep):
+    jobs = sample_jobs(gather(sweep).finished, None, print)
+    instance, panels = sample_data(jobs, n_obj=5)
+    assert instance.episode.seed == 1 and instance.domain == "bin_packing"
+    np.testing.assert_array_equal(instance.context, OMEGA_5)  # bin packing's context is omega
+    for panel in panels:
+        assert panel.samples.shape == (1000, 2)
+        np.testing.assert_array_equal(panel.targets, instance.episode.on_actions)
+    assert sample_data(jobs, n_obj=5, episode_seed=0)[0].episode.seed == 0  # the seed overrides n_obj
+
+
+# ---------------------------------------------------------------- reconfiguration: 3-column actions, (6, 2) contexts
+
+RC_LOW, RC_HIGH = [-0.35, 0.0], [0.35, 0.4]
+RC_TARGET = (0.0, 0.365)
+
+
+def reconfiguration_episode(seed: int) -> Episode:
+    """Five obstacles and the target; a 2-move solution (obstacle 1, then obstacle 3), each move
+    sampled in the state before it (so the second on-target context differs from the first)."""
+    rng = np.random.default_rng(seed)
+    s0 = np.column_stack([np.linspace(-0.3, 0.3, 5), rng.uniform(0.05, 0.3, 5)])
+    on_actions = np.array([[1.0, -0.25, 0.1], [3.0, 0.25, 0.2]])
+    s1 = s0.copy()
+    s1[1] = on_actions[0, 1:]
+    with_target = lambda s: np.vstack([s, RC_TARGET]).astype(np.float32)  # noqa: E731
+    on_contexts = np.stack([with_target(s0), with_target(s1)])
+    off_actions = np.column_stack([rng.integers(0, 5, 4).astype(float), rng.uniform(RC_LOW, RC_HIGH, (4, 2))])
+    off_contexts = np.repeat(with_target(s0)[None], 4, 0)
+    omega = np.vstack([s0, RC_TARGET]).ravel()
+    return Episode(seed, omega, s0.ravel(), on_contexts, on_actions, off_contexts, off_actions)
+
+
+@pytest.fixture
+def reconfiguration_sweep(tmp_path) -> Path:
+    cache = tmp_path / "cache" / "reconfiguration" / "k"
+    cache.mkdir(parents=True)
+    entries = []
+    for seed in (3, 4):
+        name = f"episode_{seed:07d}.npz"
+        (cache / name).write_bytes(reconfiguration_episode(seed).to_bytes())
+        entries.append({"seed": seed, "file": name, "n_on": 2, "n_off": 4})
+    (cache / "manifest.json").write_text(json.dumps({"format": "gandi.experience/1", "episodes": entries}))
+    sweep = tmp_path / "sweep"
+    domain_cfg = {"name": "reconfiguration", "min_blockers": 2, "context_shape": [6, 2]}
+    for num, model in enumerate(("gan", "gandi")):
+        job = sweep / f"{num}_reconfiguration_{model}_ep10_seed0"
+        (job / ".hydra").mkdir(parents=True)
+        (job / ".hydra" / "overrides.yaml").write_text(yaml.safe_dump([f"model={model}", "train.episodes=10"]))
+        (job / "config_resolved.yaml").write_text(yaml.safe_dump({"domain": domain_cfg, "model": {"name": model}}))
+        r = {**results(model, 10, 0, 0.5, cache), "domain": "reconfiguration"}
+        (job / "results.json").write_text(json.dumps(r))
+        write_generator_checkpoint(job / "checkpoints" / epoch_checkpoint_name(7), RC_LOW, RC_HIGH,
+                                   np.full((6, 2), 0.2), np.full((6, 2), 0.1))
+    return sweep
+
+
+def test_reconfiguration_samples_use_the_root_context_and_the_placement_columns(reconfiguration_sweep, tmp_path):
+    out = tmp_path / "report"
+    assert main([str(reconfiguration_sweep), "--out", str(out), "--episode-seed", "4"]) == 0
+    data = (out / "samples.png").read_bytes()
+    assert data.startswith(PNG_SIGNATURE) and len(data) > 10_000
+
+    jobs = sample_jobs(gather(reconfiguration_sweep).finished, None, print)
+    instance, panels = sample_data(jobs, episode_seed=4)
+    episode = reconfiguration_episode(4)
+    assert instance.episode.seed == 4
+    np.testing.assert_array_equal(instance.context, episode.on_contexts[0])  # the initial state, with the target
+    np.testing.assert_array_equal(instance.context.ravel(), episode.omega.astype(np.float32))
+    assert [p.model for p in panels] == ["gan", "gandi"]
+    for panel in panels:
+        np.testing.assert_array_equal(panel.targets, episode.on_actions[:, 1:])  # the choice column dropped
+        sampler = GeneratorSampler.from_checkpoint(panel.job.folder / "checkpoints" / epoch_checkpoint_name(7))
+        at_root = sampler.sample(episode.on_contexts[0], 1000, np.random.default_rng(0))
+        np.testing.assert_array_equal(panel.samples, at_root)
+        later = sampler.sample(episode.on_contexts[1], 1000, np.random.default_rng(0))
+        assert not np.allclose(panel.samples, later)  # the context matters, so the check above can fail
+        assert np.all((panel.samples >= RC_LOW) & (panel.samples <= RC_HIGH))
+    assert sample_data(jobs)[0].episode.seed == 3  # by default: the cache's first episode
+
+
+def test_the_root_context_is_the_first_on_target_context():
+    episode = reconfiguration_episode(0)
+    np.testing.assert_array_equal(root_context(episode, Path("cache")), episode.on_contexts[0])
+    empty = Episode(5, episode.omega, episode.s0, episode.on_contexts[:0], episode.on_actions[:0],
+                    episode.off_contexts, episode.off_actions)
+    with pytest.raises(ReportError, match="seed 5 has no on-target actions"):
+        root_context(empty, Path("cache"))
+
+
+def test_the_plotted_columns_are_the_generators():
+    actions = np.array([[2.0, 0.1, 0.2], [0.0, -0.1, 0.3]])
+    np.testing.assert_array_equal(plotted_actions(actions, 2, Reconfiguration()), actions[:, 1:])
+    np.testing.assert_array_equal(plotted_actions(actions, 2, None), actions[:, 1:])  # no domain: the last columns
+    np.testing.assert_array_equal(plotted_actions(actions[:, 1:], 2, BinPacking()), actions[:, 1:])
+    with pytest.raises(ReportError, match="3 columns; the generator's 4"):
+        plotted_actions(actions, 4, None)
+    with pytest.raises(ReportError, match="domain bin_packing"):
+        plotted_actions(actions, 2, BinPacking())  # bin packing learns every column: 3 != 2
+
+
+def test_the_episode_is_chosen_by_seed_or_by_domain():
+    bins = [Episode(s, np.array([n, 0.07]), np.zeros(0), np.zeros((1, 2)), np.zeros((1, 2)), np.zeros((0, 2)),
+                    np.zeros((0, 2))) for s, n in ((10, 6), (11, 5), (12, 5))]
+    assert choose_episode(bins, "bin_packing", 5, None, Path("c")).seed == 11
+    assert choose_episode(bins, "bin_packing", 8, None, Path("c")).seed == 10  # none with 8: the first
+    assert choose_episode(bins, "reconfiguration", 5, None, Path("c")).seed == 10  # n_obj is bin packing's
+    assert choose_episode(bins, "bin_packing", 5, 12, Path("c")).seed == 12
+    with pytest.raises(ReportError, match="no episode with seed 99; the cache holds seeds 10, 11, 12"):
+        choose_episode(bins, "stow", 5, 99, Path("c"))
+
+
+def test_layouts_by_domain_and_a_plain_scatter_for_unknown_ones():
+    stow = sample_layout("stow", 4)
+    assert [v.columns for v in stow.views] == [(0, 1), (2, 3)]
+    assert [v.labels for v in stow.views] == [("x [m]", "y [m]"), ("base x [m]", "base y [m]")]
+    assert all(v.scene is not None for v in stow.views)
+    reconfiguration = sample_layout("reconfiguration", 2)
+    assert [v.columns for v in reconfiguration.views] == [(0, 1)] and reconfiguration.views[0].scene is not None
+    unknown = sample_layout("some_new_domain", 3)
+    assert [v.columns for v in unknown.views] == [(0, 1), (1, 2)] and all(v.scene is None for v in unknown.views)
+    assert [v.columns for v in sample_layout("stow", 2).views] == [(0, 1)]  # too few columns for stow's layout
+
+
+def test_the_solution_moves_start_where_the_moved_obstacle_stands():
+    episode = reconfiguration_episode(1)
+    moves = reconfiguration_moves(episode.on_contexts, episode.on_actions)
+    np.testing.assert_allclose(moves[0], [episode.on_contexts[0][1], [-0.25, 0.1]])
+    np.testing.assert_allclose(moves[1], [episode.on_contexts[1][3], [0.25, 0.2]])
+
+
+def test_the_unreachable_region_is_the_back_corners_of_the_empty_bin():
+    """The domain's arm check on the grid (tasks/reconfiguration.py: back-left and back-right
+    corners unreachable, the front middle reachable)."""
+    x_edges, y_edges, mask = reconfiguration_unreachable()
+    assert mask.shape == (len(y_edges) - 1, len(x_edges) - 1)
+    cell = lambda x, y: mask[np.searchsorted(y_edges, y) - 1, np.searchsorted(x_edges, x) - 1]  # noqa: E731
+    assert cell(-0.3, 0.37) and cell(0.3, 0.37)
+    assert not cell(0.0, 0.1) and not cell(-0.1, 0.3)
+    assert 0.05 < mask.mean() < 0.35

@@ -117,3 +117,18 @@ def test_a_domain_may_bring_its_own_uninformed_sampler():
     assert isinstance(domain_uniform_sampler(LineDomain()), UniformSampler)
     own = domain_uniform_sampler(LineWithSampler())
     assert isinstance(own, Forward) and np.all(own.sample(None, 5, np.random.default_rng(0)) >= 0.5)
+
+
+class SteppedLine(LineDomain):
+    """The distance to the goal rounded up to whole units, so short steps make no progress."""
+
+    def heuristic(self, instance, state: float) -> float:
+        return float(np.ceil(super().heuristic(instance, state)))
+
+
+def test_no_progress_successors_are_counted():
+    result = _search(SteppedLine(), policy="bfs", budget=Budget(max_samples=300))
+    nodes = result.nodes
+    expected = sum(n.h == nodes[n.parent].h for n in nodes[1:])
+    assert result.stats.no_progress == expected > 0
+    assert result.stats.to_dict()["no_progress"] == expected

@@ -106,8 +106,12 @@ def test_instances_are_deterministic_with_obstacles_in_bins(domain):
         assert np.all(gaps >= st.OBSTACLE_SIZE - 1e-12)
         context = domain.context(instance, ())
         assert context.shape == domain.context_shape == (10, 2) and context.dtype == np.float32
-        np.testing.assert_array_equal(domain.omega(instance), context.ravel())
+        np.testing.assert_array_equal(domain.omega(instance), np.ravel(instance.obstacles))
+        np.testing.assert_allclose(context.ravel(), domain.omega(instance), atol=1e-7)
+        assert domain.instance_from_omega(seed, domain.omega(instance)) == instance  # exact: float64
     assert domain.instance(0) != domain.instance(1)
+    with pytest.raises(ValueError, match="10 obstacle"):
+        domain.instance_from_omega(0, np.zeros(8))
 
 
 def test_uniform_sampler_bases_reach_more_often_than_uniform_bases(domain):

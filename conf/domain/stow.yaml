@@ -5,5 +5,5 @@ context_shape: [10, 2]   # omega = the obstacles' (x, y): arch=conv reads it as 
 train_epochs: 500        # GAN epochs by default here: the paper's cap
 budget:                  # planner.budget.* overrides
   seconds: null          # the paper's protocol: 30 s (machine-dependent)
-  max_samples: 300       # calibrated against the uniform sampler (see README)
+  max_samples: 600       # calibrated: the uniform sampler solves 21% of the held-out instances (README)
   max_expansions: null

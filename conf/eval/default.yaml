@@ -8,5 +8,7 @@ select_every: 10          # test every N-th epoch's weights (the paper: every ep
 select_trials: 10         # selection instances per tested epoch (the paper: 10)
 select_seed_start: 2000000
 time_limit: null          # seconds per search (the paper: 5); null = the planner's count budget
+sampler_buffer: ${oc.select:domain.sampler_buffer,256}  # learned actions generated per context at once
+sampler_lookahead: ${oc.select:domain.sampler_lookahead,0}  # queued nodes sampled in the same network call
 workers: 1                # processes for selection and evaluation, each with its own pybullet world
 compare_uniform: true     # also evaluate the uniform sampler on the same instances, side by side

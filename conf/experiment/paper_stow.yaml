@@ -1,7 +1,11 @@
 # @package _global_
 # The paper's stow sweep: every model at 10, 20, 35 and 50 training episodes with the
-# appendix's conv networks on the obstacle poses; selection and evaluation as for bin packing.
+# appendix's conv stacks on the obstacle poses, at most 500 epochs, the best of every 50th
+# epoch's weights (10 selection trials each) evaluated on 100 held-out instances.
+# One choice for this machine: a selection stride of 50 epochs (the paper tests every epoch;
+# a stow trial costs ~1.5 s, so eval.select_every=10 costs five times the selection time).
 #   python -m gandi.main experiment=paper_stow [eval.time_limit=30] [hydra/launcher=joblib hydra.launcher.n_jobs=2]
+# Then: python -m gandi.report <sweep dir>
 defaults:
   - override /domain: stow
   - override /planner: dfs
@@ -10,10 +14,10 @@ defaults:
   - override /optim: stable
 
 eval:
-  select_every: 10
-  compare_uniform: false
+  select_every: 50
+  compare_uniform: false   # the uniform sampler is a job of the sweep
 train:
-  checkpoint_every: 10
+  checkpoint_every: 50     # only the selection epochs are read
   histograms: false
 
 hydra:

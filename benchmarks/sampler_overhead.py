@@ -1,0 +1,74 @@
+"""What a learned sampler costs the planner: expansions per second with a trained generator
+against the domain's uniform sampler, on the same instances in one run (one core), and the
+share of search time spent in the sampler, for several buffer sizes (generated actions per
+context and refill, ``eval.sampler_buffer``) and lookaheads (queued nodes whose actions are
+generated in the same network call, ``eval.sampler_lookahead``).
+
+Any checkpoint of the domain works (the rates do not depend on how well it was trained):
+
+    python benchmarks/sampler_overhead.py outputs/runs/.../checkpoints/epoch_030.pt \
+        domain=reconfiguration planner=bfs [--instances 20] [--buffers 3,12,48,256] [--lookaheads 0,16,64]
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+import torch
+from hydra import compose, initialize_config_dir
+
+from gandi.domains import make_planning_domain
+from gandi.evaluate import PlannerSettings
+from gandi.samplers import BufferedSampler, GeneratorSampler, Sampler, domain_uniform_sampler, planning_sampler
+
+CONF = Path(__file__).resolve().parents[1] / "conf"
+
+
+def measure(planner: PlannerSettings, domain, instances, make_sampler) -> dict[str, float]:
+    """Total expansions, seconds and sampler seconds over one search per instance."""
+    totals = {"expansions": 0.0, "seconds": 0.0, "sampler_seconds": 0.0}
+    for instance in instances:
+        sampler: Sampler = make_sampler()
+        stats = planner.plan(domain, instance, sampler, np.random.default_rng([0, instance.seed])).stats
+        totals["expansions"] += stats.expansions
+        totals["seconds"] += stats.seconds
+        totals["sampler_seconds"] += stats.sampler_seconds
+    return totals
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("checkpoint", help="an epoch_XXX.pt of a generator trained on the domain")
+    parser.add_argument("overrides", nargs="+", help="Hydra overrides selecting the domain and planner")
+    parser.add_argument("--instances", type=int, default=20)
+    parser.add_argument("--buffers", default="3,12,48,256")
+    parser.add_argument("--lookaheads", default="0,16,64", help="queued nodes batched into one network call")
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+
+    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+        cfg = compose("config", overrides=args.overrides)
+    domain = make_planning_domain(cfg.domain)
+    planner = PlannerSettings.from_cfg(cfg)
+    instances = [domain.instance(s) for s in range(1_000_000, 1_000_000 + args.instances)]
+    generator = GeneratorSampler.from_checkpoint(args.checkpoint)
+    measure(planner, domain, instances[:2], lambda: domain_uniform_sampler(domain))  # warm the world's caches
+
+    rows = [("uniform", measure(planner, domain, instances, lambda: domain_uniform_sampler(domain)))]
+    for size in (int(b) for b in args.buffers.split(",")):
+        for ahead in (int(a) for a in args.lookaheads.split(",")):
+            make = lambda: planning_sampler(domain, BufferedSampler(generator, size, ahead))  # noqa: E731
+            rows.append((f"learned, buffer {size}, lookahead {ahead}", measure(planner, domain, instances, make)))
+    base = rows[0][1]["expansions"] / rows[0][1]["seconds"]
+    print(f"{domain.name}, policy {planner.policy}, k={planner.k}, {args.instances} instances, "
+          f"budget {planner.budget}")
+    print(f"{'sampler':36s} {'expansions/s':>12s} {'vs uniform':>10s} {'sampler share':>13s}")
+    for name, t in rows:
+        rate = t["expansions"] / t["seconds"]
+        print(f"{name:36s} {rate:12.0f} {rate / base:10.2f} {t['sampler_seconds'] / t['seconds']:13.1%}")
+
+
+if __name__ == "__main__":
+    main()

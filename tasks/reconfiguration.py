@@ -1,0 +1,574 @@
+"""The paper's reconfiguration domain: a fixed Panda clears movable obstacles to reach a target.
+
+Task (paper, "Reconfiguration planning in a tight space"): one shelf-like bin of 0.7 m (x) by
+0.4 m (y) holds five movable obstacles with a 0.05 m square footprint at random positions and
+a target object with a 0.07 m footprint along the back. The robot must reach the target: the
+goal is any state in which the arm has a collision-free side grasp of it. An action moves one
+obstacle: (which obstacle, its new x, its new y), so the action has one discrete and two
+continuous values; the planner's action vector is ``[choice, x, y]`` with the choice a float
+holding an int in 0..4, and the learned samplers generate only (x, y) (``action_low`` and
+``action_high`` bound the placement). There are no dead ends, only no-progress moves; the
+planner is breadth-first with no fixed depth. omega = the obstacles' initial (x, y) and the
+target's (x, y); a state is the tuple of the obstacles' current (x, y), in obstacle order.
+
+Layout (world frame, metres; y points into the bin, z up, the Panda's link 0 at z = 0):
+
+- Bin: placement region x in [-0.35, 0.35], y in [0, 0.4]; one body of floor, back wall, two
+  side walls and a cover, 2 cm thick, open at the front (y = 0). The side walls stand 8 cm
+  outside the region so the 0.2 m wide hand reaches the outer columns. Floor top at z = 0.40,
+  cover underside at z = 0.65.
+- Panda: link 0 at (-0.35, -0.40, 0), yaw +90 degrees (the arm faces +y): in front of the
+  bin's left edge. Measured with the empty bin (``benchmarks/reconfiguration_checks.py``),
+  87% of the bin has a collision-free side grasp by the fast check below (91% by a slow
+  check with 100 random restarts). Two regions have none: the back-left corner (x < -0.22,
+  y > 0.25), where IK solutions exist but the arm hits the bin (the paper's empty top-left
+  corner), and the back-right corner (x > 0.15 at the back wall, x > 0.3 at y = 0.25), out
+  of reach. 62% of the back edge is reachable, so targets lie in x ~ [-0.225, 0.165].
+- Obstacles and target: 0.12 m tall. The target's centre is at y = 0.365 (against the back
+  wall), x uniform along the back edge. Grasps (link ``panda_grasptarget``) sit at an
+  object's centre, 6 cm above the floor, hand pointing +y, fingers closing along x, either way
+  up; the fingers are opened to 0.035 m each. A held or grasped object is left out of the arm
+  check (its fingertips touch it by construction).
+
+Goal (``is_goal``): the approach corridor of the target (x within +-0.10 m of its centre, y
+from the open front to the palm's front face 4 cm in front of the grasp point, as in stow) is
+clear of obstacles, and one of the target's stored arm configurations touches no obstacle.
+The target never moves, so its configurations are computed once per target (per process):
+up to ``MAX_TARGET_CONFIGS`` distinct IK solutions, collision-free against the empty bin and
+the arm itself, from the seed table and random restarts. The goal test is then numpy (the
+corridor, then the obstacles' boxes against the stored configurations' link AABBs) and at
+most a few ``getClosestPoints`` calls, cached by state.
+
+A move of obstacle i to (x, y) is feasible iff, checked cheapest first (reasons in order):
+
+1. ``pick_approach_blocked``: the corridor to obstacle i where it stands is blocked by
+   another obstacle or the target;
+2. ``outside_bin``: the footprint at (x, y) leaves the placement region;
+3. ``overlap``: it overlaps another obstacle or the target (obstacle i has been lifted);
+4. ``approach_blocked``: the corridor to (x, y) is blocked by another obstacle or the target;
+5. ``pick_no_ik`` / ``pick_arm_collision``: no side grasp of obstacle i where it stands has a
+   collision-free IK solution (against the bin, the other obstacles, the target, itself);
+   cached per (state, obstacle), so a node pays for each obstacle once;
+6. ``no_ik`` / ``arm_collision``: the same at the placement, with obstacle i lifted.
+
+IK uses a seed table, as bin packing does: collision-free solutions against the empty bin on
+the 2.5 cm grid of obstacle centres, built once per process (~5 s); a query tries the stored
+solutions of the four surrounding grid points (at most 12 seeds, one IK round each).
+
+Heuristic: the number of blocking obstacles, minimised over the stored target configurations:
+those in the target's corridor plus those touching that configuration. It is 0 exactly at a
+goal and is a lower bound on the moves left (each blocker must be moved at least once), so a
+move that lowers it makes progress. What it misses: moves that are needed but do not change
+the count (clearing the corridor to a blocker so that it can be picked, or making room for
+it) look like no-progress moves, as does moving a blocker to another blocking pose; and an
+obstacle that would block some other IK solution of the target than the stored ones is not seen.
+
+Instances (``instance(seed)``, everything from ``np.random.default_rng(seed)``): the target x
+is drawn uniformly along the back edge until the target has a stored configuration (it is
+reachable in the empty bin); then five obstacles are drawn uniformly with their footprints in
+the bin, overlapping neither each other nor the target, and the draw (of the target and the
+obstacles) is repeated until (a) at least ``min_blockers`` obstacles block the target (default
+2: the initial state is no goal and every plan has at least two moves) and (b) ``greedy_reconfigure`` clears the target, which proves
+the instance solvable: hill climbing on (blockers, blockers that cannot be picked), moving
+blockers first, each to the first feasible improving place on a 5 cm grid (far from the
+target's corridor first). The obstacles keep their draw order (the action's choice indexes it).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import numpy as np
+import pybullet
+
+from tasks import pybullet_world as pw
+from tasks.base import Transition
+from tasks.side_grasp import (GRASP_ORIENTATIONS, ArmCheck, GridSeedTable, build_grid_seed_table,
+                              corridor_blocked, corridor_hits, first_collision_free, first_failures, grid_seeds,
+                              square_overlaps)
+
+REGION_LOW = np.array([-0.35, 0.0])  # the bin's placement region, (x, y)
+REGION_HIGH = np.array([0.35, 0.4])
+WALL_MARGIN = 0.08  # side walls stand this far outside the placement region
+WALL_THICKNESS = 0.02
+FLOOR_HEIGHT = 0.40  # floor top, above the Panda's link 0
+COVER_CLEARANCE = 0.25  # floor top to cover underside
+PANDA_BASE_POSITION = (-0.35, -0.40, 0.0)
+PANDA_BASE_YAW = np.pi / 2
+N_OBSTACLES = 5
+OBSTACLE_SIZE = 0.05
+TARGET_SIZE = 0.07
+TARGET_Y = float(REGION_HIGH[1] - TARGET_SIZE / 2)  # the target stands against the back wall
+BODY_HEIGHT = 0.12  # obstacles and target
+GRASP_HEIGHT = BODY_HEIGHT / 2  # above the floor
+FINGER_OPENING = TARGET_SIZE / 2  # per finger
+HAND_HALF_WIDTH = 0.10
+PALM_SETBACK = 0.04  # palm front face behind the grasp point, along the approach
+POSITION_TOLERANCE = 3e-3
+ANGLE_TOLERANCE = 0.1
+SEED_GRID_STEP = 0.025
+SEED_RESTARTS = 40
+SEEDS_PER_CELL = 3
+MAX_TARGET_CONFIGS = 4
+TARGET_RESTARTS = 30
+MIN_BLOCKERS = 2  # every instance needs at least two moves (the heuristic is a lower bound)
+GREEDY_STEP = 0.05
+MAX_GREEDY_MOVES = 3 * N_OBSTACLES
+MAX_INSTANCE_DRAWS = 200
+CACHE_LIMIT = 200_000  # entries per cache before it is cleared
+_PARKED = (0.0, 0.0, -10.0)  # where unused bodies wait
+
+Placement = tuple[float, float]
+State = tuple[Placement, ...]
+TargetConfig = tuple[np.ndarray, int, np.ndarray]  # joints, orientation index, link AABBs (L, 2, 3)
+
+
+@dataclass(frozen=True)
+class ReconfigurationInstance:
+    seed: int
+    obstacles: tuple[Placement, ...]  # initial (x, y) centres, in obstacle (choice) order
+    target: Placement
+
+
+@dataclass(frozen=True)
+class Blocking:
+    """Which obstacles keep the arm from the target: in its corridor, or touching each stored configuration."""
+
+    corridor: np.ndarray  # (N_OBSTACLES,) bools
+    touching: np.ndarray  # (n_configs, N_OBSTACLES) bools; obstacles in the corridor are not tested
+
+    @property
+    def reachable(self) -> bool:
+        """The target has a stored configuration at all (it is reachable in the empty bin)."""
+        return len(self.touching) > 0
+
+    @property
+    def blockers(self) -> np.ndarray:
+        """(N_OBSTACLES,) bools: the blocking set of the configuration with the fewest blockers."""
+        if not self.reachable:
+            return np.ones(N_OBSTACLES, bool)
+        per_config = self.corridor[None, :] | self.touching
+        return per_config[int(np.argmin(per_config.sum(axis=1)))]
+
+    @property
+    def count(self) -> int:
+        """Blocking obstacles (N_OBSTACLES + 1 when the target cannot be reached at all)."""
+        return int(self.blockers.sum()) if self.reachable else N_OBSTACLES + 1
+
+
+def as_state(state: Sequence[Sequence[float]]) -> State:
+    """The canonical hashable state: a tuple of (x, y) float pairs."""
+    return tuple((float(x), float(y)) for x, y in state)
+
+
+def footprint_inside(xy: np.ndarray, half: float) -> np.ndarray:
+    """(k,) bools: the square footprints of half side ``half`` centred at xy (k, 2) lie in the region."""
+    return np.all((xy - half >= REGION_LOW - 1e-9) & (xy + half <= REGION_HIGH + 1e-9), axis=-1)
+
+
+def scene_squares(state: State, target: Placement) -> tuple[np.ndarray, np.ndarray]:
+    """Centres (N_OBSTACLES + 1, 2) and half sides of the obstacles, then the target."""
+    centres = np.array(list(state) + [target], float).reshape(-1, 2)
+    halves = np.array([OBSTACLE_SIZE / 2] * len(state) + [TARGET_SIZE / 2])
+    return centres, halves
+
+
+def corridor(xy: np.ndarray, centres: np.ndarray, halves: np.ndarray, active: np.ndarray | None = None) -> np.ndarray:
+    """(k,) bools: the hand's corridor to a grasp at each xy (k, 2) meets an (active) square."""
+    return corridor_blocked(xy, centres, halves, active, HAND_HALF_WIDTH, PALM_SETBACK)
+
+
+def numpy_rejection(state: State, target: Placement, choices: np.ndarray, xy: np.ndarray) -> list[str | None]:
+    """The reason each move (obstacle ``choices[i]`` to ``xy[i]``) fails the cheap checks, or None."""
+    centres, halves = scene_squares(state, target)
+    active = np.ones((len(choices), len(centres)), bool)
+    active[np.arange(len(choices)), choices] = False  # the moved obstacle is lifted
+    half = OBSTACLE_SIZE / 2
+    return first_failures(len(choices), (
+        ("pick_approach_blocked", corridor(centres[choices], centres, halves, active)),
+        ("outside_bin", ~footprint_inside(xy, half)),
+        ("overlap", square_overlaps(xy, half, centres, halves, active)),
+        ("approach_blocked", corridor(xy, centres, halves, active)),
+    ))
+
+
+def in_corridor_of(xy: Placement, centres: np.ndarray, halves: np.ndarray) -> np.ndarray:
+    """(m,) bools: which of the squares (centres (m, 2), half sides (m,)) meet the corridor to a grasp at xy."""
+    return corridor_hits(np.array([xy], float), centres, halves, HAND_HALF_WIDTH, PALM_SETBACK)[0]
+
+
+def target_corridor(state: State, target: Placement) -> np.ndarray:
+    """(N_OBSTACLES,) bools: the obstacles in the target's approach corridor."""
+    centres = np.array(state, float).reshape(-1, 2)
+    return in_corridor_of(target, centres, np.full(len(centres), OBSTACLE_SIZE / 2))
+
+
+def pick_corridor_blocked(state: State, target: Placement, i: int) -> bool:
+    """The corridor to obstacle i where it stands meets another obstacle or the target."""
+    centres, halves = scene_squares(state, target)
+    others = np.arange(len(centres)) != i
+    return bool(in_corridor_of(state[i], centres[others], halves[others]).any())
+
+
+def boxes_meet_aabbs(state: State, aabbs: np.ndarray) -> np.ndarray:
+    """(N_OBSTACLES,) bools: the obstacle's box meets one of the link AABBs (L, 2, 3)."""
+    centres = np.array(state, float).reshape(-1, 2)
+    half = OBSTACLE_SIZE / 2
+    low = np.column_stack([centres - half, np.full(len(centres), FLOOR_HEIGHT)])
+    high = np.column_stack([centres + half, np.full(len(centres), FLOOR_HEIGHT + BODY_HEIGHT)])
+    meet = np.all((low[:, None, :] <= aabbs[None, :, 1, :]) & (high[:, None, :] >= aabbs[None, :, 0, :]), axis=-1)
+    return meet.any(axis=1)
+
+
+def grasp_position(x: float, y: float) -> np.ndarray:
+    return np.array([x, y, FLOOR_HEIGHT + GRASP_HEIGHT])
+
+
+def seed_grid_axes() -> tuple[np.ndarray, np.ndarray]:
+    """Grid of the obstacle centres the seed table covers (the target's centre lies within it)."""
+    half = OBSTACLE_SIZE / 2
+    xs = np.arange(REGION_LOW[0] + half, REGION_HIGH[0] - half + 1e-9, SEED_GRID_STEP)
+    ys = np.arange(REGION_LOW[1] + half, REGION_HIGH[1] - half + 1e-9, SEED_GRID_STEP)
+    return xs, ys
+
+
+@dataclass
+class ReconfigurationWorld:
+    """The pybullet scene, built once per process and re-posed per check, with the caches."""
+
+    client: int
+    robot: int
+    bin_body: int
+    obstacle_bodies: list[int]
+    target_body: int
+    seed_table: GridSeedTable = field(default_factory=dict)
+    posed: tuple[State, Placement | None] | None = None
+    target_configs: dict[Placement, list[TargetConfig]] = field(default_factory=dict)
+    blocking_cache: dict[tuple[Placement, State], Blocking] = field(default_factory=dict)
+    pick_cache: dict[tuple[Placement, State, int], str | None] = field(default_factory=dict)
+
+    @classmethod
+    def build(cls) -> "ReconfigurationWorld":
+        client = pw.connect_direct()
+        robot = pw.load_panda(client, PANDA_BASE_POSITION, PANDA_BASE_YAW)
+        pw.set_joint_positions(client, robot, pw.PANDA_FINGER_JOINTS, [FINGER_OPENING] * 2)
+        obstacles = [pw.create_box(client, (OBSTACLE_SIZE / 2, OBSTACLE_SIZE / 2, BODY_HEIGHT / 2), _PARKED,
+                                   rgba=(0.3, 0.7, 0.3, 1.0)) for _ in range(N_OBSTACLES)]
+        target = pw.create_box(client, (TARGET_SIZE / 2, TARGET_SIZE / 2, BODY_HEIGHT / 2), _PARKED,
+                               rgba=(0.9, 0.5, 0.1, 1.0))
+        world = cls(client, robot, pw.create_compound_box(client, bin_parts()), obstacles, target)
+        world.pose_scene((), None)
+        xs, ys = seed_grid_axes()
+        world.seed_table = build_grid_seed_table(xs, ys, world.solve_grasp, world.arm_collides, np.random.default_rng(0),
+                                                 restarts=SEED_RESTARTS, per_cell=SEEDS_PER_CELL)
+        return world
+
+    def pose_scene(self, state: State, target: Placement | None) -> None:
+        """Pose the obstacles (``state``; fewer park the rest) and the target (None parks it)."""
+        if (state, target) == self.posed:
+            return
+        if len(state) > N_OBSTACLES:
+            raise ValueError(f"state has {len(state)} obstacles; the world holds {N_OBSTACLES}")
+        z = FLOOR_HEIGHT + BODY_HEIGHT / 2
+        for i, body in enumerate(self.obstacle_bodies):
+            pw.set_pose(self.client, body, (*state[i], z) if i < len(state) else _PARKED)
+        pw.set_pose(self.client, self.target_body, (*target, z) if target is not None else _PARKED)
+        self.posed = (state, target)
+
+    def arm_collides(self, skip: int | None = None) -> bool:
+        """True if the arm, as posed now, touches the bin, an obstacle other than ``skip``, the
+        target or itself (parked bodies are far away and never touch)."""
+        c, robot = self.client, self.robot
+        bodies = [self.bin_body, self.target_body] + [b for i, b in enumerate(self.obstacle_bodies) if i != skip]
+        return any(pw.pairwise_collision(c, robot, body) for body in bodies) or pw.self_collision(c, robot)
+
+    def solve_grasp(self, x: float, y: float, seed: np.ndarray, orientation: int, rounds: int) -> np.ndarray | None:
+        return pw.inverse_kinematics(self.client, self.robot, grasp_position(x, y), GRASP_ORIENTATIONS[orientation],
+                                     seed, rounds=rounds, position_tolerance=POSITION_TOLERANCE,
+                                     angle_tolerance=ANGLE_TOLERANCE)
+
+    def link_aabbs(self) -> np.ndarray:
+        """(L, 2, 3) world AABBs of the arm's links as posed now (base link included)."""
+        n = pybullet.getNumJoints(self.robot, physicsClientId=self.client)
+        return np.array([pybullet.getAABB(self.robot, link, physicsClientId=self.client) for link in range(-1, n)])
+
+    def clear_caches_if_full(self) -> None:
+        for cache in (self.blocking_cache, self.pick_cache, self.target_configs):
+            if len(cache) > CACHE_LIMIT:
+                cache.clear()
+
+
+def bin_parts() -> list[pw.BoxPart]:
+    """(half_extents, centre) of the floor, back wall, side walls and cover."""
+    return pw.shelf_bin_parts(0.0, REGION_HIGH[0] + WALL_MARGIN, REGION_HIGH[1], WALL_THICKNESS, FLOOR_HEIGHT,
+                              COVER_CLEARANCE)
+
+
+def reconfiguration_world() -> ReconfigurationWorld:
+    """This process's reconfiguration world (built on first use, ~5 s with its seed table)."""
+    return pw.cached_world("reconfiguration", ReconfigurationWorld.build)
+
+
+def table_seeds(world: ReconfigurationWorld, x: float, y: float) -> list[tuple[np.ndarray, int]]:
+    xs, ys = seed_grid_axes()
+    return grid_seeds(world.seed_table, xs, ys, x, y)
+
+
+def fast_arm_check(world: ReconfigurationWorld, x: float, y: float, skip: int | None) -> ArmCheck:
+    """IK from the seed table plus the arm collision check (obstacle ``skip`` left out); the
+    scene must already be posed."""
+    return first_collision_free(table_seeds(world, x, y),
+                                lambda seed, orientation: world.solve_grasp(x, y, seed, orientation, rounds=1),
+                                lambda: world.arm_collides(skip), GRASP_ORIENTATIONS)
+
+
+def reference_arm_check(world: ReconfigurationWorld, x: float, y: float, skip: int | None,
+                        rng: np.random.Generator, restarts: int = 100) -> ArmCheck:
+    """Slow check for benchmarks and tests: table seeds, then many random restarts in both orientations."""
+    fast = fast_arm_check(world, x, y, skip)
+    if fast.reason is None:
+        return fast
+    reason = fast.reason
+    for attempt in range(restarts):
+        joints = world.solve_grasp(x, y, rng.uniform(pw.PANDA_LOWER, pw.PANDA_UPPER), attempt % 2, rounds=4)
+        if joints is None:
+            continue
+        if not world.arm_collides(skip):
+            return ArmCheck(None, joints, GRASP_ORIENTATIONS[attempt % 2])
+        reason = "arm_collision"
+    return ArmCheck(reason)
+
+
+def target_configs(world: ReconfigurationWorld, target: Placement) -> list[TargetConfig]:
+    """Up to MAX_TARGET_CONFIGS distinct side-grasp solutions for the target, collision-free
+    against the empty bin and the arm itself, with their link AABBs (cached per target).
+
+    Table seeds first (three rounds each), then TARGET_RESTARTS random restarts from a
+    generator with a fixed seed, so the result depends on the target alone.
+    """
+    if target in world.target_configs:
+        return world.target_configs[target]
+    x, y = target
+    world.pose_scene((), None)
+    rng = np.random.default_rng(0)
+    tries = table_seeds(world, x, y) + [(rng.uniform(pw.PANDA_LOWER, pw.PANDA_UPPER), a % 2)
+                                        for a in range(TARGET_RESTARTS)]
+    found: list[TargetConfig] = []
+    for seed, orientation in tries:
+        if len(found) >= MAX_TARGET_CONFIGS:
+            break
+        joints = world.solve_grasp(x, y, seed, orientation, rounds=3)
+        if joints is None or world.arm_collides():
+            continue
+        if all(np.max(np.abs(joints - other)) > 0.3 for other, _, _ in found):
+            found.append((joints, orientation, world.link_aabbs()))
+    world.clear_caches_if_full()
+    world.target_configs[target] = found
+    return found
+
+
+def blocking(world: ReconfigurationWorld, state: State, target: Placement) -> Blocking:
+    """Which obstacles block the target in ``state`` (cached by state): the corridor in numpy,
+    then, per stored configuration, ``getClosestPoints`` only for obstacles outside the
+    corridor whose box meets one of the configuration's link AABBs."""
+    key = (target, state)
+    if key in world.blocking_cache:
+        return world.blocking_cache[key]
+    configs = target_configs(world, target)
+    in_corridor = target_corridor(state, target)
+    touching = np.zeros((len(configs), len(state)), bool)
+    for c, (joints, _, aabbs) in enumerate(configs):
+        candidates = np.flatnonzero(boxes_meet_aabbs(state, aabbs) & ~in_corridor)
+        if len(candidates) == 0:
+            continue
+        world.pose_scene(state, target)
+        pw.set_joint_positions(world.client, world.robot, pw.PANDA_ARM_JOINTS, joints)
+        for j in candidates:
+            touching[c, j] = pw.pairwise_collision(world.client, world.robot, world.obstacle_bodies[j])
+    result = Blocking(in_corridor, touching)
+    world.clear_caches_if_full()
+    world.blocking_cache[key] = result
+    return result
+
+
+def pick_reason(world: ReconfigurationWorld, state: State, target: Placement, i: int) -> str | None:
+    """Why obstacle i cannot be grasped where it stands by the arm check ("pick_no_ik",
+    "pick_arm_collision"), or None; cached per (state, obstacle). The corridor is not tested here."""
+    key = (target, state, i)
+    if key not in world.pick_cache:
+        world.pose_scene(state, target)
+        reason = fast_arm_check(world, *state[i], skip=i).reason
+        world.clear_caches_if_full()
+        world.pick_cache[key] = None if reason is None else f"pick_{reason}"
+    return world.pick_cache[key]
+
+
+def draw_target(rng: np.random.Generator) -> Placement:
+    """A target centre along the back edge, x uniform."""
+    half = TARGET_SIZE / 2
+    return float(rng.uniform(REGION_LOW[0] + half, REGION_HIGH[0] - half)), TARGET_Y
+
+
+def draw_obstacles(rng: np.random.Generator, target: Placement) -> tuple[Placement, ...]:
+    """N_OBSTACLES uniform centres with footprints in the bin, overlapping neither each other nor the target."""
+    half = OBSTACLE_SIZE / 2
+    centres: list[Placement] = []
+    while len(centres) < N_OBSTACLES:
+        x, y = rng.uniform(REGION_LOW + half, REGION_HIGH - half)
+        squares, halves = scene_squares(tuple(centres), target)
+        if not square_overlaps(np.array([[x, y]]), half, squares, halves)[0]:
+            centres.append((float(x), float(y)))
+    return tuple(centres)
+
+
+def greedy_candidates(target: Placement) -> np.ndarray:
+    """(m, 2) placements on a GREEDY_STEP grid, farthest from the target's x first, back row first."""
+    half = OBSTACLE_SIZE / 2
+    xs = np.arange(REGION_LOW[0] + half, REGION_HIGH[0] - half + 1e-9, GREEDY_STEP)
+    ys = np.arange(REGION_HIGH[1] - half, REGION_LOW[1] + half - 1e-9, -GREEDY_STEP)
+    grid = np.array([(x, y) for x in xs for y in ys])
+    order = np.lexsort((-grid[:, 1], -np.round(np.abs(grid[:, 0] - target[0]), 6)))
+    return grid[order]
+
+
+class Reconfiguration:
+    """The domain the planner and the learner see (see the module docstring for the rules)."""
+
+    name = "reconfiguration"
+    action_low = REGION_LOW.copy()  # the continuous part of the action: the placement (x, y)
+    action_high = REGION_HIGH.copy()
+    n_choices = N_OBSTACLES  # the discrete part: which obstacle moves (action[0])
+    context_shape = (N_OBSTACLES + 1, 2)
+
+    def __init__(self, min_blockers: int = MIN_BLOCKERS):
+        """Instances need at least ``min_blockers`` obstacles blocking the target at the start."""
+        if not 1 <= min_blockers <= N_OBSTACLES:
+            raise ValueError(f"min_blockers must lie in [1, {N_OBSTACLES}], got {min_blockers}")
+        self.min_blockers = int(min_blockers)
+
+    def instance(self, seed: int) -> ReconfigurationInstance:
+        rng = np.random.default_rng(seed)
+        world = reconfiguration_world()
+        for _ in range(MAX_INSTANCE_DRAWS):
+            target = draw_target(rng)
+            if not target_configs(world, target):
+                continue
+            instance = ReconfigurationInstance(seed, draw_obstacles(rng, target), target)
+            if self.heuristic(instance, instance.obstacles) >= self.min_blockers and greedy_reconfigure(self, instance):
+                return instance
+        raise RuntimeError(f"no solvable instance found in {MAX_INSTANCE_DRAWS} draws (seed {seed})")
+
+    def instance_from_omega(self, seed: int, omega: np.ndarray) -> ReconfigurationInstance:
+        """The inverse of ``omega`` (instances cached on disk are rebuilt this way)."""
+        xy = np.asarray(omega, float).reshape(-1, 2)
+        if xy.shape != (N_OBSTACLES + 1, 2):
+            raise ValueError(f"a reconfiguration omega holds {N_OBSTACLES} obstacle (x, y) and the target's, "
+                             f"got shape {np.shape(omega)}")
+        return ReconfigurationInstance(seed, as_state(xy[:-1]), (float(xy[-1, 0]), float(xy[-1, 1])))
+
+    def initial_state(self, instance: ReconfigurationInstance) -> State:
+        return instance.obstacles
+
+    def blocking(self, instance: ReconfigurationInstance, state: State) -> Blocking:
+        return blocking(reconfiguration_world(), as_state(state), instance.target)
+
+    def is_goal(self, instance: ReconfigurationInstance, state: State) -> bool:
+        return self.blocking(instance, state).count == 0
+
+    def step(self, instance: ReconfigurationInstance, state: State, action: np.ndarray) -> Transition:
+        return self.step_many(instance, state, np.asarray(action, float)[None])[0]
+
+    def step_many(self, instance: ReconfigurationInstance, state: State, actions: np.ndarray) -> list[Transition]:
+        actions = np.asarray(actions, float).reshape(-1, 3)
+        state = as_state(state)
+        if len(state) != N_OBSTACLES:
+            raise ValueError(f"a state holds {N_OBSTACLES} obstacle (x, y), got {len(state)}")
+        choices = self._choices(actions[:, 0])
+        reasons = numpy_rejection(state, instance.target, choices, actions[:, 1:])
+        world = reconfiguration_world()
+        transitions = []
+        for i, (x, y), reason in zip(choices, actions[:, 1:], reasons):
+            if reason is None:
+                reason = pick_reason(world, state, instance.target, int(i))
+            if reason is None:
+                world.pose_scene(state, instance.target)
+                reason = fast_arm_check(world, float(x), float(y), skip=int(i)).reason
+            if reason is None:
+                moved = state[:i] + ((float(x), float(y)),) + state[i + 1:]
+                transitions.append(Transition(moved))
+            else:
+                transitions.append(Transition(None, reason))
+        return transitions
+
+    def _choices(self, column: np.ndarray) -> np.ndarray:
+        choices = column.astype(int)
+        if np.any(choices < 0) or np.any(choices >= self.n_choices) or np.any(choices != column):
+            raise ValueError(f"action[0] must be an obstacle index in 0..{self.n_choices - 1}, got {column}")
+        return choices
+
+    def heuristic(self, instance: ReconfigurationInstance, state: State) -> float:
+        return float(self.blocking(instance, state).count)
+
+    def context(self, instance: ReconfigurationInstance, state: State) -> np.ndarray:
+        return np.array(list(as_state(state)) + [instance.target], dtype=np.float32)
+
+    def omega(self, instance: ReconfigurationInstance) -> np.ndarray:
+        return np.array(list(instance.obstacles) + [instance.target], dtype=float).ravel()
+
+    def uniform_sampler(self) -> "UniformReconfigurationSampler":
+        return UniformReconfigurationSampler(self.n_choices)
+
+
+@dataclass(frozen=True)
+class UniformReconfigurationSampler:
+    """The paper's uninformed sampler: the obstacle uniformly at random, the placement uniform over the bin."""
+
+    n_choices: int = N_OBSTACLES
+
+    def sample(self, context: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
+        choices = rng.integers(0, self.n_choices, k)
+        placements = rng.uniform(REGION_LOW, REGION_HIGH, (k, 2))
+        return np.column_stack([choices.astype(float), placements])
+
+
+def potential(domain: Reconfiguration, instance: ReconfigurationInstance, state: State) -> tuple[int, int]:
+    """(blockers, blockers that cannot be picked where they stand): what greedy_reconfigure lowers."""
+    blockers = np.flatnonzero(domain.blocking(instance, state).blockers)
+    world = reconfiguration_world()
+    stuck = sum(pick_corridor_blocked(state, instance.target, int(j))
+                or pick_reason(world, state, instance.target, int(j)) is not None for j in blockers)
+    return len(blockers), stuck
+
+
+def improving_move(domain: Reconfiguration, instance: ReconfigurationInstance,
+                   state: State) -> tuple[np.ndarray, State] | None:
+    """The first feasible move (blockers first, candidates in ``greedy_candidates`` order) that
+    lowers the potential, with its successor; None if there is none."""
+    current = potential(domain, instance, state)
+    blockers = domain.blocking(instance, state).blockers
+    order = list(np.flatnonzero(blockers)) + list(np.flatnonzero(~blockers))
+    candidates = greedy_candidates(instance.target)
+    for i in order:
+        actions = np.column_stack([np.full(len(candidates), float(i)), candidates])
+        cheap = numpy_rejection(state, instance.target, np.full(len(candidates), i), candidates)
+        for action in actions[[r is None for r in cheap]]:
+            transition = domain.step(instance, state, action)
+            if transition.reason is not None and transition.reason.startswith("pick_"):
+                break  # this obstacle cannot be picked: try the next one
+            if transition.feasible and potential(domain, instance, transition.state) < current:
+                return action, transition.state
+    return None
+
+
+def greedy_reconfigure(domain: Reconfiguration, instance: ReconfigurationInstance,
+                       max_moves: int = MAX_GREEDY_MOVES) -> list[np.ndarray] | None:
+    """A plan that clears the target by hill climbing on ``potential``, or None when it gets stuck."""
+    state, plan = domain.initial_state(instance), []
+    while not domain.is_goal(instance, state):
+        move = improving_move(domain, instance, state) if len(plan) < max_moves else None
+        if move is None:
+            return None
+        plan.append(move[0])
+        state = move[1]
+    return plan

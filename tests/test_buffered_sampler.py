@@ -1,0 +1,60 @@
+"""Buffering and batching a learned sampler's network calls, in a real search."""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from gandi.data import ActionScaler
+from gandi.nets import ArchConfig, ConditionalNet
+from gandi.samplers import BufferedSampler, GeneratorSampler
+from gandi.search import Budget, search
+from line_domain import LineDomain
+
+ARCH = ArchConfig("dense", noise_dim=2, d_hidden=(16,), g_hidden=(16,), w_hidden=(16,))
+
+
+class CountingGenerator(GeneratorSampler):
+    """A real untrained generator over the line's steps that counts its network calls."""
+
+    def __init__(self) -> None:
+        torch.manual_seed(0)
+        super().__init__(ConditionalNet(ARCH.generator(1, (1,))), ActionScaler(np.array([-1.0]), np.array([1.0])))
+        self.calls = self.rows = 0
+
+    def sample_batch(self, contexts: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        self.calls, self.rows = self.calls + 1, self.rows + len(contexts)
+        return super().sample_batch(contexts, rng)
+
+
+def test_prefetch_fills_every_dry_context_in_one_call_and_sampling_then_uses_it():
+    inner = CountingGenerator()
+    sampler = BufferedSampler(inner, buffer_size=4, lookahead=8)
+    contexts = [np.array([0.0]), np.array([1.0]), np.array([0.0]), np.array([2.0])]
+    rng = np.random.default_rng(0)
+    sampler.prefetch(contexts, 3, rng)
+    assert (inner.calls, inner.rows) == (1, 12)  # three distinct contexts, four actions each
+    assert not any(sampler.needs_refill(c, 3) for c in contexts)
+    first = sampler.sample(np.array([1.0]), 3, rng)
+    assert inner.calls == 1 and first.shape == (3, 1)
+    assert sampler.needs_refill(np.array([1.0]), 3)  # one action left of four
+    sampler.prefetch(contexts, 3, rng)
+    assert (inner.calls, inner.rows) == (2, 16)  # only the dry context was refilled
+    assert sampler.sample(np.array([1.0]), 5, rng).shape == (5, 1) and inner.calls == 2  # the left one + 4 new
+
+
+def _search(lookahead: int, seed: int = 0):
+    inner = CountingGenerator()
+    domain = LineDomain()
+    result = search(domain, domain.instance(0), BufferedSampler(inner, buffer_size=6, lookahead=lookahead),
+                    np.random.default_rng(seed), policy="bfs", budget=Budget(max_samples=300))
+    return result, inner
+
+
+def test_lookahead_batches_a_breadth_first_search_into_fewer_calls_and_is_deterministic():
+    plain, plain_inner = _search(lookahead=0)
+    batched, batched_inner = _search(lookahead=16)
+    again, _ = _search(lookahead=16)
+    assert batched.stats.sampled_actions == plain.stats.sampled_actions
+    assert batched_inner.calls * 3 < plain_inner.calls  # measured: several times fewer
+    assert [n.state for n in again.nodes] == [n.state for n in batched.nodes]

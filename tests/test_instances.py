@@ -1,0 +1,66 @@
+"""The disk cache of instances: what it stores rebuilds the same instance, and a bad file is remade."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from gandi.instances import InstanceStore, instance_cache_dir
+
+
+@dataclass(frozen=True)
+class Drawn:
+    seed: int
+    values: tuple[float, ...]
+
+
+class CostlyDomain:
+    """Instances drawn from the seed; counts how often one is really made."""
+
+    def __init__(self) -> None:
+        self.made = 0
+
+    def instance(self, seed: int) -> Drawn:
+        self.made += 1
+        return Drawn(seed, tuple(np.random.default_rng(seed).uniform(size=3)))
+
+    def omega(self, instance: Drawn) -> np.ndarray:
+        return np.array(instance.values)
+
+    def instance_from_omega(self, seed: int, omega: np.ndarray) -> Drawn:
+        return Drawn(seed, tuple(float(v) for v in omega))
+
+
+class UncachedDomain(CostlyDomain):
+    instance_from_omega = None
+
+
+def test_a_cached_instance_is_made_once_and_rebuilt_exactly(tmp_path):
+    domain = CostlyDomain()
+    first = InstanceStore(domain, tmp_path).get(5)
+    again = InstanceStore(domain, tmp_path).get(5)
+    assert again == first == domain.instance(5)
+    assert domain.made == 2  # the first get and the direct call above; the second get read the file
+    assert (tmp_path / "5.npy").is_file()
+
+
+def test_an_unreadable_file_is_remade(tmp_path):
+    domain = CostlyDomain()
+    (tmp_path / "5.npy").write_bytes(b"not a numpy file")
+    assert InstanceStore(domain, tmp_path).get(5) == Drawn(5, tuple(np.random.default_rng(5).uniform(size=3)))
+    assert np.load(tmp_path / "5.npy").shape == (3,)
+
+
+def test_without_a_directory_or_the_inverse_nothing_is_written(tmp_path):
+    assert InstanceStore(CostlyDomain(), None).get(1).seed == 1
+    assert InstanceStore(UncachedDomain(), tmp_path).get(1).seed == 1
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_the_key_ignores_the_budget_but_not_the_instance_settings(tmp_path):
+    cfg = {"name": "bin_packing", "n_obj_choices": [5, 6], "budget": {"max_samples": 35}}
+    same = instance_cache_dir(tmp_path, {**cfg, "budget": {"max_samples": 99}})
+    other = instance_cache_dir(tmp_path, {**cfg, "n_obj_choices": [5]})
+    assert instance_cache_dir(tmp_path, cfg) == same != other
+    assert same.parent == tmp_path / "instances" / "bin_packing"
