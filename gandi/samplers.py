@@ -1,6 +1,8 @@
 """Action samplers: ``sample(context, k, rng)`` returns k actions for one context.
 
-The planner (and the toy's evaluation) knows a sampler only through this call.
+The planner (and the toy's evaluation) knows a sampler only through this call, plus, for a
+sampler with ``lookahead`` > 0 (a BufferedSampler), ``needs_refill`` and ``prefetch``, through
+which it batches the network calls of the next queued nodes.
 """
 
 from __future__ import annotations

@@ -58,3 +58,8 @@ class PlanningDomain(Protocol):
     # Optional: ``uniform_sampler()`` returning a sampler (``sample(context, k, rng)``) that
     # replaces uniform sampling over the action box as the uninformed baseline and the
     # collector of experience (the paper's stow sampler draws base poses until one reaches).
+    # ``n_choices``: the planner's action is [choice, *continuous] with the choice drawn
+    # uniformly by every sampler (reconfiguration: which obstacle); action_low/high then bound
+    # the continuous part only, which is what learned samplers model.
+    # ``instance_from_omega(seed, omega)``: the inverse of ``omega``, so costly instances can be
+    # cached on disk (gandi.instances).
