@@ -9,6 +9,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from gandi.errors import ConfigError
 from gandi.learn import MODELS
+from gandi.nets import INITS
 
 
 def _int(cfg: DictConfig, key: str, minimum: int, nullable: bool = False) -> None:
@@ -45,6 +46,8 @@ def validate(cfg: DictConfig) -> None:
         raise ConfigError(f"stage must be 'all' or 'collect', got {cfg.stage!r}")
     if cfg.arch.kind not in ("dense", "conv"):
         raise ConfigError(f"arch.kind must be 'dense' or 'conv', got {cfg.arch.kind!r}")
+    if cfg.arch.init not in INITS:
+        raise ConfigError(f"arch.init must be one of {list(INITS)}, got {cfg.arch.init!r}")
     device = str(cfg.device)
     if device.startswith("cuda") and not torch.cuda.is_available():
         raise ConfigError(f"device={device} but torch sees no CUDA device on this machine; use device=cpu")

@@ -39,7 +39,7 @@ def arch_config(cfg: DictConfig) -> ArchConfig:
     a = cfg.arch
     return ArchConfig(kind=a.kind, noise_dim=int(a.noise_dim), d_hidden=tuple(a.d_hidden),
                       g_hidden=tuple(a.g_hidden), w_hidden=tuple(a.w_hidden), activation=a.activation,
-                      d_activation=cfg.optim.d_activation, conv_filters=int(a.conv_filters))
+                      d_activation=cfg.optim.d_activation, conv_filters=int(a.conv_filters), init=str(a.init))
 
 
 def gan_optim(cfg: DictConfig) -> GanOptim:

@@ -8,6 +8,9 @@ encoder turns c into a feature vector that is concatenated with x before the den
   stride 2x1 (256 filters), max-pool 2x1, repeated, then two conv 3x1 (256 filters).
   Heads: 32-256-32 for D, 32-32-32 for G and w.
 
+Initialisation (``init``): ``torch`` (PyTorch's defaults) or ``glorot`` (Glorot-uniform
+weights, zero biases: the defaults of Keras, which the paper used).
+
 Outputs are linear. D's output is a logit: the sigmoid of the paper's D lives inside the
 loss (``binary_cross_entropy_with_logits``), which is the same model, computed stably.
 """
@@ -25,6 +28,7 @@ from torch import nn
 from gandi.errors import ConfigError
 
 ACTIVATIONS = {"relu": nn.ReLU, "leaky_relu": lambda: nn.LeakyReLU(0.2), "tanh": nn.Tanh}
+INITS = ("torch", "glorot")
 
 
 @dataclass(frozen=True)
@@ -38,6 +42,7 @@ class NetSpec:
     hidden: tuple[int, ...]
     activation: str = "relu"
     conv_filters: int = 256
+    init: str = "torch"  # only used when a net is built fresh; a checkpoint's weights replace it
 
     def to_dict(self) -> dict:
         return {
@@ -48,6 +53,7 @@ class NetSpec:
             "hidden": list(self.hidden),
             "activation": self.activation,
             "conv_filters": self.conv_filters,
+            "init": self.init,
         }
 
     @classmethod
@@ -60,6 +66,7 @@ class NetSpec:
             hidden=tuple(int(h) for h in d["hidden"]),
             activation=d.get("activation", "relu"),
             conv_filters=int(d.get("conv_filters", 256)),
+            init=d.get("init", "torch"),
         )
 
 
@@ -147,6 +154,13 @@ class ConditionalNet(nn.Module):
             width = h
         layers.append(nn.Linear(width, spec.out_dim))
         self.head = nn.Sequential(*layers)
+        if spec.init not in INITS:
+            raise ConfigError(f"arch.init must be one of {list(INITS)}, got {spec.init!r}")
+        if spec.init == "glorot":
+            for m in self.modules():
+                if isinstance(m, (nn.Linear, nn.Conv2d)):
+                    nn.init.xavier_uniform_(m.weight)
+                    nn.init.zeros_(m.bias)
 
     def check_context(self, c: torch.Tensor, batch: int) -> None:
         expected = (batch, *self.spec.context_shape)
@@ -174,15 +188,16 @@ class ArchConfig:
     activation: str = "relu"
     d_activation: str = "relu"
     conv_filters: int = 256
+    init: str = "torch"
 
     def discriminator(self, action_dim: int, context_shape: Sequence[int]) -> NetSpec:
         return NetSpec(self.kind, action_dim, 1, tuple(context_shape), self.d_hidden,
-                       self.d_activation, self.conv_filters)
+                       self.d_activation, self.conv_filters, self.init)
 
     def generator(self, action_dim: int, context_shape: Sequence[int]) -> NetSpec:
         return NetSpec(self.kind, self.noise_dim, action_dim, tuple(context_shape),
-                       self.g_hidden, self.activation, self.conv_filters)
+                       self.g_hidden, self.activation, self.conv_filters, self.init)
 
     def ratio(self, action_dim: int, context_shape: Sequence[int]) -> NetSpec:
         return NetSpec(self.kind, action_dim, 1, tuple(context_shape), self.w_hidden,
-                       self.activation, self.conv_filters)
+                       self.activation, self.conv_filters, self.init)

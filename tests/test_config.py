@@ -62,6 +62,7 @@ def test_unknown_group_option_names_the_group(compose_cfg):
     ("bin_packing", "domain.context_shape=[3]", "domain.context_shape"),
     ("bin_packing", "collect.cache_instances=maybe", "collect.cache_instances"),
     ("bin_packing", "eval.sampler_buffer=0", "eval.sampler_buffer"),
+    ("bin_packing", "arch.init=he", "arch.init"),
     ("bin_packing", "eval.sampler_lookahead=-1", "eval.sampler_lookahead"),
 ])
 def test_bad_values_name_the_key_and_write_nothing(compose_cfg, tmp_path, domain, override, key):

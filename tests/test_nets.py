@@ -65,6 +65,22 @@ def test_shared_contexts_are_encoded_once_with_the_same_outputs_and_gradients():
         torch.testing.assert_close(g, p.grad, rtol=1e-4, atol=1e-6)
 
 
+def test_glorot_init_zeroes_biases_and_keeps_weights_in_the_glorot_bound():
+    glorot = ArchConfig("conv", noise_dim=32, d_hidden=(32, 256, 32), g_hidden=(32, 32, 32), w_hidden=(32, 32, 32),
+                        init="glorot")
+    net = ConditionalNet(glorot.generator(4, (10, 2)))
+    layers = [m for m in net.modules() if isinstance(m, (torch.nn.Linear, torch.nn.Conv2d))]
+    for m in layers:
+        fan_in, fan_out = torch.nn.init._calculate_fan_in_and_fan_out(m.weight)
+        bound = (6.0 / (fan_in + fan_out)) ** 0.5
+        assert torch.all(m.bias == 0) and m.weight.abs().max() <= bound
+        assert m.weight.abs().max() > 0.5 * bound  # drawn across the whole bound
+    default = ConditionalNet(CONV.generator(4, (10, 2)))
+    assert any(torch.any(m.bias != 0) for m in default.modules() if isinstance(m, torch.nn.Linear))
+    spec = glorot.generator(4, (10, 2))
+    assert type(spec).from_dict(spec.to_dict()) == spec
+
+
 def test_conv_needs_a_matrix_context():
     with pytest.raises(ConfigError, match=r"arch=conv.*domain.context_shape"):
         ConditionalNet(CONV.generator(2, (0,)))

@@ -7,3 +7,4 @@ g_hidden: [32, 32, 32]
 w_hidden: [32, 32, 32]
 activation: relu
 conv_filters: 256
+init: torch          # torch | glorot (Keras's defaults, which the paper used)

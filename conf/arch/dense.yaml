@@ -6,3 +6,4 @@ g_hidden: [64, 64]
 w_hidden: [64, 64]
 activation: relu
 conv_filters: 256   # unused by dense
+init: torch          # torch | glorot (Keras's defaults, which the paper used)
