@@ -57,7 +57,8 @@ import numpy as np
 
 from tasks import pybullet_world as pw
 from tasks.base import Transition
-from tasks.side_grasp import GRASP_ORIENTATIONS, ArmCheck, first_collision_free, first_failures
+from tasks.side_grasp import (GRASP_ORIENTATIONS, ArmCheck, corridor_blocked, first_collision_free, first_failures,
+                              square_overlaps)
 
 REGION_LOW = np.array([-0.5, 0.0])  # placement region on the bin floor, (x, y)
 REGION_HIGH = np.array([0.5, 0.3])
@@ -97,31 +98,13 @@ def inside_region(xy: np.ndarray, size: float) -> np.ndarray:
     return np.all((xy - half >= REGION_LOW - 1e-9) & (xy + half <= REGION_HIGH + 1e-9), axis=-1)
 
 
-def overlaps_placed(xy: np.ndarray, placed: np.ndarray, size: float) -> np.ndarray:
-    """(k,) bools: the candidate squares overlap (with positive area) any placed square."""
-    if len(placed) == 0:
-        return np.zeros(len(xy), bool)
-    gap = np.abs(xy[:, None, :] - placed[None, :, :])
-    return np.any(np.all(gap < size - 1e-9, axis=-1), axis=1)
-
-
-def approach_blocked(xy: np.ndarray, placed: np.ndarray, size: float) -> np.ndarray:
-    """(k,) bools: a placed square meets the strip the hand sweeps from the open front."""
-    if len(placed) == 0:
-        return np.zeros(len(xy), bool)
-    half = size / 2
-    dx = np.abs(placed[None, :, 0] - xy[:, None, 0])
-    hits_x = dx - half < HAND_HALF_WIDTH
-    strip_end = xy[:, None, 1] - PALM_SETBACK
-    hits_y = placed[None, :, 1] - half < strip_end
-    return np.any(hits_x & hits_y, axis=1)
-
-
 def numpy_rejection(xy: np.ndarray, placed: np.ndarray, size: float) -> list[str | None]:
     """The reason each candidate fails the cheap checks, or None if it passes them all."""
+    halves = np.full(len(placed), size / 2)
     return first_failures(len(xy), (("outside_bin", ~inside_region(xy, size)),
-                                     ("overlap", overlaps_placed(xy, placed, size)),
-                                     ("approach_blocked", approach_blocked(xy, placed, size))))
+                                     ("overlap", square_overlaps(xy, size / 2, placed, halves)),
+                                     ("approach_blocked",
+                                      corridor_blocked(xy, placed, halves, None, HAND_HALF_WIDTH, PALM_SETBACK))))
 
 
 def grasp_position(x: float, y: float) -> np.ndarray:

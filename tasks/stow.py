@@ -62,7 +62,8 @@ import numpy as np
 
 from tasks import pybullet_world as pw
 from tasks.base import Transition
-from tasks.side_grasp import GRASP_ORIENTATIONS, ArmCheck, first_collision_free, first_failures
+from tasks.side_grasp import (GRASP_ORIENTATIONS, ArmCheck, corridor_blocked, first_collision_free, first_failures,
+                              square_overlaps)
 
 BIN_CENTRES_X = (-0.5, 0.0, 0.5)
 BIN_HALF_WIDTH = 0.2
@@ -127,24 +128,6 @@ def blockers(obstacles: np.ndarray, placed: np.ndarray) -> tuple[np.ndarray, np.
     return centres, halves
 
 
-def overlaps(xy: np.ndarray, centres: np.ndarray, halves: np.ndarray) -> np.ndarray:
-    """(k,) bools: the candidate footprints overlap (with positive area) any blocker."""
-    if len(centres) == 0:
-        return np.zeros(len(xy), bool)
-    gap = np.abs(xy[:, None, :] - centres[None, :, :])
-    reach = (OBJECT_SIZE / 2 + halves)[None, :, None]
-    return np.any(np.all(gap < reach - 1e-9, axis=-1), axis=1)
-
-
-def approach_blocked(xy: np.ndarray, centres: np.ndarray, halves: np.ndarray) -> np.ndarray:
-    """(k,) bools: a blocker meets the strip the hand sweeps from the open front."""
-    if len(centres) == 0:
-        return np.zeros(len(xy), bool)
-    hits_x = np.abs(centres[None, :, 0] - xy[:, None, 0]) - halves[None, :] < HAND_HALF_WIDTH
-    hits_y = centres[None, :, 1] - halves[None, :] < xy[:, None, 1] - PALM_SETBACK
-    return np.any(hits_x & hits_y, axis=1)
-
-
 def base_inside(base_xy: np.ndarray) -> np.ndarray:
     """(k,) bools: the base poses lie in the base region."""
     return np.all((base_xy >= BASE_LOW - 1e-9) & (base_xy <= BASE_HIGH + 1e-9), axis=-1)
@@ -155,8 +138,9 @@ def numpy_rejection(actions: np.ndarray, obstacles: np.ndarray, placed: np.ndarr
     xy = actions[:, :2]
     centres, halves = blockers(obstacles, placed)
     return first_failures(len(actions), (("outside_bin", bin_of(xy) < 0),
-                                          ("overlap", overlaps(xy, centres, halves)),
-                                          ("approach_blocked", approach_blocked(xy, centres, halves)),
+                                          ("overlap", square_overlaps(xy, OBJECT_SIZE / 2, centres, halves)),
+                                          ("approach_blocked",
+                                           corridor_blocked(xy, centres, halves, None, HAND_HALF_WIDTH, PALM_SETBACK)),
                                           ("base_outside", ~base_inside(actions[:, 2:]))))
 
 
