@@ -5,7 +5,7 @@ the numpy pre-checks), the time split between numpy pre-checks, IK and collision
 the miss rate of the seeded IK: placements feasible per the many-restart reference check but
 rejected by the fast one.
 
-    python benchmarks/bin_packing_checks.py [--states 40] [--per-state 25] [--reference 150]
+    python benchmarks/bin_packing_checks.py [--states 40] [--per-state 25] [--reference 150] [--wide]
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ def full_check_candidates(domain: bp.BinPacking, states, per_state: int, rng: np
         actions = rng.uniform(domain.action_low, domain.action_high, (per_state * 4, 2))
         placed = np.array(state, float).reshape(-1, 2)
         start = time.perf_counter()
-        reasons = bp.numpy_rejection(actions, placed, instance.size)
+        reasons = bp.numpy_rejection(actions, placed, instance.size, domain.geometry)
         numpy_seconds += time.perf_counter() - start
         tried += len(actions)
         passing = [a for a, r in zip(actions, reasons) if r is None][:per_state]
@@ -43,12 +43,13 @@ def main() -> None:
     parser.add_argument("--per-state", type=int, default=25)
     parser.add_argument("--reference", type=int, default=150, help="placements compared against the reference IK")
     parser.add_argument("--restarts", type=int, default=100, help="random restarts of the reference IK")
+    parser.add_argument("--wide", action="store_true", help="the paper's 1 m wide bin (BinPacking.wide())")
     args = parser.parse_args()
 
+    domain = bp.BinPacking.wide() if args.wide else bp.BinPacking()
     start = time.perf_counter()
-    world = bp.bin_world()
-    print(f"world + seed table: {time.perf_counter() - start:.2f} s")
-    domain = bp.BinPacking()
+    world = bp.bin_world(domain.geometry)
+    print(f"world + seed table ({domain.geometry}): {time.perf_counter() - start:.2f} s")
     rng = np.random.default_rng(0)
     states = random_states(domain, args.states, 50, rng)
     candidates, numpy_per_candidate = full_check_candidates(domain, states, args.per_state, rng)

@@ -5,7 +5,7 @@ share of search time spent in IK, collision checks, numpy pre-checks, the sample
 Rates come from a plain run; the time split from a second run under cProfile (which slows
 Python-heavy parts more than pybullet's C calls, so read the split as approximate).
 
-    python benchmarks/planner_throughput.py [--instances 30] [--max-samples 300]
+    python benchmarks/planner_throughput.py [--instances 30] [--max-samples 300] [--wide]
 """
 
 from __future__ import annotations
@@ -43,11 +43,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--instances", type=int, default=30)
     parser.add_argument("--max-samples", type=int, default=300)
+    parser.add_argument("--wide", action="store_true", help="the paper's 1 m wide bin (BinPacking.wide())")
     args = parser.parse_args()
-    domain = bp.BinPacking()
+    domain = bp.BinPacking.wide() if args.wide else bp.BinPacking()
     t = time.perf_counter()
-    bp.bin_world()
-    print(f"world + IK seed table: {time.perf_counter() - t:.2f} s (once per process)")
+    bp.bin_world(domain.geometry)
+    print(f"world + IK seed table ({domain.geometry}): {time.perf_counter() - t:.2f} s (once per process)")
     t = time.perf_counter()
     instances = [domain.instance(1_000_000 + i) for i in range(args.instances)]
     print(f"instance generation (greedy solvability check): {1e3 * (time.perf_counter() - t) / len(instances):.0f} ms each")

@@ -24,6 +24,16 @@ collect:                   # search experience with the uniform sampler (plannin
   cache_instances: true    # keep costly instances (stow) under cache_dir/instances, shared by runs
   progress_every_seconds: 5
 
+diagnose:                  # python -m gandi.diagnose: the search regime on held-out instances
+  instances: 20            # instances measured
+  seed_start: ${eval.seed_start}  # their seeds (default: the final evaluation's)
+  budgets: null            # count budgets for uniform_success_by_budget; null: 1/4, 1/2, 1, 2, 4 x the planner's
+  draws_per_state: 30      # actions each sampler draws at a rollout state
+  classify_per_state: 8    # of their feasible ones, how many are judged dead end or live
+  max_depth: 10            # rollout states measured per instance, at most
+  solver_samples: 1000     # budget of the backtracking search that decides a dead end
+  checkpoint: null         # a learned sampler's epoch_XXX.pt: adds its anatomy beside uniform's
+
 hydra:
   run:
     dir: outputs/runs/${now:%Y-%m-%d}/${now:%H-%M-%S}_${domain.name}_${model.name}_seed${seed}

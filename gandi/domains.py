@@ -9,15 +9,20 @@ from tasks.base import PlanningDomain
 
 
 def _bin_packing(domain_cfg: Mapping[str, Any]) -> PlanningDomain:
-    from tasks.bin_packing import BinPacking
+    from tasks.bin_packing import BinGeometry, BinPacking
 
-    n_obj, size_max = list(domain_cfg["n_obj_choices"]), list(domain_cfg["size_max"])
-    if len(n_obj) != len(size_max):
-        raise ConfigError(f"domain.size_max needs one entry per domain.n_obj_choices ({len(n_obj)}), got {len(size_max)}")
-    try:
-        return BinPacking(n_obj_choices=n_obj, size_max=dict(zip(n_obj, size_max)))
+    n_obj = list(domain_cfg["n_obj_choices"])
+    sizes: dict[str, dict[int, float]] = {}
+    for key in ("size_min", "size_max"):
+        values = list(domain_cfg[key])
+        if len(values) != len(n_obj):
+            raise ConfigError(f"domain.{key} needs one entry per domain.n_obj_choices ({len(n_obj)}), got {len(values)}")
+        sizes[key] = {int(n): float(v) for n, v in zip(n_obj, values)}
+    width, depth = float(domain_cfg["width"]), float(domain_cfg["depth"])
+    try:  # the messages start with the bad argument's name, which is its key here
+        return BinPacking(BinGeometry(width, depth), n_obj, sizes["size_min"], sizes["size_max"])
     except ValueError as e:
-        raise ConfigError(f"domain (bin_packing): {e}") from e
+        raise ConfigError(f"domain.{e}") from e
 
 
 def _stow(domain_cfg: Mapping[str, Any]) -> PlanningDomain:

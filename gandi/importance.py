@@ -121,6 +121,14 @@ def fit_ratio(
     return module, summary
 
 
+def effective_sample_size(weights: np.ndarray) -> float:
+    """Kish's effective sample size (sum w)^2 / sum w^2 of the clipped weights: len(w) when all
+    are equal, 1 when one weight carries everything."""
+    w = np.clip(np.asarray(weights, dtype=np.float64), 0.0, None)
+    square_sum = float(np.sum(w * w))
+    return float(np.sum(w)) ** 2 / square_sum if square_sum > 0 else 0.0
+
+
 def bootstrap_indices(weights: np.ndarray, rng: np.random.Generator, size: int | None = None) -> np.ndarray:
     """Indices drawn with replacement with probability proportional to max(w, 0).
 

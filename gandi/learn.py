@@ -22,7 +22,7 @@ from gandi.checkpoint import RATIO_FORMAT, load_checkpoint, save_checkpoint
 from gandi.data import ActionScaler, ContextScaler, LabelledActions
 from gandi.errors import CheckpointError, ConfigError
 from gandi.gan import GANModule, GanOptim
-from gandi.importance import RatioModule, RatioTraining, bootstrap_indices, fit_ratio
+from gandi.importance import RatioModule, RatioTraining, bootstrap_indices, effective_sample_size, fit_ratio
 from gandi.logger import TensorBoardLogger
 from gandi.nets import ArchConfig
 from gandi.plots import sample_scatter
@@ -127,8 +127,13 @@ def train_sampler(cfg: DictConfig, data: LabelledActions, scaler: ActionScaler, 
             idx = bootstrap_indices(w_hat, np.random.default_rng([int(cfg.seed), 1]))
             targets = tuple(t[torch.as_tensor(idx, device=t.device)] for t in pool)
             info["bootstrap_unique"] = int(len(np.unique(idx)))
+            info["w_hat_ess"] = round(effective_sample_size(w_hat), 2)
+            log.info("bootstrap: %d unique of %d pool actions; effective sample size of w_hat %.1f",
+                     info["bootstrap_unique"], len(w_hat), info["w_hat_ess"])
             if logger is not None:
                 logger.log_histogram("importance/w_hat", w_hat, step=0)
+                logger.log_metrics({"importance/w_hat_ess": info["w_hat_ess"],
+                                    "importance/bootstrap_unique": info["bootstrap_unique"]}, step=0)
     info["n_train"] = int(len(targets[0]))
 
     action_dim, context_shape = scaler.dim, data.context_shape

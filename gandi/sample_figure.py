@@ -34,6 +34,7 @@ class SampleInstance:
     episode: Episode  # its episode in the experience cache (the solution found by the uniform sampler)
     context: np.ndarray  # what every generator is conditioned on: the episode's root context
     on_actions: np.ndarray  # on-target actions of the episodes with this omega, as the planner stored them
+    planning: PlanningDomain | None = None  # built from the first job's config_resolved.yaml, if it has one
 
 
 @dataclass(frozen=True)
@@ -68,14 +69,17 @@ class SampleLayout:
     describe: Callable[[SampleInstance], str]  # the instance, for the figure title
 
 
-def _bin_packing_layout() -> SampleLayout:
+def _bin_packing_layout(domain: PlanningDomain | None) -> SampleLayout:
+    """The placements over the job's bin (the default geometry for a job without a config)."""
     from tasks import bin_packing as bp
     from tasks import scenes
 
+    geometry = domain.geometry if isinstance(domain, bp.BinPacking) else bp.DEFAULT_GEOMETRY
+    low, high = geometry.region_low, geometry.region_high
     pad = bp.WALL_MARGIN + bp.WALL_THICKNESS + 0.01
-    limits = ((bp.REGION_LOW[0] - pad, bp.REGION_HIGH[0] + pad), (-0.02, bp.REGION_HIGH[1] + bp.WALL_THICKNESS + 0.01))
+    limits = ((low[0] - pad, high[0] + pad), (-0.02, high[1] + bp.WALL_THICKNESS + 0.01))
     view = SampleView("placements", (0, 1), ("x [m]", "y [m]"), limits,
-                      lambda ax, instance: scenes.draw_bin_packing_scene(ax),
+                      lambda ax, instance: scenes.draw_bin_packing_scene(ax, geometry),
                       target_label="on-target placements (episodes with this omega)")
     return SampleLayout((view,), lambda i: f"omega = [n_obj {i.episode.omega[0]:.0f}, size {i.episode.omega[1]:.3f}]")
 
@@ -117,9 +121,11 @@ def _reconfiguration_layout() -> SampleLayout:
     return SampleLayout((view,), lambda i: f"initial state; the solution has {len(i.episode.on_actions)} moves")
 
 
-# domain name (results.json's "domain") -> its layout of the samples figure
-SAMPLE_LAYOUTS: dict[str, Callable[[], SampleLayout]] = {
-    "bin_packing": _bin_packing_layout, "stow": _stow_layout, "reconfiguration": _reconfiguration_layout}
+# domain name (results.json's "domain") -> its layout of the samples figure, given the job's
+# planning domain (None without a config_resolved.yaml)
+SAMPLE_LAYOUTS: dict[str, Callable[[PlanningDomain | None], SampleLayout]] = {
+    "bin_packing": _bin_packing_layout, "stow": lambda domain: _stow_layout(),
+    "reconfiguration": lambda domain: _reconfiguration_layout()}
 
 
 def generic_layout(action_dim: int) -> SampleLayout:
@@ -132,11 +138,12 @@ def generic_layout(action_dim: int) -> SampleLayout:
     return SampleLayout(views, lambda instance: f"omega of {instance.episode.omega.size} values")
 
 
-def sample_layout(domain: str, action_dim: int) -> SampleLayout:
-    """The domain's layout, or the generic one for an unknown domain (or a generator whose
-    action has fewer columns than the layout plots)."""
+def sample_layout(domain: str, action_dim: int, planning: PlanningDomain | None = None) -> SampleLayout:
+    """The domain's layout (for the job's ``planning`` domain where it matters: bin packing's
+    geometry), or the generic one for an unknown domain (or a generator whose action has fewer
+    columns than the layout plots)."""
     make = SAMPLE_LAYOUTS.get(domain)
-    layout = make() if make is not None else None
+    layout = make(planning) if make is not None else None
     if layout is None or any(max(v.columns) >= action_dim for v in layout.views):
         return generic_layout(action_dim)
     return layout
@@ -254,7 +261,7 @@ def sample_data(jobs: dict[str, FinishedJob], n_obj: int = 5,
     domain = str(first.results["domain"])
     episode = choose_episode(episodes, domain, n_obj, episode_seed, source)
     context = root_context(episode, source)
-    instance = SampleInstance(domain, episode, context, on_target_actions(episodes, episode.omega))
+    instance = SampleInstance(domain, episode, context, on_target_actions(episodes, episode.omega), job_domain(first))
     panels = []
     for model, job in jobs.items():
         path = chosen_checkpoint(job)
@@ -307,7 +314,7 @@ LEGEND_WIDTH = 2.9  # inches for the legends on the right
 
 def draw_samples(instance: SampleInstance, panels: Sequence[SamplePanel]):
     """One column per model, one row per view of the domain's layout; legends on the right."""
-    layout = sample_layout(instance.domain, panels[0].samples.shape[1])
+    layout = sample_layout(instance.domain, panels[0].samples.shape[1], instance.planning)
     heights = []
     for view in layout.views:
         (x0, x1), (y0, y1) = view_limits(view, panels[0])

@@ -96,8 +96,13 @@ class SearchResult:
 # Queue policies: the key ranks nodes (smallest pops first); ``order`` is the push counter.
 # With reconsideration a popped node goes back into the queue, so each policy must still let
 # its children come first:
-# * dfs: deepest first (newest among equals); a node is retried until its subtree succeeds,
-#   which is how dead ends waste a uniform sampler's time in the paper;
+# * dfs: deepest first, plus ``penalty`` per earlier expansion of the node (newest among equals).
+#   A node that keeps failing sinks behind shallower ones, so the search backtracks. It is the
+#   greedy policy with H = objects left, the paper's own "depth-first search ... is equivalent
+#   to having a heuristic that estimates a cost-to-go by number of objects placed".
+# * dfs_strict: deepest first, ignoring the penalty. The re-pushed node is again the deepest,
+#   so the search never leaves it until it yields a child: a dead end is a certain failure and
+#   a successful tree holds at most (k - 1) off-target actions per on-target one.
 # * bfs: a FIFO queue over pushes, so a reconsidered node waits behind its new children (keying
 #   on depth instead would re-expand the root for ever);
 # * greedy on H (the paper's Algorithm 1) and A* on g + H, each plus ``penalty`` per earlier
@@ -106,7 +111,8 @@ class SearchResult:
 QUEUE_POLICIES: dict[str, Callable[[Node, int, float], tuple]] = {
     "greedy": lambda n, order, penalty: (n.h + penalty * n.expansions, -order),
     "astar": lambda n, order, penalty: (n.g + n.h + penalty * n.expansions, -order),
-    "dfs": lambda n, order, penalty: (-n.depth, -order),
+    "dfs": lambda n, order, penalty: (penalty * n.expansions - n.depth, -order),
+    "dfs_strict": lambda n, order, penalty: (-n.depth, -order),
     "bfs": lambda n, order, penalty: (order,),
 }
 
@@ -122,8 +128,13 @@ def search(
     budget: Budget,
     reconsider: bool = True,
     reconsider_penalty: float = 0.0,
+    start: Any | None = None,
 ) -> SearchResult:
-    """Run Algorithm 1 on one instance; returns the tree, the goal node (if found) and stats."""
+    """Run Algorithm 1 on one instance; returns the tree, the goal node (if found) and stats.
+
+    ``start`` replaces the instance's initial state as the root (solvability checks search from
+    states inside a tree); depths then count from it.
+    """
     if policy not in QUEUE_POLICIES:
         raise ConfigError(f"planner.policy must be one of {sorted(QUEUE_POLICIES)}, got {policy!r}")
     if k < 1:
@@ -132,7 +143,7 @@ def search(
     lookahead = int(getattr(sampler, "lookahead", 0))  # a batching sampler (BufferedSampler)
     stats = SearchStats()
     t0 = time.perf_counter()
-    s0 = domain.initial_state(instance)
+    s0 = domain.initial_state(instance) if start is None else start
     nodes = [Node(0, None, None, None, s0, 0, 0.0, domain.heuristic(instance, s0))]
     queue: list[tuple[tuple, int]] = []
     pushes = 0

@@ -63,3 +63,6 @@ class PlanningDomain(Protocol):
     # the continuous part only, which is what learned samplers model.
     # ``instance_from_omega(seed, omega)``: the inverse of ``omega``, so costly instances can be
     # cached on disk (gandi.instances).
+    # ``complete(instance, state)``: a fast attempt to reach a goal from ``state`` (a full state,
+    # or None when it fails); a sufficient test of solvability that gandi.diagnose tries before
+    # its backtracking search (bin packing: greedy packing in several orders).

@@ -1,18 +1,23 @@
 """The paper's bin packing domain: a fixed Panda packs n identical square objects into a shelf.
 
 Task (paper, "Bin packing problem"): place 5, 6, 7 or 8 identical objects with a square
-footprint of side ``size`` into a 1 m (x, width) by 0.3 m (y, depth) region; omega =
-[n_obj, size]; a state is the tuple of placements (x, y) so far; an action is the (x, y) of
-the next object's centre on the bin floor. Only side grasps from the open front are allowed, so
-objects placed at the front early block the back: the dead ends the learned sampler must avoid.
+footprint of side ``size`` into a rectangular region of a shelf bin; omega = [n_obj, size]; a
+state is the tuple of placements (x, y) so far; an action is the (x, y) of the next object's
+centre on the bin floor. Only side grasps from the open front are allowed, so objects placed at
+the front early block the back: the dead ends the learned sampler must avoid.
+
+The region's size is a ``BinGeometry`` (``width`` along x, ``depth`` along y) and the object
+sizes are per n_obj ranges, both from the domain config: by default (conf/domain/bin_packing.yaml)
+0.55 m x 0.3 m with sizes in DEFAULT_SIZE_MIN .. DEFAULT_SIZE_MAX; the paper's 1 m x 0.3 m region
+with sizes from 0.05 m is WIDE_GEOMETRY (``BinPacking.wide()``, conf/domain/bin_packing_wide.yaml).
 
 Layout (world frame, metres; y points into the bin, z up):
 
 - Bin: a shelf open at the front (y = 0): floor, back wall, two side walls and a top cover,
-  all 2 cm thick. The placement region is x in [-0.5, 0.5], y in [0, 0.3]; the side walls
-  stand 5 cm outside it (inner width 1.1 m) so the 0.2 m wide hand reaches most of the region.
-  Floor top at z = 0.40, cover underside at z = 0.65 (0.25 m clearance; 0.20 m makes the
-  elbow hit it in the back rows).
+  all 2 cm thick. The placement region is x in [-width/2, width/2], y in [0, depth]; the side
+  walls stand 5 cm outside it (inner width width + 0.1 m) so the 0.2 m wide hand reaches most
+  of the region. Floor top at z = 0.40, cover underside at z = 0.65 (0.25 m clearance; 0.20 m
+  makes the elbow hit it in the back rows).
 - Panda: link 0 at (0, -0.30, 0), yaw +90 degrees, so the arm faces +y.
 - Objects: square footprint of side ``size``, a fixed height of 0.12 m (the paper gives no
   height). The grasp target (link ``panda_grasptarget``) sits at the object's centre, 6 cm
@@ -37,15 +42,18 @@ A placement is feasible iff, checked cheapest first (each failure has its own re
    nor itself (``getClosestPoints`` at distance 0).
 
 Checks 4 and 5 are fast because IK starts from an IK seed table: collision-free solutions
-(against the empty bin) on a 2.5 cm grid of placements, built once per process by continuation
-from neighbouring cells. A query tries the stored solutions of the four surrounding grid
-points as seeds, in order of distance, and accepts the first that passes both checks. The
-slow ``reference_arm_check`` (many random restarts) measures how often this misses.
+(against the empty bin) on a 2.5 cm grid of placements covering every centre an object of
+MIN_SIZE can take, built once per process and geometry by continuation from neighbouring
+cells. A query tries the stored solutions of the four surrounding grid points as seeds, in
+order of distance, and accepts the first that passes both checks. The slow
+``reference_arm_check`` (many random restarts) measures how often this misses.
 
-Instances: n_obj uniform in {5, 6, 7, 8}; size uniform in [0.05, SIZE_MAX[n_obj]] with
-SIZE_MAX = {5: 0.11, 6: 0.10, 7: 0.09, 8: 0.08}, redrawn (from the same generator) until the
-greedy back-to-front packing ``greedy_pack`` places all n objects, which proves the instance
-solvable. Everything is deterministic from the seed.
+Instances: n_obj uniform in ``n_obj_choices``; size uniform in [size_min[n_obj],
+size_max[n_obj]], redrawn (from the same generator) until the greedy back-to-front packing
+``greedy_pack`` places all n objects, which proves the instance solvable. Everything is
+deterministic from the seed. Defaults: sizes in [0.105, 0.12], [0.10, 0.11], [0.09, 0.10],
+[0.08, 0.09] m for 5, 6, 7, 8 objects; the wide layout: [0.05, 0.11], [0.05, 0.10],
+[0.05, 0.09], [0.05, 0.08] m.
 """
 
 from __future__ import annotations
@@ -60,8 +68,6 @@ from tasks.base import Transition
 from tasks.side_grasp import (GRASP_ORIENTATIONS, ArmCheck, corridor_blocked, first_collision_free, first_failures,
                               square_overlaps)
 
-REGION_LOW = np.array([-0.5, 0.0])  # placement region on the bin floor, (x, y)
-REGION_HIGH = np.array([0.5, 0.3])
 WALL_MARGIN = 0.05  # side walls stand this far outside the placement region
 WALL_THICKNESS = 0.02
 FLOOR_HEIGHT = 0.40  # floor top, above the Panda's link 0
@@ -75,14 +81,48 @@ PALM_SETBACK = 0.04  # palm front face behind the grasp point, along the approac
 POSITION_TOLERANCE = 3e-3
 ANGLE_TOLERANCE = 0.1
 N_OBJ_CHOICES = (5, 6, 7, 8)
-SIZE_MIN = 0.05
-SIZE_MAX = {5: 0.11, 6: 0.10, 7: 0.09, 8: 0.08}
+MIN_SIZE = 0.05  # the smallest object side allowed: the seed table covers every centre it can take
+DEFAULT_SIZE_MIN = {5: 0.105, 6: 0.10, 7: 0.09, 8: 0.08}
+DEFAULT_SIZE_MAX = {5: 0.12, 6: 0.11, 7: 0.10, 8: 0.09}
+WIDE_SIZE_MIN = dict.fromkeys(N_OBJ_CHOICES, MIN_SIZE)
+WIDE_SIZE_MAX = {5: 0.11, 6: 0.10, 7: 0.09, 8: 0.08}
 SEED_GRID_STEP = 0.025
-MAX_OBJECTS = 40  # a bound on placements per state (greedy_pack may test more than n_obj)
+PACKING_STEP = 0.01  # grid of candidate centres for greedy packing
+MAX_OBJECTS = 40  # a bound on placements per state
 _PARKED = (0.0, 0.0, -10.0)  # where unused object bodies wait
 
 Placement = tuple[float, float]
 State = tuple[Placement, ...]
+
+
+@dataclass(frozen=True)
+class BinGeometry:
+    """The placement region on the bin floor: x in [-width/2, width/2], y in [0, depth] (metres)."""
+
+    width: float
+    depth: float
+
+    def __post_init__(self) -> None:
+        for name, value in (("width", self.width), ("depth", self.depth)):
+            if not value > 0:
+                raise ValueError(f"{name} must be > 0 (metres), got {value}")
+
+    @property
+    def region_low(self) -> np.ndarray:
+        return np.array([-self.width / 2, 0.0])
+
+    @property
+    def region_high(self) -> np.ndarray:
+        return np.array([self.width / 2, self.depth])
+
+    @property
+    def world_key(self) -> str:
+        """The key of this geometry's world in ``pybullet_world.cached_world``."""
+        return f"bin_packing:{self.width:.4f}x{self.depth:.4f}"
+
+
+DEFAULT_GEOMETRY = BinGeometry(0.55, 0.3)
+WIDE_GEOMETRY = BinGeometry(1.0, 0.3)  # the paper's region
 
 
 @dataclass(frozen=True)
@@ -92,16 +132,16 @@ class BinPackingInstance:
     size: float
 
 
-def inside_region(xy: np.ndarray, size: float) -> np.ndarray:
+def inside_region(xy: np.ndarray, size: float, geometry: BinGeometry) -> np.ndarray:
     """(k,) bools: the square footprints centred at xy (k, 2) lie inside the placement region."""
     half = size / 2
-    return np.all((xy - half >= REGION_LOW - 1e-9) & (xy + half <= REGION_HIGH + 1e-9), axis=-1)
+    return np.all((xy - half >= geometry.region_low - 1e-9) & (xy + half <= geometry.region_high + 1e-9), axis=-1)
 
 
-def numpy_rejection(xy: np.ndarray, placed: np.ndarray, size: float) -> list[str | None]:
+def numpy_rejection(xy: np.ndarray, placed: np.ndarray, size: float, geometry: BinGeometry) -> list[str | None]:
     """The reason each candidate fails the cheap checks, or None if it passes them all."""
     halves = np.full(len(placed), size / 2)
-    return first_failures(len(xy), (("outside_bin", ~inside_region(xy, size)),
+    return first_failures(len(xy), (("outside_bin", ~inside_region(xy, size, geometry)),
                                      ("overlap", square_overlaps(xy, size / 2, placed, halves)),
                                      ("approach_blocked",
                                       corridor_blocked(xy, placed, halves, None, HAND_HALF_WIDTH, PALM_SETBACK))))
@@ -113,21 +153,22 @@ def grasp_position(x: float, y: float) -> np.ndarray:
 
 @dataclass
 class BinWorld:
-    """The pybullet scene for bin packing, built once per process and re-posed per check."""
+    """The pybullet scene of one bin geometry, built once per process and re-posed per check."""
 
     client: int
     robot: int
     bin_body: int
+    geometry: BinGeometry
     object_bodies: list[int] = field(default_factory=list)
     object_size: float | None = None
     posed_state: State | None = None
     seed_table: dict[tuple[int, int], list[tuple[np.ndarray, int]]] = field(default_factory=dict)
 
     @classmethod
-    def build(cls) -> "BinWorld":
+    def build(cls, geometry: BinGeometry) -> "BinWorld":
         client = pw.connect_direct()
         robot = pw.load_panda(client, PANDA_BASE_POSITION, PANDA_BASE_YAW)
-        world = cls(client, robot, pw.create_compound_box(client, bin_parts()))
+        world = cls(client, robot, pw.create_compound_box(client, bin_parts(geometry)), geometry)
         world.seed_table = build_seed_table(world)
         return world
 
@@ -167,17 +208,18 @@ class BinWorld:
                                      angle_tolerance=ANGLE_TOLERANCE)
 
 
-def bin_parts() -> list[pw.BoxPart]:
+def bin_parts(geometry: BinGeometry) -> list[pw.BoxPart]:
     """(half_extents, centre) of the floor, back wall, side walls and cover."""
-    return pw.shelf_bin_parts(0.0, REGION_HIGH[0] + WALL_MARGIN, REGION_HIGH[1], WALL_THICKNESS, FLOOR_HEIGHT,
+    return pw.shelf_bin_parts(0.0, geometry.width / 2 + WALL_MARGIN, geometry.depth, WALL_THICKNESS, FLOOR_HEIGHT,
                               COVER_CLEARANCE)
 
 
-def seed_grid_axes() -> tuple[np.ndarray, np.ndarray]:
-    """Grid of placement centres the seed table covers (every centre a 5 cm object can take)."""
-    half = SIZE_MIN / 2
-    xs = np.arange(REGION_LOW[0] + half, REGION_HIGH[0] - half + 1e-9, SEED_GRID_STEP)
-    ys = np.arange(REGION_LOW[1] + half, REGION_HIGH[1] - half + 1e-9, SEED_GRID_STEP)
+def seed_grid_axes(geometry: BinGeometry) -> tuple[np.ndarray, np.ndarray]:
+    """Grid of placement centres the seed table covers (every centre a MIN_SIZE object can take)."""
+    half = MIN_SIZE / 2
+    low, high = geometry.region_low, geometry.region_high
+    xs = np.arange(low[0] + half, high[0] - half + 1e-9, SEED_GRID_STEP)
+    ys = np.arange(low[1] + half, high[1] - half + 1e-9, SEED_GRID_STEP)
     return xs, ys
 
 
@@ -189,8 +231,8 @@ def build_seed_table(world: BinWorld, restarts: int = 40, per_cell: int = 3) -> 
     distinct solutions are kept, so a placed object blocking one arm branch may leave another.
     """
     rng = np.random.default_rng(0)
-    xs, ys = seed_grid_axes()
-    world.set_objects((), SIZE_MIN)
+    xs, ys = seed_grid_axes(world.geometry)
+    world.set_objects((), MIN_SIZE)
     table: dict[tuple[int, int], list[tuple[np.ndarray, int]]] = {}
     for iy, y in enumerate(ys):
         for ix, x in enumerate(xs):
@@ -222,7 +264,7 @@ def _add_distinct(found: list[tuple[np.ndarray, int]], world: BinWorld, x: float
 
 def table_seeds(world: BinWorld, x: float, y: float) -> list[tuple[np.ndarray, int]]:
     """Stored solutions of the four grid points around (x, y), nearest first."""
-    xs, ys = seed_grid_axes()
+    xs, ys = seed_grid_axes(world.geometry)
     fx = (x - xs[0]) / SEED_GRID_STEP
     fy = (y - ys[0]) / SEED_GRID_STEP
     ix0 = int(np.clip(np.floor(fx), 0, len(xs) - 2))
@@ -257,59 +299,122 @@ def reference_arm_check(world: BinWorld, x: float, y: float, n_placed: int, rng:
     return ArmCheck(reason)
 
 
-def bin_world() -> BinWorld:
-    """This process's bin packing world (built on first use, ~3 s with its seed table)."""
-    return pw.cached_world("bin_packing", BinWorld.build)
+def bin_world(geometry: BinGeometry) -> BinWorld:
+    """This process's world for ``geometry`` (built on first use, a few seconds with its seed table)."""
+    return pw.cached_world(geometry.world_key, lambda: BinWorld.build(geometry))
 
 
-def greedy_pack(n_obj: int, size: float, step: float = 0.01) -> State | None:
-    """Place objects back row first, left to right, each at the first feasible candidate.
+# Candidate orders of greedy packing: back rows first (each row from one side), or columns
+# from one side (each column from the back).
+PACKING_ORDERS = ("back_rows_left_to_right", "back_rows_right_to_left", "columns_left_to_right",
+                  "columns_right_to_left")
+
+
+def packing_candidates(geometry: BinGeometry, size: float, order: str, step: float = PACKING_STEP) -> np.ndarray:
+    """(k, 2) centres on a ``step`` grid that keep an object of side ``size`` in the region, in ``order``."""
+    if order not in PACKING_ORDERS:
+        raise ValueError(f"order must be one of {PACKING_ORDERS}, got {order!r}")
+    half = size / 2
+    low, high = geometry.region_low, geometry.region_high
+    if order.endswith("left_to_right"):
+        xs = np.arange(low[0] + half, high[0] - half + 1e-9, step)
+    else:
+        xs = np.arange(high[0] - half, low[0] + half - 1e-9, -step)
+    ys = np.arange(high[1] - half, low[1] + half - 1e-9, -step)  # back to front
+    grid = np.stack(np.meshgrid(xs, ys), axis=-1)  # (len(ys), len(xs), 2): rows
+    if order.startswith("columns"):
+        grid = grid.transpose(1, 0, 2)
+    return grid.reshape(-1, 2)
+
+
+def first_feasible(world: BinWorld, state: State, size: float, candidates: np.ndarray) -> int | None:
+    """The index of the first candidate feasible from ``state``, or None: the numpy pre-checks
+    on all candidates at once, then the arm check on those that pass, in order."""
+    placed = np.array(state, float).reshape(-1, 2)
+    reasons = numpy_rejection(candidates, placed, size, world.geometry)
+    world.set_objects(state, size)
+    for i in [i for i, reason in enumerate(reasons) if reason is None]:
+        x, y = candidates[i]
+        if fast_arm_check(world, float(x), float(y), len(state)).reason is None:
+            return i
+    return None
+
+
+def pack_greedily(world: BinWorld, n_obj: int, size: float, candidates: np.ndarray, state: State) -> State | None:
+    """Add objects to ``state`` until it holds ``n_obj``, each at the first feasible candidate
+    after the previous one's (the earlier ones stay infeasible: more objects only block more).
+    None when the candidates run out first."""
+    start = 0
+    while len(state) < n_obj:
+        i = first_feasible(world, state, size, candidates[start:])
+        if i is None:
+            return None
+        x, y = candidates[start + i]
+        state, start = state + ((float(x), float(y)),), start + i + 1
+    return state
+
+
+def greedy_pack(geometry: BinGeometry, n_obj: int, size: float, step: float = PACKING_STEP) -> State | None:
+    """Place n_obj objects back row first, left to right, each at the first feasible candidate.
 
     Returns the full state, or None when fewer than ``n_obj`` objects fit this way.
     """
-    half = size / 2
-    xs = np.arange(REGION_LOW[0] + half, REGION_HIGH[0] - half + 1e-9, step)
-    ys = np.arange(REGION_HIGH[1] - half, REGION_LOW[1] + half - 1e-9, -step)
-    candidates = np.array([(x, y) for y in ys for x in xs])
-    domain = BinPacking()
-    instance = BinPackingInstance(-1, n_obj, size)
-    state: State = ()
-    start = 0
-    while len(state) < n_obj:
-        for i in range(start, len(candidates)):
-            transition = domain.step(instance, state, candidates[i])
-            if transition.feasible:
-                state, start = transition.state, i + 1
-                break
-        else:
-            return None
-    return state
+    candidates = packing_candidates(geometry, size, PACKING_ORDERS[0], step)
+    return pack_greedily(bin_world(geometry), n_obj, size, candidates, ())
+
+
+def check_sizes(geometry: BinGeometry, n_obj_choices: Sequence[int], size_min: Mapping[int, float],
+                size_max: Mapping[int, float]) -> None:
+    """ValueError unless every n in n_obj_choices lies in [1, MAX_OBJECTS] and has sizes with
+    MIN_SIZE <= size_min[n] <= size_max[n] <= the region's smaller side."""
+    if len(n_obj_choices) == 0:
+        raise ValueError("n_obj_choices must not be empty")
+    largest = min(geometry.width, geometry.depth)
+    for n in n_obj_choices:
+        if not 1 <= n <= MAX_OBJECTS:
+            raise ValueError(f"n_obj_choices must lie in [1, {MAX_OBJECTS}], got {n}")
+        for name, sizes in (("size_min", size_min), ("size_max", size_max)):
+            if n not in sizes:
+                raise ValueError(f"{name} has no entry for n_obj={n}")
+        low, high = size_min[n], size_max[n]
+        if not MIN_SIZE <= low:
+            raise ValueError(f"size_min must be >= {MIN_SIZE} (the seed table's smallest object), got {low} "
+                             f"for n_obj={n}")
+        if not low <= high:
+            raise ValueError(f"size_max must be >= size_min ({low}) for n_obj={n}, got {high}")
+        if not high <= largest:
+            raise ValueError(f"size_max must fit the region (<= {largest}, its smaller side), got {high} for n_obj={n}")
 
 
 class BinPacking:
     """The domain the planner and the learner see (see the module docstring for the rules)."""
 
     name = "bin_packing"
-    action_low = REGION_LOW.copy()
-    action_high = REGION_HIGH.copy()
     context_shape = (2,)
 
-    def __init__(self, n_obj_choices: Sequence[int] = N_OBJ_CHOICES, size_max: Mapping[int, float] = SIZE_MAX):
-        """``size_max[n]`` bounds the object size of n-object instances (sizes start at SIZE_MIN)."""
-        for n in n_obj_choices:
-            if not 1 <= n <= MAX_OBJECTS:
-                raise ValueError(f"n_obj_choices must lie in [1, {MAX_OBJECTS}], got {n}")
-            if n not in size_max or not SIZE_MIN <= size_max[n] <= REGION_HIGH[1]:
-                raise ValueError(f"size_max must give a size in [{SIZE_MIN}, {REGION_HIGH[1]}] for n_obj={n}")
+    def __init__(self, geometry: BinGeometry = DEFAULT_GEOMETRY, n_obj_choices: Sequence[int] = N_OBJ_CHOICES,
+                 size_min: Mapping[int, float] = DEFAULT_SIZE_MIN, size_max: Mapping[int, float] = DEFAULT_SIZE_MAX):
+        """n-object instances have sizes in [size_min[n], size_max[n]]. A ValueError's message
+        starts with the name of the bad argument (the domain config key of the same name)."""
+        check_sizes(geometry, n_obj_choices, size_min, size_max)
+        self.geometry = geometry
+        self.action_low = geometry.region_low
+        self.action_high = geometry.region_high
         self.n_obj_choices = tuple(int(n) for n in n_obj_choices)
-        self.size_max = {int(n): float(size_max[n]) for n in self.n_obj_choices}
+        self.size_min = {n: float(size_min[n]) for n in self.n_obj_choices}
+        self.size_max = {n: float(size_max[n]) for n in self.n_obj_choices}
+
+    @classmethod
+    def wide(cls) -> "BinPacking":
+        """The paper's 1 m x 0.3 m region and sizes from 0.05 m (conf/domain/bin_packing_wide.yaml)."""
+        return cls(WIDE_GEOMETRY, N_OBJ_CHOICES, WIDE_SIZE_MIN, WIDE_SIZE_MAX)
 
     def instance(self, seed: int) -> BinPackingInstance:
         rng = np.random.default_rng(seed)
         n_obj = int(rng.choice(self.n_obj_choices))
         for _ in range(100):
-            size = float(rng.uniform(SIZE_MIN, self.size_max[n_obj]))
-            if greedy_pack(n_obj, size) is not None:
+            size = float(rng.uniform(self.size_min[n_obj], self.size_max[n_obj]))
+            if greedy_pack(self.geometry, n_obj, size) is not None:
                 return BinPackingInstance(seed, n_obj, size)
         raise RuntimeError(f"no solvable size found for n_obj={n_obj} in 100 draws (seed {seed})")
 
@@ -327,8 +432,8 @@ class BinPacking:
         if len(state) >= instance.n_obj:
             raise ValueError(f"state already holds all {instance.n_obj} objects; no action applies")
         placed = np.array(state, float).reshape(-1, 2)
-        reasons = numpy_rejection(actions, placed, instance.size)
-        world = bin_world()
+        reasons = numpy_rejection(actions, placed, instance.size, self.geometry)
+        world = bin_world(self.geometry)
         transitions = []
         for (x, y), reason in zip(actions, reasons):
             if reason is None:
@@ -339,6 +444,18 @@ class BinPacking:
             else:
                 transitions.append(Transition(None, reason))
         return transitions
+
+    def complete(self, instance: BinPackingInstance, state: State) -> State | None:
+        """A full state reached from ``state`` by greedy packing on a 1 cm grid, trying each of
+        PACKING_ORDERS in turn, or None if none completes it. A sufficient test that ``state``
+        is solvable, not a necessary one: None does not prove a dead end."""
+        world = bin_world(self.geometry)
+        for order in PACKING_ORDERS:
+            candidates = packing_candidates(self.geometry, instance.size, order)
+            full = pack_greedily(world, instance.n_obj, instance.size, candidates, tuple(state))
+            if full is not None:
+                return full
+        return None
 
     def heuristic(self, instance: BinPackingInstance, state: State) -> float:
         return float(instance.n_obj - len(state))

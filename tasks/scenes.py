@@ -2,18 +2,22 @@
 samples figure): bins (placement region dashed, walls dark grey), obstacles, the target and,
 for reconfiguration, the part of the empty bin where the arm has no collision-free side grasp.
 
-The geometry is read from the task modules; nothing here changes them. The only function that
-runs pybullet is ``reconfiguration_unreachable`` (the reconfiguration world, ~5 s to build).
+The geometry is read from the task modules (bin packing's from the domain's ``BinGeometry``);
+nothing here changes them. The only function that runs pybullet is
+``reconfiguration_unreachable`` (the reconfiguration world, ~5 s to build).
 """
 
 from __future__ import annotations
 
 import functools
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from matplotlib.colors import ListedColormap
 from matplotlib.patches import Rectangle
+
+if TYPE_CHECKING:
+    from tasks.bin_packing import BinGeometry
 
 WALL_COLOUR = "0.3"
 REGION_COLOUR = "0.55"
@@ -45,12 +49,12 @@ def draw_squares(ax: Any, centres: np.ndarray, size: float, style: dict[str, Any
 
 # ---------------------------------------------------------------- bin packing
 
-def draw_bin_packing_scene(ax: Any) -> None:
+def draw_bin_packing_scene(ax: Any, geometry: BinGeometry) -> None:
+    """The bin packing shelf of ``geometry`` (its region centred on x = 0)."""
     from tasks import bin_packing as bp
 
-    half_width = float(bp.REGION_HIGH[0] - bp.REGION_LOW[0]) / 2
-    draw_shelf(ax, float(bp.REGION_LOW[0] + half_width), half_width, float(bp.REGION_HIGH[1]), bp.WALL_MARGIN,
-               bp.WALL_THICKNESS, label="placement region")
+    draw_shelf(ax, 0.0, geometry.width / 2, geometry.depth, bp.WALL_MARGIN, bp.WALL_THICKNESS,
+               label="placement region")
 
 
 # ---------------------------------------------------------------- stow

@@ -1,18 +1,28 @@
-"""Bin packing with pybullet really running: placements checked by hand, dead ends, IK, instances."""
+"""Bin packing with pybullet really running: placements checked by hand, dead ends, IK, instances,
+greedy completion and the domain config (default 0.55 m x 0.3 m bin, x in [-0.275, 0.275]; the wide
+1 m one where said)."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
+from omegaconf import OmegaConf
 
+from gandi.domains import make_planning_domain
+from gandi.errors import ConfigError
 from tasks import bin_packing as bp
 from tasks import pybullet_world as pw
+
+CONF = Path(__file__).resolve().parents[1] / "conf" / "domain"
 
 
 @pytest.fixture(scope="module")
 def domain() -> bp.BinPacking:
-    bp.bin_world()  # build the world and its seed table once (a few seconds)
-    return bp.BinPacking()
+    domain = bp.BinPacking()
+    bp.bin_world(domain.geometry)  # build the world and its seed table once (a few seconds)
+    return domain
 
 
 @pytest.fixture()
@@ -20,9 +30,28 @@ def small() -> bp.BinPackingInstance:
     return bp.BinPackingInstance(seed=-1, n_obj=5, size=0.06)
 
 
+@pytest.fixture()
+def large() -> bp.BinPackingInstance:
+    return bp.BinPackingInstance(seed=-1, n_obj=5, size=0.11)
+
+
+def test_the_default_region_is_0_55_by_0_3_m(domain):
+    np.testing.assert_array_equal(domain.action_low, [-0.275, 0.0])
+    np.testing.assert_array_equal(domain.action_high, [0.275, 0.3])
+    assert bp.bin_world(domain.geometry).geometry == bp.BinGeometry(0.55, 0.3)
+
+
 def test_outside_bin_is_rejected(domain, small):
-    for action in ([0.48, 0.15], [0.0, 0.29], [0.0, 0.01], [-0.6, 0.15]):
+    for action in ([0.25, 0.15], [-0.25, 0.15], [0.0, 0.29], [0.0, 0.01], [-0.4, 0.15]):
         assert domain.step(small, (), action).reason == "outside_bin"
+    for action in ([0.245, 0.15], [-0.245, 0.15]):  # touching the side edges of the region
+        assert domain.step(small, (), action).reason != "outside_bin"
+
+
+def test_objects_touching_the_side_edges_are_feasible(domain, large):
+    for x, y in ([0.22, 0.175], [-0.22, 0.245]):  # footprint edge at x = +-0.275
+        assert domain.step(large, (), [x, y]).feasible
+        assert domain.step(large, (), [x + np.sign(x) * 0.01, y]).reason == "outside_bin"
 
 
 def test_overlap_is_rejected(domain, small):
@@ -38,9 +67,10 @@ def test_approach_blocked_by_an_object_in_front(domain, small):
 
 
 def test_unreachable_back_corner_is_rejected_by_fast_and_reference_checks(domain, small):
-    x, y = 0.47, 0.27  # behind the front row, within a hand half-width of the side wall
+    x, y = 0.245, 0.27  # behind the front row, within a hand half-width of the side wall (x = 0.325)
     assert domain.step(small, (), [x, y]).reason in ("no_ik", "arm_collision")
-    world = bp.bin_world()
+    assert domain.step(small, (), [0.2, y]).feasible  # the hand clear of the wall: reachable
+    world = bp.bin_world(domain.geometry)
     world.set_objects((), small.size)
     assert bp.reference_arm_check(world, x, y, 0, np.random.default_rng(0), restarts=20).reason is not None
 
@@ -65,9 +95,9 @@ def test_front_placement_makes_back_placement_a_dead_end(domain, small):
 
 
 def test_accepted_ik_is_within_tolerance_by_forward_kinematics(domain, small):
-    world = bp.bin_world()
+    world = bp.bin_world(domain.geometry)
     world.set_objects((), small.size)
-    for x, y in ([0.0, 0.25], [-0.3, 0.15], [0.35, 0.05]):
+    for x, y in ([0.0, 0.25], [-0.2, 0.15], [0.2, 0.05]):
         check = bp.fast_arm_check(world, x, y, 0)
         assert check.reason is None
         assert np.all(check.joints >= pw.PANDA_LOWER) and np.all(check.joints <= pw.PANDA_UPPER)
@@ -88,8 +118,8 @@ def test_instances_are_deterministic_and_in_range(domain):
     for seed in range(12):
         instance = domain.instance(seed)
         assert instance == domain.instance(seed)
-        assert instance.n_obj in bp.N_OBJ_CHOICES
-        assert bp.SIZE_MIN <= instance.size <= bp.SIZE_MAX[instance.n_obj]
+        assert instance.n_obj in domain.n_obj_choices
+        assert domain.size_min[instance.n_obj] <= instance.size <= domain.size_max[instance.n_obj]
         omega = domain.omega(instance)
         assert omega.shape == domain.context_shape
         np.testing.assert_array_equal(omega, [instance.n_obj, instance.size])
@@ -100,7 +130,7 @@ def test_greedy_back_to_front_loop_solves_an_instance(domain):
     instance = domain.instance(1)
     state = domain.initial_state(instance)
     half = instance.size / 2
-    candidates = [(x, y) for y in np.arange(0.3 - half, half, -0.01) for x in np.arange(-0.5 + half, 0.5 - half, 0.01)]
+    candidates = [(x, y) for y in np.arange(0.3 - half, half, -0.01) for x in np.arange(-0.275 + half, 0.275 - half, 0.01)]
     for x, y in candidates:
         if domain.is_goal(instance, state):
             break
@@ -113,5 +143,84 @@ def test_greedy_back_to_front_loop_solves_an_instance(domain):
     np.testing.assert_allclose(domain.context(instance, state), domain.omega(instance), rtol=1e-6)
 
 
-def test_world_is_cached_per_process(domain):
-    assert bp.bin_world() is bp.bin_world()
+def replay(domain: bp.BinPacking, instance: bp.BinPackingInstance, full: bp.State, start: bp.State) -> bp.State:
+    """Step through ``full`` from ``start`` (its prefix), asserting every placement feasible."""
+    assert full[:len(start)] == start
+    state = start
+    for placement in full[len(start):]:
+        transition = domain.step(instance, state, np.array(placement))
+        assert transition.feasible, (placement, transition.reason)
+        state = transition.state
+    return state
+
+
+def test_complete_finishes_solvable_instances_with_feasible_steps(domain, large):
+    for instance in (large, domain.instance(2)):
+        full = domain.complete(instance, ())
+        assert full is not None and domain.is_goal(instance, replay(domain, instance, full, ()))
+    partial = domain.step(large, (), [0.0, 0.245]).state
+    full = domain.complete(large, partial)
+    assert full is not None and domain.is_goal(large, replay(domain, large, full, partial))
+    assert domain.complete(large, full) == full  # already a goal
+
+
+def test_complete_returns_none_from_a_front_row_dead_end(domain, large):
+    """Three 0.11 m objects against the front at x = -0.2, 0, 0.2 block the hand's corridor
+    (+-0.10 m around the grasp, reaching past their 0.055 m halves) for every centre in the
+    0.55 m region, and the 0.09 m gaps between them and the 0.02 m ones at the walls are too
+    narrow: two of the five objects can never be placed."""
+    state: bp.State = ()
+    for x in (-0.2, 0.0, 0.2):
+        state = domain.step(large, state, [x, 0.055]).state
+        assert state is not None
+    grid = np.stack(np.meshgrid(np.arange(-0.275, 0.275 + 1e-9, 0.005), np.arange(0.0, 0.3 + 1e-9, 0.005)),
+                    -1).reshape(-1, 2)
+    assert all(r is not None for r in bp.numpy_rejection(grid, np.array(state), large.size, domain.geometry))
+    assert domain.complete(large, state) is None
+    assert domain.complete(large, ()) is not None  # the instance itself is solvable
+
+
+def test_packing_orders_cover_the_same_grid_in_different_orders(domain, large):
+    grids = {order: bp.packing_candidates(domain.geometry, large.size, order) for order in bp.PACKING_ORDERS}
+    first = {order: tuple(np.round(g[0], 6)) for order, g in grids.items()}
+    assert first == {"back_rows_left_to_right": (-0.22, 0.245), "back_rows_right_to_left": (0.22, 0.245),
+                     "columns_left_to_right": (-0.22, 0.245), "columns_right_to_left": (0.22, 0.245)}
+    assert tuple(np.round(grids["back_rows_left_to_right"][1], 6)) == (-0.21, 0.245)  # along the back row
+    assert tuple(np.round(grids["columns_left_to_right"][1], 6)) == (-0.22, 0.235)  # down the column
+    rounded = [sorted(map(tuple, np.round(g, 6))) for g in grids.values()]
+    assert all(r == rounded[0] for r in rounded)
+
+
+def test_world_is_cached_per_process_and_geometry(domain):
+    world = bp.bin_world(domain.geometry)
+    assert bp.bin_world(bp.BinGeometry(0.55, 0.3)) is world
+    wide = bp.bin_world(bp.WIDE_GEOMETRY)  # a second world (a few seconds)
+    assert wide is not world and wide.client != world.client
+    assert wide.geometry == bp.WIDE_GEOMETRY and bp.bin_world(bp.BinGeometry(1.0, 0.3)) is wide
+    assert max(ix for ix, _ in wide.seed_table) > max(ix for ix, _ in world.seed_table)  # a wider grid
+    instance, outside_default = bp.BinPackingInstance(-1, 5, 0.06), [0.4, 0.15]
+    assert domain.step(instance, (), outside_default).reason == "outside_bin"
+    assert bp.BinPacking.wide().step(instance, (), outside_default).feasible
+
+
+def test_the_configs_build_the_default_and_the_wide_domain():
+    default = make_planning_domain(OmegaConf.load(CONF / "bin_packing.yaml"))
+    wide = make_planning_domain(OmegaConf.load(CONF / "bin_packing_wide.yaml"))
+    assert default.geometry == bp.BinGeometry(0.55, 0.3) and wide.geometry == bp.WIDE_GEOMETRY
+    for built, expected in ((default, bp.BinPacking()), (wide, bp.BinPacking.wide())):
+        assert (built.geometry, built.n_obj_choices, built.size_min, built.size_max) == (
+            expected.geometry, expected.n_obj_choices, expected.size_min, expected.size_max)
+
+
+@pytest.mark.parametrize("key, value, message", [
+    ("size_min", [0.1], r"domain\.size_min needs one entry per domain\.n_obj_choices \(4\), got 1"),
+    ("size_min", [0.03, 0.1, 0.09, 0.08], r"domain\.size_min must be >= 0\.05 .*got 0\.03 for n_obj=5"),
+    ("size_min", [0.13, 0.1, 0.09, 0.08], r"domain\.size_max must be >= size_min \(0\.13\) for n_obj=5"),
+    ("size_max", [0.12, 0.11, 0.10, 0.5], r"domain\.size_max must fit the region .*got 0\.5 for n_obj=8"),
+    ("width", 0.0, r"domain\.width must be > 0"),
+    ("depth", -0.3, r"domain\.depth must be > 0"),
+])
+def test_bad_domain_config_values_name_the_key(key, value, message):
+    cfg = OmegaConf.merge(OmegaConf.load(CONF / "bin_packing.yaml"), {key: value})
+    with pytest.raises(ConfigError, match=message):
+        make_planning_domain(cfg)

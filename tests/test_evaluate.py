@@ -79,4 +79,4 @@ def test_a_time_limit_replaces_the_count_budget(compose_cfg):
     cfg = compose_cfg("domain=bin_packing", "eval.time_limit=5")
     planner = PlannerSettings.from_cfg(cfg, time_limit=cfg.eval.time_limit)
     assert (planner.budget.seconds, planner.budget.max_samples) == (5.0, None)
-    assert PlannerSettings.from_cfg(cfg).budget.max_samples == 35
+    assert PlannerSettings.from_cfg(cfg).budget.max_samples == 2000

@@ -122,3 +122,11 @@ def test_early_stopping_stops_at_a_non_finite_metric_and_restores_the_best_weigh
     result = Trainer(max_epochs=100, callbacks=[stopper]).fit(module, ShuffledBatches((torch.zeros(1),), 1), val=())
     assert stopper.stopped_non_finite and result.epochs == 4
     assert (stopper.best, stopper.best_epoch, module.x.item()) == (-3.0, 3, -3.0)
+
+
+def test_effective_sample_size_of_equal_and_concentrated_weights():
+    from gandi.importance import effective_sample_size
+
+    assert effective_sample_size(np.ones(50)) == pytest.approx(50.0)
+    assert effective_sample_size(np.array([0.0, 0.0, 7.0, -1.0])) == pytest.approx(1.0)  # negatives clip to 0
+    assert effective_sample_size(np.array([1.0, 1.0, 2.0])) == pytest.approx(16 / 6)

@@ -323,6 +323,13 @@ def test_layouts_by_domain_and_a_plain_scatter_for_unknown_ones():
     assert [v.columns for v in sample_layout("stow", 2).views] == [(0, 1)]  # too few columns for stow's layout
 
 
+def test_the_bin_packing_layout_draws_the_jobs_bin():
+    wide, default, fallback = (sample_layout("bin_packing", 2, d).views[0].limits
+                               for d in (BinPacking.wide(), BinPacking(), None))
+    assert wide[0][1] - wide[0][0] == pytest.approx(default[0][1] - default[0][0] + 1.0 - 0.55)
+    assert fallback == default  # a job folder without config_resolved.yaml: the default bin
+
+
 def test_the_solution_moves_start_where_the_moved_obstacle_stands():
     episode = reconfiguration_episode(1)
     moves = reconfiguration_moves(episode.on_contexts, episode.on_actions)

@@ -10,6 +10,7 @@ from gandi.errors import ConfigError
 from gandi.experience import Episode
 from gandi.samplers import UniformSampler
 from gandi.search import QUEUE_POLICIES, Budget, search
+from dead_end_domain import DeadEndDomain
 from line_domain import LineDomain
 
 UNIFORM = UniformSampler(ActionScaler(np.array([-1.0]), np.array([1.0])))
@@ -51,6 +52,37 @@ def test_reconsideration_rescues_a_search_that_would_empty_its_queue():
     with_ = [_search(domain, seed=s, reconsider=True, budget=Budget(max_samples=5000)) for s in range(5)]
     assert all(not r.success and r.stats.stop == "empty_queue" for r in without)
     assert all(r.success for r in with_)
+
+
+def test_the_default_depth_first_search_backtracks_out_of_dead_ends():
+    """Trap actions (60% of uniform ones) are dead ends: strict DFS re-expands a trap for ever,
+    the default DFS (penalty 1 per expansion) falls back to shallower nodes and finds the goal."""
+    domain = DeadEndDomain(length=3, trap_below=0.6)
+    budget = Budget(max_samples=600)
+    backtracking = [_search(domain, seed=s, policy="dfs", reconsider_penalty=1.0, budget=budget) for s in range(20)]
+    strict = [_search(domain, seed=s, policy="dfs_strict", budget=budget) for s in range(20)]
+    assert all(r.success for r in backtracking)
+    assert sum(r.success for r in strict) <= 5  # P(no trap on the way down) = 0.4 ** 3
+    stuck = [r for r in strict if not r.success]
+    assert all(max(n.expansions for n in r.nodes) >= 190 for r in stuck)  # one trap took the whole budget
+    # a backtracking tree keeps the trapped siblings it gave up on: off-target data
+    assert np.mean([len(r.nodes) - len(r.path) for r in backtracking]) > 2 * 3
+
+
+def test_dfs_with_penalty_zero_is_strict():
+    domain = DeadEndDomain()
+    for s in range(5):
+        a = _search(domain, seed=s, policy="dfs", reconsider_penalty=0.0, budget=Budget(max_samples=120))
+        b = _search(domain, seed=s, policy="dfs_strict", budget=Budget(max_samples=120))
+        assert [n.state for n in a.nodes] == [n.state for n in b.nodes]
+
+
+def test_search_can_start_from_a_given_state():
+    domain = DeadEndDomain(length=3)
+    trapped = _search(domain, policy="dfs", reconsider_penalty=1.0, start=(1, True), budget=Budget(max_samples=60))
+    assert not trapped.success and trapped.nodes[0].state == (1, True) and len(trapped.nodes) == 1
+    live = _search(domain, policy="dfs", reconsider_penalty=1.0, start=(2, False), budget=Budget(max_samples=300))
+    assert live.success and live.nodes[live.goal].depth == 1
 
 
 def test_labels_are_exactly_the_solution_path_and_the_rest():

@@ -1,11 +1,18 @@
-# The paper's bin packing task: 5-8 identical square objects into a 1 m x 0.3 m shelf bin,
-# side grasps from the open front with a fixed Franka Panda (tasks/bin_packing.py has the layout).
+# The paper's bin packing task in a narrower bin: 5-8 identical square objects into a 0.55 m x 0.3 m
+# shelf bin, side grasps from the open front with a fixed Franka Panda (tasks/bin_packing.py has
+# the layout). bin_packing_wide.yaml is the paper's 1 m wide region with smaller objects.
 name: bin_packing
+width: 0.55                           # placement region along x [m]: x in [-width/2, width/2]
+depth: 0.3                            # placement region along y [m], from the open front
 n_obj_choices: [5, 6, 7, 8]           # drawn uniformly per instance
-size_max: [0.11, 0.10, 0.09, 0.08]    # per n_obj: size ~ U[0.05, size_max], redrawn until solvable
+size_min: [0.105, 0.10, 0.09, 0.08]   # per n_obj: size ~ U[size_min, size_max] [m], redrawn until
+size_max: [0.12, 0.11, 0.10, 0.09]    #   greedy packing places all n_obj (solvable)
 train_epochs: 500    # GAN epochs by default here: the paper's cap (train.max_epochs overrides)
 context_shape: [2]   # omega = [n_obj, size]; the learned samplers condition on it (dense arch)
+# Calibrated on uniform-sampler diagnostics only (python -m gandi.diagnose, 100 held-out
+# instances; README "Bin packing: the regime"), before any learned sampler was trained on it.
+reconsider_penalty: 0.5  # planner=dfs: depth levels a node loses per earlier expansion
 budget:              # the planner's default budget for this domain (planner.budget.* overrides)
   seconds: null      # the paper's protocol: 5 s (machine-dependent)
-  max_samples: 35    # calibrated: the uniform sampler solves about half the held-out instances
+  max_samples: 2000  # uniform solves 48% [38, 58] of the held-out instances
   max_expansions: null

@@ -1,0 +1,17 @@
+# The paper's bin packing task with its 1 m x 0.3 m placement region: 5-8 identical square
+# objects, sizes from 0.05 m, side grasps from the open front with a fixed Franka Panda
+# (tasks/bin_packing.py has the layout; BinPacking.wide() is this config). The same domain
+# code as bin_packing.yaml (the name is what the code dispatches on), only wider and with
+# smaller objects. Use it with domain=bin_packing_wide.
+name: bin_packing
+width: 1.0                            # placement region along x [m]: x in [-width/2, width/2]
+depth: 0.3                            # placement region along y [m], from the open front
+n_obj_choices: [5, 6, 7, 8]           # drawn uniformly per instance
+size_min: [0.05, 0.05, 0.05, 0.05]    # per n_obj: size ~ U[size_min, size_max] [m], redrawn until
+size_max: [0.11, 0.10, 0.09, 0.08]    #   greedy packing places all n_obj (solvable)
+train_epochs: 500    # GAN epochs by default here: the paper's cap (train.max_epochs overrides)
+context_shape: [2]   # omega = [n_obj, size]; the learned samplers condition on it (dense arch)
+budget:              # the planner's default budget for this domain (planner.budget.* overrides)
+  seconds: null      # the paper's protocol: 5 s (machine-dependent)
+  max_samples: 35    # calibrated: the uniform sampler solves about half the held-out instances
+  max_expansions: null
