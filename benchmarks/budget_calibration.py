@@ -4,7 +4,8 @@ Every instance is planned once with the largest budget and the sampled-action co
 goal is recorded. A count-budgeted search is a prefix of a longer one with the same rng, and a
 budget b allows an expansion while fewer than b actions were sampled, so the search with
 budget b succeeds iff S - k < b: the success rate at every smaller budget follows from the
-same searches. Prints, per budget,
+same searches (``gandi.diagnose.success_by_budget``; ``python -m gandi.diagnose`` reports the
+same with the dead-end anatomy). Prints, per budget,
 successes with a 95% Wilson interval and the mean seconds per search, and the time to make an
 instance. Seeds are the evaluation's (``eval.seed_start``), so the numbers describe the
 instances the final evaluation uses.
@@ -22,10 +23,10 @@ from pathlib import Path
 import numpy as np
 from hydra import compose, initialize_config_dir
 
+from gandi.diagnose import success_by_budget
 from gandi.domains import make_planning_domain
 from gandi.samplers import domain_uniform_sampler
 from gandi.search import Budget, search
-from gandi.stats import wilson_interval
 
 CONF = Path(__file__).resolve().parents[1] / "conf"
 
@@ -63,10 +64,9 @@ def main() -> None:
     print(f"\n{domain.name}, policy {p.policy}, k={p.k}, {args.instances} instances from seed {args.seed_start}")
     print(f"instance generation: {np.mean(instance_seconds):.2f} s mean, {np.max(instance_seconds):.2f} s max")
     print(f"{'max_samples':>11s} {'solved':>7s} {'rate':>5s}  95% CI        s/search (mean, largest budget)")
-    for b in budgets:
-        solved = sum(s is not None and s - int(p.k) < b for s in samples_to_goal)
-        low, high = wilson_interval(solved, args.instances)
-        print(f"{b:11d} {solved:7d} {solved / args.instances:5.2f}  [{low:.2f}, {high:.2f}]")
+    for row in success_by_budget(samples_to_goal, budgets, int(p.k)):
+        print(f"{row['max_samples']:11d} {row['successes']:7d} {row['rate']:5.2f}  "
+              f"[{row['ci95_low']:.2f}, {row['ci95_high']:.2f}]")
     print(f"mean seconds per search at {budgets[-1]}: {np.mean(search_seconds):.2f}")
 
 

@@ -31,6 +31,10 @@ def test_learned_sampler_collects_trains_and_evaluates(tmp_path, model):
     r = json.loads((tmp_path / "run" / "results.json").read_text())
     assert KEYS <= set(r) and r["episodes"] == 3 and r["experience"]["episodes"] == 3
     assert r["training"]["n_on_target"] >= 3 * 5  # 5-8 placements per solved episode
+    assert r["training"]["n_off_target"] > 0  # the backtracking search keeps what it gave up on
+    if model == "gandi":
+        pool = r["training"]["n_on_target"] + r["training"]["n_off_target"]
+        assert 1 <= r["training"]["w_hat_ess"] <= pool and 1 <= r["training"]["bootstrap_unique"] <= pool
     manifest = json.loads(next(cache.glob("bin_packing/*/manifest.json")).read_text())
     assert len(manifest["episodes"]) == 3 and all(e["seed"] < 1_000_000 for e in manifest["episodes"])
     # a second run reuses the cache instead of collecting again
