@@ -20,8 +20,9 @@ import torch
 from hydra import compose, initialize_config_dir
 
 from gandi.domains import make_planning_domain
-from gandi.evaluate import PlannerSettings
+from gandi.run_planning import planner_settings
 from gandi.samplers import BufferedSampler, GeneratorSampler, Sampler, domain_uniform_sampler, planning_sampler
+from gandi.search import PlannerSettings
 
 CONF = Path(__file__).resolve().parents[1] / "conf"
 
@@ -51,7 +52,7 @@ def main() -> None:
     with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
         cfg = compose("config", overrides=args.overrides)
     domain = make_planning_domain(cfg.domain)
-    planner = PlannerSettings.from_cfg(cfg)
+    planner = planner_settings(cfg)
     instances = [domain.instance(s) for s in range(1_000_000, 1_000_000 + args.instances)]
     generator = GeneratorSampler.from_checkpoint(args.checkpoint)
     measure(planner, domain, instances[:2], lambda: domain_uniform_sampler(domain))  # warm the world's caches

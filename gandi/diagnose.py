@@ -40,14 +40,13 @@ from omegaconf import DictConfig, OmegaConf
 from gandi.domains import PLANNING_DOMAINS, make_planning_domain
 from gandi.errors import ConfigError
 from gandi.diagnose_figure import diagnostics_figure
-from gandi.evaluate import PlannerSettings
-from gandi.experience import Episode
 from gandi.instances import InstanceStore
 from gandi.io import atomic_write_json
 from gandi.report import save_figure
-from gandi.run_planning import instance_dir
+from gandi.rng import Streams
+from gandi.run_planning import instance_dir, planner_settings
 from gandi.samplers import BufferedSampler, GeneratorSampler, Sampler, domain_uniform_sampler, planning_sampler
-from gandi.search import Budget, SearchResult
+from gandi.search import Budget, PlannerSettings, SearchResult
 from gandi.solvability import SolvabilityOracle, SolverSettings
 from gandi.stats import wilson_interval
 from tasks.base import PlanningDomain
@@ -229,7 +228,7 @@ def diagnose(cfg: DictConfig) -> dict[str, Any]:
         raise ConfigError(f"domain.name {cfg.domain.name!r} is not a planning domain; gandi.diagnose takes "
                           f"{', '.join(PLANNING_DOMAINS)}")
     domain = make_planning_domain(OmegaConf.to_container(cfg.domain, resolve=True))
-    planner = PlannerSettings.from_cfg(cfg)
+    planner = planner_settings(cfg)
     if planner.budget.max_samples is None or planner.budget.seconds is not None:
         raise ConfigError("gandi.diagnose needs a count budget: set planner.budget.max_samples and "
                           "planner.budget.seconds=null")
@@ -268,21 +267,20 @@ def measure(domain: PlanningDomain, make_instance: Callable[[int], Any], planner
     by_depth: dict[str, list[DepthCounts]] = {name: [] for name in fresh}
     anatomy = {name: TreeAnatomy() for name in fresh}
     samples_to_goal: list[int | None] = []
-    longest = PlannerSettings(planner.policy, planner.k, planner.reconsider, planner.reconsider_penalty,
-                              Budget(max_samples=settings.budgets[-1]))
+    longest = planner.with_budget(Budget(max_samples=settings.budgets[-1]))
     t0 = time.perf_counter()
     for i, seed in enumerate(range(settings.seed_start, settings.seed_start + settings.instances)):
         instance = make_instance(seed)
         live = lambda state: oracle.solvable(instance, seed, state)  # noqa: E731
         for name, make in fresh.items():
-            result = planner.plan(domain, instance, make(), np.random.default_rng([run_seed, seed]))
+            result = planner.plan(domain, instance, make(), Streams(run_seed).planner(seed))
             if result.success:
                 anatomy[name].add_success(result)
             else:
                 add_failed_tree(anatomy[name], result, planner.k, live)
-        result = longest.plan(domain, instance, uniform, np.random.default_rng([run_seed, seed]))
+        result = longest.plan(domain, instance, uniform, Streams(run_seed).planner(seed))
         samples_to_goal.append(result.stats.sampled_actions if result.success else None)
-        rngs = {name: np.random.default_rng([run_seed, seed, 1, i]) for i, name in enumerate(samplers)}
+        rngs = {name: Streams(run_seed).rollout(seed, i) for i, name in enumerate(samplers)}
         rollout_depths(domain, instance, seed, samplers, oracle, settings, rngs, by_depth)
         log.info("diagnose: %d/%d instances, uniform solved %d, %d solver questions (%d dead ends), %.1f s/instance",
                  i + 1, settings.instances, anatomy["uniform"].successes, oracle.counts.questions,

@@ -23,41 +23,14 @@ from omegaconf import DictConfig, OmegaConf
 from gandi.domains import make_planning_domain
 from gandi.errors import ConfigError
 from gandi.instances import InstanceStore
+from gandi.rng import Streams
 from gandi.samplers import BufferedSampler, GeneratorSampler, Sampler, domain_uniform_sampler, planning_sampler
-from gandi.search import QUEUE_POLICIES, Budget, SearchResult, search
+from gandi.search import PlannerSettings
 from gandi.stats import wilson_interval
 
 log = logging.getLogger(__name__)
 
 UNIFORM = "uniform"  # sampler spec for the uniform sampler; any other spec is a checkpoint path
-
-
-@dataclass(frozen=True)
-class PlannerSettings:
-    """Algorithm 1's settings as plain values (they travel to worker processes)."""
-
-    policy: str
-    k: int
-    reconsider: bool
-    reconsider_penalty: float
-    budget: Budget
-
-    @classmethod
-    def from_cfg(cls, cfg: DictConfig, time_limit: float | None = None) -> "PlannerSettings":
-        """``cfg.planner``; with ``time_limit`` the budget is that many wall-clock seconds only."""
-        p = cfg.planner
-        if p.policy not in QUEUE_POLICIES:
-            raise ConfigError(f"planner.policy must be one of {sorted(QUEUE_POLICIES)}, got {p.policy!r}")
-        if not isinstance(p.k, int) or p.k < 1:
-            raise ConfigError(f"planner.k must be an integer >= 1, got {p.k!r}")
-        b = p.budget
-        budget = Budget(seconds=float(time_limit)) if time_limit is not None else \
-            Budget(seconds=b.seconds, max_samples=b.max_samples, max_expansions=b.max_expansions)
-        return cls(p.policy, int(p.k), bool(p.reconsider), float(p.reconsider_penalty), budget)
-
-    def plan(self, domain: Any, instance: Any, sampler: Sampler, rng: np.random.Generator) -> SearchResult:
-        return search(domain, instance, sampler, rng, k=self.k, policy=self.policy, budget=self.budget,
-                      reconsider=self.reconsider, reconsider_penalty=self.reconsider_penalty)
 
 
 @dataclass(frozen=True)
@@ -117,7 +90,7 @@ def run_trial(setup: TrialSetup, sampler_spec: str, seed: int) -> Trial:
     if (key, seed) not in _instances:
         _instances[(key, seed)] = InstanceStore(domain, setup.instance_dir).get(seed)
     result = setup.planner.plan(domain, _instances[(key, seed)], _sampler(sampler_spec, domain, setup),
-                                np.random.default_rng([setup.run_seed, seed]))
+                                Streams(setup.run_seed).planner(seed))
     s = result.stats
     return Trial(seed, result.success, s.seconds, s.expansions, s.sampled_actions, s.no_progress)
 

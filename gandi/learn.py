@@ -26,6 +26,7 @@ from gandi.importance import RatioModule, RatioTraining, bootstrap_indices, effe
 from gandi.logger import TensorBoardLogger
 from gandi.nets import ArchConfig
 from gandi.plots import sample_scatter
+from gandi.rng import Streams
 from gandi.samplers import GeneratorSampler, Sampler, UniformSampler
 from gandi.trainer import ShuffledBatches, Trainer, seed_everything
 
@@ -124,7 +125,7 @@ def train_sampler(cfg: DictConfig, data: LabelledActions, scaler: ActionScaler, 
         if TRAINING_DATA[name] == "bootstrap":
             ratio, info["importance"] = _fit_or_load_ratio(cfg, arch, on, off, ckpt_dir / "ratio.pt", logger)
             w_hat = ratio.weights(*pool).cpu().numpy()
-            idx = bootstrap_indices(w_hat, np.random.default_rng([int(cfg.seed), 1]))
+            idx = bootstrap_indices(w_hat, Streams(int(cfg.seed)).bootstrap())
             targets = tuple(t[torch.as_tensor(idx, device=t.device)] for t in pool)
             info["bootstrap_unique"] = int(len(np.unique(idx)))
             info["w_hat_ess"] = round(effective_sample_size(w_hat), 2)

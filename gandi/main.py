@@ -37,11 +37,10 @@ def _experiment(cfg: DictConfig) -> Callable[[DictConfig, Path, TensorBoardLogge
         check_context_shape(cfg.domain, domain.context_shape)
         return functools.partial(run_toy, domain=domain)
     if cfg.domain.name in PLANNING_DOMAINS:
-        from gandi.evaluate import PlannerSettings
-        from gandi.run_planning import run_planning
+        from gandi.run_planning import planner_settings, run_planning
 
         domain = make_planning_domain(OmegaConf.to_container(cfg.domain, resolve=True))
-        PlannerSettings.from_cfg(cfg)  # a bad planner setting fails before anything is written
+        planner_settings(cfg)  # a bad planner setting fails before anything is written
         return functools.partial(run_planning, domain=domain)
     raise ConfigError(f"domain.name {cfg.domain.name!r} has no experiment; available: "
                       f"{', '.join(['toy_gmm', *PLANNING_DOMAINS])}")

@@ -15,22 +15,36 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from gandi.data import ActionScaler
 from gandi.errors import ConfigError
 from gandi.domains import SAMPLER_ONLY_KEYS
-from gandi.evaluate import (UNIFORM, PlannerSettings, TrialRunner, TrialSetup, check_seed_ranges, checkpoint_epochs,
+from gandi.evaluate import (UNIFORM, TrialRunner, TrialSetup, check_seed_ranges, checkpoint_epochs,
                             eval_seeds, select_epoch, selection_epochs, selection_seeds, summarize)
 from gandi.experience import Episode, ExperienceCache, collect, labelled_actions
 from gandi.instances import InstanceStore, instance_cache_dir
 from gandi.learn import train_sampler
 from gandi.logger import TensorBoardLogger
+from gandi.rng import collection_planner
 from gandi.samplers import domain_uniform_sampler, learned_actions
+from gandi.search import Budget, PlannerSettings
 from tasks.base import PlanningDomain
 
 log = logging.getLogger(__name__)
+
+
+def planner_settings(cfg: DictConfig) -> PlannerSettings:
+    """``cfg.planner`` as the planner's settings, checked (the one place they are built)."""
+    return PlannerSettings.from_config(OmegaConf.to_container(cfg.planner, resolve=True))
+
+
+def evaluation_settings(cfg: DictConfig, planner: PlannerSettings) -> PlannerSettings:
+    """The planner for selection and evaluation: with ``eval.time_limit`` its budget is that many
+    wall-clock seconds only (the paper's protocol), else the planner's own."""
+    if cfg.eval.time_limit is None:
+        return planner
+    return planner.with_budget(Budget(seconds=float(cfg.eval.time_limit)))
 
 
 def experience_cache(cfg: DictConfig, domain: PlanningDomain) -> ExperienceCache:
@@ -51,16 +65,16 @@ def instance_dir(cfg: DictConfig) -> Path | None:
     return instance_cache_dir(cfg.collect.cache_dir, OmegaConf.to_container(cfg.domain, resolve=True))
 
 
-def collect_experience(cfg: DictConfig, domain: PlanningDomain, n_episodes: int) -> tuple[list[Episode], ExperienceCache]:
+def collect_experience(cfg: DictConfig, domain: PlanningDomain, n_episodes: int,
+                       planner: PlannerSettings) -> tuple[list[Episode], ExperienceCache]:
     """The first ``n_episodes`` successful uniform-sampler episodes (collected or from the cache)."""
     cache = experience_cache(cfg, domain)
     uniform = domain_uniform_sampler(domain)
-    planner = PlannerSettings.from_cfg(cfg)
     instances = InstanceStore(domain, instance_dir(cfg))
 
     def run_episode(seed: int) -> Episode | None:
         instance = instances.get(seed)
-        result = planner.plan(domain, instance, uniform, np.random.default_rng([seed, 7]))
+        result = planner.plan(domain, instance, uniform, collection_planner(seed))
         if not result.success:
             return None
         return Episode.from_search(seed, domain.omega(instance), domain.initial_state(instance), result)
@@ -101,13 +115,14 @@ def print_side_by_side(model: str, learned: dict[str, Any], uniform: dict[str, A
 
 
 def run_planning(cfg: DictConfig, domain: PlanningDomain, workdir: Path, logger: TensorBoardLogger | None) -> dict[str, Any]:
-    planner = PlannerSettings.from_cfg(cfg, time_limit=cfg.eval.time_limit)
-    out: dict[str, Any] = {"episodes": cfg.train.episodes, "budget": asdict(planner.budget)}
+    planner = planner_settings(cfg)  # collection always plans under the planner's budget
+    evaluation = evaluation_settings(cfg, planner)
+    out: dict[str, Any] = {"episodes": cfg.train.episodes, "budget": asdict(evaluation.budget)}
     spec = UNIFORM
     if cfg.stage == "collect" or cfg.model.name != "uniform":
         if cfg.train.episodes is None:
             raise ConfigError(f"train.episodes must be set for model={cfg.model.name} on {domain.name}")
-        episodes, cache = collect_experience(cfg, domain, int(cfg.train.episodes))
+        episodes, cache = collect_experience(cfg, domain, int(cfg.train.episodes), planner)
         out["experience"] = {"cache": str(cache.dir), "episodes": len(episodes),
                              "failed_searches": len(cache.manifest["failed_seeds"])}
         if cfg.stage == "collect":
@@ -116,7 +131,7 @@ def run_planning(cfg: DictConfig, domain: PlanningDomain, workdir: Path, logger:
         trained = train_sampler(cfg, data, ActionScaler(domain.action_low, domain.action_high),
                                 workdir, logger)
         out["training"] = trained.info
-    runner = TrialRunner(TrialSetup.from_cfg(cfg, planner, instance_dir(cfg)), workers=cfg.eval.workers,
+    runner = TrialRunner(TrialSetup.from_cfg(cfg, evaluation, instance_dir(cfg)), workers=cfg.eval.workers,
                          progress_every_seconds=float(cfg.collect.progress_every_seconds))
     try:
         if cfg.model.name != "uniform":

@@ -15,17 +15,18 @@ from gandi.learn import train_sampler
 from gandi.logger import TensorBoardLogger
 from gandi.metrics import energy_distance, mmd_rbf, ratio_nmse
 from gandi.plots import sample_scatter
+from gandi.rng import Streams
 from tasks.toy_gmm import ToyGMM
 
 W_ERROR_METRIC = "nmse: E_q[(w_hat - w)^2] / E_q[w^2] on fresh q samples, w_hat clipped at 0"
 
 def run_toy(cfg: DictConfig, domain: ToyGMM, workdir: Path, logger: TensorBoardLogger | None) -> dict[str, Any]:
     seed = int(cfg.seed)
-    on, off = domain.sample_experience(np.random.default_rng([seed, 0]))
+    on, off = domain.sample_experience(Streams(seed).toy_experience())
     scaler = ActionScaler(domain.action_low, domain.action_high)
     trained = train_sampler(cfg, LabelledActions.without_context(on, off), scaler, workdir, logger)
 
-    rng = np.random.default_rng([seed, 2])
+    rng = Streams(seed).toy_evaluation()
     n, bandwidth = int(cfg.eval.n_samples), float(cfg.eval.mmd_bandwidth)
     generated = trained.sampler.sample(np.zeros(0), n, rng)
     fresh_p, other_p = domain.p.sample(n, rng), domain.p.sample(n, rng)

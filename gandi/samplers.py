@@ -8,7 +8,6 @@ which it batches the network calls of the next queued nodes.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Protocol
 
 import numpy as np
 import torch
@@ -17,11 +16,7 @@ from gandi.checkpoint import GENERATOR_FORMAT, load_checkpoint
 from gandi.data import ActionScaler, ContextScaler
 from gandi.errors import CheckpointError
 from gandi.nets import ConditionalNet, NetSpec
-
-
-class Sampler(Protocol):
-    def sample(self, context: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
-        """k actions, shape (k, action_dim), for one context of shape context_shape."""
+from gandi.search import Sampler  # the protocol lives with the planner that calls it
 
 
 class UniformSampler:

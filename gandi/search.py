@@ -13,13 +13,17 @@ import heapq
 import time
 from collections import Counter
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any, Callable, Mapping, Protocol
 
 import numpy as np
 
 from gandi.errors import ConfigError
-from gandi.samplers import Sampler
 from tasks.base import PlanningDomain
+
+
+class Sampler(Protocol):
+    def sample(self, context: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
+        """k actions, shape (k, action_dim), for one context of shape context_shape."""
 
 
 @dataclass
@@ -117,6 +121,42 @@ QUEUE_POLICIES: dict[str, Callable[[Node, int, float], tuple]] = {
 }
 
 
+def check_policy(policy: str, k: int) -> None:
+    if policy not in QUEUE_POLICIES:
+        raise ConfigError(f"planner.policy must be one of {sorted(QUEUE_POLICIES)}, got {policy!r}")
+    if not isinstance(k, int) or isinstance(k, bool) or k < 1:
+        raise ConfigError(f"planner.k must be an integer >= 1, got {k!r}")
+
+
+@dataclass(frozen=True)
+class PlannerSettings:
+    """Algorithm 1's settings as plain values (they travel to worker processes)."""
+
+    policy: str
+    k: int
+    reconsider: bool
+    reconsider_penalty: float
+    budget: Budget
+
+    def __post_init__(self) -> None:
+        check_policy(self.policy, self.k)
+
+    @classmethod
+    def from_config(cls, planner: Mapping[str, Any]) -> "PlannerSettings":
+        """From the ``planner`` config as a plain mapping."""
+        b = planner["budget"]
+        budget = Budget(seconds=b["seconds"], max_samples=b["max_samples"], max_expansions=b["max_expansions"])
+        return cls(planner["policy"], planner["k"], bool(planner["reconsider"]), float(planner["reconsider_penalty"]),
+                   budget)
+
+    def with_budget(self, budget: Budget) -> "PlannerSettings":
+        return PlannerSettings(self.policy, self.k, self.reconsider, self.reconsider_penalty, budget)
+
+    def plan(self, domain: PlanningDomain, instance: Any, sampler: Sampler, rng: np.random.Generator) -> "SearchResult":
+        return search(domain, instance, sampler, rng, k=self.k, policy=self.policy, budget=self.budget,
+                      reconsider=self.reconsider, reconsider_penalty=self.reconsider_penalty)
+
+
 def search(
     domain: PlanningDomain,
     instance: Any,
@@ -135,10 +175,7 @@ def search(
     ``start`` replaces the instance's initial state as the root (solvability checks search from
     states inside a tree); depths then count from it.
     """
-    if policy not in QUEUE_POLICIES:
-        raise ConfigError(f"planner.policy must be one of {sorted(QUEUE_POLICIES)}, got {policy!r}")
-    if k < 1:
-        raise ConfigError(f"planner.k must be >= 1, got {k}")
+    check_policy(policy, k)
     key = QUEUE_POLICIES[policy]
     lookahead = int(getattr(sampler, "lookahead", 0))  # a batching sampler (BufferedSampler)
     stats = SearchStats()

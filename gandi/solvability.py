@@ -18,8 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from gandi.samplers import Sampler
-from gandi.search import Budget, search
+from gandi.search import Budget, Sampler, search
 from tasks.base import PlanningDomain
 
 

@@ -7,9 +7,8 @@ import pytest
 
 from dead_end_domain import DeadEndDomain
 from gandi.diagnose import DiagnoseSettings, format_table, measure, success_by_budget
-from gandi.evaluate import PlannerSettings
 from gandi.samplers import domain_uniform_sampler
-from gandi.search import Budget
+from gandi.search import Budget, PlannerSettings
 
 DOMAIN = DeadEndDomain(length=4, trap_below=0.6)  # 60% of uniform actions are dead ends at every depth
 

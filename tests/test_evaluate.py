@@ -10,10 +10,11 @@ from omegaconf import OmegaConf
 from gandi.callbacks import epoch_checkpoint_name
 from gandi.checkpoint import GENERATOR_FORMAT, save_checkpoint
 from gandi.errors import ConfigError
-from gandi.evaluate import (UNIFORM, PlannerSettings, TrialRunner, TrialSetup, check_seed_ranges, select_epoch,
+from gandi.evaluate import (UNIFORM, TrialRunner, TrialSetup, check_seed_ranges, select_epoch,
                             selection_epochs, summarize)
 from gandi.gan import GANModule, GanOptim
 from gandi.nets import ArchConfig
+from gandi.run_planning import evaluation_settings, planner_settings
 
 
 def test_selection_picks_the_argmax_of_fabricated_scores():
@@ -57,7 +58,7 @@ def generator_checkpoint(tmp_path_factory):
 
 def test_parallel_and_serial_evaluation_agree(compose_cfg, generator_checkpoint):
     cfg = compose_cfg("domain=bin_packing", "planner.budget.max_samples=60")
-    setup = TrialSetup(OmegaConf.to_container(cfg.domain, resolve=True), PlannerSettings.from_cfg(cfg), run_seed=3)
+    setup = TrialSetup(OmegaConf.to_container(cfg.domain, resolve=True), planner_settings(cfg), run_seed=3)
     seeds = list(range(1_000_000, 1_000_008))
     serial = TrialRunner(setup, workers=1)
     parallel = TrialRunner(setup, workers=2)
@@ -77,6 +78,7 @@ def test_parallel_and_serial_evaluation_agree(compose_cfg, generator_checkpoint)
 
 def test_a_time_limit_replaces_the_count_budget(compose_cfg):
     cfg = compose_cfg("domain=bin_packing", "eval.time_limit=5")
-    planner = PlannerSettings.from_cfg(cfg, time_limit=cfg.eval.time_limit)
+    planner = evaluation_settings(cfg, planner_settings(cfg))
     assert (planner.budget.seconds, planner.budget.max_samples) == (5.0, None)
-    assert PlannerSettings.from_cfg(cfg).budget.max_samples == 2000
+    assert planner_settings(cfg).budget.max_samples == 2000  # collection keeps the count budget
+    assert evaluation_settings(compose_cfg("domain=bin_packing"), planner_settings(cfg)) == planner_settings(cfg)

@@ -9,7 +9,7 @@ import pytest
 
 from gandi.errors import ConfigError
 from gandi.experience import ExperienceError, labelled_actions
-from gandi.run_planning import collect_experience, experience_cache
+from gandi.run_planning import collect_experience, experience_cache, planner_settings
 from line_domain import LineDomain
 
 DOMAIN = LineDomain(min_step=0.6)  # 20% of samples feasible: ~40% of searches succeed in 20 samples
@@ -22,7 +22,7 @@ def cfg(compose_cfg, tmp_path):
 
 
 def test_collect_labels_episodes_and_counts_failures(cfg):
-    episodes, cache = collect_experience(cfg, DOMAIN, 5)
+    episodes, cache = collect_experience(cfg, DOMAIN, 5, planner_settings(cfg))
     assert len(episodes) == 5 and cache.n_success == 5
     failed = cache.manifest["failed_seeds"]
     assert len(failed) > 0  # the budget is tight enough that some searches fail
@@ -38,16 +38,16 @@ def test_collect_labels_episodes_and_counts_failures(cfg):
 
 
 def test_the_cache_is_reused_and_extended_not_recomputed(cfg):
-    first, cache = collect_experience(cfg, DOMAIN, 3)
+    first, cache = collect_experience(cfg, DOMAIN, 3, planner_settings(cfg))
     files_before = {p.name: p.stat().st_mtime_ns for p in cache.dir.glob("episode_*.npz")}
-    more, cache = collect_experience(cfg, DOMAIN, 6)
+    more, cache = collect_experience(cfg, DOMAIN, 6, planner_settings(cfg))
     assert [e.seed for e in more[:3]] == [e.seed for e in first]
     for e_old, e_new in zip(first, more):
         np.testing.assert_array_equal(e_old.off_actions, e_new.off_actions)
     after = {p.name: p.stat().st_mtime_ns for p in cache.dir.glob("episode_*.npz")}
     assert all(after[name] == t for name, t in files_before.items())  # old files untouched
     assert len(after) == 6
-    again, _ = collect_experience(cfg, DOMAIN, 4)  # fewer: served from the cache
+    again, _ = collect_experience(cfg, DOMAIN, 4, planner_settings(cfg))  # fewer: served from the cache
     assert [e.seed for e in again] == [e.seed for e in more[:4]]
 
 
@@ -61,29 +61,29 @@ def test_the_key_follows_the_settings(cfg, compose_cfg, tmp_path):
 
 
 def test_a_corrupted_episode_is_named(cfg):
-    _, cache = collect_experience(cfg, DOMAIN, 2)
+    _, cache = collect_experience(cfg, DOMAIN, 2, planner_settings(cfg))
     victim = sorted(cache.dir.glob("episode_*.npz"))[1]
     victim.write_bytes(victim.read_bytes()[:50])
     with pytest.raises(ExperienceError, match=str(victim)):
-        collect_experience(cfg, DOMAIN, 2)
+        collect_experience(cfg, DOMAIN, 2, planner_settings(cfg))
 
 
 def test_a_corrupted_manifest_is_named(cfg):
-    _, cache = collect_experience(cfg, DOMAIN, 1)
+    _, cache = collect_experience(cfg, DOMAIN, 1, planner_settings(cfg))
     cache.manifest_path.write_text(cache.manifest_path.read_text()[:20])
     with pytest.raises(ExperienceError, match="manifest.json: corrupt manifest"):
-        collect_experience(cfg, DOMAIN, 1)
+        collect_experience(cfg, DOMAIN, 1, planner_settings(cfg))
 
 
 def test_a_foreign_manifest_is_named(cfg):
-    _, cache = collect_experience(cfg, DOMAIN, 1)
+    _, cache = collect_experience(cfg, DOMAIN, 1, planner_settings(cfg))
     m = json.loads(cache.manifest_path.read_text())
     cache.manifest_path.write_text(json.dumps({**m, "key": "0" * 16}))
     with pytest.raises(ExperienceError, match="not the manifest of experience key"):
-        collect_experience(cfg, DOMAIN, 1)
+        collect_experience(cfg, DOMAIN, 1, planner_settings(cfg))
 
 
 def test_evaluation_seeds_must_not_overlap_training(compose_cfg, tmp_path):
     cfg = compose_cfg(f"collect.cache_dir={tmp_path}", "planner.budget.max_samples=20", "eval.seed_start=3")
     with pytest.raises(ConfigError, match=r"seeds overlap: collect.seed_start.*eval.seed_start"):
-        collect_experience(cfg, DOMAIN, 5)
+        collect_experience(cfg, DOMAIN, 5, planner_settings(cfg))

@@ -85,6 +85,28 @@ def test_search_can_start_from_a_given_state():
     assert live.success and live.nodes[live.goal].depth == 1
 
 
+def test_the_planner_imports_no_torch():
+    """gandi.search (the planner, its settings and the Sampler protocol) runs without torch."""
+    import subprocess
+    import sys
+
+    code = "import sys, gandi.search; assert 'torch' not in sys.modules, 'torch was imported'"
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+
+
+def test_planner_settings_are_checked_when_built():
+    from gandi.search import PlannerSettings
+
+    with pytest.raises(ConfigError, match="planner.policy"):
+        PlannerSettings("best_first", 3, True, 0.0, Budget(max_samples=10))
+    with pytest.raises(ConfigError, match="planner.k"):
+        PlannerSettings("dfs", 0, True, 0.0, Budget(max_samples=10))
+    settings = PlannerSettings.from_config({"policy": "bfs", "k": 2, "reconsider": True, "reconsider_penalty": 0,
+                                            "budget": {"seconds": None, "max_samples": 50, "max_expansions": None}})
+    assert settings.with_budget(Budget(seconds=1.0)).budget == Budget(seconds=1.0) and settings.k == 2
+
+
 def test_labels_are_exactly_the_solution_path_and_the_rest():
     result = _search(LineDomain(min_step=0.0), policy="dfs")
     episode = Episode.from_search(0, np.zeros(2), 0.0, result)
