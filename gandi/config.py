@@ -8,7 +8,7 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from gandi.errors import ConfigError
-from gandi.learn import MODELS
+from gandi.models import MODELS
 from gandi.nets import INITS
 
 

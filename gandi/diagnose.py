@@ -42,10 +42,11 @@ from gandi.errors import ConfigError
 from gandi.diagnose_figure import diagnostics_figure
 from gandi.instances import InstanceStore
 from gandi.io import atomic_write_json
+from gandi.models import model_spec
 from gandi.report import save_figure
 from gandi.rng import Streams
 from gandi.run_planning import instance_dir, planner_settings
-from gandi.samplers import BufferedSampler, GeneratorSampler, Sampler, domain_uniform_sampler, planning_sampler
+from gandi.samplers import BufferedSampler, Sampler, domain_uniform_sampler, planning_sampler
 from gandi.search import Budget, PlannerSettings, SearchResult
 from gandi.solvability import SolvabilityOracle, SolverSettings
 from gandi.stats import wilson_interval
@@ -235,8 +236,11 @@ def diagnose(cfg: DictConfig) -> dict[str, Any]:
     settings = DiagnoseSettings.from_cfg(cfg, int(planner.budget.max_samples))
     learned: dict[str, Callable[[], Sampler]] = {}
     if settings.checkpoint is not None:
-        generator = GeneratorSampler.from_checkpoint(settings.checkpoint, device=str(cfg.device))
-        name = cfg.model.name if cfg.model.name != "uniform" else "learned"
+        name = cfg.model.name
+        if not model_spec(name).trained:
+            raise ConfigError(f"diagnose.checkpoint is set, so model= must name the trained sampler it holds, "
+                              f"got model={name}")
+        generator = model_spec(name).load_sampler(settings.checkpoint, str(cfg.device))
         learned[name] = lambda: planning_sampler(domain, BufferedSampler(generator, int(cfg.eval.sampler_buffer),
                                                                          int(cfg.eval.sampler_lookahead)))
     out = measure(domain, InstanceStore(domain, instance_dir(cfg)).get, planner, settings, learned, int(cfg.seed))

@@ -23,8 +23,9 @@ from omegaconf import DictConfig, OmegaConf
 from gandi.domains import make_planning_domain
 from gandi.errors import ConfigError
 from gandi.instances import InstanceStore
+from gandi.models import model_spec
 from gandi.rng import Streams
-from gandi.samplers import BufferedSampler, GeneratorSampler, Sampler, domain_uniform_sampler, planning_sampler
+from gandi.samplers import BufferedSampler, Sampler, domain_uniform_sampler, planning_sampler
 from gandi.search import PlannerSettings
 from gandi.stats import wilson_interval
 
@@ -53,19 +54,20 @@ class TrialSetup:
     instance_dir: str | None = None  # the instance cache (gandi.instances), or None
     sampler_buffer: int = 256  # generated actions per context and refill (BufferedSampler)
     sampler_lookahead: int = 0  # queued nodes whose buffers one network call fills (BufferedSampler)
+    model: str = "gandi"  # the registry entry (gandi.models) that loads a checkpoint spec's sampler
 
     @classmethod
     def from_cfg(cls, cfg: DictConfig, planner: PlannerSettings, instance_dir: str | Path | None) -> "TrialSetup":
         return cls(OmegaConf.to_container(cfg.domain, resolve=True), planner, int(cfg.seed),
                    None if instance_dir is None else str(instance_dir), int(cfg.eval.sampler_buffer),
-                   int(cfg.eval.sampler_lookahead))
+                   int(cfg.eval.sampler_lookahead), str(cfg.model.name))
 
 
 # Per-process caches: a worker builds its domain once, loads each checkpoint once, and makes
 # each instance once (a bin packing instance costs a solvability check).
 _domains: dict[str, Any] = {}
 _instances: dict[tuple[str, int], Any] = {}
-_generators: dict[str, GeneratorSampler] = {}
+_loaded: dict[tuple[str, str], Sampler] = {}
 
 
 def _domain(domain_cfg: Mapping[str, Any]) -> tuple[str, Any]:
@@ -78,10 +80,11 @@ def _domain(domain_cfg: Mapping[str, Any]) -> tuple[str, Any]:
 def _sampler(spec: str, domain: Any, setup: TrialSetup) -> Sampler:
     if spec == UNIFORM:
         return domain_uniform_sampler(domain)
-    if spec not in _generators:
-        _generators[spec] = GeneratorSampler.from_checkpoint(spec)
+    key = (setup.model, spec)
+    if key not in _loaded:
+        _loaded[key] = model_spec(setup.model).load_sampler(spec, "cpu")
     # a fresh buffer per trial keeps trials independent
-    return planning_sampler(domain, BufferedSampler(_generators[spec], setup.sampler_buffer, setup.sampler_lookahead))
+    return planning_sampler(domain, BufferedSampler(_loaded[key], setup.sampler_buffer, setup.sampler_lookahead))
 
 
 def run_trial(setup: TrialSetup, sampler_spec: str, seed: int) -> Trial:

@@ -1,9 +1,5 @@
-"""From labelled search experience to a trained sampler: the four models of the paper's comparison.
-
-* ``uniform``: no training.
-* ``gan``: a GAN on the on-target actions Dp only.
-* ``gan_unweighted``: a GAN on the pool Dp u Dq, unweighted (isolates what the weights do).
-* ``gandi``: LSIF ratio w_hat = p/q, bootstrap of Dp u Dq with probability ~ w_hat, GAN on it.
+"""From labelled search experience to a trained sampler: the model's training data
+(``gandi.models``, ``gandi.training_data``), then a GAN on it, checkpointed every epoch.
 """
 
 from __future__ import annotations
@@ -18,23 +14,18 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from gandi.callbacks import ModelCheckpoint, ProgressLog, SampleFigures, WeightHistograms
-from gandi.checkpoint import RATIO_FORMAT, load_checkpoint, save_checkpoint
 from gandi.data import ActionScaler, ContextScaler, LabelledActions
-from gandi.errors import CheckpointError, ConfigError
 from gandi.gan import GANModule, GanOptim
-from gandi.importance import RatioModule, RatioTraining, bootstrap_indices, effective_sample_size, fit_ratio
+from gandi.importance import RatioModule
 from gandi.logger import TensorBoardLogger
+from gandi.models import model_spec
 from gandi.nets import ArchConfig
 from gandi.plots import sample_scatter
-from gandi.rng import Streams
 from gandi.samplers import GeneratorSampler, Sampler, UniformSampler
 from gandi.trainer import ShuffledBatches, Trainer, seed_everything
+from gandi.training_data import TargetInputs
 
 log = logging.getLogger(__name__)
-
-TRAINING_DATA = {"gan": "on_target", "gan_unweighted": "pool", "gandi": "bootstrap"}
-MODELS = ("uniform", *TRAINING_DATA)
-
 
 def arch_config(cfg: DictConfig) -> ArchConfig:
     a = cfg.arch
@@ -47,10 +38,6 @@ def gan_optim(cfg: DictConfig) -> GanOptim:
     o = cfg.optim
     return GanOptim(name=o.name, d_lr=float(o.d_lr), g_lr=float(o.g_lr), betas=tuple(o.betas),
                     ema_decay=None if o.ema_decay is None else float(o.ema_decay))
-
-
-def ratio_training(cfg: DictConfig) -> RatioTraining:
-    return RatioTraining(**OmegaConf.to_container(cfg.model.importance))
 
 
 def training_fingerprint(cfg: DictConfig) -> dict[str, str]:
@@ -77,64 +64,21 @@ def _tensors(actions: np.ndarray, contexts: np.ndarray, scaler: ActionScaler, co
             torch.as_tensor(context_scaler.apply(contexts), dtype=torch.float32, device=device))
 
 
-def _fit_or_load_ratio(cfg: DictConfig, arch: ArchConfig, on, off, path: Path, logger) -> tuple[RatioModule, dict]:
-    spec = arch.ratio(on[0].shape[1], tuple(on[1].shape[1:]))
-    settings = ratio_training(cfg)
-    if path.is_file():  # a resumed run reuses its ratio net: the bootstrap set stays the same
-        state = load_checkpoint(path, RATIO_FORMAT, map_location=cfg.device)
-        module = RatioModule(spec, lr=settings.lr).to(cfg.device)
-        try:
-            module.load_state_dict(state["module"])
-        except RuntimeError as e:
-            raise CheckpointError(f"{path}: does not fit this importance net: {e}") from e
-        log.info("importance net loaded from %s", path)
-        return module, dict(state["summary"])
-    module, summary = fit_ratio(spec, on, off, settings, seed=int(cfg.seed), logger=logger,
-                                callbacks=[ProgressLog("importance", float(cfg.train.progress_every_seconds))],
-                                device=cfg.device)
-    save_checkpoint(path, {"module": module.state_dict(), "spec": spec.to_dict(), "summary": summary}, RATIO_FORMAT)
-    log.info("importance net: %d epochs, best held-out LSIF %.4f at epoch %d",
-             summary["epochs"], summary["val_loss_w"], summary["best_epoch"])
-    if summary["diverged"]:
-        log.warning("importance net: the LSIF fit diverged (%d off-target training samples: too few to bound "
-                    "it); the weights of its best held-out epoch are used", summary["n_off_train"])
-    return module, summary
-
-
 def train_sampler(cfg: DictConfig, data: LabelledActions, scaler: ActionScaler, workdir: Path,
                   logger: TensorBoardLogger | None) -> TrainedSampler:
     """Train the sampler ``cfg.model.name`` on ``data``; checkpoints go to ``workdir/checkpoints``."""
     name = cfg.model.name
-    if name == "uniform":
+    model = model_spec(name)
+    if model.targets is None:
         return TrainedSampler(UniformSampler(scaler), {"generator_steps": 0, "epochs": 0})
-    if name not in TRAINING_DATA:
-        raise ConfigError(f"model.name must be one of {list(MODELS)}, got {name!r}")
     device, arch, optim = cfg.device, arch_config(cfg), gan_optim(cfg)
     ckpt_dir = workdir / "checkpoints"
     context_scaler = ContextScaler.fit(np.concatenate([data.on_contexts, data.off_contexts]))
-    on = _tensors(data.on_actions, data.on_contexts, scaler, context_scaler, device)
-    off = _tensors(data.off_actions, data.off_contexts, scaler, context_scaler, device)
-    info: dict[str, Any] = {"n_on_target": data.n_on, "n_off_target": data.n_off}
-
-    ratio = None
-    if TRAINING_DATA[name] == "on_target":
-        targets = on
-    else:
-        pool = tuple(torch.cat([a, b]) for a, b in zip(on, off))
-        targets = pool
-        if TRAINING_DATA[name] == "bootstrap":
-            ratio, info["importance"] = _fit_or_load_ratio(cfg, arch, on, off, ckpt_dir / "ratio.pt", logger)
-            w_hat = ratio.weights(*pool).cpu().numpy()
-            idx = bootstrap_indices(w_hat, Streams(int(cfg.seed)).bootstrap())
-            targets = tuple(t[torch.as_tensor(idx, device=t.device)] for t in pool)
-            info["bootstrap_unique"] = int(len(np.unique(idx)))
-            info["w_hat_ess"] = round(effective_sample_size(w_hat), 2)
-            log.info("bootstrap: %d unique of %d pool actions; effective sample size of w_hat %.1f",
-                     info["bootstrap_unique"], len(w_hat), info["w_hat_ess"])
-            if logger is not None:
-                logger.log_histogram("importance/w_hat", w_hat, step=0)
-                logger.log_metrics({"importance/w_hat_ess": info["w_hat_ess"],
-                                    "importance/bootstrap_unique": info["bootstrap_unique"]}, step=0)
+    inputs = TargetInputs(cfg, arch, _tensors(data.on_actions, data.on_contexts, scaler, context_scaler, device),
+                          _tensors(data.off_actions, data.off_contexts, scaler, context_scaler, device), ckpt_dir,
+                          logger, info={"n_on_target": data.n_on, "n_off_target": data.n_off})
+    targets = model.targets(inputs)
+    info, ratio = inputs.info, inputs.ratio
     info["n_train"] = int(len(targets[0]))
 
     action_dim, context_shape = scaler.dim, data.context_shape

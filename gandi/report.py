@@ -29,13 +29,14 @@ from matplotlib.ticker import MaxNLocator
 
 from gandi.errors import CheckpointError
 from gandi.io import atomic_write, atomic_write_text
+from gandi.models import MODELS
 from gandi.plots import plt
 from gandi.sample_figure import pick_sample_job, samples_figure
 from gandi.sweep_results import EPISODE_FREE_MODELS, REQUIRED_KEYS, FinishedJob, ReportError, gather, missing_report
 
-MODEL_ORDER = ("uniform", "gan", "gan_unweighted", "gandi")
-MODEL_COLOURS = {"uniform": "0.4", "gan": "tab:blue", "gan_unweighted": "tab:orange", "gandi": "tab:red"}
-SAMPLE_MODELS = ("gan", "gandi")
+MODEL_ORDER = tuple(MODELS)  # the registry's order; models it does not know come after, by name
+MODEL_COLOURS = {name: spec.colour for name, spec in MODELS.items()}
+SAMPLE_MODELS = tuple(name for name, spec in MODELS.items() if spec.in_sample_figure)
 CSV_COLUMNS = (*REQUIRED_KEYS, "chosen_epoch", "job")
 
 

@@ -26,6 +26,7 @@ from gandi.experience import Episode, ExperienceCache, collect, labelled_actions
 from gandi.instances import InstanceStore, instance_cache_dir
 from gandi.learn import train_sampler
 from gandi.logger import TensorBoardLogger
+from gandi.models import model_spec
 from gandi.rng import collection_planner
 from gandi.samplers import domain_uniform_sampler, learned_actions
 from gandi.search import Budget, PlannerSettings
@@ -119,7 +120,8 @@ def run_planning(cfg: DictConfig, domain: PlanningDomain, workdir: Path, logger:
     evaluation = evaluation_settings(cfg, planner)
     out: dict[str, Any] = {"episodes": cfg.train.episodes, "budget": asdict(evaluation.budget)}
     spec = UNIFORM
-    if cfg.stage == "collect" or cfg.model.name != "uniform":
+    trained = model_spec(cfg.model.name).trained
+    if cfg.stage == "collect" or trained:
         if cfg.train.episodes is None:
             raise ConfigError(f"train.episodes must be set for model={cfg.model.name} on {domain.name}")
         episodes, cache = collect_experience(cfg, domain, int(cfg.train.episodes), planner)
@@ -128,17 +130,16 @@ def run_planning(cfg: DictConfig, domain: PlanningDomain, workdir: Path, logger:
         if cfg.stage == "collect":
             return out
         data = labelled_actions(episodes, lambda actions: learned_actions(domain, actions))
-        trained = train_sampler(cfg, data, ActionScaler(domain.action_low, domain.action_high),
-                                workdir, logger)
-        out["training"] = trained.info
+        out["training"] = train_sampler(cfg, data, ActionScaler(domain.action_low, domain.action_high),
+                                        workdir, logger).info
     runner = TrialRunner(TrialSetup.from_cfg(cfg, evaluation, instance_dir(cfg)), workers=cfg.eval.workers,
                          progress_every_seconds=float(cfg.collect.progress_every_seconds))
     try:
-        if cfg.model.name != "uniform":
+        if trained:
             out["chosen_epoch"], out["selection"] = select_checkpoint(cfg, runner, workdir / "checkpoints", logger)
             spec = str(checkpoint_epochs(workdir / "checkpoints")[out["chosen_epoch"]])
         out.update(summarize(runner.run(spec, eval_seeds(cfg), label=f"evaluate {cfg.model.name}")))
-        if cfg.eval.compare_uniform and cfg.model.name != "uniform":
+        if cfg.eval.compare_uniform and trained:
             uniform = summarize(runner.run(UNIFORM, eval_seeds(cfg), label="evaluate uniform"))
             out["uniform"] = {k: uniform[k] for k in ("success_rate", "ci95_low", "ci95_high", "repetitions")}
             print_side_by_side(cfg.model.name, out, uniform)

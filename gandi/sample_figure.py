@@ -18,8 +18,9 @@ from gandi.callbacks import epoch_checkpoint_name
 from gandi.domains import PLANNING_DOMAINS, make_planning_domain
 from gandi.errors import ConfigError
 from gandi.experience import Episode
+from gandi.models import model_spec
 from gandi.plots import plt
-from gandi.samplers import GeneratorSampler, learned_actions
+from gandi.samplers import learned_actions
 from gandi.sweep_results import FinishedJob, ReportError
 from tasks.base import PlanningDomain
 
@@ -265,7 +266,7 @@ def sample_data(jobs: dict[str, FinishedJob], n_obj: int = 5,
     panels = []
     for model, job in jobs.items():
         path = chosen_checkpoint(job)
-        sampler = GeneratorSampler.from_checkpoint(path)
+        sampler = model_spec(model).load_sampler(path, "cpu")
         if context.shape != tuple(sampler.spec.context_shape):
             raise ReportError(f"{path}: the generator takes contexts of shape {list(sampler.spec.context_shape)}, "
                               f"the episodes of {source} have {list(context.shape)}")

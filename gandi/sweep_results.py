@@ -13,8 +13,11 @@ from typing import Any, Sequence
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from omegaconf import OmegaConf
 
+from gandi.models import MODELS
+
 REQUIRED_KEYS = ("domain", "model", "episodes", "seed", "success_rate", "ci95_low", "ci95_high", "repetitions")
-EPISODE_FREE_MODELS = frozenset({"uniform"})  # their success rate does not depend on train.episodes
+# untrained models: their success rate does not depend on train.episodes
+EPISODE_FREE_MODELS = frozenset(name for name, spec in MODELS.items() if not spec.trained)
 
 
 class ReportError(ValueError):

@@ -8,7 +8,8 @@ import pytest
 from hydra.errors import MissingConfigException
 
 from gandi.errors import ConfigError
-from gandi.learn import arch_config, gan_optim, ratio_training
+from gandi.learn import arch_config, gan_optim
+from gandi.training_data import ratio_training
 from gandi.main import run
 from gandi.nets import ConditionalNet
 

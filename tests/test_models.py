@@ -1,0 +1,58 @@
+"""The model registry: training, evaluation and the config check read one table, so a new
+sampler is one entry (plus its conf/model file) and no other code changes."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from omegaconf import open_dict
+
+from gandi.config import validate
+from gandi.data import ActionScaler, LabelledActions
+from gandi.errors import ConfigError
+from gandi.learn import train_sampler
+from gandi.models import MODELS, ModelSpec, model_spec
+from gandi.rng import Streams
+from tasks.toy_gmm import ToyGMM
+
+
+def off_target_only(inputs):
+    """A sampler trained on the off-target actions alone: what the search threw away."""
+    return inputs.off
+
+
+@pytest.fixture
+def registered(monkeypatch):
+    monkeypatch.setitem(MODELS, "gan_off_target", ModelSpec("gan_off_target", off_target_only, "tab:green"))
+    return "gan_off_target"
+
+
+def test_a_registered_model_trains_and_loads_without_other_changes(compose_cfg, tmp_path, registered):
+    cfg = compose_cfg("domain=toy_gmm", "model=gan", "train.max_epochs=2", "train.histograms=false")
+    with open_dict(cfg):
+        cfg.model.name = registered
+    validate(cfg)  # the config check reads the registry
+    domain = ToyGMM.from_config(cfg.domain)
+    on, off = domain.sample_experience(Streams(0).toy_experience())
+    trained = train_sampler(cfg, LabelledActions.without_context(on, off), ActionScaler(domain.action_low,
+                                                                                          domain.action_high),
+                            tmp_path, logger=None)
+    assert trained.info["n_train"] == len(off)  # it trained on what its builder returned
+    checkpoint = sorted((tmp_path / "checkpoints").glob("epoch_*.pt"))[-1]
+    sampler = model_spec(registered).load_sampler(str(checkpoint), "cpu")
+    samples = sampler.sample(np.zeros(0), 50, np.random.default_rng(0))
+    assert samples.shape == (50, 2) and np.all(np.isfinite(samples))
+
+
+def test_an_unknown_model_is_refused_naming_the_key(compose_cfg):
+    cfg = compose_cfg("domain=toy_gmm")
+    with open_dict(cfg):
+        cfg.model.name = "not_a_model"
+    with pytest.raises(ConfigError, match=r"model\.name must be one of \['uniform', 'gan', 'gan_unweighted', 'gandi'\]"):
+        validate(cfg)
+
+
+def test_untrained_models_are_the_episode_free_ones_of_the_report():
+    from gandi.sweep_results import EPISODE_FREE_MODELS
+
+    assert EPISODE_FREE_MODELS == {name for name, spec in MODELS.items() if not spec.trained} == {"uniform"}
