@@ -9,7 +9,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from gandi.errors import ConfigError
 from gandi.models import MODELS
-from gandi.nets import INITS
+from gandi.nets import CONTEXT_ENCODERS, INITS
 
 
 def _int(cfg: DictConfig, key: str, minimum: int, nullable: bool = False) -> None:
@@ -44,8 +44,8 @@ def validate(cfg: DictConfig) -> None:
         raise ConfigError(f"collect.cache_instances must be true or false, got {cfg.collect.cache_instances!r}")
     if cfg.stage not in ("all", "collect"):
         raise ConfigError(f"stage must be 'all' or 'collect', got {cfg.stage!r}")
-    if cfg.arch.kind not in ("dense", "conv"):
-        raise ConfigError(f"arch.kind must be 'dense' or 'conv', got {cfg.arch.kind!r}")
+    if cfg.arch.kind not in CONTEXT_ENCODERS:
+        raise ConfigError(f"arch.kind must be one of {list(CONTEXT_ENCODERS)}, got {cfg.arch.kind!r}")
     if cfg.arch.init not in INITS:
         raise ConfigError(f"arch.init must be one of {list(INITS)}, got {cfg.arch.init!r}")
     device = str(cfg.device)

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Callable, Sequence
 
 import torch
 import torch.nn.functional as F
@@ -135,18 +135,23 @@ class ConvContext(nn.Module):
         return self._features(c)
 
 
+# The architecture registry (``arch.kind``): how each kind encodes the context. A new kind is
+# an encoder module with ``out_dim`` plus an entry here and a conf/arch file.
+CONTEXT_ENCODERS: dict[str, Callable[[NetSpec], nn.Module]] = {
+    "dense": lambda spec: FlatContext(spec.context_shape),
+    "conv": lambda spec: ConvContext(spec.context_shape, spec.conv_filters, spec.activation),
+}
+
+
 class ConditionalNet(nn.Module):
     """f(x, c): context encoder, concatenation with x, dense head, linear output."""
 
     def __init__(self, spec: NetSpec):
         super().__init__()
         self.spec = spec
-        if spec.kind == "dense":
-            self.context = FlatContext(spec.context_shape)
-        elif spec.kind == "conv":
-            self.context = ConvContext(spec.context_shape, spec.conv_filters, spec.activation)
-        else:
-            raise ConfigError(f"arch.kind must be 'dense' or 'conv', got {spec.kind!r}")
+        if spec.kind not in CONTEXT_ENCODERS:
+            raise ConfigError(f"arch.kind must be one of {list(CONTEXT_ENCODERS)}, got {spec.kind!r}")
+        self.context = CONTEXT_ENCODERS[spec.kind](spec)
         layers: list[nn.Module] = []
         width = spec.in_dim + self.context.out_dim
         for h in spec.hidden:

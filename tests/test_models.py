@@ -56,3 +56,32 @@ def test_untrained_models_are_the_episode_free_ones_of_the_report():
     from gandi.sweep_results import EPISODE_FREE_MODELS
 
     assert EPISODE_FREE_MODELS == {name for name, spec in MODELS.items() if not spec.trained} == {"uniform"}
+
+
+def test_a_registered_architecture_builds_nets_that_train(monkeypatch):
+    import torch
+    from torch import nn
+
+    from gandi.nets import CONTEXT_ENCODERS, ArchConfig, ConditionalNet
+
+    class MeanOfRows(nn.Module):
+        """Encodes an (objects x pose) context by the mean pose: order-free, two features."""
+
+        def __init__(self, context_shape):
+            super().__init__()
+            self.out_dim = context_shape[-1]
+
+        def forward(self, c):
+            return c.mean(dim=1)
+
+    monkeypatch.setitem(CONTEXT_ENCODERS, "mean_rows", lambda spec: MeanOfRows(spec.context_shape))
+    arch = ArchConfig("mean_rows", noise_dim=4, d_hidden=(16,), g_hidden=(16,), w_hidden=(16,))
+    net = ConditionalNet(arch.discriminator(2, (5, 2)))
+    c = torch.randn(8, 5, 2)
+    out = net(torch.randn(8, 2), c)
+    assert out.shape == (8, 1)
+    # the registered encoder is the one used: permuting a context's objects leaves the output as it was
+    x = torch.randn(8, 2)
+    assert torch.allclose(net(x, c), net(x, c[:, torch.randperm(5)]), atol=1e-6)
+    out.sum().backward()
+    assert all(p.grad is not None for p in net.parameters())
