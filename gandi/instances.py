@@ -2,7 +2,7 @@
 is drawn until a greedy stow proves it solvable, ~1.5 s; every sweep job plans the same
 selection and evaluation instances).
 
-A domain takes part by offering ``instance_from_omega(seed, omega)``, the inverse of
+A domain takes part by overriding ``DomainBase.instance_from_omega(seed, omega)``, the inverse of
 ``omega(instance)``. One ``<seed>.npy`` per instance, written atomically, under a key of the
 domain's config (its budget aside, which does not change instances). A file that does not
 load is remade and replaced: the instance is a deterministic function of the seed.
@@ -19,6 +19,7 @@ import numpy as np
 from gandi.domains import SAMPLER_ONLY_KEYS
 from gandi.experience import cache_key
 from gandi.io import atomic_write
+from tasks.base import offers
 
 log = logging.getLogger(__name__)
 
@@ -34,7 +35,7 @@ class InstanceStore:
 
     def __init__(self, domain: Any, directory: str | Path | None):
         self.domain = domain
-        cacheable = callable(getattr(domain, "instance_from_omega", None))
+        cacheable = offers(domain, "instance_from_omega")
         self.directory = Path(directory) if directory is not None and cacheable else None
 
     def get(self, seed: int) -> Any:

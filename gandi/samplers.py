@@ -17,6 +17,7 @@ from gandi.data import ActionScaler, ContextScaler
 from gandi.errors import CheckpointError
 from gandi.nets import ConditionalNet, NetSpec
 from gandi.search import Sampler  # the protocol lives with the planner that calls it
+from tasks.base import DomainBase
 
 
 class UniformSampler:
@@ -29,12 +30,12 @@ class UniformSampler:
         return rng.uniform(self.scaler.low, self.scaler.high, size=(k, self.scaler.dim))
 
 
-def domain_uniform_sampler(domain: object) -> Sampler:
+def domain_uniform_sampler(domain: DomainBase) -> Sampler:
     """The domain's own uninformed sampler when it has one (stow: a uniform placement, then
     uniform base poses until one reaches it, as in the paper), else uniform over the action box."""
-    make = getattr(domain, "uniform_sampler", None)
-    if callable(make):
-        return make()
+    own = domain.uniform_sampler()
+    if own is not None:
+        return own
     return UniformSampler(ActionScaler(np.asarray(domain.action_low), np.asarray(domain.action_high)))
 
 
@@ -58,16 +59,15 @@ class UniformChoice:
         return np.column_stack([choices.astype(float), self.inner.sample(context, k, rng)])
 
 
-def planning_sampler(domain: object, learned: Sampler) -> Sampler:
+def planning_sampler(domain: DomainBase, learned: Sampler) -> Sampler:
     """A learned sampler of the continuous action as the planner calls it: with the domain's
     discrete choice drawn uniformly in front where the domain has one."""
-    n_choices = getattr(domain, "n_choices", None)
-    return learned if n_choices is None else UniformChoice(learned, n_choices)
+    return learned if domain.n_choices is None else UniformChoice(learned, domain.n_choices)
 
 
-def learned_actions(domain: object, actions: np.ndarray) -> np.ndarray:
+def learned_actions(domain: DomainBase, actions: np.ndarray) -> np.ndarray:
     """The columns of planner actions that learned samplers model (drops a leading discrete choice)."""
-    return actions if getattr(domain, "n_choices", None) is None else actions[:, 1:]
+    return actions if domain.n_choices is None else actions[:, 1:]
 
 
 class GeneratorSampler:

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from gandi.search import Budget, Sampler, search
-from tasks.base import PlanningDomain
+from tasks.base import PlanningDomain, offers
 
 
 @dataclass
@@ -47,11 +47,10 @@ class SolvabilityOracle:
         self.domain, self.uniform, self.settings, self.seed = domain, uniform, settings, seed
         self.counts = SolverCounts()
         self._known: dict[tuple[int, Any], bool] = {}
-        self._complete = getattr(domain, "complete", None)
 
     def describe(self) -> dict[str, Any]:
         s = self.settings
-        completion = "the domain's fast completion, then " if callable(self._complete) else ""
+        completion = "the domain's fast completion, then " if offers(self.domain, "complete") else ""
         return {"method": f"{completion}a {s.policy} search (k={s.k}, penalty {s.reconsider_penalty}) with the "
                           f"uniform sampler, at most {s.max_samples} sampled actions",
                 "max_samples": s.max_samples, **asdict(self.counts)}
@@ -69,7 +68,7 @@ class SolvabilityOracle:
         if self.domain.is_goal(instance, state):
             self.counts.by_goal += 1
             return True
-        if callable(self._complete) and self._complete(instance, state) is not None:
+        if self.domain.complete(instance, state) is not None:
             self.counts.by_completion += 1
             return True
         s = self.settings

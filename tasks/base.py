@@ -55,14 +55,35 @@ class PlanningDomain(Protocol):
     def omega(self, instance: Any) -> np.ndarray:
         """The instance parameters as a plain vector, stored with each episode."""
 
-    # Optional: ``uniform_sampler()`` returning a sampler (``sample(context, k, rng)``) that
-    # replaces uniform sampling over the action box as the uninformed baseline and the
-    # collector of experience (the paper's stow sampler draws base poses until one reaches).
-    # ``n_choices``: the planner's action is [choice, *continuous] with the choice drawn
-    # uniformly by every sampler (reconfiguration: which obstacle); action_low/high then bound
-    # the continuous part only, which is what learned samplers model.
-    # ``instance_from_omega(seed, omega)``: the inverse of ``omega``, so costly instances can be
-    # cached on disk (gandi.instances).
-    # ``complete(instance, state)``: a fast attempt to reach a goal from ``state`` (a full state,
-    # or None when it fails); a sufficient test of solvability that gandi.diagnose tries before
-    # its backtracking search (bin packing: greedy packing in several orders).
+
+class DomainBase:
+    """The optional features of a planning domain, with their defaults. Planning domains inherit
+    it (beside ``PlanningDomain``'s required methods) and override what they offer; the planner
+    and the learner call these directly, and ``offers(domain, name)`` tells an override apart."""
+
+    # The planner's action is [choice, *continuous] with the choice drawn uniformly by every
+    # sampler (reconfiguration: which obstacle); action_low/high then bound the continuous part
+    # only, which is what learned samplers model. None: actions are continuous.
+    n_choices: int | None = None
+
+    def uniform_sampler(self) -> Any | None:
+        """A sampler (``sample(context, k, rng)``) that replaces uniform sampling over the action
+        box as the uninformed baseline and the collector of experience (the paper's stow sampler
+        draws base poses until one reaches); None keeps the box."""
+        return None
+
+    def instance_from_omega(self, seed: int, omega: np.ndarray) -> Any:
+        """The inverse of ``omega``, so costly instances can be cached on disk (gandi.instances)."""
+        raise NotImplementedError(f"{type(self).__name__} does not rebuild instances from omega")
+
+    def complete(self, instance: Any, state: Any) -> Any | None:
+        """A fast attempt to reach a goal from ``state``: a goal state, or None when it fails. A
+        sufficient test of solvability, which gandi.diagnose tries before its backtracking
+        search (bin packing: greedy packing in several orders); the default never completes."""
+        return None
+
+
+def offers(domain: object, feature: str) -> bool:
+    """True when ``domain`` overrides DomainBase's default for ``feature``."""
+    default = getattr(DomainBase, feature)
+    return getattr(type(domain), feature, default) is not default

@@ -64,7 +64,7 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from tasks import pybullet_world as pw
-from tasks.base import Transition
+from tasks.base import DomainBase, Transition
 from tasks.side_grasp import (GRASP_ORIENTATIONS, ArmCheck, corridor_blocked, first_collision_free, first_failures,
                               square_overlaps)
 
@@ -386,7 +386,7 @@ def check_sizes(geometry: BinGeometry, n_obj_choices: Sequence[int], size_min: M
             raise ValueError(f"size_max must fit the region (<= {largest}, its smaller side), got {high} for n_obj={n}")
 
 
-class BinPacking:
+class BinPacking(DomainBase):
     """The domain the planner and the learner see (see the module docstring for the rules)."""
 
     name = "bin_packing"

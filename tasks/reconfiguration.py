@@ -83,7 +83,7 @@ import numpy as np
 import pybullet
 
 from tasks import pybullet_world as pw
-from tasks.base import Transition
+from tasks.base import DomainBase, Transition
 from tasks.side_grasp import (GRASP_ORIENTATIONS, ArmCheck, GridSeedTable, build_grid_seed_table,
                               corridor_blocked, corridor_hits, first_collision_free, first_failures, grid_seeds,
                               square_overlaps)
@@ -432,7 +432,7 @@ def greedy_candidates(target: Placement) -> np.ndarray:
     return grid[order]
 
 
-class Reconfiguration:
+class Reconfiguration(DomainBase):
     """The domain the planner and the learner see (see the module docstring for the rules)."""
 
     name = "reconfiguration"

@@ -61,7 +61,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from tasks import pybullet_world as pw
-from tasks.base import Transition
+from tasks.base import DomainBase, Transition
 from tasks.side_grasp import (GRASP_ORIENTATIONS, ArmCheck, corridor_blocked, first_collision_free, first_failures,
                               square_overlaps)
 
@@ -386,7 +386,7 @@ class UniformStowSampler:
         return base
 
 
-class Stow:
+class Stow(DomainBase):
     """The domain the planner and the learner see (see the module docstring for the rules)."""
 
     name = "stow"

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tasks.base import Transition
+from tasks.base import DomainBase, Transition
 
 State = tuple[int, bool]  # (steps taken, trapped)
 
@@ -22,7 +22,7 @@ class CorridorInstance:
     length: int
 
 
-class DeadEndDomain:
+class DeadEndDomain(DomainBase):
     name = "dead_end"
     action_low = np.array([0.0])
     action_high = np.array([1.0])

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tasks.base import Transition
+from tasks.base import DomainBase, Transition
 
 
 @dataclass(frozen=True)
@@ -17,7 +17,7 @@ class LineInstance:
     goal_high: float
 
 
-class LineDomain:
+class LineDomain(DomainBase):
     name = "line"
     action_low = np.array([-1.0])
     action_high = np.array([1.0])

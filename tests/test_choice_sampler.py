@@ -6,11 +6,12 @@ import numpy as np
 
 from gandi.data import ActionScaler
 from gandi.samplers import UniformChoice, UniformSampler, learned_actions, planning_sampler
+from tasks.base import DomainBase
 
 PLACEMENT = UniformSampler(ActionScaler(np.array([0.0, 0.0]), np.array([0.7, 0.4])))
 
 
-class WithChoices:
+class WithChoices(DomainBase):
     n_choices = 5
 
 
@@ -30,8 +31,8 @@ def test_the_same_rng_gives_the_same_actions():
 
 
 def test_only_domains_with_choices_are_wrapped_and_stripped():
-    assert planning_sampler(object(), PLACEMENT) is PLACEMENT
+    assert planning_sampler(DomainBase(), PLACEMENT) is PLACEMENT
     assert isinstance(planning_sampler(WithChoices(), PLACEMENT), UniformChoice)
     actions = np.arange(12.0).reshape(4, 3)
     np.testing.assert_array_equal(learned_actions(WithChoices(), actions), actions[:, 1:])
-    assert learned_actions(object(), actions) is actions
+    assert learned_actions(DomainBase(), actions) is actions

@@ -6,6 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from tasks.base import DomainBase
+
 from gandi.instances import InstanceStore, instance_cache_dir
 
 
@@ -15,7 +17,7 @@ class Drawn:
     values: tuple[float, ...]
 
 
-class CostlyDomain:
+class CostlyDomain(DomainBase):
     """Instances drawn from the seed; counts how often one is really made."""
 
     def __init__(self) -> None:
@@ -33,7 +35,7 @@ class CostlyDomain:
 
 
 class UncachedDomain(CostlyDomain):
-    instance_from_omega = None
+    instance_from_omega = DomainBase.instance_from_omega  # back to the default: nothing to cache
 
 
 def test_a_cached_instance_is_made_once_and_rebuilt_exactly(tmp_path):
