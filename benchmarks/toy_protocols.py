@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 CONF = str(Path(__file__).resolve().parents[1] / "conf")
-QUIET = ["domain=toy_gmm", "train.histograms=false", "train.figure_every=1000000", "train.checkpoint_every=1000000"]
+QUIET = ["domain=toy_gmm", "train.histograms=false", "train.figure_every=1000000", "train.checkpoint_every=null"]
 
 
 def run_one(job: tuple[str, int, list[str]]) -> dict:

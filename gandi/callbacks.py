@@ -22,8 +22,8 @@ def epoch_checkpoint_name(epoch: int) -> str:
 
 
 class ModelCheckpoint(Callback):
-    """Saves the evaluator's weights every ``every_n_epochs`` (``epoch_XXX.pt``, weights only)
-    and the full training state in ``last.pt``.
+    """Saves the evaluator's weights every ``every_n_epochs`` (None: only at the final epoch) and
+    at the final epoch (``epoch_XXX.pt``, weights only), and the full training state in ``last.pt``.
 
     ``last.pt`` is written at the first and the final epoch, when a callback stops training
     with an exception, and otherwise at most every ``last_every_seconds``: a resume from any
@@ -32,7 +32,7 @@ class ModelCheckpoint(Callback):
     most that many seconds of training.
     """
 
-    def __init__(self, dirpath: str | Path, every_n_epochs: int = 1, meta: dict[str, Any] | None = None,
+    def __init__(self, dirpath: str | Path, every_n_epochs: int | None = 1, meta: dict[str, Any] | None = None,
                  last_every_seconds: float = 10.0):
         self.dirpath = Path(dirpath)
         self.every_n_epochs = every_n_epochs
@@ -46,7 +46,7 @@ class ModelCheckpoint(Callback):
 
     def on_epoch_end(self, trainer: Trainer, module: TrainModule, metrics: dict[str, float]) -> None:
         final = trainer.budget_spent() or trainer.should_stop
-        if trainer.epoch % self.every_n_epochs == 0 or final:
+        if (self.every_n_epochs is not None and trainer.epoch % self.every_n_epochs == 0) or final:
             payload = {"epoch": trainer.epoch, "global_step": trainer.global_step, "meta": self.meta}
             payload.update(module.export_weights())
             save_checkpoint(self.dirpath / epoch_checkpoint_name(trainer.epoch), payload, GENERATOR_FORMAT)

@@ -30,10 +30,15 @@ def validate(cfg: DictConfig) -> None:
     _int(cfg, "train.max_steps", 1, nullable=True)
     if cfg.train.max_epochs is None and cfg.train.max_steps is None:
         raise ConfigError("train.max_epochs and train.max_steps are both null: set at least one")
-    for key in ("train.batch_size", "train.checkpoint_every", "train.figure_every", "train.histogram_every",
+    for key in ("train.batch_size", "train.figure_every", "train.histogram_every",
                 "eval.n_samples", "eval.repetitions", "eval.select_trials", "eval.workers", "eval.sampler_buffer"):
         _int(cfg, key, 1)
     _int(cfg, "eval.select_every", 1, nullable=True)
+    _int(cfg, "train.checkpoint_every", 1, nullable=True)
+    select, every = cfg.eval.select_every, cfg.train.checkpoint_every
+    if select is not None and every is not None and select % every != 0:
+        raise ConfigError(f"eval.select_every ({select}) must be a multiple of train.checkpoint_every ({every}): "
+                          "selection tests only epochs that have a checkpoint")
     _int(cfg, "eval.sampler_lookahead", 0)
     limit = cfg.eval.time_limit
     if limit is not None and (isinstance(limit, bool) or not isinstance(limit, (int, float)) or limit <= 0):

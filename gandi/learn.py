@@ -87,7 +87,7 @@ def train_sampler(cfg: DictConfig, data: LabelledActions, scaler: ActionScaler, 
     tcfg = cfg.train
     meta = {"model": name, "action_low": scaler.low.tolist(), "action_high": scaler.high.tolist(),
             "context_mean": context_scaler.mean.tolist(), "context_std": context_scaler.std.tolist()}
-    callbacks = [ModelCheckpoint(ckpt_dir, every_n_epochs=int(tcfg.checkpoint_every), meta=meta,
+    callbacks = [ModelCheckpoint(ckpt_dir, every_n_epochs=tcfg.checkpoint_every, meta=meta,
                                  last_every_seconds=float(tcfg.last_every_seconds)),
                  ProgressLog("gan", float(tcfg.progress_every_seconds))]
     if logger is not None:

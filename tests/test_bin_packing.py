@@ -7,6 +7,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pybullet
 import pytest
 from omegaconf import OmegaConf
 
@@ -191,16 +192,46 @@ def test_packing_orders_cover_the_same_grid_in_different_orders(domain, large):
     assert all(r == rounded[0] for r in rounded)
 
 
-def test_world_is_cached_per_process_and_geometry(domain):
+def connected_clients() -> int:
+    """Physics clients open in this process (pybullet's ids run below 1024)."""
+    return sum(pybullet.isConnected(physicsClientId=i) for i in range(1024))
+
+
+def test_world_is_built_once_per_process_and_geometry_and_re_posed_between_checks(domain):
     world = bp.bin_world(domain.geometry)
-    assert bp.bin_world(bp.BinGeometry(0.55, 0.3)) is world
-    wide = bp.bin_world(bp.WIDE_GEOMETRY)  # a second world (a few seconds)
-    assert wide is not world and wide.client != world.client
-    assert wide.geometry == bp.WIDE_GEOMETRY and bp.bin_world(bp.BinGeometry(1.0, 0.3)) is wide
+    clients = connected_clients()
+    # an equal geometry's handle drives the same physics: objects posed through one are hit through the other
+    again = bp.bin_world(bp.BinGeometry(0.55, 0.3))
+    world.set_objects(((0.0, 0.25),), 0.05)
+    assert bp.fast_arm_check(again, 0.05, 0.25, 1).reason == "arm_collision"  # fingers against the neighbour
+    world.set_objects(((-0.15, 0.25),), 0.05)
+    assert bp.fast_arm_check(again, 0.05, 0.25, 1).reason is None  # the neighbour moved away
+    # re-posing leaves no trace: one scene's verdicts come back after scenes of other-sized objects
+    # (bodies replaced) and of as many objects elsewhere (bodies moved)
+    small, big, state = bp.BinPackingInstance(-1, 5, 0.06), bp.BinPackingInstance(-1, 5, 0.11), ((0.0, 0.25), (-0.15, 0.2))
+    # decided by pybullet, by the posed bodies' size too: (0.085, 0.25) would miss a 0.05 m object at
+    # (0, 0.25), (-0.18, 0.14) would hit a 0.11 m one at (-0.15, 0.2)
+    near = [[0.065, 0.25], [0.085, 0.25], [-0.09, 0.2], [0.09, 0.25], [-0.18, 0.14], [0.1, 0.1]]
+    actions = np.vstack([np.random.default_rng(5).uniform(domain.action_low, domain.action_high, (16, 2)), near])
+    verdicts = [t.reason for t in domain.step_many(small, state, actions)]
+    assert verdicts[-6:] == ["arm_collision"] * 3 + [None] * 3
+    for scene, size in ((((0.1, 0.245), (-0.2, 0.15)), 0.11), (((0.1, 0.25), (-0.1, 0.15)), 0.06),
+                        (state, 0.05)):
+        world.set_objects(scene, size)
+        assert [t.reason for t in domain.step_many(small, state, actions)] == verdicts
+    assert domain.step(big, state, [0.115, 0.22]).reason == "arm_collision"  # a 0.06 m object would leave room
+    assert [t.reason for t in domain.step_many(small, state, actions)] == verdicts
+    assert connected_clients() == clients  # all of that in the one world: no new physics client
+    # another geometry gets a world of its own, once
+    wide = bp.bin_world(bp.WIDE_GEOMETRY)  # a second world (a few seconds) unless built earlier in this process
+    clients_with_wide = connected_clients()
+    assert clients_with_wide <= clients + 1 and wide.client != world.client
     assert max(ix for ix, _ in wide.seed_table) > max(ix for ix, _ in world.seed_table)  # a wider grid
-    instance, outside_default = bp.BinPackingInstance(-1, 5, 0.06), [0.4, 0.15]
-    assert domain.step(instance, (), outside_default).reason == "outside_bin"
-    assert bp.BinPacking.wide().step(instance, (), outside_default).feasible
+    outside_default = [0.4, 0.15]
+    assert domain.step(small, (), outside_default).reason == "outside_bin"
+    assert bp.BinPacking.wide().step(small, (), outside_default).feasible
+    assert bp.bin_world(bp.BinGeometry(1.0, 0.3)).client == wide.client
+    assert connected_clients() == clients_with_wide
 
 
 def test_the_configs_build_the_default_and_the_wide_domain():

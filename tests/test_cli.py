@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 import torch
+from omegaconf import OmegaConf
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
 from gandi.checkpoint import GENERATOR_FORMAT, load_checkpoint
@@ -48,11 +49,31 @@ def test_a_run_writes_its_folder(gandi_run):
     results = json.loads((gandi_run / "results.json").read_text())
     assert {"domain", "model", "n_p", "n_q", "episodes", "seed", "distance_to_p", "distance_metric", "w_error",
             "w_error_metric", "off_mode_fraction"} <= set(results)
-    assert (results["domain"], results["model"], results["n_p"], results["n_q"]) == ("toy_gmm", "gandi", 30, 2000)
-    assert 0.0 <= results["off_mode_fraction"] <= 1.0 and results["w_error"] >= 0.0
+    # what follows from the run's config
+    cfg = OmegaConf.load(gandi_run / "config_resolved.yaml")
+    assert (results["domain"], results["model"], results["n_p"], results["n_q"], results["seed"]) == (
+        "toy_gmm", "gandi", cfg.domain.n_p, cfg.domain.n_q, cfg.seed) == ("toy_gmm", "gandi", 30, 2000, 0)
+    training = results["training"]
+    assert (training["n_on_target"], training["n_off_target"]) == (cfg.domain.n_p, cfg.domain.n_q)
+    assert training["epochs"] == cfg.train.max_epochs == 3
+    assert training["importance"]["epochs"] == cfg.model.importance.max_epochs == 60  # patience 200: no early stop
+    # a share of the eval.n_samples=300 generated samples
+    off_mode = results["off_mode_fraction"] * cfg.eval.n_samples
+    assert 0 <= off_mode <= 300 and off_mode == pytest.approx(round(off_mode), abs=1e-6)
+    # TensorBoard's final metrics are the numbers in results.json
+    acc = EventAccumulator(str(gandi_run / "tb"), size_guidance={"scalars": 0})
+    acc.Reload()
+    for key in ("distance_to_p", "distance_floor", "mmd_to_p", "off_mode_fraction", "w_error", "n_p", "seed"):
+        (event,) = acc.Scalars(f"metrics/{key}")
+        assert event.value == pytest.approx(results[key], rel=1e-6, abs=1e-7), key
+    # weights every train.checkpoint_every epochs and at the last, which has the step count the results report
+    every = cfg.train.checkpoint_every
+    epochs = sorted({e for e in range(1, 4) if every is not None and e % every == 0} | {3})
     ckpts = sorted(p.name for p in (gandi_run / "checkpoints").iterdir())
-    assert ckpts == ["epoch_001.pt", "epoch_002.pt", "epoch_003.pt", "last.pt", "ratio.pt"]
-    assert "results:" in (gandi_run / "main.log").read_text()
+    assert ckpts == [f"epoch_{e:03d}.pt" for e in epochs] + ["last.pt", "ratio.pt"]
+    for epoch in epochs:
+        ckpt = load_checkpoint(gandi_run / "checkpoints" / f"epoch_{epoch:03d}.pt", GENERATOR_FORMAT)
+        assert ckpt["epoch"] == epoch and ckpt["global_step"] == epoch * training["generator_steps"] // 3
 
 
 def test_tensorboard_holds_losses_figures_histograms_and_hparams(gandi_run):

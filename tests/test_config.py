@@ -65,6 +65,8 @@ def test_unknown_group_option_names_the_group(compose_cfg):
     ("bin_packing", "eval.sampler_buffer=0", "eval.sampler_buffer"),
     ("bin_packing", "arch.init=he", "arch.init"),
     ("bin_packing", "eval.sampler_lookahead=-1", "eval.sampler_lookahead"),
+    ("bin_packing", "train.checkpoint_every=0", "train.checkpoint_every"),
+    ("bin_packing", "train.checkpoint_every=3", "multiple of train.checkpoint_every"),  # select_every is 10
 ])
 def test_bad_values_name_the_key_and_write_nothing(compose_cfg, tmp_path, domain, override, key):
     cfg = compose_cfg(f"domain={domain}", override)
@@ -86,6 +88,7 @@ def test_a_finished_run_is_not_overwritten(compose_cfg, tmp_path):
                                                       ("paper_reconfiguration", "reconfiguration", "conv")])
 def test_experiment_presets_compose(compose_cfg, experiment, domain, arch):
     cfg = compose_cfg(f"experiment={experiment}")
+    assert cfg.train.checkpoint_every == cfg.eval.select_every  # checkpoints exactly where selection looks
     assert (cfg.domain.name, cfg.arch.kind, cfg.train.max_epochs) == (domain, arch, 500 if "equal" not in experiment else None)
     spec = arch_config(cfg).generator(2, tuple(cfg.domain.context_shape))
     ConditionalNet(spec)

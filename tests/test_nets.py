@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 import torch
@@ -51,7 +53,8 @@ def test_shared_contexts_are_encoded_once_with_the_same_outputs_and_gradients():
     d = ConditionalNet(CONV.discriminator(4, (6, 2)))
     x, c = torch.randn(12, 4), torch.randn(3, 6, 2).repeat(4, 1, 1)  # 12 rows, 3 distinct contexts
     calls = []
-    hook = d.context.conv1.register_forward_hook(lambda m, args, out: calls.append(out.shape[0]))
+    first_conv = next(m for m in d.context.modules() if isinstance(m, torch.nn.Conv2d))
+    hook = first_conv.register_forward_hook(lambda m, args, out: calls.append(out.shape[0]))
     batched = d(x, c)
     batched.sum().backward()
     grads = [p.grad.clone() for p in d.parameters()]
@@ -65,16 +68,23 @@ def test_shared_contexts_are_encoded_once_with_the_same_outputs_and_gradients():
         torch.testing.assert_close(g, p.grad, rtol=1e-4, atol=1e-6)
 
 
-def test_glorot_init_zeroes_biases_and_keeps_weights_in_the_glorot_bound():
+def test_glorot_init_zeroes_biases_and_draws_weights_uniformly_within_the_glorot_bound():
+    """Glorot-uniform: U(-b, b) with b = sqrt(6 / (fan_in + fan_out)), the fans counted over the
+    kernel's receptive field for a conv layer, so the weights' std is b / sqrt(3)."""
+    torch.manual_seed(0)
     glorot = ArchConfig("conv", noise_dim=32, d_hidden=(32, 256, 32), g_hidden=(32, 32, 32), w_hidden=(32, 32, 32),
                         init="glorot")
     net = ConditionalNet(glorot.generator(4, (10, 2)))
     layers = [m for m in net.modules() if isinstance(m, (torch.nn.Linear, torch.nn.Conv2d))]
+    assert len(layers) == 4 + 4  # the conv stack and the head
     for m in layers:
-        fan_in, fan_out = torch.nn.init._calculate_fan_in_and_fan_out(m.weight)
-        bound = (6.0 / (fan_in + fan_out)) ** 0.5
+        out_channels, in_channels, *kernel = m.weight.shape
+        receptive = math.prod(kernel)
+        bound = (6.0 / ((in_channels + out_channels) * receptive)) ** 0.5
         assert torch.all(m.bias == 0) and m.weight.abs().max() <= bound
-        assert m.weight.abs().max() > 0.5 * bound  # drawn across the whole bound
+        assert m.weight.abs().max() > 0.9 * bound  # drawn across the whole bound
+        if m.weight.numel() >= 1000:
+            assert m.weight.std().item() == pytest.approx(bound / 3 ** 0.5, rel=0.05)
     default = ConditionalNet(CONV.generator(4, (10, 2)))
     assert any(torch.any(m.bias != 0) for m in default.modules() if isinstance(m, torch.nn.Linear))
     spec = glorot.generator(4, (10, 2))

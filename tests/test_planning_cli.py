@@ -35,12 +35,25 @@ def test_learned_sampler_collects_trains_and_evaluates(tmp_path, model):
     if model == "gandi":
         pool = r["training"]["n_on_target"] + r["training"]["n_off_target"]
         assert 1 <= r["training"]["w_hat_ess"] <= pool and 1 <= r["training"]["bootstrap_unique"] <= pool
-    manifest = json.loads(next(cache.glob("bin_packing/*/manifest.json")).read_text())
+    (key_dir,) = (cache / "bin_packing").iterdir()
+    manifest = json.loads((key_dir / "manifest.json").read_text())
     assert len(manifest["episodes"]) == 3 and all(e["seed"] < 1_000_000 for e in manifest["episodes"])
-    # a second run reuses the cache instead of collecting again
+    assert sorted(p.name for p in key_dir.glob("episode_*.npz")) == sorted(e["file"] for e in manifest["episodes"])
+    before = snapshot(cache)
+    # a second run reuses the cache: no search recorded, no file written, the same training data
     gandi_cli(f"hydra.run.dir={tmp_path / 'again'}", *args, cwd=ROOT)
-    again = (tmp_path / "again" / "main.log").read_text()
-    assert "3 episodes there, 3 wanted" in again
+    assert snapshot(cache) == before
+    again = json.loads((tmp_path / "again" / "results.json").read_text())
+    assert again["experience"] == r["experience"] == {"cache": str(key_dir), "episodes": 3,
+                                                      "failed_searches": len(manifest["failed_seeds"])}
+    assert (again["training"]["n_on_target"], again["training"]["n_off_target"]) == (
+        r["training"]["n_on_target"], r["training"]["n_off_target"])
+
+
+def snapshot(folder) -> dict[str, tuple[int, bytes]]:
+    """Every data file under ``folder`` (not the lock files) with its mtime and contents."""
+    return {str(p.relative_to(folder)): (p.stat().st_mtime_ns, p.read_bytes())
+            for p in sorted(folder.rglob("*")) if p.is_file() and p.name != ".lock"}
 
 
 def test_collect_stage_only_collects(compose_cfg, tmp_path):

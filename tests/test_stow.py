@@ -4,6 +4,7 @@ reasons, IK by forward kinematics, instances, the uniform sampler and a greedy s
 from __future__ import annotations
 
 import numpy as np
+import pybullet
 import pytest
 
 from tasks import pybullet_world as pw
@@ -131,14 +132,17 @@ def test_uniform_sampler_bases_reach_more_often_than_uniform_bases(domain):
 
 
 def test_uniform_sampler_counts_exhausted_searches(domain):
-    # a placement deep behind the side wall's reach: no base passes, every search is exhausted
-    sampler = st.UniformStowSampler(tries=5)
-    world = st.stow_world()
-    world.pose_scene((), ())
-    rng = np.random.default_rng(1)
-    base = sampler._reaching_base(world, 0.16, 0.26, rng)
-    assert sampler.exhausted == 1 and sampler.searched == 1
-    assert np.all(base >= st.BASE_LOW) and np.all(base <= st.BASE_HIGH)
+    """With three base tries per placement most searches find no reaching base: the sampler counts
+    exactly the actions whose placement passes the placement checks (searched) and, of those,
+    the ones the arm cannot do from the base it hands out (exhausted)."""
+    instance = st.StowInstance(-1, ((-0.55, 0.25), (0.4, 0.2)))
+    sampler = st.UniformStowSampler(tries=3)
+    actions = sampler.sample(np.array(instance.obstacles), 30, np.random.default_rng(1))
+    reasons = [t.reason for t in domain.step_many(instance, (), actions)]
+    assert "base_outside" not in reasons
+    assert sampler.searched == sum(r not in ("outside_bin", "overlap", "approach_blocked") for r in reasons)
+    assert sampler.exhausted == sum(r in ("no_ik", "arm_collision") for r in reasons) > 0
+    assert sampler.searched - sampler.exhausted == reasons.count(None) > 0
 
 
 def test_greedy_loop_through_step_many_solves_an_instance(domain):
@@ -159,5 +163,35 @@ def test_greedy_loop_through_step_many_solves_an_instance(domain):
         domain.step(instance, state, action(0.0, 0.15, 0.0, -0.5))
 
 
-def test_world_is_cached_per_process(domain):
-    assert st.stow_world() is st.stow_world()
+def connected_clients() -> int:
+    """Physics clients open in this process (pybullet's ids run below 1024)."""
+    return sum(pybullet.isConnected(physicsClientId=i) for i in range(1024))
+
+
+def test_world_is_built_once_per_process_and_re_posed_between_checks(domain):
+    world = st.stow_world()
+    clients = connected_clients()
+    # a second handle drives the same physics: a scene posed through one is hit through the other
+    again = st.stow_world()
+    world.pose_scene((), ((0.0, 0.2),))
+    assert st.fast_arm_check(again, 0.07, 0.2, 0.07, -0.5).reason == "arm_collision"  # against the neighbour
+    world.pose_scene((), ((-0.15, 0.2),))
+    assert st.fast_arm_check(again, 0.07, 0.2, 0.07, -0.5).reason is None  # the neighbour moved away
+    # re-posing leaves no trace: one scene's verdicts come back after a full scene, after more objects
+    # (touching the placements that are feasible here) and after as many obstacles and objects elsewhere
+    instance, state = st.StowInstance(-1, ((-0.5, 0.25), (0.45, 0.25))), ((0.0, 0.2), (0.5, 0.05))
+    near = [action(0.07, 0.2, 0.07, -0.5), action(0.12, 0.2, 0.12, -0.5), action(-0.1, 0.15, -0.1, -0.5),
+            action(-0.5, 0.1, -0.5, -0.5)]
+    actions = np.vstack([domain.uniform_sampler().sample(np.array(instance.obstacles), 16, np.random.default_rng(2)),
+                         near])
+    verdicts = [t.reason for t in domain.step_many(instance, state, actions)]
+    assert verdicts[-4:] == ["arm_collision", None, None, None]
+    full = (tuple((x, 0.1) for x in (-0.65, -0.55, -0.45, -0.35, -0.1, 0.0, 0.1, 0.35, 0.5, 0.65)),
+            tuple((float(x), 0.25) for x in np.linspace(-0.6, 0.6, st.N_OBJECTS)))
+    touching = (instance.obstacles, (*state, (0.19, 0.2), (-0.17, 0.15), (-0.43, 0.1)))
+    elsewhere = (((0.0, 0.05), (-0.5, 0.15)), ((-0.45, 0.2), (0.0, 0.25)))
+    for obstacles, scene in (full, touching, elsewhere):
+        world.pose_scene(obstacles, scene)
+        assert [t.reason for t in domain.step_many(instance, state, actions)] == verdicts
+    assert [t.reason for t in domain.step_many(instance, touching[1], actions[-3:])] == ["arm_collision"] * 3
+    assert connected_clients() == clients  # all of that in the one world: no new physics client

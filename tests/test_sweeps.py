@@ -5,7 +5,10 @@ from __future__ import annotations
 import csv
 import json
 
+import numpy as np
 import pytest
+from matplotlib.colors import to_rgb
+from matplotlib.image import imread
 
 from test_cli import ROOT, gandi_cli
 
@@ -22,9 +25,11 @@ def _report(sweep, *extra):
 
 
 @pytest.mark.parametrize("launcher", [
-    [],
-    ["hydra/launcher=joblib", "hydra.launcher.n_jobs=2"],
-    ["hydra/launcher=local"],  # submitit's local executor, the Slurm code path without Slurm
+    pytest.param([], id="basic"),
+    # the other launchers take ~20 s each: marked slow, so -m "not slow" keeps the basic sweep only
+    pytest.param(["hydra/launcher=joblib", "hydra.launcher.n_jobs=2"], id="joblib", marks=pytest.mark.slow),
+    # submitit's local executor, the Slurm code path without Slurm
+    pytest.param(["hydra/launcher=local"], id="submitit_local", marks=pytest.mark.slow),
 ])
 def test_a_tiny_sweep_produces_the_csv_and_the_figure(tmp_path, launcher):
     sweep = tmp_path / "sweep"
@@ -37,8 +42,21 @@ def test_a_tiny_sweep_produces_the_csv_and_the_figure(tmp_path, launcher):
     with open(sweep / "results.csv") as f:
         rows = list(csv.DictReader(f))
     assert len(rows) == 4 and {r["model"] for r in rows} == {"uniform", "gandi"}
-    png = (sweep / "success_rate.png").read_bytes()
-    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 5000
+    assert_shows_both_models(sweep / "success_rate.png")
+
+
+def assert_shows_both_models(png) -> None:
+    """The figure (5 x 3.6 in at 120 dpi) draws uniform in grey and gandi in red, gandi's 95% CI
+    band (alpha 0.2, on top) across the whole episode axis."""
+    rgb = imread(png)[..., :3]
+    assert rgb.shape == (432, 600, 3)
+    white = np.all(rgb > 0.99, axis=-1)
+    assert 0.2 < white.mean() < 0.9  # a white background with something drawn on it
+    for colour in ("0.4", "tab:red"):  # the lines in the plot and the legend, drawn opaque
+        assert np.sum(np.all(np.abs(rgb - to_rgb(colour)) < 0.03, axis=-1)) >= 20, colour
+    red, green, blue = rgb[..., 0], rgb[..., 1], rgb[..., 2]
+    reddish = (red - green > 0.1) & (red - blue > 0.1)  # the band over white or over uniform's grey band
+    assert reddish.sum() > 5000 and np.any(reddish, axis=0).sum() > 0.6 * rgb.shape[1]
 
 
 def test_a_failed_job_leaves_the_others_and_is_named_by_the_report(tmp_path):

@@ -25,9 +25,11 @@ import pytest
 
 from gandi.main import run
 
+pytestmark = pytest.mark.slow  # the shared five-seed fixture trains for about two minutes
+
 SEEDS = range(5)
 QUIET = ["domain=toy_gmm", "train.max_epochs=100", "train.histograms=false", "train.figure_every=1000000",
-         "train.checkpoint_every=1000000"]
+         "train.checkpoint_every=null"]
 
 
 @pytest.fixture(scope="module")

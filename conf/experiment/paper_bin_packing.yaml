@@ -13,7 +13,6 @@ eval:
   select_every: 10
   compare_uniform: false   # the uniform sampler is a job of the sweep
 train:
-  checkpoint_every: 10     # only the selection epochs are read; the paper saves every epoch
   histograms: false
 
 hydra:

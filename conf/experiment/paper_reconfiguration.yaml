@@ -22,7 +22,6 @@ eval:
   select_every: 10
   compare_uniform: false   # the uniform sampler is a job of the sweep
 train:
-  checkpoint_every: 10     # only the selection epochs are read
   histograms: false
 
 hydra:

@@ -22,7 +22,6 @@ eval:
   select_every: 50
   compare_uniform: false   # the uniform sampler is a job of the sweep
 train:
-  checkpoint_every: 50     # only the selection epochs are read
   histograms: false
 
 hydra:
