@@ -96,6 +96,21 @@ class ExperienceCache:
         self.manifest_path = self.dir / "manifest.json"
         self.manifest = self._load_manifest()
 
+    @classmethod
+    def open(cls, directory: str | Path) -> "ExperienceCache":
+        """An existing cache folder, by its path alone (its manifest records the key's fields)."""
+        manifest_path = Path(directory) / "manifest.json"
+        try:
+            fields = json.loads(manifest_path.read_text())["fields"]
+        except FileNotFoundError as e:
+            raise ExperienceError(f"{manifest_path}: no such file (not an experience cache)") from e
+        except (json.JSONDecodeError, UnicodeDecodeError, KeyError, TypeError) as e:
+            raise ExperienceError(f"{manifest_path}: not an experience manifest: {e}") from e
+        cache = cls(Path(directory).parent, fields)
+        if cache.dir.resolve() != Path(directory).resolve():
+            raise ExperienceError(f"{manifest_path}: its fields give key {cache.key}, not the folder's name")
+        return cache
+
     def _load_manifest(self) -> dict[str, Any]:
         if not self.manifest_path.exists():
             return {"format": FORMAT, "key": self.key, "fields": self.fields, "next_seed": int(self.fields["seed_start"]),

@@ -6,7 +6,6 @@ checkpoint's action box."""
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Sequence
@@ -17,7 +16,7 @@ from omegaconf import OmegaConf
 from gandi.callbacks import epoch_checkpoint_name
 from gandi.domains import PLANNING_DOMAINS, make_planning_domain
 from gandi.errors import ConfigError
-from gandi.experience import Episode
+from gandi.experience import Episode, ExperienceCache, ExperienceError
 from gandi.models import model_spec
 from gandi.plots import plt
 from gandi.samplers import learned_actions
@@ -184,18 +183,15 @@ def job_domain(job: FinishedJob) -> PlanningDomain | None:
 
 
 def cache_episodes(job: FinishedJob) -> list[Episode]:
-    """Every episode listed in the manifest of the job's experience cache."""
+    """Every episode listed in the manifest of the job's experience cache, each checked against its hash."""
     cache = (job.results.get("experience") or {}).get("cache")
     if cache is None:
         raise ReportError(f"{job.folder / 'results.json'}: no experience.cache, so no on-target data")
-    manifest_path = Path(cache) / "manifest.json"
     try:
-        entries = json.loads(manifest_path.read_text())["episodes"]
-    except FileNotFoundError as e:
-        raise ReportError(f"{manifest_path}: no such file (experience cache of {job.folder.name})") from e
-    except (json.JSONDecodeError, UnicodeDecodeError, KeyError, TypeError) as e:
-        raise ReportError(f"{manifest_path}: not an experience manifest: {e}") from e
-    return [Episode.from_file(Path(cache) / entry["file"]) for entry in entries]
+        experience = ExperienceCache.open(cache)
+        return experience.load(experience.n_success)  # checked against the recorded hashes
+    except ExperienceError as e:
+        raise ReportError(f"experience cache of {job.folder.name}: {e}") from e
 
 
 def choose_episode(episodes: Sequence[Episode], domain: str, n_obj: int, episode_seed: int | None,

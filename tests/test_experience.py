@@ -87,3 +87,17 @@ def test_evaluation_seeds_must_not_overlap_training(compose_cfg, tmp_path):
     cfg = compose_cfg(f"collect.cache_dir={tmp_path}", "planner.budget.max_samples=20", "eval.seed_start=3")
     with pytest.raises(ConfigError, match=r"seeds overlap: collect.seed_start.*eval.seed_start"):
         collect_experience(cfg, DOMAIN, 5, planner_settings(cfg))
+
+
+def test_a_cache_opens_by_its_folder_and_a_renamed_one_is_refused(cfg, tmp_path):
+    from gandi.experience import ExperienceCache
+
+    _, cache = collect_experience(cfg, DOMAIN, 2, planner_settings(cfg))
+    opened = ExperienceCache.open(cache.dir)
+    assert opened.key == cache.key and [e.seed for e in opened.load(2)] == [e.seed for e in cache.load(2)]
+    renamed = cache.dir.with_name("elsewhere")
+    cache.dir.rename(renamed)
+    with pytest.raises(ExperienceError, match="not the folder's name"):
+        ExperienceCache.open(renamed)
+    with pytest.raises(ExperienceError, match="no such file"):
+        ExperienceCache.open(tmp_path / "nothing")

@@ -6,6 +6,7 @@ from __future__ import annotations
 import csv
 import json
 from pathlib import Path
+from typing import Sequence
 
 import numpy as np
 import pytest
@@ -14,7 +15,7 @@ import yaml
 
 from gandi.callbacks import epoch_checkpoint_name
 from gandi.checkpoint import GENERATOR_FORMAT, save_checkpoint
-from gandi.experience import Episode
+from gandi.experience import Episode, ExperienceCache
 from gandi.gan import GANModule, GanOptim
 from gandi.nets import ArchConfig
 from gandi.report import aggregate, csv_rows, main, sample_jobs, success_curves
@@ -45,20 +46,20 @@ def write_generator_checkpoint(path: Path, low=ACTION_LOW, high=ACTION_HIGH, con
     save_checkpoint(path, {"epoch": 7, "global_step": 7, "meta": meta, **module.export_weights()}, GENERATOR_FORMAT)
 
 
-def write_cache(folder: Path) -> Path:
-    """Two episodes, n_obj 6 first so that the default omega has to be searched for."""
-    folder.mkdir(parents=True)
-    entries = []
-    for seed, omega, n_on in [(0, OMEGA_6, 6), (1, OMEGA_5, 5)]:
-        rng = np.random.default_rng(seed)
-        on = rng.uniform(ACTION_LOW, ACTION_HIGH, size=(n_on, 2))
-        episode = Episode(seed, omega, np.zeros(0), np.repeat(omega[None], n_on, 0), on,
-                          np.repeat(omega[None], 3, 0), rng.uniform(ACTION_LOW, ACTION_HIGH, size=(3, 2)))
-        name = f"episode_{seed:07d}.npz"
-        (folder / name).write_bytes(episode.to_bytes())
-        entries.append({"seed": seed, "file": name, "n_on": n_on, "n_off": 3})
-    (folder / "manifest.json").write_text(json.dumps({"format": "gandi.experience/1", "episodes": entries}))
-    return folder
+def write_cache(root: Path, episodes: Sequence[Episode] | None = None) -> Path:
+    """An experience cache written by ExperienceCache itself; by default two episodes, n_obj 6
+    first so that the default omega has to be searched for. Returns the cache's folder."""
+    if episodes is None:
+        episodes = []
+        for seed, omega, n_on in [(0, OMEGA_6, 6), (1, OMEGA_5, 5)]:
+            rng = np.random.default_rng(seed)
+            on = rng.uniform(ACTION_LOW, ACTION_HIGH, size=(n_on, 2))
+            episodes.append(Episode(seed, omega, np.zeros(0), np.repeat(omega[None], n_on, 0), on,
+                                    np.repeat(omega[None], 3, 0), rng.uniform(ACTION_LOW, ACTION_HIGH, size=(3, 2))))
+    cache = ExperienceCache(root, {"domain": root.name, "seed_start": 0})
+    for episode in episodes:
+        cache.add(episode, episode.seed)
+    return cache.dir
 
 
 def results(model: str, episodes: int, seed: int, rate: float, cache: Path) -> dict:
@@ -91,7 +92,7 @@ def sweep(tmp_path) -> Path:
     folder = tmp_path / "sweep"
     folder.mkdir()
     (folder / "multirun.yaml").write_text(yaml.safe_dump({"hydra": {"overrides": {"task": SWEEP}}}))
-    cache = write_cache(tmp_path / "cache" / "bin_packing" / "abc")
+    cache = write_cache(tmp_path / "cache" / "bin_packing")
     num = 0
     for model in ("uniform", "gan", "gandi"):
         for episodes in (10, 20):
@@ -159,7 +160,7 @@ def test_the_uniform_line_spans_the_episode_range(sweep):
 
 def test_seeds_are_averaged_with_a_band_over_their_intervals(tmp_path):
     """Also a folder without multirun.yaml: the job folders alone are reported."""
-    cache = write_cache(tmp_path / "cache")
+    cache = write_cache(tmp_path / "cache" / "bin_packing")
     sweep = tmp_path / "sweep"
     for seed, rate in enumerate([0.2, 0.4, 0.9]):
         write_job(sweep, seed, ["model=gan", "train.episodes=5", f"seed={seed}"], results("gan", 5, seed, rate, cache))
@@ -210,6 +211,16 @@ def test_bin_packing_samples_are_for_the_root_context_of_an_n_obj_episode(sweep)
     assert sample_data(jobs, n_obj=5, episode_seed=0)[0].episode.seed == 0  # the seed overrides n_obj
 
 
+
+def test_a_corrupted_episode_file_is_refused_by_name(sweep):
+    jobs = sample_jobs(gather(sweep).finished, None, print)
+    cache = Path(next(iter(jobs.values())).results["experience"]["cache"])
+    episode_file = sorted(cache.glob("episode_*.npz"))[0]
+    episode_file.write_bytes(episode_file.read_bytes()[:-8] + b"\0" * 8)  # same size, other bytes
+    with pytest.raises(ReportError, match=f"{episode_file.name}.*do not match the manifest"):
+        sample_data(jobs, n_obj=5)
+
+
 # ---------------------------------------------------------------- reconfiguration: 3-column actions, (6, 2) contexts
 
 RC_LOW, RC_HIGH = [-0.35, 0.0], [0.35, 0.4]
@@ -234,14 +245,7 @@ def reconfiguration_episode(seed: int) -> Episode:
 
 @pytest.fixture
 def reconfiguration_sweep(tmp_path) -> Path:
-    cache = tmp_path / "cache" / "reconfiguration" / "k"
-    cache.mkdir(parents=True)
-    entries = []
-    for seed in (3, 4):
-        name = f"episode_{seed:07d}.npz"
-        (cache / name).write_bytes(reconfiguration_episode(seed).to_bytes())
-        entries.append({"seed": seed, "file": name, "n_on": 2, "n_off": 4})
-    (cache / "manifest.json").write_text(json.dumps({"format": "gandi.experience/1", "episodes": entries}))
+    cache = write_cache(tmp_path / "cache" / "reconfiguration", [reconfiguration_episode(seed) for seed in (3, 4)])
     sweep = tmp_path / "sweep"
     domain_cfg = {"name": "reconfiguration", "min_blockers": 2, "context_shape": [6, 2]}
     for num, model in enumerate(("gan", "gandi")):
