@@ -27,23 +27,38 @@ HPARAM_KEYS = ("domain.name", "model.name", "arch.kind", "optim.name", "seed", "
                "train.max_steps", "train.batch_size", "train.episodes")
 
 
-def _experiment(cfg: DictConfig) -> Callable[[DictConfig, Path, TensorBoardLogger], dict[str, Any]]:
-    """The domain's experiment, with the domain built (and so its settings checked) up front."""
-    if cfg.domain.name == "toy_gmm":
-        from gandi.run_toy import run_toy
-        from tasks.toy_gmm import ToyGMM
+Experiment = Callable[[DictConfig, Path, TensorBoardLogger], dict[str, Any]]
 
-        domain = ToyGMM.from_config(cfg.domain)
-        check_context_shape(cfg.domain, domain.context_shape)
-        return functools.partial(run_toy, domain=domain)
-    if cfg.domain.name in PLANNING_DOMAINS:
-        from gandi.run_planning import planner_settings, run_planning
 
-        domain = make_planning_domain(OmegaConf.to_container(cfg.domain, resolve=True))
-        planner_settings(cfg)  # a bad planner setting fails before anything is written
-        return functools.partial(run_planning, domain=domain)
-    raise ConfigError(f"domain.name {cfg.domain.name!r} has no experiment; available: "
-                      f"{', '.join(['toy_gmm', *PLANNING_DOMAINS])}")
+def _toy_experiment(cfg: DictConfig) -> Experiment:
+    from gandi.run_toy import run_toy
+    from tasks.toy_gmm import ToyGMM
+
+    domain = ToyGMM.from_config(cfg.domain)
+    check_context_shape(cfg.domain, domain.context_shape)
+    return functools.partial(run_toy, domain=domain)
+
+
+def _planning_experiment(cfg: DictConfig) -> Experiment:
+    from gandi.run_planning import planner_settings, run_planning
+
+    domain = make_planning_domain(OmegaConf.to_container(cfg.domain, resolve=True))
+    planner_settings(cfg)  # a bad planner setting fails before anything is written
+    return functools.partial(run_planning, domain=domain)
+
+
+# domain.name -> its experiment, built with the domain (and so its settings checked) up front;
+# every planning domain of gandi.domains runs the planning experiment
+EXPERIMENTS: dict[str, Callable[[DictConfig], Experiment]] = {"toy_gmm": _toy_experiment}
+
+
+def _experiment(cfg: DictConfig) -> Experiment:
+    name = cfg.domain.name
+    make = EXPERIMENTS.get(name, _planning_experiment if name in PLANNING_DOMAINS else None)
+    if make is None:
+        raise ConfigError(f"domain.name {name!r} has no experiment; available: "
+                          f"{', '.join([*EXPERIMENTS, *PLANNING_DOMAINS])}")
+    return make(cfg)
 
 
 def run(cfg: DictConfig, workdir: Path) -> dict[str, Any]:
