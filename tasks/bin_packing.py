@@ -65,28 +65,22 @@ import numpy as np
 
 from tasks import pybullet_world as pw
 from tasks.base import DomainBase, Transition
-from tasks.side_grasp import (GRASP_ORIENTATIONS, ArmCheck, corridor_blocked, first_collision_free, first_failures,
-                              square_overlaps)
+from tasks.side_grasp import (ArmCheck, COVER_CLEARANCE, FLOOR_HEIGHT, GRASP_ORIENTATIONS,
+                              HAND_HALF_WIDTH, PALM_SETBACK, SEED_GRID_STEP, WALL_THICKNESS,
+                              corridor_blocked, first_collision_free, first_failures, solve_side_grasp,
+                              square_overlaps, grasp_position as side_grasp_position)
 
 WALL_MARGIN = 0.05  # side walls stand this far outside the placement region
-WALL_THICKNESS = 0.02
-FLOOR_HEIGHT = 0.40  # floor top, above the Panda's link 0
-COVER_CLEARANCE = 0.25  # floor top to cover underside
 PANDA_BASE_POSITION = (0.0, -0.30, 0.0)
 PANDA_BASE_YAW = np.pi / 2
 OBJECT_HEIGHT = 0.12
 GRASP_HEIGHT = OBJECT_HEIGHT / 2  # above the floor
-HAND_HALF_WIDTH = 0.10
-PALM_SETBACK = 0.04  # palm front face behind the grasp point, along the approach
-POSITION_TOLERANCE = 3e-3
-ANGLE_TOLERANCE = 0.1
 N_OBJ_CHOICES = (5, 6, 7, 8)
 MIN_SIZE = 0.05  # the smallest object side allowed: the seed table covers every centre it can take
 DEFAULT_SIZE_MIN = {5: 0.105, 6: 0.10, 7: 0.09, 8: 0.08}
 DEFAULT_SIZE_MAX = {5: 0.12, 6: 0.11, 7: 0.10, 8: 0.09}
 WIDE_SIZE_MIN = dict.fromkeys(N_OBJ_CHOICES, MIN_SIZE)
 WIDE_SIZE_MAX = {5: 0.11, 6: 0.10, 7: 0.09, 8: 0.08}
-SEED_GRID_STEP = 0.025
 PACKING_STEP = 0.01  # grid of candidate centres for greedy packing
 MAX_OBJECTS = 40  # a bound on placements per state
 _PARKED = (0.0, 0.0, -10.0)  # where unused object bodies wait
@@ -148,7 +142,7 @@ def numpy_rejection(xy: np.ndarray, placed: np.ndarray, size: float, geometry: B
 
 
 def grasp_position(x: float, y: float) -> np.ndarray:
-    return np.array([x, y, FLOOR_HEIGHT + GRASP_HEIGHT])
+    return side_grasp_position(x, y, GRASP_HEIGHT)
 
 
 @dataclass
@@ -203,9 +197,7 @@ class BinWorld:
                 or pw.self_collision(c, robot))
 
     def solve_grasp(self, x: float, y: float, seed: np.ndarray, orientation: int, rounds: int) -> np.ndarray | None:
-        return pw.inverse_kinematics(self.client, self.robot, grasp_position(x, y), GRASP_ORIENTATIONS[orientation],
-                                     seed, rounds=rounds, position_tolerance=POSITION_TOLERANCE,
-                                     angle_tolerance=ANGLE_TOLERANCE)
+        return solve_side_grasp(self.client, self.robot, grasp_position(x, y), orientation, seed, rounds)
 
 
 def bin_parts(geometry: BinGeometry) -> list[pw.BoxPart]:

@@ -84,16 +84,15 @@ import pybullet
 
 from tasks import pybullet_world as pw
 from tasks.base import DomainBase, Transition
-from tasks.side_grasp import (GRASP_ORIENTATIONS, ArmCheck, GridSeedTable, build_grid_seed_table,
-                              corridor_blocked, corridor_hits, first_collision_free, first_failures, grid_seeds,
-                              square_overlaps)
+from tasks.side_grasp import (ArmCheck, COVER_CLEARANCE, FLOOR_HEIGHT, GRASP_ORIENTATIONS,
+                              GridSeedTable, HAND_HALF_WIDTH, PALM_SETBACK, SEED_GRID_STEP,
+                              WALL_THICKNESS, build_grid_seed_table, corridor_blocked, corridor_hits,
+                              first_collision_free, first_failures, grid_seeds, solve_side_grasp, square_overlaps,
+                              grasp_position as side_grasp_position)
 
 REGION_LOW = np.array([-0.35, 0.0])  # the bin's placement region, (x, y)
 REGION_HIGH = np.array([0.35, 0.4])
 WALL_MARGIN = 0.08  # side walls stand this far outside the placement region
-WALL_THICKNESS = 0.02
-FLOOR_HEIGHT = 0.40  # floor top, above the Panda's link 0
-COVER_CLEARANCE = 0.25  # floor top to cover underside
 PANDA_BASE_POSITION = (-0.35, -0.40, 0.0)
 PANDA_BASE_YAW = np.pi / 2
 N_OBSTACLES = 5
@@ -103,11 +102,6 @@ TARGET_Y = float(REGION_HIGH[1] - TARGET_SIZE / 2)  # the target stands against 
 BODY_HEIGHT = 0.12  # obstacles and target
 GRASP_HEIGHT = BODY_HEIGHT / 2  # above the floor
 FINGER_OPENING = TARGET_SIZE / 2  # per finger
-HAND_HALF_WIDTH = 0.10
-PALM_SETBACK = 0.04  # palm front face behind the grasp point, along the approach
-POSITION_TOLERANCE = 3e-3
-ANGLE_TOLERANCE = 0.1
-SEED_GRID_STEP = 0.025
 SEED_RESTARTS = 40
 SEEDS_PER_CELL = 3
 MAX_TARGET_CONFIGS = 4
@@ -222,7 +216,7 @@ def boxes_meet_aabbs(state: State, aabbs: np.ndarray) -> np.ndarray:
 
 
 def grasp_position(x: float, y: float) -> np.ndarray:
-    return np.array([x, y, FLOOR_HEIGHT + GRASP_HEIGHT])
+    return side_grasp_position(x, y, GRASP_HEIGHT)
 
 
 def seed_grid_axes() -> tuple[np.ndarray, np.ndarray]:
@@ -284,9 +278,7 @@ class ReconfigurationWorld:
         return any(pw.pairwise_collision(c, robot, body) for body in bodies) or pw.self_collision(c, robot)
 
     def solve_grasp(self, x: float, y: float, seed: np.ndarray, orientation: int, rounds: int) -> np.ndarray | None:
-        return pw.inverse_kinematics(self.client, self.robot, grasp_position(x, y), GRASP_ORIENTATIONS[orientation],
-                                     seed, rounds=rounds, position_tolerance=POSITION_TOLERANCE,
-                                     angle_tolerance=ANGLE_TOLERANCE)
+        return solve_side_grasp(self.client, self.robot, grasp_position(x, y), orientation, seed, rounds)
 
     def link_aabbs(self) -> np.ndarray:
         """(L, 2, 3) world AABBs of the arm's links as posed now (base link included)."""

@@ -8,11 +8,34 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from tasks import pybullet_world as pw
 from tasks.pybullet_world import PANDA_LOWER, PANDA_UPPER
 
 # Hand pointing +y (into the shelf), fingers closing along x: palm x-axis up, or (rotated
 # about the approach) down.
 GRASP_ORIENTATIONS = (np.array([0.5, 0.5, 0.5, -0.5]), np.array([-0.5, 0.5, 0.5, 0.5]))
+
+# The shelf bins and the side grasp, the same in the three domains (metres, radians).
+WALL_THICKNESS = 0.02
+FLOOR_HEIGHT = 0.40  # floor top, above the Panda's link 0
+COVER_CLEARANCE = 0.25  # floor top to cover underside
+HAND_HALF_WIDTH = 0.10
+PALM_SETBACK = 0.04  # palm front face behind the grasp point, along the approach
+POSITION_TOLERANCE = 3e-3  # an IK solution is accepted within these of the grasp pose
+ANGLE_TOLERANCE = 0.1
+SEED_GRID_STEP = 0.025  # the IK seed tables' grid of placements
+
+
+def grasp_position(x: float, y: float, grasp_height: float) -> np.ndarray:
+    """The grasp target for an object centred at (x, y) on the floor, ``grasp_height`` above it."""
+    return np.array([x, y, FLOOR_HEIGHT + grasp_height])
+
+
+def solve_side_grasp(client: int, robot: int, position: np.ndarray, orientation: int, seed: np.ndarray,
+                     rounds: int) -> np.ndarray | None:
+    """Joints that put the hand at ``position`` in GRASP_ORIENTATIONS[orientation], from ``seed``."""
+    return pw.inverse_kinematics(client, robot, position, GRASP_ORIENTATIONS[orientation], seed, rounds=rounds,
+                                 position_tolerance=POSITION_TOLERANCE, angle_tolerance=ANGLE_TOLERANCE)
 
 
 @dataclass

@@ -62,8 +62,10 @@ import numpy as np
 
 from tasks import pybullet_world as pw
 from tasks.base import DomainBase, Transition
-from tasks.side_grasp import (GRASP_ORIENTATIONS, ArmCheck, corridor_blocked, first_collision_free, first_failures,
-                              square_overlaps)
+from tasks.side_grasp import (ArmCheck, COVER_CLEARANCE, FLOOR_HEIGHT, GRASP_ORIENTATIONS,
+                              HAND_HALF_WIDTH, PALM_SETBACK, SEED_GRID_STEP, WALL_THICKNESS,
+                              corridor_blocked, first_collision_free, first_failures, solve_side_grasp,
+                              square_overlaps, grasp_position as side_grasp_position)
 
 BIN_CENTRES_X = (-0.5, 0.0, 0.5)
 BIN_HALF_WIDTH = 0.2
@@ -73,9 +75,6 @@ REGION_HIGH = np.array([0.7, 0.3])
 BASE_LOW = np.array([-2.0, -1.5])  # region of the Panda's link 0, (x, y)
 BASE_HIGH = np.array([2.0, -0.3])
 WALL_MARGIN = 0.03  # side walls stand this far outside each placement region
-WALL_THICKNESS = 0.02
-FLOOR_HEIGHT = 0.40  # floor top, above the Panda's link 0
-COVER_CLEARANCE = 0.25  # floor top to cover underside
 PANDA_BASE_YAW = np.pi / 2
 N_OBJECTS = 8
 OBJECT_SIZE = 0.07
@@ -83,11 +82,6 @@ N_OBSTACLES = 10
 OBSTACLE_SIZE = 0.05
 BODY_HEIGHT = 0.12  # objects and obstacles
 GRASP_HEIGHT = BODY_HEIGHT / 2  # above the floor
-HAND_HALF_WIDTH = 0.10
-PALM_SETBACK = 0.04  # palm front face behind the grasp point, along the approach
-POSITION_TOLERANCE = 3e-3
-ANGLE_TOLERANCE = 0.1
-SEED_GRID_STEP = 0.025
 SEED_TABLE_REACH = 1.15  # largest |(dx, dy)| the table covers
 SEED_TABLE_MIN_DY = 0.275  # bases stand >= 0.3 m in front of the nearest placement
 SEEDS_PER_CELL = 6
@@ -145,7 +139,7 @@ def numpy_rejection(actions: np.ndarray, obstacles: np.ndarray, placed: np.ndarr
 
 
 def grasp_position(x: float, y: float) -> np.ndarray:
-    return np.array([x, y, FLOOR_HEIGHT + GRASP_HEIGHT])
+    return side_grasp_position(x, y, GRASP_HEIGHT)
 
 
 @dataclass
@@ -201,9 +195,7 @@ class StowWorld:
         return any(pw.pairwise_collision(c, robot, body) for body in self.scene_bodies) or pw.self_collision(c, robot)
 
     def solve_grasp(self, x: float, y: float, seed: np.ndarray, orientation: int, rounds: int) -> np.ndarray | None:
-        return pw.inverse_kinematics(self.client, self.robot, grasp_position(x, y), GRASP_ORIENTATIONS[orientation],
-                                     seed, rounds=rounds, position_tolerance=POSITION_TOLERANCE,
-                                     angle_tolerance=ANGLE_TOLERANCE)
+        return solve_side_grasp(self.client, self.robot, grasp_position(x, y), orientation, seed, rounds)
 
 
 def bin_parts(centre_x: float) -> list[pw.BoxPart]:

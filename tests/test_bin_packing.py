@@ -15,6 +15,7 @@ from gandi.domains import make_planning_domain
 from gandi.errors import ConfigError
 from tasks import bin_packing as bp
 from tasks import pybullet_world as pw
+from tasks.side_grasp import ANGLE_TOLERANCE, POSITION_TOLERANCE
 
 CONF = Path(__file__).resolve().parents[1] / "conf" / "domain"
 
@@ -105,7 +106,7 @@ def test_accepted_ik_is_within_tolerance_by_forward_kinematics(domain, small):
         pw.set_joint_positions(world.client, world.robot, pw.PANDA_ARM_JOINTS, check.joints)
         pos_err, ang_err = pw.link_pose_error(world.client, world.robot, pw.PANDA_GRASP_LINK,
                                               bp.grasp_position(x, y), check.orientation)
-        assert pos_err <= bp.POSITION_TOLERANCE and ang_err <= bp.ANGLE_TOLERANCE
+        assert pos_err <= POSITION_TOLERANCE and ang_err <= ANGLE_TOLERANCE
 
 
 def test_step_many_agrees_with_step(domain, small):

@@ -4,7 +4,6 @@ module-level imports form no cycle."""
 from __future__ import annotations
 
 import ast
-from pathlib import Path
 
 from conftest import ROOT
 

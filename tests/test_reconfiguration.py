@@ -12,6 +12,7 @@ from gandi.samplers import domain_uniform_sampler
 from gandi.search import Budget, search
 from tasks import pybullet_world as pw
 from tasks import reconfiguration as rc
+from tasks.side_grasp import ANGLE_TOLERANCE, POSITION_TOLERANCE
 
 TARGET = (0.0, rc.TARGET_Y)
 # obstacle 0 stands right in front of the target; 1-4 line the right wall, front to back
@@ -84,7 +85,7 @@ def test_stored_target_configurations_grasp_the_target_within_tolerance(domain):
         pw.set_joint_positions(world.client, world.robot, pw.PANDA_ARM_JOINTS, joints)
         pos_err, ang_err = pw.link_pose_error(world.client, world.robot, pw.PANDA_GRASP_LINK,
                                               rc.grasp_position(*TARGET), rc.GRASP_ORIENTATIONS[orientation])
-        assert pos_err <= rc.POSITION_TOLERANCE and ang_err <= rc.ANGLE_TOLERANCE
+        assert pos_err <= POSITION_TOLERANCE and ang_err <= ANGLE_TOLERANCE
         assert aabbs.shape[1:] == (2, 3) and np.all(aabbs[:, 0] <= aabbs[:, 1])
     # targets beyond the arm's reach at the back right have none, and are never a goal
     far_right = (0.3, rc.TARGET_Y)

@@ -9,6 +9,7 @@ import pytest
 
 from tasks import pybullet_world as pw
 from tasks import stow as st
+from tasks.side_grasp import ANGLE_TOLERANCE, POSITION_TOLERANCE
 
 
 @pytest.fixture(scope="module")
@@ -81,7 +82,7 @@ def test_accepted_ik_is_within_tolerance_by_forward_kinematics(domain):
         pw.set_joint_positions(world.client, world.robot, pw.PANDA_ARM_JOINTS, check.joints)
         pos_err, ang_err = pw.link_pose_error(world.client, world.robot, pw.PANDA_GRASP_LINK,
                                               st.grasp_position(x, y), check.orientation)
-        assert pos_err <= st.POSITION_TOLERANCE and ang_err <= st.ANGLE_TOLERANCE
+        assert pos_err <= POSITION_TOLERANCE and ang_err <= ANGLE_TOLERANCE
 
 
 def test_step_many_agrees_with_step(domain):
