@@ -19,7 +19,7 @@ import numpy as np
 
 from gandi.data import ActionScaler
 from gandi.samplers import UniformSampler
-from gandi.search import Budget, search
+from gandi.search import Budget, PlannerSettings
 from tasks import bin_packing as bp
 
 # (label, module file suffix, function name) whose cumulative time makes up the split
@@ -34,15 +34,15 @@ PARTS = [
 ]
 
 
-def run(domain, instances, budget, seed=0):
+def run(domain, instances, planner: PlannerSettings, seed=0):
     sampler = UniformSampler(ActionScaler(domain.action_low, domain.action_high))
-    return [search(domain, inst, sampler, np.random.default_rng([seed, inst.seed]), budget=budget) for inst in instances]
+    return [planner.plan(domain, inst, sampler, np.random.default_rng([seed, inst.seed])) for inst in instances]
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--instances", type=int, default=30)
-    parser.add_argument("--max-samples", type=int, default=300)
+    parser.add_argument("--max-samples", type=int, default=2000, help="the default layout's calibrated budget")
     parser.add_argument("--wide", action="store_true", help="the paper's 1 m wide bin (BinPacking.wide())")
     args = parser.parse_args()
     domain = bp.BinPacking.wide() if args.wide else bp.BinPacking()
@@ -52,7 +52,9 @@ def main() -> None:
     t = time.perf_counter()
     instances = [domain.instance(1_000_000 + i) for i in range(args.instances)]
     print(f"instance generation (greedy solvability check): {1e3 * (time.perf_counter() - t) / len(instances):.0f} ms each")
-    budget = Budget(max_samples=args.max_samples)
+    # the domain configs' planners: backtracking dfs (penalty 0.5) by default, the strict dfs for the wide bin
+    planner = PlannerSettings("dfs_strict", 3, True, 0.0, Budget(max_samples=args.max_samples)) if args.wide else \
+        PlannerSettings("dfs", 3, True, 0.5, Budget(max_samples=args.max_samples))
 
     calls = {"n": 0}
     original = bp.fast_arm_check
@@ -63,12 +65,13 @@ def main() -> None:
 
     bp.fast_arm_check = counted
     t = time.perf_counter()
-    results = run(domain, instances, budget)
+    results = run(domain, instances, planner)
     seconds = time.perf_counter() - t
     bp.fast_arm_check = original
     samples = sum(r.stats.sampled_actions for r in results)
     expansions = sum(r.stats.expansions for r in results)
-    print(f"\n{len(results)} searches, uniform sampler, dfs, k=3, budget {args.max_samples} samples: "
+    print(f"\n{len(results)} searches, uniform sampler, {planner.policy} (penalty {planner.reconsider_penalty}), k=3, "
+          f"budget {args.max_samples} samples: "
           f"{sum(r.success for r in results)} solved, {seconds:.2f} s")
     print(f"  sampled actions decided: {samples / seconds:8.0f} /s")
     print(f"  full feasibility checks: {calls['n'] / seconds:8.0f} /s  ({calls['n']} checks; the rest were "
@@ -77,7 +80,7 @@ def main() -> None:
 
     profiler = cProfile.Profile()
     profiler.enable()
-    run(domain, instances, budget)
+    run(domain, instances, planner)
     profiler.disable()
     stats = pstats.Stats(profiler).stats
     total = sum(v[3] for k, v in stats.items() if k[2] == "search")
