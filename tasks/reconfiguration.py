@@ -508,6 +508,15 @@ class Reconfiguration(DomainBase):
     def omega(self, instance: ReconfigurationInstance) -> np.ndarray:
         return np.array(list(instance.obstacles) + [instance.target], dtype=float).ravel()
 
+    def complete(self, instance: ReconfigurationInstance, state: State) -> State | None:
+        """The goal state ``greedy_reconfigure`` reaches from ``state``, or None (no proof of a dead end)."""
+        plan = greedy_reconfigure(self, instance, start=tuple(state))
+        if plan is None:
+            return None
+        for action in plan:
+            state = self.step(instance, state, action).state
+        return state
+
     def uniform_sampler(self) -> "UniformReconfigurationSampler":
         return UniformReconfigurationSampler(self.n_choices)
 
@@ -554,9 +563,10 @@ def improving_move(domain: Reconfiguration, instance: ReconfigurationInstance,
 
 
 def greedy_reconfigure(domain: Reconfiguration, instance: ReconfigurationInstance,
-                       max_moves: int = MAX_GREEDY_MOVES) -> list[np.ndarray] | None:
-    """A plan that clears the target by hill climbing on ``potential``, or None when it gets stuck."""
-    state, plan = domain.initial_state(instance), []
+                       max_moves: int = MAX_GREEDY_MOVES, start: State | None = None) -> list[np.ndarray] | None:
+    """A plan that clears the target by hill climbing on ``potential`` from ``start`` (the
+    initial state by default), or None when it gets stuck."""
+    state, plan = (domain.initial_state(instance) if start is None else start), []
     while not domain.is_goal(instance, state):
         move = improving_move(domain, instance, state) if len(plan) < max_moves else None
         if move is None:

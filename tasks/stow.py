@@ -312,8 +312,9 @@ def greedy_candidates() -> np.ndarray:
     return np.array([(x, y) for y in ys for x in xs])
 
 
-def greedy_stow(obstacles: tuple[Placement, ...]) -> State | None:
-    """Place the objects one by one at the first candidate reachable from a greedy base.
+def greedy_stow(obstacles: tuple[Placement, ...], state: State = ()) -> State | None:
+    """Place the objects one by one, after those of ``state``, at the first candidate reachable
+    from a greedy base.
 
     Placing an object only removes options, so the scan never revisits earlier candidates.
     Returns the full state, or None when fewer than N_OBJECTS objects fit this way.
@@ -322,7 +323,6 @@ def greedy_stow(obstacles: tuple[Placement, ...]) -> State | None:
     instance = StowInstance(-1, obstacles)
     candidates = greedy_candidates()
     offsets = np.array(GREEDY_BASE_OFFSETS)
-    state: State = ()
     start = 0
     while len(state) < N_OBJECTS:
         for i in range(start, len(candidates)):
@@ -436,6 +436,10 @@ class Stow(DomainBase):
         if xy.shape != (N_OBSTACLES, 2):
             raise ValueError(f"a stow omega holds {N_OBSTACLES} obstacle (x, y), got shape {np.shape(omega)}")
         return StowInstance(seed, tuple((float(x), float(y)) for x, y in xy))
+
+    def complete(self, instance: StowInstance, state: State) -> State | None:
+        """``greedy_stow`` from ``state``: a full state, or None (which does not prove a dead end)."""
+        return greedy_stow(instance.obstacles, tuple(state))
 
     def uniform_sampler(self) -> UniformStowSampler:
         return UniformStowSampler()

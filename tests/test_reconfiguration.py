@@ -262,3 +262,13 @@ def test_domain_pickles_and_the_world_is_cached_per_process(domain):
     assert rc.reconfiguration_world() is rc.reconfiguration_world()
     with pytest.raises(ValueError, match="min_blockers"):
         rc.Reconfiguration(min_blockers=0)
+
+
+def test_complete_reaches_a_goal_from_the_initial_and_from_a_later_state(domain):
+    instance = domain.instance(1_000_000)
+    goal = domain.complete(instance, domain.initial_state(instance))
+    assert goal is not None and domain.is_goal(instance, goal)
+    plan = rc.greedy_reconfigure(domain, instance)
+    later = domain.step(instance, domain.initial_state(instance), plan[0]).state
+    assert later is not None
+    assert domain.is_goal(instance, domain.complete(instance, later))

@@ -196,3 +196,18 @@ def test_world_is_built_once_per_process_and_re_posed_between_checks(domain):
         assert [t.reason for t in domain.step_many(instance, state, actions)] == verdicts
     assert [t.reason for t in domain.step_many(instance, touching[1], actions[-3:])] == ["arm_collision"] * 3
     assert connected_clients() == clients  # all of that in the one world: no new physics client
+
+
+def test_complete_finishes_a_partial_stow_and_every_step_is_feasible(domain):
+    instance = domain.instance(1_000_000)
+    first = st.greedy_stow(instance.obstacles)
+    assert first is not None
+    partial = first[:3]
+    full = domain.complete(instance, partial)
+    assert full is not None and full[:3] == partial and domain.is_goal(instance, full)
+    state = partial
+    for placement in full[3:]:  # replay: each added object really is a feasible action from the state before
+        actions = np.hstack([np.repeat(np.array(placement)[None], len(st.GREEDY_BASE_OFFSETS), 0),
+                             np.array(placement) - np.array(st.GREEDY_BASE_OFFSETS)])
+        assert any(t.feasible and t.state[-1] == placement for t in domain.step_many(instance, state, actions))
+        state = state + (placement,)
