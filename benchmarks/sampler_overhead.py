@@ -21,7 +21,7 @@ from hydra import compose, initialize_config_dir
 
 from gandi.domains import make_planning_domain
 from gandi.run_planning import planner_settings
-from gandi.samplers import BufferedSampler, GeneratorSampler, Sampler, domain_uniform_sampler, planning_sampler
+from gandi.samplers import GeneratorSampler, Sampler, buffered_planning_sampler, domain_uniform_sampler
 from gandi.search import PlannerSettings
 
 CONF = Path(__file__).resolve().parents[1] / "conf"
@@ -60,7 +60,7 @@ def main() -> None:
     rows = [("uniform", measure(planner, domain, instances, lambda: domain_uniform_sampler(domain)))]
     for size in (int(b) for b in args.buffers.split(",")):
         for ahead in (int(a) for a in args.lookaheads.split(",")):
-            make = lambda: planning_sampler(domain, BufferedSampler(generator, size, ahead))  # noqa: E731
+            make = lambda: buffered_planning_sampler(domain, generator, size, ahead)  # noqa: E731
             rows.append((f"learned, buffer {size}, lookahead {ahead}", measure(planner, domain, instances, make)))
     base = rows[0][1]["expansions"] / rows[0][1]["seconds"]
     print(f"{domain.name}, policy {planner.policy}, k={planner.k}, {args.instances} instances, "

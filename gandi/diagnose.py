@@ -46,7 +46,7 @@ from gandi.models import model_spec
 from gandi.report import save_figure
 from gandi.rng import Streams
 from gandi.run_planning import instance_dir, planner_settings
-from gandi.samplers import BufferedSampler, Sampler, domain_uniform_sampler, planning_sampler
+from gandi.samplers import Sampler, buffered_planning_sampler, domain_uniform_sampler
 from gandi.search import Budget, PlannerSettings, SearchResult
 from gandi.solvability import SolvabilityOracle, SolverSettings
 from gandi.stats import wilson_interval
@@ -241,8 +241,8 @@ def diagnose(cfg: DictConfig) -> dict[str, Any]:
             raise ConfigError(f"diagnose.checkpoint is set, so model= must name the trained sampler it holds, "
                               f"got model={name}")
         generator = model_spec(name).load_sampler(settings.checkpoint, str(cfg.device))
-        learned[name] = lambda: planning_sampler(domain, BufferedSampler(generator, int(cfg.eval.sampler_buffer),
-                                                                         int(cfg.eval.sampler_lookahead)))
+        learned[name] = lambda: buffered_planning_sampler(domain, generator, int(cfg.eval.sampler_buffer),
+                                                          int(cfg.eval.sampler_lookahead))
     out = measure(domain, InstanceStore(domain, instance_dir(cfg)).get, planner, settings, learned, int(cfg.seed))
     out["domain"] = cfg.domain.name
     if settings.checkpoint is not None:
@@ -284,7 +284,7 @@ def measure(domain: PlanningDomain, make_instance: Callable[[int], Any], planner
                 add_failed_tree(anatomy[name], result, planner.k, live)
         result = longest.plan(domain, instance, uniform, Streams(run_seed).planner(seed))
         samples_to_goal.append(result.stats.sampled_actions if result.success else None)
-        rngs = {name: Streams(run_seed).rollout(seed, i) for i, name in enumerate(samplers)}
+        rngs = {name: Streams(run_seed).rollout(seed, index) for index, name in enumerate(samplers)}
         rollout_depths(domain, instance, seed, samplers, oracle, settings, rngs, by_depth)
         log.info("diagnose: %d/%d instances, uniform solved %d, %d solver questions (%d dead ends), %.1f s/instance",
                  i + 1, settings.instances, anatomy["uniform"].successes, oracle.counts.questions,

@@ -25,7 +25,7 @@ from gandi.errors import ConfigError
 from gandi.instances import InstanceStore
 from gandi.models import model_spec
 from gandi.rng import Streams
-from gandi.samplers import BufferedSampler, Sampler, domain_uniform_sampler, planning_sampler
+from gandi.samplers import Sampler, buffered_planning_sampler, domain_uniform_sampler
 from gandi.search import PlannerSettings
 from gandi.stats import wilson_interval
 
@@ -84,7 +84,7 @@ def _sampler(spec: str, domain: Any, setup: TrialSetup) -> Sampler:
     if key not in _loaded:
         _loaded[key] = model_spec(setup.model).load_sampler(spec, "cpu")
     # a fresh buffer per trial keeps trials independent
-    return planning_sampler(domain, BufferedSampler(_loaded[key], setup.sampler_buffer, setup.sampler_lookahead))
+    return buffered_planning_sampler(domain, _loaded[key], setup.sampler_buffer, setup.sampler_lookahead)
 
 
 def run_trial(setup: TrialSetup, sampler_spec: str, seed: int) -> Trial:

@@ -17,10 +17,6 @@ from gandi.search import Sampler
 from gandi.training_data import TargetBuilder, bootstrap, on_target, pool
 
 
-def _generator_sampler(path: str, device: str) -> Sampler:
-    return GeneratorSampler.from_checkpoint(path, device)
-
-
 @dataclass(frozen=True)
 class ModelSpec:
     name: str
@@ -29,7 +25,7 @@ class ModelSpec:
     in_sample_figure: bool = False  # drawn in the report's samples.png
     # (checkpoint path, device) -> a sampler with sample_batch(contexts, rng), as GeneratorSampler has,
     # which evaluation buffers per context
-    load_sampler: Callable[[str, str], Sampler] = _generator_sampler
+    load_sampler: Callable[[str, str], Sampler] = GeneratorSampler.from_checkpoint
 
     @property
     def trained(self) -> bool:

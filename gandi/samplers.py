@@ -65,6 +65,13 @@ def planning_sampler(domain: DomainBase, learned: Sampler) -> Sampler:
     return learned if domain.n_choices is None else UniformChoice(learned, domain.n_choices)
 
 
+def buffered_planning_sampler(domain: DomainBase, generator: GeneratorSampler, buffer_size: int,
+                              lookahead: int) -> Sampler:
+    """A trained generator as evaluation plans with it: buffered per context (a fresh buffer
+    for each search keeps searches independent), the domain's discrete choice in front."""
+    return planning_sampler(domain, BufferedSampler(generator, buffer_size, lookahead))
+
+
 def learned_actions(domain: DomainBase, actions: np.ndarray) -> np.ndarray:
     """The columns of planner actions that learned samplers model (drops a leading discrete choice)."""
     return actions if domain.n_choices is None else actions[:, 1:]

@@ -509,13 +509,9 @@ class Reconfiguration(DomainBase):
         return np.array(list(instance.obstacles) + [instance.target], dtype=float).ravel()
 
     def complete(self, instance: ReconfigurationInstance, state: State) -> State | None:
-        """The goal state ``greedy_reconfigure`` reaches from ``state``, or None (no proof of a dead end)."""
-        plan = greedy_reconfigure(self, instance, start=tuple(state))
-        if plan is None:
-            return None
-        for action in plan:
-            state = self.step(instance, state, action).state
-        return state
+        """The goal state ``hill_climb`` reaches from ``state``, or None (no proof of a dead end)."""
+        climbed = hill_climb(self, instance, tuple(state))
+        return None if climbed is None else climbed[1]
 
     def uniform_sampler(self) -> "UniformReconfigurationSampler":
         return UniformReconfigurationSampler(self.n_choices)
@@ -562,15 +558,22 @@ def improving_move(domain: Reconfiguration, instance: ReconfigurationInstance,
     return None
 
 
-def greedy_reconfigure(domain: Reconfiguration, instance: ReconfigurationInstance,
-                       max_moves: int = MAX_GREEDY_MOVES, start: State | None = None) -> list[np.ndarray] | None:
-    """A plan that clears the target by hill climbing on ``potential`` from ``start`` (the
-    initial state by default), or None when it gets stuck."""
-    state, plan = (domain.initial_state(instance) if start is None else start), []
+def hill_climb(domain: Reconfiguration, instance: ReconfigurationInstance, state: State,
+               max_moves: int = MAX_GREEDY_MOVES) -> tuple[list[np.ndarray], State] | None:
+    """The moves that clear the target from ``state`` by hill climbing on ``potential``, and the
+    goal state they reach; None when it gets stuck."""
+    plan: list[np.ndarray] = []
     while not domain.is_goal(instance, state):
         move = improving_move(domain, instance, state) if len(plan) < max_moves else None
         if move is None:
             return None
         plan.append(move[0])
         state = move[1]
-    return plan
+    return plan, state
+
+
+def greedy_reconfigure(domain: Reconfiguration, instance: ReconfigurationInstance,
+                       max_moves: int = MAX_GREEDY_MOVES) -> list[np.ndarray] | None:
+    """A plan that clears the target from the initial state (``hill_climb``), or None."""
+    climbed = hill_climb(domain, instance, domain.initial_state(instance), max_moves)
+    return None if climbed is None else climbed[0]
