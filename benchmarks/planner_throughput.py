@@ -24,7 +24,7 @@ from tasks import bin_packing as bp
 
 # (label, module file suffix, function name) whose cumulative time makes up the split
 PARTS = [
-    ("IK (seeded rounds)", "bin_packing.py", "solve_grasp"),
+    ("IK (seeded rounds)", "side_grasp.py", "solve_grasp"),
     ("arm collision checks", "bin_packing.py", "arm_collides"),
     ("posing placed objects", "bin_packing.py", "set_objects"),
     ("numpy pre-checks", "bin_packing.py", "numpy_rejection"),

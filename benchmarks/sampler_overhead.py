@@ -20,7 +20,7 @@ import torch
 from hydra import compose, initialize_config_dir
 
 from gandi.domains import make_planning_domain
-from gandi.run_planning import planner_settings
+from gandi.settings import RunSettings
 from gandi.samplers import GeneratorSampler, Sampler, buffered_planning_sampler, domain_uniform_sampler
 from gandi.search import PlannerSettings
 
@@ -52,7 +52,7 @@ def main() -> None:
     with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
         cfg = compose("config", overrides=args.overrides)
     domain = make_planning_domain(cfg.domain)
-    planner = planner_settings(cfg)
+    planner = RunSettings.from_config(cfg).planner
     instances = [domain.instance(s) for s in range(1_000_000, 1_000_000 + args.instances)]
     generator = GeneratorSampler.from_checkpoint(args.checkpoint)
     measure(planner, domain, instances[:2], lambda: domain_uniform_sampler(domain))  # warm the world's caches

@@ -57,7 +57,11 @@ def main() -> None:
     gandi_steps = args.epochs * int(np.ceil(2030 / 32))
     configs = {
         "gandi (stable)": ["model=gandi", ep],
+        "gandi, alpha 0.1 (stable)": ["model=gandi", ep, "model.importance.alpha=0.1"],
+        "gan_weighted (stable)": ["model=gan_weighted", ep],
         "gan_unweighted (stable)": ["model=gan_unweighted", ep],
+        "cvae, equal epochs": ["model=cvae", ep],
+        "cvae, equal steps": ["model=cvae", "train.max_epochs=null", f"train.max_steps={gandi_steps}"],
         "gan, equal epochs (stable)": ["model=gan", ep],
         "gan, equal steps (stable)": ["model=gan", "train.max_epochs=null", f"train.max_steps={gandi_steps}"],
         "gandi (paper optim)": ["model=gandi", ep, "optim=paper"],

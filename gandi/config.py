@@ -43,6 +43,9 @@ def validate(cfg: DictConfig) -> None:
     limit = cfg.eval.time_limit
     if limit is not None and (isinstance(limit, bool) or not isinstance(limit, (int, float)) or limit <= 0):
         raise ConfigError(f"eval.time_limit must be a positive number of seconds or null, got {limit!r}")
+    mix = cfg.eval.uniform_mix
+    if isinstance(mix, bool) or not isinstance(mix, (int, float)) or not 0.0 <= mix <= 1.0:
+        raise ConfigError(f"eval.uniform_mix must be a number in [0, 1], got {mix!r}")
     if cfg.model.name not in MODELS:
         raise ConfigError(f"model.name must be one of {list(MODELS)}, got {cfg.model.name!r}")
     if not isinstance(cfg.collect.cache_instances, bool):

@@ -35,8 +35,9 @@ from typing import Any, Callable, Iterable
 import hydra
 import numpy as np
 from hydra.core.hydra_config import HydraConfig
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
+from gandi.config import validate
 from gandi.domains import PLANNING_DOMAINS, make_planning_domain
 from gandi.errors import ConfigError
 from gandi.diagnose_figure import diagnostics_figure
@@ -45,9 +46,10 @@ from gandi.io import atomic_write_json
 from gandi.models import model_spec
 from gandi.report import save_figure
 from gandi.rng import Streams
-from gandi.run_planning import instance_dir, planner_settings
+from gandi.run_planning import instance_dir
 from gandi.samplers import Sampler, buffered_planning_sampler, domain_uniform_sampler
 from gandi.search import Budget, PlannerSettings, SearchResult
+from gandi.settings import RunSettings
 from gandi.solvability import SolvabilityOracle, SolverSettings
 from gandi.stats import wilson_interval
 from tasks.base import PlanningDomain
@@ -223,31 +225,38 @@ def success_by_budget(samples_to_goal: list[int | None], budgets: Iterable[int],
     return rows
 
 
-def diagnose(cfg: DictConfig) -> dict[str, Any]:
-    """All measurements of the module docstring, for the composed config."""
-    if cfg.domain.name not in PLANNING_DOMAINS:
-        raise ConfigError(f"domain.name {cfg.domain.name!r} is not a planning domain; gandi.diagnose takes "
-                          f"{', '.join(PLANNING_DOMAINS)}")
-    domain = make_planning_domain(OmegaConf.to_container(cfg.domain, resolve=True))
-    planner = planner_settings(cfg)
-    if planner.budget.max_samples is None or planner.budget.seconds is not None:
-        raise ConfigError("gandi.diagnose needs a count budget: set planner.budget.max_samples and "
-                          "planner.budget.seconds=null")
-    settings = DiagnoseSettings.from_cfg(cfg, int(planner.budget.max_samples))
+def diagnose(run: RunSettings, settings: DiagnoseSettings) -> dict[str, Any]:
+    """All measurements of the module docstring, for the run's domain, planner and (with
+    ``settings.checkpoint``) learned sampler."""
+    domain = make_planning_domain(run.domain)
     learned: dict[str, Callable[[], Sampler]] = {}
     if settings.checkpoint is not None:
-        name = cfg.model.name
-        if not model_spec(name).trained:
-            raise ConfigError(f"diagnose.checkpoint is set, so model= must name the trained sampler it holds, "
-                              f"got model={name}")
-        generator = model_spec(name).load_sampler(settings.checkpoint, str(cfg.device))
-        learned[name] = lambda: buffered_planning_sampler(domain, generator, int(cfg.eval.sampler_buffer),
-                                                          int(cfg.eval.sampler_lookahead))
-    out = measure(domain, InstanceStore(domain, instance_dir(cfg)).get, planner, settings, learned, int(cfg.seed))
-    out["domain"] = cfg.domain.name
+        generator = model_spec(run.model).load_sampler(settings.checkpoint, run.device)
+        learned[run.model] = lambda: buffered_planning_sampler(domain, generator, run.eval.sampler_buffer,
+                                                               run.eval.sampler_lookahead, run.eval.uniform_mix)
+    out = measure(domain, InstanceStore(domain, instance_dir(run)).get, run.planner, settings, learned, run.seed)
+    out["domain"] = domain.name
     if settings.checkpoint is not None:
         out["learned"]["checkpoint"] = settings.checkpoint
     return out
+
+
+def diagnose_settings(cfg: DictConfig) -> tuple[RunSettings, DiagnoseSettings]:
+    """The composed config as the run's and the diagnostics' settings, checked."""
+    validate(cfg)
+    if cfg.domain.name not in PLANNING_DOMAINS:
+        raise ConfigError(f"domain.name {cfg.domain.name!r} is not a planning domain; gandi.diagnose takes "
+                          f"{', '.join(PLANNING_DOMAINS)}")
+    run = RunSettings.from_config(cfg)
+    budget = run.planner.budget
+    if budget.max_samples is None or budget.seconds is not None:
+        raise ConfigError("gandi.diagnose needs a count budget: set planner.budget.max_samples and "
+                          "planner.budget.seconds=null")
+    settings = DiagnoseSettings.from_cfg(cfg, int(budget.max_samples))
+    if settings.checkpoint is not None and not model_spec(run.model).trained:
+        raise ConfigError(f"diagnose.checkpoint is set, so model= must name the trained sampler it holds, "
+                          f"got model={run.model}")
+    return run, settings
 
 
 def solver_settings(planner: PlannerSettings, max_samples: int) -> SolverSettings:
@@ -360,7 +369,7 @@ def run(cfg: DictConfig, workdir: Path) -> dict[str, Any]:
     path = workdir / "diagnostics.json"
     if path.exists() and not cfg.overwrite:
         raise ConfigError(f"{path} exists. Choose another hydra.run.dir, or pass overwrite=true to replace it")
-    out = diagnose(cfg)
+    out = diagnose(*diagnose_settings(cfg))
     atomic_write_json(path, out)
     save_figure(diagnostics_figure(out), workdir / "diagnostics.png")
     log.info("\n%s", format_table(out))

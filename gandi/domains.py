@@ -20,7 +20,7 @@ def _bin_packing(domain_cfg: Mapping[str, Any]) -> PlanningDomain:
         sizes[key] = {int(n): float(v) for n, v in zip(n_obj, values)}
     width, depth = float(domain_cfg["width"]), float(domain_cfg["depth"])
     try:  # the messages start with the bad argument's name, which is its key here
-        return BinPacking(BinGeometry(width, depth), n_obj, sizes["size_min"], sizes["size_max"])
+        return BinPacking(BinGeometry(width, depth), n_obj, sizes["size_min"], sizes["size_max"], _context(domain_cfg))
     except ValueError as e:
         raise ConfigError(f"domain.{e}") from e
 
@@ -28,7 +28,16 @@ def _bin_packing(domain_cfg: Mapping[str, Any]) -> PlanningDomain:
 def _stow(domain_cfg: Mapping[str, Any]) -> PlanningDomain:
     from tasks.stow import Stow
 
-    return Stow()
+    try:
+        return Stow(_context(domain_cfg))
+    except ValueError as e:
+        raise ConfigError(f"domain.{e}") from e
+
+
+def _context(domain_cfg: Mapping[str, Any]) -> Any:
+    """``domain.context``: what learned samplers condition on (bin packing, stow); "omega",
+    the paper's, when the config has no such key (configs written before it existed)."""
+    return domain_cfg.get("context", "omega")
 
 
 def _reconfiguration(domain_cfg: Mapping[str, Any]) -> PlanningDomain:
@@ -41,8 +50,10 @@ def _reconfiguration(domain_cfg: Mapping[str, Any]) -> PlanningDomain:
 
 
 # Domain config keys that change no uniform-sampler search: how learned samplers are batched
-# at evaluation. Caches of instances and experience leave them out of their keys.
-SAMPLER_ONLY_KEYS = ("sampler_buffer", "sampler_lookahead")
+# at evaluation, and the table of context shapes per domain.context (``context_shape``, the
+# one in use, stays in the keys). Caches of instances and experience leave them out of their
+# keys. ``context`` itself stays in: episodes store contexts.
+SAMPLER_ONLY_KEYS = ("sampler_buffer", "sampler_lookahead", "context_shapes")
 
 PLANNING_DOMAINS = {"bin_packing": _bin_packing, "stow": _stow, "reconfiguration": _reconfiguration}
 
@@ -57,8 +68,18 @@ def make_planning_domain(domain_cfg: Mapping[str, Any]) -> PlanningDomain:
 
 
 def check_context_shape(domain_cfg: Mapping[str, Any], actual: tuple[int, ...]) -> None:
-    """The configured ``domain.context_shape`` must be what the domain produces."""
-    configured = tuple(domain_cfg["context_shape"])
-    if configured != actual:
-        raise ConfigError(f"domain.context_shape is {list(configured)} but {domain_cfg['name']} produces contexts "
-                          f"of shape {list(actual)}")
+    """The configured ``domain.context_shape`` must be what the domain produces. Where the
+    domain has a ``context`` choice, its config picks the shape from ``context_shapes`` by it
+    (conf/domain/bin_packing.yaml), and a mismatch names the entry to fix."""
+    configured = domain_cfg["context_shape"]
+    configured = None if configured is None else tuple(configured)
+    if configured == actual:
+        return
+    shown = "null" if configured is None else list(configured)
+    hint = ""
+    if "context" in domain_cfg:
+        context = domain_cfg["context"]
+        table = f" (the config's domain.context_shapes.{context})" if "context_shapes" in domain_cfg else ""
+        hint = f" with domain.context={context}{table}"
+    raise ConfigError(f"domain.context_shape is {shown} but {domain_cfg['name']} produces contexts "
+                      f"of shape {list(actual)}{hint}")

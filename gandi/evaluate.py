@@ -11,14 +11,14 @@ from __future__ import annotations
 import json
 import logging
 import time
+from collections import Counter
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from multiprocessing import get_context
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 import numpy as np
-from omegaconf import DictConfig, OmegaConf
 
 from gandi.domains import make_planning_domain
 from gandi.errors import ConfigError
@@ -26,7 +26,8 @@ from gandi.instances import InstanceStore
 from gandi.models import model_spec
 from gandi.rng import Streams
 from gandi.samplers import Sampler, buffered_planning_sampler, domain_uniform_sampler
-from gandi.search import PlannerSettings
+from gandi.search import PlannerSettings, SearchResult
+from gandi.settings import EvalSettings, RunSettings
 from gandi.stats import wilson_interval
 
 log = logging.getLogger(__name__)
@@ -42,6 +43,14 @@ class Trial:
     expansions: int
     sampled_actions: int
     no_progress: int = 0
+    sampled_by_depth: Mapping[int, int] = field(default_factory=dict)  # depth -> actions sampled there
+    feasible_by_depth: Mapping[int, int] = field(default_factory=dict)  # depth -> feasible ones among them
+
+    @classmethod
+    def from_search(cls, seed: int, result: SearchResult) -> "Trial":
+        s = result.stats
+        return cls(seed, result.success, s.seconds, s.expansions, s.sampled_actions, s.no_progress,
+                   dict(s.sampled_by_depth), dict(s.feasible_by_depth))
 
 
 @dataclass(frozen=True)
@@ -55,12 +64,12 @@ class TrialSetup:
     sampler_buffer: int = 256  # generated actions per context and refill (BufferedSampler)
     sampler_lookahead: int = 0  # queued nodes whose buffers one network call fills (BufferedSampler)
     model: str = "gandi"  # the registry entry (gandi.models) that loads a checkpoint spec's sampler
+    uniform_mix: float = 0.0  # share of a learned sampler's actions drawn by the uninformed sampler
 
     @classmethod
-    def from_cfg(cls, cfg: DictConfig, planner: PlannerSettings, instance_dir: str | Path | None) -> "TrialSetup":
-        return cls(OmegaConf.to_container(cfg.domain, resolve=True), planner, int(cfg.seed),
-                   None if instance_dir is None else str(instance_dir), int(cfg.eval.sampler_buffer),
-                   int(cfg.eval.sampler_lookahead), str(cfg.model.name))
+    def for_run(cls, run: RunSettings, planner: PlannerSettings, instance_dir: str | Path | None) -> "TrialSetup":
+        return cls(run.domain, planner, run.seed, None if instance_dir is None else str(instance_dir),
+                   run.eval.sampler_buffer, run.eval.sampler_lookahead, run.model, run.eval.uniform_mix)
 
 
 # Per-process caches: a worker builds its domain once, loads each checkpoint once, and makes
@@ -84,7 +93,8 @@ def _sampler(spec: str, domain: Any, setup: TrialSetup) -> Sampler:
     if key not in _loaded:
         _loaded[key] = model_spec(setup.model).load_sampler(spec, "cpu")
     # a fresh buffer per trial keeps trials independent
-    return buffered_planning_sampler(domain, _loaded[key], setup.sampler_buffer, setup.sampler_lookahead)
+    return buffered_planning_sampler(domain, _loaded[key], setup.sampler_buffer, setup.sampler_lookahead,
+                                     setup.uniform_mix)
 
 
 def run_trial(setup: TrialSetup, sampler_spec: str, seed: int) -> Trial:
@@ -94,8 +104,7 @@ def run_trial(setup: TrialSetup, sampler_spec: str, seed: int) -> Trial:
         _instances[(key, seed)] = InstanceStore(domain, setup.instance_dir).get(seed)
     result = setup.planner.plan(domain, _instances[(key, seed)], _sampler(sampler_spec, domain, setup),
                                 Streams(setup.run_seed).planner(seed))
-    s = result.stats
-    return Trial(seed, result.success, s.seconds, s.expansions, s.sampled_actions, s.no_progress)
+    return Trial.from_search(seed, result)
 
 
 def _run_trial_args(args: tuple) -> Trial:
@@ -161,24 +170,33 @@ def summarize(trials: Sequence[Trial]) -> dict[str, Any]:
             "mean_planning_seconds": float(np.mean([t.seconds for t in trials])),
             "mean_expansions": float(np.mean([t.expansions for t in trials])),
             "mean_sampled_actions": float(np.mean([t.sampled_actions for t in trials])),
-            "mean_no_progress": float(np.mean([t.no_progress for t in trials]))}
+            "mean_no_progress": float(np.mean([t.no_progress for t in trials])), **coverage(trials)}
 
 
-def eval_seeds(cfg: DictConfig) -> list[int]:
-    start = int(cfg.eval.seed_start)
-    return list(range(start, start + int(cfg.eval.repetitions)))
+def coverage(trials: Sequence[Trial]) -> dict[str, Any]:
+    """Where a sampler's actions landed, over all trials: the feasible share of its samples
+    (overall and by the depth of the node they were drawn for) and, over the failed searches,
+    the share of their budget spent on infeasible samples. A sampler collapsed onto infeasible
+    actions shows a low feasible share and a failed-budget share near 1."""
+    sampled, feasible = Counter(), Counter()
+    for t in trials:
+        sampled.update(t.sampled_by_depth)
+        feasible.update(t.feasible_by_depth)
+    failed = [t for t in trials if not t.success]
+    failed_sampled = sum(sum(t.sampled_by_depth.values()) for t in failed)
+    failed_infeasible = failed_sampled - sum(sum(t.feasible_by_depth.values()) for t in failed)
+    total = sum(sampled.values())
+    return {"feasible_share": sum(feasible.values()) / total if total else None,
+            "feasible_share_by_depth": {int(d): round(feasible[d] / sampled[d], 4) for d in sorted(sampled)},
+            "failed_budget_infeasible": failed_infeasible / failed_sampled if failed_sampled else None}
 
 
-def selection_seeds(cfg: DictConfig) -> list[int]:
-    start = int(cfg.eval.select_seed_start)
-    return list(range(start, start + int(cfg.eval.select_trials)))
-
-
-def check_seed_ranges(cfg: DictConfig, training_end: int) -> None:
+def check_seed_ranges(collect_seed_start: int, evaluation: EvalSettings, training_end: int) -> None:
     """Training [collect.seed_start, training_end), selection and final evaluation seeds must not meet."""
-    ranges = {"collect.seed_start": (int(cfg.collect.seed_start), training_end),
-              "eval.select_seed_start": (int(cfg.eval.select_seed_start), int(cfg.eval.select_seed_start) + int(cfg.eval.select_trials)),
-              "eval.seed_start": (int(cfg.eval.seed_start), int(cfg.eval.seed_start) + int(cfg.eval.repetitions))}
+    e = evaluation
+    ranges = {"collect.seed_start": (collect_seed_start, training_end),
+              "eval.select_seed_start": (e.select_seed_start, e.select_seed_start + e.select_trials),
+              "eval.seed_start": (e.seed_start, e.seed_start + e.repetitions)}
     names = list(ranges)
     for i, a in enumerate(names):
         for b in names[i + 1:]:

@@ -42,11 +42,14 @@ class GanOptim:
 class GANModule(TrainModule):
     """D, G and (optionally) an EMA copy of G, trained on (action, context) batches.
 
-    Actions are in the normalised space [-1, 1]^d; ``noise_dim`` is G's input size.
+    Actions are in the normalised space [-1, 1]^d; ``noise_dim`` is G's input size. Training
+    draws G's noise from the module's own generator seeded with ``noise_seed`` (None: torch's
+    global generator), saved and restored with the Trainer's state.
     """
 
-    def __init__(self, d_spec: NetSpec, g_spec: NetSpec, optim: GanOptim):
+    def __init__(self, d_spec: NetSpec, g_spec: NetSpec, optim: GanOptim, noise_seed: int | None = None):
         super().__init__()
+        self.noise = None if noise_seed is None else torch.Generator().manual_seed(noise_seed)
         self.discriminator = ConditionalNet(d_spec)
         self.generator = ConditionalNet(g_spec)
         self.optim = optim
@@ -63,20 +66,27 @@ class GANModule(TrainModule):
             "g": torch.optim.Adam(self.generator.parameters(), lr=o.g_lr, betas=o.betas, foreach=True),
         }
 
-    def training_step(self, batch: tuple[torch.Tensor, torch.Tensor], optimizers: dict) -> dict[str, torch.Tensor]:
-        real, context = batch
+    def d_row_weights(self, batch: tuple[torch.Tensor, ...]) -> torch.Tensor | None:
+        """Weights (2n, 1) of D's BCE rows [real; fake], or None for all ones (the paper's GAN).
+        D skips its step when the real rows' weights sum to 0 (``gandi.weighted_gan`` overrides this)."""
+        return None
+
+    def training_step(self, batch: tuple[torch.Tensor, ...], optimizers: dict) -> dict[str, torch.Tensor]:
+        real, context = batch[0], batch[1]
         n = real.shape[0]
-        z = torch.randn(n, self.noise_dim, device=real.device)
+        z = torch.randn(n, self.noise_dim, generator=self.noise).to(real.device)
         fake = self.generator(z, context)
 
         opt_d = optimizers["d"]
         logits = self.discriminator(torch.cat([real, fake.detach()]), torch.cat([context, context]))
         targets = torch.cat([torch.ones(n, 1, device=real.device), torch.zeros(n, 1, device=real.device)])
         # mean over each class, summed: BCE(real, 1) + BCE(fake, 0)
-        loss_d = 2.0 * F.binary_cross_entropy_with_logits(logits, targets)
+        row_weights = self.d_row_weights(batch)
+        loss_d = 2.0 * F.binary_cross_entropy_with_logits(logits, targets, weight=row_weights)
         opt_d.zero_grad(set_to_none=True)
-        loss_d.backward()
-        opt_d.step()
+        if row_weights is None or bool(row_weights[:n].sum() > 0):  # Adam would move even on a zero gradient
+            loss_d.backward()
+            opt_d.step()
 
         opt_g = optimizers["g"]
         loss_g = F.binary_cross_entropy_with_logits(self.discriminator(fake, context), targets[:n])
@@ -103,9 +113,12 @@ class GANModule(TrainModule):
         g = self.sampling_generator
         return {"generator": g.state_dict(), "generator_spec": g.spec.to_dict()}
 
+    def random_generators(self) -> dict[str, torch.Generator]:
+        return {} if self.noise is None else {"noise": self.noise}
+
     @torch.no_grad()
-    def sample(self, context: torch.Tensor) -> torch.Tensor:
-        """One normalised action per context row."""
+    def sample(self, context: torch.Tensor, noise: torch.Generator | None = None) -> torch.Tensor:
+        """One normalised action per context row, G's noise drawn from ``noise`` (None: torch's global one)."""
         g = self.sampling_generator
-        z = torch.randn(context.shape[0], self.noise_dim, device=context.device)
+        z = torch.randn(context.shape[0], self.noise_dim, generator=noise).to(context.device)
         return g(z, context)

@@ -4,7 +4,13 @@ We minimise the *mean* form of LSIF,
 
     J(w_hat) = 1/2 * E_q[w_hat(a)^2] - E_p[w_hat(a)],
 
-whose minimiser is the true ratio w = p/q. (The paper's sum form
+whose minimiser is the true ratio w = p/q. With ``alpha`` > 0 it is the relative form of
+RuLSIF (Yamada et al., 2011),
+
+    J_alpha(w_hat) = alpha/2 * E_p[w_hat^2] + (1 - alpha)/2 * E_q[w_hat^2] - E_p[w_hat],
+
+whose minimiser p / (alpha p + (1 - alpha) q) is bounded by 1/alpha even where q has no mass
+that p has, the case in which the plain ratio, and LSIF's reward for it, are unbounded. (The paper's sum form
 sum_q w_hat^2 - 2 sum_p w_hat has minimiser (n_p / n_q) * w; the bootstrap normalises the
 weights, so both give the same resampling distribution.) The net's output is linear;
 negative values are clipped to 0 wherever weights are used. Training stops early on the
@@ -25,25 +31,28 @@ from gandi.nets import ConditionalNet, NetSpec
 from gandi.trainer import PairedBatches, Trainer, TrainModule, seed_everything
 
 
-def lsif_loss(w_p: torch.Tensor, w_q: torch.Tensor) -> torch.Tensor:
-    """Mean-form LSIF: 1/2 E_q[w^2] - E_p[w] (w_p on p samples, w_q on q samples)."""
-    return 0.5 * (w_q**2).mean() - w_p.mean()
+def lsif_loss(w_p: torch.Tensor, w_q: torch.Tensor, alpha: float = 0.0) -> torch.Tensor:
+    """Mean-form LSIF: 1/2 E_q[w^2] - E_p[w] (w_p on p samples, w_q on q samples); with
+    ``alpha`` > 0, RuLSIF's alpha/2 E_p[w^2] + (1 - alpha)/2 E_q[w^2] - E_p[w]."""
+    if alpha == 0.0:
+        return 0.5 * (w_q**2).mean() - w_p.mean()
+    return 0.5 * (alpha * (w_p**2).mean() + (1.0 - alpha) * (w_q**2).mean()) - w_p.mean()
 
 
 class RatioModule(TrainModule):
-    """w_hat(a, c) trained with LSIF on (on-target, off-target) batch pairs."""
+    """w_hat(a, c) trained with (Ru)LSIF on (on-target, off-target) batch pairs."""
 
-    def __init__(self, spec: NetSpec, lr: float = 1.0):
+    def __init__(self, spec: NetSpec, lr: float = 1.0, alpha: float = 0.0):
         super().__init__()
         self.net = ConditionalNet(spec)
-        self.lr = lr
+        self.lr, self.alpha = lr, alpha
 
     def configure_optimizers(self) -> dict[str, torch.optim.Optimizer]:
         return {"w": torch.optim.Adadelta(self.net.parameters(), lr=self.lr)}
 
     def training_step(self, batch, optimizers) -> dict[str, torch.Tensor]:
         (a_p, c_p), (a_q, c_q) = batch
-        loss = lsif_loss(self.net(a_p, c_p), self.net(a_q, c_q))
+        loss = lsif_loss(self.net(a_p, c_p), self.net(a_q, c_q), self.alpha)
         opt = optimizers["w"]
         opt.zero_grad(set_to_none=True)
         loss.backward()
@@ -52,7 +61,7 @@ class RatioModule(TrainModule):
 
     def validation_step(self, batch) -> dict[str, float]:
         (a_p, c_p), (a_q, c_q) = batch
-        return {"loss_w": float(lsif_loss(self.net(a_p, c_p), self.net(a_q, c_q)))}
+        return {"loss_w": float(lsif_loss(self.net(a_p, c_p), self.net(a_q, c_q), self.alpha))}
 
     @torch.no_grad()
     def weights(self, actions: torch.Tensor, context: torch.Tensor) -> torch.Tensor:
@@ -69,10 +78,19 @@ class RatioTraining:
     batches_per_epoch: int = 1  # 1 = full batch
     val_fraction: float = 0.2
     patience: int = 200
+    alpha: float = 0.0  # RuLSIF's relative ratio p / (alpha p + (1 - alpha) q); 0: the paper's p/q
+    clip_quantile: float | None = None  # cap w_hat at this quantile of its values on the pool; None: no cap
+    min_ess_share: float = 0.05  # warn when w_hat's effective sample size is below this share of the pool
 
     def __post_init__(self) -> None:
         if not 0.0 < self.val_fraction < 1.0:
             raise ConfigError(f"model.importance.val_fraction must be in (0, 1), got {self.val_fraction}")
+        if not 0.0 <= self.alpha < 1.0:
+            raise ConfigError(f"model.importance.alpha must be in [0, 1), got {self.alpha}")
+        if self.clip_quantile is not None and not 0.0 < self.clip_quantile <= 1.0:
+            raise ConfigError(f"model.importance.clip_quantile must be in (0, 1] or null, got {self.clip_quantile}")
+        if not 0.0 <= self.min_ess_share <= 1.0:
+            raise ConfigError(f"model.importance.min_ess_share must be in [0, 1], got {self.min_ess_share}")
         for key in ("max_epochs", "batches_per_epoch", "patience"):
             if int(getattr(self, key)) < 1:
                 raise ConfigError(f"model.importance.{key} must be >= 1, got {getattr(self, key)}")
@@ -106,7 +124,7 @@ def fit_ratio(
         raise ConfigError("the importance net needs at least 2 on-target and 2 off-target samples")
     pick = lambda data, idx: tuple(t[torch.as_tensor(idx, device=t.device)] for t in data)  # noqa: E731
     seed_everything(seed)  # initial weights depend on the seed only
-    module = RatioModule(spec, lr=settings.lr)
+    module = RatioModule(spec, lr=settings.lr, alpha=settings.alpha)
     stopper = EarlyStopping("val/loss_w", patience=settings.patience)
     trainer = Trainer(max_epochs=settings.max_epochs, seed=seed, callbacks=[stopper, *callbacks],
                       logger=logger, device=device)
@@ -127,6 +145,12 @@ def effective_sample_size(weights: np.ndarray) -> float:
     w = np.clip(np.asarray(weights, dtype=np.float64), 0.0, None)
     square_sum = float(np.sum(w * w))
     return float(np.sum(w)) ** 2 / square_sum if square_sum > 0 else 0.0
+
+
+def clip_at_quantile(weights: np.ndarray, quantile: float | None) -> np.ndarray:
+    """``weights`` (clipped at 0) capped at their ``quantile``-th quantile; None leaves them."""
+    w = np.clip(np.asarray(weights, dtype=np.float64), 0.0, None)
+    return w if quantile is None else np.minimum(w, np.quantile(w, quantile))
 
 
 def bootstrap_indices(weights: np.ndarray, rng: np.random.Generator, size: int | None = None) -> np.ndarray:

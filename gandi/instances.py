@@ -25,7 +25,11 @@ log = logging.getLogger(__name__)
 
 
 def instance_cache_dir(root: str | Path, domain_cfg: Mapping[str, Any]) -> Path:
-    fields = {k: v for k, v in domain_cfg.items() if k not in ("budget", "train_epochs", *SAMPLER_ONLY_KEYS)}
+    """Instances depend on the domain's problem keys, not on its budget, its training epochs or
+    the context kind (``context_shape`` stays in the key, as it was before ``context`` existed,
+    so existing caches remain valid; a state-context run makes its own copy once)."""
+    ignored = ("budget", "train_epochs", "context", *SAMPLER_ONLY_KEYS)
+    fields = {k: v for k, v in domain_cfg.items() if k not in ignored}
     return Path(root) / "instances" / str(domain_cfg["name"]) / cache_key(fields)
 
 

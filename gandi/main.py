@@ -20,6 +20,7 @@ from gandi.domains import PLANNING_DOMAINS, check_context_shape, make_planning_d
 from gandi.errors import ConfigError
 from gandi.io import atomic_write_json, atomic_write_text
 from gandi.logger import TensorBoardLogger
+from gandi.settings import RunSettings
 
 log = logging.getLogger("gandi")
 
@@ -27,55 +28,54 @@ HPARAM_KEYS = ("domain.name", "model.name", "arch.kind", "optim.name", "seed", "
                "train.max_steps", "train.batch_size", "train.episodes")
 
 
-Experiment = Callable[[DictConfig, Path, TensorBoardLogger], dict[str, Any]]
+Experiment = Callable[[RunSettings, Path, TensorBoardLogger], dict[str, Any]]
 
 
-def _toy_experiment(cfg: DictConfig) -> Experiment:
+def _toy_experiment(run: RunSettings) -> Experiment:
     from gandi.run_toy import run_toy
     from tasks.toy_gmm import ToyGMM
 
-    domain = ToyGMM.from_config(cfg.domain)
-    check_context_shape(cfg.domain, domain.context_shape)
+    domain = ToyGMM.from_config(run.domain)
+    check_context_shape(run.domain, domain.context_shape)
     return functools.partial(run_toy, domain=domain)
 
 
-def _planning_experiment(cfg: DictConfig) -> Experiment:
-    from gandi.run_planning import planner_settings, run_planning
+def _planning_experiment(run: RunSettings) -> Experiment:
+    from gandi.run_planning import run_planning
 
-    domain = make_planning_domain(OmegaConf.to_container(cfg.domain, resolve=True))
-    planner_settings(cfg)  # a bad planner setting fails before anything is written
-    return functools.partial(run_planning, domain=domain)
+    return functools.partial(run_planning, domain=make_planning_domain(run.domain))
 
 
 # domain.name -> its experiment, built with the domain (and so its settings checked) up front;
 # every planning domain of gandi.domains runs the planning experiment
-EXPERIMENTS: dict[str, Callable[[DictConfig], Experiment]] = {"toy_gmm": _toy_experiment}
+EXPERIMENTS: dict[str, Callable[[RunSettings], Experiment]] = {"toy_gmm": _toy_experiment}
 
 
-def _experiment(cfg: DictConfig) -> Experiment:
-    name = cfg.domain.name
+def _experiment(run: RunSettings) -> Experiment:
+    name = run.domain["name"]
     make = EXPERIMENTS.get(name, _planning_experiment if name in PLANNING_DOMAINS else None)
     if make is None:
         raise ConfigError(f"domain.name {name!r} has no experiment; available: "
                           f"{', '.join([*EXPERIMENTS, *PLANNING_DOMAINS])}")
-    return make(cfg)
+    return make(run)
 
 
 def run(cfg: DictConfig, workdir: Path) -> dict[str, Any]:
     """Run one experiment into ``workdir`` and return its results (also written to results.json)."""
     validate(cfg)
-    experiment = _experiment(cfg)
+    settings = RunSettings.from_config(cfg)  # the one place the Hydra config is read
+    experiment = _experiment(settings)
     results_path = workdir / "results.json"
     if results_path.exists() and not cfg.overwrite:
         raise ConfigError(f"{results_path} exists: this run is complete. Choose another hydra.run.dir, "
                           "or pass overwrite=true to replace it")
     torch.set_num_threads(int(cfg.threads))
     atomic_write_text(workdir / "config_resolved.yaml", OmegaConf.to_yaml(cfg, resolve=True))
-    logger = TensorBoardLogger(workdir / "tb", enabled_histograms=bool(cfg.train.histograms))
+    logger = TensorBoardLogger(workdir / "tb", enabled_histograms=settings.learn.train.histograms)
     t0 = time.perf_counter()
     try:
-        results = experiment(cfg, workdir=workdir, logger=logger)
-        results = {"domain": cfg.domain.name, "model": cfg.model.name, "seed": int(cfg.seed), **results,
+        results = experiment(settings, workdir=workdir, logger=logger)
+        results = {"domain": settings.domain["name"], "model": settings.model, "seed": settings.seed, **results,
                    "seconds": round(time.perf_counter() - t0, 3)}
         scalars = {f"metrics/{k}": float(v) for k, v in results.items()
                    if isinstance(v, (int, float)) and not isinstance(v, bool)}

@@ -17,6 +17,7 @@ _ROLLOUT = 1
 _TOY_EXPERIENCE = 0
 _TOY_EVALUATION = 2
 _COLLECTION = 7
+_GAN_NOISE = 3
 
 
 @dataclass(frozen=True)
@@ -36,6 +37,10 @@ class Streams:
     def rollout(self, instance_seed: int, sampler_index: int) -> np.random.Generator:
         """gandi.diagnose: the draws of sampler number ``sampler_index`` along an instance's rollout."""
         return np.random.default_rng([self.seed, instance_seed, _ROLLOUT, sampler_index])
+
+    def gan_noise_seed(self) -> int:
+        """The seed of the torch generator the GAN draws its training noise from."""
+        return int(np.random.SeedSequence([self.seed, _GAN_NOISE]).generate_state(1, np.uint64)[0] >> 1)
 
     def toy_experience(self) -> np.random.Generator:
         return np.random.default_rng([self.seed, _TOY_EXPERIENCE])

@@ -15,13 +15,11 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
-from omegaconf import DictConfig, OmegaConf
-
 from gandi.data import ActionScaler
 from gandi.errors import ConfigError
 from gandi.domains import SAMPLER_ONLY_KEYS
-from gandi.evaluate import (UNIFORM, TrialRunner, TrialSetup, check_seed_ranges, checkpoint_epochs,
-                            eval_seeds, select_epoch, selection_epochs, selection_seeds, summarize)
+from gandi.evaluate import (UNIFORM, TrialRunner, TrialSetup, check_seed_ranges, checkpoint_epochs, coverage,
+                            select_epoch, selection_epochs, summarize)
 from gandi.experience import Episode, ExperienceCache, collect, labelled_actions
 from gandi.instances import InstanceStore, instance_cache_dir
 from gandi.learn import train_sampler
@@ -30,48 +28,47 @@ from gandi.models import model_spec
 from gandi.rng import collection_planner
 from gandi.samplers import domain_uniform_sampler, learned_actions
 from gandi.search import Budget, PlannerSettings
+from gandi.settings import RunSettings
 from tasks.base import PlanningDomain
 
 log = logging.getLogger(__name__)
 
 
-def planner_settings(cfg: DictConfig) -> PlannerSettings:
-    """``cfg.planner`` as the planner's settings, checked (the one place they are built)."""
-    return PlannerSettings.from_config(OmegaConf.to_container(cfg.planner, resolve=True))
-
-
-def evaluation_settings(cfg: DictConfig, planner: PlannerSettings) -> PlannerSettings:
+def evaluation_settings(run: RunSettings) -> PlannerSettings:
     """The planner for selection and evaluation: with ``eval.time_limit`` its budget is that many
     wall-clock seconds only (the paper's protocol), else the planner's own."""
-    if cfg.eval.time_limit is None:
-        return planner
-    return planner.with_budget(Budget(seconds=float(cfg.eval.time_limit)))
+    if run.eval.time_limit is None:
+        return run.planner
+    return run.planner.with_budget(Budget(seconds=float(run.eval.time_limit)))
 
 
-def experience_cache(cfg: DictConfig, domain: PlanningDomain) -> ExperienceCache:
-    domain_fields = {k: v for k, v in OmegaConf.to_container(cfg.domain, resolve=True).items()
-                     if k not in SAMPLER_ONLY_KEYS}
-    fields = {"domain": domain_fields,
-              "planner": OmegaConf.to_container(cfg.planner, resolve=True),
-              "seed_start": int(cfg.collect.seed_start), "sampler": "uniform"}
-    if fields["planner"]["budget"].get("seconds") is not None:
+def experience_cache(run: RunSettings, domain: PlanningDomain) -> ExperienceCache:
+    """The cache of uniform-sampler episodes, keyed by the domain, the planner as configured
+    and the training seeds."""
+    domain_fields = {k: v for k, v in run.domain.items() if k not in SAMPLER_ONLY_KEYS}
+    if domain_fields.get("context") == "omega":  # the default, which predates the key: keeps existing caches
+        del domain_fields["context"]
+    fields = {"domain": domain_fields, "planner": dict(run.planner_config),
+              "seed_start": run.collect.seed_start, "sampler": "uniform"}
+    if run.planner.budget.seconds is not None:
         log.warning("collecting under a wall-clock budget: the data depend on this machine's speed")
-    return ExperienceCache(Path(cfg.collect.cache_dir) / domain.name, fields)
+    return ExperienceCache(Path(run.collect.cache_dir) / domain.name, fields)
 
 
-def instance_dir(cfg: DictConfig) -> Path | None:
+def instance_dir(run: RunSettings) -> Path | None:
     """Where instances are cached (``collect.cache_instances``), keyed by the domain config."""
-    if not cfg.collect.cache_instances:
+    if not run.collect.cache_instances:
         return None
-    return instance_cache_dir(cfg.collect.cache_dir, OmegaConf.to_container(cfg.domain, resolve=True))
+    return instance_cache_dir(run.collect.cache_dir, run.domain)
 
 
-def collect_experience(cfg: DictConfig, domain: PlanningDomain, n_episodes: int,
-                       planner: PlannerSettings) -> tuple[list[Episode], ExperienceCache]:
-    """The first ``n_episodes`` successful uniform-sampler episodes (collected or from the cache)."""
-    cache = experience_cache(cfg, domain)
+def collect_experience(run: RunSettings, domain: PlanningDomain, n_episodes: int) -> tuple[list[Episode], ExperienceCache]:
+    """The first ``n_episodes`` successful uniform-sampler episodes (collected or from the cache),
+    planned under the planner's own budget."""
+    cache = experience_cache(run, domain)
     uniform = domain_uniform_sampler(domain)
-    instances = InstanceStore(domain, instance_dir(cfg))
+    instances = InstanceStore(domain, instance_dir(run))
+    planner = run.planner
 
     def run_episode(seed: int) -> Episode | None:
         instance = instances.get(seed)
@@ -82,26 +79,28 @@ def collect_experience(cfg: DictConfig, domain: PlanningDomain, n_episodes: int,
 
     with cache.locked():  # parallel sweep jobs share the cache
         log.info("experience cache %s: %d episodes there, %d wanted", cache.dir, cache.n_success, n_episodes)
-        episodes = collect(cache, n_episodes, run_episode, max_searches=cfg.collect.max_searches,
-                           progress_every_seconds=float(cfg.collect.progress_every_seconds))
-        check_seed_ranges(cfg, int(cache.manifest["next_seed"]))
+        episodes = collect(cache, n_episodes, run_episode, max_searches=run.collect.max_searches,
+                           progress_every_seconds=run.collect.progress_every_seconds)
+        check_seed_ranges(run.collect.seed_start, run.eval, int(cache.manifest["next_seed"]))
     return episodes, cache
 
 
-def select_checkpoint(cfg: DictConfig, runner: TrialRunner, ckpt_dir: Path,
+def select_checkpoint(run: RunSettings, runner: TrialRunner, ckpt_dir: Path,
                       logger: TensorBoardLogger | None) -> tuple[int, dict[int, float]]:
     """The paper's selection: test the weights of every ``eval.select_every``-th epoch."""
     available = checkpoint_epochs(ckpt_dir)
-    epochs = selection_epochs(list(available), cfg.eval.select_every)
+    epochs = selection_epochs(list(available), run.eval.select_every)
     if not epochs:
         raise ConfigError(f"{ckpt_dir}: no epoch_XXX.pt checkpoints to select from")
-    seeds = selection_seeds(cfg)
+    seeds = run.eval.selection_seeds()
     successes: dict[int, int] = {}
     for epoch in epochs:
         trials = runner.run(str(available[epoch]), seeds)
         successes[epoch] = sum(t.success for t in trials)
         if logger is not None:
-            logger.log_metrics({"eval/success_rate": successes[epoch] / len(seeds)}, step=epoch)
+            anatomy = coverage(trials)
+            logger.log_metrics({"eval/success_rate": successes[epoch] / len(seeds),
+                                **{f"eval/{k}": v for k, v in anatomy.items() if isinstance(v, float)}}, step=epoch)
     chosen = select_epoch(successes)
     log.info("selection: %d epochs x %d trials; best epoch %d (%d/%d solved)", len(epochs), len(seeds), chosen,
              successes[chosen], len(seeds))
@@ -115,34 +114,36 @@ def print_side_by_side(model: str, learned: dict[str, Any], uniform: dict[str, A
     print("\n".join(lines), flush=True)
 
 
-def run_planning(cfg: DictConfig, domain: PlanningDomain, workdir: Path, logger: TensorBoardLogger | None) -> dict[str, Any]:
-    planner = planner_settings(cfg)  # collection always plans under the planner's budget
-    evaluation = evaluation_settings(cfg, planner)
-    out: dict[str, Any] = {"episodes": cfg.train.episodes, "budget": asdict(evaluation.budget)}
+def run_planning(run: RunSettings, domain: PlanningDomain, workdir: Path,
+                 logger: TensorBoardLogger | None) -> dict[str, Any]:
+    evaluation = evaluation_settings(run)
+    out: dict[str, Any] = {"episodes": run.episodes, "budget": asdict(evaluation.budget),
+                           "uniform_mix": run.eval.uniform_mix}
     spec = UNIFORM
-    trained = model_spec(cfg.model.name).trained
-    if cfg.stage == "collect" or trained:
-        if cfg.train.episodes is None:
-            raise ConfigError(f"train.episodes must be set for model={cfg.model.name} on {domain.name}")
-        episodes, cache = collect_experience(cfg, domain, int(cfg.train.episodes), planner)
+    trained = model_spec(run.model).trained
+    if run.stage == "collect" or trained:
+        if run.episodes is None:
+            raise ConfigError(f"train.episodes must be set for model={run.model} on {domain.name}")
+        episodes, cache = collect_experience(run, domain, run.episodes)
         out["experience"] = {"cache": str(cache.dir), "episodes": len(episodes),
                              "failed_searches": len(cache.manifest["failed_seeds"])}
-        if cfg.stage == "collect":
+        if run.stage == "collect":
             return out
         data = labelled_actions(episodes, lambda actions: learned_actions(domain, actions))
-        out["training"] = train_sampler(cfg, data, ActionScaler(domain.action_low, domain.action_high),
+        out["training"] = train_sampler(run.learn, data, ActionScaler(domain.action_low, domain.action_high),
                                         workdir, logger).info
-    runner = TrialRunner(TrialSetup.from_cfg(cfg, evaluation, instance_dir(cfg)), workers=cfg.eval.workers,
-                         progress_every_seconds=float(cfg.collect.progress_every_seconds))
+    runner = TrialRunner(TrialSetup.for_run(run, evaluation, instance_dir(run)), workers=run.eval.workers,
+                         progress_every_seconds=run.collect.progress_every_seconds)
+    seeds = run.eval.eval_seeds()
     try:
         if trained:
-            out["chosen_epoch"], out["selection"] = select_checkpoint(cfg, runner, workdir / "checkpoints", logger)
+            out["chosen_epoch"], out["selection"] = select_checkpoint(run, runner, workdir / "checkpoints", logger)
             spec = str(checkpoint_epochs(workdir / "checkpoints")[out["chosen_epoch"]])
-        out.update(summarize(runner.run(spec, eval_seeds(cfg), label=f"evaluate {cfg.model.name}")))
-        if cfg.eval.compare_uniform and trained:
-            uniform = summarize(runner.run(UNIFORM, eval_seeds(cfg), label="evaluate uniform"))
+        out.update(summarize(runner.run(spec, seeds, label=f"evaluate {run.model}")))
+        if run.eval.compare_uniform and trained:
+            uniform = summarize(runner.run(UNIFORM, seeds, label="evaluate uniform"))
             out["uniform"] = {k: uniform[k] for k in ("success_rate", "ci95_low", "ci95_high", "repetitions")}
-            print_side_by_side(cfg.model.name, out, uniform)
+            print_side_by_side(run.model, out, uniform)
     finally:
         runner.close()
     if logger is not None:

@@ -8,7 +8,6 @@ from typing import Any
 
 import numpy as np
 import torch
-from omegaconf import DictConfig
 
 from gandi.data import ActionScaler, LabelledActions
 from gandi.learn import train_sampler
@@ -16,18 +15,18 @@ from gandi.logger import TensorBoardLogger
 from gandi.metrics import energy_distance, mmd_rbf, ratio_nmse
 from gandi.plots import sample_scatter
 from gandi.rng import Streams
+from gandi.settings import RunSettings
 from tasks.toy_gmm import ToyGMM
 
 W_ERROR_METRIC = "nmse: E_q[(w_hat - w)^2] / E_q[w^2] on fresh q samples, w_hat clipped at 0"
 
-def run_toy(cfg: DictConfig, domain: ToyGMM, workdir: Path, logger: TensorBoardLogger | None) -> dict[str, Any]:
-    seed = int(cfg.seed)
-    on, off = domain.sample_experience(Streams(seed).toy_experience())
+def run_toy(run: RunSettings, domain: ToyGMM, workdir: Path, logger: TensorBoardLogger | None) -> dict[str, Any]:
+    on, off = domain.sample_experience(Streams(run.seed).toy_experience())
     scaler = ActionScaler(domain.action_low, domain.action_high)
-    trained = train_sampler(cfg, LabelledActions.without_context(on, off), scaler, workdir, logger)
+    trained = train_sampler(run.learn, LabelledActions.without_context(on, off), scaler, workdir, logger)
 
-    rng = Streams(seed).toy_evaluation()
-    n, bandwidth = int(cfg.eval.n_samples), float(cfg.eval.mmd_bandwidth)
+    rng = Streams(run.seed).toy_evaluation()
+    n, bandwidth = run.eval.n_samples, run.eval.mmd_bandwidth
     generated = trained.sampler.sample(np.zeros(0), n, rng)
     fresh_p, other_p = domain.p.sample(n, rng), domain.p.sample(n, rng)
     metrics: dict[str, Any] = {
@@ -43,13 +42,13 @@ def run_toy(cfg: DictConfig, domain: ToyGMM, workdir: Path, logger: TensorBoardL
         "w_error_metric": None,
     }
     if trained.ratio is not None:
-        held_q = domain.q.sample(int(cfg.eval.ratio_points), rng)
-        w_hat = trained.ratio.weights(torch.as_tensor(scaler.to_unit(held_q), dtype=torch.float32, device=cfg.device),
-                                      torch.zeros(len(held_q), 0, device=cfg.device)).cpu().numpy()
+        held_q = domain.q.sample(run.eval.ratio_points, rng)
+        w_hat = trained.ratio.weights(torch.as_tensor(scaler.to_unit(held_q), dtype=torch.float32, device=run.device),
+                                      torch.zeros(len(held_q), 0, device=run.device)).cpu().numpy()
         metrics["w_error"] = ratio_nmse(w_hat, domain.true_ratio(held_q))
         metrics["w_error_metric"] = W_ERROR_METRIC
     if logger is not None:
         logger.log_figure("samples/final_vs_fresh_p",
-                          sample_scatter(fresh_p[:1000], generated[:1000], f"{cfg.model.name} vs fresh p",
+                          sample_scatter(fresh_p[:1000], generated[:1000], f"{run.model} vs fresh p",
                                          scaler.low, scaler.high), step=int(trained.info.get("epochs", 0)))
     return {"n_p": domain.n_p, "n_q": domain.n_q, "episodes": None, **metrics, "training": trained.info}

@@ -1,7 +1,8 @@
 """The report's samples figure: one instance (an episode of the experience cache), one context
 (the episode's root context), N_SAMPLES generated actions per model over the instance's
-on-target actions, drawn per domain (SAMPLE_LAYOUTS: which action columns, the axes, the scene
-behind them); unknown domains get plain scatters of consecutive action columns over the
+on-target actions, drawn as the job's domain lays it out (``DomainBase.sample_layout``, from
+tasks.sample_layouts: which action columns, the axes, the scene behind them, the episode to
+show); a domain without a layout gets plain scatters of consecutive action columns over the
 checkpoint's action box."""
 
 from __future__ import annotations
@@ -18,10 +19,11 @@ from gandi.domains import PLANNING_DOMAINS, make_planning_domain
 from gandi.errors import ConfigError
 from gandi.experience import Episode, ExperienceCache, ExperienceError
 from gandi.models import model_spec
-from gandi.plots import plt
+from gandi.plots import Figure, plt
 from gandi.samplers import learned_actions
 from gandi.sweep_results import FinishedJob, ReportError
-from tasks.base import PlanningDomain
+from tasks.base import PlanningDomain, offers
+from tasks.sample_layouts import FigureInstance, SampleLayout, SampleView
 
 N_SAMPLES = 1000
 
@@ -36,6 +38,12 @@ class SampleInstance:
     on_actions: np.ndarray  # on-target actions of the episodes with this omega, as the planner stored them
     planning: PlanningDomain | None = None  # built from the first job's config_resolved.yaml, if it has one
 
+    @property
+    def figure_instance(self) -> FigureInstance:
+        """The plain values a layout's scenes and description read."""
+        e = self.episode
+        return FigureInstance(e.omega, self.context, e.on_contexts, e.on_actions)
+
 
 @dataclass(frozen=True)
 class SamplePanel:
@@ -49,85 +57,6 @@ class SamplePanel:
     high: np.ndarray
 
 
-@dataclass(frozen=True)
-class SampleView:
-    """One row of the figure: two columns of the generated action over a drawing of the scene."""
-
-    title: str
-    columns: tuple[int, int]  # into the generator's action
-    labels: tuple[str, str]
-    limits: tuple[tuple[float, float], tuple[float, float]] | None = None  # None: the checkpoint's action box
-    scene: Callable[[Any, SampleInstance], None] | None = None  # draws the background into the axes
-    note: Callable[[np.ndarray], str] | None = None  # a line under the panel title, from the samples
-    target_label: str = "on-target actions"
-    equal_aspect: bool = True
-
-
-@dataclass(frozen=True)
-class SampleLayout:
-    views: tuple[SampleView, ...]
-    describe: Callable[[SampleInstance], str]  # the instance, for the figure title
-
-
-def _bin_packing_layout(domain: PlanningDomain | None) -> SampleLayout:
-    """The placements over the job's bin (the default geometry for a job without a config)."""
-    from tasks import bin_packing as bp
-    from tasks import scenes
-
-    geometry = domain.geometry if isinstance(domain, bp.BinPacking) else bp.DEFAULT_GEOMETRY
-    low, high = geometry.region_low, geometry.region_high
-    pad = bp.WALL_MARGIN + bp.WALL_THICKNESS + 0.01
-    limits = ((low[0] - pad, high[0] + pad), (-0.02, high[1] + bp.WALL_THICKNESS + 0.01))
-    view = SampleView("placements", (0, 1), ("x [m]", "y [m]"), limits,
-                      lambda ax, instance: scenes.draw_bin_packing_scene(ax, geometry),
-                      target_label="on-target placements (episodes with this omega)")
-    return SampleLayout((view,), lambda i: f"omega = [n_obj {i.episode.omega[0]:.0f}, size {i.episode.omega[1]:.3f}]")
-
-
-def _stow_layout() -> SampleLayout:
-    from tasks import scenes
-    from tasks import stow
-
-    def obstacles(instance: SampleInstance) -> np.ndarray:
-        return instance.context.reshape(-1, 2)  # the stow context is the obstacles' (x, y)
-
-    pad = stow.WALL_MARGIN + stow.WALL_THICKNESS + 0.03
-    placements = SampleView(
-        "object placements", (0, 1), ("x [m]", "y [m]"),
-        ((stow.REGION_LOW[0] - pad, stow.REGION_HIGH[0] + pad), (-0.03, stow.BIN_DEPTH + stow.WALL_THICKNESS + 0.02)),
-        lambda ax, instance: scenes.draw_stow_bins(ax, obstacles(instance)), target_label="on-target placements")
-    bases = SampleView(
-        "base poses", (2, 3), ("base x [m]", "base y [m]"),
-        ((stow.BASE_LOW[0] - 0.05, stow.BASE_HIGH[0] + 0.05), (stow.BASE_LOW[1] - 0.05, stow.BIN_DEPTH + 0.05)),
-        lambda ax, instance: scenes.draw_stow_bases(ax, obstacles(instance)),
-        note=lambda s: f"{scenes.stow_within_reach(s).mean():.0%} of the bases within IK reach of their placement",
-        target_label="on-target base poses")
-    return SampleLayout((placements, bases), lambda i: f"{len(obstacles(i))} obstacles")
-
-
-def _reconfiguration_layout() -> SampleLayout:
-    from tasks import reconfiguration as rc
-    from tasks import scenes
-
-    def scene(ax: Any, instance: SampleInstance) -> None:
-        e = instance.episode
-        full = e.on_actions.ndim == 2 and e.on_actions.shape[1] == 3  # (choice, x, y): the moves can be drawn
-        moves = scenes.reconfiguration_moves(e.on_contexts, e.on_actions) if full else None
-        scenes.draw_reconfiguration_scene(ax, instance.context, moves)
-
-    pad = rc.WALL_MARGIN + rc.WALL_THICKNESS + 0.01
-    limits = ((rc.REGION_LOW[0] - pad, rc.REGION_HIGH[0] + pad), (-0.02, rc.REGION_HIGH[1] + rc.WALL_THICKNESS + 0.01))
-    view = SampleView("object placements", (0, 1), ("x [m]", "y [m]"), limits, scene, target_label="on-target placements (the solution's)")
-    return SampleLayout((view,), lambda i: f"initial state; the solution has {len(i.episode.on_actions)} moves")
-
-
-# domain name (results.json's "domain") -> its layout of the samples figure, given the job's
-# planning domain (None without a config_resolved.yaml)
-SAMPLE_LAYOUTS: dict[str, Callable[[PlanningDomain | None], SampleLayout]] = {
-    "bin_packing": _bin_packing_layout, "stow": lambda domain: _stow_layout(),
-    "reconfiguration": lambda domain: _reconfiguration_layout()}
-
-
 def generic_layout(action_dim: int) -> SampleLayout:
     """Plain scatters of action columns (0, 1), (2, 3), ... over the action box."""
     pairs = [(i, i + 1) for i in range(0, action_dim - 1, 2)]
@@ -135,15 +64,21 @@ def generic_layout(action_dim: int) -> SampleLayout:
         pairs.append((action_dim - 2, action_dim - 1) if action_dim > 1 else (0, 0))
     views = tuple(SampleView(f"action {i} against {j}", (i, j), (f"action {i}", f"action {j}"), equal_aspect=False)
                   for i, j in pairs)
-    return SampleLayout(views, lambda instance: f"omega of {instance.episode.omega.size} values")
+    return SampleLayout(views, lambda instance: f"omega of {np.asarray(instance.omega).size} values")
 
 
-def sample_layout(domain: str, action_dim: int, planning: PlanningDomain | None = None) -> SampleLayout:
-    """The domain's layout (for the job's ``planning`` domain where it matters: bin packing's
-    geometry), or the generic one for an unknown domain (or a generator whose action has fewer
-    columns than the layout plots)."""
-    make = SAMPLE_LAYOUTS.get(domain)
-    layout = make(planning) if make is not None else None
+def domain_layout(planning: PlanningDomain | None) -> SampleLayout | None:
+    """The layout the job's planning domain offers (``DomainBase.sample_layout``), or None."""
+    if planning is None or not offers(planning, "sample_layout"):
+        return None
+    return planning.sample_layout()
+
+
+def sample_layout(planning: PlanningDomain | None, action_dim: int) -> SampleLayout:
+    """The layout of the job's ``planning`` domain, or the generic one when it offers none (or
+    there is no domain: a job folder without config_resolved.yaml, or the generator's action
+    has fewer columns than the layout plots)."""
+    layout = domain_layout(planning)
     if layout is None or any(max(v.columns) >= action_dim for v in layout.views):
         return generic_layout(action_dim)
     return layout
@@ -194,11 +129,11 @@ def cache_episodes(job: FinishedJob) -> list[Episode]:
         raise ReportError(f"experience cache of {job.folder.name}: {e}") from e
 
 
-def choose_episode(episodes: Sequence[Episode], domain: str, n_obj: int, episode_seed: int | None,
-                   source: Path) -> Episode:
-    """The episode with seed ``episode_seed`` when given; otherwise, for bin packing, the first
-    with ``n_obj`` objects (omega = [n_obj, size]; a small sweep may have none: then the first,
-    and the figure's title says which), and for every other domain the first episode."""
+def choose_episode(episodes: Sequence[Episode], prefer: Callable[[np.ndarray], bool] | None,
+                   episode_seed: int | None, source: Path) -> Episode:
+    """The episode with seed ``episode_seed`` when given; otherwise the first whose omega
+    ``prefer`` accepts (the layout's ``prefer_episode``; a small sweep may have none: then the
+    first, and the figure's title says which), and without ``prefer`` the first episode."""
     if not episodes:
         raise ReportError(f"{source}: this experience cache holds no episodes")
     if episode_seed is not None:
@@ -208,9 +143,9 @@ def choose_episode(episodes: Sequence[Episode], domain: str, n_obj: int, episode
         seeds = [e.seed for e in episodes]
         shown = ", ".join(map(str, seeds[:20])) + (", ..." if len(seeds) > 20 else "")
         raise ReportError(f"{source}: no episode with seed {episode_seed}; the cache holds seeds {shown}")
-    if domain == "bin_packing":
+    if prefer is not None:
         for e in episodes:
-            if int(round(float(e.omega[0]))) == n_obj:
+            if prefer(e.omega):
                 return e
     return episodes[0]
 
@@ -219,7 +154,8 @@ def root_context(episode: Episode, source: Path) -> np.ndarray:
     """The context of the episode's root state, which the first move of its solution was
     sampled for. A node stores its parent's context (``search.Node.context``) and the episode
     keeps the on-target edges in path order (node ids grow along the path), so this is
-    ``on_contexts[0]``. For bin packing and stow it equals every other context of the episode."""
+    ``on_contexts[0]``. Where the context is omega or the fixed obstacles, it equals every other
+    context of the episode."""
     if len(episode.on_contexts) == 0:
         raise ReportError(f"{source}: episode seed {episode.seed} has no on-target actions, so no root context")
     return np.asarray(episode.on_contexts[0], dtype=np.float32)
@@ -233,7 +169,7 @@ def on_target_actions(episodes: Sequence[Episode], omega: np.ndarray) -> np.ndar
 
 def plotted_actions(actions: np.ndarray, action_dim: int, domain: PlanningDomain | None) -> np.ndarray:
     """The columns of stored (planner) actions that the generator models: ``learned_actions``
-    with the job's domain (reconfiguration drops its leading obstacle choice); without a domain,
+    with the job's domain (a domain with ``n_choices`` drops its leading choice); without a domain,
     the last ``action_dim`` columns. Raises if they are not ``action_dim`` columns."""
     actions = np.asarray(actions, dtype=float)
     if actions.ndim != 2:
@@ -251,14 +187,19 @@ def plotted_actions(actions: np.ndarray, action_dim: int, domain: PlanningDomain
 def sample_data(jobs: dict[str, FinishedJob], n_obj: int = 5,
                 episode_seed: int | None = None) -> tuple[SampleInstance, list[SamplePanel]]:
     """The instance (from the first job's experience cache: models of one sweep share it) and,
-    per model, N_SAMPLES generated actions for its root context with its on-target actions."""
+    per model, N_SAMPLES generated actions for its root context with its on-target actions.
+    ``n_obj`` (the report's --n-obj) goes to the domain layout's ``prefer_episode``."""
     first = next(iter(jobs.values()))
     episodes = cache_episodes(first)
     source = Path(first.results["experience"]["cache"])
-    domain = str(first.results["domain"])
-    episode = choose_episode(episodes, domain, n_obj, episode_seed, source)
+    planning = job_domain(first)
+    layout = domain_layout(planning)
+    prefer_episode = layout.prefer_episode if layout is not None else None
+    prefer = None if prefer_episode is None else (lambda omega: prefer_episode(omega, n_obj))
+    episode = choose_episode(episodes, prefer, episode_seed, source)
     context = root_context(episode, source)
-    instance = SampleInstance(domain, episode, context, on_target_actions(episodes, episode.omega), job_domain(first))
+    on_actions = on_target_actions(episodes, episode.omega)
+    instance = SampleInstance(str(first.results["domain"]), episode, context, on_actions, planning)
     panels = []
     for model, job in jobs.items():
         path = chosen_checkpoint(job)
@@ -282,7 +223,7 @@ def view_limits(view: SampleView, panel: SamplePanel) -> tuple[tuple[float, floa
 def draw_view(ax: Any, view: SampleView, instance: SampleInstance, panel: SamplePanel, legend: bool) -> None:
     """One panel: the scene, the generated samples (blue) and the on-target actions (green)."""
     if view.scene is not None:
-        view.scene(ax, instance)
+        view.scene(ax, instance.figure_instance)
     i, j = view.columns
     ax.scatter(panel.samples[:, i], panel.samples[:, j], s=4, alpha=0.4, c="tab:blue", linewidths=0,
                label="generated samples", zorder=2)
@@ -309,9 +250,11 @@ PANEL_WIDTH = 4.4  # inches per model
 LEGEND_WIDTH = 2.9  # inches for the legends on the right
 
 
-def draw_samples(instance: SampleInstance, panels: Sequence[SamplePanel]):
-    """One column per model, one row per view of the domain's layout; legends on the right."""
-    layout = sample_layout(instance.domain, panels[0].samples.shape[1], instance.planning)
+def draw_samples(instance: SampleInstance, panels: Sequence[SamplePanel], layout: SampleLayout | None = None) -> Figure:
+    """One column per model, one row per view of ``layout`` (default: ``sample_layout`` for the
+    instance's domain); legends on the right."""
+    if layout is None:
+        layout = sample_layout(instance.planning, panels[0].samples.shape[1])
     heights = []
     for view in layout.views:
         (x0, x1), (y0, y1) = view_limits(view, panels[0])
@@ -322,11 +265,12 @@ def draw_samples(instance: SampleInstance, panels: Sequence[SamplePanel]):
     for col, panel in enumerate(panels):
         for row, view in enumerate(layout.views):
             draw_view(axes[row, col], view, instance, panel, legend=col == len(panels) - 1)
-    fig.suptitle(f"{instance.domain}, instance seed {instance.episode.seed} ({layout.describe(instance)})\n"
+    described = layout.describe(instance.figure_instance)
+    fig.suptitle(f"{instance.domain}, instance seed {instance.episode.seed} ({described})\n"
                  f"{N_SAMPLES} samples per model for the instance's root context", fontsize=9)
     return fig
 
 
-def samples_figure(jobs: dict[str, FinishedJob], n_obj: int = 5, episode_seed: int | None = None):
+def samples_figure(jobs: dict[str, FinishedJob], n_obj: int = 5, episode_seed: int | None = None) -> Figure:
     """The samples figure for the gan/gandi ``jobs`` (by model) on one instance of their domain."""
     return draw_samples(*sample_data(jobs, n_obj, episode_seed))

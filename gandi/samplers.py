@@ -66,10 +66,47 @@ def planning_sampler(domain: DomainBase, learned: Sampler) -> Sampler:
 
 
 def buffered_planning_sampler(domain: DomainBase, generator: GeneratorSampler, buffer_size: int,
-                              lookahead: int) -> Sampler:
+                              lookahead: int, uniform_mix: float = 0.0) -> Sampler:
     """A trained generator as evaluation plans with it: buffered per context (a fresh buffer
-    for each search keeps searches independent), the domain's discrete choice in front."""
-    return planning_sampler(domain, BufferedSampler(generator, buffer_size, lookahead))
+    for each search keeps searches independent), the domain's discrete choice in front, and
+    with ``uniform_mix`` > 0 each action drawn from the domain's uninformed sampler with that
+    probability (``UniformMix``)."""
+    learned = planning_sampler(domain, BufferedSampler(generator, buffer_size, lookahead))
+    if uniform_mix == 0.0:
+        return learned
+    return UniformMix(learned, domain_uniform_sampler(domain), uniform_mix)
+
+
+class UniformMix:
+    """Each of the k actions comes from ``uninformed`` with probability ``share``, else from
+    ``learned``: a learned sampler that keeps the uninformed one's coverage, so the search
+    stays probabilistically complete (Ichter, Harrison & Pavone, ICRA 2018). Batching passes
+    through to the learned sampler."""
+
+    def __init__(self, learned: Sampler, uninformed: Sampler, share: float):
+        if not 0.0 <= share <= 1.0:
+            raise ValueError(f"eval.uniform_mix must be in [0, 1], got {share}")
+        self.learned, self.uninformed, self.share = learned, uninformed, float(share)
+        self.lookahead = getattr(learned, "lookahead", 0)
+
+    def needs_refill(self, context: np.ndarray, k: int) -> bool:
+        return self.learned.needs_refill(context, k)
+
+    def prefetch(self, contexts: list[np.ndarray], k: int, rng: np.random.Generator) -> None:
+        self.learned.prefetch(contexts, k, rng)
+
+    def sample(self, context: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
+        from_uniform = rng.random(k) < self.share
+        n_uniform = int(from_uniform.sum())
+        parts = {}
+        if n_uniform < k:
+            parts[False] = self.learned.sample(context, k - n_uniform, rng)
+        if n_uniform:
+            parts[True] = self.uninformed.sample(context, n_uniform, rng)
+        out = np.empty((k, next(iter(parts.values())).shape[1]))
+        for source, actions in parts.items():
+            out[from_uniform == source] = actions
+        return out
 
 
 def learned_actions(domain: DomainBase, actions: np.ndarray) -> np.ndarray:

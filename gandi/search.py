@@ -62,6 +62,8 @@ class SearchStats:
     sampled_actions: int = 0
     no_progress: int = 0  # feasible successors whose heuristic equals their parent's
     infeasible: Counter = field(default_factory=Counter)  # reason -> count
+    sampled_by_depth: Counter = field(default_factory=Counter)  # depth of the expanded node -> actions sampled
+    feasible_by_depth: Counter = field(default_factory=Counter)  # depth of the expanded node -> feasible ones
     seconds: float = 0.0
     sampler_seconds: float = 0.0
     transition_seconds: float = 0.0
@@ -220,10 +222,12 @@ def search(
         stats.sampler_seconds += t_sampled - t
         stats.transition_seconds += time.perf_counter() - t_sampled
         stats.sampled_actions += len(actions)
+        stats.sampled_by_depth[node.depth] += len(actions)
         for action, tr in zip(actions, transitions):
             if not tr.feasible:
                 stats.infeasible[tr.reason or "infeasible"] += 1
                 continue
+            stats.feasible_by_depth[node.depth] += 1
             child = Node(len(nodes), node.id, np.asarray(action), context, tr.state, node.depth + 1,
                          node.g + 1.0, domain.heuristic(instance, tr.state))
             nodes.append(child)

@@ -43,6 +43,10 @@ class TrainModule(nn.Module):
         """Metrics on held-out data; called once per epoch when the Trainer has ``val`` data."""
         return {}
 
+    def random_generators(self) -> dict[str, torch.Generator]:
+        """Random generators the module owns, whose state a resumed run must restore."""
+        return {}
+
     def export_weights(self) -> dict[str, Any]:
         """The weights a per-epoch checkpoint keeps (what the evaluator needs)."""
         return {"state_dict": self.state_dict()}
@@ -183,7 +187,8 @@ class Trainer:
     # ---- state --------------------------------------------------------------------------
     def state_dict(self) -> dict[str, Any]:
         assert self.module is not None
-        rng = {"torch": torch.get_rng_state(), "shuffle": self.generator.get_state()}
+        rng = {"torch": torch.get_rng_state(), "shuffle": self.generator.get_state(),
+               "module": {k: g.get_state() for k, g in self.module.random_generators().items()}}
         if torch.cuda.is_available():
             rng["cuda"] = torch.cuda.get_rng_state_all()
         return {
@@ -216,6 +221,10 @@ class Trainer:
             c.load_state_dict(state["callbacks"].get(f"{i}:{type(c).__name__}", {}))
         torch.set_rng_state(state["rng"]["torch"])
         self.generator.set_state(state["rng"]["shuffle"])
+        for k, g in self.module.random_generators().items():
+            if k not in state["rng"].get("module", {}):
+                raise CheckpointError(f"{path}: holds no state of the module's random generator {k!r}")
+            g.set_state(state["rng"]["module"][k])
         if "cuda" in state["rng"] and torch.cuda.is_available():
             torch.cuda.set_rng_state_all(state["rng"]["cuda"])
         self.epoch, self.global_step = int(state["epoch"]), int(state["global_step"])

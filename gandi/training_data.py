@@ -1,12 +1,13 @@
-"""What each learned sampler's GAN trains on, built from the labelled experience as tensors.
+"""What each learned sampler trains on, built from the labelled experience as tensors.
 
-A builder takes ``TargetInputs`` and returns the (actions, contexts) the GAN is fit to, and may
-add to ``inputs.info`` (the run's training summary) and set ``inputs.ratio``:
+A builder takes ``TargetInputs`` and returns the (actions, contexts[, weights]) the model is
+fit to, and may add to ``inputs.info`` (the run's training summary) and set ``inputs.ratio``:
 
 * ``on_target``: the on-target actions Dp only (the paper's GAN);
 * ``pool``: Dp u Dq unweighted (isolates what the weights do);
-* ``bootstrap``: GANDI's LSIF ratio w_hat = p/q fit on Dp and Dq, then Dp u Dq resampled with
-  probability proportional to w_hat.
+* ``bootstrap``: GANDI's LSIF ratio w_hat = p/q (or RuLSIF's relative ratio, with
+  ``model.importance.alpha`` > 0) fit on Dp and Dq, then Dp u Dq resampled with probability
+  proportional to w_hat (``pool_weights``, which ``gandi.weighted_gan`` shares).
 """
 
 from __future__ import annotations
@@ -18,15 +19,14 @@ from typing import Any, Callable
 
 import numpy as np
 import torch
-from omegaconf import DictConfig, OmegaConf
 
 from gandi.callbacks import ProgressLog
 from gandi.checkpoint import RATIO_FORMAT, load_checkpoint, save_checkpoint
 from gandi.errors import CheckpointError
-from gandi.importance import RatioModule, RatioTraining, bootstrap_indices, effective_sample_size, fit_ratio
+from gandi.importance import RatioModule, bootstrap_indices, clip_at_quantile, effective_sample_size, fit_ratio
 from gandi.logger import TensorBoardLogger
-from gandi.nets import ArchConfig
 from gandi.rng import Streams
+from gandi.settings import LearnSettings
 
 log = logging.getLogger(__name__)
 
@@ -35,8 +35,7 @@ Tensors = tuple[torch.Tensor, torch.Tensor]  # (actions in [-1, 1], standardised
 
 @dataclass
 class TargetInputs:
-    cfg: DictConfig
-    arch: ArchConfig
+    settings: LearnSettings
     on: Tensors
     off: Tensors
     checkpoint_dir: Path
@@ -49,7 +48,8 @@ class TargetInputs:
         return tuple(torch.cat([a, b]) for a, b in zip(self.on, self.off))  # type: ignore[return-value]
 
 
-TargetBuilder = Callable[[TargetInputs], Tensors]
+# what a model trains on: rows of (actions, contexts) or, for a weighted loss, (actions, contexts, weights)
+TargetBuilder = Callable[[TargetInputs], tuple[torch.Tensor, ...]]
 
 
 def on_target(inputs: TargetInputs) -> Tensors:
@@ -61,45 +61,62 @@ def pool(inputs: TargetInputs) -> Tensors:
 
 
 def bootstrap(inputs: TargetInputs) -> Tensors:
-    cfg, info, logger = inputs.cfg, inputs.info, inputs.logger
+    settings, info, logger = inputs.settings, inputs.info, inputs.logger
     all_actions = inputs.pool
-    inputs.ratio, info["importance"] = fit_or_load_ratio(cfg, inputs.arch, inputs.on, inputs.off,
+    inputs.ratio, info["importance"] = fit_or_load_ratio(settings, inputs.on, inputs.off,
                                                          inputs.checkpoint_dir / "ratio.pt", logger)
-    w_hat = inputs.ratio.weights(*all_actions).cpu().numpy()
-    idx = bootstrap_indices(w_hat, Streams(int(cfg.seed)).bootstrap())
+    w_hat = pool_weights(inputs)
+    idx = bootstrap_indices(w_hat, Streams(settings.train.seed).bootstrap())
     info["bootstrap_unique"] = int(len(np.unique(idx)))
-    info["w_hat_ess"] = round(effective_sample_size(w_hat), 2)
-    log.info("bootstrap: %d unique of %d pool actions; effective sample size of w_hat %.1f",
-             info["bootstrap_unique"], len(w_hat), info["w_hat_ess"])
+    log.info("bootstrap: %d unique of %d pool actions", info["bootstrap_unique"], len(w_hat))
     if logger is not None:
-        logger.log_histogram("importance/w_hat", w_hat, step=0)
-        logger.log_metrics({"importance/w_hat_ess": info["w_hat_ess"],
-                            "importance/bootstrap_unique": info["bootstrap_unique"]}, step=0)
+        logger.log_metrics({"importance/bootstrap_unique": info["bootstrap_unique"]}, step=0)
     return tuple(t[torch.as_tensor(idx, device=t.device)] for t in all_actions)  # type: ignore[return-value]
 
 
-def ratio_training(cfg: DictConfig) -> RatioTraining:
-    return RatioTraining(**OmegaConf.to_container(cfg.model.importance))
+def pool_weights(inputs: TargetInputs) -> np.ndarray:
+    """w_hat on the pool Dp u Dq, as the bootstrap and the weighted loss use it: the ratio net's
+    output clipped at 0 (and at ``model.importance.clip_quantile``). Records its effective
+    sample size in the run's info and TensorBoard, and warns when it is below
+    ``model.importance.min_ess_share`` of the pool: then a few actions carry the weights."""
+    settings, info, logger = inputs.settings.importance, inputs.info, inputs.logger
+    assert inputs.ratio is not None, "fit the ratio first"
+    w_hat = clip_at_quantile(inputs.ratio.weights(*inputs.pool).cpu().numpy(), settings.clip_quantile)
+    ess = effective_sample_size(w_hat)
+    info["w_hat_ess"] = round(ess, 2)
+    info["w_hat_ess_share"] = round(ess / len(w_hat), 4)
+    info["w_hat_ess_low"] = bool(ess < settings.min_ess_share * len(w_hat))
+    log.info("w_hat on the pool: effective sample size %.1f of %d (%.1f%%)", ess, len(w_hat), 100 * ess / len(w_hat))
+    if info["w_hat_ess_low"]:
+        log.warning("w_hat's effective sample size %.1f is %.1f%% of the %d pool actions, below "
+                    "model.importance.min_ess_share (%g): a few actions carry the weights. A bounded ratio "
+                    "(model.importance.alpha > 0) or model.importance.clip_quantile limits them",
+                    ess, 100 * ess / len(w_hat), len(w_hat), settings.min_ess_share)
+    if logger is not None:
+        logger.log_histogram("importance/w_hat", w_hat, step=0)
+        logger.log_metrics({"importance/w_hat_ess": info["w_hat_ess"],
+                            "importance/w_hat_ess_share": info["w_hat_ess_share"]}, step=0)
+    return w_hat
 
 
-def fit_or_load_ratio(cfg: DictConfig, arch: ArchConfig, on: Tensors, off: Tensors, path: Path,
+def fit_or_load_ratio(learn: LearnSettings, on: Tensors, off: Tensors, path: Path,
                       logger: TensorBoardLogger | None) -> tuple[RatioModule, dict]:
     """The importance net: fit and saved to ``path``, or loaded from it on a resumed run (so
     the bootstrapped set stays the same)."""
-    spec = arch.ratio(on[0].shape[1], tuple(on[1].shape[1:]))
-    settings = ratio_training(cfg)
+    spec = learn.arch.ratio(on[0].shape[1], tuple(on[1].shape[1:]))
+    settings, device = learn.importance, learn.train.device
     if path.is_file():
-        state = load_checkpoint(path, RATIO_FORMAT, map_location=cfg.device)
-        module = RatioModule(spec, lr=settings.lr).to(cfg.device)
+        state = load_checkpoint(path, RATIO_FORMAT, map_location=device)
+        module = RatioModule(spec, lr=settings.lr, alpha=settings.alpha).to(device)
         try:
             module.load_state_dict(state["module"])
         except RuntimeError as e:
             raise CheckpointError(f"{path}: does not fit this importance net: {e}") from e
         log.info("importance net loaded from %s", path)
         return module, dict(state["summary"])
-    module, summary = fit_ratio(spec, on, off, settings, seed=int(cfg.seed), logger=logger,
-                                callbacks=[ProgressLog("importance", float(cfg.train.progress_every_seconds))],
-                                device=cfg.device)
+    module, summary = fit_ratio(spec, on, off, settings, seed=learn.train.seed, logger=logger,
+                                callbacks=[ProgressLog("importance", learn.train.progress_every_seconds)],
+                                device=device)
     save_checkpoint(path, {"module": module.state_dict(), "spec": spec.to_dict(), "summary": summary}, RATIO_FORMAT)
     log.info("importance net: %d epochs, best held-out LSIF %.4f at epoch %d",
              summary["epochs"], summary["val_loss_w"], summary["best_epoch"])

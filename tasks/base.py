@@ -11,6 +11,8 @@ from typing import Any, Protocol, Sequence
 
 import numpy as np
 
+from tasks.sample_layouts import SampleLayout
+
 
 @dataclass(frozen=True)
 class Transition:
@@ -58,8 +60,9 @@ class PlanningDomain(Protocol):
 
 class DomainBase:
     """The optional features of a planning domain, with their defaults. Planning domains inherit
-    it (beside ``PlanningDomain``'s required methods) and override what they offer; the planner
-    and the learner call these directly, and ``offers(domain, name)`` tells an override apart."""
+    it (beside ``PlanningDomain``'s required methods) and override what they offer; the planner,
+    the learner and the report call these directly, and ``offers(domain, name)`` tells an
+    override apart."""
 
     # The planner's action is [choice, *continuous] with the choice drawn uniformly by every
     # sampler (reconfiguration: which obstacle); action_low/high then bound the continuous part
@@ -80,6 +83,12 @@ class DomainBase:
         """A fast attempt to reach a goal from ``state``: a goal state, or None when it fails. A
         sufficient test of solvability, which gandi.diagnose tries before its backtracking
         search (bin packing: greedy packing in several orders); the default never completes."""
+        return None
+
+    def sample_layout(self) -> SampleLayout | None:
+        """How the report's samples figure shows this domain (``tasks.sample_layouts``: the action
+        columns per row, the scene behind them, the episode to show); None: plain scatters of
+        consecutive action columns over the action box."""
         return None
 
 

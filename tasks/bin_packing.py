@@ -54,6 +54,20 @@ size_max[n_obj]], redrawn (from the same generator) until the greedy back-to-fro
 deterministic from the seed. Defaults: sizes in [0.105, 0.12], [0.10, 0.11], [0.09, 0.10],
 [0.08, 0.09] m for 5, 6, 7, 8 objects; the wide layout: [0.05, 0.11], [0.05, 0.10],
 [0.05, 0.09], [0.05, 0.08] m.
+
+Contexts (``context``, config ``domain.context``), what learned samplers condition on:
+
+- ``omega`` (the paper's): [n_obj, size], shape (2,), the same at every node of a search, so
+  one distribution must cover all n_obj placements.
+- ``state``: omega, then one slot (x, y, placed) per object, in placement order (the state's
+  order), for max(n_obj_choices) slots; unplaced slots are all zero. Shape
+  (2 + 3 * max(n_obj_choices),) = (26,) by default. Why: a flat vector suits the dense arch
+  this domain uses; the mask column, because (0, 0) is a real slot value (x = 0 is the bin's
+  centre line); placement order, because then a child's context is its parent's with slot
+  len(state) filled in, and slot i is always "the i-th object placed" (sorting slots by
+  position would shift every later slot when an object lands in front of earlier ones).
+  The uniform sampler ignores the context, so a uniform search is the same under both;
+  only learned samplers see the difference.
 """
 
 from __future__ import annotations
@@ -64,17 +78,16 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from tasks import pybullet_world as pw
-from tasks.base import DomainBase, Transition
-from tasks.side_grasp import (ArmCheck, COVER_CLEARANCE, FLOOR_HEIGHT, GRASP_ORIENTATIONS,
-                              HAND_HALF_WIDTH, PALM_SETBACK, SEED_GRID_STEP, WALL_THICKNESS,
-                              corridor_blocked, first_collision_free, first_failures, solve_side_grasp,
-                              square_overlaps, grasp_position as side_grasp_position)
+from tasks import sample_layouts
+from tasks.base import Transition
+from tasks.side_grasp import (BODY_HEIGHT, COVER_CLEARANCE, FLOOR_HEIGHT, PANDA_BASE_YAW, PARKED, REFERENCE_RESTARTS,
+                              SEED_GRID_STEP, WALL_THICKNESS, ArmCheck, Seed, SeedTable, ShelfDomain, ShelfWorld,
+                              build_grid_seed_table, centre_axes, checked_transitions, corridor_blocked,
+                              first_failures, grid_seeds, square_overlaps, with_placement)
+from tasks.side_grasp import grasp_position  # noqa: F401 (re-exported: read as module attributes)
 
 WALL_MARGIN = 0.05  # side walls stand this far outside the placement region
 PANDA_BASE_POSITION = (0.0, -0.30, 0.0)
-PANDA_BASE_YAW = np.pi / 2
-OBJECT_HEIGHT = 0.12
-GRASP_HEIGHT = OBJECT_HEIGHT / 2  # above the floor
 N_OBJ_CHOICES = (5, 6, 7, 8)
 MIN_SIZE = 0.05  # the smallest object side allowed: the seed table covers every centre it can take
 DEFAULT_SIZE_MIN = {5: 0.105, 6: 0.10, 7: 0.09, 8: 0.08}
@@ -83,7 +96,8 @@ WIDE_SIZE_MIN = dict.fromkeys(N_OBJ_CHOICES, MIN_SIZE)
 WIDE_SIZE_MAX = {5: 0.11, 6: 0.10, 7: 0.09, 8: 0.08}
 PACKING_STEP = 0.01  # grid of candidate centres for greedy packing
 MAX_OBJECTS = 40  # a bound on placements per state
-_PARKED = (0.0, 0.0, -10.0)  # where unused object bodies wait
+CONTEXTS = ("omega", "state")  # what learned samplers condition on (see the module docstring)
+SLOT_WIDTH = 3  # a state context's columns per object slot: x, y, placed
 
 Placement = tuple[float, float]
 State = tuple[Placement, ...]
@@ -137,26 +151,18 @@ def numpy_rejection(xy: np.ndarray, placed: np.ndarray, size: float, geometry: B
     halves = np.full(len(placed), size / 2)
     return first_failures(len(xy), (("outside_bin", ~inside_region(xy, size, geometry)),
                                      ("overlap", square_overlaps(xy, size / 2, placed, halves)),
-                                     ("approach_blocked",
-                                      corridor_blocked(xy, placed, halves, None, HAND_HALF_WIDTH, PALM_SETBACK))))
-
-
-def grasp_position(x: float, y: float) -> np.ndarray:
-    return side_grasp_position(x, y, GRASP_HEIGHT)
+                                     ("approach_blocked", corridor_blocked(xy, placed, halves))))
 
 
 @dataclass
-class BinWorld:
+class BinWorld(ShelfWorld):
     """The pybullet scene of one bin geometry, built once per process and re-posed per check."""
 
-    client: int
-    robot: int
     bin_body: int
     geometry: BinGeometry
     object_bodies: list[int] = field(default_factory=list)
     object_size: float | None = None
     posed_state: State | None = None
-    seed_table: dict[tuple[int, int], list[tuple[np.ndarray, int]]] = field(default_factory=dict)
 
     @classmethod
     def build(cls, geometry: BinGeometry) -> "BinWorld":
@@ -176,28 +182,22 @@ class BinWorld:
             return
         if len(state) > MAX_OBJECTS:
             raise ValueError(f"state has {len(state)} placements, more than MAX_OBJECTS={MAX_OBJECTS}")
-        half = (size / 2, size / 2, OBJECT_HEIGHT / 2)
+        half = (size / 2, size / 2, BODY_HEIGHT / 2)
         while len(self.object_bodies) < len(state):
-            self.object_bodies.append(pw.create_box(self.client, half, _PARKED))
+            self.object_bodies.append(pw.create_box(self.client, half, PARKED))
         for i, body in enumerate(self.object_bodies):
             if i < len(state):
                 x, y = state[i]
-                pw.set_pose(self.client, body, (x, y, FLOOR_HEIGHT + OBJECT_HEIGHT / 2))
+                pw.set_pose(self.client, body, (x, y, FLOOR_HEIGHT + BODY_HEIGHT / 2))
             else:
-                pw.set_pose(self.client, body, _PARKED)
+                pw.set_pose(self.client, body, PARKED)
         self.posed_state = state
         pw.set_joint_positions(self.client, self.robot, pw.PANDA_FINGER_JOINTS,
                                [min(size / 2, pw.PANDA_FINGER_MAX_OPENING)] * 2)
 
     def arm_collides(self, n_placed: int) -> bool:
         """True if the arm, as posed now, touches the bin, one of the placed objects or itself."""
-        c, robot = self.client, self.robot
-        return (pw.pairwise_collision(c, robot, self.bin_body)
-                or any(pw.pairwise_collision(c, robot, body) for body in self.object_bodies[:n_placed])
-                or pw.self_collision(c, robot))
-
-    def solve_grasp(self, x: float, y: float, seed: np.ndarray, orientation: int, rounds: int) -> np.ndarray | None:
-        return solve_side_grasp(self.client, self.robot, grasp_position(x, y), orientation, seed, rounds)
+        return self.touches([self.bin_body, *self.object_bodies[:n_placed]])
 
 
 def bin_parts(geometry: BinGeometry) -> list[pw.BoxPart]:
@@ -208,87 +208,31 @@ def bin_parts(geometry: BinGeometry) -> list[pw.BoxPart]:
 
 def seed_grid_axes(geometry: BinGeometry) -> tuple[np.ndarray, np.ndarray]:
     """Grid of placement centres the seed table covers (every centre a MIN_SIZE object can take)."""
-    half = MIN_SIZE / 2
-    low, high = geometry.region_low, geometry.region_high
-    xs = np.arange(low[0] + half, high[0] - half + 1e-9, SEED_GRID_STEP)
-    ys = np.arange(low[1] + half, high[1] - half + 1e-9, SEED_GRID_STEP)
-    return xs, ys
+    return centre_axes(geometry.region_low, geometry.region_high, MIN_SIZE / 2, SEED_GRID_STEP)
 
 
-def build_seed_table(world: BinWorld, restarts: int = 40, per_cell: int = 3) -> dict[tuple[int, int], list[tuple[np.ndarray, int]]]:
-    """Collision-free grasp solutions (joints, orientation index) per grid cell, empty bin.
-
-    Cells are visited front row first; each is seeded from its already-built neighbours and
-    falls back to random restarts only when continuation finds nothing. Up to ``per_cell``
-    distinct solutions are kept, so a placed object blocking one arm branch may leave another.
-    """
-    rng = np.random.default_rng(0)
-    xs, ys = seed_grid_axes(world.geometry)
+def build_seed_table(world: BinWorld) -> SeedTable:
+    """The world's IK seed table (``build_grid_seed_table``) against the empty bin."""
     world.set_objects((), MIN_SIZE)
-    table: dict[tuple[int, int], list[tuple[np.ndarray, int]]] = {}
-    for iy, y in enumerate(ys):
-        for ix, x in enumerate(xs):
-            seeds = [s for cell in ((ix - 1, iy), (ix, iy - 1), (ix - 1, iy - 1), (ix + 1, iy - 1))
-                     for s in table.get(cell, [])]
-            found: list[tuple[np.ndarray, int]] = []
-            for joints, orientation in seeds:
-                _add_distinct(found, world, x, y, joints, orientation, per_cell, rounds=2)
-            attempts = 0
-            while not found and attempts < restarts:
-                _add_distinct(found, world, x, y, rng.uniform(pw.PANDA_LOWER, pw.PANDA_UPPER), attempts % 2,
-                              per_cell, rounds=3)
-                attempts += 1
-            table[(ix, iy)] = found
-    return table
+    return build_grid_seed_table(*seed_grid_axes(world.geometry), world.solve_grasp, lambda: world.arm_collides(0),
+                                 np.random.default_rng(0))
 
 
-def _add_distinct(found: list[tuple[np.ndarray, int]], world: BinWorld, x: float, y: float,
-                  seed: np.ndarray, orientation: int, limit: int, rounds: int) -> None:
-    """Solve from ``seed``; keep the solution if collision-free and unlike those found."""
-    if len(found) >= limit:
-        return
-    joints = world.solve_grasp(x, y, seed, orientation, rounds)
-    if joints is None or world.arm_collides(0):
-        return
-    if all(np.max(np.abs(joints - other)) > 0.3 for other, _ in found):
-        found.append((joints, orientation))
-
-
-def table_seeds(world: BinWorld, x: float, y: float) -> list[tuple[np.ndarray, int]]:
+def table_seeds(world: BinWorld, x: float, y: float) -> list[Seed]:
     """Stored solutions of the four grid points around (x, y), nearest first."""
-    xs, ys = seed_grid_axes(world.geometry)
-    fx = (x - xs[0]) / SEED_GRID_STEP
-    fy = (y - ys[0]) / SEED_GRID_STEP
-    ix0 = int(np.clip(np.floor(fx), 0, len(xs) - 2))
-    iy0 = int(np.clip(np.floor(fy), 0, len(ys) - 2))
-    corners = [(ix0 + dx, iy0 + dy) for dx in (0, 1) for dy in (0, 1)]
-    corners.sort(key=lambda c: (c[0] - fx) ** 2 + (c[1] - fy) ** 2)
-    return [seed for corner in corners for seed in world.seed_table[corner]]
+    return grid_seeds(world.seed_table, *seed_grid_axes(world.geometry), x, y)
 
 
 def fast_arm_check(world: BinWorld, x: float, y: float, n_placed: int) -> ArmCheck:
     """IK from the seed table plus the arm collision check; objects must already be posed."""
-    return first_collision_free(table_seeds(world, x, y),
-                                lambda seed, orientation: world.solve_grasp(x, y, seed, orientation, rounds=1),
-                                lambda: world.arm_collides(n_placed), GRASP_ORIENTATIONS)
+    return world.seeded_check(x, y, table_seeds(world, x, y), lambda: world.arm_collides(n_placed))
 
 
 def reference_arm_check(world: BinWorld, x: float, y: float, n_placed: int, rng: np.random.Generator,
-                        restarts: int = 100) -> ArmCheck:
+                        restarts: int = REFERENCE_RESTARTS) -> ArmCheck:
     """Slow check for benchmarking: table seeds, then many random restarts in both orientations."""
-    fast = fast_arm_check(world, x, y, n_placed)
-    if fast.reason is None:
-        return fast
-    reason = fast.reason
-    for attempt in range(restarts):
-        orientation = attempt % 2
-        joints = world.solve_grasp(x, y, rng.uniform(pw.PANDA_LOWER, pw.PANDA_UPPER), orientation, rounds=4)
-        if joints is None:
-            continue
-        if not world.arm_collides(n_placed):
-            return ArmCheck(None, joints, GRASP_ORIENTATIONS[orientation])
-        reason = "arm_collision"
-    return ArmCheck(reason)
+    return world.reference_check(x, y, fast_arm_check(world, x, y, n_placed), lambda: world.arm_collides(n_placed),
+                                 rng, restarts)
 
 
 def bin_world(geometry: BinGeometry) -> BinWorld:
@@ -378,28 +322,52 @@ def check_sizes(geometry: BinGeometry, n_obj_choices: Sequence[int], size_min: M
             raise ValueError(f"size_max must fit the region (<= {largest}, its smaller side), got {high} for n_obj={n}")
 
 
-class BinPacking(DomainBase):
+def check_context(context: object) -> None:
+    """ValueError unless ``context`` is one of CONTEXTS (the message starts with the key)."""
+    if context not in CONTEXTS:
+        raise ValueError(f"context must be one of {list(CONTEXTS)}, got {context!r}")
+
+
+def placement_slots(state: State, n_slots: int) -> np.ndarray:
+    """(n_slots, 3) float32: (x, y, 1) per placement in the state's order, then zero rows."""
+    if len(state) > n_slots:
+        raise ValueError(f"state has {len(state)} placements, more than the context's {n_slots} slots")
+    slots = np.zeros((n_slots, SLOT_WIDTH), dtype=np.float32)
+    if state:
+        slots[:len(state), :2] = np.asarray(state, dtype=np.float32).reshape(-1, 2)
+        slots[:len(state), 2] = 1.0
+    return slots
+
+
+class BinPacking(ShelfDomain):
     """The domain the planner and the learner see (see the module docstring for the rules)."""
 
     name = "bin_packing"
-    context_shape = (2,)
+    context_shape = (2,)  # context="omega"; an instance with context="state" has its own
 
     def __init__(self, geometry: BinGeometry = DEFAULT_GEOMETRY, n_obj_choices: Sequence[int] = N_OBJ_CHOICES,
-                 size_min: Mapping[int, float] = DEFAULT_SIZE_MIN, size_max: Mapping[int, float] = DEFAULT_SIZE_MAX):
-        """n-object instances have sizes in [size_min[n], size_max[n]]. A ValueError's message
-        starts with the name of the bad argument (the domain config key of the same name)."""
+                 size_min: Mapping[int, float] = DEFAULT_SIZE_MIN, size_max: Mapping[int, float] = DEFAULT_SIZE_MAX,
+                 context: str = "omega"):
+        """n-object instances have sizes in [size_min[n], size_max[n]]; ``context`` is one of
+        CONTEXTS. A ValueError's message starts with the name of the bad argument (the domain
+        config key of the same name)."""
         check_sizes(geometry, n_obj_choices, size_min, size_max)
+        check_context(context)
         self.geometry = geometry
         self.action_low = geometry.region_low
         self.action_high = geometry.region_high
         self.n_obj_choices = tuple(int(n) for n in n_obj_choices)
         self.size_min = {n: float(size_min[n]) for n in self.n_obj_choices}
         self.size_max = {n: float(size_max[n]) for n in self.n_obj_choices}
+        self.context_mode = context
+        self.max_objects = max(self.n_obj_choices)  # slots of a state context
+        if context == "state":
+            self.context_shape = (2 + SLOT_WIDTH * self.max_objects,)
 
     @classmethod
-    def wide(cls) -> "BinPacking":
+    def wide(cls, context: str = "omega") -> "BinPacking":
         """The paper's 1 m x 0.3 m region and sizes from 0.05 m (conf/domain/bin_packing_wide.yaml)."""
-        return cls(WIDE_GEOMETRY, N_OBJ_CHOICES, WIDE_SIZE_MIN, WIDE_SIZE_MAX)
+        return cls(WIDE_GEOMETRY, N_OBJ_CHOICES, WIDE_SIZE_MIN, WIDE_SIZE_MAX, context)
 
     def instance(self, seed: int) -> BinPackingInstance:
         rng = np.random.default_rng(seed)
@@ -416,9 +384,6 @@ class BinPacking(DomainBase):
     def is_goal(self, instance: BinPackingInstance, state: State) -> bool:
         return len(state) == instance.n_obj
 
-    def step(self, instance: BinPackingInstance, state: State, action: np.ndarray) -> Transition:
-        return self.step_many(instance, state, np.asarray(action, float)[None])[0]
-
     def step_many(self, instance: BinPackingInstance, state: State, actions: np.ndarray) -> list[Transition]:
         actions = np.asarray(actions, float).reshape(-1, 2)
         if len(state) >= instance.n_obj:
@@ -426,16 +391,12 @@ class BinPacking(DomainBase):
         placed = np.array(state, float).reshape(-1, 2)
         reasons = numpy_rejection(actions, placed, instance.size, self.geometry)
         world = bin_world(self.geometry)
-        transitions = []
-        for (x, y), reason in zip(actions, reasons):
-            if reason is None:
-                world.set_objects(state, instance.size)
-                reason = fast_arm_check(world, float(x), float(y), len(state)).reason
-            if reason is None:
-                transitions.append(Transition(state + ((float(x), float(y)),)))
-            else:
-                transitions.append(Transition(None, reason))
-        return transitions
+
+        def arm_reason(action: np.ndarray) -> str | None:
+            world.set_objects(state, instance.size)
+            return fast_arm_check(world, float(action[0]), float(action[1]), len(state)).reason
+
+        return checked_transitions(actions, reasons, arm_reason, lambda action: with_placement(state, action))
 
     def complete(self, instance: BinPackingInstance, state: State) -> State | None:
         """A full state reached from ``state`` by greedy packing on a 1 cm grid, trying each of
@@ -453,7 +414,11 @@ class BinPacking(DomainBase):
         return float(instance.n_obj - len(state))
 
     def context(self, instance: BinPackingInstance, state: State) -> np.ndarray:
-        return self.omega(instance).astype(np.float32)
+        """omega, or with context="state" omega and the placement slots (module docstring)."""
+        omega = self.omega(instance).astype(np.float32)
+        if self.context_mode == "omega":
+            return omega
+        return np.concatenate([omega, placement_slots(state, self.max_objects).ravel()])
 
     def omega(self, instance: BinPackingInstance) -> np.ndarray:
         return np.array([instance.n_obj, instance.size], dtype=float)  # float64: it rebuilds the instance exactly
@@ -463,3 +428,7 @@ class BinPacking(DomainBase):
         if np.shape(omega) != (2,):
             raise ValueError(f"a bin packing omega is [n_obj, size], got shape {np.shape(omega)}")
         return BinPackingInstance(seed, int(omega[0]), float(omega[1]))
+
+    def sample_layout(self) -> sample_layouts.SampleLayout:
+        """The report's samples figure: the placements over this domain's bin."""
+        return sample_layouts.bin_packing_layout(self.geometry)

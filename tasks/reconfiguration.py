@@ -83,27 +83,23 @@ import numpy as np
 import pybullet
 
 from tasks import pybullet_world as pw
-from tasks.base import DomainBase, Transition
-from tasks.side_grasp import (ArmCheck, COVER_CLEARANCE, FLOOR_HEIGHT, GRASP_ORIENTATIONS,
-                              GridSeedTable, HAND_HALF_WIDTH, PALM_SETBACK, SEED_GRID_STEP,
-                              WALL_THICKNESS, build_grid_seed_table, corridor_blocked, corridor_hits,
-                              first_collision_free, first_failures, grid_seeds, solve_side_grasp, square_overlaps,
-                              grasp_position as side_grasp_position)
+from tasks import sample_layouts
+from tasks.base import Transition
+from tasks.side_grasp import (BODY_HEIGHT, COVER_CLEARANCE, FLOOR_HEIGHT, PANDA_BASE_YAW, PARKED, REFERENCE_RESTARTS,
+                              SEED_GRID_STEP, WALL_THICKNESS, ArmCheck, Seed, ShelfDomain, ShelfWorld, add_distinct,
+                              build_grid_seed_table, centre_axes, checked_transitions, corridor_blocked,
+                              corridor_hits, first_failures, grid_seeds, random_joints, square_overlaps)
+from tasks.side_grasp import GRASP_ORIENTATIONS, grasp_position  # noqa: F401 (re-exported: read as module attributes)
 
 REGION_LOW = np.array([-0.35, 0.0])  # the bin's placement region, (x, y)
 REGION_HIGH = np.array([0.35, 0.4])
 WALL_MARGIN = 0.08  # side walls stand this far outside the placement region
 PANDA_BASE_POSITION = (-0.35, -0.40, 0.0)
-PANDA_BASE_YAW = np.pi / 2
 N_OBSTACLES = 5
 OBSTACLE_SIZE = 0.05
 TARGET_SIZE = 0.07
 TARGET_Y = float(REGION_HIGH[1] - TARGET_SIZE / 2)  # the target stands against the back wall
-BODY_HEIGHT = 0.12  # obstacles and target
-GRASP_HEIGHT = BODY_HEIGHT / 2  # above the floor
 FINGER_OPENING = TARGET_SIZE / 2  # per finger
-SEED_RESTARTS = 40
-SEEDS_PER_CELL = 3
 MAX_TARGET_CONFIGS = 4
 TARGET_RESTARTS = 30
 MIN_BLOCKERS = 2  # every instance needs at least two moves (the heuristic is a lower bound)
@@ -111,7 +107,6 @@ GREEDY_STEP = 0.05
 MAX_GREEDY_MOVES = 3 * N_OBSTACLES
 MAX_INSTANCE_DRAWS = 200
 CACHE_LIMIT = 200_000  # entries per cache before it is cleared
-_PARKED = (0.0, 0.0, -10.0)  # where unused bodies wait
 
 Placement = tuple[float, float]
 State = tuple[Placement, ...]
@@ -168,11 +163,6 @@ def scene_squares(state: State, target: Placement) -> tuple[np.ndarray, np.ndarr
     return centres, halves
 
 
-def corridor(xy: np.ndarray, centres: np.ndarray, halves: np.ndarray, active: np.ndarray | None = None) -> np.ndarray:
-    """(k,) bools: the hand's corridor to a grasp at each xy (k, 2) meets an (active) square."""
-    return corridor_blocked(xy, centres, halves, active, HAND_HALF_WIDTH, PALM_SETBACK)
-
-
 def numpy_rejection(state: State, target: Placement, choices: np.ndarray, xy: np.ndarray) -> list[str | None]:
     """The reason each move (obstacle ``choices[i]`` to ``xy[i]``) fails the cheap checks, or None."""
     centres, halves = scene_squares(state, target)
@@ -180,16 +170,16 @@ def numpy_rejection(state: State, target: Placement, choices: np.ndarray, xy: np
     active[np.arange(len(choices)), choices] = False  # the moved obstacle is lifted
     half = OBSTACLE_SIZE / 2
     return first_failures(len(choices), (
-        ("pick_approach_blocked", corridor(centres[choices], centres, halves, active)),
+        ("pick_approach_blocked", corridor_blocked(centres[choices], centres, halves, active)),
         ("outside_bin", ~footprint_inside(xy, half)),
         ("overlap", square_overlaps(xy, half, centres, halves, active)),
-        ("approach_blocked", corridor(xy, centres, halves, active)),
+        ("approach_blocked", corridor_blocked(xy, centres, halves, active)),
     ))
 
 
 def in_corridor_of(xy: Placement, centres: np.ndarray, halves: np.ndarray) -> np.ndarray:
     """(m,) bools: which of the squares (centres (m, 2), half sides (m,)) meet the corridor to a grasp at xy."""
-    return corridor_hits(np.array([xy], float), centres, halves, HAND_HALF_WIDTH, PALM_SETBACK)[0]
+    return corridor_hits(np.array([xy], float), centres, halves)[0]
 
 
 def target_corridor(state: State, target: Placement) -> np.ndarray:
@@ -215,28 +205,18 @@ def boxes_meet_aabbs(state: State, aabbs: np.ndarray) -> np.ndarray:
     return meet.any(axis=1)
 
 
-def grasp_position(x: float, y: float) -> np.ndarray:
-    return side_grasp_position(x, y, GRASP_HEIGHT)
-
-
 def seed_grid_axes() -> tuple[np.ndarray, np.ndarray]:
     """Grid of the obstacle centres the seed table covers (the target's centre lies within it)."""
-    half = OBSTACLE_SIZE / 2
-    xs = np.arange(REGION_LOW[0] + half, REGION_HIGH[0] - half + 1e-9, SEED_GRID_STEP)
-    ys = np.arange(REGION_LOW[1] + half, REGION_HIGH[1] - half + 1e-9, SEED_GRID_STEP)
-    return xs, ys
+    return centre_axes(REGION_LOW, REGION_HIGH, OBSTACLE_SIZE / 2, SEED_GRID_STEP)
 
 
 @dataclass
-class ReconfigurationWorld:
+class ReconfigurationWorld(ShelfWorld):
     """The pybullet scene, built once per process and re-posed per check, with the caches."""
 
-    client: int
-    robot: int
     bin_body: int
     obstacle_bodies: list[int]
     target_body: int
-    seed_table: GridSeedTable = field(default_factory=dict)
     posed: tuple[State, Placement | None] | None = None
     target_configs: dict[Placement, list[TargetConfig]] = field(default_factory=dict)
     blocking_cache: dict[tuple[Placement, State], Blocking] = field(default_factory=dict)
@@ -247,15 +227,14 @@ class ReconfigurationWorld:
         client = pw.connect_direct()
         robot = pw.load_panda(client, PANDA_BASE_POSITION, PANDA_BASE_YAW)
         pw.set_joint_positions(client, robot, pw.PANDA_FINGER_JOINTS, [FINGER_OPENING] * 2)
-        obstacles = [pw.create_box(client, (OBSTACLE_SIZE / 2, OBSTACLE_SIZE / 2, BODY_HEIGHT / 2), _PARKED,
+        obstacles = [pw.create_box(client, (OBSTACLE_SIZE / 2, OBSTACLE_SIZE / 2, BODY_HEIGHT / 2), PARKED,
                                    rgba=(0.3, 0.7, 0.3, 1.0)) for _ in range(N_OBSTACLES)]
-        target = pw.create_box(client, (TARGET_SIZE / 2, TARGET_SIZE / 2, BODY_HEIGHT / 2), _PARKED,
+        target = pw.create_box(client, (TARGET_SIZE / 2, TARGET_SIZE / 2, BODY_HEIGHT / 2), PARKED,
                                rgba=(0.9, 0.5, 0.1, 1.0))
         world = cls(client, robot, pw.create_compound_box(client, bin_parts()), obstacles, target)
         world.pose_scene((), None)
-        xs, ys = seed_grid_axes()
-        world.seed_table = build_grid_seed_table(xs, ys, world.solve_grasp, world.arm_collides, np.random.default_rng(0),
-                                                 restarts=SEED_RESTARTS, per_cell=SEEDS_PER_CELL)
+        world.seed_table = build_grid_seed_table(*seed_grid_axes(), world.solve_grasp, world.arm_collides,
+                                                 np.random.default_rng(0))
         return world
 
     def pose_scene(self, state: State, target: Placement | None) -> None:
@@ -266,19 +245,15 @@ class ReconfigurationWorld:
             raise ValueError(f"state has {len(state)} obstacles; the world holds {N_OBSTACLES}")
         z = FLOOR_HEIGHT + BODY_HEIGHT / 2
         for i, body in enumerate(self.obstacle_bodies):
-            pw.set_pose(self.client, body, (*state[i], z) if i < len(state) else _PARKED)
-        pw.set_pose(self.client, self.target_body, (*target, z) if target is not None else _PARKED)
+            pw.set_pose(self.client, body, (*state[i], z) if i < len(state) else PARKED)
+        pw.set_pose(self.client, self.target_body, (*target, z) if target is not None else PARKED)
         self.posed = (state, target)
 
     def arm_collides(self, skip: int | None = None) -> bool:
         """True if the arm, as posed now, touches the bin, an obstacle other than ``skip``, the
         target or itself (parked bodies are far away and never touch)."""
-        c, robot = self.client, self.robot
-        bodies = [self.bin_body, self.target_body] + [b for i, b in enumerate(self.obstacle_bodies) if i != skip]
-        return any(pw.pairwise_collision(c, robot, body) for body in bodies) or pw.self_collision(c, robot)
-
-    def solve_grasp(self, x: float, y: float, seed: np.ndarray, orientation: int, rounds: int) -> np.ndarray | None:
-        return solve_side_grasp(self.client, self.robot, grasp_position(x, y), orientation, seed, rounds)
+        return self.touches([self.bin_body, self.target_body]
+                            + [b for i, b in enumerate(self.obstacle_bodies) if i != skip])
 
     def link_aabbs(self) -> np.ndarray:
         """(L, 2, 3) world AABBs of the arm's links as posed now (base link included)."""
@@ -302,34 +277,22 @@ def reconfiguration_world() -> ReconfigurationWorld:
     return pw.cached_world("reconfiguration", ReconfigurationWorld.build)
 
 
-def table_seeds(world: ReconfigurationWorld, x: float, y: float) -> list[tuple[np.ndarray, int]]:
-    xs, ys = seed_grid_axes()
-    return grid_seeds(world.seed_table, xs, ys, x, y)
+def table_seeds(world: ReconfigurationWorld, x: float, y: float) -> list[Seed]:
+    """Stored solutions of the four grid points around (x, y), nearest first."""
+    return grid_seeds(world.seed_table, *seed_grid_axes(), x, y)
 
 
 def fast_arm_check(world: ReconfigurationWorld, x: float, y: float, skip: int | None) -> ArmCheck:
     """IK from the seed table plus the arm collision check (obstacle ``skip`` left out); the
     scene must already be posed."""
-    return first_collision_free(table_seeds(world, x, y),
-                                lambda seed, orientation: world.solve_grasp(x, y, seed, orientation, rounds=1),
-                                lambda: world.arm_collides(skip), GRASP_ORIENTATIONS)
+    return world.seeded_check(x, y, table_seeds(world, x, y), lambda: world.arm_collides(skip))
 
 
 def reference_arm_check(world: ReconfigurationWorld, x: float, y: float, skip: int | None,
-                        rng: np.random.Generator, restarts: int = 100) -> ArmCheck:
+                        rng: np.random.Generator, restarts: int = REFERENCE_RESTARTS) -> ArmCheck:
     """Slow check for benchmarks and tests: table seeds, then many random restarts in both orientations."""
-    fast = fast_arm_check(world, x, y, skip)
-    if fast.reason is None:
-        return fast
-    reason = fast.reason
-    for attempt in range(restarts):
-        joints = world.solve_grasp(x, y, rng.uniform(pw.PANDA_LOWER, pw.PANDA_UPPER), attempt % 2, rounds=4)
-        if joints is None:
-            continue
-        if not world.arm_collides(skip):
-            return ArmCheck(None, joints, GRASP_ORIENTATIONS[attempt % 2])
-        reason = "arm_collision"
-    return ArmCheck(reason)
+    return world.reference_check(x, y, fast_arm_check(world, x, y, skip), lambda: world.arm_collides(skip), rng,
+                                 restarts)
 
 
 def target_configs(world: ReconfigurationWorld, target: Placement) -> list[TargetConfig]:
@@ -344,17 +307,14 @@ def target_configs(world: ReconfigurationWorld, target: Placement) -> list[Targe
     x, y = target
     world.pose_scene((), None)
     rng = np.random.default_rng(0)
-    tries = table_seeds(world, x, y) + [(rng.uniform(pw.PANDA_LOWER, pw.PANDA_UPPER), a % 2)
-                                        for a in range(TARGET_RESTARTS)]
+    tries = table_seeds(world, x, y) + [(random_joints(rng), a % 2) for a in range(TARGET_RESTARTS)]
+    solutions: list[Seed] = []
     found: list[TargetConfig] = []
     for seed, orientation in tries:
         if len(found) >= MAX_TARGET_CONFIGS:
             break
-        joints = world.solve_grasp(x, y, seed, orientation, rounds=3)
-        if joints is None or world.arm_collides():
-            continue
-        if all(np.max(np.abs(joints - other)) > 0.3 for other, _, _ in found):
-            found.append((joints, orientation, world.link_aabbs()))
+        if add_distinct(solutions, world.solve_grasp(x, y, seed, orientation, 3), orientation, world.arm_collides):
+            found.append((*solutions[-1], world.link_aabbs()))
     world.clear_caches_if_full()
     world.target_configs[target] = found
     return found
@@ -424,7 +384,7 @@ def greedy_candidates(target: Placement) -> np.ndarray:
     return grid[order]
 
 
-class Reconfiguration(DomainBase):
+class Reconfiguration(ShelfDomain):
     """The domain the planner and the learner see (see the module docstring for the rules)."""
 
     name = "reconfiguration"
@@ -468,9 +428,6 @@ class Reconfiguration(DomainBase):
     def is_goal(self, instance: ReconfigurationInstance, state: State) -> bool:
         return self.blocking(instance, state).count == 0
 
-    def step(self, instance: ReconfigurationInstance, state: State, action: np.ndarray) -> Transition:
-        return self.step_many(instance, state, np.asarray(action, float)[None])[0]
-
     def step_many(self, instance: ReconfigurationInstance, state: State, actions: np.ndarray) -> list[Transition]:
         actions = np.asarray(actions, float).reshape(-1, 3)
         state = as_state(state)
@@ -479,19 +436,20 @@ class Reconfiguration(DomainBase):
         choices = self._choices(actions[:, 0])
         reasons = numpy_rejection(state, instance.target, choices, actions[:, 1:])
         world = reconfiguration_world()
-        transitions = []
-        for i, (x, y), reason in zip(choices, actions[:, 1:], reasons):
-            if reason is None:
-                reason = pick_reason(world, state, instance.target, int(i))
+
+        def arm_reason(action: np.ndarray) -> str | None:
+            i, x, y = int(action[0]), float(action[1]), float(action[2])
+            reason = pick_reason(world, state, instance.target, i)
             if reason is None:
                 world.pose_scene(state, instance.target)
-                reason = fast_arm_check(world, float(x), float(y), skip=int(i)).reason
-            if reason is None:
-                moved = state[:i] + ((float(x), float(y)),) + state[i + 1:]
-                transitions.append(Transition(moved))
-            else:
-                transitions.append(Transition(None, reason))
-        return transitions
+                reason = fast_arm_check(world, x, y, skip=i).reason
+            return reason
+
+        def moved(action: np.ndarray) -> State:
+            i = int(action[0])
+            return state[:i] + ((float(action[1]), float(action[2])),) + state[i + 1:]
+
+        return checked_transitions(actions, reasons, arm_reason, moved)
 
     def _choices(self, column: np.ndarray) -> np.ndarray:
         choices = column.astype(int)
@@ -516,6 +474,9 @@ class Reconfiguration(DomainBase):
     def uniform_sampler(self) -> "UniformReconfigurationSampler":
         return UniformReconfigurationSampler(self.n_choices)
 
+    def sample_layout(self) -> sample_layouts.SampleLayout:
+        """The report's samples figure: the placements over the bin and the solution's moves."""
+        return sample_layouts.reconfiguration_layout()
 
 @dataclass(frozen=True)
 class UniformReconfigurationSampler:

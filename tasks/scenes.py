@@ -1,6 +1,7 @@
-"""The planning domains' scenes seen from above, drawn into matplotlib axes (for the report's
-samples figure): bins (placement region dashed, walls dark grey), obstacles, the target and,
-for reconfiguration, the part of the empty bin where the arm has no collision-free side grasp.
+"""The planning domains' scenes seen from above, drawn into matplotlib axes (behind the report's
+samples figure; tasks/sample_layouts.py lays it out per domain): bins (placement region dashed,
+walls dark grey), obstacles, the target and, for reconfiguration, the part of the empty bin
+where the arm has no collision-free side grasp.
 
 The geometry is read from the task modules (bin packing's from the domain's ``BinGeometry``);
 nothing here changes them. The only function that runs pybullet is

@@ -1,14 +1,19 @@
-"""Pieces shared by the side-grasp shelf domains (bin packing, stow, reconfiguration)."""
+"""Pieces shared by the side-grasp shelf domains (bin packing, stow, reconfiguration): the shelf
+constants, the side grasp and its IK call, the arm checks, the IK seed tables, the numpy
+footprint and corridor tests, a world base (``ShelfWorld``) and a domain base (``ShelfDomain``)."""
 
 from __future__ import annotations
 
+import collections
+import functools
 import time
-from dataclasses import dataclass
-from typing import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Callable, Iterable, Sequence
 
 import numpy as np
 
 from tasks import pybullet_world as pw
+from tasks.base import DomainBase, Transition
 from tasks.pybullet_world import PANDA_LOWER, PANDA_UPPER
 
 # Hand pointing +y (into the shelf), fingers closing along x: palm x-axis up, or (rotated
@@ -19,14 +24,30 @@ GRASP_ORIENTATIONS = (np.array([0.5, 0.5, 0.5, -0.5]), np.array([-0.5, 0.5, 0.5,
 WALL_THICKNESS = 0.02
 FLOOR_HEIGHT = 0.40  # floor top, above the Panda's link 0
 COVER_CLEARANCE = 0.25  # floor top to cover underside
+BODY_HEIGHT = 0.12  # every object, obstacle and target standing on a shelf floor
+GRASP_HEIGHT = BODY_HEIGHT / 2  # the grasp point above the floor: the body's centre
+PANDA_BASE_YAW = np.pi / 2  # the arm faces +y, into the shelf
+PARKED = (0.0, 0.0, -10.0)  # where unused bodies wait
 HAND_HALF_WIDTH = 0.10
 PALM_SETBACK = 0.04  # palm front face behind the grasp point, along the approach
 POSITION_TOLERANCE = 3e-3  # an IK solution is accepted within these of the grasp pose
 ANGLE_TOLERANCE = 0.1
 SEED_GRID_STEP = 0.025  # the IK seed tables' grid of placements
+GRID_SEED_RESTARTS = 40  # a fixed base's grid table: random restarts where continuation fails
+GRID_SEEDS_PER_CELL = 3
+DISTINCT_JOINTS = 0.3  # two solutions are distinct when some joint differs by more (rad)
+REFERENCE_RESTARTS = 100
+
+Seed = tuple[np.ndarray, int]  # joints, orientation index
+Cell = tuple[int, int]
+SeedTable = dict[Cell, list[Seed]]
+GridSeedTable = SeedTable
+# solve_at(x, y, seed, orientation, rounds): IK for a grasp at (x, y), leaving the arm posed
+SolveAt = Callable[[float, float, np.ndarray, int, int], np.ndarray | None]
+Solve = Callable[[np.ndarray, int, int], np.ndarray | None]  # the same at one fixed (x, y)
 
 
-def grasp_position(x: float, y: float, grasp_height: float) -> np.ndarray:
+def grasp_position(x: float, y: float, grasp_height: float = GRASP_HEIGHT) -> np.ndarray:
     """The grasp target for an object centred at (x, y) on the floor, ``grasp_height`` above it."""
     return np.array([x, y, FLOOR_HEIGHT + grasp_height])
 
@@ -37,6 +58,21 @@ def solve_side_grasp(client: int, robot: int, position: np.ndarray, orientation:
     return pw.inverse_kinematics(client, robot, position, GRASP_ORIENTATIONS[orientation], seed, rounds=rounds,
                                  position_tolerance=POSITION_TOLERANCE, angle_tolerance=ANGLE_TOLERANCE)
 
+
+def random_joints(rng: np.random.Generator) -> np.ndarray:
+    """A uniform arm configuration within the Panda's limits (an IK restart)."""
+    return rng.uniform(PANDA_LOWER, PANDA_UPPER)
+
+
+def centre_axes(low: np.ndarray, high: np.ndarray, half: float, step: float) -> tuple[np.ndarray, np.ndarray]:
+    """x and y of a ``step`` grid of the centres, from the low corner, that keep a square of
+    half side ``half`` inside the box [low, high]."""
+    xs = np.arange(low[0] + half, high[0] - half + 1e-9, step)
+    ys = np.arange(low[1] + half, high[1] - half + 1e-9, step)
+    return xs, ys
+
+
+# ---------------------------------------------------------------- arm checks
 
 @dataclass
 class ArmCheck:
@@ -60,7 +96,7 @@ def first_failures(n: int, checks: Sequence[tuple[str, np.ndarray]]) -> list[str
     return reasons
 
 
-def first_collision_free(seeds: Sequence[tuple[np.ndarray, int]],
+def first_collision_free(seeds: Iterable[Seed],
                          solve: Callable[[np.ndarray, int], np.ndarray | None],
                          collides: Callable[[], bool],
                          orientations: Sequence[np.ndarray]) -> ArmCheck:
@@ -83,62 +119,197 @@ def first_collision_free(seeds: Sequence[tuple[np.ndarray, int]],
     return result
 
 
-GridSeedTable = dict[tuple[int, int], list[tuple[np.ndarray, int]]]
+def restarted_check(fast: ArmCheck, solve: Solve, collides: Callable[[], bool], rng: np.random.Generator,
+                    restarts: int = REFERENCE_RESTARTS) -> ArmCheck:
+    """The slow reference check behind a fast one: ``fast`` if it passed, else ``restarts``
+    random restarts (four IK rounds, orientations alternating), the first collision-free one
+    winning. A failure is "arm_collision" if any solution (the fast check's too) collided."""
+    if fast.reason is None:
+        return fast
+    seeds = ((random_joints(rng), attempt % 2) for attempt in range(restarts))
+    slow = first_collision_free(seeds, lambda seed, orientation: solve(seed, orientation, 4), collides,
+                                GRASP_ORIENTATIONS)
+    if slow.reason is None:
+        return slow
+    return ArmCheck("arm_collision" if "arm_collision" in (fast.reason, slow.reason) else "no_ik")
 
 
-def build_grid_seed_table(xs: np.ndarray, ys: np.ndarray,
-                          solve: Callable[[float, float, np.ndarray, int, int], np.ndarray | None],
-                          collides: Callable[[], bool], rng: np.random.Generator, *,
-                          restarts: int = 40, per_cell: int = 3) -> GridSeedTable:
+# ---------------------------------------------------------------- IK seed tables
+
+def add_distinct(found: list[Seed], joints: np.ndarray | None, orientation: int, collides: Callable[[], bool]) -> bool:
+    """Keep a just-solved (still posed) configuration if collision-free and unlike those found;
+    True if it was kept."""
+    if joints is None or collides():
+        return False
+    if any(np.max(np.abs(joints - other)) <= DISTINCT_JOINTS for other, _ in found):
+        return False
+    found.append((joints, orientation))
+    return True
+
+
+def add_restarts(found: list[Seed], solve: Solve, collides: Callable[[], bool], rng: np.random.Generator,
+                 attempts: int, enough: int, rounds: int) -> None:
+    """Random restarts (``rounds`` IK rounds, orientations alternating) into ``found`` until it
+    holds ``enough`` solutions or ``attempts`` are spent."""
+    for attempt in range(attempts):
+        if len(found) >= enough:
+            break
+        add_distinct(found, solve(random_joints(rng), attempt % 2, rounds), attempt % 2, collides)
+
+
+def seed_cell(solve: Solve, collides: Callable[[], bool], neighbours: Sequence[Seed], rng: np.random.Generator, *,
+              restarts: int, per_cell: int) -> list[Seed]:
+    """Up to ``per_cell`` distinct collision-free solutions for one table cell: continuation from
+    the neighbours' solutions (two IK rounds each), then, only when that finds none, up to
+    ``restarts`` random restarts (three rounds)."""
+    found: list[Seed] = []
+    for joints, orientation in neighbours:
+        if len(found) >= per_cell:
+            break
+        add_distinct(found, solve(joints, orientation, 2), orientation, collides)
+    add_restarts(found, solve, collides, rng, restarts, 1, rounds=3)
+    return found
+
+
+def build_grid_seed_table(xs: np.ndarray, ys: np.ndarray, solve_at: SolveAt, collides: Callable[[], bool],
+                          rng: np.random.Generator, *, restarts: int = GRID_SEED_RESTARTS,
+                          per_cell: int = GRID_SEEDS_PER_CELL) -> SeedTable:
     """Collision-free grasp solutions (joints, orientation index) for a fixed base, per grid
-    point (xs[ix], ys[iy]), as the bin packing table is built.
+    point (xs[ix], ys[iy]) (bin packing, reconfiguration).
 
-    ``solve(x, y, seed, orientation, rounds)`` runs IK and leaves the arm posed; ``collides()``
-    tests the arm as posed. Points are visited front row first, left to right; each is seeded
-    from its already-built neighbours (two IK rounds) and falls back to ``restarts`` random
-    restarts (three rounds) only when continuation finds nothing. Up to ``per_cell`` solutions
-    at least 0.3 rad apart in some joint are kept, so one arm branch blocked later may leave another.
+    ``solve_at`` runs IK and leaves the arm posed; ``collides()`` tests the arm as posed. Points
+    are visited front row first, left to right, each filled by ``seed_cell`` from its
+    already-built neighbours (left, front, and the two front diagonals). Up to ``per_cell``
+    solutions are kept, so one arm branch blocked later may leave another.
     """
-    table: GridSeedTable = {}
+    table: SeedTable = {}
     for iy, y in enumerate(ys):
         for ix, x in enumerate(xs):
             neighbours = [s for cell in ((ix - 1, iy), (ix, iy - 1), (ix - 1, iy - 1), (ix + 1, iy - 1))
                           for s in table.get(cell, [])]
-            found: list[tuple[np.ndarray, int]] = []
-            for joints, orientation in neighbours:
-                if len(found) >= per_cell:
-                    break
-                _add_distinct(found, solve(float(x), float(y), joints, orientation, 2), orientation, collides)
-            for attempt in range(restarts):
-                if found:
-                    break
-                seed = rng.uniform(PANDA_LOWER, PANDA_UPPER)
-                _add_distinct(found, solve(float(x), float(y), seed, attempt % 2, 3), attempt % 2, collides)
-            table[(ix, iy)] = found
+            solve = functools.partial(solve_at, float(x), float(y))
+            table[(ix, iy)] = seed_cell(solve, collides, neighbours, rng, restarts=restarts, per_cell=per_cell)
     return table
 
 
-def _add_distinct(found: list[tuple[np.ndarray, int]], joints: np.ndarray | None, orientation: int,
-                  collides: Callable[[], bool]) -> None:
-    """Keep a just-solved (still posed) configuration if collision-free and unlike those found."""
-    if joints is None or collides():
-        return
-    if all(np.max(np.abs(joints - other)) > 0.3 for other, _ in found):
-        found.append((joints, orientation))
+def _around(cell: Cell) -> list[Cell]:
+    """The 3 x 3 block of cells centred on ``cell`` (itself included), row by row."""
+    return [(cell[0] + di, cell[1] + dj) for di in (-1, 0, 1) for dj in (-1, 0, 1)]
 
 
-def grid_seeds(table: GridSeedTable, xs: np.ndarray, ys: np.ndarray, x: float, y: float,
-               limit: int | None = None) -> list[tuple[np.ndarray, int]]:
-    """Stored solutions of the four grid points around (x, y), nearest first (at most ``limit``)."""
-    step_x, step_y = xs[1] - xs[0], ys[1] - ys[0]
-    fx, fy = (x - xs[0]) / step_x, (y - ys[0]) / step_y
-    ix0 = int(np.clip(np.floor(fx), 0, len(xs) - 2))
-    iy0 = int(np.clip(np.floor(fy), 0, len(ys) - 2))
+def build_flood_seed_table(cells: set[Cell], start: Cell, point: Callable[[Cell], tuple[float, float]],
+                           solve_at: SolveAt, collides: Callable[[], bool], rng: np.random.Generator, *,
+                           start_restarts: int, restarts: int, per_cell: int, max_neighbours: int) -> SeedTable:
+    """Grasp solutions per cell of ``cells`` (grasp point ``point(cell)``), filled breadth first
+    from ``start`` (stow's table of base-to-placement offsets).
+
+    ``start`` gets up to ``start_restarts`` random restarts (four IK rounds) until it holds
+    ``per_cell`` solutions; every other cell is filled by ``seed_cell`` from at most
+    ``max_neighbours`` solutions of its built 8-neighbourhood. Cells without a solution stay
+    empty and stop the spread.
+    """
+    table: SeedTable = {start: []}
+    add_restarts(table[start], functools.partial(solve_at, *point(start)), collides, rng, start_restarts, per_cell,
+                 rounds=4)
+    queue = collections.deque([start])
+    while queue:
+        for cell in _around(queue.popleft()):
+            if cell in table or cell not in cells:
+                continue
+            neighbours = [s for other in _around(cell) for s in table.get(other, [])][:max_neighbours]
+            solve = functools.partial(solve_at, *point(cell))
+            table[cell] = seed_cell(solve, collides, neighbours, rng, restarts=restarts, per_cell=per_cell)
+            if table[cell]:
+                queue.append(cell)
+    return table
+
+
+def _corner_seeds(table: SeedTable, fx: float, fy: float, ix0: int, iy0: int, limit: int | None) -> list[Seed]:
+    """Stored solutions of the cells (ix0 + {0, 1}, iy0 + {0, 1}), nearest to (fx, fy) first."""
     corners = sorted(((ix0 + a, iy0 + b) for a in (0, 1) for b in (0, 1)),
                      key=lambda c: (c[0] - fx) ** 2 + (c[1] - fy) ** 2)
     seeds = [seed for corner in corners for seed in table.get(corner, [])]
     return seeds if limit is None else seeds[:limit]
 
+
+def grid_seeds(table: SeedTable, xs: np.ndarray, ys: np.ndarray, x: float, y: float,
+               limit: int | None = None) -> list[Seed]:
+    """Stored solutions of the four grid points around (x, y), nearest first (at most ``limit``)."""
+    fx, fy = (x - xs[0]) / (xs[1] - xs[0]), (y - ys[0]) / (ys[1] - ys[0])
+    ix0 = int(np.clip(np.floor(fx), 0, len(xs) - 2))
+    iy0 = int(np.clip(np.floor(fy), 0, len(ys) - 2))
+    return _corner_seeds(table, fx, fy, ix0, iy0, limit)
+
+
+def offset_seeds(table: SeedTable, dx: float, dy: float, limit: int | None = None,
+                 step: float = SEED_GRID_STEP) -> list[Seed]:
+    """Stored solutions of the four cells around the offset (dx, dy) of a table whose cell (i, j)
+    is the offset (i, j) * step, nearest first (at most ``limit``)."""
+    fx, fy = dx / step, dy / step
+    return _corner_seeds(table, fx, fy, int(np.floor(fx)), int(np.floor(fy)), limit)
+
+
+# ---------------------------------------------------------------- the world and the domain
+
+@dataclass
+class ShelfWorld:
+    """A Panda in its own pybullet client, side-grasping bodies on shelf floors, with its IK seed
+    table. A domain's world adds its bodies, how it poses them and what the arm may not touch."""
+
+    client: int
+    robot: int
+    seed_table: SeedTable = field(default_factory=dict, kw_only=True)
+
+    def solve_grasp(self, x: float, y: float, seed: np.ndarray, orientation: int, rounds: int) -> np.ndarray | None:
+        """IK for the side grasp of a body centred at (x, y) on the floor; leaves the arm posed."""
+        return solve_side_grasp(self.client, self.robot, grasp_position(x, y), orientation, seed, rounds)
+
+    def touches(self, bodies: Iterable[int]) -> bool:
+        """True if the arm, as posed now, touches one of ``bodies`` (tested in order) or itself."""
+        c, robot = self.client, self.robot
+        return any(pw.pairwise_collision(c, robot, body) for body in bodies) or pw.self_collision(c, robot)
+
+    def seeded_check(self, x: float, y: float, seeds: Iterable[Seed], collides: Callable[[], bool]) -> ArmCheck:
+        """One IK round from each seed, then ``collides()``: the first collision-free grasp wins."""
+        return first_collision_free(seeds, lambda seed, orientation: self.solve_grasp(x, y, seed, orientation, 1),
+                                    collides, GRASP_ORIENTATIONS)
+
+    def reference_check(self, x: float, y: float, fast: ArmCheck, collides: Callable[[], bool],
+                        rng: np.random.Generator, restarts: int = REFERENCE_RESTARTS) -> ArmCheck:
+        """``restarted_check`` at (x, y) behind the fast check's outcome ``fast``."""
+        return restarted_check(fast, functools.partial(self.solve_grasp, x, y), collides, rng, restarts)
+
+
+def checked_transitions(actions: np.ndarray, reasons: Sequence[str | None],
+                        arm_reason: Callable[[np.ndarray], str | None],
+                        successor: Callable[[np.ndarray], Any]) -> list[Transition]:
+    """One Transition per action: infeasible for the cheap checks' reason, else for
+    ``arm_reason(action)`` (the pybullet checks, run only here), else ``successor(action)``."""
+    transitions = []
+    for action, reason in zip(actions, reasons):
+        if reason is None:
+            reason = arm_reason(action)
+        transitions.append(Transition(successor(action)) if reason is None else Transition(None, reason))
+    return transitions
+
+
+def with_placement(state: tuple, action: np.ndarray) -> tuple:
+    """``state`` (a tuple of placements) with one more, the action's leading (x, y)."""
+    return state + ((float(action[0]), float(action[1])),)
+
+
+class ShelfDomain(DomainBase):
+    """The shelf domains' common DomainBase: ``step`` is ``step_many`` on one action."""
+
+    def step(self, instance: Any, state: Any, action: np.ndarray) -> Transition:
+        return self.step_many(instance, state, np.asarray(action, float)[None])[0]
+
+    def step_many(self, instance: Any, state: Any, actions: np.ndarray) -> list[Transition]:
+        """Apply k actions from the same state: the domain's own, cheap checks batched first."""
+        raise NotImplementedError
+
+
+# ---------------------------------------------------------------- numpy footprints and corridors
 
 def square_overlaps(xy: np.ndarray, half: float, centres: np.ndarray, halves: np.ndarray,
                     active: np.ndarray | None = None) -> np.ndarray:
@@ -152,8 +323,8 @@ def square_overlaps(xy: np.ndarray, half: float, centres: np.ndarray, halves: np
     return np.any(hit if active is None else hit & active, axis=1)
 
 
-def corridor_hits(xy: np.ndarray, centres: np.ndarray, halves: np.ndarray, hand_half_width: float = 0.10,
-                  palm_setback: float = 0.04) -> np.ndarray:
+def corridor_hits(xy: np.ndarray, centres: np.ndarray, halves: np.ndarray, hand_half_width: float = HAND_HALF_WIDTH,
+                  palm_setback: float = PALM_SETBACK) -> np.ndarray:
     """(k, m) bools: blocker j meets the strip the hand sweeps from the open front (y = 0) to a
     side grasp at xy[i]: x within ``hand_half_width`` of the grasp, y up to the palm's front
     face ``palm_setback`` behind it (everything stands on the floor and is taller than the
@@ -164,7 +335,7 @@ def corridor_hits(xy: np.ndarray, centres: np.ndarray, halves: np.ndarray, hand_
 
 
 def corridor_blocked(xy: np.ndarray, centres: np.ndarray, halves: np.ndarray, active: np.ndarray | None = None,
-                     hand_half_width: float = 0.10, palm_setback: float = 0.04) -> np.ndarray:
+                     hand_half_width: float = HAND_HALF_WIDTH, palm_setback: float = PALM_SETBACK) -> np.ndarray:
     """(k,) bools: a blocker meets the corridor to each grasp (see ``corridor_hits``);
     ``active`` (k, m) masks which blockers count for each candidate."""
     if len(centres) == 0:

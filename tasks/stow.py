@@ -51,21 +51,38 @@ objects, which proves the instance solvable: candidates on a 2 cm grid, back row
 left to right across the bins, each tried from the few bases of ``GREEDY_BASE_OFFSETS``; the
 first feasible (placement, base) is taken. Everything is deterministic from the seed. The
 obstacles are stored sorted by x then y, so omega and the context are canonical.
+
+Contexts (``context``, config ``domain.context``), what learned samplers condition on:
+
+- ``omega`` (the paper's): the obstacles' (x, y), a (10, 2) matrix (rows for arch=conv), the
+  same at every node of a search.
+- ``state``: a (10 + 8, 3) = (18, 3) matrix of rows (x, y, kind): the 10 obstacles (kind -1,
+  sorted as in omega), then one row per object in placement order (the state's order), kind
+  1 once placed, all zero until then. Why: the conv stack reads rows of poses, so placed
+  objects become more rows of the same matrix (arch=dense flattens it to 54 numbers); the
+  kind column tells obstacles, placed objects and empty slots apart without relying on row
+  positions, and (0, 0) is a real placement (the middle bin's centre line); placement order
+  makes a child's context its parent's with row 10 + len(state) filled in. The obstacle
+  rows keep rows 0-9, so their first two columns are the omega context exactly.
+
+The uniform sampler reads only the obstacle rows of either context (it ignores placed
+objects, as the paper's does), so a uniform search is the same under both.
 """
 
 from __future__ import annotations
 
-import collections
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from tasks import pybullet_world as pw
-from tasks.base import DomainBase, Transition
-from tasks.side_grasp import (ArmCheck, COVER_CLEARANCE, FLOOR_HEIGHT, GRASP_ORIENTATIONS,
-                              HAND_HALF_WIDTH, PALM_SETBACK, SEED_GRID_STEP, WALL_THICKNESS,
-                              corridor_blocked, first_collision_free, first_failures, solve_side_grasp,
-                              square_overlaps, grasp_position as side_grasp_position)
+from tasks import sample_layouts
+from tasks.base import Transition
+from tasks.side_grasp import (BODY_HEIGHT, COVER_CLEARANCE, FLOOR_HEIGHT, PANDA_BASE_YAW, PARKED, SEED_GRID_STEP,
+                              WALL_THICKNESS, ArmCheck, Cell, Seed, SeedTable, ShelfDomain, ShelfWorld,
+                              build_flood_seed_table, checked_transitions, corridor_blocked, first_failures,
+                              offset_seeds, square_overlaps, with_placement)
+from tasks.side_grasp import grasp_position  # noqa: F401 (re-exported: read as module attributes)
 
 BIN_CENTRES_X = (-0.5, 0.0, 0.5)
 BIN_HALF_WIDTH = 0.2
@@ -75,28 +92,28 @@ REGION_HIGH = np.array([0.7, 0.3])
 BASE_LOW = np.array([-2.0, -1.5])  # region of the Panda's link 0, (x, y)
 BASE_HIGH = np.array([2.0, -0.3])
 WALL_MARGIN = 0.03  # side walls stand this far outside each placement region
-PANDA_BASE_YAW = np.pi / 2
 N_OBJECTS = 8
 OBJECT_SIZE = 0.07
 N_OBSTACLES = 10
 OBSTACLE_SIZE = 0.05
-BODY_HEIGHT = 0.12  # objects and obstacles
-GRASP_HEIGHT = BODY_HEIGHT / 2  # above the floor
 SEED_TABLE_REACH = 1.15  # largest |(dx, dy)| the table covers
 SEED_TABLE_MIN_DY = 0.275  # bases stand >= 0.3 m in front of the nearest placement
+SEED_TABLE_START_DY = 0.55  # the table grows from the offset straight ahead at this distance
+SEED_START_RESTARTS = 300  # random restarts (up to SEEDS_PER_CELL solutions) at the start cell
+SEED_RESTARTS = 4  # per cell, where continuation from its neighbours finds nothing
 SEEDS_PER_CELL = 6
+SEED_NEIGHBOURS = 9  # at most this many neighbouring solutions seed a cell
 MAX_SEEDS_PER_CHECK = 12
 TABLE_BASE = (0.0, -5.0)  # where the base stands while the table is built, far from the bins
 SAMPLER_BASE_TRIES = 50
 GREEDY_STEP = 0.02
 GREEDY_BASE_OFFSETS = ((0.0, 0.60), (0.0, 0.70), (-0.15, 0.65), (0.15, 0.65))  # placement - base
 MAX_INSTANCE_DRAWS = 100
-_PARKED = (0.0, 0.0, -10.0)  # where unused bodies wait
+CONTEXTS = ("omega", "state")  # what learned samplers condition on (see the module docstring)
+OBSTACLE_KIND, OBJECT_KIND = -1.0, 1.0  # a state context's third column; empty object rows hold 0
 
 Placement = tuple[float, float]
 State = tuple[Placement, ...]
-Cell = tuple[int, int]
-SeedTable = dict[Cell, list[tuple[np.ndarray, int]]]
 
 
 @dataclass(frozen=True)
@@ -133,27 +150,19 @@ def numpy_rejection(actions: np.ndarray, obstacles: np.ndarray, placed: np.ndarr
     centres, halves = blockers(obstacles, placed)
     return first_failures(len(actions), (("outside_bin", bin_of(xy) < 0),
                                           ("overlap", square_overlaps(xy, OBJECT_SIZE / 2, centres, halves)),
-                                          ("approach_blocked",
-                                           corridor_blocked(xy, centres, halves, None, HAND_HALF_WIDTH, PALM_SETBACK)),
+                                          ("approach_blocked", corridor_blocked(xy, centres, halves)),
                                           ("base_outside", ~base_inside(actions[:, 2:]))))
 
 
-def grasp_position(x: float, y: float) -> np.ndarray:
-    return side_grasp_position(x, y, GRASP_HEIGHT)
-
-
 @dataclass
-class StowWorld:
+class StowWorld(ShelfWorld):
     """The pybullet scene for stowing, built once per process and re-posed per check."""
 
-    client: int
-    robot: int
     bin_bodies: list[int]
     obstacle_bodies: list[int]
     object_bodies: list[int]
     posed_scene: tuple[tuple[Placement, ...], State] | None = None
     scene_bodies: list[int] = field(default_factory=list)  # bins and the posed obstacles and objects
-    seed_table: SeedTable = field(default_factory=dict)
 
     @classmethod
     def build(cls) -> "StowWorld":
@@ -161,9 +170,9 @@ class StowWorld:
         robot = pw.load_panda(client, (*TABLE_BASE, 0.0), PANDA_BASE_YAW)
         pw.set_joint_positions(client, robot, pw.PANDA_FINGER_JOINTS, [OBJECT_SIZE / 2] * 2)
         bins = [pw.create_compound_box(client, bin_parts(cx)) for cx in BIN_CENTRES_X]
-        obstacles = [pw.create_box(client, (OBSTACLE_SIZE / 2, OBSTACLE_SIZE / 2, BODY_HEIGHT / 2), _PARKED)
+        obstacles = [pw.create_box(client, (OBSTACLE_SIZE / 2, OBSTACLE_SIZE / 2, BODY_HEIGHT / 2), PARKED)
                      for _ in range(N_OBSTACLES)]
-        objects = [pw.create_box(client, (OBJECT_SIZE / 2, OBJECT_SIZE / 2, BODY_HEIGHT / 2), _PARKED,
+        objects = [pw.create_box(client, (OBJECT_SIZE / 2, OBJECT_SIZE / 2, BODY_HEIGHT / 2), PARKED,
                                  rgba=(0.2, 0.5, 0.8, 1.0)) for _ in range(N_OBJECTS)]
         world = cls(client, robot, bins, obstacles, objects)
         world.seed_table = build_seed_table(world)
@@ -181,7 +190,7 @@ class StowWorld:
                 if i < len(centres):
                     pw.set_pose(self.client, body, (*centres[i], FLOOR_HEIGHT + BODY_HEIGHT / 2))
                 else:
-                    pw.set_pose(self.client, body, _PARKED)
+                    pw.set_pose(self.client, body, PARKED)
         self.posed_scene = (obstacles, state)
         self.scene_bodies = (self.bin_bodies + self.obstacle_bodies[:len(obstacles)]
                              + self.object_bodies[:len(state)])
@@ -191,11 +200,11 @@ class StowWorld:
 
     def arm_collides(self) -> bool:
         """True if the arm, as posed now, touches a bin, an obstacle, a placed object or itself."""
-        c, robot = self.client, self.robot
-        return any(pw.pairwise_collision(c, robot, body) for body in self.scene_bodies) or pw.self_collision(c, robot)
+        return self.touches(self.scene_bodies)
 
-    def solve_grasp(self, x: float, y: float, seed: np.ndarray, orientation: int, rounds: int) -> np.ndarray | None:
-        return solve_side_grasp(self.client, self.robot, grasp_position(x, y), orientation, seed, rounds)
+    def self_collides(self) -> bool:
+        """True if the arm, as posed now, touches itself."""
+        return pw.self_collision(self.client, self.robot)
 
 
 def bin_parts(centre_x: float) -> list[pw.BoxPart]:
@@ -212,68 +221,30 @@ def table_cells() -> set[Cell]:
             if np.hypot(i, j) * SEED_GRID_STEP <= SEED_TABLE_REACH}
 
 
-def build_seed_table(world: StowWorld, per_cell: int = SEEDS_PER_CELL) -> SeedTable:
+def table_point(cell: Cell) -> tuple[float, float]:
+    """The placement whose offset from TABLE_BASE is the cell's."""
+    return TABLE_BASE[0] + cell[0] * SEED_GRID_STEP, TABLE_BASE[1] + cell[1] * SEED_GRID_STEP
+
+
+def build_seed_table(world: StowWorld) -> SeedTable:
     """Self-collision-free grasp solutions (joints, orientation index) per offset cell.
 
     The base stands at TABLE_BASE, far from every other body. Random restarts find solutions
-    for a start cell straight ahead; the rest is filled breadth first, each cell seeded from its
-    built neighbours (two IK rounds), with four random restarts when continuation finds nothing.
-    Cells without a solution stay empty and stop the spread.
+    for a start cell straight ahead; the rest is filled breadth first by continuation from
+    built neighbours, with a few random restarts where that finds nothing
+    (``build_flood_seed_table``). Cells without a solution stay empty and stop the spread.
     """
-    rng = np.random.default_rng(0)
     world.pose_scene((), ())
     world.set_base(*TABLE_BASE)
-    cells = table_cells()
-    start = (0, int(round(0.55 / SEED_GRID_STEP)))
-    table: SeedTable = {start: []}
-    for attempt in range(300):
-        if len(table[start]) >= per_cell:
-            break
-        _add_distinct(table[start], world, start, rng.uniform(pw.PANDA_LOWER, pw.PANDA_UPPER), attempt % 2,
-                      per_cell, rounds=4)
-    queue = collections.deque([start])
-    while queue:
-        i, j = queue.popleft()
-        for cell in ((i + di, j + dj) for di in (-1, 0, 1) for dj in (-1, 0, 1)):
-            if cell in table or cell not in cells:
-                continue
-            found: list[tuple[np.ndarray, int]] = []
-            neighbours = [s for di in (-1, 0, 1) for dj in (-1, 0, 1)
-                          for s in table.get((cell[0] + di, cell[1] + dj), [])]
-            for joints, orientation in neighbours[:9]:
-                _add_distinct(found, world, cell, joints, orientation, per_cell, rounds=2)
-            for attempt in range(4):
-                if found:
-                    break
-                _add_distinct(found, world, cell, rng.uniform(pw.PANDA_LOWER, pw.PANDA_UPPER), attempt % 2,
-                              per_cell, rounds=3)
-            table[cell] = found
-            if found:
-                queue.append(cell)
-    return table
+    start = (0, int(round(SEED_TABLE_START_DY / SEED_GRID_STEP)))
+    return build_flood_seed_table(table_cells(), start, table_point, world.solve_grasp, world.self_collides,
+                                  np.random.default_rng(0), start_restarts=SEED_START_RESTARTS,
+                                  restarts=SEED_RESTARTS, per_cell=SEEDS_PER_CELL, max_neighbours=SEED_NEIGHBOURS)
 
 
-def _add_distinct(found: list[tuple[np.ndarray, int]], world: StowWorld, cell: Cell, seed: np.ndarray,
-                  orientation: int, limit: int, rounds: int) -> None:
-    """Solve for the cell's offset from TABLE_BASE; keep a self-collision-free new solution."""
-    if len(found) >= limit:
-        return
-    x, y = TABLE_BASE[0] + cell[0] * SEED_GRID_STEP, TABLE_BASE[1] + cell[1] * SEED_GRID_STEP
-    joints = world.solve_grasp(x, y, seed, orientation, rounds)
-    if joints is None or pw.self_collision(world.client, world.robot):
-        return
-    if all(np.max(np.abs(joints - other)) > 0.3 for other, _ in found):
-        found.append((joints, orientation))
-
-
-def table_seeds(world: StowWorld, dx: float, dy: float) -> list[tuple[np.ndarray, int]]:
+def table_seeds(world: StowWorld, dx: float, dy: float) -> list[Seed]:
     """Stored solutions of the four grid offsets around (dx, dy), nearest first, at most MAX_SEEDS_PER_CHECK."""
-    fx, fy = dx / SEED_GRID_STEP, dy / SEED_GRID_STEP
-    ix0, iy0 = int(np.floor(fx)), int(np.floor(fy))
-    corners = sorted(((ix0 + a, iy0 + b) for a in (0, 1) for b in (0, 1)),
-                     key=lambda c: (c[0] - fx) ** 2 + (c[1] - fy) ** 2)
-    seeds = [seed for corner in corners for seed in world.seed_table.get(corner, [])]
-    return seeds[:MAX_SEEDS_PER_CHECK]
+    return offset_seeds(world.seed_table, dx, dy, MAX_SEEDS_PER_CHECK)
 
 
 def fast_arm_check(world: StowWorld, x: float, y: float, base_x: float, base_y: float) -> ArmCheck:
@@ -282,8 +253,7 @@ def fast_arm_check(world: StowWorld, x: float, y: float, base_x: float, base_y: 
     if not seeds:
         return ArmCheck("no_ik")
     world.set_base(base_x, base_y)
-    return first_collision_free(seeds, lambda seed, orientation: world.solve_grasp(x, y, seed, orientation, rounds=1),
-                                world.arm_collides, GRASP_ORIENTATIONS)
+    return world.seeded_check(x, y, seeds, world.arm_collides)
 
 
 def stow_world() -> StowWorld:
@@ -336,13 +306,35 @@ def greedy_stow(obstacles: tuple[Placement, ...], state: State = ()) -> State | 
     return state
 
 
+def context_obstacles(context: np.ndarray) -> np.ndarray:
+    """(N_OBSTACLES, 2) obstacle centres from a context of either kind (or a flat omega)."""
+    c = np.asarray(context, float)
+    return c[:N_OBSTACLES, :2] if c.ndim == 2 else c.reshape(-1, 2)
+
+
+def state_context(obstacles: tuple[Placement, ...], state: State) -> np.ndarray:
+    """(N_OBSTACLES + N_OBJECTS, 3) float32 rows (x, y, kind): the obstacles, then the placed
+    objects in the state's order, then zero rows."""
+    if len(obstacles) != N_OBSTACLES or len(state) > N_OBJECTS:
+        raise ValueError(f"a stow state context holds {N_OBSTACLES} obstacles and at most {N_OBJECTS} objects, "
+                         f"got {len(obstacles)} and {len(state)}")
+    rows = np.zeros((N_OBSTACLES + N_OBJECTS, 3), dtype=np.float32)
+    rows[:N_OBSTACLES, :2] = np.asarray(obstacles, dtype=np.float32)
+    rows[:N_OBSTACLES, 2] = OBSTACLE_KIND
+    if state:
+        placed = slice(N_OBSTACLES, N_OBSTACLES + len(state))
+        rows[placed, :2] = np.asarray(state, dtype=np.float32).reshape(-1, 2)
+        rows[placed, 2] = OBJECT_KIND
+    return rows
+
+
 @dataclass
 class UniformStowSampler:
     """The paper's uniform sampler: a uniform placement, then a uniform base that reaches it.
 
     For each action the placement is uniform over the placement box; base poses are then drawn
     uniformly from the base region until one passes ``fast_arm_check`` against the bins and the
-    context's obstacles (placed objects are not in the context and are ignored), at most
+    context's obstacles (placed objects are ignored, also where a state context holds them), at most
     ``tries`` times; when none does, the last base tried is returned and the planner rejects
     the action. Placements failing the numpy checks against the obstacles (outside every bin,
     overlapping or behind an obstacle) are infeasible from any base: they get one uniform base
@@ -354,7 +346,7 @@ class UniformStowSampler:
     searched: int = 0  # actions whose placement passed the numpy checks and got a base search
 
     def sample(self, context: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
-        obstacles = np.asarray(context, float).reshape(-1, 2)
+        obstacles = context_obstacles(context)
         world = stow_world()
         world.pose_scene(tuple(map(tuple, obstacles)), ())
         placements = rng.uniform(REGION_LOW, REGION_HIGH, (k, 2))
@@ -378,13 +370,21 @@ class UniformStowSampler:
         return base
 
 
-class Stow(DomainBase):
+class Stow(ShelfDomain):
     """The domain the planner and the learner see (see the module docstring for the rules)."""
 
     name = "stow"
     action_low = np.concatenate([REGION_LOW, BASE_LOW])
     action_high = np.concatenate([REGION_HIGH, BASE_HIGH])
-    context_shape = (N_OBSTACLES, 2)
+    context_shape = (N_OBSTACLES, 2)  # context="omega"; an instance with context="state" has its own
+
+    def __init__(self, context: str = "omega"):
+        """``context`` is one of CONTEXTS; a ValueError's message starts with its name."""
+        if context not in CONTEXTS:
+            raise ValueError(f"context must be one of {list(CONTEXTS)}, got {context!r}")
+        self.context_mode = context
+        if context == "state":
+            self.context_shape = (N_OBSTACLES + N_OBJECTS, 3)
 
     def instance(self, seed: int) -> StowInstance:
         rng = np.random.default_rng(seed)
@@ -400,9 +400,6 @@ class Stow(DomainBase):
     def is_goal(self, instance: StowInstance, state: State) -> bool:
         return len(state) == N_OBJECTS
 
-    def step(self, instance: StowInstance, state: State, action: np.ndarray) -> Transition:
-        return self.step_many(instance, state, np.asarray(action, float)[None])[0]
-
     def step_many(self, instance: StowInstance, state: State, actions: np.ndarray) -> list[Transition]:
         actions = np.asarray(actions, float).reshape(-1, 4)
         if len(state) >= N_OBJECTS:
@@ -410,21 +407,20 @@ class Stow(DomainBase):
         obstacles = np.array(instance.obstacles, float).reshape(-1, 2)
         reasons = numpy_rejection(actions, obstacles, np.array(state, float).reshape(-1, 2))
         world = stow_world()
-        transitions = []
-        for (x, y, base_x, base_y), reason in zip(actions, reasons):
-            if reason is None:
-                world.pose_scene(instance.obstacles, state)
-                reason = fast_arm_check(world, float(x), float(y), float(base_x), float(base_y)).reason
-            if reason is None:
-                transitions.append(Transition(state + ((float(x), float(y)),)))
-            else:
-                transitions.append(Transition(None, reason))
-        return transitions
+
+        def arm_reason(action: np.ndarray) -> str | None:
+            world.pose_scene(instance.obstacles, state)
+            return fast_arm_check(world, *map(float, action)).reason
+
+        return checked_transitions(actions, reasons, arm_reason, lambda action: with_placement(state, action))
 
     def heuristic(self, instance: StowInstance, state: State) -> float:
         return float(N_OBJECTS - len(state))
 
     def context(self, instance: StowInstance, state: State) -> np.ndarray:
+        """The obstacles' (x, y), or with context="state" the (x, y, kind) rows (module docstring)."""
+        if self.context_mode == "state":
+            return state_context(instance.obstacles, state)
         return np.array(instance.obstacles, dtype=np.float32).reshape(self.context_shape)
 
     def omega(self, instance: StowInstance) -> np.ndarray:
@@ -443,3 +439,7 @@ class Stow(DomainBase):
 
     def uniform_sampler(self) -> UniformStowSampler:
         return UniformStowSampler()
+
+    def sample_layout(self) -> sample_layouts.SampleLayout:
+        """The report's samples figure: placements over the bins, base poses in front of them."""
+        return sample_layouts.stow_layout()

@@ -7,7 +7,7 @@ import torch
 
 from gandi.data import ActionScaler
 from gandi.nets import ArchConfig, ConditionalNet
-from gandi.samplers import BufferedSampler, GeneratorSampler
+from gandi.samplers import BufferedSampler, GeneratorSampler, UniformMix, UniformSampler
 from gandi.search import Budget, search
 from line_domain import LineDomain
 
@@ -58,3 +58,30 @@ def test_lookahead_batches_a_breadth_first_search_into_fewer_calls_and_is_determ
     assert batched.stats.sampled_actions == plain.stats.sampled_actions
     assert batched_inner.calls * 3 < plain_inner.calls  # measured: several times fewer
     assert [n.state for n in again.nodes] == [n.state for n in batched.nodes]
+
+
+def test_uniform_mix_draws_the_stated_share_from_the_uninformed_sampler():
+    learned = UniformSampler(ActionScaler(np.array([10.0]), np.array([11.0])))  # told apart by their boxes
+    uninformed = UniformSampler(ActionScaler(np.array([0.0]), np.array([1.0])))
+    rng = np.random.default_rng(0)
+    for share in (0.1, 0.5):
+        mix = UniformMix(learned, uninformed, share)
+        draws = np.concatenate([mix.sample(np.zeros(1), 3, rng) for _ in range(4000)])[:, 0]
+        n = len(draws)
+        bound = 4 * np.sqrt(n * share * (1 - share))  # 4 binomial standard deviations
+        assert abs(np.sum(draws < 5) - share * n) < bound
+        assert np.all((draws < 1) | (draws >= 10))  # every action is one sampler's
+    assert np.all(UniformMix(learned, uninformed, 0.0).sample(np.zeros(1), 50, rng) >= 10)
+
+
+def test_uniform_mix_keeps_the_learned_samplers_batching_in_a_search():
+    inner = CountingGenerator()
+    domain = LineDomain()
+    buffered = BufferedSampler(inner, buffer_size=6, lookahead=16)
+    uninformed = UniformSampler(ActionScaler(domain.action_low, domain.action_high))
+    mixed = UniformMix(buffered, uninformed, 0.5)
+    result = search(domain, domain.instance(0), mixed, np.random.default_rng(0), policy="bfs",
+                    budget=Budget(max_samples=300))
+    plain_calls = _search(lookahead=0)[1].calls
+    assert mixed.lookahead == 16 and result.stats.sampled_actions > 0
+    assert inner.calls * 3 < plain_calls  # the planner still prefetched through the mix

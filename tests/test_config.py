@@ -8,12 +8,12 @@ import pytest
 from hydra.errors import MissingConfigException
 
 from gandi.errors import ConfigError
-from gandi.learn import arch_config, gan_optim
-from gandi.training_data import ratio_training
+from gandi.settings import arch_settings, learn_settings
 from gandi.main import run
+from gandi.models import MODELS as REGISTRY
 from gandi.nets import ConditionalNet
 
-MODELS = ("uniform", "gan", "gan_unweighted", "gandi")
+MODELS = tuple(REGISTRY)  # every registered model has its conf/model file
 ARCHS = ("dense", "conv")
 OPTIMS = ("stable", "paper")
 
@@ -23,13 +23,16 @@ def test_every_model_arch_and_optimiser_preset_composes(compose_cfg, model, arch
     cfg = compose_cfg(f"model={model}", f"arch={arch}", f"optim={optim}")
     assert (cfg.model.name, cfg.arch.kind, cfg.optim.name) == (model, arch, optim)
     # the composed values build real nets (the conv stack on a matrix context, as stow will use)
-    a, o = arch_config(cfg), gan_optim(cfg)
+    learn = learn_settings(cfg)
+    a, o = learn.arch, learn.optim
     context = (10, 2) if arch == "conv" else (0,)
     for spec in (a.discriminator(2, context), a.generator(2, context), a.ratio(2, context)):
         ConditionalNet(spec)
     assert o.ema_decay is None if optim == "paper" else 0 < o.ema_decay < 1
-    if model == "gandi":
-        assert ratio_training(cfg).lr == 1.0
+    if model in ("gandi", "gan_weighted"):
+        assert learn.importance.lr == 1.0
+    # the optimiser preset picks the discriminator's activation, which lives in arch
+    assert a.d_activation == ("relu" if optim == "paper" else "leaky_relu")
 
 
 def test_paper_presets_match_the_appendix(compose_cfg):
@@ -90,5 +93,5 @@ def test_experiment_presets_compose(compose_cfg, experiment, domain, arch):
     cfg = compose_cfg(f"experiment={experiment}")
     assert cfg.train.checkpoint_every == cfg.eval.select_every  # checkpoints exactly where selection looks
     assert (cfg.domain.name, cfg.arch.kind, cfg.train.max_epochs) == (domain, arch, 500 if "equal" not in experiment else None)
-    spec = arch_config(cfg).generator(2, tuple(cfg.domain.context_shape))
+    spec = arch_settings(cfg).generator(2, tuple(cfg.domain.context_shape))
     ConditionalNet(spec)

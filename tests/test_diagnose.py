@@ -127,14 +127,14 @@ def test_the_cli_diagnoses_bin_packing_with_a_learned_sampler(tmp_path):
                                            ("planner.budget.max_samples=null", "planner.budget.max_samples"),
                                            ("domain=toy_gmm", "domain.name")])
 def test_bad_diagnose_settings_name_the_key(compose_cfg, override, key):
-    from gandi.diagnose import diagnose
+    from gandi.diagnose import diagnose_settings
     from gandi.errors import ConfigError
 
     overrides = [override] if override.startswith("domain=") else ["domain=bin_packing", override]
     if "max_samples=null" in override:
         overrides.append("planner.budget.max_expansions=100")
     with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
-        diagnose(compose_cfg(*overrides))
+        diagnose_settings(compose_cfg(*overrides))
 
 
 def test_the_depth_first_planners_compose(compose_cfg):

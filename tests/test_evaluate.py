@@ -14,7 +14,8 @@ from gandi.evaluate import (UNIFORM, TrialRunner, TrialSetup, check_seed_ranges,
                             selection_epochs, summarize)
 from gandi.gan import GANModule, GanOptim
 from gandi.nets import ArchConfig
-from gandi.run_planning import evaluation_settings, planner_settings
+from gandi.run_planning import evaluation_settings
+from gandi.settings import EvalSettings, RunSettings
 
 
 def test_selection_picks_the_argmax_of_fabricated_scores():
@@ -36,12 +37,11 @@ def test_selection_epochs_follow_the_stride_and_keep_the_last():
 
 
 def test_training_selection_and_evaluation_seeds_must_be_disjoint(compose_cfg):
-    cfg = compose_cfg("domain=bin_packing")
-    check_seed_ranges(cfg, training_end=500)
+    check_seed_ranges(0, EvalSettings(), training_end=500)
     with pytest.raises(ConfigError, match=r"collect.seed_start.*eval.select_seed_start"):
-        check_seed_ranges(compose_cfg("domain=bin_packing", "eval.select_seed_start=100"), training_end=500)
+        check_seed_ranges(0, EvalSettings(select_seed_start=100), training_end=500)
     with pytest.raises(ConfigError, match=r"eval.select_seed_start.*eval.seed_start"):
-        check_seed_ranges(compose_cfg("domain=bin_packing", "eval.seed_start=2000005"), training_end=500)
+        check_seed_ranges(0, EvalSettings(seed_start=2000005), training_end=500)
 
 
 @pytest.fixture(scope="module")
@@ -58,7 +58,7 @@ def generator_checkpoint(tmp_path_factory):
 
 def test_parallel_and_serial_evaluation_agree(compose_cfg, generator_checkpoint):
     cfg = compose_cfg("domain=bin_packing", "planner.budget.max_samples=60")
-    setup = TrialSetup(OmegaConf.to_container(cfg.domain, resolve=True), planner_settings(cfg), run_seed=3)
+    setup = TrialSetup(OmegaConf.to_container(cfg.domain, resolve=True), RunSettings.from_config(cfg).planner, run_seed=3)
     seeds = list(range(1_000_000, 1_000_008))
     serial = TrialRunner(setup, workers=1)
     parallel = TrialRunner(setup, workers=2)
@@ -77,8 +77,30 @@ def test_parallel_and_serial_evaluation_agree(compose_cfg, generator_checkpoint)
 
 
 def test_a_time_limit_replaces_the_count_budget(compose_cfg):
-    cfg = compose_cfg("domain=bin_packing", "eval.time_limit=5")
-    planner = evaluation_settings(cfg, planner_settings(cfg))
+    run = RunSettings.from_config(compose_cfg("domain=bin_packing", "eval.time_limit=5"))
+    planner = evaluation_settings(run)
     assert (planner.budget.seconds, planner.budget.max_samples) == (5.0, None)
-    assert planner_settings(cfg).budget.max_samples == 2000  # collection keeps the count budget
-    assert evaluation_settings(compose_cfg("domain=bin_packing"), planner_settings(cfg)) == planner_settings(cfg)
+    assert run.planner.budget.max_samples == 2000  # collection keeps the count budget
+    counted = RunSettings.from_config(compose_cfg("domain=bin_packing"))
+    assert evaluation_settings(counted) == counted.planner == run.planner
+
+
+def test_coverage_reports_the_feasible_share_by_depth_and_the_failed_budget():
+    from gandi.evaluate import Trial, coverage
+    from gandi.samplers import UniformSampler
+    from gandi.data import ActionScaler
+    from gandi.search import Budget, search
+    from line_domain import LineDomain
+
+    domain = LineDomain(min_step=0.6)  # a uniform step in [-1, 1] is feasible with probability 0.2
+    uniform = UniformSampler(ActionScaler(domain.action_low, domain.action_high))
+    trials = [Trial.from_search(s, search(domain, domain.instance(s), uniform, np.random.default_rng(s),
+                                          budget=Budget(max_samples=15)))
+              for s in range(200)]
+    out = coverage(trials)
+    assert abs(out["feasible_share"] - 0.2) < 0.03
+    assert abs(out["feasible_share_by_depth"][0] - 0.2) < 0.03
+    assert not all(t.success for t in trials) and any(t.success for t in trials)
+    # failed searches spent about 4/5 of their budget on infeasible steps (a little less: they walked)
+    assert 0.7 < out["failed_budget_infeasible"] < 0.9
+    assert summarize(trials)["feasible_share"] == out["feasible_share"]

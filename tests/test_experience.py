@@ -9,7 +9,8 @@ import pytest
 
 from gandi.errors import ConfigError
 from gandi.experience import ExperienceError, labelled_actions
-from gandi.run_planning import collect_experience, experience_cache, planner_settings
+from gandi.run_planning import collect_experience, experience_cache
+from gandi.settings import RunSettings
 from line_domain import LineDomain
 
 DOMAIN = LineDomain(min_step=0.6)  # 20% of samples feasible: ~40% of searches succeed in 20 samples
@@ -17,12 +18,12 @@ DOMAIN = LineDomain(min_step=0.6)  # 20% of samples feasible: ~40% of searches s
 
 @pytest.fixture
 def cfg(compose_cfg, tmp_path):
-    return compose_cfg(f"collect.cache_dir={tmp_path / 'cache'}", "planner.budget.max_samples=20",
-                       "collect.progress_every_seconds=1000", "eval.repetitions=20")
+    return RunSettings.from_config(compose_cfg(f"collect.cache_dir={tmp_path / 'cache'}", "planner.budget.max_samples=20",
+                                               "collect.progress_every_seconds=1000", "eval.repetitions=20"))
 
 
 def test_collect_labels_episodes_and_counts_failures(cfg):
-    episodes, cache = collect_experience(cfg, DOMAIN, 5, planner_settings(cfg))
+    episodes, cache = collect_experience(cfg, DOMAIN, 5)
     assert len(episodes) == 5 and cache.n_success == 5
     failed = cache.manifest["failed_seeds"]
     assert len(failed) > 0  # the budget is tight enough that some searches fail
@@ -38,61 +39,63 @@ def test_collect_labels_episodes_and_counts_failures(cfg):
 
 
 def test_the_cache_is_reused_and_extended_not_recomputed(cfg):
-    first, cache = collect_experience(cfg, DOMAIN, 3, planner_settings(cfg))
+    first, cache = collect_experience(cfg, DOMAIN, 3)
     files_before = {p.name: p.stat().st_mtime_ns for p in cache.dir.glob("episode_*.npz")}
-    more, cache = collect_experience(cfg, DOMAIN, 6, planner_settings(cfg))
+    more, cache = collect_experience(cfg, DOMAIN, 6)
     assert [e.seed for e in more[:3]] == [e.seed for e in first]
     for e_old, e_new in zip(first, more):
         np.testing.assert_array_equal(e_old.off_actions, e_new.off_actions)
     after = {p.name: p.stat().st_mtime_ns for p in cache.dir.glob("episode_*.npz")}
     assert all(after[name] == t for name, t in files_before.items())  # old files untouched
     assert len(after) == 6
-    again, _ = collect_experience(cfg, DOMAIN, 4, planner_settings(cfg))  # fewer: served from the cache
+    again, _ = collect_experience(cfg, DOMAIN, 4)  # fewer: served from the cache
     assert [e.seed for e in again] == [e.seed for e in more[:4]]
 
 
 def test_the_key_follows_the_settings(cfg, compose_cfg, tmp_path):
-    other = compose_cfg(f"collect.cache_dir={tmp_path / 'cache'}", "planner.budget.max_samples=21")
+    other = RunSettings.from_config(compose_cfg(f"collect.cache_dir={tmp_path / 'cache'}", "planner.budget.max_samples=21"))
     assert experience_cache(cfg, DOMAIN).key != experience_cache(other, DOMAIN).key
     assert experience_cache(cfg, DOMAIN).key == experience_cache(cfg, DOMAIN).key
-    batching = compose_cfg(f"collect.cache_dir={tmp_path / 'cache'}", "planner.budget.max_samples=20",
-                           "+domain.sampler_lookahead=64")  # learned-sampler batching changes no search
+    batching = RunSettings.from_config(compose_cfg(f"collect.cache_dir={tmp_path / 'cache'}",
+                                                   "planner.budget.max_samples=20", "+domain.sampler_lookahead=64"))
+    # learned-sampler batching changes no search
     assert experience_cache(batching, DOMAIN).key == experience_cache(cfg, DOMAIN).key
 
 
 def test_a_corrupted_episode_is_named(cfg):
-    _, cache = collect_experience(cfg, DOMAIN, 2, planner_settings(cfg))
+    _, cache = collect_experience(cfg, DOMAIN, 2)
     victim = sorted(cache.dir.glob("episode_*.npz"))[1]
     victim.write_bytes(victim.read_bytes()[:50])
     with pytest.raises(ExperienceError, match=str(victim)):
-        collect_experience(cfg, DOMAIN, 2, planner_settings(cfg))
+        collect_experience(cfg, DOMAIN, 2)
 
 
 def test_a_corrupted_manifest_is_named(cfg):
-    _, cache = collect_experience(cfg, DOMAIN, 1, planner_settings(cfg))
+    _, cache = collect_experience(cfg, DOMAIN, 1)
     cache.manifest_path.write_text(cache.manifest_path.read_text()[:20])
     with pytest.raises(ExperienceError, match="manifest.json: corrupt manifest"):
-        collect_experience(cfg, DOMAIN, 1, planner_settings(cfg))
+        collect_experience(cfg, DOMAIN, 1)
 
 
 def test_a_foreign_manifest_is_named(cfg):
-    _, cache = collect_experience(cfg, DOMAIN, 1, planner_settings(cfg))
+    _, cache = collect_experience(cfg, DOMAIN, 1)
     m = json.loads(cache.manifest_path.read_text())
     cache.manifest_path.write_text(json.dumps({**m, "key": "0" * 16}))
     with pytest.raises(ExperienceError, match="not the manifest of experience key"):
-        collect_experience(cfg, DOMAIN, 1, planner_settings(cfg))
+        collect_experience(cfg, DOMAIN, 1)
 
 
 def test_evaluation_seeds_must_not_overlap_training(compose_cfg, tmp_path):
-    cfg = compose_cfg(f"collect.cache_dir={tmp_path}", "planner.budget.max_samples=20", "eval.seed_start=3")
+    cfg = RunSettings.from_config(compose_cfg(f"collect.cache_dir={tmp_path}", "planner.budget.max_samples=20",
+                                              "eval.seed_start=3"))
     with pytest.raises(ConfigError, match=r"seeds overlap: collect.seed_start.*eval.seed_start"):
-        collect_experience(cfg, DOMAIN, 5, planner_settings(cfg))
+        collect_experience(cfg, DOMAIN, 5)
 
 
 def test_a_cache_opens_by_its_folder_and_a_renamed_one_is_refused(cfg, tmp_path):
     from gandi.experience import ExperienceCache
 
-    _, cache = collect_experience(cfg, DOMAIN, 2, planner_settings(cfg))
+    _, cache = collect_experience(cfg, DOMAIN, 2)
     opened = ExperienceCache.open(cache.dir)
     assert opened.key == cache.key and [e.seed for e in opened.load(2)] == [e.seed for e in cache.load(2)]
     renamed = cache.dir.with_name("elsewhere")

@@ -130,3 +130,53 @@ def test_effective_sample_size_of_equal_and_concentrated_weights():
     assert effective_sample_size(np.ones(50)) == pytest.approx(50.0)
     assert effective_sample_size(np.array([0.0, 0.0, 7.0, -1.0])) == pytest.approx(1.0)  # negatives clip to 0
     assert effective_sample_size(np.array([1.0, 1.0, 2.0])) == pytest.approx(16 / 6)
+
+
+def test_rulsif_recovers_the_relative_ratio_and_is_bounded():
+    # p = N(0, 0.5^2), q = N(0, 1): w = 2 exp(-1.5 x^2) peaks at 2; with alpha = 0.5 the
+    # relative ratio w / (alpha w + 1 - alpha) peaks at 4/3 and can never exceed 1/alpha = 2
+    rng = np.random.default_rng(0)
+    p, q, held = 0.5 * rng.standard_normal((2000, 1)), rng.standard_normal((2000, 1)), rng.standard_normal((5000, 1))
+    spec = ARCH.ratio(1, (0,))
+    module, _ = fit_ratio(spec, _no_context(p), _no_context(q), RatioTraining(max_epochs=3000, patience=200, alpha=0.5),
+                          seed=0)
+    w_hat = module.weights(*_no_context(held)).numpy()
+    w = 2.0 * np.exp(-1.5 * held[:, 0] ** 2)
+    relative = w / (0.5 * w + 0.5)
+    assert ratio_nmse(w_hat, relative) < 0.05
+    assert ratio_nmse(w_hat, w) > 4 * ratio_nmse(w_hat, relative)  # it fits the relative ratio, not p/q
+
+
+def _unsupported_bootstrap(alpha: float, seed: int):
+    """GANDI's bootstrap where q lacks the right half of p's support (p/q is unbounded there)."""
+    import tempfile
+    from pathlib import Path
+
+    from gandi.gan import GanOptim
+    from gandi.settings import LearnSettings, TrainSettings
+    from gandi.training_data import TargetInputs, bootstrap
+
+    rng = np.random.default_rng(seed)
+    on = np.clip(rng.normal(0.45, 0.2, (30, 1)), -1, 1)  # about 60% of p's mass lies beyond 0.4
+    off = rng.uniform(-1.0, 0.4, (400, 1))
+    settings = LearnSettings("gandi", ARCH, GanOptim("stable", 2e-4, 2e-4, (0.5, 0.999), None),
+                             TrainSettings(seed=seed), RatioTraining(alpha=alpha))
+    with tempfile.TemporaryDirectory() as tmp:
+        inputs = TargetInputs(settings, _no_context(on), _no_context(off), Path(tmp), None)
+        bootstrap(inputs)
+    return inputs.info
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_a_bounded_ratio_keeps_the_bootstrap_broad_where_the_plain_one_collapses(seed, caplog):
+    with caplog.at_level("WARNING", logger="gandi.training_data"):
+        plain = _unsupported_bootstrap(0.0, seed)
+    assert plain["w_hat_ess_low"] and "min_ess_share" in caplog.text  # the warning fires
+    caplog.clear()
+    with caplog.at_level("WARNING", logger="gandi.training_data"):
+        bounded = _unsupported_bootstrap(0.1, seed)
+    assert not bounded["w_hat_ess_low"] and "min_ess_share" not in caplog.text
+    # measured over seeds 0-3: 16-19 unique of the 430 pool actions (ESS 2-3%) with alpha = 0,
+    # 84-156 (ESS 11-26%) with alpha = 0.1
+    assert bounded["bootstrap_unique"] >= 0.15 * 430
+    assert bounded["bootstrap_unique"] > 4 * plain["bootstrap_unique"]

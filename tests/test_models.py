@@ -13,6 +13,7 @@ from gandi.errors import ConfigError
 from gandi.learn import train_sampler
 from gandi.models import MODELS, ModelSpec, model_spec
 from gandi.rng import Streams
+from gandi.settings import RunSettings
 from tasks.toy_gmm import ToyGMM
 
 
@@ -34,9 +35,8 @@ def test_a_registered_model_trains_and_loads_without_other_changes(compose_cfg, 
     validate(cfg)  # the config check reads the registry
     domain = ToyGMM.from_config(cfg.domain)
     on, off = domain.sample_experience(Streams(0).toy_experience())
-    trained = train_sampler(cfg, LabelledActions.without_context(on, off), ActionScaler(domain.action_low,
-                                                                                          domain.action_high),
-                            tmp_path, logger=None)
+    trained = train_sampler(RunSettings.from_config(cfg).learn, LabelledActions.without_context(on, off),
+                            ActionScaler(domain.action_low, domain.action_high), tmp_path, logger=None)
     assert trained.info["n_train"] == len(off)  # it trained on what its builder returned
     checkpoint = sorted((tmp_path / "checkpoints").glob("epoch_*.pt"))[-1]
     sampler = model_spec(registered).load_sampler(str(checkpoint), "cpu")
@@ -48,7 +48,7 @@ def test_an_unknown_model_is_refused_naming_the_key(compose_cfg):
     cfg = compose_cfg("domain=toy_gmm")
     with open_dict(cfg):
         cfg.model.name = "not_a_model"
-    with pytest.raises(ConfigError, match=r"model\.name must be one of \['uniform', 'gan', 'gan_unweighted', 'gandi'\]"):
+    with pytest.raises(ConfigError, match=r"model\.name must be one of \['uniform', 'gan', .*'gandi'.*\], got 'not_a_model'"):
         validate(cfg)
 
 

@@ -8,10 +8,15 @@ import json
 from pathlib import Path
 from typing import Sequence
 
+import matplotlib.image
 import numpy as np
 import pytest
 import torch
 import yaml
+from matplotlib.collections import PathCollection
+from matplotlib.colors import to_rgb
+
+from conftest import CONF
 
 from gandi.callbacks import epoch_checkpoint_name
 from gandi.checkpoint import GENERATOR_FORMAT, save_checkpoint
@@ -19,12 +24,17 @@ from gandi.experience import Episode, ExperienceCache
 from gandi.gan import GANModule, GanOptim
 from gandi.nets import ArchConfig
 from gandi.report import aggregate, csv_rows, main, sample_jobs, success_curves
-from gandi.sample_figure import choose_episode, plotted_actions, root_context, sample_data, sample_layout
-from gandi.sweep_results import ReportError, expected_jobs, gather
+from gandi.plots import plt
+from gandi.sample_figure import (N_SAMPLES, PANEL_WIDTH, SampleInstance, SamplePanel, choose_episode, draw_samples,
+                                 job_domain, plotted_actions, root_context, sample_data, sample_layout)
+from gandi.sweep_results import FinishedJob, ReportError, expected_jobs, gather
 from gandi.samplers import GeneratorSampler
-from tasks.bin_packing import BinPacking
+from tasks.base import offers
+from tasks.bin_packing import DEFAULT_GEOMETRY, BinPacking
 from tasks.reconfiguration import Reconfiguration
+from tasks.sample_layouts import bin_packing_layout, reconfiguration_layout, stow_layout
 from tasks.scenes import reconfiguration_moves, reconfiguration_unreachable
+from tasks.stow import Stow
 
 ARCH = ArchConfig("dense", noise_dim=4, d_hidden=(16,), g_hidden=(16,), w_hidden=(16,))
 OPTIM = GanOptim("stable", 2e-4, 2e-4, (0.5, 0.999), 0.999)
@@ -33,6 +43,7 @@ OMEGA_5 = np.array([5.0, 0.07], dtype=np.float32)
 OMEGA_6 = np.array([6.0, 0.09], dtype=np.float32)
 SWEEP = ["domain=bin_packing", "model=uniform,gan,gandi", "train.episodes=10,20", "train.histograms=false"]
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+BIN_PACKING_CFG = yaml.safe_load((CONF / "domain" / "bin_packing.yaml").read_text())
 
 
 def write_generator_checkpoint(path: Path, low=ACTION_LOW, high=ACTION_HIGH, context_mean=(6.0, 0.08),
@@ -71,16 +82,37 @@ def results(model: str, episodes: int, seed: int, rate: float, cache: Path) -> d
 
 
 def write_job(sweep: Path, num: int, overrides: list[str], result: dict | None) -> Path:
+    """A bin packing job folder as gandi.main leaves it (with config_resolved.yaml: the default bin)."""
     values = dict(o.split("=", 1) for o in overrides)
     job = sweep / f"{num}_bin_packing_{values['model']}_seed{values.get('seed', 0)}"
     (job / ".hydra").mkdir(parents=True)
     (job / ".hydra" / "overrides.yaml").write_text(yaml.safe_dump(overrides))
+    config = {"domain": BIN_PACKING_CFG, "model": {"name": values["model"]}}
+    (job / "config_resolved.yaml").write_text(yaml.safe_dump(config))
     (job / "main.log").write_text("")
     if result is not None:
         (job / "results.json").write_text(json.dumps(result))
         if result["model"] != "uniform":
             write_generator_checkpoint(job / "checkpoints" / epoch_checkpoint_name(result["chosen_epoch"]))
     return job
+
+
+def first_panel_pixels(png: Path) -> tuple[int, int]:
+    """(generated-sample pixels, on-target pixels) of a samples figure in its first model's
+    column, left of the legends: pixels between white and tab:blue (the samples' alpha blends
+    them over the white background), and tab:green ones."""
+    image = matplotlib.image.imread(png)[..., :3]
+    image = image[:, :int(PANEL_WIDTH * 120)]  # draw_samples draws at 120 dpi
+    blue = np.array(to_rgb("tab:blue")) - 1.0
+    share = ((image - 1.0) @ blue) / (blue @ blue)
+    off_line = np.linalg.norm(image - (1.0 + share[..., None] * blue), axis=-1)
+    green = np.linalg.norm(image - np.array(to_rgb("tab:green")), axis=-1)
+    return int(np.sum((share > 0.3) & (off_line < 0.03))), int(np.sum(green < 0.03))
+
+
+def scatter_sizes(ax) -> list[int]:
+    """The number of points of each scatter in the axes, in drawing order."""
+    return [len(c.get_offsets()) for c in ax.collections if isinstance(c, PathCollection)]
 
 
 # success rates of the finished jobs; gandi/20 has a folder but no results.json, gan/10 no folder
@@ -127,9 +159,10 @@ def test_failed_and_absent_jobs_are_named_and_the_rest_reported(sweep, tmp_path,
         assert r["chosen_epoch"] == ("" if r["model"] == "uniform" else "7")
         assert (sweep / r["job"] / "results.json").is_file()
 
-    for name in ("success_rate.png", "samples.png"):
-        data = (out / name).read_bytes()
-        assert data.startswith(PNG_SIGNATURE) and len(data) > 10_000
+    data = (out / "success_rate.png").read_bytes()
+    assert data.startswith(PNG_SIGNATURE) and len(data) > 10_000
+    samples, targets = first_panel_pixels(out / "samples.png")
+    assert samples > 500 and targets > 40  # 1000 samples, 5-6 on-target placements
     assert "gandi" in (out / "summary.txt").read_text()
 
 
@@ -201,6 +234,7 @@ def test_results_without_a_success_rate_name_the_file(tmp_path):
 
 
 def test_bin_packing_samples_are_for_the_root_context_of_an_n_obj_episode(sweep):
+    """Needs BinPacking.sample_layout (its layout prefers the n_obj episode and draws the bin)."""
     jobs = sample_jobs(gather(sweep).finished, None, print)
     instance, panels = sample_data(jobs, n_obj=5)
     assert instance.episode.seed == 1 and instance.domain == "bin_packing"
@@ -210,6 +244,35 @@ def test_bin_packing_samples_are_for_the_root_context_of_an_n_obj_episode(sweep)
         np.testing.assert_array_equal(panel.targets, instance.episode.on_actions)
     assert sample_data(jobs, n_obj=5, episode_seed=0)[0].episode.seed == 0  # the seed overrides n_obj
 
+    fig = draw_samples(instance, panels)
+    try:
+        axes = fig.get_axes()
+        assert len(axes) == len(panels) == 2
+        for ax, panel in zip(axes, panels):
+            assert ax.get_title().endswith(": placements")
+            assert scatter_sizes(ax) == [N_SAMPLES, len(panel.targets)]
+            assert ax.get_xlim() == pytest.approx(bin_packing_layout(DEFAULT_GEOMETRY).views[0].limits[0])
+            assert len(ax.patches) == 4  # the placement region and three walls
+        assert "n_obj 5" in fig.get_suptitle()
+    finally:
+        plt.close(fig)
+
+
+def test_a_job_without_a_config_gets_the_generic_layout_and_the_first_episode(sweep):
+    for config in sweep.glob("*/config_resolved.yaml"):
+        config.unlink()
+    jobs = sample_jobs(gather(sweep).finished, None, print)
+    assert all(job_domain(job) is None for job in jobs.values())
+    instance, panels = sample_data(jobs, n_obj=5)
+    assert instance.planning is None and instance.episode.seed == 0  # no layout prefers the n_obj episode
+    fig = draw_samples(instance, panels)
+    try:
+        for ax, panel in zip(fig.get_axes(), panels, strict=True):
+            assert ax.get_title().endswith(": action 0 against 1") and not ax.patches  # no scene
+            assert scatter_sizes(ax) == [N_SAMPLES, len(panel.targets)]
+            assert ax.get_xlim() == pytest.approx((panel.low[0], panel.high[0]))  # the checkpoint's action box
+    finally:
+        plt.close(fig)
 
 
 def test_a_corrupted_episode_file_is_refused_by_name(sweep):
@@ -263,8 +326,8 @@ def reconfiguration_sweep(tmp_path) -> Path:
 def test_reconfiguration_samples_use_the_root_context_and_the_placement_columns(reconfiguration_sweep, tmp_path):
     out = tmp_path / "report"
     assert main([str(reconfiguration_sweep), "--out", str(out), "--episode-seed", "4"]) == 0
-    data = (out / "samples.png").read_bytes()
-    assert data.startswith(PNG_SIGNATURE) and len(data) > 10_000
+    samples, targets = first_panel_pixels(out / "samples.png")
+    assert samples > 500 and targets > 20  # 1000 samples, the solution's two placements
 
     jobs = sample_jobs(gather(reconfiguration_sweep).finished, None, print)
     instance, panels = sample_data(jobs, episode_seed=4)
@@ -304,34 +367,70 @@ def test_the_plotted_columns_are_the_generators():
         plotted_actions(actions, 2, BinPacking())  # bin packing learns every column: 3 != 2
 
 
-def test_the_episode_is_chosen_by_seed_or_by_domain():
+def test_the_episode_is_chosen_by_seed_or_by_the_layouts_preference():
     bins = [Episode(s, np.array([n, 0.07]), np.zeros(0), np.zeros((1, 2)), np.zeros((1, 2)), np.zeros((0, 2)),
                     np.zeros((0, 2))) for s, n in ((10, 6), (11, 5), (12, 5))]
-    assert choose_episode(bins, "bin_packing", 5, None, Path("c")).seed == 11
-    assert choose_episode(bins, "bin_packing", 8, None, Path("c")).seed == 10  # none with 8: the first
-    assert choose_episode(bins, "reconfiguration", 5, None, Path("c")).seed == 10  # n_obj is bin packing's
-    assert choose_episode(bins, "bin_packing", 5, 12, Path("c")).seed == 12
+    prefer_episode = bin_packing_layout(DEFAULT_GEOMETRY).prefer_episode
+    n_obj = lambda n: lambda omega: prefer_episode(omega, n)  # noqa: E731
+    assert choose_episode(bins, n_obj(5), None, Path("c")).seed == 11
+    assert choose_episode(bins, n_obj(8), None, Path("c")).seed == 10  # none with 8: the first
+    assert choose_episode(bins, None, None, Path("c")).seed == 10  # no preference: the first
+    assert choose_episode(bins, n_obj(5), 12, Path("c")).seed == 12
+    assert reconfiguration_layout().prefer_episode is None and stow_layout().prefer_episode is None
     with pytest.raises(ReportError, match="no episode with seed 99; the cache holds seeds 10, 11, 12"):
-        choose_episode(bins, "stow", 5, 99, Path("c"))
+        choose_episode(bins, None, 99, Path("c"))
 
 
-def test_layouts_by_domain_and_a_plain_scatter_for_unknown_ones():
-    stow = sample_layout("stow", 4)
+def test_the_domain_layouts_and_a_plain_scatter_without_one():
+    stow = stow_layout()
     assert [v.columns for v in stow.views] == [(0, 1), (2, 3)]
     assert [v.labels for v in stow.views] == [("x [m]", "y [m]"), ("base x [m]", "base y [m]")]
     assert all(v.scene is not None for v in stow.views)
-    reconfiguration = sample_layout("reconfiguration", 2)
+    reconfiguration = reconfiguration_layout()
     assert [v.columns for v in reconfiguration.views] == [(0, 1)] and reconfiguration.views[0].scene is not None
-    unknown = sample_layout("some_new_domain", 3)
-    assert [v.columns for v in unknown.views] == [(0, 1), (1, 2)] and all(v.scene is None for v in unknown.views)
-    assert [v.columns for v in sample_layout("stow", 2).views] == [(0, 1)]  # too few columns for stow's layout
+    for planning in (None, Stow()):  # no domain (no config_resolved.yaml), or too few columns for stow's layout
+        generic = sample_layout(planning, 3)
+        assert [v.columns for v in generic.views] == [(0, 1), (1, 2)] and all(v.scene is None for v in generic.views)
+
+
+def test_the_domains_offer_their_layouts():
+    """Needs the overrides of DomainBase.sample_layout in BinPacking, Stow and Reconfiguration."""
+    for planning, layout, action_dim in ((BinPacking.wide(), bin_packing_layout(BinPacking.wide().geometry), 2),
+                                         (Stow(), stow_layout(), 4), (Reconfiguration(), reconfiguration_layout(), 2)):
+        assert offers(planning, "sample_layout"), planning.name
+        offered = sample_layout(planning, action_dim)
+        assert [(v.title, v.columns, v.limits) for v in offered.views] == [
+            (v.title, v.columns, v.limits) for v in layout.views], planning.name
 
 
 def test_the_bin_packing_layout_draws_the_jobs_bin():
-    wide, default, fallback = (sample_layout("bin_packing", 2, d).views[0].limits
-                               for d in (BinPacking.wide(), BinPacking(), None))
+    wide, default = (bin_packing_layout(g).views[0].limits for g in (BinPacking.wide().geometry, DEFAULT_GEOMETRY))
     assert wide[0][1] - wide[0][0] == pytest.approx(default[0][1] - default[0][0] + 1.0 - 0.55)
-    assert fallback == default  # a job folder without config_resolved.yaml: the default bin
+    assert wide[1] == default[1]
+
+
+def test_the_stow_layout_draws_bins_bases_and_the_reach_note(tmp_path):
+    rng = np.random.default_rng(0)
+    obstacles = np.column_stack([rng.uniform(-0.65, 0.65, 10), rng.uniform(0.03, 0.27, 10)]).astype(np.float32)
+    on = np.column_stack([rng.uniform(-0.6, 0.6, 8), rng.uniform(0.05, 0.25, 8), rng.uniform(-0.6, 0.6, 8),
+                          rng.uniform(-1.0, -0.4, 8)])
+    episode = Episode(7, obstacles.ravel(), np.zeros(0), np.repeat(obstacles[None], 8, 0), on, np.zeros((0, 10, 2)),
+                      np.zeros((0, 4)))
+    instance = SampleInstance("stow", episode, obstacles, on, Stow())
+    job = FinishedJob(tmp_path, {}, {"episodes": 10, "chosen_epoch": 7})
+    panel = SamplePanel("gan", job, rng.uniform(Stow.action_low, Stow.action_high, (N_SAMPLES, 4)), on,
+                        Stow.action_low, Stow.action_high)
+    fig = draw_samples(instance, [panel], stow_layout())
+    try:
+        placements, bases = fig.get_axes()
+        assert placements.get_title().endswith(": object placements")
+        assert "of the bases within IK reach of their placement" in bases.get_title()
+        for ax in (placements, bases):
+            assert scatter_sizes(ax) == [N_SAMPLES, 8]
+            assert len(ax.patches) >= 3 * 4 + 10  # three bins of a region and three walls, ten obstacles
+        assert "10 obstacles" in fig.get_suptitle()
+    finally:
+        plt.close(fig)
 
 
 def test_the_solution_moves_start_where_the_moved_obstacle_stands():

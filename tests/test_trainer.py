@@ -26,7 +26,7 @@ def _data(n: int = 100) -> ShuffledBatches:
 
 def _module() -> GANModule:
     torch.manual_seed(0)  # initial weights, as the pipeline seeds before building a module
-    return GANModule(ARCH.discriminator(2, (0,)), ARCH.generator(2, (0,)), STABLE)
+    return GANModule(ARCH.discriminator(2, (0,)), ARCH.generator(2, (0,)), STABLE, noise_seed=11)
 
 
 def _fit(ckpt_dir: Path, max_epochs: int, callbacks=(), **kw) -> Trainer:
@@ -60,6 +60,21 @@ def test_max_steps_ends_training_mid_epoch(tmp_path):
     trainer = Trainer(max_epochs=None, max_steps=6, seed=0)
     result = trainer.fit(_module(), _data())
     assert (result.steps, result.epochs) == (6, 2)
+
+
+class _DrawsGlobalNoise(Callback):
+    """Uses torch's global generator between epochs, as a figure or another library might."""
+
+    def on_epoch_end(self, trainer, module, metrics):
+        torch.randn(1000)
+
+
+def test_the_gan_noise_is_its_own_stream(tmp_path):
+    _fit(tmp_path / "plain", max_epochs=3)
+    _fit(tmp_path / "disturbed", max_epochs=3, callbacks=[_DrawsGlobalNoise()])
+    a, b = _generator_weights(tmp_path / "plain" / "epoch_003.pt"), _generator_weights(tmp_path / "disturbed" / "epoch_003.pt")
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    assert "noise" in load_checkpoint(tmp_path / "plain" / "last.pt", TRAINER_FORMAT)["rng"]["module"]
 
 
 class _Interrupt(Callback):

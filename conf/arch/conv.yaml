@@ -6,5 +6,6 @@ d_hidden: [32, 256, 32]
 g_hidden: [32, 32, 32]
 w_hidden: [32, 32, 32]
 activation: relu
+# d_activation (the discriminator's) comes with the optim preset: relu (paper) or leaky_relu (stable)
 conv_filters: 256
 init: torch          # torch | glorot (Keras's defaults, which the paper used)

@@ -6,3 +6,6 @@ importance:
   batches_per_epoch: 1   # 1 = full batch
   val_fraction: 0.2      # held-out share of Dp and of Dq for early stopping on LSIF
   patience: 200          # epochs without held-out improvement before stopping
+  alpha: 0.0             # RuLSIF: the ratio p / (alpha p + (1 - alpha) q), bounded by 1/alpha; 0 = the paper's p/q
+  clip_quantile: null    # cap w_hat at this quantile of its pool values before resampling; null = no cap
+  min_ess_share: 0.05    # warn when w_hat's effective sample size is below this share of the pool

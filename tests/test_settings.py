@@ -1,0 +1,80 @@
+"""The config boundary: training and evaluation take plain settings, so both run with no Hydra
+in the call chain, and the composed config maps onto those settings once."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+from conftest import ROOT
+from gandi.errors import ConfigError
+from gandi.settings import RunSettings
+
+NO_HYDRA = textwrap.dedent("""
+    import sys, tempfile
+    from pathlib import Path
+    import numpy as np
+    from gandi.data import ActionScaler, LabelledActions
+    from gandi.evaluate import TrialRunner, TrialSetup, summarize
+    from gandi.gan import GanOptim
+    from gandi.learn import train_sampler
+    from gandi.nets import ArchConfig
+    from gandi.search import Budget, PlannerSettings
+    from gandi.settings import LearnSettings, TrainSettings
+
+    rng = np.random.default_rng(0)
+    # on-target: omega-conditioned placements near the bin's left wall; off-target: anywhere
+    contexts = np.tile([[5.0, 0.1]], (64, 1))
+    on = np.column_stack([rng.uniform(-0.27, -0.15, 64), rng.uniform(0.0, 0.3, 64)])
+    off = np.column_stack([rng.uniform(-0.27, 0.27, 64), rng.uniform(0.0, 0.3, 64)])
+    data = LabelledActions(on, contexts, off, contexts)
+    settings = LearnSettings("gandi", ArchConfig("dense", 4, (16,), (16,), (16,)),
+                             GanOptim("stable", 2e-4, 2e-4, (0.5, 0.999), None),
+                             TrainSettings(max_epochs=2, checkpoint_every=1))
+    workdir = Path(tempfile.mkdtemp())
+    trained = train_sampler(settings, data, ActionScaler(np.array([-0.275, 0.0]), np.array([0.275, 0.3])),
+                            workdir, logger=None)
+    assert trained.info["epochs"] == 2 and trained.info["bootstrap_unique"] > 0
+    domain = {"name": "bin_packing", "width": 0.55, "depth": 0.3, "n_obj_choices": [5],
+              "size_min": [0.105], "size_max": [0.12], "context_shape": [2]}
+    planner = PlannerSettings("dfs", 3, True, 0.5, Budget(max_samples=30))
+    runner = TrialRunner(TrialSetup(domain, planner, run_seed=0, model="gandi"))
+    trials = runner.run(str(workdir / "checkpoints" / "epoch_002.pt"), [1_000_000, 1_000_001])
+    assert summarize(trials)["repetitions"] == 2 and all(t.sampled_actions > 0 for t in trials)
+    assert not [m for m in sys.modules if m.split(".")[0] == "hydra"], "hydra was imported"
+    print("ok")
+""")
+
+
+def test_training_and_evaluation_run_without_hydra():
+    done = subprocess.run([sys.executable, "-c", NO_HYDRA], cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert done.stdout.strip().endswith("ok")
+
+
+def test_the_composed_config_becomes_settings(compose_cfg):
+    run = RunSettings.from_config(compose_cfg("domain=bin_packing", "optim=paper", "seed=3", "eval.repetitions=7"))
+    assert (run.seed, run.learn.train.seed, run.model, run.episodes) == (3, 3, "gandi", 20)
+    assert run.learn.arch.d_activation == "relu" and run.learn.optim.d_lr == 1e-3
+    assert run.eval.eval_seeds() == list(range(1_000_000, 1_000_007))
+    assert run.planner.budget.max_samples == 2000 and run.planner.reconsider_penalty == 0.5
+    assert run.learn.train.checkpoint_every == run.eval.select_every == 10
+
+
+def test_an_unknown_key_of_a_group_is_named(compose_cfg):
+    with pytest.raises(ConfigError, match=r"eval\.repetitionz is not a setting of eval"):
+        RunSettings.from_config(compose_cfg("domain=bin_packing", "+eval.repetitionz=3"))
+
+
+def test_a_models_own_keys_reach_its_module(compose_cfg):
+    from gandi.cvae import cvae_module
+
+    learn = RunSettings.from_config(compose_cfg("domain=bin_packing", "model=cvae", "model.decoder_std=0.2")).learn
+    assert dict(learn.options) == {"beta": 1.0, "decoder_std": 0.2}
+    assert cvae_module(learn, 2, (2,)).options.decoder_std == 0.2
+    bad = RunSettings.from_config(compose_cfg("domain=bin_packing", "model=cvae", "+model.betta=2")).learn
+    with pytest.raises(ConfigError, match=r"model\.betta is not a setting of model=cvae"):
+        cvae_module(bad, 2, (2,))
