@@ -7,6 +7,8 @@ multirun folder):
     missing_jobs.txt   the failed (folder without results.json) and absent jobs, by overrides
     results.csv        one row per finished job
     summary.txt        model x episodes -> success rate [95% CI]
+    selection.txt      how well the chosen epoch's selection score ranks the jobs as the
+                       held-out rate does (Spearman), overall and per model
     success_rate.png   success rate against training episodes per model, 95% CI bands
     samples.png        GAN and GANDI samples for one instance (an episode of the experience
                        cache, at its root context) over its on-target actions, drawn over the
@@ -32,6 +34,7 @@ from gandi.io import atomic_write, atomic_write_text
 from gandi.models import MODELS
 from gandi.plots import plt
 from gandi.sample_figure import pick_sample_job, samples_figure
+from gandi.selection_noise import selection_text
 from gandi.sweep_results import EPISODE_FREE_MODELS, REQUIRED_KEYS, FinishedJob, ReportError, gather, missing_report
 
 MODEL_ORDER = tuple(MODELS)  # the registry's order; models it does not know come after, by name
@@ -202,6 +205,9 @@ def write_report(sweep_dir: str | Path, out: str | Path | None = None, episodes:
     table = summary_table(points)
     say(table)
     written.append(atomic_write_text(out / "summary.txt", table))
+    selection = selection_text([job.results for job in sweep.finished])
+    say(selection)
+    written.append(atomic_write_text(out / "selection.txt", selection))
     domains = "/".join(sorted({r["domain"] for r in rows}))
     written.append(save_figure(success_figure(success_curves(points), domains), out / "success_rate.png"))
     jobs = sample_jobs(sweep.finished, episodes, say)

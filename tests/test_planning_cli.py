@@ -64,3 +64,14 @@ def test_collect_stage_only_collects(compose_cfg, tmp_path):
     assert r["experience"]["episodes"] == 2 and "success_rate" not in r
     assert not (tmp_path / "run" / "checkpoints").exists()
     assert len(list((tmp_path / "cache").glob("bin_packing/*/episode_*.npz"))) == 2
+
+
+def test_uniform_mix_runs_and_is_recorded_with_the_coverage(tmp_path):
+    args = [f"collect.cache_dir={tmp_path / 'cache'}", "domain=bin_packing", "model=gandi", "train.episodes=2",
+            "train.max_epochs=2", "eval.repetitions=4", "eval.select_trials=2", "train.histograms=false",
+            "planner.budget.max_samples=300", "eval.compare_uniform=false"]
+    gandi_cli(f"hydra.run.dir={tmp_path / 'mixed'}", *args, "eval.uniform_mix=0.5", cwd=ROOT)
+    r = json.loads((tmp_path / "mixed" / "results.json").read_text())
+    assert r["uniform_mix"] == 0.5 and 0 < r["feasible_share"] <= 1
+    assert r["feasible_share_by_depth"]["0"] > 0 and set(r["feasible_share_by_depth"]) >= {"0", "1"}
+    assert r["failed_budget_infeasible"] is None or 0 <= r["failed_budget_infeasible"] <= 1

@@ -449,3 +449,17 @@ def test_the_unreachable_region_is_the_back_corners_of_the_empty_bin():
     assert cell(-0.3, 0.37) and cell(0.3, 0.37)
     assert not cell(0.0, 0.1) and not cell(-0.1, 0.3)
     assert 0.05 < mask.mean() < 0.35
+
+
+def test_selection_noise_ranks_and_correlates():
+    from gandi.selection_noise import ranks, selection_text, spearman
+
+    assert ranks([3.0, 1.0, 3.0, 2.0]).tolist() == [3.5, 1.0, 3.5, 2.0]
+    assert spearman([1, 2, 3, 4], [10, 20, 30, 45]) == pytest.approx(1.0)
+    assert spearman([1, 2, 3, 4], [4, 3, 2, 1]) == pytest.approx(-1.0)
+    assert spearman([1, 1, 1], [1, 2, 3]) is None
+    results = [{"model": "gandi", "episodes": 20, "seed": s, "chosen_epoch": 10, "selection": {"10": score},
+                "success_rate": rate} for s, (score, rate) in enumerate([(0.2, 0.1), (0.5, 0.3), (0.9, 0.4)])]
+    results.append({"model": "uniform", "episodes": 20, "seed": 0, "success_rate": 0.5})  # no selection: left out
+    text = selection_text(results)
+    assert "all learned" in text and "+1.00" in text and "+0.27" in text  # mean optimism (0.3 + 0.2 + 0.5) / 3
