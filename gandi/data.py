@@ -62,12 +62,16 @@ class LabelledActions:
     """On-target (solution path) and off-target (rest of the tree) (action, context) pairs.
 
     Contexts have shape (n, *context_shape); a problem without context has context_shape (0,).
+    ``on_omegas``/``off_omegas`` (n, omega size), where known, are the problem parameters of each
+    row's episode (what an omega-conditioned importance ratio conditions on).
     """
 
     on_actions: np.ndarray
     on_contexts: np.ndarray
     off_actions: np.ndarray
     off_contexts: np.ndarray
+    on_omegas: np.ndarray | None = None
+    off_omegas: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         for name, a, c in (("on", self.on_actions, self.on_contexts), ("off", self.off_actions, self.off_contexts)):

@@ -201,4 +201,7 @@ def collect(
 def labelled_actions(episodes: list[Episode], columns: Callable[[np.ndarray], np.ndarray] = lambda a: a) -> LabelledActions:
     """Pool the episodes' on- and off-target pairs; ``columns`` picks the action columns to learn."""
     cat = lambda attr: np.concatenate([getattr(e, attr) for e in episodes])  # noqa: E731
-    return LabelledActions(columns(cat("on_actions")), cat("on_contexts"), columns(cat("off_actions")), cat("off_contexts"))
+    omegas = lambda attr: np.concatenate([np.repeat(np.asarray(e.omega, float)[None], len(getattr(e, attr)), axis=0)  # noqa: E731
+                                          for e in episodes])
+    return LabelledActions(columns(cat("on_actions")), cat("on_contexts"), columns(cat("off_actions")), cat("off_contexts"),
+                           omegas("on_actions"), omegas("off_actions"))

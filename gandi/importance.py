@@ -81,6 +81,7 @@ class RatioTraining:
     alpha: float = 0.0  # RuLSIF's relative ratio p / (alpha p + (1 - alpha) q); 0: the paper's p/q
     clip_quantile: float | None = None  # cap w_hat at this quantile of its values on the pool; None: no cap
     min_ess_share: float = 0.05  # warn when w_hat's effective sample size is below this share of the pool
+    context: str = "all"  # what w_hat conditions on: the sampler's context ("all") or the episode's omega only
 
     def __post_init__(self) -> None:
         if not 0.0 < self.val_fraction < 1.0:
@@ -89,6 +90,8 @@ class RatioTraining:
             raise ConfigError(f"model.importance.alpha must be in [0, 1), got {self.alpha}")
         if self.clip_quantile is not None and not 0.0 < self.clip_quantile <= 1.0:
             raise ConfigError(f"model.importance.clip_quantile must be in (0, 1] or null, got {self.clip_quantile}")
+        if self.context not in ("all", "omega"):
+            raise ConfigError(f"model.importance.context must be 'all' or 'omega', got {self.context!r}")
         if not 0.0 <= self.min_ess_share <= 1.0:
             raise ConfigError(f"model.importance.min_ess_share must be in [0, 1], got {self.min_ess_share}")
         for key in ("max_epochs", "batches_per_epoch", "patience"):

@@ -52,6 +52,10 @@ def train_sampler(settings: LearnSettings, data: LabelledActions, scaler: Action
     inputs = TargetInputs(settings, _tensors(data.on_actions, data.on_contexts, scaler, context_scaler, device),
                           _tensors(data.off_actions, data.off_contexts, scaler, context_scaler, device), ckpt_dir,
                           logger, info={"n_on_target": data.n_on, "n_off_target": data.n_off})
+    if data.on_omegas is not None and data.off_omegas is not None:
+        omega_scaler = ContextScaler.fit(np.concatenate([data.on_omegas, data.off_omegas]))
+        inputs.on_omega, inputs.off_omega = (torch.as_tensor(omega_scaler.apply(o), dtype=torch.float32, device=device)
+                                             for o in (data.on_omegas, data.off_omegas))
     targets = model.targets(inputs)
     info, ratio = inputs.info, inputs.ratio
     info["n_train"] = int(len(targets[0]))

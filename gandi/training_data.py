@@ -7,7 +7,9 @@ fit to, and may add to ``inputs.info`` (the run's training summary) and set ``in
 * ``pool``: Dp u Dq unweighted (isolates what the weights do);
 * ``bootstrap``: GANDI's LSIF ratio w_hat = p/q (or RuLSIF's relative ratio, with
   ``model.importance.alpha`` > 0) fit on Dp and Dq, then Dp u Dq resampled with probability
-  proportional to w_hat (``pool_weights``, which ``gandi.weighted_gan`` shares).
+  proportional to w_hat (``pool_weights``, which ``gandi.weighted_gan`` shares). The ratio
+  conditions on the sampler's context, or with ``model.importance.context=omega`` on each row's
+  episode omega (``TargetInputs.ratio_inputs``).
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ import torch
 
 from gandi.callbacks import ProgressLog
 from gandi.checkpoint import RATIO_FORMAT, load_checkpoint, save_checkpoint
-from gandi.errors import CheckpointError
+from gandi.errors import CheckpointError, ConfigError
 from gandi.importance import RatioModule, bootstrap_indices, clip_at_quantile, effective_sample_size, fit_ratio
 from gandi.logger import TensorBoardLogger
 from gandi.rng import Streams
@@ -42,10 +44,21 @@ class TargetInputs:
     logger: TensorBoardLogger | None
     info: dict[str, Any] = field(default_factory=dict)
     ratio: RatioModule | None = None  # set by the bootstrap, for measuring w_hat
+    on_omega: torch.Tensor | None = None  # each row's episode omega, standardised (planning domains)
+    off_omega: torch.Tensor | None = None
 
     @property
     def pool(self) -> Tensors:
         return tuple(torch.cat([a, b]) for a, b in zip(self.on, self.off))  # type: ignore[return-value]
+
+    def ratio_inputs(self) -> tuple[Tensors, Tensors]:
+        """(on, off) as the importance net sees them: with the sampler's contexts, or with
+        ``model.importance.context=omega`` the episodes' omegas in their place."""
+        if self.settings.importance.context == "all":
+            return self.on, self.off
+        if self.on_omega is None or self.off_omega is None:
+            raise ConfigError("model.importance.context=omega needs the episodes' omegas; this data has none (the toy)")
+        return (self.on[0], self.on_omega), (self.off[0], self.off_omega)
 
 
 # what a model trains on: rows of (actions, contexts) or, for a weighted loss, (actions, contexts, weights)
@@ -63,7 +76,7 @@ def pool(inputs: TargetInputs) -> Tensors:
 def bootstrap(inputs: TargetInputs) -> Tensors:
     settings, info, logger = inputs.settings, inputs.info, inputs.logger
     all_actions = inputs.pool
-    inputs.ratio, info["importance"] = fit_or_load_ratio(settings, inputs.on, inputs.off,
+    inputs.ratio, info["importance"] = fit_or_load_ratio(settings, *inputs.ratio_inputs(),
                                                          inputs.checkpoint_dir / "ratio.pt", logger)
     w_hat = pool_weights(inputs)
     idx = bootstrap_indices(w_hat, Streams(settings.train.seed).bootstrap())
@@ -81,7 +94,9 @@ def pool_weights(inputs: TargetInputs) -> np.ndarray:
     ``model.importance.min_ess_share`` of the pool: then a few actions carry the weights."""
     settings, info, logger = inputs.settings.importance, inputs.info, inputs.logger
     assert inputs.ratio is not None, "fit the ratio first"
-    w_hat = clip_at_quantile(inputs.ratio.weights(*inputs.pool).cpu().numpy(), settings.clip_quantile)
+    on, off = inputs.ratio_inputs()
+    pool = (torch.cat([on[0], off[0]]), torch.cat([on[1], off[1]]))  # the rows of inputs.pool, in its order
+    w_hat = clip_at_quantile(inputs.ratio.weights(*pool).cpu().numpy(), settings.clip_quantile)
     ess = effective_sample_size(w_hat)
     info["w_hat_ess"] = round(ess, 2)
     info["w_hat_ess_share"] = round(ess / len(w_hat), 4)

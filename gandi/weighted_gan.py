@@ -69,7 +69,7 @@ def weighted_pool(inputs: TargetInputs) -> WeightedTensors:
     """
     settings, info = inputs.settings, inputs.info
     actions, contexts = inputs.pool
-    inputs.ratio, info["importance"] = fit_or_load_ratio(settings, inputs.on, inputs.off,
+    inputs.ratio, info["importance"] = fit_or_load_ratio(settings, *inputs.ratio_inputs(),
                                                          inputs.checkpoint_dir / "ratio.pt", inputs.logger)
     w_hat = pool_weights(inputs)  # float64, >= 0
     mean = float(np.mean(w_hat))

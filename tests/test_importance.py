@@ -180,3 +180,43 @@ def test_a_bounded_ratio_keeps_the_bootstrap_broad_where_the_plain_one_collapses
     # 84-156 (ESS 11-26%) with alpha = 0.1
     assert bounded["bootstrap_unique"] >= 0.15 * 430
     assert bounded["bootstrap_unique"] > 4 * plain["bootstrap_unique"]
+
+
+def test_an_omega_conditioned_ratio_ignores_the_rest_of_the_context(tmp_path):
+    """With model.importance.context=omega the ratio sees (action, omega); the GAN's data keeps
+    the full context. Here the full context would give the on-target rows away (a flag column)."""
+    from gandi.data import ActionScaler, LabelledActions
+    from gandi.gan import GanOptim
+    from gandi.learn import train_sampler
+    from gandi.settings import LearnSettings, TrainSettings
+
+    rng = np.random.default_rng(0)
+    n_on, n_off = 60, 300
+    on, off = rng.uniform(-0.5, 0.5, (n_on, 1)), rng.uniform(-1, 1, (n_off, 1))
+    omega_on, omega_off = np.ones((n_on, 1)), np.ones((n_off, 1))
+    flag_on, flag_off = np.column_stack([omega_on, np.ones(n_on)]), np.column_stack([omega_off, np.zeros(n_off)])
+    data = LabelledActions(on, flag_on, off, flag_off, omega_on, omega_off)
+    shares = {}
+    for context in ("all", "omega"):
+        settings = LearnSettings("gandi", ARCH, GanOptim("stable", 2e-4, 2e-4, (0.5, 0.999), None),
+                                 TrainSettings(max_epochs=1), RatioTraining(max_epochs=2000, context=context))
+        trained = train_sampler(settings, data, ActionScaler(np.array([-1.0]), np.array([1.0])), tmp_path / context, None)
+        assert trained.ratio.net.spec.context_shape == ((2,) if context == "all" else (1,))
+        shares[context] = trained.info["w_hat_ess_share"]
+    # measured: ESS 16.7% (= 60/360: all weight on the on-target rows) with the flag, 55.8% without;
+    # the flag lets the full-context ratio put all weight on the on-target rows (ESS ~ n_on / pool);
+    # on omega alone it can only weigh actions, and |a| < 0.5 covers half the off-target rows too
+    assert shares["all"] < 0.25 < shares["omega"]
+
+
+def test_an_omega_conditioned_ratio_needs_omegas():
+    from gandi.errors import ConfigError
+    from gandi.gan import GanOptim
+    from gandi.settings import LearnSettings
+    from gandi.training_data import TargetInputs
+
+    settings = LearnSettings("gandi", ARCH, GanOptim("stable", 2e-4, 2e-4, (0.5, 0.999), None),
+                             importance=RatioTraining(context="omega"))
+    inputs = TargetInputs(settings, _no_context(np.zeros((3, 1))), _no_context(np.zeros((3, 1))), None, None)
+    with pytest.raises(ConfigError, match=r"model\.importance\.context=omega"):
+        inputs.ratio_inputs()

@@ -9,3 +9,4 @@ importance:
   alpha: 0.0             # RuLSIF: the ratio p / (alpha p + (1 - alpha) q), bounded by 1/alpha; 0 = the paper's p/q
   clip_quantile: null    # cap w_hat at this quantile of its pool values before weighting; null = no cap
   min_ess_share: 0.05    # warn when w_hat's effective sample size is below this share of the pool
+  context: all           # what w_hat conditions on: the sampler's context (all) or the episode's omega only (omega)
