@@ -24,6 +24,7 @@ from hydra import compose, initialize_config_dir
 
 from gandi.data import ActionScaler, ContextScaler
 from gandi.experience import labelled_actions
+from gandi.learn import training_tensors
 from gandi.metrics import ratio_nmse
 from gandi.rng import Streams
 from gandi.run_planning import collect_experience
@@ -34,11 +35,6 @@ from gandi.training_data import TargetInputs, bootstrap
 from tasks.toy_gmm import ToyGMM
 
 CONF = str(Path(__file__).resolve().parents[1] / "conf")
-
-
-def _tensors(actions: np.ndarray, contexts: np.ndarray, scaler: ActionScaler, context_scaler: ContextScaler):
-    return (torch.as_tensor(scaler.to_unit(actions), dtype=torch.float32),
-            torch.as_tensor(context_scaler.apply(contexts), dtype=torch.float32))
 
 
 def health(run: RunSettings, alpha: float, seed: int, on, off) -> dict:
@@ -77,9 +73,9 @@ def main() -> None:
             p, q = toy.sample_experience(Streams(seed).toy_experience())
             held = toy.q.sample(5000, np.random.default_rng([seed, 99]))
             for alpha in alphas:
-                h = health(run, alpha, seed, _tensors(p, np.zeros((len(p), 0)), scaler, none),
-                           _tensors(q, np.zeros((len(q), 0)), scaler, none))
-                w_hat = h["ratio"].weights(*_tensors(held, np.zeros((len(held), 0)), scaler, none)).numpy()
+                h = health(run, alpha, seed, training_tensors(p, np.zeros((len(p), 0)), scaler, none),
+                           training_tensors(q, np.zeros((len(q), 0)), scaler, none))
+                w_hat = h["ratio"].weights(*training_tensors(held, np.zeros((len(held), 0)), scaler, none)).numpy()
                 truth = toy.true_ratio(held)
                 relative = truth / (alpha * truth + (1 - alpha))
                 print(f"{alpha:5.2f} {'-':>8s} {seed:4d} {h['pool']:5d} {h['ess_share']:9.3f} {h['unique']:6d} "
@@ -91,8 +87,8 @@ def main() -> None:
         episodes, _ = collect_experience(run, domain, n)
         data = labelled_actions(episodes, lambda actions: learned_actions(domain, actions))
         context_scaler = ContextScaler.fit(np.concatenate([data.on_contexts, data.off_contexts]))
-        on = _tensors(data.on_actions, data.on_contexts, scaler, context_scaler)
-        off = _tensors(data.off_actions, data.off_contexts, scaler, context_scaler)
+        on = training_tensors(data.on_actions, data.on_contexts, scaler, context_scaler)
+        off = training_tensors(data.off_actions, data.off_contexts, scaler, context_scaler)
         for seed in seeds:
             for alpha in alphas:
                 h = health(run, alpha, seed, on, off)

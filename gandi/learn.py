@@ -33,8 +33,9 @@ class TrainedSampler:
     ratio: RatioModule | None = None  # gandi only, for measuring w_hat
 
 
-def _tensors(actions: np.ndarray, contexts: np.ndarray, scaler: ActionScaler, context_scaler: ContextScaler,
-             device: str) -> tuple[torch.Tensor, torch.Tensor]:
+def training_tensors(actions: np.ndarray, contexts: np.ndarray, scaler: ActionScaler, context_scaler: ContextScaler,
+                     device: str = "cpu") -> tuple[torch.Tensor, torch.Tensor]:
+    """(actions in [-1, 1], standardised contexts) as the models train on them."""
     return (torch.as_tensor(scaler.to_unit(actions), dtype=torch.float32, device=device),
             torch.as_tensor(context_scaler.apply(contexts), dtype=torch.float32, device=device))
 
@@ -49,8 +50,8 @@ def train_sampler(settings: LearnSettings, data: LabelledActions, scaler: Action
     device, seed = tcfg.device, tcfg.seed
     ckpt_dir = workdir / "checkpoints"
     context_scaler = ContextScaler.fit(np.concatenate([data.on_contexts, data.off_contexts]))
-    inputs = TargetInputs(settings, _tensors(data.on_actions, data.on_contexts, scaler, context_scaler, device),
-                          _tensors(data.off_actions, data.off_contexts, scaler, context_scaler, device), ckpt_dir,
+    inputs = TargetInputs(settings, training_tensors(data.on_actions, data.on_contexts, scaler, context_scaler, device),
+                          training_tensors(data.off_actions, data.off_contexts, scaler, context_scaler, device), ckpt_dir,
                           logger, info={"n_on_target": data.n_on, "n_off_target": data.n_off})
     if data.on_omegas is not None and data.off_omegas is not None:
         omega_scaler = ContextScaler.fit(np.concatenate([data.on_omegas, data.off_omegas]))

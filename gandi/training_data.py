@@ -49,7 +49,7 @@ class TargetInputs:
 
     @property
     def pool(self) -> Tensors:
-        return tuple(torch.cat([a, b]) for a, b in zip(self.on, self.off))  # type: ignore[return-value]
+        return stack_rows(self.on, self.off)
 
     def ratio_inputs(self) -> tuple[Tensors, Tensors]:
         """(on, off) as the importance net sees them: with the sampler's contexts, or with
@@ -62,6 +62,11 @@ class TargetInputs:
 
 
 # what a model trains on: rows of (actions, contexts) or, for a weighted loss, (actions, contexts, weights)
+def stack_rows(on: Tensors, off: Tensors) -> Tensors:
+    """The on-target rows, then the off-target ones: Dp u Dq in the order every builder uses."""
+    return tuple(torch.cat([a, b]) for a, b in zip(on, off))  # type: ignore[return-value]
+
+
 TargetBuilder = Callable[[TargetInputs], tuple[torch.Tensor, ...]]
 
 
@@ -94,8 +99,7 @@ def pool_weights(inputs: TargetInputs) -> np.ndarray:
     ``model.importance.min_ess_share`` of the pool: then a few actions carry the weights."""
     settings, info, logger = inputs.settings.importance, inputs.info, inputs.logger
     assert inputs.ratio is not None, "fit the ratio first"
-    on, off = inputs.ratio_inputs()
-    pool = (torch.cat([on[0], off[0]]), torch.cat([on[1], off[1]]))  # the rows of inputs.pool, in its order
+    pool = stack_rows(*inputs.ratio_inputs())  # the rows of inputs.pool, in its order
     w_hat = clip_at_quantile(inputs.ratio.weights(*pool).cpu().numpy(), settings.clip_quantile)
     ess = effective_sample_size(w_hat)
     info["w_hat_ess"] = round(ess, 2)

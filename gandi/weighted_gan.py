@@ -96,11 +96,11 @@ class WeightedGANModule(GANModule):
         real, _, weight = batch
         n = real.shape[0]
         w = weight.reshape(n, 1).to(real.dtype)
-        total = w.sum()
         ones = torch.ones(n, 1, device=real.device)
         # the real rows' weights rescaled to sum to n, the number of fakes (exactly 1.0 each when w = 1);
-        # 2 * mean over the 2n rows = sum_i w_i BCE(real_i, 1) / sum_i w_i + (1/n) sum_j BCE(fake_j, 0)
-        return torch.cat([w * (n / total) if bool(total > 0) else w, ones])
+        # 2 * mean over the 2n rows = sum_i w_i BCE(real_i, 1) / sum_i w_i + (1/n) sum_j BCE(fake_j, 0).
+        # All-zero weights stay zero (the clamp only guards the division), and D then skips its step.
+        return torch.cat([w * (n / w.sum().clamp_min(1e-12)), ones])
 
 
 def weighted_gan_module(settings: LearnSettings, action_dim: int, context_shape: tuple[int, ...]) -> WeightedGANModule:
