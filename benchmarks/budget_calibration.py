@@ -6,8 +6,9 @@ budget b allows an expansion while fewer than b actions were sampled, so the sea
 budget b succeeds iff S - k < b: the success rate at every smaller budget follows from the
 same searches (``gandi.diagnose.success_by_budget``; ``python -m gandi.diagnose`` reports the
 same with the dead-end anatomy). Prints, per budget,
-successes with a 95% Wilson interval and the mean seconds per search, and the time to make an
-instance. Seeds are the evaluation's (``eval.seed_start``), so the numbers describe the
+successes with a 95% Wilson interval and n_off/n_on pooled over the successful trees (a tree
+that reaches the goal within a budget is the same tree under any larger one), the mean seconds
+per search, and the time to make an instance. Seeds are the evaluation's (``eval.seed_start``), so the numbers describe the
 instances the final evaluation uses.
 
     python benchmarks/budget_calibration.py domain=stow --budgets 100,200,300,500,1000 --instances 100
@@ -47,6 +48,7 @@ def main() -> None:
     sampler = domain_uniform_sampler(domain)
     p = cfg.planner
     samples_to_goal, instance_seconds, search_seconds = [], [], []
+    on_off: list[tuple[int, int]] = []  # per instance: (n_on, n_off) of its tree if it succeeded
     start = time.perf_counter()
     for i, seed in enumerate(range(args.seed_start, args.seed_start + args.instances)):
         t0 = time.perf_counter()
@@ -56,6 +58,7 @@ def main() -> None:
                         policy=p.policy, budget=Budget(max_samples=budgets[-1]), reconsider=bool(p.reconsider),
                         reconsider_penalty=float(p.reconsider_penalty))
         samples_to_goal.append(result.stats.sampled_actions if result.success else None)
+        on_off.append((len(result.path) - 1, len(result.nodes) - len(result.path)) if result.success else (0, 0))
         search_seconds.append(result.stats.seconds)
         if (i + 1) % 10 == 0:
             print(f"  {i + 1}/{args.instances} instances, {sum(s is not None for s in samples_to_goal)} solved, "
@@ -63,10 +66,14 @@ def main() -> None:
 
     print(f"\n{domain.name}, policy {p.policy}, k={p.k}, {args.instances} instances from seed {args.seed_start}")
     print(f"instance generation: {np.mean(instance_seconds):.2f} s mean, {np.max(instance_seconds):.2f} s max")
-    print(f"{'max_samples':>11s} {'solved':>7s} {'rate':>5s}  95% CI        s/search (mean, largest budget)")
-    for row in success_by_budget(samples_to_goal, budgets, int(p.k)):
+    print(f"{'max_samples':>11s} {'solved':>7s} {'rate':>5s}  95% CI        n_off/n_on")
+    k = int(p.k)
+    for row in success_by_budget(samples_to_goal, budgets, k):
+        solved = [i for i, s in enumerate(samples_to_goal) if s is not None and s - k < row["max_samples"]]
+        n_on, n_off = sum(on_off[i][0] for i in solved), sum(on_off[i][1] for i in solved)
+        ratio = f"{n_off / n_on:.2f}" if n_on else "-"
         print(f"{row['max_samples']:11d} {row['successes']:7d} {row['rate']:5.2f}  "
-              f"[{row['ci95_low']:.2f}, {row['ci95_high']:.2f}]")
+              f"[{row['ci95_low']:.2f}, {row['ci95_high']:.2f}]  {ratio}")
     print(f"mean seconds per search at {budgets[-1]}: {np.mean(search_seconds):.2f}")
 
 

@@ -15,7 +15,8 @@ seed: 0
 device: cpu        # or cuda / cuda:N
 threads: 1         # torch intra-op threads; the nets are tiny, a second thread does not help
 overwrite: false   # refuse to replace an existing results.json unless true
-stage: all         # all | collect (planning domains: only collect search experience)
+stage: all         # all | collect | train (planning domains: only collect search experience; or collect
+                   #   and train, checkpoints and training numbers without selection or evaluation)
 
 collect:                   # search experience with the uniform sampler (planning domains)
   cache_dir: outputs/cache # shared by runs; keyed by domain, planner and seeds

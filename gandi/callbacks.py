@@ -1,4 +1,5 @@
-"""Trainer callbacks: checkpoints, early stopping, progress lines, TensorBoard figures and histograms."""
+"""Trainer callbacks: checkpoints, early stopping, progress lines, TensorBoard figures and histograms,
+the generator's spread."""
 
 from __future__ import annotations
 
@@ -153,3 +154,39 @@ class WeightHistograms(Callback):
         if trainer.epoch % self.every_n_epochs == 0 or trainer.budget_spent():
             for name, p in module.named_parameters():
                 self.logger.log_histogram(self.prefix + name, p.detach(), step=trainer.epoch)
+
+
+class GeneratorSpread(Callback):
+    """The sampler's spread for one context over the data's, per action dimension: about 1 for
+    a sampler as broad as its targets, near 0 for one collapsed to a point (the training-health
+    number the stow and reconfiguration conv presets were chosen on).
+
+    For each of ``contexts`` (a few training contexts) it draws ``draws`` samples, takes their
+    standard deviation per dimension, and divides the mean over contexts by the targets'
+    standard deviation ``target_std``. Measured every ``every_n_epochs`` (logged as
+    ``health/spread_min`` and ``health/spread_mean`` over dimensions) and at the end
+    (``last``). Its noise is its own, so measuring does not change training.
+    """
+
+    def __init__(self, contexts: torch.Tensor, target_std: torch.Tensor, every_n_epochs: int, logger: Any = None,
+                 draws: int = 64):
+        self.contexts, self.target_std = contexts, target_std.clamp_min(1e-12)
+        self.every_n_epochs, self.logger, self.draws = every_n_epochs, logger, draws
+        self.last: list[float] | None = None
+
+    def measure(self, module: TrainModule) -> list[float]:
+        noise = torch.Generator().manual_seed(0)  # the modules draw noise on the CPU
+        repeated = self.contexts.repeat_interleave(self.draws, dim=0)
+        with torch.no_grad():
+            samples = module.sample(repeated, noise).reshape(len(self.contexts), self.draws, -1)
+        return (samples.std(dim=1).mean(dim=0) / self.target_std).cpu().tolist()
+
+    def on_epoch_end(self, trainer: Trainer, module: TrainModule, metrics: dict[str, float]) -> None:
+        if trainer.epoch % self.every_n_epochs == 0 or trainer.budget_spent():
+            self.last = self.measure(module)
+            if self.logger is not None:
+                self.logger.log_metrics({"health/spread_min": min(self.last),
+                                         "health/spread_mean": sum(self.last) / len(self.last)}, step=trainer.epoch)
+
+    def on_fit_end(self, trainer: Trainer, module: TrainModule) -> None:
+        self.last = self.measure(module)

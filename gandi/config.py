@@ -50,8 +50,8 @@ def validate(cfg: DictConfig) -> None:
         raise ConfigError(f"model.name must be one of {list(MODELS)}, got {cfg.model.name!r}")
     if not isinstance(cfg.collect.cache_instances, bool):
         raise ConfigError(f"collect.cache_instances must be true or false, got {cfg.collect.cache_instances!r}")
-    if cfg.stage not in ("all", "collect"):
-        raise ConfigError(f"stage must be 'all' or 'collect', got {cfg.stage!r}")
+    if cfg.stage not in ("all", "collect", "train"):
+        raise ConfigError(f"stage must be 'all', 'collect' or 'train', got {cfg.stage!r}")
     if cfg.arch.kind not in CONTEXT_ENCODERS:
         raise ConfigError(f"arch.kind must be one of {list(CONTEXT_ENCODERS)}, got {cfg.arch.kind!r}")
     if cfg.arch.init not in INITS:

@@ -22,6 +22,7 @@ table to the log. What it measures (keys of diagnostics.json):
 - With ``diagnose.checkpoint`` (a learned sampler's ``epoch_XXX.pt``): the same search
   anatomy for it (``learned``), and per depth, at the same rollout states, the share of its
   samples that are feasible and the share of those that are dead ends, beside uniform's.
+  ``no_progress_by_depth`` holds each sampler's no-progress share per depth side by side.
 """
 
 from __future__ import annotations
@@ -309,6 +310,8 @@ def measure(domain: PlanningDomain, make_instance: Callable[[int], Any], planner
         "no_progress_fraction_by_depth": [c["no_progress_fraction"] for c in uniform_depths],
         "uniform_feasible_fraction_by_depth": [c["feasible_fraction"] for c in uniform_depths],
         "by_depth": {name: [c.to_dict() for c in per_depth] for name, per_depth in by_depth.items()},
+        "no_progress_by_depth": {name: [c.to_dict()["no_progress_fraction"] for c in per_depth]
+                                 for name, per_depth in by_depth.items()},
         "uniform_success_by_budget": success_by_budget(samples_to_goal, settings.budgets, planner.k),
         "uniform_success_rate": uniform_anatomy["success_rate"], "uniform_ci95": uniform_anatomy["ci95"],
         "uniform_instances": settings.instances,

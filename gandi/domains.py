@@ -26,11 +26,18 @@ def _bin_packing(domain_cfg: Mapping[str, Any]) -> PlanningDomain:
 
 
 def _stow(domain_cfg: Mapping[str, Any]) -> PlanningDomain:
-    from tasks.stow import Stow
+    from tasks.stow import PAPER_CROWDING, Crowding, Stow
 
-    try:
-        return Stow(_context(domain_cfg))
-    except ValueError as e:
+    values = {}
+    for key, default in vars(PAPER_CROWDING).items():  # keys absent from older configs: the paper's values
+        value = domain_cfg.get(key, default)
+        kind = int if isinstance(default, int) else (int, float)
+        if isinstance(value, bool) or not isinstance(value, kind):
+            raise ConfigError(f"domain.{key} must be {'an integer' if kind is int else 'a number'}, got {value!r}")
+        values[key] = value
+    try:  # configs written before domain.uniform_placements existed drew placements in the bounding box
+        return Stow(_context(domain_cfg), domain_cfg.get("uniform_placements", "box"), Crowding(**values))
+    except ValueError as e:  # the messages start with the bad argument's name, which is its key here
         raise ConfigError(f"domain.{e}") from e
 
 

@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from gandi.callbacks import ModelCheckpoint, ProgressLog, SampleFigures, WeightHistograms
+from gandi.callbacks import GeneratorSpread, ModelCheckpoint, ProgressLog, SampleFigures, WeightHistograms
 from gandi.data import ActionScaler, ContextScaler, LabelledActions
 from gandi.importance import RatioModule
 from gandi.logger import TensorBoardLogger
@@ -38,6 +38,16 @@ def training_tensors(actions: np.ndarray, contexts: np.ndarray, scaler: ActionSc
     """(actions in [-1, 1], standardised contexts) as the models train on them."""
     return (torch.as_tensor(scaler.to_unit(actions), dtype=torch.float32, device=device),
             torch.as_tensor(context_scaler.apply(contexts), dtype=torch.float32, device=device))
+
+
+def health_contexts(contexts: torch.Tensor, count: int = 8) -> torch.Tensor:
+    """``count`` training contexts spread evenly over the rows (distinct where the data has them),
+    at which ``GeneratorSpread`` measures the sampler's spread."""
+    if contexts[0].numel() == 0:  # no context (the toy): one empty row
+        return contexts[:1]
+    unique = torch.unique(contexts, dim=0)
+    pick = torch.linspace(0, len(unique) - 1, min(count, len(unique))).round().long()
+    return unique[pick]
 
 
 def train_sampler(settings: LearnSettings, data: LabelledActions, scaler: ActionScaler, workdir: Path,
@@ -69,6 +79,8 @@ def train_sampler(settings: LearnSettings, data: LabelledActions, scaler: Action
     callbacks = [ModelCheckpoint(ckpt_dir, every_n_epochs=tcfg.checkpoint_every, meta=meta,
                                  last_every_seconds=tcfg.last_every_seconds),
                  ProgressLog(name, tcfg.progress_every_seconds)]
+    spread = GeneratorSpread(health_contexts(targets[1]), targets[0].std(dim=0), tcfg.figure_every, logger)
+    callbacks.append(spread)
     if logger is not None:
         targets_np = scaler.from_unit(targets[0].cpu().numpy())
         shown = slice(0, min(1000, len(targets[0])))
@@ -87,6 +99,7 @@ def train_sampler(settings: LearnSettings, data: LabelledActions, scaler: Action
     result = trainer.fit(module, ShuffledBatches(targets, tcfg.batch_size), resume_from=ckpt_dir / "last.pt")
     info.update(epochs=result.epochs, generator_steps=result.steps, train_seconds=round(result.seconds, 3),
                 resumed_from_epoch=result.resumed_from_epoch,
-                steps_per_second=round(result.steps_run / max(result.seconds, 1e-9), 1))
+                steps_per_second=round(result.steps_run / max(result.seconds, 1e-9), 1),
+                spread_share=[round(v, 3) for v in spread.last or []])
     sampler = GeneratorSampler(module.sampling_generator, scaler, context_scaler, device)
     return TrainedSampler(sampler, info, ratio)

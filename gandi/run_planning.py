@@ -132,6 +132,8 @@ def run_planning(run: RunSettings, domain: PlanningDomain, workdir: Path,
         data = labelled_actions(episodes, lambda actions: learned_actions(domain, actions))
         out["training"] = train_sampler(run.learn, data, ActionScaler(domain.action_low, domain.action_high),
                                         workdir, logger).info
+        if run.stage == "train":
+            return out
     runner = TrialRunner(TrialSetup.for_run(run, evaluation, instance_dir(run)), workers=run.eval.workers,
                          progress_every_seconds=run.collect.progress_every_seconds)
     seeds = run.eval.eval_seeds()

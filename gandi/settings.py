@@ -108,7 +108,7 @@ class RunSettings:
     collect: CollectSettings = CollectSettings()
     seed: int = 0
     device: str = "cpu"
-    stage: str = "all"  # all | collect
+    stage: str = "all"  # all | collect | train (collect and train, no selection or evaluation)
     planner_config: Mapping[str, Any] = field(default_factory=dict)  # as configured: the experience cache's key
 
     @property

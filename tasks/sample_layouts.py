@@ -79,8 +79,9 @@ def bin_packing_layout(geometry: BinGeometry) -> SampleLayout:
                         prefer_episode=lambda omega, n_obj: int(round(float(omega[0]))) == n_obj)
 
 
-def stow_layout() -> SampleLayout:
-    """Two rows: the object placements over the three bins, the base poses in front of them."""
+def stow_layout(obstacle_size: float = 0.05) -> SampleLayout:
+    """Two rows: the object placements over the three bins, the base poses in front of them
+    (obstacles drawn as squares of side ``obstacle_size``)."""
     from tasks import stow
 
     def obstacles(instance: FigureInstance) -> np.ndarray:
@@ -89,12 +90,12 @@ def stow_layout() -> SampleLayout:
     def bins(ax: Any, instance: FigureInstance) -> None:
         from tasks import scenes
 
-        scenes.draw_stow_bins(ax, obstacles(instance))
+        scenes.draw_stow_bins(ax, obstacles(instance), obstacle_size)
 
     def bases(ax: Any, instance: FigureInstance) -> None:
         from tasks import scenes
 
-        scenes.draw_stow_bases(ax, obstacles(instance))
+        scenes.draw_stow_bases(ax, obstacles(instance), obstacle_size)
 
     def reach(samples: np.ndarray) -> str:
         from tasks import scenes

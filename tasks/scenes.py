@@ -60,21 +60,21 @@ def draw_bin_packing_scene(ax: Any, geometry: BinGeometry) -> None:
 
 # ---------------------------------------------------------------- stow
 
-def draw_stow_bins(ax: Any, obstacles: np.ndarray) -> None:
-    """The three bins and the instance's obstacles ((10, 2) centres, the stow context)."""
+def draw_stow_bins(ax: Any, obstacles: np.ndarray, obstacle_size: float = 0.05) -> None:
+    """The three bins and the instance's obstacles ((n, 2) centres, squares of side ``obstacle_size``)."""
     from tasks import stow
 
     for i, cx in enumerate(stow.BIN_CENTRES_X):
         draw_shelf(ax, cx, stow.BIN_HALF_WIDTH, stow.BIN_DEPTH, stow.WALL_MARGIN, stow.WALL_THICKNESS,
                    label="placement regions" if i == 0 else None)
-    draw_squares(ax, obstacles, stow.OBSTACLE_SIZE, OBSTACLE_STYLE, "obstacles")
+    draw_squares(ax, obstacles, obstacle_size, OBSTACLE_STYLE, "obstacles")
 
 
-def draw_stow_bases(ax: Any, obstacles: np.ndarray) -> None:
+def draw_stow_bases(ax: Any, obstacles: np.ndarray, obstacle_size: float = 0.05) -> None:
     """The bins and obstacles as in ``draw_stow_bins``, and the region the base is drawn from."""
     from tasks import stow
 
-    draw_stow_bins(ax, obstacles)
+    draw_stow_bins(ax, obstacles, obstacle_size)
     low, high = stow.BASE_LOW, stow.BASE_HIGH
     ax.add_patch(Rectangle(tuple(low), *(high - low), fill=False, linestyle=":", linewidth=1.0, edgecolor="0.3",
                            label="base region", zorder=1))

@@ -44,6 +44,10 @@ fixed, a solution depends only on this offset. A query tries the stored solution
 surrounding grid points, nearest first (at most 12 seeds, one IK round each), and accepts the
 first that passes the collision check. Offsets beyond the table's reach fail at once.
 
+Crowding (``Crowding``; config ``domain.n_obstacles``, ``obstacle_size``, ``n_objects``,
+``object_size``): the paper's 10 obstacles of 0.05 m and 8 objects of 0.07 m by default; the
+numbers above are the paper's, the world makes bodies for whichever crowding a domain uses.
+
 Instances: 10 obstacles, each in a bin drawn uniformly, at a uniform position with its
 footprint inside the region and overlapping no earlier obstacle. The draw is repeated (from
 the same generator ``np.random.default_rng(seed)``) until ``greedy_stow`` places all 8
@@ -65,8 +69,11 @@ Contexts (``context``, config ``domain.context``), what learned samplers conditi
   makes a child's context its parent's with row 10 + len(state) filled in. The obstacle
   rows keep rows 0-9, so their first two columns are the omega context exactly.
 
-The uniform sampler reads only the obstacle rows of either context (it ignores placed
-objects, as the paper's does), so a uniform search is the same under both.
+The uniform sampler (``UniformStowSampler``) reads only the obstacle rows of either context
+(it ignores placed objects, as the paper's does), so a uniform search is the same under both.
+It draws placements uniformly over the bins' usable area (config ``domain.uniform_placements=
+bins``, the paper's), or over the bounding box of the three bins (``box``, this project's
+sampler before 2026-12-15).
 """
 
 from __future__ import annotations
@@ -110,10 +117,41 @@ GREEDY_STEP = 0.02
 GREEDY_BASE_OFFSETS = ((0.0, 0.60), (0.0, 0.70), (-0.15, 0.65), (0.15, 0.65))  # placement - base
 MAX_INSTANCE_DRAWS = 100
 CONTEXTS = ("omega", "state")  # what learned samplers condition on (see the module docstring)
+PLACEMENT_SAMPLERS = ("bins", "box")  # where the uniform sampler draws placements (UniformStowSampler)
 OBSTACLE_KIND, OBJECT_KIND = -1.0, 1.0  # a state context's third column; empty object rows hold 0
 
 Placement = tuple[float, float]
 State = tuple[Placement, ...]
+
+
+@dataclass(frozen=True)
+class Crowding:
+    """How crowded the bins are: the obstacles standing in them and the objects to stow (square
+    footprints, sides in metres). The default is the paper's; a ValueError's message starts
+    with the bad field's name."""
+
+    n_obstacles: int = N_OBSTACLES
+    obstacle_size: float = OBSTACLE_SIZE
+    n_objects: int = N_OBJECTS
+    object_size: float = OBJECT_SIZE
+
+    def __post_init__(self) -> None:
+        if self.n_obstacles < 0:
+            raise ValueError(f"n_obstacles must be >= 0, got {self.n_obstacles}")
+        if self.n_objects < 1:
+            raise ValueError(f"n_objects must be >= 1, got {self.n_objects}")
+        if not 0 < self.obstacle_size < BIN_DEPTH:
+            raise ValueError(f"obstacle_size must lie in (0, {BIN_DEPTH}) m, got {self.obstacle_size}")
+        if not 0 < self.object_size <= 2 * pw.PANDA_FINGER_MAX_OPENING:
+            raise ValueError(f"object_size must lie in (0, {2 * pw.PANDA_FINGER_MAX_OPENING}] m (the gripper's "
+                             f"opening), got {self.object_size}")
+        area = 3 * 2 * BIN_HALF_WIDTH * BIN_DEPTH
+        if self.n_obstacles * self.obstacle_size ** 2 > area / 3:
+            raise ValueError(f"n_obstacles: {self.n_obstacles} obstacles of {self.obstacle_size} m cover over a "
+                             f"third of the bins; their draw would rarely finish")
+
+
+PAPER_CROWDING = Crowding()
 
 
 @dataclass(frozen=True)
@@ -122,9 +160,9 @@ class StowInstance:
     obstacles: tuple[Placement, ...]  # (x, y) centres, sorted by x then y
 
 
-def bin_of(xy: np.ndarray) -> np.ndarray:
-    """(k,) index of the bin whose placement region holds each object footprint, or -1."""
-    half = OBJECT_SIZE / 2
+def bin_of(xy: np.ndarray, size: float = OBJECT_SIZE) -> np.ndarray:
+    """(k,) index of the bin whose placement region holds each footprint of side ``size``, or -1."""
+    half = size / 2
     centres = np.array(BIN_CENTRES_X)
     inside_x = np.abs(xy[:, None, 0] - centres[None, :]) <= BIN_HALF_WIDTH - half + 1e-9
     inside_y = (xy[:, 1] >= half - 1e-9) & (xy[:, 1] <= BIN_DEPTH - half + 1e-9)
@@ -132,10 +170,13 @@ def bin_of(xy: np.ndarray) -> np.ndarray:
     return np.where(inside.any(axis=1), inside.argmax(axis=1), -1)
 
 
-def blockers(obstacles: np.ndarray, placed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def blockers(obstacles: np.ndarray, placed: np.ndarray,
+             crowding: Crowding = PAPER_CROWDING) -> tuple[np.ndarray, np.ndarray]:
     """Centres (m, 2) and half sizes (m,) of everything already standing in the bins."""
-    centres = np.concatenate([obstacles.reshape(-1, 2), placed.reshape(-1, 2)])
-    halves = np.concatenate([np.full(len(obstacles), OBSTACLE_SIZE / 2), np.full(len(placed), OBJECT_SIZE / 2)])
+    obstacles, placed = obstacles.reshape(-1, 2), placed.reshape(-1, 2)
+    centres = np.concatenate([obstacles, placed])
+    halves = np.concatenate([np.full(len(obstacles), crowding.obstacle_size / 2),
+                             np.full(len(placed), crowding.object_size / 2)])
     return centres, halves
 
 
@@ -144,12 +185,13 @@ def base_inside(base_xy: np.ndarray) -> np.ndarray:
     return np.all((base_xy >= BASE_LOW - 1e-9) & (base_xy <= BASE_HIGH + 1e-9), axis=-1)
 
 
-def numpy_rejection(actions: np.ndarray, obstacles: np.ndarray, placed: np.ndarray) -> list[str | None]:
+def numpy_rejection(actions: np.ndarray, obstacles: np.ndarray, placed: np.ndarray,
+                    crowding: Crowding = PAPER_CROWDING) -> list[str | None]:
     """The reason each action (k, 4) fails the cheap checks, or None if it passes them all."""
-    xy = actions[:, :2]
-    centres, halves = blockers(obstacles, placed)
-    return first_failures(len(actions), (("outside_bin", bin_of(xy) < 0),
-                                          ("overlap", square_overlaps(xy, OBJECT_SIZE / 2, centres, halves)),
+    xy, size = actions[:, :2], crowding.object_size
+    centres, halves = blockers(obstacles, placed, crowding)
+    return first_failures(len(actions), (("outside_bin", bin_of(xy, size) < 0),
+                                          ("overlap", square_overlaps(xy, size / 2, centres, halves)),
                                           ("approach_blocked", corridor_blocked(xy, centres, halves)),
                                           ("base_outside", ~base_inside(actions[:, 2:]))))
 
@@ -159,8 +201,9 @@ class StowWorld(ShelfWorld):
     """The pybullet scene for stowing, built once per process and re-posed per check."""
 
     bin_bodies: list[int]
-    obstacle_bodies: list[int]
-    object_bodies: list[int]
+    obstacle_bodies: list[int] = field(default_factory=list)
+    object_bodies: list[int] = field(default_factory=list)
+    crowding: Crowding | None = None  # what the obstacle and object bodies are made for
     posed_scene: tuple[tuple[Placement, ...], State] | None = None
     scene_bodies: list[int] = field(default_factory=list)  # bins and the posed obstacles and objects
 
@@ -168,23 +211,34 @@ class StowWorld(ShelfWorld):
     def build(cls) -> "StowWorld":
         client = pw.connect_direct()
         robot = pw.load_panda(client, (*TABLE_BASE, 0.0), PANDA_BASE_YAW)
-        pw.set_joint_positions(client, robot, pw.PANDA_FINGER_JOINTS, [OBJECT_SIZE / 2] * 2)
         bins = [pw.create_compound_box(client, bin_parts(cx)) for cx in BIN_CENTRES_X]
-        obstacles = [pw.create_box(client, (OBSTACLE_SIZE / 2, OBSTACLE_SIZE / 2, BODY_HEIGHT / 2), PARKED)
-                     for _ in range(N_OBSTACLES)]
-        objects = [pw.create_box(client, (OBJECT_SIZE / 2, OBJECT_SIZE / 2, BODY_HEIGHT / 2), PARKED,
-                                 rgba=(0.2, 0.5, 0.8, 1.0)) for _ in range(N_OBJECTS)]
-        world = cls(client, robot, bins, obstacles, objects)
-        world.seed_table = build_seed_table(world)
+        world = cls(client, robot, bins)
+        world.use(PAPER_CROWDING)
+        world.seed_table = build_seed_table(world)  # the arm alone: the same for every crowding
         return world
+
+    def use(self, crowding: Crowding) -> None:
+        """Make the obstacle and object bodies (parked) and open the fingers for ``crowding``
+        (a no-op when they are made for it already)."""
+        if crowding == self.crowding:
+            return
+        for body in self.obstacle_bodies + self.object_bodies:
+            pw.remove_body(self.client, body)
+        c = crowding
+        self.obstacle_bodies = [pw.create_box(self.client, (c.obstacle_size / 2, c.obstacle_size / 2, BODY_HEIGHT / 2),
+                                              PARKED) for _ in range(c.n_obstacles)]
+        self.object_bodies = [pw.create_box(self.client, (c.object_size / 2, c.object_size / 2, BODY_HEIGHT / 2),
+                                            PARKED, rgba=(0.2, 0.5, 0.8, 1.0)) for _ in range(c.n_objects)]
+        pw.set_joint_positions(self.client, self.robot, pw.PANDA_FINGER_JOINTS, [c.object_size / 2] * 2)
+        self.crowding, self.posed_scene = crowding, None
 
     def pose_scene(self, obstacles: tuple[Placement, ...], state: State) -> None:
         """Pose the obstacles and the placed objects (a no-op when they are posed already)."""
         if (obstacles, state) == self.posed_scene:
             return
-        if len(obstacles) > N_OBSTACLES or len(state) > N_OBJECTS:
+        if len(obstacles) > len(self.obstacle_bodies) or len(state) > len(self.object_bodies):
             raise ValueError(f"scene has {len(obstacles)} obstacles and {len(state)} objects; "
-                             f"at most {N_OBSTACLES} and {N_OBJECTS} fit the world")
+                             f"at most {len(self.obstacle_bodies)} and {len(self.object_bodies)} fit the world")
         for bodies, centres in ((self.obstacle_bodies, obstacles), (self.object_bodies, state)):
             for i, body in enumerate(bodies):
                 if i < len(centres):
@@ -256,45 +310,52 @@ def fast_arm_check(world: StowWorld, x: float, y: float, base_x: float, base_y: 
     return world.seeded_check(x, y, seeds, world.arm_collides)
 
 
-def stow_world() -> StowWorld:
-    """This process's stow world (built on first use, ~11 s with its seed table)."""
-    return pw.cached_world("stow", StowWorld.build)
+def stow_world(crowding: Crowding = PAPER_CROWDING) -> StowWorld:
+    """This process's stow world (built on first use, ~11 s with its seed table), its bodies
+    made for ``crowding``."""
+    world = pw.cached_world("stow", StowWorld.build)
+    world.use(crowding)
+    return world
 
 
-def draw_obstacles(rng: np.random.Generator) -> tuple[Placement, ...]:
-    """N_OBSTACLES non-overlapping obstacle centres, each in a uniformly drawn bin, sorted by x then y."""
-    half = OBSTACLE_SIZE / 2
+def draw_obstacles(rng: np.random.Generator, crowding: Crowding = PAPER_CROWDING) -> tuple[Placement, ...]:
+    """``crowding.n_obstacles`` non-overlapping obstacle centres, each in a uniformly drawn bin,
+    sorted by x then y."""
+    size = crowding.obstacle_size
+    half = size / 2
     centres: list[np.ndarray] = []
-    while len(centres) < N_OBSTACLES:
+    while len(centres) < crowding.n_obstacles:
         cx = BIN_CENTRES_X[rng.integers(len(BIN_CENTRES_X))]
         candidate = rng.uniform((cx - BIN_HALF_WIDTH + half, half), (cx + BIN_HALF_WIDTH - half, BIN_DEPTH - half))
-        if all(np.max(np.abs(candidate - other)) >= OBSTACLE_SIZE for other in centres):
+        if all(np.max(np.abs(candidate - other)) >= size for other in centres):
             centres.append(candidate)
     return tuple(sorted((float(x), float(y)) for x, y in centres))
 
 
-def greedy_candidates() -> np.ndarray:
-    """(m, 2) placements on a GREEDY_STEP grid in every bin, back row first, left to right."""
-    half = OBJECT_SIZE / 2
+def greedy_candidates(size: float = OBJECT_SIZE) -> np.ndarray:
+    """(m, 2) placements of footprints of side ``size`` on a GREEDY_STEP grid in every bin, back
+    row first, left to right."""
+    half = size / 2
     offsets = np.arange(-BIN_HALF_WIDTH + half, BIN_HALF_WIDTH - half + 1e-9, GREEDY_STEP)
     xs = [cx + dx for cx in BIN_CENTRES_X for dx in offsets]
     ys = np.arange(BIN_DEPTH - half, half - 1e-9, -GREEDY_STEP)
     return np.array([(x, y) for y in ys for x in xs])
 
 
-def greedy_stow(obstacles: tuple[Placement, ...], state: State = ()) -> State | None:
+def greedy_stow(obstacles: tuple[Placement, ...], state: State = (),
+                crowding: Crowding = PAPER_CROWDING) -> State | None:
     """Place the objects one by one, after those of ``state``, at the first candidate reachable
     from a greedy base.
 
     Placing an object only removes options, so the scan never revisits earlier candidates.
-    Returns the full state, or None when fewer than N_OBJECTS objects fit this way.
+    Returns the full state, or None when fewer than ``crowding.n_objects`` objects fit this way.
     """
-    domain = Stow()
+    domain = Stow(crowding=crowding)
     instance = StowInstance(-1, obstacles)
-    candidates = greedy_candidates()
+    candidates = greedy_candidates(crowding.object_size)
     offsets = np.array(GREEDY_BASE_OFFSETS)
     start = 0
-    while len(state) < N_OBJECTS:
+    while len(state) < crowding.n_objects:
         for i in range(start, len(candidates)):
             actions = np.hstack([np.repeat(candidates[i][None], len(offsets), 0), candidates[i] - offsets])
             feasible = [t.state for t in domain.step_many(instance, state, actions) if t.feasible]
@@ -307,51 +368,73 @@ def greedy_stow(obstacles: tuple[Placement, ...], state: State = ()) -> State | 
 
 
 def context_obstacles(context: np.ndarray) -> np.ndarray:
-    """(N_OBSTACLES, 2) obstacle centres from a context of either kind (or a flat omega)."""
+    """(n_obstacles, 2) obstacle centres from a context of either kind (or a flat omega): a
+    state context's obstacle rows are the ones of kind OBSTACLE_KIND."""
     c = np.asarray(context, float)
-    return c[:N_OBSTACLES, :2] if c.ndim == 2 else c.reshape(-1, 2)
+    if c.ndim == 2 and c.shape[1] == 3:
+        return c[c[:, 2] == OBSTACLE_KIND, :2]
+    return c.reshape(-1, 2)
 
 
-def state_context(obstacles: tuple[Placement, ...], state: State) -> np.ndarray:
-    """(N_OBSTACLES + N_OBJECTS, 3) float32 rows (x, y, kind): the obstacles, then the placed
+def state_context(obstacles: tuple[Placement, ...], state: State, crowding: Crowding = PAPER_CROWDING) -> np.ndarray:
+    """(n_obstacles + n_objects, 3) float32 rows (x, y, kind): the obstacles, then the placed
     objects in the state's order, then zero rows."""
-    if len(obstacles) != N_OBSTACLES or len(state) > N_OBJECTS:
-        raise ValueError(f"a stow state context holds {N_OBSTACLES} obstacles and at most {N_OBJECTS} objects, "
+    n_obs, n_obj = crowding.n_obstacles, crowding.n_objects
+    if len(obstacles) != n_obs or len(state) > n_obj:
+        raise ValueError(f"a stow state context holds {n_obs} obstacles and at most {n_obj} objects, "
                          f"got {len(obstacles)} and {len(state)}")
-    rows = np.zeros((N_OBSTACLES + N_OBJECTS, 3), dtype=np.float32)
-    rows[:N_OBSTACLES, :2] = np.asarray(obstacles, dtype=np.float32)
-    rows[:N_OBSTACLES, 2] = OBSTACLE_KIND
+    rows = np.zeros((n_obs + n_obj, 3), dtype=np.float32)
+    rows[:n_obs, :2] = np.asarray(obstacles, dtype=np.float32).reshape(-1, 2)
+    rows[:n_obs, 2] = OBSTACLE_KIND
     if state:
-        placed = slice(N_OBSTACLES, N_OBSTACLES + len(state))
+        placed = slice(n_obs, n_obs + len(state))
         rows[placed, :2] = np.asarray(state, dtype=np.float32).reshape(-1, 2)
         rows[placed, 2] = OBJECT_KIND
     return rows
 
 
+def uniform_placements(rng: np.random.Generator, k: int, where: str = "bins", size: float = OBJECT_SIZE) -> np.ndarray:
+    """(k, 2) uniform object placements: ``bins`` (the paper's) uniformly over the bins' usable
+    area (a bin drawn uniformly, the bins being equal, then a footprint of side ``size`` inside it), or ``box``
+    uniformly over the bounding box of the three regions (gaps and wall margins included)."""
+    if where == "box":
+        return rng.uniform(REGION_LOW, REGION_HIGH, (k, 2))
+    if where != "bins":
+        raise ValueError(f"placement sampler must be one of {list(PLACEMENT_SAMPLERS)}, got {where!r}")
+    half = size / 2
+    centres = np.array(BIN_CENTRES_X)[rng.integers(len(BIN_CENTRES_X), size=k)]
+    offsets = rng.uniform((-BIN_HALF_WIDTH + half, half), (BIN_HALF_WIDTH - half, BIN_DEPTH - half), (k, 2))
+    return offsets + np.stack([centres, np.zeros(k)], axis=1)
+
+
 @dataclass
 class UniformStowSampler:
-    """The paper's uniform sampler: a uniform placement, then a uniform base that reaches it.
+    """The paper's uniform sampler: a uniform placement in a bin, then a uniform base that reaches it.
 
-    For each action the placement is uniform over the placement box; base poses are then drawn
-    uniformly from the base region until one passes ``fast_arm_check`` against the bins and the
-    context's obstacles (placed objects are ignored, also where a state context holds them), at most
-    ``tries`` times; when none does, the last base tried is returned and the planner rejects
-    the action. Placements failing the numpy checks against the obstacles (outside every bin,
-    overlapping or behind an obstacle) are infeasible from any base: they get one uniform base
+    For each action the placement is drawn by ``uniform_placements`` (``placements``: "bins",
+    the paper's, or "box", this project's sampler before 2026-12-15, whose placements fall
+    outside every bin about 46% of the time). Base poses are then drawn uniformly from the base
+    region until one passes ``fast_arm_check`` against the bins and the context's obstacles
+    (placed objects are ignored, also where a state context holds them), at most ``tries``
+    times; when none does, the last base tried is returned and the planner rejects the action.
+    Placements failing the numpy checks against the obstacles (overlapping or behind an
+    obstacle, or outside every bin) are infeasible from any base: they get one uniform base
     without a search.
     """
 
+    placements: str = "bins"
+    crowding: Crowding = PAPER_CROWDING
     tries: int = SAMPLER_BASE_TRIES
     exhausted: int = 0  # actions whose base search found no reaching base
     searched: int = 0  # actions whose placement passed the numpy checks and got a base search
 
     def sample(self, context: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
         obstacles = context_obstacles(context)
-        world = stow_world()
+        world = stow_world(self.crowding)
         world.pose_scene(tuple(map(tuple, obstacles)), ())
-        placements = rng.uniform(REGION_LOW, REGION_HIGH, (k, 2))
+        placements = uniform_placements(rng, k, self.placements, self.crowding.object_size)
         inside = np.tile((BASE_LOW + BASE_HIGH) / 2, (k, 1))
-        reasons = numpy_rejection(np.hstack([placements, inside]), obstacles, np.zeros((0, 2)))
+        reasons = numpy_rejection(np.hstack([placements, inside]), obstacles, np.zeros((0, 2)), self.crowding)
         actions = np.empty((k, 4))
         for i, ((x, y), reason) in enumerate(zip(placements, reasons)):
             if reason is None:
@@ -376,21 +459,28 @@ class Stow(ShelfDomain):
     name = "stow"
     action_low = np.concatenate([REGION_LOW, BASE_LOW])
     action_high = np.concatenate([REGION_HIGH, BASE_HIGH])
-    context_shape = (N_OBSTACLES, 2)  # context="omega"; an instance with context="state" has its own
+    context_shape = (N_OBSTACLES, 2)  # the paper's; an instance has its own (its context and crowding)
 
-    def __init__(self, context: str = "omega"):
-        """``context`` is one of CONTEXTS; a ValueError's message starts with its name."""
+    def __init__(self, context: str = "omega", uniform_placements: str = "bins", crowding: Crowding = PAPER_CROWDING):
+        """``context`` is one of CONTEXTS, ``uniform_placements`` one of PLACEMENT_SAMPLERS (the
+        uniform sampler's), ``crowding`` the obstacles and objects; a ValueError's message
+        starts with the argument's name."""
         if context not in CONTEXTS:
             raise ValueError(f"context must be one of {list(CONTEXTS)}, got {context!r}")
+        if uniform_placements not in PLACEMENT_SAMPLERS:
+            raise ValueError(f"uniform_placements must be one of {list(PLACEMENT_SAMPLERS)}, "
+                             f"got {uniform_placements!r}")
         self.context_mode = context
-        if context == "state":
-            self.context_shape = (N_OBSTACLES + N_OBJECTS, 3)
+        self.uniform_placements = uniform_placements
+        self.crowding = crowding
+        self.context_shape = ((crowding.n_obstacles + crowding.n_objects, 3) if context == "state"
+                              else (crowding.n_obstacles, 2))
 
     def instance(self, seed: int) -> StowInstance:
         rng = np.random.default_rng(seed)
         for _ in range(MAX_INSTANCE_DRAWS):
-            obstacles = draw_obstacles(rng)
-            if greedy_stow(obstacles) is not None:
+            obstacles = draw_obstacles(rng, self.crowding)
+            if greedy_stow(obstacles, (), self.crowding) is not None:
                 return StowInstance(seed, obstacles)
         raise RuntimeError(f"no solvable obstacle layout found in {MAX_INSTANCE_DRAWS} draws (seed {seed})")
 
@@ -398,15 +488,15 @@ class Stow(ShelfDomain):
         return ()
 
     def is_goal(self, instance: StowInstance, state: State) -> bool:
-        return len(state) == N_OBJECTS
+        return len(state) == self.crowding.n_objects
 
     def step_many(self, instance: StowInstance, state: State, actions: np.ndarray) -> list[Transition]:
         actions = np.asarray(actions, float).reshape(-1, 4)
-        if len(state) >= N_OBJECTS:
-            raise ValueError(f"state already holds all {N_OBJECTS} objects; no action applies")
+        if len(state) >= self.crowding.n_objects:
+            raise ValueError(f"state already holds all {self.crowding.n_objects} objects; no action applies")
         obstacles = np.array(instance.obstacles, float).reshape(-1, 2)
-        reasons = numpy_rejection(actions, obstacles, np.array(state, float).reshape(-1, 2))
-        world = stow_world()
+        reasons = numpy_rejection(actions, obstacles, np.array(state, float).reshape(-1, 2), self.crowding)
+        world = stow_world(self.crowding)
 
         def arm_reason(action: np.ndarray) -> str | None:
             world.pose_scene(instance.obstacles, state)
@@ -415,12 +505,12 @@ class Stow(ShelfDomain):
         return checked_transitions(actions, reasons, arm_reason, lambda action: with_placement(state, action))
 
     def heuristic(self, instance: StowInstance, state: State) -> float:
-        return float(N_OBJECTS - len(state))
+        return float(self.crowding.n_objects - len(state))
 
     def context(self, instance: StowInstance, state: State) -> np.ndarray:
         """The obstacles' (x, y), or with context="state" the (x, y, kind) rows (module docstring)."""
         if self.context_mode == "state":
-            return state_context(instance.obstacles, state)
+            return state_context(instance.obstacles, state, self.crowding)
         return np.array(instance.obstacles, dtype=np.float32).reshape(self.context_shape)
 
     def omega(self, instance: StowInstance) -> np.ndarray:
@@ -429,17 +519,18 @@ class Stow(ShelfDomain):
     def instance_from_omega(self, seed: int, omega: np.ndarray) -> StowInstance:
         """The inverse of ``omega`` (instances cached on disk are rebuilt this way)."""
         xy = np.asarray(omega, float).reshape(-1, 2)
-        if xy.shape != (N_OBSTACLES, 2):
-            raise ValueError(f"a stow omega holds {N_OBSTACLES} obstacle (x, y), got shape {np.shape(omega)}")
+        n = self.crowding.n_obstacles
+        if xy.shape != (n, 2):
+            raise ValueError(f"a stow omega holds {n} obstacle (x, y), got shape {np.shape(omega)}")
         return StowInstance(seed, tuple((float(x), float(y)) for x, y in xy))
 
     def complete(self, instance: StowInstance, state: State) -> State | None:
         """``greedy_stow`` from ``state``: a full state, or None (which does not prove a dead end)."""
-        return greedy_stow(instance.obstacles, tuple(state))
+        return greedy_stow(instance.obstacles, tuple(state), self.crowding)
 
     def uniform_sampler(self) -> UniformStowSampler:
-        return UniformStowSampler()
+        return UniformStowSampler(self.uniform_placements, self.crowding)
 
     def sample_layout(self) -> sample_layouts.SampleLayout:
         """The report's samples figure: placements over the bins, base poses in front of them."""
-        return sample_layouts.stow_layout()
+        return sample_layouts.stow_layout(self.crowding.obstacle_size)

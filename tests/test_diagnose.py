@@ -87,6 +87,8 @@ def test_a_learned_sampler_that_avoids_traps_is_reported_beside_uniform():
     out = measure(DOMAIN, DOMAIN.instance, planner, _settings(instances=5), {"oracle": AvoidsTraps}, run_seed=0)
     assert out["learned"]["model"] == "oracle" and out["learned"]["success_rate"] == 1.0
     assert all(r["dead_end_fraction"] == 0.0 for r in out["by_depth"]["oracle"])
+    assert set(out["no_progress_by_depth"]) == {"uniform", "oracle"}
+    assert out["no_progress_by_depth"]["oracle"] == [r["no_progress_fraction"] for r in out["by_depth"]["oracle"]]
     assert "oracle" in format_table(out) and "uniform success by budget" in format_table(out)
 
 
@@ -139,7 +141,9 @@ def test_bad_diagnose_settings_name_the_key(compose_cfg, override, key):
 
 def test_the_depth_first_planners_compose(compose_cfg):
     assert compose_cfg("domain=bin_packing").planner.reconsider_penalty == 0.5  # the domain's calibration
-    assert compose_cfg("domain=stow").planner.reconsider_penalty == 1.0
+    stow = compose_cfg("domain=stow").planner
+    assert (stow.reconsider_penalty, stow.budget.max_samples) == (0.5, 1800)
+    assert compose_cfg("domain=reconfiguration", "planner=dfs").planner.reconsider_penalty == 1.0  # no calibration
     strict = compose_cfg("domain=bin_packing_wide", "planner=dfs_strict").planner
     assert (strict.policy, strict.budget.max_samples) == ("dfs_strict", 35)
 

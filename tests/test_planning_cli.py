@@ -66,6 +66,17 @@ def test_collect_stage_only_collects(compose_cfg, tmp_path):
     assert len(list((tmp_path / "cache").glob("bin_packing/*/episode_*.npz"))) == 2
 
 
+def test_train_stage_trains_without_selection_or_evaluation(compose_cfg, tmp_path):
+    from gandi.main import run
+
+    cfg = compose_cfg("domain=bin_packing", "model=gan", "stage=train", "train.episodes=2", "train.max_epochs=3",
+                      "train.histograms=false", f"collect.cache_dir={tmp_path / 'cache'}")
+    r = run(cfg, tmp_path / "run")
+    assert r["training"]["epochs"] == 3 and "success_rate" not in r and "chosen_epoch" not in r
+    assert (tmp_path / "run" / "checkpoints" / "epoch_003.pt").is_file()
+    assert len(r["training"]["spread_share"]) == 2 and all(v > 0 for v in r["training"]["spread_share"])
+
+
 def test_uniform_mix_runs_and_is_recorded_with_the_coverage(tmp_path):
     args = [f"collect.cache_dir={tmp_path / 'cache'}", "domain=bin_packing", "model=gandi", "train.episodes=2",
             "train.max_epochs=2", "eval.repetitions=4", "eval.select_trials=2", "train.histograms=false",

@@ -132,6 +132,38 @@ def test_uniform_sampler_bases_reach_more_often_than_uniform_bases(domain):
     assert 0 <= sampler.exhausted <= sampler.searched <= 40
 
 
+def test_uniform_placements_never_fall_outside_a_bin_and_cover_the_bins_evenly():
+    """10,000 draws of the paper's sampler all lie in a bin, each bin gets a third within a
+    binomial bound, and both ends of each bin's usable area are reached; the bounding-box
+    sampler (the old one) puts about 46% outside every bin."""
+    xy = st.uniform_placements(np.random.default_rng(0), 10_000)
+    bins = st.bin_of(xy)
+    assert np.all(bins >= 0)
+    counts = np.bincount(bins, minlength=3)
+    assert np.all(np.abs(counts - 10_000 / 3) < 4 * np.sqrt(10_000 * (1 / 3) * (2 / 3)))  # 4 sigma
+    half = st.OBJECT_SIZE / 2
+    for b, cx in enumerate(st.BIN_CENTRES_X):
+        inside = xy[bins == b]
+        assert inside[:, 0].min() < cx - st.BIN_HALF_WIDTH + half + 0.005
+        assert inside[:, 0].max() > cx + st.BIN_HALF_WIDTH - half - 0.005
+        assert inside[:, 1].min() < half + 0.005 and inside[:, 1].max() > st.BIN_DEPTH - half - 0.005
+    box = st.uniform_placements(np.random.default_rng(0), 10_000, "box")
+    assert 0.43 < np.mean(st.bin_of(box) < 0) < 0.49
+    with pytest.raises(ValueError, match="placement sampler"):
+        st.uniform_placements(np.random.default_rng(0), 3, "shelf")
+
+
+def test_the_domains_uniform_sampler_places_in_bins_unless_told_otherwise(domain):
+    instance = st.StowInstance(-1, ((-0.55, 0.25), (0.4, 0.2)))
+    actions = domain.uniform_sampler().sample(np.array(instance.obstacles), 60, np.random.default_rng(2))
+    assert np.all(st.bin_of(actions[:, :2]) >= 0)
+    box = st.Stow(uniform_placements="box").uniform_sampler().sample(np.array(instance.obstacles), 60,
+                                                                    np.random.default_rng(2))
+    assert np.any(st.bin_of(box[:, :2]) < 0)
+    with pytest.raises(ValueError, match="^uniform_placements"):
+        st.Stow(uniform_placements="shelf")
+
+
 def test_uniform_sampler_counts_exhausted_searches(domain):
     """With three base tries per placement most searches find no reaching base: the sampler counts
     exactly the actions whose placement passes the placement checks (searched) and, of those,
@@ -211,3 +243,49 @@ def test_complete_finishes_a_partial_stow_and_every_step_is_feasible(domain):
                              np.array(placement) - np.array(st.GREEDY_BASE_OFFSETS)])
         assert any(t.feasible and t.state[-1] == placement for t in domain.step_many(instance, state, actions))
         state = state + (placement,)
+
+
+def test_a_lighter_crowding_builds_its_own_bodies_instances_and_contexts(domain):
+    """Fewer, larger obstacles and fewer, smaller objects: the world's bodies follow the crowding
+    (a 0.05 m object fits where a 0.07 m one would overlap), instances and contexts have its
+    counts, and the paper's crowding comes back unchanged afterwards."""
+    light = st.Crowding(n_obstacles=4, obstacle_size=0.06, n_objects=5, object_size=0.05)
+    small = st.Stow(context="state", crowding=light)
+    instance = small.instance(3)
+    assert len(instance.obstacles) == 4 and small.context_shape == (9, 3)
+    assert small.context(instance, ()).shape == (9, 3)
+    assert st.context_obstacles(small.context(instance, ())).shape == (4, 2)
+    assert st.Stow(crowding=light).context(instance, ()).shape == (4, 2)
+    plan = small.complete(instance, ())
+    assert plan is not None and len(plan) == 5 and small.is_goal(instance, plan)
+    obstacle = st.StowInstance(-1, ((0.0, 0.2),))
+    beside = action(0.0, 0.2 - (0.06 + 0.05) / 2 - 0.002, 0.0, -0.5)  # clear of a 0.06 m obstacle by 2 mm
+    assert small.step(obstacle, (), beside).reason != "overlap"
+    assert domain.step(obstacle, (), beside).reason == "overlap"  # the paper's 0.07 m object on a 0.05 m obstacle
+    world = st.stow_world(light)
+    assert len(world.obstacle_bodies) == 4 and len(world.object_bodies) == 5
+    assert domain.step(st.StowInstance(-1, ()), (), action(0.0, 0.15, 0.0, -0.5)).feasible
+    assert len(st.stow_world().object_bodies) == st.N_OBJECTS
+
+
+@pytest.mark.parametrize("override, key", [("domain.n_objects=0", "domain.n_objects"),
+                                           ("domain.object_size=0.1", "domain.object_size"),
+                                           ("domain.n_obstacles=2.5", "domain.n_obstacles"),
+                                           ("domain.uniform_placements=shelf", "domain.uniform_placements")])
+def test_bad_crowding_keys_are_named(compose_cfg, override, key):
+    from gandi.domains import make_planning_domain
+    from gandi.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=f"^{key}"):
+        make_planning_domain(compose_cfg("domain=stow", override).domain)
+
+
+def test_the_context_shape_follows_the_crowding_in_the_config(compose_cfg):
+    from gandi.domains import make_planning_domain
+
+    for overrides, shape in ((("domain.context=omega",), (10, 2)), (("domain.context=state",), (18, 3)),
+                             (("domain.context=state", "domain.n_obstacles=6", "domain.n_objects=5"), (11, 3)),
+                             (("domain.n_obstacles=6",), (6, 2))):
+        cfg = compose_cfg("domain=stow", *overrides)
+        assert tuple(cfg.domain.context_shape) == shape
+        assert make_planning_domain(cfg.domain).context_shape == shape

@@ -3,12 +3,22 @@
 name: stow
 context: omega           # what learned samplers condition on: omega = the obstacles' (x, y) (the paper's),
                          #   or state = rows (x, y, kind) of the obstacles, then the objects placed so far
+n_obstacles: 10          # the paper's crowding: obstacles standing in the bins, each in a random bin ...
+obstacle_size: 0.05      #   ... with a square footprint of this side [m]
+n_objects: 8             # objects to stow ...
+object_size: 0.07        #   ... with a square footprint of this side [m] (at most 0.08, the gripper's opening)
 context_shapes:          # the context's shape per choice: matrices, rows for arch=conv (tasks/stow.py)
-  omega: [10, 2]
-  state: [18, 3]         # 10 obstacles + 8 object slots
+  omega: ['${...n_obstacles}', 2]
+  state: ['${sum:${...n_obstacles},${...n_objects}}', 3]  # the obstacles, then one row per object
 context_shape: ${oc.select:.context_shapes.${.context},null}  # follows domain.context (checked against the domain)
+uniform_placements: bins # the uniform sampler's placements: bins = uniform over the bins' usable area (the
+                         #   paper's), box = over the bounding box of the three bins (before 2026-12-15)
 train_epochs: 500        # GAN epochs by default here: the paper's cap
+# Calibrated on uniform-sampler diagnostics only (benchmarks/budget_calibration.py and python -m
+# gandi.diagnose on held-out instances; README "Stow: the regime"), before any learned sampler
+# was trained on it. The paper's crowding above is kept.
+reconsider_penalty: 0.5  # planner=dfs: depth levels a node loses per earlier expansion
 budget:                  # planner.budget.* overrides
   seconds: null          # the paper's protocol: 30 s (machine-dependent)
-  max_samples: 600       # calibrated: the uniform sampler solves 21% of the held-out instances (README)
+  max_samples: 1800      # uniform solves 60% [50, 69] of 100 held-out instances, n_off/n_on 2.64
   max_expansions: null

@@ -2,9 +2,9 @@
 # The paper's stow sweep: every model at 10, 20, 35 and 50 training episodes with the
 # appendix's conv stacks on the obstacle poses, at most 500 epochs, the best of every 50th
 # epoch's weights (10 selection trials each) evaluated on 100 held-out instances.
-# Glorot-uniform initialisation (Keras's default, which the paper used) and 32 noise inputs
-# (the paper does not say): with PyTorch's default init and 4 noise inputs the conv GAN does
-# not train on this data (README). One choice for this machine: a selection stride of 50
+# The conv stacks come with Glorot-uniform initialisation (Keras's default, which the paper
+# used) and 32 noise inputs (conf/arch/conv.yaml; the paper does not say): with PyTorch's
+# default init and 4 noise inputs the conv GAN does not train on this data (README). One choice for this machine: a selection stride of 50
 # epochs (the paper tests every epoch; a stow trial costs ~1.5 s).
 #   python -m gandi.main experiment=paper_stow [eval.time_limit=30] [hydra/launcher=joblib hydra.launcher.n_jobs=2]
 # Then: python -m gandi.report <sweep dir>
@@ -15,9 +15,6 @@ defaults:
   - override /train: paper
   - override /optim: stable
 
-arch:
-  init: glorot
-  noise_dim: 32
 eval:
   select_every: 50
   compare_uniform: false   # the uniform sampler is a job of the sweep
