@@ -5,11 +5,11 @@ goal is recorded. A count-budgeted search is a prefix of a longer one with the s
 budget b allows an expansion while fewer than b actions were sampled, so the search with
 budget b succeeds iff S - k < b: the success rate at every smaller budget follows from the
 same searches (``gandi.diagnose.success_by_budget``; ``python -m gandi.diagnose`` reports the
-same with the dead-end anatomy). Prints, per budget,
-successes with a 95% Wilson interval and n_off/n_on pooled over the successful trees (a tree
-that reaches the goal within a budget is the same tree under any larger one), the mean seconds
-per search, and the time to make an instance. Seeds are the evaluation's (``eval.seed_start``), so the numbers describe the
-instances the final evaluation uses.
+same with the dead-end anatomy). Prints, per budget, successes with a 95% Wilson interval and
+n_off/n_on pooled over the successful trees (a tree that reaches the goal within a budget is the
+same tree under any larger one), the mean seconds per search, and the time to make an instance.
+Seeds are the evaluation's (``eval.seed_start``), so the numbers describe the instances the
+final evaluation uses.
 
     python benchmarks/budget_calibration.py domain=stow --budgets 100,200,300,500,1000 --instances 100
     python benchmarks/budget_calibration.py domain=reconfiguration planner=bfs --budgets 200,400,600
