@@ -169,3 +169,25 @@ def test_uniform_numbers_do_not_move_when_a_learned_sampler_is_measured_beside_t
     beside = measure(DOMAIN, DOMAIN.instance, planner, _settings(instances=8), {"oracle": AvoidsTraps}, run_seed=0)
     assert alone["by_depth"]["uniform"] == beside["by_depth"]["uniform"]
     assert alone["uniform_success_by_budget"] == beside["uniform_success_by_budget"]
+
+
+@pytest.mark.parametrize("domain, extra", [("stow", []), ("reconfiguration", ["planner=bfs"])])
+def test_the_cli_diagnoses_stow_and_reconfiguration_with_the_dead_end_keys(tmp_path, domain, extra):
+    """Hydra launches gandi.diagnose on the two other robot domains (pybullet checking every
+    action); diagnostics.json has the dead-end issue's keys and the no-progress shares."""
+    import json
+
+    from test_cli import ROOT, run_module
+
+    run_module("gandi.diagnose", f"hydra.run.dir={tmp_path}", f"domain={domain}", *extra, "diagnose.instances=1",
+               "diagnose.max_depth=2", "diagnose.draws_per_state=6", "diagnose.classify_per_state=2",
+               "diagnose.solver_samples=60", "diagnose.budgets=[30,60]", "planner.budget.max_samples=60",
+               f"collect.cache_dir={tmp_path / 'cache'}", cwd=ROOT)
+    out = json.loads((tmp_path / "diagnostics.json").read_text())
+    for key in ("dead_end_fraction_by_depth", "uniform_success_by_budget", "failed_budget_below_dead_ends",
+                "failed_budget_infeasible_at_live", "off_on_ratio", "mean_tree_size", "uniform_success_rate",
+                "solver", "by_depth", "no_progress_by_depth"):
+        assert key in out, key
+    assert out["domain"] == domain and out["uniform_instances"] == 1
+    assert [r["max_samples"] for r in out["uniform_success_by_budget"]] == [30, 60]
+    assert 1 <= len(out["no_progress_by_depth"]["uniform"]) <= 2
