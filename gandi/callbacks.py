@@ -173,6 +173,7 @@ class GeneratorSpread(Callback):
         self.contexts, self.target_std = contexts, target_std.clamp_min(1e-12)
         self.every_n_epochs, self.logger, self.draws = every_n_epochs, logger, draws
         self.last: list[float] | None = None
+        self.last_epoch: int | None = None  # the epoch ``last`` was measured at
 
     def measure(self, module: TrainModule) -> list[float]:
         noise = torch.Generator().manual_seed(0)  # the modules draw noise on the CPU
@@ -183,10 +184,11 @@ class GeneratorSpread(Callback):
 
     def on_epoch_end(self, trainer: Trainer, module: TrainModule, metrics: dict[str, float]) -> None:
         if trainer.epoch % self.every_n_epochs == 0 or trainer.budget_spent():
-            self.last = self.measure(module)
+            self.last, self.last_epoch = self.measure(module), trainer.epoch
             if self.logger is not None:
                 self.logger.log_metrics({"health/spread_min": min(self.last),
                                          "health/spread_mean": sum(self.last) / len(self.last)}, step=trainer.epoch)
 
     def on_fit_end(self, trainer: Trainer, module: TrainModule) -> None:
-        self.last = self.measure(module)
+        if self.last_epoch != trainer.epoch:  # e.g. a resumed run that had nothing left to train
+            self.last, self.last_epoch = self.measure(module), trainer.epoch
