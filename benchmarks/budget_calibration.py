@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 from hydra import compose, initialize_config_dir
+from gandi.schema import register_schema
 
 from gandi.diagnose import success_by_budget
 from gandi.domains import make_planning_domain
@@ -42,6 +43,7 @@ def main() -> None:
     args = parser.parse_args()
     budgets = sorted(int(b) for b in args.budgets.split(","))
 
+    register_schema()  # the presets name the schema (gandi/schema.py)
     with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
         cfg = compose("config", overrides=args.overrides)
     domain = make_planning_domain(cfg.domain)

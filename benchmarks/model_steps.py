@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import torch
 from hydra import compose, initialize_config_dir
+from gandi.schema import register_schema
 
 from gandi.models import MODELS
 from gandi.settings import RunSettings
@@ -26,6 +27,7 @@ CONF = str(Path(__file__).resolve().parents[1] / "conf")
 
 
 def steps_per_second(model: str, overrides: list[str], steps: int) -> float:
+    register_schema()  # the presets name the schema (gandi/schema.py)
     with initialize_config_dir(config_dir=CONF, version_base="1.3"):
         cfg = compose("config", overrides=["domain=bin_packing", f"model={model}", *overrides])
     learn = RunSettings.from_config(cfg).learn

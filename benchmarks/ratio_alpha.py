@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 import torch
 from hydra import compose, initialize_config_dir
+from gandi.schema import register_schema
 
 from gandi.data import ActionScaler, ContextScaler
 from gandi.experience import labelled_actions
@@ -59,6 +60,7 @@ def main() -> None:
     logging.basicConfig(level=logging.WARNING)
     logging.getLogger("gandi").setLevel(logging.ERROR)
     torch.set_num_threads(1)
+    register_schema()  # the presets name the schema (gandi/schema.py)
     with initialize_config_dir(config_dir=CONF, version_base="1.3"):
         cfg = compose("config", overrides=["model=gandi", *args.overrides])
     run = RunSettings.from_config(cfg)

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import torch
 from hydra import compose, initialize_config_dir
+from gandi.schema import register_schema
 
 from gandi.domains import make_planning_domain
 from gandi.settings import RunSettings
@@ -49,6 +50,7 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(1)
 
+    register_schema()  # the presets name the schema (gandi/schema.py)
     with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
         cfg = compose("config", overrides=args.overrides)
     domain = make_planning_domain(cfg.domain)

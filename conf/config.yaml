@@ -1,6 +1,7 @@
 # gandi: compose with domain=, model=, arch=, optim=, planner=, train=, eval= (see README).
 # The default run: GANDI on bin packing, 20 training episodes, against the uniform sampler.
 defaults:
+  - gandi_schema     # the types of every key (gandi/schema.py): bad types and unknown keys are refused
   - domain: bin_packing
   - model: gandi
   - arch: dense
@@ -10,11 +11,13 @@ defaults:
   - eval: default
   - _self_
   - experiment: null   # experiment=<name>: a paper set-up from conf/experiment/
+  - override hydra/help: gandi   # python -m gandi.main --help (conf/hydra/help/gandi.yaml)
 
 seed: 0
 device: cpu        # or cuda / cuda:N
 threads: 1         # torch intra-op threads; the nets are tiny, a second thread does not help
-overwrite: false   # refuse to replace an existing results.json unless true
+overwrite: false   # true: replace a finished run in the run folder (checkpoints too); false: a finished run
+                   #   of the same settings is skipped (a relaunched sweep resumes), of other settings refused
 stage: all         # all | collect | train (planning domains: only collect search experience; or collect
                    #   and train, checkpoints and training numbers without selection or evaluation)
 

@@ -13,6 +13,7 @@ from typing import Any, Callable
 import torch
 
 from gandi.checkpoint import GENERATOR_FORMAT, TRAINER_FORMAT, save_checkpoint
+from gandi.progress import Progress
 from gandi.trainer import Callback, Trainer, TrainModule
 
 log = logging.getLogger(__name__)
@@ -100,31 +101,26 @@ class EarlyStopping(Callback):
 
 
 class ProgressLog(Callback):
-    """A log line every ``every_seconds``: epoch, steps, rate and the latest metrics."""
+    """Training progress (``gandi.progress``): epochs done of the budget, rate, ETA and the
+    latest metrics, as a bar on a terminal or a log line every ``every_seconds``."""
 
     def __init__(self, name: str, every_seconds: float = 5.0):
         self.name, self.every_seconds = name, every_seconds
 
     def on_fit_start(self, trainer: Trainer, module: TrainModule) -> None:
-        self._t0 = self._last = time.perf_counter()
-        self._step0 = trainer.global_step
-
-    def _line(self, trainer: Trainer, metrics: dict[str, float]) -> None:
-        elapsed = time.perf_counter() - self._t0
-        rate = (trainer.global_step - self._step0) / max(elapsed, 1e-9)
-        of = f"/{trainer.max_epochs}" if trainer.max_epochs else ""
-        shown = " ".join(f"{k}={v:.4g}" for k, v in metrics.items())
-        log.info("%s epoch %d%s step %d (%.0f steps/s) %s", self.name, trainer.epoch, of, trainer.global_step, rate, shown)
+        total, done, unit = ((trainer.max_epochs, trainer.epoch, "epochs") if trainer.max_epochs
+                             else (trainer.max_steps, trainer.global_step, "steps"))
+        self._unit = unit
+        self._progress = Progress(self.name, total, unit, log, self.every_seconds, initial=done)
+        self._metrics: dict[str, float] = {}
 
     def on_epoch_end(self, trainer: Trainer, module: TrainModule, metrics: dict[str, float]) -> None:
-        now = time.perf_counter()
-        if now - self._last >= self.every_seconds:
-            self._last = now
-            self._line(trainer, metrics)
-        self._metrics = metrics
+        shown = " ".join(f"{k}={v:.4g}" for k, v in metrics.items())
+        done = trainer.epoch if self._unit == "epochs" else trainer.global_step
+        self._progress.update(done - self._progress.count, f"step {trainer.global_step} {shown}")
 
     def on_fit_end(self, trainer: Trainer, module: TrainModule) -> None:
-        self._line(trainer, getattr(self, "_metrics", {}))
+        self._progress.close()
 
 
 class SampleFigures(Callback):

@@ -1,15 +1,20 @@
-"""Checks of the composed config, run before anything is written, with errors naming the key."""
+"""Checks of the composed config, run before anything is written, with errors naming the key.
+
+Types are the schema's job (``gandi/schema.py``, checked by OmegaConf while Hydra composes);
+what is left here is what a type cannot say: keys added with ``+``, ranges, and choices.
+"""
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import torch
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig, ListConfig, OmegaConf
 
 from gandi.errors import ConfigError
 from gandi.models import MODELS
-from gandi.nets import CONTEXT_ENCODERS, INITS
+from gandi.nets import ACTIVATIONS, CONTEXT_ENCODERS, INITS
 
 
 def _int(cfg: DictConfig, key: str, minimum: int, nullable: bool = False) -> None:
@@ -18,11 +23,46 @@ def _int(cfg: DictConfig, key: str, minimum: int, nullable: bool = False) -> Non
         return
     if not isinstance(value, int) or isinstance(value, bool) or value < minimum:
         null = " or null" if nullable else ""
-        raise ConfigError(f"{key} must be an integer >= {minimum}{null}, got {value!r}")
+        raise ConfigError(f"{key}: must be an integer >= {minimum}{null} (got {value!r})")
+
+
+def unknown_keys(node: Any, prefix: str = "") -> list[tuple[str, list[str]]]:
+    """Keys of ``node`` that its schema does not declare, each with the keys it does.
+
+    Hydra lets ``+key=value`` add to a structured node; a key the code never reads would be
+    ignored silently, so it is refused here."""
+    out: list[tuple[str, list[str]]] = []
+    if isinstance(node, DictConfig):
+        schema = OmegaConf.get_type(node)
+        declared = [f.name for f in dataclasses.fields(schema)] if dataclasses.is_dataclass(schema) else None
+        for key in node.keys():
+            full = f"{prefix}{key}"
+            if declared is not None and key not in declared:
+                out.append((full, declared))
+            else:
+                out.extend(unknown_keys(node._get_node(key), f"{full}."))
+    elif isinstance(node, ListConfig):
+        pass  # lists of values: their element types are the schema's
+    return out
+
+
+def _positive_ints(cfg: DictConfig, key: str) -> None:
+    values = OmegaConf.select(cfg, key)
+    if not values or any(isinstance(v, bool) or not isinstance(v, int) or v < 1 for v in values):
+        raise ConfigError(f"{key}: must be a non-empty list of integers >= 1 (got {_shown(values)})")
+
+
+def _shown(value: Any) -> Any:
+    return OmegaConf.to_container(value) if isinstance(value, (DictConfig, ListConfig)) else value
 
 
 def validate(cfg: DictConfig) -> None:
     """Raise ConfigError naming the first bad key."""
+    unknown = unknown_keys(cfg)
+    if unknown:
+        key, declared = unknown[0]
+        group = key.rpartition(".")[0] or "the config"
+        raise ConfigError(f"{key}: not a key of {group}; its keys are {', '.join(declared)}")
     _int(cfg, "seed", 0)
     _int(cfg, "threads", 1)
     _int(cfg, "train.episodes", 1, nullable=True)
@@ -42,22 +82,29 @@ def validate(cfg: DictConfig) -> None:
     _int(cfg, "eval.sampler_lookahead", 0)
     limit = cfg.eval.time_limit
     if limit is not None and (isinstance(limit, bool) or not isinstance(limit, (int, float)) or limit <= 0):
-        raise ConfigError(f"eval.time_limit must be a positive number of seconds or null, got {limit!r}")
+        raise ConfigError(f"eval.time_limit: must be a positive number of seconds or null (got {limit!r})")
     mix = cfg.eval.uniform_mix
     if isinstance(mix, bool) or not isinstance(mix, (int, float)) or not 0.0 <= mix <= 1.0:
-        raise ConfigError(f"eval.uniform_mix must be a number in [0, 1], got {mix!r}")
+        raise ConfigError(f"eval.uniform_mix: must be a number in [0, 1] (got {mix!r})")
     if cfg.model.name not in MODELS:
-        raise ConfigError(f"model.name must be one of {list(MODELS)}, got {cfg.model.name!r}")
+        raise ConfigError(f"model.name: must be one of {list(MODELS)} (got {cfg.model.name!r})")
     if not isinstance(cfg.collect.cache_instances, bool):
-        raise ConfigError(f"collect.cache_instances must be true or false, got {cfg.collect.cache_instances!r}")
+        raise ConfigError(f"collect.cache_instances: must be true or false (got {cfg.collect.cache_instances!r})")
     if cfg.stage not in ("all", "collect", "train"):
-        raise ConfigError(f"stage must be 'all', 'collect' or 'train', got {cfg.stage!r}")
+        raise ConfigError(f"stage: must be 'all', 'collect' or 'train' (got {cfg.stage!r})")
     if cfg.arch.kind not in CONTEXT_ENCODERS:
-        raise ConfigError(f"arch.kind must be one of {list(CONTEXT_ENCODERS)}, got {cfg.arch.kind!r}")
+        raise ConfigError(f"arch.kind: must be one of {list(CONTEXT_ENCODERS)} (got {cfg.arch.kind!r})")
+    _int(cfg, "arch.noise_dim", 1)
+    _int(cfg, "arch.conv_filters", 1)
+    for key in ("arch.d_hidden", "arch.g_hidden", "arch.w_hidden"):
+        _positive_ints(cfg, key)
+    for key in ("arch.activation", "arch.d_activation"):
+        if OmegaConf.select(cfg, key) not in ACTIVATIONS:
+            raise ConfigError(f"{key}: must be one of {sorted(ACTIVATIONS)} (got {OmegaConf.select(cfg, key)!r})")
     if cfg.arch.init not in INITS:
-        raise ConfigError(f"arch.init must be one of {list(INITS)}, got {cfg.arch.init!r}")
+        raise ConfigError(f"arch.init: must be one of {list(INITS)} (got {cfg.arch.init!r})")
     device = str(cfg.device)
     if device.startswith("cuda") and not torch.cuda.is_available():
         raise ConfigError(f"device={device} but torch sees no CUDA device on this machine; use device=cpu")
     if not (device == "cpu" or device.startswith("cuda")):
-        raise ConfigError(f"device must be 'cpu' or 'cuda[:N]', got {device!r}")
+        raise ConfigError(f"device: must be 'cpu' or 'cuda[:N]' (got {device!r})")

@@ -42,7 +42,7 @@ class CVAESettings:
         for key in ("beta", "decoder_std"):
             value = getattr(self, key)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
-                raise ConfigError(f"model.{key} must be a number > 0, got {value!r}")
+                raise ConfigError(f"model.{key}: must be a number > 0 (got {value!r})")
 
     @classmethod
     def from_options(cls, options: Mapping[str, Any]) -> "CVAESettings":

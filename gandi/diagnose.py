@@ -38,6 +38,7 @@ import numpy as np
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
+from gandi.cli import one_line_errors
 from gandi.config import validate
 from gandi.domains import PLANNING_DOMAINS, make_planning_domain
 from gandi.errors import ConfigError
@@ -49,6 +50,7 @@ from gandi.report import save_figure
 from gandi.rng import Streams
 from gandi.run_planning import instance_dir
 from gandi.samplers import Sampler, buffered_planning_sampler, domain_uniform_sampler
+from gandi.schema import register_schema
 from gandi.search import Budget, PlannerSettings, SearchResult
 from gandi.settings import RunSettings
 from gandi.solvability import SolvabilityOracle, SolverSettings
@@ -75,13 +77,13 @@ class DiagnoseSettings:
         for key in ("instances", "draws_per_state", "classify_per_state", "max_depth", "solver_samples"):
             value = d[key]
             if not isinstance(value, int) or isinstance(value, bool) or value < 1:
-                raise ConfigError(f"diagnose.{key} must be an integer >= 1, got {value!r}")
+                raise ConfigError(f"diagnose.{key}: must be an integer >= 1 (got {value!r})")
         if not isinstance(d.seed_start, int) or d.seed_start < 0:
-            raise ConfigError(f"diagnose.seed_start must be an integer >= 0, got {d.seed_start!r}")
+            raise ConfigError(f"diagnose.seed_start: must be an integer >= 0 (got {d.seed_start!r})")
         budgets = ([max(1, round(configured_budget * f)) for f in (0.25, 0.5, 1, 2, 4)] if d.budgets is None
                    else list(d.budgets))
         if not budgets or any(not isinstance(b, int) or b < 1 for b in budgets):
-            raise ConfigError(f"diagnose.budgets must be null or a list of integers >= 1, got {budgets!r}")
+            raise ConfigError(f"diagnose.budgets: must be null or a list of integers >= 1 (got {budgets!r})")
         checkpoint = None if d.checkpoint is None else str(d.checkpoint)
         if checkpoint is not None and not Path(checkpoint).is_file():
             raise ConfigError(f"diagnose.checkpoint: no file {checkpoint}")
@@ -380,7 +382,11 @@ def run(cfg: DictConfig, workdir: Path) -> dict[str, Any]:
     return out
 
 
-@hydra.main(version_base="1.3", config_path="../conf", config_name="config")
+register_schema()  # before Hydra composes: the presets name the schema
+
+
+@hydra.main(version_base="1.3", config_path="pkg://gandi_conf", config_name="config")
+@one_line_errors
 def main(cfg: DictConfig) -> None:
     run(cfg, Path(HydraConfig.get().runtime.output_dir))
 

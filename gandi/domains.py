@@ -16,7 +16,7 @@ def _bin_packing(domain_cfg: Mapping[str, Any]) -> PlanningDomain:
     for key in ("size_min", "size_max"):
         values = list(domain_cfg[key])
         if len(values) != len(n_obj):
-            raise ConfigError(f"domain.{key} needs one entry per domain.n_obj_choices ({len(n_obj)}), got {len(values)}")
+            raise ConfigError(f"domain.{key}: needs one entry per domain.n_obj_choices ({len(n_obj)}) (got {len(values)})")
         sizes[key] = {int(n): float(v) for n, v in zip(n_obj, values)}
     width, depth = float(domain_cfg["width"]), float(domain_cfg["depth"])
     try:  # the messages start with the bad argument's name, which is its key here
@@ -33,7 +33,7 @@ def _stow(domain_cfg: Mapping[str, Any]) -> PlanningDomain:
         value = domain_cfg.get(key, default)
         kind = int if isinstance(default, int) else (int, float)
         if isinstance(value, bool) or not isinstance(value, kind):
-            raise ConfigError(f"domain.{key} must be {'an integer' if kind is int else 'a number'}, got {value!r}")
+            raise ConfigError(f"domain.{key}: must be {'an integer' if kind is int else 'a number'} (got {value!r})")
         values[key] = value
     try:  # configs written before domain.uniform_placements existed drew placements in the bounding box
         return Stow(_context(domain_cfg), domain_cfg.get("uniform_placements", "box"), Crowding(**values))

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import json
 import logging
-import time
 from collections import Counter
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
@@ -24,6 +23,7 @@ from gandi.domains import make_planning_domain
 from gandi.errors import ConfigError
 from gandi.instances import InstanceStore
 from gandi.models import model_spec
+from gandi.progress import Progress
 from gandi.rng import Streams
 from gandi.samplers import Sampler, buffered_planning_sampler, domain_uniform_sampler
 from gandi.search import PlannerSettings, SearchResult
@@ -116,22 +116,25 @@ class TrialRunner:
 
     def __init__(self, setup: TrialSetup, workers: int = 1, progress_every_seconds: float = 5.0):
         if not isinstance(workers, int) or workers < 1:
-            raise ConfigError(f"eval.workers must be an integer >= 1, got {workers!r}")
+            raise ConfigError(f"eval.workers: must be an integer >= 1 (got {workers!r})")
         self.setup, self.progress_every_seconds = setup, progress_every_seconds
         self.pool = ProcessPoolExecutor(workers, mp_context=get_context("spawn")) if workers > 1 else None
 
-    def run(self, sampler_spec: str, seeds: Sequence[int], label: str = "") -> list[Trial]:
+    def run(self, sampler_spec: str, seeds: Sequence[int], label: str = "", progress: Progress | None = None) -> list[Trial]:
+        """One trial per seed; progress shown under ``label`` (or counted on ``progress``)."""
         jobs = [(self.setup, sampler_spec, int(s)) for s in seeds]
         results = map(_run_trial_args, jobs) if self.pool is None else self.pool.map(_run_trial_args, jobs)
+        own = progress is None and bool(label)
+        if own:
+            progress = Progress(label, len(jobs), "instances", log, self.progress_every_seconds)
         trials: list[Trial] = []
-        t0 = last = time.perf_counter()
         for trial in results:
             trials.append(trial)
-            now = time.perf_counter()
-            if label and (now - last >= self.progress_every_seconds or len(trials) == len(jobs)):
-                last = now
-                log.info("%s: %d/%d instances, %d solved, %.1f instances/s", label, len(trials), len(jobs),
-                         sum(t.success for t in trials), len(trials) / max(now - t0, 1e-9))
+            if progress is not None:
+                solved = sum(t.success for t in trials)
+                progress.update(1, f"{solved}/{len(trials)} solved" if own else "")
+        if own:
+            progress.close()
         return trials
 
     def close(self) -> None:

@@ -16,7 +16,6 @@ import hashlib
 import io
 import json
 import logging
-import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Iterator
@@ -26,6 +25,7 @@ import numpy as np
 from gandi.data import LabelledActions
 from gandi.errors import CheckpointError, ConfigError
 from gandi.io import atomic_write, atomic_write_json
+from gandi.progress import Progress
 from gandi.search import SearchResult
 
 log = logging.getLogger(__name__)
@@ -178,23 +178,20 @@ def collect(
     ``run_episode(seed)`` plans one instance and returns its labelled episode, or None on failure.
     """
     if n_success < 1:
-        raise ConfigError(f"train.episodes must be >= 1, got {n_success}")
-    t0 = last = time.perf_counter()
+        raise ConfigError(f"train.episodes: must be >= 1 (got {n_success})")
+    progress = Progress("collect", n_success, "episodes", log, progress_every_seconds, initial=cache.n_success)
     searches = 0
     while cache.n_success < n_success:
         if max_searches is not None and searches >= max_searches:
             raise RuntimeError(f"collect: only {cache.n_success} successes after {searches} searches "
                                f"(collect.max_searches={max_searches}); raise the planner budget or the limit")
         seed = int(cache.manifest["next_seed"])
+        before = cache.n_success
         cache.add(run_episode(seed), seed)
         searches += 1
-        now = time.perf_counter()
-        if now - last >= progress_every_seconds or cache.n_success == n_success:
-            last = now
-            tried = cache.n_success + len(cache.manifest["failed_seeds"])
-            log.info("collect: %d/%d successful episodes, %d searches (%.0f%% solved), %.2f searches/s",
-                     cache.n_success, n_success, tried, 100.0 * cache.n_success / max(tried, 1),
-                     searches / max(now - t0, 1e-9))
+        tried = cache.n_success + len(cache.manifest["failed_seeds"])
+        progress.update(cache.n_success - before, f"{tried} searches ({100.0 * cache.n_success / max(tried, 1):.0f}% solved)")
+    progress.close()
     return cache.load(n_success)
 
 

@@ -34,9 +34,9 @@ class GanOptim:
     def __post_init__(self) -> None:
         for key in ("d_lr", "g_lr"):
             if not getattr(self, key) > 0:
-                raise ConfigError(f"optim.{key} must be > 0, got {getattr(self, key)}")
+                raise ConfigError(f"optim.{key}: must be > 0 (got {getattr(self, key)})")
         if self.ema_decay is not None and not 0.0 <= self.ema_decay < 1.0:
-            raise ConfigError(f"optim.ema_decay must be in [0, 1) or null, got {self.ema_decay}")
+            raise ConfigError(f"optim.ema_decay: must be in [0, 1) or null (got {self.ema_decay})")
 
 
 class GANModule(TrainModule):

@@ -85,18 +85,18 @@ class RatioTraining:
 
     def __post_init__(self) -> None:
         if not 0.0 < self.val_fraction < 1.0:
-            raise ConfigError(f"model.importance.val_fraction must be in (0, 1), got {self.val_fraction}")
+            raise ConfigError(f"model.importance.val_fraction: must be in (0, 1) (got {self.val_fraction})")
         if not 0.0 <= self.alpha < 1.0:
-            raise ConfigError(f"model.importance.alpha must be in [0, 1), got {self.alpha}")
+            raise ConfigError(f"model.importance.alpha: must be in [0, 1) (got {self.alpha})")
         if self.clip_quantile is not None and not 0.0 < self.clip_quantile <= 1.0:
-            raise ConfigError(f"model.importance.clip_quantile must be in (0, 1] or null, got {self.clip_quantile}")
+            raise ConfigError(f"model.importance.clip_quantile: must be in (0, 1] or null (got {self.clip_quantile})")
         if self.context not in ("all", "omega"):
-            raise ConfigError(f"model.importance.context must be 'all' or 'omega', got {self.context!r}")
+            raise ConfigError(f"model.importance.context: must be 'all' or 'omega' (got {self.context!r})")
         if not 0.0 <= self.min_ess_share <= 1.0:
-            raise ConfigError(f"model.importance.min_ess_share must be in [0, 1], got {self.min_ess_share}")
+            raise ConfigError(f"model.importance.min_ess_share: must be in [0, 1] (got {self.min_ess_share})")
         for key in ("max_epochs", "batches_per_epoch", "patience"):
             if int(getattr(self, key)) < 1:
-                raise ConfigError(f"model.importance.{key} must be >= 1, got {getattr(self, key)}")
+                raise ConfigError(f"model.importance.{key}: must be >= 1 (got {getattr(self, key)})")
 
 
 def split_holdout(n: int, fraction: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:

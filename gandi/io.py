@@ -8,14 +8,33 @@ import tempfile
 from pathlib import Path
 from typing import Any, Callable, IO
 
+_PROC_STATUS = Path("/proc/self/status")
+
+
+def current_umask() -> int:
+    """The process umask, read from /proc where it exists (os.umask can only read it by setting it,
+    which races other threads that create files meanwhile)."""
+    try:
+        for line in _PROC_STATUS.read_text().splitlines():
+            if line.startswith("Umask:"):
+                return int(line.split()[1], 8)
+    except (OSError, ValueError, IndexError):
+        pass
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
 
 def atomic_write(path: str | os.PathLike, write: Callable[[IO[bytes]], None]) -> Path:
-    """Write ``path`` via a temporary file in the same folder, fsync, then rename over it."""
+    """Write ``path`` via a temporary file in the same folder, fsync, then rename over it.
+    The file gets the mode a plain ``open(path, "w")`` would create it with (0o666 less the umask);
+    mkstemp alone would leave it 0600, unreadable to the group that shares the outputs."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(fd, "wb") as f:
+            os.fchmod(f.fileno(), 0o666 & ~current_umask())
             write(f)
             f.flush()
             os.fsync(f.fileno())

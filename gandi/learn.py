@@ -18,6 +18,7 @@ from gandi.data import ActionScaler, ContextScaler, LabelledActions
 from gandi.importance import RatioModule
 from gandi.logger import TensorBoardLogger
 from gandi.models import model_spec
+from gandi.nets import ConditionalNet
 from gandi.plots import sample_scatter
 from gandi.samplers import GeneratorSampler, Sampler, UniformSampler
 from gandi.settings import LearnSettings
@@ -48,6 +49,19 @@ def health_contexts(contexts: torch.Tensor, count: int = 8) -> torch.Tensor:
     unique = torch.unique(contexts, dim=0)
     pick = torch.linspace(0, len(unique) - 1, min(count, len(unique))).round().long()
     return unique[pick]
+
+
+def check_networks(settings: LearnSettings, domain: Any) -> None:
+    """Build the model's networks for ``domain`` once, before a run writes anything, so that an
+    architecture that does not fit the domain (``arch=conv`` on a vector context) is refused up
+    front, naming the key. The global torch rng is left as it was."""
+    model = model_spec(settings.model)
+    if model.targets is None:
+        return
+    action_dim, context_shape = len(domain.action_low), tuple(domain.context_shape)
+    with torch.random.fork_rng(devices=[]):
+        model.build_module(settings, action_dim, context_shape)
+        ConditionalNet(settings.arch.ratio(action_dim, context_shape))
 
 
 def train_sampler(settings: LearnSettings, data: LabelledActions, scaler: ActionScaler, workdir: Path,

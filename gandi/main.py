@@ -15,11 +15,14 @@ import torch
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
+from gandi.cli import finished_already, one_line_errors
 from gandi.config import validate
 from gandi.domains import PLANNING_DOMAINS, check_context_shape, make_planning_domain
 from gandi.errors import ConfigError
 from gandi.io import atomic_write_json, atomic_write_text
+from gandi.learn import check_networks
 from gandi.logger import TensorBoardLogger
+from gandi.schema import register_schema
 from gandi.settings import RunSettings
 
 log = logging.getLogger("gandi")
@@ -33,9 +36,12 @@ Experiment = Callable[[RunSettings, Path, TensorBoardLogger], dict[str, Any]]
 
 def _toy_experiment(run: RunSettings) -> Experiment:
     from gandi.run_toy import run_toy
-    from tasks.toy_gmm import ToyGMM
+    from tasks.toy_gmm import ToyConfigError, ToyGMM
 
-    domain = ToyGMM.from_config(run.domain)
+    try:
+        domain = ToyGMM.from_config(run.domain)
+    except ToyConfigError as e:  # tasks do not depend on gandi; their messages name the key
+        raise ConfigError(str(e)) from e
     check_context_shape(run.domain, domain.context_shape)
     return functools.partial(run_toy, domain=domain)
 
@@ -55,20 +61,26 @@ def _experiment(run: RunSettings) -> Experiment:
     name = run.domain["name"]
     make = EXPERIMENTS.get(name, _planning_experiment if name in PLANNING_DOMAINS else None)
     if make is None:
-        raise ConfigError(f"domain.name {name!r} has no experiment; available: "
-                          f"{', '.join([*EXPERIMENTS, *PLANNING_DOMAINS])}")
-    return make(run)
+        raise ConfigError(f"domain.name: has no experiment; available: "
+                          f"{', '.join([*EXPERIMENTS, *PLANNING_DOMAINS])} (got {name!r})")
+    experiment = make(run)
+    check_networks(run.learn, experiment.keywords["domain"])  # the domain the experiment was built with
+    return experiment
 
 
 def run(cfg: DictConfig, workdir: Path) -> dict[str, Any]:
-    """Run one experiment into ``workdir`` and return its results (also written to results.json)."""
+    """Run one experiment into ``workdir`` and return its results (also written to results.json).
+
+    A workdir that already holds a finished run of the same settings returns that run's results
+    (a relaunched sweep skips its finished jobs); other settings raise ConfigError, unless
+    ``overwrite=true``."""
     validate(cfg)
     settings = RunSettings.from_config(cfg)  # the one place the Hydra config is read
     experiment = _experiment(settings)
     results_path = workdir / "results.json"
-    if results_path.exists() and not cfg.overwrite:
-        raise ConfigError(f"{results_path} exists: this run is complete. Choose another hydra.run.dir, "
-                          "or pass overwrite=true to replace it")
+    if finished_already(cfg, workdir, results_path.name):
+        log.info("%s: finished already with these settings; skipped (overwrite=true reruns it)", results_path)
+        return json.loads(results_path.read_text())
     torch.set_num_threads(int(cfg.threads))
     atomic_write_text(workdir / "config_resolved.yaml", OmegaConf.to_yaml(cfg, resolve=True))
     logger = TensorBoardLogger(workdir / "tb", enabled_histograms=settings.learn.train.histograms)
@@ -88,7 +100,11 @@ def run(cfg: DictConfig, workdir: Path) -> dict[str, Any]:
     return results
 
 
-@hydra.main(version_base="1.3", config_path="../conf", config_name="config")
+register_schema()  # before Hydra composes: the presets name the schema
+
+
+@hydra.main(version_base="1.3", config_path="pkg://gandi_conf", config_name="config")
+@one_line_errors
 def main(cfg: DictConfig) -> float | None:
     results = run(cfg, Path(HydraConfig.get().runtime.output_dir))
     value = results.get("distance_to_p", results.get("success_rate"))

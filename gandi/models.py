@@ -70,5 +70,5 @@ MODELS: dict[str, ModelSpec] = {spec.name: spec for spec in (
 def model_spec(name: str) -> ModelSpec:
     """The registry entry for ``model.name``, or a ConfigError naming the key."""
     if name not in MODELS:
-        raise ConfigError(f"model.name must be one of {list(MODELS)}, got {name!r}")
+        raise ConfigError(f"model.name: must be one of {list(MODELS)} (got {name!r})")
     return MODELS[name]

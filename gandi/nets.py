@@ -150,7 +150,7 @@ class ConditionalNet(nn.Module):
         super().__init__()
         self.spec = spec
         if spec.kind not in CONTEXT_ENCODERS:
-            raise ConfigError(f"arch.kind must be one of {list(CONTEXT_ENCODERS)}, got {spec.kind!r}")
+            raise ConfigError(f"arch.kind: must be one of {list(CONTEXT_ENCODERS)} (got {spec.kind!r})")
         self.context = CONTEXT_ENCODERS[spec.kind](spec)
         layers: list[nn.Module] = []
         width = spec.in_dim + self.context.out_dim
@@ -160,7 +160,7 @@ class ConditionalNet(nn.Module):
         layers.append(nn.Linear(width, spec.out_dim))
         self.head = nn.Sequential(*layers)
         if spec.init not in INITS:
-            raise ConfigError(f"arch.init must be one of {list(INITS)}, got {spec.init!r}")
+            raise ConfigError(f"arch.init: must be one of {list(INITS)} (got {spec.init!r})")
         if spec.init == "glorot":
             for m in self.modules():
                 if isinstance(m, (nn.Linear, nn.Conv2d)):

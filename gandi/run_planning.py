@@ -25,6 +25,7 @@ from gandi.instances import InstanceStore, instance_cache_dir
 from gandi.learn import train_sampler
 from gandi.logger import TensorBoardLogger
 from gandi.models import model_spec
+from gandi.progress import Progress
 from gandi.rng import collection_planner
 from gandi.samplers import domain_uniform_sampler, learned_actions
 from gandi.search import Budget, PlannerSettings
@@ -94,13 +95,16 @@ def select_checkpoint(run: RunSettings, runner: TrialRunner, ckpt_dir: Path,
         raise ConfigError(f"{ckpt_dir}: no epoch_XXX.pt checkpoints to select from")
     seeds = run.eval.selection_seeds()
     successes: dict[int, int] = {}
+    progress = Progress("selection", len(epochs) * len(seeds), "trials", log, run.eval.progress_every_seconds)
     for epoch in epochs:
-        trials = runner.run(str(available[epoch]), seeds)
+        trials = runner.run(str(available[epoch]), seeds, progress=progress)
         successes[epoch] = sum(t.success for t in trials)
         if logger is not None:
             anatomy = coverage(trials)
             logger.log_metrics({"eval/success_rate": successes[epoch] / len(seeds),
                                 **{f"eval/{k}": v for k, v in anatomy.items() if isinstance(v, float)}}, step=epoch)
+        progress.update(0, f"epoch {epoch}: {successes[epoch]}/{len(seeds)} solved")
+    progress.close()
     chosen = select_epoch(successes)
     log.info("selection: %d epochs x %d trials; best epoch %d (%d/%d solved)", len(epochs), len(seeds), chosen,
              successes[chosen], len(seeds))
@@ -125,7 +129,7 @@ def run_planning(run: RunSettings, domain: PlanningDomain, workdir: Path,
         if run.episodes is None:
             raise ConfigError(f"train.episodes must be set for model={run.model} on {domain.name}")
         episodes, cache = collect_experience(run, domain, run.episodes)
-        out["experience"] = {"cache": str(cache.dir), "episodes": len(episodes),
+        out["experience"] = {"cache": str(cache.dir.resolve()), "episodes": len(episodes),
                              "failed_searches": len(cache.manifest["failed_seeds"])}
         if run.stage == "collect":
             return out

@@ -85,7 +85,7 @@ class UniformMix:
 
     def __init__(self, learned: Sampler, uninformed: Sampler, share: float):
         if not 0.0 <= share <= 1.0:
-            raise ValueError(f"eval.uniform_mix must be in [0, 1], got {share}")
+            raise ValueError(f"eval.uniform_mix: must be in [0, 1] (got {share})")
         self.learned, self.uninformed, self.share = learned, uninformed, float(share)
         self.lookahead = getattr(learned, "lookahead", 0)
 

@@ -53,7 +53,7 @@ class Budget:
         for key in ("seconds", "max_samples", "max_expansions"):
             value = getattr(self, key)
             if value is not None and value <= 0:
-                raise ConfigError(f"planner.budget.{key} must be > 0 or null, got {value}")
+                raise ConfigError(f"planner.budget.{key}: must be > 0 or null (got {value})")
 
 
 @dataclass
@@ -125,9 +125,9 @@ QUEUE_POLICIES: dict[str, Callable[[Node, int, float], tuple]] = {
 
 def check_policy(policy: str, k: int) -> None:
     if policy not in QUEUE_POLICIES:
-        raise ConfigError(f"planner.policy must be one of {sorted(QUEUE_POLICIES)}, got {policy!r}")
+        raise ConfigError(f"planner.policy: must be one of {sorted(QUEUE_POLICIES)} (got {policy!r})")
     if not isinstance(k, int) or isinstance(k, bool) or k < 1:
-        raise ConfigError(f"planner.k must be an integer >= 1, got {k!r}")
+        raise ConfigError(f"planner.k: must be an integer >= 1 (got {k!r})")
 
 
 @dataclass(frozen=True)

@@ -13,7 +13,7 @@ def wilson_interval(successes: int, n: int, z: float = 1.959964) -> tuple[float,
     if n <= 0:
         raise ValueError("wilson_interval needs n >= 1")
     if not 0 <= successes <= n:
-        raise ValueError(f"successes must be in [0, {n}], got {successes}")
+        raise ValueError(f"successes: must be in [0, {n}] (got {successes})")
     p = successes / n
     denom = 1.0 + z * z / n
     centre = (p + z * z / (2 * n)) / denom

@@ -70,7 +70,7 @@ class ShuffledBatches:
         if n == 0:
             raise ValueError("cannot train on an empty data set")
         if batch_size < 1:
-            raise ConfigError(f"train.batch_size must be >= 1, got {batch_size}")
+            raise ConfigError(f"train.batch_size: must be >= 1 (got {batch_size})")
         self.tensors, self.n, self.batch_size, self.drop_last = tuple(tensors), n, batch_size, drop_last
 
     def __len__(self) -> int:
@@ -165,7 +165,7 @@ class Trainer:
             raise ConfigError("train.max_epochs and train.max_steps are both null: set at least one")
         for key, value in (("train.max_epochs", max_epochs), ("train.max_steps", max_steps)):
             if value is not None and (not isinstance(value, int) or value < 1):
-                raise ConfigError(f"{key} must be a positive integer or null, got {value!r}")
+                raise ConfigError(f"{key}: must be a positive integer or null (got {value!r})")
         self.max_epochs, self.max_steps = max_epochs, max_steps
         self.seed, self.device = seed, torch.device(device)
         self.callbacks, self.logger = list(callbacks), logger

@@ -113,7 +113,7 @@ class BinGeometry:
     def __post_init__(self) -> None:
         for name, value in (("width", self.width), ("depth", self.depth)):
             if not value > 0:
-                raise ValueError(f"{name} must be > 0 (metres), got {value}")
+                raise ValueError(f"{name}: must be > 0 (metres) (got {value})")
 
     @property
     def region_low(self) -> np.ndarray:
@@ -249,7 +249,7 @@ PACKING_ORDERS = ("back_rows_left_to_right", "back_rows_right_to_left", "columns
 def packing_candidates(geometry: BinGeometry, size: float, order: str, step: float = PACKING_STEP) -> np.ndarray:
     """(k, 2) centres on a ``step`` grid that keep an object of side ``size`` in the region, in ``order``."""
     if order not in PACKING_ORDERS:
-        raise ValueError(f"order must be one of {PACKING_ORDERS}, got {order!r}")
+        raise ValueError(f"order: must be one of {PACKING_ORDERS} (got {order!r})")
     half = size / 2
     low, high = geometry.region_low, geometry.region_high
     if order.endswith("left_to_right"):
@@ -304,28 +304,28 @@ def check_sizes(geometry: BinGeometry, n_obj_choices: Sequence[int], size_min: M
     """ValueError unless every n in n_obj_choices lies in [1, MAX_OBJECTS] and has sizes with
     MIN_SIZE <= size_min[n] <= size_max[n] <= the region's smaller side."""
     if len(n_obj_choices) == 0:
-        raise ValueError("n_obj_choices must not be empty")
+        raise ValueError("n_obj_choices: must not be empty (got [])")
     largest = min(geometry.width, geometry.depth)
     for n in n_obj_choices:
         if not 1 <= n <= MAX_OBJECTS:
-            raise ValueError(f"n_obj_choices must lie in [1, {MAX_OBJECTS}], got {n}")
+            raise ValueError(f"n_obj_choices: must lie in [1, {MAX_OBJECTS}] (got {n})")
         for name, sizes in (("size_min", size_min), ("size_max", size_max)):
             if n not in sizes:
-                raise ValueError(f"{name} has no entry for n_obj={n}")
+                raise ValueError(f"{name}: has no entry for n_obj={n}")
         low, high = size_min[n], size_max[n]
         if not MIN_SIZE <= low:
-            raise ValueError(f"size_min must be >= {MIN_SIZE} (the seed table's smallest object), got {low} "
-                             f"for n_obj={n}")
+            raise ValueError(f"size_min: must be >= {MIN_SIZE} (the seed table's smallest object) (got {low} "
+                             f"for n_obj={n})")
         if not low <= high:
-            raise ValueError(f"size_max must be >= size_min ({low}) for n_obj={n}, got {high}")
+            raise ValueError(f"size_max: must be >= size_min ({low}) for n_obj={n} (got {high})")
         if not high <= largest:
-            raise ValueError(f"size_max must fit the region (<= {largest}, its smaller side), got {high} for n_obj={n}")
+            raise ValueError(f"size_max: must fit the region (<= {largest}, its smaller side) (got {high} for n_obj={n})")
 
 
 def check_context(context: object) -> None:
     """ValueError unless ``context`` is one of CONTEXTS (the message starts with the key)."""
     if context not in CONTEXTS:
-        raise ValueError(f"context must be one of {list(CONTEXTS)}, got {context!r}")
+        raise ValueError(f"context: must be one of {list(CONTEXTS)} (got {context!r})")
 
 
 def placement_slots(state: State, n_slots: int) -> np.ndarray:

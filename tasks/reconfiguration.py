@@ -396,7 +396,7 @@ class Reconfiguration(ShelfDomain):
     def __init__(self, min_blockers: int = MIN_BLOCKERS):
         """Instances need at least ``min_blockers`` obstacles blocking the target at the start."""
         if not 1 <= min_blockers <= N_OBSTACLES:
-            raise ValueError(f"min_blockers must lie in [1, {N_OBSTACLES}], got {min_blockers}")
+            raise ValueError(f"min_blockers: must lie in [1, {N_OBSTACLES}] (got {min_blockers})")
         self.min_blockers = int(min_blockers)
 
     def instance(self, seed: int) -> ReconfigurationInstance:
@@ -454,7 +454,7 @@ class Reconfiguration(ShelfDomain):
     def _choices(self, column: np.ndarray) -> np.ndarray:
         choices = column.astype(int)
         if np.any(choices < 0) or np.any(choices >= self.n_choices) or np.any(choices != column):
-            raise ValueError(f"action[0] must be an obstacle index in 0..{self.n_choices - 1}, got {column}")
+            raise ValueError(f"action[0]: must be an obstacle index in 0..{self.n_choices - 1} (got {column})")
         return choices
 
     def heuristic(self, instance: ReconfigurationInstance, state: State) -> float:

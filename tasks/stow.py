@@ -137,11 +137,11 @@ class Crowding:
 
     def __post_init__(self) -> None:
         if self.n_obstacles < 0:
-            raise ValueError(f"n_obstacles must be >= 0, got {self.n_obstacles}")
+            raise ValueError(f"n_obstacles: must be >= 0 (got {self.n_obstacles})")
         if self.n_objects < 1:
-            raise ValueError(f"n_objects must be >= 1, got {self.n_objects}")
+            raise ValueError(f"n_objects: must be >= 1 (got {self.n_objects})")
         if not 0 < self.obstacle_size < BIN_DEPTH:
-            raise ValueError(f"obstacle_size must lie in (0, {BIN_DEPTH}) m, got {self.obstacle_size}")
+            raise ValueError(f"obstacle_size: must lie in (0, {BIN_DEPTH}) m (got {self.obstacle_size})")
         if not 0 < self.object_size <= 2 * pw.PANDA_FINGER_MAX_OPENING:
             raise ValueError(f"object_size must lie in (0, {2 * pw.PANDA_FINGER_MAX_OPENING}] m (the gripper's "
                              f"opening), got {self.object_size}")
@@ -466,7 +466,7 @@ class Stow(ShelfDomain):
         uniform sampler's), ``crowding`` the obstacles and objects; a ValueError's message
         starts with the argument's name."""
         if context not in CONTEXTS:
-            raise ValueError(f"context must be one of {list(CONTEXTS)}, got {context!r}")
+            raise ValueError(f"context: must be one of {list(CONTEXTS)} (got {context!r})")
         if uniform_placements not in PLACEMENT_SAMPLERS:
             raise ValueError(f"uniform_placements must be one of {list(PLACEMENT_SAMPLERS)}, "
                              f"got {uniform_placements!r}")

@@ -29,16 +29,16 @@ class GaussianMixture:
         (K isotropic standard deviations); ``key`` names the block in error messages."""
         means = np.asarray(cfg["means"], dtype=float)
         if means.ndim != 2 or len(means) == 0:
-            raise ToyConfigError(f"{key}.means must be a non-empty list of points, got {cfg['means']}")
+            raise ToyConfigError(f"{key}.means: must be a non-empty list of points (got {cfg['means']})")
         k, d = means.shape
         if cfg.get("covs") is not None:
             covs = np.asarray(cfg["covs"], dtype=float)
             if covs.shape != (k, d, d):
-                raise ToyConfigError(f"{key}.covs must have shape ({k}, {d}, {d}), got {covs.shape}")
+                raise ToyConfigError(f"{key}.covs: must have shape ({k}, {d}, {d}) (got {covs.shape})")
         else:
             stds = np.asarray(cfg["stds"], dtype=float)
             if stds.shape != (k,) or np.any(stds <= 0):
-                raise ToyConfigError(f"{key}.stds must be {k} positive numbers, got {cfg['stds']}")
+                raise ToyConfigError(f"{key}.stds: must be {k} positive numbers (got {cfg['stds']})")
             covs = stds[:, None, None] ** 2 * np.eye(d)
         try:
             np.linalg.cholesky(covs)
@@ -86,7 +86,7 @@ class ToyGMM:
             raise ToyConfigError(f"domain.p and domain.q have different dimensions ({p.dim} vs {q.dim})")
         for key, n in (("domain.n_p", n_p), ("domain.n_q", n_q)):
             if not isinstance(n, int) or isinstance(n, bool) or n < 2:
-                raise ToyConfigError(f"{key} must be an integer >= 2, got {n!r}")
+                raise ToyConfigError(f"{key}: must be an integer >= 2 (got {n!r})")
         self.p, self.q, self.n_p, self.n_q = p, q, n_p, n_q
         self.action_low = np.asarray(action_low, float)
         self.action_high = np.asarray(action_high, float)

@@ -10,6 +10,8 @@ import torch
 from hydra import compose, initialize_config_dir
 from omegaconf import DictConfig
 
+from gandi.schema import register_schema
+
 ROOT = Path(__file__).resolve().parents[1]
 CONF = ROOT / "conf"
 
@@ -22,6 +24,8 @@ def _one_thread() -> None:
 @pytest.fixture
 def compose_cfg() -> Callable[..., DictConfig]:
     """compose_cfg("model=gan", ...) -> the config Hydra would build for those overrides."""
+
+    register_schema()
 
     def _compose(*overrides: str) -> DictConfig:
         with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):

@@ -245,12 +245,12 @@ def test_the_configs_build_the_default_and_the_wide_domain():
 
 
 @pytest.mark.parametrize("key, value, message", [
-    ("size_min", [0.1], r"domain\.size_min needs one entry per domain\.n_obj_choices \(4\), got 1"),
-    ("size_min", [0.03, 0.1, 0.09, 0.08], r"domain\.size_min must be >= 0\.05 .*got 0\.03 for n_obj=5"),
-    ("size_min", [0.13, 0.1, 0.09, 0.08], r"domain\.size_max must be >= size_min \(0\.13\) for n_obj=5"),
-    ("size_max", [0.12, 0.11, 0.10, 0.5], r"domain\.size_max must fit the region .*got 0\.5 for n_obj=8"),
-    ("width", 0.0, r"domain\.width must be > 0"),
-    ("depth", -0.3, r"domain\.depth must be > 0"),
+    ("size_min", [0.1], r"domain\.size_min: needs one entry per domain\.n_obj_choices \(4\) \(got 1\)"),
+    ("size_min", [0.03, 0.1, 0.09, 0.08], r"domain\.size_min: must be >= 0\.05 .*got 0\.03 for n_obj=5"),
+    ("size_min", [0.13, 0.1, 0.09, 0.08], r"domain\.size_max: must be >= size_min \(0\.13\) for n_obj=5"),
+    ("size_max", [0.12, 0.11, 0.10, 0.5], r"domain\.size_max: must fit the region .*got 0\.5 for n_obj=8"),
+    ("width", 0.0, r"domain\.width: must be > 0"),
+    ("depth", -0.3, r"domain\.depth: must be > 0"),
 ])
 def test_bad_domain_config_values_name_the_key(key, value, message):
     cfg = OmegaConf.merge(OmegaConf.load(CONF / "bin_packing.yaml"), {key: value})

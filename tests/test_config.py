@@ -64,7 +64,6 @@ def test_unknown_group_option_names_the_group(compose_cfg):
     ("bin_packing", "planner.budget.max_samples=-5", "planner.budget.max_samples"),
     ("bin_packing", "domain.size_max=[0.1]", "domain.size_max"),
     ("bin_packing", "domain.context_shape=[3]", "domain.context_shape"),
-    ("bin_packing", "collect.cache_instances=maybe", "collect.cache_instances"),
     ("bin_packing", "eval.sampler_buffer=0", "eval.sampler_buffer"),
     ("bin_packing", "arch.init=he", "arch.init"),
     ("bin_packing", "eval.sampler_lookahead=-1", "eval.sampler_lookahead"),

@@ -48,7 +48,7 @@ def test_an_unknown_model_is_refused_naming_the_key(compose_cfg):
     cfg = compose_cfg("domain=toy_gmm")
     with open_dict(cfg):
         cfg.model.name = "not_a_model"
-    with pytest.raises(ConfigError, match=r"model\.name must be one of \['uniform', 'gan', .*'gandi'.*\], got 'not_a_model'"):
+    with pytest.raises(ConfigError, match=r"model\.name: must be one of \['uniform', 'gan', .*'gandi'.*\] \(got 'not_a_model'\)"):
         validate(cfg)
 
 

@@ -9,6 +9,7 @@ import json
 
 import numpy as np
 import pytest
+from hydra.errors import ConfigCompositionException
 from omegaconf import OmegaConf
 
 from gandi.domains import make_planning_domain
@@ -54,12 +55,18 @@ def test_the_configured_shape_follows_the_context_choice(compose_cfg, name, shap
 
 
 @pytest.mark.parametrize("name", ["bin_packing", "stow"])
-@pytest.mark.parametrize("value", ["foo", "null", "State"])
+@pytest.mark.parametrize("value", ["foo", "State"])
 def test_a_bad_context_names_the_key_and_writes_nothing(compose_cfg, tmp_path, name, value):
     cfg = compose_cfg(f"domain={name}", f"domain.context={value}", f"collect.cache_dir={tmp_path / 'cache'}")
-    with pytest.raises(ConfigError, match=r"domain\.context must be one of \['omega', 'state'\]"):
+    with pytest.raises(ConfigError, match=r"domain\.context: must be one of \['omega', 'state'\]"):
         run(cfg, tmp_path / "run")
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("name", ["bin_packing", "stow"])
+def test_a_null_context_is_refused_by_the_schema(compose_cfg, name):
+    with pytest.raises(ConfigCompositionException, match=r"domain\.context=null"):
+        compose_cfg(f"domain={name}", "domain.context=null")
 
 
 def test_a_stale_shape_table_names_the_context(compose_cfg):
@@ -70,9 +77,9 @@ def test_a_stale_shape_table_names_the_context(compose_cfg):
 
 
 def test_the_tasks_refuse_a_bad_context():
-    with pytest.raises(ValueError, match=r"^context must be one of"):
+    with pytest.raises(ValueError, match=r"^context: must be one of"):
         bp.BinPacking(context="states")
-    with pytest.raises(ValueError, match=r"^context must be one of"):
+    with pytest.raises(ValueError, match=r"^context: must be one of"):
         st.Stow(context=None)
 
 

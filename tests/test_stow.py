@@ -270,14 +270,18 @@ def test_a_lighter_crowding_builds_its_own_bodies_instances_and_contexts(domain)
 
 @pytest.mark.parametrize("override, key", [("domain.n_objects=0", "domain.n_objects"),
                                            ("domain.object_size=0.1", "domain.object_size"),
-                                           ("domain.n_obstacles=2.5", "domain.n_obstacles"),
+                                           ("domain.n_obstacles=-1", "domain.n_obstacles"),
                                            ("domain.uniform_placements=shelf", "domain.uniform_placements")])
 def test_bad_crowding_keys_are_named(compose_cfg, override, key):
+    from hydra.errors import ConfigCompositionException
+
     from gandi.domains import make_planning_domain
     from gandi.errors import ConfigError
 
     with pytest.raises(ConfigError, match=f"^{key}"):
         make_planning_domain(compose_cfg("domain=stow", override).domain)
+    with pytest.raises(ConfigCompositionException, match=r"domain\.n_obstacles=2\.5"):  # the schema's type
+        compose_cfg("domain=stow", "domain.n_obstacles=2.5")
 
 
 def test_the_context_shape_follows_the_crowding_in_the_config(compose_cfg):

@@ -35,11 +35,13 @@ QUIET = ["domain=toy_gmm", "train.max_epochs=100", "train.histograms=false", "tr
 @pytest.fixture(scope="module")
 def toy_results(request) -> dict[str, list[dict]]:
     from hydra import compose, initialize_config_dir
+    from gandi.schema import register_schema
 
     from conftest import CONF
 
     logging.disable(logging.INFO)
     out: dict[str, list[dict]] = {}
+    register_schema()  # the presets name the schema (gandi/schema.py)
     with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
         for model in ("gandi", "gan_unweighted", "gan"):
             out[model] = []

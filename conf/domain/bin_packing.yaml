@@ -1,6 +1,10 @@
 # The paper's bin packing task in a narrower bin: 5-8 identical square objects into a 0.55 m x 0.3 m
 # shelf bin, side grasps from the open front with a fixed Franka Panda (tasks/bin_packing.py has
 # the layout). bin_packing_wide.yaml is the paper's 1 m wide region with smaller objects.
+defaults:
+  - /schema/domain@_here_: bin_packing   # the types of this group's keys (gandi/schema.py)
+  - _self_
+
 name: bin_packing
 width: 0.55                           # placement region along x [m]: x in [-width/2, width/2]
 depth: 0.3                            # placement region along y [m], from the open front

@@ -3,6 +3,10 @@
 # (tasks/bin_packing.py has the layout; BinPacking.wide() is this config). The same domain
 # code as bin_packing.yaml (the name is what the code dispatches on), only wider and with
 # smaller objects. Use it with domain=bin_packing_wide.
+defaults:
+  - /schema/domain@_here_: bin_packing_wide   # the types of this group's keys (gandi/schema.py)
+  - _self_
+
 name: bin_packing
 width: 1.0                            # placement region along x [m]: x in [-width/2, width/2]
 depth: 0.3                            # placement region along y [m], from the open front

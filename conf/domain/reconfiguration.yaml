@@ -2,6 +2,10 @@
 # 0.7 m x 0.4 m shelf bin until a side grasp of the 0.07 m target at the back is collision-free
 # (tasks/reconfiguration.py has the layout). Action = [obstacle, x, y]: the obstacle is drawn
 # uniformly by every sampler, the learned samplers generate the placement (x, y).
+defaults:
+  - /schema/domain@_here_: reconfiguration   # the types of this group's keys (gandi/schema.py)
+  - _self_
+
 name: reconfiguration
 min_blockers: 2          # instances start with at least this many obstacles blocking the target
 context_shape: [6, 2]    # the poses of the 5 obstacles (in index order) and the target: arch=conv

@@ -1,4 +1,8 @@
 # The paper's illustrative example: p = 2 Gaussians, q = 3 Gaussians with larger variances.
+defaults:
+  - /schema/domain@_here_: toy_gmm   # the types of this group's keys (gandi/schema.py)
+  - _self_
+
 name: toy_gmm
 n_p: 30            # on-target samples (from p)
 n_q: 2000          # off-target samples (from q)

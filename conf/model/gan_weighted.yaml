@@ -1,4 +1,8 @@
 # GANDI's LSIF importance ratio as a per-row weight in D's loss on the pool Dp u Dq (no bootstrap).
+defaults:
+  - /schema/model@_here_: weighted   # the types of this group's keys (gandi/schema.py)
+  - _self_
+
 name: gan_weighted
 importance:
   lr: 1.0                # Adadelta, as in the paper's appendix

@@ -1,4 +1,8 @@
 # GANDI: LSIF importance ratio, bootstrap of the pool with p ~ w_hat, GAN on the result.
+defaults:
+  - /schema/model@_here_: weighted   # the types of this group's keys (gandi/schema.py)
+  - _self_
+
 name: gandi
 importance:
   lr: 1.0                # Adadelta, as in the paper's appendix

@@ -1,0 +1,89 @@
+"""A sweep relaunched into its own folder is a sweep resumed: finished jobs of the same settings
+are skipped (their results returned), unfinished ones resume from last.pt, a job whose
+settings changed is refused with the keys named, and overwrite=true reruns."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from gandi.errors import ConfigError
+from gandi.main import run
+from test_cli import ROOT, SMALL, gandi_cli
+
+# a GAN on 300 p samples: 10 steps an epoch, last.pt after every one, so a kill lands mid-training
+TOY_SWEEP = ["--multirun", "domain=toy_gmm", "domain.n_p=300", "model=gan", "seed=0,1,2,3", "train.max_epochs=40",
+             "train.last_every_seconds=0", "eval.n_samples=300", "eval.ratio_points=300", "train.histograms=false",
+             "train.figure_every=1000", "hydra/launcher=joblib", "hydra.launcher.n_jobs=2"]
+
+
+TIMING_KEYS = ("seconds", "train_seconds", "steps_per_second", "resumed_from_epoch")
+
+
+def _results(sweep: Path) -> dict[str, dict]:
+    """Each job's results.json without its timings (and where training resumed), by job folder."""
+    out = {}
+    for path in sorted(sweep.glob("*/results.json")):
+        results = json.loads(path.read_text())
+        for key in TIMING_KEYS:
+            results.pop(key, None)
+            results["training"].pop(key, None)
+        out[path.parent.name] = results
+    return out
+
+
+def _kill_when_some_jobs_are_done(args: list[str], sweep: Path, timeout: float = 240.0) -> None:
+    """Launch the sweep in its own process group and SIGKILL the whole group (the joblib
+    workers too) once one job has finished and another has a last.pt but no results."""
+    proc = subprocess.Popen([sys.executable, "-m", "gandi.main", *args], cwd=ROOT, start_new_session=True,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + timeout
+    try:
+        while time.monotonic() < deadline and proc.poll() is None:
+            finished = {p.parent for p in sweep.glob("*/results.json")}
+            started = {p.parents[1] for p in sweep.glob("*/checkpoints/last.pt")}
+            if finished and started - finished:
+                break
+            time.sleep(0.05)
+        assert proc.poll() is None, "the sweep ended before it could be interrupted"
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+
+
+@pytest.mark.slow
+def test_a_killed_joblib_sweep_relaunched_gives_the_results_of_an_uninterrupted_one(tmp_path):
+    whole, killed = tmp_path / "whole", tmp_path / "killed"
+    gandi_cli(*TOY_SWEEP, f"hydra.sweep.dir={whole}", cwd=ROOT)
+    _kill_when_some_jobs_are_done([*TOY_SWEEP, f"hydra.sweep.dir={killed}"], killed)
+    done_before = set(_results(killed))
+    assert 1 <= len(done_before) < 4
+    resumed = gandi_cli(*TOY_SWEEP, f"hydra.sweep.dir={killed}", cwd=ROOT)
+    log = resumed.stdout + resumed.stderr + "".join(p.read_text() for p in killed.glob("*/main.log"))
+    assert log.count("finished already with these settings; skipped") >= len(done_before)
+    assert "resumed from" in log  # the job killed mid-training went on from its last.pt
+    assert _results(killed) == _results(whole)
+
+
+def test_a_finished_run_is_skipped_refused_with_other_settings_and_rerun_with_overwrite(compose_cfg, tmp_path):
+    tiny = [*SMALL, "model=gan", "train.histograms=false"]
+    first = run(compose_cfg(*tiny), tmp_path)
+    written = (tmp_path / "results.json").stat().st_mtime_ns
+    # the same settings (bookkeeping keys aside): the stored results, nothing rerun
+    again = run(compose_cfg(*tiny, "eval.workers=2", "train.progress_every_seconds=1"), tmp_path)
+    assert again == json.loads((tmp_path / "results.json").read_text()) == first
+    assert (tmp_path / "results.json").stat().st_mtime_ns == written
+    # other settings: refused, naming the keys that differ
+    with pytest.raises(ConfigError, match=r"differs in: eval\.n_samples, seed\).*overwrite=true"):
+        run(compose_cfg(*tiny, "eval.n_samples=200", "seed=1"), tmp_path)
+    assert (tmp_path / "results.json").stat().st_mtime_ns == written
+    rerun = run(compose_cfg(*tiny, "eval.n_samples=200", "seed=1", "overwrite=true"), tmp_path)
+    assert rerun["seed"] == 1 and (tmp_path / "results.json").stat().st_mtime_ns != written
