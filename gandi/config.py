@@ -41,8 +41,6 @@ def unknown_keys(node: Any, prefix: str = "") -> list[tuple[str, list[str]]]:
                 out.append((full, declared))
             else:
                 out.extend(unknown_keys(node._get_node(key), f"{full}."))
-    elif isinstance(node, ListConfig):
-        pass  # lists of values: their element types are the schema's
     return out
 
 
