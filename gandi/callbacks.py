@@ -112,7 +112,6 @@ class ProgressLog(Callback):
                              else (trainer.max_steps, trainer.global_step, "steps"))
         self._unit = unit
         self._progress = Progress(self.name, total, unit, log, self.every_seconds, initial=done)
-        self._metrics: dict[str, float] = {}
 
     def on_epoch_end(self, trainer: Trainer, module: TrainModule, metrics: dict[str, float]) -> None:
         shown = " ".join(f"{k}={v:.4g}" for k, v in metrics.items())

@@ -128,10 +128,11 @@ class TrialRunner:
         if own:
             progress = Progress(label, len(jobs), "instances", log, self.progress_every_seconds)
         trials: list[Trial] = []
+        solved = 0
         for trial in results:
             trials.append(trial)
+            solved += trial.success
             if progress is not None:
-                solved = sum(t.success for t in trials)
                 progress.update(1, f"{solved}/{len(trials)} solved" if own else "")
         if own:
             progress.close()

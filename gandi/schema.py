@@ -39,9 +39,7 @@ def _schema_type(hint: Any) -> Any:
     if origin in (Union, types.UnionType):
         inner = [a for a in args if a is not type(None)]
         return Optional[_schema_type(inner[0])] if len(inner) == 1 else Any
-    if origin is tuple:
-        return List[_schema_type(args[0])] if args else List[Any]
-    if origin in (list, List):
+    if origin in (tuple, list):
         return List[_schema_type(args[0])] if args else List[Any]
     if dataclasses.is_dataclass(hint):
         return schema_of(hint)
