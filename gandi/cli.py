@@ -23,6 +23,18 @@ USER_ERRORS = (ConfigError, CheckpointError, ExperienceError)
 HYDRA_ONLY = {".hydra", "main.log", "diagnose.log"}
 
 Task = TypeVar("Task", bound=Callable[[DictConfig], Any])
+# Hydra's --cfg parts whose interpolations resolve before the task runs (hydra's own need its runtime)
+RESOLVABLE_CFG_PARTS = {"job", "all"}
+
+
+def resolve_printed_config(argv: list[str]) -> list[str]:
+    """``argv`` with ``--resolve`` added when it asks Hydra to print the job's config
+    (``--cfg job``, ``-c all``): the values a user looks for, e.g. ``train.max_epochs``, then
+    show as numbers rather than as ``${oc.select:...}``. ``--cfg hydra`` is left as it is."""
+    for i, arg in enumerate(argv[:-1]):
+        if arg in ("--cfg", "-c") and argv[i + 1] in RESOLVABLE_CFG_PARTS and "--resolve" not in argv:
+            return [*argv, "--resolve"]
+    return argv
 
 
 def one_line_errors(task: Task) -> Task:

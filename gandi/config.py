@@ -67,7 +67,7 @@ def validate(cfg: DictConfig) -> None:
     _int(cfg, "train.max_epochs", 1, nullable=True)
     _int(cfg, "train.max_steps", 1, nullable=True)
     if cfg.train.max_epochs is None and cfg.train.max_steps is None:
-        raise ConfigError("train.max_epochs and train.max_steps are both null: set at least one")
+        raise ConfigError("train.max_epochs: null, and so is train.max_steps; set at least one (got null)")
     for key in ("train.batch_size", "train.figure_every", "train.histogram_every",
                 "eval.n_samples", "eval.repetitions", "eval.select_trials", "eval.workers", "eval.sampler_buffer"):
         _int(cfg, key, 1)
@@ -75,19 +75,17 @@ def validate(cfg: DictConfig) -> None:
     _int(cfg, "train.checkpoint_every", 1, nullable=True)
     select, every = cfg.eval.select_every, cfg.train.checkpoint_every
     if select is not None and every is not None and select % every != 0:
-        raise ConfigError(f"eval.select_every ({select}) must be a multiple of train.checkpoint_every ({every}): "
-                          "selection tests only epochs that have a checkpoint")
+        raise ConfigError(f"eval.select_every: must be a multiple of train.checkpoint_every ({every}), since "
+                          f"selection tests only epochs that have a checkpoint (got {select})")
     _int(cfg, "eval.sampler_lookahead", 0)
     limit = cfg.eval.time_limit
     if limit is not None and (isinstance(limit, bool) or not isinstance(limit, (int, float)) or limit <= 0):
         raise ConfigError(f"eval.time_limit: must be a positive number of seconds or null (got {limit!r})")
     mix = cfg.eval.uniform_mix
-    if isinstance(mix, bool) or not isinstance(mix, (int, float)) or not 0.0 <= mix <= 1.0:
+    if not 0.0 <= mix <= 1.0:  # a number: the schema's job
         raise ConfigError(f"eval.uniform_mix: must be a number in [0, 1] (got {mix!r})")
     if cfg.model.name not in MODELS:
         raise ConfigError(f"model.name: must be one of {list(MODELS)} (got {cfg.model.name!r})")
-    if not isinstance(cfg.collect.cache_instances, bool):
-        raise ConfigError(f"collect.cache_instances: must be true or false (got {cfg.collect.cache_instances!r})")
     if cfg.stage not in ("all", "collect", "train"):
         raise ConfigError(f"stage: must be 'all', 'collect' or 'train' (got {cfg.stage!r})")
     if cfg.arch.kind not in CONTEXT_ENCODERS:
@@ -103,6 +101,6 @@ def validate(cfg: DictConfig) -> None:
         raise ConfigError(f"arch.init: must be one of {list(INITS)} (got {cfg.arch.init!r})")
     device = str(cfg.device)
     if device.startswith("cuda") and not torch.cuda.is_available():
-        raise ConfigError(f"device={device} but torch sees no CUDA device on this machine; use device=cpu")
+        raise ConfigError(f"device: torch sees no CUDA device on this machine; use device=cpu (got {device!r})")
     if not (device == "cpu" or device.startswith("cuda")):
         raise ConfigError(f"device: must be 'cpu' or 'cuda[:N]' (got {device!r})")

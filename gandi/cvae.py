@@ -50,7 +50,7 @@ class CVAESettings:
         known = {f.name for f in fields(cls)}
         unknown = sorted(set(options) - known - {"name"})
         if unknown:
-            raise ConfigError(f"model.{unknown[0]} is not a setting of model=cvae; its keys are {sorted(known)}")
+            raise ConfigError(f"model.{unknown[0]}: not a key of model=cvae; its keys are {', '.join(sorted(known))}")
         return cls(**{k: v for k, v in options.items() if k in known})
 
 

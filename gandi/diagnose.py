@@ -28,6 +28,7 @@ table to the log. What it measures (keys of diagnostics.json):
 from __future__ import annotations
 
 import logging
+import sys
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -38,7 +39,7 @@ import numpy as np
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
-from gandi.cli import one_line_errors
+from gandi.cli import one_line_errors, resolve_printed_config
 from gandi.config import validate
 from gandi.domains import PLANNING_DOMAINS, make_planning_domain
 from gandi.errors import ConfigError
@@ -86,7 +87,7 @@ class DiagnoseSettings:
             raise ConfigError(f"diagnose.budgets: must be null or a list of integers >= 1 (got {budgets!r})")
         checkpoint = None if d.checkpoint is None else str(d.checkpoint)
         if checkpoint is not None and not Path(checkpoint).is_file():
-            raise ConfigError(f"diagnose.checkpoint: no file {checkpoint}")
+            raise ConfigError(f"diagnose.checkpoint: no such file (got {checkpoint!r})")
         return cls(int(d.instances), int(d.seed_start), sorted(set(budgets) | {configured_budget}),
                    int(d.draws_per_state), int(d.classify_per_state), int(d.max_depth), int(d.solver_samples),
                    checkpoint)
@@ -248,17 +249,18 @@ def diagnose_settings(cfg: DictConfig) -> tuple[RunSettings, DiagnoseSettings]:
     """The composed config as the run's and the diagnostics' settings, checked."""
     validate(cfg)
     if cfg.domain.name not in PLANNING_DOMAINS:
-        raise ConfigError(f"domain.name {cfg.domain.name!r} is not a planning domain; gandi.diagnose takes "
-                          f"{', '.join(PLANNING_DOMAINS)}")
+        raise ConfigError(f"domain.name: not a planning domain; gandi.diagnose takes "
+                          f"{', '.join(PLANNING_DOMAINS)} (got {cfg.domain.name!r})")
     run = RunSettings.from_config(cfg)
     budget = run.planner.budget
     if budget.max_samples is None or budget.seconds is not None:
-        raise ConfigError("gandi.diagnose needs a count budget: set planner.budget.max_samples and "
-                          "planner.budget.seconds=null")
+        raise ConfigError(f"planner.budget: gandi.diagnose needs a count budget, planner.budget.max_samples set "
+                          f"and planner.budget.seconds=null (got max_samples={budget.max_samples}, "
+                          f"seconds={budget.seconds})")
     settings = DiagnoseSettings.from_cfg(cfg, int(budget.max_samples))
     if settings.checkpoint is not None and not model_spec(run.model).trained:
-        raise ConfigError(f"diagnose.checkpoint is set, so model= must name the trained sampler it holds, "
-                          f"got model={run.model}")
+        raise ConfigError(f"model: diagnose.checkpoint is set, so model= must name the trained sampler it holds "
+                          f"(got {run.model!r})")
     return run, settings
 
 
@@ -373,7 +375,7 @@ def _fmt(value: float | None) -> str:
 def run(cfg: DictConfig, workdir: Path) -> dict[str, Any]:
     path = workdir / "diagnostics.json"
     if path.exists() and not cfg.overwrite:
-        raise ConfigError(f"{path} exists. Choose another hydra.run.dir, or pass overwrite=true to replace it")
+        raise ConfigError(f"{path}: exists; choose another hydra.run.dir, or pass overwrite=true to replace it")
     out = diagnose(*diagnose_settings(cfg))
     atomic_write_json(path, out)
     save_figure(diagnostics_figure(out), workdir / "diagnostics.png")
@@ -392,4 +394,5 @@ def main(cfg: DictConfig) -> None:
 
 
 if __name__ == "__main__":
+    sys.argv[1:] = resolve_printed_config(sys.argv[1:])
     main()

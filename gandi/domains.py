@@ -68,7 +68,7 @@ PLANNING_DOMAINS = {"bin_packing": _bin_packing, "stow": _stow, "reconfiguration
 def make_planning_domain(domain_cfg: Mapping[str, Any]) -> PlanningDomain:
     name = domain_cfg["name"]
     if name not in PLANNING_DOMAINS:
-        raise ConfigError(f"domain.name {name!r} is not a planning domain; available: {', '.join(PLANNING_DOMAINS)}")
+        raise ConfigError(f"domain.name: not a planning domain; available: {', '.join(PLANNING_DOMAINS)} (got {name!r})")
     domain = PLANNING_DOMAINS[name](domain_cfg)
     check_context_shape(domain_cfg, tuple(domain.context_shape))
     return domain
@@ -88,5 +88,5 @@ def check_context_shape(domain_cfg: Mapping[str, Any], actual: tuple[int, ...]) 
         context = domain_cfg["context"]
         table = f" (the config's domain.context_shapes.{context})" if "context_shapes" in domain_cfg else ""
         hint = f" with domain.context={context}{table}"
-    raise ConfigError(f"domain.context_shape is {shown} but {domain_cfg['name']} produces contexts "
-                      f"of shape {list(actual)}{hint}")
+    raise ConfigError(f"domain.context_shape: {domain_cfg['name']} produces contexts of shape {list(actual)}{hint} "
+                      f"(got {shown})")

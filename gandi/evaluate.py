@@ -206,5 +206,5 @@ def check_seed_ranges(collect_seed_start: int, evaluation: EvalSettings, trainin
         for b in names[i + 1:]:
             (a0, a1), (b0, b1) = ranges[a], ranges[b]
             if a0 < b1 and b0 < a1:
-                raise ConfigError(f"instance seeds overlap: {a} range [{a0}, {a1}) meets {b} range [{b0}, {b1}); "
-                                  "training, selection and evaluation instances must be disjoint")
+                raise ConfigError(f"{b}: its instance seeds overlap {a}'s; training, selection and evaluation "
+                                  f"instances must be disjoint (got [{b0}, {b1}) against [{a0}, {a1}))")

@@ -124,7 +124,8 @@ def fit_ratio(
     tr_p, va_p = split_holdout(len(on_target[0]), settings.val_fraction, rng)
     tr_q, va_q = split_holdout(len(off_target[0]), settings.val_fraction, rng)
     if len(va_p) == 0 or len(va_q) == 0:
-        raise ConfigError("the importance net needs at least 2 on-target and 2 off-target samples")
+        raise ConfigError(f"train.episodes: the importance net needs at least 2 on-target and 2 off-target samples "
+                          f"(got {len(on_target[0])} on-target, {len(off_target[0])} off-target)")
     pick = lambda data, idx: tuple(t[torch.as_tensor(idx, device=t.device)] for t in data)  # noqa: E731
     seed_everything(seed)  # initial weights depend on the seed only
     module = RatioModule(spec, lr=settings.lr, alpha=settings.alpha)

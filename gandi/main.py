@@ -6,6 +6,7 @@ from __future__ import annotations
 import functools
 import json
 import logging
+import sys
 import time
 from pathlib import Path
 from typing import Any, Callable
@@ -15,7 +16,7 @@ import torch
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
-from gandi.cli import finished_already, one_line_errors
+from gandi.cli import finished_already, one_line_errors, resolve_printed_config
 from gandi.config import validate
 from gandi.domains import PLANNING_DOMAINS, check_context_shape, make_planning_domain
 from gandi.errors import ConfigError
@@ -112,4 +113,5 @@ def main(cfg: DictConfig) -> float | None:
 
 
 if __name__ == "__main__":
+    sys.argv[1:] = resolve_printed_config(sys.argv[1:])
     main()

@@ -127,7 +127,7 @@ def run_planning(run: RunSettings, domain: PlanningDomain, workdir: Path,
     trained = model_spec(run.model).trained
     if run.stage == "collect" or trained:
         if run.episodes is None:
-            raise ConfigError(f"train.episodes must be set for model={run.model} on {domain.name}")
+            raise ConfigError(f"train.episodes: must be set for model={run.model} on {domain.name} (got null)")
         episodes, cache = collect_experience(run, domain, run.episodes)
         out["experience"] = {"cache": str(cache.dir.resolve()), "episodes": len(episodes),
                              "failed_searches": len(cache.manifest["failed_seeds"])}

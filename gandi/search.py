@@ -49,7 +49,7 @@ class Budget:
 
     def __post_init__(self) -> None:
         if self.seconds is None and self.max_samples is None and self.max_expansions is None:
-            raise ConfigError("planner.budget: set at least one of seconds, max_samples, max_expansions")
+            raise ConfigError("planner.budget: set at least one of seconds, max_samples, max_expansions (got all null)")
         for key in ("seconds", "max_samples", "max_expansions"):
             value = getattr(self, key)
             if value is not None and value <= 0:

@@ -140,7 +140,7 @@ def _group(cls: type, key: str, node: Any) -> Any:
     known = {f.name for f in fields(cls)}
     unknown = sorted(set(values) - known)
     if unknown:
-        raise ConfigError(f"{key}.{unknown[0]} is not a setting of {key}; its keys are {sorted(known)}")
+        raise ConfigError(f"{key}.{unknown[0]}: not a key of {key}; its keys are {', '.join(sorted(known))}")
     return cls(**values)
 
 

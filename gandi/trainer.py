@@ -162,7 +162,7 @@ class Trainer:
         log_prefix: str = "train/",
     ):
         if max_epochs is None and max_steps is None:
-            raise ConfigError("train.max_epochs and train.max_steps are both null: set at least one")
+            raise ConfigError("train.max_epochs: null, and so is train.max_steps; set at least one (got null)")
         for key, value in (("train.max_epochs", max_epochs), ("train.max_steps", max_steps)):
             if value is not None and (not isinstance(value, int) or value < 1):
                 raise ConfigError(f"{key}: must be a positive integer or null (got {value!r})")
@@ -207,7 +207,7 @@ class Trainer:
             saved = state.get("fingerprint", {})
             keys = sorted(k for k in set(saved) | set(self.fingerprint) if saved.get(k) != self.fingerprint.get(k))
             raise ConfigError(
-                f"{path} was written by a run with a different configuration (differs in: "
+                f"{path}: written by a run with a different configuration (differs in: "
                 f"{', '.join(keys)}); use a new output folder or the same settings to resume"
             )
         assert self.module is not None

@@ -57,7 +57,8 @@ class TargetInputs:
         if self.settings.importance.context == "all":
             return self.on, self.off
         if self.on_omega is None or self.off_omega is None:
-            raise ConfigError("model.importance.context=omega needs the episodes' omegas; this data has none (the toy)")
+            raise ConfigError("model.importance.context: omega needs the episodes' omegas, and the toy's data has none "
+                              "(got 'omega')")
         return (self.on[0], self.on_omega), (self.off[0], self.off_omega)
 
 

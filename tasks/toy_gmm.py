@@ -43,10 +43,10 @@ class GaussianMixture:
         try:
             np.linalg.cholesky(covs)
         except np.linalg.LinAlgError as e:
-            raise ToyConfigError(f"{key}.covs must be symmetric positive definite") from e
+            raise ToyConfigError(f"{key}.covs: must be symmetric positive definite (got {covs.tolist()})") from e
         weights = np.asarray(cfg["weights"], dtype=float)
         if weights.shape != (k,) or np.any(weights < 0) or weights.sum() <= 0:
-            raise ToyConfigError(f"{key}.weights must be {k} non-negative numbers with a positive sum")
+            raise ToyConfigError(f"{key}.weights: must be {k} non-negative numbers with a positive sum (got {cfg['weights']})")
         return cls(means, covs, weights / weights.sum())
 
     @property
@@ -83,7 +83,7 @@ class ToyGMM:
     def __init__(self, p: GaussianMixture, q: GaussianMixture, n_p: int, n_q: int,
                  action_low: Sequence[float], action_high: Sequence[float]):
         if p.dim != q.dim:
-            raise ToyConfigError(f"domain.p and domain.q have different dimensions ({p.dim} vs {q.dim})")
+            raise ToyConfigError(f"domain.q: must have the dimension of domain.p ({p.dim}) (got {q.dim})")
         for key, n in (("domain.n_p", n_p), ("domain.n_q", n_q)):
             if not isinstance(n, int) or isinstance(n, bool) or n < 2:
                 raise ToyConfigError(f"{key}: must be an integer >= 2 (got {n!r})")
@@ -91,7 +91,8 @@ class ToyGMM:
         self.action_low = np.asarray(action_low, float)
         self.action_high = np.asarray(action_high, float)
         if self.action_low.shape != (p.dim,) or self.action_high.shape != (p.dim,):
-            raise ToyConfigError(f"domain.action_low/action_high must each have {p.dim} entries")
+            raise ToyConfigError(f"domain.action_low, domain.action_high: must each have {p.dim} entries "
+                                 f"(got {list(action_low)}, {list(action_high)})")
         # q's components whose mean is not a mean of p: the modes p lacks
         self.off_modes = np.array([not np.any(np.all(np.isclose(m, p.means), axis=1)) for m in q.means])
 

@@ -88,7 +88,7 @@ def test_a_foreign_manifest_is_named(cfg):
 def test_evaluation_seeds_must_not_overlap_training(compose_cfg, tmp_path):
     cfg = RunSettings.from_config(compose_cfg(f"collect.cache_dir={tmp_path}", "planner.budget.max_samples=20",
                                               "eval.seed_start=3"))
-    with pytest.raises(ConfigError, match=r"seeds overlap: collect.seed_start.*eval.seed_start"):
+    with pytest.raises(ConfigError, match=r"eval.seed_start: its instance seeds overlap collect.seed_start's"):
         collect_experience(cfg, DOMAIN, 5)
 
 

@@ -7,6 +7,8 @@ import sys
 
 from conftest import CONF, ROOT
 
+from gandi.cli import resolve_printed_config
+
 GROUPS = ("domain", "model", "arch", "optim", "planner", "train", "eval", "experiment", "hydra/launcher")
 
 
@@ -22,5 +24,25 @@ def test_help_is_gandis_page_and_names_every_preset():
         block = page[page.index(line):].split("\n\n")[0]  # the group's line and its continuation lines
         for preset in sorted(p.stem for p in (CONF / group).glob("*.yaml")):
             assert preset in block, f"{group}={preset} is missing from --help"
-    for key in ("train.episodes", "eval.repetitions", "hydra.sweep.dir", "overwrite=true", "--cfg job --resolve"):
+    for key in ("train.episodes", "eval.repetitions", "hydra.sweep.dir", "overwrite=true", "--cfg job "):
         assert key in page
+
+
+def test_cfg_job_shows_resolved_values():
+    done = subprocess.run([sys.executable, "-m", "gandi.main", "--cfg", "job", "domain=stow"], cwd=ROOT,
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    train = done.stdout[done.stdout.index("\ntrain:"):]
+    assert "\n  max_epochs: 500\n" in train  # stow's domain.train_epochs, not ${oc.select:...}
+    assert "${" not in done.stdout
+    hydra_part = subprocess.run([sys.executable, "-m", "gandi.main", "--cfg", "hydra"], cwd=ROOT,
+                                capture_output=True, text=True, timeout=120)
+    assert hydra_part.returncode == 0 and "${now:" in hydra_part.stdout  # Hydra's own part stays unresolved
+
+
+def test_resolve_is_added_for_the_jobs_config_only():
+    assert resolve_printed_config(["--cfg", "job", "seed=1"]) == ["--cfg", "job", "seed=1", "--resolve"]
+    assert resolve_printed_config(["-c", "all"]) == ["-c", "all", "--resolve"]
+    assert resolve_printed_config(["--cfg", "job", "--resolve"]) == ["--cfg", "job", "--resolve"]
+    assert resolve_printed_config(["--cfg", "hydra"]) == ["--cfg", "hydra"]
+    assert resolve_printed_config(["seed=1"]) == ["seed=1"]

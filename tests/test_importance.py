@@ -218,5 +218,5 @@ def test_an_omega_conditioned_ratio_needs_omegas():
     settings = LearnSettings("gandi", ARCH, GanOptim("stable", 2e-4, 2e-4, (0.5, 0.999), None),
                              importance=RatioTraining(context="omega"))
     inputs = TargetInputs(settings, _no_context(np.zeros((3, 1))), _no_context(np.zeros((3, 1))), None, None)
-    with pytest.raises(ConfigError, match=r"model\.importance\.context=omega"):
+    with pytest.raises(ConfigError, match=r"model\.importance\.context: omega needs"):
         inputs.ratio_inputs()

@@ -65,7 +65,7 @@ def test_the_composed_config_becomes_settings(compose_cfg):
 
 
 def test_an_unknown_key_of_a_group_is_named(compose_cfg):
-    with pytest.raises(ConfigError, match=r"eval\.repetitionz is not a setting of eval"):
+    with pytest.raises(ConfigError, match=r"eval\.repetitionz: not a key of eval"):
         RunSettings.from_config(compose_cfg("domain=bin_packing", "+eval.repetitionz=3"))
 
 
@@ -76,5 +76,5 @@ def test_a_models_own_keys_reach_its_module(compose_cfg):
     assert dict(learn.options) == {"beta": 1.0, "decoder_std": 0.2}
     assert cvae_module(learn, 2, (2,)).options.decoder_std == 0.2
     bad = RunSettings.from_config(compose_cfg("domain=bin_packing", "model=cvae", "+model.betta=2")).learn
-    with pytest.raises(ConfigError, match=r"model\.betta is not a setting of model=cvae"):
+    with pytest.raises(ConfigError, match=r"model\.betta: not a key of model=cvae"):
         cvae_module(bad, 2, (2,))

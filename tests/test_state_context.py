@@ -71,8 +71,8 @@ def test_a_null_context_is_refused_by_the_schema(compose_cfg, name):
 
 def test_a_stale_shape_table_names_the_context(compose_cfg):
     cfg = compose_cfg("domain.context=state", "domain.n_obj_choices=[5,6,7,9]")
-    with pytest.raises(ConfigError, match=r"domain\.context_shape is \[26\] but bin_packing produces contexts of "
-                                          r"shape \[29\] with domain\.context=state .*domain\.context_shapes\.state"):
+    with pytest.raises(ConfigError, match=r"domain\.context_shape: bin_packing produces contexts of shape \[29\] with "
+                                          r"domain\.context=state .*domain\.context_shapes\.state.*\(got \[26\]\)"):
         make_planning_domain(cfg.domain)
 
 

@@ -87,3 +87,24 @@ def test_a_finished_run_is_skipped_refused_with_other_settings_and_rerun_with_ov
     assert (tmp_path / "results.json").stat().st_mtime_ns == written
     rerun = run(compose_cfg(*tiny, "eval.n_samples=200", "seed=1", "overwrite=true"), tmp_path)
     assert rerun["seed"] == 1 and (tmp_path / "results.json").stat().st_mtime_ns != written
+
+
+@pytest.mark.slow
+def test_a_submitit_local_sweep_relaunched_skips_its_finished_jobs_and_resumes_the_other(tmp_path):
+    sweep = tmp_path / "sweep"
+    args = ["--multirun", "domain=toy_gmm", "domain.n_p=300", "model=gan", "seed=0,1", "train.max_epochs=3",
+            "eval.n_samples=300", "eval.ratio_points=300", "train.histograms=false", "train.figure_every=1000",
+            "hydra/launcher=local", f"hydra.sweep.dir={sweep}"]
+    gandi_cli(*args, cwd=ROOT)
+    first = _results(sweep)
+    assert len(first) == 2
+    kept, unfinished = sorted(sweep.glob("*/results.json"))
+    written = kept.stat().st_mtime_ns
+    unfinished.unlink()  # as if its job had been killed after its last checkpoint
+    gandi_cli(*args, cwd=ROOT)
+    assert kept.stat().st_mtime_ns == written  # skipped, not rerun
+    assert "finished already with these settings; skipped" in (kept.parent / "main.log").read_text()
+    assert "resumed from" in (unfinished.parent / "main.log").read_text()
+    assert _results(sweep) == first
+    changed = gandi_cli(*args, "eval.n_samples=200", cwd=ROOT, check=False)
+    assert changed.returncode != 0 and "differs in: eval.n_samples" in changed.stdout + changed.stderr

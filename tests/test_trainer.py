@@ -138,7 +138,7 @@ def test_a_trainer_checkpoint_is_not_a_generator_checkpoint(tmp_path):
 
 
 @pytest.mark.parametrize("kw, key", [({"max_epochs": 0}, "train.max_epochs"), ({"max_epochs": None, "max_steps": -1}, "train.max_steps"),
-                                     ({"max_epochs": None}, "both null")])
+                                     ({"max_epochs": None}, "and so is train.max_steps")])
 def test_bad_budgets_are_named(kw, key):
     with pytest.raises(ConfigError, match=key):
         Trainer(**kw)

@@ -6,7 +6,7 @@ header: |
   python -m gandi.main [group=option ...] [key=value ...]          one run
   python -m gandi.main --multirun key=a,b ...                       a sweep (one job per combination)
   python -m gandi.main experiment=paper_stow                        a paper set-up (a sweep)
-  python -m gandi.main --cfg job --resolve                          the composed config, values resolved
+  python -m gandi.main --cfg job                                    the composed config, values resolved
 footer: |
   Stages (stage=all): collect search experience with the uniform sampler (cached under
   collect.cache_dir and shared by runs), train the sampler (checkpoints every
