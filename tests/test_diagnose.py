@@ -120,7 +120,7 @@ def test_the_cli_diagnoses_bin_packing_with_a_learned_sampler(tmp_path):
     assert (tmp_path / "diag" / "diagnostics.png").stat().st_size > 10_000
     again = run_module("gandi.diagnose", f"hydra.run.dir={tmp_path / 'diag'}", cache, "diagnose.instances=2",
                        cwd=ROOT, check=False)
-    assert again.returncode != 0 and "diagnostics.json exists" in again.stderr
+    assert again.returncode != 0 and "diagnostics.json: exists" in again.stderr
 
 
 @pytest.mark.parametrize("override, key", [("diagnose.instances=0", "diagnose.instances"),

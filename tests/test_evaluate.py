@@ -38,9 +38,9 @@ def test_selection_epochs_follow_the_stride_and_keep_the_last():
 
 def test_training_selection_and_evaluation_seeds_must_be_disjoint(compose_cfg):
     check_seed_ranges(0, EvalSettings(), training_end=500)
-    with pytest.raises(ConfigError, match=r"collect.seed_start.*eval.select_seed_start"):
+    with pytest.raises(ConfigError, match=r"^eval.select_seed_start: its instance seeds overlap collect.seed_start"):
         check_seed_ranges(0, EvalSettings(select_seed_start=100), training_end=500)
-    with pytest.raises(ConfigError, match=r"eval.select_seed_start.*eval.seed_start"):
+    with pytest.raises(ConfigError, match=r"^eval.seed_start: its instance seeds overlap eval.select_seed_start"):
         check_seed_ranges(0, EvalSettings(seed_start=2000005), training_end=500)
 
 
