@@ -1,5 +1,7 @@
-"""Training speed on the toy: steps/s for GAN and GANDI, and the Trainer's overhead against a
-bare torch loop doing the same steps. Prints a table; run: python benchmarks/train_speed.py"""
+"""Training speed: steps/s for GAN and GANDI on the toy, the Trainer's overhead against a bare
+torch loop doing the same steps, and one seed against three seeds trained as one batch
+(``train.seeds``, ``gandi.seed_batch``) on the dense and the conv architectures.
+Prints tables; run: python benchmarks/train_speed.py"""
 
 from __future__ import annotations
 
@@ -17,6 +19,7 @@ from gandi.gan import GANModule, GanOptim
 from gandi.importance import RatioModule
 from gandi.logger import TensorBoardLogger
 from gandi.nets import ArchConfig
+from gandi.seed_batch import fit_seed_batch
 from gandi.trainer import ShuffledBatches, Trainer, seed_everything
 
 ARCH = ArchConfig("dense", noise_dim=4, d_hidden=(64, 64), g_hidden=(64, 64), w_hidden=(64, 64),
@@ -80,6 +83,54 @@ def ratio_steps_per_second(n_p: int, n_q: int, steps: int) -> float:
     return steps / (time.perf_counter() - t0)
 
 
+# the pipeline's dense nets on bin packing's omega context, and the paper's conv stacks on stow's (10 x 2)
+SEED_BATCH_CASES = {
+    "dense 64-64, context (2,)": (ARCH, (2,), 3),
+    "conv 256 filters, context (10, 2)": (ArchConfig("conv", noise_dim=32, d_hidden=(32, 256, 32), g_hidden=(32, 32, 32),
+                                                     w_hidden=(32, 32, 32), d_activation="leaky_relu",
+                                                     conv_filters=256, init="glorot"), (10, 2), 3),
+}
+
+
+def _seed_batch_data(context: tuple[int, ...], action_dim: int, n: int = 2000, distinct: int = 20):
+    """n rows over ``distinct`` contexts: an experience cache's actions share their episode's context."""
+    g = torch.Generator().manual_seed(0)
+    contexts = torch.randn(distinct, *context, generator=g)[torch.randint(distinct, (n,), generator=g)]
+    return torch.rand(n, action_dim, generator=g) * 2 - 1, contexts
+
+
+def _gan(arch: ArchConfig, context: tuple[int, ...], action_dim: int, seed: int) -> GANModule:
+    seed_everything(seed)
+    return GANModule(arch.discriminator(action_dim, context), arch.generator(action_dim, context), STABLE,
+                     noise_seed=seed)
+
+
+def seed_batch_rates(arch: ArchConfig, context: tuple[int, ...], action_dim: int, steps: int,
+                     seeds: int = 3) -> tuple[float, float]:
+    """(steps/s of one seed alone, steps/s of each seed of a batch of ``seeds``), Trainer with no callbacks."""
+    data = _seed_batch_data(context, action_dim)
+    module = _gan(arch, context, action_dim, 0)
+    t0 = time.perf_counter()
+    Trainer(max_epochs=None, max_steps=steps, seed=0).fit(module, ShuffledBatches(data, 32))
+    alone = steps / (time.perf_counter() - t0)
+    modules = [_gan(arch, context, action_dim, s) for s in range(seeds)]
+    trainers = [Trainer(max_epochs=None, max_steps=steps, seed=s) for s in range(seeds)]
+    t0 = time.perf_counter()
+    fit_seed_batch(trainers, modules, [ShuffledBatches(data, 32) for _ in modules], [Path("/nonexistent")] * seeds)
+    return alone, steps / (time.perf_counter() - t0)
+
+
+def print_seed_batches(repeats: int) -> None:
+    print(f"\n3 seeds: one at a time against one batch (gandi.seed_batch); GAN steps, batch 32, stable optim "
+          f"(EMA); best of {repeats}")
+    print(f"{'architecture':36s} {'1 seed steps/s':>15s} {'batch: steps/s/seed':>20s} {'throughput':>11s}")
+    for label, (arch, context, action_dim) in SEED_BATCH_CASES.items():
+        steps = 600 if arch.kind == "dense" else 60
+        runs = [seed_batch_rates(arch, context, action_dim, steps) for _ in range(repeats)]
+        alone, batched = max(r[0] for r in runs), max(r[1] for r in runs)
+        print(f"{label:36s} {alone:15.0f} {batched:20.0f} {3 * batched / alone:10.2f}x")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--steps", type=int, default=3000)
@@ -101,6 +152,7 @@ def main() -> None:
         print(f"{label:44s} {bare:8.2f} {plain:10.2f} {full:11.2f} {args.steps / plain:8.0f} "
               f"{100 * (plain / bare - 1):8.1f}% {100 * (full / bare - 1):7.1f}%")
     print(f"\nimportance net (full batch, n_p=24, n_q=1600): {ratio_steps_per_second(24, 1600, 1000):.0f} steps/s")
+    print_seed_batches(args.repeats)
 
 
 if __name__ == "__main__":

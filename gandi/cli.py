@@ -88,18 +88,19 @@ BOOKKEEPING_KEYS = ("overwrite", "threads", "eval.workers", "train.last_every_se
                     "eval.progress_every_seconds", "collect.progress_every_seconds", "diagnose")
 
 
-def _flat(node: Any, prefix: str = "") -> dict[str, Any]:
+def flat_config(node: Any, prefix: str = "") -> dict[str, Any]:
+    """A plain (resolved) config as {dotted key: value}."""
     if isinstance(node, dict):
         out: dict[str, Any] = {}
         for key, value in node.items():
-            out.update(_flat(value, f"{prefix}{key}."))
+            out.update(flat_config(value, f"{prefix}{key}."))
         return out
     return {prefix[:-1]: node}
 
 
 def changed_keys(previous: DictConfig, current: DictConfig) -> list[str]:
     """The resolved keys whose values differ between two configs, bookkeeping keys aside."""
-    a, b = (_flat(OmegaConf.to_container(c, resolve=True)) for c in (previous, current))
+    a, b = (flat_config(OmegaConf.to_container(c, resolve=True)) for c in (previous, current))
     ignored = lambda key: any(key == k or key.startswith(f"{k}.") for k in BOOKKEEPING_KEYS)  # noqa: E731
     return sorted(k for k in set(a) | set(b) if not ignored(k) and a.get(k, "<absent>") != b.get(k, "<absent>"))
 

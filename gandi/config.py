@@ -62,6 +62,9 @@ def validate(cfg: DictConfig) -> None:
         group = key.rpartition(".")[0] or "the config"
         raise ConfigError(f"{key}: not a key of {group}; its keys are {', '.join(declared)}")
     _int(cfg, "seed", 0)
+    seeds = cfg.train.seeds
+    if seeds is not None and (not seeds or len(set(seeds)) != len(seeds) or any(s < 0 for s in seeds)):
+        raise ConfigError(f"train.seeds: must be null or a non-empty list of distinct integers >= 0 (got {_shown(seeds)})")
     _int(cfg, "threads", 1)
     _int(cfg, "train.episodes", 1, nullable=True)
     _int(cfg, "train.max_epochs", 1, nullable=True)

@@ -89,7 +89,10 @@ class GANModule(TrainModule):
             opt_d.step()
 
         opt_g = optimizers["g"]
-        loss_g = F.binary_cross_entropy_with_logits(self.discriminator(fake, context), targets[:n])
+        d = self.discriminator
+        with torch.no_grad():  # G's gradient does not pass through D's context encoder: spare its backward
+            features = d.context(context) if d.context.out_dim else None
+        loss_g = F.binary_cross_entropy_with_logits(d.forward_encoded(fake, features), targets[:n])
         opt_g.zero_grad(set_to_none=True)
         loss_g.backward()
         opt_g.step()

@@ -8,7 +8,7 @@ from __future__ import annotations
 import logging
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Sequence
 
 import numpy as np
 import torch
@@ -22,7 +22,8 @@ from gandi.nets import ConditionalNet
 from gandi.plots import sample_scatter
 from gandi.samplers import GeneratorSampler, Sampler, UniformSampler
 from gandi.settings import LearnSettings
-from gandi.trainer import ShuffledBatches, Trainer, TrainModule, seed_everything
+from gandi.seed_batch import NotInStep, batchable, fit_seed_batch
+from gandi.trainer import FitResult, ShuffledBatches, Trainer, TrainModule, seed_everything
 from gandi.training_data import TargetInputs
 
 log = logging.getLogger(__name__)
@@ -64,9 +65,41 @@ def check_networks(settings: LearnSettings, domain: Any) -> None:
         ConditionalNet(settings.arch.ratio(action_dim, context_shape))
 
 
-def train_sampler(settings: LearnSettings, data: LabelledActions, scaler: ActionScaler, workdir: Path,
-                  logger: TensorBoardLogger | None) -> TrainedSampler:
-    """Train the sampler ``settings.model`` on ``data``; checkpoints go to ``workdir/checkpoints``."""
+@dataclass(frozen=True)
+class TrainingRequest:
+    """What ``train_sampler`` takes: an experiment asks for its sampler with one of these."""
+
+    settings: LearnSettings
+    data: LabelledActions
+    scaler: ActionScaler
+    workdir: Path
+    logger: TensorBoardLogger | None
+
+
+@dataclass
+class TrainingJob:
+    """A sampler's training, set up (targets built, module and trainer made) and not yet run."""
+
+    request: TrainingRequest
+    module: TrainModule
+    trainer: Trainer
+    batches: ShuffledBatches
+    spread: GeneratorSpread
+    context_scaler: ContextScaler
+    info: dict[str, Any]
+    ratio: RatioModule | None
+
+    @property
+    def last_path(self) -> Path:
+        return self.request.workdir / "checkpoints" / "last.pt"
+
+
+def prepare_training(request: TrainingRequest) -> TrainingJob | TrainedSampler:
+    """The job that trains ``request``'s sampler, or the sampler itself when it is not trained
+    (the uniform sampler). Builds the model's targets (GANDI fits its ratio net here) and its
+    module, whose initial weights depend on the seed only."""
+    settings, data, scaler, workdir, logger = (request.settings, request.data, request.scaler, request.workdir,
+                                               request.logger)
     name, tcfg = settings.model, settings.train
     model = model_spec(name)
     if model.targets is None:
@@ -82,7 +115,7 @@ def train_sampler(settings: LearnSettings, data: LabelledActions, scaler: Action
         inputs.on_omega, inputs.off_omega = (torch.as_tensor(omega_scaler.apply(o), dtype=torch.float32, device=device)
                                              for o in (data.on_omegas, data.off_omegas))
     targets = model.targets(inputs)
-    info, ratio = inputs.info, inputs.ratio
+    info = inputs.info
     info["n_train"] = int(len(targets[0]))
 
     action_dim, context_shape = scaler.dim, data.context_shape
@@ -92,7 +125,7 @@ def train_sampler(settings: LearnSettings, data: LabelledActions, scaler: Action
             "context_mean": context_scaler.mean.tolist(), "context_std": context_scaler.std.tolist()}
     callbacks = [ModelCheckpoint(ckpt_dir, every_n_epochs=tcfg.checkpoint_every, meta=meta,
                                  last_every_seconds=tcfg.last_every_seconds),
-                 ProgressLog(name, tcfg.progress_every_seconds)]
+                 ProgressLog(f"{name} seed {seed}", tcfg.progress_every_seconds)]
     spread = GeneratorSpread(health_contexts(targets[1]), targets[0].std(dim=0), tcfg.figure_every, logger)
     callbacks.append(spread)
     if logger is not None:
@@ -110,10 +143,41 @@ def train_sampler(settings: LearnSettings, data: LabelledActions, scaler: Action
             callbacks.append(WeightHistograms(logger, tcfg.histogram_every))
     trainer = Trainer(max_epochs=tcfg.max_epochs, max_steps=tcfg.max_steps, seed=seed, callbacks=callbacks,
                       logger=logger, device=device, fingerprint=settings.resume_fingerprint())
-    result = trainer.fit(module, ShuffledBatches(targets, tcfg.batch_size), resume_from=ckpt_dir / "last.pt")
-    info.update(epochs=result.epochs, generator_steps=result.steps, train_seconds=round(result.seconds, 3),
-                resumed_from_epoch=result.resumed_from_epoch,
-                steps_per_second=round(result.steps_run / max(result.seconds, 1e-9), 1),
-                spread_share=[round(v, 3) for v in spread.last or []])
-    sampler = GeneratorSampler(module.sampling_generator, scaler, context_scaler, device)
-    return TrainedSampler(sampler, info, ratio)
+    return TrainingJob(request, module, trainer, ShuffledBatches(targets, tcfg.batch_size), spread, context_scaler,
+                       info, inputs.ratio)
+
+
+def finish_training(job: TrainingJob, result: FitResult) -> TrainedSampler:
+    job.info.update(epochs=result.epochs, generator_steps=result.steps, train_seconds=round(result.seconds, 3),
+                    resumed_from_epoch=result.resumed_from_epoch,
+                    steps_per_second=round(result.steps_run / max(result.seconds, 1e-9), 1),
+                    spread_share=[round(v, 3) for v in job.spread.last or []])
+    sampler = GeneratorSampler(job.module.sampling_generator, job.request.scaler, job.context_scaler,
+                               job.request.settings.train.device)
+    return TrainedSampler(sampler, job.info, job.ratio)
+
+
+def train_sampler(settings: LearnSettings, data: LabelledActions, scaler: ActionScaler, workdir: Path,
+                  logger: TensorBoardLogger | None) -> TrainedSampler:
+    """Train the sampler ``settings.model`` on ``data``; checkpoints go to ``workdir/checkpoints``."""
+    return train_samplers([TrainingRequest(settings, data, scaler, workdir, logger)])[0]
+
+
+def train_samplers(requests: Sequence[TrainingRequest]) -> list[TrainedSampler]:
+    """Each request's sampler, as ``train_sampler`` would train it alone. Plain GANs of one
+    architecture and budget (the seeds of ``train.seeds``) train as one batch
+    (``gandi.seed_batch``); the others one after another."""
+    prepared = [prepare_training(r) for r in requests]
+    jobs = [p for p in prepared if isinstance(p, TrainingJob)]
+    results: list[FitResult] | None = None
+    if batchable([j.module for j in jobs]):
+        log.info("training seeds %s as one batch", ", ".join(str(j.trainer.seed) for j in jobs))
+        try:
+            results = fit_seed_batch([j.trainer for j in jobs], [j.module for j in jobs], [j.batches for j in jobs],
+                                     [j.last_path for j in jobs])
+        except NotInStep as e:
+            log.info("training the seeds one at a time: %s", e)
+    if results is None:
+        results = [j.trainer.fit(j.module, j.batches, resume_from=j.last_path) for j in jobs]
+    finished = iter(finish_training(j, r) for j, r in zip(jobs, results))
+    return [next(finished) if isinstance(p, TrainingJob) else p for p in prepared]

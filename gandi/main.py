@@ -3,6 +3,7 @@ folder, dispatch to the domain's experiment, write results.json."""
 
 from __future__ import annotations
 
+import copy
 import functools
 import json
 import logging
@@ -20,11 +21,14 @@ from gandi.cli import finished_already, one_line_errors, resolve_printed_config
 from gandi.config import validate
 from gandi.domains import PLANNING_DOMAINS, check_context_shape, make_planning_domain
 from gandi.errors import ConfigError
+from gandi.experiment import Experiment, run_experiments
 from gandi.io import atomic_write_json, atomic_write_text
 from gandi.learn import check_networks
 from gandi.logger import TensorBoardLogger
+from gandi.models import model_spec
 from gandi.schema import register_schema
 from gandi.settings import RunSettings
+from gandi.shared_results import SharedResults
 
 log = logging.getLogger("gandi")
 
@@ -32,10 +36,11 @@ HPARAM_KEYS = ("domain.name", "model.name", "arch.kind", "optim.name", "seed", "
                "train.max_steps", "train.batch_size", "train.episodes")
 
 
-Experiment = Callable[[RunSettings, Path, TensorBoardLogger], dict[str, Any]]
+# (settings, workdir, logger) -> the experiment (a generator, gandi.experiment) of one run
+ExperimentFactory = Callable[[RunSettings, Path, TensorBoardLogger], Experiment]
 
 
-def _toy_experiment(run: RunSettings) -> Experiment:
+def _toy_experiment(run: RunSettings) -> ExperimentFactory:
     from gandi.run_toy import run_toy
     from tasks.toy_gmm import ToyConfigError, ToyGMM
 
@@ -47,7 +52,7 @@ def _toy_experiment(run: RunSettings) -> Experiment:
     return functools.partial(run_toy, domain=domain)
 
 
-def _planning_experiment(run: RunSettings) -> Experiment:
+def _planning_experiment(run: RunSettings) -> ExperimentFactory:
     from gandi.run_planning import run_planning
 
     return functools.partial(run_planning, domain=make_planning_domain(run.domain))
@@ -55,10 +60,10 @@ def _planning_experiment(run: RunSettings) -> Experiment:
 
 # domain.name -> its experiment, built with the domain (and so its settings checked) up front;
 # every planning domain of gandi.domains runs the planning experiment
-EXPERIMENTS: dict[str, Callable[[RunSettings], Experiment]] = {"toy_gmm": _toy_experiment}
+EXPERIMENTS: dict[str, Callable[[RunSettings], ExperimentFactory]] = {"toy_gmm": _toy_experiment}
 
 
-def _experiment(run: RunSettings) -> Experiment:
+def _experiment(run: RunSettings) -> ExperimentFactory:
     name = run.domain["name"]
     make = EXPERIMENTS.get(name, _planning_experiment if name in PLANNING_DOMAINS else None)
     if make is None:
@@ -72,33 +77,100 @@ def _experiment(run: RunSettings) -> Experiment:
 def run(cfg: DictConfig, workdir: Path) -> dict[str, Any]:
     """Run one experiment into ``workdir`` and return its results (also written to results.json).
 
+    With ``train.seeds`` the job runs each of those seeds, into ``workdir/seed<N>/`` (each
+    folder exactly the run folder of ``seed=<N>`` alone), training them as one batch where the
+    model allows (``gandi.seed_batch``); it returns ``{"seeds": {N: results}}``.
+
     A workdir that already holds a finished run of the same settings returns that run's results
     (a relaunched sweep skips its finished jobs); other settings raise ConfigError, unless
     ``overwrite=true``."""
     validate(cfg)
-    settings = RunSettings.from_config(cfg)  # the one place the Hydra config is read
-    experiment = _experiment(settings)
-    results_path = workdir / "results.json"
-    if finished_already(cfg, workdir, results_path.name):
-        log.info("%s: finished already with these settings; skipped (overwrite=true reruns it)", results_path)
-        return json.loads(results_path.read_text())
-    torch.set_num_threads(int(cfg.threads))
-    atomic_write_text(workdir / "config_resolved.yaml", OmegaConf.to_yaml(cfg, resolve=True))
-    logger = TensorBoardLogger(workdir / "tb", enabled_histograms=settings.learn.train.histograms)
+    seeds = cfg.train.seeds
+    if seeds is None:
+        return run_seeds([cfg], [workdir])[0]
+    configs = [seed_config(cfg, seed) for seed in seeds]
+    results = run_seeds(configs, [workdir / f"seed{seed}" for seed in seeds])
+    return {"seeds": dict(zip((int(s) for s in seeds), results))}
+
+
+def seed_config(cfg: DictConfig, seed: int) -> DictConfig:
+    """``cfg`` as the run of ``seed`` alone: ``seed=<N>`` and no ``train.seeds``."""
+    single = copy.deepcopy(cfg)
+    single.seed, single.train.seeds = int(seed), None
+    return single
+
+
+def run_seeds(configs: list[DictConfig], workdirs: list[Path]) -> list[dict[str, Any]]:
+    """Run each config into its workdir (``run``'s work for each seed): finished runs are read
+    back, the others run together (``gandi.experiment.run_experiments``)."""
+    results: dict[int, dict[str, Any]] = {}
+    pending: list[tuple[int, RunSettings, Path, TensorBoardLogger]] = []
+    experiments: list[Experiment] = []
     t0 = time.perf_counter()
     try:
-        results = experiment(settings, workdir=workdir, logger=logger)
-        results = {"domain": settings.domain["name"], "model": settings.model, "seed": settings.seed, **results,
-                   "seconds": round(time.perf_counter() - t0, 3)}
-        scalars = {f"metrics/{k}": float(v) for k, v in results.items()
-                   if isinstance(v, (int, float)) and not isinstance(v, bool)}
-        logger.log_hparams({k: OmegaConf.select(cfg, k) for k in HPARAM_KEYS}, scalars)
+        for i, (cfg, workdir) in enumerate(zip(configs, workdirs)):
+            validate(cfg)
+            settings = RunSettings.from_config(cfg)  # the one place the Hydra config is read
+            factory = _experiment(settings)
+            results_path = workdir / "results.json"
+            if finished_already(cfg, workdir, results_path.name):
+                log.info("%s: finished already with these settings; skipped (overwrite=true reruns it)", results_path)
+                results[i] = json.loads(results_path.read_text())
+                continue
+            torch.set_num_threads(int(cfg.threads))
+            atomic_write_text(workdir / "config_resolved.yaml", OmegaConf.to_yaml(cfg, resolve=True))
+            logger = TensorBoardLogger(workdir / "tb", enabled_histograms=settings.learn.train.histograms)
+            pending.append((i, settings, workdir, logger))
+            if not model_spec(settings.model).trained and settings.stage == "all":
+                results[i] = _run_untrained(cfg, settings, factory(settings, workdir=workdir, logger=logger), workdir,
+                                            logger, t0)
+                continue
+            experiments.append(factory(settings, workdir=workdir, logger=logger))
+        trained = [entry for entry in pending if entry[0] not in results]
+        for k, out in run_experiments(experiments):  # each seed's results.json as soon as it is done
+            i, settings, workdir, logger = trained[k]
+            results[i] = _write_results(configs[i], settings, workdir, logger, out, time.perf_counter() - t0)
     finally:
-        logger.close()
+        for _, _, _, logger in pending:
+            logger.close()
+    return [results[i] for i in range(len(configs))]
+
+
+def _run_untrained(cfg: DictConfig, settings: RunSettings, experiment: Experiment, workdir: Path,
+                   logger: TensorBoardLogger, t0: float) -> dict[str, Any]:
+    """An untrained sampler's run: evaluated once for all ``train.*`` settings (``gandi.shared_results``)."""
+    with SharedResults(cfg).locked() as shared:
+        out = shared.load()
+        if out is not None:
+            log.info("model=%s: these settings were evaluated already, whatever train.*; results from %s",
+                     settings.model, shared.path)
+            out = {**out, "episodes": settings.episodes, "shared_results": str(shared.path)}
+        else:
+            [(_, out)] = run_experiments([experiment])
+            shared.store(out)
+        return _write_results(cfg, settings, workdir, logger, out, time.perf_counter() - t0)
+
+
+def _write_results(cfg: DictConfig, settings: RunSettings, workdir: Path, logger: TensorBoardLogger,
+                   out: dict[str, Any], seconds: float) -> dict[str, Any]:
+    results = {"domain": settings.domain["name"], "model": settings.model, "seed": settings.seed, **out,
+               "seconds": round(seconds, 3)}
+    scalars = {f"metrics/{k}": float(v) for k, v in results.items()
+               if isinstance(v, (int, float)) and not isinstance(v, bool)}
+    logger.log_hparams({k: OmegaConf.select(cfg, k) for k in HPARAM_KEYS}, scalars)
+    results_path = workdir / "results.json"
     atomic_write_json(results_path, results)
     log.info("results: %s", json.dumps({k: v for k, v in results.items() if k != "training"}))
     log.info("wrote %s", results_path)
     return results
+
+
+def objective(results: dict[str, Any]) -> float | None:
+    """The value a sweeper gets from a job: its success rate (the toy: its distance to p), the
+    mean over the seeds of a ``train.seeds`` job."""
+    runs = list(results["seeds"].values()) if "seeds" in results else [results]
+    values = [r.get("distance_to_p", r.get("success_rate")) for r in runs]
+    return None if any(v is None for v in values) else float(sum(values) / len(values))
 
 
 register_schema()  # before Hydra composes: the presets name the schema
@@ -107,9 +179,7 @@ register_schema()  # before Hydra composes: the presets name the schema
 @hydra.main(version_base="1.3", config_path="pkg://gandi_conf", config_name="config")
 @one_line_errors
 def main(cfg: DictConfig) -> float | None:
-    results = run(cfg, Path(HydraConfig.get().runtime.output_dir))
-    value = results.get("distance_to_p", results.get("success_rate"))
-    return None if value is None else float(value)
+    return objective(run(cfg, Path(HydraConfig.get().runtime.output_dir)))
 
 
 if __name__ == "__main__":

@@ -176,9 +176,13 @@ class ConditionalNet(nn.Module):
             )
 
     def forward(self, x: torch.Tensor, c: torch.Tensor) -> torch.Tensor:
-        if self.context.out_dim == 0:
+        return self.forward_encoded(x, self.context(c) if self.context.out_dim else None)
+
+    def forward_encoded(self, x: torch.Tensor, features: torch.Tensor | None) -> torch.Tensor:
+        """f(x, c) from c's features ``self.context(c)`` (None for an empty context)."""
+        if features is None:
             return self.head(x)
-        return self.head(torch.cat([x, self.context(c)], dim=1))
+        return self.head(torch.cat([x, features], dim=1))
 
 
 @dataclass(frozen=True)

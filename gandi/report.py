@@ -35,7 +35,8 @@ from gandi.models import MODELS
 from gandi.plots import plt
 from gandi.sample_figure import pick_sample_job, samples_figure
 from gandi.selection_noise import selection_text
-from gandi.sweep_results import EPISODE_FREE_MODELS, REQUIRED_KEYS, FinishedJob, ReportError, gather, missing_report
+from gandi.sweep_results import (EPISODE_FREE_MODELS, REQUIRED_KEYS, FinishedJob, ReportError, gather, missing_report,
+                                 run_name)
 
 MODEL_ORDER = tuple(MODELS)  # the registry's order; models it does not know come after, by name
 MODEL_COLOURS = {name: spec.colour for name, spec in MODELS.items()}
@@ -78,7 +79,7 @@ def episodes_rank(episodes: int | None) -> int:
 def csv_rows(jobs: Sequence[FinishedJob]) -> list[dict[str, Any]]:
     """One row per finished job, sorted by model (the paper's order), episodes, seed."""
     rows = [{**{k: job.results[k] for k in REQUIRED_KEYS}, "chosen_epoch": job.results.get("chosen_epoch"),
-             "job": job.folder.name} for job in jobs]
+             "job": run_name(job.folder)} for job in jobs]
     return sorted(rows, key=lambda r: (model_rank(r["model"]), episodes_rank(r["episodes"]), r["seed"], r["job"]))
 
 

@@ -22,7 +22,8 @@ from gandi.evaluate import (UNIFORM, TrialRunner, TrialSetup, check_seed_ranges,
                             select_epoch, selection_epochs, summarize)
 from gandi.experience import Episode, ExperienceCache, collect, labelled_actions
 from gandi.instances import InstanceStore, instance_cache_dir
-from gandi.learn import train_sampler
+from gandi.experiment import Experiment
+from gandi.learn import TrainingRequest
 from gandi.logger import TensorBoardLogger
 from gandi.models import model_spec
 from gandi.progress import Progress
@@ -119,7 +120,8 @@ def print_side_by_side(model: str, learned: dict[str, Any], uniform: dict[str, A
 
 
 def run_planning(run: RunSettings, domain: PlanningDomain, workdir: Path,
-                 logger: TensorBoardLogger | None) -> dict[str, Any]:
+                 logger: TensorBoardLogger | None) -> Experiment:
+    """The planning experiment (a generator, ``gandi.experiment``): it yields its training request."""
     evaluation = evaluation_settings(run)
     out: dict[str, Any] = {"episodes": run.episodes, "budget": asdict(evaluation.budget),
                            "uniform_mix": run.eval.uniform_mix}
@@ -134,8 +136,9 @@ def run_planning(run: RunSettings, domain: PlanningDomain, workdir: Path,
         if run.stage == "collect":
             return out
         data = labelled_actions(episodes, lambda actions: learned_actions(domain, actions))
-        out["training"] = train_sampler(run.learn, data, ActionScaler(domain.action_low, domain.action_high),
-                                        workdir, logger).info
+        trained = yield TrainingRequest(run.learn, data, ActionScaler(domain.action_low, domain.action_high),
+                                        workdir, logger)
+        out["training"] = trained.info
         if run.stage == "train":
             return out
     runner = TrialRunner(TrialSetup.for_run(run, evaluation, instance_dir(run)), workers=run.eval.workers,

@@ -10,7 +10,8 @@ import numpy as np
 import torch
 
 from gandi.data import ActionScaler, LabelledActions
-from gandi.learn import train_sampler
+from gandi.experiment import Experiment
+from gandi.learn import TrainingRequest
 from gandi.logger import TensorBoardLogger
 from gandi.metrics import energy_distance, mmd_rbf, ratio_nmse
 from gandi.plots import sample_scatter
@@ -20,10 +21,11 @@ from tasks.toy_gmm import ToyGMM
 
 W_ERROR_METRIC = "nmse: E_q[(w_hat - w)^2] / E_q[w^2] on fresh q samples, w_hat clipped at 0"
 
-def run_toy(run: RunSettings, domain: ToyGMM, workdir: Path, logger: TensorBoardLogger | None) -> dict[str, Any]:
+def run_toy(run: RunSettings, domain: ToyGMM, workdir: Path, logger: TensorBoardLogger | None) -> Experiment:
+    """The toy experiment (a generator, ``gandi.experiment``): it yields its training request."""
     on, off = domain.sample_experience(Streams(run.seed).toy_experience())
     scaler = ActionScaler(domain.action_low, domain.action_high)
-    trained = train_sampler(run.learn, LabelledActions.without_context(on, off), scaler, workdir, logger)
+    trained = yield TrainingRequest(run.learn, LabelledActions.without_context(on, off), scaler, workdir, logger)
 
     rng = Streams(run.seed).toy_evaluation()
     n, bandwidth = run.eval.n_samples, run.eval.mmd_bandwidth

@@ -72,7 +72,14 @@ def schema_of(settings: type, exclude: tuple[str, ...] = ()) -> type:
     return schema
 
 
-TrainSchema = schema_of(TrainSettings, exclude=("seed", "device"))  # the run's seed and device are top-level
+@dataclass
+class TrainSchema(schema_of(TrainSettings, exclude=("seed", "device"))):  # type: ignore[misc]
+    """The train group: one seed's training (the run's seed and device are top-level), and
+    ``seeds``, the seeds one job runs (``gandi.main.run``), which no single run has."""
+
+    seeds: Optional[List[int]] = None
+
+
 EvalSchema = schema_of(EvalSettings)
 CollectSchema = schema_of(CollectSettings)
 ArchSchema = schema_of(ArchConfig)

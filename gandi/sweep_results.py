@@ -24,9 +24,15 @@ class ReportError(ValueError):
     """The multirun folder or one of its files is not what the report needs; the message names it."""
 
 
+def run_name(folder: Path) -> str:
+    """A run folder by its job folder's name, and its seed folder in a ``train.seeds`` job
+    (``3_gan_ep10_seed0/seed1``)."""
+    return folder.name if (folder / ".hydra").is_dir() else f"{folder.parent.name}/{folder.name}"
+
+
 @dataclass(frozen=True)
 class FinishedJob:
-    folder: Path
+    folder: Path  # the run folder: the job's, or one seed folder of a train.seeds job
     overrides: dict[str, str]
     results: dict[str, Any]
 
@@ -39,7 +45,7 @@ class MissingJob:
     def describe(self, keys: Sequence[str]) -> str:
         """The job by its overrides (only ``keys``, the swept ones, when given) and what is wrong."""
         shown = [f"{k}={v}" for k, v in self.overrides.items() if not keys or k in keys]
-        why = "no job folder" if self.folder is None else f"{self.folder.name}: no results.json (failed or unfinished)"
+        why = "no job folder" if self.folder is None else f"{run_name(self.folder)}: no results.json (failed or unfinished)"
         return f"{' '.join(shown) or '(no overrides)'}  [{why}]"
 
 
@@ -122,6 +128,12 @@ def job_folders(sweep_dir: Path) -> list[Path]:
     return sorted(folders, key=lambda p: (job_number(p), p.name))
 
 
+def run_folders(job: Path) -> list[Path]:
+    """The run folders of a job folder: itself, or with ``train.seeds`` its ``seed<N>/`` folders."""
+    seeds = sorted((p for p in job.glob("seed*") if p.is_dir() and p.name[4:].isdigit()), key=lambda p: int(p.name[4:]))
+    return seeds or [job]
+
+
 def gather(sweep_dir: str | Path) -> Sweep:
     """Every job of the multirun in ``sweep_dir``: finished ones and failed or absent ones."""
     sweep_dir = Path(sweep_dir)
@@ -136,10 +148,11 @@ def gather(sweep_dir: str | Path) -> Sweep:
     for folder in folders:
         overrides = read_job_overrides(folder)
         seen.append(overrides)
-        if (folder / "results.json").is_file():
-            finished.append(FinishedJob(folder, overrides, read_results(folder / "results.json")))
-        else:
-            missing.append(MissingJob(overrides, folder))
+        for run in run_folders(folder):  # a train.seeds job holds one run folder per seed
+            if (run / "results.json").is_file():
+                finished.append(FinishedJob(run, overrides, read_results(run / "results.json")))
+            else:
+                missing.append(MissingJob(overrides, run))
     expected = expected_jobs(multirun_yaml) if multirun_yaml.is_file() else []
     missing += [MissingJob(job, None) for job in expected if job not in seen]
     swept = tuple(k for k in (expected[0] if expected else {}) if len({job[k] for job in expected}) > 1)

@@ -17,7 +17,7 @@ import random
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterator, Protocol, Sequence
+from typing import Any, Callable, Iterator, Protocol, Sequence
 
 import numpy as np
 import torch
@@ -177,6 +177,8 @@ class Trainer:
         self.generator = torch.Generator()
         self.optimizers: dict[str, torch.optim.Optimizer] = {}
         self.module: TrainModule | None = None
+        # called before the state is taken: a batch of seeds (gandi.seed_batch) copies its optimiser state in
+        self.before_state_dict: Callable[[], None] | None = None
 
     # ---- budget -------------------------------------------------------------------------
     def budget_spent(self) -> bool:
@@ -187,6 +189,8 @@ class Trainer:
     # ---- state --------------------------------------------------------------------------
     def state_dict(self) -> dict[str, Any]:
         assert self.module is not None
+        if self.before_state_dict is not None:
+            self.before_state_dict()
         rng = {"torch": torch.get_rng_state(), "shuffle": self.generator.get_state(),
                "module": {k: g.get_state() for k, g in self.module.random_generators().items()}}
         if torch.cuda.is_available():

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -37,6 +38,14 @@ def test_a_tiny_sweep_produces_the_csv_and_the_figure(tmp_path, launcher):
               "model=uniform,gandi", "train.episodes=2,3", *TINY, *launcher, cwd=ROOT)
     results = [json.loads(p.read_text()) for p in sweep.glob("*/results.json")]
     assert sorted((r["model"], r["episodes"]) for r in results) == [("gandi", 2), ("gandi", 3), ("uniform", 2), ("uniform", 3)]
+    # the uniform sampler is evaluated once: the other uniform job (whichever came second) reads its results
+    uniform = sorted((r for r in results if r["model"] == "uniform"), key=lambda r: "shared_results" in r)
+    assert "shared_results" not in uniform[0] and Path(uniform[1]["shared_results"]).is_file()
+    logs = [p.read_text() for p in sweep.glob("*uniform*/main.log")]
+    assert sum("evaluated already" in text for text in logs) == 1
+    assert sum("evaluate uniform" in text for text in logs) == 1
+    same = lambda r: {k: v for k, v in r.items() if k not in ("episodes", "seconds", "shared_results")}  # noqa: E731
+    assert same(uniform[0]) == same(uniform[1])
     proc = _report(sweep)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     with open(sweep / "results.csv") as f:
@@ -71,3 +80,17 @@ def test_a_failed_job_leaves_the_others_and_is_named_by_the_report(tmp_path):
     assert "train.episodes=-1" in report.stdout
     with open(sweep / "results.csv") as f:
         assert [r["episodes"] for r in csv.DictReader(f)] == ["2"]
+
+
+def test_a_sweep_of_seed_batches_reports_every_seed(tmp_path):
+    sweep = tmp_path / "sweep"
+    gandi_cli("--multirun", f"hydra.sweep.dir={sweep}", f"collect.cache_dir={tmp_path / 'cache'}",
+              "model=uniform,gan", "train.episodes=2", "train.seeds=[0,1]", *TINY, cwd=ROOT)
+    proc = _report(sweep)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    with open(sweep / "results.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert sorted((r["model"], r["seed"]) for r in rows) == [("gan", "0"), ("gan", "1"), ("uniform", "0"), ("uniform", "1")]
+    assert all(r["job"].endswith(f"/seed{r['seed']}") for r in rows)
+    gan_log = next(sweep.glob("*gan*/main.log")).read_text()
+    assert "training seeds 0, 1 as one batch" in gan_log

@@ -9,3 +9,4 @@ figure_every: 10        # TensorBoard scatter of generated vs target samples
 histograms: true        # weight and w_hat histograms in TensorBoard
 histogram_every: 10
 progress_every_seconds: 5
+seeds: null            # e.g. [0,1,2]: these seeds in one job, a run folder each (seed<N>/), trained as one batch

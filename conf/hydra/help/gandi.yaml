@@ -39,6 +39,7 @@ template: |
   train.episodes      training episodes (successful uniform searches) to learn from
   train.max_epochs    GAN epochs (train.max_steps: or a step budget)
   train.batch_size, train.checkpoint_every
+  train.seeds         e.g. [0,1,2]: these seeds in one job (seed<N>/ each), trained as one batch
   eval.repetitions    held-out instances of the final evaluation (100)
   eval.select_every, eval.select_trials   which epochs selection tests, on how many instances
   eval.time_limit     seconds per search (null: the planner's count budget)

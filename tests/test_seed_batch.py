@@ -1,0 +1,152 @@
+"""Seeds trained as one batch (``gandi.seed_batch``, ``train.seeds``) are the seeds trained
+one at a time: the same weights after the same steps (to float rounding), the same resume,
+and run folders a single-seed run would write."""
+
+from __future__ import annotations
+
+import json
+import logging
+from pathlib import Path
+
+import pytest
+import torch
+
+from gandi.callbacks import ModelCheckpoint
+from gandi.gan import GANModule, GanOptim
+from gandi.main import run
+from gandi.nets import ArchConfig
+from gandi.seed_batch import NotInStep, SeedBatchedGAN, StackedNet, batchable, fit_seed_batch
+from gandi.trainer import ShuffledBatches, Trainer, seed_everything
+from gandi.weighted_gan import WeightedGANModule
+
+STABLE = GanOptim("stable", 2e-4, 2e-4, (0.5, 0.999), 0.999)  # with the EMA generator
+PAPER = GanOptim("paper", 1e-3, 1e-3, (0.5, 0.999), None)
+CASES = {  # (architecture, context shape): the toy's empty context, a vector, the conv stack's matrix
+    "dense_no_context": (ArchConfig("dense", 4, (32, 32), (32, 32), (32, 32), d_activation="leaky_relu"), (0,)),
+    "dense": (ArchConfig("dense", 4, (32, 32), (32, 32), (32, 32)), (6,)),
+    "conv": (ArchConfig("conv", 8, (16, 32, 16), (16, 16), (16, 16), conv_filters=8, init="glorot"), (6, 3)),
+}
+SEEDS = (0, 1, 2)
+NO_FILE = Path("/nonexistent/last.pt")
+
+
+def _gan(case: str, seed: int, optim: GanOptim = STABLE) -> GANModule:
+    arch, context = CASES[case]
+    seed_everything(seed)  # as gandi.learn builds a seed's module
+    return GANModule(arch.discriminator(2, context), arch.generator(2, context), optim, noise_seed=1000 + seed)
+
+
+def _data(case: str, n: int = 150) -> tuple[torch.Tensor, torch.Tensor]:
+    g = torch.Generator().manual_seed(7)
+    context = CASES[case][1]
+    distinct = torch.randn(12, *context, generator=g)  # rows share contexts, as an episode's actions do
+    return torch.rand(n, 2, generator=g) * 2 - 1, distinct[torch.randint(12, (n,), generator=g)]
+
+
+def _assert_same_weights(a: torch.nn.Module, b: torch.nn.Module, atol: float = 1e-5) -> None:
+    for (name, x), y in zip(a.state_dict().items(), b.state_dict().values()):
+        assert torch.allclose(x.float(), y.float(), atol=atol, rtol=0), f"{name}: max diff {(x - y).abs().max():.3g}"
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_a_stacked_net_computes_each_seeds_net(case):
+    nets = [_gan(case, s).discriminator for s in SEEDS]
+    stacked = StackedNet(nets)
+    x, c = torch.randn(3, 10, 2), _data(case, 30)[1].reshape(3, 10, *CASES[case][1])
+    expected = torch.stack([net(x[i], c[i]) for i, net in enumerate(nets)])
+    assert torch.allclose(stacked(x, c), expected, atol=1e-6)
+
+
+@pytest.mark.parametrize("case, optim", [("dense_no_context", STABLE), ("dense", PAPER), ("conv", STABLE)])
+def test_100_batched_steps_give_each_seed_the_weights_of_its_own_run(case, optim):
+    data = _data(case)
+    alone = []
+    for seed in SEEDS:
+        module = _gan(case, seed, optim)
+        Trainer(max_epochs=None, max_steps=100, seed=seed).fit(module, ShuffledBatches(data, 32))
+        alone.append(module)
+    batched = [_gan(case, seed, optim) for seed in SEEDS]
+    trainers = [Trainer(max_epochs=None, max_steps=100, seed=seed) for seed in SEEDS]
+    results = fit_seed_batch(trainers, batched, [ShuffledBatches(data, 32) for _ in SEEDS], [NO_FILE] * 3)
+    assert [r.steps for r in results] == [100] * 3 and [t.epoch for t in trainers] == [20] * 3  # 5 batches an epoch
+    for a, b in zip(alone, batched):
+        _assert_same_weights(a, b)
+    assert not torch.allclose(batched[0].generator.head[0].weight, batched[1].generator.head[0].weight)
+
+
+def test_a_batch_resumes_from_each_seeds_last_pt_as_a_single_run_would(tmp_path):
+    data = _data("dense")
+
+    def trainers(max_epochs: int, root: Path) -> list[Trainer]:
+        return [Trainer(max_epochs=max_epochs, seed=s, callbacks=[ModelCheckpoint(root / f"seed{s}")]) for s in SEEDS]
+
+    first = [_gan("dense", s) for s in SEEDS]
+    fit_seed_batch(trainers(3, tmp_path), first, [ShuffledBatches(data, 32) for _ in SEEDS],
+                   [tmp_path / f"seed{s}" / "last.pt" for s in SEEDS])
+    # a fresh batch of the seeds goes on from their last.pt files; seed 2 alone from its own, as a single run
+    resumed = [_gan("dense", s) for s in SEEDS[:2]]
+    fit_seed_batch(trainers(6, tmp_path)[:2], resumed, [ShuffledBatches(data, 32) for _ in SEEDS[:2]],
+                   [tmp_path / f"seed{s}" / "last.pt" for s in SEEDS[:2]])
+    single = _gan("dense", 2)
+    Trainer(max_epochs=6, seed=2).fit(single, ShuffledBatches(data, 32), resume_from=tmp_path / "seed2" / "last.pt")
+    for seed, module in zip(SEEDS, [*resumed, single]):
+        straight = _gan("dense", seed)
+        Trainer(max_epochs=6, seed=seed).fit(straight, ShuffledBatches(data, 32))
+        _assert_same_weights(straight, module)
+
+
+def test_seeds_at_different_epochs_are_not_batched(tmp_path):
+    data = _data("dense")
+    Trainer(max_epochs=2, seed=1, callbacks=[ModelCheckpoint(tmp_path / "seed1")]).fit(_gan("dense", 1),
+                                                                                        ShuffledBatches(data, 32))
+    with pytest.raises(NotInStep, match="different epochs"):
+        fit_seed_batch([Trainer(max_epochs=4, seed=s) for s in (0, 1)], [_gan("dense", s) for s in (0, 1)],
+                       [ShuffledBatches(data, 32)] * 2, [NO_FILE, tmp_path / "seed1" / "last.pt"])
+
+
+def test_only_plain_gans_of_one_architecture_batch():
+    arch, context = CASES["dense"]
+    weighted = WeightedGANModule(arch.discriminator(2, context), arch.generator(2, context), STABLE)
+    assert batchable([_gan("dense", 0), _gan("dense", 1)])
+    assert not batchable([_gan("dense", 0)])  # one seed trains as it always has
+    assert not batchable([_gan("dense", 0), weighted])  # its D step skips all-zero batches: one at a time
+    assert not batchable([_gan("dense", 0), _gan("dense", 1, PAPER)])
+    assert not batchable([_gan("dense", 0), _gan("conv", 1)])
+    with pytest.raises(ValueError, match="plain GANs"):
+        SeedBatchedGAN([_gan("dense", 0)], [{}])
+
+
+TOY = ["domain=toy_gmm", "domain.n_p=300", "train.max_epochs=3", "eval.n_samples=300", "eval.ratio_points=300",
+       "train.histograms=false", "train.figure_every=1000"]
+TIMINGS = ("seconds", "train_seconds", "steps_per_second")
+
+
+def _without_timings(results: dict) -> dict:
+    out = {k: v for k, v in results.items() if k not in TIMINGS}
+    out["training"] = {k: v for k, v in results["training"].items() if k not in TIMINGS}
+    out["training"].get("importance", {}).pop("seconds", None)
+    return out
+
+
+@pytest.mark.parametrize("model", ["gan", "cvae"])  # batched, and one seed after another
+def test_a_seeds_job_writes_the_run_folders_of_its_seeds_alone(compose_cfg, tmp_path, model, caplog):
+    with caplog.at_level(logging.INFO, logger="gandi.learn"):
+        both = run(compose_cfg(*TOY, f"model={model}", "train.seeds=[0,2]"), tmp_path / "job")
+    assert ("training seeds 0, 2 as one batch" in caplog.text) == (model == "gan")
+    assert sorted(both["seeds"]) == [0, 2]
+    for seed in (0, 2):
+        folder = tmp_path / "job" / f"seed{seed}"
+        alone = run(compose_cfg(*TOY, f"model={model}", f"seed={seed}"), tmp_path / f"alone{seed}")
+        written = json.loads((folder / "results.json").read_text())
+        assert written == both["seeds"][seed] and written["seed"] == seed
+        a, b = _without_timings(alone), _without_timings(written)
+        assert a["distance_to_p"] == pytest.approx(b["distance_to_p"], abs=1e-3)
+        assert {k: v for k, v in a.items() if k not in ("distance_to_p", "mmd_to_p", "off_mode_fraction")} == \
+            {k: v for k, v in b.items() if k not in ("distance_to_p", "mmd_to_p", "off_mode_fraction")}
+        assert (folder / "config_resolved.yaml").read_text() == (tmp_path / f"alone{seed}" / "config_resolved.yaml").read_text()
+        assert sorted(p.name for p in (folder / "checkpoints").iterdir()) == \
+            sorted(p.name for p in (tmp_path / f"alone{seed}" / "checkpoints").iterdir())
+    # relaunched: every seed is finished already, nothing reruns
+    stamp = (tmp_path / "job" / "seed0" / "results.json").stat().st_mtime_ns
+    assert run(compose_cfg(*TOY, f"model={model}", "train.seeds=[0,2]"), tmp_path / "job") == both
+    assert (tmp_path / "job" / "seed0" / "results.json").stat().st_mtime_ns == stamp
