@@ -34,7 +34,7 @@ def stage_totals(sweep_dir: Path) -> tuple[dict[str, float], int, int]:
             untimed += 1
             continue
         for stage in STAGES:
-            if stage == "train" and job.results.get("trained_with_seeds"):
+            if stage == "train" and job.results.get("training", {}).get("trained_with_seeds"):
                 shared_training[job.folder.parent] = max(shared_training.get(job.folder.parent, 0.0), stages[stage])
             else:
                 totals[stage] += stages.get(stage, 0.0)

@@ -6,6 +6,7 @@ checkpointed every epoch.
 from __future__ import annotations
 
 import logging
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Sequence
@@ -106,6 +107,7 @@ def prepare_training(request: TrainingRequest) -> TrainingJob | TrainedSampler:
         return TrainedSampler(UniformSampler(scaler), {"generator_steps": 0, "epochs": 0})
     device, seed = tcfg.device, tcfg.seed
     ckpt_dir = workdir / "checkpoints"
+    t0 = time.perf_counter()
     context_scaler = ContextScaler.fit(np.concatenate([data.on_contexts, data.off_contexts]))
     inputs = TargetInputs(settings, training_tensors(data.on_actions, data.on_contexts, scaler, context_scaler, device),
                           training_tensors(data.off_actions, data.off_contexts, scaler, context_scaler, device), ckpt_dir,
@@ -117,6 +119,7 @@ def prepare_training(request: TrainingRequest) -> TrainingJob | TrainedSampler:
     targets = model.targets(inputs)
     info = inputs.info
     info["n_train"] = int(len(targets[0]))
+    info["targets_seconds"] = round(time.perf_counter() - t0, 3)  # the training data: GANDI's ratio fit and bootstrap
 
     action_dim, context_shape = scaler.dim, data.context_shape
     seed_everything(seed)  # initial weights depend on the seed only
@@ -175,6 +178,8 @@ def train_samplers(requests: Sequence[TrainingRequest]) -> list[TrainedSampler]:
         try:
             results = fit_seed_batch([j.trainer for j in jobs], [j.module for j in jobs], [j.batches for j in jobs],
                                      [j.last_path for j in jobs])
+            for j in jobs:  # their train_seconds are the batch's, once for all of them
+                j.info["trained_with_seeds"] = [other.trainer.seed for other in jobs]
         except NotInStep as e:
             log.info("training the seeds one at a time: %s", e)
     if results is None:

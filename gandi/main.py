@@ -144,7 +144,8 @@ def _run_untrained(cfg: DictConfig, settings: RunSettings, experiment: Experimen
         if out is not None:
             log.info("model=%s: these settings were evaluated already, whatever train.*; results from %s",
                      settings.model, shared.path)
-            out = {**out, "episodes": settings.episodes, "shared_results": str(shared.path)}
+            out = {**out, "episodes": settings.episodes, "shared_results": str(shared.path),
+                   "stage_seconds": {}}  # nothing ran here
         else:
             [(_, out)] = run_experiments([experiment])
             shared.store(out)

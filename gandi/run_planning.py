@@ -11,6 +11,7 @@
 from __future__ import annotations
 
 import logging
+import time
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
@@ -127,32 +128,41 @@ def run_planning(run: RunSettings, domain: PlanningDomain, workdir: Path,
                            "uniform_mix": run.eval.uniform_mix}
     spec = UNIFORM
     trained = model_spec(run.model).trained
+    stages: dict[str, float] = {}  # seconds by stage (benchmarks/sweep_cost.py adds them up over a sweep)
+    out["stage_seconds"] = stages
     if run.stage == "collect" or trained:
         if run.episodes is None:
             raise ConfigError(f"train.episodes: must be set for model={run.model} on {domain.name} (got null)")
+        t0 = time.perf_counter()
         episodes, cache = collect_experience(run, domain, run.episodes)
+        stages["collect"] = round(time.perf_counter() - t0, 3)
         out["experience"] = {"cache": str(cache.dir.resolve()), "episodes": len(episodes),
                              "failed_searches": len(cache.manifest["failed_seeds"])}
         if run.stage == "collect":
             return out
         data = labelled_actions(episodes, lambda actions: learned_actions(domain, actions))
-        trained = yield TrainingRequest(run.learn, data, ActionScaler(domain.action_low, domain.action_high),
+        sampler = yield TrainingRequest(run.learn, data, ActionScaler(domain.action_low, domain.action_high),
                                         workdir, logger)
-        out["training"] = trained.info
+        out["training"] = sampler.info
+        stages.update(targets=sampler.info["targets_seconds"], train=sampler.info["train_seconds"])
         if run.stage == "train":
             return out
     runner = TrialRunner(TrialSetup.for_run(run, evaluation, instance_dir(run)), workers=run.eval.workers,
                          progress_every_seconds=run.collect.progress_every_seconds)
     seeds = run.eval.eval_seeds()
     try:
+        t0 = time.perf_counter()
         if trained:
             out["chosen_epoch"], out["selection"] = select_checkpoint(run, runner, workdir / "checkpoints", logger)
             spec = str(checkpoint_epochs(workdir / "checkpoints")[out["chosen_epoch"]])
+            stages["selection"] = round(time.perf_counter() - t0, 3)
+        t0 = time.perf_counter()
         out.update(summarize(runner.run(spec, seeds, label=f"evaluate {run.model}")))
         if run.eval.compare_uniform and trained:
             uniform = summarize(runner.run(UNIFORM, seeds, label="evaluate uniform"))
             out["uniform"] = {k: uniform[k] for k in ("success_rate", "ci95_low", "ci95_high", "repetitions")}
             print_side_by_side(run.model, out, uniform)
+        stages["evaluation"] = round(time.perf_counter() - t0, 3)
     finally:
         runner.close()
     if logger is not None:

@@ -44,7 +44,8 @@ def test_a_tiny_sweep_produces_the_csv_and_the_figure(tmp_path, launcher):
     logs = [p.read_text() for p in sweep.glob("*uniform*/main.log")]
     assert sum("evaluated already" in text for text in logs) == 1
     assert sum("evaluate uniform" in text for text in logs) == 1
-    same = lambda r: {k: v for k, v in r.items() if k not in ("episodes", "seconds", "shared_results")}  # noqa: E731
+    same = lambda r: {k: v for k, v in r.items()  # noqa: E731
+                      if k not in ("episodes", "seconds", "shared_results", "stage_seconds")}
     assert same(uniform[0]) == same(uniform[1])
     proc = _report(sweep)
     assert proc.returncode == 0, proc.stdout + proc.stderr
@@ -94,3 +95,20 @@ def test_a_sweep_of_seed_batches_reports_every_seed(tmp_path):
     assert all(r["job"].endswith(f"/seed{r['seed']}") for r in rows)
     gan_log = next(sweep.glob("*gan*/main.log")).read_text()
     assert "training seeds 0, 1 as one batch" in gan_log
+    # the time split: the two seeds' batched training counted once
+    import subprocess
+    import sys
+
+    cost = subprocess.run([sys.executable, "benchmarks/sweep_cost.py", str(sweep)], cwd=ROOT, capture_output=True,
+                          text=True, timeout=120)
+    assert cost.returncode == 0, cost.stderr
+    lines = {line.split()[0] for line in cost.stdout.splitlines()[1:] if line.strip()}
+    assert {"collect", "targets", "train", "selection", "evaluation", "all", "wall"} <= lines
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    from sweep_cost import stage_totals
+
+    totals, runs, untimed = stage_totals(sweep)
+    gan = [json.loads(p.read_text()) for p in sweep.glob("*gan*/seed*/results.json")]
+    assert gan[0]["training"]["trained_with_seeds"] == [0, 1] and (runs, untimed) == (4, 0)
+    assert totals["train"] == max(r["stage_seconds"]["train"] for r in gan)  # counted once, not per seed
+    assert totals["selection"] == sum(r["stage_seconds"]["selection"] for r in gan)
