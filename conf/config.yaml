@@ -40,9 +40,9 @@ diagnose:                  # python -m gandi.diagnose: the search regime on held
 
 hydra:
   run:
-    dir: outputs/runs/${now:%Y-%m-%d}/${now:%H-%M-%S}_${domain.name}_${model.name}_seed${seed}
+    dir: outputs/runs/${now:%Y-%m-%d}/${now:%H-%M-%S}_${domain.name}_${model.name}_${seed_label:${seed},${train.seeds}}
   sweep:
     dir: outputs/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
-    subdir: ${hydra.job.num}_${domain.name}_${model.name}_seed${seed}
+    subdir: ${hydra.job.num}_${domain.name}_${model.name}_${seed_label:${seed},${train.seeds}}
   job:
     chdir: false

@@ -1,13 +1,23 @@
 """OmegaConf resolvers the configs use, registered when gandi is imported:
 
 - ``${sum:a,b,...}``: the sum of numbers (stow's state context has n_obstacles + n_objects rows).
+- ``${seed_label:${seed},${train.seeds}}``: ``seed3`` for one seed, ``seeds0-1-2`` for a
+  ``train.seeds`` job (the run and sweep folder names).
 """
 
 from __future__ import annotations
 
+from typing import Any
+
 from omegaconf import OmegaConf
+
+
+def seed_label(seed: int, seeds: Any) -> str:
+    return f"seed{seed}" if seeds is None else "seeds" + "-".join(str(s) for s in seeds)
 
 
 def register() -> None:
     if not OmegaConf.has_resolver("sum"):
         OmegaConf.register_new_resolver("sum", lambda *values: sum(values))
+    if not OmegaConf.has_resolver("seed_label"):
+        OmegaConf.register_new_resolver("seed_label", seed_label)

@@ -19,7 +19,7 @@ hydra:
   mode: MULTIRUN
   sweep:
     dir: outputs/multirun/paper_bin_packing/${now:%Y-%m-%d_%H-%M-%S}
-    subdir: ${hydra.job.num}_${model.name}_ep${train.episodes}_seed${seed}
+    subdir: ${hydra.job.num}_${model.name}_ep${train.episodes}_${seed_label:${seed},${train.seeds}}
   sweeper:
     params:
       model: uniform,gan,gan_unweighted,gandi
