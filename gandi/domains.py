@@ -20,7 +20,8 @@ def _bin_packing(domain_cfg: Mapping[str, Any]) -> PlanningDomain:
         sizes[key] = {int(n): float(v) for n, v in zip(n_obj, values)}
     width, depth = float(domain_cfg["width"]), float(domain_cfg["depth"])
     try:  # the messages start with the bad argument's name, which is its key here
-        return BinPacking(BinGeometry(width, depth), n_obj, sizes["size_min"], sizes["size_max"], _context(domain_cfg))
+        return BinPacking(BinGeometry(width, depth), n_obj, sizes["size_min"], sizes["size_max"], _context(domain_cfg),
+                          _ik(domain_cfg))
     except ValueError as e:
         raise ConfigError(f"domain.{e}") from e
 
@@ -36,7 +37,8 @@ def _stow(domain_cfg: Mapping[str, Any]) -> PlanningDomain:
             raise ConfigError(f"domain.{key}: must be {'an integer' if kind is int else 'a number'} (got {value!r})")
         values[key] = value
     try:  # configs written before domain.uniform_placements existed drew placements in the bounding box
-        return Stow(_context(domain_cfg), domain_cfg.get("uniform_placements", "box"), Crowding(**values))
+        return Stow(_context(domain_cfg), domain_cfg.get("uniform_placements", "box"), Crowding(**values),
+                    _ik(domain_cfg))
     except ValueError as e:  # the messages start with the bad argument's name, which is its key here
         raise ConfigError(f"domain.{e}") from e
 
@@ -47,11 +49,17 @@ def _context(domain_cfg: Mapping[str, Any]) -> Any:
     return domain_cfg.get("context", "omega")
 
 
+def _ik(domain_cfg: Mapping[str, Any]) -> Any:
+    """``domain.ik``: how the arm checks solve IK (tasks.side_grasp.IK_METHODS); "pybullet",
+    the only one before the key existed, when the config has no such key."""
+    return domain_cfg.get("ik", "pybullet")
+
+
 def _reconfiguration(domain_cfg: Mapping[str, Any]) -> PlanningDomain:
     from tasks.reconfiguration import Reconfiguration
 
     try:
-        return Reconfiguration(min_blockers=int(domain_cfg["min_blockers"]))
+        return Reconfiguration(min_blockers=int(domain_cfg["min_blockers"]), ik=_ik(domain_cfg))
     except ValueError as e:
         raise ConfigError(f"domain (reconfiguration): {e}") from e
 

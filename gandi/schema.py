@@ -143,6 +143,7 @@ class BinPackingWideSchema(PlanningDomainSchema):
     size_max: List[float] = MISSING
     context: str = "omega"
     context_shapes: Dict[str, List[int]] = MISSING
+    ik: str = "analytic"  # how the arm checks solve IK: analytic (panda_py's closed form) or pybullet
 
 
 @dataclass
@@ -160,6 +161,7 @@ class StowSchema(PlanningDomainSchema):
     context_shapes: Dict[str, List[Any]] = MISSING  # entries interpolate n_obstacles and n_objects
     uniform_placements: str = MISSING
     reconsider_penalty: float = MISSING
+    ik: str = "analytic"
 
 
 @dataclass
@@ -167,6 +169,7 @@ class ReconfigurationSchema(PlanningDomainSchema):
     min_blockers: int = MISSING
     sampler_buffer: int = MISSING
     sampler_lookahead: int = MISSING
+    ik: str = "analytic"
 
 
 @dataclass

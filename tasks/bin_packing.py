@@ -45,8 +45,11 @@ Checks 4 and 5 are fast because IK starts from an IK seed table: collision-free 
 (against the empty bin) on a 2.5 cm grid of placements covering every centre an object of
 MIN_SIZE can take, built once per process and geometry by continuation from neighbouring
 cells. A query tries the stored solutions of the four surrounding grid points as seeds, in
-order of distance, and accepts the first that passes both checks. The slow
-``reference_arm_check`` (many random restarts) measures how often this misses.
+order of distance, and accepts the first that passes both checks. How a seed becomes a
+solution is ``ik`` (config ``domain.ik``, tasks/side_grasp.py): "analytic" (the default),
+panda_py's closed-form IK at the seed's joint 7 and branch, then at other joint 7 values;
+"pybullet", one round of pybullet's IK from each seed. The slow ``reference_arm_check`` (many
+random restarts of pybullet's IK) measures how often this misses.
 
 Instances: n_obj uniform in ``n_obj_choices``; size uniform in [size_min[n_obj],
 size_max[n_obj]], redrawn (from the same generator) until the greedy back-to-front packing
@@ -80,10 +83,11 @@ import numpy as np
 from tasks import pybullet_world as pw
 from tasks import sample_layouts
 from tasks.base import Transition
-from tasks.side_grasp import (BODY_HEIGHT, COVER_CLEARANCE, FLOOR_HEIGHT, PANDA_BASE_YAW, PARKED, REFERENCE_RESTARTS,
-                              SEED_GRID_STEP, WALL_THICKNESS, ArmCheck, Seed, SeedTable, ShelfDomain, ShelfWorld,
-                              build_grid_seed_table, centre_axes, checked_transitions, corridor_blocked,
-                              first_failures, grid_seeds, square_overlaps, with_placement)
+from tasks.side_grasp import (BODY_HEIGHT, COVER_CLEARANCE, DEFAULT_IK, FLOOR_HEIGHT, PANDA_BASE_YAW, PARKED,
+                              REFERENCE_RESTARTS, SEED_GRID_STEP, WALL_THICKNESS, ArmCheck, Seed, SeedTable,
+                              ShelfDomain, ShelfWorld, build_grid_seed_table, centre_axes, check_ik_method,
+                              checked_transitions, corridor_blocked, first_failures, grid_seeds, square_overlaps,
+                              with_placement)
 from tasks.side_grasp import grasp_position  # noqa: F401 (re-exported: read as module attributes)
 
 WALL_MARGIN = 0.05  # side walls stand this far outside the placement region
@@ -223,16 +227,18 @@ def table_seeds(world: BinWorld, x: float, y: float) -> list[Seed]:
     return grid_seeds(world.seed_table, *seed_grid_axes(world.geometry), x, y)
 
 
-def fast_arm_check(world: BinWorld, x: float, y: float, n_placed: int) -> ArmCheck:
-    """IK from the seed table plus the arm collision check; objects must already be posed."""
-    return world.seeded_check(x, y, table_seeds(world, x, y), lambda: world.arm_collides(n_placed))
+def fast_arm_check(world: BinWorld, x: float, y: float, n_placed: int, ik: str = DEFAULT_IK) -> ArmCheck:
+    """IK (``ik``, one of IK_METHODS) from the seed table plus the arm collision check; objects
+    must already be posed."""
+    return world.seeded_check(x, y, table_seeds(world, x, y), lambda: world.arm_collides(n_placed), ik)
 
 
 def reference_arm_check(world: BinWorld, x: float, y: float, n_placed: int, rng: np.random.Generator,
-                        restarts: int = REFERENCE_RESTARTS) -> ArmCheck:
-    """Slow check for benchmarking: table seeds, then many random restarts in both orientations."""
-    return world.reference_check(x, y, fast_arm_check(world, x, y, n_placed), lambda: world.arm_collides(n_placed),
-                                 rng, restarts)
+                        restarts: int = REFERENCE_RESTARTS, ik: str = DEFAULT_IK) -> ArmCheck:
+    """Slow check for benchmarking: the fast check (``ik``), then many random restarts of
+    pybullet's IK in both orientations."""
+    return world.reference_check(x, y, fast_arm_check(world, x, y, n_placed, ik),
+                                 lambda: world.arm_collides(n_placed), rng, restarts)
 
 
 def bin_world(geometry: BinGeometry) -> BinWorld:
@@ -263,7 +269,8 @@ def packing_candidates(geometry: BinGeometry, size: float, order: str, step: flo
     return grid.reshape(-1, 2)
 
 
-def first_feasible(world: BinWorld, state: State, size: float, candidates: np.ndarray) -> int | None:
+def first_feasible(world: BinWorld, state: State, size: float, candidates: np.ndarray,
+                   ik: str = DEFAULT_IK) -> int | None:
     """The index of the first candidate feasible from ``state``, or None: the numpy pre-checks
     on all candidates at once, then the arm check on those that pass, in order."""
     placed = np.array(state, float).reshape(-1, 2)
@@ -271,18 +278,19 @@ def first_feasible(world: BinWorld, state: State, size: float, candidates: np.nd
     world.set_objects(state, size)
     for i in [i for i, reason in enumerate(reasons) if reason is None]:
         x, y = candidates[i]
-        if fast_arm_check(world, float(x), float(y), len(state)).reason is None:
+        if fast_arm_check(world, float(x), float(y), len(state), ik).reason is None:
             return i
     return None
 
 
-def pack_greedily(world: BinWorld, n_obj: int, size: float, candidates: np.ndarray, state: State) -> State | None:
+def pack_greedily(world: BinWorld, n_obj: int, size: float, candidates: np.ndarray, state: State,
+                  ik: str = DEFAULT_IK) -> State | None:
     """Add objects to ``state`` until it holds ``n_obj``, each at the first feasible candidate
     after the previous one's (the earlier ones stay infeasible: more objects only block more).
     None when the candidates run out first."""
     start = 0
     while len(state) < n_obj:
-        i = first_feasible(world, state, size, candidates[start:])
+        i = first_feasible(world, state, size, candidates[start:], ik)
         if i is None:
             return None
         x, y = candidates[start + i]
@@ -290,13 +298,14 @@ def pack_greedily(world: BinWorld, n_obj: int, size: float, candidates: np.ndarr
     return state
 
 
-def greedy_pack(geometry: BinGeometry, n_obj: int, size: float, step: float = PACKING_STEP) -> State | None:
+def greedy_pack(geometry: BinGeometry, n_obj: int, size: float, step: float = PACKING_STEP,
+                ik: str = DEFAULT_IK) -> State | None:
     """Place n_obj objects back row first, left to right, each at the first feasible candidate.
 
     Returns the full state, or None when fewer than ``n_obj`` objects fit this way.
     """
     candidates = packing_candidates(geometry, size, PACKING_ORDERS[0], step)
-    return pack_greedily(bin_world(geometry), n_obj, size, candidates, ())
+    return pack_greedily(bin_world(geometry), n_obj, size, candidates, (), ik)
 
 
 def check_sizes(geometry: BinGeometry, n_obj_choices: Sequence[int], size_min: Mapping[int, float],
@@ -347,12 +356,14 @@ class BinPacking(ShelfDomain):
 
     def __init__(self, geometry: BinGeometry = DEFAULT_GEOMETRY, n_obj_choices: Sequence[int] = N_OBJ_CHOICES,
                  size_min: Mapping[int, float] = DEFAULT_SIZE_MIN, size_max: Mapping[int, float] = DEFAULT_SIZE_MAX,
-                 context: str = "omega"):
+                 context: str = "omega", ik: str = DEFAULT_IK):
         """n-object instances have sizes in [size_min[n], size_max[n]]; ``context`` is one of
-        CONTEXTS. A ValueError's message starts with the name of the bad argument (the domain
-        config key of the same name)."""
+        CONTEXTS, ``ik`` one of IK_METHODS (how the arm checks solve IK). A ValueError's
+        message starts with the name of the bad argument (the domain config key of the same name)."""
         check_sizes(geometry, n_obj_choices, size_min, size_max)
         check_context(context)
+        check_ik_method(ik)
+        self.ik = ik
         self.geometry = geometry
         self.action_low = geometry.region_low
         self.action_high = geometry.region_high
@@ -365,16 +376,16 @@ class BinPacking(ShelfDomain):
             self.context_shape = (2 + SLOT_WIDTH * self.max_objects,)
 
     @classmethod
-    def wide(cls, context: str = "omega") -> "BinPacking":
+    def wide(cls, context: str = "omega", ik: str = DEFAULT_IK) -> "BinPacking":
         """The paper's 1 m x 0.3 m region and sizes from 0.05 m (conf/domain/bin_packing_wide.yaml)."""
-        return cls(WIDE_GEOMETRY, N_OBJ_CHOICES, WIDE_SIZE_MIN, WIDE_SIZE_MAX, context)
+        return cls(WIDE_GEOMETRY, N_OBJ_CHOICES, WIDE_SIZE_MIN, WIDE_SIZE_MAX, context, ik)
 
     def instance(self, seed: int) -> BinPackingInstance:
         rng = np.random.default_rng(seed)
         n_obj = int(rng.choice(self.n_obj_choices))
         for _ in range(100):
             size = float(rng.uniform(self.size_min[n_obj], self.size_max[n_obj]))
-            if greedy_pack(self.geometry, n_obj, size) is not None:
+            if greedy_pack(self.geometry, n_obj, size, ik=self.ik) is not None:
                 return BinPackingInstance(seed, n_obj, size)
         raise RuntimeError(f"no solvable size found for n_obj={n_obj} in 100 draws (seed {seed})")
 
@@ -394,7 +405,7 @@ class BinPacking(ShelfDomain):
 
         def arm_reason(action: np.ndarray) -> str | None:
             world.set_objects(state, instance.size)
-            return fast_arm_check(world, float(action[0]), float(action[1]), len(state)).reason
+            return fast_arm_check(world, float(action[0]), float(action[1]), len(state), self.ik).reason
 
         return checked_transitions(actions, reasons, arm_reason, lambda action: with_placement(state, action))
 
@@ -405,7 +416,7 @@ class BinPacking(ShelfDomain):
         world = bin_world(self.geometry)
         for order in PACKING_ORDERS:
             candidates = packing_candidates(self.geometry, instance.size, order)
-            full = pack_greedily(world, instance.n_obj, instance.size, candidates, tuple(state))
+            full = pack_greedily(world, instance.n_obj, instance.size, candidates, tuple(state), self.ik)
             if full is not None:
                 return full
         return None

@@ -17,6 +17,7 @@ Facts about pybullet this module works around:
 
 from __future__ import annotations
 
+import functools
 import os
 from typing import Callable, Sequence, TypeVar
 
@@ -209,3 +210,75 @@ def inverse_kinematics(client: int, robot: int, position: Sequence[float], orien
         if pos_err <= position_tolerance and ang_err <= angle_tolerance:
             return q
     return None
+
+
+# ---------------------------------------------------------------- analytic IK
+
+# panda_py's closed-form IK (He & Liu 2021: joint 7 is the free parameter) solves for libfranka's
+# default end effector in link 0's frame: the flange (panda_link8) plus 0.1034 m along its z
+# axis, turned -45 degrees about it like panda_hand. panda_grasptarget sits 0.105 m out on the
+# same axis with the same orientation, so the IK target is the grasp pose moved back this far.
+# (panda_py's forward kinematics puts the end effector at 0.103 m instead; its IK is what
+# counts here, and every solution is checked by pybullet's forward kinematics anyway.)
+PANDA_EE_TO_GRASP_LINK = 0.105 - 0.1034
+
+
+def matrix_from_pose(position: Sequence[float], orientation: Sequence[float]) -> np.ndarray:
+    """The 4 x 4 homogeneous transform of a pose (quaternion xyzw)."""
+    transform = np.eye(4)
+    transform[:3, :3] = np.reshape(pybullet.getMatrixFromQuaternion(orientation), (3, 3))
+    transform[:3, 3] = position
+    return transform
+
+
+def base_link_pose(client: int, body: int) -> Pose:
+    """World pose of the base link's frame (what ``set_base_link_pose`` placed)."""
+    position, orientation = pybullet.getBasePositionAndOrientation(body, physicsClientId=client)
+    inertial_offset = pybullet.getDynamicsInfo(body, -1, physicsClientId=client)[3]
+    back, _ = pybullet.multiplyTransforms((0, 0, 0), orientation, [-v for v in inertial_offset], (0, 0, 0, 1))
+    return np.add(position, back), np.array(orientation)
+
+
+def analytic_ik_target(client: int, robot: int, position: Sequence[float], orientation: Sequence[float]) -> np.ndarray:
+    """The end-effector pose (4 x 4, link 0's frame) panda_py's IK solves for, so that
+    panda_grasptarget lands at the world pose (``position``, ``orientation``)."""
+    inverse = pybullet.invertTransform(*base_link_pose(client, robot))
+    target = matrix_from_pose(*pybullet.multiplyTransforms(*inverse, position, orientation))
+    target[:3, 3] -= PANDA_EE_TO_GRASP_LINK * target[:3, 2]
+    return target
+
+
+@functools.cache
+def analytic_ik_module():
+    """panda_py, imported on first use (the pybullet IK needs none of it)."""
+    import panda_py
+
+    return panda_py
+
+
+def within_limits(q: np.ndarray) -> bool:
+    """The joints are numbers within the robot's datasheet limits."""
+    return bool(np.all((q >= PANDA_LOWER) & (q <= PANDA_UPPER)))
+
+
+def analytic_ik(target: np.ndarray, q_init: np.ndarray, q7: float, all_branches: bool = False) -> list[np.ndarray]:
+    """Closed-form solutions for the end-effector pose ``target`` (``analytic_ik_target``) with
+    joint 7 at ``q7``, within the datasheet limits: the one of ``q_init``'s branch (shoulder and
+    wrist flips), or with ``all_branches`` those of all four, ``q_init``'s first."""
+    ik = analytic_ik_module()
+    q_init = np.asarray(q_init, float)
+    if not all_branches:
+        q = np.asarray(ik.ik(target, q_init, float(q7)))
+        return [q] if within_limits(q) else []
+    solutions = [q for q in np.asarray(ik.ik_full(target, q_init, float(q7))) if within_limits(q)]
+    return sorted(solutions, key=lambda q: float(np.max(np.abs(q - q_init))))
+
+
+def accept_joints(client: int, robot: int, q: np.ndarray, position: Sequence[float], orientation: Sequence[float], *,
+                  link: int = PANDA_GRASP_LINK, position_tolerance: float = 3e-3,
+                  angle_tolerance: float = 0.1) -> np.ndarray | None:
+    """Pose the arm at ``q``; ``q`` if forward kinematics then puts ``link`` within the
+    tolerances of the target pose (the acceptance test of ``inverse_kinematics``), else None."""
+    pybullet.resetJointStatesMultiDof(robot, PANDA_ARM_JOINTS, [[float(v)] for v in q], physicsClientId=client)
+    pos_err, ang_err = link_pose_error(client, robot, link, position, orientation)
+    return q if pos_err <= position_tolerance and ang_err <= angle_tolerance else None

@@ -53,7 +53,8 @@ A move of obstacle i to (x, y) is feasible iff, checked cheapest first (reasons 
 
 IK uses a seed table, as bin packing does: collision-free solutions against the empty bin on
 the 2.5 cm grid of obstacle centres, built once per process (~5 s); a query tries the stored
-solutions of the four surrounding grid points (at most 12 seeds, one IK round each).
+solutions of the four surrounding grid points (at most 12 seeds), solved by ``ik`` (config
+``domain.ik``: panda_py's closed form, the default, or one round of pybullet's IK each).
 
 Heuristic: the number of blocking obstacles, minimised over the stored target configurations:
 those in the target's corridor plus those touching that configuration. It is 0 exactly at a
@@ -85,10 +86,11 @@ import pybullet
 from tasks import pybullet_world as pw
 from tasks import sample_layouts
 from tasks.base import Transition
-from tasks.side_grasp import (BODY_HEIGHT, COVER_CLEARANCE, FLOOR_HEIGHT, PANDA_BASE_YAW, PARKED, REFERENCE_RESTARTS,
-                              SEED_GRID_STEP, WALL_THICKNESS, ArmCheck, Seed, ShelfDomain, ShelfWorld, add_distinct,
-                              build_grid_seed_table, centre_axes, checked_transitions, corridor_blocked,
-                              corridor_hits, first_failures, grid_seeds, random_joints, square_overlaps)
+from tasks.side_grasp import (BODY_HEIGHT, COVER_CLEARANCE, DEFAULT_IK, FLOOR_HEIGHT, PANDA_BASE_YAW, PARKED,
+                              REFERENCE_RESTARTS, SEED_GRID_STEP, WALL_THICKNESS, ArmCheck, Seed, ShelfDomain,
+                              ShelfWorld, add_distinct, build_grid_seed_table, centre_axes, check_ik_method,
+                              checked_transitions, corridor_blocked, corridor_hits, first_failures, grid_seeds,
+                              random_joints, square_overlaps)
 from tasks.side_grasp import GRASP_ORIENTATIONS, grasp_position  # noqa: F401 (re-exported: read as module attributes)
 
 REGION_LOW = np.array([-0.35, 0.0])  # the bin's placement region, (x, y)
@@ -220,7 +222,7 @@ class ReconfigurationWorld(ShelfWorld):
     posed: tuple[State, Placement | None] | None = None
     target_configs: dict[Placement, list[TargetConfig]] = field(default_factory=dict)
     blocking_cache: dict[tuple[Placement, State], Blocking] = field(default_factory=dict)
-    pick_cache: dict[tuple[Placement, State, int], str | None] = field(default_factory=dict)
+    pick_cache: dict[tuple[Placement, State, int, str], str | None] = field(default_factory=dict)
 
     @classmethod
     def build(cls) -> "ReconfigurationWorld":
@@ -282,16 +284,19 @@ def table_seeds(world: ReconfigurationWorld, x: float, y: float) -> list[Seed]:
     return grid_seeds(world.seed_table, *seed_grid_axes(), x, y)
 
 
-def fast_arm_check(world: ReconfigurationWorld, x: float, y: float, skip: int | None) -> ArmCheck:
-    """IK from the seed table plus the arm collision check (obstacle ``skip`` left out); the
-    scene must already be posed."""
-    return world.seeded_check(x, y, table_seeds(world, x, y), lambda: world.arm_collides(skip))
+def fast_arm_check(world: ReconfigurationWorld, x: float, y: float, skip: int | None,
+                   ik: str = DEFAULT_IK) -> ArmCheck:
+    """IK (``ik``, one of IK_METHODS) from the seed table plus the arm collision check
+    (obstacle ``skip`` left out); the scene must already be posed."""
+    return world.seeded_check(x, y, table_seeds(world, x, y), lambda: world.arm_collides(skip), ik)
 
 
 def reference_arm_check(world: ReconfigurationWorld, x: float, y: float, skip: int | None,
-                        rng: np.random.Generator, restarts: int = REFERENCE_RESTARTS) -> ArmCheck:
-    """Slow check for benchmarks and tests: table seeds, then many random restarts in both orientations."""
-    return world.reference_check(x, y, fast_arm_check(world, x, y, skip), lambda: world.arm_collides(skip), rng,
+                        rng: np.random.Generator, restarts: int = REFERENCE_RESTARTS,
+                        ik: str = DEFAULT_IK) -> ArmCheck:
+    """Slow check for benchmarks and tests: the fast check (``ik``), then many random restarts
+    of pybullet's IK in both orientations."""
+    return world.reference_check(x, y, fast_arm_check(world, x, y, skip, ik), lambda: world.arm_collides(skip), rng,
                                  restarts)
 
 
@@ -344,13 +349,14 @@ def blocking(world: ReconfigurationWorld, state: State, target: Placement) -> Bl
     return result
 
 
-def pick_reason(world: ReconfigurationWorld, state: State, target: Placement, i: int) -> str | None:
-    """Why obstacle i cannot be grasped where it stands by the arm check ("pick_no_ik",
-    "pick_arm_collision"), or None; cached per (state, obstacle). The corridor is not tested here."""
-    key = (target, state, i)
+def pick_reason(world: ReconfigurationWorld, state: State, target: Placement, i: int,
+                ik: str = DEFAULT_IK) -> str | None:
+    """Why obstacle i cannot be grasped where it stands by the arm check (``ik``): "pick_no_ik",
+    "pick_arm_collision", or None; cached per (state, obstacle, ik). The corridor is not tested here."""
+    key = (target, state, i, ik)
     if key not in world.pick_cache:
         world.pose_scene(state, target)
-        reason = fast_arm_check(world, *state[i], skip=i).reason
+        reason = fast_arm_check(world, *state[i], skip=i, ik=ik).reason
         world.clear_caches_if_full()
         world.pick_cache[key] = None if reason is None else f"pick_{reason}"
     return world.pick_cache[key]
@@ -393,11 +399,15 @@ class Reconfiguration(ShelfDomain):
     n_choices = N_OBSTACLES  # the discrete part: which obstacle moves (action[0])
     context_shape = (N_OBSTACLES + 1, 2)
 
-    def __init__(self, min_blockers: int = MIN_BLOCKERS):
-        """Instances need at least ``min_blockers`` obstacles blocking the target at the start."""
+    def __init__(self, min_blockers: int = MIN_BLOCKERS, ik: str = DEFAULT_IK):
+        """Instances need at least ``min_blockers`` obstacles blocking the target at the start;
+        ``ik`` is one of IK_METHODS (how the arm checks solve IK; the target's stored
+        configurations are pybullet's either way)."""
         if not 1 <= min_blockers <= N_OBSTACLES:
             raise ValueError(f"min_blockers: must lie in [1, {N_OBSTACLES}] (got {min_blockers})")
+        check_ik_method(ik)
         self.min_blockers = int(min_blockers)
+        self.ik = ik
 
     def instance(self, seed: int) -> ReconfigurationInstance:
         rng = np.random.default_rng(seed)
@@ -439,10 +449,10 @@ class Reconfiguration(ShelfDomain):
 
         def arm_reason(action: np.ndarray) -> str | None:
             i, x, y = int(action[0]), float(action[1]), float(action[2])
-            reason = pick_reason(world, state, instance.target, i)
+            reason = pick_reason(world, state, instance.target, i, self.ik)
             if reason is None:
                 world.pose_scene(state, instance.target)
-                reason = fast_arm_check(world, x, y, skip=i).reason
+                reason = fast_arm_check(world, x, y, skip=i, ik=self.ik).reason
             return reason
 
         def moved(action: np.ndarray) -> State:
@@ -495,7 +505,7 @@ def potential(domain: Reconfiguration, instance: ReconfigurationInstance, state:
     blockers = np.flatnonzero(domain.blocking(instance, state).blockers)
     world = reconfiguration_world()
     stuck = sum(pick_corridor_blocked(state, instance.target, int(j))
-                or pick_reason(world, state, instance.target, int(j)) is not None for j in blockers)
+                or pick_reason(world, state, instance.target, int(j), domain.ik) is not None for j in blockers)
     return len(blockers), stuck
 
 

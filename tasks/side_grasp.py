@@ -8,7 +8,7 @@ import collections
 import functools
 import time
 from dataclasses import dataclass, field
-from typing import Any, Callable, Iterable, Sequence
+from typing import Any, Callable, Iterable, Iterator, Sequence
 
 import numpy as np
 
@@ -37,6 +37,14 @@ GRID_SEED_RESTARTS = 40  # a fixed base's grid table: random restarts where cont
 GRID_SEEDS_PER_CELL = 3
 DISTINCT_JOINTS = 0.3  # two solutions are distinct when some joint differs by more (rad)
 REFERENCE_RESTARTS = 100
+# How the fast arm checks solve IK (domain config ``domain.ik``): "pybullet", one round of
+# pybullet's damped IK from each table seed; "analytic", panda_py's closed form with joint 7 as
+# the free parameter, at each table seed's joint 7 and branch, then at joint 7 moved by
+# ANALYTIC_Q7_OFFSETS in all four branches (``analytic_solutions``).
+IK_METHODS = ("pybullet", "analytic")
+DEFAULT_IK = "analytic"  # faster than "pybullet" and missing fewer grasps (benchmarks/planner_throughput.py)
+ANALYTIC_Q7_OFFSETS = (-1.0, 1.0, -2.0, 2.0)
+SAME_SOLUTION = 0.02  # an analytic solution within this of one already tried (every joint, rad) is not retried
 
 Seed = tuple[np.ndarray, int]  # joints, orientation index
 Cell = tuple[int, int]
@@ -57,6 +65,12 @@ def solve_side_grasp(client: int, robot: int, position: np.ndarray, orientation:
     """Joints that put the hand at ``position`` in GRASP_ORIENTATIONS[orientation], from ``seed``."""
     return pw.inverse_kinematics(client, robot, position, GRASP_ORIENTATIONS[orientation], seed, rounds=rounds,
                                  position_tolerance=POSITION_TOLERANCE, angle_tolerance=ANGLE_TOLERANCE)
+
+
+def check_ik_method(ik: object) -> None:
+    """ValueError unless ``ik`` is one of IK_METHODS (the message starts with the config key)."""
+    if ik not in IK_METHODS:
+        raise ValueError(f"ik: must be one of {list(IK_METHODS)} (got {ik!r})")
 
 
 def random_joints(rng: np.random.Generator) -> np.ndarray:
@@ -103,20 +117,72 @@ def first_collision_free(seeds: Iterable[Seed],
     """Try each (joint seed, orientation index): one IK solve, then the collision check of the
     arm as posed; the first collision-free solution wins. Otherwise the reason says whether
     no seed converged ("no_ik") or every converged one collided ("arm_collision")."""
+    solved = ((solve(seed, orientation), orientation) for seed, orientation in seeds)
+    return first_collision_free_solution(((q, o) for q, o in solved if q is not None), collides, orientations)
+
+
+def first_collision_free_solution(solutions: Iterator[tuple[np.ndarray, int]], collides: Callable[[], bool],
+                                  orientations: Sequence[np.ndarray]) -> ArmCheck:
+    """The collision check of each (joints, orientation index) that ``solutions`` yields, the arm
+    posed at them by the time they are yielded; the first collision-free one wins. Otherwise
+    "no_ik" if none was yielded, "arm_collision" if all collided. Time spent inside the
+    iterator counts as IK time."""
     result = ArmCheck("no_ik")
-    for seed, orientation in seeds:
+    while True:
         start = time.perf_counter()
-        joints = solve(seed, orientation)
+        item = next(solutions, None)
         mid = time.perf_counter()
         result.ik_seconds += mid - start
-        if joints is None:
-            continue
+        if item is None:
+            return result
+        joints, orientation = item
         hit = collides()
         result.collision_seconds += time.perf_counter() - mid
         if not hit:
             return ArmCheck(None, joints, orientations[orientation], result.ik_seconds, result.collision_seconds)
         result.reason = "arm_collision"
-    return result
+
+
+def analytic_solutions(client: int, robot: int, position: np.ndarray, seeds: Sequence[Seed],
+                       q7_offsets: Sequence[float] = ANALYTIC_Q7_OFFSETS) -> Iterator[tuple[np.ndarray, int]]:
+    """Side-grasp solutions at ``position`` by panda_py's closed-form IK, each yielded with its
+    orientation index once the arm is posed at it and pybullet's forward kinematics has put the
+    grasp link within POSITION_TOLERANCE and ANGLE_TOLERANCE of the target (what the pybullet
+    IK accepts).
+
+    First each seed's own branch at the seed's joint 7 (the solution nearest the seed, which the
+    table found collision-free in the empty scene); then, for the first seed of each
+    orientation, all four branches (those within the limits, nearest the seed first) at its
+    joint 7 moved by each of ``q7_offsets`` (within joint 7's limits). A solution within
+    SAME_SOLUTION of one already tried is skipped: it would collide the same way.
+    """
+    targets: dict[int, np.ndarray] = {}
+    tried: list[np.ndarray] = []
+
+    def accepted(candidates: list[np.ndarray], orientation: int) -> Iterator[tuple[np.ndarray, int]]:
+        for q in candidates:
+            if any(np.max(np.abs(q - other)) <= SAME_SOLUTION for other in tried):
+                continue
+            tried.append(q)
+            if pw.accept_joints(client, robot, q, position, GRASP_ORIENTATIONS[orientation],
+                                position_tolerance=POSITION_TOLERANCE, angle_tolerance=ANGLE_TOLERANCE) is not None:
+                yield q, orientation
+
+    def target(orientation: int) -> np.ndarray:
+        if orientation not in targets:
+            targets[orientation] = pw.analytic_ik_target(client, robot, position, GRASP_ORIENTATIONS[orientation])
+        return targets[orientation]
+
+    for seed, orientation in seeds:
+        yield from accepted(pw.analytic_ik(target(orientation), seed, seed[6]), orientation)
+    first: dict[int, np.ndarray] = {}
+    for seed, orientation in seeds:
+        first.setdefault(orientation, seed)
+    for orientation, seed in first.items():
+        for offset in q7_offsets:
+            q7 = seed[6] + offset
+            if PANDA_LOWER[6] <= q7 <= PANDA_UPPER[6]:
+                yield from accepted(pw.analytic_ik(target(orientation), seed, q7, all_branches=True), orientation)
 
 
 def restarted_check(fast: ArmCheck, solve: Solve, collides: Callable[[], bool], rng: np.random.Generator,
@@ -269,8 +335,15 @@ class ShelfWorld:
         c, robot = self.client, self.robot
         return any(pw.pairwise_collision(c, robot, body) for body in bodies) or pw.self_collision(c, robot)
 
-    def seeded_check(self, x: float, y: float, seeds: Iterable[Seed], collides: Callable[[], bool]) -> ArmCheck:
-        """One IK round from each seed, then ``collides()``: the first collision-free grasp wins."""
+    def seeded_check(self, x: float, y: float, seeds: Sequence[Seed], collides: Callable[[], bool],
+                     ik: str = DEFAULT_IK) -> ArmCheck:
+        """IK from the table seeds, then ``collides()`` per solution: the first collision-free
+        grasp wins. ``ik`` (IK_METHODS): one pybullet IK round from each seed, or the analytic
+        solutions of ``analytic_solutions``."""
+        if ik == "analytic":
+            return first_collision_free_solution(
+                analytic_solutions(self.client, self.robot, grasp_position(x, y), seeds), collides, GRASP_ORIENTATIONS)
+        check_ik_method(ik)
         return first_collision_free(seeds, lambda seed, orientation: self.solve_grasp(x, y, seed, orientation, 1),
                                     collides, GRASP_ORIENTATIONS)
 

@@ -41,8 +41,10 @@ Checks 5 and 6 use an IK seed table keyed by the placement's offset from the bas
 (dx, dy): self-collision-free solutions on a 2.5 cm grid of offsets up to 1.15 m, built once
 per process (~11 s) far from the bins by continuation from neighbouring cells. With the yaw
 fixed, a solution depends only on this offset. A query tries the stored solutions of the four
-surrounding grid points, nearest first (at most 12 seeds, one IK round each), and accepts the
-first that passes the collision check. Offsets beyond the table's reach fail at once.
+surrounding grid points, nearest first (at most 12 seeds), and accepts the first that passes
+the collision check. Offsets beyond the table's reach fail at once. How a seed becomes a
+solution is ``ik`` (config ``domain.ik``): panda_py's closed form (the default) or one round of
+pybullet's IK, as in bin packing.
 
 Crowding (``Crowding``; config ``domain.n_obstacles``, ``obstacle_size``, ``n_objects``,
 ``object_size``): the paper's 10 obstacles of 0.05 m and 8 objects of 0.07 m by default; the
@@ -85,10 +87,10 @@ import numpy as np
 from tasks import pybullet_world as pw
 from tasks import sample_layouts
 from tasks.base import Transition
-from tasks.side_grasp import (BODY_HEIGHT, COVER_CLEARANCE, FLOOR_HEIGHT, PANDA_BASE_YAW, PARKED, SEED_GRID_STEP,
-                              WALL_THICKNESS, ArmCheck, Cell, Seed, SeedTable, ShelfDomain, ShelfWorld,
-                              build_flood_seed_table, checked_transitions, corridor_blocked, first_failures,
-                              offset_seeds, square_overlaps, with_placement)
+from tasks.side_grasp import (BODY_HEIGHT, COVER_CLEARANCE, DEFAULT_IK, FLOOR_HEIGHT, PANDA_BASE_YAW, PARKED,
+                              SEED_GRID_STEP, WALL_THICKNESS, ArmCheck, Cell, Seed, SeedTable, ShelfDomain, ShelfWorld,
+                              build_flood_seed_table, check_ik_method, checked_transitions, corridor_blocked,
+                              first_failures, offset_seeds, square_overlaps, with_placement)
 from tasks.side_grasp import grasp_position  # noqa: F401 (re-exported: read as module attributes)
 
 BIN_CENTRES_X = (-0.5, 0.0, 0.5)
@@ -301,13 +303,15 @@ def table_seeds(world: StowWorld, dx: float, dy: float) -> list[Seed]:
     return offset_seeds(world.seed_table, dx, dy, MAX_SEEDS_PER_CHECK)
 
 
-def fast_arm_check(world: StowWorld, x: float, y: float, base_x: float, base_y: float) -> ArmCheck:
-    """IK from the seed table plus the arm collision check; the scene must already be posed."""
+def fast_arm_check(world: StowWorld, x: float, y: float, base_x: float, base_y: float,
+                   ik: str = DEFAULT_IK) -> ArmCheck:
+    """IK (``ik``, one of IK_METHODS) from the seed table plus the arm collision check; the
+    scene must already be posed."""
     seeds = table_seeds(world, x - base_x, y - base_y)
     if not seeds:
         return ArmCheck("no_ik")
     world.set_base(base_x, base_y)
-    return world.seeded_check(x, y, seeds, world.arm_collides)
+    return world.seeded_check(x, y, seeds, world.arm_collides, ik)
 
 
 def stow_world(crowding: Crowding = PAPER_CROWDING) -> StowWorld:
@@ -343,14 +347,14 @@ def greedy_candidates(size: float = OBJECT_SIZE) -> np.ndarray:
 
 
 def greedy_stow(obstacles: tuple[Placement, ...], state: State = (),
-                crowding: Crowding = PAPER_CROWDING) -> State | None:
+                crowding: Crowding = PAPER_CROWDING, ik: str = DEFAULT_IK) -> State | None:
     """Place the objects one by one, after those of ``state``, at the first candidate reachable
     from a greedy base.
 
     Placing an object only removes options, so the scan never revisits earlier candidates.
     Returns the full state, or None when fewer than ``crowding.n_objects`` objects fit this way.
     """
-    domain = Stow(crowding=crowding)
+    domain = Stow(crowding=crowding, ik=ik)
     instance = StowInstance(-1, obstacles)
     candidates = greedy_candidates(crowding.object_size)
     offsets = np.array(GREEDY_BASE_OFFSETS)
@@ -425,6 +429,7 @@ class UniformStowSampler:
     placements: str = "bins"
     crowding: Crowding = PAPER_CROWDING
     tries: int = SAMPLER_BASE_TRIES
+    ik: str = DEFAULT_IK  # how its base search solves IK (IK_METHODS)
     exhausted: int = 0  # actions whose base search found no reaching base
     searched: int = 0  # actions whose placement passed the numpy checks and got a base search
 
@@ -447,7 +452,7 @@ class UniformStowSampler:
         self.searched += 1
         for _ in range(self.tries):
             base = rng.uniform(BASE_LOW, BASE_HIGH)
-            if fast_arm_check(world, x, y, float(base[0]), float(base[1])).reason is None:
+            if fast_arm_check(world, x, y, float(base[0]), float(base[1]), self.ik).reason is None:
                 return base
         self.exhausted += 1
         return base
@@ -461,10 +466,13 @@ class Stow(ShelfDomain):
     action_high = np.concatenate([REGION_HIGH, BASE_HIGH])
     context_shape = (N_OBSTACLES, 2)  # the paper's; an instance has its own (its context and crowding)
 
-    def __init__(self, context: str = "omega", uniform_placements: str = "bins", crowding: Crowding = PAPER_CROWDING):
+    def __init__(self, context: str = "omega", uniform_placements: str = "bins", crowding: Crowding = PAPER_CROWDING,
+                 ik: str = DEFAULT_IK):
         """``context`` is one of CONTEXTS, ``uniform_placements`` one of PLACEMENT_SAMPLERS (the
-        uniform sampler's), ``crowding`` the obstacles and objects; a ValueError's message
-        starts with the argument's name."""
+        uniform sampler's), ``crowding`` the obstacles and objects, ``ik`` one of IK_METHODS
+        (how the arm checks solve IK); a ValueError's message starts with the argument's name."""
+        check_ik_method(ik)
+        self.ik = ik
         if context not in CONTEXTS:
             raise ValueError(f"context: must be one of {list(CONTEXTS)} (got {context!r})")
         if uniform_placements not in PLACEMENT_SAMPLERS:
@@ -480,7 +488,7 @@ class Stow(ShelfDomain):
         rng = np.random.default_rng(seed)
         for _ in range(MAX_INSTANCE_DRAWS):
             obstacles = draw_obstacles(rng, self.crowding)
-            if greedy_stow(obstacles, (), self.crowding) is not None:
+            if greedy_stow(obstacles, (), self.crowding, self.ik) is not None:
                 return StowInstance(seed, obstacles)
         raise RuntimeError(f"no solvable obstacle layout found in {MAX_INSTANCE_DRAWS} draws (seed {seed})")
 
@@ -500,7 +508,7 @@ class Stow(ShelfDomain):
 
         def arm_reason(action: np.ndarray) -> str | None:
             world.pose_scene(instance.obstacles, state)
-            return fast_arm_check(world, *map(float, action)).reason
+            return fast_arm_check(world, *map(float, action), self.ik).reason
 
         return checked_transitions(actions, reasons, arm_reason, lambda action: with_placement(state, action))
 
@@ -526,10 +534,10 @@ class Stow(ShelfDomain):
 
     def complete(self, instance: StowInstance, state: State) -> State | None:
         """``greedy_stow`` from ``state``: a full state, or None (which does not prove a dead end)."""
-        return greedy_stow(instance.obstacles, tuple(state), self.crowding)
+        return greedy_stow(instance.obstacles, tuple(state), self.crowding, self.ik)
 
     def uniform_sampler(self) -> UniformStowSampler:
-        return UniformStowSampler(self.uniform_placements, self.crowding)
+        return UniformStowSampler(self.uniform_placements, self.crowding, ik=self.ik)
 
     def sample_layout(self) -> sample_layouts.SampleLayout:
         """The report's samples figure: placements over the bins, base poses in front of them."""

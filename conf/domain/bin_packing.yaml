@@ -18,6 +18,8 @@ context_shapes:      # the context's shape per choice; state: 2 + 3 x max(n_obj_
   omega: [2]
   state: [26]
 context_shape: ${oc.select:.context_shapes.${.context},null}  # follows domain.context (checked against the domain)
+ik: analytic         # how the arm checks solve IK: analytic = panda_py's closed form (joint 7 free), pybullet =
+                     #   one round of pybullet's IK per seed-table seed (before 2026-12-17; tasks/side_grasp.py)
 # Calibrated on uniform-sampler diagnostics only (python -m gandi.diagnose, 100 held-out
 # instances; README "Bin packing: the regime"), before any learned sampler was trained on it.
 reconsider_penalty: 0.5  # planner=dfs: depth levels a node loses per earlier expansion

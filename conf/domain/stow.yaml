@@ -15,6 +15,8 @@ context_shapes:          # the context's shape per choice: matrices, rows for ar
   omega: ['${...n_obstacles}', 2]
   state: ['${sum:${...n_obstacles},${...n_objects}}', 3]  # the obstacles, then one row per object
 context_shape: ${oc.select:.context_shapes.${.context},null}  # follows domain.context (checked against the domain)
+ik: analytic             # how the arm checks solve IK: analytic = panda_py's closed form (joint 7 free), pybullet =
+                         #   one round of pybullet's IK per seed-table seed (before 2026-12-17; tasks/side_grasp.py)
 uniform_placements: bins # the uniform sampler's placements: bins = uniform over the bins' usable area (the
                          #   paper's), box = over the bounding box of the three bins (before 2026-12-15)
 train_epochs: 500        # GAN epochs by default here: the paper's cap
