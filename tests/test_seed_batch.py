@@ -118,12 +118,13 @@ def test_only_plain_gans_of_one_architecture_batch():
 
 TOY = ["domain=toy_gmm", "domain.n_p=300", "train.max_epochs=3", "eval.n_samples=300", "eval.ratio_points=300",
        "train.histograms=false", "train.figure_every=1000"]
-TIMINGS = ("seconds", "train_seconds", "steps_per_second")
+NOT_COMPARED = (  # timings, and which seeds shared the batch
+    "seconds", "train_seconds", "steps_per_second", "targets_seconds", "trained_with_seeds")
 
 
-def _without_timings(results: dict) -> dict:
-    out = {k: v for k, v in results.items() if k not in TIMINGS}
-    out["training"] = {k: v for k, v in results["training"].items() if k not in TIMINGS}
+def _comparable(results: dict) -> dict:
+    out = {k: v for k, v in results.items() if k not in NOT_COMPARED}
+    out["training"] = {k: v for k, v in results["training"].items() if k not in NOT_COMPARED}
     out["training"].get("importance", {}).pop("seconds", None)
     return out
 
@@ -139,7 +140,7 @@ def test_a_seeds_job_writes_the_run_folders_of_its_seeds_alone(compose_cfg, tmp_
         alone = run(compose_cfg(*TOY, f"model={model}", f"seed={seed}"), tmp_path / f"alone{seed}")
         written = json.loads((folder / "results.json").read_text())
         assert written == both["seeds"][seed] and written["seed"] == seed
-        a, b = _without_timings(alone), _without_timings(written)
+        a, b = _comparable(alone), _comparable(written)
         assert a["distance_to_p"] == pytest.approx(b["distance_to_p"], abs=1e-3)
         assert {k: v for k, v in a.items() if k not in ("distance_to_p", "mmd_to_p", "off_mode_fraction")} == \
             {k: v for k, v in b.items() if k not in ("distance_to_p", "mmd_to_p", "off_mode_fraction")}

@@ -24,7 +24,7 @@ TOY_SWEEP = ["--multirun", "domain=toy_gmm", "domain.n_p=300", "model=gan", "see
              "train.figure_every=1000", "hydra/launcher=joblib", "hydra.launcher.n_jobs=2"]
 
 
-TIMING_KEYS = ("seconds", "train_seconds", "steps_per_second", "resumed_from_epoch")
+TIMING_KEYS = ("seconds", "train_seconds", "targets_seconds", "steps_per_second", "resumed_from_epoch")
 
 
 def _results(sweep: Path) -> dict[str, dict]:
