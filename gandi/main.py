@@ -126,9 +126,9 @@ def run_seeds(configs: list[DictConfig], workdirs: list[Path]) -> list[dict[str,
                                             logger, t0)
                 continue
             experiments.append(factory(settings, workdir=workdir, logger=logger))
-        trained = [entry for entry in pending if entry[0] not in results]
+        to_train = [entry for entry in pending if entry[0] not in results]  # in the order of experiments
         for k, out in run_experiments(experiments):  # each seed's results.json as soon as it is done
-            i, settings, workdir, logger = trained[k]
+            i, settings, workdir, logger = to_train[k]
             results[i] = _write_results(configs[i], settings, workdir, logger, out, time.perf_counter() - t0)
     finally:
         for _, _, _, logger in pending:

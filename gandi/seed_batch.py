@@ -2,12 +2,13 @@
 
 Each seed keeps what a single-seed run of it has: its own initial weights, batches, noise and
 callbacks, and its own ``Trainer`` (epoch counter, shuffle generator, logger, checkpoints).
-Only the arithmetic is shared. ``StackedNet`` holds S copies of a ``ConditionalNet`` as
-tensors with a leading seed axis (dense layers as batched matrix products, the conv stack as
-a grouped convolution, one group per seed), and ``SeedBatchedGAN`` runs the GAN's training
-step on all seeds at once, one Adam per network over the stacked tensors. Adam is elementwise,
-and each seed's loss depends only on its own slice, so every seed's update is the one its
-single-seed run makes, up to float rounding (``tests/test_seed_batch.py`` checks this).
+Only the arithmetic is shared. ``StackedNet`` holds S copies of a ``ConditionalNet``, the
+dense layers' weights stacked on a leading seed axis and run as batched matrix products (a
+conv context encoder stays one module per seed), and ``SeedBatchedGAN`` runs the GAN's
+training step on all seeds at once, one Adam per network over all the seeds' weights. Adam is
+elementwise, and each seed's loss depends only on its own weights, so every seed's update is
+the one its single-seed run makes, up to float rounding (``tests/test_seed_batch.py`` checks
+this).
 
 After each epoch the stacked weights are copied back into each seed's own ``GANModule``, which
 is what the seed's callbacks see and its checkpoints hold; the optimiser state is copied back

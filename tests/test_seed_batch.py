@@ -74,23 +74,24 @@ def test_100_batched_steps_give_each_seed_the_weights_of_its_own_run(case, optim
     assert not torch.allclose(batched[0].generator.head[0].weight, batched[1].generator.head[0].weight)
 
 
-def test_a_batch_resumes_from_each_seeds_last_pt_as_a_single_run_would(tmp_path):
-    data = _data("dense")
+@pytest.mark.parametrize("case", ["dense", "conv"])  # conv: the encoders' Adam state is each seed's own
+def test_a_batch_resumes_from_each_seeds_last_pt_as_a_single_run_would(tmp_path, case):
+    data = _data(case)
 
     def trainers(max_epochs: int, root: Path) -> list[Trainer]:
         return [Trainer(max_epochs=max_epochs, seed=s, callbacks=[ModelCheckpoint(root / f"seed{s}")]) for s in SEEDS]
 
-    first = [_gan("dense", s) for s in SEEDS]
+    first = [_gan(case, s) for s in SEEDS]
     fit_seed_batch(trainers(3, tmp_path), first, [ShuffledBatches(data, 32) for _ in SEEDS],
                    [tmp_path / f"seed{s}" / "last.pt" for s in SEEDS])
     # a fresh batch of the seeds goes on from their last.pt files; seed 2 alone from its own, as a single run
-    resumed = [_gan("dense", s) for s in SEEDS[:2]]
+    resumed = [_gan(case, s) for s in SEEDS[:2]]
     fit_seed_batch(trainers(6, tmp_path)[:2], resumed, [ShuffledBatches(data, 32) for _ in SEEDS[:2]],
                    [tmp_path / f"seed{s}" / "last.pt" for s in SEEDS[:2]])
-    single = _gan("dense", 2)
+    single = _gan(case, 2)
     Trainer(max_epochs=6, seed=2).fit(single, ShuffledBatches(data, 32), resume_from=tmp_path / "seed2" / "last.pt")
     for seed, module in zip(SEEDS, [*resumed, single]):
-        straight = _gan("dense", seed)
+        straight = _gan(case, seed)
         Trainer(max_epochs=6, seed=seed).fit(straight, ShuffledBatches(data, 32))
         _assert_same_weights(straight, module)
 
