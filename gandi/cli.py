@@ -98,11 +98,16 @@ def flat_config(node: Any, prefix: str = "") -> dict[str, Any]:
     return {prefix[:-1]: node}
 
 
+def under(key: str, groups: tuple[str, ...]) -> bool:
+    """Whether the dotted ``key`` is one of ``groups`` or inside one of them."""
+    return any(key == g or key.startswith(f"{g}.") for g in groups)
+
+
 def changed_keys(previous: DictConfig, current: DictConfig) -> list[str]:
     """The resolved keys whose values differ between two configs, bookkeeping keys aside."""
     a, b = (flat_config(OmegaConf.to_container(c, resolve=True)) for c in (previous, current))
-    ignored = lambda key: any(key == k or key.startswith(f"{k}.") for k in BOOKKEEPING_KEYS)  # noqa: E731
-    return sorted(k for k in set(a) | set(b) if not ignored(k) and a.get(k, "<absent>") != b.get(k, "<absent>"))
+    return sorted(k for k in set(a) | set(b)
+                  if not under(k, BOOKKEEPING_KEYS) and a.get(k, "<absent>") != b.get(k, "<absent>"))
 
 
 def finished_already(cfg: DictConfig, workdir: Path, result_name: str) -> bool:

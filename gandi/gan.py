@@ -39,6 +39,14 @@ class GanOptim:
             raise ConfigError(f"optim.ema_decay: must be in [0, 1) or null (got {self.ema_decay})")
 
 
+@torch.no_grad()
+def ema_step(ema: torch.nn.Module, generator: torch.nn.Module, ema_decay: float, updates: int) -> None:
+    """Move ``ema``'s weights toward ``generator``'s after ``updates`` earlier moves: decay
+    ``ema_decay``, warmed up as (1 + t) / (10 + t) so the first steps follow G closely."""
+    decay = min(ema_decay, (1.0 + updates) / (10.0 + updates))
+    torch._foreach_lerp_(list(ema.parameters()), list(generator.parameters()), 1.0 - decay)
+
+
 class GANModule(TrainModule):
     """D, G and (optionally) an EMA copy of G, trained on (action, context) batches.
 
@@ -100,11 +108,8 @@ class GANModule(TrainModule):
             self._update_ema()
         return {"loss_d": loss_d.detach(), "loss_g": loss_g.detach()}
 
-    @torch.no_grad()
     def _update_ema(self) -> None:
-        t = int(self.ema_updates)
-        decay = min(self.optim.ema_decay, (1.0 + t) / (10.0 + t))
-        torch._foreach_lerp_(list(self.ema.parameters()), list(self.generator.parameters()), 1.0 - decay)
+        ema_step(self.ema, self.generator, self.optim.ema_decay, int(self.ema_updates))
         self.ema_updates += 1
 
     @property

@@ -101,15 +101,14 @@ def seed_config(cfg: DictConfig, seed: int) -> DictConfig:
 
 
 def run_seeds(configs: list[DictConfig], workdirs: list[Path]) -> list[dict[str, Any]]:
-    """Run each config into its workdir (``run``'s work for each seed): finished runs are read
-    back, the others run together (``gandi.experiment.run_experiments``)."""
+    """Run each config (validated) into its workdir (``run``'s work for each seed): finished
+    runs are read back, the others run together (``gandi.experiment.run_experiments``)."""
     results: dict[int, dict[str, Any]] = {}
     pending: list[tuple[int, RunSettings, Path, TensorBoardLogger]] = []
     experiments: list[Experiment] = []
     t0 = time.perf_counter()
     try:
         for i, (cfg, workdir) in enumerate(zip(configs, workdirs)):
-            validate(cfg)
             settings = RunSettings.from_config(cfg)  # the one place the Hydra config is read
             factory = _experiment(settings)
             results_path = workdir / "results.json"

@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import copy
 import functools
-import logging
 import time
 from pathlib import Path
 from typing import Sequence
@@ -30,11 +29,9 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from gandi.gan import GANModule
+from gandi.gan import GANModule, ema_step
 from gandi.nets import ConditionalNet
-from gandi.trainer import BatchSource, FitResult, Trainer, seed_everything
-
-log = logging.getLogger(__name__)
+from gandi.trainer import BatchSource, FitResult, Trainer
 
 
 class NotInStep(ValueError):
@@ -158,11 +155,8 @@ class SeedBatchedGAN(nn.Module):
             self._update_ema()
         return {"loss_d": loss_d.detach(), "loss_g": loss_g.detach()}
 
-    @torch.no_grad()
     def _update_ema(self) -> None:
-        t = self.ema_updates
-        decay = min(self.members[0].optim.ema_decay, (1.0 + t) / (10.0 + t))
-        torch._foreach_lerp_(list(self.ema.parameters()), list(self.generator.parameters()), 1.0 - decay)
+        ema_step(self.ema, self.generator, self.members[0].optim.ema_decay, self.ema_updates)
         self.ema_updates += 1
 
     @torch.no_grad()
@@ -221,14 +215,7 @@ def fit_seed_batch(trainers: Sequence[Trainer], modules: Sequence[GANModule], so
     Each trainer is set up as its ``fit`` would set it up (seeded shuffle generator, optimisers,
     restored from its ``last.pt``); the seeds must stand at the same epoch and share a budget."""
     for trainer, module, path in zip(trainers, modules, resume_from):
-        seed_everything(trainer.seed)
-        trainer.generator.manual_seed(trainer.seed)
-        trainer.module = module.to(trainer.device)
-        trainer.optimizers = module.configure_optimizers()
-        trainer.should_stop = False
-        if Path(path).is_file():
-            trainer._restore(Path(path))
-            log.info("resumed from %s at epoch %d (step %d)", path, trainer.epoch, trainer.global_step)
+        trainer.start(module, path)
     lead = trainers[0]
     if any((t.epoch, t.global_step, t.max_epochs, t.max_steps) != (lead.epoch, lead.global_step, lead.max_epochs,
                                                                     lead.max_steps) for t in trainers):

@@ -19,7 +19,7 @@ from typing import Any, Iterator
 
 from omegaconf import DictConfig, OmegaConf
 
-from gandi.cli import BOOKKEEPING_KEYS, flat_config
+from gandi.cli import BOOKKEEPING_KEYS, flat_config, under
 from gandi.io import atomic_write_json
 
 # what an untrained sampler's results do not depend on: the GAN's training, and where the caches are
@@ -29,7 +29,7 @@ IGNORED_KEYS = ("train", "collect.cache_dir", *BOOKKEEPING_KEYS)
 def untrained_key(cfg: DictConfig) -> str:
     """The hash of the settings an untrained sampler's results depend on."""
     flat = flat_config(OmegaConf.to_container(cfg, resolve=True))
-    kept = {k: v for k, v in flat.items() if not any(k == i or k.startswith(f"{i}.") for i in IGNORED_KEYS)}
+    kept = {k: v for k, v in flat.items() if not under(k, IGNORED_KEYS)}
     return hashlib.sha256(json.dumps(kept, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 

@@ -257,14 +257,9 @@ class Trainer:
             self.logger.log_metrics(metrics, step=self.epoch)
         return metrics
 
-    def fit(
-        self,
-        module: TrainModule,
-        train: BatchSource,
-        val: Any = None,
-        resume_from: str | Path | None = None,
-    ) -> FitResult:
-        """Train ``module``; if ``resume_from`` names an existing ``last.pt``, continue from it."""
+    def start(self, module: TrainModule, resume_from: str | Path | None = None) -> None:
+        """Set up training ``module`` (seeds, shuffle generator, optimisers), restored from
+        ``resume_from`` when it names an existing ``last.pt``."""
         seed_everything(self.seed)
         self.generator.manual_seed(self.seed)
         self.module = module.to(self.device)
@@ -273,6 +268,16 @@ class Trainer:
         if resume_from is not None and Path(resume_from).is_file():
             self._restore(Path(resume_from))
             log.info("resumed from %s at epoch %d (step %d)", resume_from, self.epoch, self.global_step)
+
+    def fit(
+        self,
+        module: TrainModule,
+        train: BatchSource,
+        val: Any = None,
+        resume_from: str | Path | None = None,
+    ) -> FitResult:
+        """Train ``module``; if ``resume_from`` names an existing ``last.pt``, continue from it."""
+        self.start(module, resume_from)
         start_epoch, start_step, t0 = self.epoch, self.global_step, time.perf_counter()
         for cb in self.callbacks:
             cb.on_fit_start(self, module)
