@@ -84,11 +84,13 @@ def ratio_steps_per_second(n_p: int, n_q: int, steps: int) -> float:
 
 
 # the pipeline's dense nets on bin packing's omega context, and the paper's conv stacks on stow's (10 x 2)
+# with the appendix's 256 filters and with 64
 SEED_BATCH_CASES = {
     "dense 64-64, context (2,)": (ARCH, (2,), 3),
-    "conv 256 filters, context (10, 2)": (ArchConfig("conv", noise_dim=32, d_hidden=(32, 256, 32), g_hidden=(32, 32, 32),
-                                                     w_hidden=(32, 32, 32), d_activation="leaky_relu",
-                                                     conv_filters=256, init="glorot"), (10, 2), 3),
+    **{f"conv {filters} filters, context (10, 2)": (
+        ArchConfig("conv", noise_dim=32, d_hidden=(32, 256, 32), g_hidden=(32, 32, 32), w_hidden=(32, 32, 32),
+                   d_activation="leaky_relu", conv_filters=filters, init="glorot"), (10, 2), 3)
+       for filters in (256, 64)},
 }
 
 

@@ -69,6 +69,9 @@ class GANModule(TrainModule):
 
     def configure_optimizers(self) -> dict[str, torch.optim.Optimizer]:
         o = self.optim
+        # foreach, not fused: fused Adam is a third faster here but rounds differently, and that
+        # alone moves toy GANDI seed 4 from 0.22 to 0.72 (README "Benchmarks"); recorded runs stay
+        # reproducible. ``gandi.seed_batch`` fuses, as it did when its runs were recorded.
         return {
             "d": torch.optim.Adam(self.discriminator.parameters(), lr=o.d_lr, betas=o.betas, foreach=True),
             "g": torch.optim.Adam(self.generator.parameters(), lr=o.g_lr, betas=o.betas, foreach=True),
@@ -86,7 +89,10 @@ class GANModule(TrainModule):
         fake = self.generator(z, context)
 
         opt_d = optimizers["d"]
-        logits = self.discriminator(torch.cat([real, fake.detach()]), torch.cat([context, context]))
+        d = self.discriminator
+        features = d.context(context) if d.context.out_dim else None  # shared by the real and the fake rows
+        both = None if features is None else torch.cat([features, features])
+        logits = d.forward_encoded(torch.cat([real, fake.detach()]), both)
         targets = torch.cat([torch.ones(n, 1, device=real.device), torch.zeros(n, 1, device=real.device)])
         # mean over each class, summed: BCE(real, 1) + BCE(fake, 0)
         row_weights = self.d_row_weights(batch)
@@ -97,7 +103,6 @@ class GANModule(TrainModule):
             opt_d.step()
 
         opt_g = optimizers["g"]
-        d = self.discriminator
         with torch.no_grad():  # G's gradient does not pass through D's context encoder: spare its backward
             features = d.context(context) if d.context.out_dim else None
         loss_g = F.binary_cross_entropy_with_logits(d.forward_encoded(fake, features), targets[:n])

@@ -2,9 +2,8 @@
 
 Each seed keeps what a single-seed run of it has: its own initial weights, batches, noise and
 callbacks, and its own ``Trainer`` (epoch counter, shuffle generator, logger, checkpoints).
-Only the arithmetic is shared. ``StackedNet`` holds S copies of a ``ConditionalNet``, the
-dense layers' weights stacked on a leading seed axis and run as batched matrix products (a
-conv context encoder stays one module per seed), and ``SeedBatchedGAN`` runs the GAN's
+Only the arithmetic is shared. ``StackedNet`` holds S copies of a ``ConditionalNet``, every
+weight stacked on a leading seed axis and run as batched matrix products, and ``SeedBatchedGAN`` runs the GAN's
 training step on all seeds at once, one Adam per network over all the seeds' weights. Adam is
 elementwise, and each seed's loss depends only on its own weights, so every seed's update is
 the one its single-seed run makes, up to float rounding (``tests/test_seed_batch.py`` checks
@@ -19,7 +18,6 @@ single-seed folders (``fit_seed_batch`` starts from each seed's ``last.pt``).
 
 from __future__ import annotations
 
-import copy
 import functools
 import time
 from pathlib import Path
@@ -52,39 +50,34 @@ class StackedNet(nn.Module):
     """S copies of one ``ConditionalNet`` architecture: ``forward(x (S, B, in), c (S, B,
     *context)) -> (S, B, out)`` is every copy's forward on its own rows.
 
-    The dense head's weights are stacked on a leading seed axis and run as batched matrix
-    products. A conv context encoder stays one module per seed (``ConvContext`` as it is, each
-    distinct context encoded once): it is compute-bound, and on the CPU a grouped convolution
-    over the seeds is slower than one convolution per seed."""
+    Every weight is stacked on a leading seed axis: the dense head runs as batched matrix
+    products, and the context encoder's ``forward_with`` takes the stacked weights (the conv
+    stack's convolutions become batched matrix products too, each seed's distinct contexts
+    encoded once)."""
 
     def __init__(self, nets: Sequence[ConditionalNet]):
         super().__init__()
         self.seeds = len(nets)
         self.names = [name for name, _ in nets[0].named_parameters()]  # the copies' own order
-        head = [name for name in self.names if name.startswith("head.")]
         self.stacked = nn.ParameterList(
             [nn.Parameter(torch.stack([dict(n.named_parameters())[name].detach() for n in nets]).clone())
-             for name in head])
-        self._head_index = {name: k for k, name in enumerate(head)}
-        self._linear = [(self._head_index[name], self._head_index[name[:-len("weight")] + "bias"]) for name in head
-                        if name.endswith(".weight")]  # in the head's order
+             for name in self.names])
+        index = {name: k for k, name in enumerate(self.names)}
+        self._linear = [(index[name], index[name[:-len("weight")] + "bias"]) for name in self.names
+                        if name.startswith("head.") and name.endswith(".weight")]  # in the head's order
+        self._context = {name[len("context."):]: index[name] for name in self.names if name.startswith("context.")}
         self.head_activations = [m for m in nets[0].head if not isinstance(m, nn.Linear)]
         self.context_out = nets[0].context.out_dim
-        has_weights = any(True for _ in nets[0].context.parameters())
-        self.encoders = nn.ModuleList([copy.deepcopy(n.context) for n in nets]) if has_weights else None
+        self._encode = nets[0].context.forward_with  # a bound method: seed 0's module is not registered here
 
-    def slots(self, seed: int) -> list[tuple[torch.Tensor, int | None]]:
+    def slots(self, seed: int) -> list[tuple[torch.Tensor, int]]:
         """Where seed ``seed``'s parameters live, in its net's parameter order: (a stacked
-        tensor, the seed's index in it) or (the seed's own tensor, None)."""
-        own = dict(self.encoders[seed].named_parameters()) if self.encoders is not None else {}
-        return [(self.stacked[self._head_index[name]], seed) if name in self._head_index
-                else (own[name[len("context."):]], None) for name in self.names]
+        tensor, the seed's index in it)."""
+        return [(tensor, seed) for tensor in self.stacked]
 
     def encode(self, c: torch.Tensor) -> torch.Tensor:
         """The context features (S, B, features), as ``ConditionalNet.context`` gives them."""
-        if self.encoders is None:
-            return c.reshape(c.shape[0], c.shape[1], -1)
-        return torch.stack([encoder(c[i]) for i, encoder in enumerate(self.encoders)])
+        return self._encode(c, {name: self.stacked[k] for name, k in self._context.items()})
 
     def head(self, x: torch.Tensor, features: torch.Tensor | None) -> torch.Tensor:
         h = x if features is None or self.context_out == 0 else torch.cat([x, features], dim=2)
@@ -101,8 +94,7 @@ class StackedNet(nn.Module):
     def copy_into(self, nets: Sequence[ConditionalNet]) -> None:
         """Each seed's weights into its own net (what its callbacks and checkpoints read)."""
         for i, net in enumerate(nets):
-            torch._foreach_copy_([p for _, p in net.named_parameters()],
-                                 [t if k is None else t[k] for t, k in self.slots(i)])
+            torch._foreach_copy_([p for _, p in net.named_parameters()], [t[k] for t, k in self.slots(i)])
 
 
 class SeedBatchedGAN(nn.Module):
@@ -186,16 +178,11 @@ def _stack_adam_state(net: StackedNet, stacked: torch.optim.Optimizer, own: Sequ
     """Give ``stacked`` (over ``net``) the seeds' own Adam state (none before their first step)."""
     gathered: dict[torch.Tensor, list[dict[str, torch.Tensor]]] = {}
     for i, opt in enumerate(own):
-        for (tensor, k), param in zip(net.slots(i), opt.param_groups[0]["params"]):
-            if param not in opt.state:
-                continue
-            state = {key: value.clone() for key, value in opt.state[param].items()}
-            if k is None:
-                stacked.state[tensor] = state
-            else:
-                gathered.setdefault(tensor, []).append(state)
+        for (tensor, _), param in zip(net.slots(i), opt.param_groups[0]["params"]):
+            if param in opt.state:
+                gathered.setdefault(tensor, []).append(opt.state[param])
     for tensor, states in gathered.items():
-        stacked.state[tensor] = {"step": states[0]["step"],
+        stacked.state[tensor] = {"step": states[0]["step"].clone(),
                                  **{key: torch.stack([st[key] for st in states]) for key in ("exp_avg", "exp_avg_sq")}}
 
 
@@ -204,7 +191,7 @@ def _slice_adam_state(net: StackedNet, stacked: torch.optim.Optimizer, own: torc
     """Seed ``seed``'s part of ``stacked``'s Adam state into its own optimiser."""
     for (tensor, k), param in zip(net.slots(seed), own.param_groups[0]["params"]):
         if tensor in stacked.state:
-            own.state[param] = {key: (value if k is None or key == "step" else value[k]).clone()
+            own.state[param] = {key: (value if key == "step" else value[k]).clone()
                                 for key, value in stacked.state[tensor].items()}
 
 

@@ -7,10 +7,11 @@ import math
 import numpy as np
 import pytest
 import torch
+import torch.nn.functional as F
 
 from gandi.data import ActionScaler
 from gandi.errors import ConfigError
-from gandi.nets import ArchConfig, ConditionalNet
+from gandi.nets import ArchConfig, ConditionalNet, ConvContext, distinct_rows
 from gandi.samplers import GeneratorSampler
 
 DENSE = ArchConfig("dense", noise_dim=4, d_hidden=(64, 64), g_hidden=(64, 64), w_hidden=(64, 64))
@@ -53,19 +54,66 @@ def test_shared_contexts_are_encoded_once_with_the_same_outputs_and_gradients():
     d = ConditionalNet(CONV.discriminator(4, (6, 2)))
     x, c = torch.randn(12, 4), torch.randn(3, 6, 2).repeat(4, 1, 1)  # 12 rows, 3 distinct contexts
     calls = []
-    first_conv = next(m for m in d.context.modules() if isinstance(m, torch.nn.Conv2d))
-    hook = first_conv.register_forward_hook(lambda m, args, out: calls.append(out.shape[0]))
+    features = d.context.features
+    d.context.features = lambda c, weights: calls.append(c.shape[0]) or features(c, weights)
     batched = d(x, c)
     batched.sum().backward()
     grads = [p.grad.clone() for p in d.parameters()]
     d.zero_grad()
     one_by_one = torch.cat([d(x[i:i + 1], c[i:i + 1]) for i in range(12)])
     one_by_one.sum().backward()
-    hook.remove()
     assert calls[0] == 3  # the batched call encoded 3 contexts, not 12
     torch.testing.assert_close(batched, one_by_one, rtol=1e-5, atol=1e-6)
     for g, p in zip(grads, d.parameters()):
         torch.testing.assert_close(g, p.grad, rtol=1e-4, atol=1e-6)
+
+
+def _torch_conv_stack(enc: ConvContext, c: torch.Tensor) -> torch.Tensor:
+    """The appendix's stack run by the encoder's own ``nn.Conv2d`` modules and torch's pooling."""
+    same_2x2 = lambda h: F.pad(h, (0, 1, 0, h.shape[-2] % 2))  # noqa: E731
+    h = enc.act(enc.conv1(same_2x2(c.unsqueeze(1))))
+    h = enc.act(enc.conv2(same_2x2(F.max_pool2d(h, (2, 1), ceil_mode=True))))
+    h = F.max_pool2d(h, (2, 1), ceil_mode=True)
+    return enc.act(enc.conv4(enc.act(enc.conv3(h)))).flatten(1)
+
+
+@pytest.mark.parametrize("context_shape", [(10, 2), (1, 1), (3, 2), (9, 3), (18, 3), (7, 5)])
+def test_channels_last_conv_stack_equals_torch_convolutions_forward_and_backward(context_shape):
+    torch.manual_seed(0)
+    enc = ConvContext(context_shape, 16, "leaky_relu")
+    c = torch.randn(9, *context_shape)
+    ours = enc.features(c, dict(enc.named_parameters()))
+    (ours ** 2).sum().backward()
+    ours_grads = [p.grad.clone() for p in enc.parameters()]
+    enc.zero_grad()
+    reference = _torch_conv_stack(enc, c)
+    (reference ** 2).sum().backward()
+    assert ours.shape == (9, enc.out_dim)
+    torch.testing.assert_close(ours, reference, rtol=1e-5, atol=1e-6)
+    for mine, p in zip(ours_grads, enc.parameters()):
+        torch.testing.assert_close(mine, p.grad, rtol=1e-4, atol=1e-5)
+
+
+def test_distinct_rows_per_batch_keep_first_occurrences_in_order():
+    a = torch.tensor([[1.0, 2], [3, 4], [1, 2], [5, 6], [3, 4]])
+    first, inverse, count = distinct_rows(a)
+    assert count == 3 and first.tolist() == [0, 1, 3] and inverse.tolist() == [0, 1, 0, 2, 1]
+    first, inverse, count = distinct_rows(torch.stack([a, a[[0] * 5]]))  # two batches: 3 and 1 distinct rows
+    assert count == 3 and first[0].tolist() == [0, 1, 3] and first[1, 0] == 0 and inverse[1].tolist() == [0] * 5
+    first, inverse, count = distinct_rows(torch.tensor([[float("nan")], [1.0], [float("nan")]]))
+    assert count == 3 and inverse.tolist() == [0, 1, 2]  # NaN equals nothing, not even itself
+
+
+def test_stacked_weights_encode_each_seed_with_its_own():
+    torch.manual_seed(0)
+    encoders = [ConvContext((6, 2), 8, "relu") for _ in range(3)]
+    stacked = {name: torch.stack([dict(e.named_parameters())[name] for e in encoders])
+               for name, _ in encoders[0].named_parameters()}
+    c = torch.randn(3, 4, 6, 2)[:, [0, 1, 0, 2, 3, 3]]  # per seed 6 rows over 4 distinct contexts
+    c[1, :] = c[1, 0]  # seed 1: one distinct context
+    together = encoders[0].forward_with(c, stacked)
+    for i, e in enumerate(encoders):
+        torch.testing.assert_close(together[i], _torch_conv_stack(e, c[i]), rtol=1e-5, atol=1e-6)
 
 
 def test_glorot_init_zeroes_biases_and_draws_weights_uniformly_within_the_glorot_bound():
