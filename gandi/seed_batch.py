@@ -3,8 +3,9 @@
 Each seed keeps what a single-seed run of it has: its own initial weights, batches, noise and
 callbacks, and its own ``Trainer`` (epoch counter, shuffle generator, logger, checkpoints).
 Only the arithmetic is shared. ``StackedNet`` holds S copies of a ``ConditionalNet``, every
-weight stacked on a leading seed axis and run as batched matrix products, and ``SeedBatchedGAN`` runs the GAN's
-training step on all seeds at once, one Adam per network over all the seeds' weights. Adam is
+weight stacked on a leading seed axis and run as batched matrix products, and
+``SeedBatchedGAN`` runs the GAN's training step on all seeds at once, one Adam per network
+over all the seeds' weights. Adam is
 elementwise, and each seed's loss depends only on its own weights, so every seed's update is
 the one its single-seed run makes, up to float rounding (``tests/test_seed_batch.py`` checks
 this).
@@ -59,6 +60,7 @@ class StackedNet(nn.Module):
         super().__init__()
         self.seeds = len(nets)
         self.names = [name for name, _ in nets[0].named_parameters()]  # the copies' own order
+        # stacked[k][i] is seed i's k-th parameter
         self.stacked = nn.ParameterList(
             [nn.Parameter(torch.stack([dict(n.named_parameters())[name].detach() for n in nets]).clone())
              for name in self.names])
@@ -69,11 +71,6 @@ class StackedNet(nn.Module):
         self.head_activations = [m for m in nets[0].head if not isinstance(m, nn.Linear)]
         self.context_out = nets[0].context.out_dim
         self._encode = nets[0].context.forward_with  # a bound method: seed 0's module is not registered here
-
-    def slots(self, seed: int) -> list[tuple[torch.Tensor, int]]:
-        """Where seed ``seed``'s parameters live, in its net's parameter order: (a stacked
-        tensor, the seed's index in it)."""
-        return [(tensor, seed) for tensor in self.stacked]
 
     def encode(self, c: torch.Tensor) -> torch.Tensor:
         """The context features (S, B, features), as ``ConditionalNet.context`` gives them."""
@@ -94,7 +91,7 @@ class StackedNet(nn.Module):
     def copy_into(self, nets: Sequence[ConditionalNet]) -> None:
         """Each seed's weights into its own net (what its callbacks and checkpoints read)."""
         for i, net in enumerate(nets):
-            torch._foreach_copy_([p for _, p in net.named_parameters()], [t[k] for t, k in self.slots(i)])
+            torch._foreach_copy_([p for _, p in net.named_parameters()], [t[i] for t in self.stacked])
 
 
 class SeedBatchedGAN(nn.Module):
@@ -177,8 +174,8 @@ def _adam(net: nn.Module, lr: float, betas: tuple[float, float]) -> torch.optim.
 def _stack_adam_state(net: StackedNet, stacked: torch.optim.Optimizer, own: Sequence[torch.optim.Optimizer]) -> None:
     """Give ``stacked`` (over ``net``) the seeds' own Adam state (none before their first step)."""
     gathered: dict[torch.Tensor, list[dict[str, torch.Tensor]]] = {}
-    for i, opt in enumerate(own):
-        for (tensor, _), param in zip(net.slots(i), opt.param_groups[0]["params"]):
+    for opt in own:
+        for tensor, param in zip(net.stacked, opt.param_groups[0]["params"]):
             if param in opt.state:
                 gathered.setdefault(tensor, []).append(opt.state[param])
     for tensor, states in gathered.items():
@@ -189,9 +186,9 @@ def _stack_adam_state(net: StackedNet, stacked: torch.optim.Optimizer, own: Sequ
 @torch.no_grad()
 def _slice_adam_state(net: StackedNet, stacked: torch.optim.Optimizer, own: torch.optim.Optimizer, seed: int) -> None:
     """Seed ``seed``'s part of ``stacked``'s Adam state into its own optimiser."""
-    for (tensor, k), param in zip(net.slots(seed), own.param_groups[0]["params"]):
+    for tensor, param in zip(net.stacked, own.param_groups[0]["params"]):
         if tensor in stacked.state:
-            own.state[param] = {key: (value if key == "step" else value[k]).clone()
+            own.state[param] = {key: (value if key == "step" else value[seed]).clone()
                                 for key, value in stacked.state[tensor].items()}
 
 

@@ -21,6 +21,7 @@ hydra:
     dir: outputs/multirun/paper_bin_packing/${now:%Y-%m-%d_%H-%M-%S}
     subdir: ${hydra.job.num}_${model.name}_ep${train.episodes}_${seed_label:${seed},${train.seeds}}
   sweeper:
-    params:
+    params:  # the largest counts first, each count's models together: the two workers finish
+             # together, and a uniform job does not wait on another's evaluation (shared_results)
+      train.episodes: 50,35,20,10
       model: uniform,gan,gan_unweighted,gandi
-      train.episodes: 10,20,35,50

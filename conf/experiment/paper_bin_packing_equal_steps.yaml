@@ -13,6 +13,6 @@ hydra:
   sweep:
     dir: outputs/multirun/paper_bin_packing_equal_steps/${now:%Y-%m-%d_%H-%M-%S}
   sweeper:
-    params:
+    params:  # the largest counts first: the two workers finish together
+      train.episodes: 50,35,20,10
       model: gan,gandi
-      train.episodes: 10,20,35,50

@@ -6,7 +6,9 @@
 # used) and 32 noise inputs (conf/arch/conv.yaml; the paper does not say): with PyTorch's
 # default init and 4 noise inputs the conv GAN does not train on this data (README). One
 # choice for this machine: a selection stride of 50 epochs (the paper tests every epoch; a
-# uniform stow trial costs ~5 s at the 1800-sample budget).
+# uniform stow trial costs ~5 s at the 1800-sample budget). The appendix's 256 filters are kept,
+# though conv training is most of the figure's time: with 64 (reconfiguration's machine choice)
+# GANDI's generator collapses at 10 episodes in 2 of 3 seeds (training health, README "Stow").
 #   python -m gandi.main experiment=paper_stow [eval.time_limit=30] [hydra/launcher=joblib hydra.launcher.n_jobs=2]
 # Then: python -m gandi.report <sweep dir>
 defaults:
@@ -28,6 +30,7 @@ hydra:
     dir: outputs/multirun/paper_stow/${now:%Y-%m-%d_%H-%M-%S}
     subdir: ${hydra.job.num}_${model.name}_ep${train.episodes}_${seed_label:${seed},${train.seeds}}
   sweeper:
-    params:
+    params:  # the largest counts first, each count's models together: the two workers finish
+             # together, and a uniform job does not wait on another's evaluation (shared_results)
+      train.episodes: 50,35,20,10
       model: uniform,gan,gan_unweighted,gandi
-      train.episodes: 10,20,35,50
