@@ -95,6 +95,9 @@ class FlatContext(nn.Module):
         return c.flatten(-self.context_dims) if self.context_dims else c.unsqueeze(-1)
 
 
+DISTINCT_PAIRWISE_MAX = 256  # batches up to this size find their distinct contexts by pairwise comparison
+
+
 def distinct_rows(c: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, int]:
     """The distinct rows of each batch of c (..., B, D): (first, inverse, count).
 
@@ -118,7 +121,7 @@ class _StackedLinear(torch.autograd.Function):
 
     Its backward writes w's gradient in w's own layout. Autograd's bmm backward writes it
     transposed, and reshaping it back into a conv kernel is a strided copy that costs about as
-    much as the product (it doubled a 3-seed conv step)."""
+    much as the product (a fifth of a 3-seed conv step)."""
 
     @staticmethod
     def forward(ctx, x: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
@@ -146,8 +149,8 @@ def conv_channels_last(h: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor
 
     h (..., N, rows, cols, in), weight (..., out, in, kh, kw) and bias (..., out) as ``nn.Conv2d``
     holds them, optionally stacked on leading axes; ``pad`` zeros (top, bottom, left, right).
-    On the CPU, for contexts of a few rows and many filters, this is about 1.5 times faster
-    than mkldnn's convolution forward and backward (``benchmarks/train_speed.py``)."""
+    On the CPU, for contexts of a few rows and many filters, this is about 1.75 times faster
+    than mkldnn's convolutions, forward and backward (README "Benchmarks")."""
     *lead, n, rows, cols, width = h.shape
     kh, kw = weight.shape[-2:]
     top, bottom, left, right = pad
@@ -239,9 +242,6 @@ class ConvContext(nn.Module):
         picked = c.gather(-3, first.reshape(*lead, count, 1, 1).expand(*lead, count, *c.shape[-2:]))
         encoded = self.features(picked, weights)
         return encoded.gather(-2, inverse.unsqueeze(-1).expand(*inverse.shape, encoded.shape[-1]))
-
-
-DISTINCT_PAIRWISE_MAX = 256  # batches up to this size find their distinct contexts by pairwise comparison
 
 
 # The architecture registry (``arch.kind``): how each kind encodes the context. A new kind is
