@@ -143,6 +143,8 @@ def test_a_seeds_job_writes_the_run_folders_of_its_seeds_alone(compose_cfg, tmp_
         assert written == both["seeds"][seed] and written["seed"] == seed
         a, b = _comparable(alone), _comparable(written)
         assert a["distance_to_p"] == pytest.approx(b["distance_to_p"], abs=1e-3)
+        # rounded to 3 decimals from values that differ by float rounding (~6e-8): one step apart at most
+        assert a["training"].pop("spread_share") == pytest.approx(b["training"].pop("spread_share"), abs=1.5e-3)
         assert {k: v for k, v in a.items() if k not in ("distance_to_p", "mmd_to_p", "off_mode_fraction")} == \
             {k: v for k, v in b.items() if k not in ("distance_to_p", "mmd_to_p", "off_mode_fraction")}
         assert (folder / "config_resolved.yaml").read_text() == (tmp_path / f"alone{seed}" / "config_resolved.yaml").read_text()

@@ -14,7 +14,7 @@ from gandi.errors import ConfigError
 from gandi.settings import RunSettings
 
 NO_HYDRA = textwrap.dedent("""
-    import sys, tempfile
+    import sys
     from pathlib import Path
     import numpy as np
     from gandi.data import ActionScaler, LabelledActions
@@ -34,7 +34,7 @@ NO_HYDRA = textwrap.dedent("""
     settings = LearnSettings("gandi", ArchConfig("dense", 4, (16,), (16,), (16,)),
                              GanOptim("stable", 2e-4, 2e-4, (0.5, 0.999), None),
                              TrainSettings(max_epochs=2, checkpoint_every=1))
-    workdir = Path(tempfile.mkdtemp())
+    workdir = Path(sys.argv[1])
     trained = train_sampler(settings, data, ActionScaler(np.array([-0.275, 0.0]), np.array([0.275, 0.3])),
                             workdir, logger=None)
     assert trained.info["epochs"] == 2 and trained.info["bootstrap_unique"] > 0
@@ -49,8 +49,8 @@ NO_HYDRA = textwrap.dedent("""
 """)
 
 
-def test_training_and_evaluation_run_without_hydra():
-    done = subprocess.run([sys.executable, "-c", NO_HYDRA], cwd=ROOT, capture_output=True, text=True, timeout=600)
+def test_training_and_evaluation_run_without_hydra(tmp_path):
+    done = subprocess.run([sys.executable, "-c", NO_HYDRA, str(tmp_path)], cwd=ROOT, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr[-3000:]
     assert done.stdout.strip().endswith("ok")
 
