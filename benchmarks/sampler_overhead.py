@@ -8,6 +8,11 @@ Any checkpoint of the domain works (the rates do not depend on how well it was t
 
     python benchmarks/sampler_overhead.py outputs/runs/.../checkpoints/epoch_030.pt \
         domain=reconfiguration planner=bfs [--instances 20] [--buffers 3,12,48,256] [--lookaheads 0,16,64]
+
+A ``sir.pt`` (``model=sir``; pass ``model=sir`` among the overrides so the domain conditions on the
+state) is measured for each count of candidates per returned action instead (``--candidates``):
+
+    python benchmarks/sampler_overhead.py <run>/checkpoints/sir.pt model=sir [--candidates 8,32]
 """
 
 from __future__ import annotations
@@ -22,6 +27,7 @@ from gandi.schema import register_schema
 
 from gandi.domains import make_planning_domain
 from gandi.settings import RunSettings
+from gandi.resampling import SIR_CHECKPOINT, RatioScorer, resampling_planning_sampler
 from gandi.samplers import GeneratorSampler, Sampler, buffered_planning_sampler, domain_uniform_sampler
 from gandi.search import PlannerSettings
 
@@ -42,11 +48,12 @@ def measure(planner: PlannerSettings, domain, instances, make_sampler) -> dict[s
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("checkpoint", help="an epoch_XXX.pt of a generator trained on the domain")
+    parser.add_argument("checkpoint", help="an epoch_XXX.pt of a generator trained on the domain, or a sir.pt")
     parser.add_argument("overrides", nargs="+", help="Hydra overrides selecting the domain and planner")
     parser.add_argument("--instances", type=int, default=20)
     parser.add_argument("--buffers", default="3,12,48,256")
     parser.add_argument("--lookaheads", default="0,16,64", help="queued nodes batched into one network call")
+    parser.add_argument("--candidates", default="8,32", help="sir.pt: uninformed candidates per returned action")
     args = parser.parse_args()
     torch.set_num_threads(1)
 
@@ -56,14 +63,20 @@ def main() -> None:
     domain = make_planning_domain(cfg.domain)
     planner = RunSettings.from_config(cfg).planner
     instances = [domain.instance(s) for s in range(1_000_000, 1_000_000 + args.instances)]
-    generator = GeneratorSampler.from_checkpoint(args.checkpoint)
     measure(planner, domain, instances[:2], lambda: domain_uniform_sampler(domain))  # warm the world's caches
 
     rows = [("uniform", measure(planner, domain, instances, lambda: domain_uniform_sampler(domain)))]
-    for size in (int(b) for b in args.buffers.split(",")):
-        for ahead in (int(a) for a in args.lookaheads.split(",")):
-            make = lambda: buffered_planning_sampler(domain, generator, size, ahead)  # noqa: E731
-            rows.append((f"learned, buffer {size}, lookahead {ahead}", measure(planner, domain, instances, make)))
+    if Path(args.checkpoint).name == SIR_CHECKPOINT:
+        scorer = RatioScorer.from_checkpoint(args.checkpoint)
+        for m in (int(c) for c in args.candidates.split(",")):
+            make = lambda: resampling_planning_sampler(domain, scorer, {"candidates": m})  # noqa: E731
+            rows.append((f"sir, {m} candidates", measure(planner, domain, instances, make)))
+    else:
+        generator = GeneratorSampler.from_checkpoint(args.checkpoint)
+        for size in (int(b) for b in args.buffers.split(",")):
+            for ahead in (int(a) for a in args.lookaheads.split(",")):
+                make = lambda: buffered_planning_sampler(domain, generator, size, ahead)  # noqa: E731
+                rows.append((f"learned, buffer {size}, lookahead {ahead}", measure(planner, domain, instances, make)))
     base = rows[0][1]["expansions"] / rows[0][1]["seconds"]
     print(f"{domain.name}, policy {planner.policy}, k={planner.k}, {args.instances} instances, "
           f"budget {planner.budget}")

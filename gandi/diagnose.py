@@ -19,7 +19,7 @@ table to the log. What it measures (keys of diagnostics.json):
   (``failed_budget_below_dead_ends``), infeasible at live states
   (``failed_budget_infeasible_at_live``) and feasible at live states
   (``failed_budget_feasible_at_live``).
-- With ``diagnose.checkpoint`` (a learned sampler's ``epoch_XXX.pt``): the same search
+- With ``diagnose.checkpoint`` (a learned sampler's ``epoch_XXX.pt``, or sir's ``sir.pt``): the same search
   anatomy for it (``learned``), and per depth, at the same rollout states, the share of its
   samples that are feasible and the share of those that are dead ends, beside uniform's.
   ``no_progress_by_depth`` holds each sampler's no-progress share per depth side by side.
@@ -42,15 +42,16 @@ from omegaconf import DictConfig
 from gandi.cli import one_line_errors, resolve_printed_config
 from gandi.config import validate
 from gandi.domains import PLANNING_DOMAINS, make_planning_domain
-from gandi.errors import ConfigError
 from gandi.diagnose_figure import diagnostics_figure
+from gandi.errors import ConfigError
+from gandi.evaluate import TrialSetup
 from gandi.instances import InstanceStore
 from gandi.io import atomic_write_json
 from gandi.models import model_spec
 from gandi.report import save_figure
 from gandi.rng import Streams
 from gandi.run_planning import instance_dir
-from gandi.samplers import Sampler, buffered_planning_sampler, domain_uniform_sampler
+from gandi.samplers import Sampler, domain_uniform_sampler
 from gandi.schema import register_schema
 from gandi.search import Budget, PlannerSettings, SearchResult
 from gandi.settings import RunSettings
@@ -235,9 +236,10 @@ def diagnose(run: RunSettings, settings: DiagnoseSettings) -> dict[str, Any]:
     domain = make_planning_domain(run.domain)
     learned: dict[str, Callable[[], Sampler]] = {}
     if settings.checkpoint is not None:
-        generator = model_spec(run.model).load_sampler(settings.checkpoint, run.device)
-        learned[run.model] = lambda: buffered_planning_sampler(domain, generator, run.eval.sampler_buffer,
-                                                               run.eval.sampler_lookahead, run.eval.uniform_mix)
+        model = model_spec(run.model)
+        loaded = model.load_sampler(settings.checkpoint, run.device)
+        setup = TrialSetup.for_run(run, run.planner, None)
+        learned[run.model] = lambda: model.plan_with(domain, loaded, setup)
     out = measure(domain, InstanceStore(domain, instance_dir(run)).get, run.planner, settings, learned, run.seed)
     out["domain"] = domain.name
     if settings.checkpoint is not None:

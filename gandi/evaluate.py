@@ -25,7 +25,7 @@ from gandi.instances import InstanceStore
 from gandi.models import model_spec
 from gandi.progress import Progress
 from gandi.rng import Streams
-from gandi.samplers import Sampler, buffered_planning_sampler, domain_uniform_sampler
+from gandi.samplers import Sampler, domain_uniform_sampler
 from gandi.search import PlannerSettings, SearchResult
 from gandi.settings import EvalSettings, RunSettings
 from gandi.stats import wilson_interval
@@ -65,18 +65,20 @@ class TrialSetup:
     sampler_lookahead: int = 0  # queued nodes whose buffers one network call fills (BufferedSampler)
     model: str = "gandi"  # the registry entry (gandi.models) that loads a checkpoint spec's sampler
     uniform_mix: float = 0.0  # share of a learned sampler's actions drawn by the uninformed sampler
+    model_options: Mapping[str, Any] = field(default_factory=dict)  # the model group's own keys (sir's candidates)
 
     @classmethod
     def for_run(cls, run: RunSettings, planner: PlannerSettings, instance_dir: str | Path | None) -> "TrialSetup":
         return cls(run.domain, planner, run.seed, None if instance_dir is None else str(instance_dir),
-                   run.eval.sampler_buffer, run.eval.sampler_lookahead, run.model, run.eval.uniform_mix)
+                   run.eval.sampler_buffer, run.eval.sampler_lookahead, run.model, run.eval.uniform_mix,
+                   dict(run.learn.options))
 
 
 # Per-process caches: a worker builds its domain once, loads each checkpoint once, and makes
 # each instance once (a bin packing instance costs a solvability check).
 _domains: dict[str, Any] = {}
 _instances: dict[tuple[str, int], Any] = {}
-_loaded: dict[tuple[str, str], Sampler] = {}
+_loaded: dict[tuple[str, str], Any] = {}
 
 
 def _domain(domain_cfg: Mapping[str, Any]) -> tuple[str, Any]:
@@ -89,12 +91,10 @@ def _domain(domain_cfg: Mapping[str, Any]) -> tuple[str, Any]:
 def _sampler(spec: str, domain: Any, setup: TrialSetup) -> Sampler:
     if spec == UNIFORM:
         return domain_uniform_sampler(domain)
-    key = (setup.model, spec)
+    model, key = model_spec(setup.model), (setup.model, spec)
     if key not in _loaded:
-        _loaded[key] = model_spec(setup.model).load_sampler(spec, "cpu")
-    # a fresh buffer per trial keeps trials independent
-    return buffered_planning_sampler(domain, _loaded[key], setup.sampler_buffer, setup.sampler_lookahead,
-                                     setup.uniform_mix)
+        _loaded[key] = model.load_sampler(spec, "cpu")
+    return model.plan_with(domain, _loaded[key], setup)  # a fresh sampler (and buffer) per trial
 
 
 def run_trial(setup: TrialSetup, sampler_spec: str, seed: int) -> Trial:

@@ -15,12 +15,14 @@ import numpy as np
 import torch
 
 from gandi.callbacks import GeneratorSpread, ModelCheckpoint, ProgressLog, SampleFigures, WeightHistograms
+from gandi.checkpoint import save_checkpoint
 from gandi.data import ActionScaler, ContextScaler, LabelledActions
 from gandi.importance import RatioModule
 from gandi.logger import TensorBoardLogger
 from gandi.models import model_spec
 from gandi.nets import ConditionalNet
 from gandi.plots import sample_scatter
+from gandi.resampling import SIR_FORMAT, RatioScorer, ResamplingSampler, SIRSettings
 from gandi.samplers import GeneratorSampler, Sampler, UniformSampler
 from gandi.settings import LearnSettings
 from gandi.seed_batch import NotInStep, batchable, fit_seed_batch
@@ -60,9 +62,12 @@ def check_networks(settings: LearnSettings, domain: Any) -> None:
     model = model_spec(settings.model)
     if model.targets is None:
         return
+    if model.options is not None:
+        model.options(settings.options)
     action_dim, context_shape = len(domain.action_low), tuple(domain.context_shape)
     with torch.random.fork_rng(devices=[]):
-        model.build_module(settings, action_dim, context_shape)
+        if model.checkpoint is None:  # a model with a generator
+            model.build_module(settings, action_dim, context_shape)
         ConditionalNet(settings.arch.ratio(action_dim, context_shape))
 
 
@@ -118,14 +123,16 @@ def prepare_training(request: TrainingRequest) -> TrainingJob | TrainedSampler:
                                              for o in (data.on_omegas, data.off_omegas))
     targets = model.targets(inputs)
     info = inputs.info
-    info["n_train"] = int(len(targets[0]))
+    info["n_train"] = int(len(targets[0])) if targets else 0
     info["targets_seconds"] = round(time.perf_counter() - t0, 3)  # the training data: GANDI's ratio fit and bootstrap
+    meta = {"model": name, "action_low": scaler.low.tolist(), "action_high": scaler.high.tolist(),
+            "context_mean": context_scaler.mean.tolist(), "context_std": context_scaler.std.tolist()}
+    if model.checkpoint is not None:
+        return ratio_sampler(request, inputs, context_scaler, meta)
 
     action_dim, context_shape = scaler.dim, data.context_shape
     seed_everything(seed)  # initial weights depend on the seed only
     module = model.build_module(settings, action_dim, tuple(context_shape))
-    meta = {"model": name, "action_low": scaler.low.tolist(), "action_high": scaler.high.tolist(),
-            "context_mean": context_scaler.mean.tolist(), "context_std": context_scaler.std.tolist()}
     callbacks = [ModelCheckpoint(ckpt_dir, every_n_epochs=tcfg.checkpoint_every, meta=meta,
                                  last_every_seconds=tcfg.last_every_seconds),
                  ProgressLog(f"{name} seed {seed}", tcfg.progress_every_seconds)]
@@ -148,6 +155,21 @@ def prepare_training(request: TrainingRequest) -> TrainingJob | TrainedSampler:
                       logger=logger, device=device, fingerprint=settings.resume_fingerprint())
     return TrainingJob(request, module, trainer, ShuffledBatches(targets, tcfg.batch_size), spread, context_scaler,
                        info, inputs.ratio)
+
+
+def ratio_sampler(request: TrainingRequest, inputs: TargetInputs, context_scaler: ContextScaler,
+                  meta: dict[str, Any]) -> TrainedSampler:
+    """A model without a generator (``sir``): its ratio net, saved with the action box and the
+    context scaling it scores in as the model's one checkpoint, and the sampler it makes."""
+    settings, scaler = request.settings, request.scaler
+    assert inputs.ratio is not None, "the model's targets fit the ratio"
+    path = request.workdir / "checkpoints" / str(model_spec(settings.model).checkpoint)
+    save_checkpoint(path, {"module": inputs.ratio.state_dict(), "spec": inputs.ratio.net.spec.to_dict(), "meta": meta},
+                    SIR_FORMAT)
+    inputs.info.update(epochs=0, generator_steps=0, train_seconds=0.0)
+    scorer = RatioScorer(inputs.ratio, scaler, context_scaler, settings.train.device)
+    sampler = ResamplingSampler(UniformSampler(scaler), scorer, SIRSettings.from_options(settings.options))
+    return TrainedSampler(sampler, inputs.info, inputs.ratio)
 
 
 def finish_training(job: TrainingJob, result: FitResult) -> TrainedSampler:

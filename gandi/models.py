@@ -10,23 +10,26 @@ A module is a ``gandi.trainer.TrainModule`` trained on the builder's tensors (ro
 (action, context[, weight])), with ``sample(context, noise)`` for the training figures, a
 ``sampling_generator`` (the net (noise, context) -> action that plans after training) and
 ``export_weights()`` holding that net as ``generator``, which is what
-``GeneratorSampler.from_checkpoint`` loads.
+``GeneratorSampler.from_checkpoint`` loads. A model without a generator (``sir``) names the one
+``checkpoint`` it writes instead: it has no epochs, so evaluation plans with that checkpoint and
+selects none.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable
+from typing import Any, Callable, Mapping, Protocol
 
-from gandi.cvae import cvae_module
+from gandi.cvae import CVAESettings, cvae_module
 from gandi.errors import ConfigError
 from gandi.gan import GANModule
 from gandi.rng import Streams
-from gandi.samplers import GeneratorSampler
+from gandi.resampling import SIR_CHECKPOINT, RatioScorer, SIRSettings, resampling_planning_sampler
+from gandi.samplers import GeneratorSampler, buffered_planning_sampler
 from gandi.search import Sampler
 from gandi.settings import LearnSettings
 from gandi.trainer import TrainModule
-from gandi.training_data import TargetBuilder, bootstrap, on_target, pool
+from gandi.training_data import TargetBuilder, bootstrap, on_target, pool, ratio_only
 from gandi.weighted_gan import weighted_gan_module, weighted_pool
 
 # (settings, action dim, context shape) -> the module to train, its initial weights drawn from
@@ -41,16 +44,44 @@ def gan_module(settings: LearnSettings, action_dim: int, context_shape: tuple[in
                      settings.optim, noise_seed=Streams(settings.train.seed).gan_noise_seed())
 
 
+class SamplerSetup(Protocol):
+    """What turning a loaded checkpoint into a planning sampler may use (``gandi.evaluate.TrialSetup``)."""
+
+    sampler_buffer: int
+    sampler_lookahead: int
+    uniform_mix: float
+    model_options: Mapping[str, Any]
+
+
+def generator_planning_sampler(domain: Any, generator: GeneratorSampler, setup: SamplerSetup) -> Sampler:
+    """A trained generator, buffered per context (``gandi.samplers.buffered_planning_sampler``)."""
+    return buffered_planning_sampler(domain, generator, setup.sampler_buffer, setup.sampler_lookahead,
+                                     setup.uniform_mix)
+
+
+def sir_planning_sampler(domain: Any, scorer: RatioScorer, setup: SamplerSetup) -> Sampler:
+    """The domain's uninformed sampler resampled by the ratio (``gandi.resampling``)."""
+    return resampling_planning_sampler(domain, scorer, setup.model_options, setup.uniform_mix)
+
+
 @dataclass(frozen=True)
 class ModelSpec:
     name: str
     targets: TargetBuilder | None  # what its GAN trains on; None: not trained (the uniform sampler)
     colour: str  # in the report's curves
     in_sample_figure: bool = False  # drawn in the report's samples.png
-    # (checkpoint path, device) -> a sampler with sample_batch(contexts, rng), as GeneratorSampler has,
-    # which evaluation buffers per context
-    load_sampler: Callable[[str, str], Sampler] = GeneratorSampler.from_checkpoint
+    # (checkpoint path, device) -> what plan_with turns into the sampler a trial plans with
+    load_sampler: Callable[[str, str], Any] = GeneratorSampler.from_checkpoint
+    plan_with: Callable[[Any, Any, SamplerSetup], Sampler] = generator_planning_sampler
     build_module: ModuleBuilder = gan_module
+    checkpoint: str | None = None  # a model without epochs: the file under checkpoints/ it plans with
+    # parses the model group's own keys (``LearnSettings.options``), raising ConfigError on a bad one
+    options: Callable[[Mapping[str, Any]], Any] | None = None
+
+    @property
+    def selects_epoch(self) -> bool:
+        """Whether evaluation picks one of its epochs' checkpoints (the paper's selection)."""
+        return self.checkpoint is None
 
     @property
     def trained(self) -> bool:
@@ -63,7 +94,9 @@ MODELS: dict[str, ModelSpec] = {spec.name: spec for spec in (
     ModelSpec("gan_unweighted", pool, "tab:orange"),
     ModelSpec("gan_weighted", weighted_pool, "tab:brown", build_module=weighted_gan_module),
     ModelSpec("gandi", bootstrap, "tab:red", in_sample_figure=True),
-    ModelSpec("cvae", on_target, "tab:purple", build_module=cvae_module),
+    ModelSpec("cvae", on_target, "tab:purple", build_module=cvae_module, options=CVAESettings.from_options),
+    ModelSpec("sir", ratio_only, "tab:green", load_sampler=RatioScorer.from_checkpoint,
+              plan_with=sir_planning_sampler, checkpoint=SIR_CHECKPOINT, options=SIRSettings.from_options),
 )}
 
 

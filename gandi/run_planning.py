@@ -127,7 +127,8 @@ def run_planning(run: RunSettings, domain: PlanningDomain, workdir: Path,
     out: dict[str, Any] = {"episodes": run.episodes, "budget": asdict(evaluation.budget),
                            "uniform_mix": run.eval.uniform_mix}
     spec = UNIFORM
-    trained = model_spec(run.model).trained
+    model = model_spec(run.model)
+    trained = model.trained
     stages: dict[str, float] = {}  # seconds by stage (benchmarks/sweep_cost.py adds them up over a sweep)
     out["stage_seconds"] = stages
     if run.stage == "collect" or trained:
@@ -152,10 +153,12 @@ def run_planning(run: RunSettings, domain: PlanningDomain, workdir: Path,
     seeds = run.eval.eval_seeds()
     try:
         t0 = time.perf_counter()
-        if trained:
+        if trained and model.selects_epoch:
             out["chosen_epoch"], out["selection"] = select_checkpoint(run, runner, workdir / "checkpoints", logger)
             spec = str(checkpoint_epochs(workdir / "checkpoints")[out["chosen_epoch"]])
             stages["selection"] = round(time.perf_counter() - t0, 3)
+        elif trained:  # no epochs to choose among (sir): its one checkpoint plans
+            spec = str(workdir / "checkpoints" / str(model.checkpoint))
         t0 = time.perf_counter()
         out.update(summarize(runner.run(spec, seeds, label=f"evaluate {run.model}")))
         if run.eval.compare_uniform and trained:

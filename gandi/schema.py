@@ -29,6 +29,7 @@ from gandi.cvae import CVAESettings
 from gandi.gan import GanOptim
 from gandi.importance import RatioTraining
 from gandi.nets import ArchConfig
+from gandi.resampling import SIRSettings
 from gandi.search import Budget, PlannerSettings
 from gandi.settings import CollectSettings, EvalSettings, TrainSettings
 
@@ -116,6 +117,10 @@ class WeightedModelSchema(ModelSchema):
 
     importance: ImportanceSchema = field(default_factory=ImportanceSchema)
 
+
+SIRModelSchema = dataclasses.make_dataclass(
+    "SIRModelSchema", [(f.name, f.type, field(default=f.default)) for f in dataclasses.fields(schema_of(SIRSettings))],
+    bases=(WeightedModelSchema,))
 
 CVAEModelSchema = dataclasses.make_dataclass(
     "CVAEModelSchema", [(f.name, f.type, field(default=f.default)) for f in dataclasses.fields(schema_of(CVAESettings))],
@@ -219,7 +224,8 @@ class GandiConfig:
 PRESET_SCHEMAS: dict[str, dict[str, type]] = {
     "domain": {"bin_packing": BinPackingSchema, "bin_packing_wide": BinPackingWideSchema, "stow": StowSchema,
                "reconfiguration": ReconfigurationSchema, "toy_gmm": ToyGMMSchema},
-    "model": {"plain": ModelSchema, "weighted": WeightedModelSchema, "cvae": CVAEModelSchema},
+    "model": {"plain": ModelSchema, "weighted": WeightedModelSchema, "cvae": CVAEModelSchema,
+              "sir": SIRModelSchema},
 }
 
 

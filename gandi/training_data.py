@@ -5,6 +5,7 @@ fit to, and may add to ``inputs.info`` (the run's training summary) and set ``in
 
 * ``on_target``: the on-target actions Dp only (the paper's GAN);
 * ``pool``: Dp u Dq unweighted (isolates what the weights do);
+* ``ratio_only``: the ratio net alone (``sir``, which resamples uninformed candidates by it);
 * ``bootstrap``: GANDI's LSIF ratio w_hat = p/q (or RuLSIF's relative ratio, with
   ``model.importance.alpha`` > 0) fit on Dp and Dq, then Dp u Dq resampled with probability
   proportional to w_hat (``pool_weights``, which ``gandi.weighted_gan`` shares). The ratio
@@ -79,12 +80,23 @@ def pool(inputs: TargetInputs) -> Tensors:
     return inputs.pool
 
 
+def fit_pool_weights(inputs: TargetInputs) -> np.ndarray:
+    """The ratio net fit (or loaded) into ``inputs.ratio``, and its w_hat on the pool."""
+    inputs.ratio, inputs.info["importance"] = fit_or_load_ratio(inputs.settings, *inputs.ratio_inputs(),
+                                                                inputs.checkpoint_dir / "ratio.pt", inputs.logger)
+    return pool_weights(inputs)
+
+
+def ratio_only(inputs: TargetInputs) -> tuple[()]:
+    """``sir``: the ratio net and its health on the pool, as GANDI fits them; no generator targets."""
+    fit_pool_weights(inputs)
+    return ()
+
+
 def bootstrap(inputs: TargetInputs) -> Tensors:
     settings, info, logger = inputs.settings, inputs.info, inputs.logger
     all_actions = inputs.pool
-    inputs.ratio, info["importance"] = fit_or_load_ratio(settings, *inputs.ratio_inputs(),
-                                                         inputs.checkpoint_dir / "ratio.pt", logger)
-    w_hat = pool_weights(inputs)
+    w_hat = fit_pool_weights(inputs)
     idx = bootstrap_indices(w_hat, Streams(settings.train.seed).bootstrap())
     info["bootstrap_unique"] = int(len(np.unique(idx)))
     log.info("bootstrap: %d unique of %d pool actions", info["bootstrap_unique"], len(w_hat))

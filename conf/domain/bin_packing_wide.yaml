@@ -14,7 +14,8 @@ n_obj_choices: [5, 6, 7, 8]           # drawn uniformly per instance
 size_min: [0.05, 0.05, 0.05, 0.05]    # per n_obj: size ~ U[size_min, size_max] [m], redrawn until
 size_max: [0.11, 0.10, 0.09, 0.08]    #   greedy packing places all n_obj (solvable)
 train_epochs: 500    # GAN epochs by default here: the paper's cap (train.max_epochs overrides)
-context: omega       # what learned samplers condition on: omega = [n_obj, size] (the paper's), or
+context: ${oc.select:model.domain_context,omega}  # omega unless the model asks (sir: state)
+                     #   what learned samplers condition on: omega = [n_obj, size] (the paper's), or
                      #   state = omega + each object slot's (x, y, placed) so far (tasks/bin_packing.py)
 context_shapes:      # the context's shape per choice; state: 2 + 3 x max(n_obj_choices) (dense arch)
   omega: [2]

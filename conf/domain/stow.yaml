@@ -5,7 +5,8 @@ defaults:
   - _self_
 
 name: stow
-context: omega           # what learned samplers condition on: omega = the obstacles' (x, y) (the paper's),
+context: ${oc.select:model.domain_context,omega}  # omega unless the model asks (sir: state)
+                         #   what learned samplers condition on: omega = the obstacles' (x, y) (the paper's),
                          #   or state = rows (x, y, kind) of the obstacles, then the objects placed so far
 n_obstacles: 10          # the paper's crowding: obstacles standing in the bins, each in a random bin ...
 obstacle_size: 0.05      #   ... with a square footprint of this side [m]

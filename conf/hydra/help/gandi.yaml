@@ -25,7 +25,8 @@ template: |
   == Groups (group=option) ==
   domain       bin_packing (default), bin_packing_wide, stow, reconfiguration, toy_gmm
   model        the sampler: uniform, gan (on-target actions), gan_unweighted (the whole tree),
-               gandi (default: importance ratio + bootstrap), gan_weighted, cvae
+               gandi (default: importance ratio + bootstrap), gan_weighted, cvae,
+               sir (uniform candidates resampled by the ratio, no GAN)
   arch         dense (default), conv (the paper's conv stacks; stow and reconfiguration)
   optim        stable (default: Adam 2e-4, EMA of G), paper (the appendix's Adam 1e-3)
   planner      dfs (default, backtracking), dfs_strict, bfs, greedy, astar

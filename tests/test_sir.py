@@ -1,0 +1,137 @@
+"""model=sir: uninformed candidates resampled by the importance ratio (gandi/resampling.py)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from dead_end_domain import DeadEndDomain
+from gandi.data import ActionScaler, ContextScaler
+from gandi.errors import ConfigError
+from gandi.experience import Episode, labelled_actions
+from gandi.importance import RatioTraining, fit_ratio
+from gandi.nets import ArchConfig
+from gandi.resampling import RatioScorer, ResamplingSampler, SIRSettings, pick
+from gandi.samplers import UniformSampler
+from gandi.search import Budget, search
+from test_cli import ROOT, gandi_cli
+
+UNIT = UniformSampler(ActionScaler(np.array([0.0]), np.array([1.0])))
+
+
+def ks_distance(draws: np.ndarray, cdf) -> float:
+    """Kolmogorov-Smirnov statistic of 1-D ``draws`` against the distribution function ``cdf``."""
+    x = np.sort(draws)
+    n = len(x)
+    f = cdf(x)
+    return float(max(np.max(np.arange(1, n + 1) / n - f), np.max(f - np.arange(n) / n)))
+
+
+def test_draws_follow_the_proposal_times_the_ratio():
+    """Uniform on [0, 1] times w(a) = 2a is the density 2a, whose distribution function is a^2.
+    With M = 64 candidates the resampling bias is about 1/M in density, and the KS statistic of
+    4000 draws has a 95% point of 0.0215: 0.03 allows both. Uniform draws sit 0.25 away."""
+    sampler = ResamplingSampler(UNIT, lambda context, a: 2.0 * a[:, 0], SIRSettings(candidates=64))
+    rng = np.random.default_rng(0)
+    draws = np.concatenate([sampler.sample(np.zeros(0), 1, rng)[:, 0] for _ in range(4000)])
+    assert ks_distance(draws, lambda a: a**2) < 0.03
+    assert ks_distance(draws, lambda a: a) > 0.1  # the weights matter: not the proposal's own distribution
+    assert sampler.fallbacks == 0
+
+
+def test_a_lower_temperature_concentrates_the_draws():
+    rng = np.random.default_rng(1)
+    def mean_draw(temperature: float) -> float:
+        s = ResamplingSampler(UNIT, lambda c, a: 2.0 * a[:, 0], SIRSettings(candidates=16, temperature=temperature))
+        return float(np.mean([s.sample(np.zeros(0), 1, rng)[0, 0] for _ in range(1000)]))
+    assert mean_draw(0.25) > mean_draw(1.0) + 0.1
+
+
+def test_top_returns_the_k_best_candidates():
+    sampler = ResamplingSampler(UNIT, lambda c, a: a[:, 0], SIRSettings(candidates=8, select="top"))
+    rng, again = np.random.default_rng(2), np.random.default_rng(2)
+    chosen = sampler.sample(np.zeros(0), 3, rng)
+    candidates = UNIT.sample(np.zeros(0), 24, again)
+    assert np.array_equal(chosen[:, 0], np.sort(candidates[:, 0])[::-1][:3])
+    assert np.array_equal(pick(np.array([0.1, 0.9, 0.5, 0.9]), 2, "top", 1.0, rng), [1, 3])  # ties: earlier first
+
+
+@pytest.mark.parametrize("bad", [0.0, np.nan, np.inf, -1.0])
+def test_weights_without_a_positive_finite_value_fall_back_to_uninformed_draws(bad):
+    sampler = ResamplingSampler(UNIT, lambda c, a: np.full(len(a), bad), SIRSettings(candidates=8))
+    chosen = sampler.sample(np.zeros(0), 3, np.random.default_rng(3))
+    assert np.array_equal(chosen, UNIT.sample(np.zeros(0), 24, np.random.default_rng(3))[:3])
+    assert (sampler.fallbacks, sampler.calls) == (1, 1)
+
+
+def test_fewer_positive_weights_than_k_are_all_kept_and_the_rest_drawn_uniformly():
+    weights = np.zeros(24)
+    weights[[5, 17]] = [0.3, np.nan]  # one positive weight, one not finite
+    for seed in range(20):
+        idx = pick(weights, 3, "sample", 1.0, np.random.default_rng(seed))
+        assert len(set(idx.tolist())) == 3 and idx[0] == 5
+    assert pick(np.zeros(24), 3, "sample", 1.0, np.random.default_rng(0)) is None
+    # a temperature that overflows the powers still draws by the weights' order
+    assert set(pick(np.array([1e-3, 0.5, 0.9, 1e-4]), 2, "sample", 1e-4, np.random.default_rng(0))) == {1, 2}
+
+
+def test_the_settings_refuse_bad_values_naming_the_key():
+    with pytest.raises(ConfigError, match=r"model\.candidates"):
+        SIRSettings(candidates=0)
+    with pytest.raises(ConfigError, match=r"model\.temperature"):
+        SIRSettings(temperature=float("nan"))
+    with pytest.raises(ConfigError, match=r"model\.select"):
+        SIRSettings(select="best")
+    with pytest.raises(ConfigError, match=r"model\.cadidates: not a key of model=sir"):
+        SIRSettings.from_options({"cadidates": 8})
+
+
+def _dead_end_experience(domain: DeadEndDomain, seeds: range):
+    episodes = []
+    for seed in seeds:
+        result = search(domain, domain.instance(seed), UNIT, np.random.default_rng(seed), k=3, policy="dfs",
+                        budget=Budget(max_samples=300), reconsider_penalty=1.0)
+        if result.success:
+            episodes.append(Episode.from_search(seed, domain.omega(domain.instance(seed)),
+                                                np.zeros(1), result))
+    return labelled_actions(episodes, lambda a: a)
+
+
+def test_on_the_dead_end_domain_sir_solves_more_than_uniform_at_the_same_budget():
+    """Each step's action is a dead end below 0.6 (60% of uniform draws). A ratio fit on 20
+    uniform episodes should steer the draws above it: over 60 instances at a budget of 30
+    samples, uniform solves about a third and sir must solve at least 20 more."""
+    domain = DeadEndDomain(length=4, trap_below=0.6)
+    data = _dead_end_experience(domain, range(20))
+    assert data.n_off > data.n_on > 0
+    scaler = ActionScaler(domain.action_low, domain.action_high)
+    contexts = ContextScaler.fit(np.concatenate([data.on_contexts, data.off_contexts]))
+    tensors = [(torch.as_tensor(scaler.to_unit(a), dtype=torch.float32),
+                torch.as_tensor(contexts.apply(c), dtype=torch.float32))
+               for a, c in ((data.on_actions, data.on_contexts), (data.off_actions, data.off_contexts))]
+    spec = ArchConfig("dense", 4, (16,), (16,), (32, 32)).ratio(1, (1,))
+    ratio, _ = fit_ratio(spec, tensors[0], tensors[1], RatioTraining(alpha=0.1, max_epochs=2000), seed=0)
+    sir = ResamplingSampler(UNIT, RatioScorer(ratio, scaler, contexts), SIRSettings())
+    solved = {}
+    for name, sampler in (("uniform", UNIT), ("sir", sir)):
+        solved[name] = sum(search(domain, domain.instance(s), sampler, np.random.default_rng(10_000 + s), k=3,
+                                  policy="dfs", budget=Budget(max_samples=30), reconsider_penalty=1.0).success
+                           for s in range(100, 160))
+    assert solved["sir"] >= solved["uniform"] + 20, solved
+
+
+def test_sir_trains_its_ratio_and_plans_without_selection_through_the_cli(tmp_path):
+    gandi_cli(f"hydra.run.dir={tmp_path / 'run'}", f"collect.cache_dir={tmp_path / 'cache'}", "domain=bin_packing",
+              "model=sir", "train.episodes=3", "eval.repetitions=4", "model.importance.max_epochs=50", cwd=ROOT)
+    run = tmp_path / "run"
+    r = json.loads((run / "results.json").read_text())
+    assert r["model"] == "sir" and r["repetitions"] == 4 and "chosen_epoch" not in r and "selection" not in r
+    assert r["training"]["generator_steps"] == 0 and 0 < r["training"]["w_hat_ess_share"] <= 1
+    assert r["training"]["importance"]["epochs"] <= 50
+    assert sorted(p.name for p in (run / "checkpoints").iterdir()) == ["ratio.pt", "sir.pt"]
+    assert "context: state" in (run / "config_resolved.yaml").read_text()
+    scorer = RatioScorer.from_checkpoint(run / "checkpoints" / "sir.pt")
+    assert scorer.context_shape == (26,)  # conditioned on the state (model.domain_context)
