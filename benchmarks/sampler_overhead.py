@@ -1,8 +1,9 @@
 """What a learned sampler costs the planner: expansions per second with a trained generator
-against the domain's uniform sampler, on the same instances in one run (one core), and the
-share of search time spent in the sampler, for several buffer sizes (generated actions per
-context and refill, ``eval.sampler_buffer``) and lookaheads (queued nodes whose actions are
-generated in the same network call, ``eval.sampler_lookahead``).
+against the domain's uniform sampler, on the same instances in one run (one core), the share
+of search time spent in the sampler, and the search seconds per solved instance, for several
+buffer sizes (generated actions per context and refill, ``eval.sampler_buffer``) and
+lookaheads (queued nodes whose actions are generated in the same network call,
+``eval.sampler_lookahead``).
 
 Any checkpoint of the domain works (the rates do not depend on how well it was trained):
 
@@ -36,10 +37,12 @@ CONF = Path(__file__).resolve().parents[1] / "conf"
 
 def measure(planner: PlannerSettings, domain, instances, make_sampler) -> dict[str, float]:
     """Total expansions, seconds and sampler seconds over one search per instance."""
-    totals = {"expansions": 0.0, "seconds": 0.0, "sampler_seconds": 0.0}
+    totals = {"expansions": 0.0, "seconds": 0.0, "sampler_seconds": 0.0, "solved": 0.0}
     for instance in instances:
         sampler: Sampler = make_sampler()
-        stats = planner.plan(domain, instance, sampler, np.random.default_rng([0, instance.seed])).stats
+        result = planner.plan(domain, instance, sampler, np.random.default_rng([0, instance.seed]))
+        stats = result.stats
+        totals["solved"] += result.success
         totals["expansions"] += stats.expansions
         totals["seconds"] += stats.seconds
         totals["sampler_seconds"] += stats.sampler_seconds
@@ -80,10 +83,13 @@ def main() -> None:
     base = rows[0][1]["expansions"] / rows[0][1]["seconds"]
     print(f"{domain.name}, policy {planner.policy}, k={planner.k}, {args.instances} instances, "
           f"budget {planner.budget}")
-    print(f"{'sampler':36s} {'expansions/s':>12s} {'vs uniform':>10s} {'sampler share':>13s}")
+    print(f"{'sampler':36s} {'expansions/s':>12s} {'vs uniform':>10s} {'sampler share':>13s} {'solved':>6s} "
+          f"{'s per solved':>12s}")
     for name, t in rows:
         rate = t["expansions"] / t["seconds"]
-        print(f"{name:36s} {rate:12.0f} {rate / base:10.2f} {t['sampler_seconds'] / t['seconds']:13.1%}")
+        per_solved = t["seconds"] / t["solved"] if t["solved"] else float("inf")
+        print(f"{name:36s} {rate:12.0f} {rate / base:10.2f} {t['sampler_seconds'] / t['seconds']:13.1%} "
+              f"{int(t['solved']):6d} {per_solved:12.3f}")
 
 
 if __name__ == "__main__":

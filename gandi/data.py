@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -55,6 +56,18 @@ class ContextScaler:
 
     def apply(self, contexts: np.ndarray) -> np.ndarray:
         return (np.asarray(contexts, float) - self.mean) / self.std
+
+
+def scalers_to_meta(scaler: ActionScaler, context_scaler: ContextScaler) -> dict[str, list]:
+    """The action box and context scaling as a checkpoint's plain ``meta`` entries."""
+    return {"action_low": scaler.low.tolist(), "action_high": scaler.high.tolist(),
+            "context_mean": context_scaler.mean.tolist(), "context_std": context_scaler.std.tolist()}
+
+
+def scalers_from_meta(meta: dict[str, Any]) -> tuple[ActionScaler, ContextScaler]:
+    """The inverse of ``scalers_to_meta``; a missing entry raises KeyError."""
+    return (ActionScaler(np.asarray(meta["action_low"]), np.asarray(meta["action_high"])),
+            ContextScaler.from_lists(meta["context_mean"], meta["context_std"]))
 
 
 @dataclass(frozen=True)

@@ -16,7 +16,7 @@ import torch
 
 from gandi.callbacks import GeneratorSpread, ModelCheckpoint, ProgressLog, SampleFigures, WeightHistograms
 from gandi.checkpoint import save_checkpoint
-from gandi.data import ActionScaler, ContextScaler, LabelledActions
+from gandi.data import ActionScaler, ContextScaler, LabelledActions, scalers_to_meta
 from gandi.importance import RatioModule
 from gandi.logger import TensorBoardLogger
 from gandi.models import model_spec
@@ -125,8 +125,7 @@ def prepare_training(request: TrainingRequest) -> TrainingJob | TrainedSampler:
     info = inputs.info
     info["n_train"] = int(len(targets[0])) if targets else 0
     info["targets_seconds"] = round(time.perf_counter() - t0, 3)  # the training data: GANDI's ratio fit and bootstrap
-    meta = {"model": name, "action_low": scaler.low.tolist(), "action_high": scaler.high.tolist(),
-            "context_mean": context_scaler.mean.tolist(), "context_std": context_scaler.std.tolist()}
+    meta = {"model": name, **scalers_to_meta(scaler, context_scaler)}
     if model.checkpoint is not None:
         return ratio_sampler(request, inputs, context_scaler, meta)
 

@@ -16,18 +16,20 @@ is constant at a node, which normalising over one node's candidates removes.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
 import numpy as np
 import torch
+from torch import nn
 
 from gandi.checkpoint import load_checkpoint
-from gandi.data import ActionScaler, ContextScaler
+from gandi.data import ActionScaler, ContextScaler, scalers_from_meta
 from gandi.errors import CheckpointError, ConfigError
 from gandi.importance import RatioModule
-from gandi.nets import NetSpec
+from gandi.nets import ConditionalNet, FlatContext, NetSpec
 from gandi.samplers import UniformMix, domain_uniform_sampler, learned_actions
 from gandi.search import Sampler
 from tasks.base import DomainBase
@@ -70,13 +72,55 @@ class SIRSettings:
         return cls(**{k: v for k, v in options.items() if k in known})
 
 
+NUMPY_ACTIVATIONS: dict[type, Callable[[nn.Module, np.ndarray], np.ndarray]] = {
+    nn.ReLU: lambda m, h: np.maximum(h, 0.0),
+    nn.LeakyReLU: lambda m, h: np.where(h > 0.0, h, m.negative_slope * h),
+    nn.Tanh: lambda m, h: np.tanh(h),
+}
+
+
+class DenseHead:
+    """A dense ``ConditionalNet`` evaluated in numpy at one context for many actions. The
+    context's part of the first layer is computed once per call, and a node's whole batch
+    costs a few small matrix products instead of torch's per-call overhead."""
+
+    def __init__(self, layers: list[tuple[np.ndarray, np.ndarray, Callable[[np.ndarray], np.ndarray]]], action_dim: int):
+        self.layers, self.action_dim = layers, action_dim
+
+    @classmethod
+    def of(cls, net: ConditionalNet) -> "DenseHead | None":
+        """The numpy form of ``net``, or None when its context encoder is not a flattening (conv)."""
+        if not isinstance(net.context, FlatContext):
+            return None
+        modules = list(net.head)
+        layers = []
+        for i in range(0, len(modules), 2):
+            linear, act = modules[i], modules[i + 1] if i + 1 < len(modules) else None
+            if not isinstance(linear, nn.Linear) or (act is not None and type(act) not in NUMPY_ACTIVATIONS):
+                return None
+            numpy_act = (lambda h: h) if act is None else functools.partial(NUMPY_ACTIVATIONS[type(act)], act)
+            layers.append((linear.weight.detach().cpu().double().numpy(), linear.bias.detach().cpu().double().numpy(),
+                           numpy_act))
+        return cls(layers, net.spec.in_dim)
+
+    def __call__(self, actions: np.ndarray, features: np.ndarray) -> np.ndarray:
+        """The net's output (n,) for ``actions`` (n, action_dim) at one context's ``features``."""
+        (w, b, act), rest = self.layers[0], self.layers[1:]
+        h = act(actions @ w[:, :self.action_dim].T + (w[:, self.action_dim:] @ features + b))
+        for w, b, act in rest:
+            h = act(h @ w.T + b)
+        return h[:, 0]
+
+
 class RatioScorer:
-    """w_hat(context, action) in planner units: actions in the action box, raw contexts."""
+    """w_hat(context, action) in planner units: actions in the action box, raw contexts. A
+    dense ratio net runs in numpy (``DenseHead``), a conv one in torch."""
 
     def __init__(self, ratio: RatioModule, scaler: ActionScaler, context_scaler: ContextScaler, device: str = "cpu"):
         self.ratio = ratio.to(device).eval()
         self.scaler, self.context_scaler, self.device = scaler, context_scaler, torch.device(device)
         self.context_shape = tuple(ratio.net.spec.context_shape)
+        self.dense = DenseHead.of(ratio.net)
 
     @classmethod
     def from_checkpoint(cls, path: str | Path, device: str = "cpu") -> "RatioScorer":
@@ -85,9 +129,7 @@ class RatioScorer:
         try:
             ratio = RatioModule(NetSpec.from_dict(ckpt["spec"]))
             ratio.load_state_dict(ckpt["module"])
-            meta = ckpt["meta"]
-            scaler = ActionScaler(np.asarray(meta["action_low"]), np.asarray(meta["action_high"]))
-            context_scaler = ContextScaler.from_lists(meta["context_mean"], meta["context_std"])
+            scaler, context_scaler = scalers_from_meta(ckpt["meta"])
         except (KeyError, RuntimeError, TypeError) as e:
             raise CheckpointError(f"{path}: ratio weights do not load: {e}") from e
         return cls(ratio, scaler, context_scaler, device)
@@ -98,6 +140,9 @@ class RatioScorer:
         context = np.asarray(context, dtype=np.float32)
         if context.shape != self.context_shape:
             raise ValueError(f"context has shape {context.shape}, expected {self.context_shape} (domain.context_shape)")
+        if self.dense is not None:
+            features = self.context_scaler.apply(context[None]).reshape(-1)
+            return np.clip(self.dense(self.scaler.to_unit(actions), features), 0.0, None)
         c = np.repeat(self.context_scaler.apply(context[None]), len(actions), axis=0)
         a = torch.as_tensor(self.scaler.to_unit(actions), dtype=torch.float32, device=self.device)
         return self.ratio.weights(a, torch.as_tensor(np.ascontiguousarray(c, dtype=np.float32),
@@ -110,24 +155,25 @@ Scorer = Callable[[np.ndarray, np.ndarray], np.ndarray]  # (context, actions (n,
 def pick(weights: np.ndarray, k: int, select: str, temperature: float, rng: np.random.Generator) -> np.ndarray | None:
     """Indices of k of the candidates, or None when no weight is positive and finite (then the
     caller falls back to uninformed draws). ``sample`` draws without replacement proportional
-    to weight ** (1 / temperature); when fewer than k weights count (positive, and not lost to
-    underflow at a low temperature), those come first by weight and the rest are drawn
-    uniformly from the zero-weight candidates. ``top`` takes the k highest (ties to the earlier
-    candidate)."""
-    w = np.where(np.isfinite(weights), np.clip(weights, 0.0, None), 0.0)
-    positive = np.flatnonzero(w > 0)
-    if len(positive) == 0:
+    to weight ** (1 / temperature), in the order of successive draws; when fewer than k weights
+    count (positive, and not lost to underflow at a low temperature), those come first by
+    weight and the rest are drawn uniformly from the others. ``top`` takes the k highest (ties
+    to the earlier candidate)."""
+    w = np.where(np.isfinite(weights) & (weights > 0), weights, 0.0)
+    if not w.any():
         return None
-    order = np.argsort(-w, kind="stable")
     if select == "top":
-        return order[:k]
-    log_w = np.log(w[positive])
-    p = np.exp((log_w - log_w.max()) / temperature)  # the largest is 1: nothing overflows
-    drawable = p > 0
-    if drawable.sum() >= k:
-        return rng.choice(positive[drawable], size=k, replace=False, p=p[drawable] / p[drawable].sum())
-    ranked = order[:min(k, len(positive))]
-    rest = np.setdiff1d(np.arange(len(w)), positive)
+        return np.argsort(-w, kind="stable")[:k]
+    p = w if temperature == 1.0 else (w / w.max()) ** (1.0 / temperature)  # the largest is 1: no overflow
+    if np.count_nonzero(p) >= k:
+        # successive draws without replacement: the k smallest of Exp(1) / p (Efraimidis and
+        # Spirakis), ten times cheaper than rng.choice(replace=False, p=...)
+        with np.errstate(divide="ignore"):
+            keys = rng.exponential(size=len(p)) / p
+        first = np.argpartition(keys, k - 1)[:k]
+        return first[np.argsort(keys[first])]
+    ranked = np.argsort(-w, kind="stable")[:min(k, np.count_nonzero(w))]
+    rest = np.flatnonzero(w == 0)
     return np.concatenate([ranked, rng.choice(rest, size=k - len(ranked), replace=False)])
 
 

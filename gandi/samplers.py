@@ -13,7 +13,7 @@ import numpy as np
 import torch
 
 from gandi.checkpoint import GENERATOR_FORMAT, load_checkpoint
-from gandi.data import ActionScaler, ContextScaler
+from gandi.data import ActionScaler, ContextScaler, scalers_from_meta
 from gandi.errors import CheckpointError
 from gandi.nets import ConditionalNet, NetSpec
 from gandi.search import Sampler  # the protocol lives with the planner that calls it
@@ -136,9 +136,7 @@ class GeneratorSampler:
         try:
             net = ConditionalNet(NetSpec.from_dict(ckpt["generator_spec"]))
             net.load_state_dict(ckpt["generator"])
-            meta = ckpt["meta"]
-            scaler = ActionScaler(np.asarray(meta["action_low"]), np.asarray(meta["action_high"]))
-            context_scaler = ContextScaler.from_lists(meta["context_mean"], meta["context_std"])
+            scaler, context_scaler = scalers_from_meta(ckpt["meta"])
         except (KeyError, RuntimeError, TypeError) as e:
             raise CheckpointError(f"{path}: generator weights do not load: {e}") from e
         return cls(net, scaler, context_scaler, device)
