@@ -104,10 +104,11 @@ def under(key: str, groups: tuple[str, ...]) -> bool:
 
 
 def changed_keys(previous: DictConfig, current: DictConfig) -> list[str]:
-    """The resolved keys whose values differ between two configs, bookkeeping keys aside."""
+    """The resolved keys whose values differ between two configs, bookkeeping keys aside. A key
+    one config lacks and the other holds as null is no change: a key added since, at its null
+    default (``planner.budget.max_checks``), leaves earlier runs finished."""
     a, b = (flat_config(OmegaConf.to_container(c, resolve=True)) for c in (previous, current))
-    return sorted(k for k in set(a) | set(b)
-                  if not under(k, BOOKKEEPING_KEYS) and a.get(k, "<absent>") != b.get(k, "<absent>"))
+    return sorted(k for k in set(a) | set(b) if not under(k, BOOKKEEPING_KEYS) and a.get(k) != b.get(k))
 
 
 def finished_already(cfg: DictConfig, workdir: Path, result_name: str) -> bool:

@@ -19,6 +19,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from gandi.anytime import success_by_budget
 from gandi.domains import make_planning_domain
 from gandi.errors import ConfigError
 from gandi.instances import InstanceStore
@@ -26,7 +27,7 @@ from gandi.models import model_spec
 from gandi.progress import Progress
 from gandi.rng import Streams
 from gandi.samplers import Sampler, domain_uniform_sampler
-from gandi.search import PlannerSettings, SearchResult
+from gandi.search import Budget, PlannerSettings, SearchResult
 from gandi.settings import EvalSettings, RunSettings
 from gandi.stats import wilson_interval
 
@@ -45,12 +46,14 @@ class Trial:
     no_progress: int = 0
     sampled_by_depth: Mapping[int, int] = field(default_factory=dict)  # depth -> actions sampled there
     feasible_by_depth: Mapping[int, int] = field(default_factory=dict)  # depth -> feasible ones among them
+    checks: int = 0  # arm checks (IK + collision), the sampler's included
+    needed: Mapping[str, int] = field(default_factory=dict)  # on success: the least count budget per unit
 
     @classmethod
     def from_search(cls, seed: int, result: SearchResult) -> "Trial":
         s = result.stats
         return cls(seed, result.success, s.seconds, s.expansions, s.sampled_actions, s.no_progress,
-                   dict(s.sampled_by_depth), dict(s.feasible_by_depth))
+                   dict(s.sampled_by_depth), dict(s.feasible_by_depth), s.checks, dict(s.needed))
 
 
 @dataclass(frozen=True)
@@ -166,15 +169,21 @@ def checkpoint_epochs(ckpt_dir: Path) -> dict[int, Path]:
     return {int(p.stem.split("_")[1]): p for p in ckpt_dir.glob("epoch_*.pt")}
 
 
-def summarize(trials: Sequence[Trial]) -> dict[str, Any]:
+def summarize(trials: Sequence[Trial], budget: Budget | None = None) -> dict[str, Any]:
+    """Success rate with its Wilson interval, mean costs, coverage and, given the trials'
+    ``budget``, the anytime curves ``success_by_budget`` (``gandi.anytime``)."""
     n, successes = len(trials), sum(t.success for t in trials)
     low, high = wilson_interval(successes, n)
-    return {"success_rate": successes / n, "ci95_low": low, "ci95_high": high, "ci_method": "wilson",
-            "repetitions": n, "successes": successes,
-            "mean_planning_seconds": float(np.mean([t.seconds for t in trials])),
-            "mean_expansions": float(np.mean([t.expansions for t in trials])),
-            "mean_sampled_actions": float(np.mean([t.sampled_actions for t in trials])),
-            "mean_no_progress": float(np.mean([t.no_progress for t in trials])), **coverage(trials)}
+    out = {"success_rate": successes / n, "ci95_low": low, "ci95_high": high, "ci_method": "wilson",
+           "repetitions": n, "successes": successes,
+           "mean_planning_seconds": float(np.mean([t.seconds for t in trials])),
+           "mean_expansions": float(np.mean([t.expansions for t in trials])),
+           "mean_sampled_actions": float(np.mean([t.sampled_actions for t in trials])),
+           "mean_checks": float(np.mean([t.checks for t in trials])),
+           "mean_no_progress": float(np.mean([t.no_progress for t in trials])), **coverage(trials)}
+    if budget is not None:
+        out["success_by_budget"] = success_by_budget(trials, budget)
+    return out
 
 
 def coverage(trials: Sequence[Trial]) -> dict[str, Any]:

@@ -10,6 +10,9 @@ multirun folder):
     selection.txt      how well the chosen epoch's selection score ranks the jobs as the
                        held-out rate does (Spearman), overall and per model
     success_rate.png   success rate against training episodes per model, 95% CI bands
+    anytime.png        success against sampled actions, arm checks and seconds, one curve per
+                       job at one episode count (``--episodes``, default the most) and the
+                       untrained samplers' jobs
     samples.png        GAN and GANDI samples for one instance (an episode of the experience
                        cache, at its root context) over its on-target actions, drawn over the
                        domain's scene (bins, obstacles, target, unreachable region)
@@ -29,6 +32,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 from matplotlib.ticker import MaxNLocator
 
+from gandi.anytime_figure import anytime_figure
 from gandi.errors import CheckpointError
 from gandi.io import atomic_write, atomic_write_text
 from gandi.models import MODELS
@@ -188,6 +192,23 @@ def sample_jobs(jobs: Sequence[FinishedJob], episodes: int | None, say: Callable
     return picked
 
 
+def anytime_episodes(jobs: Sequence[FinishedJob], episodes: int | None) -> int | None:
+    """The episode count anytime.png shows: ``episodes``, or the most any trained job has."""
+    counts = [j.results["episodes"] for j in jobs if j.results["model"] not in EPISODE_FREE_MODELS]
+    return episodes if episodes is not None or not counts else max(counts)
+
+
+def anytime_curves(jobs: Sequence[FinishedJob], episodes: int | None,
+                   say: Callable[[str], None]) -> list[tuple[str, dict[str, Any]]]:
+    """(model, success_by_budget) of the jobs at ``anytime_episodes`` and the untrained ones, by model."""
+    shown = anytime_episodes(jobs, episodes)
+    picked = [j for j in jobs if j.results["model"] in EPISODE_FREE_MODELS or j.results["episodes"] == shown]
+    curves = [(j.results["model"], j.results["success_by_budget"]) for j in picked if "success_by_budget" in j.results]
+    if len(curves) < len(picked):
+        say(f"anytime.png: {len(picked) - len(curves)} job(s) predate success_by_budget; left out")
+    return sorted(curves, key=lambda c: model_rank(c[0]))
+
+
 def write_report(sweep_dir: str | Path, out: str | Path | None = None, episodes: int | None = None,
                  n_obj: int = 5, say: Callable[[str], None] = print, episode_seed: int | None = None) -> list[Path]:
     """Write the report files into ``out`` (default: the multirun folder) and return their paths;
@@ -211,6 +232,10 @@ def write_report(sweep_dir: str | Path, out: str | Path | None = None, episodes:
     written.append(atomic_write_text(out / "selection.txt", selection))
     domains = "/".join(sorted({r["domain"] for r in rows}))
     written.append(save_figure(success_figure(success_curves(points), domains), out / "success_rate.png"))
+    anytime = anytime_curves(sweep.finished, episodes, say)
+    if anytime:
+        title = f"{domains}: success against cost, {anytime_episodes(sweep.finished, episodes)} episodes"
+        written.append(save_figure(anytime_figure(anytime, MODEL_COLOURS, title), out / "anytime.png"))
     jobs = sample_jobs(sweep.finished, episodes, say)
     if jobs:
         domain = next(iter(jobs.values())).results["domain"]
@@ -229,7 +254,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("multirun", type=Path, help="the sweep folder (holds multirun.yaml and the job folders)")
     parser.add_argument("--out", type=Path, default=None, help="where to write the report (default: the sweep folder)")
     parser.add_argument("--episodes", type=int, default=None,
-                        help="samples.png: the gan/gandi jobs with this many episodes (default: the most)")
+                        help="samples.png and anytime.png: the jobs with this many episodes (default: the most)")
     parser.add_argument("--n-obj", type=int, default=5,
                         help="samples.png, bin packing: the first episode with this many objects (default 5)")
     parser.add_argument("--episode-seed", type=int, default=None,

@@ -51,7 +51,10 @@ def experience_cache(run: RunSettings, domain: PlanningDomain) -> ExperienceCach
     domain_fields = {k: v for k, v in run.domain.items() if k not in SAMPLER_ONLY_KEYS}
     if domain_fields.get("context") == "omega":  # the default, which predates the key: keeps existing caches
         del domain_fields["context"]
-    fields = {"domain": domain_fields, "planner": dict(run.planner_config),
+    planner = dict(run.planner_config)
+    if planner.get("budget", {}).get("max_checks", "set") is None:  # the key postdates the caches
+        planner["budget"] = {k: v for k, v in planner["budget"].items() if k != "max_checks"}
+    fields = {"domain": domain_fields, "planner": planner,
               "seed_start": run.collect.seed_start, "sampler": "uniform"}
     if run.planner.budget.seconds is not None:
         log.warning("collecting under a wall-clock budget: the data depend on this machine's speed")
@@ -160,14 +163,28 @@ def run_planning(run: RunSettings, domain: PlanningDomain, workdir: Path,
         elif trained:  # no epochs to choose among (sir): its one checkpoint plans
             spec = str(workdir / "checkpoints" / str(model.checkpoint))
         t0 = time.perf_counter()
-        out.update(summarize(runner.run(spec, seeds, label=f"evaluate {run.model}")))
+        out.update(summarize(runner.run(spec, seeds, label=f"evaluate {run.model}"), evaluation.budget))
         if run.eval.compare_uniform and trained:
-            uniform = summarize(runner.run(UNIFORM, seeds, label="evaluate uniform"))
-            out["uniform"] = {k: uniform[k] for k in ("success_rate", "ci95_low", "ci95_high", "repetitions")}
+            uniform = summarize(runner.run(UNIFORM, seeds, label="evaluate uniform"), evaluation.budget)
+            out["uniform"] = {k: uniform[k] for k in ("success_rate", "ci95_low", "ci95_high", "repetitions",
+                                                      "mean_checks", "success_by_budget")}
             print_side_by_side(run.model, out, uniform)
         stages["evaluation"] = round(time.perf_counter() - t0, 3)
     finally:
         runner.close()
     if logger is not None:
         logger.log_metrics({"eval/final_success_rate": out["success_rate"]}, step=int(out.get("chosen_epoch", 0)))
+        log_anytime_curves(logger, "eval", out["success_by_budget"])
+        if "uniform" in out:
+            log_anytime_curves(logger, "eval_uniform", out["uniform"]["success_by_budget"])
     return out
+
+
+def log_anytime_curves(logger: TensorBoardLogger, prefix: str, curves: dict[str, list[list[float]]]) -> None:
+    """Each unit's curve as a scalar series whose step is the budget (seconds in milliseconds,
+    since TensorBoard steps are integers): ``<prefix>/success_by_samples`` and so on."""
+    for unit, rows in curves.items():
+        tag, scale = (f"{prefix}/success_by_milliseconds", 1000.0) if unit == "seconds" else (
+            f"{prefix}/success_by_{unit}", 1.0)
+        for budget, rate in rows:
+            logger.log_metrics({tag: rate}, step=int(round(budget * scale)))

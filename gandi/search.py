@@ -3,8 +3,8 @@
 Pop the best node by the queue policy; if it is a goal, return; sample k actions at once from
 the sampler; push the feasible successors; push the popped node back (reconsideration, which
 makes the search probabilistically complete). The search ends as a failure when a budget runs
-out: wall-clock seconds, sampled actions or expansions, whichever comes first; with a count
-budget and a seeded rng the search is identical on every machine.
+out: wall-clock seconds, sampled actions, expansions or arm checks, whichever comes first; with a
+count budget and a seeded rng the search is identical on every machine.
 """
 
 from __future__ import annotations
@@ -39,6 +39,9 @@ class Node:
     expansions: int = 0  # times this node was expanded (reconsideration re-expands)
 
 
+BUDGET_KEYS = ("seconds", "max_samples", "max_expansions", "max_checks")
+
+
 @dataclass(frozen=True)
 class Budget:
     """Any of the limits may be None; at least one must be set."""
@@ -46,11 +49,12 @@ class Budget:
     seconds: float | None = None
     max_samples: int | None = None
     max_expansions: int | None = None
+    max_checks: int | None = None  # the domain's arm checks (DomainBase.arm_checks), samplers' included
 
     def __post_init__(self) -> None:
-        if self.seconds is None and self.max_samples is None and self.max_expansions is None:
-            raise ConfigError("planner.budget: set at least one of seconds, max_samples, max_expansions (got all null)")
-        for key in ("seconds", "max_samples", "max_expansions"):
+        if all(getattr(self, key) is None for key in BUDGET_KEYS):
+            raise ConfigError(f"planner.budget: set at least one of {', '.join(BUDGET_KEYS)} (got all null)")
+        for key in BUDGET_KEYS:
             value = getattr(self, key)
             if value is not None and value <= 0:
                 raise ConfigError(f"planner.budget.{key}: must be > 0 or null (got {value})")
@@ -64,16 +68,20 @@ class SearchStats:
     infeasible: Counter = field(default_factory=Counter)  # reason -> count
     sampled_by_depth: Counter = field(default_factory=Counter)  # depth of the expanded node -> actions sampled
     feasible_by_depth: Counter = field(default_factory=Counter)  # depth of the expanded node -> feasible ones
+    checks: int = 0  # the domain's arm checks during the search (DomainBase.arm_checks), samplers' included
     seconds: float = 0.0
     sampler_seconds: float = 0.0
     transition_seconds: float = 0.0
-    stop: str = ""  # "goal" | "seconds" | "max_samples" | "max_expansions" | "empty_queue"
+    stop: str = ""  # "goal" | "empty_queue" | the budget key that ran out
+    # on success, the smallest count budget under which this same search succeeds: one more than
+    # what it had spent at the last budget test it passed (0: the root was a goal)
+    needed: dict[str, int] = field(default_factory=dict)  # "samples" | "checks" | "expansions" -> budget
 
     def to_dict(self) -> dict[str, Any]:
-        return {"expansions": self.expansions, "sampled_actions": self.sampled_actions,
+        return {"expansions": self.expansions, "sampled_actions": self.sampled_actions, "checks": self.checks,
                 "no_progress": self.no_progress, "infeasible": dict(self.infeasible), "seconds": self.seconds,
                 "sampler_seconds": self.sampler_seconds, "transition_seconds": self.transition_seconds,
-                "stop": self.stop}
+                "stop": self.stop, "needed": dict(self.needed)}
 
 
 @dataclass
@@ -147,7 +155,7 @@ class PlannerSettings:
     def from_config(cls, planner: Mapping[str, Any]) -> "PlannerSettings":
         """From the ``planner`` config as a plain mapping."""
         b = planner["budget"]
-        budget = Budget(seconds=b["seconds"], max_samples=b["max_samples"], max_expansions=b["max_expansions"])
+        budget = Budget(**{key: b.get(key) for key in BUDGET_KEYS})
         return cls(planner["policy"], planner["k"], bool(planner["reconsider"]), float(planner["reconsider_penalty"]),
                    budget)
 
@@ -181,6 +189,8 @@ def search(
     key = QUEUE_POLICIES[policy]
     lookahead = int(getattr(sampler, "lookahead", 0))  # a batching sampler (BufferedSampler)
     stats = SearchStats()
+    checks_before = domain.arm_checks()
+    passed = {"samples": -1, "checks": -1, "expansions": -1}  # spent at the last budget test passed
     t0 = time.perf_counter()
     s0 = domain.initial_state(instance) if start is None else start
     nodes = [Node(0, None, None, None, s0, 0, 0.0, domain.heuristic(instance, s0))]
@@ -194,6 +204,8 @@ def search(
 
     def finish(stop: str, goal: int | None) -> SearchResult:
         stats.stop, stats.seconds = stop, time.perf_counter() - t0
+        if goal is not None:
+            stats.needed = {unit: spent + 1 for unit, spent in passed.items()}
         return SearchResult(goal is not None, nodes, goal, stats)
 
     push(nodes[0])
@@ -209,6 +221,9 @@ def search(
             return finish("max_expansions", None)
         if budget.max_samples is not None and stats.sampled_actions >= budget.max_samples:
             return finish("max_samples", None)
+        if budget.max_checks is not None and stats.checks >= budget.max_checks:
+            return finish("max_checks", None)
+        passed.update(samples=stats.sampled_actions, checks=stats.checks, expansions=stats.expansions)
         stats.expansions += 1
         node.expansions += 1
         context = domain.context(instance, node.state)
@@ -221,6 +236,7 @@ def search(
         transitions = domain.step_many(instance, node.state, actions)
         stats.sampler_seconds += t_sampled - t
         stats.transition_seconds += time.perf_counter() - t_sampled
+        stats.checks = domain.arm_checks() - checks_before
         stats.sampled_actions += len(actions)
         stats.sampled_by_depth[node.depth] += len(actions)
         for action, tr in zip(actions, transitions):

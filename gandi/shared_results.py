@@ -24,12 +24,13 @@ from gandi.io import atomic_write_json
 
 # what an untrained sampler's results do not depend on: the GAN's training, and where the caches are
 IGNORED_KEYS = ("train", "collect.cache_dir", *BOOKKEEPING_KEYS)
+NULL_SINCE = ("planner.budget.max_checks",)  # keys added since stored results, ignored at their null default
 
 
 def untrained_key(cfg: DictConfig) -> str:
     """The hash of the settings an untrained sampler's results depend on."""
     flat = flat_config(OmegaConf.to_container(cfg, resolve=True))
-    kept = {k: v for k, v in flat.items() if not under(k, IGNORED_KEYS)}
+    kept = {k: v for k, v in flat.items() if not under(k, IGNORED_KEYS) and not (k in NULL_SINCE and v is None)}
     return hashlib.sha256(json.dumps(kept, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 

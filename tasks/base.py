@@ -57,6 +57,9 @@ class PlanningDomain(Protocol):
     def omega(self, instance: Any) -> np.ndarray:
         """The instance parameters as a plain vector, stored with each episode."""
 
+    def arm_checks(self) -> int:
+        """The costly feasibility checks made so far in this process (``DomainBase`` counts none)."""
+
 
 class DomainBase:
     """The optional features of a planning domain, with their defaults. Planning domains inherit
@@ -84,6 +87,12 @@ class DomainBase:
         sufficient test of solvability, which gandi.diagnose tries before its backtracking
         search (bin packing: greedy packing in several orders); the default never completes."""
         return None
+
+    def arm_checks(self) -> int:
+        """How many costly feasibility checks (an arm's IK and collision checks) this process has
+        made so far, those inside the domain's samplers included; the planner charges a search
+        what it grows by. The default domain has none to count."""
+        return 0
 
     def sample_layout(self) -> SampleLayout | None:
         """How the report's samples figure shows this domain (``tasks.sample_layouts``: the action

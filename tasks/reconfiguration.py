@@ -86,8 +86,8 @@ import pybullet
 from tasks import pybullet_world as pw
 from tasks import sample_layouts
 from tasks.base import Transition
-from tasks.side_grasp import (BODY_HEIGHT, COVER_CLEARANCE, DEFAULT_IK, FLOOR_HEIGHT, PANDA_BASE_YAW, PARKED,
-                              REFERENCE_RESTARTS, SEED_GRID_STEP, WALL_THICKNESS, ArmCheck, Seed, ShelfDomain,
+from tasks.side_grasp import (ARM_CHECKS, BODY_HEIGHT, COVER_CLEARANCE, DEFAULT_IK, FLOOR_HEIGHT, PANDA_BASE_YAW,
+                              PARKED, REFERENCE_RESTARTS, SEED_GRID_STEP, WALL_THICKNESS, ArmCheck, Seed, ShelfDomain,
                               ShelfWorld, add_distinct, build_grid_seed_table, centre_axes, check_ik_method,
                               checked_transitions, corridor_blocked, corridor_hits, first_failures, grid_seeds,
                               random_joints, square_overlaps)
@@ -359,6 +359,8 @@ def pick_reason(world: ReconfigurationWorld, state: State, target: Placement, i:
         reason = fast_arm_check(world, *state[i], skip=i, ik=ik).reason
         world.clear_caches_if_full()
         world.pick_cache[key] = None if reason is None else f"pick_{reason}"
+    else:  # counted as the check it stands for: a search's count must not depend on earlier searches
+        ARM_CHECKS.value += 1
     return world.pick_cache[key]
 
 

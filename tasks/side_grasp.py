@@ -318,6 +318,19 @@ def offset_seeds(table: SeedTable, dx: float, dy: float, limit: int | None = Non
 # ---------------------------------------------------------------- the world and the domain
 
 @dataclass
+class CheckCount:
+    """Full arm checks made in this process: ``ShelfWorld.seeded_check`` calls (IK from the seed
+    table, then collision checks of its solutions), whoever asks, a sampler's base search too.
+    A check answered from a cache (reconfiguration's picks) counts as well, so that a search's
+    count does not depend on what the process checked before it."""
+
+    value: int = 0
+
+
+ARM_CHECKS = CheckCount()
+
+
+@dataclass
 class ShelfWorld:
     """A Panda in its own pybullet client, side-grasping bodies on shelf floors, with its IK seed
     table. A domain's world adds its bodies, how it poses them and what the arm may not touch."""
@@ -340,6 +353,7 @@ class ShelfWorld:
         """IK from the table seeds, then ``collides()`` per solution: the first collision-free
         grasp wins. ``ik`` (IK_METHODS): one pybullet IK round from each seed, or the analytic
         solutions of ``analytic_solutions``."""
+        ARM_CHECKS.value += 1
         if ik == "analytic":
             return first_collision_free_solution(
                 analytic_solutions(self.client, self.robot, grasp_position(x, y), seeds), collides, GRASP_ORIENTATIONS)
@@ -380,6 +394,9 @@ class ShelfDomain(DomainBase):
     def step_many(self, instance: Any, state: Any, actions: np.ndarray) -> list[Transition]:
         """Apply k actions from the same state: the domain's own, cheap checks batched first."""
         raise NotImplementedError
+
+    def arm_checks(self) -> int:
+        return ARM_CHECKS.value
 
 
 # ---------------------------------------------------------------- numpy footprints and corridors

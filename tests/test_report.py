@@ -463,3 +463,28 @@ def test_selection_noise_ranks_and_correlates():
     results.append({"model": "uniform", "episodes": 20, "seed": 0, "success_rate": 0.5})  # no selection: left out
     text = selection_text(results)
     assert "all learned" in text and "+1.00" in text and "+0.27" in text  # mean optimism (0.3 + 0.2 + 0.5) / 3
+
+
+def test_the_anytime_figure_shows_the_most_episodes_and_the_untrained_jobs(tmp_path):
+    from gandi.anytime_figure import anytime_figure
+    from gandi.report import MODEL_COLOURS, anytime_curves
+
+    curve = {"samples": [[100, 0.2], [200, 0.5]], "checks": [[50, 0.1], [400, 0.5]], "seconds": [[0.1, 0.3]]}
+
+    def job(model, episodes, with_curve=True):
+        results = {"model": model, "episodes": episodes, **({"success_by_budget": curve} if with_curve else {})}
+        return FinishedJob(tmp_path / f"{model}{episodes}", {}, results)
+
+    notes: list[str] = []
+    jobs = [job("gandi", 10), job("sir", 20), job("gandi", 20), job("uniform", None), job("gan", 20, False)]
+    picked = anytime_curves(jobs, None, notes.append)
+    assert [model for model, _ in picked] == ["uniform", "gandi", "sir"]  # the registry's order, 20 episodes
+    assert notes == ["anytime.png: 1 job(s) predate success_by_budget; left out"]
+    assert [m for m, _ in anytime_curves(jobs, 10, notes.append)] == ["uniform", "gandi"]
+    fig = anytime_figure(picked, MODEL_COLOURS, "bin_packing")
+    axes = fig.axes
+    assert [ax.get_xlabel() for ax in axes] == ["sampled actions", "arm checks (IK + collision)", "seconds"]
+    (line, *_) = axes[0].get_lines()
+    assert list(line.get_xdata()) == [0.0, 100, 200] and list(line.get_ydata()) == [0.0, 0.2, 0.5]
+    assert [t.get_text() for t in axes[0].get_legend().get_texts()] == ["uniform", "gandi", "sir"]
+    plt.close(fig)

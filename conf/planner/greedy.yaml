@@ -7,3 +7,4 @@ budget:
   seconds: ${oc.select:domain.budget.seconds,null}
   max_samples: ${oc.select:domain.budget.max_samples,null}
   max_expansions: ${oc.select:domain.budget.max_expansions,null}
+  max_checks: ${oc.select:domain.budget.max_checks,null}
