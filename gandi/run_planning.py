@@ -52,8 +52,9 @@ def experience_cache(run: RunSettings, domain: PlanningDomain) -> ExperienceCach
     if domain_fields.get("context") == "omega":  # the default, which predates the key: keeps existing caches
         del domain_fields["context"]
     planner = dict(run.planner_config)
-    if planner.get("budget", {}).get("max_checks", "set") is None:  # the key postdates the caches
-        planner["budget"] = {k: v for k, v in planner["budget"].items() if k != "max_checks"}
+    for group in (domain_fields, planner):  # max_checks postdates the caches: unset, it leaves their keys
+        if "budget" in group and group["budget"].get("max_checks", "set") is None:
+            group["budget"] = {k: v for k, v in group["budget"].items() if k != "max_checks"}
     fields = {"domain": domain_fields, "planner": planner,
               "seed_start": run.collect.seed_start, "sampler": "uniform"}
     if run.planner.budget.seconds is not None:

@@ -24,7 +24,7 @@ from gandi.io import atomic_write_json
 
 # what an untrained sampler's results do not depend on: the GAN's training, and where the caches are
 IGNORED_KEYS = ("train", "collect.cache_dir", *BOOKKEEPING_KEYS)
-NULL_SINCE = ("planner.budget.max_checks",)  # keys added since stored results, ignored at their null default
+NULL_SINCE = ("planner.budget.max_checks", "domain.budget.max_checks")  # added since; ignored while null
 
 
 def untrained_key(cfg: DictConfig) -> str:

@@ -7,6 +7,7 @@ import json
 import numpy as np
 import pytest
 
+from gandi.domains import make_planning_domain
 from gandi.errors import ConfigError
 from gandi.experience import ExperienceError, labelled_actions
 from gandi.run_planning import collect_experience, experience_cache
@@ -104,3 +105,16 @@ def test_a_cache_opens_by_its_folder_and_a_renamed_one_is_refused(cfg, tmp_path)
         ExperienceCache.open(renamed)
     with pytest.raises(ExperienceError, match="no such file"):
         ExperienceCache.open(tmp_path / "nothing")
+
+
+@pytest.mark.parametrize("overrides, key", [
+    ((), "dfcf4eef3feef07d"),  # bin packing as the paper conditions it (on omega)
+    (("model=sir",), "ee6646d78f730fa3"),  # sir asks for the state context: the domain.context=state cache
+    (("domain=stow",), "9ceb77b3f9e0ae8d"),
+    (("domain=reconfiguration",), "0def10f7f859b16b"),
+])
+def test_existing_caches_keep_their_keys(compose_cfg, overrides, key):
+    """Keys the caches on disk were written under (main at 47aee33): a setting added since at its
+    default (planner.budget.max_checks, model.domain_context) must not orphan them."""
+    run = RunSettings.from_config(compose_cfg(*overrides))
+    assert experience_cache(run, make_planning_domain(run.domain)).key == key
