@@ -82,6 +82,9 @@ class RatioTraining:
     clip_quantile: float | None = None  # cap w_hat at this quantile of its values on the pool; None: no cap
     min_ess_share: float = 0.05  # warn when w_hat's effective sample size is below this share of the pool
     context: str = "all"  # what w_hat conditions on: the sampler's context ("all") or the episode's omega only
+    # None: the joint ratio, as the paper's; "node": w_hat divided by its mean over the actions
+    # sampled at the same node (rows of one context), the conditional ratio p(a|s)/q(a|s) up to scale
+    normalise: str | None = None
 
     def __post_init__(self) -> None:
         if not 0.0 < self.val_fraction < 1.0:
@@ -90,6 +93,8 @@ class RatioTraining:
             raise ConfigError(f"model.importance.alpha: must be in [0, 1) (got {self.alpha})")
         if self.clip_quantile is not None and not 0.0 < self.clip_quantile <= 1.0:
             raise ConfigError(f"model.importance.clip_quantile: must be in (0, 1] or null (got {self.clip_quantile})")
+        if self.normalise not in (None, "node"):
+            raise ConfigError(f"model.importance.normalise: must be null or 'node' (got {self.normalise!r})")
         if self.context not in ("all", "omega"):
             raise ConfigError(f"model.importance.context: must be 'all' or 'omega' (got {self.context!r})")
         if not 0.0 <= self.min_ess_share <= 1.0:
@@ -149,6 +154,15 @@ def effective_sample_size(weights: np.ndarray) -> float:
     w = np.clip(np.asarray(weights, dtype=np.float64), 0.0, None)
     square_sum = float(np.sum(w * w))
     return float(np.sum(w)) ** 2 / square_sum if square_sum > 0 else 0.0
+
+
+def normalise_by_group(weights: np.ndarray, groups: np.ndarray) -> np.ndarray:
+    """``weights`` (clipped at 0) over their mean within each group (``groups``: a group index
+    per weight); a group whose weights are all zero stays zero."""
+    w = np.clip(np.asarray(weights, dtype=np.float64), 0.0, None)
+    sums = np.bincount(groups, weights=w)
+    means = sums / np.bincount(groups)
+    return np.divide(w, means[groups], out=np.zeros_like(w), where=means[groups] > 0)
 
 
 def clip_at_quantile(weights: np.ndarray, quantile: float | None) -> np.ndarray:

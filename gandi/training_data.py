@@ -26,7 +26,8 @@ import torch
 from gandi.callbacks import ProgressLog
 from gandi.checkpoint import RATIO_FORMAT, load_checkpoint, save_checkpoint
 from gandi.errors import CheckpointError, ConfigError
-from gandi.importance import RatioModule, bootstrap_indices, clip_at_quantile, effective_sample_size, fit_ratio
+from gandi.importance import (RatioModule, bootstrap_indices, clip_at_quantile, effective_sample_size, fit_ratio,
+                              normalise_by_group)
 from gandi.logger import TensorBoardLogger
 from gandi.rng import Streams
 from gandi.settings import LearnSettings
@@ -107,13 +108,18 @@ def bootstrap(inputs: TargetInputs) -> Tensors:
 
 def pool_weights(inputs: TargetInputs) -> np.ndarray:
     """w_hat on the pool Dp u Dq, as the bootstrap and the weighted loss use it: the ratio net's
-    output clipped at 0 (and at ``model.importance.clip_quantile``). Records its effective
+    output clipped at 0 (and at ``model.importance.clip_quantile``), with
+    ``model.importance.normalise=node`` over its mean at each node. Records its effective
     sample size in the run's info and TensorBoard, and warns when it is below
     ``model.importance.min_ess_share`` of the pool: then a few actions carry the weights."""
     settings, info, logger = inputs.settings.importance, inputs.info, inputs.logger
     assert inputs.ratio is not None, "fit the ratio first"
     pool = stack_rows(*inputs.ratio_inputs())  # the rows of inputs.pool, in its order
     w_hat = clip_at_quantile(inputs.ratio.weights(*pool).cpu().numpy(), settings.clip_quantile)
+    if settings.normalise == "node":  # a node: the rows sampled for one context
+        nodes = torch.unique(inputs.pool[1].reshape(len(w_hat), -1), dim=0, return_inverse=True)[1]
+        w_hat = normalise_by_group(w_hat, nodes.cpu().numpy())
+        info["nodes"] = int(nodes.max()) + 1
     ess = effective_sample_size(w_hat)
     info["w_hat_ess"] = round(ess, 2)
     info["w_hat_ess_share"] = round(ess / len(w_hat), 4)

@@ -7,7 +7,8 @@ import pytest
 import torch
 
 from gandi.callbacks import EarlyStopping
-from gandi.importance import RatioTraining, bootstrap_indices, fit_ratio, lsif_loss
+from gandi.errors import ConfigError
+from gandi.importance import RatioTraining, bootstrap_indices, fit_ratio, lsif_loss, normalise_by_group
 from gandi.metrics import ratio_nmse
 from gandi.nets import ArchConfig
 from gandi.trainer import ShuffledBatches, Trainer, TrainModule
@@ -220,3 +221,16 @@ def test_an_omega_conditioned_ratio_needs_omegas():
     inputs = TargetInputs(settings, _no_context(np.zeros((3, 1))), _no_context(np.zeros((3, 1))), None, None)
     with pytest.raises(ConfigError, match=r"model\.importance\.context: omega needs"):
         inputs.ratio_inputs()
+
+
+def test_node_normalisation_divides_each_weight_by_its_nodes_mean():
+    w = np.array([2.0, 6.0, 1.0, 0.0, 0.0, -1.0])
+    nodes = np.array([0, 0, 1, 2, 2, 1])
+    out = normalise_by_group(w, nodes)
+    # node 0: mean 4; node 1: mean of (1, 0 after clipping) 0.5; node 2: all zero stays zero
+    assert out.tolist() == [0.5, 1.5, 2.0, 0.0, 0.0, 0.0]
+
+
+def test_an_unknown_normalisation_is_refused_naming_the_key():
+    with pytest.raises(ConfigError, match=r"model\.importance\.normalise: must be null or 'node' \(got 'state'\)"):
+        RatioTraining(normalise="state")

@@ -14,3 +14,4 @@ importance:
   clip_quantile: null    # cap w_hat at this quantile of its pool values before weighting; null = no cap
   min_ess_share: 0.05    # warn when w_hat's effective sample size is below this share of the pool
   context: all           # what w_hat conditions on: the sampler's context (all) or the episode's omega only (omega)
+  normalise: null        # null: the joint ratio (the paper's); node: over its mean at each node, the conditional ratio
