@@ -33,10 +33,11 @@ QUIET = ["domain=toy_gmm", "train.histograms=false", "train.figure_every=1000000
 
 
 def _row(label: str, seed: int, r: dict) -> dict:
-    return {"label": label, "seed": seed, "distance_to_p": r["distance_to_p"], "off_mode_fraction": r["off_mode_fraction"],
-            "mmd_to_p": r["mmd_to_p"], "w_error": r["w_error"], "generator_steps": r["training"].get("generator_steps"),
-            "epochs": r["training"].get("epochs"), "spread_share": r["training"].get("spread_share"),
-            "seconds": r["seconds"]}
+    training = r["training"]
+    return {"label": label, "seed": seed, "distance_to_p": r["distance_to_p"],
+            "off_mode_fraction": r["off_mode_fraction"], "mmd_to_p": r["mmd_to_p"], "w_error": r["w_error"],
+            "generator_steps": training.get("generator_steps"), "epochs": training.get("epochs"),
+            "spread_share": training.get("spread_share"), "seconds": r["seconds"]}
 
 
 def run_job(job: tuple[str, list[int], list[str]]) -> list[dict]:
