@@ -4,6 +4,7 @@ finished jobs."""
 
 from __future__ import annotations
 
+import copy
 import functools
 import os
 import shutil
@@ -86,6 +87,21 @@ def clear_run_dir(path: Path) -> None:
 # launched again with other values of these is still the same job.
 BOOKKEEPING_KEYS = ("overwrite", "threads", "eval.workers", "train.last_every_seconds", "train.progress_every_seconds",
                     "eval.progress_every_seconds", "collect.progress_every_seconds", "diagnose")
+# keys added after caches and stored results were keyed: while null they are left out of keys
+KEYS_ADDED_SINCE = ("planner.budget.max_checks", "domain.budget.max_checks")
+
+
+def without_unset_added_keys(nested: dict[str, Any]) -> dict[str, Any]:
+    """``nested`` (a plain config, or part of one) without the ``KEYS_ADDED_SINCE`` that are null."""
+    out = copy.deepcopy(nested)
+    for key in KEYS_ADDED_SINCE:
+        *path, leaf = key.split(".")
+        node = out
+        for part in path:
+            node = node.get(part) if isinstance(node, dict) else None
+        if isinstance(node, dict) and leaf in node and node[leaf] is None:
+            del node[leaf]
+    return out
 
 
 def flat_config(node: Any, prefix: str = "") -> dict[str, Any]:

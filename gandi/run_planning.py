@@ -16,6 +16,7 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
+from gandi.cli import without_unset_added_keys
 from gandi.data import ActionScaler
 from gandi.errors import ConfigError
 from gandi.domains import SAMPLER_ONLY_KEYS
@@ -51,11 +52,8 @@ def experience_cache(run: RunSettings, domain: PlanningDomain) -> ExperienceCach
     domain_fields = {k: v for k, v in run.domain.items() if k not in SAMPLER_ONLY_KEYS}
     if domain_fields.get("context") == "omega":  # the default, which predates the key: keeps existing caches
         del domain_fields["context"]
-    planner = dict(run.planner_config)
-    for group in (domain_fields, planner):  # max_checks postdates the caches: unset, it leaves their keys
-        if "budget" in group and group["budget"].get("max_checks", "set") is None:
-            group["budget"] = {k: v for k, v in group["budget"].items() if k != "max_checks"}
-    fields = {"domain": domain_fields, "planner": planner,
+    keyed = without_unset_added_keys({"domain": domain_fields, "planner": dict(run.planner_config)})
+    fields = {**keyed,
               "seed_start": run.collect.seed_start, "sampler": "uniform"}
     if run.planner.budget.seconds is not None:
         log.warning("collecting under a wall-clock budget: the data depend on this machine's speed")

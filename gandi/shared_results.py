@@ -19,18 +19,17 @@ from typing import Any, Iterator
 
 from omegaconf import DictConfig, OmegaConf
 
-from gandi.cli import BOOKKEEPING_KEYS, flat_config, under
+from gandi.cli import BOOKKEEPING_KEYS, flat_config, under, without_unset_added_keys
 from gandi.io import atomic_write_json
 
 # what an untrained sampler's results do not depend on: the GAN's training, and where the caches are
 IGNORED_KEYS = ("train", "collect.cache_dir", *BOOKKEEPING_KEYS)
-NULL_SINCE = ("planner.budget.max_checks", "domain.budget.max_checks")  # added since; ignored while null
 
 
 def untrained_key(cfg: DictConfig) -> str:
     """The hash of the settings an untrained sampler's results depend on."""
-    flat = flat_config(OmegaConf.to_container(cfg, resolve=True))
-    kept = {k: v for k, v in flat.items() if not under(k, IGNORED_KEYS) and not (k in NULL_SINCE and v is None)}
+    flat = flat_config(without_unset_added_keys(OmegaConf.to_container(cfg, resolve=True)))
+    kept = {k: v for k, v in flat.items() if not under(k, IGNORED_KEYS)}
     return hashlib.sha256(json.dumps(kept, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
