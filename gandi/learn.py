@@ -21,7 +21,6 @@ from gandi.importance import RatioModule
 from gandi.logger import TensorBoardLogger
 from gandi.models import model_spec
 from gandi.nets import ConditionalNet
-from gandi.plots import sample_scatter
 from gandi.resampling import SIR_FORMAT, RatioScorer, ResamplingSampler, SIRSettings
 from gandi.samplers import GeneratorSampler, Sampler, UniformSampler
 from gandi.settings import LearnSettings
@@ -142,6 +141,8 @@ def prepare_training(request: TrainingRequest) -> TrainingJob | TrainedSampler:
         shown = slice(0, min(1000, len(targets[0])))
 
         def draw(m: TrainModule):
+            from gandi.plots import sample_scatter  # matplotlib: imported by runs that draw only
+
             # the figure's noise is its own, so drawing does not change training
             noise = torch.Generator().manual_seed(0)
             generated = scaler.from_unit(m.sample(targets[1][shown], noise).cpu().numpy())

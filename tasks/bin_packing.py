@@ -75,12 +75,14 @@ Contexts (``context``, config ``domain.context``), what learned samplers conditi
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass, field
 from typing import Mapping, Sequence
 
 import numpy as np
 
 from tasks import pybullet_world as pw
+from tasks import side_grasp
 from tasks import sample_layouts
 from tasks.base import Transition
 from tasks.side_grasp import (BODY_HEIGHT, COVER_CLEARANCE, DEFAULT_IK, FLOOR_HEIGHT, PANDA_BASE_YAW, PARKED,
@@ -89,6 +91,9 @@ from tasks.side_grasp import (BODY_HEIGHT, COVER_CLEARANCE, DEFAULT_IK, FLOOR_HE
                               checked_transitions, corridor_blocked, first_failures, grid_seeds, square_overlaps,
                               with_placement)
 from tasks.side_grasp import grasp_position  # noqa: F401 (re-exported: read as module attributes)
+from tasks.seed_table_cache import cached_seed_table
+
+SEED_TABLE_SOURCES = (pw, side_grasp, sys.modules[__name__])  # what this domain's IK seed table is built by
 
 WALL_MARGIN = 0.05  # side walls stand this far outside the placement region
 PANDA_BASE_POSITION = (0.0, -0.30, 0.0)
@@ -173,7 +178,9 @@ class BinWorld(ShelfWorld):
         client = pw.connect_direct()
         robot = pw.load_panda(client, PANDA_BASE_POSITION, PANDA_BASE_YAW)
         world = cls(client, robot, pw.create_compound_box(client, bin_parts(geometry)), geometry)
-        world.seed_table = build_seed_table(world)
+        world.seed_table = cached_seed_table(f"bin_packing-{geometry.world_key}", SEED_TABLE_SOURCES,
+                                             lambda: build_seed_table(world))
+        world.set_objects((), MIN_SIZE)  # as the build leaves it, also when the table came from the cache
         return world
 
     def set_objects(self, state: State, size: float) -> None:

@@ -77,6 +77,7 @@ target's corridor first). The obstacles keep their draw order (the action's choi
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass, field
 from typing import Sequence
 
@@ -84,6 +85,7 @@ import numpy as np
 import pybullet
 
 from tasks import pybullet_world as pw
+from tasks import side_grasp
 from tasks import sample_layouts
 from tasks.base import Transition
 from tasks.side_grasp import (ARM_CHECKS, BODY_HEIGHT, COVER_CLEARANCE, DEFAULT_IK, FLOOR_HEIGHT, PANDA_BASE_YAW,
@@ -92,6 +94,9 @@ from tasks.side_grasp import (ARM_CHECKS, BODY_HEIGHT, COVER_CLEARANCE, DEFAULT_
                               checked_transitions, corridor_blocked, corridor_hits, first_failures, grid_seeds,
                               random_joints, square_overlaps)
 from tasks.side_grasp import GRASP_ORIENTATIONS, grasp_position  # noqa: F401 (re-exported: read as module attributes)
+from tasks.seed_table_cache import cached_seed_table
+
+SEED_TABLE_SOURCES = (pw, side_grasp, sys.modules[__name__])  # what this domain's IK seed table is built by
 
 REGION_LOW = np.array([-0.35, 0.0])  # the bin's placement region, (x, y)
 REGION_HIGH = np.array([0.35, 0.4])
@@ -235,8 +240,9 @@ class ReconfigurationWorld(ShelfWorld):
                                rgba=(0.9, 0.5, 0.1, 1.0))
         world = cls(client, robot, pw.create_compound_box(client, bin_parts()), obstacles, target)
         world.pose_scene((), None)
-        world.seed_table = build_grid_seed_table(*seed_grid_axes(), world.solve_grasp, world.arm_collides,
-                                                 np.random.default_rng(0))
+        world.seed_table = cached_seed_table("reconfiguration", SEED_TABLE_SOURCES,
+                                             lambda: build_grid_seed_table(*seed_grid_axes(), world.solve_grasp,
+                                                                           world.arm_collides, np.random.default_rng(0)))
         return world
 
     def pose_scene(self, state: State, target: Placement | None) -> None:

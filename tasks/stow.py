@@ -80,11 +80,13 @@ sampler before 2026-12-15).
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from tasks import pybullet_world as pw
+from tasks import side_grasp
 from tasks import sample_layouts
 from tasks.base import Transition
 from tasks.side_grasp import (BODY_HEIGHT, COVER_CLEARANCE, DEFAULT_IK, FLOOR_HEIGHT, PANDA_BASE_YAW, PARKED,
@@ -92,6 +94,9 @@ from tasks.side_grasp import (BODY_HEIGHT, COVER_CLEARANCE, DEFAULT_IK, FLOOR_HE
                               build_flood_seed_table, check_ik_method, checked_transitions, corridor_blocked,
                               first_failures, offset_seeds, square_overlaps, with_placement)
 from tasks.side_grasp import grasp_position  # noqa: F401 (re-exported: read as module attributes)
+from tasks.seed_table_cache import cached_seed_table
+
+SEED_TABLE_SOURCES = (pw, side_grasp, sys.modules[__name__])  # what this domain's IK seed table is built by
 
 BIN_CENTRES_X = (-0.5, 0.0, 0.5)
 BIN_HALF_WIDTH = 0.2
@@ -216,7 +221,10 @@ class StowWorld(ShelfWorld):
         bins = [pw.create_compound_box(client, bin_parts(cx)) for cx in BIN_CENTRES_X]
         world = cls(client, robot, bins)
         world.use(PAPER_CROWDING)
-        world.seed_table = build_seed_table(world)  # the arm alone: the same for every crowding
+        # the arm alone: the same for every crowding
+        world.seed_table = cached_seed_table("stow", SEED_TABLE_SOURCES, lambda: build_seed_table(world))
+        world.pose_scene((), ())  # as the build leaves it, also when the table came from the cache
+        world.set_base(*TABLE_BASE)
         return world
 
     def use(self, crowding: Crowding) -> None:
@@ -433,11 +441,22 @@ class UniformStowSampler:
     exhausted: int = 0  # actions whose base search found no reaching base
     searched: int = 0  # actions whose placement passed the numpy checks and got a base search
 
+    first_stage_dim = 2  # the placement (x, y): what first_stage draws, before any arm check
+
     def sample(self, context: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
+        return self.complete(context, self.first_stage(context, k, rng), rng)
+
+    def first_stage(self, context: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
+        """(k, 2) uniform placements: the cheap half of an action (``gandi.resampling`` scores these
+        before any base is searched)."""
+        return uniform_placements(rng, k, self.placements, self.crowding.object_size)
+
+    def complete(self, context: np.ndarray, placements: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """(k, 4) actions: each placement with a base from its base search (see the class docstring)."""
         obstacles = context_obstacles(context)
         world = stow_world(self.crowding)
         world.pose_scene(tuple(map(tuple, obstacles)), ())
-        placements = uniform_placements(rng, k, self.placements, self.crowding.object_size)
+        k = len(placements)
         inside = np.tile((BASE_LOW + BASE_HIGH) / 2, (k, 1))
         reasons = numpy_rejection(np.hstack([placements, inside]), obstacles, np.zeros((0, 2)), self.crowding)
         actions = np.empty((k, 4))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import Callable
 
@@ -11,6 +12,7 @@ from hydra import compose, initialize_config_dir
 from omegaconf import DictConfig
 
 from gandi.schema import register_schema
+from tasks.seed_table_cache import CACHE_ENV
 
 ROOT = Path(__file__).resolve().parents[1]
 CONF = ROOT / "conf"
@@ -19,6 +21,13 @@ CONF = ROOT / "conf"
 @pytest.fixture(autouse=True, scope="session")
 def _one_thread() -> None:
     torch.set_num_threads(1)
+
+
+@pytest.fixture(autouse=True, scope="session")
+def _seed_tables_of_this_run(tmp_path_factory: pytest.TempPathFactory) -> None:
+    """IK seed tables cached for this test run only (shared by the xdist workers and the CLI
+    processes they start), so the tests build each table once and never read the user's."""
+    os.environ[CACHE_ENV] = str(tmp_path_factory.getbasetemp().parent / "seed_tables")
 
 
 @pytest.fixture
@@ -32,3 +41,13 @@ def compose_cfg() -> Callable[..., DictConfig]:
             return compose("config", overrides=list(overrides))
 
     return _compose
+
+
+# The files that take minutes, started first so that with ``-n auto --dist loadfile`` the other
+# worker runs the short files beside them instead of waiting for them at the end.
+LONGEST_FILES = ("test_toy_statistics.py", "test_sweeps.py", "test_sweep_resume.py")
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    rank = {name: i for i, name in enumerate(LONGEST_FILES)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))  # stable: the rest keep their order

@@ -15,6 +15,7 @@ from gandi.domains import make_planning_domain
 from gandi.errors import ConfigError
 from tasks import bin_packing as bp
 from tasks import pybullet_world as pw
+from tasks.seed_table_cache import load_table, table_path
 from tasks.side_grasp import ANGLE_TOLERANCE, POSITION_TOLERANCE
 
 CONF = Path(__file__).resolve().parents[1] / "conf" / "domain"
@@ -256,3 +257,18 @@ def test_bad_domain_config_values_name_the_key(key, value, message):
     cfg = OmegaConf.merge(OmegaConf.load(CONF / "bin_packing.yaml"), {key: value})
     with pytest.raises(ConfigError, match=message):
         make_planning_domain(cfg)
+
+
+def test_the_seed_table_from_the_disk_cache_is_the_one_a_build_makes(domain):
+    """The world's table went to this test run's cache (conftest); built afresh here, the
+    table is the file's, seed for seed and bit for bit."""
+    world = bp.bin_world(domain.geometry)
+    path = table_path(f"bin_packing-{domain.geometry.world_key}", bp.SEED_TABLE_SOURCES)
+    assert path is not None and path.is_file()
+    cached, fresh = load_table(path), bp.build_seed_table(world)
+    world.set_objects((), bp.MIN_SIZE)
+    assert list(fresh) == list(cached)
+    for cell, seeds in fresh.items():
+        assert [b for _, b in seeds] == [b for _, b in cached[cell]]
+        for (q, _), (r, _) in zip(seeds, cached[cell]):
+            np.testing.assert_array_equal(q, r)

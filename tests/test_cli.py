@@ -126,10 +126,9 @@ def test_resume_with_other_settings_is_refused(tmp_path):
     assert "different configuration" in proc.stderr and "optim" in proc.stderr
 
 
-@pytest.mark.parametrize("launcher", ["basic", "joblib"])
-def test_multirun_writes_one_results_file_per_job(tmp_path, launcher):
-    extra = ["hydra/launcher=joblib", "hydra.launcher.n_jobs=2"] if launcher == "joblib" else []
-    gandi_cli("--multirun", f"hydra.sweep.dir={tmp_path}", "model=uniform,gan", *SMALL, *extra, cwd=ROOT)
+def test_multirun_writes_one_results_file_per_job(tmp_path):
+    # the joblib and submitit launchers: tests/test_sweeps.py and tests/test_sweep_resume.py
+    gandi_cli("--multirun", f"hydra.sweep.dir={tmp_path}", "model=uniform,gan", *SMALL, cwd=ROOT)
     results = sorted(tmp_path.glob("*/results.json"))
     assert len(results) == 2
     assert sorted(json.loads(p.read_text())["model"] for p in results) == ["gan", "uniform"]

@@ -1,4 +1,4 @@
-"""Sweeps through the CLI with the basic, joblib and submitit_local launchers, and the report."""
+"""Sweeps through the CLI with the basic and joblib launchers, and the report."""
 
 from __future__ import annotations
 
@@ -27,10 +27,9 @@ def _report(sweep, *extra):
 
 @pytest.mark.parametrize("launcher", [
     pytest.param([], id="basic"),
-    # the other launchers take ~20 s each: marked slow, so -m "not slow" keeps the basic sweep only
+    # parallel jobs sharing the uniform results; marked slow, so -m "not slow" keeps the basic sweep
+    # only. submitit's local executor (the Slurm code path) is run by tests/test_sweep_resume.py
     pytest.param(["hydra/launcher=joblib", "hydra.launcher.n_jobs=2"], id="joblib", marks=pytest.mark.slow),
-    # submitit's local executor, the Slurm code path without Slurm
-    pytest.param(["hydra/launcher=local"], id="submitit_local", marks=pytest.mark.slow),
 ])
 def test_a_tiny_sweep_produces_the_csv_and_the_figure(tmp_path, launcher):
     sweep = tmp_path / "sweep"
