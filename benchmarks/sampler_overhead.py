@@ -11,9 +11,12 @@ Any checkpoint of the domain works (the rates do not depend on how well it was t
         domain=reconfiguration planner=bfs [--instances 20] [--buffers 3,12,48,256] [--lookaheads 0,16,64]
 
 A ``sir.pt`` (``model=sir``; pass ``model=sir`` among the overrides so the domain conditions on the
-state) is measured for each count of candidates per returned action instead (``--candidates``):
+state) is measured for each count of candidates per returned action (``--candidates``), of a
+node's expansions scored in one call (``--expansions``, ``model.expansions_per_call``) and of
+queued nodes scored with it (``--lookaheads``):
 
-    python benchmarks/sampler_overhead.py <run>/checkpoints/sir.pt model=sir [--candidates 8,32]
+    python benchmarks/sampler_overhead.py <run>/checkpoints/sir.pt model=sir [--candidates 8,32] \
+        [--expansions 1,4,8] [--lookaheads 0,16]
 """
 
 from __future__ import annotations
@@ -57,6 +60,7 @@ def main() -> None:
     parser.add_argument("--buffers", default="3,12,48,256")
     parser.add_argument("--lookaheads", default="0,16,64", help="queued nodes batched into one network call")
     parser.add_argument("--candidates", default="8,32", help="sir.pt: uninformed candidates per returned action")
+    parser.add_argument("--expansions", default="1,8", help="sir.pt: a node's expansions scored in one call")
     args = parser.parse_args()
     torch.set_num_threads(1)
 
@@ -72,8 +76,12 @@ def main() -> None:
     if Path(args.checkpoint).name == SIR_CHECKPOINT:
         scorer = RatioScorer.from_checkpoint(args.checkpoint)
         for m in (int(c) for c in args.candidates.split(",")):
-            make = lambda: resampling_planning_sampler(domain, scorer, {"candidates": m})  # noqa: E731
-            rows.append((f"sir, {m} candidates", measure(planner, domain, instances, make)))
+            for r in (int(e) for e in args.expansions.split(",")):
+                for ahead in (int(a) for a in args.lookaheads.split(",")):
+                    options = {"candidates": m, "expansions_per_call": r}
+                    make = lambda: resampling_planning_sampler(domain, scorer, options, lookahead=ahead)  # noqa: E731
+                    rows.append((f"sir, M={m}, {r} expansions, lookahead {ahead}",
+                                 measure(planner, domain, instances, make)))
     else:
         generator = GeneratorSampler.from_checkpoint(args.checkpoint)
         for size in (int(b) for b in args.buffers.split(",")):

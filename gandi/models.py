@@ -24,7 +24,7 @@ from gandi.cvae import CVAESettings, cvae_module
 from gandi.errors import ConfigError
 from gandi.gan import GANModule
 from gandi.rng import Streams
-from gandi.resampling import SIR_CHECKPOINT, RatioScorer, SIRSettings, resampling_planning_sampler
+from gandi.resampling import SIR_CHECKPOINT, RatioScorer, SIRSettings, fitted_width, resampling_planning_sampler
 from gandi.samplers import GeneratorSampler, buffered_planning_sampler
 from gandi.search import Sampler
 from gandi.settings import LearnSettings
@@ -61,7 +61,7 @@ def generator_planning_sampler(domain: Any, generator: GeneratorSampler, setup: 
 
 def sir_planning_sampler(domain: Any, scorer: RatioScorer, setup: SamplerSetup) -> Sampler:
     """The domain's uninformed sampler resampled by the ratio (``gandi.resampling``)."""
-    return resampling_planning_sampler(domain, scorer, setup.model_options, setup.uniform_mix)
+    return resampling_planning_sampler(domain, scorer, setup.model_options, setup.uniform_mix, setup.sampler_lookahead)
 
 
 @dataclass(frozen=True)
@@ -77,6 +77,8 @@ class ModelSpec:
     checkpoint: str | None = None  # a model without epochs: the file under checkpoints/ it plans with
     # parses the model group's own keys (``LearnSettings.options``), raising ConfigError on a bad one
     options: Callable[[Mapping[str, Any]], Any] | None = None
+    # (domain, model options) -> how many leading action columns it fits (None: all of them)
+    fitted_width: Callable[[Any, Mapping[str, Any]], int | None] = lambda domain, options: None
 
     @property
     def selects_epoch(self) -> bool:
@@ -96,7 +98,8 @@ MODELS: dict[str, ModelSpec] = {spec.name: spec for spec in (
     ModelSpec("gandi", bootstrap, "tab:red", in_sample_figure=True),
     ModelSpec("cvae", on_target, "tab:purple", build_module=cvae_module, options=CVAESettings.from_options),
     ModelSpec("sir", ratio_only, "tab:green", load_sampler=RatioScorer.from_checkpoint,
-              plan_with=sir_planning_sampler, checkpoint=SIR_CHECKPOINT, options=SIRSettings.from_options),
+              plan_with=sir_planning_sampler, checkpoint=SIR_CHECKPOINT, options=SIRSettings.from_options,
+              fitted_width=fitted_width),
 )}
 
 

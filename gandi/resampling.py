@@ -8,6 +8,11 @@ highest (``select=top``, predicators' habit of taking the best of a base sampler
 under a learned classifier). Every returned action is one the uninformed sampler could have
 drawn, so the planner keeps its support, and with it probabilistic completeness.
 
+A staged uninformed sampler (``StagedSampler``: stow's draws a placement, then searches for a
+base that reaches it) is resampled at its first stage with ``staged`` (the default): the ratio
+is fit on the first-stage columns, the M x k candidates are placements, and only the k chosen
+ones pay the costly second stage, so a node costs the arm checks of a uniform node.
+
 The ratio is GANDI's net (``gandi.importance``), fit on the same data, bounded by RuLSIF's
 alpha (0.1 by default here), and by default conditioned on the search state
 (``model.domain_context=state``): p(s, a) / q(s, a) is p(a | s) / q(a | s) times a factor that
@@ -19,7 +24,7 @@ from __future__ import annotations
 import functools
 from dataclasses import dataclass, fields
 from pathlib import Path
-from typing import Any, Callable, Mapping
+from typing import Any, Callable, Mapping, Protocol, runtime_checkable
 
 import numpy as np
 import torch
@@ -50,14 +55,19 @@ class SIRSettings:
     select: str = "sample"  # sample: k drawn without replacement by weight; top: the k highest
     proposal: str = "uniform"  # where the candidates come from: the domain's uninformed sampler
     domain_context: str = "state"  # the domain.context this model asks for (bin packing, stow)
+    staged: bool = True  # with a StagedSampler: score first-stage candidates, complete the chosen only
+    expansions_per_call: int = 8  # a node's next expansions whose candidates one net call draws and scores
 
     def __post_init__(self) -> None:
-        c = self.candidates
-        if isinstance(c, bool) or not isinstance(c, int) or c < 1:
-            raise ConfigError(f"model.candidates: must be an integer >= 1 (got {c!r})")
+        for key in ("candidates", "expansions_per_call"):
+            c = getattr(self, key)
+            if isinstance(c, bool) or not isinstance(c, int) or c < 1:
+                raise ConfigError(f"model.{key}: must be an integer >= 1 (got {c!r})")
         t = self.temperature
         if isinstance(t, bool) or not isinstance(t, (int, float)) or not np.isfinite(t) or t <= 0:
             raise ConfigError(f"model.temperature: must be a finite number > 0 (got {t!r})")
+        if not isinstance(self.staged, bool):
+            raise ConfigError(f"model.staged: must be true or false (got {self.staged!r})")
         for key, allowed in (("select", SELECT_MODES), ("proposal", PROPOSALS), ("domain_context", DOMAIN_CONTEXTS)):
             if getattr(self, key) not in allowed:
                 raise ConfigError(f"model.{key}: must be one of {list(allowed)} (got {getattr(self, key)!r})")
@@ -70,6 +80,32 @@ class SIRSettings:
         if unknown:
             raise ConfigError(f"model.{unknown[0]}: not a key of model=sir; its keys are {', '.join(sorted(known))}")
         return cls(**{k: v for k, v in options.items() if k in known})
+
+
+@runtime_checkable
+class StagedSampler(Protocol):
+    """An uninformed sampler that draws an action in two stages: a cheap first part
+    (``first_stage_dim`` leading columns, no arm check), then the costly rest given it."""
+
+    first_stage_dim: int
+
+    def first_stage(self, context: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray: ...
+
+    def complete(self, context: np.ndarray, first: np.ndarray, rng: np.random.Generator) -> np.ndarray: ...
+
+
+def staged_proposal(uninformed: Sampler, domain: DomainBase, options: Mapping[str, Any]) -> StagedSampler | None:
+    """``uninformed`` (the domain's) when ``model=sir`` resamples it at its first stage, else None."""
+    if not SIRSettings.from_options(options).staged or domain.n_choices is not None:
+        return None
+    return uninformed if isinstance(uninformed, StagedSampler) else None
+
+
+def fitted_width(domain: DomainBase, options: Mapping[str, Any]) -> int | None:
+    """How many leading action columns sir's ratio is fit on: the first stage's when staged,
+    else None (all the columns learned samplers model)."""
+    staged = staged_proposal(domain_uniform_sampler(domain), domain, options)
+    return None if staged is None else int(staged.first_stage_dim)
 
 
 NUMPY_ACTIVATIONS: dict[type, Callable[[nn.Module, np.ndarray], np.ndarray]] = {
@@ -99,7 +135,7 @@ class DenseHead:
             if not isinstance(linear, nn.Linear) or (act is not None and type(act) not in NUMPY_ACTIVATIONS):
                 return None
             numpy_act = (lambda h: h) if act is None else functools.partial(NUMPY_ACTIVATIONS[type(act)], act)
-            layers.append((linear.weight.detach().cpu().double().numpy(), linear.bias.detach().cpu().double().numpy(),
+            layers.append((linear.weight.detach().cpu().numpy(), linear.bias.detach().cpu().numpy(),
                            numpy_act))
         return cls(layers, net.spec.in_dim)
 
@@ -110,6 +146,16 @@ class DenseHead:
         for w, b, act in rest:
             h = act(h @ w.T + b)
         return h[:, 0]
+
+    def many(self, actions: np.ndarray, features: np.ndarray) -> np.ndarray:
+        """The net's output (m, n) for ``actions`` (m, n, action_dim) at m contexts' ``features`` (m, f)."""
+        m, n = actions.shape[:2]
+        (w, b, act), rest = self.layers[0], self.layers[1:]
+        h = actions.reshape(m * n, -1) @ w[:, :self.action_dim].T
+        h = act((h.reshape(m, n, -1) + (features @ w[:, self.action_dim:].T + b)[:, None, :]).reshape(m * n, -1))
+        for w, b, act in rest:
+            h = act(h @ w.T + b)
+        return h[:, 0].reshape(m, n)
 
 
 class RatioScorer:
@@ -141,12 +187,30 @@ class RatioScorer:
         if context.shape != self.context_shape:
             raise ValueError(f"context has shape {context.shape}, expected {self.context_shape} (domain.context_shape)")
         if self.dense is not None:
-            features = self.context_scaler.apply(context[None]).reshape(-1)
-            return np.clip(self.dense(self.scaler.to_unit(actions), features), 0.0, None)
+            features = self.context_scaler.apply(context[None]).reshape(-1).astype(np.float32)
+            unit = self.scaler.to_unit(actions).astype(np.float32)
+            return np.clip(self.dense(unit, features), 0.0, None).astype(np.float64)
         c = np.repeat(self.context_scaler.apply(context[None]), len(actions), axis=0)
         a = torch.as_tensor(self.scaler.to_unit(actions), dtype=torch.float32, device=self.device)
         return self.ratio.weights(a, torch.as_tensor(np.ascontiguousarray(c, dtype=np.float32),
                                                      device=self.device)).cpu().numpy().astype(np.float64)
+
+    @torch.no_grad()
+    def many(self, contexts: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        """w_hat (clipped at 0), shape (m, n), of ``actions`` (m, n, d) at ``contexts`` (m, ...), in one call."""
+        contexts = np.asarray(contexts, dtype=np.float32)
+        if contexts.shape[1:] != self.context_shape:
+            raise ValueError(f"contexts have shape {contexts.shape[1:]}, expected {self.context_shape} "
+                             "(domain.context_shape)")
+        m, n = actions.shape[:2]
+        scaled = self.context_scaler.apply(contexts)
+        if self.dense is not None:
+            unit = self.scaler.to_unit(actions).astype(np.float32)
+            return np.clip(self.dense.many(unit, scaled.reshape(m, -1).astype(np.float32)), 0.0, None).astype(np.float64)
+        c = np.repeat(scaled, n, axis=0)
+        a = torch.as_tensor(self.scaler.to_unit(actions.reshape(m * n, -1)), dtype=torch.float32, device=self.device)
+        w = self.ratio.weights(a, torch.as_tensor(np.ascontiguousarray(c, dtype=np.float32), device=self.device))
+        return w.cpu().numpy().astype(np.float64).reshape(m, n)
 
 
 Scorer = Callable[[np.ndarray, np.ndarray], np.ndarray]  # (context, actions (n, d)) -> weights (n,)
@@ -177,36 +241,128 @@ def pick(weights: np.ndarray, k: int, select: str, temperature: float, rng: np.r
     return np.concatenate([ranked, rng.choice(rest, size=k - len(ranked), replace=False)])
 
 
+def context_key(context: np.ndarray) -> bytes:
+    """A node's context as a dict key (float32 bytes, as ``BufferedSampler`` keys its buffers)."""
+    return np.asarray(context, dtype=np.float32).tobytes()
+
+
+def pick_rows(weights: np.ndarray, k: int, select: str, temperature: float,
+              rng: np.random.Generator) -> list[np.ndarray | None]:
+    """``pick`` for each row of ``weights`` (r, n): the same distribution per row, the keys of
+    every regular row (at least k weights that count) drawn in one call."""
+    w = np.where(np.isfinite(weights) & (weights > 0), weights, 0.0)
+    if select == "top":
+        order = np.argsort(-w, axis=1, kind="stable")[:, :k]
+        return [order[i] if w[i].any() else None for i in range(len(w))]
+    peak = w.max(axis=1, keepdims=True)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        p = w if temperature == 1.0 else np.where(peak > 0, w / np.where(peak > 0, peak, 1.0), 0.0) ** (1.0 / temperature)
+        keys = rng.exponential(size=w.shape) / p
+    regular = np.count_nonzero(p, axis=1) >= k
+    first = np.argpartition(keys, k - 1, axis=1)[:, :k]
+    first = np.take_along_axis(first, np.argsort(np.take_along_axis(keys, first, axis=1), axis=1), axis=1)
+    return [first[i] if regular[i] else pick(weights[i], k, select, temperature, rng) for i in range(len(w))]
+
+
 class ResamplingSampler:
     """k of ``candidates`` x k draws of ``proposal``, chosen by ``scorer`` (see the module docstring).
 
     ``columns`` maps the proposal's actions to what the scorer takes (a domain's leading
-    discrete choice dropped). ``fallbacks`` counts the nodes whose weights were all zero or not
-    finite, which got the proposal's first k candidates (uninformed draws)."""
+    discrete choice dropped). ``fallbacks`` counts the expansions whose candidates' weights were
+    all zero or not finite (when they were scored), which get their first k candidates
+    (uninformed draws)."""
 
     def __init__(self, proposal: Sampler, scorer: Scorer, settings: SIRSettings = SIRSettings(),
-                 columns: Callable[[np.ndarray], np.ndarray] = lambda a: a):
+                 columns: Callable[[np.ndarray], np.ndarray] = lambda a: a, staged: StagedSampler | None = None,
+                 lookahead: int = 0):
+        """With ``staged``, candidates are its first stages and only the chosen are completed
+        (``proposal`` and ``columns`` are then not used). With ``settings.expansions_per_call``
+        > 1 or ``lookahead`` > 0 the candidates of several expansions are drawn, scored and
+        chosen in one call and kept per context (``_fill``): the same distribution for each
+        expansion, in fewer calls."""
         self.proposal, self.scorer, self.settings, self.columns = proposal, scorer, settings, columns
+        self.staged, self.lookahead = staged, lookahead
         self.fallbacks = 0
         self.calls = 0
+        self._chosen: dict[bytes, tuple[int, list[np.ndarray]]] = {}  # context -> (k, chosen per expansion)
 
-    def sample(self, context: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
-        self.calls += 1
-        candidates = self.proposal.sample(context, k * self.settings.candidates, rng)
-        chosen = pick(self.scorer(context, self.columns(candidates)), k, self.settings.select,
-                      self.settings.temperature, rng)
+    def _draw(self, context: np.ndarray, n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        """n candidates at ``context`` and the columns the scorer takes of them."""
+        if self.staged is not None:
+            first = self.staged.first_stage(context, n, rng)
+            return first, first
+        candidates = self.proposal.sample(context, n, rng)
+        return candidates, self.columns(candidates)
+
+    def _fill(self, contexts: list[np.ndarray], k: int, rng: np.random.Generator) -> None:
+        """For each context, the chosen candidates of its next ``expansions_per_call`` expansions:
+        each expansion's k * M candidates are its own, scored in one call for all."""
+        r, n = self.settings.expansions_per_call, k * self.settings.candidates
+        drawn = [self._draw(c, r * n, rng) for c in contexts]
+        scored = np.stack([d[1] for d in drawn])
+        many = getattr(self.scorer, "many", None)
+        weights = (many(np.stack(contexts), scored) if many is not None
+                   else np.stack([self.scorer(c, a) for c, a in zip(contexts, scored)]))
+        picks = pick_rows(weights.reshape(len(contexts) * r, n), k, self.settings.select, self.settings.temperature,
+                          rng)
+        for i, c in enumerate(contexts):
+            chosen = []
+            for j in range(r):
+                candidates = drawn[i][0][j * n:(j + 1) * n]
+                idx = picks[i * r + j]
+                if idx is None:
+                    self.fallbacks += 1
+                chosen.append(candidates[:k] if idx is None else candidates[idx])
+            self._chosen[context_key(c)] = (k, chosen)
+
+    def needs_refill(self, context: np.ndarray, k: int) -> bool:
+        held = self._chosen.get(context_key(context))
+        return held is None or held[0] != k or not held[1]
+
+    def prefetch(self, contexts: list[np.ndarray], k: int, rng: np.random.Generator) -> None:
+        """Fill, in one call, every distinct context of ``contexts`` whose chosen candidates ran out."""
+        dry: dict[bytes, np.ndarray] = {}
+        for c in contexts:
+            if context_key(c) not in dry and self.needs_refill(c, k):
+                dry[context_key(c)] = c
+        if dry:
+            self._fill(list(dry.values()), k, rng)
+
+    def _choose(self, context: np.ndarray, candidates: np.ndarray, scored: np.ndarray, k: int,
+                rng: np.random.Generator) -> np.ndarray:
+        chosen = pick(self.scorer(context, scored), k, self.settings.select, self.settings.temperature, rng)
         if chosen is None:
             self.fallbacks += 1
             return candidates[:k]
         return candidates[chosen]
 
+    def sample(self, context: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
+        self.calls += 1
+        if self.settings.expansions_per_call == 1 and self.lookahead == 0:  # one node, one call
+            candidates, scored = self._draw(context, k * self.settings.candidates, rng)
+            chosen = self._choose(context, candidates, scored, k, rng)
+        else:
+            if self.needs_refill(context, k):
+                self._fill([context], k, rng)
+            chosen = self._chosen[context_key(context)][1].pop(0)
+        return chosen if self.staged is None else self.staged.complete(context, chosen, rng)
+
 
 def resampling_planning_sampler(domain: DomainBase, scorer: Scorer, options: Mapping[str, Any],
-                                uniform_mix: float = 0.0) -> Sampler:
+                                uniform_mix: float = 0.0, lookahead: int = 0) -> Sampler:
     """``model=sir`` as evaluation plans with it: the domain's uninformed sampler (its discrete
     choice included) resampled by ``scorer`` on the continuous columns, and with
     ``uniform_mix`` > 0 each action drawn from the uninformed sampler alone with that probability."""
     uninformed = domain_uniform_sampler(domain)
-    sampler: Sampler = ResamplingSampler(uninformed, scorer, SIRSettings.from_options(options),
-                                         columns=lambda actions: learned_actions(domain, actions))
+    staged = staged_proposal(uninformed, domain, options)
+    settings = SIRSettings.from_options(options)
+    width = getattr(getattr(scorer, "scaler", None), "dim", None)
+    expected = len(domain.action_low) if staged is None else staged.first_stage_dim
+    if width is not None and width != expected:
+        raise CheckpointError(f"the sir checkpoint scores {width} action columns, but model=sir with model.staged="
+                              f"{str(settings.staged).lower()} on {domain.name} scores {expected}: evaluate it with "
+                              "the model.staged it was trained with")
+    sampler: Sampler = ResamplingSampler(uninformed, scorer, settings,
+                                         columns=lambda actions: learned_actions(domain, actions), staged=staged,
+                                         lookahead=lookahead)
     return sampler if uniform_mix == 0.0 else UniformMix(sampler, uninformed, uniform_mix)

@@ -16,6 +16,8 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from gandi.cli import without_unset_added_keys
 from gandi.data import ActionScaler
 from gandi.errors import ConfigError
@@ -143,9 +145,10 @@ def run_planning(run: RunSettings, domain: PlanningDomain, workdir: Path,
                              "failed_searches": len(cache.manifest["failed_seeds"])}
         if run.stage == "collect":
             return out
-        data = labelled_actions(episodes, lambda actions: learned_actions(domain, actions))
-        sampler = yield TrainingRequest(run.learn, data, ActionScaler(domain.action_low, domain.action_high),
-                                        workdir, logger)
+        fitted = slice(None, model.fitted_width(domain, run.learn.options))  # the action columns the model fits
+        data = labelled_actions(episodes, lambda actions: learned_actions(domain, actions)[:, fitted])
+        scaler = ActionScaler(np.asarray(domain.action_low)[fitted], np.asarray(domain.action_high)[fitted])
+        sampler = yield TrainingRequest(run.learn, data, scaler, workdir, logger)
         out["training"] = sampler.info
         stages.update(targets=sampler.info["targets_seconds"], train=sampler.info["train_seconds"])
         if run.stage == "train":

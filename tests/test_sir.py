@@ -14,7 +14,7 @@ from gandi.errors import ConfigError
 from gandi.experience import Episode, labelled_actions
 from gandi.importance import RatioTraining, fit_ratio
 from gandi.nets import ArchConfig
-from gandi.resampling import RatioScorer, ResamplingSampler, SIRSettings, pick
+from gandi.resampling import RatioScorer, ResamplingSampler, SIRSettings, pick, pick_rows
 from gandi.samplers import UniformSampler
 from gandi.search import Budget, search
 from test_cli import ROOT, gandi_cli
@@ -60,11 +60,14 @@ def test_top_returns_the_k_best_candidates():
 
 
 @pytest.mark.parametrize("bad", [0.0, np.nan, np.inf, -1.0])
-def test_weights_without_a_positive_finite_value_fall_back_to_uninformed_draws(bad):
-    sampler = ResamplingSampler(UNIT, lambda c, a: np.full(len(a), bad), SIRSettings(candidates=8))
+@pytest.mark.parametrize("per_call", [1, 8])
+def test_weights_without_a_positive_finite_value_fall_back_to_uninformed_draws(bad, per_call):
+    """The expansion gets its first k candidates; fallbacks counts the expansions scored so."""
+    sampler = ResamplingSampler(UNIT, lambda c, a: np.full(len(a), bad),
+                                SIRSettings(candidates=8, expansions_per_call=per_call))
     chosen = sampler.sample(np.zeros(0), 3, np.random.default_rng(3))
     assert np.array_equal(chosen, UNIT.sample(np.zeros(0), 24, np.random.default_rng(3))[:3])
-    assert (sampler.fallbacks, sampler.calls) == (1, 1)
+    assert (sampler.fallbacks, sampler.calls) == (per_call, 1)
 
 
 def test_fewer_positive_weights_than_k_are_all_kept_and_the_rest_drawn_uniformly():
@@ -135,3 +138,60 @@ def test_sir_trains_its_ratio_and_plans_without_selection_through_the_cli(tmp_pa
     assert "context: state" in (run / "config_resolved.yaml").read_text()
     scorer = RatioScorer.from_checkpoint(run / "checkpoints" / "sir.pt")
     assert scorer.context_shape == (26,)  # conditioned on the state (model.domain_context)
+
+
+def test_batched_expansions_draw_from_the_same_distribution():
+    """Eight expansions' candidates drawn and scored in one call (model.expansions_per_call):
+    each expansion's draws still follow uniform times w(a) = 2a, within the KS bound above."""
+    calls = []
+
+    def scorer(context, a):
+        calls.append(len(a))
+        return 2.0 * a[:, 0]
+
+    sampler = ResamplingSampler(UNIT, scorer, SIRSettings(candidates=64, expansions_per_call=8))
+    rng = np.random.default_rng(1)
+    draws = np.concatenate([sampler.sample(np.zeros(0), 1, rng)[:, 0] for _ in range(4000)])
+    assert ks_distance(draws, lambda a: a**2) < 0.03
+    assert len(calls) == 500 and set(calls) == {8 * 64}
+
+
+def test_lookahead_scores_the_queued_nodes_in_one_call_and_serves_each_its_own():
+    """prefetch fills every dry context in one call of the scorer's ``many``; each context then
+    gets candidates scored at that context (here w is 1 only where a lies in the context's half)."""
+    class HalfScorer:
+        def __init__(self):
+            self.batches = []
+
+        def __call__(self, context, a):
+            return self.many(context[None], a[None])[0]
+
+        def many(self, contexts, actions):
+            self.batches.append(len(contexts))
+            return ((actions[..., 0] > 0.5) == (contexts[:, :1] > 0)).astype(float)
+
+    scorer = HalfScorer()
+    sampler = ResamplingSampler(UNIT, scorer, SIRSettings(candidates=16, expansions_per_call=2), lookahead=4)
+    rng = np.random.default_rng(2)
+    high, low = np.array([1.0], np.float32), np.array([-1.0], np.float32)
+    assert sampler.needs_refill(high, 3)
+    sampler.prefetch([high, low, high], 3, rng)
+    assert scorer.batches == [2] and not sampler.needs_refill(low, 3)
+    assert np.all(sampler.sample(high, 3, rng) > 0.5) and np.all(sampler.sample(low, 3, rng) <= 0.5)
+    assert np.all(sampler.sample(high, 3, rng) > 0.5)  # its second expansion, from the same call
+    assert sampler.needs_refill(high, 3) and scorer.batches == [2]
+    sampler.sample(high, 3, rng)
+    assert scorer.batches == [2, 1]
+
+
+def test_pick_rows_agrees_with_pick_on_every_kind_of_row():
+    rng = np.random.default_rng(0)
+    w = np.array([[0.0, 0.0, 0.0, 0.0], [0.0, 3.0, 0.0, 1.0], [1.0, 2.0, 3.0, 4.0], [np.nan, 1.0, 1.0, 1.0]])
+    top = pick_rows(w, 2, "top", 1.0, rng)
+    assert top[0] is None and [list(t) for t in top[1:]] == [[1, 3], [3, 2], [1, 2]]
+    sampled = pick_rows(w, 2, "sample", 0.5, rng)
+    assert sampled[0] is None and sorted(sampled[1]) == [1, 3] and 0 not in sampled[3]
+    counts = np.zeros(4)
+    for _ in range(2000):
+        counts[pick_rows(w[2:3], 1, "sample", 1.0, rng)[0][0]] += 1
+    np.testing.assert_allclose(counts / 2000, [0.1, 0.2, 0.3, 0.4], atol=0.04)  # ~4 sigma of 2000 draws

@@ -7,6 +7,7 @@ import numpy as np
 import pybullet
 import pytest
 
+from gandi.resampling import ResamplingSampler, SIRSettings, fitted_width, staged_proposal
 from tasks import pybullet_world as pw
 from tasks import stow as st
 from tasks.side_grasp import ANGLE_TOLERANCE, POSITION_TOLERANCE
@@ -176,6 +177,30 @@ def test_uniform_sampler_counts_exhausted_searches(domain):
     assert sampler.searched == sum(r not in ("outside_bin", "overlap", "approach_blocked") for r in reasons)
     assert sampler.exhausted == sum(r in ("no_ik", "arm_collision") for r in reasons) > 0
     assert sampler.searched - sampler.exhausted == reasons.count(None) > 0
+
+
+def test_sir_scores_placements_and_searches_bases_for_the_chosen_only(domain):
+    """Staged, sir's ratio sees placements (2 columns) and only the k chosen pay a base search;
+    unstaged, every one of the M x k candidates does. The scorer here wants the right bin."""
+    obstacles = np.array(((-0.55, 0.25), (0.4, 0.2)))
+    uniform = domain.uniform_sampler()
+    assert staged_proposal(uniform, domain, {}) is uniform
+    assert fitted_width(domain, {}) == 2 and fitted_width(domain, {"staged": False}) is None
+    right_bin = lambda context, placements: (placements[:, 0] > 0.3).astype(float)  # noqa: E731
+    staged = ResamplingSampler(uniform, right_bin, SIRSettings(candidates=8), staged=uniform)
+    rng = np.random.default_rng(3)
+    checks = domain.arm_checks()
+    actions = np.concatenate([staged.sample(obstacles, 3, rng) for _ in range(10)])
+    staged_checks, staged_searched = domain.arm_checks() - checks, uniform.searched
+    assert actions.shape == (30, 4) and np.all(actions[:, 0] > 0.3)
+    assert 0 < staged_searched <= 30
+    assert sum(t.feasible for t in domain.step_many(st.StowInstance(-1, tuple(map(tuple, obstacles))), (), actions)) > 0
+    full = st.UniformStowSampler()
+    unstaged = ResamplingSampler(full, lambda context, a: right_bin(context, a[:, :2]), SIRSettings(candidates=8))
+    checks = domain.arm_checks()
+    assert np.all(np.concatenate([unstaged.sample(obstacles, 3, rng) for _ in range(10)])[:, 0] > 0.3)
+    assert full.searched > 4 * staged_searched
+    assert domain.arm_checks() - checks > 2 * staged_checks
 
 
 def test_greedy_loop_through_step_many_solves_an_instance(domain):

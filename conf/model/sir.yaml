@@ -22,3 +22,5 @@ temperature: 1.0         # tau: keep candidates with probability proportional to
 select: sample           # sample: k drawn without replacement by weight; top: the k highest
 proposal: uniform        # the candidates' source: the domain's uninformed sampler
 domain_context: state    # the domain.context this model asks for (bin packing, stow; reconfiguration's is the state)
+staged: true             # stow: score placements, search bases for the chosen only (its sampler is staged)
+expansions_per_call: 8   # a node's next expansions drawn and scored in one net call (benchmarks/sampler_overhead.py)
