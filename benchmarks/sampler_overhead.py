@@ -24,6 +24,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+import gandi  # noqa: F401  (before numpy: numpy's BLAS then runs one thread, as runs do; gandi/__init__.py)
 import numpy as np
 import torch
 from hydra import compose, initialize_config_dir
@@ -60,7 +61,8 @@ def main() -> None:
     parser.add_argument("--buffers", default="3,12,48,256")
     parser.add_argument("--lookaheads", default="0,16,64", help="queued nodes batched into one network call")
     parser.add_argument("--candidates", default="8,32", help="sir.pt: uninformed candidates per returned action")
-    parser.add_argument("--expansions", default="1,8", help="sir.pt: a node's expansions scored in one call")
+    parser.add_argument("--expansions", default="1,8,auto",
+                        help="sir.pt: a node's expansions scored in one call (auto: model.expansions_per_call=null)")
     args = parser.parse_args()
     torch.set_num_threads(1)
 
@@ -76,11 +78,11 @@ def main() -> None:
     if Path(args.checkpoint).name == SIR_CHECKPOINT:
         scorer = RatioScorer.from_checkpoint(args.checkpoint)
         for m in (int(c) for c in args.candidates.split(",")):
-            for r in (int(e) for e in args.expansions.split(",")):
+            for r in (None if e == "auto" else int(e) for e in args.expansions.split(",")):
                 for ahead in (int(a) for a in args.lookaheads.split(",")):
                     options = {"candidates": m, "expansions_per_call": r}
                     make = lambda: resampling_planning_sampler(domain, scorer, options, lookahead=ahead)  # noqa: E731
-                    rows.append((f"sir, M={m}, {r} expansions, lookahead {ahead}",
+                    rows.append((f"sir, M={m}, {r or 'auto'} expansions, lookahead {ahead}",
                                  measure(planner, domain, instances, make)))
     else:
         generator = GeneratorSampler.from_checkpoint(args.checkpoint)

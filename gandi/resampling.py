@@ -41,6 +41,7 @@ from tasks.base import DomainBase
 
 SIR_FORMAT = "gandi.sir/1"  # the ratio net with the action box and context scaling it scores in
 SIR_CHECKPOINT = "sir.pt"  # under the run's checkpoints/: the one checkpoint a sir run plans with
+AUTO_EXPANSIONS_CAP = 8  # model.expansions_per_call=null scores at most this many expansions of a node at once
 SELECT_MODES = ("sample", "top")
 PROPOSALS = ("uniform",)
 DOMAIN_CONTEXTS = ("state", "omega")
@@ -56,13 +57,16 @@ class SIRSettings:
     proposal: str = "uniform"  # where the candidates come from: the domain's uninformed sampler
     domain_context: str = "state"  # the domain.context this model asks for (bin packing, stow)
     staged: bool = True  # with a StagedSampler: score first-stage candidates, complete the chosen only
-    expansions_per_call: int = 8  # a node's next expansions whose candidates one net call draws and scores
+    # a node's next expansions whose candidates one net call draws and scores; None: as many as the
+    # search has expanded a node on average so far, at most AUTO_EXPANSIONS_CAP
+    expansions_per_call: int | None = None
 
     def __post_init__(self) -> None:
         for key in ("candidates", "expansions_per_call"):
             c = getattr(self, key)
-            if isinstance(c, bool) or not isinstance(c, int) or c < 1:
-                raise ConfigError(f"model.{key}: must be an integer >= 1 (got {c!r})")
+            if (c is not None or key == "candidates") and (isinstance(c, bool) or not isinstance(c, int) or c < 1):
+                raise ConfigError(f"model.{key}: must be an integer >= 1{'' if key == 'candidates' else ' or null'} "
+                                  f"(got {c!r})")
         t = self.temperature
         if isinstance(t, bool) or not isinstance(t, (int, float)) or not np.isfinite(t) or t <= 0:
             raise ConfigError(f"model.temperature: must be a finite number > 0 (got {t!r})")
@@ -285,6 +289,16 @@ class ResamplingSampler:
         self.fallbacks = 0
         self.calls = 0
         self._chosen: dict[bytes, tuple[int, list[np.ndarray]]] = {}  # context -> (k, chosen per expansion)
+        self._expanded: set[bytes] = set()  # the contexts sample() was called at
+
+    def expansions_per_fill(self) -> int:
+        """How many expansions of a context ``_fill`` scores: the setting, or with None the mean
+        expansions per context so far (a backtracking DFS re-expands a node several times, a
+        BFS about once), rounded and capped, so that few scored candidates go unused."""
+        fixed = self.settings.expansions_per_call
+        if fixed is not None:
+            return fixed
+        return int(min(AUTO_EXPANSIONS_CAP, max(1, round(self.calls / max(len(self._expanded), 1)))))
 
     def _draw(self, context: np.ndarray, n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
         """n candidates at ``context`` and the columns the scorer takes of them."""
@@ -295,9 +309,9 @@ class ResamplingSampler:
         return candidates, self.columns(candidates)
 
     def _fill(self, contexts: list[np.ndarray], k: int, rng: np.random.Generator) -> None:
-        """For each context, the chosen candidates of its next ``expansions_per_call`` expansions:
+        """For each context, the chosen candidates of its next expansions (``expansions_per_fill``):
         each expansion's k * M candidates are its own, scored in one call for all."""
-        r, n = self.settings.expansions_per_call, k * self.settings.candidates
+        r, n = self.expansions_per_fill(), k * self.settings.candidates
         drawn = [self._draw(c, r * n, rng) for c in contexts]
         scored = np.stack([d[1] for d in drawn])
         many = getattr(self.scorer, "many", None)
@@ -342,6 +356,7 @@ class ResamplingSampler:
             candidates, scored = self._draw(context, k * self.settings.candidates, rng)
             chosen = self._choose(context, candidates, scored, k, rng)
         else:
+            self._expanded.add(context_key(context))
             if self.needs_refill(context, k):
                 self._fill([context], k, rng)
             chosen = self._chosen[context_key(context)][1].pop(0)
@@ -352,7 +367,8 @@ def resampling_planning_sampler(domain: DomainBase, scorer: Scorer, options: Map
                                 uniform_mix: float = 0.0, lookahead: int = 0) -> Sampler:
     """``model=sir`` as evaluation plans with it: the domain's uninformed sampler (its discrete
     choice included) resampled by ``scorer`` on the continuous columns, and with
-    ``uniform_mix`` > 0 each action drawn from the uninformed sampler alone with that probability."""
+    ``uniform_mix`` > 0 each action drawn from the uninformed sampler alone with that probability.
+    ``lookahead`` (``eval.sampler_lookahead``) queued nodes are scored in the same call."""
     uninformed = domain_uniform_sampler(domain)
     staged = staged_proposal(uninformed, domain, options)
     settings = SIRSettings.from_options(options)

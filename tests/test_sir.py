@@ -14,7 +14,7 @@ from gandi.errors import ConfigError
 from gandi.experience import Episode, labelled_actions
 from gandi.importance import RatioTraining, fit_ratio
 from gandi.nets import ArchConfig
-from gandi.resampling import RatioScorer, ResamplingSampler, SIRSettings, pick, pick_rows
+from gandi.resampling import AUTO_EXPANSIONS_CAP, RatioScorer, ResamplingSampler, SIRSettings, pick, pick_rows
 from gandi.samplers import UniformSampler
 from gandi.search import Budget, search
 from test_cli import ROOT, gandi_cli
@@ -195,3 +195,24 @@ def test_pick_rows_agrees_with_pick_on_every_kind_of_row():
     for _ in range(2000):
         counts[pick_rows(w[2:3], 1, "sample", 1.0, rng)[0][0]] += 1
     np.testing.assert_allclose(counts / 2000, [0.1, 0.2, 0.3, 0.4], atol=0.04)  # ~4 sigma of 2000 draws
+
+
+def test_null_expansions_per_call_scores_as_many_expansions_as_a_node_gets_on_average():
+    """A node expanded once per visit (BFS) is scored one expansion at a time; one node expanded
+    again and again (a backtracking DFS) gets ever larger calls, capped at AUTO_EXPANSIONS_CAP."""
+    sizes = []
+
+    def scorer(context, a):
+        sizes.append(len(a) // 24)
+        return np.ones(len(a))
+
+    sampler = ResamplingSampler(UNIT, scorer, SIRSettings(candidates=8))
+    rng = np.random.default_rng(0)
+    for i in range(20):
+        sampler.sample(np.array([float(i)]), 3, rng)
+    assert sizes == [1] * 20
+    sizes.clear()
+    sampler = ResamplingSampler(UNIT, scorer, SIRSettings(candidates=8))
+    for _ in range(200):
+        sampler.sample(np.array([-1.0]), 3, rng)
+    assert max(sizes) == AUTO_EXPANSIONS_CAP and sum(sizes) >= 200 and len(sizes) < 200 / 6

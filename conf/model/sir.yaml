@@ -23,4 +23,5 @@ select: sample           # sample: k drawn without replacement by weight; top: t
 proposal: uniform        # the candidates' source: the domain's uninformed sampler
 domain_context: state    # the domain.context this model asks for (bin packing, stow; reconfiguration's is the state)
 staged: true             # stow: score placements, search bases for the chosen only (its sampler is staged)
-expansions_per_call: 8   # a node's next expansions drawn and scored in one net call (benchmarks/sampler_overhead.py)
+expansions_per_call: null  # a node's next expansions scored in one net call; null: the mean expansions per node
+                         #   so far, at most 8 (a backtracking DFS re-expands a node ~8 times, a BFS ~once)
