@@ -61,7 +61,8 @@ def generator_planning_sampler(domain: Any, generator: GeneratorSampler, setup: 
 
 def sir_planning_sampler(domain: Any, scorer: RatioScorer, setup: SamplerSetup) -> Sampler:
     """The domain's uninformed sampler resampled by the ratio (``gandi.resampling``)."""
-    return resampling_planning_sampler(domain, scorer, setup.model_options, setup.uniform_mix, setup.sampler_lookahead)
+    return resampling_planning_sampler(domain, scorer, setup.model_options, setup.uniform_mix, setup.sampler_lookahead,
+                                       setup.sampler_buffer)
 
 
 @dataclass(frozen=True)

@@ -35,7 +35,8 @@ from gandi.data import ActionScaler, ContextScaler, scalers_from_meta
 from gandi.errors import CheckpointError, ConfigError
 from gandi.importance import RatioModule
 from gandi.nets import ConditionalNet, FlatContext, NetSpec
-from gandi.samplers import UniformMix, domain_uniform_sampler, learned_actions
+from gandi.samplers import (BufferedSampler, GeneratorSampler, UniformMix, domain_uniform_sampler, learned_actions,
+                            planning_sampler)
 from gandi.search import Sampler
 from tasks.base import DomainBase
 
@@ -43,7 +44,7 @@ SIR_FORMAT = "gandi.sir/1"  # the ratio net with the action box and context scal
 SIR_CHECKPOINT = "sir.pt"  # under the run's checkpoints/: the one checkpoint a sir run plans with
 AUTO_EXPANSIONS_CAP = 8  # model.expansions_per_call=null scores at most this many expansions of a node at once
 SELECT_MODES = ("sample", "top")
-PROPOSALS = ("uniform",)
+PROPOSALS = ("uniform", "generator")
 DOMAIN_CONTEXTS = ("state", "omega")
 
 
@@ -54,7 +55,8 @@ class SIRSettings:
     candidates: int = 8  # M: uninformed candidates per returned action
     temperature: float = 1.0  # tau: draw proportional to w_hat ** (1 / tau); lower is greedier
     select: str = "sample"  # sample: k drawn without replacement by weight; top: the k highest
-    proposal: str = "uniform"  # where the candidates come from: the domain's uninformed sampler
+    proposal: str = "uniform"  # where the candidates come from: the domain's uninformed sampler, or a generator
+    generator: str | None = None  # proposal=generator: a trained generator's epoch_XXX.pt (same domain and context)
     domain_context: str = "state"  # the domain.context this model asks for (bin packing, stow)
     staged: bool = True  # with a StagedSampler: score first-stage candidates, complete the chosen only
     # a node's next expansions whose candidates one net call draws and scores; None: as many as the
@@ -72,6 +74,12 @@ class SIRSettings:
             raise ConfigError(f"model.temperature: must be a finite number > 0 (got {t!r})")
         if not isinstance(self.staged, bool):
             raise ConfigError(f"model.staged: must be true or false (got {self.staged!r})")
+        if (self.proposal == "generator") != (self.generator is not None):
+            raise ConfigError("model.generator: a trained generator's checkpoint (epoch_XXX.pt) is needed with "
+                              f"model.proposal=generator, and read with it only (got proposal={self.proposal!r}, "
+                              f"generator={self.generator!r})")
+        if self.generator is not None and not Path(self.generator).is_file():
+            raise ConfigError(f"model.generator: no such checkpoint file (got {self.generator!r})")
         for key, allowed in (("select", SELECT_MODES), ("proposal", PROPOSALS), ("domain_context", DOMAIN_CONTEXTS)):
             if getattr(self, key) not in allowed:
                 raise ConfigError(f"model.{key}: must be one of {list(allowed)} (got {getattr(self, key)!r})")
@@ -100,7 +108,8 @@ class StagedSampler(Protocol):
 
 def staged_proposal(uninformed: Sampler, domain: DomainBase, options: Mapping[str, Any]) -> StagedSampler | None:
     """``uninformed`` (the domain's) when ``model=sir`` resamples it at its first stage, else None."""
-    if not SIRSettings.from_options(options).staged or domain.n_choices is not None:
+    settings = SIRSettings.from_options(options)
+    if not settings.staged or settings.proposal != "uniform" or domain.n_choices is not None:
         return None
     return uninformed if isinstance(uninformed, StagedSampler) else None
 
@@ -363,22 +372,33 @@ class ResamplingSampler:
         return chosen if self.staged is None else self.staged.complete(context, chosen, rng)
 
 
+@functools.lru_cache(maxsize=4)
+def trained_generator(path: str) -> GeneratorSampler:
+    """The generator of ``path``, loaded once per process (evaluation builds a sampler per trial)."""
+    return GeneratorSampler.from_checkpoint(path)
+
+
 def resampling_planning_sampler(domain: DomainBase, scorer: Scorer, options: Mapping[str, Any],
-                                uniform_mix: float = 0.0, lookahead: int = 0) -> Sampler:
+                                uniform_mix: float = 0.0, lookahead: int = 0, buffer_size: int = 256) -> Sampler:
     """``model=sir`` as evaluation plans with it: the domain's uninformed sampler (its discrete
     choice included) resampled by ``scorer`` on the continuous columns, and with
     ``uniform_mix`` > 0 each action drawn from the uninformed sampler alone with that probability.
-    ``lookahead`` (``eval.sampler_lookahead``) queued nodes are scored in the same call."""
+    ``lookahead`` (``eval.sampler_lookahead``) queued nodes are scored in the same call. With
+    ``model.proposal=generator`` the candidates are a trained generator's, buffered per context
+    (``buffer_size``, ``eval.sampler_buffer``), which corrects the GAN by the ratio."""
     uninformed = domain_uniform_sampler(domain)
     staged = staged_proposal(uninformed, domain, options)
     settings = SIRSettings.from_options(options)
+    proposal = uninformed
+    if settings.generator is not None:  # a GAN's draws, its discrete choice (if any) uniform in front
+        proposal = planning_sampler(domain, BufferedSampler(trained_generator(settings.generator), buffer_size))
     width = getattr(getattr(scorer, "scaler", None), "dim", None)
     expected = len(domain.action_low) if staged is None else staged.first_stage_dim
     if width is not None and width != expected:
         raise CheckpointError(f"the sir checkpoint scores {width} action columns, but model=sir with model.staged="
                               f"{str(settings.staged).lower()} on {domain.name} scores {expected}: evaluate it with "
                               "the model.staged it was trained with")
-    sampler: Sampler = ResamplingSampler(uninformed, scorer, settings,
+    sampler: Sampler = ResamplingSampler(proposal, scorer, settings,
                                          columns=lambda actions: learned_actions(domain, actions), staged=staged,
                                          lookahead=lookahead)
     return sampler if uniform_mix == 0.0 else UniformMix(sampler, uninformed, uniform_mix)

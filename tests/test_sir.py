@@ -216,3 +216,45 @@ def test_null_expansions_per_call_scores_as_many_expansions_as_a_node_gets_on_av
     for _ in range(200):
         sampler.sample(np.array([-1.0]), 3, rng)
     assert max(sizes) == AUTO_EXPANSIONS_CAP and sum(sizes) >= 200 and len(sizes) < 200 / 6
+
+
+@pytest.fixture()
+def dead_end_generator(tmp_path) -> str:
+    """An untrained (seeded) generator for DeadEndDomain, saved as the Trainer saves one."""
+    from gandi.checkpoint import GENERATOR_FORMAT, save_checkpoint
+    from gandi.gan import GANModule
+    from gandi.settings import GanOptim
+
+    torch.manual_seed(0)
+    arch = ArchConfig("dense", noise_dim=2, d_hidden=(8,), g_hidden=(8,), w_hidden=(8,))
+    module = GANModule(arch.discriminator(1, (1,)), arch.generator(1, (1,)),
+                       GanOptim("stable", 2e-4, 2e-4, (0.5, 0.999), None))
+    path = tmp_path / "epoch_001.pt"
+    meta = {"action_low": [0.0], "action_high": [1.0], "context_mean": [0.0], "context_std": [1.0]}
+    save_checkpoint(path, {"epoch": 1, "global_step": 1, "meta": meta, **module.export_weights()}, GENERATOR_FORMAT)
+    return str(path)
+
+
+def test_a_generator_proposal_resamples_the_generators_draws(dead_end_generator):
+    """With model.proposal=generator the candidates are the GAN's: under equal weights, top
+    keeps the first k of them, which are the generator's own first draws."""
+    from gandi.resampling import resampling_planning_sampler
+    from gandi.samplers import BufferedSampler, GeneratorSampler
+
+    options = {"proposal": "generator", "generator": dead_end_generator, "select": "top", "expansions_per_call": 1}
+    sampler = resampling_planning_sampler(DeadEndDomain(), lambda c, a: np.ones(len(a)), options)
+    context = np.zeros(1, np.float32)
+    chosen = sampler.sample(context, 3, np.random.default_rng(5))
+    generator = BufferedSampler(GeneratorSampler.from_checkpoint(dead_end_generator), 256)
+    np.testing.assert_array_equal(chosen, generator.sample(context, 24, np.random.default_rng(5))[:3])
+    uniform = resampling_planning_sampler(DeadEndDomain(), lambda c, a: np.ones(len(a)), {"select": "top",
+                                                                                         "expansions_per_call": 1})
+    assert not np.array_equal(uniform.sample(context, 3, np.random.default_rng(5)), chosen)
+
+
+@pytest.mark.parametrize("options, key", [({"proposal": "generator"}, "model.generator"),
+                                          ({"generator": "x.pt"}, "model.generator"),
+                                          ({"proposal": "generator", "generator": "/no/such.pt"}, "model.generator")])
+def test_a_generator_proposal_needs_its_checkpoint(options, key):
+    with pytest.raises(ConfigError, match=f"^{key}"):
+        SIRSettings.from_options(options)
