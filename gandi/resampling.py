@@ -289,8 +289,8 @@ class ResamplingSampler:
                  columns: Callable[[np.ndarray], np.ndarray] = lambda a: a, staged: StagedSampler | None = None,
                  lookahead: int = 0):
         """With ``staged``, candidates are its first stages and only the chosen are completed
-        (``proposal`` and ``columns`` are then not used). With ``settings.expansions_per_call``
-        > 1 or ``lookahead`` > 0 the candidates of several expansions are drawn, scored and
+        (``proposal`` and ``columns`` are then not used). Unless ``settings.expansions_per_call``
+        is 1 and ``lookahead`` 0, the candidates of several expansions are drawn, scored and
         chosen in one call and kept per context (``_fill``): the same distribution for each
         expansion, in fewer calls."""
         self.proposal, self.scorer, self.settings, self.columns = proposal, scorer, settings, columns
