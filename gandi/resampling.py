@@ -106,9 +106,8 @@ class StagedSampler(Protocol):
     def complete(self, context: np.ndarray, first: np.ndarray, rng: np.random.Generator) -> np.ndarray: ...
 
 
-def staged_proposal(uninformed: Sampler, domain: DomainBase, options: Mapping[str, Any]) -> StagedSampler | None:
+def staged_proposal(uninformed: Sampler, domain: DomainBase, settings: SIRSettings) -> StagedSampler | None:
     """``uninformed`` (the domain's) when ``model=sir`` resamples it at its first stage, else None."""
-    settings = SIRSettings.from_options(options)
     if not settings.staged or settings.proposal != "uniform" or domain.n_choices is not None:
         return None
     return uninformed if isinstance(uninformed, StagedSampler) else None
@@ -117,7 +116,7 @@ def staged_proposal(uninformed: Sampler, domain: DomainBase, options: Mapping[st
 def fitted_width(domain: DomainBase, options: Mapping[str, Any]) -> int | None:
     """How many leading action columns sir's ratio is fit on: the first stage's when staged,
     else None (all the columns learned samplers model)."""
-    staged = staged_proposal(domain_uniform_sampler(domain), domain, options)
+    staged = staged_proposal(domain_uniform_sampler(domain), domain, SIRSettings.from_options(options))
     return None if staged is None else int(staged.first_stage_dim)
 
 
@@ -152,14 +151,6 @@ class DenseHead:
                            numpy_act))
         return cls(layers, net.spec.in_dim)
 
-    def __call__(self, actions: np.ndarray, features: np.ndarray) -> np.ndarray:
-        """The net's output (n,) for ``actions`` (n, action_dim) at one context's ``features``."""
-        (w, b, act), rest = self.layers[0], self.layers[1:]
-        h = act(actions @ w[:, :self.action_dim].T + (w[:, self.action_dim:] @ features + b))
-        for w, b, act in rest:
-            h = act(h @ w.T + b)
-        return h[:, 0]
-
     def many(self, actions: np.ndarray, features: np.ndarray) -> np.ndarray:
         """The net's output (m, n) for ``actions`` (m, n, action_dim) at m contexts' ``features`` (m, f)."""
         m, n = actions.shape[:2]
@@ -193,20 +184,9 @@ class RatioScorer:
             raise CheckpointError(f"{path}: ratio weights do not load: {e}") from e
         return cls(ratio, scaler, context_scaler, device)
 
-    @torch.no_grad()
     def __call__(self, context: np.ndarray, actions: np.ndarray) -> np.ndarray:
         """w_hat (clipped at 0) of each action row at one context, in one network call."""
-        context = np.asarray(context, dtype=np.float32)
-        if context.shape != self.context_shape:
-            raise ValueError(f"context has shape {context.shape}, expected {self.context_shape} (domain.context_shape)")
-        if self.dense is not None:
-            features = self.context_scaler.apply(context[None]).reshape(-1).astype(np.float32)
-            unit = self.scaler.to_unit(actions).astype(np.float32)
-            return np.clip(self.dense(unit, features), 0.0, None).astype(np.float64)
-        c = np.repeat(self.context_scaler.apply(context[None]), len(actions), axis=0)
-        a = torch.as_tensor(self.scaler.to_unit(actions), dtype=torch.float32, device=self.device)
-        return self.ratio.weights(a, torch.as_tensor(np.ascontiguousarray(c, dtype=np.float32),
-                                                     device=self.device)).cpu().numpy().astype(np.float64)
+        return self.many(np.asarray(context)[None], np.asarray(actions)[None])[0]
 
     @torch.no_grad()
     def many(self, contexts: np.ndarray, actions: np.ndarray) -> np.ndarray:
@@ -289,10 +269,10 @@ class ResamplingSampler:
                  columns: Callable[[np.ndarray], np.ndarray] = lambda a: a, staged: StagedSampler | None = None,
                  lookahead: int = 0):
         """With ``staged``, candidates are its first stages and only the chosen are completed
-        (``proposal`` and ``columns`` are then not used). Unless ``settings.expansions_per_call``
-        is 1 and ``lookahead`` 0, the candidates of several expansions are drawn, scored and
-        chosen in one call and kept per context (``_fill``): the same distribution for each
-        expansion, in fewer calls."""
+        (``proposal`` and ``columns`` are then not used). The candidates of a context's next
+        expansions (``expansions_per_fill``), and with ``lookahead`` > 0 of the next queued
+        nodes', are drawn, scored and chosen in one call and kept per context (``_fill``): the
+        same distribution for each expansion, in fewer calls."""
         self.proposal, self.scorer, self.settings, self.columns = proposal, scorer, settings, columns
         self.staged, self.lookahead = staged, lookahead
         self.fallbacks = 0
@@ -351,24 +331,15 @@ class ResamplingSampler:
         if dry:
             self._fill(list(dry.values()), k, rng)
 
-    def _choose(self, context: np.ndarray, candidates: np.ndarray, scored: np.ndarray, k: int,
-                rng: np.random.Generator) -> np.ndarray:
-        chosen = pick(self.scorer(context, scored), k, self.settings.select, self.settings.temperature, rng)
-        if chosen is None:
-            self.fallbacks += 1
-            return candidates[:k]
-        return candidates[chosen]
-
     def sample(self, context: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
         self.calls += 1
-        if self.settings.expansions_per_call == 1 and self.lookahead == 0:  # one node, one call
-            candidates, scored = self._draw(context, k * self.settings.candidates, rng)
-            chosen = self._choose(context, candidates, scored, k, rng)
-        else:
-            self._expanded.add(context_key(context))
-            if self.needs_refill(context, k):
-                self._fill([context], k, rng)
-            chosen = self._chosen[context_key(context)][1].pop(0)
+        key = context_key(context)
+        self._expanded.add(key)
+        held = self._chosen.get(key)
+        if held is None or held[0] != k or not held[1]:
+            self._fill([context], k, rng)
+            held = self._chosen[key]
+        chosen = held[1].pop(0)
         return chosen if self.staged is None else self.staged.complete(context, chosen, rng)
 
 
@@ -387,8 +358,8 @@ def resampling_planning_sampler(domain: DomainBase, scorer: Scorer, options: Map
     ``model.proposal=generator`` the candidates are a trained generator's, buffered per context
     (``buffer_size``, ``eval.sampler_buffer``), which corrects the GAN by the ratio."""
     uninformed = domain_uniform_sampler(domain)
-    staged = staged_proposal(uninformed, domain, options)
     settings = SIRSettings.from_options(options)
+    staged = staged_proposal(uninformed, domain, settings)
     proposal = uninformed
     if settings.generator is not None:  # a GAN's draws, its discrete choice (if any) uniform in front
         proposal = planning_sampler(domain, BufferedSampler(trained_generator(settings.generator), buffer_size))

@@ -184,7 +184,7 @@ def test_sir_scores_placements_and_searches_bases_for_the_chosen_only(domain):
     unstaged, every one of the M x k candidates does. The scorer here wants the right bin."""
     obstacles = np.array(((-0.55, 0.25), (0.4, 0.2)))
     uniform = domain.uniform_sampler()
-    assert staged_proposal(uniform, domain, {}) is uniform
+    assert staged_proposal(uniform, domain, SIRSettings()) is uniform
     assert fitted_width(domain, {}) == 2 and fitted_width(domain, {"staged": False}) is None
     right_bin = lambda context, placements: (placements[:, 0] > 0.3).astype(float)  # noqa: E731
     staged = ResamplingSampler(uniform, right_bin, SIRSettings(candidates=8), staged=uniform)
