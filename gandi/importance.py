@@ -85,6 +85,9 @@ class RatioTraining:
     # None: the joint ratio, as the paper's; "node": w_hat divided by its mean over the actions
     # sampled at the same node (rows of one context), the conditional ratio p(a|s)/q(a|s) up to scale
     normalise: str | None = None
+    # with normalise="node": a node's weights keep mean min(m, node_cap) instead of 1, m their
+    # mean before normalising, so the joint ratio's state factor is bounded, not removed
+    node_cap: float | None = None
 
     def __post_init__(self) -> None:
         if not 0.0 < self.val_fraction < 1.0:
@@ -95,6 +98,13 @@ class RatioTraining:
             raise ConfigError(f"model.importance.clip_quantile: must be in (0, 1] or null (got {self.clip_quantile})")
         if self.normalise not in (None, "node"):
             raise ConfigError(f"model.importance.normalise: must be null or 'node' (got {self.normalise!r})")
+        if self.node_cap is not None:
+            cap = self.node_cap
+            if isinstance(cap, bool) or not isinstance(cap, (int, float)) or not np.isfinite(cap) or cap <= 0:
+                raise ConfigError(f"model.importance.node_cap: must be a finite number > 0 or null (got {cap!r})")
+            if self.normalise != "node":
+                raise ConfigError("model.importance.node_cap: bounds the state factor that normalise=node removes, "
+                                  f"so it needs model.importance.normalise=node (got normalise={self.normalise!r})")
         if self.context not in ("all", "omega"):
             raise ConfigError(f"model.importance.context: must be 'all' or 'omega' (got {self.context!r})")
         if not 0.0 <= self.min_ess_share <= 1.0:
@@ -156,13 +166,15 @@ def effective_sample_size(weights: np.ndarray) -> float:
     return float(np.sum(w)) ** 2 / square_sum if square_sum > 0 else 0.0
 
 
-def normalise_by_group(weights: np.ndarray, groups: np.ndarray) -> np.ndarray:
+def normalise_by_group(weights: np.ndarray, groups: np.ndarray, cap: float | None = None) -> np.ndarray:
     """``weights`` (clipped at 0) over their mean within each group (``groups``: a group index
-    per weight); a group whose weights are all zero stays zero."""
+    per weight); a group whose weights are all zero stays zero. With ``cap``, each group's mean
+    becomes min(its mean, cap) instead of 1: groups below the cap keep their weights."""
     w = np.clip(np.asarray(weights, dtype=np.float64), 0.0, None)
     sums = np.bincount(groups, weights=w)
     means = sums / np.bincount(groups)
-    return np.divide(w, means[groups], out=np.zeros_like(w), where=means[groups] > 0)
+    scale = np.ones_like(means) if cap is None else np.minimum(means, cap)
+    return np.divide(w * scale[groups], means[groups], out=np.zeros_like(w), where=means[groups] > 0)
 
 
 def clip_at_quantile(weights: np.ndarray, quantile: float | None) -> np.ndarray:

@@ -122,7 +122,9 @@ def fitted_width(domain: DomainBase, options: Mapping[str, Any]) -> int | None:
 
 NUMPY_ACTIVATIONS: dict[type, Callable[[nn.Module, np.ndarray], np.ndarray]] = {
     nn.ReLU: lambda m, h: np.maximum(h, 0.0),
-    nn.LeakyReLU: lambda m, h: np.where(h > 0.0, h, m.negative_slope * h),
+    # max(h, slope * h) is LeakyReLU for 0 <= slope <= 1, and several times cheaper than np.where
+    nn.LeakyReLU: lambda m, h: (np.maximum(h, m.negative_slope * h) if 0.0 <= m.negative_slope <= 1.0
+                                else np.where(h > 0.0, h, m.negative_slope * h)),
     nn.Tanh: lambda m, h: np.tanh(h),
 }
 
@@ -134,6 +136,10 @@ class DenseHead:
 
     def __init__(self, layers: list[tuple[np.ndarray, np.ndarray, Callable[[np.ndarray], np.ndarray]]], action_dim: int):
         self.layers, self.action_dim = layers, action_dim
+        first = layers[0][0]  # the first layer's action and context parts, transposed once (contiguous for BLAS)
+        self._first_actions = np.ascontiguousarray(first[:, :action_dim].T)
+        self._first_features = np.ascontiguousarray(first[:, action_dim:].T)
+        self._rest = [(np.ascontiguousarray(w.T), b, act) for w, b, act in layers[1:]]
 
     @classmethod
     def of(cls, net: ConditionalNet) -> "DenseHead | None":
@@ -154,11 +160,11 @@ class DenseHead:
     def many(self, actions: np.ndarray, features: np.ndarray) -> np.ndarray:
         """The net's output (m, n) for ``actions`` (m, n, action_dim) at m contexts' ``features`` (m, f)."""
         m, n = actions.shape[:2]
-        (w, b, act), rest = self.layers[0], self.layers[1:]
-        h = actions.reshape(m * n, -1) @ w[:, :self.action_dim].T
-        h = act((h.reshape(m, n, -1) + (features @ w[:, self.action_dim:].T + b)[:, None, :]).reshape(m * n, -1))
-        for w, b, act in rest:
-            h = act(h @ w.T + b)
+        b, act = self.layers[0][1:]
+        h = actions.reshape(m * n, -1) @ self._first_actions
+        h = act((h.reshape(m, n, -1) + (features @ self._first_features + b)[:, None, :]).reshape(m * n, -1))
+        for w_t, b, act in self._rest:
+            h = act(h @ w_t + b)
         return h[:, 0].reshape(m, n)
 
 
@@ -199,7 +205,7 @@ class RatioScorer:
         scaled = self.context_scaler.apply(contexts)
         if self.dense is not None:
             unit = self.scaler.to_unit(actions).astype(np.float32)
-            return np.clip(self.dense.many(unit, scaled.reshape(m, -1).astype(np.float32)), 0.0, None).astype(np.float64)
+            return np.maximum(self.dense.many(unit, scaled.reshape(m, -1).astype(np.float32)), 0.0).astype(np.float64)
         c = np.repeat(scaled, n, axis=0)
         a = torch.as_tensor(self.scaler.to_unit(actions.reshape(m * n, -1)), dtype=torch.float32, device=self.device)
         w = self.ratio.weights(a, torch.as_tensor(np.ascontiguousarray(c, dtype=np.float32), device=self.device))
@@ -239,6 +245,11 @@ def context_key(context: np.ndarray) -> bytes:
     return np.asarray(context, dtype=np.float32).tobytes()
 
 
+def stacked(arrays: list[np.ndarray]) -> np.ndarray:
+    """``np.stack(arrays)``, without its cost for the usual single array."""
+    return np.asarray(arrays[0])[None] if len(arrays) == 1 else np.stack(arrays)
+
+
 def pick_rows(weights: np.ndarray, k: int, select: str, temperature: float,
               rng: np.random.Generator) -> list[np.ndarray | None]:
     """``pick`` for each row of ``weights`` (r, n): the same distribution per row, the keys of
@@ -247,13 +258,16 @@ def pick_rows(weights: np.ndarray, k: int, select: str, temperature: float,
     if select == "top":
         order = np.argsort(-w, axis=1, kind="stable")[:, :k]
         return [order[i] if w[i].any() else None for i in range(len(w))]
-    peak = w.max(axis=1, keepdims=True)
+    if temperature == 1.0:
+        p = w
+    else:
+        peak = w.max(axis=1, keepdims=True)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            p = np.where(peak > 0, w / np.where(peak > 0, peak, 1.0), 0.0) ** (1.0 / temperature)
+    regular = ((p > 0).sum(axis=1) >= k).tolist()
     with np.errstate(divide="ignore", invalid="ignore"):
-        p = w if temperature == 1.0 else np.where(peak > 0, w / np.where(peak > 0, peak, 1.0), 0.0) ** (1.0 / temperature)
         keys = rng.exponential(size=w.shape) / p
-    regular = np.count_nonzero(p, axis=1) >= k
-    first = np.argpartition(keys, k - 1, axis=1)[:, :k]
-    first = np.take_along_axis(first, np.argsort(np.take_along_axis(keys, first, axis=1), axis=1), axis=1)
+    first = np.argsort(keys, axis=1)[:, :k]  # for a few dozen columns cheaper than argpartition, then argsort
     return [first[i] if regular[i] else pick(weights[i], k, select, temperature, rng) for i in range(len(w))]
 
 
@@ -302,9 +316,9 @@ class ResamplingSampler:
         each expansion's k * M candidates are its own, scored in one call for all."""
         r, n = self.expansions_per_fill(), k * self.settings.candidates
         drawn = [self._draw(c, r * n, rng) for c in contexts]
-        scored = np.stack([d[1] for d in drawn])
+        scored = stacked([d[1] for d in drawn])
         many = getattr(self.scorer, "many", None)
-        weights = (many(np.stack(contexts), scored) if many is not None
+        weights = (many(stacked(contexts), scored) if many is not None
                    else np.stack([self.scorer(c, a) for c, a in zip(contexts, scored)]))
         picks = pick_rows(weights.reshape(len(contexts) * r, n), k, self.settings.select, self.settings.temperature,
                           rng)

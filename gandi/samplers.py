@@ -25,9 +25,12 @@ class UniformSampler:
 
     def __init__(self, scaler: ActionScaler):
         self.scaler = scaler
+        self._span = scaler.high - scaler.low
 
     def sample(self, context: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
-        return rng.uniform(self.scaler.low, self.scaler.high, size=(k, self.scaler.dim))
+        # numpy's uniform(low, high) is low + (high - low) * random(), draw for draw; with arrays
+        # for low and high it is twice as slow as this
+        return self.scaler.low + self._span * rng.random((k, self.scaler.dim))
 
 
 def domain_uniform_sampler(domain: DomainBase) -> Sampler:

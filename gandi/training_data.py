@@ -109,7 +109,8 @@ def bootstrap(inputs: TargetInputs) -> Tensors:
 def pool_weights(inputs: TargetInputs) -> np.ndarray:
     """w_hat on the pool Dp u Dq, as the bootstrap and the weighted loss use it: the ratio net's
     output clipped at 0 (and at ``model.importance.clip_quantile``), with
-    ``model.importance.normalise=node`` over its mean at each node. Records its effective
+    ``model.importance.normalise=node`` over its mean at each node (bounded by
+    ``model.importance.node_cap``, when set). Records its effective
     sample size in the run's info and TensorBoard, and warns when it is below
     ``model.importance.min_ess_share`` of the pool: then a few actions carry the weights."""
     settings, info, logger = inputs.settings.importance, inputs.info, inputs.logger
@@ -118,7 +119,7 @@ def pool_weights(inputs: TargetInputs) -> np.ndarray:
     w_hat = clip_at_quantile(inputs.ratio.weights(*pool).cpu().numpy(), settings.clip_quantile)
     if settings.normalise == "node":  # a node: the rows sampled for one context
         nodes = torch.unique(inputs.pool[1].reshape(len(w_hat), -1), dim=0, return_inverse=True)[1]
-        w_hat = normalise_by_group(w_hat, nodes.cpu().numpy())
+        w_hat = normalise_by_group(w_hat, nodes.cpu().numpy(), settings.node_cap)
         info["nodes"] = int(nodes.max()) + 1
     ess = effective_sample_size(w_hat)
     info["w_hat_ess"] = round(ess, 2)

@@ -85,3 +85,12 @@ def test_uniform_mix_keeps_the_learned_samplers_batching_in_a_search():
     plain_calls = _search(lookahead=0)[1].calls
     assert mixed.lookahead == 16 and result.stats.sampled_actions > 0
     assert inner.calls * 3 < plain_calls  # the planner still prefetched through the mix
+
+
+def test_uniform_sampler_draws_what_numpy_uniform_draws_and_leaves_the_stream_where_it_does():
+    scaler = ActionScaler(np.array([0.03, -0.2, -np.pi]), np.array([0.11, 0.2, np.pi]))
+    for seed in range(20):
+        ours, numpys = np.random.default_rng(seed), np.random.default_rng(seed)
+        np.testing.assert_array_equal(UniformSampler(scaler).sample(np.zeros(0), 7, ours),
+                                      numpys.uniform(scaler.low, scaler.high, size=(7, 3)))
+        assert ours.random() == numpys.random()

@@ -234,3 +234,21 @@ def test_node_normalisation_divides_each_weight_by_its_nodes_mean():
 def test_an_unknown_normalisation_is_refused_naming_the_key():
     with pytest.raises(ConfigError, match=r"model\.importance\.normalise: must be null or 'node' \(got 'state'\)"):
         RatioTraining(normalise="state")
+
+
+def test_a_node_cap_bounds_each_nodes_mean_and_leaves_nodes_below_it_alone():
+    w = np.array([2.0, 6.0, 1.0, 0.0, 0.0, -1.0])
+    nodes = np.array([0, 0, 1, 2, 2, 1])
+    # node 0: mean 4 capped at 2, so its weights halve; node 1: mean 0.5 below the cap, kept
+    assert normalise_by_group(w, nodes, cap=2.0).tolist() == [1.0, 3.0, 1.0, 0.0, 0.0, 0.0]
+    assert normalise_by_group(w, nodes, cap=1e9).tolist() == [2.0, 6.0, 1.0, 0.0, 0.0, 0.0]  # the joint ratio
+
+
+@pytest.mark.parametrize("bad, match", [
+    ({"node_cap": 0.0}, r"node_cap: must be a finite number > 0 or null \(got 0\.0\)"),
+    ({"node_cap": float("nan")}, r"node_cap: must be a finite number > 0 or null \(got nan\)"),
+    ({"node_cap": 2.0, "normalise": None}, r"node_cap: .*needs model\.importance\.normalise=node"),
+])
+def test_a_bad_node_cap_is_refused_naming_the_key(bad, match):
+    with pytest.raises(ConfigError, match=r"model\.importance\." + match):
+        RatioTraining(**{"normalise": "node", **bad})

@@ -15,3 +15,4 @@ importance:
   min_ess_share: 0.05    # warn when w_hat's effective sample size is below this share of the pool
   context: all           # what w_hat conditions on: the sampler's context (all) or the episode's omega only (omega)
   normalise: null        # null: the joint ratio (the paper's); node: over its mean at each node, the conditional ratio
+  node_cap: null         # with normalise=node: a node's weights keep mean min(their mean, node_cap) instead of 1
