@@ -23,12 +23,12 @@ from pathlib import Path
 
 import numpy as np
 from hydra import compose, initialize_config_dir
-from gandi.schema import register_schema
+from gandi.config.schema import register_schema
 
-from gandi.diagnose import success_by_budget
-from gandi.domains import make_planning_domain
-from gandi.samplers import domain_uniform_sampler
-from gandi.search import Budget, search
+from gandi.run.diagnose import success_by_budget
+from gandi.plan.domains import make_planning_domain
+from gandi.plan.samplers import domain_uniform_sampler
+from gandi.plan.search import Budget, search
 
 CONF = Path(__file__).resolve().parents[1] / "conf"
 
@@ -43,7 +43,7 @@ def main() -> None:
     args = parser.parse_args()
     budgets = sorted(int(b) for b in args.budgets.split(","))
 
-    register_schema()  # the presets name the schema (gandi/schema.py)
+    register_schema()  # the presets name the schema (gandi/config/schema.py)
     with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
         cfg = compose("config", overrides=args.overrides)
     domain = make_planning_domain(cfg.domain)

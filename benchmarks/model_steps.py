@@ -17,17 +17,17 @@ from pathlib import Path
 import numpy as np
 import torch
 from hydra import compose, initialize_config_dir
-from gandi.schema import register_schema
+from gandi.config.schema import register_schema
 
-from gandi.models import MODELS
-from gandi.settings import RunSettings
-from gandi.trainer import seed_everything
+from gandi.learn.registry import MODELS
+from gandi.config.settings import RunSettings
+from gandi.learn.trainer import seed_everything
 
 CONF = str(Path(__file__).resolve().parents[1] / "conf")
 
 
 def steps_per_second(model: str, overrides: list[str], steps: int) -> float:
-    register_schema()  # the presets name the schema (gandi/schema.py)
+    register_schema()  # the presets name the schema (gandi/config/schema.py)
     with initialize_config_dir(config_dir=CONF, version_base="1.3"):
         cfg = compose("config", overrides=["domain=bin_packing", f"model={model}", *overrides])
     learn = RunSettings.from_config(cfg).learn

@@ -35,8 +35,8 @@ from typing import Any, Callable
 
 import numpy as np
 
-from gandi.samplers import domain_uniform_sampler
-from gandi.search import Budget, PlannerSettings
+from gandi.plan.samplers import domain_uniform_sampler
+from gandi.plan.search import Budget, PlannerSettings
 from tasks import bin_packing as bp
 from tasks import pybullet_world as pw
 from tasks import reconfiguration as rc

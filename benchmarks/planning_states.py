@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-from gandi.samplers import domain_uniform_sampler
+from gandi.plan.samplers import domain_uniform_sampler
 
 
 def random_states(domain: Any, count: int, batch: int, rng: np.random.Generator) -> list[tuple[Any, Any]]:

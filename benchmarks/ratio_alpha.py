@@ -21,18 +21,18 @@ from pathlib import Path
 import numpy as np
 import torch
 from hydra import compose, initialize_config_dir
-from gandi.schema import register_schema
+from gandi.config.schema import register_schema
 
-from gandi.data import ActionScaler, ContextScaler
-from gandi.experience import labelled_actions
-from gandi.learn import training_tensors
-from gandi.metrics import ratio_nmse
-from gandi.rng import Streams
-from gandi.run_planning import collect_experience
-from gandi.samplers import learned_actions
-from gandi.settings import RunSettings
-from gandi.domains import make_planning_domain
-from gandi.training_data import TargetInputs, bootstrap
+from gandi.plan.data import ActionScaler, ContextScaler
+from gandi.plan.experience import labelled_actions
+from gandi.learn.fitting import training_tensors
+from gandi.evaluate.metrics import ratio_nmse
+from gandi.core.rng import Streams
+from gandi.run.planning import collect_experience
+from gandi.plan.samplers import learned_actions
+from gandi.config.settings import RunSettings
+from gandi.plan.domains import make_planning_domain
+from gandi.learn.training_data import TargetInputs, bootstrap
 from tasks.toy_gmm import ToyGMM
 
 CONF = str(Path(__file__).resolve().parents[1] / "conf")
@@ -60,7 +60,7 @@ def main() -> None:
     logging.basicConfig(level=logging.WARNING)
     logging.getLogger("gandi").setLevel(logging.ERROR)
     torch.set_num_threads(1)
-    register_schema()  # the presets name the schema (gandi/schema.py)
+    register_schema()  # the presets name the schema (gandi/config/schema.py)
     with initialize_config_dir(config_dir=CONF, version_base="1.3"):
         cfg = compose("config", overrides=["model=gandi", *args.overrides])
     run = RunSettings.from_config(cfg)

@@ -26,8 +26,8 @@ import time
 
 import numpy as np
 
-from gandi.search import Budget, search
-from gandi.stats import wilson_interval
+from gandi.plan.search import Budget, search
+from gandi.core.stats import wilson_interval
 from tasks import reconfiguration as rc
 
 SEED_START = 1_000_000

@@ -28,13 +28,14 @@ import gandi  # noqa: F401  (before numpy: numpy's BLAS then runs one thread, as
 import numpy as np
 import torch
 from hydra import compose, initialize_config_dir
-from gandi.schema import register_schema
+from gandi.config.schema import register_schema
 
-from gandi.domains import make_planning_domain
-from gandi.settings import RunSettings
-from gandi.resampling import SIR_CHECKPOINT, RatioScorer, resampling_planning_sampler
-from gandi.samplers import GeneratorSampler, Sampler, buffered_planning_sampler, domain_uniform_sampler
-from gandi.search import PlannerSettings
+from gandi.plan.domains import make_planning_domain
+from gandi.config.settings import RunSettings
+from gandi.learn.resampling import SIR_CHECKPOINT, RatioScorer, resampling_planning_sampler
+from gandi.learn.generator import GeneratorSampler, buffered_planning_sampler
+from gandi.plan.samplers import Sampler, domain_uniform_sampler
+from gandi.plan.search import PlannerSettings
 
 CONF = Path(__file__).resolve().parents[1] / "conf"
 
@@ -66,7 +67,7 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(1)
 
-    register_schema()  # the presets name the schema (gandi/schema.py)
+    register_schema()  # the presets name the schema (gandi/config/schema.py)
     with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
         cfg = compose("config", overrides=args.overrides)
     domain = make_planning_domain(cfg.domain)

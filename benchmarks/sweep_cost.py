@@ -17,7 +17,7 @@ import argparse
 from collections import defaultdict
 from pathlib import Path
 
-from gandi.sweep_results import gather
+from gandi.report.sweep_results import gather
 
 STAGES = ("collect", "targets", "train", "selection", "evaluation")
 

@@ -47,7 +47,7 @@ def run_job(job: tuple[str, list[int], list[str]]) -> list[dict]:
     from hydra import compose, initialize_config_dir
 
     from gandi.main import run
-    from gandi.schema import register_schema
+    from gandi.config.schema import register_schema
 
     logging.disable(logging.INFO)
     torch.set_num_threads(1)

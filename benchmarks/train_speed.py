@@ -1,6 +1,6 @@
 """Training speed: steps/s for GAN and GANDI on the toy, the Trainer's overhead against a bare
 torch loop doing the same steps, and one seed against three seeds trained as one batch
-(``train.seeds``, ``gandi.seed_batch``) on the dense and the conv architectures.
+(``train.seeds``, ``gandi.learn.seed_batch``) on the dense and the conv architectures.
 Prints tables; run: python benchmarks/train_speed.py"""
 
 from __future__ import annotations
@@ -13,14 +13,14 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from gandi.callbacks import ModelCheckpoint, ProgressLog
-from gandi.data import ActionScaler
-from gandi.gan import GANModule, GanOptim
-from gandi.importance import RatioModule
-from gandi.logger import TensorBoardLogger
-from gandi.nets import ArchConfig
-from gandi.seed_batch import fit_seed_batch
-from gandi.trainer import ShuffledBatches, Trainer, seed_everything
+from gandi.learn.callbacks import ModelCheckpoint, ProgressLog
+from gandi.plan.data import ActionScaler
+from gandi.learn.gan import GANModule, GanOptim
+from gandi.learn.importance import RatioModule
+from gandi.learn.logger import TensorBoardLogger
+from gandi.learn.nets import ArchConfig
+from gandi.learn.seed_batch import fit_seed_batch
+from gandi.learn.trainer import ShuffledBatches, Trainer, seed_everything
 
 ARCH = ArchConfig("dense", noise_dim=4, d_hidden=(64, 64), g_hidden=(64, 64), w_hidden=(64, 64),
                   d_activation="leaky_relu")
@@ -123,7 +123,7 @@ def seed_batch_rates(arch: ArchConfig, context: tuple[int, ...], action_dim: int
 
 
 def print_seed_batches(repeats: int) -> None:
-    print(f"\n3 seeds: one at a time against one batch (gandi.seed_batch); GAN steps, batch 32, stable optim "
+    print(f"\n3 seeds: one at a time against one batch (gandi.learn.seed_batch); GAN steps, batch 32, stable optim "
           f"(EMA); best of {repeats}")
     print(f"{'architecture':36s} {'1 seed steps/s':>15s} {'batch: steps/s/seed':>20s} {'throughput':>11s}")
     for label, (arch, context, action_dim) in SEED_BATCH_CASES.items():

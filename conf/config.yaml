@@ -1,7 +1,7 @@
 # gandi: compose with domain=, model=, arch=, optim=, planner=, train=, eval= (see README).
 # The default run: GANDI on bin packing, 20 training episodes, against the uniform sampler.
 defaults:
-  - gandi_schema     # the types of every key (gandi/schema.py): bad types and unknown keys are refused
+  - gandi_schema     # the types of every key (gandi/config/schema.py): bad types and unknown keys are refused
   - domain: bin_packing
   - model: gandi
   - arch: dense

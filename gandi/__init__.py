@@ -10,7 +10,7 @@ import sys
 if "numpy" not in sys.modules:
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-from gandi import resolvers  # noqa: E402
+from gandi.config import resolvers  # noqa: E402
 
 __version__ = "0.1.0"
 resolvers.register()

@@ -17,18 +17,18 @@ import torch
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
-from gandi.cli import finished_already, one_line_errors, resolve_printed_config
-from gandi.config import validate
-from gandi.domains import PLANNING_DOMAINS, check_context_shape, make_planning_domain
-from gandi.errors import ConfigError
-from gandi.experiment import Experiment, run_experiments
-from gandi.io import atomic_write_json, atomic_write_text
-from gandi.learn import check_networks
-from gandi.logger import TensorBoardLogger
-from gandi.models import model_spec
-from gandi.schema import register_schema
-from gandi.settings import RunSettings
-from gandi.shared_results import SharedResults
+from gandi.run.cli import finished_already, one_line_errors, resolve_printed_config
+from gandi.config.validation import validate
+from gandi.plan.domains import PLANNING_DOMAINS, check_context_shape, make_planning_domain
+from gandi.core.errors import ConfigError
+from gandi.run.experiment import Experiment, run_experiments
+from gandi.core.io import atomic_write_json, atomic_write_text
+from gandi.learn.fitting import check_networks
+from gandi.learn.logger import TensorBoardLogger
+from gandi.learn.registry import model_spec
+from gandi.config.schema import register_schema
+from gandi.config.settings import RunSettings
+from gandi.run.uniform_cache import SharedResults
 
 log = logging.getLogger("gandi")
 
@@ -36,12 +36,12 @@ HPARAM_KEYS = ("domain.name", "model.name", "arch.kind", "optim.name", "seed", "
                "train.max_steps", "train.batch_size", "train.episodes")
 
 
-# (settings, workdir, logger) -> the experiment (a generator, gandi.experiment) of one run
+# (settings, workdir, logger) -> the experiment (a generator, gandi.run.experiment) of one run
 ExperimentFactory = Callable[[RunSettings, Path, TensorBoardLogger], Experiment]
 
 
 def _toy_experiment(run: RunSettings) -> ExperimentFactory:
-    from gandi.run_toy import run_toy
+    from gandi.run.toy import run_toy
     from tasks.toy_gmm import ToyConfigError, ToyGMM
 
     try:
@@ -53,13 +53,13 @@ def _toy_experiment(run: RunSettings) -> ExperimentFactory:
 
 
 def _planning_experiment(run: RunSettings) -> ExperimentFactory:
-    from gandi.run_planning import run_planning
+    from gandi.run.planning import run_planning
 
     return functools.partial(run_planning, domain=make_planning_domain(run.domain))
 
 
 # domain.name -> its experiment, built with the domain (and so its settings checked) up front;
-# every planning domain of gandi.domains runs the planning experiment
+# every planning domain of gandi.plan.domains runs the planning experiment
 EXPERIMENTS: dict[str, Callable[[RunSettings], ExperimentFactory]] = {"toy_gmm": _toy_experiment}
 
 
@@ -79,7 +79,7 @@ def run(cfg: DictConfig, workdir: Path) -> dict[str, Any]:
 
     With ``train.seeds`` the job runs each of those seeds, into ``workdir/seed<N>/`` (each
     folder exactly the run folder of ``seed=<N>`` alone), training them as one batch where the
-    model allows (``gandi.seed_batch``); it returns ``{"seeds": {N: results}}``.
+    model allows (``gandi.learn.seed_batch``); it returns ``{"seeds": {N: results}}``.
 
     A workdir that already holds a finished run of the same settings returns that run's results
     (a relaunched sweep skips its finished jobs); other settings raise ConfigError, unless
@@ -102,7 +102,7 @@ def seed_config(cfg: DictConfig, seed: int) -> DictConfig:
 
 def run_seeds(configs: list[DictConfig], workdirs: list[Path]) -> list[dict[str, Any]]:
     """Run each config (validated) into its workdir (``run``'s work for each seed): finished
-    runs are read back, the others run together (``gandi.experiment.run_experiments``)."""
+    runs are read back, the others run together (``gandi.run.experiment.run_experiments``)."""
     results: dict[int, dict[str, Any]] = {}
     pending: list[tuple[int, RunSettings, Path, TensorBoardLogger]] = []
     experiments: list[Experiment] = []
@@ -137,7 +137,7 @@ def run_seeds(configs: list[DictConfig], workdirs: list[Path]) -> list[dict[str,
 
 def _run_untrained(cfg: DictConfig, settings: RunSettings, experiment: Experiment, workdir: Path,
                    logger: TensorBoardLogger, t0: float) -> dict[str, Any]:
-    """An untrained sampler's run: evaluated once for all ``train.*`` settings (``gandi.shared_results``)."""
+    """An untrained sampler's run: evaluated once for all ``train.*`` settings (``gandi.run.uniform_cache``)."""
     with SharedResults(cfg).locked() as shared:
         out = shared.load()
         if out is not None:

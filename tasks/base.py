@@ -1,6 +1,6 @@
 """The interface a planning domain offers the planner and the learner.
 
-The planner (``gandi.search``) knows a domain only through these methods, and a sampler only
+The planner (``gandi.plan.search``) knows a domain only through these methods, and a sampler only
 through ``sample(context, k, rng)``. Domains know nothing of learning.
 """
 
@@ -11,7 +11,6 @@ from typing import Any, Protocol, Sequence
 
 import numpy as np
 
-from tasks.sample_layouts import SampleLayout
 
 
 @dataclass(frozen=True)
@@ -79,7 +78,7 @@ class DomainBase:
         return None
 
     def instance_from_omega(self, seed: int, omega: np.ndarray) -> Any:
-        """The inverse of ``omega``, so costly instances can be cached on disk (gandi.instances)."""
+        """The inverse of ``omega``, so costly instances can be cached on disk (gandi.plan.instances)."""
         raise NotImplementedError(f"{type(self).__name__} does not rebuild instances from omega")
 
     def complete(self, instance: Any, state: Any) -> Any | None:
@@ -94,11 +93,6 @@ class DomainBase:
         what it grows by. The default domain has none to count."""
         return 0
 
-    def sample_layout(self) -> SampleLayout | None:
-        """How the report's samples figure shows this domain (``tasks.sample_layouts``: the action
-        columns per row, the scene behind them, the episode to show); None: plain scatters of
-        consecutive action columns over the action box."""
-        return None
 
 
 def offers(domain: object, feature: str) -> bool:

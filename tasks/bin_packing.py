@@ -83,7 +83,6 @@ import numpy as np
 
 from tasks import pybullet_world as pw
 from tasks import side_grasp
-from tasks import sample_layouts
 from tasks.base import Transition
 from tasks.side_grasp import (BODY_HEIGHT, COVER_CLEARANCE, DEFAULT_IK, FLOOR_HEIGHT, PANDA_BASE_YAW, PARKED,
                               REFERENCE_RESTARTS, SEED_GRID_STEP, WALL_THICKNESS, ArmCheck, Seed, SeedTable,
@@ -446,7 +445,3 @@ class BinPacking(ShelfDomain):
         if np.shape(omega) != (2,):
             raise ValueError(f"a bin packing omega is [n_obj, size], got shape {np.shape(omega)}")
         return BinPackingInstance(seed, int(omega[0]), float(omega[1]))
-
-    def sample_layout(self) -> sample_layouts.SampleLayout:
-        """The report's samples figure: the placements over this domain's bin."""
-        return sample_layouts.bin_packing_layout(self.geometry)

@@ -86,7 +86,6 @@ import pybullet
 
 from tasks import pybullet_world as pw
 from tasks import side_grasp
-from tasks import sample_layouts
 from tasks.base import Transition
 from tasks.side_grasp import (ARM_CHECKS, BODY_HEIGHT, COVER_CLEARANCE, DEFAULT_IK, FLOOR_HEIGHT, PANDA_BASE_YAW,
                               PARKED, REFERENCE_RESTARTS, SEED_GRID_STEP, WALL_THICKNESS, ArmCheck, Seed, ShelfDomain,
@@ -492,9 +491,6 @@ class Reconfiguration(ShelfDomain):
     def uniform_sampler(self) -> "UniformReconfigurationSampler":
         return UniformReconfigurationSampler(self.n_choices)
 
-    def sample_layout(self) -> sample_layouts.SampleLayout:
-        """The report's samples figure: the placements over the bin and the solution's moves."""
-        return sample_layouts.reconfiguration_layout()
 
 @dataclass(frozen=True)
 class UniformReconfigurationSampler:

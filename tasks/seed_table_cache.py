@@ -62,7 +62,7 @@ def save_table(path: Path, table: SeedTable) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
     try:
-        with open(tmp, "xb") as f:  # plain open: the file gets the umask's mode, as gandi.io's writes do
+        with open(tmp, "xb") as f:  # plain open: the file gets the umask's mode, as gandi.core.io's writes do
             np.savez(f, cells=cells, counts=counts, joints=joints, branches=branches)
         os.replace(tmp, path)
     except BaseException:

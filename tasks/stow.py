@@ -87,7 +87,6 @@ import numpy as np
 
 from tasks import pybullet_world as pw
 from tasks import side_grasp
-from tasks import sample_layouts
 from tasks.base import Transition
 from tasks.side_grasp import (BODY_HEIGHT, COVER_CLEARANCE, DEFAULT_IK, FLOOR_HEIGHT, PANDA_BASE_YAW, PARKED,
                               SEED_GRID_STEP, WALL_THICKNESS, ArmCheck, Cell, Seed, SeedTable, ShelfDomain, ShelfWorld,
@@ -447,7 +446,7 @@ class UniformStowSampler:
         return self.complete(context, self.first_stage(context, k, rng), rng)
 
     def first_stage(self, context: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
-        """(k, 2) uniform placements: the cheap half of an action (``gandi.resampling`` scores these
+        """(k, 2) uniform placements: the cheap half of an action (``gandi.learn.resampling`` scores these
         before any base is searched)."""
         return uniform_placements(rng, k, self.placements, self.crowding.object_size)
 
@@ -557,7 +556,3 @@ class Stow(ShelfDomain):
 
     def uniform_sampler(self) -> UniformStowSampler:
         return UniformStowSampler(self.uniform_placements, self.crowding, ik=self.ik)
-
-    def sample_layout(self) -> sample_layouts.SampleLayout:
-        """The report's samples figure: placements over the bins, base poses in front of them."""
-        return sample_layouts.stow_layout(self.crowding.obstacle_size)

@@ -11,7 +11,7 @@ import torch
 from hydra import compose, initialize_config_dir
 from omegaconf import DictConfig
 
-from gandi.schema import register_schema
+from gandi.config.schema import register_schema
 from tasks.seed_table_cache import CACHE_ENV
 
 ROOT = Path(__file__).resolve().parents[1]

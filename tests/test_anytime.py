@@ -1,4 +1,4 @@
-"""Success against cost (gandi/anytime.py): one evaluation's curve in sampled actions equals
+"""Success against cost (gandi/plan/anytime.py): one evaluation's curve in sampled actions equals
 separate runs at the smaller budgets, and a trial's arm checks include a sampler's own."""
 
 from __future__ import annotations
@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 
 import tasks.side_grasp as side_grasp
-from gandi.anytime import success_by_budget
-from gandi.evaluate import Trial
-from gandi.samplers import domain_uniform_sampler
-from gandi.search import Budget, PlannerSettings
+from gandi.plan.anytime import success_by_budget
+from gandi.evaluate.trials import Trial
+from gandi.plan.samplers import domain_uniform_sampler
+from gandi.plan.search import Budget, PlannerSettings
 from tasks.bin_packing import BinPacking
 from tasks.stow import Stow
 

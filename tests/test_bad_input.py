@@ -14,7 +14,7 @@ from gandi import main as gandi_main
 
 ROOT = Path(__file__).resolve().parents[1]
 
-HYDRA, OURS = 1, 2  # exit statuses: Hydra's composition errors, gandi's own (gandi.cli.EXIT_BAD_INPUT)
+HYDRA, OURS = 1, 2  # exit statuses: Hydra's composition errors, gandi's own (gandi.run.cli.EXIT_BAD_INPUT)
 
 BAD_INPUTS = [
     # (overrides, text the error must contain, exit status)

@@ -11,8 +11,8 @@ import pybullet
 import pytest
 from omegaconf import OmegaConf
 
-from gandi.domains import make_planning_domain
-from gandi.errors import ConfigError
+from gandi.plan.domains import make_planning_domain
+from gandi.core.errors import ConfigError
 from tasks import bin_packing as bp
 from tasks import pybullet_world as pw
 from tasks.seed_table_cache import load_table, table_path

@@ -5,10 +5,11 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from gandi.data import ActionScaler
-from gandi.nets import ArchConfig, ConditionalNet
-from gandi.samplers import BufferedSampler, GeneratorSampler, UniformMix, UniformSampler
-from gandi.search import Budget, search
+from gandi.plan.data import ActionScaler
+from gandi.learn.nets import ArchConfig, ConditionalNet
+from gandi.learn.generator import BufferedSampler, GeneratorSampler
+from gandi.plan.samplers import UniformMix, UniformSampler
+from gandi.plan.search import Budget, search
 from line_domain import LineDomain
 
 ARCH = ArchConfig("dense", noise_dim=2, d_hidden=(16,), g_hidden=(16,), w_hidden=(16,))

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from gandi.data import ActionScaler
-from gandi.samplers import UniformChoice, UniformSampler, learned_actions, planning_sampler
+from gandi.plan.data import ActionScaler
+from gandi.plan.samplers import UniformChoice, UniformSampler, learned_actions, planning_sampler
 from tasks.base import DomainBase
 
 PLACEMENT = UniformSampler(ActionScaler(np.array([0.0, 0.0]), np.array([0.7, 0.4])))

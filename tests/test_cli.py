@@ -14,7 +14,7 @@ import torch
 from omegaconf import OmegaConf
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
-from gandi.checkpoint import GENERATOR_FORMAT, load_checkpoint
+from gandi.learn.checkpoint import GENERATOR_FORMAT, load_checkpoint
 
 ROOT = Path(__file__).resolve().parents[1]
 SMALL = ["domain=toy_gmm", "train.max_epochs=3", "eval.n_samples=300", "eval.ratio_points=300"]

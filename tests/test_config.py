@@ -7,11 +7,11 @@ import itertools
 import pytest
 from hydra.errors import MissingConfigException
 
-from gandi.errors import ConfigError
-from gandi.settings import arch_settings, learn_settings
+from gandi.core.errors import ConfigError
+from gandi.config.settings import arch_settings, learn_settings
 from gandi.main import run
-from gandi.models import MODELS as REGISTRY
-from gandi.nets import ConditionalNet
+from gandi.learn.registry import MODELS as REGISTRY
+from gandi.learn.nets import ConditionalNet
 
 MODELS = tuple(REGISTRY)  # every registered model has its conf/model file
 ARCHS = ("dense", "conv")

@@ -10,16 +10,16 @@ import numpy as np
 import pytest
 import torch
 
-from gandi.callbacks import ModelCheckpoint
-from gandi.checkpoint import GENERATOR_FORMAT, TRAINER_FORMAT, load_checkpoint
-from gandi.cvae import CVAEModule, CVAESettings, cvae_module, encoder_spec
-from gandi.errors import ConfigError
-from gandi.gan import GanOptim
-from gandi.models import MODELS, model_spec
-from gandi.nets import ArchConfig
-from gandi.settings import LearnSettings, TrainSettings
-from gandi.trainer import ShuffledBatches, Trainer
-from gandi.training_data import on_target
+from gandi.learn.callbacks import ModelCheckpoint
+from gandi.learn.checkpoint import GENERATOR_FORMAT, TRAINER_FORMAT, load_checkpoint
+from gandi.learn.cvae import CVAEModule, CVAESettings, cvae_module, encoder_spec
+from gandi.core.errors import ConfigError
+from gandi.learn.gan import GanOptim
+from gandi.learn.registry import MODELS, model_spec
+from gandi.learn.nets import ArchConfig
+from gandi.learn.settings import LearnSettings, TrainSettings
+from gandi.learn.trainer import ShuffledBatches, Trainer
+from gandi.learn.training_data import on_target
 
 ARCH = ArchConfig("dense", noise_dim=4, d_hidden=(32, 32), g_hidden=(32, 32), w_hidden=(32, 32),
                   d_activation="leaky_relu")

@@ -7,15 +7,15 @@ import pytest
 import torch
 from omegaconf import OmegaConf
 
-from gandi.callbacks import epoch_checkpoint_name
-from gandi.checkpoint import GENERATOR_FORMAT, save_checkpoint
-from gandi.errors import ConfigError
-from gandi.evaluate import (UNIFORM, TrialRunner, TrialSetup, check_seed_ranges, select_epoch,
+from gandi.learn.callbacks import epoch_checkpoint_name
+from gandi.learn.checkpoint import GENERATOR_FORMAT, save_checkpoint
+from gandi.core.errors import ConfigError
+from gandi.evaluate.trials import (UNIFORM, TrialRunner, TrialSetup, check_seed_ranges, select_epoch,
                             selection_epochs, summarize)
-from gandi.gan import GANModule, GanOptim
-from gandi.nets import ArchConfig
-from gandi.run_planning import evaluation_settings
-from gandi.settings import EvalSettings, RunSettings
+from gandi.learn.gan import GANModule, GanOptim
+from gandi.learn.nets import ArchConfig
+from gandi.run.planning import evaluation_settings
+from gandi.config.settings import EvalSettings, RunSettings
 
 
 def test_selection_picks_the_argmax_of_fabricated_scores():
@@ -86,10 +86,10 @@ def test_a_time_limit_replaces_the_count_budget(compose_cfg):
 
 
 def test_coverage_reports_the_feasible_share_by_depth_and_the_failed_budget():
-    from gandi.evaluate import Trial, coverage
-    from gandi.samplers import UniformSampler
-    from gandi.data import ActionScaler
-    from gandi.search import Budget, search
+    from gandi.evaluate.trials import Trial, coverage
+    from gandi.plan.samplers import UniformSampler
+    from gandi.plan.data import ActionScaler
+    from gandi.plan.search import Budget, search
     from line_domain import LineDomain
 
     domain = LineDomain(min_step=0.6)  # a uniform step in [-1, 1] is feasible with probability 0.2

@@ -7,11 +7,11 @@ import json
 import numpy as np
 import pytest
 
-from gandi.domains import make_planning_domain
-from gandi.errors import ConfigError
-from gandi.experience import ExperienceError, labelled_actions
-from gandi.run_planning import collect_experience, experience_cache
-from gandi.settings import RunSettings
+from gandi.plan.domains import make_planning_domain
+from gandi.core.errors import ConfigError
+from gandi.plan.experience import ExperienceError, labelled_actions
+from gandi.run.planning import collect_experience, experience_cache
+from gandi.config.settings import RunSettings
 from line_domain import LineDomain
 
 DOMAIN = LineDomain(min_step=0.6)  # 20% of samples feasible: ~40% of searches succeed in 20 samples
@@ -94,7 +94,7 @@ def test_evaluation_seeds_must_not_overlap_training(compose_cfg, tmp_path):
 
 
 def test_a_cache_opens_by_its_folder_and_a_renamed_one_is_refused(cfg, tmp_path):
-    from gandi.experience import ExperienceCache
+    from gandi.plan.experience import ExperienceCache
 
     _, cache = collect_experience(cfg, DOMAIN, 2)
     opened = ExperienceCache.open(cache.dir)

@@ -9,9 +9,9 @@ import types
 import pytest
 
 from conftest import ROOT
-from gandi.domains import PLANNING_DOMAINS
-from gandi.models import MODELS
-from gandi.nets import CONTEXT_ENCODERS
+from gandi.plan.domains import PLANNING_DOMAINS
+from gandi.learn.registry import MODELS
+from gandi.learn.nets import CONTEXT_ENCODERS
 
 GUIDE = ROOT / "docs" / "extending.md"
 

@@ -21,17 +21,17 @@ import os, sys
 from pathlib import Path
 os.umask(int(sys.argv[1], 8))
 import torch
-import gandi.io
-from gandi.checkpoint import GENERATOR_FORMAT, save_checkpoint
+import gandi.core.io
+from gandi.learn.checkpoint import GENERATOR_FORMAT, save_checkpoint
 if sys.argv[3] == "fallback":
-    gandi.io._PROC_STATUS = Path("/nonexistent/status")
+    gandi.core.io._PROC_STATUS = Path("/nonexistent/status")
 out = Path(sys.argv[2])
 with open(out / "plain.txt", "w") as f:
     f.write("for reference")
-gandi.io.atomic_write_text(out / "notes.txt", "hello")
-gandi.io.atomic_write_json(out / "results.json", {"success_rate": 0.5})
+gandi.core.io.atomic_write_text(out / "notes.txt", "hello")
+gandi.core.io.atomic_write_json(out / "results.json", {"success_rate": 0.5})
 save_checkpoint(out / "epoch_001.pt", {"generator": {"w": torch.zeros(2)}}, GENERATOR_FORMAT)
-print(oct(gandi.io.current_umask()), oct(os.umask(0)))
+print(oct(gandi.core.io.current_umask()), oct(os.umask(0)))
 """
 
 WRITTEN = ("notes.txt", "results.json", "epoch_001.pt")

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import torch
 
-from gandi.callbacks import GeneratorSpread
-from gandi.learn import health_contexts
-from gandi.trainer import TrainModule
+from gandi.learn.callbacks import GeneratorSpread
+from gandi.learn.fitting import health_contexts
+from gandi.learn.trainer import TrainModule
 
 
 class ScaledNoise(TrainModule):

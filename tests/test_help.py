@@ -7,7 +7,7 @@ import sys
 
 from conftest import CONF, ROOT
 
-from gandi.cli import resolve_printed_config
+from gandi.run.cli import resolve_printed_config
 
 GROUPS = ("domain", "model", "arch", "optim", "planner", "train", "eval", "experiment", "hydra/launcher")
 

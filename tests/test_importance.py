@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 import torch
 
-from gandi.callbacks import EarlyStopping
-from gandi.errors import ConfigError
-from gandi.importance import RatioTraining, bootstrap_indices, fit_ratio, lsif_loss, normalise_by_group
-from gandi.metrics import ratio_nmse
-from gandi.nets import ArchConfig
-from gandi.trainer import ShuffledBatches, Trainer, TrainModule
+from gandi.learn.callbacks import EarlyStopping
+from gandi.core.errors import ConfigError
+from gandi.learn.importance import RatioTraining, bootstrap_indices, fit_ratio, lsif_loss, normalise_by_group
+from gandi.evaluate.metrics import ratio_nmse
+from gandi.learn.nets import ArchConfig
+from gandi.learn.trainer import ShuffledBatches, Trainer, TrainModule
 from tasks.toy_gmm import GaussianMixture, ToyGMM
 
 ARCH = ArchConfig("dense", noise_dim=4, d_hidden=(64, 64), g_hidden=(64, 64), w_hidden=(64, 64))
@@ -126,7 +126,7 @@ def test_early_stopping_stops_at_a_non_finite_metric_and_restores_the_best_weigh
 
 
 def test_effective_sample_size_of_equal_and_concentrated_weights():
-    from gandi.importance import effective_sample_size
+    from gandi.learn.importance import effective_sample_size
 
     assert effective_sample_size(np.ones(50)) == pytest.approx(50.0)
     assert effective_sample_size(np.array([0.0, 0.0, 7.0, -1.0])) == pytest.approx(1.0)  # negatives clip to 0
@@ -153,9 +153,9 @@ def _unsupported_bootstrap(alpha: float, seed: int):
     import tempfile
     from pathlib import Path
 
-    from gandi.gan import GanOptim
-    from gandi.settings import LearnSettings, TrainSettings
-    from gandi.training_data import TargetInputs, bootstrap
+    from gandi.learn.gan import GanOptim
+    from gandi.learn.settings import LearnSettings, TrainSettings
+    from gandi.learn.training_data import TargetInputs, bootstrap
 
     rng = np.random.default_rng(seed)
     on = np.clip(rng.normal(0.45, 0.2, (30, 1)), -1, 1)  # about 60% of p's mass lies beyond 0.4
@@ -170,11 +170,11 @@ def _unsupported_bootstrap(alpha: float, seed: int):
 
 @pytest.mark.parametrize("seed", [0, 1])
 def test_a_bounded_ratio_keeps_the_bootstrap_broad_where_the_plain_one_collapses(seed, caplog):
-    with caplog.at_level("WARNING", logger="gandi.training_data"):
+    with caplog.at_level("WARNING", logger="gandi.learn.training_data"):
         plain = _unsupported_bootstrap(0.0, seed)
     assert plain["w_hat_ess_low"] and "min_ess_share" in caplog.text  # the warning fires
     caplog.clear()
-    with caplog.at_level("WARNING", logger="gandi.training_data"):
+    with caplog.at_level("WARNING", logger="gandi.learn.training_data"):
         bounded = _unsupported_bootstrap(0.1, seed)
     assert not bounded["w_hat_ess_low"] and "min_ess_share" not in caplog.text
     # measured over seeds 0-3: 16-19 unique of the 430 pool actions (ESS 2-3%) with alpha = 0,
@@ -186,10 +186,10 @@ def test_a_bounded_ratio_keeps_the_bootstrap_broad_where_the_plain_one_collapses
 def test_an_omega_conditioned_ratio_ignores_the_rest_of_the_context(tmp_path):
     """With model.importance.context=omega the ratio sees (action, omega); the GAN's data keeps
     the full context. Here the full context would give the on-target rows away (a flag column)."""
-    from gandi.data import ActionScaler, LabelledActions
-    from gandi.gan import GanOptim
-    from gandi.learn import train_sampler
-    from gandi.settings import LearnSettings, TrainSettings
+    from gandi.plan.data import ActionScaler, LabelledActions
+    from gandi.learn.gan import GanOptim
+    from gandi.learn.fitting import train_sampler
+    from gandi.learn.settings import LearnSettings, TrainSettings
 
     rng = np.random.default_rng(0)
     n_on, n_off = 60, 300
@@ -211,10 +211,10 @@ def test_an_omega_conditioned_ratio_ignores_the_rest_of_the_context(tmp_path):
 
 
 def test_an_omega_conditioned_ratio_needs_omegas():
-    from gandi.errors import ConfigError
-    from gandi.gan import GanOptim
-    from gandi.settings import LearnSettings
-    from gandi.training_data import TargetInputs
+    from gandi.core.errors import ConfigError
+    from gandi.learn.gan import GanOptim
+    from gandi.learn.settings import LearnSettings
+    from gandi.learn.training_data import TargetInputs
 
     settings = LearnSettings("gandi", ARCH, GanOptim("stable", 2e-4, 2e-4, (0.5, 0.999), None),
                              importance=RatioTraining(context="omega"))

@@ -8,7 +8,7 @@ import numpy as np
 
 from tasks.base import DomainBase
 
-from gandi.instances import InstanceStore, instance_cache_dir
+from gandi.plan.instances import InstanceStore, instance_cache_dir
 
 
 @dataclass(frozen=True)

@@ -15,15 +15,15 @@ import pytest
 import torch
 from omegaconf import OmegaConf
 
-from gandi.callbacks import ModelCheckpoint
-from gandi.checkpoint import GENERATOR_FORMAT, load_checkpoint
-from gandi.domains import make_planning_domain
-from gandi.errors import CheckpointError
-from gandi.gan import GANModule, GanOptim
-from gandi.instances import InstanceStore, hash_path
-from gandi.nets import ArchConfig
-from gandi.samplers import GeneratorSampler
-from gandi.trainer import ShuffledBatches, Trainer
+from gandi.learn.callbacks import ModelCheckpoint
+from gandi.learn.checkpoint import GENERATOR_FORMAT, load_checkpoint
+from gandi.plan.domains import make_planning_domain
+from gandi.core.errors import CheckpointError
+from gandi.learn.gan import GANModule, GanOptim
+from gandi.plan.instances import InstanceStore, hash_path
+from gandi.learn.nets import ArchConfig
+from gandi.learn.generator import GeneratorSampler
+from gandi.learn.trainer import ShuffledBatches, Trainer
 
 CONF = Path(__file__).resolve().parents[1] / "conf" / "domain"
 ARCH = ArchConfig("dense", noise_dim=4, d_hidden=(16,), g_hidden=(16,), w_hidden=(16,), d_activation="leaky_relu")
@@ -109,7 +109,7 @@ def _another_valid_omega(domain, seed: int) -> np.ndarray:
 
 
 def _warnings(caplog) -> list[str]:
-    return [r.getMessage() for r in caplog.records if r.levelno == logging.WARNING and r.name == "gandi.instances"]
+    return [r.getMessage() for r in caplog.records if r.levelno == logging.WARNING and r.name == "gandi.plan.instances"]
 
 
 def test_an_instance_file_replaced_by_another_valid_array_is_not_used(domain, tmp_path, caplog):
@@ -118,7 +118,7 @@ def test_an_instance_file_replaced_by_another_valid_array_is_not_used(domain, tm
     path = tmp_path / f"{SEED}.npy"
     good, recorded = path.read_bytes(), hash_path(path).read_text()
     path.write_bytes(_npy_bytes(_another_valid_omega(domain, SEED)))
-    with caplog.at_level(logging.WARNING, logger="gandi.instances"):
+    with caplog.at_level(logging.WARNING, logger="gandi.plan.instances"):
         assert InstanceStore(domain, tmp_path).get(SEED) == expected
     (message,) = _warnings(caplog)
     assert str(path) in message and "does not match its hash" in message
@@ -129,12 +129,12 @@ def test_an_instance_file_without_a_hash_is_not_used(domain, tmp_path, caplog):
     """An older cache: a valid .npy and no hash beside it."""
     path = tmp_path / f"{SEED}.npy"
     path.write_bytes(_npy_bytes(_another_valid_omega(domain, SEED)))
-    with caplog.at_level(logging.WARNING, logger="gandi.instances"):
+    with caplog.at_level(logging.WARNING, logger="gandi.plan.instances"):
         assert InstanceStore(domain, tmp_path).get(SEED) == domain.instance(SEED)
     (message,) = _warnings(caplog)
     assert str(path) in message and "without a hash" in message
     caplog.clear()
-    with caplog.at_level(logging.WARNING, logger="gandi.instances"):  # now hashed: read quietly
+    with caplog.at_level(logging.WARNING, logger="gandi.plan.instances"):  # now hashed: read quietly
         assert InstanceStore(domain, tmp_path).get(SEED) == domain.instance(SEED)
     assert _warnings(caplog) == []
 
@@ -145,7 +145,7 @@ def test_an_instance_file_with_a_matching_hash_is_used(domain, tmp_path, caplog)
     path, data = tmp_path / f"{SEED}.npy", _npy_bytes(omega)
     path.write_bytes(data)
     hash_path(path).write_text(hashlib.sha256(data).hexdigest())
-    with caplog.at_level(logging.WARNING, logger="gandi.instances"):
+    with caplog.at_level(logging.WARNING, logger="gandi.plan.instances"):
         got = InstanceStore(domain, tmp_path).get(SEED)
     assert got == domain.instance_from_omega(SEED, omega) != domain.instance(SEED)
     assert _warnings(caplog) == []

@@ -1,60 +1,125 @@
-"""The layering: tasks/ knows nothing of gandi/ or torch, the learning modules no pybullet, and
-module-level imports form no cycle."""
+"""The layering, read from the source: every import counts, those inside functions too.
+
+gandi's sub-packages import one way, core <- plan <- learn <- {config, report} <- evaluate <- run,
+with tasks/ beside core (it knows nothing of gandi). No module graph has a circle, and what
+plan/ and tasks/ reach imports neither torch nor matplotlib."""
 
 from __future__ import annotations
 
 import ast
+from pathlib import Path
 
 from conftest import ROOT
 
-PACKAGES = ("gandi", "tasks")
+# sub-package -> the sub-packages its modules may import (their own always)
+ALLOWED = {
+    "tasks": set(),
+    "gandi.core": set(),
+    "gandi.plan": {"tasks", "gandi.core"},
+    "gandi.learn": {"tasks", "gandi.core", "gandi.plan"},
+    "gandi.config": {"tasks", "gandi.core", "gandi.plan", "gandi.learn"},
+    "gandi.report": {"tasks", "gandi.core", "gandi.plan", "gandi.learn"},
+    "gandi.evaluate": {"tasks", "gandi.core", "gandi.plan", "gandi.learn", "gandi.config", "gandi.report"},
+    "gandi.run": {"tasks", "gandi.core", "gandi.plan", "gandi.learn", "gandi.config", "gandi.report",
+                  "gandi.evaluate"},
+}
+TOP_LEVEL = "gandi"  # gandi/__init__.py and the command modules (main, diagnose) may import any layer
+HEAVY = ("torch", "matplotlib")
 
 
-def module_imports() -> dict[str, set[str]]:
-    """Module name -> the names it imports at module level (imports inside functions are lazy on purpose)."""
-    graph: dict[str, set[str]] = {}
-    for package in PACKAGES:
-        for path in sorted((ROOT / package).glob("*.py")):
-            name = f"{package}.{path.stem}"
-            tree = ast.parse(path.read_text())
-            names: set[str] = set()
-            for node in tree.body:
-                if isinstance(node, ast.Import):
-                    names |= {alias.name for alias in node.names}
-                elif isinstance(node, ast.ImportFrom) and node.module:
-                    names.add(node.module)
-                    names |= {f"{node.module}.{alias.name}" for alias in node.names}
-            graph[name] = names
-    return graph
+def module_name(path: Path) -> str:
+    parts = list(path.relative_to(ROOT).with_suffix("").parts)
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
 
 
-def test_tasks_import_nothing_of_gandi_or_torch():
-    for module, names in module_imports().items():
-        if module.startswith("tasks."):
-            assert not {n for n in names if n.split(".")[0] in ("gandi", "torch")}, module
+def imported_names(path: Path) -> set[str]:
+    """Every module name ``path`` imports, anywhere in it (``from a import b`` gives a and a.b)."""
+    names: set[str] = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            names |= {alias.name for alias in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            names.add(node.module)
+            names |= {f"{node.module}.{alias.name}" for alias in node.names}
+    return names
 
 
-def test_the_planner_and_the_learner_keep_to_their_side():
-    graph = module_imports()
-    for module in ("gandi.search", "gandi.solvability"):
-        assert not {n for n in graph[module] if n.split(".")[0] == "torch"}, module
-    for module in ("gandi.nets", "gandi.gan", "gandi.importance", "gandi.trainer", "gandi.learn", "gandi.training_data"):
-        assert not {n for n in graph[module] if n.startswith(("pybullet", "tasks.pybullet_world"))}, module
+def import_graph() -> tuple[dict[str, set[str]], dict[str, set[str]]]:
+    """(module -> the project's modules it imports, module -> the outside packages it imports)."""
+    paths = sorted((ROOT / "gandi").rglob("*.py")) + sorted((ROOT / "tasks").glob("*.py"))
+    names = {module_name(p): imported_names(p) for p in paths}
+    internal = {m: {n for n in imported if n in names and n != m} for m, imported in names.items()}
+    external = {m: {n.split(".")[0] for n in imported if n.split(".")[0] not in ("gandi", "tasks")}
+                for m, imported in names.items()}
+    return internal, external
 
 
-def test_module_level_imports_form_no_cycle():
-    graph = module_imports()
-    edges = {m: {n for n in names if n in graph} for m, names in graph.items()}
+def package_of(module: str) -> str:
+    if module.startswith("tasks"):
+        return "tasks"
+    parts = module.split(".")
+    return ".".join(parts[:2]) if len(parts) > 2 or f"gandi.{parts[-1]}" in ALLOWED else TOP_LEVEL
+
+
+def test_every_module_has_a_layer_and_gandi_keeps_few_top_level_modules():
+    internal, _ = import_graph()
+    top = sorted(m for m in internal if package_of(m) == TOP_LEVEL)
+    assert len([m for m in top if m != "gandi"]) + 1 <= 6, top
+    assert all(package_of(m) in ALLOWED for m in internal if package_of(m) != TOP_LEVEL)
+
+
+def test_each_sub_package_imports_only_the_layers_below_it():
+    internal, _ = import_graph()
+    wrong = [f"{m} imports {n}" for m, imported in internal.items() for n in sorted(imported)
+             if package_of(m) != TOP_LEVEL and package_of(n) not in ALLOWED[package_of(m)] | {package_of(m)}
+             and n not in ("gandi", "tasks")]
+    assert not wrong, "\n".join(wrong)
+
+
+def test_no_module_graph_has_a_circle():
+    internal, _ = import_graph()
+    edges = {m: {n for n in imported if n not in ("gandi", "tasks")} for m, imported in internal.items()}
     state: dict[str, str] = {}
 
     def visit(module: str, path: list[str]) -> None:
         state[module] = "open"
         for other in sorted(edges[module]):
-            assert state.get(other) != "open", "import cycle: " + " -> ".join(path + [module, other])
+            assert state.get(other) != "open", "import circle: " + " -> ".join(path + [module, other])
             if other not in state:
                 visit(other, path + [module])
         state[module] = "done"
 
-    for module in sorted(graph):
+    for module in sorted(edges):
         if module not in state:
             visit(module, [])
+
+
+def reach(module: str, internal: dict[str, set[str]]) -> set[str]:
+    seen, todo = {module}, [module]
+    while todo:
+        for other in internal[todo.pop()] - seen:
+            seen.add(other)
+            todo.append(other)
+    return seen
+
+
+def test_the_planner_and_the_tasks_reach_neither_torch_nor_matplotlib():
+    internal, external = import_graph()
+    for module in internal:
+        if package_of(module) in ("gandi.plan", "tasks"):
+            heavy = {f"{m}: {n}" for m in reach(module, internal) for n in external[m] if n in HEAVY}
+            assert not heavy, f"{module} reaches {sorted(heavy)}"
+
+
+def test_the_learner_builds_no_world():
+    internal, external = import_graph()
+    for module in internal:
+        if package_of(module) == "gandi.learn":
+            direct = {n for n in external[module] if n == "pybullet"}
+            assert not direct, module
+
+
+def test_the_rules_see_imports_inside_functions(tmp_path):
+    source = tmp_path / "lazy.py"
+    source.write_text("def f():\n    import torch\n    from gandi.plan import search\n")
+    assert {"torch", "gandi.plan", "gandi.plan.search"} <= imported_names(source)

@@ -7,13 +7,13 @@ import numpy as np
 import pytest
 from omegaconf import open_dict
 
-from gandi.config import validate
-from gandi.data import ActionScaler, LabelledActions
-from gandi.errors import ConfigError
-from gandi.learn import train_sampler
-from gandi.models import MODELS, ModelSpec, model_spec
-from gandi.rng import Streams
-from gandi.settings import RunSettings
+from gandi.config.validation import validate
+from gandi.plan.data import ActionScaler, LabelledActions
+from gandi.core.errors import ConfigError
+from gandi.learn.fitting import train_sampler
+from gandi.learn.registry import MODELS, ModelSpec, model_spec
+from gandi.core.rng import Streams
+from gandi.config.settings import RunSettings
 from tasks.toy_gmm import ToyGMM
 
 
@@ -53,7 +53,7 @@ def test_an_unknown_model_is_refused_naming_the_key(compose_cfg):
 
 
 def test_untrained_models_are_the_episode_free_ones_of_the_report():
-    from gandi.sweep_results import EPISODE_FREE_MODELS
+    from gandi.report.sweep_results import EPISODE_FREE_MODELS
 
     assert EPISODE_FREE_MODELS == {name for name, spec in MODELS.items() if not spec.trained} == {"uniform"}
 
@@ -62,7 +62,7 @@ def test_a_registered_architecture_builds_nets_that_train(monkeypatch):
     import torch
     from torch import nn
 
-    from gandi.nets import CONTEXT_ENCODERS, ArchConfig, ConditionalNet
+    from gandi.learn.nets import CONTEXT_ENCODERS, ArchConfig, ConditionalNet
 
     class MeanOfRows(nn.Module):
         """Encodes an (objects x pose) context by the mean pose: order-free, two features."""

@@ -9,10 +9,10 @@ import pytest
 import torch
 import torch.nn.functional as F
 
-from gandi.data import ActionScaler
-from gandi.errors import ConfigError
-from gandi.nets import ArchConfig, ConditionalNet, ConvContext, distinct_rows
-from gandi.samplers import GeneratorSampler
+from gandi.plan.data import ActionScaler
+from gandi.core.errors import ConfigError
+from gandi.learn.nets import ArchConfig, ConditionalNet, ConvContext, distinct_rows
+from gandi.learn.generator import GeneratorSampler
 
 DENSE = ArchConfig("dense", noise_dim=4, d_hidden=(64, 64), g_hidden=(64, 64), w_hidden=(64, 64))
 CONV = ArchConfig("conv", noise_dim=4, d_hidden=(32, 256, 32), g_hidden=(32, 32, 32), w_hidden=(32, 32, 32))

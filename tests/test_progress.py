@@ -6,7 +6,7 @@ from __future__ import annotations
 import logging
 import re
 
-from gandi.progress import Progress
+from gandi.core.progress import Progress
 
 log = logging.getLogger("test_progress")
 

@@ -8,8 +8,8 @@ import pickle
 import numpy as np
 import pytest
 
-from gandi.samplers import domain_uniform_sampler
-from gandi.search import Budget, search
+from gandi.plan.samplers import domain_uniform_sampler
+from gandi.plan.search import Budget, search
 from tasks import pybullet_world as pw
 from tasks import reconfiguration as rc
 from tasks.side_grasp import ANGLE_TOLERANCE, POSITION_TOLERANCE

@@ -18,22 +18,21 @@ from matplotlib.colors import to_rgb
 
 from conftest import CONF
 
-from gandi.callbacks import epoch_checkpoint_name
-from gandi.checkpoint import GENERATOR_FORMAT, save_checkpoint
-from gandi.experience import Episode, ExperienceCache
-from gandi.gan import GANModule, GanOptim
-from gandi.nets import ArchConfig
-from gandi.report import aggregate, csv_rows, main, sample_jobs, success_curves
-from gandi.plots import plt
-from gandi.sample_figure import (N_SAMPLES, PANEL_WIDTH, SampleInstance, SamplePanel, choose_episode, draw_samples,
+from gandi.learn.callbacks import epoch_checkpoint_name
+from gandi.learn.checkpoint import GENERATOR_FORMAT, save_checkpoint
+from gandi.plan.experience import Episode, ExperienceCache
+from gandi.learn.gan import GANModule, GanOptim
+from gandi.learn.nets import ArchConfig
+from gandi.report.sweep_report import aggregate, csv_rows, main, sample_jobs, success_curves
+from gandi.core.plots import plt
+from gandi.report.sample_figure import (N_SAMPLES, PANEL_WIDTH, SampleInstance, SamplePanel, choose_episode, draw_samples,
                                  job_domain, plotted_actions, root_context, sample_data, sample_layout)
-from gandi.sweep_results import FinishedJob, ReportError, expected_jobs, gather
-from gandi.samplers import GeneratorSampler
-from tasks.base import offers
+from gandi.report.sweep_results import FinishedJob, ReportError, expected_jobs, gather
+from gandi.learn.generator import GeneratorSampler
 from tasks.bin_packing import DEFAULT_GEOMETRY, BinPacking
 from tasks.reconfiguration import Reconfiguration
-from tasks.sample_layouts import bin_packing_layout, reconfiguration_layout, stow_layout
-from tasks.scenes import reconfiguration_moves, reconfiguration_unreachable
+from gandi.report.sample_layouts import LAYOUTS, bin_packing_layout, reconfiguration_layout, stow_layout
+from gandi.report.scenes import reconfiguration_moves, reconfiguration_unreachable
 from tasks.stow import Stow
 
 ARCH = ArchConfig("dense", noise_dim=4, d_hidden=(16,), g_hidden=(16,), w_hidden=(16,))
@@ -393,11 +392,11 @@ def test_the_domain_layouts_and_a_plain_scatter_without_one():
         assert [v.columns for v in generic.views] == [(0, 1), (1, 2)] and all(v.scene is None for v in generic.views)
 
 
-def test_the_domains_offer_their_layouts():
-    """Needs the overrides of DomainBase.sample_layout in BinPacking, Stow and Reconfiguration."""
+def test_the_domains_are_laid_out_by_name():
+    """Needs LAYOUTS' entries for BinPacking, Stow and Reconfiguration, built from each domain's values."""
     for planning, layout, action_dim in ((BinPacking.wide(), bin_packing_layout(BinPacking.wide().geometry), 2),
                                          (Stow(), stow_layout(), 4), (Reconfiguration(), reconfiguration_layout(), 2)):
-        assert offers(planning, "sample_layout"), planning.name
+        assert planning.name in LAYOUTS
         offered = sample_layout(planning, action_dim)
         assert [(v.title, v.columns, v.limits) for v in offered.views] == [
             (v.title, v.columns, v.limits) for v in layout.views], planning.name
@@ -452,7 +451,7 @@ def test_the_unreachable_region_is_the_back_corners_of_the_empty_bin():
 
 
 def test_selection_noise_ranks_and_correlates():
-    from gandi.selection_noise import ranks, selection_text, spearman
+    from gandi.report.selection_noise import ranks, selection_text, spearman
 
     assert ranks([3.0, 1.0, 3.0, 2.0]).tolist() == [3.5, 1.0, 3.5, 2.0]
     assert spearman([1, 2, 3, 4], [10, 20, 30, 45]) == pytest.approx(1.0)
@@ -466,8 +465,8 @@ def test_selection_noise_ranks_and_correlates():
 
 
 def test_the_anytime_figure_shows_the_most_episodes_and_the_untrained_jobs(tmp_path):
-    from gandi.anytime_figure import anytime_figure
-    from gandi.report import MODEL_COLOURS, anytime_curves
+    from gandi.report.anytime_figure import anytime_figure
+    from gandi.report.sweep_report import MODEL_COLOURS, anytime_curves
 
     curve = {"samples": [[100, 0.2], [200, 0.5]], "checks": [[50, 0.1], [400, 0.5]], "seconds": [[0.1, 0.3]]}
 

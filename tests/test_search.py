@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gandi.data import ActionScaler
-from gandi.errors import ConfigError
-from gandi.experience import Episode
-from gandi.samplers import UniformSampler
-from gandi.search import QUEUE_POLICIES, Budget, search
+from gandi.plan.data import ActionScaler
+from gandi.core.errors import ConfigError
+from gandi.plan.experience import Episode
+from gandi.plan.samplers import UniformSampler
+from gandi.plan.search import QUEUE_POLICIES, Budget, search
 from dead_end_domain import DeadEndDomain
 from line_domain import LineDomain
 
@@ -86,17 +86,17 @@ def test_search_can_start_from_a_given_state():
 
 
 def test_the_planner_imports_no_torch():
-    """gandi.search (the planner, its settings and the Sampler protocol) runs without torch."""
+    """gandi.plan.search (the planner, its settings and the Sampler protocol) runs without torch."""
     import subprocess
     import sys
 
-    code = "import sys, gandi.search; assert 'torch' not in sys.modules, 'torch was imported'"
+    code = "import sys, gandi.plan.search; assert 'torch' not in sys.modules, 'torch was imported'"
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
 
 
 def test_planner_settings_are_checked_when_built():
-    from gandi.search import PlannerSettings
+    from gandi.plan.search import PlannerSettings
 
     with pytest.raises(ConfigError, match="planner.policy"):
         PlannerSettings("best_first", 3, True, 0.0, Budget(max_samples=10))
@@ -158,7 +158,7 @@ def test_bad_planner_settings_are_named():
 
 
 def test_a_domain_may_bring_its_own_uninformed_sampler():
-    from gandi.samplers import UniformSampler, domain_uniform_sampler
+    from gandi.plan.samplers import UniformSampler, domain_uniform_sampler
 
     class Forward:
         def sample(self, context, k, rng):

@@ -1,4 +1,4 @@
-"""Seeds trained as one batch (``gandi.seed_batch``, ``train.seeds``) are the seeds trained
+"""Seeds trained as one batch (``gandi.learn.seed_batch``, ``train.seeds``) are the seeds trained
 one at a time: the same weights after the same steps (to float rounding), the same resume,
 and run folders a single-seed run would write."""
 
@@ -11,13 +11,13 @@ from pathlib import Path
 import pytest
 import torch
 
-from gandi.callbacks import ModelCheckpoint
-from gandi.gan import GANModule, GanOptim
+from gandi.learn.callbacks import ModelCheckpoint
+from gandi.learn.gan import GANModule, GanOptim
 from gandi.main import run
-from gandi.nets import ArchConfig
-from gandi.seed_batch import NotInStep, SeedBatchedGAN, StackedNet, batchable, fit_seed_batch
-from gandi.trainer import ShuffledBatches, Trainer, seed_everything
-from gandi.weighted_gan import WeightedGANModule
+from gandi.learn.nets import ArchConfig
+from gandi.learn.seed_batch import NotInStep, SeedBatchedGAN, StackedNet, batchable, fit_seed_batch
+from gandi.learn.trainer import ShuffledBatches, Trainer, seed_everything
+from gandi.learn.weighted_gan import WeightedGANModule
 
 STABLE = GanOptim("stable", 2e-4, 2e-4, (0.5, 0.999), 0.999)  # with the EMA generator
 PAPER = GanOptim("paper", 1e-3, 1e-3, (0.5, 0.999), None)
@@ -32,7 +32,7 @@ NO_FILE = Path("/nonexistent/last.pt")
 
 def _gan(case: str, seed: int, optim: GanOptim = STABLE) -> GANModule:
     arch, context = CASES[case]
-    seed_everything(seed)  # as gandi.learn builds a seed's module
+    seed_everything(seed)  # as gandi.learn.fitting builds a seed's module
     return GANModule(arch.discriminator(2, context), arch.generator(2, context), optim, noise_seed=1000 + seed)
 
 
@@ -132,7 +132,7 @@ def _comparable(results: dict) -> dict:
 
 @pytest.mark.parametrize("model", ["gan", "cvae"])  # batched, and one seed after another
 def test_a_seeds_job_writes_the_run_folders_of_its_seeds_alone(compose_cfg, tmp_path, model, caplog):
-    with caplog.at_level(logging.INFO, logger="gandi.learn"):
+    with caplog.at_level(logging.INFO, logger="gandi.learn.fitting"):
         both = run(compose_cfg(*TOY, f"model={model}", "train.seeds=[0,2]"), tmp_path / "job")
     assert ("training seeds 0, 2 as one batch" in caplog.text) == (model == "gan")
     assert sorted(both["seeds"]) == [0, 2]

@@ -10,20 +10,20 @@ import textwrap
 import pytest
 
 from conftest import ROOT
-from gandi.errors import ConfigError
-from gandi.settings import RunSettings
+from gandi.core.errors import ConfigError
+from gandi.config.settings import RunSettings
 
 NO_HYDRA = textwrap.dedent("""
     import sys
     from pathlib import Path
     import numpy as np
-    from gandi.data import ActionScaler, LabelledActions
-    from gandi.evaluate import TrialRunner, TrialSetup, summarize
-    from gandi.gan import GanOptim
-    from gandi.learn import train_sampler
-    from gandi.nets import ArchConfig
-    from gandi.search import Budget, PlannerSettings
-    from gandi.settings import LearnSettings, TrainSettings
+    from gandi.plan.data import ActionScaler, LabelledActions
+    from gandi.evaluate.trials import TrialRunner, TrialSetup, summarize
+    from gandi.learn.gan import GanOptim
+    from gandi.learn.fitting import train_sampler
+    from gandi.learn.nets import ArchConfig
+    from gandi.plan.search import Budget, PlannerSettings
+    from gandi.learn.settings import LearnSettings, TrainSettings
 
     rng = np.random.default_rng(0)
     # on-target: omega-conditioned placements near the bin's left wall; off-target: anywhere
@@ -70,7 +70,7 @@ def test_an_unknown_key_of_a_group_is_named(compose_cfg):
 
 
 def test_a_models_own_keys_reach_its_module(compose_cfg):
-    from gandi.cvae import cvae_module
+    from gandi.learn.cvae import cvae_module
 
     learn = RunSettings.from_config(compose_cfg("domain=bin_packing", "model=cvae", "model.decoder_std=0.2")).learn
     assert dict(learn.options) == {"beta": 1.0, "decoder_std": 0.2}

@@ -1,4 +1,4 @@
-"""model=sir: uninformed candidates resampled by the importance ratio (gandi/resampling.py)."""
+"""model=sir: uninformed candidates resampled by the importance ratio (gandi/learn/resampling.py)."""
 
 from __future__ import annotations
 
@@ -9,14 +9,14 @@ import pytest
 import torch
 
 from dead_end_domain import DeadEndDomain
-from gandi.data import ActionScaler, ContextScaler
-from gandi.errors import ConfigError
-from gandi.experience import Episode, labelled_actions
-from gandi.importance import RatioTraining, fit_ratio
-from gandi.nets import ArchConfig
-from gandi.resampling import AUTO_EXPANSIONS_CAP, RatioScorer, ResamplingSampler, SIRSettings, pick, pick_rows
-from gandi.samplers import UniformSampler
-from gandi.search import Budget, search
+from gandi.plan.data import ActionScaler, ContextScaler
+from gandi.core.errors import ConfigError
+from gandi.plan.experience import Episode, labelled_actions
+from gandi.learn.importance import RatioTraining, fit_ratio
+from gandi.learn.nets import ArchConfig
+from gandi.learn.resampling import AUTO_EXPANSIONS_CAP, RatioScorer, ResamplingSampler, SIRSettings, pick, pick_rows
+from gandi.plan.samplers import UniformSampler
+from gandi.plan.search import Budget, search
 from test_cli import ROOT, gandi_cli
 
 UNIT = UniformSampler(ActionScaler(np.array([0.0]), np.array([1.0])))
@@ -221,9 +221,9 @@ def test_null_expansions_per_call_scores_as_many_expansions_as_a_node_gets_on_av
 @pytest.fixture()
 def dead_end_generator(tmp_path) -> str:
     """An untrained (seeded) generator for DeadEndDomain, saved as the Trainer saves one."""
-    from gandi.checkpoint import GENERATOR_FORMAT, save_checkpoint
-    from gandi.gan import GANModule
-    from gandi.settings import GanOptim
+    from gandi.learn.checkpoint import GENERATOR_FORMAT, save_checkpoint
+    from gandi.learn.gan import GANModule
+    from gandi.config.settings import GanOptim
 
     torch.manual_seed(0)
     arch = ArchConfig("dense", noise_dim=2, d_hidden=(8,), g_hidden=(8,), w_hidden=(8,))
@@ -238,8 +238,8 @@ def dead_end_generator(tmp_path) -> str:
 def test_a_generator_proposal_resamples_the_generators_draws(dead_end_generator):
     """With model.proposal=generator the candidates are the GAN's: under equal weights, top
     keeps the first k of them, which are the generator's own first draws."""
-    from gandi.resampling import resampling_planning_sampler
-    from gandi.samplers import BufferedSampler, GeneratorSampler
+    from gandi.learn.resampling import resampling_planning_sampler
+    from gandi.learn.generator import BufferedSampler, GeneratorSampler
 
     options = {"proposal": "generator", "generator": dead_end_generator, "select": "top", "expansions_per_call": 1}
     sampler = resampling_planning_sampler(DeadEndDomain(), lambda c, a: np.ones(len(a)), options)

@@ -12,13 +12,13 @@ import pytest
 from hydra.errors import ConfigCompositionException
 from omegaconf import OmegaConf
 
-from gandi.domains import make_planning_domain
-from gandi.errors import ConfigError
+from gandi.plan.domains import make_planning_domain
+from gandi.core.errors import ConfigError
 from gandi.main import run
-from gandi.run_planning import experience_cache
-from gandi.samplers import domain_uniform_sampler
-from gandi.search import Budget, search
-from gandi.settings import RunSettings
+from gandi.run.planning import experience_cache
+from gandi.plan.samplers import domain_uniform_sampler
+from gandi.plan.search import Budget, search
+from gandi.config.settings import RunSettings
 from tasks import bin_packing as bp
 from tasks import stow as st
 

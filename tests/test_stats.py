@@ -2,7 +2,7 @@
 
 import pytest
 
-from gandi.stats import wilson_interval
+from gandi.core.stats import wilson_interval
 
 
 @pytest.mark.parametrize("successes, n, low, high", [

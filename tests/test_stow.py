@@ -7,7 +7,7 @@ import numpy as np
 import pybullet
 import pytest
 
-from gandi.resampling import ResamplingSampler, SIRSettings, fitted_width, staged_proposal
+from gandi.learn.resampling import ResamplingSampler, SIRSettings, fitted_width, staged_proposal
 from tasks import pybullet_world as pw
 from tasks import stow as st
 from tasks.side_grasp import ANGLE_TOLERANCE, POSITION_TOLERANCE
@@ -300,8 +300,8 @@ def test_a_lighter_crowding_builds_its_own_bodies_instances_and_contexts(domain)
 def test_bad_crowding_keys_are_named(compose_cfg, override, key):
     from hydra.errors import ConfigCompositionException
 
-    from gandi.domains import make_planning_domain
-    from gandi.errors import ConfigError
+    from gandi.plan.domains import make_planning_domain
+    from gandi.core.errors import ConfigError
 
     with pytest.raises(ConfigError, match=f"^{key}"):
         make_planning_domain(compose_cfg("domain=stow", override).domain)
@@ -310,7 +310,7 @@ def test_bad_crowding_keys_are_named(compose_cfg, override, key):
 
 
 def test_the_context_shape_follows_the_crowding_in_the_config(compose_cfg):
-    from gandi.domains import make_planning_domain
+    from gandi.plan.domains import make_planning_domain
 
     for overrides, shape in ((("domain.context=omega",), (10, 2)), (("domain.context=state",), (18, 3)),
                              (("domain.context=state", "domain.n_obstacles=6", "domain.n_objects=5"), (11, 3)),

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from gandi.errors import ConfigError
+from gandi.core.errors import ConfigError
 from gandi.main import run
 from test_cli import ROOT, SMALL, gandi_cli
 

@@ -76,13 +76,13 @@ def ratio_is_useful(w_error: Sequence[float]) -> bool:
 @pytest.fixture(scope="module")
 def toy_results() -> dict[str, list[dict]]:
     from hydra import compose, initialize_config_dir
-    from gandi.schema import register_schema
+    from gandi.config.schema import register_schema
 
     from conftest import CONF
 
     logging.disable(logging.INFO)
     out: dict[str, list[dict]] = {}
-    register_schema()  # the presets name the schema (gandi/schema.py)
+    register_schema()  # the presets name the schema (gandi/config/schema.py)
     seeds = ",".join(map(str, SEEDS))
     with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
         for model in MODELS:

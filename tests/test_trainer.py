@@ -7,12 +7,12 @@ from pathlib import Path
 import pytest
 import torch
 
-from gandi.callbacks import ModelCheckpoint
-from gandi.checkpoint import GENERATOR_FORMAT, TRAINER_FORMAT, load_checkpoint
-from gandi.errors import CheckpointError, ConfigError
-from gandi.gan import GANModule, GanOptim
-from gandi.nets import ArchConfig
-from gandi.trainer import Callback, ShuffledBatches, Trainer
+from gandi.learn.callbacks import ModelCheckpoint
+from gandi.learn.checkpoint import GENERATOR_FORMAT, TRAINER_FORMAT, load_checkpoint
+from gandi.core.errors import CheckpointError, ConfigError
+from gandi.learn.gan import GANModule, GanOptim
+from gandi.learn.nets import ArchConfig
+from gandi.learn.trainer import Callback, ShuffledBatches, Trainer
 
 ARCH = ArchConfig("dense", noise_dim=4, d_hidden=(32, 32), g_hidden=(32, 32), w_hidden=(32, 32),
                   d_activation="leaky_relu")
@@ -145,7 +145,7 @@ def test_bad_budgets_are_named(kw, key):
 
 
 def test_logging_figures_does_not_change_training(tmp_path):
-    from gandi.callbacks import SampleFigures
+    from gandi.learn.callbacks import SampleFigures
 
     class Figures:  # a stand-in TensorBoard sink that only keeps what it is given
         def __init__(self):

@@ -13,11 +13,11 @@ import pytest
 import torch
 
 from gandi.main import run
-from gandi.models import MODELS, gan_module
-from gandi.settings import learn_settings
-from gandi.trainer import ShuffledBatches, Trainer, seed_everything
-from gandi.training_data import TargetInputs
-from gandi.weighted_gan import WeightedGANModule, weighted_gan_module, weighted_pool
+from gandi.learn.registry import MODELS, gan_module
+from gandi.config.settings import learn_settings
+from gandi.learn.trainer import ShuffledBatches, Trainer, seed_everything
+from gandi.learn.training_data import TargetInputs
+from gandi.learn.weighted_gan import WeightedGANModule, weighted_gan_module, weighted_pool
 
 
 @pytest.fixture

@@ -2,7 +2,7 @@
 # shelf bin, side grasps from the open front with a fixed Franka Panda (tasks/bin_packing.py has
 # the layout). bin_packing_wide.yaml is the paper's 1 m wide region with smaller objects.
 defaults:
-  - /schema/domain@_here_: bin_packing   # the types of this group's keys (gandi/schema.py)
+  - /schema/domain@_here_: bin_packing   # the types of this group's keys (gandi/config/schema.py)
   - _self_
 
 name: bin_packing

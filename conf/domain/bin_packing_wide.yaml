@@ -4,7 +4,7 @@
 # code as bin_packing.yaml (the name is what the code dispatches on), only wider and with
 # smaller objects. Use it with domain=bin_packing_wide.
 defaults:
-  - /schema/domain@_here_: bin_packing_wide   # the types of this group's keys (gandi/schema.py)
+  - /schema/domain@_here_: bin_packing_wide   # the types of this group's keys (gandi/config/schema.py)
   - _self_
 
 name: bin_packing

@@ -3,7 +3,7 @@
 # (tasks/reconfiguration.py has the layout). Action = [obstacle, x, y]: the obstacle is drawn
 # uniformly by every sampler, the learned samplers generate the placement (x, y).
 defaults:
-  - /schema/domain@_here_: reconfiguration   # the types of this group's keys (gandi/schema.py)
+  - /schema/domain@_here_: reconfiguration   # the types of this group's keys (gandi/config/schema.py)
   - _self_
 
 name: reconfiguration

@@ -1,7 +1,7 @@
 # The paper's stow task: 8 objects of 0.07 m into three shelf bins that already hold 10
 # obstacles of 0.05 m; the Panda stands on a mobile base whose (x, y) is part of the action.
 defaults:
-  - /schema/domain@_here_: stow   # the types of this group's keys (gandi/schema.py)
+  - /schema/domain@_here_: stow   # the types of this group's keys (gandi/config/schema.py)
   - _self_
 
 name: stow

@@ -1,6 +1,6 @@
 # The paper's illustrative example: p = 2 Gaussians, q = 3 Gaussians with larger variances.
 defaults:
-  - /schema/domain@_here_: toy_gmm   # the types of this group's keys (gandi/schema.py)
+  - /schema/domain@_here_: toy_gmm   # the types of this group's keys (gandi/config/schema.py)
   - _self_
 
 name: toy_gmm

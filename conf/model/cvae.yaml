@@ -2,7 +2,7 @@
 # Encoder shaped as D (arch.d_hidden), decoder as G (arch.g_hidden, latent size arch.noise_dim);
 # one Adam over both with optim.g_lr and optim.betas (no EMA). Sampling: z ~ N(0, I) -> decoder.
 defaults:
-  - /schema/model@_here_: cvae   # the types of this group's keys (gandi/schema.py)
+  - /schema/model@_here_: cvae   # the types of this group's keys (gandi/config/schema.py)
   - _self_
 
 name: cvae

@@ -1,6 +1,6 @@
 # GANDI's LSIF importance ratio as a per-row weight in D's loss on the pool Dp u Dq (no bootstrap).
 defaults:
-  - /schema/model@_here_: weighted   # the types of this group's keys (gandi/schema.py)
+  - /schema/model@_here_: weighted   # the types of this group's keys (gandi/config/schema.py)
   - _self_
 
 name: gan_weighted

@@ -1,6 +1,6 @@
 # GANDI: LSIF importance ratio, bootstrap of the pool with p ~ w_hat, GAN on the result.
 defaults:
-  - /schema/model@_here_: weighted   # the types of this group's keys (gandi/schema.py)
+  - /schema/model@_here_: weighted   # the types of this group's keys (gandi/config/schema.py)
   - _self_
 
 name: gandi

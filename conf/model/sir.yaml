@@ -1,9 +1,9 @@
-# SIR: the domain's uninformed sampler, resampled by GANDI's importance ratio (gandi/resampling.py).
+# SIR: the domain's uninformed sampler, resampled by GANDI's importance ratio (gandi/learn/resampling.py).
 # At a node, M = candidates uninformed actions per requested one are scored by w_hat(state, action)
 # in one net call, and k are kept, drawn without replacement by weight. No GAN is trained, so
 # there are no epochs to select: the run plans with checkpoints/sir.pt.
 defaults:
-  - /schema/model@_here_: sir   # the types of this group's keys (gandi/schema.py)
+  - /schema/model@_here_: sir   # the types of this group's keys (gandi/config/schema.py)
   - _self_
 
 name: sir

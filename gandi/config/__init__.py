@@ -1,0 +1,1 @@
+"""The Hydra boundary: the structured schema, validation, resolvers and the run's settings."""

@@ -1,0 +1,109 @@
+"""Checks of the composed config, run before anything is written, with errors naming the key.
+
+Types are the schema's job (``gandi/config/schema.py``, checked by OmegaConf while Hydra composes);
+what is left here is what a type cannot say: keys added with ``+``, ranges, and choices.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import torch
+from omegaconf import DictConfig, ListConfig, OmegaConf
+
+from gandi.core.errors import ConfigError
+from gandi.learn.registry import MODELS
+from gandi.learn.nets import ACTIVATIONS, CONTEXT_ENCODERS, INITS
+
+
+def _int(cfg: DictConfig, key: str, minimum: int, nullable: bool = False) -> None:
+    value: Any = OmegaConf.select(cfg, key, throw_on_missing=True)
+    if value is None and nullable:
+        return
+    if not isinstance(value, int) or isinstance(value, bool) or value < minimum:
+        null = " or null" if nullable else ""
+        raise ConfigError(f"{key}: must be an integer >= {minimum}{null} (got {value!r})")
+
+
+def unknown_keys(node: Any, prefix: str = "") -> list[tuple[str, list[str]]]:
+    """Keys of ``node`` that its schema does not declare, each with the keys it does.
+
+    Hydra lets ``+key=value`` add to a structured node; a key the code never reads would be
+    ignored silently, so it is refused here."""
+    out: list[tuple[str, list[str]]] = []
+    if isinstance(node, DictConfig):
+        schema = OmegaConf.get_type(node)
+        declared = [f.name for f in dataclasses.fields(schema)] if dataclasses.is_dataclass(schema) else None
+        for key in node.keys():
+            full = f"{prefix}{key}"
+            if declared is not None and key not in declared:
+                out.append((full, declared))
+            else:
+                out.extend(unknown_keys(node._get_node(key), f"{full}."))
+    return out
+
+
+def _positive_ints(cfg: DictConfig, key: str) -> None:
+    values = OmegaConf.select(cfg, key)
+    if not values or any(isinstance(v, bool) or not isinstance(v, int) or v < 1 for v in values):
+        raise ConfigError(f"{key}: must be a non-empty list of integers >= 1 (got {_shown(values)})")
+
+
+def _shown(value: Any) -> Any:
+    return OmegaConf.to_container(value) if isinstance(value, (DictConfig, ListConfig)) else value
+
+
+def validate(cfg: DictConfig) -> None:
+    """Raise ConfigError naming the first bad key."""
+    unknown = unknown_keys(cfg)
+    if unknown:
+        key, declared = unknown[0]
+        group = key.rpartition(".")[0] or "the config"
+        raise ConfigError(f"{key}: not a key of {group}; its keys are {', '.join(declared)}")
+    _int(cfg, "seed", 0)
+    seeds = cfg.train.seeds
+    if seeds is not None and (not seeds or len(set(seeds)) != len(seeds) or any(s < 0 for s in seeds)):
+        raise ConfigError(f"train.seeds: must be null or a non-empty list of distinct integers >= 0 (got {_shown(seeds)})")
+    _int(cfg, "threads", 1)
+    _int(cfg, "train.episodes", 1, nullable=True)
+    _int(cfg, "train.max_epochs", 1, nullable=True)
+    _int(cfg, "train.max_steps", 1, nullable=True)
+    if cfg.train.max_epochs is None and cfg.train.max_steps is None:
+        raise ConfigError("train.max_epochs: null, and so is train.max_steps; set at least one (got null)")
+    for key in ("train.batch_size", "train.figure_every", "train.histogram_every",
+                "eval.n_samples", "eval.repetitions", "eval.select_trials", "eval.workers", "eval.sampler_buffer"):
+        _int(cfg, key, 1)
+    _int(cfg, "eval.select_every", 1, nullable=True)
+    _int(cfg, "train.checkpoint_every", 1, nullable=True)
+    select, every = cfg.eval.select_every, cfg.train.checkpoint_every
+    if select is not None and every is not None and select % every != 0:
+        raise ConfigError(f"eval.select_every: must be a multiple of train.checkpoint_every ({every}), since "
+                          f"selection tests only epochs that have a checkpoint (got {select})")
+    _int(cfg, "eval.sampler_lookahead", 0)
+    limit = cfg.eval.time_limit
+    if limit is not None and (isinstance(limit, bool) or not isinstance(limit, (int, float)) or limit <= 0):
+        raise ConfigError(f"eval.time_limit: must be a positive number of seconds or null (got {limit!r})")
+    mix = cfg.eval.uniform_mix
+    if not 0.0 <= mix <= 1.0:  # a number: the schema's job
+        raise ConfigError(f"eval.uniform_mix: must be a number in [0, 1] (got {mix!r})")
+    if cfg.model.name not in MODELS:
+        raise ConfigError(f"model.name: must be one of {list(MODELS)} (got {cfg.model.name!r})")
+    if cfg.stage not in ("all", "collect", "train"):
+        raise ConfigError(f"stage: must be 'all', 'collect' or 'train' (got {cfg.stage!r})")
+    if cfg.arch.kind not in CONTEXT_ENCODERS:
+        raise ConfigError(f"arch.kind: must be one of {list(CONTEXT_ENCODERS)} (got {cfg.arch.kind!r})")
+    _int(cfg, "arch.noise_dim", 1)
+    _int(cfg, "arch.conv_filters", 1)
+    for key in ("arch.d_hidden", "arch.g_hidden", "arch.w_hidden"):
+        _positive_ints(cfg, key)
+    for key in ("arch.activation", "arch.d_activation"):
+        if OmegaConf.select(cfg, key) not in ACTIVATIONS:
+            raise ConfigError(f"{key}: must be one of {sorted(ACTIVATIONS)} (got {OmegaConf.select(cfg, key)!r})")
+    if cfg.arch.init not in INITS:
+        raise ConfigError(f"arch.init: must be one of {list(INITS)} (got {cfg.arch.init!r})")
+    device = str(cfg.device)
+    if device.startswith("cuda") and not torch.cuda.is_available():
+        raise ConfigError(f"device: torch sees no CUDA device on this machine; use device=cpu (got {device!r})")
+    if not (device == "cpu" or device.startswith("cuda")):
+        raise ConfigError(f"device: must be 'cpu' or 'cuda[:N]' (got {device!r})")

@@ -1,0 +1,219 @@
+"""Evaluating samplers by planning: trials, the paper's checkpoint selection, success rates.
+
+A trial plans one instance (seed s) with a sampler and a planner rng seeded by (run seed, s),
+and a fresh sampler buffer, so its outcome under a count budget depends on nothing else: the
+trials can run in any order, in any number of worker processes, with identical results.
+Workers are spawned processes, each with its own pybullet world, domain and samplers.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from collections import Counter
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from gandi.plan.anytime import success_by_budget
+from gandi.plan.domains import make_planning_domain
+from gandi.core.errors import ConfigError
+from gandi.plan.instances import InstanceStore
+from gandi.learn.registry import model_spec
+from gandi.core.progress import Progress
+from gandi.core.rng import Streams
+from gandi.plan.samplers import Sampler, domain_uniform_sampler
+from gandi.plan.search import Budget, PlannerSettings, SearchResult
+from gandi.config.settings import EvalSettings, RunSettings
+from gandi.core.stats import wilson_interval
+
+log = logging.getLogger(__name__)
+
+UNIFORM = "uniform"  # sampler spec for the uniform sampler; any other spec is a checkpoint path
+
+
+@dataclass(frozen=True)
+class Trial:
+    seed: int
+    success: bool
+    seconds: float
+    expansions: int
+    sampled_actions: int
+    no_progress: int = 0
+    sampled_by_depth: Mapping[int, int] = field(default_factory=dict)  # depth -> actions sampled there
+    feasible_by_depth: Mapping[int, int] = field(default_factory=dict)  # depth -> feasible ones among them
+    checks: int = 0  # arm checks (IK + collision), the sampler's included
+    needed: Mapping[str, int] = field(default_factory=dict)  # on success: the least count budget per unit
+
+    @classmethod
+    def from_search(cls, seed: int, result: SearchResult) -> "Trial":
+        s = result.stats
+        return cls(seed, result.success, s.seconds, s.expansions, s.sampled_actions, s.no_progress,
+                   dict(s.sampled_by_depth), dict(s.feasible_by_depth), s.checks, dict(s.needed))
+
+
+@dataclass(frozen=True)
+class TrialSetup:
+    """What all trials of a runner share, as plain values (it travels to worker processes)."""
+
+    domain_cfg: Mapping[str, Any]
+    planner: PlannerSettings
+    run_seed: int
+    instance_dir: str | None = None  # the instance cache (gandi.plan.instances), or None
+    sampler_buffer: int = 256  # generated actions per context and refill (BufferedSampler)
+    sampler_lookahead: int = 0  # queued nodes whose buffers one network call fills (BufferedSampler)
+    model: str = "gandi"  # the registry entry (gandi.learn.registry) that loads a checkpoint spec's sampler
+    uniform_mix: float = 0.0  # share of a learned sampler's actions drawn by the uninformed sampler
+    model_options: Mapping[str, Any] = field(default_factory=dict)  # the model group's own keys (sir's candidates)
+
+    @classmethod
+    def for_run(cls, run: RunSettings, planner: PlannerSettings, instance_dir: str | Path | None) -> "TrialSetup":
+        return cls(run.domain, planner, run.seed, None if instance_dir is None else str(instance_dir),
+                   run.eval.sampler_buffer, run.eval.sampler_lookahead, run.model, run.eval.uniform_mix,
+                   dict(run.learn.options))
+
+
+# Per-process caches: a worker builds its domain once, loads each checkpoint once, and makes
+# each instance once (a bin packing instance costs a solvability check).
+_domains: dict[str, Any] = {}
+_instances: dict[tuple[str, int], Any] = {}
+_loaded: dict[tuple[str, str], Any] = {}
+
+
+def _domain(domain_cfg: Mapping[str, Any]) -> tuple[str, Any]:
+    key = json.dumps(domain_cfg, sort_keys=True)
+    if key not in _domains:
+        _domains[key] = make_planning_domain(domain_cfg)
+    return key, _domains[key]
+
+
+def _sampler(spec: str, domain: Any, setup: TrialSetup) -> Sampler:
+    if spec == UNIFORM:
+        return domain_uniform_sampler(domain)
+    model, key = model_spec(setup.model), (setup.model, spec)
+    if key not in _loaded:
+        _loaded[key] = model.load_sampler(spec, "cpu")
+    return model.plan_with(domain, _loaded[key], setup)  # a fresh sampler (and buffer) per trial
+
+
+def run_trial(setup: TrialSetup, sampler_spec: str, seed: int) -> Trial:
+    """Plan instance ``seed`` once."""
+    key, domain = _domain(setup.domain_cfg)
+    if (key, seed) not in _instances:
+        _instances[(key, seed)] = InstanceStore(domain, setup.instance_dir).get(seed)
+    result = setup.planner.plan(domain, _instances[(key, seed)], _sampler(sampler_spec, domain, setup),
+                                Streams(setup.run_seed).planner(seed))
+    return Trial.from_search(seed, result)
+
+
+def _run_trial_args(args: tuple) -> Trial:
+    return run_trial(*args)
+
+
+class TrialRunner:
+    """Runs trials serially or on ``workers`` spawned processes (kept for the runner's life)."""
+
+    def __init__(self, setup: TrialSetup, workers: int = 1, progress_every_seconds: float = 5.0):
+        if not isinstance(workers, int) or workers < 1:
+            raise ConfigError(f"eval.workers: must be an integer >= 1 (got {workers!r})")
+        self.setup, self.progress_every_seconds = setup, progress_every_seconds
+        self.pool = ProcessPoolExecutor(workers, mp_context=get_context("spawn")) if workers > 1 else None
+
+    def run(self, sampler_spec: str, seeds: Sequence[int], label: str = "", progress: Progress | None = None) -> list[Trial]:
+        """One trial per seed; progress shown under ``label`` (or counted on ``progress``)."""
+        jobs = [(self.setup, sampler_spec, int(s)) for s in seeds]
+        results = map(_run_trial_args, jobs) if self.pool is None else self.pool.map(_run_trial_args, jobs)
+        own = progress is None and bool(label)
+        if own:
+            progress = Progress(label, len(jobs), "instances", log, self.progress_every_seconds)
+        trials: list[Trial] = []
+        solved = 0
+        for trial in results:
+            trials.append(trial)
+            solved += trial.success
+            if progress is not None:
+                progress.update(1, f"{solved}/{len(trials)} solved" if own else "")
+        if own:
+            progress.close()
+        return trials
+
+    def close(self) -> None:
+        if self.pool is not None:
+            self.pool.shutdown()
+
+
+def select_epoch(successes: Mapping[int, int]) -> int:
+    """The epoch with the most successful selection trials; ties go to the earliest epoch."""
+    if not successes:
+        raise ValueError("no checkpoints to select from")
+    best = max(successes.values())
+    return min(e for e, s in successes.items() if s == best)
+
+
+def selection_epochs(available: Sequence[int], every: int | None) -> list[int]:
+    """Epochs tested by selection: every ``every``-th epoch that has a checkpoint, and the last.
+    ``every`` None tests only the last epoch (no selection)."""
+    available = sorted(available)
+    if not available:
+        return []
+    if every is None:
+        return [available[-1]]
+    return sorted({e for e in available if e % every == 0} | {available[-1]})
+
+
+def checkpoint_epochs(ckpt_dir: Path) -> dict[int, Path]:
+    return {int(p.stem.split("_")[1]): p for p in ckpt_dir.glob("epoch_*.pt")}
+
+
+def summarize(trials: Sequence[Trial], budget: Budget | None = None) -> dict[str, Any]:
+    """Success rate with its Wilson interval, mean costs, coverage and, given the trials'
+    ``budget``, the anytime curves ``success_by_budget`` (``gandi.plan.anytime``)."""
+    n, successes = len(trials), sum(t.success for t in trials)
+    low, high = wilson_interval(successes, n)
+    out = {"success_rate": successes / n, "ci95_low": low, "ci95_high": high, "ci_method": "wilson",
+           "repetitions": n, "successes": successes,
+           "mean_planning_seconds": float(np.mean([t.seconds for t in trials])),
+           "mean_expansions": float(np.mean([t.expansions for t in trials])),
+           "mean_sampled_actions": float(np.mean([t.sampled_actions for t in trials])),
+           "mean_checks": float(np.mean([t.checks for t in trials])),
+           "mean_no_progress": float(np.mean([t.no_progress for t in trials])), **coverage(trials)}
+    if budget is not None:
+        out["success_by_budget"] = success_by_budget(trials, budget)
+    return out
+
+
+def coverage(trials: Sequence[Trial]) -> dict[str, Any]:
+    """Where a sampler's actions landed, over all trials: the feasible share of its samples
+    (overall and by the depth of the node they were drawn for) and, over the failed searches,
+    the share of their budget spent on infeasible samples. A sampler collapsed onto infeasible
+    actions shows a low feasible share and a failed-budget share near 1."""
+    sampled, feasible = Counter(), Counter()
+    for t in trials:
+        sampled.update(t.sampled_by_depth)
+        feasible.update(t.feasible_by_depth)
+    failed = [t for t in trials if not t.success]
+    failed_sampled = sum(sum(t.sampled_by_depth.values()) for t in failed)
+    failed_infeasible = failed_sampled - sum(sum(t.feasible_by_depth.values()) for t in failed)
+    total = sum(sampled.values())
+    return {"feasible_share": sum(feasible.values()) / total if total else None,
+            "feasible_share_by_depth": {int(d): round(feasible[d] / sampled[d], 4) for d in sorted(sampled)},
+            "failed_budget_infeasible": failed_infeasible / failed_sampled if failed_sampled else None}
+
+
+def check_seed_ranges(collect_seed_start: int, evaluation: EvalSettings, training_end: int) -> None:
+    """Training [collect.seed_start, training_end), selection and final evaluation seeds must not meet."""
+    e = evaluation
+    ranges = {"collect.seed_start": (collect_seed_start, training_end),
+              "eval.select_seed_start": (e.select_seed_start, e.select_seed_start + e.select_trials),
+              "eval.seed_start": (e.seed_start, e.seed_start + e.repetitions)}
+    names = list(ranges)
+    for i, a in enumerate(names):
+        for b in names[i + 1:]:
+            (a0, a1), (b0, b1) = ranges[a], ranges[b]
+            if a0 < b1 and b0 < a1:
+                raise ConfigError(f"{b}: its instance seeds overlap {a}'s; training, selection and evaluation "
+                                  f"instances must be disjoint (got [{b0}, {b1}) against [{a0}, {a1}))")

@@ -1,0 +1,111 @@
+"""The model registry: every sampler the framework trains, evaluates and reports, in one table.
+
+An entry says what the sampler trains on (a ``gandi.learn.training_data`` builder, or None for an
+untrained sampler), which module is trained on it (``build_module``; default the GAN), how a
+trained one is loaded from a checkpoint for planning, and how the report draws it. Training
+(``gandi.learn.fitting``), evaluation (``gandi.evaluate.trials``), the config check and the report read this
+table; a new sampler is an entry here plus a ``conf/model/`` file.
+
+A module is a ``gandi.learn.trainer.TrainModule`` trained on the builder's tensors (rows of
+(action, context[, weight])), with ``sample(context, noise)`` for the training figures, a
+``sampling_generator`` (the net (noise, context) -> action that plans after training) and
+``export_weights()`` holding that net as ``generator``, which is what
+``GeneratorSampler.from_checkpoint`` loads. A model without a generator (``sir``) names the one
+``checkpoint`` it writes instead: it has no epochs, so evaluation plans with that checkpoint and
+selects none.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Callable, Mapping, Protocol
+
+from gandi.learn.cvae import CVAESettings, cvae_module
+from gandi.core.errors import ConfigError
+from gandi.learn.gan import GANModule
+from gandi.core.rng import Streams
+from gandi.learn.resampling import SIR_CHECKPOINT, RatioScorer, SIRSettings, fitted_width, resampling_planning_sampler
+from gandi.learn.generator import GeneratorSampler, buffered_planning_sampler
+from gandi.plan.search import Sampler
+from gandi.learn.settings import LearnSettings
+from gandi.learn.trainer import TrainModule
+from gandi.learn.training_data import TargetBuilder, bootstrap, on_target, pool, ratio_only
+from gandi.learn.weighted_gan import weighted_gan_module, weighted_pool
+
+# (settings, action dim, context shape) -> the module to train, its initial weights drawn from
+# torch's global generator, which training seeds just before
+ModuleBuilder = Callable[[LearnSettings, int, tuple[int, ...]], TrainModule]
+
+
+def gan_module(settings: LearnSettings, action_dim: int, context_shape: tuple[int, ...]) -> GANModule:
+    """The paper's GAN: D and G of the configured architecture, noise from its own stream."""
+    arch = settings.arch
+    return GANModule(arch.discriminator(action_dim, context_shape), arch.generator(action_dim, context_shape),
+                     settings.optim, noise_seed=Streams(settings.train.seed).gan_noise_seed())
+
+
+class SamplerSetup(Protocol):
+    """What turning a loaded checkpoint into a planning sampler may use (``gandi.evaluate.trials.TrialSetup``)."""
+
+    sampler_buffer: int
+    sampler_lookahead: int
+    uniform_mix: float
+    model_options: Mapping[str, Any]
+
+
+def generator_planning_sampler(domain: Any, generator: GeneratorSampler, setup: SamplerSetup) -> Sampler:
+    """A trained generator, buffered per context (``gandi.learn.generator.buffered_planning_sampler``)."""
+    return buffered_planning_sampler(domain, generator, setup.sampler_buffer, setup.sampler_lookahead,
+                                     setup.uniform_mix)
+
+
+def sir_planning_sampler(domain: Any, scorer: RatioScorer, setup: SamplerSetup) -> Sampler:
+    """The domain's uninformed sampler resampled by the ratio (``gandi.learn.resampling``)."""
+    return resampling_planning_sampler(domain, scorer, setup.model_options, setup.uniform_mix, setup.sampler_lookahead,
+                                       setup.sampler_buffer)
+
+
+@dataclass(frozen=True)
+class ModelSpec:
+    name: str
+    targets: TargetBuilder | None  # what its GAN trains on; None: not trained (the uniform sampler)
+    colour: str  # in the report's curves
+    in_sample_figure: bool = False  # drawn in the report's samples.png
+    # (checkpoint path, device) -> what plan_with turns into the sampler a trial plans with
+    load_sampler: Callable[[str, str], Any] = GeneratorSampler.from_checkpoint
+    plan_with: Callable[[Any, Any, SamplerSetup], Sampler] = generator_planning_sampler
+    build_module: ModuleBuilder = gan_module
+    checkpoint: str | None = None  # a model without epochs: the file under checkpoints/ it plans with
+    # parses the model group's own keys (``LearnSettings.options``), raising ConfigError on a bad one
+    options: Callable[[Mapping[str, Any]], Any] | None = None
+    # (domain, model options) -> how many leading action columns it fits (None: all of them)
+    fitted_width: Callable[[Any, Mapping[str, Any]], int | None] = lambda domain, options: None
+
+    @property
+    def selects_epoch(self) -> bool:
+        """Whether evaluation picks one of its epochs' checkpoints (the paper's selection)."""
+        return self.checkpoint is None
+
+    @property
+    def trained(self) -> bool:
+        return self.targets is not None
+
+
+MODELS: dict[str, ModelSpec] = {spec.name: spec for spec in (
+    ModelSpec("uniform", None, "0.4"),
+    ModelSpec("gan", on_target, "tab:blue", in_sample_figure=True),
+    ModelSpec("gan_unweighted", pool, "tab:orange"),
+    ModelSpec("gan_weighted", weighted_pool, "tab:brown", build_module=weighted_gan_module),
+    ModelSpec("gandi", bootstrap, "tab:red", in_sample_figure=True),
+    ModelSpec("cvae", on_target, "tab:purple", build_module=cvae_module, options=CVAESettings.from_options),
+    ModelSpec("sir", ratio_only, "tab:green", load_sampler=RatioScorer.from_checkpoint,
+              plan_with=sir_planning_sampler, checkpoint=SIR_CHECKPOINT, options=SIRSettings.from_options,
+              fitted_width=fitted_width),
+)}
+
+
+def model_spec(name: str) -> ModelSpec:
+    """The registry entry for ``model.name``, or a ConfigError naming the key."""
+    if name not in MODELS:
+        raise ConfigError(f"model.name: must be one of {list(MODELS)} (got {name!r})")
+    return MODELS[name]

@@ -1,0 +1,389 @@
+"""``model=sir``: sampling-importance-resampling of an uninformed sampler by the ratio w_hat.
+
+No generator is learned. At a node, the uninformed sampler (the domain's own, as the uniform
+baseline uses) draws ``candidates`` (M) actions per requested one, w_hat(context, action) scores
+all k * M in one network call, and k of them are returned: drawn without replacement with
+probability proportional to max(w_hat, 0) ** (1 / temperature) (``select=sample``), or the k
+highest (``select=top``, predicators' habit of taking the best of a base sampler's candidates
+under a learned classifier). Every returned action is one the uninformed sampler could have
+drawn, so the planner keeps its support, and with it probabilistic completeness.
+
+A staged uninformed sampler (``StagedSampler``: stow's draws a placement, then searches for a
+base that reaches it) is resampled at its first stage with ``staged`` (the default): the ratio
+is fit on the first-stage columns, the M x k candidates are placements, and only the k chosen
+ones pay the costly second stage, so a node costs the arm checks of a uniform node.
+
+The ratio is GANDI's net (``gandi.learn.importance``), fit on the same data, bounded by RuLSIF's
+alpha (0.1 by default here), and by default conditioned on the search state
+(``model.domain_context=state``): p(s, a) / q(s, a) is p(a | s) / q(a | s) times a factor that
+is constant at a node, which normalising over one node's candidates removes.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any, Callable, Mapping, Protocol, runtime_checkable
+
+import numpy as np
+import torch
+from torch import nn
+
+from gandi.learn.checkpoint import load_checkpoint
+from gandi.plan.data import ActionScaler, ContextScaler, scalers_from_meta
+from gandi.core.errors import CheckpointError, ConfigError
+from gandi.learn.importance import RatioModule
+from gandi.learn.nets import ConditionalNet, FlatContext, NetSpec
+from gandi.learn.generator import BufferedSampler, GeneratorSampler
+from gandi.plan.samplers import UniformMix, domain_uniform_sampler, learned_actions, planning_sampler
+from gandi.plan.search import Sampler
+from tasks.base import DomainBase
+
+SIR_FORMAT = "gandi.sir/1"  # the ratio net with the action box and context scaling it scores in
+SIR_CHECKPOINT = "sir.pt"  # under the run's checkpoints/: the one checkpoint a sir run plans with
+AUTO_EXPANSIONS_CAP = 8  # model.expansions_per_call=null scores at most this many expansions of a node at once
+SELECT_MODES = ("sample", "top")
+PROPOSALS = ("uniform", "generator")
+DOMAIN_CONTEXTS = ("state", "omega")
+
+
+@dataclass(frozen=True)
+class SIRSettings:
+    """The planning-time keys of ``model=sir`` (the ratio's own are ``model.importance``)."""
+
+    candidates: int = 8  # M: uninformed candidates per returned action
+    temperature: float = 1.0  # tau: draw proportional to w_hat ** (1 / tau); lower is greedier
+    select: str = "sample"  # sample: k drawn without replacement by weight; top: the k highest
+    proposal: str = "uniform"  # where the candidates come from: the domain's uninformed sampler, or a generator
+    generator: str | None = None  # proposal=generator: a trained generator's epoch_XXX.pt (same domain and context)
+    domain_context: str = "state"  # the domain.context this model asks for (bin packing, stow)
+    staged: bool = True  # with a StagedSampler: score first-stage candidates, complete the chosen only
+    # a node's next expansions whose candidates one net call draws and scores; None: as many as the
+    # search has expanded a node on average so far, at most AUTO_EXPANSIONS_CAP
+    expansions_per_call: int | None = None
+
+    def __post_init__(self) -> None:
+        for key in ("candidates", "expansions_per_call"):
+            c = getattr(self, key)
+            if (c is not None or key == "candidates") and (isinstance(c, bool) or not isinstance(c, int) or c < 1):
+                raise ConfigError(f"model.{key}: must be an integer >= 1{'' if key == 'candidates' else ' or null'} "
+                                  f"(got {c!r})")
+        t = self.temperature
+        if isinstance(t, bool) or not isinstance(t, (int, float)) or not np.isfinite(t) or t <= 0:
+            raise ConfigError(f"model.temperature: must be a finite number > 0 (got {t!r})")
+        if not isinstance(self.staged, bool):
+            raise ConfigError(f"model.staged: must be true or false (got {self.staged!r})")
+        if (self.proposal == "generator") != (self.generator is not None):
+            raise ConfigError("model.generator: a trained generator's checkpoint (epoch_XXX.pt) is needed with "
+                              f"model.proposal=generator, and read with it only (got proposal={self.proposal!r}, "
+                              f"generator={self.generator!r})")
+        if self.generator is not None and not Path(self.generator).is_file():
+            raise ConfigError(f"model.generator: no such checkpoint file (got {self.generator!r})")
+        for key, allowed in (("select", SELECT_MODES), ("proposal", PROPOSALS), ("domain_context", DOMAIN_CONTEXTS)):
+            if getattr(self, key) not in allowed:
+                raise ConfigError(f"model.{key}: must be one of {list(allowed)} (got {getattr(self, key)!r})")
+
+    @classmethod
+    def from_options(cls, options: Mapping[str, Any]) -> "SIRSettings":
+        """From the model group's values (``name`` and ``importance`` aside), refusing keys it does not have."""
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(options) - known - {"name", "importance"})
+        if unknown:
+            raise ConfigError(f"model.{unknown[0]}: not a key of model=sir; its keys are {', '.join(sorted(known))}")
+        return cls(**{k: v for k, v in options.items() if k in known})
+
+
+@runtime_checkable
+class StagedSampler(Protocol):
+    """An uninformed sampler that draws an action in two stages: a cheap first part
+    (``first_stage_dim`` leading columns, no arm check), then the costly rest given it."""
+
+    first_stage_dim: int
+
+    def first_stage(self, context: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray: ...
+
+    def complete(self, context: np.ndarray, first: np.ndarray, rng: np.random.Generator) -> np.ndarray: ...
+
+
+def staged_proposal(uninformed: Sampler, domain: DomainBase, settings: SIRSettings) -> StagedSampler | None:
+    """``uninformed`` (the domain's) when ``model=sir`` resamples it at its first stage, else None."""
+    if not settings.staged or settings.proposal != "uniform" or domain.n_choices is not None:
+        return None
+    return uninformed if isinstance(uninformed, StagedSampler) else None
+
+
+def fitted_width(domain: DomainBase, options: Mapping[str, Any]) -> int | None:
+    """How many leading action columns sir's ratio is fit on: the first stage's when staged,
+    else None (all the columns learned samplers model)."""
+    staged = staged_proposal(domain_uniform_sampler(domain), domain, SIRSettings.from_options(options))
+    return None if staged is None else int(staged.first_stage_dim)
+
+
+NUMPY_ACTIVATIONS: dict[type, Callable[[nn.Module, np.ndarray], np.ndarray]] = {
+    nn.ReLU: lambda m, h: np.maximum(h, 0.0),
+    # max(h, slope * h) is LeakyReLU for 0 <= slope <= 1, and several times cheaper than np.where
+    nn.LeakyReLU: lambda m, h: (np.maximum(h, m.negative_slope * h) if 0.0 <= m.negative_slope <= 1.0
+                                else np.where(h > 0.0, h, m.negative_slope * h)),
+    nn.Tanh: lambda m, h: np.tanh(h),
+}
+
+
+class DenseHead:
+    """A dense ``ConditionalNet`` evaluated in numpy at one context for many actions. The
+    context's part of the first layer is computed once per call, and a node's whole batch
+    costs a few small matrix products instead of torch's per-call overhead."""
+
+    def __init__(self, layers: list[tuple[np.ndarray, np.ndarray, Callable[[np.ndarray], np.ndarray]]], action_dim: int):
+        self.layers, self.action_dim = layers, action_dim
+        first = layers[0][0]  # the first layer's action and context parts, transposed once (contiguous for BLAS)
+        self._first_actions = np.ascontiguousarray(first[:, :action_dim].T)
+        self._first_features = np.ascontiguousarray(first[:, action_dim:].T)
+        self._rest = [(np.ascontiguousarray(w.T), b, act) for w, b, act in layers[1:]]
+
+    @classmethod
+    def of(cls, net: ConditionalNet) -> "DenseHead | None":
+        """The numpy form of ``net``, or None when its context encoder is not a flattening (conv)."""
+        if not isinstance(net.context, FlatContext):
+            return None
+        modules = list(net.head)
+        layers = []
+        for i in range(0, len(modules), 2):
+            linear, act = modules[i], modules[i + 1] if i + 1 < len(modules) else None
+            if not isinstance(linear, nn.Linear) or (act is not None and type(act) not in NUMPY_ACTIVATIONS):
+                return None
+            numpy_act = (lambda h: h) if act is None else functools.partial(NUMPY_ACTIVATIONS[type(act)], act)
+            layers.append((linear.weight.detach().cpu().numpy(), linear.bias.detach().cpu().numpy(),
+                           numpy_act))
+        return cls(layers, net.spec.in_dim)
+
+    def many(self, actions: np.ndarray, features: np.ndarray) -> np.ndarray:
+        """The net's output (m, n) for ``actions`` (m, n, action_dim) at m contexts' ``features`` (m, f)."""
+        m, n = actions.shape[:2]
+        b, act = self.layers[0][1:]
+        h = actions.reshape(m * n, -1) @ self._first_actions
+        h = act((h.reshape(m, n, -1) + (features @ self._first_features + b)[:, None, :]).reshape(m * n, -1))
+        for w_t, b, act in self._rest:
+            h = act(h @ w_t + b)
+        return h[:, 0].reshape(m, n)
+
+
+class RatioScorer:
+    """w_hat(context, action) in planner units: actions in the action box, raw contexts. A
+    dense ratio net runs in numpy (``DenseHead``), a conv one in torch."""
+
+    def __init__(self, ratio: RatioModule, scaler: ActionScaler, context_scaler: ContextScaler, device: str = "cpu"):
+        self.ratio = ratio.to(device).eval()
+        self.scaler, self.context_scaler, self.device = scaler, context_scaler, torch.device(device)
+        self.context_shape = tuple(ratio.net.spec.context_shape)
+        self.dense = DenseHead.of(ratio.net)
+
+    @classmethod
+    def from_checkpoint(cls, path: str | Path, device: str = "cpu") -> "RatioScorer":
+        """Rebuild from a run's ``checkpoints/sir.pt``."""
+        ckpt = load_checkpoint(path, SIR_FORMAT, map_location=device)
+        try:
+            ratio = RatioModule(NetSpec.from_dict(ckpt["spec"]))
+            ratio.load_state_dict(ckpt["module"])
+            scaler, context_scaler = scalers_from_meta(ckpt["meta"])
+        except (KeyError, RuntimeError, TypeError) as e:
+            raise CheckpointError(f"{path}: ratio weights do not load: {e}") from e
+        return cls(ratio, scaler, context_scaler, device)
+
+    def __call__(self, context: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        """w_hat (clipped at 0) of each action row at one context, in one network call."""
+        return self.many(np.asarray(context)[None], np.asarray(actions)[None])[0]
+
+    @torch.no_grad()
+    def many(self, contexts: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        """w_hat (clipped at 0), shape (m, n), of ``actions`` (m, n, d) at ``contexts`` (m, ...), in one call."""
+        contexts = np.asarray(contexts, dtype=np.float32)
+        if contexts.shape[1:] != self.context_shape:
+            raise ValueError(f"contexts have shape {contexts.shape[1:]}, expected {self.context_shape} "
+                             "(domain.context_shape)")
+        m, n = actions.shape[:2]
+        scaled = self.context_scaler.apply(contexts)
+        if self.dense is not None:
+            unit = self.scaler.to_unit(actions).astype(np.float32)
+            return np.maximum(self.dense.many(unit, scaled.reshape(m, -1).astype(np.float32)), 0.0).astype(np.float64)
+        c = np.repeat(scaled, n, axis=0)
+        a = torch.as_tensor(self.scaler.to_unit(actions.reshape(m * n, -1)), dtype=torch.float32, device=self.device)
+        w = self.ratio.weights(a, torch.as_tensor(np.ascontiguousarray(c, dtype=np.float32), device=self.device))
+        return w.cpu().numpy().astype(np.float64).reshape(m, n)
+
+
+Scorer = Callable[[np.ndarray, np.ndarray], np.ndarray]  # (context, actions (n, d)) -> weights (n,)
+
+
+def pick(weights: np.ndarray, k: int, select: str, temperature: float, rng: np.random.Generator) -> np.ndarray | None:
+    """Indices of k of the candidates, or None when no weight is positive and finite (then the
+    caller falls back to uninformed draws). ``sample`` draws without replacement proportional
+    to weight ** (1 / temperature), in the order of successive draws; when fewer than k weights
+    count (positive, and not lost to underflow at a low temperature), those come first by
+    weight and the rest are drawn uniformly from the others. ``top`` takes the k highest (ties
+    to the earlier candidate)."""
+    w = np.where(np.isfinite(weights) & (weights > 0), weights, 0.0)
+    if not w.any():
+        return None
+    if select == "top":
+        return np.argsort(-w, kind="stable")[:k]
+    p = w if temperature == 1.0 else (w / w.max()) ** (1.0 / temperature)  # the largest is 1: no overflow
+    if np.count_nonzero(p) >= k:
+        # successive draws without replacement: the k smallest of Exp(1) / p (Efraimidis and
+        # Spirakis), ten times cheaper than rng.choice(replace=False, p=...)
+        with np.errstate(divide="ignore"):
+            keys = rng.exponential(size=len(p)) / p
+        first = np.argpartition(keys, k - 1)[:k]
+        return first[np.argsort(keys[first])]
+    ranked = np.argsort(-w, kind="stable")[:min(k, np.count_nonzero(w))]
+    rest = np.flatnonzero(w == 0)
+    return np.concatenate([ranked, rng.choice(rest, size=k - len(ranked), replace=False)])
+
+
+def context_key(context: np.ndarray) -> bytes:
+    """A node's context as a dict key (float32 bytes, as ``BufferedSampler`` keys its buffers)."""
+    return np.asarray(context, dtype=np.float32).tobytes()
+
+
+def stacked(arrays: list[np.ndarray]) -> np.ndarray:
+    """``np.stack(arrays)``, without its cost for the usual single array."""
+    return np.asarray(arrays[0])[None] if len(arrays) == 1 else np.stack(arrays)
+
+
+def pick_rows(weights: np.ndarray, k: int, select: str, temperature: float,
+              rng: np.random.Generator) -> list[np.ndarray | None]:
+    """``pick`` for each row of ``weights`` (r, n): the same distribution per row, the keys of
+    every regular row (at least k weights that count) drawn in one call."""
+    w = np.where(np.isfinite(weights) & (weights > 0), weights, 0.0)
+    if select == "top":
+        order = np.argsort(-w, axis=1, kind="stable")[:, :k]
+        return [order[i] if w[i].any() else None for i in range(len(w))]
+    if temperature == 1.0:
+        p = w
+    else:
+        peak = w.max(axis=1, keepdims=True)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            p = np.where(peak > 0, w / np.where(peak > 0, peak, 1.0), 0.0) ** (1.0 / temperature)
+    regular = ((p > 0).sum(axis=1) >= k).tolist()
+    with np.errstate(divide="ignore", invalid="ignore"):
+        keys = rng.exponential(size=w.shape) / p
+    first = np.argsort(keys, axis=1)[:, :k]  # for a few dozen columns cheaper than argpartition, then argsort
+    return [first[i] if regular[i] else pick(weights[i], k, select, temperature, rng) for i in range(len(w))]
+
+
+class ResamplingSampler:
+    """k of ``candidates`` x k draws of ``proposal``, chosen by ``scorer`` (see the module docstring).
+
+    ``columns`` maps the proposal's actions to what the scorer takes (a domain's leading
+    discrete choice dropped). ``fallbacks`` counts the expansions whose candidates' weights were
+    all zero or not finite (when they were scored), which get their first k candidates
+    (uninformed draws)."""
+
+    def __init__(self, proposal: Sampler, scorer: Scorer, settings: SIRSettings = SIRSettings(),
+                 columns: Callable[[np.ndarray], np.ndarray] = lambda a: a, staged: StagedSampler | None = None,
+                 lookahead: int = 0):
+        """With ``staged``, candidates are its first stages and only the chosen are completed
+        (``proposal`` and ``columns`` are then not used). The candidates of a context's next
+        expansions (``expansions_per_fill``), and with ``lookahead`` > 0 of the next queued
+        nodes', are drawn, scored and chosen in one call and kept per context (``_fill``): the
+        same distribution for each expansion, in fewer calls."""
+        self.proposal, self.scorer, self.settings, self.columns = proposal, scorer, settings, columns
+        self.staged, self.lookahead = staged, lookahead
+        self.fallbacks = 0
+        self.calls = 0
+        self._chosen: dict[bytes, tuple[int, list[np.ndarray]]] = {}  # context -> (k, chosen per expansion)
+        self._expanded: set[bytes] = set()  # the contexts sample() was called at
+
+    def expansions_per_fill(self) -> int:
+        """How many expansions of a context ``_fill`` scores: the setting, or with None the mean
+        expansions per context so far (a backtracking DFS re-expands a node several times, a
+        BFS about once), rounded and capped, so that few scored candidates go unused."""
+        fixed = self.settings.expansions_per_call
+        if fixed is not None:
+            return fixed
+        return int(min(AUTO_EXPANSIONS_CAP, max(1, round(self.calls / max(len(self._expanded), 1)))))
+
+    def _draw(self, context: np.ndarray, n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        """n candidates at ``context`` and the columns the scorer takes of them."""
+        if self.staged is not None:
+            first = self.staged.first_stage(context, n, rng)
+            return first, first
+        candidates = self.proposal.sample(context, n, rng)
+        return candidates, self.columns(candidates)
+
+    def _fill(self, contexts: list[np.ndarray], k: int, rng: np.random.Generator) -> None:
+        """For each context, the chosen candidates of its next expansions (``expansions_per_fill``):
+        each expansion's k * M candidates are its own, scored in one call for all."""
+        r, n = self.expansions_per_fill(), k * self.settings.candidates
+        drawn = [self._draw(c, r * n, rng) for c in contexts]
+        scored = stacked([d[1] for d in drawn])
+        many = getattr(self.scorer, "many", None)
+        weights = (many(stacked(contexts), scored) if many is not None
+                   else np.stack([self.scorer(c, a) for c, a in zip(contexts, scored)]))
+        picks = pick_rows(weights.reshape(len(contexts) * r, n), k, self.settings.select, self.settings.temperature,
+                          rng)
+        for i, c in enumerate(contexts):
+            chosen = []
+            for j in range(r):
+                candidates = drawn[i][0][j * n:(j + 1) * n]
+                idx = picks[i * r + j]
+                if idx is None:
+                    self.fallbacks += 1
+                chosen.append(candidates[:k] if idx is None else candidates[idx])
+            self._chosen[context_key(c)] = (k, chosen)
+
+    def needs_refill(self, context: np.ndarray, k: int) -> bool:
+        held = self._chosen.get(context_key(context))
+        return held is None or held[0] != k or not held[1]
+
+    def prefetch(self, contexts: list[np.ndarray], k: int, rng: np.random.Generator) -> None:
+        """Fill, in one call, every distinct context of ``contexts`` whose chosen candidates ran out."""
+        dry: dict[bytes, np.ndarray] = {}
+        for c in contexts:
+            if context_key(c) not in dry and self.needs_refill(c, k):
+                dry[context_key(c)] = c
+        if dry:
+            self._fill(list(dry.values()), k, rng)
+
+    def sample(self, context: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
+        self.calls += 1
+        key = context_key(context)
+        self._expanded.add(key)
+        held = self._chosen.get(key)
+        if held is None or held[0] != k or not held[1]:
+            self._fill([context], k, rng)
+            held = self._chosen[key]
+        chosen = held[1].pop(0)
+        return chosen if self.staged is None else self.staged.complete(context, chosen, rng)
+
+
+@functools.lru_cache(maxsize=4)
+def trained_generator(path: str) -> GeneratorSampler:
+    """The generator of ``path``, loaded once per process (evaluation builds a sampler per trial)."""
+    return GeneratorSampler.from_checkpoint(path)
+
+
+def resampling_planning_sampler(domain: DomainBase, scorer: Scorer, options: Mapping[str, Any],
+                                uniform_mix: float = 0.0, lookahead: int = 0, buffer_size: int = 256) -> Sampler:
+    """``model=sir`` as evaluation plans with it: the domain's uninformed sampler (its discrete
+    choice included) resampled by ``scorer`` on the continuous columns, and with
+    ``uniform_mix`` > 0 each action drawn from the uninformed sampler alone with that probability.
+    ``lookahead`` (``eval.sampler_lookahead``) queued nodes are scored in the same call. With
+    ``model.proposal=generator`` the candidates are a trained generator's, buffered per context
+    (``buffer_size``, ``eval.sampler_buffer``), which corrects the GAN by the ratio."""
+    uninformed = domain_uniform_sampler(domain)
+    settings = SIRSettings.from_options(options)
+    staged = staged_proposal(uninformed, domain, settings)
+    proposal = uninformed
+    if settings.generator is not None:  # a GAN's draws, its discrete choice (if any) uniform in front
+        proposal = planning_sampler(domain, BufferedSampler(trained_generator(settings.generator), buffer_size))
+    width = getattr(getattr(scorer, "scaler", None), "dim", None)
+    expected = len(domain.action_low) if staged is None else staged.first_stage_dim
+    if width is not None and width != expected:
+        raise CheckpointError(f"the sir checkpoint scores {width} action columns, but model=sir with model.staged="
+                              f"{str(settings.staged).lower()} on {domain.name} scores {expected}: evaluate it with "
+                              "the model.staged it was trained with")
+    sampler: Sampler = ResamplingSampler(proposal, scorer, settings,
+                                         columns=lambda actions: learned_actions(domain, actions), staged=staged,
+                                         lookahead=lookahead)
+    return sampler if uniform_mix == 0.0 else UniformMix(sampler, uninformed, uniform_mix)

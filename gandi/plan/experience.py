@@ -1,0 +1,204 @@
+"""Search experience: run the planner with the uniform sampler on seeded instances, label every
+(context, action) edge of each successful search tree on-target (on the solution path) or
+off-target (in the tree, not on the path), and keep the episodes in an on-disk cache.
+
+The cache lives under a key derived from everything that produced it (the domain and planner
+settings, the first seed, the sampler), so runs share it; asking for more episodes extends it
+from the next unused seed. Every file is written atomically and listed in the manifest with
+its sha256, so a half-written or corrupted file is detected and named.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import hashlib
+import io
+import json
+import logging
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Iterator
+
+import numpy as np
+
+from gandi.plan.data import LabelledActions
+from gandi.core.errors import CheckpointError, ConfigError
+from gandi.core.io import atomic_write, atomic_write_json
+from gandi.core.progress import Progress
+from gandi.plan.search import SearchResult
+
+log = logging.getLogger(__name__)
+
+FORMAT = "gandi.experience/1"
+
+
+class ExperienceError(CheckpointError):
+    """An experience file is missing, corrupt or from another cache; the message names it."""
+
+
+@dataclass
+class Episode:
+    seed: int
+    omega: np.ndarray
+    s0: np.ndarray
+    on_contexts: np.ndarray
+    on_actions: np.ndarray
+    off_contexts: np.ndarray
+    off_actions: np.ndarray
+
+    @classmethod
+    def from_search(cls, seed: int, omega: np.ndarray, s0: Any, result: SearchResult) -> "Episode":
+        """Label the tree's edges: on-target on the root-goal path, off-target elsewhere."""
+        on_path = set(result.path)
+        edges = result.nodes[1:]
+        on = [n for n in edges if n.id in on_path]
+        off = [n for n in edges if n.id not in on_path]
+        stack = lambda ns, attr, like: (np.stack([getattr(n, attr) for n in ns]) if ns  # noqa: E731
+                                        else np.zeros((0, *np.shape(like))))
+        like_c, like_a = edges[0].context if edges else np.zeros(0), edges[0].action if edges else np.zeros(0)
+        return cls(seed, np.asarray(omega, float), np.asarray(s0, float),
+                   stack(on, "context", like_c), stack(on, "action", like_a),
+                   stack(off, "context", like_c), stack(off, "action", like_a))
+
+    def to_bytes(self) -> bytes:
+        buf = io.BytesIO()
+        np.savez(buf, seed=np.int64(self.seed), omega=self.omega, s0=self.s0, on_contexts=self.on_contexts,
+                 on_actions=self.on_actions, off_contexts=self.off_contexts, off_actions=self.off_actions)
+        return buf.getvalue()
+
+    @classmethod
+    def from_file(cls, path: Path) -> "Episode":
+        try:
+            with np.load(path) as z:
+                return cls(int(z["seed"]), z["omega"], z["s0"], z["on_contexts"], z["on_actions"],
+                           z["off_contexts"], z["off_actions"])
+        except Exception as e:  # numpy raises several types for a bad zip
+            raise ExperienceError(f"{path}: not a readable episode file: {e}") from e
+
+
+def cache_key(fields: dict[str, Any]) -> str:
+    """A short stable hash of the settings that produced a data set."""
+    return hashlib.sha256(json.dumps(fields, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+class ExperienceCache:
+    """The episodes of one key: ``manifest.json`` plus one ``episode_<seed>.npz`` per success."""
+
+    def __init__(self, root: Path, fields: dict[str, Any]):
+        self.fields = fields
+        self.key = cache_key(fields)
+        self.dir = Path(root) / self.key
+        self.manifest_path = self.dir / "manifest.json"
+        self.manifest = self._load_manifest()
+
+    @classmethod
+    def open(cls, directory: str | Path) -> "ExperienceCache":
+        """An existing cache folder, by its path alone (its manifest records the key's fields)."""
+        manifest_path = Path(directory) / "manifest.json"
+        try:
+            fields = json.loads(manifest_path.read_text())["fields"]
+        except FileNotFoundError as e:
+            raise ExperienceError(f"{manifest_path}: no such file (not an experience cache)") from e
+        except (json.JSONDecodeError, UnicodeDecodeError, KeyError, TypeError) as e:
+            raise ExperienceError(f"{manifest_path}: not an experience manifest: {e}") from e
+        cache = cls(Path(directory).parent, fields)
+        if cache.dir.resolve() != Path(directory).resolve():
+            raise ExperienceError(f"{manifest_path}: its fields give key {cache.key}, not the folder's name")
+        return cache
+
+    def _load_manifest(self) -> dict[str, Any]:
+        if not self.manifest_path.exists():
+            return {"format": FORMAT, "key": self.key, "fields": self.fields, "next_seed": int(self.fields["seed_start"]),
+                    "episodes": [], "failed_seeds": []}
+        try:
+            m = json.loads(self.manifest_path.read_text())
+        except (json.JSONDecodeError, UnicodeDecodeError) as e:
+            raise ExperienceError(f"{self.manifest_path}: corrupt manifest: {e}") from e
+        if m.get("format") != FORMAT or m.get("key") != self.key:
+            raise ExperienceError(f"{self.manifest_path}: not the manifest of experience key {self.key}")
+        return m
+
+    @contextlib.contextmanager
+    def locked(self) -> Iterator[None]:
+        """Hold an exclusive lock on this cache (other processes wait), with the manifest
+        re-read inside, since another process may have extended it meanwhile."""
+        self.dir.mkdir(parents=True, exist_ok=True)
+        with open(self.dir / ".lock", "w") as handle:
+            fcntl.flock(handle, fcntl.LOCK_EX)
+            try:
+                self.manifest = self._load_manifest()
+                yield
+            finally:
+                fcntl.flock(handle, fcntl.LOCK_UN)
+
+    @property
+    def n_success(self) -> int:
+        return len(self.manifest["episodes"])
+
+    def add(self, episode: Episode | None, seed: int) -> None:
+        """Record one search: a successful episode (saved) or a failure (counted)."""
+        if episode is None:
+            self.manifest["failed_seeds"].append(seed)
+        else:
+            name = f"episode_{seed:07d}.npz"
+            data = episode.to_bytes()
+            atomic_write(self.dir / name, lambda f: f.write(data))
+            self.manifest["episodes"].append({"seed": seed, "file": name, "sha256": hashlib.sha256(data).hexdigest(),
+                                              "n_on": len(episode.on_actions), "n_off": len(episode.off_actions)})
+        self.manifest["next_seed"] = seed + 1
+        atomic_write_json(self.manifest_path, self.manifest)
+
+    def load(self, n: int) -> list[Episode]:
+        """The first n successful episodes, checked against their recorded hashes."""
+        out = []
+        for entry in self.manifest["episodes"][:n]:
+            path = self.dir / entry["file"]
+            if not path.is_file():
+                raise ExperienceError(f"{path}: listed in {self.manifest_path} but missing")
+            if _sha256(path) != entry["sha256"]:
+                raise ExperienceError(f"{path}: contents do not match the manifest (corrupted or half-written)")
+            out.append(Episode.from_file(path))
+        return out
+
+
+def collect(
+    cache: ExperienceCache,
+    n_success: int,
+    run_episode: Callable[[int], Episode | None],
+    max_searches: int | None = None,
+    progress_every_seconds: float = 5.0,
+) -> list[Episode]:
+    """Extend ``cache`` until it holds ``n_success`` successful episodes; return the first n.
+
+    ``run_episode(seed)`` plans one instance and returns its labelled episode, or None on failure.
+    """
+    if n_success < 1:
+        raise ConfigError(f"train.episodes: must be >= 1 (got {n_success})")
+    progress = Progress("collect", n_success, "episodes", log, progress_every_seconds, initial=cache.n_success)
+    searches = 0
+    while cache.n_success < n_success:
+        if max_searches is not None and searches >= max_searches:
+            raise RuntimeError(f"collect: only {cache.n_success} successes after {searches} searches "
+                               f"(collect.max_searches={max_searches}); raise the planner budget or the limit")
+        seed = int(cache.manifest["next_seed"])
+        before = cache.n_success
+        cache.add(run_episode(seed), seed)
+        searches += 1
+        tried = cache.n_success + len(cache.manifest["failed_seeds"])
+        progress.update(cache.n_success - before, f"{tried} searches ({100.0 * cache.n_success / max(tried, 1):.0f}% solved)")
+    progress.close()
+    return cache.load(n_success)
+
+
+def labelled_actions(episodes: list[Episode], columns: Callable[[np.ndarray], np.ndarray] = lambda a: a) -> LabelledActions:
+    """Pool the episodes' on- and off-target pairs; ``columns`` picks the action columns to learn."""
+    cat = lambda attr: np.concatenate([getattr(e, attr) for e in episodes])  # noqa: E731
+    omegas = lambda attr: np.concatenate([np.repeat(np.asarray(e.omega, float)[None], len(getattr(e, attr)), axis=0)  # noqa: E731
+                                          for e in episodes])
+    return LabelledActions(columns(cat("on_actions")), cat("on_contexts"), columns(cat("off_actions")), cat("off_contexts"),
+                           omegas("on_actions"), omegas("off_actions"))

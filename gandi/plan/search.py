@@ -1,0 +1,253 @@
+"""The paper's Algorithm 1: heuristic search in continuous state-action spaces.
+
+Pop the best node by the queue policy; if it is a goal, return; sample k actions at once from
+the sampler; push the feasible successors; push the popped node back (reconsideration, which
+makes the search probabilistically complete). The search ends as a failure when a budget runs
+out: wall-clock seconds, sampled actions, expansions or arm checks, whichever comes first; with a
+count budget and a seeded rng the search is identical on every machine.
+"""
+
+from __future__ import annotations
+
+import heapq
+import time
+from collections import Counter
+from dataclasses import dataclass, field
+from typing import Any, Callable, Mapping, Protocol
+
+import numpy as np
+
+from gandi.core.errors import ConfigError
+from tasks.base import PlanningDomain
+
+
+class Sampler(Protocol):
+    def sample(self, context: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
+        """k actions, shape (k, action_dim), for one context of shape context_shape."""
+
+
+@dataclass
+class Node:
+    id: int
+    parent: int | None
+    action: np.ndarray | None  # the action that led here from the parent
+    context: np.ndarray | None  # the parent's context the action was sampled for
+    state: Any
+    depth: int
+    g: float  # path cost (one per action)
+    h: float
+    expansions: int = 0  # times this node was expanded (reconsideration re-expands)
+
+
+BUDGET_KEYS = ("seconds", "max_samples", "max_expansions", "max_checks")
+
+
+@dataclass(frozen=True)
+class Budget:
+    """Any of the limits may be None; at least one must be set."""
+
+    seconds: float | None = None
+    max_samples: int | None = None
+    max_expansions: int | None = None
+    max_checks: int | None = None  # the domain's arm checks (DomainBase.arm_checks), samplers' included
+
+    def __post_init__(self) -> None:
+        if all(getattr(self, key) is None for key in BUDGET_KEYS):
+            raise ConfigError(f"planner.budget: set at least one of {', '.join(BUDGET_KEYS)} (got all null)")
+        for key in BUDGET_KEYS:
+            value = getattr(self, key)
+            if value is not None and value <= 0:
+                raise ConfigError(f"planner.budget.{key}: must be > 0 or null (got {value})")
+
+
+@dataclass
+class SearchStats:
+    expansions: int = 0
+    sampled_actions: int = 0
+    no_progress: int = 0  # feasible successors whose heuristic equals their parent's
+    infeasible: Counter = field(default_factory=Counter)  # reason -> count
+    sampled_by_depth: Counter = field(default_factory=Counter)  # depth of the expanded node -> actions sampled
+    feasible_by_depth: Counter = field(default_factory=Counter)  # depth of the expanded node -> feasible ones
+    checks: int = 0  # the domain's arm checks during the search (DomainBase.arm_checks), samplers' included
+    seconds: float = 0.0
+    sampler_seconds: float = 0.0
+    transition_seconds: float = 0.0
+    stop: str = ""  # "goal" | "empty_queue" | the budget key that ran out
+    # on success, the smallest count budget under which this same search succeeds: one more than
+    # what it had spent at the last budget test it passed (0: the root was a goal)
+    needed: dict[str, int] = field(default_factory=dict)  # "samples" | "checks" | "expansions" -> budget
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"expansions": self.expansions, "sampled_actions": self.sampled_actions, "checks": self.checks,
+                "no_progress": self.no_progress, "infeasible": dict(self.infeasible), "seconds": self.seconds,
+                "sampler_seconds": self.sampler_seconds, "transition_seconds": self.transition_seconds,
+                "stop": self.stop, "needed": dict(self.needed)}
+
+
+@dataclass
+class SearchResult:
+    success: bool
+    nodes: list[Node]  # the search tree; nodes[i].id == i, nodes[0] is the root
+    goal: int | None
+    stats: SearchStats
+
+    @property
+    def path(self) -> list[int]:
+        """Node ids from the root to the goal (empty on failure)."""
+        if self.goal is None:
+            return []
+        ids, n = [], self.goal
+        while n is not None:
+            ids.append(n)
+            n = self.nodes[n].parent
+        return ids[::-1]
+
+    @property
+    def plan(self) -> list[np.ndarray]:
+        return [self.nodes[i].action for i in self.path[1:]]
+
+
+# Queue policies: the key ranks nodes (smallest pops first); ``order`` is the push counter.
+# With reconsideration a popped node goes back into the queue, so each policy must still let
+# its children come first:
+# * dfs: deepest first, plus ``penalty`` per earlier expansion of the node (newest among equals).
+#   A node that keeps failing sinks behind shallower ones, so the search backtracks. It is the
+#   greedy policy with H = objects left, the paper's own "depth-first search ... is equivalent
+#   to having a heuristic that estimates a cost-to-go by number of objects placed".
+# * dfs_strict: deepest first, ignoring the penalty. The re-pushed node is again the deepest,
+#   so the search never leaves it until it yields a child: a dead end is a certain failure and
+#   a successful tree holds at most (k - 1) off-target actions per on-target one.
+# * bfs: a FIFO queue over pushes, so a reconsidered node waits behind its new children (keying
+#   on depth instead would re-expand the root for ever);
+# * greedy on H (the paper's Algorithm 1) and A* on g + H, each plus ``penalty`` per earlier
+#   expansion of the node. With continuous actions an A* root has the smallest g + H there is
+#   and would be re-expanded for ever without it; penalty 0 gives the paper's pure greedy.
+QUEUE_POLICIES: dict[str, Callable[[Node, int, float], tuple]] = {
+    "greedy": lambda n, order, penalty: (n.h + penalty * n.expansions, -order),
+    "astar": lambda n, order, penalty: (n.g + n.h + penalty * n.expansions, -order),
+    "dfs": lambda n, order, penalty: (penalty * n.expansions - n.depth, -order),
+    "dfs_strict": lambda n, order, penalty: (-n.depth, -order),
+    "bfs": lambda n, order, penalty: (order,),
+}
+
+
+def check_policy(policy: str, k: int) -> None:
+    if policy not in QUEUE_POLICIES:
+        raise ConfigError(f"planner.policy: must be one of {sorted(QUEUE_POLICIES)} (got {policy!r})")
+    if not isinstance(k, int) or isinstance(k, bool) or k < 1:
+        raise ConfigError(f"planner.k: must be an integer >= 1 (got {k!r})")
+
+
+@dataclass(frozen=True)
+class PlannerSettings:
+    """Algorithm 1's settings as plain values (they travel to worker processes)."""
+
+    policy: str
+    k: int
+    reconsider: bool
+    reconsider_penalty: float
+    budget: Budget
+
+    def __post_init__(self) -> None:
+        check_policy(self.policy, self.k)
+
+    @classmethod
+    def from_config(cls, planner: Mapping[str, Any]) -> "PlannerSettings":
+        """From the ``planner`` config as a plain mapping."""
+        b = planner["budget"]
+        budget = Budget(**{key: b.get(key) for key in BUDGET_KEYS})
+        return cls(planner["policy"], planner["k"], bool(planner["reconsider"]), float(planner["reconsider_penalty"]),
+                   budget)
+
+    def with_budget(self, budget: Budget) -> "PlannerSettings":
+        return PlannerSettings(self.policy, self.k, self.reconsider, self.reconsider_penalty, budget)
+
+    def plan(self, domain: PlanningDomain, instance: Any, sampler: Sampler, rng: np.random.Generator) -> "SearchResult":
+        return search(domain, instance, sampler, rng, k=self.k, policy=self.policy, budget=self.budget,
+                      reconsider=self.reconsider, reconsider_penalty=self.reconsider_penalty)
+
+
+def search(
+    domain: PlanningDomain,
+    instance: Any,
+    sampler: Sampler,
+    rng: np.random.Generator,
+    *,
+    k: int = 3,
+    policy: str = "dfs",
+    budget: Budget,
+    reconsider: bool = True,
+    reconsider_penalty: float = 0.0,
+    start: Any | None = None,
+) -> SearchResult:
+    """Run Algorithm 1 on one instance; returns the tree, the goal node (if found) and stats.
+
+    ``start`` replaces the instance's initial state as the root (solvability checks search from
+    states inside a tree); depths then count from it.
+    """
+    check_policy(policy, k)
+    key = QUEUE_POLICIES[policy]
+    lookahead = int(getattr(sampler, "lookahead", 0))  # a batching sampler (BufferedSampler)
+    stats = SearchStats()
+    checks_before = domain.arm_checks()
+    passed = {"samples": -1, "checks": -1, "expansions": -1}  # spent at the last budget test passed
+    t0 = time.perf_counter()
+    s0 = domain.initial_state(instance) if start is None else start
+    nodes = [Node(0, None, None, None, s0, 0, 0.0, domain.heuristic(instance, s0))]
+    queue: list[tuple[tuple, int]] = []
+    pushes = 0
+
+    def push(node: Node) -> None:
+        nonlocal pushes
+        heapq.heappush(queue, (key(node, pushes, reconsider_penalty), node.id))
+        pushes += 1
+
+    def finish(stop: str, goal: int | None) -> SearchResult:
+        stats.stop, stats.seconds = stop, time.perf_counter() - t0
+        if goal is not None:
+            stats.needed = {unit: spent + 1 for unit, spent in passed.items()}
+        return SearchResult(goal is not None, nodes, goal, stats)
+
+    push(nodes[0])
+    while True:
+        if not queue:
+            return finish("empty_queue", None)
+        node = nodes[heapq.heappop(queue)[1]]
+        if domain.is_goal(instance, node.state):
+            return finish("goal", node.id)
+        if budget.seconds is not None and time.perf_counter() - t0 >= budget.seconds:
+            return finish("seconds", None)
+        if budget.max_expansions is not None and stats.expansions >= budget.max_expansions:
+            return finish("max_expansions", None)
+        if budget.max_samples is not None and stats.sampled_actions >= budget.max_samples:
+            return finish("max_samples", None)
+        if budget.max_checks is not None and stats.checks >= budget.max_checks:
+            return finish("max_checks", None)
+        passed.update(samples=stats.sampled_actions, checks=stats.checks, expansions=stats.expansions)
+        stats.expansions += 1
+        node.expansions += 1
+        context = domain.context(instance, node.state)
+        t = time.perf_counter()
+        if lookahead and sampler.needs_refill(context, k):  # one network call for the next nodes too
+            upcoming = [nodes[i].state for _, i in heapq.nsmallest(lookahead, queue)]
+            sampler.prefetch([context, *(domain.context(instance, s) for s in upcoming)], k, rng)
+        actions = sampler.sample(context, k, rng)
+        t_sampled = time.perf_counter()
+        transitions = domain.step_many(instance, node.state, actions)
+        stats.sampler_seconds += t_sampled - t
+        stats.transition_seconds += time.perf_counter() - t_sampled
+        stats.checks = domain.arm_checks() - checks_before
+        stats.sampled_actions += len(actions)
+        stats.sampled_by_depth[node.depth] += len(actions)
+        for action, tr in zip(actions, transitions):
+            if not tr.feasible:
+                stats.infeasible[tr.reason or "infeasible"] += 1
+                continue
+            stats.feasible_by_depth[node.depth] += 1
+            child = Node(len(nodes), node.id, np.asarray(action), context, tr.state, node.depth + 1,
+                         node.g + 1.0, domain.heuristic(instance, tr.state))
+            nodes.append(child)
+            stats.no_progress += child.h == node.h
+            push(child)
+        if reconsider:
+            push(node)

@@ -1,0 +1,1 @@
+"""Reports and figures on finished runs: ``python -m gandi.report <multirun folder>``."""

@@ -1,0 +1,274 @@
+"""Report on a Hydra multirun of a planning domain: ``python -m gandi.report <multirun folder>``.
+
+Gathers every job's results.json, names the jobs that failed or never ran (against the
+cartesian product of the sweep in multirun.yaml), and writes into ``--out`` (default: the
+multirun folder):
+
+    missing_jobs.txt   the failed (folder without results.json) and absent jobs, by overrides
+    results.csv        one row per finished job
+    summary.txt        model x episodes -> success rate [95% CI]
+    selection.txt      how well the chosen epoch's selection score ranks the jobs as the
+                       held-out rate does (Spearman), overall and per model
+    success_rate.png   success rate against training episodes per model, 95% CI bands
+    anytime.png        success against sampled actions, arm checks and seconds, one curve per
+                       job at one episode count (``--episodes``, default the most) and the
+                       untrained samplers' jobs
+    samples.png        GAN and GANDI samples for one instance (an episode of the experience
+                       cache, at its root context) over its on-target actions, drawn over the
+                       domain's scene (bins, obstacles, target, unreachable region)
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import itertools
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+import numpy as np
+from matplotlib.ticker import MaxNLocator
+
+from gandi.report.anytime_figure import anytime_figure
+from gandi.core.errors import CheckpointError
+from gandi.core.io import atomic_write, atomic_write_text
+from gandi.learn.registry import MODELS
+from gandi.core.plots import plt
+from gandi.report.sample_figure import pick_sample_job, samples_figure
+from gandi.report.selection_noise import selection_text
+from gandi.report.sweep_results import (EPISODE_FREE_MODELS, REQUIRED_KEYS, FinishedJob, ReportError, gather, missing_report,
+                                 run_name)
+
+MODEL_ORDER = tuple(MODELS)  # the registry's order; models it does not know come after, by name
+MODEL_COLOURS = {name: spec.colour for name, spec in MODELS.items()}
+SAMPLE_MODELS = tuple(name for name, spec in MODELS.items() if spec.in_sample_figure)
+CSV_COLUMNS = (*REQUIRED_KEYS, "chosen_epoch", "job")
+
+
+@dataclass(frozen=True)
+class Point:
+    """One (model, episodes) point: the mean over its jobs, the band over their CIs."""
+
+    model: str
+    episodes: int | None  # None for models whose result does not depend on episodes
+    mean: float
+    low: float
+    high: float
+    n_seeds: int
+
+
+@dataclass(frozen=True)
+class Curve:
+    model: str
+    x: np.ndarray
+    mean: np.ndarray
+    low: np.ndarray
+    high: np.ndarray
+    max_seeds: int
+
+
+# ---------------------------------------------------------------- table and curves
+
+def model_rank(model: str) -> tuple[int, str]:
+    return (MODEL_ORDER.index(model), "") if model in MODEL_ORDER else (len(MODEL_ORDER), model)
+
+
+def episodes_rank(episodes: int | None) -> int:
+    return -1 if episodes is None else int(episodes)
+
+
+def csv_rows(jobs: Sequence[FinishedJob]) -> list[dict[str, Any]]:
+    """One row per finished job, sorted by model (the paper's order), episodes, seed."""
+    rows = [{**{k: job.results[k] for k in REQUIRED_KEYS}, "chosen_epoch": job.results.get("chosen_epoch"),
+             "job": run_name(job.folder)} for job in jobs]
+    return sorted(rows, key=lambda r: (model_rank(r["model"]), episodes_rank(r["episodes"]), r["seed"], r["job"]))
+
+
+def csv_text(rows: Sequence[dict[str, Any]]) -> str:
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=CSV_COLUMNS, lineterminator="\n")
+    writer.writeheader()
+    writer.writerows({k: "" if r[k] is None else r[k] for k in CSV_COLUMNS} for r in rows)
+    return buf.getvalue()
+
+
+def aggregate(rows: Sequence[dict[str, Any]]) -> list[Point]:
+    """Per (model, episodes): mean success rate over seeds, band from the lowest ci95_low to the
+    highest ci95_high; episode-free models pool all their jobs into one point."""
+    groups: dict[tuple[str, int | None], list[dict[str, Any]]] = {}
+    for r in rows:
+        episodes = None if r["model"] in EPISODE_FREE_MODELS else int(r["episodes"])
+        groups.setdefault((r["model"], episodes), []).append(r)
+    points = [Point(model, episodes, float(np.mean([r["success_rate"] for r in g])), min(r["ci95_low"] for r in g),
+                    max(r["ci95_high"] for r in g), len({r["seed"] for r in g})) for (model, episodes), g in groups.items()]
+    return sorted(points, key=lambda p: (model_rank(p.model), episodes_rank(p.episodes)))
+
+
+def episode_range(points: Sequence[Point]) -> tuple[float, float]:
+    """The x range of the figure: the learned models' episodes (or [0, 1] when there are none)."""
+    xs = [p.episodes for p in points if p.episodes is not None]
+    if not xs:
+        return 0.0, 1.0
+    low, high = min(xs), max(xs)
+    return (low - 1.0, high + 1.0) if low == high else (float(low), float(high))
+
+
+def success_curves(points: Sequence[Point]) -> list[Curve]:
+    """Plot data per model; an episode-free point becomes a flat line across the episode range."""
+    x_range = np.array(episode_range(points))
+    curves = []
+    for model, group in itertools.groupby(points, key=lambda p: p.model):
+        g = list(group)
+        if g[0].episodes is None:
+            p = g[0]  # aggregate() leaves one point for an episode-free model
+            curves.append(Curve(model, x_range, np.full(2, p.mean), np.full(2, p.low), np.full(2, p.high), p.n_seeds))
+        else:
+            curves.append(Curve(model, np.array([p.episodes for p in g], float), np.array([p.mean for p in g]),
+                                np.array([p.low for p in g]), np.array([p.high for p in g]), max(p.n_seeds for p in g)))
+    return curves
+
+
+def success_figure(curves: Sequence[Curve], domain: str):
+    """Success rate against training episodes, one colour per model, 95% CI shaded."""
+    fig, ax = plt.subplots(figsize=(5, 3.6), dpi=120)
+    fallback = iter(plt.rcParams["axes.prop_cycle"].by_key()["color"][4:])
+    for c in curves:
+        colour = MODEL_COLOURS.get(c.model) or next(fallback, "black")
+        label = c.model if c.max_seeds == 1 else f"{c.model} (mean of {c.max_seeds} seeds)"
+        flat = c.model in EPISODE_FREE_MODELS
+        ax.plot(c.x, c.mean, color=colour, label=label, linestyle="--" if flat else "-", marker=None if flat else "o",
+                markersize=4)
+        ax.fill_between(c.x, c.low, c.high, color=colour, alpha=0.2, linewidth=0)
+        if len(c.x) == 1:  # a band of zero width does not show
+            ax.errorbar(c.x, c.mean, yerr=[c.mean - c.low, c.high - c.mean], color=colour, capsize=3, linewidth=1)
+    ax.set_ylim(0.0, 1.0)
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    ax.set_xlabel("number of training episodes")
+    ax.set_ylabel("success rate")
+    title = f"{domain}: success rate, 95% CI"
+    if any(c.max_seeds > 1 for c in curves):
+        title += "\n(several seeds: mean; band from lowest to highest CI bound)"
+    ax.set_title(title, fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="best")
+    fig.tight_layout()
+    return fig
+
+
+def summary_table(points: Sequence[Point]) -> str:
+    """model x episodes -> mean success rate [band]; '-' is the column of episode-free models."""
+    columns: list[int | None] = sorted({p.episodes for p in points}, key=episodes_rank)
+    cell = {(p.model, p.episodes): f"{p.mean:.2f} [{p.low:.2f}, {p.high:.2f}]" for p in points}
+    models = list(dict.fromkeys(p.model for p in points))
+    header = ["model \\ episodes", *("-" if e is None else str(e) for e in columns)]
+    body = [[m, *(cell.get((m, e), "") for e in columns)] for m in models]
+    widths = [max(len(row[i]) for row in [header, *body]) for i in range(len(header))]
+    return "\n".join("  ".join(v.ljust(w) for v, w in zip(row, widths)).rstrip() for row in [header, *body]) + "\n"
+
+
+# ---------------------------------------------------------------- writing
+
+def save_figure(fig, path: Path) -> Path:
+    try:
+        return atomic_write(path, lambda f: fig.savefig(f, format="png"))
+    finally:
+        plt.close(fig)
+
+
+def sample_jobs(jobs: Sequence[FinishedJob], episodes: int | None, say: Callable[[str], None]) -> dict[str, FinishedJob]:
+    """The gan and gandi jobs to sample from, by model; a note for each one that is not usable."""
+    picked = {}
+    for model in SAMPLE_MODELS:
+        job = pick_sample_job(jobs, model, episodes)
+        if job is None:
+            say(f"samples.png: no finished model={model} job" + ("" if episodes is None else f" with episodes={episodes}"))
+        elif job.results.get("chosen_epoch") is None:
+            say(f"samples.png: {job.folder / 'results.json'} has no chosen_epoch; model={model} left out")
+        else:
+            picked[model] = job
+    return picked
+
+
+def anytime_episodes(jobs: Sequence[FinishedJob], episodes: int | None) -> int | None:
+    """The episode count anytime.png shows: ``episodes``, or the most any trained job has."""
+    counts = [j.results["episodes"] for j in jobs if j.results["model"] not in EPISODE_FREE_MODELS]
+    return episodes if episodes is not None or not counts else max(counts)
+
+
+def anytime_curves(jobs: Sequence[FinishedJob], episodes: int | None,
+                   say: Callable[[str], None]) -> list[tuple[str, dict[str, Any]]]:
+    """(model, success_by_budget) of the jobs at ``anytime_episodes`` and the untrained ones, by model."""
+    shown = anytime_episodes(jobs, episodes)
+    picked = [j for j in jobs if j.results["model"] in EPISODE_FREE_MODELS or j.results["episodes"] == shown]
+    curves = [(j.results["model"], j.results["success_by_budget"]) for j in picked if "success_by_budget" in j.results]
+    if len(curves) < len(picked):
+        say(f"anytime.png: {len(picked) - len(curves)} job(s) predate success_by_budget; left out")
+    return sorted(curves, key=lambda c: model_rank(c[0]))
+
+
+def write_report(sweep_dir: str | Path, out: str | Path | None = None, episodes: int | None = None,
+                 n_obj: int = 5, say: Callable[[str], None] = print, episode_seed: int | None = None) -> list[Path]:
+    """Write the report files into ``out`` (default: the multirun folder) and return their paths;
+    the missing jobs, the summary table and notes on skipped parts go to ``say`` as they come."""
+    sweep = gather(sweep_dir)
+    out = Path(out) if out is not None else sweep.folder
+    missing = missing_report(sweep)
+    say(missing)
+    written = [atomic_write_text(out / "missing_jobs.txt", missing)]
+    rows = csv_rows(sweep.finished)
+    written.append(atomic_write_text(out / "results.csv", csv_text(rows)))
+    if not rows:
+        say("no finished jobs: no summary table or figures")
+        return written
+    points = aggregate(rows)
+    table = summary_table(points)
+    say(table)
+    written.append(atomic_write_text(out / "summary.txt", table))
+    selection = selection_text([job.results for job in sweep.finished])
+    say(selection)
+    written.append(atomic_write_text(out / "selection.txt", selection))
+    domains = "/".join(sorted({r["domain"] for r in rows}))
+    written.append(save_figure(success_figure(success_curves(points), domains), out / "success_rate.png"))
+    anytime = anytime_curves(sweep.finished, episodes, say)
+    if anytime:
+        title = f"{domains}: success against cost, {anytime_episodes(sweep.finished, episodes)} episodes"
+        written.append(save_figure(anytime_figure(anytime, MODEL_COLOURS, title), out / "anytime.png"))
+    jobs = sample_jobs(sweep.finished, episodes, say)
+    if jobs:
+        domain = next(iter(jobs.values())).results["domain"]
+        for model, job in list(jobs.items()):
+            if job.results["domain"] != domain:
+                say(f"samples.png: {job.folder.name} is on domain {job.results['domain']}, not {domain}; left out")
+                del jobs[model]
+        written.append(save_figure(samples_figure(jobs, n_obj, episode_seed), out / "samples.png"))
+    else:
+        say("samples.png skipped: no gan or gandi job to sample from")
+    return written
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m gandi.report", description=__doc__.split("\n\n")[0])
+    parser.add_argument("multirun", type=Path, help="the sweep folder (holds multirun.yaml and the job folders)")
+    parser.add_argument("--out", type=Path, default=None, help="where to write the report (default: the sweep folder)")
+    parser.add_argument("--episodes", type=int, default=None,
+                        help="samples.png and anytime.png: the jobs with this many episodes (default: the most)")
+    parser.add_argument("--n-obj", type=int, default=5,
+                        help="samples.png, bin packing: the first episode with this many objects (default 5)")
+    parser.add_argument("--episode-seed", type=int, default=None,
+                        help="samples.png: the instance of the experience-cache episode with this seed (default: "
+                             "bin packing as --n-obj says, other domains the cache's first episode)")
+    args = parser.parse_args(argv)
+    try:
+        written = write_report(args.multirun, args.out, args.episodes, args.n_obj, episode_seed=args.episode_seed)
+    except (ReportError, CheckpointError) as e:  # ExperienceError is a CheckpointError
+        print(f"error: {e}", file=sys.stderr)
+        return 1
+    print("wrote:\n" + "\n".join(f"  {p}" for p in written))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

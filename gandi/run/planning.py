@@ -1,0 +1,192 @@
+"""The planning experiment, stage by stage:
+
+1. collect: successful uniform-sampler searches on training instances (cached, see experience);
+2. train: the configured sampler on the first ``train.episodes`` episodes, a checkpoint an epoch;
+3. select (the paper's protocol): every ``eval.select_every``-th epoch's weights plan
+   ``eval.select_trials`` selection instances; the epoch with the most successes is chosen;
+4. evaluate: the chosen weights plan ``eval.repetitions`` held-out instances; success rate
+   with a 95% Wilson interval. ``model=uniform`` skips 1-3.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gandi.run.cli import without_unset_added_keys
+from gandi.plan.data import ActionScaler
+from gandi.core.errors import ConfigError
+from gandi.plan.domains import SAMPLER_ONLY_KEYS
+from gandi.evaluate.trials import (UNIFORM, TrialRunner, TrialSetup, check_seed_ranges, checkpoint_epochs, coverage,
+                            select_epoch, selection_epochs, summarize)
+from gandi.plan.experience import Episode, ExperienceCache, collect, labelled_actions
+from gandi.plan.instances import InstanceStore, instance_cache_dir
+from gandi.run.experiment import Experiment
+from gandi.learn.fitting import TrainingRequest
+from gandi.learn.logger import TensorBoardLogger
+from gandi.learn.registry import model_spec
+from gandi.core.progress import Progress
+from gandi.core.rng import collection_planner
+from gandi.plan.samplers import domain_uniform_sampler, learned_actions
+from gandi.plan.search import Budget, PlannerSettings
+from gandi.config.settings import RunSettings
+from tasks.base import PlanningDomain
+
+log = logging.getLogger(__name__)
+
+
+def evaluation_settings(run: RunSettings) -> PlannerSettings:
+    """The planner for selection and evaluation: with ``eval.time_limit`` its budget is that many
+    wall-clock seconds only (the paper's protocol), else the planner's own."""
+    if run.eval.time_limit is None:
+        return run.planner
+    return run.planner.with_budget(Budget(seconds=float(run.eval.time_limit)))
+
+
+def experience_cache(run: RunSettings, domain: PlanningDomain) -> ExperienceCache:
+    """The cache of uniform-sampler episodes, keyed by the domain, the planner as configured
+    and the training seeds."""
+    domain_fields = {k: v for k, v in run.domain.items() if k not in SAMPLER_ONLY_KEYS}
+    if domain_fields.get("context") == "omega":  # the default, which predates the key: keeps existing caches
+        del domain_fields["context"]
+    keyed = without_unset_added_keys({"domain": domain_fields, "planner": dict(run.planner_config)})
+    fields = {**keyed,
+              "seed_start": run.collect.seed_start, "sampler": "uniform"}
+    if run.planner.budget.seconds is not None:
+        log.warning("collecting under a wall-clock budget: the data depend on this machine's speed")
+    return ExperienceCache(Path(run.collect.cache_dir) / domain.name, fields)
+
+
+def instance_dir(run: RunSettings) -> Path | None:
+    """Where instances are cached (``collect.cache_instances``), keyed by the domain config."""
+    if not run.collect.cache_instances:
+        return None
+    return instance_cache_dir(run.collect.cache_dir, run.domain)
+
+
+def collect_experience(run: RunSettings, domain: PlanningDomain, n_episodes: int) -> tuple[list[Episode], ExperienceCache]:
+    """The first ``n_episodes`` successful uniform-sampler episodes (collected or from the cache),
+    planned under the planner's own budget."""
+    cache = experience_cache(run, domain)
+    uniform = domain_uniform_sampler(domain)
+    instances = InstanceStore(domain, instance_dir(run))
+    planner = run.planner
+
+    def run_episode(seed: int) -> Episode | None:
+        instance = instances.get(seed)
+        result = planner.plan(domain, instance, uniform, collection_planner(seed))
+        if not result.success:
+            return None
+        return Episode.from_search(seed, domain.omega(instance), domain.initial_state(instance), result)
+
+    with cache.locked():  # parallel sweep jobs share the cache
+        log.info("experience cache %s: %d episodes there, %d wanted", cache.dir, cache.n_success, n_episodes)
+        episodes = collect(cache, n_episodes, run_episode, max_searches=run.collect.max_searches,
+                           progress_every_seconds=run.collect.progress_every_seconds)
+        check_seed_ranges(run.collect.seed_start, run.eval, int(cache.manifest["next_seed"]))
+    return episodes, cache
+
+
+def select_checkpoint(run: RunSettings, runner: TrialRunner, ckpt_dir: Path,
+                      logger: TensorBoardLogger | None) -> tuple[int, dict[int, float]]:
+    """The paper's selection: test the weights of every ``eval.select_every``-th epoch."""
+    available = checkpoint_epochs(ckpt_dir)
+    epochs = selection_epochs(list(available), run.eval.select_every)
+    if not epochs:
+        raise ConfigError(f"{ckpt_dir}: no epoch_XXX.pt checkpoints to select from")
+    seeds = run.eval.selection_seeds()
+    successes: dict[int, int] = {}
+    progress = Progress("selection", len(epochs) * len(seeds), "trials", log, run.eval.progress_every_seconds)
+    for epoch in epochs:
+        trials = runner.run(str(available[epoch]), seeds, progress=progress)
+        successes[epoch] = sum(t.success for t in trials)
+        if logger is not None:
+            anatomy = coverage(trials)
+            logger.log_metrics({"eval/success_rate": successes[epoch] / len(seeds),
+                                **{f"eval/{k}": v for k, v in anatomy.items() if isinstance(v, float)}}, step=epoch)
+        progress.update(0, f"epoch {epoch}: {successes[epoch]}/{len(seeds)} solved")
+    progress.close()
+    chosen = select_epoch(successes)
+    log.info("selection: %d epochs x %d trials; best epoch %d (%d/%d solved)", len(epochs), len(seeds), chosen,
+             successes[chosen], len(seeds))
+    return chosen, {e: s / len(seeds) for e, s in successes.items()}
+
+
+def print_side_by_side(model: str, learned: dict[str, Any], uniform: dict[str, Any]) -> None:
+    rows = [(model, learned), ("uniform", uniform)]
+    lines = [f"{'sampler':16s} {'success':>8s}  95% CI (Wilson)"]
+    lines += [f"{name:16s} {r['success_rate']:8.2f}  [{r['ci95_low']:.2f}, {r['ci95_high']:.2f}]" for name, r in rows]
+    print("\n".join(lines), flush=True)
+
+
+def run_planning(run: RunSettings, domain: PlanningDomain, workdir: Path,
+                 logger: TensorBoardLogger | None) -> Experiment:
+    """The planning experiment (a generator, ``gandi.run.experiment``): it yields its training request."""
+    evaluation = evaluation_settings(run)
+    out: dict[str, Any] = {"episodes": run.episodes, "budget": asdict(evaluation.budget),
+                           "uniform_mix": run.eval.uniform_mix}
+    spec = UNIFORM
+    model = model_spec(run.model)
+    trained = model.trained
+    stages: dict[str, float] = {}  # seconds by stage (benchmarks/sweep_cost.py adds them up over a sweep)
+    out["stage_seconds"] = stages
+    if run.stage == "collect" or trained:
+        if run.episodes is None:
+            raise ConfigError(f"train.episodes: must be set for model={run.model} on {domain.name} (got null)")
+        t0 = time.perf_counter()
+        episodes, cache = collect_experience(run, domain, run.episodes)
+        stages["collect"] = round(time.perf_counter() - t0, 3)
+        out["experience"] = {"cache": str(cache.dir.resolve()), "episodes": len(episodes),
+                             "failed_searches": len(cache.manifest["failed_seeds"])}
+        if run.stage == "collect":
+            return out
+        fitted = slice(None, model.fitted_width(domain, run.learn.options))  # the action columns the model fits
+        data = labelled_actions(episodes, lambda actions: learned_actions(domain, actions)[:, fitted])
+        scaler = ActionScaler(np.asarray(domain.action_low)[fitted], np.asarray(domain.action_high)[fitted])
+        sampler = yield TrainingRequest(run.learn, data, scaler, workdir, logger)
+        out["training"] = sampler.info
+        stages.update(targets=sampler.info["targets_seconds"], train=sampler.info["train_seconds"])
+        if run.stage == "train":
+            return out
+    runner = TrialRunner(TrialSetup.for_run(run, evaluation, instance_dir(run)), workers=run.eval.workers,
+                         progress_every_seconds=run.collect.progress_every_seconds)
+    seeds = run.eval.eval_seeds()
+    try:
+        t0 = time.perf_counter()
+        if trained and model.selects_epoch:
+            out["chosen_epoch"], out["selection"] = select_checkpoint(run, runner, workdir / "checkpoints", logger)
+            spec = str(checkpoint_epochs(workdir / "checkpoints")[out["chosen_epoch"]])
+            stages["selection"] = round(time.perf_counter() - t0, 3)
+        elif trained:  # no epochs to choose among (sir): its one checkpoint plans
+            spec = str(workdir / "checkpoints" / str(model.checkpoint))
+        t0 = time.perf_counter()
+        out.update(summarize(runner.run(spec, seeds, label=f"evaluate {run.model}"), evaluation.budget))
+        if run.eval.compare_uniform and trained:
+            uniform = summarize(runner.run(UNIFORM, seeds, label="evaluate uniform"), evaluation.budget)
+            out["uniform"] = {k: uniform[k] for k in ("success_rate", "ci95_low", "ci95_high", "repetitions",
+                                                      "mean_checks", "success_by_budget")}
+            print_side_by_side(run.model, out, uniform)
+        stages["evaluation"] = round(time.perf_counter() - t0, 3)
+    finally:
+        runner.close()
+    if logger is not None:
+        logger.log_metrics({"eval/final_success_rate": out["success_rate"]}, step=int(out.get("chosen_epoch", 0)))
+        log_anytime_curves(logger, "eval", out["success_by_budget"])
+        if "uniform" in out:
+            log_anytime_curves(logger, "eval_uniform", out["uniform"]["success_by_budget"])
+    return out
+
+
+def log_anytime_curves(logger: TensorBoardLogger, prefix: str, curves: dict[str, list[list[float]]]) -> None:
+    """Each unit's curve as a scalar series whose step is the budget (seconds in milliseconds,
+    since TensorBoard steps are integers): ``<prefix>/success_by_samples`` and so on."""
+    for unit, rows in curves.items():
+        tag, scale = (f"{prefix}/success_by_milliseconds", 1000.0) if unit == "seconds" else (
+            f"{prefix}/success_by_{unit}", 1.0)
+        for budget, rate in rows:
+            logger.log_metrics({tag: rate}, step=int(round(budget * scale)))

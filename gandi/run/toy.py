@@ -1,0 +1,56 @@
+"""The toy Gaussian-mixture experiment: learn p from n_p samples of p and n_q samples of q,
+then measure the sampler against fresh samples of p (and the ratio against the true p/q)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from gandi.plan.data import ActionScaler, LabelledActions
+from gandi.run.experiment import Experiment
+from gandi.learn.fitting import TrainingRequest
+from gandi.learn.logger import TensorBoardLogger
+from gandi.evaluate.metrics import energy_distance, mmd_rbf, ratio_nmse
+from gandi.core.plots import sample_scatter
+from gandi.core.rng import Streams
+from gandi.config.settings import RunSettings
+from tasks.toy_gmm import ToyGMM
+
+W_ERROR_METRIC = "nmse: E_q[(w_hat - w)^2] / E_q[w^2] on fresh q samples, w_hat clipped at 0"
+
+def run_toy(run: RunSettings, domain: ToyGMM, workdir: Path, logger: TensorBoardLogger | None) -> Experiment:
+    """The toy experiment (a generator, ``gandi.run.experiment``): it yields its training request."""
+    on, off = domain.sample_experience(Streams(run.seed).toy_experience())
+    scaler = ActionScaler(domain.action_low, domain.action_high)
+    trained = yield TrainingRequest(run.learn, LabelledActions.without_context(on, off), scaler, workdir, logger)
+
+    rng = Streams(run.seed).toy_evaluation()
+    n, bandwidth = run.eval.n_samples, run.eval.mmd_bandwidth
+    generated = trained.sampler.sample(np.zeros(0), n, rng)
+    fresh_p, other_p = domain.p.sample(n, rng), domain.p.sample(n, rng)
+    metrics: dict[str, Any] = {
+        "distance_to_p": energy_distance(generated, fresh_p),
+        "distance_metric": "energy_distance",
+        # two independent samples of p: the smallest distance n samples can show
+        "distance_floor": energy_distance(other_p, fresh_p),
+        # a fine-scale second opinion: Gaussian-kernel MMD at the bandwidth of p's components
+        "mmd_to_p": mmd_rbf(generated, fresh_p, bandwidth),
+        "mmd_metric": f"mmd_rbf(bandwidth={bandwidth})",
+        "off_mode_fraction": domain.off_mode_fraction(generated),
+        "w_error": None,
+        "w_error_metric": None,
+    }
+    if trained.ratio is not None:
+        held_q = domain.q.sample(run.eval.ratio_points, rng)
+        w_hat = trained.ratio.weights(torch.as_tensor(scaler.to_unit(held_q), dtype=torch.float32, device=run.device),
+                                      torch.zeros(len(held_q), 0, device=run.device)).cpu().numpy()
+        metrics["w_error"] = ratio_nmse(w_hat, domain.true_ratio(held_q))
+        metrics["w_error_metric"] = W_ERROR_METRIC
+    if logger is not None:
+        logger.log_figure("samples/final_vs_fresh_p",
+                          sample_scatter(fresh_p[:1000], generated[:1000], f"{run.model} vs fresh p",
+                                         scaler.low, scaler.high), step=int(trained.info.get("epochs", 0)))
+    return {"n_p": domain.n_p, "n_q": domain.n_q, "episodes": None, **metrics, "training": trained.info}

@@ -1,0 +1,65 @@
+"""An untrained sampler's results, computed once for every ``train.*`` setting.
+
+``model=uniform`` does not read ``train.*``, so a sweep's uniform jobs for 10, 20, 35 and 50
+episodes are one evaluation four times over. The first of them to get here evaluates and
+stores its results under ``collect.cache_dir/<domain>/untrained_results/<key>.json``, keyed by
+every other setting; the others, in this sweep or a later one, wait for it (a file lock, so
+parallel jobs do not both evaluate) and read it back. Each still writes its own run folder, so
+the report draws uniform across the episode axis as before. ``overwrite=true`` evaluates again.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import hashlib
+import json
+from pathlib import Path
+from typing import Any, Iterator
+
+from omegaconf import DictConfig, OmegaConf
+
+from gandi.run.cli import BOOKKEEPING_KEYS, flat_config, under, without_unset_added_keys
+from gandi.core.io import atomic_write_json
+
+# what an untrained sampler's results do not depend on: the GAN's training, and where the caches are
+IGNORED_KEYS = ("train", "collect.cache_dir", *BOOKKEEPING_KEYS)
+
+
+def untrained_key(cfg: DictConfig) -> str:
+    """The hash of the settings an untrained sampler's results depend on."""
+    flat = flat_config(without_unset_added_keys(OmegaConf.to_container(cfg, resolve=True)))
+    kept = {k: v for k, v in flat.items() if not under(k, IGNORED_KEYS)}
+    return hashlib.sha256(json.dumps(kept, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+class SharedResults:
+    """The stored results of one untrained-sampler evaluation (``path``), under a lock."""
+
+    def __init__(self, cfg: DictConfig):
+        self.path = Path(cfg.collect.cache_dir).resolve() / str(cfg.domain.name) / "untrained_results" / \
+            f"{untrained_key(cfg)}.json"
+        self.fresh = bool(cfg.overwrite)
+
+    @contextlib.contextmanager
+    def locked(self) -> Iterator["SharedResults"]:
+        """Hold the lock of these results: another job of the same settings waits until they are stored."""
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        with open(self.path.with_suffix(".lock"), "w") as handle:
+            fcntl.flock(handle, fcntl.LOCK_EX)
+            try:
+                yield self
+            finally:
+                fcntl.flock(handle, fcntl.LOCK_UN)
+
+    def load(self) -> dict[str, Any] | None:
+        """The stored results, or None (none yet, or ``overwrite=true``: evaluate again)."""
+        if self.fresh or not self.path.is_file():
+            return None
+        try:
+            return json.loads(self.path.read_text())
+        except (json.JSONDecodeError, UnicodeDecodeError):
+            return None  # a damaged file is evaluated again and replaced
+
+    def store(self, results: dict[str, Any]) -> None:
+        atomic_write_json(self.path, results)
