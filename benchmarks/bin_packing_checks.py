@@ -17,7 +17,7 @@ import time
 import numpy as np
 from planning_states import random_states
 
-from tasks import bin_packing as bp
+from gandi_tasks import bin_packing as bp
 
 State = bp.State
 
@@ -69,10 +69,14 @@ def main() -> None:
         checks.append((instance, state, x, y, result.reason))
     wall = time.perf_counter() - wall
     n = len(candidates)
-    print(f"full checks (IK + arm collision): {n} in {wall:.2f} s = {n / wall:.0f} checks/s on one core "
-          f"({wall / n * 1e3:.2f} ms each); outcomes {dict(outcomes)}")
-    print(f"time per full check: IK {ik_s / n * 1e3:.3f} ms, collision {collision_s / n * 1e3:.3f} ms, "
-          f"posing objects {pose_s / n * 1e3:.3f} ms, other {(wall - ik_s - collision_s - pose_s) / n * 1e3:.3f} ms")
+    print(
+        f"full checks (IK + arm collision): {n} in {wall:.2f} s = {n / wall:.0f} checks/s on one core "
+        f"({wall / n * 1e3:.2f} ms each); outcomes {dict(outcomes)}"
+    )
+    print(
+        f"time per full check: IK {ik_s / n * 1e3:.3f} ms, collision {collision_s / n * 1e3:.3f} ms, "
+        f"posing objects {pose_s / n * 1e3:.3f} ms, other {(wall - ik_s - collision_s - pose_s) / n * 1e3:.3f} ms"
+    )
     print(f"numpy pre-checks: {numpy_per_candidate * 1e6:.2f} µs per candidate (batched, all states)")
 
     reference_rng = np.random.default_rng(1)
@@ -85,9 +89,11 @@ def main() -> None:
         if reference.reason is None:
             reference_feasible += 1
             missed += fast_reason is not None
-    print(f"miss rate on {len(sample)} placements ({time.perf_counter() - start:.1f} s): {missed} of "
-          f"{reference_feasible} reference-feasible placements rejected by the fast check "
-          f"= {missed / max(reference_feasible, 1):.1%}")
+    print(
+        f"miss rate on {len(sample)} placements ({time.perf_counter() - start:.1f} s): {missed} of "
+        f"{reference_feasible} reference-feasible placements rejected by the fast check "
+        f"= {missed / max(reference_feasible, 1):.1%}"
+    )
 
 
 if __name__ == "__main__":

@@ -23,19 +23,21 @@ from pathlib import Path
 
 import numpy as np
 from hydra import compose, initialize_config_dir
-from gandi.config.schema import register_schema
 
-from gandi.run.diagnose import success_by_budget
+from gandi.config.schema import register_schema
 from gandi.plan.domains import make_planning_domain
 from gandi.plan.samplers import domain_uniform_sampler
 from gandi.plan.search import Budget, search
+from gandi.run.diagnose import success_by_budget
 
 CONF = Path(__file__).resolve().parents[1] / "conf"
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("overrides", nargs="+", help="Hydra overrides selecting the domain and planner, e.g. domain=stow")
+    parser.add_argument(
+        "overrides", nargs="+", help="Hydra overrides selecting the domain and planner, e.g. domain=stow"
+    )
     parser.add_argument("--budgets", default="100,300,1000", help="comma-separated max_samples budgets")
     parser.add_argument("--instances", type=int, default=100)
     parser.add_argument("--seed-start", type=int, default=1_000_000)
@@ -56,15 +58,26 @@ def main() -> None:
         t0 = time.perf_counter()
         instance = domain.instance(seed)
         instance_seconds.append(time.perf_counter() - t0)
-        result = search(domain, instance, sampler, np.random.default_rng([args.run_seed, seed]), k=int(p.k),
-                        policy=p.policy, budget=Budget(max_samples=budgets[-1]), reconsider=bool(p.reconsider),
-                        reconsider_penalty=float(p.reconsider_penalty))
+        result = search(
+            domain,
+            instance,
+            sampler,
+            np.random.default_rng([args.run_seed, seed]),
+            k=int(p.k),
+            policy=p.policy,
+            budget=Budget(max_samples=budgets[-1]),
+            reconsider=bool(p.reconsider),
+            reconsider_penalty=float(p.reconsider_penalty),
+        )
         samples_to_goal.append(result.stats.sampled_actions if result.success else None)
         on_off.append((len(result.path) - 1, len(result.nodes) - len(result.path)) if result.success else (0, 0))
         search_seconds.append(result.stats.seconds)
         if (i + 1) % 10 == 0:
-            print(f"  {i + 1}/{args.instances} instances, {sum(s is not None for s in samples_to_goal)} solved, "
-                  f"{(i + 1) / (time.perf_counter() - start):.2f} instances/s", flush=True)
+            print(
+                f"  {i + 1}/{args.instances} instances, {sum(s is not None for s in samples_to_goal)} solved, "
+                f"{(i + 1) / (time.perf_counter() - start):.2f} instances/s",
+                flush=True,
+            )
 
     print(f"\n{domain.name}, policy {p.policy}, k={p.k}, {args.instances} instances from seed {args.seed_start}")
     print(f"instance generation: {np.mean(instance_seconds):.2f} s mean, {np.max(instance_seconds):.2f} s max")
@@ -74,8 +87,10 @@ def main() -> None:
         solved = [i for i, s in enumerate(samples_to_goal) if s is not None and s - k < row["max_samples"]]
         n_on, n_off = sum(on_off[i][0] for i in solved), sum(on_off[i][1] for i in solved)
         ratio = f"{n_off / n_on:.2f}" if n_on else "-"
-        print(f"{row['max_samples']:11d} {row['successes']:7d} {row['rate']:5.2f}  "
-              f"[{row['ci95_low']:.2f}, {row['ci95_high']:.2f}]  {ratio}")
+        print(
+            f"{row['max_samples']:11d} {row['successes']:7d} {row['rate']:5.2f}  "
+            f"[{row['ci95_low']:.2f}, {row['ci95_high']:.2f}]  {ratio}"
+        )
     print(f"mean seconds per search at {budgets[-1]}: {np.mean(search_seconds):.2f}")
 
 

@@ -17,10 +17,10 @@ from pathlib import Path
 import numpy as np
 import torch
 from hydra import compose, initialize_config_dir
-from gandi.config.schema import register_schema
 
-from gandi.learn.registry import MODELS
+from gandi.config.schema import register_schema
 from gandi.config.settings import RunSettings
+from gandi.learn.registry import MODELS
 from gandi.learn.trainer import seed_everything
 
 CONF = str(Path(__file__).resolve().parents[1] / "conf")
@@ -57,11 +57,16 @@ def main() -> None:
         for name in trained:
             rates[name].append(steps_per_second(name, args.overrides, args.steps))
     base = np.median(rates["gan"])
-    print(f"bin packing {' '.join(args.overrides)}: {args.steps} training steps x {args.rounds} rounds, batch 32, one thread")
+    print(
+        f"bin packing {' '.join(args.overrides)}: {args.steps} training steps x {args.rounds} rounds, "
+        "batch 32, one thread"
+    )
     print(f"{'model':16s} {'steps/s (median)':>16s} {'vs gan':>7s}  per round")
     for name in trained:
-        print(f"{name:16s} {np.median(rates[name]):16.0f} {np.median(rates[name]) / base:7.2f}  "
-              f"{[round(r) for r in rates[name]]}")
+        print(
+            f"{name:16s} {np.median(rates[name]):16.0f} {np.median(rates[name]) / base:7.2f}  "
+            f"{[round(r) for r in rates[name]]}"
+        )
 
 
 if __name__ == "__main__":

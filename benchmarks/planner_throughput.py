@@ -30,18 +30,19 @@ import inspect
 import os
 import pstats
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
 from gandi.plan.samplers import domain_uniform_sampler
 from gandi.plan.search import Budget, PlannerSettings
-from tasks import bin_packing as bp
-from tasks import pybullet_world as pw
-from tasks import reconfiguration as rc
-from tasks import stow as st
-from tasks.side_grasp import IK_METHODS, ArmCheck
+from gandi_tasks import bin_packing as bp
+from gandi_tasks import pybullet_world as pw
+from gandi_tasks import reconfiguration as rc
+from gandi_tasks import stow as st
+from gandi_tasks.side_grasp import IK_METHODS, ArmCheck
 
 SEED_START = 1_000_000
 
@@ -74,17 +75,27 @@ class DomainBench:
 
 def bin_packing_bench(wide: bool, max_samples: int | None) -> DomainBench:
     # the domain configs' planners: backtracking dfs (penalty 0.5), the strict dfs for the wide bin
-    planner = (PlannerSettings("dfs_strict", 3, True, 0.0, Budget(max_samples=max_samples or 35)) if wide else
-               PlannerSettings("dfs", 3, True, 0.5, Budget(max_samples=max_samples or 2000)))
+    planner = (
+        PlannerSettings("dfs_strict", 3, True, 0.0, Budget(max_samples=max_samples or 35))
+        if wide
+        else PlannerSettings("dfs", 3, True, 0.5, Budget(max_samples=max_samples or 2000))
+    )
     make = (lambda ik: bp.BinPacking.wide(ik=ik)) if wide else (lambda ik: bp.BinPacking(ik=ik))
     geometry = make("pybullet").geometry
 
     def pose(world, scene):
         world.set_objects(*scene)
 
-    return DomainBench("bin_packing_wide" if wide else "bin_packing", bp, make, planner,
-                       lambda: bp.bin_world(geometry), lambda w: (w.posed_state, w.object_size), pose,
-                       lambda w, args: (lambda: w.arm_collides(args[2])))
+    return DomainBench(
+        "bin_packing_wide" if wide else "bin_packing",
+        bp,
+        make,
+        planner,
+        lambda: bp.bin_world(geometry),
+        lambda w: (w.posed_state, w.object_size),
+        pose,
+        lambda w, args: lambda: w.arm_collides(args[2]),
+    )
 
 
 def stow_bench(max_samples: int | None) -> DomainBench:
@@ -92,16 +103,29 @@ def stow_bench(max_samples: int | None) -> DomainBench:
         world.set_base(args[2], args[3])
         return world.arm_collides
 
-    return DomainBench("stow", st, lambda ik: st.Stow(ik=ik),
-                       PlannerSettings("dfs", 3, True, 0.5, Budget(max_samples=max_samples or 1800)), st.stow_world,
-                       lambda w: w.posed_scene, lambda w, scene: w.pose_scene(*scene), collides)
+    return DomainBench(
+        "stow",
+        st,
+        lambda ik: st.Stow(ik=ik),
+        PlannerSettings("dfs", 3, True, 0.5, Budget(max_samples=max_samples or 1800)),
+        st.stow_world,
+        lambda w: w.posed_scene,
+        lambda w, scene: w.pose_scene(*scene),
+        collides,
+    )
 
 
 def reconfiguration_bench(max_samples: int | None) -> DomainBench:
-    return DomainBench("reconfiguration", rc, lambda ik: rc.Reconfiguration(ik=ik),
-                       PlannerSettings("bfs", 3, True, 1.0, Budget(max_samples=max_samples or 400)),
-                       rc.reconfiguration_world, lambda w: w.posed, lambda w, scene: w.pose_scene(*scene),
-                       lambda w, args: (lambda: w.arm_collides(args[2])))
+    return DomainBench(
+        "reconfiguration",
+        rc,
+        lambda ik: rc.Reconfiguration(ik=ik),
+        PlannerSettings("bfs", 3, True, 1.0, Budget(max_samples=max_samples or 400)),
+        rc.reconfiguration_world,
+        lambda w: w.posed,
+        lambda w, scene: w.pose_scene(*scene),
+        lambda w, args: lambda: w.arm_collides(args[2]),
+    )
 
 
 def run_searches(bench: DomainBench, ik: str, instances: list, record: bool) -> dict[str, Any]:
@@ -127,15 +151,22 @@ def run_searches(bench: DomainBench, ik: str, instances: list, record: bool) -> 
     bench.module.fast_arm_check = counted
     try:
         start = time.perf_counter()
-        results = [bench.planner.plan(domain, inst, domain_uniform_sampler(domain),
-                                      np.random.default_rng([0, inst.seed])) for inst in instances]
+        results = [
+            bench.planner.plan(domain, inst, domain_uniform_sampler(domain), np.random.default_rng([0, inst.seed]))
+            for inst in instances
+        ]
         seconds = time.perf_counter() - start
     finally:
         bench.module.fast_arm_check = original
-    return {"solved": sum(r.success for r in results), "seconds": seconds,
-            "samples": sum(r.stats.sampled_actions for r in results),
-            "expansions": sum(r.stats.expansions for r in results),
-            "checks": inside[1], "check_seconds": inside[0], "calls": calls}
+    return {
+        "solved": sum(r.success for r in results),
+        "seconds": seconds,
+        "samples": sum(r.stats.sampled_actions for r in results),
+        "expansions": sum(r.stats.expansions for r in results),
+        "checks": inside[1],
+        "check_seconds": inside[0],
+        "calls": calls,
+    }
 
 
 def replay(bench: DomainBench, calls: list[tuple], limit: int, reference: int, restarts: int) -> dict[str, Any]:
@@ -168,17 +199,26 @@ def replay(bench: DomainBench, calls: list[tuple], limit: int, reference: int, r
     for i in sample:
         scene, args = chosen[i]
         bench.pose(world, scene)
-        slow = world.reference_check(args[0], args[1], ArmCheck("no_ik"), bench.collides(world, args), reference_rng,
-                                     restarts)
+        slow = world.reference_check(
+            args[0], args[1], ArmCheck("no_ik"), bench.collides(world, args), reference_rng, restarts
+        )
         found += slow.reason is None
     both_missed = found / max(len(sample), 1) * len(both_rejected)
     feasible = int(either.sum()) + both_missed
     only_other = {ik: int(np.sum(either & ~ok)) for ik, ok in passed.items()}
-    return {"replayed": len(chosen), "rates": rates, "passed": {ik: int(ok.sum()) for ik, ok in passed.items()},
-            "only_other": only_other, "both_rejected": len(both_rejected), "sampled": len(sample), "found": found,
-            "both_missed": both_missed, "feasible": feasible,
-            "miss_rate": {ik: (only_other[ik] + both_missed) / max(feasible, 1) for ik in IK_METHODS},
-            "reference_seconds": time.perf_counter() - start}
+    return {
+        "replayed": len(chosen),
+        "rates": rates,
+        "passed": {ik: int(ok.sum()) for ik, ok in passed.items()},
+        "only_other": only_other,
+        "both_rejected": len(both_rejected),
+        "sampled": len(sample),
+        "found": found,
+        "both_missed": both_missed,
+        "feasible": feasible,
+        "miss_rate": {ik: (only_other[ik] + both_missed) / max(feasible, 1) for ik in IK_METHODS},
+        "reference_seconds": time.perf_counter() - start,
+    }
 
 
 def profile_split(bench: DomainBench, ik: str, instances: list) -> None:
@@ -195,9 +235,11 @@ def profile_split(bench: DomainBench, ik: str, instances: list) -> None:
         for (path, _, func), v in stats.items():
             if func == name and (file_suffix == "~" or path.endswith(file_suffix)):
                 shares[label] = shares.get(label, 0.0) + v[3]
-    print(f"  share of search time, ik={ik} (cProfile): "
-          + ", ".join(f"{label} {100 * t / total:.1f}%" for label, t in shares.items())
-          + f", everything else {100 * (1 - sum(shares.values()) / total):.1f}%")
+    print(
+        f"  share of search time, ik={ik} (cProfile): "
+        + ", ".join(f"{label} {100 * t / total:.1f}%" for label, t in shares.items())
+        + f", everything else {100 * (1 - sum(shares.values()) / total):.1f}%"
+    )
 
 
 def bench_domain(bench: DomainBench, n_instances: int, args: argparse.Namespace) -> dict[str, Any]:
@@ -207,24 +249,34 @@ def bench_domain(bench: DomainBench, n_instances: int, args: argparse.Namespace)
     domain = bench.make("pybullet")
     start = time.perf_counter()
     instances = [domain.instance(SEED_START + i) for i in range(n_instances)]
-    print(f"{n_instances} instances (pybullet IK): {(time.perf_counter() - start) / n_instances:.2f} s each; "
-          f"planner {bench.planner.policy}, k={bench.planner.k}, penalty {bench.planner.reconsider_penalty}, "
-          f"budget {bench.planner.budget.max_samples} samples, uniform sampler")
+    print(
+        f"{n_instances} instances (pybullet IK): {(time.perf_counter() - start) / n_instances:.2f} s each; "
+        f"planner {bench.planner.policy}, k={bench.planner.k}, penalty {bench.planner.reconsider_penalty}, "
+        f"budget {bench.planner.budget.max_samples} samples, uniform sampler"
+    )
     searches = {ik: run_searches(bench, ik, instances, record=ik == "pybullet") for ik in IK_METHODS}
-    print(f"  {'ik':9s} {'solved':>6s} {'search s':>8s} {'samples/s':>9s} {'checks':>7s} "
-          f"{'checks/s in search':>18s} {'checks/s in checks':>18s} {'expansions/s':>12s}")
+    print(
+        f"  {'ik':9s} {'solved':>6s} {'search s':>8s} {'samples/s':>9s} {'checks':>7s} "
+        f"{'checks/s in search':>18s} {'checks/s in checks':>18s} {'expansions/s':>12s}"
+    )
     for ik, r in searches.items():
-        print(f"  {ik:9s} {r['solved']:6d} {r['seconds']:8.2f} {r['samples'] / r['seconds']:9.0f} {r['checks']:7d} "
-              f"{r['checks'] / r['seconds']:18.0f} {r['checks'] / max(r['check_seconds'], 1e-9):18.0f} "
-              f"{r['expansions'] / r['seconds']:12.0f}")
+        print(
+            f"  {ik:9s} {r['solved']:6d} {r['seconds']:8.2f} {r['samples'] / r['seconds']:9.0f} {r['checks']:7d} "
+            f"{r['checks'] / r['seconds']:18.0f} {r['checks'] / max(r['check_seconds'], 1e-9):18.0f} "
+            f"{r['expansions'] / r['seconds']:12.0f}"
+        )
     same = replay(bench, searches["pybullet"]["calls"], args.replay, args.reference, args.restarts)
     print(f"  the same {same['replayed']} placements (checked by the pybullet searches), both methods:")
     for ik in IK_METHODS:
-        print(f"    {ik:9s} {same['rates'][ik]:6.0f} full checks/s, {same['passed'][ik]} passed; misses "
-              f"{same['only_other'][ik]} (only the other passed) + {same['both_missed']:.1f} (both rejected) "
-              f"of {same['feasible']:.1f} reference-feasible = {same['miss_rate'][ik]:.1%}")
-    print(f"    (both rejected {same['both_rejected']}: {args.restarts} pybullet restarts on {same['sampled']} of them "
-          f"found {same['found']} feasible, {same['reference_seconds']:.1f} s)")
+        print(
+            f"    {ik:9s} {same['rates'][ik]:6.0f} full checks/s, {same['passed'][ik]} passed; misses "
+            f"{same['only_other'][ik]} (only the other passed) + {same['both_missed']:.1f} (both rejected) "
+            f"of {same['feasible']:.1f} reference-feasible = {same['miss_rate'][ik]:.1%}"
+        )
+    print(
+        f"    (both rejected {same['both_rejected']}: {args.restarts} pybullet restarts on {same['sampled']} of them "
+        f"found {same['found']} feasible, {same['reference_seconds']:.1f} s)"
+    )
     if args.profile and bench.module is bp:  # PARTS names bin packing's functions
         for ik in IK_METHODS:
             profile_split(bench, ik, instances)
@@ -234,11 +286,16 @@ def bench_domain(bench: DomainBench, n_instances: int, args: argparse.Namespace)
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--domain", default="all", choices=["bin_packing", "stow", "reconfiguration", "all"])
-    parser.add_argument("--instances", type=int, default=None,
-                        help="instances per domain (default: 30 bin packing, 6 stow, 20 reconfiguration)")
+    parser.add_argument(
+        "--instances",
+        type=int,
+        default=None,
+        help="instances per domain (default: 30 bin packing, 6 stow, 20 reconfiguration)",
+    )
     parser.add_argument("--max-samples", type=int, default=None, help="default: each domain config's budget")
-    parser.add_argument("--reference", type=int, default=200,
-                        help="placements both fast checks reject that the restarts try")
+    parser.add_argument(
+        "--reference", type=int, default=200, help="placements both fast checks reject that the restarts try"
+    )
     parser.add_argument("--restarts", type=int, default=100, help="random restarts of the reference IK")
     parser.add_argument("--replay", type=int, default=100_000, help="at most this many recorded placements replayed")
     parser.add_argument("--wide", action="store_true", help="bin packing in the paper's 1 m bin (BinPacking.wide())")
@@ -246,22 +303,28 @@ def main() -> None:
     args = parser.parse_args()
     pw.analytic_ik_module()  # imported before any timing
     print(f"load average before: {os.getloadavg()[0]:.2f} (1 min), {os.cpu_count()} cores")
-    benches = {"bin_packing": (bin_packing_bench(args.wide, args.max_samples), 30),
-               "stow": (stow_bench(args.max_samples), 6),
-               "reconfiguration": (reconfiguration_bench(args.max_samples), 20)}
+    benches = {
+        "bin_packing": (bin_packing_bench(args.wide, args.max_samples), 30),
+        "stow": (stow_bench(args.max_samples), 6),
+        "reconfiguration": (reconfiguration_bench(args.max_samples), 20),
+    }
     names = list(benches) if args.domain == "all" else [args.domain]
     summary = {}
     for name in names:
         bench, n = benches[name]
         summary[bench.name] = bench_domain(bench, args.instances or n, args)
-    print(f"\nsummary (load average after: {os.getloadavg()[0]:.2f}): full checks/s in search (per second "
-          f"spent in checks), full checks/s on the same placements, miss rate against the reference")
+    print(
+        f"\nsummary (load average after: {os.getloadavg()[0]:.2f}): full checks/s in search (per second "
+        f"spent in checks), full checks/s on the same placements, miss rate against the reference"
+    )
     for name, s in summary.items():
         row = []
         for ik in IK_METHODS:
             r, same = s["searches"][ik], s["same"]
-            row.append(f"{ik} {r['checks'] / r['seconds']:.0f} ({r['checks'] / max(r['check_seconds'], 1e-9):.0f}), "
-                       f"replayed {same['rates'][ik]:.0f}, misses {same['miss_rate'][ik]:.1%}")
+            row.append(
+                f"{ik} {r['checks'] / r['seconds']:.0f} ({r['checks'] / max(r['check_seconds'], 1e-9):.0f}), "
+                f"replayed {same['rates'][ik]:.0f}, misses {same['miss_rate'][ik]:.1%}"
+            )
         print(f"  {name:16s} " + "; ".join(row))
 
 

@@ -21,19 +21,19 @@ from pathlib import Path
 import numpy as np
 import torch
 from hydra import compose, initialize_config_dir
-from gandi.config.schema import register_schema
 
-from gandi.plan.data import ActionScaler, ContextScaler
-from gandi.plan.experience import labelled_actions
-from gandi.learn.fitting import training_tensors
-from gandi.evaluate.metrics import ratio_nmse
-from gandi.core.rng import Streams
-from gandi.run.planning import collect_experience
-from gandi.plan.samplers import learned_actions
+from gandi.config.schema import register_schema
 from gandi.config.settings import RunSettings
-from gandi.plan.domains import make_planning_domain
+from gandi.core.rng import Streams
+from gandi.evaluate.metrics import ratio_nmse
+from gandi.learn.fitting import training_tensors
 from gandi.learn.training_data import TargetInputs, bootstrap
-from tasks.toy_gmm import ToyGMM
+from gandi.plan.data import ActionScaler, ContextScaler
+from gandi.plan.domains import make_planning_domain
+from gandi.plan.experience import labelled_actions
+from gandi.plan.samplers import learned_actions
+from gandi.run.planning import collect_experience
+from gandi_tasks.toy_gmm import ToyGMM
 
 CONF = str(Path(__file__).resolve().parents[1] / "conf")
 
@@ -46,8 +46,13 @@ def health(run: RunSettings, alpha: float, seed: int, on, off) -> dict:
         inputs = TargetInputs(settings, on, off, Path(tmp), None)
         bootstrap(inputs)
     info = inputs.info
-    return {"ess_share": info["w_hat_ess_share"], "unique": info["bootstrap_unique"], "pool": len(on[0]) + len(off[0]),
-            "val_loss": info["importance"]["val_loss_w"], "ratio": inputs.ratio}
+    return {
+        "ess_share": info["w_hat_ess_share"],
+        "unique": info["bootstrap_unique"],
+        "pool": len(on[0]) + len(off[0]),
+        "val_loss": info["importance"]["val_loss_w"],
+        "ratio": inputs.ratio,
+    }
 
 
 def main() -> None:
@@ -66,8 +71,11 @@ def main() -> None:
     run = RunSettings.from_config(cfg)
     alphas = [float(a) for a in args.alphas.split(",")]
     seeds = [int(s) for s in args.seeds.split(",")]
-    print(f"{'alpha':>5s} {'episodes':>8s} {'seed':>4s} {'pool':>5s} {'ESS share':>9s} {'unique':>6s} "
-          f"{'held-out LSIF':>13s} {'ratio error':>11s}", flush=True)
+    print(
+        f"{'alpha':>5s} {'episodes':>8s} {'seed':>4s} {'pool':>5s} {'ESS share':>9s} {'unique':>6s} "
+        f"{'held-out LSIF':>13s} {'ratio error':>11s}",
+        flush=True,
+    )
     if run.domain["name"] == "toy_gmm":
         toy = ToyGMM.from_config(run.domain)
         scaler, none = ActionScaler(toy.action_low, toy.action_high), ContextScaler.fit(np.zeros((2, 0)))
@@ -75,13 +83,21 @@ def main() -> None:
             p, q = toy.sample_experience(Streams(seed).toy_experience())
             held = toy.q.sample(5000, np.random.default_rng([seed, 99]))
             for alpha in alphas:
-                h = health(run, alpha, seed, training_tensors(p, np.zeros((len(p), 0)), scaler, none),
-                           training_tensors(q, np.zeros((len(q), 0)), scaler, none))
+                h = health(
+                    run,
+                    alpha,
+                    seed,
+                    training_tensors(p, np.zeros((len(p), 0)), scaler, none),
+                    training_tensors(q, np.zeros((len(q), 0)), scaler, none),
+                )
                 w_hat = h["ratio"].weights(*training_tensors(held, np.zeros((len(held), 0)), scaler, none)).numpy()
                 truth = toy.true_ratio(held)
                 relative = truth / (alpha * truth + (1 - alpha))
-                print(f"{alpha:5.2f} {'-':>8s} {seed:4d} {h['pool']:5d} {h['ess_share']:9.3f} {h['unique']:6d} "
-                      f"{h['val_loss']:13.3f} {ratio_nmse(w_hat, relative):11.3f}", flush=True)
+                print(
+                    f"{alpha:5.2f} {'-':>8s} {seed:4d} {h['pool']:5d} {h['ess_share']:9.3f} {h['unique']:6d} "
+                    f"{h['val_loss']:13.3f} {ratio_nmse(w_hat, relative):11.3f}",
+                    flush=True,
+                )
         return
     domain = make_planning_domain(run.domain)
     scaler = ActionScaler(domain.action_low, domain.action_high)
@@ -94,8 +110,11 @@ def main() -> None:
         for seed in seeds:
             for alpha in alphas:
                 h = health(run, alpha, seed, on, off)
-                print(f"{alpha:5.2f} {n:8d} {seed:4d} {h['pool']:5d} {h['ess_share']:9.3f} {h['unique']:6d} "
-                      f"{h['val_loss']:13.3f} {'-':>11s}", flush=True)
+                print(
+                    f"{alpha:5.2f} {n:8d} {seed:4d} {h['pool']:5d} {h['ess_share']:9.3f} {h['unique']:6d} "
+                    f"{h['val_loss']:13.3f} {'-':>11s}",
+                    flush=True,
+                )
 
 
 if __name__ == "__main__":

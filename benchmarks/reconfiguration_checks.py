@@ -26,23 +26,30 @@ import time
 
 import numpy as np
 
-from gandi.plan.search import Budget, search
 from gandi.core.stats import wilson_interval
-from tasks import reconfiguration as rc
+from gandi.plan.search import Budget, search
+from gandi_tasks import reconfiguration as rc
 
 SEED_START = 1_000_000
 K = 3
 
 
-def random_walk_states(domain: rc.Reconfiguration, instances: list[rc.ReconfigurationInstance], max_moves: int,
-                       rng: np.random.Generator, batch: int = 20) -> list[tuple[rc.ReconfigurationInstance, rc.State]]:
+def random_walk_states(
+    domain: rc.Reconfiguration,
+    instances: list[rc.ReconfigurationInstance],
+    max_moves: int,
+    rng: np.random.Generator,
+    batch: int = 20,
+) -> list[tuple[rc.ReconfigurationInstance, rc.State]]:
     """(instance, state) pairs, each state reached by 0..max_moves random feasible moves."""
     sampler = domain.uniform_sampler()
     pairs = []
     for instance in instances:
         state = domain.initial_state(instance)
         for _ in range(rng.integers(0, max_moves + 1)):
-            feasible = [t.state for t in domain.step_many(instance, state, sampler.sample(None, batch, rng)) if t.feasible]
+            feasible = [
+                t.state for t in domain.step_many(instance, state, sampler.sample(None, batch, rng)) if t.feasible
+            ]
             if not feasible:
                 break
             state = feasible[0]
@@ -60,20 +67,30 @@ def reach_shares(restarts: int, rng: np.random.Generator) -> None:
     start = time.perf_counter()
     fast = [rc.fast_arm_check(world, x, y, None).reason for x, y in points]
     fast_s = time.perf_counter() - start
-    reference = [None if r is None else rc.reference_arm_check(world, x, y, None, rng, restarts).reason
-                 for (x, y), r in zip(points, fast)] if restarts else fast
+    reference = (
+        [
+            None if r is None else rc.reference_arm_check(world, x, y, None, rng, restarts).reason
+            for (x, y), r in zip(points, fast)
+        ]
+        if restarts
+        else fast
+    )
     left = [x < 0 for x, _ in points]
-    print(f"empty bin, share with a collision-free side grasp: seed-table cells {table_share:.1%}; "
-          f"{len(points)} points between them: fast check {np.mean([r is None for r in fast]):.1%} "
-          f"({fast_s / len(points) * 1e3:.2f} ms each), reference ({restarts} restarts) "
-          f"{np.mean([r is None for r in reference]):.1%}")
+    print(
+        f"empty bin, share with a collision-free side grasp: seed-table cells {table_share:.1%}; "
+        f"{len(points)} points between them: fast check {np.mean([r is None for r in fast]):.1%} "
+        f"({fast_s / len(points) * 1e3:.2f} ms each), reference ({restarts} restarts) "
+        f"{np.mean([r is None for r in reference]):.1%}"
+    )
     for side, name in ((True, "left half"), (False, "right half")):
         failures = collections.Counter(r for r, on_left in zip(reference, left) if on_left == side and r is not None)
         print(f"  reference failures, {name}: {dict(failures)}")
     edge = np.linspace(rc.REGION_LOW[0] + rc.TARGET_SIZE / 2, rc.REGION_HIGH[0] - rc.TARGET_SIZE / 2, 64)
     reachable = [float(x) for x in edge if rc.target_configs(world, (float(x), rc.TARGET_Y))]
-    print(f"back edge: {len(reachable) / len(edge):.1%} of target x have a stored configuration "
-          f"(x in [{min(reachable):.3f}, {max(reachable):.3f}])")
+    print(
+        f"back edge: {len(reachable) / len(edge):.1%} of target x have a stored configuration "
+        f"(x in [{min(reachable):.3f}, {max(reachable):.3f}])"
+    )
 
 
 def clear_caches() -> None:
@@ -92,9 +109,11 @@ def time_checks(domain: rc.Reconfiguration, pairs, per_state: int, rng: np.rando
         outcomes.update(t.reason or "feasible" for t in domain.step_many(instance, state, actions))
     wall = time.perf_counter() - start
     n = sum(len(a) for _, _, a in batches)
-    print(f"step_many: {n} uniform moves in {wall:.2f} s = {n / wall:.0f} checked actions/s (caches cold); "
-          f"outcomes {dict(outcomes.most_common())}")
-    k_batches = [(inst, s, a[i:i + K]) for inst, s, a in batches for i in range(0, len(a), K)]
+    print(
+        f"step_many: {n} uniform moves in {wall:.2f} s = {n / wall:.0f} checked actions/s (caches cold); "
+        f"outcomes {dict(outcomes.most_common())}"
+    )
+    k_batches = [(inst, s, a[i : i + K]) for inst, s, a in batches for i in range(0, len(a), K)]
     clear_caches()
     start = time.perf_counter()
     for instance, state, actions in k_batches:
@@ -106,8 +125,12 @@ def time_checks(domain: rc.Reconfiguration, pairs, per_state: int, rng: np.rando
 def time_goal_tests(domain: rc.Reconfiguration, pairs, rng: np.random.Generator) -> None:
     """Goal tests on distinct states never tested before (children of the random states), then cached."""
     sampler = domain.uniform_sampler()
-    states = [(inst, t.state) for inst, s in pairs for t in domain.step_many(inst, s, sampler.sample(None, 30, rng))
-              if t.feasible]
+    states = [
+        (inst, t.state)
+        for inst, s in pairs
+        for t in domain.step_many(inst, s, sampler.sample(None, 30, rng))
+        if t.feasible
+    ]
     clear_caches()
     start = time.perf_counter()
     goals = sum(domain.is_goal(inst, s) for inst, s in states)
@@ -116,15 +139,24 @@ def time_goal_tests(domain: rc.Reconfiguration, pairs, rng: np.random.Generator)
     for inst, s in states:
         domain.is_goal(inst, s)
     warm = time.perf_counter() - start
-    print(f"is_goal: {len(states)} new states ({goals} goals): {len(states) / cold:.0f} goal tests/s uncached "
-          f"({cold / len(states) * 1e6:.0f} us each, heuristic included), {len(states) / warm:.0f}/s cached")
+    print(
+        f"is_goal: {len(states)} new states ({goals} goals): {len(states) / cold:.0f} goal tests/s uncached "
+        f"({cold / len(states) * 1e6:.0f} us each, heuristic included), {len(states) / warm:.0f}/s cached"
+    )
 
 
 def calibrate(domain: rc.Reconfiguration, instances: list[rc.ReconfigurationInstance], budgets: list[int]) -> None:
     samples_to_goal, seconds, expansions, depths = [], [], [], []
     for instance in instances:
-        result = search(domain, instance, domain.uniform_sampler(), np.random.default_rng([0, instance.seed]), k=K,
-                        policy="bfs", budget=Budget(max_samples=budgets[-1]))
+        result = search(
+            domain,
+            instance,
+            domain.uniform_sampler(),
+            np.random.default_rng([0, instance.seed]),
+            k=K,
+            policy="bfs",
+            budget=Budget(max_samples=budgets[-1]),
+        )
         samples_to_goal.append(result.stats.sampled_actions if result.success else None)
         seconds.append(result.stats.seconds)
         expansions.append(result.stats.expansions)
@@ -132,18 +164,24 @@ def calibrate(domain: rc.Reconfiguration, instances: list[rc.ReconfigurationInst
             depths.append(result.nodes[result.goal].depth)
     n = len(instances)
     h0 = collections.Counter(int(domain.heuristic(i, i.obstacles)) for i in instances)
-    print(f"uniform sampler, BFS, k={K}, {n} instances from seed {instances[0].seed}, "
-          f"initial blockers {dict(sorted(h0.items()))}:")
+    print(
+        f"uniform sampler, BFS, k={K}, {n} instances from seed {instances[0].seed}, "
+        f"initial blockers {dict(sorted(h0.items()))}:"
+    )
     print(f"  {'max_samples':>11s} {'solved':>6s} {'rate':>5s}  95% CI          s/search  (mean over the instances)")
     for b in budgets:
         solved = [s is not None and s - K < b for s in samples_to_goal]
         low, high = wilson_interval(sum(solved), n)
-        capped = [min(t, t * b / s_used) for t, s_used in
-                  zip(seconds, [s if s is not None else budgets[-1] for s in samples_to_goal])]
+        capped = [
+            min(t, t * b / s_used)
+            for t, s_used in zip(seconds, [s if s is not None else budgets[-1] for s in samples_to_goal])
+        ]
         print(f"  {b:11d} {sum(solved):6d} {sum(solved) / n:5.2f}  [{low:.2f}, {high:.2f}]  ~{np.mean(capped):.2f}")
-    print(f"  at {budgets[-1]}: {np.mean(seconds):.2f} s/search mean ({np.max(seconds):.2f} max), "
-          f"expansions mean {np.mean(expansions):.0f}, plan length of solved: mean {np.mean(depths):.1f}, "
-          f"min {min(depths)}, max {max(depths)}")
+    print(
+        f"  at {budgets[-1]}: {np.mean(seconds):.2f} s/search mean ({np.max(seconds):.2f} max), "
+        f"expansions mean {np.mean(expansions):.0f}, plan length of solved: mean {np.mean(depths):.1f}, "
+        f"min {min(depths)}, max {max(depths)}"
+    )
 
 
 def main() -> None:
@@ -168,8 +206,10 @@ def main() -> None:
         start = time.perf_counter()
         instances.append(domain.instance(seed))
         times.append(time.perf_counter() - start)
-    print(f"instance generation (min_blockers={domain.min_blockers}): {np.mean(times):.3f} s mean, "
-          f"{np.median(times):.3f} s median, {np.max(times):.3f} s max")
+    print(
+        f"instance generation (min_blockers={domain.min_blockers}): {np.mean(times):.3f} s mean, "
+        f"{np.median(times):.3f} s median, {np.max(times):.3f} s max"
+    )
 
     pairs = random_walk_states(domain, instances, 4, rng)
     time_checks(domain, pairs, args.per_state, rng)

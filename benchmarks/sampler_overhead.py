@@ -24,16 +24,19 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+# isort: off
 import gandi  # noqa: F401  (before numpy: numpy's BLAS then runs one thread, as runs do; gandi/__init__.py)
 import numpy as np
 import torch
-from hydra import compose, initialize_config_dir
-from gandi.config.schema import register_schema
 
-from gandi.plan.domains import make_planning_domain
+# isort: on
+from hydra import compose, initialize_config_dir
+
+from gandi.config.schema import register_schema
 from gandi.config.settings import RunSettings
-from gandi.learn.resampling import SIR_CHECKPOINT, RatioScorer, resampling_planning_sampler
 from gandi.learn.generator import GeneratorSampler, buffered_planning_sampler
+from gandi.learn.resampling import SIR_CHECKPOINT, RatioScorer, resampling_planning_sampler
+from gandi.plan.domains import make_planning_domain
 from gandi.plan.samplers import Sampler, domain_uniform_sampler
 from gandi.plan.search import PlannerSettings
 
@@ -62,8 +65,11 @@ def main() -> None:
     parser.add_argument("--buffers", default="3,12,48,256")
     parser.add_argument("--lookaheads", default="0,16,64", help="queued nodes batched into one network call")
     parser.add_argument("--candidates", default="8,32", help="sir.pt: uninformed candidates per returned action")
-    parser.add_argument("--expansions", default="1,8,auto",
-                        help="sir.pt: a node's expansions scored in one call (auto: model.expansions_per_call=null)")
+    parser.add_argument(
+        "--expansions",
+        default="1,8,auto",
+        help="sir.pt: a node's expansions scored in one call (auto: model.expansions_per_call=null)",
+    )
     args = parser.parse_args()
     torch.set_num_threads(1)
 
@@ -82,25 +88,38 @@ def main() -> None:
             for r in (None if e == "auto" else int(e) for e in args.expansions.split(",")):
                 for ahead in (int(a) for a in args.lookaheads.split(",")):
                     options = {"candidates": m, "expansions_per_call": r}
-                    make = lambda: resampling_planning_sampler(domain, scorer, options, lookahead=ahead)  # noqa: E731
-                    rows.append((f"sir, M={m}, {r or 'auto'} expansions, lookahead {ahead}",
-                                 measure(planner, domain, instances, make)))
+
+                    def make(options=options, ahead=ahead) -> Sampler:
+                        return resampling_planning_sampler(domain, scorer, options, lookahead=ahead)
+
+                    rows.append(
+                        (
+                            f"sir, M={m}, {r or 'auto'} expansions, lookahead {ahead}",
+                            measure(planner, domain, instances, make),
+                        )
+                    )
     else:
         generator = GeneratorSampler.from_checkpoint(args.checkpoint)
         for size in (int(b) for b in args.buffers.split(",")):
             for ahead in (int(a) for a in args.lookaheads.split(",")):
-                make = lambda: buffered_planning_sampler(domain, generator, size, ahead)  # noqa: E731
+
+                def make(size=size, ahead=ahead) -> Sampler:
+                    return buffered_planning_sampler(domain, generator, size, ahead)
+
                 rows.append((f"learned, buffer {size}, lookahead {ahead}", measure(planner, domain, instances, make)))
     base = rows[0][1]["expansions"] / rows[0][1]["seconds"]
-    print(f"{domain.name}, policy {planner.policy}, k={planner.k}, {args.instances} instances, "
-          f"budget {planner.budget}")
-    print(f"{'sampler':36s} {'expansions/s':>12s} {'vs uniform':>10s} {'sampler share':>13s} {'solved':>6s} "
-          f"{'s per solved':>12s}")
+    print(f"{domain.name}, policy {planner.policy}, k={planner.k}, {args.instances} instances, budget {planner.budget}")
+    print(
+        f"{'sampler':36s} {'expansions/s':>12s} {'vs uniform':>10s} {'sampler share':>13s} {'solved':>6s} "
+        f"{'s per solved':>12s}"
+    )
     for name, t in rows:
         rate = t["expansions"] / t["seconds"]
         per_solved = t["seconds"] / t["solved"] if t["solved"] else float("inf")
-        print(f"{name:36s} {rate:12.0f} {rate / base:10.2f} {t['sampler_seconds'] / t['seconds']:13.1%} "
-              f"{int(t['solved']):6d} {per_solved:12.3f}")
+        print(
+            f"{name:36s} {rate:12.0f} {rate / base:10.2f} {t['sampler_seconds'] / t['seconds']:13.1%} "
+            f"{int(t['solved']):6d} {per_solved:12.3f}"
+        )
 
 
 if __name__ == "__main__":

@@ -18,7 +18,7 @@ import time
 import numpy as np
 from planning_states import random_states
 
-from tasks import stow as st
+from gandi_tasks import stow as st
 
 ROWS = {"front": 0.045, "middle": 0.15, "back": 0.255}
 
@@ -38,8 +38,9 @@ def time_split(batches) -> dict[str, float]:
     split = collections.Counter()
     for instance, state, actions in batches:
         t0 = time.perf_counter()
-        reasons = st.numpy_rejection(actions, np.array(instance.obstacles).reshape(-1, 2),
-                                     np.array(state, float).reshape(-1, 2))
+        reasons = st.numpy_rejection(
+            actions, np.array(instance.obstacles).reshape(-1, 2), np.array(state, float).reshape(-1, 2)
+        )
         split["numpy pre-checks"] += time.perf_counter() - t0
         for (x, y, base_x, base_y), reason in zip(actions, reasons):
             if reason is not None:
@@ -81,35 +82,48 @@ def main() -> None:
     rng = np.random.default_rng(0)
     start = time.perf_counter()
     states = random_states(domain, args.states, 20, rng)
-    print(f"{len(states)} instances and random states: {time.perf_counter() - start:.1f} s, "
-          f"placed objects {[len(s) for _, s in states]}")
+    print(
+        f"{len(states)} instances and random states: {time.perf_counter() - start:.1f} s, "
+        f"placed objects {[len(s) for _, s in states]}"
+    )
 
     sampler = domain.uniform_sampler()
     start = time.perf_counter()
     batches = [(inst, s, sampler.sample(domain.context(inst, s), args.per_state, rng)) for inst, s in states]
     sample_s = time.perf_counter() - start
     n = sum(len(a) for _, _, a in batches)
-    print(f"uniform sampler: {n} actions in {sample_s:.2f} s = {n / sample_s:.0f} actions/s; "
-          f"{sampler.searched} base searches, {sampler.exhausted} exhausted after {sampler.tries} tries")
+    print(
+        f"uniform sampler: {n} actions in {sample_s:.2f} s = {n / sample_s:.0f} actions/s; "
+        f"{sampler.searched} base searches, {sampler.exhausted} exhausted after {sampler.tries} tries"
+    )
 
     wall, outcomes = time_step_many(domain, batches)
     split = time_split(batches)
     full = int(split.pop("full checks", 0))
-    print(f"step_many: {n} actions in {wall:.2f} s = {n / wall:.0f} checked actions/s on one core; "
-          f"outcomes {dict(outcomes)}")
+    print(
+        f"step_many: {n} actions in {wall:.2f} s = {n / wall:.0f} checked actions/s on one core; "
+        f"outcomes {dict(outcomes)}"
+    )
     arm_s = split["IK"] + split["collision"] + split["posing the scene"] if full else 0.0
-    print(f"full checks (IK + collision) among them: {full}, {arm_s / max(full, 1) * 1e3:.2f} ms each "
-          f"= {full / max(arm_s, 1e-9):.0f} full checks/s")
+    print(
+        f"full checks (IK + collision) among them: {full}, {arm_s / max(full, 1) * 1e3:.2f} ms each "
+        f"= {full / max(arm_s, 1e-9):.0f} full checks/s"
+    )
     parts = ", ".join(f"{name} {seconds:.3f} s ({seconds / wall:.0%})" for name, seconds in split.items())
     print(f"time split: {parts}, other {wall - sum(split.values()):.3f} s")
 
     start = time.perf_counter()
     shares = reachable_shares(args.bases, rng)
-    print(f"reachable share of {args.bases} uniform bases per placement, empty bins, bins left/middle/right "
-          f"({time.perf_counter() - start:.1f} s):")
+    print(
+        f"reachable share of {args.bases} uniform bases per placement, empty bins, bins left/middle/right "
+        f"({time.perf_counter() - start:.1f} s):"
+    )
     for row, values in shares.items():
-        print(f"  {row:6s} (y = {ROWS[row]:.3f}): mean {np.mean(values):.1%}  ("
-              + " / ".join(f"{v:.1%}" for v in values) + ")")
+        print(
+            f"  {row:6s} (y = {ROWS[row]:.3f}): mean {np.mean(values):.1%}  ("
+            + " / ".join(f"{v:.1%}" for v in values)
+            + ")"
+        )
 
 
 if __name__ == "__main__":

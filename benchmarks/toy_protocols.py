@@ -34,10 +34,18 @@ QUIET = ["domain=toy_gmm", "train.histograms=false", "train.figure_every=1000000
 
 def _row(label: str, seed: int, r: dict) -> dict:
     training = r["training"]
-    return {"label": label, "seed": seed, "distance_to_p": r["distance_to_p"],
-            "off_mode_fraction": r["off_mode_fraction"], "mmd_to_p": r["mmd_to_p"], "w_error": r["w_error"],
-            "generator_steps": training.get("generator_steps"), "epochs": training.get("epochs"),
-            "spread_share": training.get("spread_share"), "seconds": r["seconds"]}
+    return {
+        "label": label,
+        "seed": seed,
+        "distance_to_p": r["distance_to_p"],
+        "off_mode_fraction": r["off_mode_fraction"],
+        "mmd_to_p": r["mmd_to_p"],
+        "w_error": r["w_error"],
+        "generator_steps": training.get("generator_steps"),
+        "epochs": training.get("epochs"),
+        "spread_share": training.get("spread_share"),
+        "seconds": r["seconds"],
+    }
 
 
 def run_job(job: tuple[str, list[int], list[str]]) -> list[dict]:
@@ -46,8 +54,8 @@ def run_job(job: tuple[str, list[int], list[str]]) -> list[dict]:
     import torch
     from hydra import compose, initialize_config_dir
 
-    from gandi.main import run
     from gandi.config.schema import register_schema
+    from gandi.main import run
 
     logging.disable(logging.INFO)
     torch.set_num_threads(1)
@@ -70,13 +78,18 @@ def kernel_set() -> str:
     cpu = platform.processor() or platform.machine()
     cpuinfo = Path("/proc/cpuinfo")
     if cpuinfo.is_file():
-        names = [line.split(":", 1)[1].strip() for line in cpuinfo.read_text().splitlines()
-                 if line.startswith("model name")]
+        names = [
+            line.split(":", 1)[1].strip() for line in cpuinfo.read_text().splitlines() if line.startswith("model name")
+        ]
         cpu = names[0] if names else cpu
-    chosen = {k: os.environ[k] for k in ("ATEN_CPU_CAPABILITY", "MKL_ENABLE_INSTRUCTIONS", "ONEDNN_MAX_CPU_ISA")
-              if k in os.environ}
+    chosen = {
+        k: os.environ[k]
+        for k in ("ATEN_CPU_CAPABILITY", "MKL_ENABLE_INSTRUCTIONS", "ONEDNN_MAX_CPU_ISA")
+        if k in os.environ
+    }
     return f"{cpu}, torch {torch.__version__} kernels {torch.backends.cpu.get_cpu_capability()}" + (
-        f" ({', '.join(f'{k}={v}' for k, v in chosen.items())})" if chosen else " (native)")
+        f" ({', '.join(f'{k}={v}' for k, v in chosen.items())})" if chosen else " (native)"
+    )
 
 
 def main() -> None:
@@ -85,9 +98,12 @@ def main() -> None:
     parser.add_argument("--seed-start", type=int, default=0)
     parser.add_argument("--epochs", type=int, default=100)
     parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--statistics", action="store_true",
-                        help="only tests/test_toy_statistics.py's runs: gandi, gan_unweighted and gan, seeds 10-19, "
-                             "each model's seeds trained as one batch")
+    parser.add_argument(
+        "--statistics",
+        action="store_true",
+        help="only tests/test_toy_statistics.py's runs: gandi, gan_unweighted and gan, seeds 10-19, "
+        "each model's seeds trained as one batch",
+    )
     parser.add_argument("--out", default="outputs/benchmarks/toy_protocols.json")
     args = parser.parse_args()
     ep = f"train.max_epochs={args.epochs}"
@@ -109,8 +125,12 @@ def main() -> None:
             "gan, equal epochs (stable)": ["model=gan", ep],
             "gan, equal steps (stable)": ["model=gan", "train.max_epochs=null", f"train.max_steps={gandi_steps}"],
             "gandi (paper optim)": ["model=gandi", ep, "optim=paper"],
-            "gan, equal steps (paper optim)": ["model=gan", "optim=paper", "train.max_epochs=null",
-                                               f"train.max_steps={gandi_steps}"],
+            "gan, equal steps (paper optim)": [
+                "model=gan",
+                "optim=paper",
+                "train.max_epochs=null",
+                f"train.max_steps={gandi_steps}",
+            ],
             "uniform": ["model=uniform"],
         }
         jobs = [(label, [s], o) for label, o in configs.items() for s in seeds]
@@ -119,8 +139,11 @@ def main() -> None:
         rows = [row for job_rows in pool.map(run_job, jobs) for row in job_rows]
     print(f"toy_gmm, n_p=30, n_q=2000, seeds {seeds}, {time.perf_counter() - t0:.0f} s")
     print(f"on {kernel_set()}\n")
-    keys = ("distance_to_p", "off_mode_fraction", "w_error") if args.statistics else (
-        "distance_to_p", "mmd_to_p", "off_mode_fraction")
+    keys = (
+        ("distance_to_p", "off_mode_fraction", "w_error")
+        if args.statistics
+        else ("distance_to_p", "mmd_to_p", "off_mode_fraction")
+    )
     for key in keys:
         print(f"{key}: mean, median [per seed]")
         for label in configs:

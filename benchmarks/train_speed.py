@@ -14,16 +14,17 @@ import numpy as np
 import torch
 
 from gandi.learn.callbacks import ModelCheckpoint, ProgressLog
-from gandi.plan.data import ActionScaler
 from gandi.learn.gan import GANModule, GanOptim
 from gandi.learn.importance import RatioModule
 from gandi.learn.logger import TensorBoardLogger
 from gandi.learn.nets import ArchConfig
 from gandi.learn.seed_batch import fit_seed_batch
 from gandi.learn.trainer import ShuffledBatches, Trainer, seed_everything
+from gandi.plan.data import ActionScaler
 
-ARCH = ArchConfig("dense", noise_dim=4, d_hidden=(64, 64), g_hidden=(64, 64), w_hidden=(64, 64),
-                  d_activation="leaky_relu")
+ARCH = ArchConfig(
+    "dense", noise_dim=4, d_hidden=(64, 64), g_hidden=(64, 64), w_hidden=(64, 64), d_activation="leaky_relu"
+)
 STABLE = GanOptim("stable", 2e-4, 2e-4, (0.5, 0.999), 0.999)
 
 
@@ -48,7 +49,7 @@ def bare_loop(data, steps: int, batch_size: int = 32) -> float:
     while done < steps:
         perm = torch.randperm(n, generator=g)
         for i in range(0, n, batch_size):
-            idx = perm[i:i + batch_size]
+            idx = perm[i : i + batch_size]
             module.training_step((data[0][idx], data[1][idx]), opts)
             done += 1
             if done == steps:
@@ -87,10 +88,23 @@ def ratio_steps_per_second(n_p: int, n_q: int, steps: int) -> float:
 # with the appendix's 256 filters and with 64
 SEED_BATCH_CASES = {
     "dense 64-64, context (2,)": (ARCH, (2,), 3),
-    **{f"conv {filters} filters, context (10, 2)": (
-        ArchConfig("conv", noise_dim=32, d_hidden=(32, 256, 32), g_hidden=(32, 32, 32), w_hidden=(32, 32, 32),
-                   d_activation="leaky_relu", conv_filters=filters, init="glorot"), (10, 2), 3)
-       for filters in (256, 64)},
+    **{
+        f"conv {filters} filters, context (10, 2)": (
+            ArchConfig(
+                "conv",
+                noise_dim=32,
+                d_hidden=(32, 256, 32),
+                g_hidden=(32, 32, 32),
+                w_hidden=(32, 32, 32),
+                d_activation="leaky_relu",
+                conv_filters=filters,
+                init="glorot",
+            ),
+            (10, 2),
+            3,
+        )
+        for filters in (256, 64)
+    },
 }
 
 
@@ -103,12 +117,14 @@ def _seed_batch_data(context: tuple[int, ...], action_dim: int, n: int = 2000, d
 
 def _gan(arch: ArchConfig, context: tuple[int, ...], action_dim: int, seed: int) -> GANModule:
     seed_everything(seed)
-    return GANModule(arch.discriminator(action_dim, context), arch.generator(action_dim, context), STABLE,
-                     noise_seed=seed)
+    return GANModule(
+        arch.discriminator(action_dim, context), arch.generator(action_dim, context), STABLE, noise_seed=seed
+    )
 
 
-def seed_batch_rates(arch: ArchConfig, context: tuple[int, ...], action_dim: int, steps: int,
-                     seeds: int = 3) -> tuple[float, float]:
+def seed_batch_rates(
+    arch: ArchConfig, context: tuple[int, ...], action_dim: int, steps: int, seeds: int = 3
+) -> tuple[float, float]:
     """(steps/s of one seed alone, steps/s of each seed of a batch of ``seeds``), Trainer with no callbacks."""
     data = _seed_batch_data(context, action_dim)
     module = _gan(arch, context, action_dim, 0)
@@ -123,8 +139,10 @@ def seed_batch_rates(arch: ArchConfig, context: tuple[int, ...], action_dim: int
 
 
 def print_seed_batches(repeats: int) -> None:
-    print(f"\n3 seeds: one at a time against one batch (gandi.learn.seed_batch); GAN steps, batch 32, stable optim "
-          f"(EMA); best of {repeats}")
+    print(
+        f"\n3 seeds: one at a time against one batch (gandi.learn.seed_batch); GAN steps, batch 32, stable optim "
+        f"(EMA); best of {repeats}"
+    )
     print(f"{'architecture':36s} {'1 seed steps/s':>15s} {'batch: steps/s/seed':>20s} {'throughput':>11s}")
     for label, (arch, context, action_dim) in SEED_BATCH_CASES.items():
         steps = 600 if arch.kind == "dense" else 60
@@ -139,10 +157,18 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3, help="best of N for each timing")
     args = parser.parse_args()
     torch.set_num_threads(1)
-    print(f"torch {torch.__version__}, 1 thread, {args.steps} generator steps (1 D + 1 G update each), "
-          f"batch 32, dense 64-64 nets; best of {args.repeats}\n")
-    print(f"{'setting':44s} {'bare s':>8s} {'Trainer s':>10s} {'+ckpt/tb s':>11s} {'steps/s':>8s} {'overhead':>9s} {'w/ ckpt':>8s}")
-    for label, n in (("GANDI / gan_unweighted: 2030 rows, 64 b/epoch", 2030), ("GAN on Dp: 30 rows, 1 batch/epoch", 30)):
+    print(
+        f"torch {torch.__version__}, 1 thread, {args.steps} generator steps (1 D + 1 G update each), "
+        f"batch 32, dense 64-64 nets; best of {args.repeats}\n"
+    )
+    print(
+        f"{'setting':44s} {'bare s':>8s} {'Trainer s':>10s} {'+ckpt/tb s':>11s} {'steps/s':>8s} "
+        f"{'overhead':>9s} {'w/ ckpt':>8s}"
+    )
+    for label, n in (
+        ("GANDI / gan_unweighted: 2030 rows, 64 b/epoch", 2030),
+        ("GAN on Dp: 30 rows, 1 batch/epoch", 30),
+    ):
         data = _data(n)
         times: dict[str, list[float]] = {"bare": [], "plain": [], "full": []}
         with tempfile.TemporaryDirectory() as tmp:
@@ -151,8 +177,10 @@ def main() -> None:
                 times["plain"].append(trainer_loop(data, args.steps, None))
                 times["full"].append(trainer_loop(data, args.steps, Path(tmp) / str(i)))
         bare, plain, full = (min(times[k]) for k in ("bare", "plain", "full"))
-        print(f"{label:44s} {bare:8.2f} {plain:10.2f} {full:11.2f} {args.steps / plain:8.0f} "
-              f"{100 * (plain / bare - 1):8.1f}% {100 * (full / bare - 1):7.1f}%")
+        print(
+            f"{label:44s} {bare:8.2f} {plain:10.2f} {full:11.2f} {args.steps / plain:8.0f} "
+            f"{100 * (plain / bare - 1):8.1f}% {100 * (full / bare - 1):7.1f}%"
+        )
     print(f"\nimportance net (full batch, n_p=24, n_q=1600): {ratio_steps_per_second(24, 1600, 1000):.0f} steps/s")
     print_seed_batches(args.repeats)
 

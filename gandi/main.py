@@ -9,31 +9,41 @@ import json
 import logging
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import hydra
 import torch
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
-from gandi.run.cli import finished_already, one_line_errors, resolve_printed_config
+from gandi.config.schema import register_schema
+from gandi.config.settings import RunSettings
 from gandi.config.validation import validate
-from gandi.plan.domains import PLANNING_DOMAINS, check_context_shape, make_planning_domain
 from gandi.core.errors import ConfigError
-from gandi.run.experiment import Experiment, run_experiments
 from gandi.core.io import atomic_write_json, atomic_write_text
 from gandi.learn.fitting import check_networks
 from gandi.learn.logger import TensorBoardLogger
 from gandi.learn.registry import model_spec
-from gandi.config.schema import register_schema
-from gandi.config.settings import RunSettings
+from gandi.plan.domains import PLANNING_DOMAINS, check_context_shape, make_planning_domain
+from gandi.run.cli import finished_already, one_line_errors, resolve_printed_config
+from gandi.run.experiment import Experiment, run_experiments
 from gandi.run.uniform_cache import SharedResults
 
 log = logging.getLogger("gandi")
 
-HPARAM_KEYS = ("domain.name", "model.name", "arch.kind", "optim.name", "seed", "train.max_epochs",
-               "train.max_steps", "train.batch_size", "train.episodes")
+HPARAM_KEYS = (
+    "domain.name",
+    "model.name",
+    "arch.kind",
+    "optim.name",
+    "seed",
+    "train.max_epochs",
+    "train.max_steps",
+    "train.batch_size",
+    "train.episodes",
+)
 
 
 # (settings, workdir, logger) -> the experiment (a generator, gandi.run.experiment) of one run
@@ -42,7 +52,7 @@ ExperimentFactory = Callable[[RunSettings, Path, TensorBoardLogger], Experiment]
 
 def _toy_experiment(run: RunSettings) -> ExperimentFactory:
     from gandi.run.toy import run_toy
-    from tasks.toy_gmm import ToyConfigError, ToyGMM
+    from gandi_tasks.toy_gmm import ToyConfigError, ToyGMM
 
     try:
         domain = ToyGMM.from_config(run.domain)
@@ -67,8 +77,9 @@ def _experiment(run: RunSettings) -> ExperimentFactory:
     name = run.domain["name"]
     make = EXPERIMENTS.get(name, _planning_experiment if name in PLANNING_DOMAINS else None)
     if make is None:
-        raise ConfigError(f"domain.name: has no experiment; available: "
-                          f"{', '.join([*EXPERIMENTS, *PLANNING_DOMAINS])} (got {name!r})")
+        raise ConfigError(
+            f"domain.name: has no experiment; available: {', '.join([*EXPERIMENTS, *PLANNING_DOMAINS])} (got {name!r})"
+        )
     experiment = make(run)
     check_networks(run.learn, experiment.keywords["domain"])  # the domain the experiment was built with
     return experiment
@@ -121,8 +132,9 @@ def run_seeds(configs: list[DictConfig], workdirs: list[Path]) -> list[dict[str,
             logger = TensorBoardLogger(workdir / "tb", enabled_histograms=settings.learn.train.histograms)
             pending.append((i, settings, workdir, logger))
             if not model_spec(settings.model).trained and settings.stage == "all":
-                results[i] = _run_untrained(cfg, settings, factory(settings, workdir=workdir, logger=logger), workdir,
-                                            logger, t0)
+                results[i] = _run_untrained(
+                    cfg, settings, factory(settings, workdir=workdir, logger=logger), workdir, logger, t0
+                )
                 continue
             experiments.append(factory(settings, workdir=workdir, logger=logger))
         to_train = [entry for entry in pending if entry[0] not in results]  # in the order of experiments
@@ -135,28 +147,48 @@ def run_seeds(configs: list[DictConfig], workdirs: list[Path]) -> list[dict[str,
     return [results[i] for i in range(len(configs))]
 
 
-def _run_untrained(cfg: DictConfig, settings: RunSettings, experiment: Experiment, workdir: Path,
-                   logger: TensorBoardLogger, t0: float) -> dict[str, Any]:
+def _run_untrained(
+    cfg: DictConfig, settings: RunSettings, experiment: Experiment, workdir: Path, logger: TensorBoardLogger, t0: float
+) -> dict[str, Any]:
     """An untrained sampler's run: evaluated once for all ``train.*`` settings (``gandi.run.uniform_cache``)."""
     with SharedResults(cfg).locked() as shared:
         out = shared.load()
         if out is not None:
-            log.info("model=%s: these settings were evaluated already, whatever train.*; results from %s",
-                     settings.model, shared.path)
-            out = {**out, "episodes": settings.episodes, "shared_results": str(shared.path),
-                   "stage_seconds": {}}  # nothing ran here
+            log.info(
+                "model=%s: these settings were evaluated already, whatever train.*; results from %s",
+                settings.model,
+                shared.path,
+            )
+            out = {
+                **out,
+                "episodes": settings.episodes,
+                "shared_results": str(shared.path),
+                "stage_seconds": {},
+            }  # nothing ran here
         else:
             [(_, out)] = run_experiments([experiment])
             shared.store(out)
         return _write_results(cfg, settings, workdir, logger, out, time.perf_counter() - t0)
 
 
-def _write_results(cfg: DictConfig, settings: RunSettings, workdir: Path, logger: TensorBoardLogger,
-                   out: dict[str, Any], seconds: float) -> dict[str, Any]:
-    results = {"domain": settings.domain["name"], "model": settings.model, "seed": settings.seed, **out,
-               "seconds": round(seconds, 3)}
-    scalars = {f"metrics/{k}": float(v) for k, v in results.items()
-               if isinstance(v, (int, float)) and not isinstance(v, bool)}
+def _write_results(
+    cfg: DictConfig,
+    settings: RunSettings,
+    workdir: Path,
+    logger: TensorBoardLogger,
+    out: dict[str, Any],
+    seconds: float,
+) -> dict[str, Any]:
+    results = {
+        "domain": settings.domain["name"],
+        "model": settings.model,
+        "seed": settings.seed,
+        **out,
+        "seconds": round(seconds, 3),
+    }
+    scalars = {
+        f"metrics/{k}": float(v) for k, v in results.items() if isinstance(v, (int, float)) and not isinstance(v, bool)
+    }
     logger.log_hparams({k: OmegaConf.select(cfg, k) for k in HPARAM_KEYS}, scalars)
     results_path = workdir / "results.json"
     atomic_write_json(results_path, results)
@@ -182,6 +214,11 @@ def main(cfg: DictConfig) -> float | None:
     return objective(run(cfg, Path(HydraConfig.get().runtime.output_dir)))
 
 
-if __name__ == "__main__":
+def cli() -> None:
+    """The ``gandi`` console script, as ``python -m gandi.main``."""
     sys.argv[1:] = resolve_printed_config(sys.argv[1:])
     main()
+
+
+if __name__ == "__main__":
+    cli()

@@ -6,11 +6,11 @@ through ``sample(context, k, rng)``. Domains know nothing of learning.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Protocol, Sequence
+from typing import Any, Protocol
 
 import numpy as np
-
 
 
 @dataclass(frozen=True)
@@ -92,7 +92,6 @@ class DomainBase:
         made so far, those inside the domain's samplers included; the planner charges a search
         what it grows by. The default domain has none to count."""
         return 0
-
 
 
 def offers(domain: object, feature: str) -> bool:

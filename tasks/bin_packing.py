@@ -76,21 +76,41 @@ Contexts (``context``, config ``domain.context``), what learned samplers conditi
 from __future__ import annotations
 
 import sys
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Mapping, Sequence
 
 import numpy as np
 
-from tasks import pybullet_world as pw
-from tasks import side_grasp
-from tasks.base import Transition
-from tasks.side_grasp import (BODY_HEIGHT, COVER_CLEARANCE, DEFAULT_IK, FLOOR_HEIGHT, PANDA_BASE_YAW, PARKED,
-                              REFERENCE_RESTARTS, SEED_GRID_STEP, WALL_THICKNESS, ArmCheck, Seed, SeedTable,
-                              ShelfDomain, ShelfWorld, build_grid_seed_table, centre_axes, check_ik_method,
-                              checked_transitions, corridor_blocked, first_failures, grid_seeds, square_overlaps,
-                              with_placement)
-from tasks.side_grasp import grasp_position  # noqa: F401 (re-exported: read as module attributes)
-from tasks.seed_table_cache import cached_seed_table
+from gandi_tasks import pybullet_world as pw
+from gandi_tasks import side_grasp
+from gandi_tasks.base import Transition
+from gandi_tasks.seed_table_cache import cached_seed_table
+from gandi_tasks.side_grasp import (
+    BODY_HEIGHT,
+    COVER_CLEARANCE,
+    DEFAULT_IK,
+    FLOOR_HEIGHT,
+    PANDA_BASE_YAW,
+    PARKED,
+    REFERENCE_RESTARTS,
+    SEED_GRID_STEP,
+    WALL_THICKNESS,
+    ArmCheck,
+    Seed,
+    SeedTable,
+    ShelfDomain,
+    ShelfWorld,
+    build_grid_seed_table,
+    centre_axes,
+    check_ik_method,
+    checked_transitions,
+    corridor_blocked,
+    first_failures,
+    grasp_position,  # noqa: F401 (re-exported: read as module attributes)
+    grid_seeds,
+    square_overlaps,
+    with_placement,
+)
 
 SEED_TABLE_SOURCES = (pw, side_grasp, sys.modules[__name__])  # what this domain's IK seed table is built by
 
@@ -157,9 +177,14 @@ def inside_region(xy: np.ndarray, size: float, geometry: BinGeometry) -> np.ndar
 def numpy_rejection(xy: np.ndarray, placed: np.ndarray, size: float, geometry: BinGeometry) -> list[str | None]:
     """The reason each candidate fails the cheap checks, or None if it passes them all."""
     halves = np.full(len(placed), size / 2)
-    return first_failures(len(xy), (("outside_bin", ~inside_region(xy, size, geometry)),
-                                     ("overlap", square_overlaps(xy, size / 2, placed, halves)),
-                                     ("approach_blocked", corridor_blocked(xy, placed, halves))))
+    return first_failures(
+        len(xy),
+        (
+            ("outside_bin", ~inside_region(xy, size, geometry)),
+            ("overlap", square_overlaps(xy, size / 2, placed, halves)),
+            ("approach_blocked", corridor_blocked(xy, placed, halves)),
+        ),
+    )
 
 
 @dataclass
@@ -173,12 +198,13 @@ class BinWorld(ShelfWorld):
     posed_state: State | None = None
 
     @classmethod
-    def build(cls, geometry: BinGeometry) -> "BinWorld":
+    def build(cls, geometry: BinGeometry) -> BinWorld:
         client = pw.connect_direct()
         robot = pw.load_panda(client, PANDA_BASE_POSITION, PANDA_BASE_YAW)
         world = cls(client, robot, pw.create_compound_box(client, bin_parts(geometry)), geometry)
-        world.seed_table = cached_seed_table(f"bin_packing-{geometry.world_key}", SEED_TABLE_SOURCES,
-                                             lambda: build_seed_table(world))
+        world.seed_table = cached_seed_table(
+            f"bin_packing-{geometry.world_key}", SEED_TABLE_SOURCES, lambda: build_seed_table(world)
+        )
         world.set_objects((), MIN_SIZE)  # as the build leaves it, also when the table came from the cache
         return world
 
@@ -202,8 +228,9 @@ class BinWorld(ShelfWorld):
             else:
                 pw.set_pose(self.client, body, PARKED)
         self.posed_state = state
-        pw.set_joint_positions(self.client, self.robot, pw.PANDA_FINGER_JOINTS,
-                               [min(size / 2, pw.PANDA_FINGER_MAX_OPENING)] * 2)
+        pw.set_joint_positions(
+            self.client, self.robot, pw.PANDA_FINGER_JOINTS, [min(size / 2, pw.PANDA_FINGER_MAX_OPENING)] * 2
+        )
 
     def arm_collides(self, n_placed: int) -> bool:
         """True if the arm, as posed now, touches the bin, one of the placed objects or itself."""
@@ -212,8 +239,9 @@ class BinWorld(ShelfWorld):
 
 def bin_parts(geometry: BinGeometry) -> list[pw.BoxPart]:
     """(half_extents, centre) of the floor, back wall, side walls and cover."""
-    return pw.shelf_bin_parts(0.0, geometry.width / 2 + WALL_MARGIN, geometry.depth, WALL_THICKNESS, FLOOR_HEIGHT,
-                              COVER_CLEARANCE)
+    return pw.shelf_bin_parts(
+        0.0, geometry.width / 2 + WALL_MARGIN, geometry.depth, WALL_THICKNESS, FLOOR_HEIGHT, COVER_CLEARANCE
+    )
 
 
 def seed_grid_axes(geometry: BinGeometry) -> tuple[np.ndarray, np.ndarray]:
@@ -224,8 +252,9 @@ def seed_grid_axes(geometry: BinGeometry) -> tuple[np.ndarray, np.ndarray]:
 def build_seed_table(world: BinWorld) -> SeedTable:
     """The world's IK seed table (``build_grid_seed_table``) against the empty bin."""
     world.set_objects((), MIN_SIZE)
-    return build_grid_seed_table(*seed_grid_axes(world.geometry), world.solve_grasp, lambda: world.arm_collides(0),
-                                 np.random.default_rng(0))
+    return build_grid_seed_table(
+        *seed_grid_axes(world.geometry), world.solve_grasp, lambda: world.arm_collides(0), np.random.default_rng(0)
+    )
 
 
 def table_seeds(world: BinWorld, x: float, y: float) -> list[Seed]:
@@ -239,12 +268,20 @@ def fast_arm_check(world: BinWorld, x: float, y: float, n_placed: int, ik: str =
     return world.seeded_check(x, y, table_seeds(world, x, y), lambda: world.arm_collides(n_placed), ik)
 
 
-def reference_arm_check(world: BinWorld, x: float, y: float, n_placed: int, rng: np.random.Generator,
-                        restarts: int = REFERENCE_RESTARTS, ik: str = DEFAULT_IK) -> ArmCheck:
+def reference_arm_check(
+    world: BinWorld,
+    x: float,
+    y: float,
+    n_placed: int,
+    rng: np.random.Generator,
+    restarts: int = REFERENCE_RESTARTS,
+    ik: str = DEFAULT_IK,
+) -> ArmCheck:
     """Slow check for benchmarking: the fast check (``ik``), then many random restarts of
     pybullet's IK in both orientations."""
-    return world.reference_check(x, y, fast_arm_check(world, x, y, n_placed, ik),
-                                 lambda: world.arm_collides(n_placed), rng, restarts)
+    return world.reference_check(
+        x, y, fast_arm_check(world, x, y, n_placed, ik), lambda: world.arm_collides(n_placed), rng, restarts
+    )
 
 
 def bin_world(geometry: BinGeometry) -> BinWorld:
@@ -254,8 +291,12 @@ def bin_world(geometry: BinGeometry) -> BinWorld:
 
 # Candidate orders of greedy packing: back rows first (each row from one side), or columns
 # from one side (each column from the back).
-PACKING_ORDERS = ("back_rows_left_to_right", "back_rows_right_to_left", "columns_left_to_right",
-                  "columns_right_to_left")
+PACKING_ORDERS = (
+    "back_rows_left_to_right",
+    "back_rows_right_to_left",
+    "columns_left_to_right",
+    "columns_right_to_left",
+)
 
 
 def packing_candidates(geometry: BinGeometry, size: float, order: str, step: float = PACKING_STEP) -> np.ndarray:
@@ -275,8 +316,9 @@ def packing_candidates(geometry: BinGeometry, size: float, order: str, step: flo
     return grid.reshape(-1, 2)
 
 
-def first_feasible(world: BinWorld, state: State, size: float, candidates: np.ndarray,
-                   ik: str = DEFAULT_IK) -> int | None:
+def first_feasible(
+    world: BinWorld, state: State, size: float, candidates: np.ndarray, ik: str = DEFAULT_IK
+) -> int | None:
     """The index of the first candidate feasible from ``state``, or None: the numpy pre-checks
     on all candidates at once, then the arm check on those that pass, in order."""
     placed = np.array(state, float).reshape(-1, 2)
@@ -289,8 +331,9 @@ def first_feasible(world: BinWorld, state: State, size: float, candidates: np.nd
     return None
 
 
-def pack_greedily(world: BinWorld, n_obj: int, size: float, candidates: np.ndarray, state: State,
-                  ik: str = DEFAULT_IK) -> State | None:
+def pack_greedily(
+    world: BinWorld, n_obj: int, size: float, candidates: np.ndarray, state: State, ik: str = DEFAULT_IK
+) -> State | None:
     """Add objects to ``state`` until it holds ``n_obj``, each at the first feasible candidate
     after the previous one's (the earlier ones stay infeasible: more objects only block more).
     None when the candidates run out first."""
@@ -304,8 +347,9 @@ def pack_greedily(world: BinWorld, n_obj: int, size: float, candidates: np.ndarr
     return state
 
 
-def greedy_pack(geometry: BinGeometry, n_obj: int, size: float, step: float = PACKING_STEP,
-                ik: str = DEFAULT_IK) -> State | None:
+def greedy_pack(
+    geometry: BinGeometry, n_obj: int, size: float, step: float = PACKING_STEP, ik: str = DEFAULT_IK
+) -> State | None:
     """Place n_obj objects back row first, left to right, each at the first feasible candidate.
 
     Returns the full state, or None when fewer than ``n_obj`` objects fit this way.
@@ -314,8 +358,9 @@ def greedy_pack(geometry: BinGeometry, n_obj: int, size: float, step: float = PA
     return pack_greedily(bin_world(geometry), n_obj, size, candidates, (), ik)
 
 
-def check_sizes(geometry: BinGeometry, n_obj_choices: Sequence[int], size_min: Mapping[int, float],
-                size_max: Mapping[int, float]) -> None:
+def check_sizes(
+    geometry: BinGeometry, n_obj_choices: Sequence[int], size_min: Mapping[int, float], size_max: Mapping[int, float]
+) -> None:
     """ValueError unless every n in n_obj_choices lies in [1, MAX_OBJECTS] and has sizes with
     MIN_SIZE <= size_min[n] <= size_max[n] <= the region's smaller side."""
     if len(n_obj_choices) == 0:
@@ -329,12 +374,15 @@ def check_sizes(geometry: BinGeometry, n_obj_choices: Sequence[int], size_min: M
                 raise ValueError(f"{name}: has no entry for n_obj={n}")
         low, high = size_min[n], size_max[n]
         if not MIN_SIZE <= low:
-            raise ValueError(f"size_min: must be >= {MIN_SIZE} (the seed table's smallest object) (got {low} "
-                             f"for n_obj={n})")
+            raise ValueError(
+                f"size_min: must be >= {MIN_SIZE} (the seed table's smallest object) (got {low} for n_obj={n})"
+            )
         if not low <= high:
             raise ValueError(f"size_max: must be >= size_min ({low}) for n_obj={n} (got {high})")
         if not high <= largest:
-            raise ValueError(f"size_max: must fit the region (<= {largest}, its smaller side) (got {high} for n_obj={n})")
+            raise ValueError(
+                f"size_max: must fit the region (<= {largest}, its smaller side) (got {high} for n_obj={n})"
+            )
 
 
 def check_context(context: object) -> None:
@@ -349,8 +397,8 @@ def placement_slots(state: State, n_slots: int) -> np.ndarray:
         raise ValueError(f"state has {len(state)} placements, more than the context's {n_slots} slots")
     slots = np.zeros((n_slots, SLOT_WIDTH), dtype=np.float32)
     if state:
-        slots[:len(state), :2] = np.asarray(state, dtype=np.float32).reshape(-1, 2)
-        slots[:len(state), 2] = 1.0
+        slots[: len(state), :2] = np.asarray(state, dtype=np.float32).reshape(-1, 2)
+        slots[: len(state), 2] = 1.0
     return slots
 
 
@@ -360,9 +408,15 @@ class BinPacking(ShelfDomain):
     name = "bin_packing"
     context_shape = (2,)  # context="omega"; an instance with context="state" has its own
 
-    def __init__(self, geometry: BinGeometry = DEFAULT_GEOMETRY, n_obj_choices: Sequence[int] = N_OBJ_CHOICES,
-                 size_min: Mapping[int, float] = DEFAULT_SIZE_MIN, size_max: Mapping[int, float] = DEFAULT_SIZE_MAX,
-                 context: str = "omega", ik: str = DEFAULT_IK):
+    def __init__(
+        self,
+        geometry: BinGeometry = DEFAULT_GEOMETRY,
+        n_obj_choices: Sequence[int] = N_OBJ_CHOICES,
+        size_min: Mapping[int, float] = DEFAULT_SIZE_MIN,
+        size_max: Mapping[int, float] = DEFAULT_SIZE_MAX,
+        context: str = "omega",
+        ik: str = DEFAULT_IK,
+    ):
         """n-object instances have sizes in [size_min[n], size_max[n]]; ``context`` is one of
         CONTEXTS, ``ik`` one of IK_METHODS (how the arm checks solve IK). A ValueError's
         message starts with the name of the bad argument (the domain config key of the same name)."""
@@ -382,7 +436,7 @@ class BinPacking(ShelfDomain):
             self.context_shape = (2 + SLOT_WIDTH * self.max_objects,)
 
     @classmethod
-    def wide(cls, context: str = "omega", ik: str = DEFAULT_IK) -> "BinPacking":
+    def wide(cls, context: str = "omega", ik: str = DEFAULT_IK) -> BinPacking:
         """The paper's 1 m x 0.3 m region and sizes from 0.05 m (conf/domain/bin_packing_wide.yaml)."""
         return cls(WIDE_GEOMETRY, N_OBJ_CHOICES, WIDE_SIZE_MIN, WIDE_SIZE_MAX, context, ik)
 

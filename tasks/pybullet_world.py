@@ -19,7 +19,8 @@ from __future__ import annotations
 
 import functools
 import os
-from typing import Callable, Sequence, TypeVar
+from collections.abc import Callable, Sequence
+from typing import TypeVar
 
 import numpy as np
 import pybullet
@@ -37,9 +38,13 @@ PANDA_UPPER = np.array([2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973]
 PANDA_HOME = np.array([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.785])
 # Panda link pairs that are not neighbours in the chain and can meet: hand and fingers
 # against the upper arm, the wrist against the shoulder. (link 6, hand) always touches.
-PANDA_SELF_COLLISION_PAIRS = tuple(
-    (a, b) for a in (PANDA_HAND_LINK, 9, 10) for b in (0, 1, 2, 3, 4)
-) + ((5, 0), (5, 1), (6, 0), (6, 1), (6, 2))
+PANDA_SELF_COLLISION_PAIRS = tuple((a, b) for a in (PANDA_HAND_LINK, 9, 10) for b in (0, 1, 2, 3, 4)) + (
+    (5, 0),
+    (5, 1),
+    (6, 0),
+    (6, 1),
+    (6, 2),
+)
 
 Pose = tuple[np.ndarray, np.ndarray]  # position (3,), quaternion xyzw (4,)
 WorldT = TypeVar("WorldT")
@@ -86,33 +91,48 @@ def set_base_link_pose(client: int, body: int, position: Sequence[float], orient
     pybullet.resetBasePositionAndOrientation(body, shifted, orientation, physicsClientId=client)
 
 
-def create_box(client: int, half_extents: Sequence[float], position: Sequence[float],
-               rgba: Sequence[float] = (0.8, 0.5, 0.2, 1.0)) -> int:
+def create_box(
+    client: int, half_extents: Sequence[float], position: Sequence[float], rgba: Sequence[float] = (0.8, 0.5, 0.2, 1.0)
+) -> int:
     """A static (mass-0) box body whose frame is its centre, placed at ``position``."""
     body = create_compound_box(client, [(half_extents, (0.0, 0.0, 0.0))], rgba)
     set_pose(client, body, position)
     return body
 
 
-def create_compound_box(client: int, parts: Sequence[tuple[Sequence[float], Sequence[float]]],
-                        rgba: Sequence[float] = (0.6, 0.6, 0.6, 1.0)) -> int:
+def create_compound_box(
+    client: int, parts: Sequence[tuple[Sequence[float], Sequence[float]]], rgba: Sequence[float] = (0.6, 0.6, 0.6, 1.0)
+) -> int:
     """One static body made of axis-aligned boxes, each given as (half_extents, centre)."""
     half_extents = [list(h) for h, _ in parts]
     centres = [list(c) for _, c in parts]
     collision = pybullet.createCollisionShapeArray(
-        [pybullet.GEOM_BOX] * len(parts), halfExtents=half_extents, collisionFramePositions=centres,
-        physicsClientId=client)
+        [pybullet.GEOM_BOX] * len(parts),
+        halfExtents=half_extents,
+        collisionFramePositions=centres,
+        physicsClientId=client,
+    )
     visual = pybullet.createVisualShapeArray(
-        [pybullet.GEOM_BOX] * len(parts), halfExtents=half_extents, visualFramePositions=centres,
-        rgbaColors=[list(rgba)] * len(parts), physicsClientId=client)
+        [pybullet.GEOM_BOX] * len(parts),
+        halfExtents=half_extents,
+        visualFramePositions=centres,
+        rgbaColors=[list(rgba)] * len(parts),
+        physicsClientId=client,
+    )
     return pybullet.createMultiBody(0, collision, visual, physicsClientId=client)
 
 
 BoxPart = tuple[tuple[float, float, float], tuple[float, float, float]]
 
 
-def shelf_bin_parts(centre_x: float, inner_half_width: float, depth: float, thickness: float,
-                    floor_height: float, cover_clearance: float) -> list[BoxPart]:
+def shelf_bin_parts(
+    centre_x: float,
+    inner_half_width: float,
+    depth: float,
+    thickness: float,
+    floor_height: float,
+    cover_clearance: float,
+) -> list[BoxPart]:
     """(half_extents, centre) of a shelf bin's floor, back wall, side walls and cover, open at
     the front (y = 0): the inner space spans x in centre_x +- inner_half_width, y in [0, depth],
     z from the floor top ``floor_height`` up ``cover_clearance``; every part ``thickness`` thick."""
@@ -133,8 +153,9 @@ def remove_body(client: int, body: int) -> None:
     pybullet.removeBody(body, physicsClientId=client)
 
 
-def set_pose(client: int, body: int, position: Sequence[float],
-             orientation: Sequence[float] = (0.0, 0.0, 0.0, 1.0)) -> None:
+def set_pose(
+    client: int, body: int, position: Sequence[float], orientation: Sequence[float] = (0.0, 0.0, 0.0, 1.0)
+) -> None:
     """Move a body whose inertial frame is its base frame (true of bodies made by create_box)."""
     pybullet.resetBasePositionAndOrientation(body, position, orientation, physicsClientId=client)
 
@@ -154,8 +175,9 @@ def get_joint_positions(client: int, body: int, joints: Sequence[int]) -> np.nda
     return np.array([s[0] for s in pybullet.getJointStates(body, joints, physicsClientId=client)])
 
 
-def pairwise_collision(client: int, body_a: int, body_b: int, link_a: int | None = None,
-                       link_b: int | None = None) -> bool:
+def pairwise_collision(
+    client: int, body_a: int, body_b: int, link_a: int | None = None, link_b: int | None = None
+) -> bool:
     """True if the bodies (or the given links) touch or interpenetrate."""
     kwargs = {}
     if link_a is not None:
@@ -175,17 +197,27 @@ def quaternion_angle(q1: np.ndarray, q2: np.ndarray) -> float:
     return float(2.0 * np.arccos(np.clip(abs(np.dot(q1, q2)), 0.0, 1.0)))
 
 
-def link_pose_error(client: int, robot: int, link: int, position: Sequence[float],
-                    orientation: Sequence[float]) -> tuple[float, float]:
+def link_pose_error(
+    client: int, robot: int, link: int, position: Sequence[float], orientation: Sequence[float]
+) -> tuple[float, float]:
     """(metres, radians) between the link's current pose and the target, by forward kinematics."""
     pos, quat = get_link_pose(client, robot, link)
     return float(np.linalg.norm(pos - np.asarray(position))), quaternion_angle(quat, np.asarray(orientation))
 
 
-def inverse_kinematics(client: int, robot: int, position: Sequence[float], orientation: Sequence[float],
-                       seed: np.ndarray, *, link: int = PANDA_GRASP_LINK, rounds: int = 3,
-                       iterations: int = 50, position_tolerance: float = 3e-3,
-                       angle_tolerance: float = 0.1) -> np.ndarray | None:
+def inverse_kinematics(
+    client: int,
+    robot: int,
+    position: Sequence[float],
+    orientation: Sequence[float],
+    seed: np.ndarray,
+    *,
+    link: int = PANDA_GRASP_LINK,
+    rounds: int = 3,
+    iterations: int = 50,
+    position_tolerance: float = 3e-3,
+    angle_tolerance: float = 0.1,
+) -> np.ndarray | None:
     """Panda arm joints putting ``link`` at the target pose within tolerance, or None.
 
     Starts from ``seed`` and runs ``rounds`` of damped IK, each restarting from the previous
@@ -201,9 +233,18 @@ def inverse_kinematics(client: int, robot: int, position: Sequence[float], orien
     for _ in range(rounds):
         set_joint_positions(client, robot, PANDA_ARM_JOINTS, q)
         solution = pybullet.calculateInverseKinematics(
-            robot, link, position, orientation, lowerLimits=lower, upperLimits=upper,
-            jointRanges=ranges, restPoses=list(q) + list(fingers), maxNumIterations=iterations,
-            residualThreshold=1e-5, physicsClientId=client)
+            robot,
+            link,
+            position,
+            orientation,
+            lowerLimits=lower,
+            upperLimits=upper,
+            jointRanges=ranges,
+            restPoses=list(q) + list(fingers),
+            maxNumIterations=iterations,
+            residualThreshold=1e-5,
+            physicsClientId=client,
+        )
         q = np.clip(np.array(solution[:7]), PANDA_LOWER, PANDA_UPPER)
         set_joint_positions(client, robot, PANDA_ARM_JOINTS, q)
         pos_err, ang_err = link_pose_error(client, robot, link, position, orientation)
@@ -274,9 +315,17 @@ def analytic_ik(target: np.ndarray, q_init: np.ndarray, q7: float, all_branches:
     return sorted(solutions, key=lambda q: float(np.max(np.abs(q - q_init))))
 
 
-def accept_joints(client: int, robot: int, q: np.ndarray, position: Sequence[float], orientation: Sequence[float], *,
-                  link: int = PANDA_GRASP_LINK, position_tolerance: float = 3e-3,
-                  angle_tolerance: float = 0.1) -> np.ndarray | None:
+def accept_joints(
+    client: int,
+    robot: int,
+    q: np.ndarray,
+    position: Sequence[float],
+    orientation: Sequence[float],
+    *,
+    link: int = PANDA_GRASP_LINK,
+    position_tolerance: float = 3e-3,
+    angle_tolerance: float = 0.1,
+) -> np.ndarray | None:
     """Pose the arm at ``q``; ``q`` if forward kinematics then puts ``link`` within the
     tolerances of the target pose (the acceptance test of ``inverse_kinematics``), else None."""
     pybullet.resetJointStatesMultiDof(robot, PANDA_ARM_JOINTS, [[float(v)] for v in q], physicsClientId=client)

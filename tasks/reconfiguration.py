@@ -69,31 +69,54 @@ is drawn uniformly along the back edge until the target has a stored configurati
 reachable in the empty bin); then five obstacles are drawn uniformly with their footprints in
 the bin, overlapping neither each other nor the target, and the draw (of the target and the
 obstacles) is repeated until (a) at least ``min_blockers`` obstacles block the target (default
-2: the initial state is no goal and every plan has at least two moves) and (b) ``greedy_reconfigure`` clears the target, which proves
-the instance solvable: hill climbing on (blockers, blockers that cannot be picked), moving
-blockers first, each to the first feasible improving place on a 5 cm grid (far from the
-target's corridor first). The obstacles keep their draw order (the action's choice indexes it).
+2: the initial state is no goal and every plan has at least two moves) and (b)
+``greedy_reconfigure`` clears the target, which proves the instance solvable: hill climbing
+on (blockers, blockers that cannot be picked), moving blockers first, each to the first
+feasible improving place on a 5 cm grid (far from the target's corridor first). The obstacles keep their draw order (the action's choice indexes it).
 """
 
 from __future__ import annotations
 
 import sys
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Sequence
 
 import numpy as np
 import pybullet
 
-from tasks import pybullet_world as pw
-from tasks import side_grasp
-from tasks.base import Transition
-from tasks.side_grasp import (ARM_CHECKS, BODY_HEIGHT, COVER_CLEARANCE, DEFAULT_IK, FLOOR_HEIGHT, PANDA_BASE_YAW,
-                              PARKED, REFERENCE_RESTARTS, SEED_GRID_STEP, WALL_THICKNESS, ArmCheck, Seed, ShelfDomain,
-                              ShelfWorld, add_distinct, build_grid_seed_table, centre_axes, check_ik_method,
-                              checked_transitions, corridor_blocked, corridor_hits, first_failures, grid_seeds,
-                              random_joints, square_overlaps)
-from tasks.side_grasp import GRASP_ORIENTATIONS, grasp_position  # noqa: F401 (re-exported: read as module attributes)
-from tasks.seed_table_cache import cached_seed_table
+from gandi_tasks import pybullet_world as pw
+from gandi_tasks import side_grasp
+from gandi_tasks.base import Transition
+from gandi_tasks.seed_table_cache import cached_seed_table
+from gandi_tasks.side_grasp import (  # noqa: F401 (re-exported: read as module attributes)
+    ARM_CHECKS,
+    BODY_HEIGHT,
+    COVER_CLEARANCE,
+    DEFAULT_IK,
+    FLOOR_HEIGHT,
+    GRASP_ORIENTATIONS,
+    PANDA_BASE_YAW,
+    PARKED,
+    REFERENCE_RESTARTS,
+    SEED_GRID_STEP,
+    WALL_THICKNESS,
+    ArmCheck,
+    Seed,
+    ShelfDomain,
+    ShelfWorld,
+    add_distinct,
+    build_grid_seed_table,
+    centre_axes,
+    check_ik_method,
+    checked_transitions,
+    corridor_blocked,
+    corridor_hits,
+    first_failures,
+    grasp_position,
+    grid_seeds,
+    random_joints,
+    square_overlaps,
+)
 
 SEED_TABLE_SOURCES = (pw, side_grasp, sys.modules[__name__])  # what this domain's IK seed table is built by
 
@@ -175,12 +198,15 @@ def numpy_rejection(state: State, target: Placement, choices: np.ndarray, xy: np
     active = np.ones((len(choices), len(centres)), bool)
     active[np.arange(len(choices)), choices] = False  # the moved obstacle is lifted
     half = OBSTACLE_SIZE / 2
-    return first_failures(len(choices), (
-        ("pick_approach_blocked", corridor_blocked(centres[choices], centres, halves, active)),
-        ("outside_bin", ~footprint_inside(xy, half)),
-        ("overlap", square_overlaps(xy, half, centres, halves, active)),
-        ("approach_blocked", corridor_blocked(xy, centres, halves, active)),
-    ))
+    return first_failures(
+        len(choices),
+        (
+            ("pick_approach_blocked", corridor_blocked(centres[choices], centres, halves, active)),
+            ("outside_bin", ~footprint_inside(xy, half)),
+            ("overlap", square_overlaps(xy, half, centres, halves, active)),
+            ("approach_blocked", corridor_blocked(xy, centres, halves, active)),
+        ),
+    )
 
 
 def in_corridor_of(xy: Placement, centres: np.ndarray, halves: np.ndarray) -> np.ndarray:
@@ -229,19 +255,28 @@ class ReconfigurationWorld(ShelfWorld):
     pick_cache: dict[tuple[Placement, State, int, str], str | None] = field(default_factory=dict)
 
     @classmethod
-    def build(cls) -> "ReconfigurationWorld":
+    def build(cls) -> ReconfigurationWorld:
         client = pw.connect_direct()
         robot = pw.load_panda(client, PANDA_BASE_POSITION, PANDA_BASE_YAW)
         pw.set_joint_positions(client, robot, pw.PANDA_FINGER_JOINTS, [FINGER_OPENING] * 2)
-        obstacles = [pw.create_box(client, (OBSTACLE_SIZE / 2, OBSTACLE_SIZE / 2, BODY_HEIGHT / 2), PARKED,
-                                   rgba=(0.3, 0.7, 0.3, 1.0)) for _ in range(N_OBSTACLES)]
-        target = pw.create_box(client, (TARGET_SIZE / 2, TARGET_SIZE / 2, BODY_HEIGHT / 2), PARKED,
-                               rgba=(0.9, 0.5, 0.1, 1.0))
+        obstacles = [
+            pw.create_box(
+                client, (OBSTACLE_SIZE / 2, OBSTACLE_SIZE / 2, BODY_HEIGHT / 2), PARKED, rgba=(0.3, 0.7, 0.3, 1.0)
+            )
+            for _ in range(N_OBSTACLES)
+        ]
+        target = pw.create_box(
+            client, (TARGET_SIZE / 2, TARGET_SIZE / 2, BODY_HEIGHT / 2), PARKED, rgba=(0.9, 0.5, 0.1, 1.0)
+        )
         world = cls(client, robot, pw.create_compound_box(client, bin_parts()), obstacles, target)
         world.pose_scene((), None)
-        world.seed_table = cached_seed_table("reconfiguration", SEED_TABLE_SOURCES,
-                                             lambda: build_grid_seed_table(*seed_grid_axes(), world.solve_grasp,
-                                                                           world.arm_collides, np.random.default_rng(0)))
+        world.seed_table = cached_seed_table(
+            "reconfiguration",
+            SEED_TABLE_SOURCES,
+            lambda: build_grid_seed_table(
+                *seed_grid_axes(), world.solve_grasp, world.arm_collides, np.random.default_rng(0)
+            ),
+        )
         return world
 
     def pose_scene(self, state: State, target: Placement | None) -> None:
@@ -259,8 +294,9 @@ class ReconfigurationWorld(ShelfWorld):
     def arm_collides(self, skip: int | None = None) -> bool:
         """True if the arm, as posed now, touches the bin, an obstacle other than ``skip``, the
         target or itself (parked bodies are far away and never touch)."""
-        return self.touches([self.bin_body, self.target_body]
-                            + [b for i, b in enumerate(self.obstacle_bodies) if i != skip])
+        return self.touches(
+            [self.bin_body, self.target_body] + [b for i, b in enumerate(self.obstacle_bodies) if i != skip]
+        )
 
     def link_aabbs(self) -> np.ndarray:
         """(L, 2, 3) world AABBs of the arm's links as posed now (base link included)."""
@@ -275,8 +311,9 @@ class ReconfigurationWorld(ShelfWorld):
 
 def bin_parts() -> list[pw.BoxPart]:
     """(half_extents, centre) of the floor, back wall, side walls and cover."""
-    return pw.shelf_bin_parts(0.0, REGION_HIGH[0] + WALL_MARGIN, REGION_HIGH[1], WALL_THICKNESS, FLOOR_HEIGHT,
-                              COVER_CLEARANCE)
+    return pw.shelf_bin_parts(
+        0.0, REGION_HIGH[0] + WALL_MARGIN, REGION_HIGH[1], WALL_THICKNESS, FLOOR_HEIGHT, COVER_CLEARANCE
+    )
 
 
 def reconfiguration_world() -> ReconfigurationWorld:
@@ -289,20 +326,26 @@ def table_seeds(world: ReconfigurationWorld, x: float, y: float) -> list[Seed]:
     return grid_seeds(world.seed_table, *seed_grid_axes(), x, y)
 
 
-def fast_arm_check(world: ReconfigurationWorld, x: float, y: float, skip: int | None,
-                   ik: str = DEFAULT_IK) -> ArmCheck:
+def fast_arm_check(world: ReconfigurationWorld, x: float, y: float, skip: int | None, ik: str = DEFAULT_IK) -> ArmCheck:
     """IK (``ik``, one of IK_METHODS) from the seed table plus the arm collision check
     (obstacle ``skip`` left out); the scene must already be posed."""
     return world.seeded_check(x, y, table_seeds(world, x, y), lambda: world.arm_collides(skip), ik)
 
 
-def reference_arm_check(world: ReconfigurationWorld, x: float, y: float, skip: int | None,
-                        rng: np.random.Generator, restarts: int = REFERENCE_RESTARTS,
-                        ik: str = DEFAULT_IK) -> ArmCheck:
+def reference_arm_check(
+    world: ReconfigurationWorld,
+    x: float,
+    y: float,
+    skip: int | None,
+    rng: np.random.Generator,
+    restarts: int = REFERENCE_RESTARTS,
+    ik: str = DEFAULT_IK,
+) -> ArmCheck:
     """Slow check for benchmarks and tests: the fast check (``ik``), then many random restarts
     of pybullet's IK in both orientations."""
-    return world.reference_check(x, y, fast_arm_check(world, x, y, skip, ik), lambda: world.arm_collides(skip), rng,
-                                 restarts)
+    return world.reference_check(
+        x, y, fast_arm_check(world, x, y, skip, ik), lambda: world.arm_collides(skip), rng, restarts
+    )
 
 
 def target_configs(world: ReconfigurationWorld, target: Placement) -> list[TargetConfig]:
@@ -354,8 +397,9 @@ def blocking(world: ReconfigurationWorld, state: State, target: Placement) -> Bl
     return result
 
 
-def pick_reason(world: ReconfigurationWorld, state: State, target: Placement, i: int,
-                ik: str = DEFAULT_IK) -> str | None:
+def pick_reason(
+    world: ReconfigurationWorld, state: State, target: Placement, i: int, ik: str = DEFAULT_IK
+) -> str | None:
     """Why obstacle i cannot be grasped where it stands by the arm check (``ik``): "pick_no_ik",
     "pick_arm_collision", or None; cached per (state, obstacle, ik). The corridor is not tested here."""
     key = (target, state, i, ik)
@@ -432,8 +476,10 @@ class Reconfiguration(ShelfDomain):
         """The inverse of ``omega`` (instances cached on disk are rebuilt this way)."""
         xy = np.asarray(omega, float).reshape(-1, 2)
         if xy.shape != (N_OBSTACLES + 1, 2):
-            raise ValueError(f"a reconfiguration omega holds {N_OBSTACLES} obstacle (x, y) and the target's, "
-                             f"got shape {np.shape(omega)}")
+            raise ValueError(
+                f"a reconfiguration omega holds {N_OBSTACLES} obstacle (x, y) and the target's, "
+                f"got shape {np.shape(omega)}"
+            )
         return ReconfigurationInstance(seed, as_state(xy[:-1]), (float(xy[-1, 0]), float(xy[-1, 1])))
 
     def initial_state(self, instance: ReconfigurationInstance) -> State:
@@ -464,7 +510,7 @@ class Reconfiguration(ShelfDomain):
 
         def moved(action: np.ndarray) -> State:
             i = int(action[0])
-            return state[:i] + ((float(action[1]), float(action[2])),) + state[i + 1:]
+            return state[:i] + ((float(action[1]), float(action[2])),) + state[i + 1 :]
 
         return checked_transitions(actions, reasons, arm_reason, moved)
 
@@ -488,7 +534,7 @@ class Reconfiguration(ShelfDomain):
         climbed = hill_climb(self, instance, tuple(state))
         return None if climbed is None else climbed[1]
 
-    def uniform_sampler(self) -> "UniformReconfigurationSampler":
+    def uniform_sampler(self) -> UniformReconfigurationSampler:
         return UniformReconfigurationSampler(self.n_choices)
 
 
@@ -508,13 +554,17 @@ def potential(domain: Reconfiguration, instance: ReconfigurationInstance, state:
     """(blockers, blockers that cannot be picked where they stand): what greedy_reconfigure lowers."""
     blockers = np.flatnonzero(domain.blocking(instance, state).blockers)
     world = reconfiguration_world()
-    stuck = sum(pick_corridor_blocked(state, instance.target, int(j))
-                or pick_reason(world, state, instance.target, int(j), domain.ik) is not None for j in blockers)
+    stuck = sum(
+        pick_corridor_blocked(state, instance.target, int(j))
+        or pick_reason(world, state, instance.target, int(j), domain.ik) is not None
+        for j in blockers
+    )
     return len(blockers), stuck
 
 
-def improving_move(domain: Reconfiguration, instance: ReconfigurationInstance,
-                   state: State) -> tuple[np.ndarray, State] | None:
+def improving_move(
+    domain: Reconfiguration, instance: ReconfigurationInstance, state: State
+) -> tuple[np.ndarray, State] | None:
     """The first feasible move (blockers first, candidates in ``greedy_candidates`` order) that
     lowers the potential, with its successor; None if there is none."""
     current = potential(domain, instance, state)
@@ -533,8 +583,9 @@ def improving_move(domain: Reconfiguration, instance: ReconfigurationInstance,
     return None
 
 
-def hill_climb(domain: Reconfiguration, instance: ReconfigurationInstance, state: State,
-               max_moves: int = MAX_GREEDY_MOVES) -> tuple[list[np.ndarray], State] | None:
+def hill_climb(
+    domain: Reconfiguration, instance: ReconfigurationInstance, state: State, max_moves: int = MAX_GREEDY_MOVES
+) -> tuple[list[np.ndarray], State] | None:
     """The moves that clear the target from ``state`` by hill climbing on ``potential``, and the
     goal state they reach; None when it gets stuck."""
     plan: list[np.ndarray] = []
@@ -547,8 +598,9 @@ def hill_climb(domain: Reconfiguration, instance: ReconfigurationInstance, state
     return plan, state
 
 
-def greedy_reconfigure(domain: Reconfiguration, instance: ReconfigurationInstance,
-                       max_moves: int = MAX_GREEDY_MOVES) -> list[np.ndarray] | None:
+def greedy_reconfigure(
+    domain: Reconfiguration, instance: ReconfigurationInstance, max_moves: int = MAX_GREEDY_MOVES
+) -> list[np.ndarray] | None:
     """A plan that clears the target from the initial state (``hill_climb``), or None."""
     climbed = hill_climb(domain, instance, domain.initial_state(instance), max_moves)
     return None if climbed is None else climbed[0]

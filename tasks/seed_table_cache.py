@@ -19,14 +19,14 @@ import os
 import re
 import secrets
 import zipfile
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from types import ModuleType
-from typing import Callable, Sequence
 
 import numpy as np
 import pybullet
 
-from tasks.side_grasp import SeedTable
+from gandi_tasks.side_grasp import SeedTable
 
 CACHE_ENV = "GANDI_SEED_TABLE_CACHE"
 

@@ -7,14 +7,15 @@ from __future__ import annotations
 import collections
 import functools
 import time
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Callable, Iterable, Iterator, Sequence
+from typing import Any
 
 import numpy as np
 
-from tasks import pybullet_world as pw
-from tasks.base import DomainBase, Transition
-from tasks.pybullet_world import PANDA_LOWER, PANDA_UPPER
+from gandi_tasks import pybullet_world as pw
+from gandi_tasks.base import DomainBase, Transition
+from gandi_tasks.pybullet_world import PANDA_LOWER, PANDA_UPPER
 
 # Hand pointing +y (into the shelf), fingers closing along x: palm x-axis up, or (rotated
 # about the approach) down.
@@ -60,11 +61,20 @@ def grasp_position(x: float, y: float, grasp_height: float = GRASP_HEIGHT) -> np
     return np.array([x, y, FLOOR_HEIGHT + grasp_height])
 
 
-def solve_side_grasp(client: int, robot: int, position: np.ndarray, orientation: int, seed: np.ndarray,
-                     rounds: int) -> np.ndarray | None:
+def solve_side_grasp(
+    client: int, robot: int, position: np.ndarray, orientation: int, seed: np.ndarray, rounds: int
+) -> np.ndarray | None:
     """Joints that put the hand at ``position`` in GRASP_ORIENTATIONS[orientation], from ``seed``."""
-    return pw.inverse_kinematics(client, robot, position, GRASP_ORIENTATIONS[orientation], seed, rounds=rounds,
-                                 position_tolerance=POSITION_TOLERANCE, angle_tolerance=ANGLE_TOLERANCE)
+    return pw.inverse_kinematics(
+        client,
+        robot,
+        position,
+        GRASP_ORIENTATIONS[orientation],
+        seed,
+        rounds=rounds,
+        position_tolerance=POSITION_TOLERANCE,
+        angle_tolerance=ANGLE_TOLERANCE,
+    )
 
 
 def check_ik_method(ik: object) -> None:
@@ -88,6 +98,7 @@ def centre_axes(low: np.ndarray, high: np.ndarray, half: float, step: float) -> 
 
 # ---------------------------------------------------------------- arm checks
 
+
 @dataclass
 class ArmCheck:
     """Outcome of the IK and collision checks for one placement (and base, where it moves)."""
@@ -110,10 +121,12 @@ def first_failures(n: int, checks: Sequence[tuple[str, np.ndarray]]) -> list[str
     return reasons
 
 
-def first_collision_free(seeds: Iterable[Seed],
-                         solve: Callable[[np.ndarray, int], np.ndarray | None],
-                         collides: Callable[[], bool],
-                         orientations: Sequence[np.ndarray]) -> ArmCheck:
+def first_collision_free(
+    seeds: Iterable[Seed],
+    solve: Callable[[np.ndarray, int], np.ndarray | None],
+    collides: Callable[[], bool],
+    orientations: Sequence[np.ndarray],
+) -> ArmCheck:
     """Try each (joint seed, orientation index): one IK solve, then the collision check of the
     arm as posed; the first collision-free solution wins. Otherwise the reason says whether
     no seed converged ("no_ik") or every converged one collided ("arm_collision")."""
@@ -121,8 +134,9 @@ def first_collision_free(seeds: Iterable[Seed],
     return first_collision_free_solution(((q, o) for q, o in solved if q is not None), collides, orientations)
 
 
-def first_collision_free_solution(solutions: Iterator[tuple[np.ndarray, int]], collides: Callable[[], bool],
-                                  orientations: Sequence[np.ndarray]) -> ArmCheck:
+def first_collision_free_solution(
+    solutions: Iterator[tuple[np.ndarray, int]], collides: Callable[[], bool], orientations: Sequence[np.ndarray]
+) -> ArmCheck:
     """The collision check of each (joints, orientation index) that ``solutions`` yields, the arm
     posed at them by the time they are yielded; the first collision-free one wins. Otherwise
     "no_ik" if none was yielded, "arm_collision" if all collided. Time spent inside the
@@ -143,8 +157,13 @@ def first_collision_free_solution(solutions: Iterator[tuple[np.ndarray, int]], c
         result.reason = "arm_collision"
 
 
-def analytic_solutions(client: int, robot: int, position: np.ndarray, seeds: Sequence[Seed],
-                       q7_offsets: Sequence[float] = ANALYTIC_Q7_OFFSETS) -> Iterator[tuple[np.ndarray, int]]:
+def analytic_solutions(
+    client: int,
+    robot: int,
+    position: np.ndarray,
+    seeds: Sequence[Seed],
+    q7_offsets: Sequence[float] = ANALYTIC_Q7_OFFSETS,
+) -> Iterator[tuple[np.ndarray, int]]:
     """Side-grasp solutions at ``position`` by panda_py's closed-form IK, each yielded with its
     orientation index once the arm is posed at it and pybullet's forward kinematics has put the
     grasp link within POSITION_TOLERANCE and ANGLE_TOLERANCE of the target (what the pybullet
@@ -164,8 +183,18 @@ def analytic_solutions(client: int, robot: int, position: np.ndarray, seeds: Seq
             if any(np.max(np.abs(q - other)) <= SAME_SOLUTION for other in tried):
                 continue
             tried.append(q)
-            if pw.accept_joints(client, robot, q, position, GRASP_ORIENTATIONS[orientation],
-                                position_tolerance=POSITION_TOLERANCE, angle_tolerance=ANGLE_TOLERANCE) is not None:
+            if (
+                pw.accept_joints(
+                    client,
+                    robot,
+                    q,
+                    position,
+                    GRASP_ORIENTATIONS[orientation],
+                    position_tolerance=POSITION_TOLERANCE,
+                    angle_tolerance=ANGLE_TOLERANCE,
+                )
+                is not None
+            ):
                 yield q, orientation
 
     def target(orientation: int) -> np.ndarray:
@@ -185,22 +214,29 @@ def analytic_solutions(client: int, robot: int, position: np.ndarray, seeds: Seq
                 yield from accepted(pw.analytic_ik(target(orientation), seed, q7, all_branches=True), orientation)
 
 
-def restarted_check(fast: ArmCheck, solve: Solve, collides: Callable[[], bool], rng: np.random.Generator,
-                    restarts: int = REFERENCE_RESTARTS) -> ArmCheck:
+def restarted_check(
+    fast: ArmCheck,
+    solve: Solve,
+    collides: Callable[[], bool],
+    rng: np.random.Generator,
+    restarts: int = REFERENCE_RESTARTS,
+) -> ArmCheck:
     """The slow reference check behind a fast one: ``fast`` if it passed, else ``restarts``
     random restarts (four IK rounds, orientations alternating), the first collision-free one
     winning. A failure is "arm_collision" if any solution (the fast check's too) collided."""
     if fast.reason is None:
         return fast
     seeds = ((random_joints(rng), attempt % 2) for attempt in range(restarts))
-    slow = first_collision_free(seeds, lambda seed, orientation: solve(seed, orientation, 4), collides,
-                                GRASP_ORIENTATIONS)
+    slow = first_collision_free(
+        seeds, lambda seed, orientation: solve(seed, orientation, 4), collides, GRASP_ORIENTATIONS
+    )
     if slow.reason is None:
         return slow
     return ArmCheck("arm_collision" if "arm_collision" in (fast.reason, slow.reason) else "no_ik")
 
 
 # ---------------------------------------------------------------- IK seed tables
+
 
 def add_distinct(found: list[Seed], joints: np.ndarray | None, orientation: int, collides: Callable[[], bool]) -> bool:
     """Keep a just-solved (still posed) configuration if collision-free and unlike those found;
@@ -213,8 +249,15 @@ def add_distinct(found: list[Seed], joints: np.ndarray | None, orientation: int,
     return True
 
 
-def add_restarts(found: list[Seed], solve: Solve, collides: Callable[[], bool], rng: np.random.Generator,
-                 attempts: int, enough: int, rounds: int) -> None:
+def add_restarts(
+    found: list[Seed],
+    solve: Solve,
+    collides: Callable[[], bool],
+    rng: np.random.Generator,
+    attempts: int,
+    enough: int,
+    rounds: int,
+) -> None:
     """Random restarts (``rounds`` IK rounds, orientations alternating) into ``found`` until it
     holds ``enough`` solutions or ``attempts`` are spent."""
     for attempt in range(attempts):
@@ -223,8 +266,15 @@ def add_restarts(found: list[Seed], solve: Solve, collides: Callable[[], bool], 
         add_distinct(found, solve(random_joints(rng), attempt % 2, rounds), attempt % 2, collides)
 
 
-def seed_cell(solve: Solve, collides: Callable[[], bool], neighbours: Sequence[Seed], rng: np.random.Generator, *,
-              restarts: int, per_cell: int) -> list[Seed]:
+def seed_cell(
+    solve: Solve,
+    collides: Callable[[], bool],
+    neighbours: Sequence[Seed],
+    rng: np.random.Generator,
+    *,
+    restarts: int,
+    per_cell: int,
+) -> list[Seed]:
     """Up to ``per_cell`` distinct collision-free solutions for one table cell: continuation from
     the neighbours' solutions (two IK rounds each), then, only when that finds none, up to
     ``restarts`` random restarts (three rounds)."""
@@ -237,9 +287,16 @@ def seed_cell(solve: Solve, collides: Callable[[], bool], neighbours: Sequence[S
     return found
 
 
-def build_grid_seed_table(xs: np.ndarray, ys: np.ndarray, solve_at: SolveAt, collides: Callable[[], bool],
-                          rng: np.random.Generator, *, restarts: int = GRID_SEED_RESTARTS,
-                          per_cell: int = GRID_SEEDS_PER_CELL) -> SeedTable:
+def build_grid_seed_table(
+    xs: np.ndarray,
+    ys: np.ndarray,
+    solve_at: SolveAt,
+    collides: Callable[[], bool],
+    rng: np.random.Generator,
+    *,
+    restarts: int = GRID_SEED_RESTARTS,
+    per_cell: int = GRID_SEEDS_PER_CELL,
+) -> SeedTable:
     """Collision-free grasp solutions (joints, orientation index) for a fixed base, per grid
     point (xs[ix], ys[iy]) (bin packing, reconfiguration).
 
@@ -251,8 +308,11 @@ def build_grid_seed_table(xs: np.ndarray, ys: np.ndarray, solve_at: SolveAt, col
     table: SeedTable = {}
     for iy, y in enumerate(ys):
         for ix, x in enumerate(xs):
-            neighbours = [s for cell in ((ix - 1, iy), (ix, iy - 1), (ix - 1, iy - 1), (ix + 1, iy - 1))
-                          for s in table.get(cell, [])]
+            neighbours = [
+                s
+                for cell in ((ix - 1, iy), (ix, iy - 1), (ix - 1, iy - 1), (ix + 1, iy - 1))
+                for s in table.get(cell, [])
+            ]
             solve = functools.partial(solve_at, float(x), float(y))
             table[(ix, iy)] = seed_cell(solve, collides, neighbours, rng, restarts=restarts, per_cell=per_cell)
     return table
@@ -263,9 +323,19 @@ def _around(cell: Cell) -> list[Cell]:
     return [(cell[0] + di, cell[1] + dj) for di in (-1, 0, 1) for dj in (-1, 0, 1)]
 
 
-def build_flood_seed_table(cells: set[Cell], start: Cell, point: Callable[[Cell], tuple[float, float]],
-                           solve_at: SolveAt, collides: Callable[[], bool], rng: np.random.Generator, *,
-                           start_restarts: int, restarts: int, per_cell: int, max_neighbours: int) -> SeedTable:
+def build_flood_seed_table(
+    cells: set[Cell],
+    start: Cell,
+    point: Callable[[Cell], tuple[float, float]],
+    solve_at: SolveAt,
+    collides: Callable[[], bool],
+    rng: np.random.Generator,
+    *,
+    start_restarts: int,
+    restarts: int,
+    per_cell: int,
+    max_neighbours: int,
+) -> SeedTable:
     """Grasp solutions per cell of ``cells`` (grasp point ``point(cell)``), filled breadth first
     from ``start`` (stow's table of base-to-placement offsets).
 
@@ -275,8 +345,9 @@ def build_flood_seed_table(cells: set[Cell], start: Cell, point: Callable[[Cell]
     empty and stop the spread.
     """
     table: SeedTable = {start: []}
-    add_restarts(table[start], functools.partial(solve_at, *point(start)), collides, rng, start_restarts, per_cell,
-                 rounds=4)
+    add_restarts(
+        table[start], functools.partial(solve_at, *point(start)), collides, rng, start_restarts, per_cell, rounds=4
+    )
     queue = collections.deque([start])
     while queue:
         for cell in _around(queue.popleft()):
@@ -292,14 +363,16 @@ def build_flood_seed_table(cells: set[Cell], start: Cell, point: Callable[[Cell]
 
 def _corner_seeds(table: SeedTable, fx: float, fy: float, ix0: int, iy0: int, limit: int | None) -> list[Seed]:
     """Stored solutions of the cells (ix0 + {0, 1}, iy0 + {0, 1}), nearest to (fx, fy) first."""
-    corners = sorted(((ix0 + a, iy0 + b) for a in (0, 1) for b in (0, 1)),
-                     key=lambda c: (c[0] - fx) ** 2 + (c[1] - fy) ** 2)
+    corners = sorted(
+        ((ix0 + a, iy0 + b) for a in (0, 1) for b in (0, 1)), key=lambda c: (c[0] - fx) ** 2 + (c[1] - fy) ** 2
+    )
     seeds = [seed for corner in corners for seed in table.get(corner, [])]
     return seeds if limit is None else seeds[:limit]
 
 
-def grid_seeds(table: SeedTable, xs: np.ndarray, ys: np.ndarray, x: float, y: float,
-               limit: int | None = None) -> list[Seed]:
+def grid_seeds(
+    table: SeedTable, xs: np.ndarray, ys: np.ndarray, x: float, y: float, limit: int | None = None
+) -> list[Seed]:
     """Stored solutions of the four grid points around (x, y), nearest first (at most ``limit``)."""
     fx, fy = (x - xs[0]) / (xs[1] - xs[0]), (y - ys[0]) / (ys[1] - ys[0])
     ix0 = int(np.clip(np.floor(fx), 0, len(xs) - 2))
@@ -307,8 +380,9 @@ def grid_seeds(table: SeedTable, xs: np.ndarray, ys: np.ndarray, x: float, y: fl
     return _corner_seeds(table, fx, fy, ix0, iy0, limit)
 
 
-def offset_seeds(table: SeedTable, dx: float, dy: float, limit: int | None = None,
-                 step: float = SEED_GRID_STEP) -> list[Seed]:
+def offset_seeds(
+    table: SeedTable, dx: float, dy: float, limit: int | None = None, step: float = SEED_GRID_STEP
+) -> list[Seed]:
     """Stored solutions of the four cells around the offset (dx, dy) of a table whose cell (i, j)
     is the offset (i, j) * step, nearest first (at most ``limit``)."""
     fx, fy = dx / step, dy / step
@@ -316,6 +390,7 @@ def offset_seeds(table: SeedTable, dx: float, dy: float, limit: int | None = Non
 
 
 # ---------------------------------------------------------------- the world and the domain
+
 
 @dataclass
 class CheckCount:
@@ -348,28 +423,41 @@ class ShelfWorld:
         c, robot = self.client, self.robot
         return any(pw.pairwise_collision(c, robot, body) for body in bodies) or pw.self_collision(c, robot)
 
-    def seeded_check(self, x: float, y: float, seeds: Sequence[Seed], collides: Callable[[], bool],
-                     ik: str = DEFAULT_IK) -> ArmCheck:
+    def seeded_check(
+        self, x: float, y: float, seeds: Sequence[Seed], collides: Callable[[], bool], ik: str = DEFAULT_IK
+    ) -> ArmCheck:
         """IK from the table seeds, then ``collides()`` per solution: the first collision-free
         grasp wins. ``ik`` (IK_METHODS): one pybullet IK round from each seed, or the analytic
         solutions of ``analytic_solutions``."""
         ARM_CHECKS.value += 1
         if ik == "analytic":
             return first_collision_free_solution(
-                analytic_solutions(self.client, self.robot, grasp_position(x, y), seeds), collides, GRASP_ORIENTATIONS)
+                analytic_solutions(self.client, self.robot, grasp_position(x, y), seeds), collides, GRASP_ORIENTATIONS
+            )
         check_ik_method(ik)
-        return first_collision_free(seeds, lambda seed, orientation: self.solve_grasp(x, y, seed, orientation, 1),
-                                    collides, GRASP_ORIENTATIONS)
+        return first_collision_free(
+            seeds, lambda seed, orientation: self.solve_grasp(x, y, seed, orientation, 1), collides, GRASP_ORIENTATIONS
+        )
 
-    def reference_check(self, x: float, y: float, fast: ArmCheck, collides: Callable[[], bool],
-                        rng: np.random.Generator, restarts: int = REFERENCE_RESTARTS) -> ArmCheck:
+    def reference_check(
+        self,
+        x: float,
+        y: float,
+        fast: ArmCheck,
+        collides: Callable[[], bool],
+        rng: np.random.Generator,
+        restarts: int = REFERENCE_RESTARTS,
+    ) -> ArmCheck:
         """``restarted_check`` at (x, y) behind the fast check's outcome ``fast``."""
         return restarted_check(fast, functools.partial(self.solve_grasp, x, y), collides, rng, restarts)
 
 
-def checked_transitions(actions: np.ndarray, reasons: Sequence[str | None],
-                        arm_reason: Callable[[np.ndarray], str | None],
-                        successor: Callable[[np.ndarray], Any]) -> list[Transition]:
+def checked_transitions(
+    actions: np.ndarray,
+    reasons: Sequence[str | None],
+    arm_reason: Callable[[np.ndarray], str | None],
+    successor: Callable[[np.ndarray], Any],
+) -> list[Transition]:
     """One Transition per action: infeasible for the cheap checks' reason, else for
     ``arm_reason(action)`` (the pybullet checks, run only here), else ``successor(action)``."""
     transitions = []
@@ -401,8 +489,10 @@ class ShelfDomain(DomainBase):
 
 # ---------------------------------------------------------------- numpy footprints and corridors
 
-def square_overlaps(xy: np.ndarray, half: float, centres: np.ndarray, halves: np.ndarray,
-                    active: np.ndarray | None = None) -> np.ndarray:
+
+def square_overlaps(
+    xy: np.ndarray, half: float, centres: np.ndarray, halves: np.ndarray, active: np.ndarray | None = None
+) -> np.ndarray:
     """(k,) bools: the axis-aligned squares of half side ``half`` centred at xy (k, 2) overlap,
     with positive area, a blocker (centres (m, 2), half sides (m,)); ``active`` (k, m) masks
     which blockers count for each candidate."""
@@ -413,8 +503,13 @@ def square_overlaps(xy: np.ndarray, half: float, centres: np.ndarray, halves: np
     return np.any(hit if active is None else hit & active, axis=1)
 
 
-def corridor_hits(xy: np.ndarray, centres: np.ndarray, halves: np.ndarray, hand_half_width: float = HAND_HALF_WIDTH,
-                  palm_setback: float = PALM_SETBACK) -> np.ndarray:
+def corridor_hits(
+    xy: np.ndarray,
+    centres: np.ndarray,
+    halves: np.ndarray,
+    hand_half_width: float = HAND_HALF_WIDTH,
+    palm_setback: float = PALM_SETBACK,
+) -> np.ndarray:
     """(k, m) bools: blocker j meets the strip the hand sweeps from the open front (y = 0) to a
     side grasp at xy[i]: x within ``hand_half_width`` of the grasp, y up to the palm's front
     face ``palm_setback`` behind it (everything stands on the floor and is taller than the
@@ -424,8 +519,14 @@ def corridor_hits(xy: np.ndarray, centres: np.ndarray, halves: np.ndarray, hand_
     return hits_x & hits_y
 
 
-def corridor_blocked(xy: np.ndarray, centres: np.ndarray, halves: np.ndarray, active: np.ndarray | None = None,
-                     hand_half_width: float = HAND_HALF_WIDTH, palm_setback: float = PALM_SETBACK) -> np.ndarray:
+def corridor_blocked(
+    xy: np.ndarray,
+    centres: np.ndarray,
+    halves: np.ndarray,
+    active: np.ndarray | None = None,
+    hand_half_width: float = HAND_HALF_WIDTH,
+    palm_setback: float = PALM_SETBACK,
+) -> np.ndarray:
     """(k,) bools: a blocker meets the corridor to each grasp (see ``corridor_hits``);
     ``active`` (k, m) masks which blockers count for each candidate."""
     if len(centres) == 0:

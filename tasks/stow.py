@@ -85,15 +85,35 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from tasks import pybullet_world as pw
-from tasks import side_grasp
-from tasks.base import Transition
-from tasks.side_grasp import (BODY_HEIGHT, COVER_CLEARANCE, DEFAULT_IK, FLOOR_HEIGHT, PANDA_BASE_YAW, PARKED,
-                              SEED_GRID_STEP, WALL_THICKNESS, ArmCheck, Cell, Seed, SeedTable, ShelfDomain, ShelfWorld,
-                              build_flood_seed_table, check_ik_method, checked_transitions, corridor_blocked,
-                              first_failures, offset_seeds, square_overlaps, with_placement)
-from tasks.side_grasp import grasp_position  # noqa: F401 (re-exported: read as module attributes)
-from tasks.seed_table_cache import cached_seed_table
+from gandi_tasks import pybullet_world as pw
+from gandi_tasks import side_grasp
+from gandi_tasks.base import Transition
+from gandi_tasks.seed_table_cache import cached_seed_table
+from gandi_tasks.side_grasp import (
+    BODY_HEIGHT,
+    COVER_CLEARANCE,
+    DEFAULT_IK,
+    FLOOR_HEIGHT,
+    PANDA_BASE_YAW,
+    PARKED,
+    SEED_GRID_STEP,
+    WALL_THICKNESS,
+    ArmCheck,
+    Cell,
+    Seed,
+    SeedTable,
+    ShelfDomain,
+    ShelfWorld,
+    build_flood_seed_table,
+    check_ik_method,
+    checked_transitions,
+    corridor_blocked,
+    first_failures,
+    grasp_position,  # noqa: F401 (re-exported: read as module attributes)
+    offset_seeds,
+    square_overlaps,
+    with_placement,
+)
 
 SEED_TABLE_SOURCES = (pw, side_grasp, sys.modules[__name__])  # what this domain's IK seed table is built by
 
@@ -149,12 +169,16 @@ class Crowding:
         if not 0 < self.obstacle_size < BIN_DEPTH:
             raise ValueError(f"obstacle_size: must lie in (0, {BIN_DEPTH}) m (got {self.obstacle_size})")
         if not 0 < self.object_size <= 2 * pw.PANDA_FINGER_MAX_OPENING:
-            raise ValueError(f"object_size must lie in (0, {2 * pw.PANDA_FINGER_MAX_OPENING}] m (the gripper's "
-                             f"opening), got {self.object_size}")
+            raise ValueError(
+                f"object_size must lie in (0, {2 * pw.PANDA_FINGER_MAX_OPENING}] m (the gripper's "
+                f"opening), got {self.object_size}"
+            )
         area = 3 * 2 * BIN_HALF_WIDTH * BIN_DEPTH
-        if self.n_obstacles * self.obstacle_size ** 2 > area / 3:
-            raise ValueError(f"n_obstacles: {self.n_obstacles} obstacles of {self.obstacle_size} m cover over a "
-                             f"third of the bins; their draw would rarely finish")
+        if self.n_obstacles * self.obstacle_size**2 > area / 3:
+            raise ValueError(
+                f"n_obstacles: {self.n_obstacles} obstacles of {self.obstacle_size} m cover over a "
+                f"third of the bins; their draw would rarely finish"
+            )
 
 
 PAPER_CROWDING = Crowding()
@@ -176,13 +200,15 @@ def bin_of(xy: np.ndarray, size: float = OBJECT_SIZE) -> np.ndarray:
     return np.where(inside.any(axis=1), inside.argmax(axis=1), -1)
 
 
-def blockers(obstacles: np.ndarray, placed: np.ndarray,
-             crowding: Crowding = PAPER_CROWDING) -> tuple[np.ndarray, np.ndarray]:
+def blockers(
+    obstacles: np.ndarray, placed: np.ndarray, crowding: Crowding = PAPER_CROWDING
+) -> tuple[np.ndarray, np.ndarray]:
     """Centres (m, 2) and half sizes (m,) of everything already standing in the bins."""
     obstacles, placed = obstacles.reshape(-1, 2), placed.reshape(-1, 2)
     centres = np.concatenate([obstacles, placed])
-    halves = np.concatenate([np.full(len(obstacles), crowding.obstacle_size / 2),
-                             np.full(len(placed), crowding.object_size / 2)])
+    halves = np.concatenate(
+        [np.full(len(obstacles), crowding.obstacle_size / 2), np.full(len(placed), crowding.object_size / 2)]
+    )
     return centres, halves
 
 
@@ -191,15 +217,21 @@ def base_inside(base_xy: np.ndarray) -> np.ndarray:
     return np.all((base_xy >= BASE_LOW - 1e-9) & (base_xy <= BASE_HIGH + 1e-9), axis=-1)
 
 
-def numpy_rejection(actions: np.ndarray, obstacles: np.ndarray, placed: np.ndarray,
-                    crowding: Crowding = PAPER_CROWDING) -> list[str | None]:
+def numpy_rejection(
+    actions: np.ndarray, obstacles: np.ndarray, placed: np.ndarray, crowding: Crowding = PAPER_CROWDING
+) -> list[str | None]:
     """The reason each action (k, 4) fails the cheap checks, or None if it passes them all."""
     xy, size = actions[:, :2], crowding.object_size
     centres, halves = blockers(obstacles, placed, crowding)
-    return first_failures(len(actions), (("outside_bin", bin_of(xy, size) < 0),
-                                          ("overlap", square_overlaps(xy, size / 2, centres, halves)),
-                                          ("approach_blocked", corridor_blocked(xy, centres, halves)),
-                                          ("base_outside", ~base_inside(actions[:, 2:]))))
+    return first_failures(
+        len(actions),
+        (
+            ("outside_bin", bin_of(xy, size) < 0),
+            ("overlap", square_overlaps(xy, size / 2, centres, halves)),
+            ("approach_blocked", corridor_blocked(xy, centres, halves)),
+            ("base_outside", ~base_inside(actions[:, 2:])),
+        ),
+    )
 
 
 @dataclass
@@ -214,7 +246,7 @@ class StowWorld(ShelfWorld):
     scene_bodies: list[int] = field(default_factory=list)  # bins and the posed obstacles and objects
 
     @classmethod
-    def build(cls) -> "StowWorld":
+    def build(cls) -> StowWorld:
         client = pw.connect_direct()
         robot = pw.load_panda(client, (*TABLE_BASE, 0.0), PANDA_BASE_YAW)
         bins = [pw.create_compound_box(client, bin_parts(cx)) for cx in BIN_CENTRES_X]
@@ -234,10 +266,16 @@ class StowWorld(ShelfWorld):
         for body in self.obstacle_bodies + self.object_bodies:
             pw.remove_body(self.client, body)
         c = crowding
-        self.obstacle_bodies = [pw.create_box(self.client, (c.obstacle_size / 2, c.obstacle_size / 2, BODY_HEIGHT / 2),
-                                              PARKED) for _ in range(c.n_obstacles)]
-        self.object_bodies = [pw.create_box(self.client, (c.object_size / 2, c.object_size / 2, BODY_HEIGHT / 2),
-                                            PARKED, rgba=(0.2, 0.5, 0.8, 1.0)) for _ in range(c.n_objects)]
+        self.obstacle_bodies = [
+            pw.create_box(self.client, (c.obstacle_size / 2, c.obstacle_size / 2, BODY_HEIGHT / 2), PARKED)
+            for _ in range(c.n_obstacles)
+        ]
+        self.object_bodies = [
+            pw.create_box(
+                self.client, (c.object_size / 2, c.object_size / 2, BODY_HEIGHT / 2), PARKED, rgba=(0.2, 0.5, 0.8, 1.0)
+            )
+            for _ in range(c.n_objects)
+        ]
         pw.set_joint_positions(self.client, self.robot, pw.PANDA_FINGER_JOINTS, [c.object_size / 2] * 2)
         self.crowding, self.posed_scene = crowding, None
 
@@ -246,8 +284,10 @@ class StowWorld(ShelfWorld):
         if (obstacles, state) == self.posed_scene:
             return
         if len(obstacles) > len(self.obstacle_bodies) or len(state) > len(self.object_bodies):
-            raise ValueError(f"scene has {len(obstacles)} obstacles and {len(state)} objects; "
-                             f"at most {len(self.obstacle_bodies)} and {len(self.object_bodies)} fit the world")
+            raise ValueError(
+                f"scene has {len(obstacles)} obstacles and {len(state)} objects; "
+                f"at most {len(self.obstacle_bodies)} and {len(self.object_bodies)} fit the world"
+            )
         for bodies, centres in ((self.obstacle_bodies, obstacles), (self.object_bodies, state)):
             for i, body in enumerate(bodies):
                 if i < len(centres):
@@ -255,8 +295,7 @@ class StowWorld(ShelfWorld):
                 else:
                     pw.set_pose(self.client, body, PARKED)
         self.posed_scene = (obstacles, state)
-        self.scene_bodies = (self.bin_bodies + self.obstacle_bodies[:len(obstacles)]
-                             + self.object_bodies[:len(state)])
+        self.scene_bodies = self.bin_bodies + self.obstacle_bodies[: len(obstacles)] + self.object_bodies[: len(state)]
 
     def set_base(self, x: float, y: float) -> None:
         pw.set_base_link_pose(self.client, self.robot, (x, y, 0.0), pw.yaw_quaternion(PANDA_BASE_YAW))
@@ -272,16 +311,21 @@ class StowWorld(ShelfWorld):
 
 def bin_parts(centre_x: float) -> list[pw.BoxPart]:
     """(half_extents, centre) of one bin's floor, back wall, side walls and cover."""
-    return pw.shelf_bin_parts(centre_x, BIN_HALF_WIDTH + WALL_MARGIN, BIN_DEPTH, WALL_THICKNESS, FLOOR_HEIGHT,
-                              COVER_CLEARANCE)
+    return pw.shelf_bin_parts(
+        centre_x, BIN_HALF_WIDTH + WALL_MARGIN, BIN_DEPTH, WALL_THICKNESS, FLOOR_HEIGHT, COVER_CLEARANCE
+    )
 
 
 def table_cells() -> set[Cell]:
     """Grid offsets (i, j) = (dx, dy) / SEED_GRID_STEP the seed table covers."""
     reach = int(SEED_TABLE_REACH / SEED_GRID_STEP)
     j_min = int(np.floor(SEED_TABLE_MIN_DY / SEED_GRID_STEP))
-    return {(i, j) for i in range(-reach, reach + 1) for j in range(j_min, reach + 1)
-            if np.hypot(i, j) * SEED_GRID_STEP <= SEED_TABLE_REACH}
+    return {
+        (i, j)
+        for i in range(-reach, reach + 1)
+        for j in range(j_min, reach + 1)
+        if np.hypot(i, j) * SEED_GRID_STEP <= SEED_TABLE_REACH
+    }
 
 
 def table_point(cell: Cell) -> tuple[float, float]:
@@ -300,9 +344,18 @@ def build_seed_table(world: StowWorld) -> SeedTable:
     world.pose_scene((), ())
     world.set_base(*TABLE_BASE)
     start = (0, int(round(SEED_TABLE_START_DY / SEED_GRID_STEP)))
-    return build_flood_seed_table(table_cells(), start, table_point, world.solve_grasp, world.self_collides,
-                                  np.random.default_rng(0), start_restarts=SEED_START_RESTARTS,
-                                  restarts=SEED_RESTARTS, per_cell=SEEDS_PER_CELL, max_neighbours=SEED_NEIGHBOURS)
+    return build_flood_seed_table(
+        table_cells(),
+        start,
+        table_point,
+        world.solve_grasp,
+        world.self_collides,
+        np.random.default_rng(0),
+        start_restarts=SEED_START_RESTARTS,
+        restarts=SEED_RESTARTS,
+        per_cell=SEEDS_PER_CELL,
+        max_neighbours=SEED_NEIGHBOURS,
+    )
 
 
 def table_seeds(world: StowWorld, dx: float, dy: float) -> list[Seed]:
@@ -310,8 +363,9 @@ def table_seeds(world: StowWorld, dx: float, dy: float) -> list[Seed]:
     return offset_seeds(world.seed_table, dx, dy, MAX_SEEDS_PER_CHECK)
 
 
-def fast_arm_check(world: StowWorld, x: float, y: float, base_x: float, base_y: float,
-                   ik: str = DEFAULT_IK) -> ArmCheck:
+def fast_arm_check(
+    world: StowWorld, x: float, y: float, base_x: float, base_y: float, ik: str = DEFAULT_IK
+) -> ArmCheck:
     """IK (``ik``, one of IK_METHODS) from the seed table plus the arm collision check; the
     scene must already be posed."""
     seeds = table_seeds(world, x - base_x, y - base_y)
@@ -353,8 +407,9 @@ def greedy_candidates(size: float = OBJECT_SIZE) -> np.ndarray:
     return np.array([(x, y) for y in ys for x in xs])
 
 
-def greedy_stow(obstacles: tuple[Placement, ...], state: State = (),
-                crowding: Crowding = PAPER_CROWDING, ik: str = DEFAULT_IK) -> State | None:
+def greedy_stow(
+    obstacles: tuple[Placement, ...], state: State = (), crowding: Crowding = PAPER_CROWDING, ik: str = DEFAULT_IK
+) -> State | None:
     """Place the objects one by one, after those of ``state``, at the first candidate reachable
     from a greedy base.
 
@@ -392,8 +447,10 @@ def state_context(obstacles: tuple[Placement, ...], state: State, crowding: Crow
     objects in the state's order, then zero rows."""
     n_obs, n_obj = crowding.n_obstacles, crowding.n_objects
     if len(obstacles) != n_obs or len(state) > n_obj:
-        raise ValueError(f"a stow state context holds {n_obs} obstacles and at most {n_obj} objects, "
-                         f"got {len(obstacles)} and {len(state)}")
+        raise ValueError(
+            f"a stow state context holds {n_obs} obstacles and at most {n_obj} objects, "
+            f"got {len(obstacles)} and {len(state)}"
+        )
     rows = np.zeros((n_obs + n_obj, 3), dtype=np.float32)
     rows[:n_obs, :2] = np.asarray(obstacles, dtype=np.float32).reshape(-1, 2)
     rows[:n_obs, 2] = OBSTACLE_KIND
@@ -484,8 +541,13 @@ class Stow(ShelfDomain):
     action_high = np.concatenate([REGION_HIGH, BASE_HIGH])
     context_shape = (N_OBSTACLES, 2)  # the paper's; an instance has its own (its context and crowding)
 
-    def __init__(self, context: str = "omega", uniform_placements: str = "bins", crowding: Crowding = PAPER_CROWDING,
-                 ik: str = DEFAULT_IK):
+    def __init__(
+        self,
+        context: str = "omega",
+        uniform_placements: str = "bins",
+        crowding: Crowding = PAPER_CROWDING,
+        ik: str = DEFAULT_IK,
+    ):
         """``context`` is one of CONTEXTS, ``uniform_placements`` one of PLACEMENT_SAMPLERS (the
         uniform sampler's), ``crowding`` the obstacles and objects, ``ik`` one of IK_METHODS
         (how the arm checks solve IK); a ValueError's message starts with the argument's name."""
@@ -494,13 +556,15 @@ class Stow(ShelfDomain):
         if context not in CONTEXTS:
             raise ValueError(f"context: must be one of {list(CONTEXTS)} (got {context!r})")
         if uniform_placements not in PLACEMENT_SAMPLERS:
-            raise ValueError(f"uniform_placements must be one of {list(PLACEMENT_SAMPLERS)}, "
-                             f"got {uniform_placements!r}")
+            raise ValueError(
+                f"uniform_placements must be one of {list(PLACEMENT_SAMPLERS)}, got {uniform_placements!r}"
+            )
         self.context_mode = context
         self.uniform_placements = uniform_placements
         self.crowding = crowding
-        self.context_shape = ((crowding.n_obstacles + crowding.n_objects, 3) if context == "state"
-                              else (crowding.n_obstacles, 2))
+        self.context_shape = (
+            (crowding.n_obstacles + crowding.n_objects, 3) if context == "state" else (crowding.n_obstacles, 2)
+        )
 
     def instance(self, seed: int) -> StowInstance:
         rng = np.random.default_rng(seed)

@@ -7,8 +7,9 @@ available, so a learned ratio and a learned sampler can be measured exactly.
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -24,7 +25,7 @@ class GaussianMixture:
     weights: np.ndarray  # (K,), sums to 1
 
     @classmethod
-    def from_config(cls, cfg: Mapping[str, Any], key: str) -> "GaussianMixture":
+    def from_config(cls, cfg: Mapping[str, Any], key: str) -> GaussianMixture:
         """Build from ``means``, ``weights`` and either ``covs`` (K full matrices) or ``stds``
         (K isotropic standard deviations); ``key`` names the block in error messages."""
         means = np.asarray(cfg["means"], dtype=float)
@@ -46,7 +47,9 @@ class GaussianMixture:
             raise ToyConfigError(f"{key}.covs: must be symmetric positive definite (got {covs.tolist()})") from e
         weights = np.asarray(cfg["weights"], dtype=float)
         if weights.shape != (k,) or np.any(weights < 0) or weights.sum() <= 0:
-            raise ToyConfigError(f"{key}.weights: must be {k} non-negative numbers with a positive sum (got {cfg['weights']})")
+            raise ToyConfigError(
+                f"{key}.weights: must be {k} non-negative numbers with a positive sum (got {cfg['weights']})"
+            )
         return cls(means, covs, weights / weights.sum())
 
     @property
@@ -80,8 +83,15 @@ class ToyGMM:
     name = "toy_gmm"
     context_shape = (0,)  # the toy is unconditional
 
-    def __init__(self, p: GaussianMixture, q: GaussianMixture, n_p: int, n_q: int,
-                 action_low: Sequence[float], action_high: Sequence[float]):
+    def __init__(
+        self,
+        p: GaussianMixture,
+        q: GaussianMixture,
+        n_p: int,
+        n_q: int,
+        action_low: Sequence[float],
+        action_high: Sequence[float],
+    ):
         if p.dim != q.dim:
             raise ToyConfigError(f"domain.q: must have the dimension of domain.p ({p.dim}) (got {q.dim})")
         for key, n in (("domain.n_p", n_p), ("domain.n_q", n_q)):
@@ -91,15 +101,23 @@ class ToyGMM:
         self.action_low = np.asarray(action_low, float)
         self.action_high = np.asarray(action_high, float)
         if self.action_low.shape != (p.dim,) or self.action_high.shape != (p.dim,):
-            raise ToyConfigError(f"domain.action_low, domain.action_high: must each have {p.dim} entries "
-                                 f"(got {list(action_low)}, {list(action_high)})")
+            raise ToyConfigError(
+                f"domain.action_low, domain.action_high: must each have {p.dim} entries "
+                f"(got {list(action_low)}, {list(action_high)})"
+            )
         # q's components whose mean is not a mean of p: the modes p lacks
         self.off_modes = np.array([not np.any(np.all(np.isclose(m, p.means), axis=1)) for m in q.means])
 
     @classmethod
-    def from_config(cls, cfg: Mapping[str, Any]) -> "ToyGMM":
-        return cls(GaussianMixture.from_config(cfg["p"], "domain.p"), GaussianMixture.from_config(cfg["q"], "domain.q"),
-                   cfg["n_p"], cfg["n_q"], cfg["action_low"], cfg["action_high"])
+    def from_config(cls, cfg: Mapping[str, Any]) -> ToyGMM:
+        return cls(
+            GaussianMixture.from_config(cfg["p"], "domain.p"),
+            GaussianMixture.from_config(cfg["q"], "domain.q"),
+            cfg["n_p"],
+            cfg["n_q"],
+            cfg["action_low"],
+            cfg["action_high"],
+        )
 
     def sample_experience(self, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
         """(on-target samples from p, off-target samples from q)."""

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tasks.base import DomainBase, Transition
+from gandi_tasks.base import DomainBase, Transition
 
 State = tuple[int, bool]  # (steps taken, trapped)
 

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tasks.base import DomainBase, Transition
+from gandi_tasks.base import DomainBase, Transition
 
 
 @dataclass(frozen=True)

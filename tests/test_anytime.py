@@ -6,13 +6,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import tasks.side_grasp as side_grasp
-from gandi.plan.anytime import success_by_budget
+import gandi_tasks.side_grasp as side_grasp
 from gandi.evaluate.trials import Trial
+from gandi.plan.anytime import success_by_budget
 from gandi.plan.samplers import domain_uniform_sampler
 from gandi.plan.search import Budget, PlannerSettings
-from tasks.bin_packing import BinPacking
-from tasks.stow import Stow
+from gandi_tasks.bin_packing import BinPacking
+from gandi_tasks.stow import Stow
 
 SEEDS = range(1_000_000, 1_000_006)
 
@@ -25,9 +25,12 @@ def bin_packing():
 
 def trials_at(domain, instances, budget: Budget) -> list[Trial]:
     planner = PlannerSettings("dfs", 3, True, 0.5, budget)
-    return [Trial.from_search(i, planner.plan(domain, instance, domain_uniform_sampler(domain),
-                                              np.random.default_rng([7, i])))
-            for i, instance in enumerate(instances)]
+    return [
+        Trial.from_search(
+            i, planner.plan(domain, instance, domain_uniform_sampler(domain), np.random.default_rng([7, i]))
+        )
+        for i, instance in enumerate(instances)
+    ]
 
 
 def test_the_sampled_action_curve_of_one_run_equals_runs_at_the_smaller_budgets(bin_packing):
@@ -43,8 +46,10 @@ def test_the_sampled_action_curve_of_one_run_equals_runs_at_the_smaller_budgets(
         alone = trials_at(domain, instances, Budget(max_samples=int(budget)))
         assert rate == np.mean([t.success for t in alone]), budget
     # the checks curve runs to the most checks a trial made, and holds for runs capped in checks
-    assert curve["checks"][-1] == [max(t.needed["checks"] if t.success else t.checks for t in full),
-                                   curve["samples"][-1][1]]
+    assert curve["checks"][-1] == [
+        max(t.needed["checks"] if t.success else t.checks for t in full),
+        curve["samples"][-1][1],
+    ]
     for budget, rate in curve["checks"][3::8]:
         alone = trials_at(domain, instances, Budget(max_samples=600, max_checks=int(budget)))
         assert rate == np.mean([t.success for t in alone]), budget

@@ -11,12 +11,12 @@ import pybullet
 import pytest
 from omegaconf import OmegaConf
 
-from gandi.plan.domains import make_planning_domain
 from gandi.core.errors import ConfigError
-from tasks import bin_packing as bp
-from tasks import pybullet_world as pw
-from tasks.seed_table_cache import load_table, table_path
-from tasks.side_grasp import ANGLE_TOLERANCE, POSITION_TOLERANCE
+from gandi.plan.domains import make_planning_domain
+from gandi_tasks import bin_packing as bp
+from gandi_tasks import pybullet_world as pw
+from gandi_tasks.seed_table_cache import load_table, table_path
+from gandi_tasks.side_grasp import ANGLE_TOLERANCE, POSITION_TOLERANCE
 
 CONF = Path(__file__).resolve().parents[1] / "conf" / "domain"
 
@@ -105,8 +105,9 @@ def test_accepted_ik_is_within_tolerance_by_forward_kinematics(domain, small):
         assert check.reason is None
         assert np.all(check.joints >= pw.PANDA_LOWER) and np.all(check.joints <= pw.PANDA_UPPER)
         pw.set_joint_positions(world.client, world.robot, pw.PANDA_ARM_JOINTS, check.joints)
-        pos_err, ang_err = pw.link_pose_error(world.client, world.robot, pw.PANDA_GRASP_LINK,
-                                              bp.grasp_position(x, y), check.orientation)
+        pos_err, ang_err = pw.link_pose_error(
+            world.client, world.robot, pw.PANDA_GRASP_LINK, bp.grasp_position(x, y), check.orientation
+        )
         assert pos_err <= POSITION_TOLERANCE and ang_err <= ANGLE_TOLERANCE
 
 
@@ -133,7 +134,9 @@ def test_greedy_back_to_front_loop_solves_an_instance(domain):
     instance = domain.instance(1)
     state = domain.initial_state(instance)
     half = instance.size / 2
-    candidates = [(x, y) for y in np.arange(0.3 - half, half, -0.01) for x in np.arange(-0.275 + half, 0.275 - half, 0.01)]
+    candidates = [
+        (x, y) for y in np.arange(0.3 - half, half, -0.01) for x in np.arange(-0.275 + half, 0.275 - half, 0.01)
+    ]
     for x, y in candidates:
         if domain.is_goal(instance, state):
             break
@@ -148,9 +151,9 @@ def test_greedy_back_to_front_loop_solves_an_instance(domain):
 
 def replay(domain: bp.BinPacking, instance: bp.BinPackingInstance, full: bp.State, start: bp.State) -> bp.State:
     """Step through ``full`` from ``start`` (its prefix), asserting every placement feasible."""
-    assert full[:len(start)] == start
+    assert full[: len(start)] == start
     state = start
-    for placement in full[len(start):]:
+    for placement in full[len(start) :]:
         transition = domain.step(instance, state, np.array(placement))
         assert transition.feasible, (placement, transition.reason)
         state = transition.state
@@ -176,8 +179,9 @@ def test_complete_returns_none_from_a_front_row_dead_end(domain, large):
     for x in (-0.2, 0.0, 0.2):
         state = domain.step(large, state, [x, 0.055]).state
         assert state is not None
-    grid = np.stack(np.meshgrid(np.arange(-0.275, 0.275 + 1e-9, 0.005), np.arange(0.0, 0.3 + 1e-9, 0.005)),
-                    -1).reshape(-1, 2)
+    grid = np.stack(np.meshgrid(np.arange(-0.275, 0.275 + 1e-9, 0.005), np.arange(0.0, 0.3 + 1e-9, 0.005)), -1).reshape(
+        -1, 2
+    )
     assert all(r is not None for r in bp.numpy_rejection(grid, np.array(state), large.size, domain.geometry))
     assert domain.complete(large, state) is None
     assert domain.complete(large, ()) is not None  # the instance itself is solvable
@@ -186,8 +190,12 @@ def test_complete_returns_none_from_a_front_row_dead_end(domain, large):
 def test_packing_orders_cover_the_same_grid_in_different_orders(domain, large):
     grids = {order: bp.packing_candidates(domain.geometry, large.size, order) for order in bp.PACKING_ORDERS}
     first = {order: tuple(np.round(g[0], 6)) for order, g in grids.items()}
-    assert first == {"back_rows_left_to_right": (-0.22, 0.245), "back_rows_right_to_left": (0.22, 0.245),
-                     "columns_left_to_right": (-0.22, 0.245), "columns_right_to_left": (0.22, 0.245)}
+    assert first == {
+        "back_rows_left_to_right": (-0.22, 0.245),
+        "back_rows_right_to_left": (0.22, 0.245),
+        "columns_left_to_right": (-0.22, 0.245),
+        "columns_right_to_left": (0.22, 0.245),
+    }
     assert tuple(np.round(grids["back_rows_left_to_right"][1], 6)) == (-0.21, 0.245)  # along the back row
     assert tuple(np.round(grids["columns_left_to_right"][1], 6)) == (-0.22, 0.235)  # down the column
     rounded = [sorted(map(tuple, np.round(g, 6))) for g in grids.values()]
@@ -210,15 +218,18 @@ def test_world_is_built_once_per_process_and_geometry_and_re_posed_between_check
     assert bp.fast_arm_check(again, 0.05, 0.25, 1).reason is None  # the neighbour moved away
     # re-posing leaves no trace: one scene's verdicts come back after scenes of other-sized objects
     # (bodies replaced) and of as many objects elsewhere (bodies moved)
-    small, big, state = bp.BinPackingInstance(-1, 5, 0.06), bp.BinPackingInstance(-1, 5, 0.11), ((0.0, 0.25), (-0.15, 0.2))
+    small, big, state = (
+        bp.BinPackingInstance(-1, 5, 0.06),
+        bp.BinPackingInstance(-1, 5, 0.11),
+        ((0.0, 0.25), (-0.15, 0.2)),
+    )
     # decided by pybullet, by the posed bodies' size too: (0.085, 0.25) would miss a 0.05 m object at
     # (0, 0.25), (-0.18, 0.14) would hit a 0.11 m one at (-0.15, 0.2)
     near = [[0.065, 0.25], [0.085, 0.25], [-0.09, 0.2], [0.09, 0.25], [-0.18, 0.14], [0.1, 0.1]]
     actions = np.vstack([np.random.default_rng(5).uniform(domain.action_low, domain.action_high, (16, 2)), near])
     verdicts = [t.reason for t in domain.step_many(small, state, actions)]
     assert verdicts[-6:] == ["arm_collision"] * 3 + [None] * 3
-    for scene, size in ((((0.1, 0.245), (-0.2, 0.15)), 0.11), (((0.1, 0.25), (-0.1, 0.15)), 0.06),
-                        (state, 0.05)):
+    for scene, size in ((((0.1, 0.245), (-0.2, 0.15)), 0.11), (((0.1, 0.25), (-0.1, 0.15)), 0.06), (state, 0.05)):
         world.set_objects(scene, size)
         assert [t.reason for t in domain.step_many(small, state, actions)] == verdicts
     assert domain.step(big, state, [0.115, 0.22]).reason == "arm_collision"  # a 0.06 m object would leave room
@@ -242,17 +253,24 @@ def test_the_configs_build_the_default_and_the_wide_domain():
     assert default.geometry == bp.BinGeometry(0.55, 0.3) and wide.geometry == bp.WIDE_GEOMETRY
     for built, expected in ((default, bp.BinPacking()), (wide, bp.BinPacking.wide())):
         assert (built.geometry, built.n_obj_choices, built.size_min, built.size_max) == (
-            expected.geometry, expected.n_obj_choices, expected.size_min, expected.size_max)
+            expected.geometry,
+            expected.n_obj_choices,
+            expected.size_min,
+            expected.size_max,
+        )
 
 
-@pytest.mark.parametrize("key, value, message", [
-    ("size_min", [0.1], r"domain\.size_min: needs one entry per domain\.n_obj_choices \(4\) \(got 1\)"),
-    ("size_min", [0.03, 0.1, 0.09, 0.08], r"domain\.size_min: must be >= 0\.05 .*got 0\.03 for n_obj=5"),
-    ("size_min", [0.13, 0.1, 0.09, 0.08], r"domain\.size_max: must be >= size_min \(0\.13\) for n_obj=5"),
-    ("size_max", [0.12, 0.11, 0.10, 0.5], r"domain\.size_max: must fit the region .*got 0\.5 for n_obj=8"),
-    ("width", 0.0, r"domain\.width: must be > 0"),
-    ("depth", -0.3, r"domain\.depth: must be > 0"),
-])
+@pytest.mark.parametrize(
+    "key, value, message",
+    [
+        ("size_min", [0.1], r"domain\.size_min: needs one entry per domain\.n_obj_choices \(4\) \(got 1\)"),
+        ("size_min", [0.03, 0.1, 0.09, 0.08], r"domain\.size_min: must be >= 0\.05 .*got 0\.03 for n_obj=5"),
+        ("size_min", [0.13, 0.1, 0.09, 0.08], r"domain\.size_max: must be >= size_min \(0\.13\) for n_obj=5"),
+        ("size_max", [0.12, 0.11, 0.10, 0.5], r"domain\.size_max: must fit the region .*got 0\.5 for n_obj=8"),
+        ("width", 0.0, r"domain\.width: must be > 0"),
+        ("depth", -0.3, r"domain\.depth: must be > 0"),
+    ],
+)
 def test_bad_domain_config_values_name_the_key(key, value, message):
     cfg = OmegaConf.merge(OmegaConf.load(CONF / "bin_packing.yaml"), {key: value})
     with pytest.raises(ConfigError, match=message):

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import torch
+from line_domain import LineDomain
 
-from gandi.plan.data import ActionScaler
-from gandi.learn.nets import ArchConfig, ConditionalNet
 from gandi.learn.generator import BufferedSampler, GeneratorSampler
+from gandi.learn.nets import ArchConfig, ConditionalNet
+from gandi.plan.data import ActionScaler
 from gandi.plan.samplers import UniformMix, UniformSampler
 from gandi.plan.search import Budget, search
-from line_domain import LineDomain
 
 ARCH = ArchConfig("dense", noise_dim=2, d_hidden=(16,), g_hidden=(16,), w_hidden=(16,))
 
@@ -47,8 +47,14 @@ def test_prefetch_fills_every_dry_context_in_one_call_and_sampling_then_uses_it(
 def _search(lookahead: int, seed: int = 0):
     inner = CountingGenerator()
     domain = LineDomain()
-    result = search(domain, domain.instance(0), BufferedSampler(inner, buffer_size=6, lookahead=lookahead),
-                    np.random.default_rng(seed), policy="bfs", budget=Budget(max_samples=300))
+    result = search(
+        domain,
+        domain.instance(0),
+        BufferedSampler(inner, buffer_size=6, lookahead=lookahead),
+        np.random.default_rng(seed),
+        policy="bfs",
+        budget=Budget(max_samples=300),
+    )
     return result, inner
 
 
@@ -81,8 +87,9 @@ def test_uniform_mix_keeps_the_learned_samplers_batching_in_a_search():
     buffered = BufferedSampler(inner, buffer_size=6, lookahead=16)
     uninformed = UniformSampler(ActionScaler(domain.action_low, domain.action_high))
     mixed = UniformMix(buffered, uninformed, 0.5)
-    result = search(domain, domain.instance(0), mixed, np.random.default_rng(0), policy="bfs",
-                    budget=Budget(max_samples=300))
+    result = search(
+        domain, domain.instance(0), mixed, np.random.default_rng(0), policy="bfs", budget=Budget(max_samples=300)
+    )
     plain_calls = _search(lookahead=0)[1].calls
     assert mixed.lookahead == 16 and result.stats.sampled_actions > 0
     assert inner.calls * 3 < plain_calls  # the planner still prefetched through the mix
@@ -92,6 +99,7 @@ def test_uniform_sampler_draws_what_numpy_uniform_draws_and_leaves_the_stream_wh
     scaler = ActionScaler(np.array([0.03, -0.2, -np.pi]), np.array([0.11, 0.2, np.pi]))
     for seed in range(20):
         ours, numpys = np.random.default_rng(seed), np.random.default_rng(seed)
-        np.testing.assert_array_equal(UniformSampler(scaler).sample(np.zeros(0), 7, ours),
-                                      numpys.uniform(scaler.low, scaler.high, size=(7, 3)))
+        np.testing.assert_array_equal(
+            UniformSampler(scaler).sample(np.zeros(0), 7, ours), numpys.uniform(scaler.low, scaler.high, size=(7, 3))
+        )
         assert ours.random() == numpys.random()

@@ -6,7 +6,7 @@ import numpy as np
 
 from gandi.plan.data import ActionScaler
 from gandi.plan.samplers import UniformChoice, UniformSampler, learned_actions, planning_sampler
-from tasks.base import DomainBase
+from gandi_tasks.base import DomainBase
 
 PLACEMENT = UniformSampler(ActionScaler(np.array([0.0, 0.0]), np.array([0.7, 0.4])))
 

@@ -23,8 +23,9 @@ SMALL = ["domain=toy_gmm", "train.max_epochs=3", "eval.n_samples=300", "eval.rat
 def run_module(module: str, *args: str, cwd: Path, check: bool = True) -> subprocess.CompletedProcess:
     """``python -m <module> <args>`` in a subprocess, as a user would run it."""
     env = {**os.environ, "HYDRA_FULL_ERROR": "0"}
-    proc = subprocess.run([sys.executable, "-m", module, *args], cwd=cwd, env=env,
-                          capture_output=True, text=True, timeout=300)
+    proc = subprocess.run(
+        [sys.executable, "-m", module, *args], cwd=cwd, env=env, capture_output=True, text=True, timeout=300
+    )
     if check and proc.returncode != 0:
         raise AssertionError(f"{module} failed ({proc.returncode}):\n{proc.stdout}\n{proc.stderr}")
     return proc
@@ -38,8 +39,15 @@ def gandi_cli(*args: str, cwd: Path, check: bool = True) -> subprocess.Completed
 def gandi_run(tmp_path_factory) -> Path:
     """One small GANDI run through the CLI, with figures and histograms on."""
     out = tmp_path_factory.mktemp("run") / "gandi"
-    gandi_cli(f"hydra.run.dir={out}", "model=gandi", *SMALL, "model.importance.max_epochs=60", "train.figure_every=1", "train.histogram_every=1",
-              cwd=ROOT)
+    gandi_cli(
+        f"hydra.run.dir={out}",
+        "model=gandi",
+        *SMALL,
+        "model.importance.max_epochs=60",
+        "train.figure_every=1",
+        "train.histogram_every=1",
+        cwd=ROOT,
+    )
     return out
 
 
@@ -47,12 +55,26 @@ def test_a_run_writes_its_folder(gandi_run):
     names = {p.name for p in gandi_run.iterdir()}
     assert {"results.json", "config_resolved.yaml", "main.log", "tb", "checkpoints", ".hydra"} <= names
     results = json.loads((gandi_run / "results.json").read_text())
-    assert {"domain", "model", "n_p", "n_q", "episodes", "seed", "distance_to_p", "distance_metric", "w_error",
-            "w_error_metric", "off_mode_fraction"} <= set(results)
+    assert {
+        "domain",
+        "model",
+        "n_p",
+        "n_q",
+        "episodes",
+        "seed",
+        "distance_to_p",
+        "distance_metric",
+        "w_error",
+        "w_error_metric",
+        "off_mode_fraction",
+    } <= set(results)
     # what follows from the run's config
     cfg = OmegaConf.load(gandi_run / "config_resolved.yaml")
-    assert (results["domain"], results["model"], results["n_p"], results["n_q"], results["seed"]) == (
-        "toy_gmm", "gandi", cfg.domain.n_p, cfg.domain.n_q, cfg.seed) == ("toy_gmm", "gandi", 30, 2000, 0)
+    assert (
+        (results["domain"], results["model"], results["n_p"], results["n_q"], results["seed"])
+        == ("toy_gmm", "gandi", cfg.domain.n_p, cfg.domain.n_q, cfg.seed)
+        == ("toy_gmm", "gandi", 30, 2000, 0)
+    )
     training = results["training"]
     assert (training["n_on_target"], training["n_off_target"]) == (cfg.domain.n_p, cfg.domain.n_q)
     assert training["epochs"] == cfg.train.max_epochs == 3
@@ -82,7 +104,9 @@ def test_tensorboard_holds_losses_figures_histograms_and_hparams(gandi_run):
     acc = EventAccumulator(str(gandi_run / "tb"), size_guidance={"scalars": 0, "images": 0, "histograms": 0})
     acc.Reload()
     tags = acc.Tags()
-    assert {"train/loss_d", "train/loss_g", "train/loss_w", "val/loss_w", "metrics/distance_to_p"} <= set(tags["scalars"])
+    assert {"train/loss_d", "train/loss_g", "train/loss_w", "val/loss_w", "metrics/distance_to_p"} <= set(
+        tags["scalars"]
+    )
     assert [e.step for e in acc.Scalars("train/loss_d")] == [1, 2, 3]
     assert "samples/generated_vs_target" in tags["images"] and "samples/final_vs_fresh_p" in tags["images"]
     assert "importance/w_hat" in tags["histograms"]

@@ -7,11 +7,11 @@ import itertools
 import pytest
 from hydra.errors import MissingConfigException
 
-from gandi.core.errors import ConfigError
 from gandi.config.settings import arch_settings, learn_settings
-from gandi.main import run
-from gandi.learn.registry import MODELS as REGISTRY
+from gandi.core.errors import ConfigError
 from gandi.learn.nets import ConditionalNet
+from gandi.learn.registry import MODELS as REGISTRY
+from gandi.main import run
 
 MODELS = tuple(REGISTRY)  # every registered model has its conf/model file
 ARCHS = ("dense", "conv")
@@ -46,30 +46,33 @@ def test_unknown_group_option_names_the_group(compose_cfg):
         compose_cfg("model=nosuchmodel")
 
 
-@pytest.mark.parametrize("domain, override, key", [
-    ("toy_gmm", "domain.n_p=-5", "domain.n_p"),
-    ("toy_gmm", "domain.n_q=0", "domain.n_q"),
-    ("toy_gmm", "train.episodes=-3", "train.episodes"),
-    ("toy_gmm", "train.max_epochs=0", "train.max_epochs"),
-    ("toy_gmm", "train.batch_size=0", "train.batch_size"),
-    ("toy_gmm", "seed=-1", "seed"),
-    ("toy_gmm", "domain.p.stds=[0.2]", "domain.p.stds"),
-    ("toy_gmm", "domain.context_shape=[3]", "domain.context_shape"),
-    ("bin_packing", "train.episodes=0", "train.episodes"),
-    ("bin_packing", "eval.time_limit=-5", "eval.time_limit"),
-    ("bin_packing", "eval.workers=0", "eval.workers"),
-    ("bin_packing", "eval.select_every=0", "eval.select_every"),
-    ("bin_packing", "planner.k=0", "planner.k"),
-    ("bin_packing", "planner.policy=best_first", "planner.policy"),
-    ("bin_packing", "planner.budget.max_samples=-5", "planner.budget.max_samples"),
-    ("bin_packing", "domain.size_max=[0.1]", "domain.size_max"),
-    ("bin_packing", "domain.context_shape=[3]", "domain.context_shape"),
-    ("bin_packing", "eval.sampler_buffer=0", "eval.sampler_buffer"),
-    ("bin_packing", "arch.init=he", "arch.init"),
-    ("bin_packing", "eval.sampler_lookahead=-1", "eval.sampler_lookahead"),
-    ("bin_packing", "train.checkpoint_every=0", "train.checkpoint_every"),
-    ("bin_packing", "train.checkpoint_every=3", "multiple of train.checkpoint_every"),  # select_every is 10
-])
+@pytest.mark.parametrize(
+    "domain, override, key",
+    [
+        ("toy_gmm", "domain.n_p=-5", "domain.n_p"),
+        ("toy_gmm", "domain.n_q=0", "domain.n_q"),
+        ("toy_gmm", "train.episodes=-3", "train.episodes"),
+        ("toy_gmm", "train.max_epochs=0", "train.max_epochs"),
+        ("toy_gmm", "train.batch_size=0", "train.batch_size"),
+        ("toy_gmm", "seed=-1", "seed"),
+        ("toy_gmm", "domain.p.stds=[0.2]", "domain.p.stds"),
+        ("toy_gmm", "domain.context_shape=[3]", "domain.context_shape"),
+        ("bin_packing", "train.episodes=0", "train.episodes"),
+        ("bin_packing", "eval.time_limit=-5", "eval.time_limit"),
+        ("bin_packing", "eval.workers=0", "eval.workers"),
+        ("bin_packing", "eval.select_every=0", "eval.select_every"),
+        ("bin_packing", "planner.k=0", "planner.k"),
+        ("bin_packing", "planner.policy=best_first", "planner.policy"),
+        ("bin_packing", "planner.budget.max_samples=-5", "planner.budget.max_samples"),
+        ("bin_packing", "domain.size_max=[0.1]", "domain.size_max"),
+        ("bin_packing", "domain.context_shape=[3]", "domain.context_shape"),
+        ("bin_packing", "eval.sampler_buffer=0", "eval.sampler_buffer"),
+        ("bin_packing", "arch.init=he", "arch.init"),
+        ("bin_packing", "eval.sampler_lookahead=-1", "eval.sampler_lookahead"),
+        ("bin_packing", "train.checkpoint_every=0", "train.checkpoint_every"),
+        ("bin_packing", "train.checkpoint_every=3", "multiple of train.checkpoint_every"),  # select_every is 10
+    ],
+)
 def test_bad_values_name_the_key_and_write_nothing(compose_cfg, tmp_path, domain, override, key):
     cfg = compose_cfg(f"domain={domain}", override)
     with pytest.raises(ValueError, match=key.replace(".", r"\.")):
@@ -84,13 +87,22 @@ def test_a_finished_run_is_not_overwritten(compose_cfg, tmp_path):
     assert (tmp_path / "results.json").read_text() == '{"mine": 1}'
 
 
-@pytest.mark.parametrize("experiment, domain, arch", [("paper_bin_packing", "bin_packing", "dense"),
-                                                      ("paper_bin_packing_equal_steps", "bin_packing", "dense"),
-                                                      ("paper_stow", "stow", "conv"),
-                                                      ("paper_reconfiguration", "reconfiguration", "conv")])
+@pytest.mark.parametrize(
+    "experiment, domain, arch",
+    [
+        ("paper_bin_packing", "bin_packing", "dense"),
+        ("paper_bin_packing_equal_steps", "bin_packing", "dense"),
+        ("paper_stow", "stow", "conv"),
+        ("paper_reconfiguration", "reconfiguration", "conv"),
+    ],
+)
 def test_experiment_presets_compose(compose_cfg, experiment, domain, arch):
     cfg = compose_cfg(f"experiment={experiment}")
     assert cfg.train.checkpoint_every == cfg.eval.select_every  # checkpoints exactly where selection looks
-    assert (cfg.domain.name, cfg.arch.kind, cfg.train.max_epochs) == (domain, arch, 500 if "equal" not in experiment else None)
+    assert (cfg.domain.name, cfg.arch.kind, cfg.train.max_epochs) == (
+        domain,
+        arch,
+        500 if "equal" not in experiment else None,
+    )
     spec = arch_settings(cfg).generator(2, tuple(cfg.domain.context_shape))
     ConditionalNet(spec)

@@ -10,26 +10,33 @@ import numpy as np
 import pytest
 import torch
 
+from gandi.core.errors import ConfigError
 from gandi.learn.callbacks import ModelCheckpoint
 from gandi.learn.checkpoint import GENERATOR_FORMAT, TRAINER_FORMAT, load_checkpoint
 from gandi.learn.cvae import CVAEModule, CVAESettings, cvae_module, encoder_spec
-from gandi.core.errors import ConfigError
 from gandi.learn.gan import GanOptim
-from gandi.learn.registry import MODELS, model_spec
 from gandi.learn.nets import ArchConfig
+from gandi.learn.registry import MODELS, model_spec
 from gandi.learn.settings import LearnSettings, TrainSettings
 from gandi.learn.trainer import ShuffledBatches, Trainer
 from gandi.learn.training_data import on_target
 
-ARCH = ArchConfig("dense", noise_dim=4, d_hidden=(32, 32), g_hidden=(32, 32), w_hidden=(32, 32),
-                  d_activation="leaky_relu")
+ARCH = ArchConfig(
+    "dense", noise_dim=4, d_hidden=(32, 32), g_hidden=(32, 32), w_hidden=(32, 32), d_activation="leaky_relu"
+)
 PAPER = GanOptim("paper", 1e-3, 1e-3, (0.9, 0.999), None)
 
 
-def _module(context_shape: tuple[int, ...] = (0,), options: CVAESettings = CVAESettings(), seed: int = 0) -> CVAEModule:
+DEFAULT_OPTIONS = CVAESettings()
+
+
+def _module(
+    context_shape: tuple[int, ...] = (0,), options: CVAESettings = DEFAULT_OPTIONS, seed: int = 0
+) -> CVAEModule:
     torch.manual_seed(seed)  # initial weights, as the pipeline seeds before building a module
-    return CVAEModule(encoder_spec(ARCH, 1, context_shape), ARCH.generator(1, context_shape), PAPER, options,
-                      noise_seed=100 + seed)
+    return CVAEModule(
+        encoder_spec(ARCH, 1, context_shape), ARCH.generator(1, context_shape), PAPER, options, noise_seed=100 + seed
+    )
 
 
 def _train(module: CVAEModule, x: torch.Tensor, c: torch.Tensor, epochs: int, *extra: torch.Tensor) -> CVAEModule:
@@ -60,8 +67,10 @@ def test_learns_a_gaussians_mean_and_std():
     assert _fits(samples, 0.3, 0.1), (samples.mean(), samples.std())
     # and it can fail on the std alone: with "MSE + KL" (decoder variance 0.5 > the data's 0.01)
     # the posterior collapses and every sample lands near the mean (measured std 0.015)
-    collapsed = _samples(_train(_module(options=CVAESettings(decoder_std=0.5 ** 0.5)), x, torch.zeros(2000, 0),
-                                epochs=20), torch.zeros(5000, 0))
+    collapsed = _samples(
+        _train(_module(options=CVAESettings(decoder_std=0.5**0.5)), x, torch.zeros(2000, 0), epochs=20),
+        torch.zeros(5000, 0),
+    )
     assert abs(collapsed.mean() - 0.3) < 0.03 and collapsed.std() < 0.05
 
 
@@ -116,22 +125,27 @@ def test_registered_on_the_on_target_actions_with_the_configured_nets():
     assert (module.encoder.spec.in_dim, module.encoder.spec.out_dim, module.encoder.spec.hidden) == (3, 8, (32, 32))
     assert module.sampling_generator is module.decoder
     exported = module.export_weights()
-    assert set(exported) == {"generator", "generator_spec"} and exported["generator_spec"] == module.decoder.spec.to_dict()
+    assert (
+        set(exported) == {"generator", "generator_spec"} and exported["generator_spec"] == module.decoder.spec.to_dict()
+    )
     # the noise stream depends on the run's seed only
     again = cvae_module(settings, 3, (2,))
     assert torch.equal(torch.randn(5, generator=module.noise), torch.randn(5, generator=again.noise))
 
 
 def test_the_conv_architecture_builds_and_steps():
-    conv = ArchConfig("conv", noise_dim=4, d_hidden=(32, 256, 32), g_hidden=(32, 32, 32), w_hidden=(32,),
-                      conv_filters=8)
+    conv = ArchConfig(
+        "conv", noise_dim=4, d_hidden=(32, 256, 32), g_hidden=(32, 32, 32), w_hidden=(32,), conv_filters=8
+    )
     module = CVAEModule(encoder_spec(conv, 2, (6, 3)), conv.generator(2, (6, 3)), PAPER, noise_seed=0)
     out = module.training_step((torch.rand(8, 2), torch.randn(8, 6, 3)), module.configure_optimizers())
     assert set(out) == {"loss", "mse", "kl"} and all(torch.isfinite(v) for v in out.values())
 
 
-@pytest.mark.parametrize("options, key", [({"beta": 0.0}, "model.beta"), ({"decoder_std": -1.0}, "model.decoder_std"),
-                                          ({"latent": 3}, "model.latent")])
+@pytest.mark.parametrize(
+    "options, key",
+    [({"beta": 0.0}, "model.beta"), ({"decoder_std": -1.0}, "model.decoder_std"), ({"latent": 3}, "model.latent")],
+)
 def test_bad_options_are_named(options, key):
     with pytest.raises(ConfigError, match=key):
         CVAESettings.from_options({"name": "cvae", **options})
@@ -160,10 +174,18 @@ def test_toy_end_to_end(compose_cfg, tmp_path):
 def test_bin_packing_end_to_end(compose_cfg, tmp_path):
     from gandi.main import run
 
-    cfg = compose_cfg("domain=bin_packing", "model=cvae", "train.episodes=2", "train.max_epochs=2",
-                      "eval.repetitions=2", "eval.select_trials=2", "eval.select_every=1",
-                      "planner.budget.max_samples=50", f"collect.cache_dir={tmp_path / 'cache'}",
-                      "train.histograms=false")
+    cfg = compose_cfg(
+        "domain=bin_packing",
+        "model=cvae",
+        "train.episodes=2",
+        "train.max_epochs=2",
+        "eval.repetitions=2",
+        "eval.select_trials=2",
+        "eval.select_every=1",
+        "planner.budget.max_samples=50",
+        f"collect.cache_dir={tmp_path / 'cache'}",
+        "train.histograms=false",
+    )
     run(cfg, tmp_path / "run")
     r = json.loads((tmp_path / "run" / "results.json").read_text())
     assert r["model"] == "cvae" and r["repetitions"] == 2 and 0.0 <= r["success_rate"] <= 1.0

@@ -4,18 +4,26 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from dead_end_domain import DeadEndDomain
-from gandi.run.diagnose import DiagnoseSettings, format_table, measure, success_by_budget
+
 from gandi.plan.samplers import domain_uniform_sampler
 from gandi.plan.search import Budget, PlannerSettings
+from gandi.run.diagnose import DiagnoseSettings, format_table, measure, success_by_budget
 
 DOMAIN = DeadEndDomain(length=4, trap_below=0.6)  # 60% of uniform actions are dead ends at every depth
 
 
 def _settings(**kw) -> DiagnoseSettings:
-    base = dict(instances=20, seed_start=0, budgets=[50, 100, 200, 400], draws_per_state=30, classify_per_state=8,
-                max_depth=10, solver_samples=300, checkpoint=None)
+    base = dict(
+        instances=20,
+        seed_start=0,
+        budgets=[50, 100, 200, 400],
+        draws_per_state=30,
+        classify_per_state=8,
+        max_depth=10,
+        solver_samples=300,
+        checkpoint=None,
+    )
     return DiagnoseSettings(**{**base, **kw})
 
 
@@ -42,15 +50,19 @@ def test_strict_depth_first_failures_are_spent_below_dead_ends():
     strict = _measure("dfs_strict", 0.0)
     assert strict["failed_searches"] >= 15
     assert strict["failed_budget_below_dead_ends"] > 0.9
-    shares = [strict[k] for k in ("failed_budget_below_dead_ends", "failed_budget_infeasible_at_live",
-                                  "failed_budget_feasible_at_live")]
+    shares = [
+        strict[k]
+        for k in ("failed_budget_below_dead_ends", "failed_budget_infeasible_at_live", "failed_budget_feasible_at_live")
+    ]
     assert sum(shares) == pytest.approx(1.0)
 
 
 def test_backtracking_solves_more_and_keeps_more_off_target_data(backtracking):
     strict = _measure("dfs_strict", 0.0)
     assert backtracking["uniform_success_rate"] >= strict["uniform_success_rate"] + 0.5
-    assert backtracking["off_on_ratio"] > 1.0 and backtracking["n_on"] == 4 * round(20 * backtracking["uniform_success_rate"])
+    assert backtracking["off_on_ratio"] > 1.0 and backtracking["n_on"] == 4 * round(
+        20 * backtracking["uniform_success_rate"]
+    )
     assert backtracking["uniform_ci95"][0] <= backtracking["uniform_success_rate"] <= backtracking["uniform_ci95"][1]
 
 
@@ -62,15 +74,17 @@ def test_success_by_budget_agrees_with_searches_at_each_budget(backtracking):
     uniform = domain_uniform_sampler(DOMAIN)
     for b in (50, 100):  # searched directly at that budget, with the evaluation's rng seeding
         planner = PlannerSettings("dfs", 3, True, 1.0, Budget(max_samples=b))
-        solved = sum(planner.plan(DOMAIN, DOMAIN.instance(s), uniform, np.random.default_rng([0, s])).success
-                     for s in range(20))
+        solved = sum(
+            planner.plan(DOMAIN, DOMAIN.instance(s), uniform, np.random.default_rng([0, s])).success for s in range(20)
+        )
         assert by_budget[b] == solved / 20
 
 
 def test_measurements_are_deterministic(backtracking):
     again = _measure("dfs", 1.0)
-    assert {k: v for k, v in again.items() if k not in ("seconds", "solver")} == \
-        {k: v for k, v in backtracking.items() if k not in ("seconds", "solver")}
+    assert {k: v for k, v in again.items() if k not in ("seconds", "solver")} == {
+        k: v for k, v in backtracking.items() if k not in ("seconds", "solver")
+    }
 
 
 def test_success_by_budget_counts_the_last_expansion():
@@ -100,17 +114,45 @@ def test_the_cli_diagnoses_bin_packing_with_a_learned_sampler(tmp_path):
     from test_cli import ROOT, gandi_cli, run_module
 
     cache = f"collect.cache_dir={tmp_path / 'cache'}"
-    gandi_cli(f"hydra.run.dir={tmp_path / 'train'}", cache, "model=gan", "train.episodes=2", "train.max_epochs=1",
-              "eval.repetitions=1", "eval.select_trials=1", "eval.compare_uniform=false", "train.histograms=false",
-              cwd=ROOT)
+    gandi_cli(
+        f"hydra.run.dir={tmp_path / 'train'}",
+        cache,
+        "model=gan",
+        "train.episodes=2",
+        "train.max_epochs=1",
+        "eval.repetitions=1",
+        "eval.select_trials=1",
+        "eval.compare_uniform=false",
+        "train.histograms=false",
+        cwd=ROOT,
+    )
     checkpoint = next((tmp_path / "train" / "checkpoints").glob("epoch_*.pt"))
-    run_module("gandi.diagnose", f"hydra.run.dir={tmp_path / 'diag'}", cache, "model=gan",
-               f"diagnose.checkpoint={checkpoint}", "diagnose.instances=2", "diagnose.max_depth=2",
-               "diagnose.budgets=[100,500]", "planner.budget.max_samples=200", cwd=ROOT)
+    run_module(
+        "gandi.diagnose",
+        f"hydra.run.dir={tmp_path / 'diag'}",
+        cache,
+        "model=gan",
+        f"diagnose.checkpoint={checkpoint}",
+        "diagnose.instances=2",
+        "diagnose.max_depth=2",
+        "diagnose.budgets=[100,500]",
+        "planner.budget.max_samples=200",
+        cwd=ROOT,
+    )
     out = json.loads((tmp_path / "diag" / "diagnostics.json").read_text())
-    for key in ("dead_end_fraction_by_depth", "uniform_success_by_budget", "failed_budget_below_dead_ends",
-                "failed_budget_infeasible_at_live", "off_on_ratio", "mean_tree_size", "uniform_success_rate",
-                "uniform_instances", "solver", "learned", "by_depth"):
+    for key in (
+        "dead_end_fraction_by_depth",
+        "uniform_success_by_budget",
+        "failed_budget_below_dead_ends",
+        "failed_budget_infeasible_at_live",
+        "off_on_ratio",
+        "mean_tree_size",
+        "uniform_success_rate",
+        "uniform_instances",
+        "solver",
+        "learned",
+        "by_depth",
+    ):
         assert key in out, key
     assert out["uniform_instances"] == 2 and len(out["dead_end_fraction_by_depth"]) <= 2
     assert [r["max_samples"] for r in out["uniform_success_by_budget"]] == [100, 200, 500]
@@ -118,19 +160,25 @@ def test_the_cli_diagnoses_bin_packing_with_a_learned_sampler(tmp_path):
     assert set(out["by_depth"]) == {"uniform", "gan"}
     assert "uniform success by budget" in (tmp_path / "diag" / "diagnose.log").read_text()
     assert (tmp_path / "diag" / "diagnostics.png").stat().st_size > 10_000
-    again = run_module("gandi.diagnose", f"hydra.run.dir={tmp_path / 'diag'}", cache, "diagnose.instances=2",
-                       cwd=ROOT, check=False)
+    again = run_module(
+        "gandi.diagnose", f"hydra.run.dir={tmp_path / 'diag'}", cache, "diagnose.instances=2", cwd=ROOT, check=False
+    )
     assert again.returncode != 0 and "diagnostics.json: exists" in again.stderr
 
 
-@pytest.mark.parametrize("override, key", [("diagnose.instances=0", "diagnose.instances"),
-                                           ("diagnose.budgets=[100,-1]", "diagnose.budgets"),
-                                           ("diagnose.checkpoint=/no/such/epoch_001.pt", "diagnose.checkpoint"),
-                                           ("planner.budget.max_samples=null", "planner.budget.max_samples"),
-                                           ("domain=toy_gmm", "domain.name")])
+@pytest.mark.parametrize(
+    "override, key",
+    [
+        ("diagnose.instances=0", "diagnose.instances"),
+        ("diagnose.budgets=[100,-1]", "diagnose.budgets"),
+        ("diagnose.checkpoint=/no/such/epoch_001.pt", "diagnose.checkpoint"),
+        ("planner.budget.max_samples=null", "planner.budget.max_samples"),
+        ("domain=toy_gmm", "domain.name"),
+    ],
+)
 def test_bad_diagnose_settings_name_the_key(compose_cfg, override, key):
-    from gandi.run.diagnose import diagnose_settings
     from gandi.core.errors import ConfigError
+    from gandi.run.diagnose import diagnose_settings
 
     overrides = [override] if override.startswith("domain=") else ["domain=bin_packing", override]
     if "max_samples=null" in override:
@@ -179,14 +227,34 @@ def test_the_cli_diagnoses_stow_and_reconfiguration_with_the_dead_end_keys(tmp_p
 
     from test_cli import ROOT, run_module
 
-    run_module("gandi.diagnose", f"hydra.run.dir={tmp_path}", f"domain={domain}", *extra, "diagnose.instances=1",
-               "diagnose.max_depth=2", "diagnose.draws_per_state=6", "diagnose.classify_per_state=2",
-               "diagnose.solver_samples=60", "diagnose.budgets=[30,60]", "planner.budget.max_samples=60",
-               f"collect.cache_dir={tmp_path / 'cache'}", cwd=ROOT)
+    run_module(
+        "gandi.diagnose",
+        f"hydra.run.dir={tmp_path}",
+        f"domain={domain}",
+        *extra,
+        "diagnose.instances=1",
+        "diagnose.max_depth=2",
+        "diagnose.draws_per_state=6",
+        "diagnose.classify_per_state=2",
+        "diagnose.solver_samples=60",
+        "diagnose.budgets=[30,60]",
+        "planner.budget.max_samples=60",
+        f"collect.cache_dir={tmp_path / 'cache'}",
+        cwd=ROOT,
+    )
     out = json.loads((tmp_path / "diagnostics.json").read_text())
-    for key in ("dead_end_fraction_by_depth", "uniform_success_by_budget", "failed_budget_below_dead_ends",
-                "failed_budget_infeasible_at_live", "off_on_ratio", "mean_tree_size", "uniform_success_rate",
-                "solver", "by_depth", "no_progress_by_depth"):
+    for key in (
+        "dead_end_fraction_by_depth",
+        "uniform_success_by_budget",
+        "failed_budget_below_dead_ends",
+        "failed_budget_infeasible_at_live",
+        "off_on_ratio",
+        "mean_tree_size",
+        "uniform_success_rate",
+        "solver",
+        "by_depth",
+        "no_progress_by_depth",
+    ):
         assert key in out, key
     assert out["domain"] == domain and out["uniform_instances"] == 1
     assert [r["max_samples"] for r in out["uniform_success_by_budget"]] == [30, 60]

@@ -7,15 +7,22 @@ import pytest
 import torch
 from omegaconf import OmegaConf
 
+from gandi.config.settings import EvalSettings, RunSettings
+from gandi.core.errors import ConfigError
+from gandi.evaluate.trials import (
+    UNIFORM,
+    TrialRunner,
+    TrialSetup,
+    check_seed_ranges,
+    select_epoch,
+    selection_epochs,
+    summarize,
+)
 from gandi.learn.callbacks import epoch_checkpoint_name
 from gandi.learn.checkpoint import GENERATOR_FORMAT, save_checkpoint
-from gandi.core.errors import ConfigError
-from gandi.evaluate.trials import (UNIFORM, TrialRunner, TrialSetup, check_seed_ranges, select_epoch,
-                            selection_epochs, summarize)
 from gandi.learn.gan import GANModule, GanOptim
 from gandi.learn.nets import ArchConfig
 from gandi.run.planning import evaluation_settings
-from gandi.config.settings import EvalSettings, RunSettings
 
 
 def test_selection_picks_the_argmax_of_fabricated_scores():
@@ -49,16 +56,25 @@ def generator_checkpoint(tmp_path_factory):
     """An untrained (seeded) generator for bin packing, saved as the Trainer would save it."""
     torch.manual_seed(0)
     arch = ArchConfig("dense", noise_dim=4, d_hidden=(32,), g_hidden=(32, 32), w_hidden=(32,))
-    module = GANModule(arch.discriminator(2, (2,)), arch.generator(2, (2,)), GanOptim("stable", 2e-4, 2e-4, (0.5, 0.999), None))
+    module = GANModule(
+        arch.discriminator(2, (2,)), arch.generator(2, (2,)), GanOptim("stable", 2e-4, 2e-4, (0.5, 0.999), None)
+    )
     path = tmp_path_factory.mktemp("ckpt") / epoch_checkpoint_name(1)
-    meta = {"action_low": [-0.5, 0.0], "action_high": [0.5, 0.3], "context_mean": [6.5, 0.08], "context_std": [1.1, 0.02]}
+    meta = {
+        "action_low": [-0.5, 0.0],
+        "action_high": [0.5, 0.3],
+        "context_mean": [6.5, 0.08],
+        "context_std": [1.1, 0.02],
+    }
     save_checkpoint(path, {"epoch": 1, "global_step": 1, "meta": meta, **module.export_weights()}, GENERATOR_FORMAT)
     return str(path)
 
 
 def test_parallel_and_serial_evaluation_agree(compose_cfg, generator_checkpoint):
     cfg = compose_cfg("domain=bin_packing", "planner.budget.max_samples=60")
-    setup = TrialSetup(OmegaConf.to_container(cfg.domain, resolve=True), RunSettings.from_config(cfg).planner, run_seed=3)
+    setup = TrialSetup(
+        OmegaConf.to_container(cfg.domain, resolve=True), RunSettings.from_config(cfg).planner, run_seed=3
+    )
     seeds = list(range(1_000_000, 1_000_008))
     serial = TrialRunner(setup, workers=1)
     parallel = TrialRunner(setup, workers=2)
@@ -86,17 +102,21 @@ def test_a_time_limit_replaces_the_count_budget(compose_cfg):
 
 
 def test_coverage_reports_the_feasible_share_by_depth_and_the_failed_budget():
-    from gandi.evaluate.trials import Trial, coverage
-    from gandi.plan.samplers import UniformSampler
-    from gandi.plan.data import ActionScaler
-    from gandi.plan.search import Budget, search
     from line_domain import LineDomain
+
+    from gandi.evaluate.trials import Trial, coverage
+    from gandi.plan.data import ActionScaler
+    from gandi.plan.samplers import UniformSampler
+    from gandi.plan.search import Budget, search
 
     domain = LineDomain(min_step=0.6)  # a uniform step in [-1, 1] is feasible with probability 0.2
     uniform = UniformSampler(ActionScaler(domain.action_low, domain.action_high))
-    trials = [Trial.from_search(s, search(domain, domain.instance(s), uniform, np.random.default_rng(s),
-                                          budget=Budget(max_samples=15)))
-              for s in range(200)]
+    trials = [
+        Trial.from_search(
+            s, search(domain, domain.instance(s), uniform, np.random.default_rng(s), budget=Budget(max_samples=15))
+        )
+        for s in range(200)
+    ]
     out = coverage(trials)
     assert abs(out["feasible_share"] - 0.2) < 0.03
     assert abs(out["feasible_share_by_depth"][0] - 0.2) < 0.03

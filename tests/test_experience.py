@@ -6,21 +6,27 @@ import json
 
 import numpy as np
 import pytest
+from line_domain import LineDomain
 
-from gandi.plan.domains import make_planning_domain
+from gandi.config.settings import RunSettings
 from gandi.core.errors import ConfigError
+from gandi.plan.domains import make_planning_domain
 from gandi.plan.experience import ExperienceError, labelled_actions
 from gandi.run.planning import collect_experience, experience_cache
-from gandi.config.settings import RunSettings
-from line_domain import LineDomain
 
 DOMAIN = LineDomain(min_step=0.6)  # 20% of samples feasible: ~40% of searches succeed in 20 samples
 
 
 @pytest.fixture
 def cfg(compose_cfg, tmp_path):
-    return RunSettings.from_config(compose_cfg(f"collect.cache_dir={tmp_path / 'cache'}", "planner.budget.max_samples=20",
-                                               "collect.progress_every_seconds=1000", "eval.repetitions=20"))
+    return RunSettings.from_config(
+        compose_cfg(
+            f"collect.cache_dir={tmp_path / 'cache'}",
+            "planner.budget.max_samples=20",
+            "collect.progress_every_seconds=1000",
+            "eval.repetitions=20",
+        )
+    )
 
 
 def test_collect_labels_episodes_and_counts_failures(cfg):
@@ -54,11 +60,16 @@ def test_the_cache_is_reused_and_extended_not_recomputed(cfg):
 
 
 def test_the_key_follows_the_settings(cfg, compose_cfg, tmp_path):
-    other = RunSettings.from_config(compose_cfg(f"collect.cache_dir={tmp_path / 'cache'}", "planner.budget.max_samples=21"))
+    other = RunSettings.from_config(
+        compose_cfg(f"collect.cache_dir={tmp_path / 'cache'}", "planner.budget.max_samples=21")
+    )
     assert experience_cache(cfg, DOMAIN).key != experience_cache(other, DOMAIN).key
     assert experience_cache(cfg, DOMAIN).key == experience_cache(cfg, DOMAIN).key
-    batching = RunSettings.from_config(compose_cfg(f"collect.cache_dir={tmp_path / 'cache'}",
-                                                   "planner.budget.max_samples=20", "+domain.sampler_lookahead=64"))
+    batching = RunSettings.from_config(
+        compose_cfg(
+            f"collect.cache_dir={tmp_path / 'cache'}", "planner.budget.max_samples=20", "+domain.sampler_lookahead=64"
+        )
+    )
     # learned-sampler batching changes no search
     assert experience_cache(batching, DOMAIN).key == experience_cache(cfg, DOMAIN).key
 
@@ -87,8 +98,9 @@ def test_a_foreign_manifest_is_named(cfg):
 
 
 def test_evaluation_seeds_must_not_overlap_training(compose_cfg, tmp_path):
-    cfg = RunSettings.from_config(compose_cfg(f"collect.cache_dir={tmp_path}", "planner.budget.max_samples=20",
-                                              "eval.seed_start=3"))
+    cfg = RunSettings.from_config(
+        compose_cfg(f"collect.cache_dir={tmp_path}", "planner.budget.max_samples=20", "eval.seed_start=3")
+    )
     with pytest.raises(ConfigError, match=r"eval.seed_start: its instance seeds overlap collect.seed_start's"):
         collect_experience(cfg, DOMAIN, 5)
 
@@ -107,12 +119,15 @@ def test_a_cache_opens_by_its_folder_and_a_renamed_one_is_refused(cfg, tmp_path)
         ExperienceCache.open(tmp_path / "nothing")
 
 
-@pytest.mark.parametrize("overrides, key", [
-    ((), "dfcf4eef3feef07d"),  # bin packing as the paper conditions it (on omega)
-    (("model=sir",), "ee6646d78f730fa3"),  # sir asks for the state context: the domain.context=state cache
-    (("domain=stow",), "9ceb77b3f9e0ae8d"),
-    (("domain=reconfiguration",), "0def10f7f859b16b"),
-])
+@pytest.mark.parametrize(
+    "overrides, key",
+    [
+        ((), "dfcf4eef3feef07d"),  # bin packing as the paper conditions it (on omega)
+        (("model=sir",), "ee6646d78f730fa3"),  # sir asks for the state context: the domain.context=state cache
+        (("domain=stow",), "9ceb77b3f9e0ae8d"),
+        (("domain=reconfiguration",), "0def10f7f859b16b"),
+    ],
+)
 def test_existing_caches_keep_their_keys(compose_cfg, overrides, key):
     """Keys the caches on disk were written under (main at 47aee33): a setting added since at its
     default (planner.budget.max_checks, model.domain_context) must not orphan them."""

@@ -7,11 +7,11 @@ import sys
 import types
 
 import pytest
-
 from conftest import ROOT
-from gandi.plan.domains import PLANNING_DOMAINS
-from gandi.learn.registry import MODELS
+
 from gandi.learn.nets import CONTEXT_ENCODERS
+from gandi.learn.registry import MODELS
+from gandi.plan.domains import PLANNING_DOMAINS
 
 GUIDE = ROOT / "docs" / "extending.md"
 

@@ -38,8 +38,9 @@ WRITTEN = ("notes.txt", "results.json", "epoch_001.pt")
 
 
 def _write_under(umask: str, folder: Path, how: str = "proc") -> str:
-    proc = subprocess.run([sys.executable, "-c", WRITER, umask, str(folder), how], cwd=ROOT,
-                          capture_output=True, text=True, timeout=300)
+    proc = subprocess.run(
+        [sys.executable, "-c", WRITER, umask, str(folder), how], cwd=ROOT, capture_output=True, text=True, timeout=300
+    )
     assert proc.returncode == 0, proc.stderr
     return proc.stdout.split()
 

@@ -13,15 +13,16 @@ GROUPS = ("domain", "model", "arch", "optim", "planner", "train", "eval", "exper
 
 
 def test_help_is_gandis_page_and_names_every_preset():
-    done = subprocess.run([sys.executable, "-m", "gandi.main", "--help"], cwd=ROOT, capture_output=True, text=True,
-                          timeout=120)
+    done = subprocess.run(
+        [sys.executable, "-m", "gandi.main", "--help"], cwd=ROOT, capture_output=True, text=True, timeout=120
+    )
     assert done.returncode == 0, done.stderr
     page = done.stdout
     assert page.startswith("gandi: learn an action sampler")
     for group in GROUPS:
         line = next((ln for ln in page.splitlines() if ln.startswith(f"{group} ")), None)
         assert line is not None, f"no line for the group {group}"
-        block = page[page.index(line):].split("\n\n")[0]  # the group's line and its continuation lines
+        block = page[page.index(line) :].split("\n\n")[0]  # the group's line and its continuation lines
         for preset in sorted(p.stem for p in (CONF / group).glob("*.yaml")):
             assert preset in block, f"{group}={preset} is missing from --help"
     for key in ("train.episodes", "eval.repetitions", "hydra.sweep.dir", "overwrite=true", "--cfg job "):
@@ -29,14 +30,20 @@ def test_help_is_gandis_page_and_names_every_preset():
 
 
 def test_cfg_job_shows_resolved_values():
-    done = subprocess.run([sys.executable, "-m", "gandi.main", "--cfg", "job", "domain=stow"], cwd=ROOT,
-                          capture_output=True, text=True, timeout=120)
+    done = subprocess.run(
+        [sys.executable, "-m", "gandi.main", "--cfg", "job", "domain=stow"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert done.returncode == 0, done.stderr
-    train = done.stdout[done.stdout.index("\ntrain:"):]
+    train = done.stdout[done.stdout.index("\ntrain:") :]
     assert "\n  max_epochs: 500\n" in train  # stow's domain.train_epochs, not ${oc.select:...}
     assert "${" not in done.stdout
-    hydra_part = subprocess.run([sys.executable, "-m", "gandi.main", "--cfg", "hydra"], cwd=ROOT,
-                                capture_output=True, text=True, timeout=120)
+    hydra_part = subprocess.run(
+        [sys.executable, "-m", "gandi.main", "--cfg", "hydra"], cwd=ROOT, capture_output=True, text=True, timeout=120
+    )
     assert hydra_part.returncode == 0 and "${now:" in hydra_part.stdout  # Hydra's own part stays unresolved
 
 

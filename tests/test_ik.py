@@ -8,10 +8,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tasks import bin_packing as bp
-from tasks import pybullet_world as pw
-from tasks import side_grasp as sg
-from tasks.side_grasp import ANGLE_TOLERANCE, GRASP_ORIENTATIONS, IK_METHODS, POSITION_TOLERANCE
+from gandi_tasks import bin_packing as bp
+from gandi_tasks import pybullet_world as pw
+from gandi_tasks import side_grasp as sg
+from gandi_tasks.side_grasp import ANGLE_TOLERANCE, GRASP_ORIENTATIONS, IK_METHODS, POSITION_TOLERANCE
 
 
 @pytest.fixture(scope="module")
@@ -91,8 +91,9 @@ def test_side_grasp_solutions_reach_the_grasp_within_limits(world):
                 yielded += 1
                 assert pw.within_limits(q)
                 np.testing.assert_array_equal(pw.get_joint_positions(client, robot, pw.PANDA_ARM_JOINTS), q)
-                pos_err, ang_err = pw.link_pose_error(client, robot, pw.PANDA_GRASP_LINK, position,
-                                                      GRASP_ORIENTATIONS[orientation])
+                pos_err, ang_err = pw.link_pose_error(
+                    client, robot, pw.PANDA_GRASP_LINK, position, GRASP_ORIENTATIONS[orientation]
+                )
                 assert pos_err < 1e-5 and ang_err < 1e-3
                 assert pos_err <= POSITION_TOLERANCE and ang_err <= ANGLE_TOLERANCE
     assert yielded > len(xs) * len(ys)
@@ -105,8 +106,9 @@ def test_the_analytic_check_returns_a_collision_free_grasp(world):
         assert check.reason is None and pw.within_limits(check.joints)
         pw.set_joint_positions(world.client, world.robot, pw.PANDA_ARM_JOINTS, check.joints)
         assert not world.arm_collides(1)
-        pos_err, _ = pw.link_pose_error(world.client, world.robot, pw.PANDA_GRASP_LINK, sg.grasp_position(x, y),
-                                        check.orientation)
+        pos_err, _ = pw.link_pose_error(
+            world.client, world.robot, pw.PANDA_GRASP_LINK, sg.grasp_position(x, y), check.orientation
+        )
         assert pos_err < 1e-5
     assert bp.fast_arm_check(world, 0.05, 0.25, 1, ik="analytic").reason == "arm_collision"  # inside the object
 
@@ -129,16 +131,19 @@ def checked_placements(n_instances: int, per_state: int, seed: int) -> list[tupl
         instance = domain.instance(s)
         state: bp.State = ()
         for _ in range(rng.integers(0, instance.n_obj)):
-            feasible = [t.state for t in domain.step_many(instance, state, rng.uniform(domain.action_low,
-                                                                                     domain.action_high, (50, 2)))
-                        if t.feasible]
+            feasible = [
+                t.state
+                for t in domain.step_many(instance, state, rng.uniform(domain.action_low, domain.action_high, (50, 2)))
+                if t.feasible
+            ]
             if not feasible:
                 break
             state = feasible[0]
         xy = rng.uniform(domain.action_low, domain.action_high, (10 * per_state, 2))
         reasons = bp.numpy_rejection(xy, np.array(state, float).reshape(-1, 2), instance.size, domain.geometry)
         placements += [(state, instance.size, float(x), float(y)) for (x, y), r in zip(xy, reasons) if r is None][
-            :per_state]
+            :per_state
+        ]
     return placements
 
 

@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 import torch
 
-from gandi.learn.callbacks import EarlyStopping
 from gandi.core.errors import ConfigError
-from gandi.learn.importance import RatioTraining, bootstrap_indices, fit_ratio, lsif_loss, normalise_by_group
 from gandi.evaluate.metrics import ratio_nmse
+from gandi.learn.callbacks import EarlyStopping
+from gandi.learn.importance import RatioTraining, bootstrap_indices, fit_ratio, lsif_loss, normalise_by_group
 from gandi.learn.nets import ArchConfig
 from gandi.learn.trainer import ShuffledBatches, Trainer, TrainModule
-from tasks.toy_gmm import GaussianMixture, ToyGMM
+from gandi_tasks.toy_gmm import GaussianMixture, ToyGMM
 
 ARCH = ArchConfig("dense", noise_dim=4, d_hidden=(64, 64), g_hidden=(64, 64), w_hidden=(64, 64))
 FIT = RatioTraining(max_epochs=3000, patience=200)
@@ -58,7 +58,11 @@ def test_log_ratio_is_higher_on_p_than_on_q():
     toy = ToyGMM(
         GaussianMixture.from_config({"means": [[1, 1], [3, 1]], "stds": [0.2, 0.2], "weights": [1, 1]}, "p"),
         GaussianMixture.from_config({"means": [[1, 1], [3, 1], [2, 2]], "stds": [0.4] * 3, "weights": [1] * 3}, "q"),
-        n_p=100, n_q=2000, action_low=[-0.5, -0.5], action_high=[4.5, 3.5])
+        n_p=100,
+        n_q=2000,
+        action_low=[-0.5, -0.5],
+        action_high=[4.5, 3.5],
+    )
     on, off = toy.sample_experience(np.random.default_rng(2))
     w_hat = _fit(on, off)
     rng = np.random.default_rng(3)
@@ -95,7 +99,6 @@ def test_bootstrap_defaults_to_the_pool_size_and_is_seeded():
 def test_bootstrap_refuses_all_zero_weights():
     with pytest.raises(ValueError, match="every importance weight is zero"):
         bootstrap_indices(np.array([0.0, -1.0]), np.random.default_rng(0))
-
 
 
 class Diverging(TrainModule):
@@ -139,8 +142,9 @@ def test_rulsif_recovers_the_relative_ratio_and_is_bounded():
     rng = np.random.default_rng(0)
     p, q, held = 0.5 * rng.standard_normal((2000, 1)), rng.standard_normal((2000, 1)), rng.standard_normal((5000, 1))
     spec = ARCH.ratio(1, (0,))
-    module, _ = fit_ratio(spec, _no_context(p), _no_context(q), RatioTraining(max_epochs=3000, patience=200, alpha=0.5),
-                          seed=0)
+    module, _ = fit_ratio(
+        spec, _no_context(p), _no_context(q), RatioTraining(max_epochs=3000, patience=200, alpha=0.5), seed=0
+    )
     w_hat = module.weights(*_no_context(held)).numpy()
     w = 2.0 * np.exp(-1.5 * held[:, 0] ** 2)
     relative = w / (0.5 * w + 0.5)
@@ -160,8 +164,13 @@ def _unsupported_bootstrap(alpha: float, seed: int):
     rng = np.random.default_rng(seed)
     on = np.clip(rng.normal(0.45, 0.2, (30, 1)), -1, 1)  # about 60% of p's mass lies beyond 0.4
     off = rng.uniform(-1.0, 0.4, (400, 1))
-    settings = LearnSettings("gandi", ARCH, GanOptim("stable", 2e-4, 2e-4, (0.5, 0.999), None),
-                             TrainSettings(seed=seed), RatioTraining(alpha=alpha))
+    settings = LearnSettings(
+        "gandi",
+        ARCH,
+        GanOptim("stable", 2e-4, 2e-4, (0.5, 0.999), None),
+        TrainSettings(seed=seed),
+        RatioTraining(alpha=alpha),
+    )
     with tempfile.TemporaryDirectory() as tmp:
         inputs = TargetInputs(settings, _no_context(on), _no_context(off), Path(tmp), None)
         bootstrap(inputs)
@@ -186,10 +195,10 @@ def test_a_bounded_ratio_keeps_the_bootstrap_broad_where_the_plain_one_collapses
 def test_an_omega_conditioned_ratio_ignores_the_rest_of_the_context(tmp_path):
     """With model.importance.context=omega the ratio sees (action, omega); the GAN's data keeps
     the full context. Here the full context would give the on-target rows away (a flag column)."""
-    from gandi.plan.data import ActionScaler, LabelledActions
-    from gandi.learn.gan import GanOptim
     from gandi.learn.fitting import train_sampler
+    from gandi.learn.gan import GanOptim
     from gandi.learn.settings import LearnSettings, TrainSettings
+    from gandi.plan.data import ActionScaler, LabelledActions
 
     rng = np.random.default_rng(0)
     n_on, n_off = 60, 300
@@ -199,9 +208,16 @@ def test_an_omega_conditioned_ratio_ignores_the_rest_of_the_context(tmp_path):
     data = LabelledActions(on, flag_on, off, flag_off, omega_on, omega_off)
     shares = {}
     for context in ("all", "omega"):
-        settings = LearnSettings("gandi", ARCH, GanOptim("stable", 2e-4, 2e-4, (0.5, 0.999), None),
-                                 TrainSettings(max_epochs=1), RatioTraining(max_epochs=2000, context=context))
-        trained = train_sampler(settings, data, ActionScaler(np.array([-1.0]), np.array([1.0])), tmp_path / context, None)
+        settings = LearnSettings(
+            "gandi",
+            ARCH,
+            GanOptim("stable", 2e-4, 2e-4, (0.5, 0.999), None),
+            TrainSettings(max_epochs=1),
+            RatioTraining(max_epochs=2000, context=context),
+        )
+        trained = train_sampler(
+            settings, data, ActionScaler(np.array([-1.0]), np.array([1.0])), tmp_path / context, None
+        )
         assert trained.ratio.net.spec.context_shape == ((2,) if context == "all" else (1,))
         shares[context] = trained.info["w_hat_ess_share"]
     # measured: ESS 16.7% (= 60/360: all weight on the on-target rows) with the flag, 55.8% without;
@@ -216,8 +232,9 @@ def test_an_omega_conditioned_ratio_needs_omegas():
     from gandi.learn.settings import LearnSettings
     from gandi.learn.training_data import TargetInputs
 
-    settings = LearnSettings("gandi", ARCH, GanOptim("stable", 2e-4, 2e-4, (0.5, 0.999), None),
-                             importance=RatioTraining(context="omega"))
+    settings = LearnSettings(
+        "gandi", ARCH, GanOptim("stable", 2e-4, 2e-4, (0.5, 0.999), None), importance=RatioTraining(context="omega")
+    )
     inputs = TargetInputs(settings, _no_context(np.zeros((3, 1))), _no_context(np.zeros((3, 1))), None, None)
     with pytest.raises(ConfigError, match=r"model\.importance\.context: omega needs"):
         inputs.ratio_inputs()
@@ -244,11 +261,14 @@ def test_a_node_cap_bounds_each_nodes_mean_and_leaves_nodes_below_it_alone():
     assert normalise_by_group(w, nodes, cap=1e9).tolist() == [2.0, 6.0, 1.0, 0.0, 0.0, 0.0]  # the joint ratio
 
 
-@pytest.mark.parametrize("bad, match", [
-    ({"node_cap": 0.0}, r"node_cap: must be a finite number > 0 or null \(got 0\.0\)"),
-    ({"node_cap": float("nan")}, r"node_cap: must be a finite number > 0 or null \(got nan\)"),
-    ({"node_cap": 2.0, "normalise": None}, r"node_cap: .*needs model\.importance\.normalise=node"),
-])
+@pytest.mark.parametrize(
+    "bad, match",
+    [
+        ({"node_cap": 0.0}, r"node_cap: must be a finite number > 0 or null \(got 0\.0\)"),
+        ({"node_cap": float("nan")}, r"node_cap: must be a finite number > 0 or null \(got nan\)"),
+        ({"node_cap": 2.0, "normalise": None}, r"node_cap: .*needs model\.importance\.normalise=node"),
+    ],
+)
 def test_a_bad_node_cap_is_refused_naming_the_key(bad, match):
     with pytest.raises(ConfigError, match=r"model\.importance\." + match):
         RatioTraining(**{"normalise": "node", **bad})

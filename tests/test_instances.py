@@ -6,9 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tasks.base import DomainBase
-
 from gandi.plan.instances import InstanceStore, instance_cache_dir
+from gandi_tasks.base import DomainBase
 
 
 @dataclass(frozen=True)

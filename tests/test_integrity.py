@@ -15,15 +15,15 @@ import pytest
 import torch
 from omegaconf import OmegaConf
 
+from gandi.core.errors import CheckpointError
 from gandi.learn.callbacks import ModelCheckpoint
 from gandi.learn.checkpoint import GENERATOR_FORMAT, load_checkpoint
-from gandi.plan.domains import make_planning_domain
-from gandi.core.errors import CheckpointError
 from gandi.learn.gan import GANModule, GanOptim
-from gandi.plan.instances import InstanceStore, hash_path
-from gandi.learn.nets import ArchConfig
 from gandi.learn.generator import GeneratorSampler
+from gandi.learn.nets import ArchConfig
 from gandi.learn.trainer import ShuffledBatches, Trainer
+from gandi.plan.domains import make_planning_domain
+from gandi.plan.instances import InstanceStore, hash_path
 
 CONF = Path(__file__).resolve().parents[1] / "conf" / "domain"
 ARCH = ArchConfig("dense", noise_dim=4, d_hidden=(16,), g_hidden=(16,), w_hidden=(16,), d_activation="leaky_relu")

@@ -1,8 +1,8 @@
 """The layering, read from the source: every import counts, those inside functions too.
 
 gandi's sub-packages import one way, core <- plan <- learn <- {config, report} <- evaluate <- run,
-with tasks/ beside core (it knows nothing of gandi). No module graph has a circle, and what
-plan/ and tasks/ reach imports neither torch nor matplotlib."""
+with tasks/ (installed as gandi_tasks) beside core: it knows nothing of gandi. No module graph
+has a circle, and what plan/ and tasks/ reach imports neither torch nor matplotlib."""
 
 from __future__ import annotations
 
@@ -13,22 +13,31 @@ from conftest import ROOT
 
 # sub-package -> the sub-packages its modules may import (their own always)
 ALLOWED = {
-    "tasks": set(),
+    "gandi_tasks": set(),
     "gandi.core": set(),
-    "gandi.plan": {"tasks", "gandi.core"},
-    "gandi.learn": {"tasks", "gandi.core", "gandi.plan"},
-    "gandi.config": {"tasks", "gandi.core", "gandi.plan", "gandi.learn"},
-    "gandi.report": {"tasks", "gandi.core", "gandi.plan", "gandi.learn"},
-    "gandi.evaluate": {"tasks", "gandi.core", "gandi.plan", "gandi.learn", "gandi.config", "gandi.report"},
-    "gandi.run": {"tasks", "gandi.core", "gandi.plan", "gandi.learn", "gandi.config", "gandi.report",
-                  "gandi.evaluate"},
+    "gandi.plan": {"gandi_tasks", "gandi.core"},
+    "gandi.learn": {"gandi_tasks", "gandi.core", "gandi.plan"},
+    "gandi.config": {"gandi_tasks", "gandi.core", "gandi.plan", "gandi.learn"},
+    "gandi.report": {"gandi_tasks", "gandi.core", "gandi.plan", "gandi.learn"},
+    "gandi.evaluate": {"gandi_tasks", "gandi.core", "gandi.plan", "gandi.learn", "gandi.config", "gandi.report"},
+    "gandi.run": {
+        "gandi_tasks",
+        "gandi.core",
+        "gandi.plan",
+        "gandi.learn",
+        "gandi.config",
+        "gandi.report",
+        "gandi.evaluate",
+    },
 }
 TOP_LEVEL = "gandi"  # gandi/__init__.py and the command modules (main, diagnose) may import any layer
 HEAVY = ("torch", "matplotlib")
+INSTALLED_AS = {"tasks": "gandi_tasks"}  # the folder tasks/ installs as the package gandi_tasks (pyproject.toml)
 
 
 def module_name(path: Path) -> str:
     parts = list(path.relative_to(ROOT).with_suffix("").parts)
+    parts[0] = INSTALLED_AS.get(parts[0], parts[0])
     return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
 
 
@@ -49,14 +58,16 @@ def import_graph() -> tuple[dict[str, set[str]], dict[str, set[str]]]:
     paths = sorted((ROOT / "gandi").rglob("*.py")) + sorted((ROOT / "tasks").glob("*.py"))
     names = {module_name(p): imported_names(p) for p in paths}
     internal = {m: {n for n in imported if n in names and n != m} for m, imported in names.items()}
-    external = {m: {n.split(".")[0] for n in imported if n.split(".")[0] not in ("gandi", "tasks")}
-                for m, imported in names.items()}
+    external = {
+        m: {n.split(".")[0] for n in imported if n.split(".")[0] not in ("gandi", "gandi_tasks")}
+        for m, imported in names.items()
+    }
     return internal, external
 
 
 def package_of(module: str) -> str:
-    if module.startswith("tasks"):
-        return "tasks"
+    if module.split(".")[0] == "gandi_tasks":
+        return "gandi_tasks"
     parts = module.split(".")
     return ".".join(parts[:2]) if len(parts) > 2 or f"gandi.{parts[-1]}" in ALLOWED else TOP_LEVEL
 
@@ -70,15 +81,20 @@ def test_every_module_has_a_layer_and_gandi_keeps_few_top_level_modules():
 
 def test_each_sub_package_imports_only_the_layers_below_it():
     internal, _ = import_graph()
-    wrong = [f"{m} imports {n}" for m, imported in internal.items() for n in sorted(imported)
-             if package_of(m) != TOP_LEVEL and package_of(n) not in ALLOWED[package_of(m)] | {package_of(m)}
-             and n not in ("gandi", "tasks")]
+    wrong = [
+        f"{m} imports {n}"
+        for m, imported in internal.items()
+        for n in sorted(imported)
+        if package_of(m) != TOP_LEVEL
+        and package_of(n) not in ALLOWED[package_of(m)] | {package_of(m)}
+        and n not in ("gandi", "gandi_tasks")
+    ]
     assert not wrong, "\n".join(wrong)
 
 
 def test_no_module_graph_has_a_circle():
     internal, _ = import_graph()
-    edges = {m: {n for n in imported if n not in ("gandi", "tasks")} for m, imported in internal.items()}
+    edges = {m: {n for n in imported if n not in ("gandi", "gandi_tasks")} for m, imported in internal.items()}
     state: dict[str, str] = {}
 
     def visit(module: str, path: list[str]) -> None:
@@ -106,7 +122,7 @@ def reach(module: str, internal: dict[str, set[str]]) -> set[str]:
 def test_the_planner_and_the_tasks_reach_neither_torch_nor_matplotlib():
     internal, external = import_graph()
     for module in internal:
-        if package_of(module) in ("gandi.plan", "tasks"):
+        if package_of(module) in ("gandi.plan", "gandi_tasks"):
             heavy = {f"{m}: {n}" for m in reach(module, internal) for n in external[m] if n in HEAVY}
             assert not heavy, f"{module} reaches {sorted(heavy)}"
 

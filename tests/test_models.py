@@ -7,14 +7,14 @@ import numpy as np
 import pytest
 from omegaconf import open_dict
 
+from gandi.config.settings import RunSettings
 from gandi.config.validation import validate
-from gandi.plan.data import ActionScaler, LabelledActions
 from gandi.core.errors import ConfigError
+from gandi.core.rng import Streams
 from gandi.learn.fitting import train_sampler
 from gandi.learn.registry import MODELS, ModelSpec, model_spec
-from gandi.core.rng import Streams
-from gandi.config.settings import RunSettings
-from tasks.toy_gmm import ToyGMM
+from gandi.plan.data import ActionScaler, LabelledActions
+from gandi_tasks.toy_gmm import ToyGMM
 
 
 def off_target_only(inputs):
@@ -35,8 +35,13 @@ def test_a_registered_model_trains_and_loads_without_other_changes(compose_cfg, 
     validate(cfg)  # the config check reads the registry
     domain = ToyGMM.from_config(cfg.domain)
     on, off = domain.sample_experience(Streams(0).toy_experience())
-    trained = train_sampler(RunSettings.from_config(cfg).learn, LabelledActions.without_context(on, off),
-                            ActionScaler(domain.action_low, domain.action_high), tmp_path, logger=None)
+    trained = train_sampler(
+        RunSettings.from_config(cfg).learn,
+        LabelledActions.without_context(on, off),
+        ActionScaler(domain.action_low, domain.action_high),
+        tmp_path,
+        logger=None,
+    )
     assert trained.info["n_train"] == len(off)  # it trained on what its builder returned
     checkpoint = sorted((tmp_path / "checkpoints").glob("epoch_*.pt"))[-1]
     sampler = model_spec(registered).load_sampler(str(checkpoint), "cpu")
@@ -48,7 +53,9 @@ def test_an_unknown_model_is_refused_naming_the_key(compose_cfg):
     cfg = compose_cfg("domain=toy_gmm")
     with open_dict(cfg):
         cfg.model.name = "not_a_model"
-    with pytest.raises(ConfigError, match=r"model\.name: must be one of \['uniform', 'gan', .*'gandi'.*\] \(got 'not_a_model'\)"):
+    with pytest.raises(
+        ConfigError, match=r"model\.name: must be one of \['uniform', 'gan', .*'gandi'.*\] \(got 'not_a_model'\)"
+    ):
         validate(cfg)
 
 

@@ -9,10 +9,10 @@ import pytest
 import torch
 import torch.nn.functional as F
 
-from gandi.plan.data import ActionScaler
 from gandi.core.errors import ConfigError
-from gandi.learn.nets import ArchConfig, ConditionalNet, ConvContext, distinct_rows
 from gandi.learn.generator import GeneratorSampler
+from gandi.learn.nets import ArchConfig, ConditionalNet, ConvContext, distinct_rows
+from gandi.plan.data import ActionScaler
 
 DENSE = ArchConfig("dense", noise_dim=4, d_hidden=(64, 64), g_hidden=(64, 64), w_hidden=(64, 64))
 CONV = ArchConfig("conv", noise_dim=4, d_hidden=(32, 256, 32), g_hidden=(32, 32, 32), w_hidden=(32, 32, 32))
@@ -60,7 +60,7 @@ def test_shared_contexts_are_encoded_once_with_the_same_outputs_and_gradients():
     batched.sum().backward()
     grads = [p.grad.clone() for p in d.parameters()]
     d.zero_grad()
-    one_by_one = torch.cat([d(x[i:i + 1], c[i:i + 1]) for i in range(12)])
+    one_by_one = torch.cat([d(x[i : i + 1], c[i : i + 1]) for i in range(12)])
     one_by_one.sum().backward()
     assert calls[0] == 3  # the batched call encoded 3 contexts, not 12
     torch.testing.assert_close(batched, one_by_one, rtol=1e-5, atol=1e-6)
@@ -83,11 +83,11 @@ def test_channels_last_conv_stack_equals_torch_convolutions_forward_and_backward
     enc = ConvContext(context_shape, 16, "leaky_relu")
     c = torch.randn(9, *context_shape)
     ours = enc.features(c, dict(enc.named_parameters()))
-    (ours ** 2).sum().backward()
+    (ours**2).sum().backward()
     ours_grads = [p.grad.clone() for p in enc.parameters()]
     enc.zero_grad()
     reference = _torch_conv_stack(enc, c)
-    (reference ** 2).sum().backward()
+    (reference**2).sum().backward()
     assert ours.shape == (9, enc.out_dim)
     torch.testing.assert_close(ours, reference, rtol=1e-5, atol=1e-6)
     for mine, p in zip(ours_grads, enc.parameters()):
@@ -107,8 +107,10 @@ def test_distinct_rows_per_batch_keep_first_occurrences_in_order():
 def test_stacked_weights_encode_each_seed_with_its_own():
     torch.manual_seed(0)
     encoders = [ConvContext((6, 2), 8, "relu") for _ in range(3)]
-    stacked = {name: torch.stack([dict(e.named_parameters())[name] for e in encoders])
-               for name, _ in encoders[0].named_parameters()}
+    stacked = {
+        name: torch.stack([dict(e.named_parameters())[name] for e in encoders])
+        for name, _ in encoders[0].named_parameters()
+    }
     c = torch.randn(3, 4, 6, 2)[:, [0, 1, 0, 2, 3, 3]]  # per seed 6 rows over 4 distinct contexts
     c[1, :] = c[1, 0]  # seed 1: one distinct context
     together = encoders[0].forward_with(c, stacked)
@@ -120,8 +122,9 @@ def test_glorot_init_zeroes_biases_and_draws_weights_uniformly_within_the_glorot
     """Glorot-uniform: U(-b, b) with b = sqrt(6 / (fan_in + fan_out)), the fans counted over the
     kernel's receptive field for a conv layer, so the weights' std is b / sqrt(3)."""
     torch.manual_seed(0)
-    glorot = ArchConfig("conv", noise_dim=32, d_hidden=(32, 256, 32), g_hidden=(32, 32, 32), w_hidden=(32, 32, 32),
-                        init="glorot")
+    glorot = ArchConfig(
+        "conv", noise_dim=32, d_hidden=(32, 256, 32), g_hidden=(32, 32, 32), w_hidden=(32, 32, 32), init="glorot"
+    )
     net = ConditionalNet(glorot.generator(4, (10, 2)))
     layers = [m for m in net.modules() if isinstance(m, (torch.nn.Linear, torch.nn.Conv2d))]
     assert len(layers) == 4 + 4  # the conv stack and the head
@@ -132,7 +135,7 @@ def test_glorot_init_zeroes_biases_and_draws_weights_uniformly_within_the_glorot
         assert torch.all(m.bias == 0) and m.weight.abs().max() <= bound
         assert m.weight.abs().max() > 0.9 * bound  # drawn across the whole bound
         if m.weight.numel() >= 1000:
-            assert m.weight.std().item() == pytest.approx(bound / 3 ** 0.5, rel=0.05)
+            assert m.weight.std().item() == pytest.approx(bound / 3**0.5, rel=0.05)
     default = ConditionalNet(CONV.generator(4, (10, 2)))
     assert any(torch.any(m.bias != 0) for m in default.modules() if isinstance(m, torch.nn.Linear))
     spec = glorot.generator(4, (10, 2))

@@ -6,16 +6,32 @@ from __future__ import annotations
 import json
 
 import pytest
-
 from test_cli import ROOT, gandi_cli
 
-KEYS = {"domain", "model", "episodes", "seed", "success_rate", "ci95_low", "ci95_high", "repetitions", "budget",
-        "mean_planning_seconds", "mean_expansions"}
+KEYS = {
+    "domain",
+    "model",
+    "episodes",
+    "seed",
+    "success_rate",
+    "ci95_low",
+    "ci95_high",
+    "repetitions",
+    "budget",
+    "mean_planning_seconds",
+    "mean_expansions",
+}
 
 
 def test_uniform_sampler_success_rate_on_held_out_instances(tmp_path):
-    gandi_cli(f"hydra.run.dir={tmp_path}", f"collect.cache_dir={tmp_path / 'cache'}", "domain=bin_packing",
-              "model=uniform", "eval.repetitions=8", cwd=ROOT)
+    gandi_cli(
+        f"hydra.run.dir={tmp_path}",
+        f"collect.cache_dir={tmp_path / 'cache'}",
+        "domain=bin_packing",
+        "model=uniform",
+        "eval.repetitions=8",
+        cwd=ROOT,
+    )
     r = json.loads((tmp_path / "results.json").read_text())
     assert KEYS <= set(r) and r["repetitions"] == 8 and r["model"] == "uniform"
     assert r["ci95_low"] <= r["success_rate"] <= r["ci95_high"]
@@ -25,8 +41,15 @@ def test_uniform_sampler_success_rate_on_held_out_instances(tmp_path):
 @pytest.mark.parametrize("model", ["gan", "gandi"])
 def test_learned_sampler_collects_trains_and_evaluates(tmp_path, model):
     cache = tmp_path / "cache"
-    args = [f"collect.cache_dir={cache}", "domain=bin_packing", f"model={model}", "train.episodes=3",
-            "train.max_epochs=2", "eval.repetitions=4", "train.histograms=false"]
+    args = [
+        f"collect.cache_dir={cache}",
+        "domain=bin_packing",
+        f"model={model}",
+        "train.episodes=3",
+        "train.max_epochs=2",
+        "eval.repetitions=4",
+        "train.histograms=false",
+    ]
     gandi_cli(f"hydra.run.dir={tmp_path / 'run'}", *args, cwd=ROOT)
     r = json.loads((tmp_path / "run" / "results.json").read_text())
     assert KEYS <= set(r) and r["episodes"] == 3 and r["experience"]["episodes"] == 3
@@ -44,22 +67,32 @@ def test_learned_sampler_collects_trains_and_evaluates(tmp_path, model):
     gandi_cli(f"hydra.run.dir={tmp_path / 'again'}", *args, cwd=ROOT)
     assert snapshot(cache) == before
     again = json.loads((tmp_path / "again" / "results.json").read_text())
-    assert again["experience"] == r["experience"] == {"cache": str(key_dir), "episodes": 3,
-                                                      "failed_searches": len(manifest["failed_seeds"])}
+    assert (
+        again["experience"]
+        == r["experience"]
+        == {"cache": str(key_dir), "episodes": 3, "failed_searches": len(manifest["failed_seeds"])}
+    )
     assert (again["training"]["n_on_target"], again["training"]["n_off_target"]) == (
-        r["training"]["n_on_target"], r["training"]["n_off_target"])
+        r["training"]["n_on_target"],
+        r["training"]["n_off_target"],
+    )
 
 
 def snapshot(folder) -> dict[str, tuple[int, bytes]]:
     """Every data file under ``folder`` (not the lock files) with its mtime and contents."""
-    return {str(p.relative_to(folder)): (p.stat().st_mtime_ns, p.read_bytes())
-            for p in sorted(folder.rglob("*")) if p.is_file() and p.name != ".lock"}
+    return {
+        str(p.relative_to(folder)): (p.stat().st_mtime_ns, p.read_bytes())
+        for p in sorted(folder.rglob("*"))
+        if p.is_file() and p.name != ".lock"
+    }
 
 
 def test_collect_stage_only_collects(compose_cfg, tmp_path):
     from gandi.main import run
 
-    cfg = compose_cfg("domain=bin_packing", "stage=collect", "train.episodes=2", f"collect.cache_dir={tmp_path / 'cache'}")
+    cfg = compose_cfg(
+        "domain=bin_packing", "stage=collect", "train.episodes=2", f"collect.cache_dir={tmp_path / 'cache'}"
+    )
     r = run(cfg, tmp_path / "run")
     assert r["experience"]["episodes"] == 2 and "success_rate" not in r
     assert not (tmp_path / "run" / "checkpoints").exists()
@@ -69,8 +102,15 @@ def test_collect_stage_only_collects(compose_cfg, tmp_path):
 def test_train_stage_trains_without_selection_or_evaluation(compose_cfg, tmp_path):
     from gandi.main import run
 
-    cfg = compose_cfg("domain=bin_packing", "model=gan", "stage=train", "train.episodes=2", "train.max_epochs=3",
-                      "train.histograms=false", f"collect.cache_dir={tmp_path / 'cache'}")
+    cfg = compose_cfg(
+        "domain=bin_packing",
+        "model=gan",
+        "stage=train",
+        "train.episodes=2",
+        "train.max_epochs=3",
+        "train.histograms=false",
+        f"collect.cache_dir={tmp_path / 'cache'}",
+    )
     r = run(cfg, tmp_path / "run")
     assert r["training"]["epochs"] == 3 and "success_rate" not in r and "chosen_epoch" not in r
     assert (tmp_path / "run" / "checkpoints" / "epoch_003.pt").is_file()
@@ -78,9 +118,18 @@ def test_train_stage_trains_without_selection_or_evaluation(compose_cfg, tmp_pat
 
 
 def test_uniform_mix_runs_and_is_recorded_with_the_coverage(tmp_path):
-    args = [f"collect.cache_dir={tmp_path / 'cache'}", "domain=bin_packing", "model=gandi", "train.episodes=2",
-            "train.max_epochs=2", "eval.repetitions=4", "eval.select_trials=2", "train.histograms=false",
-            "planner.budget.max_samples=300", "eval.compare_uniform=false"]
+    args = [
+        f"collect.cache_dir={tmp_path / 'cache'}",
+        "domain=bin_packing",
+        "model=gandi",
+        "train.episodes=2",
+        "train.max_epochs=2",
+        "eval.repetitions=4",
+        "eval.select_trials=2",
+        "train.histograms=false",
+        "planner.budget.max_samples=300",
+        "eval.compare_uniform=false",
+    ]
     gandi_cli(f"hydra.run.dir={tmp_path / 'mixed'}", *args, "eval.uniform_mix=0.5", cwd=ROOT)
     r = json.loads((tmp_path / "mixed" / "results.json").read_text())
     assert r["uniform_mix"] == 0.5 and 0 < r["feasible_share"] <= 1

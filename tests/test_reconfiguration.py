@@ -10,9 +10,9 @@ import pytest
 
 from gandi.plan.samplers import domain_uniform_sampler
 from gandi.plan.search import Budget, search
-from tasks import pybullet_world as pw
-from tasks import reconfiguration as rc
-from tasks.side_grasp import ANGLE_TOLERANCE, POSITION_TOLERANCE
+from gandi_tasks import pybullet_world as pw
+from gandi_tasks import reconfiguration as rc
+from gandi_tasks.side_grasp import ANGLE_TOLERANCE, POSITION_TOLERANCE
 
 TARGET = (0.0, rc.TARGET_Y)
 # obstacle 0 stands right in front of the target; 1-4 line the right wall, front to back
@@ -36,7 +36,7 @@ def move(choice: int, x: float, y: float) -> np.ndarray:
 
 
 def with_obstacle(state: rc.State, i: int, xy: rc.Placement) -> rc.State:
-    return state[:i] + (xy,) + state[i + 1:]
+    return state[:i] + (xy,) + state[i + 1 :]
 
 
 def test_goal_blocked_by_an_obstacle_in_front_and_clear_once_it_is_moved_aside(domain, blocked):
@@ -83,8 +83,13 @@ def test_stored_target_configurations_grasp_the_target_within_tolerance(domain):
     for joints, orientation, aabbs in configs:
         assert np.all(joints >= pw.PANDA_LOWER) and np.all(joints <= pw.PANDA_UPPER)
         pw.set_joint_positions(world.client, world.robot, pw.PANDA_ARM_JOINTS, joints)
-        pos_err, ang_err = pw.link_pose_error(world.client, world.robot, pw.PANDA_GRASP_LINK,
-                                              rc.grasp_position(*TARGET), rc.GRASP_ORIENTATIONS[orientation])
+        pos_err, ang_err = pw.link_pose_error(
+            world.client,
+            world.robot,
+            pw.PANDA_GRASP_LINK,
+            rc.grasp_position(*TARGET),
+            rc.GRASP_ORIENTATIONS[orientation],
+        )
         assert pos_err <= POSITION_TOLERANCE and ang_err <= ANGLE_TOLERANCE
         assert aabbs.shape[1:] == (2, 3) and np.all(aabbs[:, 0] <= aabbs[:, 1])
     # targets beyond the arm's reach at the back right have none, and are never a goal
@@ -219,8 +224,15 @@ def test_uniform_sampler_shape_ranges_and_choices(domain):
 
 
 def test_breadth_first_search_with_the_uniform_sampler_solves_an_easy_instance(domain, blocked):
-    result = search(domain, blocked, domain.uniform_sampler(), np.random.default_rng(0), k=3, policy="bfs",
-                    budget=Budget(max_samples=600))
+    result = search(
+        domain,
+        blocked,
+        domain.uniform_sampler(),
+        np.random.default_rng(0),
+        k=3,
+        policy="bfs",
+        budget=Budget(max_samples=600),
+    )
     assert result.success and result.stats.stop == "goal"
     state = domain.initial_state(blocked)
     for action in result.plan:
@@ -234,8 +246,15 @@ def test_moving_a_non_blocker_is_a_no_progress_move_and_the_search_counts_them(d
     assert sideways.feasible and domain.heuristic(blocked, sideways.state) == domain.heuristic(blocked, SCENE) == 1.0
     aside = domain.step(blocked, SCENE, move(0, 0.18, 0.3))  # the blocker out of the corridor
     assert aside.feasible and domain.heuristic(blocked, aside.state) == 0.0
-    result = search(domain, domain.instance(1_000_000), domain.uniform_sampler(), np.random.default_rng(0), k=3,
-                    policy="bfs", budget=Budget(max_samples=300))
+    result = search(
+        domain,
+        domain.instance(1_000_000),
+        domain.uniform_sampler(),
+        np.random.default_rng(0),
+        k=3,
+        policy="bfs",
+        budget=Budget(max_samples=300),
+    )
     nodes = result.nodes
     assert result.stats.no_progress == sum(n.h == nodes[n.parent].h for n in nodes[1:]) > 0
 
@@ -244,8 +263,15 @@ def test_seeded_searches_are_identical(domain):
     instance = domain.instance(1_000_000)
 
     def run() -> tuple:
-        result = search(domain, instance, domain.uniform_sampler(), np.random.default_rng(7), k=3, policy="bfs",
-                        budget=Budget(max_samples=150))
+        result = search(
+            domain,
+            instance,
+            domain.uniform_sampler(),
+            np.random.default_rng(7),
+            k=3,
+            policy="bfs",
+            budget=Budget(max_samples=150),
+        )
         stats = result.stats.to_dict()
         stats.pop("seconds"), stats.pop("sampler_seconds"), stats.pop("transition_seconds")
         return [(n.state, n.parent, None if n.action is None else tuple(n.action)) for n in result.nodes], stats

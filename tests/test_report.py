@@ -5,35 +5,45 @@ from __future__ import annotations
 
 import csv
 import json
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import matplotlib.image
 import numpy as np
 import pytest
 import torch
 import yaml
+from conftest import CONF
 from matplotlib.collections import PathCollection
 from matplotlib.colors import to_rgb
 
-from conftest import CONF
-
+from gandi.core.plots import plt
 from gandi.learn.callbacks import epoch_checkpoint_name
 from gandi.learn.checkpoint import GENERATOR_FORMAT, save_checkpoint
-from gandi.plan.experience import Episode, ExperienceCache
 from gandi.learn.gan import GANModule, GanOptim
-from gandi.learn.nets import ArchConfig
-from gandi.report.sweep_report import aggregate, csv_rows, main, sample_jobs, success_curves
-from gandi.core.plots import plt
-from gandi.report.sample_figure import (N_SAMPLES, PANEL_WIDTH, SampleInstance, SamplePanel, choose_episode, draw_samples,
-                                 job_domain, plotted_actions, root_context, sample_data, sample_layout)
-from gandi.report.sweep_results import FinishedJob, ReportError, expected_jobs, gather
 from gandi.learn.generator import GeneratorSampler
-from tasks.bin_packing import DEFAULT_GEOMETRY, BinPacking
-from tasks.reconfiguration import Reconfiguration
+from gandi.learn.nets import ArchConfig
+from gandi.plan.experience import Episode, ExperienceCache
+from gandi.report.sample_figure import (
+    N_SAMPLES,
+    PANEL_WIDTH,
+    SampleInstance,
+    SamplePanel,
+    choose_episode,
+    draw_samples,
+    job_domain,
+    plotted_actions,
+    root_context,
+    sample_data,
+    sample_layout,
+)
 from gandi.report.sample_layouts import LAYOUTS, bin_packing_layout, reconfiguration_layout, stow_layout
 from gandi.report.scenes import reconfiguration_moves, reconfiguration_unreachable
-from tasks.stow import Stow
+from gandi.report.sweep_report import aggregate, csv_rows, main, sample_jobs, success_curves
+from gandi.report.sweep_results import FinishedJob, ReportError, expected_jobs, gather
+from gandi_tasks.bin_packing import DEFAULT_GEOMETRY, BinPacking
+from gandi_tasks.reconfiguration import Reconfiguration
+from gandi_tasks.stow import Stow
 
 ARCH = ArchConfig("dense", noise_dim=4, d_hidden=(16,), g_hidden=(16,), w_hidden=(16,))
 OPTIM = GanOptim("stable", 2e-4, 2e-4, (0.5, 0.999), 0.999)
@@ -45,14 +55,20 @@ PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 BIN_PACKING_CFG = yaml.safe_load((CONF / "domain" / "bin_packing.yaml").read_text())
 
 
-def write_generator_checkpoint(path: Path, low=ACTION_LOW, high=ACTION_HIGH, context_mean=(6.0, 0.08),
-                               context_std=(1.0, 0.01)) -> None:
+def write_generator_checkpoint(
+    path: Path, low=ACTION_LOW, high=ACTION_HIGH, context_mean=(6.0, 0.08), context_std=(1.0, 0.01)
+) -> None:
     """A tiny dense generator; its action box (low, high) and context shape (context_mean's) as given."""
     torch.manual_seed(0)
     shape = np.shape(context_mean)
     module = GANModule(ARCH.discriminator(len(low), shape), ARCH.generator(len(low), shape), OPTIM)
-    meta = {"model": "gan", "action_low": list(low), "action_high": list(high),
-            "context_mean": np.asarray(context_mean).tolist(), "context_std": np.asarray(context_std).tolist()}
+    meta = {
+        "model": "gan",
+        "action_low": list(low),
+        "action_high": list(high),
+        "context_mean": np.asarray(context_mean).tolist(),
+        "context_std": np.asarray(context_std).tolist(),
+    }
     save_checkpoint(path, {"epoch": 7, "global_step": 7, "meta": meta, **module.export_weights()}, GENERATOR_FORMAT)
 
 
@@ -64,8 +80,17 @@ def write_cache(root: Path, episodes: Sequence[Episode] | None = None) -> Path:
         for seed, omega, n_on in [(0, OMEGA_6, 6), (1, OMEGA_5, 5)]:
             rng = np.random.default_rng(seed)
             on = rng.uniform(ACTION_LOW, ACTION_HIGH, size=(n_on, 2))
-            episodes.append(Episode(seed, omega, np.zeros(0), np.repeat(omega[None], n_on, 0), on,
-                                    np.repeat(omega[None], 3, 0), rng.uniform(ACTION_LOW, ACTION_HIGH, size=(3, 2))))
+            episodes.append(
+                Episode(
+                    seed,
+                    omega,
+                    np.zeros(0),
+                    np.repeat(omega[None], n_on, 0),
+                    on,
+                    np.repeat(omega[None], 3, 0),
+                    rng.uniform(ACTION_LOW, ACTION_HIGH, size=(3, 2)),
+                )
+            )
     cache = ExperienceCache(root, {"domain": root.name, "seed_start": 0})
     for episode in episodes:
         cache.add(episode, episode.seed)
@@ -73,8 +98,17 @@ def write_cache(root: Path, episodes: Sequence[Episode] | None = None) -> Path:
 
 
 def results(model: str, episodes: int, seed: int, rate: float, cache: Path) -> dict:
-    r = {"domain": "bin_packing", "model": model, "episodes": episodes, "seed": seed, "success_rate": rate,
-         "ci95_low": rate - 0.1, "ci95_high": rate + 0.1, "repetitions": 100, "ci_method": "wilson"}
+    r = {
+        "domain": "bin_packing",
+        "model": model,
+        "episodes": episodes,
+        "seed": seed,
+        "success_rate": rate,
+        "ci95_low": rate - 0.1,
+        "ci95_high": rate + 0.1,
+        "repetitions": 100,
+        "ci_method": "wilson",
+    }
     if model != "uniform":
         r.update(chosen_epoch=7, experience={"cache": str(cache), "episodes": episodes})
     return r
@@ -101,7 +135,7 @@ def first_panel_pixels(png: Path) -> tuple[int, int]:
     column, left of the legends: pixels between white and tab:blue (the samples' alpha blends
     them over the white background), and tab:green ones."""
     image = matplotlib.image.imread(png)[..., :3]
-    image = image[:, :int(PANEL_WIDTH * 120)]  # draw_samples draws at 120 dpi
+    image = image[:, : int(PANEL_WIDTH * 120)]  # draw_samples draws at 120 dpi
     blue = np.array(to_rgb("tab:blue")) - 1.0
     share = ((image - 1.0) @ blue) / (blue @ blue)
     off_line = np.linalg.norm(image - (1.0 + share[..., None] * blue), axis=-1)
@@ -148,8 +182,12 @@ def test_failed_and_absent_jobs_are_named_and_the_rest_reported(sweep, tmp_path,
 
     with open(out / "results.csv", newline="") as f:
         rows = list(csv.DictReader(f))
-    assert [(r["model"], r["episodes"]) for r in rows] == [("uniform", "10"), ("uniform", "20"), ("gan", "20"),
-                                                           ("gandi", "10")]
+    assert [(r["model"], r["episodes"]) for r in rows] == [
+        ("uniform", "10"),
+        ("uniform", "20"),
+        ("gan", "20"),
+        ("gandi", "10"),
+    ]
     for r in rows:
         rate = RATES[r["model"], int(r["episodes"])]
         assert float(r["success_rate"]) == rate and float(r["ci95_low"]) == pytest.approx(rate - 0.1)
@@ -168,13 +206,18 @@ def test_failed_and_absent_jobs_are_named_and_the_rest_reported(sweep, tmp_path,
 def test_the_report_goes_into_the_sweep_folder_by_default(sweep):
     assert main([str(sweep)]) == 0
     assert {"results.csv", "missing_jobs.txt", "summary.txt", "success_rate.png", "samples.png"} <= {
-        p.name for p in sweep.iterdir()}
+        p.name for p in sweep.iterdir()
+    }
 
 
 def test_the_expected_jobs_are_hydras_product_in_hydras_rendering(tmp_path):
     path = tmp_path / "multirun.yaml"
-    record = {"hydra": {"sweeper": {"params": {"seed": "range(0,2)"}},
-                        "overrides": {"task": ["model=gan,gandi", "train.histograms=false"]}}}
+    record = {
+        "hydra": {
+            "sweeper": {"params": {"seed": "range(0,2)"}},
+            "overrides": {"task": ["model=gan,gandi", "train.histograms=false"]},
+        }
+    }
     path.write_text(yaml.safe_dump(record))
     jobs = expected_jobs(path)
     assert [(j["model"], j["seed"]) for j in jobs] == [("gan", "0"), ("gandi", "0"), ("gan", "1"), ("gandi", "1")]
@@ -198,7 +241,9 @@ def test_seeds_are_averaged_with_a_band_over_their_intervals(tmp_path):
         write_job(sweep, seed, ["model=gan", "train.episodes=5", f"seed={seed}"], results("gan", 5, seed, rate, cache))
     write_job(sweep, 3, ["model=gan", "train.episodes=15", "seed=0"], results("gan", 15, 0, 0.7, cache))
     for seed in (0, 1):
-        write_job(sweep, 4 + seed, ["model=uniform", f"seed={seed}"], results("uniform", None, seed, 0.3 + seed / 10, cache))
+        write_job(
+            sweep, 4 + seed, ["model=uniform", f"seed={seed}"], results("uniform", None, seed, 0.3 + seed / 10, cache)
+        )
     points = aggregate(csv_rows(gather(sweep).finished))
     by_key = {(p.model, p.episodes): p for p in points}
     gan5 = by_key["gan", 5]
@@ -317,8 +362,9 @@ def reconfiguration_sweep(tmp_path) -> Path:
         (job / "config_resolved.yaml").write_text(yaml.safe_dump({"domain": domain_cfg, "model": {"name": model}}))
         r = {**results(model, 10, 0, 0.5, cache), "domain": "reconfiguration"}
         (job / "results.json").write_text(json.dumps(r))
-        write_generator_checkpoint(job / "checkpoints" / epoch_checkpoint_name(7), RC_LOW, RC_HIGH,
-                                   np.full((6, 2), 0.2), np.full((6, 2), 0.1))
+        write_generator_checkpoint(
+            job / "checkpoints" / epoch_checkpoint_name(7), RC_LOW, RC_HIGH, np.full((6, 2), 0.2), np.full((6, 2), 0.1)
+        )
     return sweep
 
 
@@ -349,8 +395,15 @@ def test_reconfiguration_samples_use_the_root_context_and_the_placement_columns(
 def test_the_root_context_is_the_first_on_target_context():
     episode = reconfiguration_episode(0)
     np.testing.assert_array_equal(root_context(episode, Path("cache")), episode.on_contexts[0])
-    empty = Episode(5, episode.omega, episode.s0, episode.on_contexts[:0], episode.on_actions[:0],
-                    episode.off_contexts, episode.off_actions)
+    empty = Episode(
+        5,
+        episode.omega,
+        episode.s0,
+        episode.on_contexts[:0],
+        episode.on_actions[:0],
+        episode.off_contexts,
+        episode.off_actions,
+    )
     with pytest.raises(ReportError, match="seed 5 has no on-target actions"):
         root_context(empty, Path("cache"))
 
@@ -367,8 +420,12 @@ def test_the_plotted_columns_are_the_generators():
 
 
 def test_the_episode_is_chosen_by_seed_or_by_the_layouts_preference():
-    bins = [Episode(s, np.array([n, 0.07]), np.zeros(0), np.zeros((1, 2)), np.zeros((1, 2)), np.zeros((0, 2)),
-                    np.zeros((0, 2))) for s, n in ((10, 6), (11, 5), (12, 5))]
+    bins = [
+        Episode(
+            s, np.array([n, 0.07]), np.zeros(0), np.zeros((1, 2)), np.zeros((1, 2)), np.zeros((0, 2)), np.zeros((0, 2))
+        )
+        for s, n in ((10, 6), (11, 5), (12, 5))
+    ]
     prefer_episode = bin_packing_layout(DEFAULT_GEOMETRY).prefer_episode
     n_obj = lambda n: lambda omega: prefer_episode(omega, n)  # noqa: E731
     assert choose_episode(bins, n_obj(5), None, Path("c")).seed == 11
@@ -394,12 +451,16 @@ def test_the_domain_layouts_and_a_plain_scatter_without_one():
 
 def test_the_domains_are_laid_out_by_name():
     """Needs LAYOUTS' entries for BinPacking, Stow and Reconfiguration, built from each domain's values."""
-    for planning, layout, action_dim in ((BinPacking.wide(), bin_packing_layout(BinPacking.wide().geometry), 2),
-                                         (Stow(), stow_layout(), 4), (Reconfiguration(), reconfiguration_layout(), 2)):
+    for planning, layout, action_dim in (
+        (BinPacking.wide(), bin_packing_layout(BinPacking.wide().geometry), 2),
+        (Stow(), stow_layout(), 4),
+        (Reconfiguration(), reconfiguration_layout(), 2),
+    ):
         assert planning.name in LAYOUTS
         offered = sample_layout(planning, action_dim)
         assert [(v.title, v.columns, v.limits) for v in offered.views] == [
-            (v.title, v.columns, v.limits) for v in layout.views], planning.name
+            (v.title, v.columns, v.limits) for v in layout.views
+        ], planning.name
 
 
 def test_the_bin_packing_layout_draws_the_jobs_bin():
@@ -411,14 +472,22 @@ def test_the_bin_packing_layout_draws_the_jobs_bin():
 def test_the_stow_layout_draws_bins_bases_and_the_reach_note(tmp_path):
     rng = np.random.default_rng(0)
     obstacles = np.column_stack([rng.uniform(-0.65, 0.65, 10), rng.uniform(0.03, 0.27, 10)]).astype(np.float32)
-    on = np.column_stack([rng.uniform(-0.6, 0.6, 8), rng.uniform(0.05, 0.25, 8), rng.uniform(-0.6, 0.6, 8),
-                          rng.uniform(-1.0, -0.4, 8)])
-    episode = Episode(7, obstacles.ravel(), np.zeros(0), np.repeat(obstacles[None], 8, 0), on, np.zeros((0, 10, 2)),
-                      np.zeros((0, 4)))
+    on = np.column_stack(
+        [rng.uniform(-0.6, 0.6, 8), rng.uniform(0.05, 0.25, 8), rng.uniform(-0.6, 0.6, 8), rng.uniform(-1.0, -0.4, 8)]
+    )
+    episode = Episode(
+        7, obstacles.ravel(), np.zeros(0), np.repeat(obstacles[None], 8, 0), on, np.zeros((0, 10, 2)), np.zeros((0, 4))
+    )
     instance = SampleInstance("stow", episode, obstacles, on, Stow())
     job = FinishedJob(tmp_path, {}, {"episodes": 10, "chosen_epoch": 7})
-    panel = SamplePanel("gan", job, rng.uniform(Stow.action_low, Stow.action_high, (N_SAMPLES, 4)), on,
-                        Stow.action_low, Stow.action_high)
+    panel = SamplePanel(
+        "gan",
+        job,
+        rng.uniform(Stow.action_low, Stow.action_high, (N_SAMPLES, 4)),
+        on,
+        Stow.action_low,
+        Stow.action_high,
+    )
     fig = draw_samples(instance, [panel], stow_layout())
     try:
         placements, bases = fig.get_axes()
@@ -457,8 +526,17 @@ def test_selection_noise_ranks_and_correlates():
     assert spearman([1, 2, 3, 4], [10, 20, 30, 45]) == pytest.approx(1.0)
     assert spearman([1, 2, 3, 4], [4, 3, 2, 1]) == pytest.approx(-1.0)
     assert spearman([1, 1, 1], [1, 2, 3]) is None
-    results = [{"model": "gandi", "episodes": 20, "seed": s, "chosen_epoch": 10, "selection": {"10": score},
-                "success_rate": rate} for s, (score, rate) in enumerate([(0.2, 0.1), (0.5, 0.3), (0.9, 0.4)])]
+    results = [
+        {
+            "model": "gandi",
+            "episodes": 20,
+            "seed": s,
+            "chosen_epoch": 10,
+            "selection": {"10": score},
+            "success_rate": rate,
+        }
+        for s, (score, rate) in enumerate([(0.2, 0.1), (0.5, 0.3), (0.9, 0.4)])
+    ]
     results.append({"model": "uniform", "episodes": 20, "seed": 0, "success_rate": 0.5})  # no selection: left out
     text = selection_text(results)
     assert "all learned" in text and "+1.00" in text and "+0.27" in text  # mean optimism (0.3 + 0.2 + 0.5) / 3

@@ -4,14 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from dead_end_domain import DeadEndDomain
+from line_domain import LineDomain
 
-from gandi.plan.data import ActionScaler
 from gandi.core.errors import ConfigError
+from gandi.plan.data import ActionScaler
 from gandi.plan.experience import Episode
 from gandi.plan.samplers import UniformSampler
 from gandi.plan.search import QUEUE_POLICIES, Budget, search
-from dead_end_domain import DeadEndDomain
-from line_domain import LineDomain
 
 UNIFORM = UniformSampler(ActionScaler(np.array([-1.0]), np.array([1.0])))
 
@@ -42,7 +42,9 @@ def test_breadth_first_expands_shallow_nodes_first():
 
 
 def test_astar_without_a_reconsideration_penalty_is_stuck_at_the_root():
-    result = _search(LineDomain(min_step=0.0), policy="astar", reconsider_penalty=0.0, budget=Budget(max_expansions=200))
+    result = _search(
+        LineDomain(min_step=0.0), policy="astar", reconsider_penalty=0.0, budget=Budget(max_expansions=200)
+    )
     assert not result.success and result.nodes[0].expansions == 200
 
 
@@ -102,8 +104,15 @@ def test_planner_settings_are_checked_when_built():
         PlannerSettings("best_first", 3, True, 0.0, Budget(max_samples=10))
     with pytest.raises(ConfigError, match="planner.k"):
         PlannerSettings("dfs", 0, True, 0.0, Budget(max_samples=10))
-    settings = PlannerSettings.from_config({"policy": "bfs", "k": 2, "reconsider": True, "reconsider_penalty": 0,
-                                            "budget": {"seconds": None, "max_samples": 50, "max_expansions": None}})
+    settings = PlannerSettings.from_config(
+        {
+            "policy": "bfs",
+            "k": 2,
+            "reconsider": True,
+            "reconsider_penalty": 0,
+            "budget": {"seconds": None, "max_samples": 50, "max_expansions": None},
+        }
+    )
     assert settings.with_budget(Budget(seconds=1.0)).budget == Budget(seconds=1.0) and settings.k == 2
 
 
@@ -121,15 +130,26 @@ def test_labels_are_exactly_the_solution_path_and_the_rest():
 
 def test_same_seed_and_count_budget_give_an_identical_search():
     domain = LineDomain(min_step=0.5)
-    a, b = _search(domain, seed=4, budget=Budget(max_samples=300)), _search(domain, seed=4, budget=Budget(max_samples=300))
+    a, b = (
+        _search(domain, seed=4, budget=Budget(max_samples=300)),
+        _search(domain, seed=4, budget=Budget(max_samples=300)),
+    )
     assert [n.state for n in a.nodes] == [n.state for n in b.nodes]
-    assert a.stats.to_dict() | {"seconds": 0, "sampler_seconds": 0, "transition_seconds": 0} == \
-        b.stats.to_dict() | {"seconds": 0, "sampler_seconds": 0, "transition_seconds": 0}
+    assert a.stats.to_dict() | {"seconds": 0, "sampler_seconds": 0, "transition_seconds": 0} == b.stats.to_dict() | {
+        "seconds": 0,
+        "sampler_seconds": 0,
+        "transition_seconds": 0,
+    }
 
 
-@pytest.mark.parametrize("budget, stop", [(Budget(max_samples=30), "max_samples"),
-                                          (Budget(max_expansions=7), "max_expansions"),
-                                          (Budget(seconds=0.05), "seconds")])
+@pytest.mark.parametrize(
+    "budget, stop",
+    [
+        (Budget(max_samples=30), "max_samples"),
+        (Budget(max_expansions=7), "max_expansions"),
+        (Budget(seconds=0.05), "seconds"),
+    ],
+)
 def test_budgets_end_the_search_as_a_failure(budget, stop):
     domain = LineDomain(min_step=0.0, goal=(1e6, 1e6 + 1), limit=1e9)  # unreachable in time
     result = _search(domain, budget=budget, k=3)

@@ -13,11 +13,11 @@ import torch
 
 from gandi.learn.callbacks import ModelCheckpoint
 from gandi.learn.gan import GANModule, GanOptim
-from gandi.main import run
 from gandi.learn.nets import ArchConfig
 from gandi.learn.seed_batch import NotInStep, SeedBatchedGAN, StackedNet, batchable, fit_seed_batch
 from gandi.learn.trainer import ShuffledBatches, Trainer, seed_everything
 from gandi.learn.weighted_gan import WeightedGANModule
+from gandi.main import run
 
 STABLE = GanOptim("stable", 2e-4, 2e-4, (0.5, 0.999), 0.999)  # with the EMA generator
 PAPER = GanOptim("paper", 1e-3, 1e-3, (0.5, 0.999), None)
@@ -82,12 +82,20 @@ def test_a_batch_resumes_from_each_seeds_last_pt_as_a_single_run_would(tmp_path,
         return [Trainer(max_epochs=max_epochs, seed=s, callbacks=[ModelCheckpoint(root / f"seed{s}")]) for s in SEEDS]
 
     first = [_gan(case, s) for s in SEEDS]
-    fit_seed_batch(trainers(3, tmp_path), first, [ShuffledBatches(data, 32) for _ in SEEDS],
-                   [tmp_path / f"seed{s}" / "last.pt" for s in SEEDS])
+    fit_seed_batch(
+        trainers(3, tmp_path),
+        first,
+        [ShuffledBatches(data, 32) for _ in SEEDS],
+        [tmp_path / f"seed{s}" / "last.pt" for s in SEEDS],
+    )
     # a fresh batch of the seeds goes on from their last.pt files; seed 2 alone from its own, as a single run
     resumed = [_gan(case, s) for s in SEEDS[:2]]
-    fit_seed_batch(trainers(6, tmp_path)[:2], resumed, [ShuffledBatches(data, 32) for _ in SEEDS[:2]],
-                   [tmp_path / f"seed{s}" / "last.pt" for s in SEEDS[:2]])
+    fit_seed_batch(
+        trainers(6, tmp_path)[:2],
+        resumed,
+        [ShuffledBatches(data, 32) for _ in SEEDS[:2]],
+        [tmp_path / f"seed{s}" / "last.pt" for s in SEEDS[:2]],
+    )
     single = _gan(case, 2)
     Trainer(max_epochs=6, seed=2).fit(single, ShuffledBatches(data, 32), resume_from=tmp_path / "seed2" / "last.pt")
     for seed, module in zip(SEEDS, [*resumed, single]):
@@ -98,11 +106,16 @@ def test_a_batch_resumes_from_each_seeds_last_pt_as_a_single_run_would(tmp_path,
 
 def test_seeds_at_different_epochs_are_not_batched(tmp_path):
     data = _data("dense")
-    Trainer(max_epochs=2, seed=1, callbacks=[ModelCheckpoint(tmp_path / "seed1")]).fit(_gan("dense", 1),
-                                                                                        ShuffledBatches(data, 32))
+    Trainer(max_epochs=2, seed=1, callbacks=[ModelCheckpoint(tmp_path / "seed1")]).fit(
+        _gan("dense", 1), ShuffledBatches(data, 32)
+    )
     with pytest.raises(NotInStep, match="different epochs"):
-        fit_seed_batch([Trainer(max_epochs=4, seed=s) for s in (0, 1)], [_gan("dense", s) for s in (0, 1)],
-                       [ShuffledBatches(data, 32)] * 2, [NO_FILE, tmp_path / "seed1" / "last.pt"])
+        fit_seed_batch(
+            [Trainer(max_epochs=4, seed=s) for s in (0, 1)],
+            [_gan("dense", s) for s in (0, 1)],
+            [ShuffledBatches(data, 32)] * 2,
+            [NO_FILE, tmp_path / "seed1" / "last.pt"],
+        )
 
 
 def test_only_plain_gans_of_one_architecture_batch():
@@ -117,10 +130,22 @@ def test_only_plain_gans_of_one_architecture_batch():
         SeedBatchedGAN([_gan("dense", 0)], [{}])
 
 
-TOY = ["domain=toy_gmm", "domain.n_p=300", "train.max_epochs=3", "eval.n_samples=300", "eval.ratio_points=300",
-       "train.histograms=false", "train.figure_every=1000"]
+TOY = [
+    "domain=toy_gmm",
+    "domain.n_p=300",
+    "train.max_epochs=3",
+    "eval.n_samples=300",
+    "eval.ratio_points=300",
+    "train.histograms=false",
+    "train.figure_every=1000",
+]
 NOT_COMPARED = (  # timings, and which seeds shared the batch
-    "seconds", "train_seconds", "steps_per_second", "targets_seconds", "trained_with_seeds")
+    "seconds",
+    "train_seconds",
+    "steps_per_second",
+    "targets_seconds",
+    "trained_with_seeds",
+)
 
 
 def _comparable(results: dict) -> dict:
@@ -145,11 +170,15 @@ def test_a_seeds_job_writes_the_run_folders_of_its_seeds_alone(compose_cfg, tmp_
         assert a["distance_to_p"] == pytest.approx(b["distance_to_p"], abs=1e-3)
         # rounded to 3 decimals from values that differ by float rounding (~6e-8): one step apart at most
         assert a["training"].pop("spread_share") == pytest.approx(b["training"].pop("spread_share"), abs=1.5e-3)
-        assert {k: v for k, v in a.items() if k not in ("distance_to_p", "mmd_to_p", "off_mode_fraction")} == \
-            {k: v for k, v in b.items() if k not in ("distance_to_p", "mmd_to_p", "off_mode_fraction")}
-        assert (folder / "config_resolved.yaml").read_text() == (tmp_path / f"alone{seed}" / "config_resolved.yaml").read_text()
-        assert sorted(p.name for p in (folder / "checkpoints").iterdir()) == \
-            sorted(p.name for p in (tmp_path / f"alone{seed}" / "checkpoints").iterdir())
+        assert {k: v for k, v in a.items() if k not in ("distance_to_p", "mmd_to_p", "off_mode_fraction")} == {
+            k: v for k, v in b.items() if k not in ("distance_to_p", "mmd_to_p", "off_mode_fraction")
+        }
+        assert (folder / "config_resolved.yaml").read_text() == (
+            tmp_path / f"alone{seed}" / "config_resolved.yaml"
+        ).read_text()
+        assert sorted(p.name for p in (folder / "checkpoints").iterdir()) == sorted(
+            p.name for p in (tmp_path / f"alone{seed}" / "checkpoints").iterdir()
+        )
     # relaunched: every seed is finished already, nothing reruns
     stamp = (tmp_path / "job" / "seed0" / "results.json").stat().st_mtime_ns
     assert run(compose_cfg(*TOY, f"model={model}", "train.seeds=[0,2]"), tmp_path / "job") == both

@@ -4,12 +4,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from tasks import seed_table_cache as stc
+from gandi_tasks import seed_table_cache as stc
 
 
 def table() -> dict:
-    return {(0, 0): [(np.array([0.1, -0.2, 0.3]), 1), (np.array([1e-17, 2.0, -3.5]), 0)], (2, -1): [],
-            (1, 0): [(np.array([np.pi, 0.0, -np.e]), 1)]}
+    return {
+        (0, 0): [(np.array([0.1, -0.2, 0.3]), 1), (np.array([1e-17, 2.0, -3.5]), 0)],
+        (2, -1): [],
+        (1, 0): [(np.array([np.pi, 0.0, -np.e]), 1)],
+    }
 
 
 def assert_same(a: dict, b: dict) -> None:
@@ -66,7 +69,7 @@ def test_off_builds_every_time_and_an_unwritable_folder_still_gives_the_table(tm
 
 
 def test_the_key_follows_the_name_and_the_building_source():
-    import tasks.side_grasp as sg
+    import gandi_tasks.side_grasp as sg
 
     assert stc.table_key("a", [sg]) != stc.table_key("a", [sg, stc])
     assert stc.table_key("a", [sg]) == stc.table_key("a", [sg])

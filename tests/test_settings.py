@@ -8,10 +8,10 @@ import sys
 import textwrap
 
 import pytest
-
 from conftest import ROOT
-from gandi.core.errors import ConfigError
+
 from gandi.config.settings import RunSettings
+from gandi.core.errors import ConfigError
 
 NO_HYDRA = textwrap.dedent("""
     import sys
@@ -50,7 +50,9 @@ NO_HYDRA = textwrap.dedent("""
 
 
 def test_training_and_evaluation_run_without_hydra(tmp_path):
-    done = subprocess.run([sys.executable, "-c", NO_HYDRA, str(tmp_path)], cwd=ROOT, capture_output=True, text=True, timeout=600)
+    done = subprocess.run(
+        [sys.executable, "-c", NO_HYDRA, str(tmp_path)], cwd=ROOT, capture_output=True, text=True, timeout=600
+    )
     assert done.returncode == 0, done.stderr[-3000:]
     assert done.stdout.strip().endswith("ok")
 

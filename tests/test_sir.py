@@ -7,17 +7,17 @@ import json
 import numpy as np
 import pytest
 import torch
-
 from dead_end_domain import DeadEndDomain
-from gandi.plan.data import ActionScaler, ContextScaler
+from test_cli import ROOT, gandi_cli
+
 from gandi.core.errors import ConfigError
-from gandi.plan.experience import Episode, labelled_actions
 from gandi.learn.importance import RatioTraining, fit_ratio
 from gandi.learn.nets import ArchConfig
 from gandi.learn.resampling import AUTO_EXPANSIONS_CAP, RatioScorer, ResamplingSampler, SIRSettings, pick, pick_rows
+from gandi.plan.data import ActionScaler, ContextScaler
+from gandi.plan.experience import Episode, labelled_actions
 from gandi.plan.samplers import UniformSampler
 from gandi.plan.search import Budget, search
-from test_cli import ROOT, gandi_cli
 
 UNIT = UniformSampler(ActionScaler(np.array([0.0]), np.array([1.0])))
 
@@ -44,9 +44,11 @@ def test_draws_follow_the_proposal_times_the_ratio():
 
 def test_a_lower_temperature_concentrates_the_draws():
     rng = np.random.default_rng(1)
+
     def mean_draw(temperature: float) -> float:
         s = ResamplingSampler(UNIT, lambda c, a: 2.0 * a[:, 0], SIRSettings(candidates=16, temperature=temperature))
         return float(np.mean([s.sample(np.zeros(0), 1, rng)[0, 0] for _ in range(1000)]))
+
     assert mean_draw(0.25) > mean_draw(1.0) + 0.1
 
 
@@ -63,8 +65,9 @@ def test_top_returns_the_k_best_candidates():
 @pytest.mark.parametrize("per_call", [1, 8])
 def test_weights_without_a_positive_finite_value_fall_back_to_uninformed_draws(bad, per_call):
     """The expansion gets its first k candidates; fallbacks counts the expansions scored so."""
-    sampler = ResamplingSampler(UNIT, lambda c, a: np.full(len(a), bad),
-                                SIRSettings(candidates=8, expansions_per_call=per_call))
+    sampler = ResamplingSampler(
+        UNIT, lambda c, a: np.full(len(a), bad), SIRSettings(candidates=8, expansions_per_call=per_call)
+    )
     chosen = sampler.sample(np.zeros(0), 3, np.random.default_rng(3))
     assert np.array_equal(chosen, UNIT.sample(np.zeros(0), 24, np.random.default_rng(3))[:3])
     assert (sampler.fallbacks, sampler.calls) == (per_call, 1)
@@ -95,11 +98,18 @@ def test_the_settings_refuse_bad_values_naming_the_key():
 def _dead_end_experience(domain: DeadEndDomain, seeds: range):
     episodes = []
     for seed in seeds:
-        result = search(domain, domain.instance(seed), UNIT, np.random.default_rng(seed), k=3, policy="dfs",
-                        budget=Budget(max_samples=300), reconsider_penalty=1.0)
+        result = search(
+            domain,
+            domain.instance(seed),
+            UNIT,
+            np.random.default_rng(seed),
+            k=3,
+            policy="dfs",
+            budget=Budget(max_samples=300),
+            reconsider_penalty=1.0,
+        )
         if result.success:
-            episodes.append(Episode.from_search(seed, domain.omega(domain.instance(seed)),
-                                                np.zeros(1), result))
+            episodes.append(Episode.from_search(seed, domain.omega(domain.instance(seed)), np.zeros(1), result))
     return labelled_actions(episodes, lambda a: a)
 
 
@@ -112,23 +122,45 @@ def test_on_the_dead_end_domain_sir_solves_more_than_uniform_at_the_same_budget(
     assert data.n_off > data.n_on > 0
     scaler = ActionScaler(domain.action_low, domain.action_high)
     contexts = ContextScaler.fit(np.concatenate([data.on_contexts, data.off_contexts]))
-    tensors = [(torch.as_tensor(scaler.to_unit(a), dtype=torch.float32),
-                torch.as_tensor(contexts.apply(c), dtype=torch.float32))
-               for a, c in ((data.on_actions, data.on_contexts), (data.off_actions, data.off_contexts))]
+    tensors = [
+        (
+            torch.as_tensor(scaler.to_unit(a), dtype=torch.float32),
+            torch.as_tensor(contexts.apply(c), dtype=torch.float32),
+        )
+        for a, c in ((data.on_actions, data.on_contexts), (data.off_actions, data.off_contexts))
+    ]
     spec = ArchConfig("dense", 4, (16,), (16,), (32, 32)).ratio(1, (1,))
     ratio, _ = fit_ratio(spec, tensors[0], tensors[1], RatioTraining(alpha=0.1, max_epochs=2000), seed=0)
     sir = ResamplingSampler(UNIT, RatioScorer(ratio, scaler, contexts), SIRSettings())
     solved = {}
     for name, sampler in (("uniform", UNIT), ("sir", sir)):
-        solved[name] = sum(search(domain, domain.instance(s), sampler, np.random.default_rng(10_000 + s), k=3,
-                                  policy="dfs", budget=Budget(max_samples=30), reconsider_penalty=1.0).success
-                           for s in range(100, 160))
+        solved[name] = sum(
+            search(
+                domain,
+                domain.instance(s),
+                sampler,
+                np.random.default_rng(10_000 + s),
+                k=3,
+                policy="dfs",
+                budget=Budget(max_samples=30),
+                reconsider_penalty=1.0,
+            ).success
+            for s in range(100, 160)
+        )
     assert solved["sir"] >= solved["uniform"] + 20, solved
 
 
 def test_sir_trains_its_ratio_and_plans_without_selection_through_the_cli(tmp_path):
-    gandi_cli(f"hydra.run.dir={tmp_path / 'run'}", f"collect.cache_dir={tmp_path / 'cache'}", "domain=bin_packing",
-              "model=sir", "train.episodes=3", "eval.repetitions=4", "model.importance.max_epochs=50", cwd=ROOT)
+    gandi_cli(
+        f"hydra.run.dir={tmp_path / 'run'}",
+        f"collect.cache_dir={tmp_path / 'cache'}",
+        "domain=bin_packing",
+        "model=sir",
+        "train.episodes=3",
+        "eval.repetitions=4",
+        "model.importance.max_epochs=50",
+        cwd=ROOT,
+    )
     run = tmp_path / "run"
     r = json.loads((run / "results.json").read_text())
     assert r["model"] == "sir" and r["repetitions"] == 4 and "chosen_epoch" not in r and "selection" not in r
@@ -159,6 +191,7 @@ def test_batched_expansions_draw_from_the_same_distribution():
 def test_lookahead_scores_the_queued_nodes_in_one_call_and_serves_each_its_own():
     """prefetch fills every dry context in one call of the scorer's ``many``; each context then
     gets candidates scored at that context (here w is 1 only where a lies in the context's half)."""
+
     class HalfScorer:
         def __init__(self):
             self.batches = []
@@ -221,14 +254,15 @@ def test_null_expansions_per_call_scores_as_many_expansions_as_a_node_gets_on_av
 @pytest.fixture()
 def dead_end_generator(tmp_path) -> str:
     """An untrained (seeded) generator for DeadEndDomain, saved as the Trainer saves one."""
+    from gandi.config.settings import GanOptim
     from gandi.learn.checkpoint import GENERATOR_FORMAT, save_checkpoint
     from gandi.learn.gan import GANModule
-    from gandi.config.settings import GanOptim
 
     torch.manual_seed(0)
     arch = ArchConfig("dense", noise_dim=2, d_hidden=(8,), g_hidden=(8,), w_hidden=(8,))
-    module = GANModule(arch.discriminator(1, (1,)), arch.generator(1, (1,)),
-                       GanOptim("stable", 2e-4, 2e-4, (0.5, 0.999), None))
+    module = GANModule(
+        arch.discriminator(1, (1,)), arch.generator(1, (1,)), GanOptim("stable", 2e-4, 2e-4, (0.5, 0.999), None)
+    )
     path = tmp_path / "epoch_001.pt"
     meta = {"action_low": [0.0], "action_high": [1.0], "context_mean": [0.0], "context_std": [1.0]}
     save_checkpoint(path, {"epoch": 1, "global_step": 1, "meta": meta, **module.export_weights()}, GENERATOR_FORMAT)
@@ -238,8 +272,8 @@ def dead_end_generator(tmp_path) -> str:
 def test_a_generator_proposal_resamples_the_generators_draws(dead_end_generator):
     """With model.proposal=generator the candidates are the GAN's: under equal weights, top
     keeps the first k of them, which are the generator's own first draws."""
-    from gandi.learn.resampling import resampling_planning_sampler
     from gandi.learn.generator import BufferedSampler, GeneratorSampler
+    from gandi.learn.resampling import resampling_planning_sampler
 
     options = {"proposal": "generator", "generator": dead_end_generator, "select": "top", "expansions_per_call": 1}
     sampler = resampling_planning_sampler(DeadEndDomain(), lambda c, a: np.ones(len(a)), options)
@@ -247,14 +281,20 @@ def test_a_generator_proposal_resamples_the_generators_draws(dead_end_generator)
     chosen = sampler.sample(context, 3, np.random.default_rng(5))
     generator = BufferedSampler(GeneratorSampler.from_checkpoint(dead_end_generator), 256)
     np.testing.assert_array_equal(chosen, generator.sample(context, 24, np.random.default_rng(5))[:3])
-    uniform = resampling_planning_sampler(DeadEndDomain(), lambda c, a: np.ones(len(a)), {"select": "top",
-                                                                                         "expansions_per_call": 1})
+    uniform = resampling_planning_sampler(
+        DeadEndDomain(), lambda c, a: np.ones(len(a)), {"select": "top", "expansions_per_call": 1}
+    )
     assert not np.array_equal(uniform.sample(context, 3, np.random.default_rng(5)), chosen)
 
 
-@pytest.mark.parametrize("options, key", [({"proposal": "generator"}, "model.generator"),
-                                          ({"generator": "x.pt"}, "model.generator"),
-                                          ({"proposal": "generator", "generator": "/no/such.pt"}, "model.generator")])
+@pytest.mark.parametrize(
+    "options, key",
+    [
+        ({"proposal": "generator"}, "model.generator"),
+        ({"generator": "x.pt"}, "model.generator"),
+        ({"proposal": "generator", "generator": "/no/such.pt"}, "model.generator"),
+    ],
+)
 def test_a_generator_proposal_needs_its_checkpoint(options, key):
     with pytest.raises(ConfigError, match=f"^{key}"):
         SIRSettings.from_options(options)

@@ -12,23 +12,25 @@ import pytest
 from hydra.errors import ConfigCompositionException
 from omegaconf import OmegaConf
 
-from gandi.plan.domains import make_planning_domain
+from gandi.config.settings import RunSettings
 from gandi.core.errors import ConfigError
 from gandi.main import run
-from gandi.run.planning import experience_cache
+from gandi.plan.domains import make_planning_domain
 from gandi.plan.samplers import domain_uniform_sampler
 from gandi.plan.search import Budget, search
-from gandi.config.settings import RunSettings
-from tasks import bin_packing as bp
-from tasks import stow as st
+from gandi.run.planning import experience_cache
+from gandi_tasks import bin_packing as bp
+from gandi_tasks import stow as st
 
 SEED = 3
 
 
 def domains(compose_cfg, name: str) -> dict[str, object]:
     """The domain built from the composed config, per context choice (which checks the shape)."""
-    return {context: make_planning_domain(compose_cfg(f"domain={name}", f"domain.context={context}").domain)
-            for context in ("omega", "state")}
+    return {
+        context: make_planning_domain(compose_cfg(f"domain={name}", f"domain.context={context}").domain)
+        for context in ("omega", "state")
+    }
 
 
 @pytest.fixture(scope="module")
@@ -43,9 +45,15 @@ def stow_instance() -> st.StowInstance:
 
 # ---------------------------------------------------------------- shapes and config
 
-@pytest.mark.parametrize("name, shapes", [("bin_packing", {"omega": (2,), "state": (26,)}),
-                                          ("bin_packing_wide", {"omega": (2,), "state": (26,)}),
-                                          ("stow", {"omega": (10, 2), "state": (18, 3)})])
+
+@pytest.mark.parametrize(
+    "name, shapes",
+    [
+        ("bin_packing", {"omega": (2,), "state": (26,)}),
+        ("bin_packing_wide", {"omega": (2,), "state": (26,)}),
+        ("stow", {"omega": (10, 2), "state": (18, 3)}),
+    ],
+)
 def test_the_configured_shape_follows_the_context_choice(compose_cfg, name, shapes):
     for context, shape in shapes.items():
         cfg = compose_cfg(f"domain={name}", f"domain.context={context}")
@@ -71,8 +79,11 @@ def test_a_null_context_is_refused_by_the_schema(compose_cfg, name):
 
 def test_a_stale_shape_table_names_the_context(compose_cfg):
     cfg = compose_cfg("domain.context=state", "domain.n_obj_choices=[5,6,7,9]")
-    with pytest.raises(ConfigError, match=r"domain\.context_shape: bin_packing produces contexts of shape \[29\] with "
-                                          r"domain\.context=state .*domain\.context_shapes\.state.*\(got \[26\]\)"):
+    with pytest.raises(
+        ConfigError,
+        match=r"domain\.context_shape: bin_packing produces contexts of shape \[29\] with "
+        r"domain\.context=state .*domain\.context_shapes\.state.*\(got \[26\]\)",
+    ):
         make_planning_domain(cfg.domain)
 
 
@@ -84,16 +95,20 @@ def test_the_tasks_refuse_a_bad_context():
 
 
 def test_state_episodes_get_their_own_experience_cache(compose_cfg, tmp_path):
-    caches = {c: experience_cache(RunSettings.from_config(compose_cfg(f"domain.context={c}",
-                                                                      f"collect.cache_dir={tmp_path}")),
-                                  bp.BinPacking())
-              for c in ("omega", "state")}
+    caches = {
+        c: experience_cache(
+            RunSettings.from_config(compose_cfg(f"domain.context={c}", f"collect.cache_dir={tmp_path}")),
+            bp.BinPacking(),
+        )
+        for c in ("omega", "state")
+    }
     assert caches["omega"].dir != caches["state"].dir
     assert caches["state"].fields["domain"]["context"] == "state"
     assert "context_shapes" not in caches["state"].fields["domain"]  # the table is not a key; the shape in use is
 
 
 # ---------------------------------------------------------------- contexts along a solution
+
 
 def test_bin_packing_state_context_fills_one_slot_per_placement(compose_cfg, bin_instance):
     built = domains(compose_cfg, "bin_packing")
@@ -113,7 +128,7 @@ def test_bin_packing_state_context_fills_one_slot_per_placement(compose_cfg, bin
         changed = np.flatnonzero(after != before)
         assert set(changed) <= set(range(slot.start, slot.stop)) and 2 + 3 * depth + 2 in changed  # the mask
         np.testing.assert_allclose(after[slot], [x, y, 1.0], atol=1e-6)
-        assert after[2 + 2::3].sum() == depth + 1  # masks: one per placed object
+        assert after[2 + 2 :: 3].sum() == depth + 1  # masks: one per placed object
         np.testing.assert_array_equal(omega_domain.context(bin_instance, state), omega)  # omega ignores placements
         np.testing.assert_array_equal(after[:2], omega)
         before = after
@@ -142,24 +157,37 @@ def test_stow_state_context_fills_one_row_per_placement(compose_cfg, stow_instan
 
 # ---------------------------------------------------------------- the uniform search ignores it
 
+
 def uniform_tree(domain, instance, max_samples: int):
-    result = search(domain, instance, domain_uniform_sampler(domain), np.random.default_rng(7), k=3, policy="dfs",
-                    budget=Budget(max_samples=max_samples), reconsider=True, reconsider_penalty=0.5)
+    result = search(
+        domain,
+        instance,
+        domain_uniform_sampler(domain),
+        np.random.default_rng(7),
+        k=3,
+        policy="dfs",
+        budget=Budget(max_samples=max_samples),
+        reconsider=True,
+        reconsider_penalty=0.5,
+    )
     return result, [(n.parent, n.state, None if n.action is None else tuple(n.action)) for n in result.nodes]
 
 
 @pytest.mark.parametrize("name, max_samples", [("bin_packing", 300), ("stow", 60)])
-def test_a_uniform_search_is_the_same_under_both_contexts(compose_cfg, bin_instance, stow_instance, name,
-                                                          max_samples):
+def test_a_uniform_search_is_the_same_under_both_contexts(compose_cfg, bin_instance, stow_instance, name, max_samples):
     instance = bin_instance if name == "bin_packing" else stow_instance
     built = domains(compose_cfg, name)
-    (omega_result, omega_tree), (state_result, state_tree) = (uniform_tree(built[c], instance, max_samples)
-                                                              for c in ("omega", "state"))
+    (omega_result, omega_tree), (state_result, state_tree) = (
+        uniform_tree(built[c], instance, max_samples) for c in ("omega", "state")
+    )
     assert len(omega_tree) > 3  # the search got somewhere
     assert state_tree == omega_tree
     assert state_result.stats.sampled_actions == omega_result.stats.sampled_actions
     assert (state_result.success, state_result.goal, state_result.stats.expansions) == (
-        omega_result.success, omega_result.goal, omega_result.stats.expansions)
+        omega_result.success,
+        omega_result.goal,
+        omega_result.stats.expansions,
+    )
     # while the stored contexts (what episodes keep) are the state ones
     assert state_result.nodes[1].context.shape == tuple(built["state"].context_shape)
     assert any(not np.array_equal(a.context, b.context) for a, b in zip(state_result.nodes[1:], state_result.nodes[2:]))
@@ -167,11 +195,22 @@ def test_a_uniform_search_is_the_same_under_both_contexts(compose_cfg, bin_insta
 
 # ---------------------------------------------------------------- end to end
 
+
 def test_gandi_trains_and_evaluates_on_state_contexts(compose_cfg, tmp_path):
     cache = tmp_path / "cache"
-    cfg = compose_cfg("domain=bin_packing", "model=gandi", "domain.context=state", "train.episodes=2",
-                      "train.max_epochs=2", "eval.repetitions=2", "eval.select_trials=2", "eval.select_every=1",
-                      "planner.budget.max_samples=50", "train.histograms=false", f"collect.cache_dir={cache}")
+    cfg = compose_cfg(
+        "domain=bin_packing",
+        "model=gandi",
+        "domain.context=state",
+        "train.episodes=2",
+        "train.max_epochs=2",
+        "eval.repetitions=2",
+        "eval.select_trials=2",
+        "eval.select_every=1",
+        "planner.budget.max_samples=50",
+        "train.histograms=false",
+        f"collect.cache_dir={cache}",
+    )
     r = run(cfg, tmp_path / "run")
     assert r["experience"]["episodes"] == 2 and r["repetitions"] == 2
     assert 0.0 <= r["success_rate"] <= 1.0 and len(r["selection"]) == 2  # epochs 1 and 2 tested

@@ -8,9 +8,9 @@ import pybullet
 import pytest
 
 from gandi.learn.resampling import ResamplingSampler, SIRSettings, fitted_width, staged_proposal
-from tasks import pybullet_world as pw
-from tasks import stow as st
-from tasks.side_grasp import ANGLE_TOLERANCE, POSITION_TOLERANCE
+from gandi_tasks import pybullet_world as pw
+from gandi_tasks import stow as st
+from gandi_tasks.side_grasp import ANGLE_TOLERANCE, POSITION_TOLERANCE
 
 
 @pytest.fixture(scope="module")
@@ -81,8 +81,9 @@ def test_accepted_ik_is_within_tolerance_by_forward_kinematics(domain):
         assert np.all(check.joints >= pw.PANDA_LOWER) and np.all(check.joints <= pw.PANDA_UPPER)
         world.set_base(base_x, base_y)
         pw.set_joint_positions(world.client, world.robot, pw.PANDA_ARM_JOINTS, check.joints)
-        pos_err, ang_err = pw.link_pose_error(world.client, world.robot, pw.PANDA_GRASP_LINK,
-                                              st.grasp_position(x, y), check.orientation)
+        pos_err, ang_err = pw.link_pose_error(
+            world.client, world.robot, pw.PANDA_GRASP_LINK, st.grasp_position(x, y), check.orientation
+        )
         assert pos_err <= POSITION_TOLERANCE and ang_err <= ANGLE_TOLERANCE
 
 
@@ -102,8 +103,10 @@ def test_instances_are_deterministic_with_obstacles_in_bins(domain):
         assert obstacles.shape == (st.N_OBSTACLES, 2)
         assert [tuple(o) for o in obstacles] == sorted(map(tuple, obstacles))
         half = st.OBSTACLE_SIZE / 2
-        in_a_bin = [any(abs(x - cx) <= st.BIN_HALF_WIDTH - half for cx in st.BIN_CENTRES_X)
-                    and half <= y <= st.BIN_DEPTH - half for x, y in obstacles]
+        in_a_bin = [
+            any(abs(x - cx) <= st.BIN_HALF_WIDTH - half for cx in st.BIN_CENTRES_X) and half <= y <= st.BIN_DEPTH - half
+            for x, y in obstacles
+        ]
         assert all(in_a_bin)
         gaps = np.max(np.abs(obstacles[:, None] - obstacles[None]), axis=-1) + np.eye(len(obstacles))
         assert np.all(gaps >= st.OBSTACLE_SIZE - 1e-12)
@@ -158,8 +161,11 @@ def test_the_domains_uniform_sampler_places_in_bins_unless_told_otherwise(domain
     instance = st.StowInstance(-1, ((-0.55, 0.25), (0.4, 0.2)))
     actions = domain.uniform_sampler().sample(np.array(instance.obstacles), 60, np.random.default_rng(2))
     assert np.all(st.bin_of(actions[:, :2]) >= 0)
-    box = st.Stow(uniform_placements="box").uniform_sampler().sample(np.array(instance.obstacles), 60,
-                                                                    np.random.default_rng(2))
+    box = (
+        st.Stow(uniform_placements="box")
+        .uniform_sampler()
+        .sample(np.array(instance.obstacles), 60, np.random.default_rng(2))
+    )
     assert np.any(st.bin_of(box[:, :2]) < 0)
     with pytest.raises(ValueError, match="^uniform_placements"):
         st.Stow(uniform_placements="shelf")
@@ -238,14 +244,21 @@ def test_world_is_built_once_per_process_and_re_posed_between_checks(domain):
     # re-posing leaves no trace: one scene's verdicts come back after a full scene, after more objects
     # (touching the placements that are feasible here) and after as many obstacles and objects elsewhere
     instance, state = st.StowInstance(-1, ((-0.5, 0.25), (0.45, 0.25))), ((0.0, 0.2), (0.5, 0.05))
-    near = [action(0.07, 0.2, 0.07, -0.5), action(0.12, 0.2, 0.12, -0.5), action(-0.1, 0.15, -0.1, -0.5),
-            action(-0.5, 0.1, -0.5, -0.5)]
-    actions = np.vstack([domain.uniform_sampler().sample(np.array(instance.obstacles), 16, np.random.default_rng(2)),
-                         near])
+    near = [
+        action(0.07, 0.2, 0.07, -0.5),
+        action(0.12, 0.2, 0.12, -0.5),
+        action(-0.1, 0.15, -0.1, -0.5),
+        action(-0.5, 0.1, -0.5, -0.5),
+    ]
+    actions = np.vstack(
+        [domain.uniform_sampler().sample(np.array(instance.obstacles), 16, np.random.default_rng(2)), near]
+    )
     verdicts = [t.reason for t in domain.step_many(instance, state, actions)]
     assert verdicts[-4:] == ["arm_collision", None, None, None]
-    full = (tuple((x, 0.1) for x in (-0.65, -0.55, -0.45, -0.35, -0.1, 0.0, 0.1, 0.35, 0.5, 0.65)),
-            tuple((float(x), 0.25) for x in np.linspace(-0.6, 0.6, st.N_OBJECTS)))
+    full = (
+        tuple((x, 0.1) for x in (-0.65, -0.55, -0.45, -0.35, -0.1, 0.0, 0.1, 0.35, 0.5, 0.65)),
+        tuple((float(x), 0.25) for x in np.linspace(-0.6, 0.6, st.N_OBJECTS)),
+    )
     touching = (instance.obstacles, (*state, (0.19, 0.2), (-0.17, 0.15), (-0.43, 0.1)))
     elsewhere = (((0.0, 0.05), (-0.5, 0.15)), ((-0.45, 0.2), (0.0, 0.25)))
     for obstacles, scene in (full, touching, elsewhere):
@@ -264,8 +277,12 @@ def test_complete_finishes_a_partial_stow_and_every_step_is_feasible(domain):
     assert full is not None and full[:3] == partial and domain.is_goal(instance, full)
     state = partial
     for placement in full[3:]:  # replay: each added object really is a feasible action from the state before
-        actions = np.hstack([np.repeat(np.array(placement)[None], len(st.GREEDY_BASE_OFFSETS), 0),
-                             np.array(placement) - np.array(st.GREEDY_BASE_OFFSETS)])
+        actions = np.hstack(
+            [
+                np.repeat(np.array(placement)[None], len(st.GREEDY_BASE_OFFSETS), 0),
+                np.array(placement) - np.array(st.GREEDY_BASE_OFFSETS),
+            ]
+        )
         assert any(t.feasible and t.state[-1] == placement for t in domain.step_many(instance, state, actions))
         state = state + (placement,)
 
@@ -293,15 +310,20 @@ def test_a_lighter_crowding_builds_its_own_bodies_instances_and_contexts(domain)
     assert len(st.stow_world().object_bodies) == st.N_OBJECTS
 
 
-@pytest.mark.parametrize("override, key", [("domain.n_objects=0", "domain.n_objects"),
-                                           ("domain.object_size=0.1", "domain.object_size"),
-                                           ("domain.n_obstacles=-1", "domain.n_obstacles"),
-                                           ("domain.uniform_placements=shelf", "domain.uniform_placements")])
+@pytest.mark.parametrize(
+    "override, key",
+    [
+        ("domain.n_objects=0", "domain.n_objects"),
+        ("domain.object_size=0.1", "domain.object_size"),
+        ("domain.n_obstacles=-1", "domain.n_obstacles"),
+        ("domain.uniform_placements=shelf", "domain.uniform_placements"),
+    ],
+)
 def test_bad_crowding_keys_are_named(compose_cfg, override, key):
     from hydra.errors import ConfigCompositionException
 
-    from gandi.plan.domains import make_planning_domain
     from gandi.core.errors import ConfigError
+    from gandi.plan.domains import make_planning_domain
 
     with pytest.raises(ConfigError, match=f"^{key}"):
         make_planning_domain(compose_cfg("domain=stow", override).domain)
@@ -312,9 +334,12 @@ def test_bad_crowding_keys_are_named(compose_cfg, override, key):
 def test_the_context_shape_follows_the_crowding_in_the_config(compose_cfg):
     from gandi.plan.domains import make_planning_domain
 
-    for overrides, shape in ((("domain.context=omega",), (10, 2)), (("domain.context=state",), (18, 3)),
-                             (("domain.context=state", "domain.n_obstacles=6", "domain.n_objects=5"), (11, 3)),
-                             (("domain.n_obstacles=6",), (6, 2))):
+    for overrides, shape in (
+        (("domain.context=omega",), (10, 2)),
+        (("domain.context=state",), (18, 3)),
+        (("domain.context=state", "domain.n_obstacles=6", "domain.n_objects=5"), (11, 3)),
+        (("domain.n_obstacles=6",), (6, 2)),
+    ):
         cfg = compose_cfg("domain=stow", *overrides)
         assert tuple(cfg.domain.context_shape) == shape
         assert make_planning_domain(cfg.domain).context_shape == shape

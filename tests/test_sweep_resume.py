@@ -13,15 +13,27 @@ import time
 from pathlib import Path
 
 import pytest
+from test_cli import ROOT, SMALL, gandi_cli
 
 from gandi.core.errors import ConfigError
 from gandi.main import run
-from test_cli import ROOT, SMALL, gandi_cli
 
 # a GAN on 300 p samples: 10 steps an epoch, last.pt after every one, so a kill lands mid-training
-TOY_SWEEP = ["--multirun", "domain=toy_gmm", "domain.n_p=300", "model=gan", "seed=0,1,2,3", "train.max_epochs=40",
-             "train.last_every_seconds=0", "eval.n_samples=300", "eval.ratio_points=300", "train.histograms=false",
-             "train.figure_every=1000", "hydra/launcher=joblib", "hydra.launcher.n_jobs=2"]
+TOY_SWEEP = [
+    "--multirun",
+    "domain=toy_gmm",
+    "domain.n_p=300",
+    "model=gan",
+    "seed=0,1,2,3",
+    "train.max_epochs=40",
+    "train.last_every_seconds=0",
+    "eval.n_samples=300",
+    "eval.ratio_points=300",
+    "train.histograms=false",
+    "train.figure_every=1000",
+    "hydra/launcher=joblib",
+    "hydra.launcher.n_jobs=2",
+]
 
 
 TIMING_KEYS = ("seconds", "train_seconds", "targets_seconds", "steps_per_second", "resumed_from_epoch")
@@ -42,8 +54,13 @@ def _results(sweep: Path) -> dict[str, dict]:
 def _kill_when_some_jobs_are_done(args: list[str], sweep: Path, timeout: float = 240.0) -> None:
     """Launch the sweep in its own process group and SIGKILL the whole group (the joblib
     workers too) once one job has finished and another has a last.pt but no results."""
-    proc = subprocess.Popen([sys.executable, "-m", "gandi.main", *args], cwd=ROOT, start_new_session=True,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "gandi.main", *args],
+        cwd=ROOT,
+        start_new_session=True,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     deadline = time.monotonic() + timeout
     try:
         while time.monotonic() < deadline and proc.poll() is None:
@@ -92,9 +109,20 @@ def test_a_finished_run_is_skipped_refused_with_other_settings_and_rerun_with_ov
 @pytest.mark.slow
 def test_a_submitit_local_sweep_relaunched_skips_its_finished_jobs_and_resumes_the_other(tmp_path):
     sweep = tmp_path / "sweep"
-    args = ["--multirun", "domain=toy_gmm", "domain.n_p=300", "model=gan", "seed=0,1", "train.max_epochs=3",
-            "eval.n_samples=300", "eval.ratio_points=300", "train.histograms=false", "train.figure_every=1000",
-            "hydra/launcher=local", f"hydra.sweep.dir={sweep}"]
+    args = [
+        "--multirun",
+        "domain=toy_gmm",
+        "domain.n_p=300",
+        "model=gan",
+        "seed=0,1",
+        "train.max_epochs=3",
+        "eval.n_samples=300",
+        "eval.ratio_points=300",
+        "train.histograms=false",
+        "train.figure_every=1000",
+        "hydra/launcher=local",
+        f"hydra.sweep.dir={sweep}",
+    ]
     gandi_cli(*args, cwd=ROOT)
     first = _results(sweep)
     assert len(first) == 2

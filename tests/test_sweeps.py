@@ -10,41 +10,71 @@ import numpy as np
 import pytest
 from matplotlib.colors import to_rgb
 from matplotlib.image import imread
-
 from test_cli import ROOT, gandi_cli
 
-TINY = ["domain=bin_packing", "train.max_epochs=2", "eval.repetitions=4", "eval.select_trials=2",
-        "eval.select_every=1", "eval.compare_uniform=false", "train.histograms=false", "train.figure_every=100"]
+TINY = [
+    "domain=bin_packing",
+    "train.max_epochs=2",
+    "eval.repetitions=4",
+    "eval.select_trials=2",
+    "eval.select_every=1",
+    "eval.compare_uniform=false",
+    "train.histograms=false",
+    "train.figure_every=100",
+]
 
 
 def _report(sweep, *extra):
     import subprocess
     import sys
 
-    return subprocess.run([sys.executable, "-m", "gandi.report", str(sweep), *extra], cwd=ROOT, capture_output=True,
-                          text=True, timeout=300)
+    return subprocess.run(
+        [sys.executable, "-m", "gandi.report", str(sweep), *extra],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
 
 
-@pytest.mark.parametrize("launcher", [
-    pytest.param([], id="basic"),
-    # parallel jobs sharing the uniform results; marked slow, so -m "not slow" keeps the basic sweep
-    # only. submitit's local executor (the Slurm code path) is run by tests/test_sweep_resume.py
-    pytest.param(["hydra/launcher=joblib", "hydra.launcher.n_jobs=2"], id="joblib", marks=pytest.mark.slow),
-])
+@pytest.mark.parametrize(
+    "launcher",
+    [
+        pytest.param([], id="basic"),
+        # parallel jobs sharing the uniform results; marked slow, so -m "not slow" keeps the basic sweep
+        # only. submitit's local executor (the Slurm code path) is run by tests/test_sweep_resume.py
+        pytest.param(["hydra/launcher=joblib", "hydra.launcher.n_jobs=2"], id="joblib", marks=pytest.mark.slow),
+    ],
+)
 def test_a_tiny_sweep_produces_the_csv_and_the_figure(tmp_path, launcher):
     sweep = tmp_path / "sweep"
-    gandi_cli("--multirun", f"hydra.sweep.dir={sweep}", f"collect.cache_dir={tmp_path / 'cache'}",
-              "model=uniform,gandi", "train.episodes=2,3", *TINY, *launcher, cwd=ROOT)
+    gandi_cli(
+        "--multirun",
+        f"hydra.sweep.dir={sweep}",
+        f"collect.cache_dir={tmp_path / 'cache'}",
+        "model=uniform,gandi",
+        "train.episodes=2,3",
+        *TINY,
+        *launcher,
+        cwd=ROOT,
+    )
     results = [json.loads(p.read_text()) for p in sweep.glob("*/results.json")]
-    assert sorted((r["model"], r["episodes"]) for r in results) == [("gandi", 2), ("gandi", 3), ("uniform", 2), ("uniform", 3)]
+    assert sorted((r["model"], r["episodes"]) for r in results) == [
+        ("gandi", 2),
+        ("gandi", 3),
+        ("uniform", 2),
+        ("uniform", 3),
+    ]
     # the uniform sampler is evaluated once: the other uniform job (whichever came second) reads its results
     uniform = sorted((r for r in results if r["model"] == "uniform"), key=lambda r: "shared_results" in r)
     assert "shared_results" not in uniform[0] and Path(uniform[1]["shared_results"]).is_file()
     logs = [p.read_text() for p in sweep.glob("*uniform*/main.log")]
     assert sum("evaluated already" in text for text in logs) == 1
     assert sum("evaluate uniform" in text for text in logs) == 1
-    same = lambda r: {k: v for k, v in r.items()  # noqa: E731
-                      if k not in ("episodes", "seconds", "shared_results", "stage_seconds")}
+
+    def same(r: dict) -> dict:
+        return {k: v for k, v in r.items() if k not in ("episodes", "seconds", "shared_results", "stage_seconds")}
+
     assert same(uniform[0]) == same(uniform[1])
     proc = _report(sweep)
     assert proc.returncode == 0, proc.stdout + proc.stderr
@@ -70,8 +100,16 @@ def assert_shows_both_models(png) -> None:
 
 def test_a_failed_job_leaves_the_others_and_is_named_by_the_report(tmp_path):
     sweep = tmp_path / "sweep"
-    proc = gandi_cli("--multirun", f"hydra.sweep.dir={sweep}", f"collect.cache_dir={tmp_path / 'cache'}",
-                     "model=gan", "train.episodes=2,-1", *TINY, cwd=ROOT, check=False)
+    proc = gandi_cli(
+        "--multirun",
+        f"hydra.sweep.dir={sweep}",
+        f"collect.cache_dir={tmp_path / 'cache'}",
+        "model=gan",
+        "train.episodes=2,-1",
+        *TINY,
+        cwd=ROOT,
+        check=False,
+    )
     assert proc.returncode != 0 and "train.episodes" in proc.stderr
     finished = [json.loads(p.read_text()) for p in sweep.glob("*/results.json")]
     assert [r["episodes"] for r in finished] == [2]
@@ -84,13 +122,26 @@ def test_a_failed_job_leaves_the_others_and_is_named_by_the_report(tmp_path):
 
 def test_a_sweep_of_seed_batches_reports_every_seed(tmp_path):
     sweep = tmp_path / "sweep"
-    gandi_cli("--multirun", f"hydra.sweep.dir={sweep}", f"collect.cache_dir={tmp_path / 'cache'}",
-              "model=uniform,gan", "train.episodes=2", "train.seeds=[0,1]", *TINY, cwd=ROOT)
+    gandi_cli(
+        "--multirun",
+        f"hydra.sweep.dir={sweep}",
+        f"collect.cache_dir={tmp_path / 'cache'}",
+        "model=uniform,gan",
+        "train.episodes=2",
+        "train.seeds=[0,1]",
+        *TINY,
+        cwd=ROOT,
+    )
     proc = _report(sweep)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     with open(sweep / "results.csv") as f:
         rows = list(csv.DictReader(f))
-    assert sorted((r["model"], r["seed"]) for r in rows) == [("gan", "0"), ("gan", "1"), ("uniform", "0"), ("uniform", "1")]
+    assert sorted((r["model"], r["seed"]) for r in rows) == [
+        ("gan", "0"),
+        ("gan", "1"),
+        ("uniform", "0"),
+        ("uniform", "1"),
+    ]
     assert all(r["job"].endswith(f"/seed{r['seed']}") for r in rows)
     gan_log = next(sweep.glob("*gan*/main.log")).read_text()
     assert "training seeds 0, 1 as one batch" in gan_log
@@ -98,8 +149,9 @@ def test_a_sweep_of_seed_batches_reports_every_seed(tmp_path):
     import subprocess
     import sys
 
-    cost = subprocess.run([sys.executable, "benchmarks/sweep_cost.py", str(sweep)], cwd=ROOT, capture_output=True,
-                          text=True, timeout=120)
+    cost = subprocess.run(
+        [sys.executable, "benchmarks/sweep_cost.py", str(sweep)], cwd=ROOT, capture_output=True, text=True, timeout=120
+    )
     assert cost.returncode == 0, cost.stderr
     lines = {line.split()[0] for line in cost.stdout.splitlines()[1:] if line.strip()}
     assert {"collect", "targets", "train", "selection", "evaluation", "all", "wall"} <= lines

@@ -35,8 +35,8 @@ from __future__ import annotations
 import logging
 import statistics
 import tempfile
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import pytest
 
@@ -44,8 +44,13 @@ from gandi.main import run
 
 SEEDS = list(range(10, 20))
 MODELS = ("gandi", "gan_unweighted", "gan")
-QUIET = ["domain=toy_gmm", "train.max_epochs=100", "train.histograms=false", "train.figure_every=1000000",
-         "train.checkpoint_every=null"]
+QUIET = [
+    "domain=toy_gmm",
+    "train.max_epochs=100",
+    "train.histograms=false",
+    "train.figure_every=1000000",
+    "train.checkpoint_every=null",
+]
 
 
 def seeds_below(values: Sequence[float], bounds: Sequence[float], factor: float = 1.0) -> int:
@@ -75,10 +80,10 @@ def ratio_is_useful(w_error: Sequence[float]) -> bool:
 
 @pytest.fixture(scope="module")
 def toy_results() -> dict[str, list[dict]]:
-    from hydra import compose, initialize_config_dir
-    from gandi.config.schema import register_schema
-
     from conftest import CONF
+    from hydra import compose, initialize_config_dir
+
+    from gandi.config.schema import register_schema
 
     logging.disable(logging.INFO)
     out: dict[str, list[dict]] = {}

@@ -7,15 +7,16 @@ from pathlib import Path
 import pytest
 import torch
 
+from gandi.core.errors import CheckpointError, ConfigError
 from gandi.learn.callbacks import ModelCheckpoint
 from gandi.learn.checkpoint import GENERATOR_FORMAT, TRAINER_FORMAT, load_checkpoint
-from gandi.core.errors import CheckpointError, ConfigError
 from gandi.learn.gan import GANModule, GanOptim
 from gandi.learn.nets import ArchConfig
 from gandi.learn.trainer import Callback, ShuffledBatches, Trainer
 
-ARCH = ArchConfig("dense", noise_dim=4, d_hidden=(32, 32), g_hidden=(32, 32), w_hidden=(32, 32),
-                  d_activation="leaky_relu")
+ARCH = ArchConfig(
+    "dense", noise_dim=4, d_hidden=(32, 32), g_hidden=(32, 32), w_hidden=(32, 32), d_activation="leaky_relu"
+)
 STABLE = GanOptim("stable", 2e-4, 2e-4, (0.5, 0.999), 0.999)
 
 
@@ -72,7 +73,10 @@ class _DrawsGlobalNoise(Callback):
 def test_the_gan_noise_is_its_own_stream(tmp_path):
     _fit(tmp_path / "plain", max_epochs=3)
     _fit(tmp_path / "disturbed", max_epochs=3, callbacks=[_DrawsGlobalNoise()])
-    a, b = _generator_weights(tmp_path / "plain" / "epoch_003.pt"), _generator_weights(tmp_path / "disturbed" / "epoch_003.pt")
+    a, b = (
+        _generator_weights(tmp_path / "plain" / "epoch_003.pt"),
+        _generator_weights(tmp_path / "disturbed" / "epoch_003.pt"),
+    )
     assert all(torch.equal(a[k], b[k]) for k in a)
     assert "noise" in load_checkpoint(tmp_path / "plain" / "last.pt", TRAINER_FORMAT)["rng"]["module"]
 
@@ -101,12 +105,17 @@ def test_resume_after_interruption_equals_an_uninterrupted_run(tmp_path):
         for k in a:
             torch.testing.assert_close(a[k], b[k], rtol=0, atol=0)
     # and the interruption mattered: weights moved between epoch 3 and 6
-    w3, w6 = _generator_weights(tmp_path / "resumed" / "epoch_003.pt"), _generator_weights(tmp_path / "resumed" / "epoch_006.pt")
+    w3, w6 = (
+        _generator_weights(tmp_path / "resumed" / "epoch_003.pt"),
+        _generator_weights(tmp_path / "resumed" / "epoch_006.pt"),
+    )
     assert any(not torch.equal(w3[k], w6[k]) for k in w3)
 
 
 def test_resume_refuses_a_different_configuration(tmp_path):
-    Trainer(max_epochs=2, seed=0, callbacks=[ModelCheckpoint(tmp_path)], fingerprint={"seed": "0"}).fit(_module(), _data())
+    Trainer(max_epochs=2, seed=0, callbacks=[ModelCheckpoint(tmp_path)], fingerprint={"seed": "0"}).fit(
+        _module(), _data()
+    )
     trainer = Trainer(max_epochs=4, seed=0, callbacks=[ModelCheckpoint(tmp_path)], fingerprint={"seed": "1"})
     with pytest.raises(ConfigError, match=r"last.pt.*differs in: seed"):
         trainer.fit(_module(), _data(), resume_from=tmp_path / "last.pt")
@@ -137,8 +146,14 @@ def test_a_trainer_checkpoint_is_not_a_generator_checkpoint(tmp_path):
         load_checkpoint(tmp_path / "last.pt", GENERATOR_FORMAT)
 
 
-@pytest.mark.parametrize("kw, key", [({"max_epochs": 0}, "train.max_epochs"), ({"max_epochs": None, "max_steps": -1}, "train.max_steps"),
-                                     ({"max_epochs": None}, "and so is train.max_steps")])
+@pytest.mark.parametrize(
+    "kw, key",
+    [
+        ({"max_epochs": 0}, "train.max_epochs"),
+        ({"max_epochs": None, "max_steps": -1}, "train.max_steps"),
+        ({"max_epochs": None}, "and so is train.max_steps"),
+    ],
+)
 def test_bad_budgets_are_named(kw, key):
     with pytest.raises(ConfigError, match=key):
         Trainer(**kw)

@@ -12,12 +12,12 @@ import numpy as np
 import pytest
 import torch
 
-from gandi.main import run
-from gandi.learn.registry import MODELS, gan_module
 from gandi.config.settings import learn_settings
+from gandi.learn.registry import MODELS, gan_module
 from gandi.learn.trainer import ShuffledBatches, Trainer, seed_everything
 from gandi.learn.training_data import TargetInputs
 from gandi.learn.weighted_gan import WeightedGANModule, weighted_gan_module, weighted_pool
+from gandi.main import run
 
 
 @pytest.fixture
@@ -145,9 +145,17 @@ def test_toy_end_to_end(compose_cfg, tmp_path):
 
 
 def test_bin_packing_end_to_end(compose_cfg, tmp_path):
-    cfg = compose_cfg("domain=bin_packing", "model=gan_weighted", "train.episodes=2", "train.max_epochs=2",
-                      "eval.repetitions=2", "eval.select_trials=2", "eval.select_every=1",
-                      "planner.budget.max_samples=50", f"collect.cache_dir={tmp_path / 'cache'}")
+    cfg = compose_cfg(
+        "domain=bin_packing",
+        "model=gan_weighted",
+        "train.episodes=2",
+        "train.max_epochs=2",
+        "eval.repetitions=2",
+        "eval.select_trials=2",
+        "eval.select_every=1",
+        "planner.budget.max_samples=50",
+        f"collect.cache_dir={tmp_path / 'cache'}",
+    )
     run(cfg, tmp_path / "run")
     r = json.loads((tmp_path / "run" / "results.json").read_text())
     assert r["model"] == "gan_weighted" and r["repetitions"] == 2 and 0 <= r["success_rate"] <= 1

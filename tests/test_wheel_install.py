@@ -32,11 +32,27 @@ def wheel(tmp_path_factory) -> Path:
     # A copy, so that a stale build/lib left in the repository by an earlier build (setuptools
     # reuses it, and puts whatever it holds into the wheel) cannot make a broken wheel pass.
     src = tmp_path_factory.mktemp("src") / "gandi"
-    shutil.copytree(ROOT, src, ignore=shutil.ignore_patterns(
-        ".git", ".venv*", "outputs", "build", "dist", "*.egg-info", "__pycache__", ".pytest_cache"))
+    shutil.copytree(
+        ROOT,
+        src,
+        ignore=shutil.ignore_patterns(
+            ".git", ".venv*", "outputs", "build", "dist", "*.egg-info", "__pycache__", ".pytest_cache"
+        ),
+    )
     out = tmp_path_factory.mktemp("wheel")
-    run(sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w", str(out), str(src),
-        cwd=out)
+    run(
+        sys.executable,
+        "-m",
+        "pip",
+        "wheel",
+        "--no-deps",
+        "--no-build-isolation",
+        "-q",
+        "-w",
+        str(out),
+        str(src),
+        cwd=out,
+    )
     (built,) = out.glob("gandi-*.whl")
     return built
 
@@ -45,8 +61,7 @@ def wheel(tmp_path_factory) -> Path:
 def target(wheel, tmp_path_factory) -> Path:
     """The wheel installed, without its dependencies, into a folder of its own."""
     site_dir = tmp_path_factory.mktemp("site")
-    run(sys.executable, "-m", "pip", "install", "--no-deps", "-q", "--target", str(site_dir), str(wheel),
-        cwd=site_dir)
+    run(sys.executable, "-m", "pip", "install", "--no-deps", "-q", "--target", str(site_dir), str(wheel), cwd=site_dir)
     return site_dir
 
 
@@ -71,10 +86,30 @@ def test_the_wheel_ships_every_config(wheel):
 
 
 def test_the_installed_package_comes_from_the_target(target, tmp_path):
-    proc = python_from(target, "-c", f"import gandi, tasks, {CONF_PACKAGE} as c; "
-                       "print(gandi.__file__); print(tasks.__file__); print(c.__file__)", cwd=tmp_path)
-    files = [Path(line) for line in proc.stdout.split()]
-    assert len(files) == 3 and all(f.is_relative_to(target) for f in files), proc.stdout
+    proc = python_from(
+        target,
+        "-c",
+        f"import gandi, gandi_tasks, {CONF_PACKAGE} as c, importlib.util as u; "
+        "print(gandi.__file__); print(gandi_tasks.__file__); print(c.__file__); "
+        "print(u.find_spec('tasks'))",
+        cwd=tmp_path,
+    )
+    *files, tasks_spec = proc.stdout.split()
+    assert len(files) == 3 and all(Path(f).is_relative_to(target) for f in files), proc.stdout
+    assert tasks_spec == "None", "the domains install as gandi_tasks, not under the generic name tasks"
+
+
+@pytest.mark.parametrize(
+    "script, says", [("gandi", "python -m gandi.main"), ("gandi-diagnose", "diagnose"), ("gandi-report", "multirun")]
+)
+def test_the_console_scripts_answer_help(target, tmp_path, script, says):
+    proc = run(
+        str(target / "bin" / script),
+        "--help",
+        cwd=tmp_path,
+        env={**os.environ, "PYTHONPATH": os.pathsep.join([str(target), *site.getsitepackages()])},
+    )
+    assert says in proc.stdout, proc.stdout
 
 
 @pytest.mark.parametrize("module", ["gandi.main", "gandi.diagnose"])

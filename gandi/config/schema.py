@@ -3,8 +3,9 @@ over them, so that a wrong type or an unknown key is refused while Hydra compose
 key. (Hydra lets ``+key=value`` add a key even to a typed node; ``gandi.config.validation.validate``
 refuses those, by the schema, before anything is written.)
 
-Most groups mirror a settings dataclass (``gandi.config.settings``, ``gandi.learn.settings``, ``gandi.learn.nets``, ``gandi.learn.gan``,
-``gandi.plan.search``, ``gandi.learn.importance``, ``gandi.learn.cvae``), and their schemas are derived from it
+Most groups mirror a settings dataclass (``gandi.config.settings``, ``gandi.learn.settings``,
+``gandi.learn.nets``, ``gandi.learn.gan``, ``gandi.plan.search``, ``gandi.learn.importance``,
+``gandi.learn.cvae``), and their schemas are derived from it
 (``schema_of``), so a field is declared once. The domains have no settings class (their
 tasks read plain mappings), so their schemas are written here; each declares exactly the keys
 its presets have, because the domain's keys are part of the experience and instance cache keys.
@@ -20,19 +21,19 @@ import functools
 import types
 import typing
 from dataclasses import dataclass, field
-from typing import Any, Dict, List, Optional, Union
+from typing import Any, Optional, Union
 
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING
 
+from gandi.config.settings import CollectSettings, EvalSettings
 from gandi.learn.cvae import CVAESettings
 from gandi.learn.gan import GanOptim
 from gandi.learn.importance import RatioTraining
 from gandi.learn.nets import ArchConfig
 from gandi.learn.resampling import SIRSettings
-from gandi.plan.search import Budget, PlannerSettings
-from gandi.config.settings import CollectSettings, EvalSettings
 from gandi.learn.settings import TrainSettings
+from gandi.plan.search import Budget, PlannerSettings
 
 
 def _schema_type(hint: Any) -> Any:
@@ -40,9 +41,9 @@ def _schema_type(hint: Any) -> Any:
     origin, args = typing.get_origin(hint), typing.get_args(hint)
     if origin in (Union, types.UnionType):
         inner = [a for a in args if a is not type(None)]
-        return Optional[_schema_type(inner[0])] if len(inner) == 1 else Any
+        return Optional[_schema_type(inner[0])] if len(inner) == 1 else Any  # noqa: UP045 (a runtime type for OmegaConf)
     if origin in (tuple, list):
-        return List[_schema_type(args[0])] if args else List[Any]
+        return list[_schema_type(args[0])] if args else list[Any]
     if dataclasses.is_dataclass(hint):
         return schema_of(hint)
     return hint
@@ -79,7 +80,7 @@ class TrainSchema(schema_of(TrainSettings, exclude=("seed", "device"))):  # type
     """The train group: one seed's training (the run's seed and device are top-level), and
     ``seeds``, the seeds one job runs (``gandi.main.run``), which no single run has."""
 
-    seeds: Optional[List[int]] = None
+    seeds: list[int] | None = None
 
 
 EvalSchema = schema_of(EvalSettings)
@@ -97,15 +98,16 @@ class DiagnoseSchema:
 
     instances: int = 20
     seed_start: int = MISSING
-    budgets: Optional[List[int]] = None
+    budgets: list[int] | None = None
     draws_per_state: int = 30
     classify_per_state: int = 8
     max_depth: int = 10
     solver_samples: int = 1000
-    checkpoint: Optional[str] = None
+    checkpoint: str | None = None
 
 
 # ---- models: the name, plus the keys of the models that have them -------------------------
+
 
 @dataclass
 class ModelSchema:
@@ -120,20 +122,25 @@ class WeightedModelSchema(ModelSchema):
 
 
 SIRModelSchema = dataclasses.make_dataclass(
-    "SIRModelSchema", [(f.name, f.type, field(default=f.default)) for f in dataclasses.fields(schema_of(SIRSettings))],
-    bases=(WeightedModelSchema,))
+    "SIRModelSchema",
+    [(f.name, f.type, field(default=f.default)) for f in dataclasses.fields(schema_of(SIRSettings))],
+    bases=(WeightedModelSchema,),
+)
 
 CVAEModelSchema = dataclasses.make_dataclass(
-    "CVAEModelSchema", [(f.name, f.type, field(default=f.default)) for f in dataclasses.fields(schema_of(CVAESettings))],
-    bases=(ModelSchema,))
+    "CVAEModelSchema",
+    [(f.name, f.type, field(default=f.default)) for f in dataclasses.fields(schema_of(CVAESettings))],
+    bases=(ModelSchema,),
+)
 
 
 # ---- domains -------------------------------------------------------------------------------
 
+
 @dataclass
 class PlanningDomainSchema:
     name: str = MISSING
-    context_shape: Optional[List[int]] = MISSING
+    context_shape: list[int] | None = MISSING
     train_epochs: int = MISSING
     budget: BudgetSchema = field(default_factory=BudgetSchema)
 
@@ -144,11 +151,11 @@ class BinPackingWideSchema(PlanningDomainSchema):
 
     width: float = MISSING
     depth: float = MISSING
-    n_obj_choices: List[int] = MISSING
-    size_min: List[float] = MISSING
-    size_max: List[float] = MISSING
+    n_obj_choices: list[int] = MISSING
+    size_min: list[float] = MISSING
+    size_max: list[float] = MISSING
     context: str = "omega"
-    context_shapes: Dict[str, List[int]] = MISSING
+    context_shapes: dict[str, list[int]] = MISSING
     ik: str = "analytic"  # how the arm checks solve IK: analytic (panda_py's closed form) or pybullet
 
 
@@ -164,7 +171,7 @@ class StowSchema(PlanningDomainSchema):
     obstacle_size: float = MISSING
     n_objects: int = MISSING
     object_size: float = MISSING
-    context_shapes: Dict[str, List[Any]] = MISSING  # entries interpolate n_obstacles and n_objects
+    context_shapes: dict[str, list[Any]] = MISSING  # entries interpolate n_obstacles and n_objects
     uniform_placements: str = MISSING
     reconsider_penalty: float = MISSING
     ik: str = "analytic"
@@ -180,10 +187,10 @@ class ReconfigurationSchema(PlanningDomainSchema):
 
 @dataclass
 class MixtureSchema:
-    means: List[List[float]] = MISSING
-    stds: Optional[List[float]] = None
-    covs: Optional[List[Any]] = None  # full covariance matrices, one per component
-    weights: List[float] = MISSING
+    means: list[list[float]] = MISSING
+    stds: list[float] | None = None
+    covs: list[Any] | None = None  # full covariance matrices, one per component
+    weights: list[float] = MISSING
 
 
 @dataclass
@@ -193,12 +200,13 @@ class ToyGMMSchema:
     n_q: int = MISSING
     p: MixtureSchema = MISSING
     q: MixtureSchema = MISSING
-    action_low: List[float] = MISSING
-    action_high: List[float] = MISSING
-    context_shape: List[int] = MISSING
+    action_low: list[float] = MISSING
+    action_high: list[float] = MISSING
+    context_shape: list[int] = MISSING
 
 
 # ---- the whole config ----------------------------------------------------------------------
+
 
 @dataclass
 class GandiConfig:
@@ -223,10 +231,14 @@ class GandiConfig:
 # Schemas the domain and model presets name in their defaults lists, e.g.
 # ``- /schema/domain@_here_: stow`` then ``- _self_`` (kept out of the groups users pick from).
 PRESET_SCHEMAS: dict[str, dict[str, type]] = {
-    "domain": {"bin_packing": BinPackingSchema, "bin_packing_wide": BinPackingWideSchema, "stow": StowSchema,
-               "reconfiguration": ReconfigurationSchema, "toy_gmm": ToyGMMSchema},
-    "model": {"plain": ModelSchema, "weighted": WeightedModelSchema, "cvae": CVAEModelSchema,
-              "sir": SIRModelSchema},
+    "domain": {
+        "bin_packing": BinPackingSchema,
+        "bin_packing_wide": BinPackingWideSchema,
+        "stow": StowSchema,
+        "reconfiguration": ReconfigurationSchema,
+        "toy_gmm": ToyGMMSchema,
+    },
+    "model": {"plain": ModelSchema, "weighted": WeightedModelSchema, "cvae": CVAEModelSchema, "sir": SIRModelSchema},
 }
 
 

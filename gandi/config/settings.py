@@ -9,8 +9,9 @@ ready to back a structured config.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
-from typing import Any, Mapping
+from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
@@ -84,14 +85,21 @@ class RunSettings:
         return self.learn.train.episodes
 
     @classmethod
-    def from_config(cls, cfg: DictConfig) -> "RunSettings":
+    def from_config(cls, cfg: DictConfig) -> RunSettings:
         """The composed config as settings (its values checked by gandi.config.validation.validate first)."""
         planner = _plain(cfg.planner)
         planned = cfg.domain.name in PLANNING_DOMAINS
-        return cls(domain=_plain(cfg.domain), planner=PlannerSettings.from_config(planner) if planned else None,
-                   learn=learn_settings(cfg), eval=_group(EvalSettings, "eval", cfg.eval),
-                   collect=_group(CollectSettings, "collect", cfg.collect), seed=int(cfg.seed), device=str(cfg.device),
-                   stage=str(cfg.stage), planner_config=planner)
+        return cls(
+            domain=_plain(cfg.domain),
+            planner=PlannerSettings.from_config(planner) if planned else None,
+            learn=learn_settings(cfg),
+            eval=_group(EvalSettings, "eval", cfg.eval),
+            collect=_group(CollectSettings, "collect", cfg.collect),
+            seed=int(cfg.seed),
+            device=str(cfg.device),
+            stage=str(cfg.stage),
+            planner_config=planner,
+        )
 
 
 def _plain(node: Any) -> dict[str, Any]:
@@ -110,24 +118,46 @@ def _group(cls: type, key: str, node: Any) -> Any:
 
 def arch_settings(cfg: DictConfig) -> ArchConfig:
     a = cfg.arch
-    return ArchConfig(kind=a.kind, noise_dim=int(a.noise_dim), d_hidden=tuple(a.d_hidden),
-                      g_hidden=tuple(a.g_hidden), w_hidden=tuple(a.w_hidden), activation=a.activation,
-                      d_activation=a.d_activation, conv_filters=int(a.conv_filters), init=str(a.init))
+    return ArchConfig(
+        kind=a.kind,
+        noise_dim=int(a.noise_dim),
+        d_hidden=tuple(a.d_hidden),
+        g_hidden=tuple(a.g_hidden),
+        w_hidden=tuple(a.w_hidden),
+        activation=a.activation,
+        d_activation=a.d_activation,
+        conv_filters=int(a.conv_filters),
+        init=str(a.init),
+    )
 
 
 def optim_settings(cfg: DictConfig) -> GanOptim:
     o = cfg.optim
-    return GanOptim(name=o.name, d_lr=float(o.d_lr), g_lr=float(o.g_lr), betas=tuple(o.betas),
-                    ema_decay=None if o.ema_decay is None else float(o.ema_decay))
+    return GanOptim(
+        name=o.name,
+        d_lr=float(o.d_lr),
+        g_lr=float(o.g_lr),
+        betas=tuple(o.betas),
+        ema_decay=None if o.ema_decay is None else float(o.ema_decay),
+    )
 
 
 def train_settings(cfg: DictConfig) -> TrainSettings:
     t = cfg.train
-    return TrainSettings(seed=int(cfg.seed), device=str(cfg.device), episodes=t.episodes,
-                         batch_size=int(t.batch_size), max_epochs=t.max_epochs, max_steps=t.max_steps,
-                         checkpoint_every=t.checkpoint_every, last_every_seconds=float(t.last_every_seconds),
-                         progress_every_seconds=float(t.progress_every_seconds), figure_every=int(t.figure_every),
-                         histograms=bool(t.histograms), histogram_every=int(t.histogram_every))
+    return TrainSettings(
+        seed=int(cfg.seed),
+        device=str(cfg.device),
+        episodes=t.episodes,
+        batch_size=int(t.batch_size),
+        max_epochs=t.max_epochs,
+        max_steps=t.max_steps,
+        checkpoint_every=t.checkpoint_every,
+        last_every_seconds=float(t.last_every_seconds),
+        progress_every_seconds=float(t.progress_every_seconds),
+        figure_every=int(t.figure_every),
+        histograms=bool(t.histograms),
+        histogram_every=int(t.histogram_every),
+    )
 
 
 FINGERPRINT_KEYS = ("domain", "model", "arch", "optim", "seed", "train.batch_size", "train.episodes")
@@ -146,8 +176,12 @@ def training_fingerprint(cfg: DictConfig) -> dict[str, str]:
 def learn_settings(cfg: DictConfig) -> LearnSettings:
     importance = OmegaConf.select(cfg, "model.importance")
     options = {k: v for k, v in _plain(cfg.model).items() if k not in ("name", "importance")}
-    return LearnSettings(model=str(cfg.model.name), arch=arch_settings(cfg), optim=optim_settings(cfg),
-                         train=train_settings(cfg),
-                         importance=RatioTraining() if importance is None else _group(RatioTraining, "model.importance",
-                                                                                       importance),
-                         options=options, fingerprint=training_fingerprint(cfg))
+    return LearnSettings(
+        model=str(cfg.model.name),
+        arch=arch_settings(cfg),
+        optim=optim_settings(cfg),
+        train=train_settings(cfg),
+        importance=RatioTraining() if importance is None else _group(RatioTraining, "model.importance", importance),
+        options=options,
+        fingerprint=training_fingerprint(cfg),
+    )

@@ -13,8 +13,8 @@ import torch
 from omegaconf import DictConfig, ListConfig, OmegaConf
 
 from gandi.core.errors import ConfigError
-from gandi.learn.registry import MODELS
 from gandi.learn.nets import ACTIVATIONS, CONTEXT_ENCODERS, INITS
+from gandi.learn.registry import MODELS
 
 
 def _int(cfg: DictConfig, key: str, minimum: int, nullable: bool = False) -> None:
@@ -64,22 +64,34 @@ def validate(cfg: DictConfig) -> None:
     _int(cfg, "seed", 0)
     seeds = cfg.train.seeds
     if seeds is not None and (not seeds or len(set(seeds)) != len(seeds) or any(s < 0 for s in seeds)):
-        raise ConfigError(f"train.seeds: must be null or a non-empty list of distinct integers >= 0 (got {_shown(seeds)})")
+        raise ConfigError(
+            f"train.seeds: must be null or a non-empty list of distinct integers >= 0 (got {_shown(seeds)})"
+        )
     _int(cfg, "threads", 1)
     _int(cfg, "train.episodes", 1, nullable=True)
     _int(cfg, "train.max_epochs", 1, nullable=True)
     _int(cfg, "train.max_steps", 1, nullable=True)
     if cfg.train.max_epochs is None and cfg.train.max_steps is None:
         raise ConfigError("train.max_epochs: null, and so is train.max_steps; set at least one (got null)")
-    for key in ("train.batch_size", "train.figure_every", "train.histogram_every",
-                "eval.n_samples", "eval.repetitions", "eval.select_trials", "eval.workers", "eval.sampler_buffer"):
+    for key in (
+        "train.batch_size",
+        "train.figure_every",
+        "train.histogram_every",
+        "eval.n_samples",
+        "eval.repetitions",
+        "eval.select_trials",
+        "eval.workers",
+        "eval.sampler_buffer",
+    ):
         _int(cfg, key, 1)
     _int(cfg, "eval.select_every", 1, nullable=True)
     _int(cfg, "train.checkpoint_every", 1, nullable=True)
     select, every = cfg.eval.select_every, cfg.train.checkpoint_every
     if select is not None and every is not None and select % every != 0:
-        raise ConfigError(f"eval.select_every: must be a multiple of train.checkpoint_every ({every}), since "
-                          f"selection tests only epochs that have a checkpoint (got {select})")
+        raise ConfigError(
+            f"eval.select_every: must be a multiple of train.checkpoint_every ({every}), since "
+            f"selection tests only epochs that have a checkpoint (got {select})"
+        )
     _int(cfg, "eval.sampler_lookahead", 0)
     limit = cfg.eval.time_limit
     if limit is not None and (isinstance(limit, bool) or not isinstance(limit, (int, float)) or limit <= 0):

@@ -10,8 +10,13 @@ import numpy as np  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
 
-def sample_scatter(targets: np.ndarray, generated: np.ndarray, title: str = "",
-                   low: np.ndarray | None = None, high: np.ndarray | None = None) -> Figure:
+def sample_scatter(
+    targets: np.ndarray,
+    generated: np.ndarray,
+    title: str = "",
+    low: np.ndarray | None = None,
+    high: np.ndarray | None = None,
+) -> Figure:
     """Targets in green, generated in blue, the paper's colours; the first two action dims."""
     fig, ax = plt.subplots(figsize=(4, 3.2), dpi=100)
     ax.scatter(generated[:, 0], generated[:, 1], s=4, alpha=0.4, c="tab:blue", label="generated")

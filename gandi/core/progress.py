@@ -25,14 +25,24 @@ def bars_wanted() -> bool:
 class Progress:
     """``update(n, status)`` as work gets done; ``close()`` at the end (a last log line)."""
 
-    def __init__(self, stage: str, total: int | None, unit: str, logger: logging.Logger,
-                 every_seconds: float = 5.0, initial: int = 0):
+    def __init__(
+        self,
+        stage: str,
+        total: int | None,
+        unit: str,
+        logger: logging.Logger,
+        every_seconds: float = 5.0,
+        initial: int = 0,
+    ):
         """``initial``: units done before this process started (a resumed stage); rates leave them out."""
         self.stage, self.total, self.unit, self.logger, self.every_seconds = stage, total, unit, logger, every_seconds
         self.count, self.initial, self.status = initial, initial, ""
         self._t0 = self._last = time.perf_counter()
-        self.bar = (tqdm(total=total, initial=initial, desc=stage, unit=f" {unit}", dynamic_ncols=True)
-                    if bars_wanted() else None)
+        self.bar = (
+            tqdm(total=total, initial=initial, desc=stage, unit=f" {unit}", dynamic_ncols=True)
+            if bars_wanted()
+            else None
+        )
 
     def update(self, n: int = 1, status: str = "") -> None:
         self.count += n
@@ -61,7 +71,9 @@ class Progress:
         if self.total and 0 < self.count < self.total and rate > 0:
             eta = f", ETA {_duration((self.total - self.count) / rate)}"
         status = f"; {self.status}" if self.status else ""
-        self.logger.info("%s: %d%s %s, %.2f %s/s%s%s", self.stage, self.count, of, self.unit, rate, self.unit, eta, status)
+        self.logger.info(
+            "%s: %d%s %s, %.2f %s/s%s%s", self.stage, self.count, of, self.unit, rate, self.unit, eta, status
+        )
 
 
 def _duration(seconds: float) -> str:

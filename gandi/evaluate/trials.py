@@ -11,25 +11,26 @@ from __future__ import annotations
 import json
 import logging
 from collections import Counter
+from collections.abc import Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from multiprocessing import get_context
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
-from gandi.plan.anytime import success_by_budget
-from gandi.plan.domains import make_planning_domain
+from gandi.config.settings import EvalSettings, RunSettings
 from gandi.core.errors import ConfigError
-from gandi.plan.instances import InstanceStore
-from gandi.learn.registry import model_spec
 from gandi.core.progress import Progress
 from gandi.core.rng import Streams
+from gandi.core.stats import wilson_interval
+from gandi.learn.registry import model_spec
+from gandi.plan.anytime import success_by_budget
+from gandi.plan.domains import make_planning_domain
+from gandi.plan.instances import InstanceStore
 from gandi.plan.samplers import Sampler, domain_uniform_sampler
 from gandi.plan.search import Budget, PlannerSettings, SearchResult
-from gandi.config.settings import EvalSettings, RunSettings
-from gandi.core.stats import wilson_interval
 
 log = logging.getLogger(__name__)
 
@@ -50,10 +51,20 @@ class Trial:
     needed: Mapping[str, int] = field(default_factory=dict)  # on success: the least count budget per unit
 
     @classmethod
-    def from_search(cls, seed: int, result: SearchResult) -> "Trial":
+    def from_search(cls, seed: int, result: SearchResult) -> Trial:
         s = result.stats
-        return cls(seed, result.success, s.seconds, s.expansions, s.sampled_actions, s.no_progress,
-                   dict(s.sampled_by_depth), dict(s.feasible_by_depth), s.checks, dict(s.needed))
+        return cls(
+            seed,
+            result.success,
+            s.seconds,
+            s.expansions,
+            s.sampled_actions,
+            s.no_progress,
+            dict(s.sampled_by_depth),
+            dict(s.feasible_by_depth),
+            s.checks,
+            dict(s.needed),
+        )
 
 
 @dataclass(frozen=True)
@@ -71,10 +82,18 @@ class TrialSetup:
     model_options: Mapping[str, Any] = field(default_factory=dict)  # the model group's own keys (sir's candidates)
 
     @classmethod
-    def for_run(cls, run: RunSettings, planner: PlannerSettings, instance_dir: str | Path | None) -> "TrialSetup":
-        return cls(run.domain, planner, run.seed, None if instance_dir is None else str(instance_dir),
-                   run.eval.sampler_buffer, run.eval.sampler_lookahead, run.model, run.eval.uniform_mix,
-                   dict(run.learn.options))
+    def for_run(cls, run: RunSettings, planner: PlannerSettings, instance_dir: str | Path | None) -> TrialSetup:
+        return cls(
+            run.domain,
+            planner,
+            run.seed,
+            None if instance_dir is None else str(instance_dir),
+            run.eval.sampler_buffer,
+            run.eval.sampler_lookahead,
+            run.model,
+            run.eval.uniform_mix,
+            dict(run.learn.options),
+        )
 
 
 # Per-process caches: a worker builds its domain once, loads each checkpoint once, and makes
@@ -105,8 +124,9 @@ def run_trial(setup: TrialSetup, sampler_spec: str, seed: int) -> Trial:
     key, domain = _domain(setup.domain_cfg)
     if (key, seed) not in _instances:
         _instances[(key, seed)] = InstanceStore(domain, setup.instance_dir).get(seed)
-    result = setup.planner.plan(domain, _instances[(key, seed)], _sampler(sampler_spec, domain, setup),
-                                Streams(setup.run_seed).planner(seed))
+    result = setup.planner.plan(
+        domain, _instances[(key, seed)], _sampler(sampler_spec, domain, setup), Streams(setup.run_seed).planner(seed)
+    )
     return Trial.from_search(seed, result)
 
 
@@ -123,7 +143,9 @@ class TrialRunner:
         self.setup, self.progress_every_seconds = setup, progress_every_seconds
         self.pool = ProcessPoolExecutor(workers, mp_context=get_context("spawn")) if workers > 1 else None
 
-    def run(self, sampler_spec: str, seeds: Sequence[int], label: str = "", progress: Progress | None = None) -> list[Trial]:
+    def run(
+        self, sampler_spec: str, seeds: Sequence[int], label: str = "", progress: Progress | None = None
+    ) -> list[Trial]:
         """One trial per seed; progress shown under ``label`` (or counted on ``progress``)."""
         jobs = [(self.setup, sampler_spec, int(s)) for s in seeds]
         results = map(_run_trial_args, jobs) if self.pool is None else self.pool.map(_run_trial_args, jobs)
@@ -174,13 +196,20 @@ def summarize(trials: Sequence[Trial], budget: Budget | None = None) -> dict[str
     ``budget``, the anytime curves ``success_by_budget`` (``gandi.plan.anytime``)."""
     n, successes = len(trials), sum(t.success for t in trials)
     low, high = wilson_interval(successes, n)
-    out = {"success_rate": successes / n, "ci95_low": low, "ci95_high": high, "ci_method": "wilson",
-           "repetitions": n, "successes": successes,
-           "mean_planning_seconds": float(np.mean([t.seconds for t in trials])),
-           "mean_expansions": float(np.mean([t.expansions for t in trials])),
-           "mean_sampled_actions": float(np.mean([t.sampled_actions for t in trials])),
-           "mean_checks": float(np.mean([t.checks for t in trials])),
-           "mean_no_progress": float(np.mean([t.no_progress for t in trials])), **coverage(trials)}
+    out = {
+        "success_rate": successes / n,
+        "ci95_low": low,
+        "ci95_high": high,
+        "ci_method": "wilson",
+        "repetitions": n,
+        "successes": successes,
+        "mean_planning_seconds": float(np.mean([t.seconds for t in trials])),
+        "mean_expansions": float(np.mean([t.expansions for t in trials])),
+        "mean_sampled_actions": float(np.mean([t.sampled_actions for t in trials])),
+        "mean_checks": float(np.mean([t.checks for t in trials])),
+        "mean_no_progress": float(np.mean([t.no_progress for t in trials])),
+        **coverage(trials),
+    }
     if budget is not None:
         out["success_by_budget"] = success_by_budget(trials, budget)
     return out
@@ -199,21 +228,27 @@ def coverage(trials: Sequence[Trial]) -> dict[str, Any]:
     failed_sampled = sum(sum(t.sampled_by_depth.values()) for t in failed)
     failed_infeasible = failed_sampled - sum(sum(t.feasible_by_depth.values()) for t in failed)
     total = sum(sampled.values())
-    return {"feasible_share": sum(feasible.values()) / total if total else None,
-            "feasible_share_by_depth": {int(d): round(feasible[d] / sampled[d], 4) for d in sorted(sampled)},
-            "failed_budget_infeasible": failed_infeasible / failed_sampled if failed_sampled else None}
+    return {
+        "feasible_share": sum(feasible.values()) / total if total else None,
+        "feasible_share_by_depth": {int(d): round(feasible[d] / sampled[d], 4) for d in sorted(sampled)},
+        "failed_budget_infeasible": failed_infeasible / failed_sampled if failed_sampled else None,
+    }
 
 
 def check_seed_ranges(collect_seed_start: int, evaluation: EvalSettings, training_end: int) -> None:
     """Training [collect.seed_start, training_end), selection and final evaluation seeds must not meet."""
     e = evaluation
-    ranges = {"collect.seed_start": (collect_seed_start, training_end),
-              "eval.select_seed_start": (e.select_seed_start, e.select_seed_start + e.select_trials),
-              "eval.seed_start": (e.seed_start, e.seed_start + e.repetitions)}
+    ranges = {
+        "collect.seed_start": (collect_seed_start, training_end),
+        "eval.select_seed_start": (e.select_seed_start, e.select_seed_start + e.select_trials),
+        "eval.seed_start": (e.seed_start, e.seed_start + e.repetitions),
+    }
     names = list(ranges)
     for i, a in enumerate(names):
-        for b in names[i + 1:]:
+        for b in names[i + 1 :]:
             (a0, a1), (b0, b1) = ranges[a], ranges[b]
             if a0 < b1 and b0 < a1:
-                raise ConfigError(f"{b}: its instance seeds overlap {a}'s; training, selection and evaluation "
-                                  f"instances must be disjoint (got [{b0}, {b1}) against [{a0}, {a1}))")
+                raise ConfigError(
+                    f"{b}: its instance seeds overlap {a}'s; training, selection and evaluation "
+                    f"instances must be disjoint (got [{b0}, {b1}) against [{a0}, {a1}))"
+                )

@@ -7,13 +7,14 @@ import copy
 import logging
 import math
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import torch
 
-from gandi.learn.checkpoint import GENERATOR_FORMAT, TRAINER_FORMAT, save_checkpoint
 from gandi.core.progress import Progress
+from gandi.learn.checkpoint import GENERATOR_FORMAT, TRAINER_FORMAT, save_checkpoint
 from gandi.learn.trainer import Callback, Trainer, TrainModule
 
 log = logging.getLogger(__name__)
@@ -34,8 +35,13 @@ class ModelCheckpoint(Callback):
     most that many seconds of training.
     """
 
-    def __init__(self, dirpath: str | Path, every_n_epochs: int | None = 1, meta: dict[str, Any] | None = None,
-                 last_every_seconds: float = 10.0):
+    def __init__(
+        self,
+        dirpath: str | Path,
+        every_n_epochs: int | None = 1,
+        meta: dict[str, Any] | None = None,
+        last_every_seconds: float = 10.0,
+    ):
         self.dirpath = Path(dirpath)
         self.every_n_epochs = every_n_epochs
         self.meta = meta or {}
@@ -108,8 +114,11 @@ class ProgressLog(Callback):
         self.name, self.every_seconds = name, every_seconds
 
     def on_fit_start(self, trainer: Trainer, module: TrainModule) -> None:
-        total, done, unit = ((trainer.max_epochs, trainer.epoch, "epochs") if trainer.max_epochs
-                             else (trainer.max_steps, trainer.global_step, "steps"))
+        total, done, unit = (
+            (trainer.max_epochs, trainer.epoch, "epochs")
+            if trainer.max_epochs
+            else (trainer.max_steps, trainer.global_step, "steps")
+        )
         self._unit = unit
         self._progress = Progress(self.name, total, unit, log, self.every_seconds, initial=done)
 
@@ -163,8 +172,9 @@ class GeneratorSpread(Callback):
     (``last``). Its noise is its own, so measuring does not change training.
     """
 
-    def __init__(self, contexts: torch.Tensor, target_std: torch.Tensor, every_n_epochs: int, logger: Any = None,
-                 draws: int = 64):
+    def __init__(
+        self, contexts: torch.Tensor, target_std: torch.Tensor, every_n_epochs: int, logger: Any = None, draws: int = 64
+    ):
         self.contexts, self.target_std = contexts, target_std.clamp_min(1e-12)
         self.every_n_epochs, self.logger, self.draws = every_n_epochs, logger, draws
         self.last: list[float] | None = None
@@ -181,8 +191,10 @@ class GeneratorSpread(Callback):
         if trainer.epoch % self.every_n_epochs == 0 or trainer.budget_spent():
             self.last, self.last_epoch = self.measure(module), trainer.epoch
             if self.logger is not None:
-                self.logger.log_metrics({"health/spread_min": min(self.last),
-                                         "health/spread_mean": sum(self.last) / len(self.last)}, step=trainer.epoch)
+                self.logger.log_metrics(
+                    {"health/spread_min": min(self.last), "health/spread_mean": sum(self.last) / len(self.last)},
+                    step=trainer.epoch,
+                )
 
     def on_fit_end(self, trainer: Trainer, module: TrainModule) -> None:
         if self.last_epoch != trainer.epoch:  # e.g. a resumed run that had nothing left to train

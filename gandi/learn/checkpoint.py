@@ -30,9 +30,11 @@ def unreadable_remedy(path: Path) -> str:
     ``overwrite=true`` only lets a run replace results.json; it does not remake checkpoints."""
     last = path.parent / "last.pt"
     doomed = [path] if path.name == last.name or not last.is_file() else [path, last]
-    return (f"To recover, delete {' and '.join(map(str, doomed))} and rerun with the same settings and "
-            "hydra.run.dir (training starts again from epoch 0; add overwrite=true if the folder already "
-            "holds results.json), or start the run afresh in a new hydra.run.dir")
+    return (
+        f"To recover, delete {' and '.join(map(str, doomed))} and rerun with the same settings and "
+        "hydra.run.dir (training starts again from epoch 0; add overwrite=true if the folder already "
+        "holds results.json), or start the run afresh in a new hydra.run.dir"
+    )
 
 
 def load_checkpoint(path: str | os.PathLike, fmt: str, map_location: str = "cpu") -> dict[str, Any]:
@@ -43,8 +45,9 @@ def load_checkpoint(path: str | os.PathLike, fmt: str, map_location: str = "cpu"
     try:
         obj = torch.load(path, map_location=map_location, weights_only=True)
     except (RuntimeError, EOFError, pickle.UnpicklingError, zipfile.BadZipFile, OSError, ValueError) as e:
-        raise CheckpointError(f"{path}: not a readable checkpoint (truncated or corrupt?): {e}. "
-                              f"{unreadable_remedy(path)}") from e
+        raise CheckpointError(
+            f"{path}: not a readable checkpoint (truncated or corrupt?): {e}. {unreadable_remedy(path)}"
+        ) from e
     if not isinstance(obj, dict) or obj.get("format") != fmt:
         found = obj.get("format") if isinstance(obj, dict) else type(obj).__name__
         raise CheckpointError(f"{path}: expected a {fmt!r} checkpoint, found {found!r}")

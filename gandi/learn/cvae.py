@@ -14,15 +14,16 @@ noise: the decoder is exported as the ``generator`` net (noise, context) -> acti
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, fields
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import torch
 
 from gandi.core.errors import ConfigError
+from gandi.core.rng import Streams
 from gandi.learn.gan import GanOptim
 from gandi.learn.nets import ArchConfig, ConditionalNet, NetSpec
-from gandi.core.rng import Streams
 from gandi.learn.settings import LearnSettings
 from gandi.learn.trainer import TrainModule
 
@@ -45,7 +46,7 @@ class CVAESettings:
                 raise ConfigError(f"model.{key}: must be a number > 0 (got {value!r})")
 
     @classmethod
-    def from_options(cls, options: Mapping[str, Any]) -> "CVAESettings":
+    def from_options(cls, options: Mapping[str, Any]) -> CVAESettings:
         """From the model group's values (``name`` aside), refusing keys it does not have."""
         known = {f.name for f in fields(cls)}
         unknown = sorted(set(options) - known - {"name"})
@@ -56,8 +57,16 @@ class CVAESettings:
 
 def encoder_spec(arch: ArchConfig, action_dim: int, context_shape: Sequence[int]) -> NetSpec:
     """q(z | x, c): the discriminator's shape (hidden sizes, activation), 2 * noise_dim outputs."""
-    return NetSpec(arch.kind, action_dim, 2 * arch.noise_dim, tuple(context_shape), arch.d_hidden,
-                   arch.d_activation, arch.conv_filters, arch.init)
+    return NetSpec(
+        arch.kind,
+        action_dim,
+        2 * arch.noise_dim,
+        tuple(context_shape),
+        arch.d_hidden,
+        arch.d_activation,
+        arch.conv_filters,
+        arch.init,
+    )
 
 
 class CVAEModule(TrainModule):
@@ -70,12 +79,20 @@ class CVAEModule(TrainModule):
     row's loss.
     """
 
-    def __init__(self, encoder: NetSpec, decoder: NetSpec, optim: GanOptim, options: CVAESettings = CVAESettings(),
-                 noise_seed: int | None = None):
+    def __init__(
+        self,
+        encoder: NetSpec,
+        decoder: NetSpec,
+        optim: GanOptim,
+        options: CVAESettings = CVAESettings(),
+        noise_seed: int | None = None,
+    ):
         super().__init__()
         if encoder.in_dim != decoder.out_dim or encoder.out_dim != 2 * decoder.in_dim:
-            raise ValueError(f"encoder ({encoder.in_dim} -> {encoder.out_dim}) does not fit decoder "
-                             f"({decoder.in_dim} -> {decoder.out_dim}): expected action dim -> 2 * latent dim")
+            raise ValueError(
+                f"encoder ({encoder.in_dim} -> {encoder.out_dim}) does not fit decoder "
+                f"({decoder.in_dim} -> {decoder.out_dim}): expected action dim -> 2 * latent dim"
+            )
         self.noise = None if noise_seed is None else torch.Generator().manual_seed(noise_seed)
         self.encoder = ConditionalNet(encoder)
         self.decoder = ConditionalNet(decoder)
@@ -98,7 +115,7 @@ class CVAEModule(TrainModule):
         x, context = batch[0], batch[1]
         squared_error, kl = self.losses(x, context)
         o = self.options
-        per_row = squared_error / (2.0 * o.decoder_std ** 2) + o.beta * kl
+        per_row = squared_error / (2.0 * o.decoder_std**2) + o.beta * kl
         loss = per_row.mean() if len(batch) < 3 else (per_row * batch[2]).sum() / batch[2].sum()
         opt = optimizers["vae"]
         opt.zero_grad(set_to_none=True)
@@ -128,6 +145,10 @@ def cvae_module(settings: LearnSettings, action_dim: int, context_shape: tuple[i
     """The CVAE of the configured architecture (decoder shaped as G, encoder as D), its options
     from the model group (``model.beta``, ``model.decoder_std``)."""
     arch = settings.arch
-    return CVAEModule(encoder_spec(arch, action_dim, context_shape), arch.generator(action_dim, context_shape),
-                      settings.optim, CVAESettings.from_options(settings.options),
-                      noise_seed=Streams(settings.train.seed).gan_noise_seed())
+    return CVAEModule(
+        encoder_spec(arch, action_dim, context_shape),
+        arch.generator(action_dim, context_shape),
+        settings.optim,
+        CVAESettings.from_options(settings.options),
+        noise_seed=Streams(settings.train.seed).gan_noise_seed(),
+    )

@@ -7,29 +7,31 @@ from __future__ import annotations
 
 import logging
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 import torch
 
 from gandi.learn.callbacks import GeneratorSpread, ModelCheckpoint, ProgressLog, SampleFigures, WeightHistograms
 from gandi.learn.checkpoint import save_checkpoint
-from gandi.plan.data import ActionScaler, ContextScaler, LabelledActions, scalers_to_meta
+from gandi.learn.generator import GeneratorSampler
 from gandi.learn.importance import RatioModule
 from gandi.learn.logger import TensorBoardLogger
-from gandi.learn.registry import model_spec
 from gandi.learn.nets import ConditionalNet
+from gandi.learn.registry import model_spec
 from gandi.learn.resampling import SIR_FORMAT, RatioScorer, ResamplingSampler, SIRSettings
-from gandi.learn.generator import GeneratorSampler
-from gandi.plan.samplers import Sampler, UniformSampler
-from gandi.learn.settings import LearnSettings
 from gandi.learn.seed_batch import NotInStep, batchable, fit_seed_batch
+from gandi.learn.settings import LearnSettings
 from gandi.learn.trainer import FitResult, ShuffledBatches, Trainer, TrainModule, seed_everything
 from gandi.learn.training_data import TargetInputs
+from gandi.plan.data import ActionScaler, ContextScaler, LabelledActions, scalers_to_meta
+from gandi.plan.samplers import Sampler, UniformSampler
 
 log = logging.getLogger(__name__)
+
 
 @dataclass
 class TrainedSampler:
@@ -38,11 +40,14 @@ class TrainedSampler:
     ratio: RatioModule | None = None  # gandi only, for measuring w_hat
 
 
-def training_tensors(actions: np.ndarray, contexts: np.ndarray, scaler: ActionScaler, context_scaler: ContextScaler,
-                     device: str = "cpu") -> tuple[torch.Tensor, torch.Tensor]:
+def training_tensors(
+    actions: np.ndarray, contexts: np.ndarray, scaler: ActionScaler, context_scaler: ContextScaler, device: str = "cpu"
+) -> tuple[torch.Tensor, torch.Tensor]:
     """(actions in [-1, 1], standardised contexts) as the models train on them."""
-    return (torch.as_tensor(scaler.to_unit(actions), dtype=torch.float32, device=device),
-            torch.as_tensor(context_scaler.apply(contexts), dtype=torch.float32, device=device))
+    return (
+        torch.as_tensor(scaler.to_unit(actions), dtype=torch.float32, device=device),
+        torch.as_tensor(context_scaler.apply(contexts), dtype=torch.float32, device=device),
+    )
 
 
 def health_contexts(contexts: torch.Tensor, count: int = 8) -> torch.Tensor:
@@ -104,8 +109,13 @@ def prepare_training(request: TrainingRequest) -> TrainingJob | TrainedSampler:
     """The job that trains ``request``'s sampler, or the sampler itself when it is not trained
     (the uniform sampler). Builds the model's targets (GANDI fits its ratio net here) and its
     module, whose initial weights depend on the seed only."""
-    settings, data, scaler, workdir, logger = (request.settings, request.data, request.scaler, request.workdir,
-                                               request.logger)
+    settings, data, scaler, workdir, logger = (
+        request.settings,
+        request.data,
+        request.scaler,
+        request.workdir,
+        request.logger,
+    )
     name, tcfg = settings.model, settings.train
     model = model_spec(name)
     if model.targets is None:
@@ -114,13 +124,20 @@ def prepare_training(request: TrainingRequest) -> TrainingJob | TrainedSampler:
     ckpt_dir = workdir / "checkpoints"
     t0 = time.perf_counter()
     context_scaler = ContextScaler.fit(np.concatenate([data.on_contexts, data.off_contexts]))
-    inputs = TargetInputs(settings, training_tensors(data.on_actions, data.on_contexts, scaler, context_scaler, device),
-                          training_tensors(data.off_actions, data.off_contexts, scaler, context_scaler, device), ckpt_dir,
-                          logger, info={"n_on_target": data.n_on, "n_off_target": data.n_off})
+    inputs = TargetInputs(
+        settings,
+        training_tensors(data.on_actions, data.on_contexts, scaler, context_scaler, device),
+        training_tensors(data.off_actions, data.off_contexts, scaler, context_scaler, device),
+        ckpt_dir,
+        logger,
+        info={"n_on_target": data.n_on, "n_off_target": data.n_off},
+    )
     if data.on_omegas is not None and data.off_omegas is not None:
         omega_scaler = ContextScaler.fit(np.concatenate([data.on_omegas, data.off_omegas]))
-        inputs.on_omega, inputs.off_omega = (torch.as_tensor(omega_scaler.apply(o), dtype=torch.float32, device=device)
-                                             for o in (data.on_omegas, data.off_omegas))
+        inputs.on_omega, inputs.off_omega = (
+            torch.as_tensor(omega_scaler.apply(o), dtype=torch.float32, device=device)
+            for o in (data.on_omegas, data.off_omegas)
+        )
     targets = model.targets(inputs)
     info = inputs.info
     info["n_train"] = int(len(targets[0])) if targets else 0
@@ -132,9 +149,12 @@ def prepare_training(request: TrainingRequest) -> TrainingJob | TrainedSampler:
     action_dim, context_shape = scaler.dim, data.context_shape
     seed_everything(seed)  # initial weights depend on the seed only
     module = model.build_module(settings, action_dim, tuple(context_shape))
-    callbacks = [ModelCheckpoint(ckpt_dir, every_n_epochs=tcfg.checkpoint_every, meta=meta,
-                                 last_every_seconds=tcfg.last_every_seconds),
-                 ProgressLog(f"{name} seed {seed}", tcfg.progress_every_seconds)]
+    callbacks = [
+        ModelCheckpoint(
+            ckpt_dir, every_n_epochs=tcfg.checkpoint_every, meta=meta, last_every_seconds=tcfg.last_every_seconds
+        ),
+        ProgressLog(f"{name} seed {seed}", tcfg.progress_every_seconds),
+    ]
     spread = GeneratorSpread(health_contexts(targets[1]), targets[0].std(dim=0), tcfg.figure_every, logger)
     callbacks.append(spread)
     if logger is not None:
@@ -152,21 +172,31 @@ def prepare_training(request: TrainingRequest) -> TrainingJob | TrainedSampler:
         callbacks.append(SampleFigures(logger, "samples/generated_vs_target", tcfg.figure_every, draw))
         if tcfg.histograms:
             callbacks.append(WeightHistograms(logger, tcfg.histogram_every))
-    trainer = Trainer(max_epochs=tcfg.max_epochs, max_steps=tcfg.max_steps, seed=seed, callbacks=callbacks,
-                      logger=logger, device=device, fingerprint=settings.resume_fingerprint())
-    return TrainingJob(request, module, trainer, ShuffledBatches(targets, tcfg.batch_size), spread, context_scaler,
-                       info, inputs.ratio)
+    trainer = Trainer(
+        max_epochs=tcfg.max_epochs,
+        max_steps=tcfg.max_steps,
+        seed=seed,
+        callbacks=callbacks,
+        logger=logger,
+        device=device,
+        fingerprint=settings.resume_fingerprint(),
+    )
+    return TrainingJob(
+        request, module, trainer, ShuffledBatches(targets, tcfg.batch_size), spread, context_scaler, info, inputs.ratio
+    )
 
 
-def ratio_sampler(request: TrainingRequest, inputs: TargetInputs, context_scaler: ContextScaler,
-                  meta: dict[str, Any]) -> TrainedSampler:
+def ratio_sampler(
+    request: TrainingRequest, inputs: TargetInputs, context_scaler: ContextScaler, meta: dict[str, Any]
+) -> TrainedSampler:
     """A model without a generator (``sir``): its ratio net, saved with the action box and the
     context scaling it scores in as the model's one checkpoint, and the sampler it makes."""
     settings, scaler = request.settings, request.scaler
     assert inputs.ratio is not None, "the model's targets fit the ratio"
     path = request.workdir / "checkpoints" / str(model_spec(settings.model).checkpoint)
-    save_checkpoint(path, {"module": inputs.ratio.state_dict(), "spec": inputs.ratio.net.spec.to_dict(), "meta": meta},
-                    SIR_FORMAT)
+    save_checkpoint(
+        path, {"module": inputs.ratio.state_dict(), "spec": inputs.ratio.net.spec.to_dict(), "meta": meta}, SIR_FORMAT
+    )
     inputs.info.update(epochs=0, generator_steps=0, train_seconds=0.0)
     scorer = RatioScorer(inputs.ratio, scaler, context_scaler, settings.train.device)
     sampler = ResamplingSampler(UniformSampler(scaler), scorer, SIRSettings.from_options(settings.options))
@@ -174,17 +204,27 @@ def ratio_sampler(request: TrainingRequest, inputs: TargetInputs, context_scaler
 
 
 def finish_training(job: TrainingJob, result: FitResult) -> TrainedSampler:
-    job.info.update(epochs=result.epochs, generator_steps=result.steps, train_seconds=round(result.seconds, 3),
-                    resumed_from_epoch=result.resumed_from_epoch,
-                    steps_per_second=round(result.steps_run / max(result.seconds, 1e-9), 1),
-                    spread_share=[round(v, 3) for v in job.spread.last or []])
-    sampler = GeneratorSampler(job.module.sampling_generator, job.request.scaler, job.context_scaler,
-                               job.request.settings.train.device)
+    job.info.update(
+        epochs=result.epochs,
+        generator_steps=result.steps,
+        train_seconds=round(result.seconds, 3),
+        resumed_from_epoch=result.resumed_from_epoch,
+        steps_per_second=round(result.steps_run / max(result.seconds, 1e-9), 1),
+        spread_share=[round(v, 3) for v in job.spread.last or []],
+    )
+    sampler = GeneratorSampler(
+        job.module.sampling_generator, job.request.scaler, job.context_scaler, job.request.settings.train.device
+    )
     return TrainedSampler(sampler, job.info, job.ratio)
 
 
-def train_sampler(settings: LearnSettings, data: LabelledActions, scaler: ActionScaler, workdir: Path,
-                  logger: TensorBoardLogger | None) -> TrainedSampler:
+def train_sampler(
+    settings: LearnSettings,
+    data: LabelledActions,
+    scaler: ActionScaler,
+    workdir: Path,
+    logger: TensorBoardLogger | None,
+) -> TrainedSampler:
     """Train the sampler ``settings.model`` on ``data``; checkpoints go to ``workdir/checkpoints``."""
     return train_samplers([TrainingRequest(settings, data, scaler, workdir, logger)])[0]
 
@@ -199,8 +239,12 @@ def train_samplers(requests: Sequence[TrainingRequest]) -> list[TrainedSampler]:
     if batchable([j.module for j in jobs]):
         log.info("training seeds %s as one batch", ", ".join(str(j.trainer.seed) for j in jobs))
         try:
-            results = fit_seed_batch([j.trainer for j in jobs], [j.module for j in jobs], [j.batches for j in jobs],
-                                     [j.last_path for j in jobs])
+            results = fit_seed_batch(
+                [j.trainer for j in jobs],
+                [j.module for j in jobs],
+                [j.batches for j in jobs],
+                [j.last_path for j in jobs],
+            )
             for j in jobs:  # their train_seconds are the batch's, once for all of them
                 j.info["trained_with_seeds"] = [other.trainer.seed for other in jobs]
         except NotInStep as e:

@@ -14,7 +14,7 @@ from gandi.learn.nets import ConditionalNet, NetSpec
 from gandi.plan.data import ActionScaler, ContextScaler, scalers_from_meta
 from gandi.plan.samplers import UniformMix, domain_uniform_sampler, planning_sampler
 from gandi.plan.search import Sampler
-from tasks.base import DomainBase
+from gandi_tasks.base import DomainBase
 
 
 class GeneratorSampler:
@@ -25,15 +25,20 @@ class GeneratorSampler:
     the training data's ``context_scaler`` before they reach the net.
     """
 
-    def __init__(self, generator: ConditionalNet, scaler: ActionScaler, context_scaler: ContextScaler | None = None,
-                 device: str = "cpu"):
+    def __init__(
+        self,
+        generator: ConditionalNet,
+        scaler: ActionScaler,
+        context_scaler: ContextScaler | None = None,
+        device: str = "cpu",
+    ):
         self.generator = generator.to(device).eval()
         self.scaler, self.device = scaler, torch.device(device)
         self.spec = generator.spec
         self.context_scaler = context_scaler
 
     @classmethod
-    def from_checkpoint(cls, path: str | Path, device: str = "cpu") -> "GeneratorSampler":
+    def from_checkpoint(cls, path: str | Path, device: str = "cpu") -> GeneratorSampler:
         """Rebuild from an ``epoch_XXX.pt``: net, action box and context scaling are all in it."""
         ckpt = load_checkpoint(path, GENERATOR_FORMAT, map_location=device)
         try:
@@ -96,7 +101,7 @@ class BufferedSampler:
         size = max(self.buffer_size, k)
         fresh = self.inner.sample_batch(np.repeat(np.stack(list(dry.values())), size, axis=0), rng)
         for i, key in enumerate(dry):
-            self._append(key, fresh[i * size:(i + 1) * size])
+            self._append(key, fresh[i * size : (i + 1) * size])
 
     def _append(self, key: bytes, fresh: np.ndarray) -> None:
         actions, used = self._buffers.get(key, (np.zeros((0, self.inner.scaler.dim)), 0))
@@ -109,11 +114,12 @@ class BufferedSampler:
             self._append(key, self.inner.sample(context, max(self.buffer_size, k), rng))
         actions, used = self._buffers[key]
         self._buffers[key] = (actions, used + k)
-        return actions[used:used + k]
+        return actions[used : used + k]
 
 
-def buffered_planning_sampler(domain: DomainBase, generator: GeneratorSampler, buffer_size: int,
-                              lookahead: int, uniform_mix: float = 0.0) -> Sampler:
+def buffered_planning_sampler(
+    domain: DomainBase, generator: GeneratorSampler, buffer_size: int, lookahead: int, uniform_mix: float = 0.0
+) -> Sampler:
     """A trained generator as evaluation plans with it: buffered per context (a fresh buffer
     for each search keeps searches independent), the domain's discrete choice in front, and
     with ``uniform_mix`` > 0 each action drawn from the domain's uninformed sampler with that

@@ -25,8 +25,8 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from gandi.learn.callbacks import EarlyStopping
 from gandi.core.errors import ConfigError
+from gandi.learn.callbacks import EarlyStopping
 from gandi.learn.nets import ConditionalNet, NetSpec
 from gandi.learn.trainer import PairedBatches, Trainer, TrainModule, seed_everything
 
@@ -103,8 +103,10 @@ class RatioTraining:
             if isinstance(cap, bool) or not isinstance(cap, (int, float)) or not np.isfinite(cap) or cap <= 0:
                 raise ConfigError(f"model.importance.node_cap: must be a finite number > 0 or null (got {cap!r})")
             if self.normalise != "node":
-                raise ConfigError("model.importance.node_cap: bounds the state factor that normalise=node removes, "
-                                  f"so it needs model.importance.normalise=node (got normalise={self.normalise!r})")
+                raise ConfigError(
+                    "model.importance.node_cap: bounds the state factor that normalise=node removes, "
+                    f"so it needs model.importance.normalise=node (got normalise={self.normalise!r})"
+                )
         if self.context not in ("all", "omega"):
             raise ConfigError(f"model.importance.context: must be 'all' or 'omega' (got {self.context!r})")
         if not 0.0 <= self.min_ess_share <= 1.0:
@@ -139,22 +141,31 @@ def fit_ratio(
     tr_p, va_p = split_holdout(len(on_target[0]), settings.val_fraction, rng)
     tr_q, va_q = split_holdout(len(off_target[0]), settings.val_fraction, rng)
     if len(va_p) == 0 or len(va_q) == 0:
-        raise ConfigError(f"train.episodes: the importance net needs at least 2 on-target and 2 off-target samples "
-                          f"(got {len(on_target[0])} on-target, {len(off_target[0])} off-target)")
+        raise ConfigError(
+            f"train.episodes: the importance net needs at least 2 on-target and 2 off-target samples "
+            f"(got {len(on_target[0])} on-target, {len(off_target[0])} off-target)"
+        )
     pick = lambda data, idx: tuple(t[torch.as_tensor(idx, device=t.device)] for t in data)  # noqa: E731
     seed_everything(seed)  # initial weights depend on the seed only
     module = RatioModule(spec, lr=settings.lr, alpha=settings.alpha)
     stopper = EarlyStopping("val/loss_w", patience=settings.patience)
-    trainer = Trainer(max_epochs=settings.max_epochs, seed=seed, callbacks=[stopper, *callbacks],
-                      logger=logger, device=device)
+    trainer = Trainer(
+        max_epochs=settings.max_epochs, seed=seed, callbacks=[stopper, *callbacks], logger=logger, device=device
+    )
     result = trainer.fit(
         module,
         PairedBatches(pick(on_target, tr_p), pick(off_target, tr_q), settings.batches_per_epoch),
         val=(pick(on_target, va_p), pick(off_target, va_q)),
     )
-    summary = {"epochs": result.epochs, "best_epoch": stopper.best_epoch, "val_loss_w": stopper.best,
-               "seconds": result.seconds, "diverged": stopper.stopped_non_finite,
-               "n_on_train": len(tr_p), "n_off_train": len(tr_q)}
+    summary = {
+        "epochs": result.epochs,
+        "best_epoch": stopper.best_epoch,
+        "val_loss_w": stopper.best,
+        "seconds": result.seconds,
+        "diverged": stopper.stopped_non_finite,
+        "n_on_train": len(tr_p),
+        "n_off_train": len(tr_q),
+    }
     return module, summary
 
 

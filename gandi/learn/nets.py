@@ -18,8 +18,8 @@ loss (``binary_cross_entropy_with_logits``), which is the same model, computed s
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Callable, Sequence
 
 import torch
 import torch.nn.functional as F
@@ -57,7 +57,7 @@ class NetSpec:
         }
 
     @classmethod
-    def from_dict(cls, d: dict) -> "NetSpec":
+    def from_dict(cls, d: dict) -> NetSpec:
         return cls(
             kind=d["kind"],
             in_dim=int(d["in_dim"]),
@@ -143,8 +143,9 @@ def _kernel_span(size: int, starts: Sequence[int], length: int) -> range:
     return range(used[0], used[-1] + 1)
 
 
-def conv_channels_last(h: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor, row_stride: int,
-                       pad: tuple[int, int, int, int]) -> torch.Tensor:
+def conv_channels_last(
+    h: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor, row_stride: int, pad: tuple[int, int, int, int]
+) -> torch.Tensor:
     """``nn.Conv2d`` (column stride 1) on channels-last input, as one matrix product over the patches.
 
     h (..., N, rows, cols, in), weight (..., out, in, kh, kw) and bias (..., out) as ``nn.Conv2d``
@@ -162,9 +163,15 @@ def conv_channels_last(h: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor
     kernel_rows = _kernel_span(kh, [r * row_stride - top for r in range(out_rows)], rows)
     kernel_cols = _kernel_span(kw, [c - left for c in range(out_cols)], cols)
     if len(kernel_rows) < kh or len(kernel_cols) < kw:
-        weight = weight[..., kernel_rows.start:kernel_rows.stop, kernel_cols.start:kernel_cols.stop]
-    patches = torch.stack([padded[..., i:i + (out_rows - 1) * row_stride + 1:row_stride, j:j + out_cols, :]
-                           for i in kernel_rows for j in kernel_cols], dim=-1)  # weight's (in, kh, kw) order
+        weight = weight[..., kernel_rows.start : kernel_rows.stop, kernel_cols.start : kernel_cols.stop]
+    patches = torch.stack(
+        [
+            padded[..., i : i + (out_rows - 1) * row_stride + 1 : row_stride, j : j + out_cols, :]
+            for i in kernel_rows
+            for j in kernel_cols
+        ],
+        dim=-1,
+    )  # weight's (in, kh, kw) order
     k = width * len(kernel_rows) * len(kernel_cols)
     x = patches.reshape(-1, n * out_rows * out_cols, k)
     w = weight.reshape(-1, weight.shape[-4], k)
@@ -175,8 +182,8 @@ def conv_channels_last(h: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor
 def max_pool_rows(h: torch.Tensor) -> torch.Tensor:
     """Max-pool 2x1 over the rows of channels-last h (..., rows, cols, ch), ceil mode."""
     rows = h.shape[-3]
-    pooled = torch.maximum(h[..., 0:rows - 1:2, :, :], h[..., 1:rows:2, :, :])
-    return torch.cat([pooled, h[..., rows - 1:, :, :]], dim=-3) if rows % 2 else pooled
+    pooled = torch.maximum(h[..., 0 : rows - 1 : 2, :, :], h[..., 1:rows:2, :, :])
+    return torch.cat([pooled, h[..., rows - 1 :, :, :]], dim=-3) if rows % 2 else pooled
 
 
 class ConvContext(nn.Module):
@@ -208,8 +215,9 @@ class ConvContext(nn.Module):
         (filter, row, col) order."""
         h = c.unsqueeze(-1)
         for name in ("conv1", "conv2"):  # 2x2 / stride 2x1: pad the rows to even and one column on the right
-            h = self.act(conv_channels_last(h, weights[f"{name}.weight"], weights[f"{name}.bias"], 2,
-                                            (0, h.shape[-3] % 2, 0, 1)))
+            h = self.act(
+                conv_channels_last(h, weights[f"{name}.weight"], weights[f"{name}.bias"], 2, (0, h.shape[-3] % 2, 0, 1))
+            )
             h = max_pool_rows(h)
         for name in ("conv3", "conv4"):
             h = self.act(conv_channels_last(h, weights[f"{name}.weight"], weights[f"{name}.bias"], 1, (1, 1, 0, 0)))
@@ -229,8 +237,9 @@ class ConvContext(nn.Module):
         flat = c.flatten(-2)
         if b > DISTINCT_PAIRWISE_MAX:  # pairwise comparison grows as B^2: sort instead
             if c.dim() > 3:
-                return torch.stack([self.forward_with(ci, {k: w[i] for k, w in weights.items()})
-                                    for i, ci in enumerate(c)])
+                return torch.stack(
+                    [self.forward_with(ci, {k: w[i] for k, w in weights.items()}) for i, ci in enumerate(c)]
+                )
             unique, inverse = torch.unique(flat, dim=0, return_inverse=True)
             if len(unique) == b:
                 return self.features(c, weights)
@@ -311,13 +320,30 @@ class ArchConfig:
     init: str = "torch"
 
     def discriminator(self, action_dim: int, context_shape: Sequence[int]) -> NetSpec:
-        return NetSpec(self.kind, action_dim, 1, tuple(context_shape), self.d_hidden,
-                       self.d_activation, self.conv_filters, self.init)
+        return NetSpec(
+            self.kind,
+            action_dim,
+            1,
+            tuple(context_shape),
+            self.d_hidden,
+            self.d_activation,
+            self.conv_filters,
+            self.init,
+        )
 
     def generator(self, action_dim: int, context_shape: Sequence[int]) -> NetSpec:
-        return NetSpec(self.kind, self.noise_dim, action_dim, tuple(context_shape),
-                       self.g_hidden, self.activation, self.conv_filters, self.init)
+        return NetSpec(
+            self.kind,
+            self.noise_dim,
+            action_dim,
+            tuple(context_shape),
+            self.g_hidden,
+            self.activation,
+            self.conv_filters,
+            self.init,
+        )
 
     def ratio(self, action_dim: int, context_shape: Sequence[int]) -> NetSpec:
-        return NetSpec(self.kind, action_dim, 1, tuple(context_shape), self.w_hidden,
-                       self.activation, self.conv_filters, self.init)
+        return NetSpec(
+            self.kind, action_dim, 1, tuple(context_shape), self.w_hidden, self.activation, self.conv_filters, self.init
+        )

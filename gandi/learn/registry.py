@@ -17,20 +17,21 @@ selects none.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Any, Callable, Mapping, Protocol
+from typing import Any, Protocol
 
-from gandi.learn.cvae import CVAESettings, cvae_module
 from gandi.core.errors import ConfigError
-from gandi.learn.gan import GANModule
 from gandi.core.rng import Streams
-from gandi.learn.resampling import SIR_CHECKPOINT, RatioScorer, SIRSettings, fitted_width, resampling_planning_sampler
+from gandi.learn.cvae import CVAESettings, cvae_module
+from gandi.learn.gan import GANModule
 from gandi.learn.generator import GeneratorSampler, buffered_planning_sampler
-from gandi.plan.search import Sampler
+from gandi.learn.resampling import SIR_CHECKPOINT, RatioScorer, SIRSettings, fitted_width, resampling_planning_sampler
 from gandi.learn.settings import LearnSettings
 from gandi.learn.trainer import TrainModule
 from gandi.learn.training_data import TargetBuilder, bootstrap, on_target, pool, ratio_only
 from gandi.learn.weighted_gan import weighted_gan_module, weighted_pool
+from gandi.plan.search import Sampler
 
 # (settings, action dim, context shape) -> the module to train, its initial weights drawn from
 # torch's global generator, which training seeds just before
@@ -40,8 +41,12 @@ ModuleBuilder = Callable[[LearnSettings, int, tuple[int, ...]], TrainModule]
 def gan_module(settings: LearnSettings, action_dim: int, context_shape: tuple[int, ...]) -> GANModule:
     """The paper's GAN: D and G of the configured architecture, noise from its own stream."""
     arch = settings.arch
-    return GANModule(arch.discriminator(action_dim, context_shape), arch.generator(action_dim, context_shape),
-                     settings.optim, noise_seed=Streams(settings.train.seed).gan_noise_seed())
+    return GANModule(
+        arch.discriminator(action_dim, context_shape),
+        arch.generator(action_dim, context_shape),
+        settings.optim,
+        noise_seed=Streams(settings.train.seed).gan_noise_seed(),
+    )
 
 
 class SamplerSetup(Protocol):
@@ -55,14 +60,16 @@ class SamplerSetup(Protocol):
 
 def generator_planning_sampler(domain: Any, generator: GeneratorSampler, setup: SamplerSetup) -> Sampler:
     """A trained generator, buffered per context (``gandi.learn.generator.buffered_planning_sampler``)."""
-    return buffered_planning_sampler(domain, generator, setup.sampler_buffer, setup.sampler_lookahead,
-                                     setup.uniform_mix)
+    return buffered_planning_sampler(
+        domain, generator, setup.sampler_buffer, setup.sampler_lookahead, setup.uniform_mix
+    )
 
 
 def sir_planning_sampler(domain: Any, scorer: RatioScorer, setup: SamplerSetup) -> Sampler:
     """The domain's uninformed sampler resampled by the ratio (``gandi.learn.resampling``)."""
-    return resampling_planning_sampler(domain, scorer, setup.model_options, setup.uniform_mix, setup.sampler_lookahead,
-                                       setup.sampler_buffer)
+    return resampling_planning_sampler(
+        domain, scorer, setup.model_options, setup.uniform_mix, setup.sampler_lookahead, setup.sampler_buffer
+    )
 
 
 @dataclass(frozen=True)
@@ -91,17 +98,27 @@ class ModelSpec:
         return self.targets is not None
 
 
-MODELS: dict[str, ModelSpec] = {spec.name: spec for spec in (
-    ModelSpec("uniform", None, "0.4"),
-    ModelSpec("gan", on_target, "tab:blue", in_sample_figure=True),
-    ModelSpec("gan_unweighted", pool, "tab:orange"),
-    ModelSpec("gan_weighted", weighted_pool, "tab:brown", build_module=weighted_gan_module),
-    ModelSpec("gandi", bootstrap, "tab:red", in_sample_figure=True),
-    ModelSpec("cvae", on_target, "tab:purple", build_module=cvae_module, options=CVAESettings.from_options),
-    ModelSpec("sir", ratio_only, "tab:green", load_sampler=RatioScorer.from_checkpoint,
-              plan_with=sir_planning_sampler, checkpoint=SIR_CHECKPOINT, options=SIRSettings.from_options,
-              fitted_width=fitted_width),
-)}
+MODELS: dict[str, ModelSpec] = {
+    spec.name: spec
+    for spec in (
+        ModelSpec("uniform", None, "0.4"),
+        ModelSpec("gan", on_target, "tab:blue", in_sample_figure=True),
+        ModelSpec("gan_unweighted", pool, "tab:orange"),
+        ModelSpec("gan_weighted", weighted_pool, "tab:brown", build_module=weighted_gan_module),
+        ModelSpec("gandi", bootstrap, "tab:red", in_sample_figure=True),
+        ModelSpec("cvae", on_target, "tab:purple", build_module=cvae_module, options=CVAESettings.from_options),
+        ModelSpec(
+            "sir",
+            ratio_only,
+            "tab:green",
+            load_sampler=RatioScorer.from_checkpoint,
+            plan_with=sir_planning_sampler,
+            checkpoint=SIR_CHECKPOINT,
+            options=SIRSettings.from_options,
+            fitted_width=fitted_width,
+        ),
+    )
+}
 
 
 def model_spec(name: str) -> ModelSpec:

@@ -22,23 +22,24 @@ is constant at a node, which normalising over one node's candidates removes.
 from __future__ import annotations
 
 import functools
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, fields
 from pathlib import Path
-from typing import Any, Callable, Mapping, Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 import torch
 from torch import nn
 
-from gandi.learn.checkpoint import load_checkpoint
-from gandi.plan.data import ActionScaler, ContextScaler, scalers_from_meta
 from gandi.core.errors import CheckpointError, ConfigError
+from gandi.learn.checkpoint import load_checkpoint
+from gandi.learn.generator import BufferedSampler, GeneratorSampler
 from gandi.learn.importance import RatioModule
 from gandi.learn.nets import ConditionalNet, FlatContext, NetSpec
-from gandi.learn.generator import BufferedSampler, GeneratorSampler
+from gandi.plan.data import ActionScaler, ContextScaler, scalers_from_meta
 from gandi.plan.samplers import UniformMix, domain_uniform_sampler, learned_actions, planning_sampler
 from gandi.plan.search import Sampler
-from tasks.base import DomainBase
+from gandi_tasks.base import DomainBase
 
 SIR_FORMAT = "gandi.sir/1"  # the ratio net with the action box and context scaling it scores in
 SIR_CHECKPOINT = "sir.pt"  # under the run's checkpoints/: the one checkpoint a sir run plans with
@@ -67,17 +68,20 @@ class SIRSettings:
         for key in ("candidates", "expansions_per_call"):
             c = getattr(self, key)
             if (c is not None or key == "candidates") and (isinstance(c, bool) or not isinstance(c, int) or c < 1):
-                raise ConfigError(f"model.{key}: must be an integer >= 1{'' if key == 'candidates' else ' or null'} "
-                                  f"(got {c!r})")
+                raise ConfigError(
+                    f"model.{key}: must be an integer >= 1{'' if key == 'candidates' else ' or null'} (got {c!r})"
+                )
         t = self.temperature
         if isinstance(t, bool) or not isinstance(t, (int, float)) or not np.isfinite(t) or t <= 0:
             raise ConfigError(f"model.temperature: must be a finite number > 0 (got {t!r})")
         if not isinstance(self.staged, bool):
             raise ConfigError(f"model.staged: must be true or false (got {self.staged!r})")
         if (self.proposal == "generator") != (self.generator is not None):
-            raise ConfigError("model.generator: a trained generator's checkpoint (epoch_XXX.pt) is needed with "
-                              f"model.proposal=generator, and read with it only (got proposal={self.proposal!r}, "
-                              f"generator={self.generator!r})")
+            raise ConfigError(
+                "model.generator: a trained generator's checkpoint (epoch_XXX.pt) is needed with "
+                f"model.proposal=generator, and read with it only (got proposal={self.proposal!r}, "
+                f"generator={self.generator!r})"
+            )
         if self.generator is not None and not Path(self.generator).is_file():
             raise ConfigError(f"model.generator: no such checkpoint file (got {self.generator!r})")
         for key, allowed in (("select", SELECT_MODES), ("proposal", PROPOSALS), ("domain_context", DOMAIN_CONTEXTS)):
@@ -85,7 +89,7 @@ class SIRSettings:
                 raise ConfigError(f"model.{key}: must be one of {list(allowed)} (got {getattr(self, key)!r})")
 
     @classmethod
-    def from_options(cls, options: Mapping[str, Any]) -> "SIRSettings":
+    def from_options(cls, options: Mapping[str, Any]) -> SIRSettings:
         """From the model group's values (``name`` and ``importance`` aside), refusing keys it does not have."""
         known = {f.name for f in fields(cls)}
         unknown = sorted(set(options) - known - {"name", "importance"})
@@ -123,8 +127,11 @@ def fitted_width(domain: DomainBase, options: Mapping[str, Any]) -> int | None:
 NUMPY_ACTIVATIONS: dict[type, Callable[[nn.Module, np.ndarray], np.ndarray]] = {
     nn.ReLU: lambda m, h: np.maximum(h, 0.0),
     # max(h, slope * h) is LeakyReLU for 0 <= slope <= 1, and several times cheaper than np.where
-    nn.LeakyReLU: lambda m, h: (np.maximum(h, m.negative_slope * h) if 0.0 <= m.negative_slope <= 1.0
-                                else np.where(h > 0.0, h, m.negative_slope * h)),
+    nn.LeakyReLU: lambda m, h: (
+        np.maximum(h, m.negative_slope * h)
+        if 0.0 <= m.negative_slope <= 1.0
+        else np.where(h > 0.0, h, m.negative_slope * h)
+    ),
     nn.Tanh: lambda m, h: np.tanh(h),
 }
 
@@ -134,7 +141,9 @@ class DenseHead:
     context's part of the first layer is computed once per call, and a node's whole batch
     costs a few small matrix products instead of torch's per-call overhead."""
 
-    def __init__(self, layers: list[tuple[np.ndarray, np.ndarray, Callable[[np.ndarray], np.ndarray]]], action_dim: int):
+    def __init__(
+        self, layers: list[tuple[np.ndarray, np.ndarray, Callable[[np.ndarray], np.ndarray]]], action_dim: int
+    ):
         self.layers, self.action_dim = layers, action_dim
         first = layers[0][0]  # the first layer's action and context parts, transposed once (contiguous for BLAS)
         self._first_actions = np.ascontiguousarray(first[:, :action_dim].T)
@@ -142,7 +151,7 @@ class DenseHead:
         self._rest = [(np.ascontiguousarray(w.T), b, act) for w, b, act in layers[1:]]
 
     @classmethod
-    def of(cls, net: ConditionalNet) -> "DenseHead | None":
+    def of(cls, net: ConditionalNet) -> DenseHead | None:
         """The numpy form of ``net``, or None when its context encoder is not a flattening (conv)."""
         if not isinstance(net.context, FlatContext):
             return None
@@ -153,8 +162,7 @@ class DenseHead:
             if not isinstance(linear, nn.Linear) or (act is not None and type(act) not in NUMPY_ACTIVATIONS):
                 return None
             numpy_act = (lambda h: h) if act is None else functools.partial(NUMPY_ACTIVATIONS[type(act)], act)
-            layers.append((linear.weight.detach().cpu().numpy(), linear.bias.detach().cpu().numpy(),
-                           numpy_act))
+            layers.append((linear.weight.detach().cpu().numpy(), linear.bias.detach().cpu().numpy(), numpy_act))
         return cls(layers, net.spec.in_dim)
 
     def many(self, actions: np.ndarray, features: np.ndarray) -> np.ndarray:
@@ -179,7 +187,7 @@ class RatioScorer:
         self.dense = DenseHead.of(ratio.net)
 
     @classmethod
-    def from_checkpoint(cls, path: str | Path, device: str = "cpu") -> "RatioScorer":
+    def from_checkpoint(cls, path: str | Path, device: str = "cpu") -> RatioScorer:
         """Rebuild from a run's ``checkpoints/sir.pt``."""
         ckpt = load_checkpoint(path, SIR_FORMAT, map_location=device)
         try:
@@ -199,8 +207,9 @@ class RatioScorer:
         """w_hat (clipped at 0), shape (m, n), of ``actions`` (m, n, d) at ``contexts`` (m, ...), in one call."""
         contexts = np.asarray(contexts, dtype=np.float32)
         if contexts.shape[1:] != self.context_shape:
-            raise ValueError(f"contexts have shape {contexts.shape[1:]}, expected {self.context_shape} "
-                             "(domain.context_shape)")
+            raise ValueError(
+                f"contexts have shape {contexts.shape[1:]}, expected {self.context_shape} (domain.context_shape)"
+            )
         m, n = actions.shape[:2]
         scaled = self.context_scaler.apply(contexts)
         if self.dense is not None:
@@ -235,7 +244,7 @@ def pick(weights: np.ndarray, k: int, select: str, temperature: float, rng: np.r
             keys = rng.exponential(size=len(p)) / p
         first = np.argpartition(keys, k - 1)[:k]
         return first[np.argsort(keys[first])]
-    ranked = np.argsort(-w, kind="stable")[:min(k, np.count_nonzero(w))]
+    ranked = np.argsort(-w, kind="stable")[: min(k, np.count_nonzero(w))]
     rest = np.flatnonzero(w == 0)
     return np.concatenate([ranked, rng.choice(rest, size=k - len(ranked), replace=False)])
 
@@ -250,8 +259,9 @@ def stacked(arrays: list[np.ndarray]) -> np.ndarray:
     return np.asarray(arrays[0])[None] if len(arrays) == 1 else np.stack(arrays)
 
 
-def pick_rows(weights: np.ndarray, k: int, select: str, temperature: float,
-              rng: np.random.Generator) -> list[np.ndarray | None]:
+def pick_rows(
+    weights: np.ndarray, k: int, select: str, temperature: float, rng: np.random.Generator
+) -> list[np.ndarray | None]:
     """``pick`` for each row of ``weights`` (r, n): the same distribution per row, the keys of
     every regular row (at least k weights that count) drawn in one call."""
     w = np.where(np.isfinite(weights) & (weights > 0), weights, 0.0)
@@ -279,9 +289,15 @@ class ResamplingSampler:
     all zero or not finite (when they were scored), which get their first k candidates
     (uninformed draws)."""
 
-    def __init__(self, proposal: Sampler, scorer: Scorer, settings: SIRSettings = SIRSettings(),
-                 columns: Callable[[np.ndarray], np.ndarray] = lambda a: a, staged: StagedSampler | None = None,
-                 lookahead: int = 0):
+    def __init__(
+        self,
+        proposal: Sampler,
+        scorer: Scorer,
+        settings: SIRSettings = SIRSettings(),
+        columns: Callable[[np.ndarray], np.ndarray] = lambda a: a,
+        staged: StagedSampler | None = None,
+        lookahead: int = 0,
+    ):
         """With ``staged``, candidates are its first stages and only the chosen are completed
         (``proposal`` and ``columns`` are then not used). The candidates of a context's next
         expansions (``expansions_per_fill``), and with ``lookahead`` > 0 of the next queued
@@ -318,14 +334,18 @@ class ResamplingSampler:
         drawn = [self._draw(c, r * n, rng) for c in contexts]
         scored = stacked([d[1] for d in drawn])
         many = getattr(self.scorer, "many", None)
-        weights = (many(stacked(contexts), scored) if many is not None
-                   else np.stack([self.scorer(c, a) for c, a in zip(contexts, scored)]))
-        picks = pick_rows(weights.reshape(len(contexts) * r, n), k, self.settings.select, self.settings.temperature,
-                          rng)
+        weights = (
+            many(stacked(contexts), scored)
+            if many is not None
+            else np.stack([self.scorer(c, a) for c, a in zip(contexts, scored)])
+        )
+        picks = pick_rows(
+            weights.reshape(len(contexts) * r, n), k, self.settings.select, self.settings.temperature, rng
+        )
         for i, c in enumerate(contexts):
             chosen = []
             for j in range(r):
-                candidates = drawn[i][0][j * n:(j + 1) * n]
+                candidates = drawn[i][0][j * n : (j + 1) * n]
                 idx = picks[i * r + j]
                 if idx is None:
                     self.fallbacks += 1
@@ -363,8 +383,14 @@ def trained_generator(path: str) -> GeneratorSampler:
     return GeneratorSampler.from_checkpoint(path)
 
 
-def resampling_planning_sampler(domain: DomainBase, scorer: Scorer, options: Mapping[str, Any],
-                                uniform_mix: float = 0.0, lookahead: int = 0, buffer_size: int = 256) -> Sampler:
+def resampling_planning_sampler(
+    domain: DomainBase,
+    scorer: Scorer,
+    options: Mapping[str, Any],
+    uniform_mix: float = 0.0,
+    lookahead: int = 0,
+    buffer_size: int = 256,
+) -> Sampler:
     """``model=sir`` as evaluation plans with it: the domain's uninformed sampler (its discrete
     choice included) resampled by ``scorer`` on the continuous columns, and with
     ``uniform_mix`` > 0 each action drawn from the uninformed sampler alone with that probability.
@@ -380,10 +406,17 @@ def resampling_planning_sampler(domain: DomainBase, scorer: Scorer, options: Map
     width = getattr(getattr(scorer, "scaler", None), "dim", None)
     expected = len(domain.action_low) if staged is None else staged.first_stage_dim
     if width is not None and width != expected:
-        raise CheckpointError(f"the sir checkpoint scores {width} action columns, but model=sir with model.staged="
-                              f"{str(settings.staged).lower()} on {domain.name} scores {expected}: evaluate it with "
-                              "the model.staged it was trained with")
-    sampler: Sampler = ResamplingSampler(proposal, scorer, settings,
-                                         columns=lambda actions: learned_actions(domain, actions), staged=staged,
-                                         lookahead=lookahead)
+        raise CheckpointError(
+            f"the sir checkpoint scores {width} action columns, but model=sir with model.staged="
+            f"{str(settings.staged).lower()} on {domain.name} scores {expected}: evaluate it with "
+            "the model.staged it was trained with"
+        )
+    sampler: Sampler = ResamplingSampler(
+        proposal,
+        scorer,
+        settings,
+        columns=lambda actions: learned_actions(domain, actions),
+        staged=staged,
+        lookahead=lookahead,
+    )
     return sampler if uniform_mix == 0.0 else UniformMix(sampler, uninformed, uniform_mix)

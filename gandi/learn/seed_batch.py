@@ -21,8 +21,8 @@ from __future__ import annotations
 
 import functools
 import time
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import torch
 import torch.nn.functional as F
@@ -43,8 +43,13 @@ def batchable(modules: Sequence[nn.Module]) -> bool:
     if len(modules) < 2 or any(type(m) is not GANModule for m in modules):  # subclasses change the step
         return False
     first = modules[0]
-    return all(m.discriminator.spec == first.discriminator.spec and m.generator.spec == first.generator.spec
-               and m.optim == first.optim and (m.ema is None) == (first.ema is None) for m in modules)
+    return all(
+        m.discriminator.spec == first.discriminator.spec
+        and m.generator.spec == first.generator.spec
+        and m.optim == first.optim
+        and (m.ema is None) == (first.ema is None)
+        for m in modules
+    )
 
 
 class StackedNet(nn.Module):
@@ -62,12 +67,18 @@ class StackedNet(nn.Module):
         self.names = [name for name, _ in nets[0].named_parameters()]  # the copies' own order
         # stacked[k][i] is seed i's k-th parameter
         self.stacked = nn.ParameterList(
-            [nn.Parameter(torch.stack([dict(n.named_parameters())[name].detach() for n in nets]).clone())
-             for name in self.names])
+            [
+                nn.Parameter(torch.stack([dict(n.named_parameters())[name].detach() for n in nets]).clone())
+                for name in self.names
+            ]
+        )
         index = {name: k for k, name in enumerate(self.names)}
-        self._linear = [(index[name], index[name[:-len("weight")] + "bias"]) for name in self.names
-                        if name.startswith("head.") and name.endswith(".weight")]  # in the head's order
-        self._context = {name[len("context."):]: index[name] for name in self.names if name.startswith("context.")}
+        self._linear = [
+            (index[name], index[name[: -len("weight")] + "bias"])
+            for name in self.names
+            if name.startswith("head.") and name.endswith(".weight")
+        ]  # in the head's order
+        self._context = {name[len("context.") :]: index[name] for name in self.names if name.startswith("context.")}
         self.head_activations = [m for m in nets[0].head if not isinstance(m, nn.Linear)]
         self.context_out = nets[0].context.out_dim
         self._encode = nets[0].context.forward_with  # a bound method: seed 0's module is not registered here
@@ -123,11 +134,15 @@ class SeedBatchedGAN(nn.Module):
         z = torch.stack([torch.randn(n, self.noise_dim, generator=m.noise) for m in self.members]).to(real.device)
         g, d = self.generator, self.discriminator
         fake = g(z, context)
-        features = d.encode(context) if d.context_out else None  # D's context features, shared by its real and fake rows
+        features = (
+            d.encode(context) if d.context_out else None
+        )  # D's context features, shared by its real and fake rows
         both = None if features is None else torch.cat([features, features], dim=1)
         logits = d.head(torch.cat([real, fake.detach()], dim=1), both)
         targets = torch.cat([torch.ones(n, 1, device=real.device), torch.zeros(n, 1, device=real.device)])
-        loss_d = 2.0 * F.binary_cross_entropy_with_logits(logits, targets.expand(s, -1, -1), reduction="none").mean(dim=(1, 2))
+        loss_d = 2.0 * F.binary_cross_entropy_with_logits(logits, targets.expand(s, -1, -1), reduction="none").mean(
+            dim=(1, 2)
+        )
         opt_d, opt_g = self.optimizers["d"], self.optimizers["g"]
         opt_d.zero_grad(set_to_none=True)
         loss_d.sum().backward()  # each seed's gradient is its own loss's: the seeds share no weights
@@ -135,8 +150,9 @@ class SeedBatchedGAN(nn.Module):
         with torch.no_grad():  # as GANModule: G's gradient does not pass through D's context encoder
             features = d.encode(context) if d.context_out else None
         fake_logits = d.head(fake, features)
-        loss_g = F.binary_cross_entropy_with_logits(fake_logits, targets[:n].expand(s, -1, -1),
-                                                    reduction="none").mean(dim=(1, 2))
+        loss_g = F.binary_cross_entropy_with_logits(fake_logits, targets[:n].expand(s, -1, -1), reduction="none").mean(
+            dim=(1, 2)
+        )
         opt_g.zero_grad(set_to_none=True)
         loss_g.sum().backward()
         opt_g.step()
@@ -179,8 +195,10 @@ def _stack_adam_state(net: StackedNet, stacked: torch.optim.Optimizer, own: Sequ
             if param in opt.state:
                 gathered.setdefault(tensor, []).append(opt.state[param])
     for tensor, states in gathered.items():
-        stacked.state[tensor] = {"step": states[0]["step"].clone(),
-                                 **{key: torch.stack([st[key] for st in states]) for key in ("exp_avg", "exp_avg_sq")}}
+        stacked.state[tensor] = {
+            "step": states[0]["step"].clone(),
+            **{key: torch.stack([st[key] for st in states]) for key in ("exp_avg", "exp_avg_sq")},
+        }
 
 
 @torch.no_grad()
@@ -188,12 +206,17 @@ def _slice_adam_state(net: StackedNet, stacked: torch.optim.Optimizer, own: torc
     """Seed ``seed``'s part of ``stacked``'s Adam state into its own optimiser."""
     for tensor, param in zip(net.stacked, own.param_groups[0]["params"]):
         if tensor in stacked.state:
-            own.state[param] = {key: (value if key == "step" else value[seed]).clone()
-                                for key, value in stacked.state[tensor].items()}
+            own.state[param] = {
+                key: (value if key == "step" else value[seed]).clone() for key, value in stacked.state[tensor].items()
+            }
 
 
-def fit_seed_batch(trainers: Sequence[Trainer], modules: Sequence[GANModule], sources: Sequence[BatchSource],
-                   resume_from: Sequence[Path]) -> list[FitResult]:
+def fit_seed_batch(
+    trainers: Sequence[Trainer],
+    modules: Sequence[GANModule],
+    sources: Sequence[BatchSource],
+    resume_from: Sequence[Path],
+) -> list[FitResult]:
     """Train every seed's module with its own trainer, batches and callbacks, as one batch.
 
     Each trainer is set up as its ``fit`` would set it up (seeded shuffle generator, optimisers,
@@ -201,8 +224,11 @@ def fit_seed_batch(trainers: Sequence[Trainer], modules: Sequence[GANModule], so
     for trainer, module, path in zip(trainers, modules, resume_from):
         trainer.start(module, path)
     lead = trainers[0]
-    if any((t.epoch, t.global_step, t.max_epochs, t.max_steps) != (lead.epoch, lead.global_step, lead.max_epochs,
-                                                                    lead.max_steps) for t in trainers):
+    if any(
+        (t.epoch, t.global_step, t.max_epochs, t.max_steps)
+        != (lead.epoch, lead.global_step, lead.max_epochs, lead.max_steps)
+        for t in trainers
+    ):
         raise NotInStep("the seeds stand at different epochs or differ in budget")
     if len({len(s) for s in sources}) != 1:
         raise NotInStep("the seeds differ in batches an epoch")
@@ -233,13 +259,15 @@ def fit_seed_batch(trainers: Sequence[Trainer], modules: Sequence[GANModule], so
         for cb in t.callbacks:
             cb.on_fit_end(t, m)
         m.eval()
-        results.append(FitResult(t.epoch, t.global_step, t.global_step - start_step, time.perf_counter() - t0,
-                                 start_epoch, mt))
+        results.append(
+            FitResult(t.epoch, t.global_step, t.global_step - start_step, time.perf_counter() - t0, start_epoch, mt)
+        )
     return results
 
 
-def _run_epoch(trainers: Sequence[Trainer], batch: SeedBatchedGAN,
-               sources: Sequence[BatchSource]) -> list[dict[str, float]]:
+def _run_epoch(
+    trainers: Sequence[Trainer], batch: SeedBatchedGAN, sources: Sequence[BatchSource]
+) -> list[dict[str, float]]:
     """One epoch of every seed, as ``Trainer._run_epoch`` runs one (each seed shuffles with its
     own generator); returns and logs each seed's mean losses."""
     lead = trainers[0]

@@ -3,8 +3,9 @@ from the composed config)."""
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Mapping
+from typing import Any
 
 from gandi.learn.gan import GanOptim
 from gandi.learn.importance import RatioTraining

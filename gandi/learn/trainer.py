@@ -15,16 +15,17 @@ import logging
 import math
 import random
 import time
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Iterator, Protocol, Sequence
+from typing import Any, Protocol
 
 import numpy as np
 import torch
 from torch import nn
 
-from gandi.learn.checkpoint import TRAINER_FORMAT, load_checkpoint
 from gandi.core.errors import CheckpointError, ConfigError
+from gandi.learn.checkpoint import TRAINER_FORMAT, load_checkpoint
 
 log = logging.getLogger(__name__)
 
@@ -79,7 +80,7 @@ class ShuffledBatches:
     def epoch(self, generator: torch.Generator) -> Iterator[tuple[torch.Tensor, ...]]:
         perm = torch.randperm(self.n, generator=generator).to(self.tensors[0].device)
         for i in range(len(self)):
-            idx = perm[i * self.batch_size:(i + 1) * self.batch_size]
+            idx = perm[i * self.batch_size : (i + 1) * self.batch_size]
             yield tuple(t[idx] for t in self.tensors)
 
 
@@ -110,13 +111,13 @@ class PairedBatches:
 class Callback:
     """Hooks the Trainer calls; ``state_dict`` is saved in ``last.pt`` and restored on resume."""
 
-    def on_fit_start(self, trainer: "Trainer", module: TrainModule) -> None: ...
+    def on_fit_start(self, trainer: Trainer, module: TrainModule) -> None: ...
 
-    def on_epoch_end(self, trainer: "Trainer", module: TrainModule, metrics: dict[str, float]) -> None: ...
+    def on_epoch_end(self, trainer: Trainer, module: TrainModule, metrics: dict[str, float]) -> None: ...
 
-    def on_fit_end(self, trainer: "Trainer", module: TrainModule) -> None: ...
+    def on_fit_end(self, trainer: Trainer, module: TrainModule) -> None: ...
 
-    def on_exception(self, trainer: "Trainer", module: TrainModule, error: BaseException) -> None:
+    def on_exception(self, trainer: Trainer, module: TrainModule, error: BaseException) -> None:
         """Training was stopped (an error, Ctrl-C) at an epoch boundary, in another callback."""
 
     def state_dict(self) -> dict[str, Any]:
@@ -191,8 +192,11 @@ class Trainer:
         assert self.module is not None
         if self.before_state_dict is not None:
             self.before_state_dict()
-        rng = {"torch": torch.get_rng_state(), "shuffle": self.generator.get_state(),
-               "module": {k: g.get_state() for k, g in self.module.random_generators().items()}}
+        rng = {
+            "torch": torch.get_rng_state(),
+            "shuffle": self.generator.get_state(),
+            "module": {k: g.get_state() for k, g in self.module.random_generators().items()},
+        }
         if torch.cuda.is_available():
             rng["cuda"] = torch.cuda.get_rng_state_all()
         return {
@@ -296,5 +300,6 @@ class Trainer:
         for cb in self.callbacks:
             cb.on_fit_end(self, module)
         module.eval()
-        return FitResult(self.epoch, self.global_step, self.global_step - start_step,
-                         time.perf_counter() - t0, start_epoch, metrics)
+        return FitResult(
+            self.epoch, self.global_step, self.global_step - start_step, time.perf_counter() - t0, start_epoch, metrics
+        )

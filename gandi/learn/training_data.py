@@ -16,20 +16,27 @@ fit to, and may add to ``inputs.info`` (the run's training summary) and set ``in
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 import torch
 
+from gandi.core.errors import CheckpointError, ConfigError
+from gandi.core.rng import Streams
 from gandi.learn.callbacks import ProgressLog
 from gandi.learn.checkpoint import RATIO_FORMAT, load_checkpoint, save_checkpoint
-from gandi.core.errors import CheckpointError, ConfigError
-from gandi.learn.importance import (RatioModule, bootstrap_indices, clip_at_quantile, effective_sample_size, fit_ratio,
-                              normalise_by_group)
+from gandi.learn.importance import (
+    RatioModule,
+    bootstrap_indices,
+    clip_at_quantile,
+    effective_sample_size,
+    fit_ratio,
+    normalise_by_group,
+)
 from gandi.learn.logger import TensorBoardLogger
-from gandi.core.rng import Streams
 from gandi.learn.settings import LearnSettings
 
 log = logging.getLogger(__name__)
@@ -59,8 +66,9 @@ class TargetInputs:
         if self.settings.importance.context == "all":
             return self.on, self.off
         if self.on_omega is None or self.off_omega is None:
-            raise ConfigError("model.importance.context: omega needs the episodes' omegas, and the toy's data has none "
-                              "(got 'omega')")
+            raise ConfigError(
+                "model.importance.context: omega needs the episodes' omegas, and the toy's data has none (got 'omega')"
+            )
         return (self.on[0], self.on_omega), (self.off[0], self.off_omega)
 
 
@@ -83,8 +91,9 @@ def pool(inputs: TargetInputs) -> Tensors:
 
 def fit_pool_weights(inputs: TargetInputs) -> np.ndarray:
     """The ratio net fit (or loaded) into ``inputs.ratio``, and its w_hat on the pool."""
-    inputs.ratio, inputs.info["importance"] = fit_or_load_ratio(inputs.settings, *inputs.ratio_inputs(),
-                                                                inputs.checkpoint_dir / "ratio.pt", inputs.logger)
+    inputs.ratio, inputs.info["importance"] = fit_or_load_ratio(
+        inputs.settings, *inputs.ratio_inputs(), inputs.checkpoint_dir / "ratio.pt", inputs.logger
+    )
     return pool_weights(inputs)
 
 
@@ -127,19 +136,26 @@ def pool_weights(inputs: TargetInputs) -> np.ndarray:
     info["w_hat_ess_low"] = bool(ess < settings.min_ess_share * len(w_hat))
     log.info("w_hat on the pool: effective sample size %.1f of %d (%.1f%%)", ess, len(w_hat), 100 * ess / len(w_hat))
     if info["w_hat_ess_low"]:
-        log.warning("w_hat's effective sample size %.1f is %.1f%% of the %d pool actions, below "
-                    "model.importance.min_ess_share (%g): a few actions carry the weights. A bounded ratio "
-                    "(model.importance.alpha > 0) or model.importance.clip_quantile limits them",
-                    ess, 100 * ess / len(w_hat), len(w_hat), settings.min_ess_share)
+        log.warning(
+            "w_hat's effective sample size %.1f is %.1f%% of the %d pool actions, below "
+            "model.importance.min_ess_share (%g): a few actions carry the weights. A bounded ratio "
+            "(model.importance.alpha > 0) or model.importance.clip_quantile limits them",
+            ess,
+            100 * ess / len(w_hat),
+            len(w_hat),
+            settings.min_ess_share,
+        )
     if logger is not None:
         logger.log_histogram("importance/w_hat", w_hat, step=0)
-        logger.log_metrics({"importance/w_hat_ess": info["w_hat_ess"],
-                            "importance/w_hat_ess_share": info["w_hat_ess_share"]}, step=0)
+        logger.log_metrics(
+            {"importance/w_hat_ess": info["w_hat_ess"], "importance/w_hat_ess_share": info["w_hat_ess_share"]}, step=0
+        )
     return w_hat
 
 
-def fit_or_load_ratio(learn: LearnSettings, on: Tensors, off: Tensors, path: Path,
-                      logger: TensorBoardLogger | None) -> tuple[RatioModule, dict]:
+def fit_or_load_ratio(
+    learn: LearnSettings, on: Tensors, off: Tensors, path: Path, logger: TensorBoardLogger | None
+) -> tuple[RatioModule, dict]:
     """The importance net: fit and saved to ``path``, or loaded from it on a resumed run (so
     the bootstrapped set stays the same)."""
     spec = learn.arch.ratio(on[0].shape[1], tuple(on[1].shape[1:]))
@@ -153,13 +169,27 @@ def fit_or_load_ratio(learn: LearnSettings, on: Tensors, off: Tensors, path: Pat
             raise CheckpointError(f"{path}: does not fit this importance net: {e}") from e
         log.info("importance net loaded from %s", path)
         return module, dict(state["summary"])
-    module, summary = fit_ratio(spec, on, off, settings, seed=learn.train.seed, logger=logger,
-                                callbacks=[ProgressLog("importance", learn.train.progress_every_seconds)],
-                                device=device)
+    module, summary = fit_ratio(
+        spec,
+        on,
+        off,
+        settings,
+        seed=learn.train.seed,
+        logger=logger,
+        callbacks=[ProgressLog("importance", learn.train.progress_every_seconds)],
+        device=device,
+    )
     save_checkpoint(path, {"module": module.state_dict(), "spec": spec.to_dict(), "summary": summary}, RATIO_FORMAT)
-    log.info("importance net: %d epochs, best held-out LSIF %.4f at epoch %d",
-             summary["epochs"], summary["val_loss_w"], summary["best_epoch"])
+    log.info(
+        "importance net: %d epochs, best held-out LSIF %.4f at epoch %d",
+        summary["epochs"],
+        summary["val_loss_w"],
+        summary["best_epoch"],
+    )
     if summary["diverged"]:
-        log.warning("importance net: the LSIF fit diverged (%d off-target training samples: too few to bound "
-                    "it); the weights of its best held-out epoch are used", summary["n_off_train"])
+        log.warning(
+            "importance net: the LSIF fit diverged (%d off-target training samples: too few to bound "
+            "it); the weights of its best held-out epoch are used",
+            summary["n_off_train"],
+        )
     return module, summary

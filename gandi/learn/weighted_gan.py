@@ -49,8 +49,8 @@ import logging
 import numpy as np
 import torch
 
-from gandi.learn.gan import GANModule
 from gandi.core.rng import Streams
+from gandi.learn.gan import GANModule
 from gandi.learn.settings import LearnSettings
 from gandi.learn.training_data import TargetInputs, fit_or_load_ratio, pool_weights
 
@@ -69,8 +69,9 @@ def weighted_pool(inputs: TargetInputs) -> WeightedTensors:
     """
     settings, info = inputs.settings, inputs.info
     actions, contexts = inputs.pool
-    inputs.ratio, info["importance"] = fit_or_load_ratio(settings, *inputs.ratio_inputs(),
-                                                         inputs.checkpoint_dir / "ratio.pt", inputs.logger)
+    inputs.ratio, info["importance"] = fit_or_load_ratio(
+        settings, *inputs.ratio_inputs(), inputs.checkpoint_dir / "ratio.pt", inputs.logger
+    )
     w_hat = pool_weights(inputs)  # float64, >= 0
     mean = float(np.mean(w_hat))
     if not (np.isfinite(mean) and mean > 0.0):
@@ -106,5 +107,9 @@ class WeightedGANModule(GANModule):
 def weighted_gan_module(settings: LearnSettings, action_dim: int, context_shape: tuple[int, ...]) -> WeightedGANModule:
     """The ModuleBuilder of ``gan_weighted``: the GAN's nets, optimisers and noise stream."""
     arch = settings.arch
-    return WeightedGANModule(arch.discriminator(action_dim, context_shape), arch.generator(action_dim, context_shape),
-                             settings.optim, noise_seed=Streams(settings.train.seed).gan_noise_seed())
+    return WeightedGANModule(
+        arch.discriminator(action_dim, context_shape),
+        arch.generator(action_dim, context_shape),
+        settings.optim,
+        noise_seed=Streams(settings.train.seed).gan_noise_seed(),
+    )

@@ -11,7 +11,8 @@ what this run measured. OMPL's Planner Arena plots success against time the same
 from __future__ import annotations
 
 import math
-from typing import Any, Protocol, Sequence
+from collections.abc import Sequence
+from typing import Any, Protocol
 
 from gandi.plan.search import Budget
 
@@ -57,6 +58,8 @@ def success_by_budget(trials: Sequence[SpentTrial], budget: Budget) -> dict[str,
         if not trials or limit <= 0:
             out[unit] = []
             continue
-        out[unit] = [[round(b, 6), sum(t.success and spent(t, unit) <= b for t in trials) / len(trials)]
-                     for b in budget_grid(limit, unit)]
+        out[unit] = [
+            [round(b, 6), sum(t.success and spent(t, unit) <= b for t in trials) / len(trials)]
+            for b in budget_grid(limit, unit)
+        ]
     return out

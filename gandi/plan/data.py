@@ -44,14 +44,14 @@ class ContextScaler:
     std: np.ndarray
 
     @classmethod
-    def fit(cls, contexts: np.ndarray) -> "ContextScaler":
+    def fit(cls, contexts: np.ndarray) -> ContextScaler:
         c = np.asarray(contexts, float)
         mean = c.mean(axis=0) if len(c) else np.zeros(c.shape[1:])
         std = c.std(axis=0) if len(c) else np.ones(c.shape[1:])
         return cls(mean, np.where(std > 1e-8, std, 1.0))
 
     @classmethod
-    def from_lists(cls, mean: list, std: list) -> "ContextScaler":
+    def from_lists(cls, mean: list, std: list) -> ContextScaler:
         return cls(np.asarray(mean, float), np.asarray(std, float))
 
     def apply(self, contexts: np.ndarray) -> np.ndarray:
@@ -60,14 +60,20 @@ class ContextScaler:
 
 def scalers_to_meta(scaler: ActionScaler, context_scaler: ContextScaler) -> dict[str, list]:
     """The action box and context scaling as a checkpoint's plain ``meta`` entries."""
-    return {"action_low": scaler.low.tolist(), "action_high": scaler.high.tolist(),
-            "context_mean": context_scaler.mean.tolist(), "context_std": context_scaler.std.tolist()}
+    return {
+        "action_low": scaler.low.tolist(),
+        "action_high": scaler.high.tolist(),
+        "context_mean": context_scaler.mean.tolist(),
+        "context_std": context_scaler.std.tolist(),
+    }
 
 
 def scalers_from_meta(meta: dict[str, Any]) -> tuple[ActionScaler, ContextScaler]:
     """The inverse of ``scalers_to_meta``; a missing entry raises KeyError."""
-    return (ActionScaler(np.asarray(meta["action_low"]), np.asarray(meta["action_high"])),
-            ContextScaler.from_lists(meta["context_mean"], meta["context_std"]))
+    return (
+        ActionScaler(np.asarray(meta["action_low"]), np.asarray(meta["action_high"])),
+        ContextScaler.from_lists(meta["context_mean"], meta["context_std"]),
+    )
 
 
 @dataclass(frozen=True)
@@ -90,11 +96,14 @@ class LabelledActions:
         for name, a, c in (("on", self.on_actions, self.on_contexts), ("off", self.off_actions, self.off_contexts)):
             if a.ndim != 2 or len(c) != len(a):
                 raise ValueError(f"{name}-target actions {a.shape} and contexts {c.shape} do not line up")
-        if self.on_actions.shape[1] != self.off_actions.shape[1] or self.on_contexts.shape[1:] != self.off_contexts.shape[1:]:
+        if (
+            self.on_actions.shape[1] != self.off_actions.shape[1]
+            or self.on_contexts.shape[1:] != self.off_contexts.shape[1:]
+        ):
             raise ValueError("on- and off-target samples differ in action or context shape")
 
     @classmethod
-    def without_context(cls, on: np.ndarray, off: np.ndarray) -> "LabelledActions":
+    def without_context(cls, on: np.ndarray, off: np.ndarray) -> LabelledActions:
         return cls(on, np.zeros((len(on), 0)), off, np.zeros((len(off), 0)))
 
     @property

@@ -2,32 +2,41 @@
 
 from __future__ import annotations
 
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
 
 from gandi.core.errors import ConfigError
-from tasks.base import PlanningDomain
+from gandi_tasks.base import PlanningDomain
 
 
 def _bin_packing(domain_cfg: Mapping[str, Any]) -> PlanningDomain:
-    from tasks.bin_packing import BinGeometry, BinPacking
+    from gandi_tasks.bin_packing import BinGeometry, BinPacking
 
     n_obj = list(domain_cfg["n_obj_choices"])
     sizes: dict[str, dict[int, float]] = {}
     for key in ("size_min", "size_max"):
         values = list(domain_cfg[key])
         if len(values) != len(n_obj):
-            raise ConfigError(f"domain.{key}: needs one entry per domain.n_obj_choices ({len(n_obj)}) (got {len(values)})")
+            raise ConfigError(
+                f"domain.{key}: needs one entry per domain.n_obj_choices ({len(n_obj)}) (got {len(values)})"
+            )
         sizes[key] = {int(n): float(v) for n, v in zip(n_obj, values)}
     width, depth = float(domain_cfg["width"]), float(domain_cfg["depth"])
     try:  # the messages start with the bad argument's name, which is its key here
-        return BinPacking(BinGeometry(width, depth), n_obj, sizes["size_min"], sizes["size_max"], _context(domain_cfg),
-                          _ik(domain_cfg))
+        return BinPacking(
+            BinGeometry(width, depth),
+            n_obj,
+            sizes["size_min"],
+            sizes["size_max"],
+            _context(domain_cfg),
+            _ik(domain_cfg),
+        )
     except ValueError as e:
         raise ConfigError(f"domain.{e}") from e
 
 
 def _stow(domain_cfg: Mapping[str, Any]) -> PlanningDomain:
-    from tasks.stow import PAPER_CROWDING, Crowding, Stow
+    from gandi_tasks.stow import PAPER_CROWDING, Crowding, Stow
 
     values = {}
     for key, default in vars(PAPER_CROWDING).items():  # keys absent from older configs: the paper's values
@@ -37,8 +46,9 @@ def _stow(domain_cfg: Mapping[str, Any]) -> PlanningDomain:
             raise ConfigError(f"domain.{key}: must be {'an integer' if kind is int else 'a number'} (got {value!r})")
         values[key] = value
     try:  # configs written before domain.uniform_placements existed drew placements in the bounding box
-        return Stow(_context(domain_cfg), domain_cfg.get("uniform_placements", "box"), Crowding(**values),
-                    _ik(domain_cfg))
+        return Stow(
+            _context(domain_cfg), domain_cfg.get("uniform_placements", "box"), Crowding(**values), _ik(domain_cfg)
+        )
     except ValueError as e:  # the messages start with the bad argument's name, which is its key here
         raise ConfigError(f"domain.{e}") from e
 
@@ -50,13 +60,13 @@ def _context(domain_cfg: Mapping[str, Any]) -> Any:
 
 
 def _ik(domain_cfg: Mapping[str, Any]) -> Any:
-    """``domain.ik``: how the arm checks solve IK (tasks.side_grasp.IK_METHODS); "pybullet",
+    """``domain.ik``: how the arm checks solve IK (gandi_tasks.side_grasp.IK_METHODS); "pybullet",
     the only one before the key existed, when the config has no such key."""
     return domain_cfg.get("ik", "pybullet")
 
 
 def _reconfiguration(domain_cfg: Mapping[str, Any]) -> PlanningDomain:
-    from tasks.reconfiguration import Reconfiguration
+    from gandi_tasks.reconfiguration import Reconfiguration
 
     try:
         return Reconfiguration(min_blockers=int(domain_cfg["min_blockers"]), ik=_ik(domain_cfg))
@@ -76,7 +86,9 @@ PLANNING_DOMAINS = {"bin_packing": _bin_packing, "stow": _stow, "reconfiguration
 def make_planning_domain(domain_cfg: Mapping[str, Any]) -> PlanningDomain:
     name = domain_cfg["name"]
     if name not in PLANNING_DOMAINS:
-        raise ConfigError(f"domain.name: not a planning domain; available: {', '.join(PLANNING_DOMAINS)} (got {name!r})")
+        raise ConfigError(
+            f"domain.name: not a planning domain; available: {', '.join(PLANNING_DOMAINS)} (got {name!r})"
+        )
     domain = PLANNING_DOMAINS[name](domain_cfg)
     check_context_shape(domain_cfg, tuple(domain.context_shape))
     return domain
@@ -96,5 +108,6 @@ def check_context_shape(domain_cfg: Mapping[str, Any], actual: tuple[int, ...]) 
         context = domain_cfg["context"]
         table = f" (the config's domain.context_shapes.{context})" if "context_shapes" in domain_cfg else ""
         hint = f" with domain.context={context}{table}"
-    raise ConfigError(f"domain.context_shape: {domain_cfg['name']} produces contexts of shape {list(actual)}{hint} "
-                      f"(got {shown})")
+    raise ConfigError(
+        f"domain.context_shape: {domain_cfg['name']} produces contexts of shape {list(actual)}{hint} (got {shown})"
+    )

@@ -16,16 +16,17 @@ import hashlib
 import io
 import json
 import logging
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Iterator
+from typing import Any
 
 import numpy as np
 
-from gandi.plan.data import LabelledActions
 from gandi.core.errors import CheckpointError, ConfigError
 from gandi.core.io import atomic_write, atomic_write_json
 from gandi.core.progress import Progress
+from gandi.plan.data import LabelledActions
 from gandi.plan.search import SearchResult
 
 log = logging.getLogger(__name__)
@@ -48,31 +49,54 @@ class Episode:
     off_actions: np.ndarray
 
     @classmethod
-    def from_search(cls, seed: int, omega: np.ndarray, s0: Any, result: SearchResult) -> "Episode":
+    def from_search(cls, seed: int, omega: np.ndarray, s0: Any, result: SearchResult) -> Episode:
         """Label the tree's edges: on-target on the root-goal path, off-target elsewhere."""
         on_path = set(result.path)
         edges = result.nodes[1:]
         on = [n for n in edges if n.id in on_path]
         off = [n for n in edges if n.id not in on_path]
-        stack = lambda ns, attr, like: (np.stack([getattr(n, attr) for n in ns]) if ns  # noqa: E731
-                                        else np.zeros((0, *np.shape(like))))
+
+        def stack(ns: list, attr: str, like: Any) -> np.ndarray:
+            return np.stack([getattr(n, attr) for n in ns]) if ns else np.zeros((0, *np.shape(like)))
+
         like_c, like_a = edges[0].context if edges else np.zeros(0), edges[0].action if edges else np.zeros(0)
-        return cls(seed, np.asarray(omega, float), np.asarray(s0, float),
-                   stack(on, "context", like_c), stack(on, "action", like_a),
-                   stack(off, "context", like_c), stack(off, "action", like_a))
+        return cls(
+            seed,
+            np.asarray(omega, float),
+            np.asarray(s0, float),
+            stack(on, "context", like_c),
+            stack(on, "action", like_a),
+            stack(off, "context", like_c),
+            stack(off, "action", like_a),
+        )
 
     def to_bytes(self) -> bytes:
         buf = io.BytesIO()
-        np.savez(buf, seed=np.int64(self.seed), omega=self.omega, s0=self.s0, on_contexts=self.on_contexts,
-                 on_actions=self.on_actions, off_contexts=self.off_contexts, off_actions=self.off_actions)
+        np.savez(
+            buf,
+            seed=np.int64(self.seed),
+            omega=self.omega,
+            s0=self.s0,
+            on_contexts=self.on_contexts,
+            on_actions=self.on_actions,
+            off_contexts=self.off_contexts,
+            off_actions=self.off_actions,
+        )
         return buf.getvalue()
 
     @classmethod
-    def from_file(cls, path: Path) -> "Episode":
+    def from_file(cls, path: Path) -> Episode:
         try:
             with np.load(path) as z:
-                return cls(int(z["seed"]), z["omega"], z["s0"], z["on_contexts"], z["on_actions"],
-                           z["off_contexts"], z["off_actions"])
+                return cls(
+                    int(z["seed"]),
+                    z["omega"],
+                    z["s0"],
+                    z["on_contexts"],
+                    z["on_actions"],
+                    z["off_contexts"],
+                    z["off_actions"],
+                )
         except Exception as e:  # numpy raises several types for a bad zip
             raise ExperienceError(f"{path}: not a readable episode file: {e}") from e
 
@@ -97,7 +121,7 @@ class ExperienceCache:
         self.manifest = self._load_manifest()
 
     @classmethod
-    def open(cls, directory: str | Path) -> "ExperienceCache":
+    def open(cls, directory: str | Path) -> ExperienceCache:
         """An existing cache folder, by its path alone (its manifest records the key's fields)."""
         manifest_path = Path(directory) / "manifest.json"
         try:
@@ -113,8 +137,14 @@ class ExperienceCache:
 
     def _load_manifest(self) -> dict[str, Any]:
         if not self.manifest_path.exists():
-            return {"format": FORMAT, "key": self.key, "fields": self.fields, "next_seed": int(self.fields["seed_start"]),
-                    "episodes": [], "failed_seeds": []}
+            return {
+                "format": FORMAT,
+                "key": self.key,
+                "fields": self.fields,
+                "next_seed": int(self.fields["seed_start"]),
+                "episodes": [],
+                "failed_seeds": [],
+            }
         try:
             m = json.loads(self.manifest_path.read_text())
         except (json.JSONDecodeError, UnicodeDecodeError) as e:
@@ -148,8 +178,15 @@ class ExperienceCache:
             name = f"episode_{seed:07d}.npz"
             data = episode.to_bytes()
             atomic_write(self.dir / name, lambda f: f.write(data))
-            self.manifest["episodes"].append({"seed": seed, "file": name, "sha256": hashlib.sha256(data).hexdigest(),
-                                              "n_on": len(episode.on_actions), "n_off": len(episode.off_actions)})
+            self.manifest["episodes"].append(
+                {
+                    "seed": seed,
+                    "file": name,
+                    "sha256": hashlib.sha256(data).hexdigest(),
+                    "n_on": len(episode.on_actions),
+                    "n_off": len(episode.off_actions),
+                }
+            )
         self.manifest["next_seed"] = seed + 1
         atomic_write_json(self.manifest_path, self.manifest)
 
@@ -183,22 +220,40 @@ def collect(
     searches = 0
     while cache.n_success < n_success:
         if max_searches is not None and searches >= max_searches:
-            raise RuntimeError(f"collect: only {cache.n_success} successes after {searches} searches "
-                               f"(collect.max_searches={max_searches}); raise the planner budget or the limit")
+            raise RuntimeError(
+                f"collect: only {cache.n_success} successes after {searches} searches "
+                f"(collect.max_searches={max_searches}); raise the planner budget or the limit"
+            )
         seed = int(cache.manifest["next_seed"])
         before = cache.n_success
         cache.add(run_episode(seed), seed)
         searches += 1
         tried = cache.n_success + len(cache.manifest["failed_seeds"])
-        progress.update(cache.n_success - before, f"{tried} searches ({100.0 * cache.n_success / max(tried, 1):.0f}% solved)")
+        progress.update(
+            cache.n_success - before, f"{tried} searches ({100.0 * cache.n_success / max(tried, 1):.0f}% solved)"
+        )
     progress.close()
     return cache.load(n_success)
 
 
-def labelled_actions(episodes: list[Episode], columns: Callable[[np.ndarray], np.ndarray] = lambda a: a) -> LabelledActions:
+def labelled_actions(
+    episodes: list[Episode], columns: Callable[[np.ndarray], np.ndarray] = lambda a: a
+) -> LabelledActions:
     """Pool the episodes' on- and off-target pairs; ``columns`` picks the action columns to learn."""
-    cat = lambda attr: np.concatenate([getattr(e, attr) for e in episodes])  # noqa: E731
-    omegas = lambda attr: np.concatenate([np.repeat(np.asarray(e.omega, float)[None], len(getattr(e, attr)), axis=0)  # noqa: E731
-                                          for e in episodes])
-    return LabelledActions(columns(cat("on_actions")), cat("on_contexts"), columns(cat("off_actions")), cat("off_contexts"),
-                           omegas("on_actions"), omegas("off_actions"))
+
+    def cat(attr: str) -> np.ndarray:
+        return np.concatenate([getattr(e, attr) for e in episodes])
+
+    def omegas(attr: str) -> np.ndarray:  # each pair's episode omega
+        return np.concatenate(
+            [np.repeat(np.asarray(e.omega, float)[None], len(getattr(e, attr)), axis=0) for e in episodes]
+        )
+
+    return LabelledActions(
+        columns(cat("on_actions")),
+        cat("on_contexts"),
+        columns(cat("off_actions")),
+        cat("off_contexts"),
+        omegas("on_actions"),
+        omegas("off_actions"),
+    )

@@ -17,15 +17,16 @@ from __future__ import annotations
 import hashlib
 import io
 import logging
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
+from gandi.core.io import atomic_write
 from gandi.plan.domains import SAMPLER_ONLY_KEYS
 from gandi.plan.experience import cache_key
-from gandi.core.io import atomic_write
-from tasks.base import offers
+from gandi_tasks.base import offers
 
 log = logging.getLogger(__name__)
 
@@ -101,14 +102,20 @@ def _trusted_bytes(path: Path) -> bytes | None:
     try:
         recorded = hash_path(path).read_text().strip()
     except FileNotFoundError:
-        log.warning("%s: cached instance without a hash (no %s; an older cache?); not trusted, "
-                    "making it again", path, hash_path(path).name)
+        log.warning(
+            "%s: cached instance without a hash (no %s; an older cache?); not trusted, making it again",
+            path,
+            hash_path(path).name,
+        )
         return None
     except (OSError, UnicodeDecodeError) as e:
         log.warning("%s: unreadable hash of a cached instance (%s); making it again", hash_path(path), e)
         return None
     if recorded != _sha256(data):
-        log.warning("%s: cached instance does not match its hash in %s; not trusted, making it again",
-                    path, hash_path(path).name)
+        log.warning(
+            "%s: cached instance does not match its hash in %s; not trusted, making it again",
+            path,
+            hash_path(path).name,
+        )
         return None
     return data

@@ -12,7 +12,7 @@ import numpy as np
 
 from gandi.plan.data import ActionScaler
 from gandi.plan.search import Sampler  # the protocol lives with the planner that calls it
-from tasks.base import DomainBase
+from gandi_tasks.base import DomainBase
 
 
 class UniformSampler:

@@ -12,13 +12,14 @@ from __future__ import annotations
 import heapq
 import time
 from collections import Counter
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import Any, Callable, Mapping, Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
 from gandi.core.errors import ConfigError
-from tasks.base import PlanningDomain
+from gandi_tasks.base import PlanningDomain
 
 
 class Sampler(Protocol):
@@ -78,10 +79,18 @@ class SearchStats:
     needed: dict[str, int] = field(default_factory=dict)  # "samples" | "checks" | "expansions" -> budget
 
     def to_dict(self) -> dict[str, Any]:
-        return {"expansions": self.expansions, "sampled_actions": self.sampled_actions, "checks": self.checks,
-                "no_progress": self.no_progress, "infeasible": dict(self.infeasible), "seconds": self.seconds,
-                "sampler_seconds": self.sampler_seconds, "transition_seconds": self.transition_seconds,
-                "stop": self.stop, "needed": dict(self.needed)}
+        return {
+            "expansions": self.expansions,
+            "sampled_actions": self.sampled_actions,
+            "checks": self.checks,
+            "no_progress": self.no_progress,
+            "infeasible": dict(self.infeasible),
+            "seconds": self.seconds,
+            "sampler_seconds": self.sampler_seconds,
+            "transition_seconds": self.transition_seconds,
+            "stop": self.stop,
+            "needed": dict(self.needed),
+        }
 
 
 @dataclass
@@ -152,19 +161,29 @@ class PlannerSettings:
         check_policy(self.policy, self.k)
 
     @classmethod
-    def from_config(cls, planner: Mapping[str, Any]) -> "PlannerSettings":
+    def from_config(cls, planner: Mapping[str, Any]) -> PlannerSettings:
         """From the ``planner`` config as a plain mapping."""
         b = planner["budget"]
         budget = Budget(**{key: b.get(key) for key in BUDGET_KEYS})
-        return cls(planner["policy"], planner["k"], bool(planner["reconsider"]), float(planner["reconsider_penalty"]),
-                   budget)
+        return cls(
+            planner["policy"], planner["k"], bool(planner["reconsider"]), float(planner["reconsider_penalty"]), budget
+        )
 
-    def with_budget(self, budget: Budget) -> "PlannerSettings":
+    def with_budget(self, budget: Budget) -> PlannerSettings:
         return PlannerSettings(self.policy, self.k, self.reconsider, self.reconsider_penalty, budget)
 
-    def plan(self, domain: PlanningDomain, instance: Any, sampler: Sampler, rng: np.random.Generator) -> "SearchResult":
-        return search(domain, instance, sampler, rng, k=self.k, policy=self.policy, budget=self.budget,
-                      reconsider=self.reconsider, reconsider_penalty=self.reconsider_penalty)
+    def plan(self, domain: PlanningDomain, instance: Any, sampler: Sampler, rng: np.random.Generator) -> SearchResult:
+        return search(
+            domain,
+            instance,
+            sampler,
+            rng,
+            k=self.k,
+            policy=self.policy,
+            budget=self.budget,
+            reconsider=self.reconsider,
+            reconsider_penalty=self.reconsider_penalty,
+        )
 
 
 def search(
@@ -244,8 +263,16 @@ def search(
                 stats.infeasible[tr.reason or "infeasible"] += 1
                 continue
             stats.feasible_by_depth[node.depth] += 1
-            child = Node(len(nodes), node.id, np.asarray(action), context, tr.state, node.depth + 1,
-                         node.g + 1.0, domain.heuristic(instance, tr.state))
+            child = Node(
+                len(nodes),
+                node.id,
+                np.asarray(action),
+                context,
+                tr.state,
+                node.depth + 1,
+                node.g + 1.0,
+                domain.heuristic(instance, tr.state),
+            )
             nodes.append(child)
             stats.no_progress += child.h == node.h
             push(child)

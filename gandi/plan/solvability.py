@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from gandi.plan.search import Budget, Sampler, search
-from tasks.base import PlanningDomain, offers
+from gandi_tasks.base import PlanningDomain, offers
 
 
 @dataclass
@@ -51,9 +51,12 @@ class SolvabilityOracle:
     def describe(self) -> dict[str, Any]:
         s = self.settings
         completion = "the domain's fast completion, then " if offers(self.domain, "complete") else ""
-        return {"method": f"{completion}a {s.policy} search (k={s.k}, penalty {s.reconsider_penalty}) with the "
-                          f"uniform sampler, at most {s.max_samples} sampled actions",
-                "max_samples": s.max_samples, **asdict(self.counts)}
+        return {
+            "method": f"{completion}a {s.policy} search (k={s.k}, penalty {s.reconsider_penalty}) with the "
+            f"uniform sampler, at most {s.max_samples} sampled actions",
+            "max_samples": s.max_samples,
+            **asdict(self.counts),
+        }
 
     def solvable(self, instance: Any, instance_seed: int, state: Any) -> bool:
         self.counts.questions += 1
@@ -73,9 +76,18 @@ class SolvabilityOracle:
             return True
         s = self.settings
         rng = np.random.default_rng([self.seed, instance_seed, zlib.crc32(repr(state).encode())])
-        result = search(self.domain, instance, self.uniform, rng, k=s.k, policy=s.policy,
-                        budget=Budget(max_samples=s.max_samples), reconsider=True,
-                        reconsider_penalty=s.reconsider_penalty, start=state)
+        result = search(
+            self.domain,
+            instance,
+            self.uniform,
+            rng,
+            k=s.k,
+            policy=s.policy,
+            budget=Budget(max_samples=s.max_samples),
+            reconsider=True,
+            reconsider_penalty=s.reconsider_penalty,
+            start=state,
+        )
         if result.success:
             self.counts.by_search += 1
             for node_id in result.path:

@@ -3,12 +3,13 @@ step curve per job (``results.json``'s ``success_by_budget``), coloured by model
 
 from __future__ import annotations
 
-from typing import Any, Mapping, Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 from matplotlib.figure import Figure
 
-from gandi.plan.anytime import UNITS
 from gandi.core.plots import plt
+from gandi.plan.anytime import UNITS
 
 AXIS_LABELS = {"samples": "sampled actions", "checks": "arm checks (IK + collision)", "seconds": "seconds"}
 
@@ -23,8 +24,14 @@ def anytime_figure(curves: Sequence[tuple[str, Mapping[str, Any]]], colours: Map
             if not rows:
                 continue
             budgets, rates = zip(*rows)
-            ax.step([0.0, *budgets], [0.0, *rates], where="post", color=colours.get(model, "0.2"), alpha=0.8,
-                    label=None if model in labelled else model)
+            ax.step(
+                [0.0, *budgets],
+                [0.0, *rates],
+                where="post",
+                color=colours.get(model, "0.2"),
+                alpha=0.8,
+                label=None if model in labelled else model,
+            )
         labelled.add(model)
     for ax, unit in zip(axes, UNITS):
         ax.set_xlabel(AXIS_LABELS[unit])

@@ -3,10 +3,12 @@ the uniform sampler's success rate against the count budget."""
 
 from __future__ import annotations
 
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
+
+from matplotlib.figure import Figure
 
 from gandi.core.plots import plt
-from matplotlib.figure import Figure
 
 
 def diagnostics_figure(out: Mapping[str, Any]) -> Figure:
@@ -14,21 +16,39 @@ def diagnostics_figure(out: Mapping[str, Any]) -> Figure:
     for i, (name, rows) in enumerate(out["by_depth"].items()):
         colour = f"C{i}"
         depths = range(len(rows))
-        by_depth.plot(depths, [_pct(r["feasible_fraction"]) for r in rows], "o-", c=colour,
-                      label=f"{name}: feasible")
-        by_depth.plot(depths, [_pct(r["dead_end_fraction"]) for r in rows], "s--", c=colour,
-                      label=f"{name}: dead ends among feasible")
-    by_depth.set(xlabel="depth (actions taken)", ylabel="% of samples", ylim=(0, 100),
-                 title=f"{out['domain']}: samples at rollout states")
+        by_depth.plot(depths, [_pct(r["feasible_fraction"]) for r in rows], "o-", c=colour, label=f"{name}: feasible")
+        by_depth.plot(
+            depths,
+            [_pct(r["dead_end_fraction"]) for r in rows],
+            "s--",
+            c=colour,
+            label=f"{name}: dead ends among feasible",
+        )
+    by_depth.set(
+        xlabel="depth (actions taken)",
+        ylabel="% of samples",
+        ylim=(0, 100),
+        title=f"{out['domain']}: samples at rollout states",
+    )
     by_depth.legend(fontsize=7)
     rows = out["uniform_success_by_budget"]
     budgets = [r["max_samples"] for r in rows]
     by_budget.plot(budgets, [100 * r["rate"] for r in rows], "o-", c="C0", label="uniform")
-    by_budget.fill_between(budgets, [100 * r["ci95_low"] for r in rows], [100 * r["ci95_high"] for r in rows],
-                           color="C0", alpha=0.2, label="95% CI (Wilson)")
+    by_budget.fill_between(
+        budgets,
+        [100 * r["ci95_low"] for r in rows],
+        [100 * r["ci95_high"] for r in rows],
+        color="C0",
+        alpha=0.2,
+        label="95% CI (Wilson)",
+    )
     by_budget.axvline(out["planner"]["max_samples"], c="grey", ls=":", label="planner budget")
-    by_budget.set(xlabel="sampled actions (budget)", ylabel="% solved", ylim=(0, 100),
-                  title=f"uniform success, {out['instances']} instances")
+    by_budget.set(
+        xlabel="sampled actions (budget)",
+        ylabel="% solved",
+        ylim=(0, 100),
+        title=f"uniform success, {out['instances']} instances",
+    )
     by_budget.legend(fontsize=7)
     fig.tight_layout()
     return fig

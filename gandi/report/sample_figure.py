@@ -6,23 +6,24 @@ a layout gets plain scatters of consecutive action columns over the checkpoint's
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any
 
 import numpy as np
 from omegaconf import OmegaConf
 
-from gandi.learn.callbacks import epoch_checkpoint_name
-from gandi.plan.domains import PLANNING_DOMAINS, make_planning_domain
 from gandi.core.errors import ConfigError
-from gandi.plan.experience import Episode, ExperienceCache, ExperienceError
-from gandi.learn.registry import model_spec
 from gandi.core.plots import Figure, plt
+from gandi.learn.callbacks import epoch_checkpoint_name
+from gandi.learn.registry import model_spec
+from gandi.plan.domains import PLANNING_DOMAINS, make_planning_domain
+from gandi.plan.experience import Episode, ExperienceCache, ExperienceError
 from gandi.plan.samplers import learned_actions
-from gandi.report.sweep_results import FinishedJob, ReportError
-from tasks.base import PlanningDomain
 from gandi.report.sample_layouts import FigureInstance, SampleLayout, SampleView, domain_layout
+from gandi.report.sweep_results import FinishedJob, ReportError
+from gandi_tasks.base import PlanningDomain
 
 N_SAMPLES = 1000
 
@@ -61,8 +62,10 @@ def generic_layout(action_dim: int) -> SampleLayout:
     pairs = [(i, i + 1) for i in range(0, action_dim - 1, 2)]
     if action_dim % 2:
         pairs.append((action_dim - 2, action_dim - 1) if action_dim > 1 else (0, 0))
-    views = tuple(SampleView(f"action {i} against {j}", (i, j), (f"action {i}", f"action {j}"), equal_aspect=False)
-                  for i, j in pairs)
+    views = tuple(
+        SampleView(f"action {i} against {j}", (i, j), (f"action {i}", f"action {j}"), equal_aspect=False)
+        for i, j in pairs
+    )
     return SampleLayout(views, lambda instance: f"omega of {np.asarray(instance.omega).size} values")
 
 
@@ -78,8 +81,9 @@ def sample_layout(planning: PlanningDomain | None, action_dim: int) -> SampleLay
 
 def pick_sample_job(jobs: Sequence[FinishedJob], model: str, episodes: int | None) -> FinishedJob | None:
     """The finished ``model`` job with the most episodes (or exactly ``episodes``); lowest seed on a tie."""
-    candidates = [j for j in jobs if j.results["model"] == model
-                  and (episodes is None or int(j.results["episodes"]) == episodes)]
+    candidates = [
+        j for j in jobs if j.results["model"] == model and (episodes is None or int(j.results["episodes"]) == episodes)
+    ]
     if not candidates:
         return None
     return max(candidates, key=lambda j: (int(j.results["episodes"]), -int(j.results["seed"]), j.folder.name))
@@ -121,8 +125,9 @@ def cache_episodes(job: FinishedJob) -> list[Episode]:
         raise ReportError(f"experience cache of {job.folder.name}: {e}") from e
 
 
-def choose_episode(episodes: Sequence[Episode], prefer: Callable[[np.ndarray], bool] | None,
-                   episode_seed: int | None, source: Path) -> Episode:
+def choose_episode(
+    episodes: Sequence[Episode], prefer: Callable[[np.ndarray], bool] | None, episode_seed: int | None, source: Path
+) -> Episode:
     """The episode with seed ``episode_seed`` when given; otherwise the first whose omega
     ``prefer`` accepts (the layout's ``prefer_episode``; a small sweep may have none: then the
     first, and the figure's title says which), and without ``prefer`` the first episode."""
@@ -169,15 +174,18 @@ def plotted_actions(actions: np.ndarray, action_dim: int, domain: PlanningDomain
     if domain is not None:
         learned = learned_actions(domain, actions)
     else:
-        learned = actions[:, max(actions.shape[1] - action_dim, 0):]
+        learned = actions[:, max(actions.shape[1] - action_dim, 0) :]
     if learned.shape[1] != action_dim:
-        raise ReportError(f"stored actions have {actions.shape[1]} columns; the generator's {action_dim} are not among "
-                          f"them" + ("" if domain is None else f" (domain {domain.name})"))
+        raise ReportError(
+            f"stored actions have {actions.shape[1]} columns; the generator's {action_dim} are not among "
+            f"them" + ("" if domain is None else f" (domain {domain.name})")
+        )
     return learned
 
 
-def sample_data(jobs: dict[str, FinishedJob], n_obj: int = 5,
-                episode_seed: int | None = None) -> tuple[SampleInstance, list[SamplePanel]]:
+def sample_data(
+    jobs: dict[str, FinishedJob], n_obj: int = 5, episode_seed: int | None = None
+) -> tuple[SampleInstance, list[SamplePanel]]:
     """The instance (from the first job's experience cache: models of one sweep share it) and,
     per model, N_SAMPLES generated actions for its root context with its on-target actions.
     ``n_obj`` (the report's --n-obj) goes to the domain layout's ``prefer_episode``."""
@@ -197,8 +205,10 @@ def sample_data(jobs: dict[str, FinishedJob], n_obj: int = 5,
         path = chosen_checkpoint(job)
         sampler = model_spec(model).load_sampler(path, "cpu")
         if context.shape != tuple(sampler.spec.context_shape):
-            raise ReportError(f"{path}: the generator takes contexts of shape {list(sampler.spec.context_shape)}, "
-                              f"the episodes of {source} have {list(context.shape)}")
+            raise ReportError(
+                f"{path}: the generator takes contexts of shape {list(sampler.spec.context_shape)}, "
+                f"the episodes of {source} have {list(context.shape)}"
+            )
         samples = sampler.sample(context, N_SAMPLES, np.random.default_rng(0))
         targets = plotted_actions(instance.on_actions, sampler.scaler.dim, job_domain(job))
         panels.append(SamplePanel(model, job, samples, targets, sampler.scaler.low, sampler.scaler.high))
@@ -217,10 +227,26 @@ def draw_view(ax: Any, view: SampleView, instance: SampleInstance, panel: Sample
     if view.scene is not None:
         view.scene(ax, instance.figure_instance)
     i, j = view.columns
-    ax.scatter(panel.samples[:, i], panel.samples[:, j], s=4, alpha=0.4, c="tab:blue", linewidths=0,
-               label="generated samples", zorder=2)
-    ax.scatter(panel.targets[:, i], panel.targets[:, j], s=14, c="tab:green", edgecolors="black", linewidths=0.4,
-               label=view.target_label, zorder=5)
+    ax.scatter(
+        panel.samples[:, i],
+        panel.samples[:, j],
+        s=4,
+        alpha=0.4,
+        c="tab:blue",
+        linewidths=0,
+        label="generated samples",
+        zorder=2,
+    )
+    ax.scatter(
+        panel.targets[:, i],
+        panel.targets[:, j],
+        s=14,
+        c="tab:green",
+        edgecolors="black",
+        linewidths=0.4,
+        label=view.target_label,
+        zorder=5,
+    )
     (x0, x1), (y0, y1) = view_limits(view, panel)
     ax.set_xlim(x0, x1)
     ax.set_ylim(y0, y1)
@@ -252,14 +278,24 @@ def draw_samples(instance: SampleInstance, panels: Sequence[SamplePanel], layout
         (x0, x1), (y0, y1) = view_limits(view, panels[0])
         heights.append(float(np.clip((y1 - y0) / (x1 - x0), 0.25, 1.0)) if view.equal_aspect else 0.8)
     size = (PANEL_WIDTH * len(panels) + LEGEND_WIDTH, sum((PANEL_WIDTH - 0.8) * h + 0.8 for h in heights) + 0.3)
-    fig, axes = plt.subplots(len(layout.views), len(panels), squeeze=False, dpi=120, layout="constrained", figsize=size,
-                             gridspec_kw={"height_ratios": heights})
+    fig, axes = plt.subplots(
+        len(layout.views),
+        len(panels),
+        squeeze=False,
+        dpi=120,
+        layout="constrained",
+        figsize=size,
+        gridspec_kw={"height_ratios": heights},
+    )
     for col, panel in enumerate(panels):
         for row, view in enumerate(layout.views):
             draw_view(axes[row, col], view, instance, panel, legend=col == len(panels) - 1)
     described = layout.describe(instance.figure_instance)
-    fig.suptitle(f"{instance.domain}, instance seed {instance.episode.seed} ({described})\n"
-                 f"{N_SAMPLES} samples per model for the instance's root context", fontsize=9)
+    fig.suptitle(
+        f"{instance.domain}, instance seed {instance.episode.seed} ({described})\n"
+        f"{N_SAMPLES} samples per model for the instance's root context",
+        fontsize=9,
+    )
     return fig
 
 

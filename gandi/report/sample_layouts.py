@@ -9,17 +9,18 @@ domain without a layout. The domains know nothing of their drawing.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
 from gandi.report import scenes
-from tasks import bin_packing as bp
-from tasks import reconfiguration as rc
-from tasks import stow
-from tasks.base import DomainBase
-from tasks.bin_packing import BinGeometry
+from gandi_tasks import bin_packing as bp
+from gandi_tasks import reconfiguration as rc
+from gandi_tasks import stow
+from gandi_tasks.base import DomainBase
+from gandi_tasks.bin_packing import BinGeometry
 
 Limits = tuple[tuple[float, float], tuple[float, float]]  # (x0, x1), (y0, y1)
 
@@ -61,6 +62,7 @@ class SampleLayout:
 
 # ---------------------------------------------------------------- the domains' layouts
 
+
 def bin_packing_layout(geometry: BinGeometry) -> SampleLayout:
     """The placements over the bin of ``geometry``; the episode shown has the report's n_obj
     objects (omega = [n_obj, size])."""
@@ -71,10 +73,19 @@ def bin_packing_layout(geometry: BinGeometry) -> SampleLayout:
     low, high = geometry.region_low, geometry.region_high
     pad = bp.WALL_MARGIN + bp.WALL_THICKNESS + 0.01
     limits = ((float(low[0] - pad), float(high[0] + pad)), (-0.02, float(high[1] + bp.WALL_THICKNESS + 0.01)))
-    view = SampleView("placements", (0, 1), ("x [m]", "y [m]"), limits, scene,
-                      target_label="on-target placements (episodes with this omega)")
-    return SampleLayout((view,), lambda i: f"omega = [n_obj {i.omega[0]:.0f}, size {i.omega[1]:.3f}]",
-                        prefer_episode=lambda omega, n_obj: int(round(float(omega[0]))) == n_obj)
+    view = SampleView(
+        "placements",
+        (0, 1),
+        ("x [m]", "y [m]"),
+        limits,
+        scene,
+        target_label="on-target placements (episodes with this omega)",
+    )
+    return SampleLayout(
+        (view,),
+        lambda i: f"omega = [n_obj {i.omega[0]:.0f}, size {i.omega[1]:.3f}]",
+        prefer_episode=lambda omega, n_obj: int(round(float(omega[0]))) == n_obj,
+    )
 
 
 def stow_layout(obstacle_size: float = 0.05) -> SampleLayout:
@@ -95,15 +106,28 @@ def stow_layout(obstacle_size: float = 0.05) -> SampleLayout:
 
     pad = stow.WALL_MARGIN + stow.WALL_THICKNESS + 0.03
     placements = SampleView(
-        "object placements", (0, 1), ("x [m]", "y [m]"),
-        ((float(stow.REGION_LOW[0] - pad), float(stow.REGION_HIGH[0] + pad)),
-         (-0.03, float(stow.BIN_DEPTH + stow.WALL_THICKNESS + 0.02))),
-        bins, target_label="on-target placements")
+        "object placements",
+        (0, 1),
+        ("x [m]", "y [m]"),
+        (
+            (float(stow.REGION_LOW[0] - pad), float(stow.REGION_HIGH[0] + pad)),
+            (-0.03, float(stow.BIN_DEPTH + stow.WALL_THICKNESS + 0.02)),
+        ),
+        bins,
+        target_label="on-target placements",
+    )
     base_poses = SampleView(
-        "base poses", (2, 3), ("base x [m]", "base y [m]"),
-        ((float(stow.BASE_LOW[0] - 0.05), float(stow.BASE_HIGH[0] + 0.05)),
-         (float(stow.BASE_LOW[1] - 0.05), float(stow.BIN_DEPTH + 0.05))),
-        bases, note=reach, target_label="on-target base poses")
+        "base poses",
+        (2, 3),
+        ("base x [m]", "base y [m]"),
+        (
+            (float(stow.BASE_LOW[0] - 0.05), float(stow.BASE_HIGH[0] + 0.05)),
+            (float(stow.BASE_LOW[1] - 0.05), float(stow.BIN_DEPTH + 0.05)),
+        ),
+        bases,
+        note=reach,
+        target_label="on-target base poses",
+    )
     return SampleLayout((placements, base_poses), lambda i: f"{len(obstacles(i))} obstacles")
 
 
@@ -117,10 +141,18 @@ def reconfiguration_layout() -> SampleLayout:
         scenes.draw_reconfiguration_scene(ax, instance.context, moves)
 
     pad = rc.WALL_MARGIN + rc.WALL_THICKNESS + 0.01
-    limits = ((float(rc.REGION_LOW[0] - pad), float(rc.REGION_HIGH[0] + pad)),
-              (-0.02, float(rc.REGION_HIGH[1] + rc.WALL_THICKNESS + 0.01)))
-    view = SampleView("object placements", (0, 1), ("x [m]", "y [m]"), limits, scene,
-                      target_label="on-target placements (the solution's)")
+    limits = (
+        (float(rc.REGION_LOW[0] - pad), float(rc.REGION_HIGH[0] + pad)),
+        (-0.02, float(rc.REGION_HIGH[1] + rc.WALL_THICKNESS + 0.01)),
+    )
+    view = SampleView(
+        "object placements",
+        (0, 1),
+        ("x [m]", "y [m]"),
+        limits,
+        scene,
+        target_label="on-target placements (the solution's)",
+    )
     return SampleLayout((view,), lambda i: f"initial state; the solution has {len(i.on_actions)} moves")
 
 

@@ -9,7 +9,8 @@ also an optimistic estimate (the maximum over the tested epochs), so the mean ga
 
 from __future__ import annotations
 
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -44,8 +45,15 @@ def selection_rows(results: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
         if chosen is None or str(chosen) not in {str(k) for k in scores}:
             continue
         score = {str(k): v for k, v in scores.items()}[str(chosen)]
-        rows.append({"model": r["model"], "episodes": r["episodes"], "seed": r["seed"],
-                     "selection": float(score), "held_out": float(r["success_rate"])})
+        rows.append(
+            {
+                "model": r["model"],
+                "episodes": r["episodes"],
+                "seed": r["seed"],
+                "selection": float(score),
+                "held_out": float(r["success_rate"]),
+            }
+        )
     return rows
 
 

@@ -25,22 +25,30 @@ import csv
 import io
 import itertools
 import sys
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any
 
 import numpy as np
 from matplotlib.ticker import MaxNLocator
 
-from gandi.report.anytime_figure import anytime_figure
 from gandi.core.errors import CheckpointError
 from gandi.core.io import atomic_write, atomic_write_text
-from gandi.learn.registry import MODELS
 from gandi.core.plots import plt
+from gandi.learn.registry import MODELS
+from gandi.report.anytime_figure import anytime_figure
 from gandi.report.sample_figure import pick_sample_job, samples_figure
 from gandi.report.selection_noise import selection_text
-from gandi.report.sweep_results import (EPISODE_FREE_MODELS, REQUIRED_KEYS, FinishedJob, ReportError, gather, missing_report,
-                                 run_name)
+from gandi.report.sweep_results import (
+    EPISODE_FREE_MODELS,
+    REQUIRED_KEYS,
+    FinishedJob,
+    ReportError,
+    gather,
+    missing_report,
+    run_name,
+)
 
 MODEL_ORDER = tuple(MODELS)  # the registry's order; models it does not know come after, by name
 MODEL_COLOURS = {name: spec.colour for name, spec in MODELS.items()}
@@ -72,6 +80,7 @@ class Curve:
 
 # ---------------------------------------------------------------- table and curves
 
+
 def model_rank(model: str) -> tuple[int, str]:
     return (MODEL_ORDER.index(model), "") if model in MODEL_ORDER else (len(MODEL_ORDER), model)
 
@@ -82,8 +91,14 @@ def episodes_rank(episodes: int | None) -> int:
 
 def csv_rows(jobs: Sequence[FinishedJob]) -> list[dict[str, Any]]:
     """One row per finished job, sorted by model (the paper's order), episodes, seed."""
-    rows = [{**{k: job.results[k] for k in REQUIRED_KEYS}, "chosen_epoch": job.results.get("chosen_epoch"),
-             "job": run_name(job.folder)} for job in jobs]
+    rows = [
+        {
+            **{k: job.results[k] for k in REQUIRED_KEYS},
+            "chosen_epoch": job.results.get("chosen_epoch"),
+            "job": run_name(job.folder),
+        }
+        for job in jobs
+    ]
     return sorted(rows, key=lambda r: (model_rank(r["model"]), episodes_rank(r["episodes"]), r["seed"], r["job"]))
 
 
@@ -102,8 +117,17 @@ def aggregate(rows: Sequence[dict[str, Any]]) -> list[Point]:
     for r in rows:
         episodes = None if r["model"] in EPISODE_FREE_MODELS else int(r["episodes"])
         groups.setdefault((r["model"], episodes), []).append(r)
-    points = [Point(model, episodes, float(np.mean([r["success_rate"] for r in g])), min(r["ci95_low"] for r in g),
-                    max(r["ci95_high"] for r in g), len({r["seed"] for r in g})) for (model, episodes), g in groups.items()]
+    points = [
+        Point(
+            model,
+            episodes,
+            float(np.mean([r["success_rate"] for r in g])),
+            min(r["ci95_low"] for r in g),
+            max(r["ci95_high"] for r in g),
+            len({r["seed"] for r in g}),
+        )
+        for (model, episodes), g in groups.items()
+    ]
     return sorted(points, key=lambda p: (model_rank(p.model), episodes_rank(p.episodes)))
 
 
@@ -126,8 +150,16 @@ def success_curves(points: Sequence[Point]) -> list[Curve]:
             p = g[0]  # aggregate() leaves one point for an episode-free model
             curves.append(Curve(model, x_range, np.full(2, p.mean), np.full(2, p.low), np.full(2, p.high), p.n_seeds))
         else:
-            curves.append(Curve(model, np.array([p.episodes for p in g], float), np.array([p.mean for p in g]),
-                                np.array([p.low for p in g]), np.array([p.high for p in g]), max(p.n_seeds for p in g)))
+            curves.append(
+                Curve(
+                    model,
+                    np.array([p.episodes for p in g], float),
+                    np.array([p.mean for p in g]),
+                    np.array([p.low for p in g]),
+                    np.array([p.high for p in g]),
+                    max(p.n_seeds for p in g),
+                )
+            )
     return curves
 
 
@@ -139,8 +171,15 @@ def success_figure(curves: Sequence[Curve], domain: str):
         colour = MODEL_COLOURS.get(c.model) or next(fallback, "black")
         label = c.model if c.max_seeds == 1 else f"{c.model} (mean of {c.max_seeds} seeds)"
         flat = c.model in EPISODE_FREE_MODELS
-        ax.plot(c.x, c.mean, color=colour, label=label, linestyle="--" if flat else "-", marker=None if flat else "o",
-                markersize=4)
+        ax.plot(
+            c.x,
+            c.mean,
+            color=colour,
+            label=label,
+            linestyle="--" if flat else "-",
+            marker=None if flat else "o",
+            markersize=4,
+        )
         ax.fill_between(c.x, c.low, c.high, color=colour, alpha=0.2, linewidth=0)
         if len(c.x) == 1:  # a band of zero width does not show
             ax.errorbar(c.x, c.mean, yerr=[c.mean - c.low, c.high - c.mean], color=colour, capsize=3, linewidth=1)
@@ -171,6 +210,7 @@ def summary_table(points: Sequence[Point]) -> str:
 
 # ---------------------------------------------------------------- writing
 
+
 def save_figure(fig, path: Path) -> Path:
     try:
         return atomic_write(path, lambda f: fig.savefig(f, format="png"))
@@ -178,13 +218,18 @@ def save_figure(fig, path: Path) -> Path:
         plt.close(fig)
 
 
-def sample_jobs(jobs: Sequence[FinishedJob], episodes: int | None, say: Callable[[str], None]) -> dict[str, FinishedJob]:
+def sample_jobs(
+    jobs: Sequence[FinishedJob], episodes: int | None, say: Callable[[str], None]
+) -> dict[str, FinishedJob]:
     """The gan and gandi jobs to sample from, by model; a note for each one that is not usable."""
     picked = {}
     for model in SAMPLE_MODELS:
         job = pick_sample_job(jobs, model, episodes)
         if job is None:
-            say(f"samples.png: no finished model={model} job" + ("" if episodes is None else f" with episodes={episodes}"))
+            say(
+                f"samples.png: no finished model={model} job"
+                + ("" if episodes is None else f" with episodes={episodes}")
+            )
         elif job.results.get("chosen_epoch") is None:
             say(f"samples.png: {job.folder / 'results.json'} has no chosen_epoch; model={model} left out")
         else:
@@ -198,8 +243,9 @@ def anytime_episodes(jobs: Sequence[FinishedJob], episodes: int | None) -> int |
     return episodes if episodes is not None or not counts else max(counts)
 
 
-def anytime_curves(jobs: Sequence[FinishedJob], episodes: int | None,
-                   say: Callable[[str], None]) -> list[tuple[str, dict[str, Any]]]:
+def anytime_curves(
+    jobs: Sequence[FinishedJob], episodes: int | None, say: Callable[[str], None]
+) -> list[tuple[str, dict[str, Any]]]:
     """(model, success_by_budget) of the jobs at ``anytime_episodes`` and the untrained ones, by model."""
     shown = anytime_episodes(jobs, episodes)
     picked = [j for j in jobs if j.results["model"] in EPISODE_FREE_MODELS or j.results["episodes"] == shown]
@@ -209,8 +255,14 @@ def anytime_curves(jobs: Sequence[FinishedJob], episodes: int | None,
     return sorted(curves, key=lambda c: model_rank(c[0]))
 
 
-def write_report(sweep_dir: str | Path, out: str | Path | None = None, episodes: int | None = None,
-                 n_obj: int = 5, say: Callable[[str], None] = print, episode_seed: int | None = None) -> list[Path]:
+def write_report(
+    sweep_dir: str | Path,
+    out: str | Path | None = None,
+    episodes: int | None = None,
+    n_obj: int = 5,
+    say: Callable[[str], None] = print,
+    episode_seed: int | None = None,
+) -> list[Path]:
     """Write the report files into ``out`` (default: the multirun folder) and return their paths;
     the missing jobs, the summary table and notes on skipped parts go to ``say`` as they come."""
     sweep = gather(sweep_dir)
@@ -253,13 +305,25 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m gandi.report", description=__doc__.split("\n\n")[0])
     parser.add_argument("multirun", type=Path, help="the sweep folder (holds multirun.yaml and the job folders)")
     parser.add_argument("--out", type=Path, default=None, help="where to write the report (default: the sweep folder)")
-    parser.add_argument("--episodes", type=int, default=None,
-                        help="samples.png and anytime.png: the jobs with this many episodes (default: the most)")
-    parser.add_argument("--n-obj", type=int, default=5,
-                        help="samples.png, bin packing: the first episode with this many objects (default 5)")
-    parser.add_argument("--episode-seed", type=int, default=None,
-                        help="samples.png: the instance of the experience-cache episode with this seed (default: "
-                             "bin packing as --n-obj says, other domains the cache's first episode)")
+    parser.add_argument(
+        "--episodes",
+        type=int,
+        default=None,
+        help="samples.png and anytime.png: the jobs with this many episodes (default: the most)",
+    )
+    parser.add_argument(
+        "--n-obj",
+        type=int,
+        default=5,
+        help="samples.png, bin packing: the first episode with this many objects (default 5)",
+    )
+    parser.add_argument(
+        "--episode-seed",
+        type=int,
+        default=None,
+        help="samples.png: the instance of the experience-cache episode with this seed (default: "
+        "bin packing as --n-obj says, other domains the cache's first episode)",
+    )
     args = parser.parse_args(argv)
     try:
         written = write_report(args.multirun, args.out, args.episodes, args.n_obj, episode_seed=args.episode_seed)

@@ -6,9 +6,10 @@ from __future__ import annotations
 import itertools
 import json
 import sys
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from omegaconf import OmegaConf
@@ -45,7 +46,11 @@ class MissingJob:
     def describe(self, keys: Sequence[str]) -> str:
         """The job by its overrides (only ``keys``, the swept ones, when given) and what is wrong."""
         shown = [f"{k}={v}" for k, v in self.overrides.items() if not keys or k in keys]
-        why = "no job folder" if self.folder is None else f"{run_name(self.folder)}: no results.json (failed or unfinished)"
+        why = (
+            "no job folder"
+            if self.folder is None
+            else f"{run_name(self.folder)}: no results.json (failed or unfinished)"
+        )
         return f"{' '.join(shown) or '(no overrides)'}  [{why}]"
 
 
@@ -84,8 +89,10 @@ def expected_jobs(multirun_yaml: Path) -> list[dict[str, str]]:
     choices: dict[str, list[str]] = {}
     for o in parsed:
         if o.is_sweep_override() and not o.is_discrete_sweep():
-            raise ReportError(f"{multirun_yaml}: {o.input_line!r} is not a list of values; only the basic sweeper's "
-                              "cartesian products are supported")
+            raise ReportError(
+                f"{multirun_yaml}: {o.input_line!r} is not a list of values; only the basic sweeper's "
+                "cartesian products are supported"
+            )
         values = list(o.sweep_string_iterator()) if o.is_sweep_override() else [o.get_value_element_as_str()]
         choices[o.get_key_element()] = values
     jobs = [dict(zip(choices, combo)) for combo in itertools.product(*choices.values())]
@@ -120,6 +127,7 @@ def read_job_overrides(folder: Path) -> dict[str, str]:
 
 def job_folders(sweep_dir: Path) -> list[Path]:
     """Subfolders holding a Hydra job record (``.hydra/overrides.yaml``), by job number then name."""
+
     def job_number(folder: Path) -> int:
         prefix = folder.name.split("_", 1)[0]
         return int(prefix) if prefix.isdigit() else sys.maxsize
@@ -142,8 +150,9 @@ def gather(sweep_dir: str | Path) -> Sweep:
     multirun_yaml = sweep_dir / "multirun.yaml"
     folders = job_folders(sweep_dir)
     if not multirun_yaml.is_file() and not folders:
-        raise ReportError(f"{sweep_dir}: not a multirun folder (no multirun.yaml and no job folders with "
-                          ".hydra/overrides.yaml)")
+        raise ReportError(
+            f"{sweep_dir}: not a multirun folder (no multirun.yaml and no job folders with .hydra/overrides.yaml)"
+        )
     finished, missing, seen = [], [], []
     for folder in folders:
         overrides = read_job_overrides(folder)

@@ -9,8 +9,9 @@ import functools
 import os
 import shutil
 import sys
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable, TypeVar
+from typing import Any, TypeVar
 
 from omegaconf import DictConfig, OmegaConf
 
@@ -85,8 +86,16 @@ def clear_run_dir(path: Path) -> None:
 
 # Keys that change how a run is carried out or logged, not what it computes: a finished job
 # launched again with other values of these is still the same job.
-BOOKKEEPING_KEYS = ("overwrite", "threads", "eval.workers", "train.last_every_seconds", "train.progress_every_seconds",
-                    "eval.progress_every_seconds", "collect.progress_every_seconds", "diagnose")
+BOOKKEEPING_KEYS = (
+    "overwrite",
+    "threads",
+    "eval.workers",
+    "train.last_every_seconds",
+    "train.progress_every_seconds",
+    "eval.progress_every_seconds",
+    "collect.progress_every_seconds",
+    "diagnose",
+)
 # keys added after caches and stored results were keyed: while null they are left out of keys
 KEYS_ADDED_SINCE = ("planner.budget.max_checks", "domain.budget.max_checks")
 

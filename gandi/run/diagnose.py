@@ -27,37 +27,38 @@ table to the log. What it measures (keys of diagnostics.json):
 
 from __future__ import annotations
 
+import functools
 import logging
-import sys
 import time
+from collections.abc import Callable, Iterable
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any, Callable, Iterable
+from typing import Any
 
 import hydra
 import numpy as np
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
-from gandi.run.cli import one_line_errors, resolve_printed_config
-from gandi.config.validation import validate
-from gandi.plan.domains import PLANNING_DOMAINS, make_planning_domain
-from gandi.report.diagnose_figure import diagnostics_figure
-from gandi.core.errors import ConfigError
-from gandi.evaluate.trials import TrialSetup
-from gandi.plan.instances import InstanceStore
-from gandi.core.io import atomic_write_json
-from gandi.learn.registry import model_spec
-from gandi.report.sweep_report import save_figure
-from gandi.core.rng import Streams
-from gandi.run.planning import instance_dir
-from gandi.plan.samplers import Sampler, domain_uniform_sampler
 from gandi.config.schema import register_schema
-from gandi.plan.search import Budget, PlannerSettings, SearchResult
 from gandi.config.settings import RunSettings
-from gandi.plan.solvability import SolvabilityOracle, SolverSettings
+from gandi.config.validation import validate
+from gandi.core.errors import ConfigError
+from gandi.core.io import atomic_write_json
+from gandi.core.rng import Streams
 from gandi.core.stats import wilson_interval
-from tasks.base import PlanningDomain
+from gandi.evaluate.trials import TrialSetup
+from gandi.learn.registry import model_spec
+from gandi.plan.domains import PLANNING_DOMAINS, make_planning_domain
+from gandi.plan.instances import InstanceStore
+from gandi.plan.samplers import Sampler, domain_uniform_sampler
+from gandi.plan.search import Budget, PlannerSettings, SearchResult
+from gandi.plan.solvability import SolvabilityOracle, SolverSettings
+from gandi.report.diagnose_figure import diagnostics_figure
+from gandi.report.sweep_report import save_figure
+from gandi.run.cli import one_line_errors
+from gandi.run.planning import instance_dir
+from gandi_tasks.base import PlanningDomain
 
 log = logging.getLogger("gandi.diagnose")
 
@@ -74,7 +75,7 @@ class DiagnoseSettings:
     checkpoint: str | None
 
     @classmethod
-    def from_cfg(cls, cfg: DictConfig, configured_budget: int) -> "DiagnoseSettings":
+    def from_cfg(cls, cfg: DictConfig, configured_budget: int) -> DiagnoseSettings:
         d = cfg.diagnose
         for key in ("instances", "draws_per_state", "classify_per_state", "max_depth", "solver_samples"):
             value = d[key]
@@ -82,16 +83,26 @@ class DiagnoseSettings:
                 raise ConfigError(f"diagnose.{key}: must be an integer >= 1 (got {value!r})")
         if not isinstance(d.seed_start, int) or d.seed_start < 0:
             raise ConfigError(f"diagnose.seed_start: must be an integer >= 0 (got {d.seed_start!r})")
-        budgets = ([max(1, round(configured_budget * f)) for f in (0.25, 0.5, 1, 2, 4)] if d.budgets is None
-                   else list(d.budgets))
+        budgets = (
+            [max(1, round(configured_budget * f)) for f in (0.25, 0.5, 1, 2, 4)]
+            if d.budgets is None
+            else list(d.budgets)
+        )
         if not budgets or any(not isinstance(b, int) or b < 1 for b in budgets):
             raise ConfigError(f"diagnose.budgets: must be null or a list of integers >= 1 (got {budgets!r})")
         checkpoint = None if d.checkpoint is None else str(d.checkpoint)
         if checkpoint is not None and not Path(checkpoint).is_file():
             raise ConfigError(f"diagnose.checkpoint: no such file (got {checkpoint!r})")
-        return cls(int(d.instances), int(d.seed_start), sorted(set(budgets) | {configured_budget}),
-                   int(d.draws_per_state), int(d.classify_per_state), int(d.max_depth), int(d.solver_samples),
-                   checkpoint)
+        return cls(
+            int(d.instances),
+            int(d.seed_start),
+            sorted(set(budgets) | {configured_budget}),
+            int(d.draws_per_state),
+            int(d.classify_per_state),
+            int(d.max_depth),
+            int(d.solver_samples),
+            checkpoint,
+        )
 
 
 @dataclass
@@ -106,9 +117,12 @@ class DepthCounts:
     dead_ends: int = 0
 
     def to_dict(self) -> dict[str, Any]:
-        return {**asdict(self), "feasible_fraction": _share(self.feasible, self.draws),
-                "dead_end_fraction": _share(self.dead_ends, self.classified),
-                "no_progress_fraction": _share(self.no_progress, self.feasible)}
+        return {
+            **asdict(self),
+            "feasible_fraction": _share(self.feasible, self.draws),
+            "dead_end_fraction": _share(self.dead_ends, self.classified),
+            "no_progress_fraction": _share(self.no_progress, self.feasible),
+        }
 
 
 @dataclass
@@ -135,15 +149,22 @@ class TreeAnatomy:
 
     def to_dict(self) -> dict[str, Any]:
         low, high = wilson_interval(self.successes, self.searches)
-        return {"success_rate": _share(self.successes, self.searches), "ci95": [low, high],
-                "instances": self.searches, "successes": self.successes,
-                "off_on_ratio": _share(self.n_off, self.n_on), "n_on": self.n_on, "n_off": self.n_off,
-                "mean_tree_size": self.tree_nodes / max(self.searches, 1),
-                "failed_searches": self.searches - self.successes, "failed_samples": self.failed_samples,
-                "failed_budget_below_dead_ends": _share(self.at_dead_ends, self.failed_samples),
-                "failed_budget_infeasible_at_live": _share(self.infeasible_at_live, self.failed_samples),
-                "failed_budget_feasible_at_live": _share(self.feasible_at_live, self.failed_samples),
-                "failed_budget_no_progress_at_live": _share(self.no_progress_at_live, self.failed_samples)}
+        return {
+            "success_rate": _share(self.successes, self.searches),
+            "ci95": [low, high],
+            "instances": self.searches,
+            "successes": self.successes,
+            "off_on_ratio": _share(self.n_off, self.n_on),
+            "n_on": self.n_on,
+            "n_off": self.n_off,
+            "mean_tree_size": self.tree_nodes / max(self.searches, 1),
+            "failed_searches": self.searches - self.successes,
+            "failed_samples": self.failed_samples,
+            "failed_budget_below_dead_ends": _share(self.at_dead_ends, self.failed_samples),
+            "failed_budget_infeasible_at_live": _share(self.infeasible_at_live, self.failed_samples),
+            "failed_budget_feasible_at_live": _share(self.feasible_at_live, self.failed_samples),
+            "failed_budget_no_progress_at_live": _share(self.no_progress_at_live, self.failed_samples),
+        }
 
 
 def _share(part: int, whole: int) -> float | None:
@@ -177,9 +198,16 @@ def add_failed_tree(anatomy: TreeAnatomy, result: SearchResult, k: int, live: An
         anatomy.no_progress_at_live += sum(result.nodes[c].h == n.h for c in kids)
 
 
-def rollout_depths(domain: PlanningDomain, instance: Any, seed: int, samplers: dict[str, Sampler],
-                   oracle: SolvabilityOracle, settings: DiagnoseSettings, rngs: dict[str, np.random.Generator],
-                   counts: dict[str, list[DepthCounts]]) -> None:
+def rollout_depths(
+    domain: PlanningDomain,
+    instance: Any,
+    seed: int,
+    samplers: dict[str, Sampler],
+    oracle: SolvabilityOracle,
+    settings: DiagnoseSettings,
+    rngs: dict[str, np.random.Generator],
+    counts: dict[str, list[DepthCounts]],
+) -> None:
     """One uniform rollout through live states; at each, every sampler's draws are judged.
 
     Each sampler draws from its own rng, and the rollout steps with uniform's, so the uniform
@@ -199,7 +227,7 @@ def rollout_depths(domain: PlanningDomain, instance: Any, seed: int, samplers: d
             c.draws += len(actions)
             c.feasible += len(feasible)
             c.no_progress += sum(domain.heuristic(instance, s) == h for s in feasible)
-            judged = feasible[:settings.classify_per_state]
+            judged = feasible[: settings.classify_per_state]
             verdicts = [oracle.solvable(instance, seed, s) for s in judged]
             c.classified += len(judged)
             c.dead_ends += sum(not v for v in verdicts)
@@ -225,8 +253,16 @@ def success_by_budget(samples_to_goal: list[int | None], budgets: Iterable[int],
     for b in budgets:
         solved = sum(s is not None and s - k < b for s in samples_to_goal)
         low, high = wilson_interval(solved, n)
-        rows.append({"max_samples": b, "successes": solved, "instances": n, "rate": solved / n,
-                     "ci95_low": low, "ci95_high": high})
+        rows.append(
+            {
+                "max_samples": b,
+                "successes": solved,
+                "instances": n,
+                "rate": solved / n,
+                "ci95_low": low,
+                "ci95_high": high,
+            }
+        )
     return rows
 
 
@@ -251,18 +287,23 @@ def diagnose_settings(cfg: DictConfig) -> tuple[RunSettings, DiagnoseSettings]:
     """The composed config as the run's and the diagnostics' settings, checked."""
     validate(cfg)
     if cfg.domain.name not in PLANNING_DOMAINS:
-        raise ConfigError(f"domain.name: not a planning domain; gandi.diagnose takes "
-                          f"{', '.join(PLANNING_DOMAINS)} (got {cfg.domain.name!r})")
+        raise ConfigError(
+            f"domain.name: not a planning domain; gandi.diagnose takes "
+            f"{', '.join(PLANNING_DOMAINS)} (got {cfg.domain.name!r})"
+        )
     run = RunSettings.from_config(cfg)
     budget = run.planner.budget
     if budget.max_samples is None or budget.seconds is not None:
-        raise ConfigError(f"planner.budget: gandi.diagnose needs a count budget, planner.budget.max_samples set "
-                          f"and planner.budget.seconds=null (got max_samples={budget.max_samples}, "
-                          f"seconds={budget.seconds})")
+        raise ConfigError(
+            f"planner.budget: gandi.diagnose needs a count budget, planner.budget.max_samples set "
+            f"and planner.budget.seconds=null (got max_samples={budget.max_samples}, "
+            f"seconds={budget.seconds})"
+        )
     settings = DiagnoseSettings.from_cfg(cfg, int(budget.max_samples))
     if settings.checkpoint is not None and not model_spec(run.model).trained:
-        raise ConfigError(f"model: diagnose.checkpoint is set, so model= must name the trained sampler it holds "
-                          f"(got {run.model!r})")
+        raise ConfigError(
+            f"model: diagnose.checkpoint is set, so model= must name the trained sampler it holds (got {run.model!r})"
+        )
     return run, settings
 
 
@@ -274,8 +315,14 @@ def solver_settings(planner: PlannerSettings, max_samples: int) -> SolverSetting
     return SolverSettings(planner.policy, planner.k, planner.reconsider_penalty, max_samples)
 
 
-def measure(domain: PlanningDomain, make_instance: Callable[[int], Any], planner: PlannerSettings,
-            settings: DiagnoseSettings, learned: dict[str, Callable[[], Sampler]], run_seed: int) -> dict[str, Any]:
+def measure(
+    domain: PlanningDomain,
+    make_instance: Callable[[int], Any],
+    planner: PlannerSettings,
+    settings: DiagnoseSettings,
+    learned: dict[str, Callable[[], Sampler]],
+    run_seed: int,
+) -> dict[str, Any]:
     """The measurements on ``settings.instances`` instances; ``learned`` maps at most one
     sampler name to a maker of fresh samplers (a fresh buffer per search, as in evaluation)."""
     if len(learned) > 1:
@@ -291,7 +338,7 @@ def measure(domain: PlanningDomain, make_instance: Callable[[int], Any], planner
     t0 = time.perf_counter()
     for i, seed in enumerate(range(settings.seed_start, settings.seed_start + settings.instances)):
         instance = make_instance(seed)
-        live = lambda state: oracle.solvable(instance, seed, state)  # noqa: E731
+        live = functools.partial(oracle.solvable, instance, seed)
         for name, make in fresh.items():
             result = planner.plan(domain, instance, make(), Streams(run_seed).planner(seed))
             if result.success:
@@ -302,32 +349,59 @@ def measure(domain: PlanningDomain, make_instance: Callable[[int], Any], planner
         samples_to_goal.append(result.stats.sampled_actions if result.success else None)
         rngs = {name: Streams(run_seed).rollout(seed, index) for index, name in enumerate(samplers)}
         rollout_depths(domain, instance, seed, samplers, oracle, settings, rngs, by_depth)
-        log.info("diagnose: %d/%d instances, uniform solved %d, %d solver questions (%d dead ends), %.1f s/instance",
-                 i + 1, settings.instances, anatomy["uniform"].successes, oracle.counts.questions,
-                 oracle.counts.dead_ends, (time.perf_counter() - t0) / (i + 1))
+        log.info(
+            "diagnose: %d/%d instances, uniform solved %d, %d solver questions (%d dead ends), %.1f s/instance",
+            i + 1,
+            settings.instances,
+            anatomy["uniform"].successes,
+            oracle.counts.questions,
+            oracle.counts.dead_ends,
+            (time.perf_counter() - t0) / (i + 1),
+        )
     uniform_anatomy = anatomy["uniform"].to_dict()
     uniform_depths = [c.to_dict() for c in by_depth["uniform"]]
     out: dict[str, Any] = {
-        "domain": domain.name, "instances": settings.instances, "seed_start": settings.seed_start,
-        "planner": {"policy": planner.policy, "k": planner.k, "reconsider_penalty": planner.reconsider_penalty,
-                    "max_samples": planner.budget.max_samples},
+        "domain": domain.name,
+        "instances": settings.instances,
+        "seed_start": settings.seed_start,
+        "planner": {
+            "policy": planner.policy,
+            "k": planner.k,
+            "reconsider_penalty": planner.reconsider_penalty,
+            "max_samples": planner.budget.max_samples,
+        },
         "solver": oracle.describe(),
         "dead_end_fraction_by_depth": [c["dead_end_fraction"] for c in uniform_depths],
         "no_progress_fraction_by_depth": [c["no_progress_fraction"] for c in uniform_depths],
         "uniform_feasible_fraction_by_depth": [c["feasible_fraction"] for c in uniform_depths],
         "by_depth": {name: [c.to_dict() for c in per_depth] for name, per_depth in by_depth.items()},
-        "no_progress_by_depth": {name: [c.to_dict()["no_progress_fraction"] for c in per_depth]
-                                 for name, per_depth in by_depth.items()},
+        "no_progress_by_depth": {
+            name: [c.to_dict()["no_progress_fraction"] for c in per_depth] for name, per_depth in by_depth.items()
+        },
         "uniform_success_by_budget": success_by_budget(samples_to_goal, settings.budgets, planner.k),
-        "uniform_success_rate": uniform_anatomy["success_rate"], "uniform_ci95": uniform_anatomy["ci95"],
+        "uniform_success_rate": uniform_anatomy["success_rate"],
+        "uniform_ci95": uniform_anatomy["ci95"],
         "uniform_instances": settings.instances,
-        **{key: uniform_anatomy[key] for key in ("off_on_ratio", "n_on", "n_off", "mean_tree_size",
-                                                  "failed_searches", "failed_budget_below_dead_ends",
-                                                  "failed_budget_infeasible_at_live",
-                                                  "failed_budget_feasible_at_live",
-                                                  "failed_budget_no_progress_at_live")},
-        "settings": {"draws_per_state": settings.draws_per_state, "classify_per_state": settings.classify_per_state,
-                     "max_depth": settings.max_depth, "budgets": settings.budgets},
+        **{
+            key: uniform_anatomy[key]
+            for key in (
+                "off_on_ratio",
+                "n_on",
+                "n_off",
+                "mean_tree_size",
+                "failed_searches",
+                "failed_budget_below_dead_ends",
+                "failed_budget_infeasible_at_live",
+                "failed_budget_feasible_at_live",
+                "failed_budget_no_progress_at_live",
+            )
+        },
+        "settings": {
+            "draws_per_state": settings.draws_per_state,
+            "classify_per_state": settings.classify_per_state,
+            "max_depth": settings.max_depth,
+            "budgets": settings.budgets,
+        },
     }
     for name in learned:
         out["learned"] = {"model": name, **anatomy[name].to_dict()}
@@ -338,35 +412,50 @@ def measure(domain: PlanningDomain, make_instance: Callable[[int], Any], planner
 def format_table(out: dict[str, Any]) -> str:
     """The readable summary written to the log."""
     pct = lambda v: "  –  " if v is None else f"{100 * v:4.0f}%"  # noqa: E731
-    lines = [f"{out['domain']}: {out['instances']} instances from seed {out['seed_start']}, planner "
-             f"{out['planner']['policy']} (k={out['planner']['k']}, penalty {out['planner']['reconsider_penalty']}), "
-             f"{out['planner']['max_samples']} samples",
-             f"solver: {out['solver']['method']}; {out['solver']['dead_ends']} dead ends of "
-             f"{out['solver']['questions']} questions",
-             "depth  " + "  ".join(f"{name[:10]:>10s} feas  dead  noprog" for name in out["by_depth"])]
+    lines = [
+        f"{out['domain']}: {out['instances']} instances from seed {out['seed_start']}, planner "
+        f"{out['planner']['policy']} (k={out['planner']['k']}, penalty {out['planner']['reconsider_penalty']}), "
+        f"{out['planner']['max_samples']} samples",
+        f"solver: {out['solver']['method']}; {out['solver']['dead_ends']} dead ends of "
+        f"{out['solver']['questions']} questions",
+        "depth  " + "  ".join(f"{name[:10]:>10s} feas  dead  noprog" for name in out["by_depth"]),
+    ]
     depth_count = max(len(rows) for rows in out["by_depth"].values())
     for d in range(depth_count):
         cells = []
         for rows in out["by_depth"].values():
-            r = rows[d] if d < len(rows) else {"states": 0, "feasible_fraction": None, "dead_end_fraction": None,
-                                                "no_progress_fraction": None}
-            cells.append(f"{r['states']:4d} states {pct(r['feasible_fraction'])} {pct(r['dead_end_fraction'])} "
-                         f"{pct(r['no_progress_fraction'])}")
+            r = (
+                rows[d]
+                if d < len(rows)
+                else {"states": 0, "feasible_fraction": None, "dead_end_fraction": None, "no_progress_fraction": None}
+            )
+            cells.append(
+                f"{r['states']:4d} states {pct(r['feasible_fraction'])} {pct(r['dead_end_fraction'])} "
+                f"{pct(r['no_progress_fraction'])}"
+            )
         lines.append(f"{d:5d}  " + "  ".join(cells))
-    lines.append("uniform success by budget: " + ", ".join(
-        f"{r['max_samples']}: {100 * r['rate']:.0f}%" for r in out["uniform_success_by_budget"]))
-    lines.append(f"at {out['planner']['max_samples']} samples: uniform {100 * out['uniform_success_rate']:.0f}% "
-                 f"[{100 * out['uniform_ci95'][0]:.0f}, {100 * out['uniform_ci95'][1]:.0f}]; "
-                 f"n_off/n_on {_fmt(out['off_on_ratio'])}, mean tree {out['mean_tree_size']:.1f} nodes")
-    lines.append(f"failed budget: {pct(out['failed_budget_below_dead_ends'])} at dead ends, "
-                 f"{pct(out['failed_budget_infeasible_at_live'])} infeasible at live states, "
-                 f"{pct(out['failed_budget_feasible_at_live'])} feasible at live states "
-                 f"({out['failed_searches']} failed searches)")
+    lines.append(
+        "uniform success by budget: "
+        + ", ".join(f"{r['max_samples']}: {100 * r['rate']:.0f}%" for r in out["uniform_success_by_budget"])
+    )
+    lines.append(
+        f"at {out['planner']['max_samples']} samples: uniform {100 * out['uniform_success_rate']:.0f}% "
+        f"[{100 * out['uniform_ci95'][0]:.0f}, {100 * out['uniform_ci95'][1]:.0f}]; "
+        f"n_off/n_on {_fmt(out['off_on_ratio'])}, mean tree {out['mean_tree_size']:.1f} nodes"
+    )
+    lines.append(
+        f"failed budget: {pct(out['failed_budget_below_dead_ends'])} at dead ends, "
+        f"{pct(out['failed_budget_infeasible_at_live'])} infeasible at live states, "
+        f"{pct(out['failed_budget_feasible_at_live'])} feasible at live states "
+        f"({out['failed_searches']} failed searches)"
+    )
     if "learned" in out:
         ln = out["learned"]
-        lines.append(f"{ln['model']}: {100 * ln['success_rate']:.0f}%; n_off/n_on {_fmt(ln['off_on_ratio'])}; failed "
-                     f"budget {pct(ln['failed_budget_below_dead_ends'])} at dead ends, "
-                     f"{pct(ln['failed_budget_infeasible_at_live'])} infeasible at live states")
+        lines.append(
+            f"{ln['model']}: {100 * ln['success_rate']:.0f}%; n_off/n_on {_fmt(ln['off_on_ratio'])}; failed "
+            f"budget {pct(ln['failed_budget_below_dead_ends'])} at dead ends, "
+            f"{pct(ln['failed_budget_infeasible_at_live'])} infeasible at live states"
+        )
     return "\n".join(lines)
 
 

@@ -10,7 +10,8 @@ goes on to selection and evaluation. One seed alone runs exactly as before.
 
 from __future__ import annotations
 
-from typing import Any, Generator, Iterator, Sequence
+from collections.abc import Generator, Iterator, Sequence
+from typing import Any
 
 from gandi.learn.fitting import TrainedSampler, TrainingRequest, train_samplers
 

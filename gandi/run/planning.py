@@ -18,24 +18,33 @@ from typing import Any
 
 import numpy as np
 
-from gandi.run.cli import without_unset_added_keys
-from gandi.plan.data import ActionScaler
+from gandi.config.settings import RunSettings
 from gandi.core.errors import ConfigError
-from gandi.plan.domains import SAMPLER_ONLY_KEYS
-from gandi.evaluate.trials import (UNIFORM, TrialRunner, TrialSetup, check_seed_ranges, checkpoint_epochs, coverage,
-                            select_epoch, selection_epochs, summarize)
-from gandi.plan.experience import Episode, ExperienceCache, collect, labelled_actions
-from gandi.plan.instances import InstanceStore, instance_cache_dir
-from gandi.run.experiment import Experiment
+from gandi.core.progress import Progress
+from gandi.core.rng import collection_planner
+from gandi.evaluate.trials import (
+    UNIFORM,
+    TrialRunner,
+    TrialSetup,
+    check_seed_ranges,
+    checkpoint_epochs,
+    coverage,
+    select_epoch,
+    selection_epochs,
+    summarize,
+)
 from gandi.learn.fitting import TrainingRequest
 from gandi.learn.logger import TensorBoardLogger
 from gandi.learn.registry import model_spec
-from gandi.core.progress import Progress
-from gandi.core.rng import collection_planner
+from gandi.plan.data import ActionScaler
+from gandi.plan.domains import SAMPLER_ONLY_KEYS
+from gandi.plan.experience import Episode, ExperienceCache, collect, labelled_actions
+from gandi.plan.instances import InstanceStore, instance_cache_dir
 from gandi.plan.samplers import domain_uniform_sampler, learned_actions
 from gandi.plan.search import Budget, PlannerSettings
-from gandi.config.settings import RunSettings
-from tasks.base import PlanningDomain
+from gandi.run.cli import without_unset_added_keys
+from gandi.run.experiment import Experiment
+from gandi_tasks.base import PlanningDomain
 
 log = logging.getLogger(__name__)
 
@@ -55,8 +64,7 @@ def experience_cache(run: RunSettings, domain: PlanningDomain) -> ExperienceCach
     if domain_fields.get("context") == "omega":  # the default, which predates the key: keeps existing caches
         del domain_fields["context"]
     keyed = without_unset_added_keys({"domain": domain_fields, "planner": dict(run.planner_config)})
-    fields = {**keyed,
-              "seed_start": run.collect.seed_start, "sampler": "uniform"}
+    fields = {**keyed, "seed_start": run.collect.seed_start, "sampler": "uniform"}
     if run.planner.budget.seconds is not None:
         log.warning("collecting under a wall-clock budget: the data depend on this machine's speed")
     return ExperienceCache(Path(run.collect.cache_dir) / domain.name, fields)
@@ -69,7 +77,9 @@ def instance_dir(run: RunSettings) -> Path | None:
     return instance_cache_dir(run.collect.cache_dir, run.domain)
 
 
-def collect_experience(run: RunSettings, domain: PlanningDomain, n_episodes: int) -> tuple[list[Episode], ExperienceCache]:
+def collect_experience(
+    run: RunSettings, domain: PlanningDomain, n_episodes: int
+) -> tuple[list[Episode], ExperienceCache]:
     """The first ``n_episodes`` successful uniform-sampler episodes (collected or from the cache),
     planned under the planner's own budget."""
     cache = experience_cache(run, domain)
@@ -86,14 +96,20 @@ def collect_experience(run: RunSettings, domain: PlanningDomain, n_episodes: int
 
     with cache.locked():  # parallel sweep jobs share the cache
         log.info("experience cache %s: %d episodes there, %d wanted", cache.dir, cache.n_success, n_episodes)
-        episodes = collect(cache, n_episodes, run_episode, max_searches=run.collect.max_searches,
-                           progress_every_seconds=run.collect.progress_every_seconds)
+        episodes = collect(
+            cache,
+            n_episodes,
+            run_episode,
+            max_searches=run.collect.max_searches,
+            progress_every_seconds=run.collect.progress_every_seconds,
+        )
         check_seed_ranges(run.collect.seed_start, run.eval, int(cache.manifest["next_seed"]))
     return episodes, cache
 
 
-def select_checkpoint(run: RunSettings, runner: TrialRunner, ckpt_dir: Path,
-                      logger: TensorBoardLogger | None) -> tuple[int, dict[int, float]]:
+def select_checkpoint(
+    run: RunSettings, runner: TrialRunner, ckpt_dir: Path, logger: TensorBoardLogger | None
+) -> tuple[int, dict[int, float]]:
     """The paper's selection: test the weights of every ``eval.select_every``-th epoch."""
     available = checkpoint_epochs(ckpt_dir)
     epochs = selection_epochs(list(available), run.eval.select_every)
@@ -107,13 +123,24 @@ def select_checkpoint(run: RunSettings, runner: TrialRunner, ckpt_dir: Path,
         successes[epoch] = sum(t.success for t in trials)
         if logger is not None:
             anatomy = coverage(trials)
-            logger.log_metrics({"eval/success_rate": successes[epoch] / len(seeds),
-                                **{f"eval/{k}": v for k, v in anatomy.items() if isinstance(v, float)}}, step=epoch)
+            logger.log_metrics(
+                {
+                    "eval/success_rate": successes[epoch] / len(seeds),
+                    **{f"eval/{k}": v for k, v in anatomy.items() if isinstance(v, float)},
+                },
+                step=epoch,
+            )
         progress.update(0, f"epoch {epoch}: {successes[epoch]}/{len(seeds)} solved")
     progress.close()
     chosen = select_epoch(successes)
-    log.info("selection: %d epochs x %d trials; best epoch %d (%d/%d solved)", len(epochs), len(seeds), chosen,
-             successes[chosen], len(seeds))
+    log.info(
+        "selection: %d epochs x %d trials; best epoch %d (%d/%d solved)",
+        len(epochs),
+        len(seeds),
+        chosen,
+        successes[chosen],
+        len(seeds),
+    )
     return chosen, {e: s / len(seeds) for e, s in successes.items()}
 
 
@@ -124,12 +151,16 @@ def print_side_by_side(model: str, learned: dict[str, Any], uniform: dict[str, A
     print("\n".join(lines), flush=True)
 
 
-def run_planning(run: RunSettings, domain: PlanningDomain, workdir: Path,
-                 logger: TensorBoardLogger | None) -> Experiment:
+def run_planning(
+    run: RunSettings, domain: PlanningDomain, workdir: Path, logger: TensorBoardLogger | None
+) -> Experiment:
     """The planning experiment (a generator, ``gandi.run.experiment``): it yields its training request."""
     evaluation = evaluation_settings(run)
-    out: dict[str, Any] = {"episodes": run.episodes, "budget": asdict(evaluation.budget),
-                           "uniform_mix": run.eval.uniform_mix}
+    out: dict[str, Any] = {
+        "episodes": run.episodes,
+        "budget": asdict(evaluation.budget),
+        "uniform_mix": run.eval.uniform_mix,
+    }
     spec = UNIFORM
     model = model_spec(run.model)
     trained = model.trained
@@ -141,8 +172,11 @@ def run_planning(run: RunSettings, domain: PlanningDomain, workdir: Path,
         t0 = time.perf_counter()
         episodes, cache = collect_experience(run, domain, run.episodes)
         stages["collect"] = round(time.perf_counter() - t0, 3)
-        out["experience"] = {"cache": str(cache.dir.resolve()), "episodes": len(episodes),
-                             "failed_searches": len(cache.manifest["failed_seeds"])}
+        out["experience"] = {
+            "cache": str(cache.dir.resolve()),
+            "episodes": len(episodes),
+            "failed_searches": len(cache.manifest["failed_seeds"]),
+        }
         if run.stage == "collect":
             return out
         fitted = slice(None, model.fitted_width(domain, run.learn.options))  # the action columns the model fits
@@ -153,8 +187,11 @@ def run_planning(run: RunSettings, domain: PlanningDomain, workdir: Path,
         stages.update(targets=sampler.info["targets_seconds"], train=sampler.info["train_seconds"])
         if run.stage == "train":
             return out
-    runner = TrialRunner(TrialSetup.for_run(run, evaluation, instance_dir(run)), workers=run.eval.workers,
-                         progress_every_seconds=run.collect.progress_every_seconds)
+    runner = TrialRunner(
+        TrialSetup.for_run(run, evaluation, instance_dir(run)),
+        workers=run.eval.workers,
+        progress_every_seconds=run.collect.progress_every_seconds,
+    )
     seeds = run.eval.eval_seeds()
     try:
         t0 = time.perf_counter()
@@ -168,8 +205,10 @@ def run_planning(run: RunSettings, domain: PlanningDomain, workdir: Path,
         out.update(summarize(runner.run(spec, seeds, label=f"evaluate {run.model}"), evaluation.budget))
         if run.eval.compare_uniform and trained:
             uniform = summarize(runner.run(UNIFORM, seeds, label="evaluate uniform"), evaluation.budget)
-            out["uniform"] = {k: uniform[k] for k in ("success_rate", "ci95_low", "ci95_high", "repetitions",
-                                                      "mean_checks", "success_by_budget")}
+            out["uniform"] = {
+                k: uniform[k]
+                for k in ("success_rate", "ci95_low", "ci95_high", "repetitions", "mean_checks", "success_by_budget")
+            }
             print_side_by_side(run.model, out, uniform)
         stages["evaluation"] = round(time.perf_counter() - t0, 3)
     finally:
@@ -186,7 +225,8 @@ def log_anytime_curves(logger: TensorBoardLogger, prefix: str, curves: dict[str,
     """Each unit's curve as a scalar series whose step is the budget (seconds in milliseconds,
     since TensorBoard steps are integers): ``<prefix>/success_by_samples`` and so on."""
     for unit, rows in curves.items():
-        tag, scale = (f"{prefix}/success_by_milliseconds", 1000.0) if unit == "seconds" else (
-            f"{prefix}/success_by_{unit}", 1.0)
+        tag, scale = (
+            (f"{prefix}/success_by_milliseconds", 1000.0) if unit == "seconds" else (f"{prefix}/success_by_{unit}", 1.0)
+        )
         for budget, rate in rows:
             logger.log_metrics({tag: rate}, step=int(round(budget * scale)))

@@ -9,17 +9,18 @@ from typing import Any
 import numpy as np
 import torch
 
-from gandi.plan.data import ActionScaler, LabelledActions
-from gandi.run.experiment import Experiment
-from gandi.learn.fitting import TrainingRequest
-from gandi.learn.logger import TensorBoardLogger
-from gandi.evaluate.metrics import energy_distance, mmd_rbf, ratio_nmse
+from gandi.config.settings import RunSettings
 from gandi.core.plots import sample_scatter
 from gandi.core.rng import Streams
-from gandi.config.settings import RunSettings
-from tasks.toy_gmm import ToyGMM
+from gandi.evaluate.metrics import energy_distance, mmd_rbf, ratio_nmse
+from gandi.learn.fitting import TrainingRequest
+from gandi.learn.logger import TensorBoardLogger
+from gandi.plan.data import ActionScaler, LabelledActions
+from gandi.run.experiment import Experiment
+from gandi_tasks.toy_gmm import ToyGMM
 
 W_ERROR_METRIC = "nmse: E_q[(w_hat - w)^2] / E_q[w^2] on fresh q samples, w_hat clipped at 0"
+
 
 def run_toy(run: RunSettings, domain: ToyGMM, workdir: Path, logger: TensorBoardLogger | None) -> Experiment:
     """The toy experiment (a generator, ``gandi.run.experiment``): it yields its training request."""
@@ -45,12 +46,20 @@ def run_toy(run: RunSettings, domain: ToyGMM, workdir: Path, logger: TensorBoard
     }
     if trained.ratio is not None:
         held_q = domain.q.sample(run.eval.ratio_points, rng)
-        w_hat = trained.ratio.weights(torch.as_tensor(scaler.to_unit(held_q), dtype=torch.float32, device=run.device),
-                                      torch.zeros(len(held_q), 0, device=run.device)).cpu().numpy()
+        w_hat = (
+            trained.ratio.weights(
+                torch.as_tensor(scaler.to_unit(held_q), dtype=torch.float32, device=run.device),
+                torch.zeros(len(held_q), 0, device=run.device),
+            )
+            .cpu()
+            .numpy()
+        )
         metrics["w_error"] = ratio_nmse(w_hat, domain.true_ratio(held_q))
         metrics["w_error_metric"] = W_ERROR_METRIC
     if logger is not None:
-        logger.log_figure("samples/final_vs_fresh_p",
-                          sample_scatter(fresh_p[:1000], generated[:1000], f"{run.model} vs fresh p",
-                                         scaler.low, scaler.high), step=int(trained.info.get("epochs", 0)))
+        logger.log_figure(
+            "samples/final_vs_fresh_p",
+            sample_scatter(fresh_p[:1000], generated[:1000], f"{run.model} vs fresh p", scaler.low, scaler.high),
+            step=int(trained.info.get("epochs", 0)),
+        )
     return {"n_p": domain.n_p, "n_q": domain.n_q, "episodes": None, **metrics, "training": trained.info}

@@ -14,13 +14,14 @@ import contextlib
 import fcntl
 import hashlib
 import json
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
-from gandi.run.cli import BOOKKEEPING_KEYS, flat_config, under, without_unset_added_keys
 from gandi.core.io import atomic_write_json
+from gandi.run.cli import BOOKKEEPING_KEYS, flat_config, under, without_unset_added_keys
 
 # what an untrained sampler's results do not depend on: the GAN's training, and where the caches are
 IGNORED_KEYS = ("train", "collect.cache_dir", *BOOKKEEPING_KEYS)
@@ -37,12 +38,16 @@ class SharedResults:
     """The stored results of one untrained-sampler evaluation (``path``), under a lock."""
 
     def __init__(self, cfg: DictConfig):
-        self.path = Path(cfg.collect.cache_dir).resolve() / str(cfg.domain.name) / "untrained_results" / \
-            f"{untrained_key(cfg)}.json"
+        self.path = (
+            Path(cfg.collect.cache_dir).resolve()
+            / str(cfg.domain.name)
+            / "untrained_results"
+            / f"{untrained_key(cfg)}.json"
+        )
         self.fresh = bool(cfg.overwrite)
 
     @contextlib.contextmanager
-    def locked(self) -> Iterator["SharedResults"]:
+    def locked(self) -> Iterator[SharedResults]:
         """Hold the lock of these results: another job of the same settings waits until they are stored."""
         self.path.parent.mkdir(parents=True, exist_ok=True)
         with open(self.path.with_suffix(".lock"), "w") as handle:
