@@ -11,7 +11,7 @@ and writes the raw rows to a JSON file. The header names the CPU and the kernel 
 dispatches to (``ATEN_CPU_CAPABILITY`` chooses another): the values move with both.
 
 Run: python benchmarks/toy_protocols.py [--seeds 5] [--seed-start 0]
-     python benchmarks/toy_protocols.py --statistics   # tests/test_toy_statistics.py's runs:
+     python benchmarks/toy_protocols.py --statistics   # tests/learn/test_toy_statistics.py's runs:
                                                        # seeds 10-19, each model's seeds as one batch
 """
 
@@ -101,7 +101,7 @@ def main() -> None:
     parser.add_argument(
         "--statistics",
         action="store_true",
-        help="only tests/test_toy_statistics.py's runs: gandi, gan_unweighted and gan, seeds 10-19, "
+        help="only tests/learn/test_toy_statistics.py's runs: gandi, gan_unweighted and gan, seeds 10-19, "
         "each model's seeds trained as one batch",
     )
     parser.add_argument("--out", default="outputs/benchmarks/toy_protocols.json")

@@ -1,4 +1,4 @@
-# gandi: compose with domain=, model=, arch=, optim=, planner=, train=, eval= (see README).
+# gandi: compose with domain=, model=, arch=, optim=, planner=, train=, eval= (docs/usage.md).
 # The default run: GANDI on bin packing, 20 training episodes, against the uniform sampler.
 defaults:
   - gandi_schema     # the types of every key (gandi/config/schema.py): bad types and unknown keys are refused

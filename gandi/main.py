@@ -11,7 +11,7 @@ import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import hydra
 import torch
@@ -47,7 +47,7 @@ HPARAM_KEYS = (
 
 
 # (settings, workdir, logger) -> the experiment (a generator, gandi.run.experiment) of one run
-ExperimentFactory = Callable[[RunSettings, Path, TensorBoardLogger], Experiment]
+ExperimentFactory = functools.partial[Experiment]
 
 
 def _toy_experiment(run: RunSettings) -> ExperimentFactory:
@@ -202,7 +202,9 @@ def objective(results: dict[str, Any]) -> float | None:
     mean over the seeds of a ``train.seeds`` job."""
     runs = list(results["seeds"].values()) if "seeds" in results else [results]
     values = [r.get("distance_to_p", r.get("success_rate")) for r in runs]
-    return None if any(v is None for v in values) else float(sum(values) / len(values))
+    if any(v is None for v in values):
+        return None
+    return float(sum(cast(list[float], values)) / len(values))
 
 
 register_schema()  # before Hydra composes: the presets name the schema

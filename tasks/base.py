@@ -26,12 +26,20 @@ class Transition:
 
 
 class PlanningDomain(Protocol):
-    """A family of planning problems: instances from seeds, a transition, a goal, a heuristic."""
+    """A family of planning problems: instances from seeds, a transition, a goal, a heuristic,
+    and the optional features ``DomainBase`` gives defaults for (a domain inherits it)."""
 
     name: str
     action_low: np.ndarray  # (action_dim,)
     action_high: np.ndarray
-    context_shape: tuple[int, ...]  # what the learned sampler conditions on
+
+    @property
+    def context_shape(self) -> tuple[int, ...]:
+        """What the learned sampler conditions on."""
+
+    @property
+    def n_choices(self) -> int | None:
+        """The size of a leading discrete choice in the action (``DomainBase.n_choices``)."""
 
     def instance(self, seed: int) -> Any:
         """Problem parameters omega for a seed (deterministic)."""
@@ -58,6 +66,15 @@ class PlanningDomain(Protocol):
 
     def arm_checks(self) -> int:
         """The costly feasibility checks made so far in this process (``DomainBase`` counts none)."""
+
+    def uniform_sampler(self) -> Any | None:
+        """The domain's own uninformed sampler, or None (``DomainBase.uniform_sampler``)."""
+
+    def instance_from_omega(self, seed: int, omega: np.ndarray) -> Any:
+        """The instance of ``omega`` (``DomainBase.instance_from_omega``)."""
+
+    def complete(self, instance: Any, state: Any) -> Any | None:
+        """A fast completion to a goal state, or None (``DomainBase.complete``)."""
 
 
 class DomainBase:

@@ -26,6 +26,8 @@ import numpy as np
 import pybullet
 import pybullet_data
 
+Vector = Sequence[float] | np.ndarray  # a position, an orientation or joint values
+
 PANDA_URDF = "franka_panda/panda.urdf"
 PANDA_ARM_JOINTS = (0, 1, 2, 3, 4, 5, 6)
 PANDA_FINGER_JOINTS = (9, 10)
@@ -77,23 +79,21 @@ def yaw_quaternion(yaw: float) -> np.ndarray:
     return np.array([0.0, 0.0, np.sin(yaw / 2), np.cos(yaw / 2)])
 
 
-def load_panda(client: int, base_position: Sequence[float], base_yaw: float) -> int:
+def load_panda(client: int, base_position: Vector, base_yaw: float) -> int:
     """Load the fixed-base Panda with link 0's frame at ``base_position``, rotated by ``base_yaw``."""
     robot = pybullet.loadURDF(PANDA_URDF, useFixedBase=True, physicsClientId=client)
     set_base_link_pose(client, robot, base_position, yaw_quaternion(base_yaw))
     return robot
 
 
-def set_base_link_pose(client: int, body: int, position: Sequence[float], orientation: Sequence[float]) -> None:
+def set_base_link_pose(client: int, body: int, position: Vector, orientation: Vector) -> None:
     """Place the base link's frame (not its inertial frame, which pybullet's reset uses)."""
     inertial_offset = pybullet.getDynamicsInfo(body, -1, physicsClientId=client)[3]
     shifted, _ = pybullet.multiplyTransforms(position, orientation, inertial_offset, (0, 0, 0, 1))
     pybullet.resetBasePositionAndOrientation(body, shifted, orientation, physicsClientId=client)
 
 
-def create_box(
-    client: int, half_extents: Sequence[float], position: Sequence[float], rgba: Sequence[float] = (0.8, 0.5, 0.2, 1.0)
-) -> int:
+def create_box(client: int, half_extents: Vector, position: Vector, rgba: Vector = (0.8, 0.5, 0.2, 1.0)) -> int:
     """A static (mass-0) box body whose frame is its centre, placed at ``position``."""
     body = create_compound_box(client, [(half_extents, (0.0, 0.0, 0.0))], rgba)
     set_pose(client, body, position)
@@ -101,7 +101,7 @@ def create_box(
 
 
 def create_compound_box(
-    client: int, parts: Sequence[tuple[Sequence[float], Sequence[float]]], rgba: Sequence[float] = (0.6, 0.6, 0.6, 1.0)
+    client: int, parts: Sequence[tuple[Vector, Vector]], rgba: Vector = (0.6, 0.6, 0.6, 1.0)
 ) -> int:
     """One static body made of axis-aligned boxes, each given as (half_extents, centre)."""
     half_extents = [list(h) for h, _ in parts]
@@ -153,9 +153,7 @@ def remove_body(client: int, body: int) -> None:
     pybullet.removeBody(body, physicsClientId=client)
 
 
-def set_pose(
-    client: int, body: int, position: Sequence[float], orientation: Sequence[float] = (0.0, 0.0, 0.0, 1.0)
-) -> None:
+def set_pose(client: int, body: int, position: Vector, orientation: Vector = (0.0, 0.0, 0.0, 1.0)) -> None:
     """Move a body whose inertial frame is its base frame (true of bodies made by create_box)."""
     pybullet.resetBasePositionAndOrientation(body, position, orientation, physicsClientId=client)
 
@@ -166,7 +164,7 @@ def get_link_pose(client: int, body: int, link: int) -> Pose:
     return np.array(state[4]), np.array(state[5])
 
 
-def set_joint_positions(client: int, body: int, joints: Sequence[int], values: Sequence[float]) -> None:
+def set_joint_positions(client: int, body: int, joints: Sequence[int], values: Vector) -> None:
     for joint, value in zip(joints, values):
         pybullet.resetJointState(body, joint, float(value), physicsClientId=client)
 
@@ -197,9 +195,7 @@ def quaternion_angle(q1: np.ndarray, q2: np.ndarray) -> float:
     return float(2.0 * np.arccos(np.clip(abs(np.dot(q1, q2)), 0.0, 1.0)))
 
 
-def link_pose_error(
-    client: int, robot: int, link: int, position: Sequence[float], orientation: Sequence[float]
-) -> tuple[float, float]:
+def link_pose_error(client: int, robot: int, link: int, position: Vector, orientation: Vector) -> tuple[float, float]:
     """(metres, radians) between the link's current pose and the target, by forward kinematics."""
     pos, quat = get_link_pose(client, robot, link)
     return float(np.linalg.norm(pos - np.asarray(position))), quaternion_angle(quat, np.asarray(orientation))
@@ -208,8 +204,8 @@ def link_pose_error(
 def inverse_kinematics(
     client: int,
     robot: int,
-    position: Sequence[float],
-    orientation: Sequence[float],
+    position: Vector,
+    orientation: Vector,
     seed: np.ndarray,
     *,
     link: int = PANDA_GRASP_LINK,
@@ -264,7 +260,7 @@ def inverse_kinematics(
 PANDA_EE_TO_GRASP_LINK = 0.105 - 0.1034
 
 
-def matrix_from_pose(position: Sequence[float], orientation: Sequence[float]) -> np.ndarray:
+def matrix_from_pose(position: Vector, orientation: Vector) -> np.ndarray:
     """The 4 x 4 homogeneous transform of a pose (quaternion xyzw)."""
     transform = np.eye(4)
     transform[:3, :3] = np.reshape(pybullet.getMatrixFromQuaternion(orientation), (3, 3))
@@ -280,7 +276,7 @@ def base_link_pose(client: int, body: int) -> Pose:
     return np.add(position, back), np.array(orientation)
 
 
-def analytic_ik_target(client: int, robot: int, position: Sequence[float], orientation: Sequence[float]) -> np.ndarray:
+def analytic_ik_target(client: int, robot: int, position: Vector, orientation: Vector) -> np.ndarray:
     """The end-effector pose (4 x 4, link 0's frame) panda_py's IK solves for, so that
     panda_grasptarget lands at the world pose (``position``, ``orientation``)."""
     inverse = pybullet.invertTransform(*base_link_pose(client, robot))
@@ -319,8 +315,8 @@ def accept_joints(
     client: int,
     robot: int,
     q: np.ndarray,
-    position: Sequence[float],
-    orientation: Sequence[float],
+    position: Vector,
+    orientation: Vector,
     *,
     link: int = PANDA_GRASP_LINK,
     position_tolerance: float = 3e-3,

@@ -64,15 +64,16 @@ the count (clearing the corridor to a blocker so that it can be picked, or makin
 it) look like no-progress moves, as does moving a blocker to another blocking pose; and an
 obstacle that would block some other IK solution of the target than the stored ones is not seen.
 
-Instances (``instance(seed)``, everything from ``np.random.default_rng(seed)``): the target x
-is drawn uniformly along the back edge until the target has a stored configuration (it is
-reachable in the empty bin); then five obstacles are drawn uniformly with their footprints in
-the bin, overlapping neither each other nor the target, and the draw (of the target and the
-obstacles) is repeated until (a) at least ``min_blockers`` obstacles block the target (default
-2: the initial state is no goal and every plan has at least two moves) and (b)
-``greedy_reconfigure`` clears the target, which proves the instance solvable: hill climbing
-on (blockers, blockers that cannot be picked), moving blockers first, each to the first
-feasible improving place on a 5 cm grid (far from the target's corridor first). The obstacles keep their draw order (the action's choice indexes it).
+Instances (``instance(seed)``, everything from ``np.random.default_rng(seed)``): the target x is
+drawn uniformly along the back edge until the target has a stored configuration (it is reachable
+in the empty bin); then five obstacles are drawn uniformly with their footprints in the bin,
+overlapping neither each other nor the target, and the draw (of the target and the obstacles) is
+repeated until (a) at least ``min_blockers`` obstacles block the target (default 2: the initial
+state is no goal and every plan has at least two moves) and (b) ``greedy_reconfigure`` clears
+the target, which proves the instance solvable: hill climbing on (blockers, blockers that cannot
+be picked), moving blockers first, each to the first feasible improving place on a 5 cm grid
+(far from the target's corridor first). The obstacles keep their draw order (the action's choice
+indexes it).
 """
 
 from __future__ import annotations
@@ -80,6 +81,7 @@ from __future__ import annotations
 import sys
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import cast
 
 import numpy as np
 import pybullet
@@ -175,7 +177,7 @@ class Blocking:
         return int(self.blockers.sum()) if self.reachable else N_OBSTACLES + 1
 
 
-def as_state(state: Sequence[Sequence[float]]) -> State:
+def as_state(state: Sequence[Sequence[float]] | np.ndarray) -> State:
     """The canonical hashable state: a tuple of (x, y) float pairs."""
     return tuple((float(x), float(y)) for x, y in state)
 
@@ -578,8 +580,8 @@ def improving_move(
             transition = domain.step(instance, state, action)
             if transition.reason is not None and transition.reason.startswith("pick_"):
                 break  # this obstacle cannot be picked: try the next one
-            if transition.feasible and potential(domain, instance, transition.state) < current:
-                return action, transition.state
+            if transition.feasible and potential(domain, instance, cast(State, transition.state)) < current:
+                return action, cast(State, transition.state)
     return None
 
 

@@ -74,14 +74,14 @@ Contexts (``context``, config ``domain.context``), what learned samplers conditi
 The uniform sampler (``UniformStowSampler``) reads only the obstacle rows of either context
 (it ignores placed objects, as the paper's does), so a uniform search is the same under both.
 It draws placements uniformly over the bins' usable area (config ``domain.uniform_placements=
-bins``, the paper's), or over the bounding box of the three bins (``box``, this project's
-sampler before 2026-12-15).
+bins``, the paper's), or over the bounding box of the three bins (``box``; docs/history.md).
 """
 
 from __future__ import annotations
 
 import sys
 from dataclasses import dataclass, field
+from typing import cast
 
 import numpy as np
 
@@ -426,7 +426,7 @@ def greedy_stow(
             actions = np.hstack([np.repeat(candidates[i][None], len(offsets), 0), candidates[i] - offsets])
             feasible = [t.state for t in domain.step_many(instance, state, actions) if t.feasible]
             if feasible:
-                state, start = feasible[0], i + 1
+                state, start = cast(State, feasible[0]), i + 1
                 break
         else:
             return None
@@ -480,8 +480,8 @@ class UniformStowSampler:
     """The paper's uniform sampler: a uniform placement in a bin, then a uniform base that reaches it.
 
     For each action the placement is drawn by ``uniform_placements`` (``placements``: "bins",
-    the paper's, or "box", this project's sampler before 2026-12-15, whose placements fall
-    outside every bin about 46% of the time). Base poses are then drawn uniformly from the base
+    the paper's, or "box", over the bins' bounding box, whose placements often fall outside
+    every bin; docs/history.md). Base poses are then drawn uniformly from the base
     region until one passes ``fast_arm_check`` against the bins and the context's obstacles
     (placed objects are ignored, also where a state context holds them), at most ``tries``
     times; when none does, the last base tried is returned and the planner rejects the action.
@@ -590,7 +590,8 @@ class Stow(ShelfDomain):
 
         def arm_reason(action: np.ndarray) -> str | None:
             world.pose_scene(instance.obstacles, state)
-            return fast_arm_check(world, *map(float, action), self.ik).reason
+            x, y, base_x, base_y = map(float, action)
+            return fast_arm_check(world, x, y, base_x, base_y, self.ik).reason
 
         return checked_transitions(actions, reasons, arm_reason, lambda action: with_placement(state, action))
 

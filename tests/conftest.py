@@ -45,7 +45,7 @@ def compose_cfg() -> Callable[..., DictConfig]:
 
 # The files that take minutes, started first so that with ``-n auto --dist loadfile`` the other
 # worker runs the short files beside them instead of waiting for them at the end.
-LONGEST_FILES = ("test_toy_statistics.py", "test_sweeps.py", "test_sweep_resume.py")
+LONGEST_FILES = ("test_toy_statistics.py", "test_sweeps.py", "test_sweep_resume.py")  # by name, in any folder
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:

@@ -20,11 +20,11 @@ context_shapes:      # the context's shape per choice; state: 2 + 3 x max(n_obj_
   state: [26]
 context_shape: ${oc.select:.context_shapes.${.context},null}  # follows domain.context (checked against the domain)
 ik: analytic         # how the arm checks solve IK: analytic = panda_py's closed form (joint 7 free), pybullet =
-                     #   one round of pybullet's IK per seed-table seed (before 2026-12-17; tasks/side_grasp.py)
+                     #   one round of pybullet's IK per seed-table seed (tasks/side_grasp.py; docs/history.md)
 # Calibrated on uniform-sampler diagnostics only (python -m gandi.diagnose, 100 held-out
-# instances; README "Bin packing: the regime"), before any learned sampler was trained on it.
+# instances; docs/results/bin_packing.md), before any learned sampler was trained on it.
 reconsider_penalty: 0.5  # planner=dfs: depth levels a node loses per earlier expansion
 budget:              # the planner's default budget for this domain (planner.budget.* overrides)
   seconds: null      # the paper's protocol: 5 s (machine-dependent)
-  max_samples: 2000  # uniform solves 48% [38, 58] of the held-out instances
+  max_samples: 2000  # calibrated on the uniform sampler (docs/results/bin_packing.md)
   max_expansions: null

@@ -22,7 +22,7 @@ context_shapes:      # the context's shape per choice; state: 2 + 3 x max(n_obj_
   state: [26]
 context_shape: ${oc.select:.context_shapes.${.context},null}  # follows domain.context (checked against the domain)
 ik: analytic         # how the arm checks solve IK: analytic = panda_py's closed form (joint 7 free), pybullet =
-                     #   one round of pybullet's IK per seed-table seed (before 2026-12-17; tasks/side_grasp.py)
+                     #   one round of pybullet's IK per seed-table seed (tasks/side_grasp.py; docs/history.md)
 budget:              # the planner's default budget for this domain (planner.budget.* overrides)
   seconds: null      # the paper's protocol: 5 s (machine-dependent)
   max_samples: 35    # calibrated: the uniform sampler solves about half the held-out instances

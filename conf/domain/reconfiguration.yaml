@@ -10,7 +10,7 @@ name: reconfiguration
 min_blockers: 2          # instances start with at least this many obstacles blocking the target
 context_shape: [6, 2]    # the poses of the 5 obstacles (in index order) and the target: arch=conv
 ik: analytic             # how the arm checks solve IK: analytic = panda_py's closed form (joint 7 free), pybullet =
-                         #   one round of pybullet's IK per seed-table seed (before 2026-12-17; tasks/side_grasp.py)
+                         #   one round of pybullet's IK per seed-table seed (tasks/side_grasp.py; docs/history.md)
 train_epochs: 500        # GAN epochs by default here: the paper's cap
 sampler_buffer: 12       # contexts change per node: small buffers per context ...
 sampler_lookahead: 64    # ... filled for the next 64 queued nodes in one network call

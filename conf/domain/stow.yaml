@@ -17,15 +17,15 @@ context_shapes:          # the context's shape per choice: matrices, rows for ar
   state: ['${sum:${...n_obstacles},${...n_objects}}', 3]  # the obstacles, then one row per object
 context_shape: ${oc.select:.context_shapes.${.context},null}  # follows domain.context (checked against the domain)
 ik: analytic             # how the arm checks solve IK: analytic = panda_py's closed form (joint 7 free), pybullet =
-                         #   one round of pybullet's IK per seed-table seed (before 2026-12-17; tasks/side_grasp.py)
+                         #   one round of pybullet's IK per seed-table seed (tasks/side_grasp.py; docs/history.md)
 uniform_placements: bins # the uniform sampler's placements: bins = uniform over the bins' usable area (the
-                         #   paper's), box = over the bounding box of the three bins (before 2026-12-15)
+                         #   paper's), box = over the bounding box of the three bins (docs/history.md)
 train_epochs: 500        # GAN epochs by default here: the paper's cap
 # Calibrated on uniform-sampler diagnostics only (benchmarks/budget_calibration.py and python -m
-# gandi.diagnose on held-out instances; README "Stow: the regime"), before any learned sampler
+# gandi.diagnose on held-out instances; docs/results/stow.md), before any learned sampler
 # was trained on it. The paper's crowding above is kept.
 reconsider_penalty: 0.5  # planner=dfs: depth levels a node loses per earlier expansion
 budget:                  # planner.budget.* overrides
   seconds: null          # the paper's protocol: 30 s (machine-dependent)
-  max_samples: 1800      # uniform solves 60% [50, 69] of 100 held-out instances, n_off/n_on 2.64
+  max_samples: 1800      # calibrated on the uniform sampler (docs/results/stow.md)
   max_expansions: null

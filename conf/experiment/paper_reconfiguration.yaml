@@ -5,8 +5,8 @@
 # on 10 selection instances, the best evaluated on 100 held-out instances. Every sampler picks
 # the obstacle to move uniformly; the learned ones generate its placement.
 # One choice for this machine: 64 conv filters instead of the appendix's 256. Every node has
-# its own context, so no encoding is shared and a 256-filter GAN step costs ~50 ms on one core
-# against ~10 ms (arch.conv_filters=256 restores them).
+# its own context, so no encoding is shared and a 256-filter GAN step costs several times a
+# 64-filter one (docs/results/reconfiguration.md; arch.conv_filters=256 restores them).
 #   python -m gandi.main experiment=paper_reconfiguration [eval.time_limit=10] [hydra/launcher=joblib hydra.launcher.n_jobs=2]
 # Then: python -m gandi.report <sweep dir>
 defaults:

@@ -4,11 +4,11 @@
 # epoch's weights (10 selection trials each) evaluated on 100 held-out instances.
 # The conv stacks come with Glorot-uniform initialisation (Keras's default, which the paper
 # used) and 32 noise inputs (conf/arch/conv.yaml; the paper does not say): with PyTorch's
-# default init and 4 noise inputs the conv GAN does not train on this data (README). One
+# default init and 4 noise inputs the conv GAN does not train on this data (docs/results/stow.md). One
 # choice for this machine: a selection stride of 50 epochs (the paper tests every epoch; a
 # uniform stow trial costs ~5 s at the 1800-sample budget). The appendix's 256 filters are kept,
 # though conv training is most of the figure's time: with 64 (reconfiguration's machine choice)
-# GANDI's generator collapses at 10 episodes in 2 of 3 seeds (training health, README "Stow").
+# GANDI's generator collapses at 10 episodes in 2 of 3 seeds (training health, docs/results/stow.md).
 #   python -m gandi.main experiment=paper_stow [eval.time_limit=30] [hydra/launcher=joblib hydra.launcher.n_jobs=2]
 # Then: python -m gandi.report <sweep dir>
 defaults:

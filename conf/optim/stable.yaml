@@ -1,5 +1,5 @@
 # @package _global_
-# Default: converged reliably in a probe on the toy (see README "Optimiser presets").
+# Default: converged reliably in a probe on the toy (docs/usage.md, "Optimiser presets").
 # The preset also picks the discriminator's activation, an architecture value: arch.d_activation.
 optim:
   name: stable

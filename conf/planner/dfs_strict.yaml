@@ -1,4 +1,4 @@
-# Algorithm 1, strict depth-first (the planner before 2026-12-15; bin_packing_wide's and stow's
+# Algorithm 1, strict depth-first (the earlier planner; bin_packing_wide's and stow's
 # recorded numbers used it): the deepest node always pops first, so a reconsidered node is
 # re-expanded until it yields a child and the search never returns to a shallower node.
 policy: dfs_strict

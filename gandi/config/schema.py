@@ -21,7 +21,7 @@ import functools
 import types
 import typing
 from dataclasses import dataclass, field
-from typing import Any, Optional, Union
+from typing import Any, Optional, Union, cast
 
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING
@@ -43,9 +43,9 @@ def _schema_type(hint: Any) -> Any:
         inner = [a for a in args if a is not type(None)]
         return Optional[_schema_type(inner[0])] if len(inner) == 1 else Any  # noqa: UP045 (a runtime type for OmegaConf)
     if origin in (tuple, list):
-        return list[_schema_type(args[0])] if args else list[Any]
+        return types.GenericAlias(list, (_schema_type(args[0]),)) if args else list[Any]
     if dataclasses.is_dataclass(hint):
-        return schema_of(hint)
+        return schema_of(cast(type, hint))
     return hint
 
 
@@ -62,7 +62,7 @@ def schema_of(settings: type, exclude: tuple[str, ...] = ()) -> type:
         if f.default is not dataclasses.MISSING:
             default: Any = f.default
             if dataclasses.is_dataclass(default):
-                default = field(default_factory=functools.partial(kind, **dataclasses.asdict(default)))
+                default = field(default_factory=functools.partial(kind, **dataclasses.asdict(cast(Any, default))))
             elif isinstance(default, tuple):
                 default = field(default_factory=functools.partial(list, default))
             else:
@@ -118,7 +118,7 @@ class ModelSchema:
 class WeightedModelSchema(ModelSchema):
     """A model trained with the importance ratio w_hat (gandi, gan_weighted)."""
 
-    importance: ImportanceSchema = field(default_factory=ImportanceSchema)
+    importance: ImportanceSchema = field(default_factory=ImportanceSchema)  # type: ignore[valid-type]  # built by schema_of
 
 
 SIRModelSchema = dataclasses.make_dataclass(
@@ -142,7 +142,7 @@ class PlanningDomainSchema:
     name: str = MISSING
     context_shape: list[int] | None = MISSING
     train_epochs: int = MISSING
-    budget: BudgetSchema = field(default_factory=BudgetSchema)
+    budget: BudgetSchema = field(default_factory=BudgetSchema)  # type: ignore[valid-type]  # built by schema_of
 
 
 @dataclass
@@ -214,12 +214,12 @@ class GandiConfig:
 
     domain: Any = MISSING
     model: Any = MISSING
-    arch: ArchSchema = field(default_factory=ArchSchema)
-    optim: OptimSchema = field(default_factory=OptimSchema)
-    planner: PlannerSchema = field(default_factory=PlannerSchema)
+    arch: ArchSchema = field(default_factory=ArchSchema)  # type: ignore[valid-type]  # built by schema_of
+    optim: OptimSchema = field(default_factory=OptimSchema)  # type: ignore[valid-type]  # built by schema_of
+    planner: PlannerSchema = field(default_factory=PlannerSchema)  # type: ignore[valid-type]  # built by schema_of
     train: TrainSchema = field(default_factory=TrainSchema)
-    eval: EvalSchema = field(default_factory=EvalSchema)
-    collect: CollectSchema = field(default_factory=CollectSchema)
+    eval: EvalSchema = field(default_factory=EvalSchema)  # type: ignore[valid-type]  # built by schema_of
+    collect: CollectSchema = field(default_factory=CollectSchema)  # type: ignore[valid-type]  # built by schema_of
     diagnose: DiagnoseSchema = field(default_factory=DiagnoseSchema)
     seed: int = 0
     device: str = "cpu"

@@ -84,6 +84,13 @@ class RunSettings:
     def episodes(self) -> int | None:
         return self.learn.train.episodes
 
+    @property
+    def planned(self) -> PlannerSettings:
+        """The planner of a planning domain's run (``planner`` is None for the toy)."""
+        if self.planner is None:
+            raise ConfigError(f"domain.name: {self.domain['name']!r} is not planned, so the run has no planner")
+        return self.planner
+
     @classmethod
     def from_config(cls, cfg: DictConfig) -> RunSettings:
         """The composed config as settings (its values checked by gandi.config.validation.validate first)."""

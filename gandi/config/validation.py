@@ -36,7 +36,7 @@ def unknown_keys(node: Any, prefix: str = "") -> list[tuple[str, list[str]]]:
         schema = OmegaConf.get_type(node)
         declared = [f.name for f in dataclasses.fields(schema)] if dataclasses.is_dataclass(schema) else None
         for key in node.keys():
-            full = f"{prefix}{key}"
+            full = f"{prefix}{key!s}"
             if declared is not None and key not in declared:
                 out.append((full, declared))
             else:

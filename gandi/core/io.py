@@ -26,7 +26,7 @@ def current_umask() -> int:
     return mask
 
 
-def atomic_write(path: str | os.PathLike, write: Callable[[IO[bytes]], None]) -> Path:
+def atomic_write(path: str | os.PathLike, write: Callable[[IO[bytes]], object]) -> Path:
     """Write ``path`` via a temporary file in the same folder, fsync, then rename over it.
     The file gets the mode a plain ``open(path, "w")`` would create it with (0o666 less the umask);
     mkstemp alone would leave it 0600, unreadable to the group that shares the outputs."""

@@ -1,9 +1,8 @@
 """Named random streams: each consumer of randomness draws from its own sub-stream of a seed.
 
-A stream is numpy's generator for a fixed entropy list; the names replace the integers that
-used to be written at each call site, and the entropy of every stream is what it was then,
-so results are unchanged. ``Streams(run_seed)`` holds the streams of one run; collection's
-planner stream depends on the instance alone, so experience is shared across run seeds.
+A stream is numpy's generator for a fixed entropy list, named after its consumer.
+``Streams(run_seed)`` holds the streams of one run; collection's planner stream depends on the
+instance alone, so experience is shared across run seeds.
 """
 
 from __future__ import annotations

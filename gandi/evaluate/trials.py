@@ -159,7 +159,7 @@ class TrialRunner:
             solved += trial.success
             if progress is not None:
                 progress.update(1, f"{solved}/{len(trials)} solved" if own else "")
-        if own:
+        if own and progress is not None:
             progress.close()
         return trials
 
@@ -220,7 +220,8 @@ def coverage(trials: Sequence[Trial]) -> dict[str, Any]:
     (overall and by the depth of the node they were drawn for) and, over the failed searches,
     the share of their budget spent on infeasible samples. A sampler collapsed onto infeasible
     actions shows a low feasible share and a failed-budget share near 1."""
-    sampled, feasible = Counter(), Counter()
+    sampled: Counter[int] = Counter()
+    feasible: Counter[int] = Counter()
     for t in trials:
         sampled.update(t.sampled_by_depth)
         feasible.update(t.feasible_by_depth)

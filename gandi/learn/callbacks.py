@@ -9,13 +9,13 @@ import math
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import torch
 
 from gandi.core.progress import Progress
 from gandi.learn.checkpoint import GENERATOR_FORMAT, TRAINER_FORMAT, save_checkpoint
-from gandi.learn.trainer import Callback, Trainer, TrainModule
+from gandi.learn.trainer import Callback, GeneratorModule, Trainer, TrainModule
 
 log = logging.getLogger(__name__)
 
@@ -184,7 +184,7 @@ class GeneratorSpread(Callback):
         noise = torch.Generator().manual_seed(0)  # the modules draw noise on the CPU
         repeated = self.contexts.repeat_interleave(self.draws, dim=0)
         with torch.no_grad():
-            samples = module.sample(repeated, noise).reshape(len(self.contexts), self.draws, -1)
+            samples = cast(GeneratorModule, module).sample(repeated, noise).reshape(len(self.contexts), self.draws, -1)
         return (samples.std(dim=1).mean(dim=0) / self.target_std).cpu().tolist()
 
     def on_epoch_end(self, trainer: Trainer, module: TrainModule, metrics: dict[str, float]) -> None:

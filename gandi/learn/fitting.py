@@ -10,13 +10,14 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import torch
 
 from gandi.learn.callbacks import GeneratorSpread, ModelCheckpoint, ProgressLog, SampleFigures, WeightHistograms
 from gandi.learn.checkpoint import save_checkpoint
+from gandi.learn.gan import GANModule
 from gandi.learn.generator import GeneratorSampler
 from gandi.learn.importance import RatioModule
 from gandi.learn.logger import TensorBoardLogger
@@ -25,7 +26,7 @@ from gandi.learn.registry import model_spec
 from gandi.learn.resampling import SIR_FORMAT, RatioScorer, ResamplingSampler, SIRSettings
 from gandi.learn.seed_batch import NotInStep, batchable, fit_seed_batch
 from gandi.learn.settings import LearnSettings
-from gandi.learn.trainer import FitResult, ShuffledBatches, Trainer, TrainModule, seed_everything
+from gandi.learn.trainer import FitResult, GeneratorModule, ShuffledBatches, Trainer, TrainModule, seed_everything
 from gandi.learn.training_data import TargetInputs
 from gandi.plan.data import ActionScaler, ContextScaler, LabelledActions, scalers_to_meta
 from gandi.plan.samplers import Sampler, UniformSampler
@@ -166,7 +167,7 @@ def prepare_training(request: TrainingRequest) -> TrainingJob | TrainedSampler:
 
             # the figure's noise is its own, so drawing does not change training
             noise = torch.Generator().manual_seed(0)
-            generated = scaler.from_unit(m.sample(targets[1][shown], noise).cpu().numpy())
+            generated = scaler.from_unit(cast(GeneratorModule, m).sample(targets[1][shown], noise).cpu().numpy())
             return sample_scatter(targets_np[shown], generated, f"{name}: generated vs target", scaler.low, scaler.high)
 
         callbacks.append(SampleFigures(logger, "samples/generated_vs_target", tcfg.figure_every, draw))
@@ -213,7 +214,10 @@ def finish_training(job: TrainingJob, result: FitResult) -> TrainedSampler:
         spread_share=[round(v, 3) for v in job.spread.last or []],
     )
     sampler = GeneratorSampler(
-        job.module.sampling_generator, job.request.scaler, job.context_scaler, job.request.settings.train.device
+        cast(GeneratorModule, job.module).sampling_generator,
+        job.request.scaler,
+        job.context_scaler,
+        job.request.settings.train.device,
     )
     return TrainedSampler(sampler, job.info, job.ratio)
 
@@ -241,7 +245,7 @@ def train_samplers(requests: Sequence[TrainingRequest]) -> list[TrainedSampler]:
         try:
             results = fit_seed_batch(
                 [j.trainer for j in jobs],
-                [j.module for j in jobs],
+                [cast(GANModule, j.module) for j in jobs],  # batchable: plain GANs
                 [j.batches for j in jobs],
                 [j.last_path for j in jobs],
             )

@@ -55,6 +55,11 @@ class GANModule(TrainModule):
     global generator), saved and restored with the Trainer's state.
     """
 
+    discriminator: ConditionalNet
+    generator: ConditionalNet
+    ema: ConditionalNet | None
+    ema_updates: torch.Tensor
+
     def __init__(self, d_spec: NetSpec, g_spec: NetSpec, optim: GanOptim, noise_seed: int | None = None):
         super().__init__()
         self.noise = None if noise_seed is None else torch.Generator().manual_seed(noise_seed)
@@ -69,9 +74,8 @@ class GANModule(TrainModule):
 
     def configure_optimizers(self) -> dict[str, torch.optim.Optimizer]:
         o = self.optim
-        # foreach, not fused: fused Adam is a third faster here but rounds differently, and that
-        # alone moves toy GANDI seed 4 from 0.22 to 0.72 (README "Benchmarks"); recorded runs stay
-        # reproducible. ``gandi.learn.seed_batch`` fuses, as it did when its runs were recorded.
+        # foreach, not fused: fused Adam rounds differently, which changes recorded runs
+        # (docs/benchmarks.md, "fused Adam"). ``gandi.learn.seed_batch`` fuses, as it did when its runs were recorded.
         return {
             "d": torch.optim.Adam(self.discriminator.parameters(), lr=o.d_lr, betas=o.betas, foreach=True),
             "g": torch.optim.Adam(self.generator.parameters(), lr=o.g_lr, betas=o.betas, foreach=True),
@@ -114,6 +118,7 @@ class GANModule(TrainModule):
         return {"loss_d": loss_d.detach(), "loss_g": loss_g.detach()}
 
     def _update_ema(self) -> None:
+        assert self.ema is not None and self.optim.ema_decay is not None, "an EMA generator needs optim.ema_decay"
         ema_step(self.ema, self.generator, self.optim.ema_decay, int(self.ema_updates))
         self.ema_updates += 1
 

@@ -14,7 +14,7 @@ from gandi.learn.nets import ConditionalNet, NetSpec
 from gandi.plan.data import ActionScaler, ContextScaler, scalers_from_meta
 from gandi.plan.samplers import UniformMix, domain_uniform_sampler, planning_sampler
 from gandi.plan.search import Sampler
-from gandi_tasks.base import DomainBase
+from gandi_tasks.base import PlanningDomain
 
 
 class GeneratorSampler:
@@ -118,7 +118,7 @@ class BufferedSampler:
 
 
 def buffered_planning_sampler(
-    domain: DomainBase, generator: GeneratorSampler, buffer_size: int, lookahead: int, uniform_mix: float = 0.0
+    domain: PlanningDomain, generator: GeneratorSampler, buffer_size: int, lookahead: int, uniform_mix: float = 0.0
 ) -> Sampler:
     """A trained generator as evaluation plans with it: buffered per context (a fresh buffer
     for each search keeps searches independent), the domain's discrete choice in front, and

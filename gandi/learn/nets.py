@@ -27,7 +27,11 @@ from torch import nn
 
 from gandi.core.errors import ConfigError
 
-ACTIVATIONS = {"relu": nn.ReLU, "leaky_relu": lambda: nn.LeakyReLU(0.2), "tanh": nn.Tanh}
+ACTIVATIONS: dict[str, Callable[[], nn.Module]] = {
+    "relu": nn.ReLU,
+    "leaky_relu": lambda: nn.LeakyReLU(0.2),
+    "tanh": nn.Tanh,
+}
 INITS = ("torch", "glorot")
 
 
@@ -81,6 +85,8 @@ Weights = dict[str, torch.Tensor]
 
 class FlatContext(nn.Module):
     """Flattens the context; an empty context (shape (0,)) gives zero features."""
+
+    out_dim: int
 
     def __init__(self, context_shape: tuple[int, ...]):
         super().__init__()
@@ -150,8 +156,8 @@ def conv_channels_last(
 
     h (..., N, rows, cols, in), weight (..., out, in, kh, kw) and bias (..., out) as ``nn.Conv2d``
     holds them, optionally stacked on leading axes; ``pad`` zeros (top, bottom, left, right).
-    On the CPU, for contexts of a few rows and many filters, this is about 1.75 times faster
-    than mkldnn's convolutions, forward and backward (README "Benchmarks")."""
+    On the CPU, for contexts of a few rows and many filters, it is faster than mkldnn's
+    convolutions, forward and backward (docs/benchmarks.md has the measurement)."""
     *lead, n, rows, cols, width = h.shape
     kh, kw = weight.shape[-2:]
     top, bottom, left, right = pad
@@ -193,6 +199,8 @@ class ConvContext(nn.Module):
     at least one row, including 2-column (x, y) poses. The weights live in ``nn.Conv2d``
     modules; the forward is ``conv_channels_last``.
     """
+
+    out_dim: int
 
     def __init__(self, context_shape: tuple[int, ...], filters: int, activation: str):
         super().__init__()
@@ -257,7 +265,7 @@ class ConvContext(nn.Module):
 # an encoder module with ``out_dim``, ``forward(c)`` and ``forward_with(c, weights)`` (the same
 # features under given weights, optionally stacked on c's leading axes: ``gandi.learn.seed_batch``
 # runs several seeds' encoders that way), plus an entry here and a conf/arch file.
-CONTEXT_ENCODERS: dict[str, Callable[[NetSpec], nn.Module]] = {
+CONTEXT_ENCODERS: dict[str, Callable[[NetSpec], FlatContext | ConvContext]] = {
     "dense": lambda spec: FlatContext(spec.context_shape),
     "conv": lambda spec: ConvContext(spec.context_shape, spec.conv_filters, spec.activation),
 }
@@ -265,6 +273,10 @@ CONTEXT_ENCODERS: dict[str, Callable[[NetSpec], nn.Module]] = {
 
 class ConditionalNet(nn.Module):
     """f(x, c): context encoder, concatenation with x, dense head, linear output."""
+
+    spec: NetSpec
+    context: FlatContext | ConvContext
+    head: nn.Sequential
 
     def __init__(self, spec: NetSpec):
         super().__init__()
@@ -285,7 +297,8 @@ class ConditionalNet(nn.Module):
             for m in self.modules():
                 if isinstance(m, (nn.Linear, nn.Conv2d)):
                     nn.init.xavier_uniform_(m.weight)
-                    nn.init.zeros_(m.bias)
+                    if m.bias is not None:
+                        nn.init.zeros_(m.bias)
 
     def check_context(self, c: torch.Tensor, batch: int) -> None:
         expected = (batch, *self.spec.context_shape)

@@ -52,10 +52,14 @@ def gan_module(settings: LearnSettings, action_dim: int, context_shape: tuple[in
 class SamplerSetup(Protocol):
     """What turning a loaded checkpoint into a planning sampler may use (``gandi.evaluate.trials.TrialSetup``)."""
 
-    sampler_buffer: int
-    sampler_lookahead: int
-    uniform_mix: float
-    model_options: Mapping[str, Any]
+    @property
+    def sampler_buffer(self) -> int: ...
+    @property
+    def sampler_lookahead(self) -> int: ...
+    @property
+    def uniform_mix(self) -> float: ...
+    @property
+    def model_options(self) -> Mapping[str, Any]: ...
 
 
 def generator_planning_sampler(domain: Any, generator: GeneratorSampler, setup: SamplerSetup) -> Sampler:

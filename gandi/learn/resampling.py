@@ -39,7 +39,7 @@ from gandi.learn.nets import ConditionalNet, FlatContext, NetSpec
 from gandi.plan.data import ActionScaler, ContextScaler, scalers_from_meta
 from gandi.plan.samplers import UniformMix, domain_uniform_sampler, learned_actions, planning_sampler
 from gandi.plan.search import Sampler
-from gandi_tasks.base import DomainBase
+from gandi_tasks.base import PlanningDomain
 
 SIR_FORMAT = "gandi.sir/1"  # the ratio net with the action box and context scaling it scores in
 SIR_CHECKPOINT = "sir.pt"  # under the run's checkpoints/: the one checkpoint a sir run plans with
@@ -110,21 +110,21 @@ class StagedSampler(Protocol):
     def complete(self, context: np.ndarray, first: np.ndarray, rng: np.random.Generator) -> np.ndarray: ...
 
 
-def staged_proposal(uninformed: Sampler, domain: DomainBase, settings: SIRSettings) -> StagedSampler | None:
+def staged_proposal(uninformed: Sampler, domain: PlanningDomain, settings: SIRSettings) -> StagedSampler | None:
     """``uninformed`` (the domain's) when ``model=sir`` resamples it at its first stage, else None."""
     if not settings.staged or settings.proposal != "uniform" or domain.n_choices is not None:
         return None
     return uninformed if isinstance(uninformed, StagedSampler) else None
 
 
-def fitted_width(domain: DomainBase, options: Mapping[str, Any]) -> int | None:
+def fitted_width(domain: PlanningDomain, options: Mapping[str, Any]) -> int | None:
     """How many leading action columns sir's ratio is fit on: the first stage's when staged,
     else None (all the columns learned samplers model)."""
     staged = staged_proposal(domain_uniform_sampler(domain), domain, SIRSettings.from_options(options))
     return None if staged is None else int(staged.first_stage_dim)
 
 
-NUMPY_ACTIVATIONS: dict[type, Callable[[nn.Module, np.ndarray], np.ndarray]] = {
+NUMPY_ACTIVATIONS: dict[type, Callable[[Any, np.ndarray], np.ndarray]] = {
     nn.ReLU: lambda m, h: np.maximum(h, 0.0),
     # max(h, slope * h) is LeakyReLU for 0 <= slope <= 1, and several times cheaper than np.where
     nn.LeakyReLU: lambda m, h: (
@@ -384,7 +384,7 @@ def trained_generator(path: str) -> GeneratorSampler:
 
 
 def resampling_planning_sampler(
-    domain: DomainBase,
+    domain: PlanningDomain,
     scorer: Scorer,
     options: Mapping[str, Any],
     uniform_mix: float = 0.0,

@@ -7,7 +7,7 @@ weight stacked on a leading seed axis and run as batched matrix products, and
 ``SeedBatchedGAN`` runs the GAN's training step on all seeds at once, one Adam per network
 over all the seeds' weights. Adam is
 elementwise, and each seed's loss depends only on its own weights, so every seed's update is
-the one its single-seed run makes, up to float rounding (``tests/test_seed_batch.py`` checks
+the one its single-seed run makes, up to float rounding (``tests/learn/test_seed_batch.py`` checks
 this).
 
 After each epoch the stacked weights are copied back into each seed's own ``GANModule``, which
@@ -23,6 +23,7 @@ import functools
 import time
 from collections.abc import Sequence
 from pathlib import Path
+from typing import cast
 
 import torch
 import torch.nn.functional as F
@@ -42,13 +43,14 @@ def batchable(modules: Sequence[nn.Module]) -> bool:
     """Whether ``modules`` can train as one batch: two or more plain GANs of one architecture."""
     if len(modules) < 2 or any(type(m) is not GANModule for m in modules):  # subclasses change the step
         return False
-    first = modules[0]
+    gans = cast(Sequence[GANModule], modules)
+    first = gans[0]
     return all(
         m.discriminator.spec == first.discriminator.spec
         and m.generator.spec == first.generator.spec
         and m.optim == first.optim
         and (m.ema is None) == (first.ema is None)
-        for m in modules
+        for m in gans
     )
 
 
@@ -118,7 +120,11 @@ class SeedBatchedGAN(nn.Module):
         self.members = list(members)
         self.discriminator = StackedNet([m.discriminator for m in members])
         self.generator = StackedNet([m.generator for m in members])
-        self.ema = StackedNet([m.ema for m in members]).requires_grad_(False) if members[0].ema is not None else None
+        self.ema = (
+            StackedNet([cast(ConditionalNet, m.ema) for m in members]).requires_grad_(False)
+            if members[0].ema is not None
+            else None
+        )
         self.ema_updates = int(members[0].ema_updates)
         self.noise_dim = members[0].noise_dim
         o = members[0].optim
@@ -161,7 +167,9 @@ class SeedBatchedGAN(nn.Module):
         return {"loss_d": loss_d.detach(), "loss_g": loss_g.detach()}
 
     def _update_ema(self) -> None:
-        ema_step(self.ema, self.generator, self.members[0].optim.ema_decay, self.ema_updates)
+        decay = self.members[0].optim.ema_decay
+        assert self.ema is not None and decay is not None, "an EMA generator needs optim.ema_decay"
+        ema_step(self.ema, self.generator, decay, self.ema_updates)
         self.ema_updates += 1
 
     @torch.no_grad()
@@ -169,7 +177,7 @@ class SeedBatchedGAN(nn.Module):
         self.discriminator.copy_into([m.discriminator for m in self.members])
         self.generator.copy_into([m.generator for m in self.members])
         if self.ema is not None:
-            self.ema.copy_into([m.ema for m in self.members])
+            self.ema.copy_into([cast(ConditionalNet, m.ema) for m in self.members])
         for m in self.members:
             m.ema_updates.fill_(self.ema_updates)
 

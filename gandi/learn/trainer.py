@@ -26,6 +26,7 @@ from torch import nn
 
 from gandi.core.errors import CheckpointError, ConfigError
 from gandi.learn.checkpoint import TRAINER_FORMAT, load_checkpoint
+from gandi.learn.nets import ConditionalNet
 
 log = logging.getLogger(__name__)
 
@@ -51,6 +52,16 @@ class TrainModule(nn.Module):
     def export_weights(self) -> dict[str, Any]:
         """The weights a per-epoch checkpoint keeps (what the evaluator needs)."""
         return {"state_dict": self.state_dict()}
+
+
+class GeneratorModule(Protocol):
+    """What a TrainModule that learns a generator (GAN, CVAE) offers beside training: draws,
+    and the net that plans after training."""
+
+    @property
+    def sampling_generator(self) -> ConditionalNet: ...
+
+    def sample(self, context: torch.Tensor, noise: torch.Generator | None = None) -> torch.Tensor: ...
 
 
 class BatchSource(Protocol):

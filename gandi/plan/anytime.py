@@ -4,7 +4,7 @@ A trial records the sampled actions, arm checks and seconds it spent, and on suc
 smallest count budget under which the same search succeeds (``SearchStats.needed``). Under a
 count budget a search with a smaller budget is the same search cut short, so the share of
 trials that needed at most b is exactly the success rate a separate run at budget b would
-get (``tests/test_anytime.py`` checks this). Seconds depend on the machine: their curve is
+get (``tests/plan/test_anytime.py`` checks this). Seconds depend on the machine: their curve is
 what this run measured. OMPL's Planner Arena plots success against time the same way.
 """
 
@@ -21,11 +21,17 @@ POINTS = 20  # budgets per curve
 
 
 class SpentTrial(Protocol):
-    success: bool
-    seconds: float
-    sampled_actions: int
-    checks: int
-    needed: Any  # Mapping[str, int]: "samples" | "checks" -> the smallest count budget that succeeds
+    @property
+    def success(self) -> bool: ...
+    @property
+    def seconds(self) -> float: ...
+    @property
+    def sampled_actions(self) -> int: ...
+    @property
+    def checks(self) -> int: ...
+    @property
+    def needed(self) -> Any:  # Mapping[str, int]: "samples" | "checks" -> the smallest count budget that succeeds
+        ...
 
 
 def spent(trial: SpentTrial, unit: str) -> float:

@@ -38,7 +38,7 @@ def _bin_packing(domain_cfg: Mapping[str, Any]) -> PlanningDomain:
 def _stow(domain_cfg: Mapping[str, Any]) -> PlanningDomain:
     from gandi_tasks.stow import PAPER_CROWDING, Crowding, Stow
 
-    values = {}
+    values: dict[str, Any] = {}
     for key, default in vars(PAPER_CROWDING).items():  # keys absent from older configs: the paper's values
         value = domain_cfg.get(key, default)
         kind = int if isinstance(default, int) else (int, float)

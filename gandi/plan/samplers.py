@@ -8,11 +8,13 @@ uninformed samplers and the wrappers that put a learned one into the planner's h
 
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
 
 from gandi.plan.data import ActionScaler
-from gandi.plan.search import Sampler  # the protocol lives with the planner that calls it
-from gandi_tasks.base import DomainBase
+from gandi.plan.search import BatchingSampler, Sampler  # the protocol lives with the planner that calls it
+from gandi_tasks.base import PlanningDomain
 
 
 class UniformSampler:
@@ -28,7 +30,7 @@ class UniformSampler:
         return self.scaler.low + self._span * rng.random((k, self.scaler.dim))
 
 
-def domain_uniform_sampler(domain: DomainBase) -> Sampler:
+def domain_uniform_sampler(domain: PlanningDomain) -> Sampler:
     """The domain's own uninformed sampler when it has one (stow: a uniform placement, then
     uniform base poses until one reaches it, as in the paper), else uniform over the action box."""
     own = domain.uniform_sampler()
@@ -47,17 +49,17 @@ class UniformChoice:
         self.lookahead = getattr(inner, "lookahead", 0)  # batching passes through (BufferedSampler)
 
     def needs_refill(self, context: np.ndarray, k: int) -> bool:
-        return self.inner.needs_refill(context, k)
+        return cast(BatchingSampler, self.inner).needs_refill(context, k)
 
     def prefetch(self, contexts: list[np.ndarray], k: int, rng: np.random.Generator) -> None:
-        self.inner.prefetch(contexts, k, rng)
+        cast(BatchingSampler, self.inner).prefetch(contexts, k, rng)
 
     def sample(self, context: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
         choices = rng.integers(self.n_choices, size=k)
         return np.column_stack([choices.astype(float), self.inner.sample(context, k, rng)])
 
 
-def planning_sampler(domain: DomainBase, learned: Sampler) -> Sampler:
+def planning_sampler(domain: PlanningDomain, learned: Sampler) -> Sampler:
     """A learned sampler of the continuous action as the planner calls it: with the domain's
     discrete choice drawn uniformly in front where the domain has one."""
     return learned if domain.n_choices is None else UniformChoice(learned, domain.n_choices)
@@ -76,10 +78,10 @@ class UniformMix:
         self.lookahead = getattr(learned, "lookahead", 0)
 
     def needs_refill(self, context: np.ndarray, k: int) -> bool:
-        return self.learned.needs_refill(context, k)
+        return cast(BatchingSampler, self.learned).needs_refill(context, k)
 
     def prefetch(self, contexts: list[np.ndarray], k: int, rng: np.random.Generator) -> None:
-        self.learned.prefetch(contexts, k, rng)
+        cast(BatchingSampler, self.learned).prefetch(contexts, k, rng)
 
     def sample(self, context: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
         from_uniform = rng.random(k) < self.share
@@ -95,6 +97,6 @@ class UniformMix:
         return out
 
 
-def learned_actions(domain: DomainBase, actions: np.ndarray) -> np.ndarray:
+def learned_actions(domain: PlanningDomain, actions: np.ndarray) -> np.ndarray:
     """The columns of planner actions that learned samplers model (drops a leading discrete choice)."""
     return actions if domain.n_choices is None else actions[:, 1:]

@@ -14,7 +14,7 @@ import time
 from collections import Counter
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Any, Protocol, cast
 
 import numpy as np
 
@@ -25,6 +25,17 @@ from gandi_tasks.base import PlanningDomain
 class Sampler(Protocol):
     def sample(self, context: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
         """k actions, shape (k, action_dim), for one context of shape context_shape."""
+
+
+class BatchingSampler(Sampler, Protocol):
+    """A sampler with ``lookahead`` > 0: when a node's actions run out it is handed the contexts
+    of the next queued nodes too, and fills them all in one network call."""
+
+    lookahead: int
+
+    def needs_refill(self, context: np.ndarray, k: int) -> bool: ...
+
+    def prefetch(self, contexts: list[np.ndarray], k: int, rng: np.random.Generator) -> None: ...
 
 
 @dataclass
@@ -105,7 +116,8 @@ class SearchResult:
         """Node ids from the root to the goal (empty on failure)."""
         if self.goal is None:
             return []
-        ids, n = [], self.goal
+        ids: list[int] = []
+        n: int | None = self.goal
         while n is not None:
             ids.append(n)
             n = self.nodes[n].parent
@@ -113,7 +125,7 @@ class SearchResult:
 
     @property
     def plan(self) -> list[np.ndarray]:
-        return [self.nodes[i].action for i in self.path[1:]]
+        return [cast(np.ndarray, self.nodes[i].action) for i in self.path[1:]]  # only the root has none
 
 
 # Queue policies: the key ranks nodes (smallest pops first); ``order`` is the push counter.
@@ -247,9 +259,9 @@ def search(
         node.expansions += 1
         context = domain.context(instance, node.state)
         t = time.perf_counter()
-        if lookahead and sampler.needs_refill(context, k):  # one network call for the next nodes too
+        if lookahead and cast(BatchingSampler, sampler).needs_refill(context, k):  # one call for the next nodes too
             upcoming = [nodes[i].state for _, i in heapq.nsmallest(lookahead, queue)]
-            sampler.prefetch([context, *(domain.context(instance, s) for s in upcoming)], k, rng)
+            cast(BatchingSampler, sampler).prefetch([context, *(domain.context(instance, s) for s in upcoming)], k, rng)
         actions = sampler.sample(context, k, rng)
         t_sampled = time.perf_counter()
         transitions = domain.step_many(instance, node.state, actions)

@@ -203,7 +203,7 @@ def sample_data(
     panels = []
     for model, job in jobs.items():
         path = chosen_checkpoint(job)
-        sampler = model_spec(model).load_sampler(path, "cpu")
+        sampler = model_spec(model).load_sampler(str(path), "cpu")
         if context.shape != tuple(sampler.spec.context_shape):
             raise ReportError(
                 f"{path}: the generator takes contexts of shape {list(sampler.spec.context_shape)}, "

@@ -19,7 +19,7 @@ from gandi.report import scenes
 from gandi_tasks import bin_packing as bp
 from gandi_tasks import reconfiguration as rc
 from gandi_tasks import stow
-from gandi_tasks.base import DomainBase
+from gandi_tasks.base import PlanningDomain
 from gandi_tasks.bin_packing import BinGeometry
 
 Limits = tuple[tuple[float, float], tuple[float, float]]  # (x0, x1), (y0, y1)
@@ -164,7 +164,7 @@ LAYOUTS: dict[str, Callable[[Any], SampleLayout]] = {
 }
 
 
-def domain_layout(domain: DomainBase | None) -> SampleLayout | None:
+def domain_layout(domain: PlanningDomain | None) -> SampleLayout | None:
     """The layout of ``domain`` (``LAYOUTS``), or None for no domain or one without a layout."""
     make = None if domain is None else LAYOUTS.get(domain.name)
     return None if make is None else make(domain)

@@ -16,6 +16,10 @@ multirun folder):
     samples.png        GAN and GANDI samples for one instance (an episode of the experience
                        cache, at its root context) over its on-target actions, drawn over the
                        domain's scene (bins, obstacles, target, unreachable region)
+
+``python -m gandi.report --markdown PAGE...`` instead regenerates the results tables marked in
+markdown pages from the CSVs they name (``gandi.report.markdown``; ``--check`` only names the
+stale pages).
 """
 
 from __future__ import annotations
@@ -38,6 +42,7 @@ from gandi.core.io import atomic_write, atomic_write_text
 from gandi.core.plots import plt
 from gandi.learn.registry import MODELS
 from gandi.report.anytime_figure import anytime_figure
+from gandi.report.markdown import MarkdownError, refresh_pages
 from gandi.report.sample_figure import pick_sample_job, samples_figure
 from gandi.report.selection_noise import selection_text
 from gandi.report.sweep_results import (
@@ -301,9 +306,31 @@ def write_report(
     return written
 
 
+def refresh_markdown(pages: Sequence[Path], check: bool) -> int:
+    """``--markdown``: regenerate the pages' tables (CSV paths relative to the working folder)."""
+    try:
+        stale = refresh_pages(pages, Path.cwd(), check)
+    except (MarkdownError, OSError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    verb = "stale" if check else "rewrote"
+    print("\n".join(f"{verb}: {p}" for p in stale) or "every table is current")
+    return 1 if check and stale else 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m gandi.report", description=__doc__.split("\n\n")[0])
-    parser.add_argument("multirun", type=Path, help="the sweep folder (holds multirun.yaml and the job folders)")
+    parser.add_argument(
+        "multirun", type=Path, nargs="?", help="the sweep folder (holds multirun.yaml and the job folders)"
+    )
+    parser.add_argument(
+        "--markdown",
+        type=Path,
+        nargs="+",
+        metavar="PAGE",
+        help="instead: regenerate the tables marked in these markdown pages from their CSVs (gandi.report.markdown)",
+    )
+    parser.add_argument("--check", action="store_true", help="with --markdown: only name the stale pages (exit 1)")
     parser.add_argument("--out", type=Path, default=None, help="where to write the report (default: the sweep folder)")
     parser.add_argument(
         "--episodes",
@@ -325,6 +352,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         "bin packing as --n-obj says, other domains the cache's first episode)",
     )
     args = parser.parse_args(argv)
+    if args.markdown:
+        return refresh_markdown(args.markdown, args.check)
+    if args.multirun is None:
+        parser.error("give the sweep folder, or --markdown PAGE...")
     try:
         written = write_report(args.multirun, args.out, args.episodes, args.n_obj, episode_seed=args.episode_seed)
     except (ReportError, CheckpointError) as e:  # ExperienceError is a CheckpointError

@@ -11,7 +11,7 @@ import shutil
 import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, TypeVar, cast
 
 from omegaconf import DictConfig, OmegaConf
 
@@ -105,7 +105,7 @@ def without_unset_added_keys(nested: dict[str, Any]) -> dict[str, Any]:
     out = copy.deepcopy(nested)
     for key in KEYS_ADDED_SINCE:
         *path, leaf = key.split(".")
-        node = out
+        node: Any = out
         for part in path:
             node = node.get(part) if isinstance(node, dict) else None
         if isinstance(node, dict) and leaf in node and node[leaf] is None:
@@ -152,7 +152,7 @@ def finished_already(cfg: DictConfig, workdir: Path, result_name: str) -> bool:
     remedy = "pass overwrite=true to replace it, or choose another hydra.run.dir (hydra.sweep.dir for a sweep)"
     if not config.is_file():
         raise ConfigError(f"{result} exists: this run is complete and its config_resolved.yaml is missing; {remedy}")
-    changed = changed_keys(OmegaConf.load(config), cfg)
+    changed = changed_keys(cast(DictConfig, OmegaConf.load(config)), cfg)
     if changed:
         shown = ", ".join(changed[:8]) + (", ..." if len(changed) > 8 else "")
         raise ConfigError(f"{result} exists with other settings (differs in: {shown}); {remedy}")

@@ -33,7 +33,7 @@ import time
 from collections.abc import Callable, Iterable
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import hydra
 import numpy as np
@@ -181,7 +181,7 @@ def add_failed_tree(anatomy: TreeAnatomy, result: SearchResult, k: int, live: An
     anatomy.tree_nodes += len(result.nodes)
     children: dict[int, list[int]] = {}
     for n in result.nodes[1:]:
-        children.setdefault(n.parent, []).append(n.id)
+        children.setdefault(cast(int, n.parent), []).append(n.id)  # only the root has no parent
     dead: dict[int, bool] = {}
     for n in result.nodes:
         if n.expansions == 0:
@@ -274,9 +274,9 @@ def diagnose(run: RunSettings, settings: DiagnoseSettings) -> dict[str, Any]:
     if settings.checkpoint is not None:
         model = model_spec(run.model)
         loaded = model.load_sampler(settings.checkpoint, run.device)
-        setup = TrialSetup.for_run(run, run.planner, None)
+        setup = TrialSetup.for_run(run, run.planned, None)
         learned[run.model] = lambda: model.plan_with(domain, loaded, setup)
-    out = measure(domain, InstanceStore(domain, instance_dir(run)).get, run.planner, settings, learned, run.seed)
+    out = measure(domain, InstanceStore(domain, instance_dir(run)).get, run.planned, settings, learned, run.seed)
     out["domain"] = domain.name
     if settings.checkpoint is not None:
         out["learned"]["checkpoint"] = settings.checkpoint
@@ -292,7 +292,7 @@ def diagnose_settings(cfg: DictConfig) -> tuple[RunSettings, DiagnoseSettings]:
             f"{', '.join(PLANNING_DOMAINS)} (got {cfg.domain.name!r})"
         )
     run = RunSettings.from_config(cfg)
-    budget = run.planner.budget
+    budget = run.planned.budget
     if budget.max_samples is None or budget.seconds is not None:
         raise ConfigError(
             f"planner.budget: gandi.diagnose needs a count budget, planner.budget.max_samples set "

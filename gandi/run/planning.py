@@ -53,8 +53,8 @@ def evaluation_settings(run: RunSettings) -> PlannerSettings:
     """The planner for selection and evaluation: with ``eval.time_limit`` its budget is that many
     wall-clock seconds only (the paper's protocol), else the planner's own."""
     if run.eval.time_limit is None:
-        return run.planner
-    return run.planner.with_budget(Budget(seconds=float(run.eval.time_limit)))
+        return run.planned
+    return run.planned.with_budget(Budget(seconds=float(run.eval.time_limit)))
 
 
 def experience_cache(run: RunSettings, domain: PlanningDomain) -> ExperienceCache:
@@ -65,7 +65,7 @@ def experience_cache(run: RunSettings, domain: PlanningDomain) -> ExperienceCach
         del domain_fields["context"]
     keyed = without_unset_added_keys({"domain": domain_fields, "planner": dict(run.planner_config)})
     fields = {**keyed, "seed_start": run.collect.seed_start, "sampler": "uniform"}
-    if run.planner.budget.seconds is not None:
+    if run.planned.budget.seconds is not None:
         log.warning("collecting under a wall-clock budget: the data depend on this machine's speed")
     return ExperienceCache(Path(run.collect.cache_dir) / domain.name, fields)
 
@@ -85,7 +85,7 @@ def collect_experience(
     cache = experience_cache(run, domain)
     uniform = domain_uniform_sampler(domain)
     instances = InstanceStore(domain, instance_dir(run))
-    planner = run.planner
+    planner = run.planned
 
     def run_episode(seed: int) -> Episode | None:
         instance = instances.get(seed)

@@ -16,7 +16,7 @@ import hashlib
 import json
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 from omegaconf import DictConfig, OmegaConf
 
@@ -29,7 +29,7 @@ IGNORED_KEYS = ("train", "collect.cache_dir", *BOOKKEEPING_KEYS)
 
 def untrained_key(cfg: DictConfig) -> str:
     """The hash of the settings an untrained sampler's results depend on."""
-    flat = flat_config(without_unset_added_keys(OmegaConf.to_container(cfg, resolve=True)))
+    flat = flat_config(without_unset_added_keys(cast(dict[str, Any], OmegaConf.to_container(cfg, resolve=True))))
     kept = {k: v for k, v in flat.items() if not under(k, IGNORED_KEYS)}
     return hashlib.sha256(json.dumps(kept, sort_keys=True, default=str).encode()).hexdigest()[:16]
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from dead_end_domain import DeadEndDomain
+from helpers.dead_end_domain import DeadEndDomain
 
 from gandi.plan.samplers import domain_uniform_sampler
 from gandi.plan.search import Budget, PlannerSettings
@@ -111,7 +111,7 @@ def test_the_cli_diagnoses_bin_packing_with_a_learned_sampler(tmp_path):
     checkpoint trained through gandi.main is diagnosed beside the uniform sampler."""
     import json
 
-    from test_cli import ROOT, gandi_cli, run_module
+    from helpers.cli import ROOT, gandi_cli, run_module
 
     cache = f"collect.cache_dir={tmp_path / 'cache'}"
     gandi_cli(
@@ -225,7 +225,7 @@ def test_the_cli_diagnoses_stow_and_reconfiguration_with_the_dead_end_keys(tmp_p
     action); diagnostics.json has the dead-end issue's keys and the no-progress shares."""
     import json
 
-    from test_cli import ROOT, run_module
+    from helpers.cli import ROOT, run_module
 
     run_module(
         "gandi.diagnose",

@@ -102,7 +102,7 @@ def test_a_time_limit_replaces_the_count_budget(compose_cfg):
 
 
 def test_coverage_reports_the_feasible_share_by_depth_and_the_failed_budget():
-    from line_domain import LineDomain
+    from helpers.line_domain import LineDomain
 
     from gandi.evaluate.trials import Trial, coverage
     from gandi.plan.data import ActionScaler

@@ -13,7 +13,7 @@ import time
 from pathlib import Path
 
 import pytest
-from test_cli import ROOT, SMALL, gandi_cli
+from helpers.cli import ROOT, SMALL, gandi_cli
 
 from gandi.core.errors import ConfigError
 from gandi.main import run

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from dead_end_domain import DeadEndDomain
-from line_domain import LineDomain
+from helpers.dead_end_domain import DeadEndDomain
+from helpers.line_domain import LineDomain
 
 from gandi.core.errors import ConfigError
 from gandi.plan.data import ActionScaler

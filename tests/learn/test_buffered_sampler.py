@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import torch
-from line_domain import LineDomain
+from helpers.line_domain import LineDomain
 
 from gandi.learn.generator import BufferedSampler, GeneratorSampler
 from gandi.learn.nets import ArchConfig, ConditionalNet

@@ -4,35 +4,15 @@ files read back, multirun with the basic and joblib launchers, resume on the sam
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 import torch
+from helpers.cli import ROOT, SMALL, gandi_cli
 from omegaconf import OmegaConf
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
 from gandi.learn.checkpoint import GENERATOR_FORMAT, load_checkpoint
-
-ROOT = Path(__file__).resolve().parents[1]
-SMALL = ["domain=toy_gmm", "train.max_epochs=3", "eval.n_samples=300", "eval.ratio_points=300"]
-
-
-def run_module(module: str, *args: str, cwd: Path, check: bool = True) -> subprocess.CompletedProcess:
-    """``python -m <module> <args>`` in a subprocess, as a user would run it."""
-    env = {**os.environ, "HYDRA_FULL_ERROR": "0"}
-    proc = subprocess.run(
-        [sys.executable, "-m", module, *args], cwd=cwd, env=env, capture_output=True, text=True, timeout=300
-    )
-    if check and proc.returncode != 0:
-        raise AssertionError(f"{module} failed ({proc.returncode}):\n{proc.stdout}\n{proc.stderr}")
-    return proc
-
-
-def gandi_cli(*args: str, cwd: Path, check: bool = True) -> subprocess.CompletedProcess:
-    return run_module("gandi.main", *args, cwd=cwd, check=check)
 
 
 @pytest.fixture(scope="module")
@@ -151,7 +131,7 @@ def test_resume_with_other_settings_is_refused(tmp_path):
 
 
 def test_multirun_writes_one_results_file_per_job(tmp_path):
-    # the joblib and submitit launchers: tests/test_sweeps.py and tests/test_sweep_resume.py
+    # the joblib and submitit launchers: tests/cli/test_sweeps.py and tests/cli/test_sweep_resume.py
     gandi_cli("--multirun", f"hydra.sweep.dir={tmp_path}", "model=uniform,gan", *SMALL, cwd=ROOT)
     results = sorted(tmp_path.glob("*/results.json"))
     assert len(results) == 2

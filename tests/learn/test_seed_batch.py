@@ -5,7 +5,6 @@ and run folders a single-seed run would write."""
 from __future__ import annotations
 
 import json
-import logging
 from pathlib import Path
 
 import pytest
@@ -156,10 +155,10 @@ def _comparable(results: dict) -> dict:
 
 
 @pytest.mark.parametrize("model", ["gan", "cvae"])  # batched, and one seed after another
-def test_a_seeds_job_writes_the_run_folders_of_its_seeds_alone(compose_cfg, tmp_path, model, caplog):
-    with caplog.at_level(logging.INFO, logger="gandi.learn.fitting"):
-        both = run(compose_cfg(*TOY, f"model={model}", "train.seeds=[0,2]"), tmp_path / "job")
-    assert ("training seeds 0, 2 as one batch" in caplog.text) == (model == "gan")
+def test_a_seeds_job_writes_the_run_folders_of_its_seeds_alone(compose_cfg, tmp_path, model):
+    both = run(compose_cfg(*TOY, f"model={model}", "train.seeds=[0,2]"), tmp_path / "job")
+    batched = [both["seeds"][s]["training"].get("trained_with_seeds") for s in (0, 2)]
+    assert batched == ([[0, 2], [0, 2]] if model == "gan" else [None, None])
     assert sorted(both["seeds"]) == [0, 2]
     for seed in (0, 2):
         folder = tmp_path / "job" / f"seed{seed}"

@@ -18,7 +18,7 @@ from gandi_tasks import pybullet_world as pw
 from gandi_tasks.seed_table_cache import load_table, table_path
 from gandi_tasks.side_grasp import ANGLE_TOLERANCE, POSITION_TOLERANCE
 
-CONF = Path(__file__).resolve().parents[1] / "conf" / "domain"
+CONF = Path(__file__).resolve().parents[2] / "conf" / "domain"
 
 
 @pytest.fixture(scope="module")

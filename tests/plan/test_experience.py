@@ -6,7 +6,7 @@ import json
 
 import numpy as np
 import pytest
-from line_domain import LineDomain
+from helpers.line_domain import LineDomain
 
 from gandi.config.settings import RunSettings
 from gandi.core.errors import ConfigError

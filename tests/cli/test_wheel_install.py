@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 CONF = ROOT / "conf"
 CONF_PACKAGE = "gandi_conf"  # the importable name conf/ is installed under (pyproject.toml)
 

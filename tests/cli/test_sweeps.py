@@ -8,9 +8,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers.cli import ROOT, gandi_cli
 from matplotlib.colors import to_rgb
 from matplotlib.image import imread
-from test_cli import ROOT, gandi_cli
 
 TINY = [
     "domain=bin_packing",
@@ -42,7 +42,7 @@ def _report(sweep, *extra):
     [
         pytest.param([], id="basic"),
         # parallel jobs sharing the uniform results; marked slow, so -m "not slow" keeps the basic sweep
-        # only. submitit's local executor (the Slurm code path) is run by tests/test_sweep_resume.py
+        # only. submitit's local executor (the Slurm code path) is run by tests/cli/test_sweep_resume.py
         pytest.param(["hydra/launcher=joblib", "hydra.launcher.n_jobs=2"], id="joblib", marks=pytest.mark.slow),
     ],
 )

@@ -7,8 +7,8 @@ import json
 import numpy as np
 import pytest
 import torch
-from dead_end_domain import DeadEndDomain
-from test_cli import ROOT, gandi_cli
+from helpers.cli import ROOT, gandi_cli
+from helpers.dead_end_domain import DeadEndDomain
 
 from gandi.core.errors import ConfigError
 from gandi.learn.importance import RatioTraining, fit_ratio

@@ -6,7 +6,7 @@ import os
 import subprocess
 import sys
 
-from test_cli import ROOT
+from helpers.cli import ROOT
 
 SHOW = "import gandi, os; print(os.environ.get('OPENBLAS_NUM_THREADS'))"
 

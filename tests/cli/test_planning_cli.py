@@ -6,7 +6,7 @@ from __future__ import annotations
 import json
 
 import pytest
-from test_cli import ROOT, gandi_cli
+from helpers.cli import ROOT, gandi_cli
 
 KEYS = {
     "domain",

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 # writes each kind of file under the umask argv[1] into the folder argv[2]; argv[3] == "fallback"
 # hides /proc/self/status, so the umask is read by os.umask set-and-restore instead

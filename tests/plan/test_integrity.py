@@ -25,7 +25,7 @@ from gandi.learn.trainer import ShuffledBatches, Trainer
 from gandi.plan.domains import make_planning_domain
 from gandi.plan.instances import InstanceStore, hash_path
 
-CONF = Path(__file__).resolve().parents[1] / "conf" / "domain"
+CONF = Path(__file__).resolve().parents[2] / "conf" / "domain"
 ARCH = ArchConfig("dense", noise_dim=4, d_hidden=(16,), g_hidden=(16,), w_hidden=(16,), d_activation="leaky_relu")
 STABLE = GanOptim("stable", 2e-4, 2e-4, (0.5, 0.999), 0.999)
 # what the evaluator needs to rebuild a sampler from an epoch_XXX.pt (no contexts here)

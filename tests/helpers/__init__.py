@@ -1,0 +1,1 @@
+"""Domains and helpers the tests share: a line and a dead-end corridor with known answers."""
