@@ -34,6 +34,8 @@ class MarkdownError(ValueError):
 
 @dataclass(frozen=True)
 class TableSpec:
+    """What a marker asks for; its values may not hold spaces (the marker splits on them)."""
+
     csv: str
     where: tuple[tuple[str, bool, str], ...] = ()  # (column, equal or not, value)
     rows: tuple[str, ...] = ()  # empty: the CSV's model (or sampler) column, and variant when it has one
@@ -47,8 +49,7 @@ class TableSpec:
         where: list[tuple[str, bool, str]] = []
         rows: tuple[str, ...] = ()
         cols = "episodes"
-        words = iter(parts[1:])
-        for word in words:
+        for word in parts[1:]:
             if word == "where":
                 continue
             negated = "!=" in word
