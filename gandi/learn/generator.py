@@ -12,7 +12,7 @@ from gandi.core.errors import CheckpointError
 from gandi.learn.checkpoint import GENERATOR_FORMAT, load_checkpoint
 from gandi.learn.nets import ConditionalNet, NetSpec
 from gandi.plan.data import ActionScaler, ContextScaler, scalers_from_meta
-from gandi.plan.samplers import UniformMix, domain_uniform_sampler, planning_sampler
+from gandi.plan.samplers import UniformMix, context_key, domain_uniform_sampler, planning_sampler
 from gandi.plan.search import Sampler
 from gandi_tasks.base import PlanningDomain
 
@@ -86,7 +86,7 @@ class BufferedSampler:
         return 0 if actions is None else len(actions) - used
 
     def needs_refill(self, context: np.ndarray, k: int) -> bool:
-        return self._remaining(np.asarray(context, dtype=np.float32).tobytes()) < k
+        return self._remaining(context_key(context)) < k
 
     def prefetch(self, contexts: list[np.ndarray], k: int, rng: np.random.Generator) -> None:
         """Refill, in one network call, every distinct context with fewer than k actions left."""

@@ -37,7 +37,7 @@ from gandi.learn.generator import BufferedSampler, GeneratorSampler
 from gandi.learn.importance import RatioModule
 from gandi.learn.nets import ConditionalNet, FlatContext, NetSpec
 from gandi.plan.data import ActionScaler, ContextScaler, scalers_from_meta
-from gandi.plan.samplers import UniformMix, domain_uniform_sampler, learned_actions, planning_sampler
+from gandi.plan.samplers import UniformMix, context_key, domain_uniform_sampler, learned_actions, planning_sampler
 from gandi.plan.search import Sampler
 from gandi_tasks.base import PlanningDomain
 
@@ -249,11 +249,6 @@ def pick(weights: np.ndarray, k: int, select: str, temperature: float, rng: np.r
     return np.concatenate([ranked, rng.choice(rest, size=k - len(ranked), replace=False)])
 
 
-def context_key(context: np.ndarray) -> bytes:
-    """A node's context as a dict key (float32 bytes, as ``BufferedSampler`` keys its buffers)."""
-    return np.asarray(context, dtype=np.float32).tobytes()
-
-
 def stacked(arrays: list[np.ndarray]) -> np.ndarray:
     """``np.stack(arrays)``, without its cost for the usual single array."""
     return np.asarray(arrays[0])[None] if len(arrays) == 1 else np.stack(arrays)
@@ -352,16 +347,21 @@ class ResamplingSampler:
                 chosen.append(candidates[:k] if idx is None else candidates[idx])
             self._chosen[context_key(c)] = (k, chosen)
 
-    def needs_refill(self, context: np.ndarray, k: int) -> bool:
-        held = self._chosen.get(context_key(context))
+    def _dry(self, key: bytes, k: int) -> bool:
+        """Whether the context of ``key`` has no chosen candidates left for k actions."""
+        held = self._chosen.get(key)
         return held is None or held[0] != k or not held[1]
+
+    def needs_refill(self, context: np.ndarray, k: int) -> bool:
+        return self._dry(context_key(context), k)
 
     def prefetch(self, contexts: list[np.ndarray], k: int, rng: np.random.Generator) -> None:
         """Fill, in one call, every distinct context of ``contexts`` whose chosen candidates ran out."""
         dry: dict[bytes, np.ndarray] = {}
         for c in contexts:
-            if context_key(c) not in dry and self.needs_refill(c, k):
-                dry[context_key(c)] = c
+            key = context_key(c)
+            if key not in dry and self._dry(key, k):
+                dry[key] = c
         if dry:
             self._fill(list(dry.values()), k, rng)
 
@@ -369,11 +369,9 @@ class ResamplingSampler:
         self.calls += 1
         key = context_key(context)
         self._expanded.add(key)
-        held = self._chosen.get(key)
-        if held is None or held[0] != k or not held[1]:
+        if self._dry(key, k):
             self._fill([context], k, rng)
-            held = self._chosen[key]
-        chosen = held[1].pop(0)
+        chosen = self._chosen[key][1].pop(0)
         return chosen if self.staged is None else self.staged.complete(context, chosen, rng)
 
 

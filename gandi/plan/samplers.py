@@ -30,6 +30,11 @@ class UniformSampler:
         return self.scaler.low + self._span * rng.random((k, self.scaler.dim))
 
 
+def context_key(context: np.ndarray) -> bytes:
+    """A node's context as the dict key a sampler keeps per-context draws under (its float32 bytes)."""
+    return np.asarray(context, dtype=np.float32).tobytes()
+
+
 def domain_uniform_sampler(domain: PlanningDomain) -> Sampler:
     """The domain's own uninformed sampler when it has one (stow: a uniform placement, then
     uniform base poses until one reaches it, as in the paper), else uniform over the action box."""

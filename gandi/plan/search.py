@@ -219,6 +219,7 @@ def search(
     check_policy(policy, k)
     key = QUEUE_POLICIES[policy]
     lookahead = int(getattr(sampler, "lookahead", 0))  # a batching sampler (BufferedSampler)
+    batching = cast(BatchingSampler, sampler)  # used only when lookahead > 0
     stats = SearchStats()
     checks_before = domain.arm_checks()
     passed = {"samples": -1, "checks": -1, "expansions": -1}  # spent at the last budget test passed
@@ -259,9 +260,9 @@ def search(
         node.expansions += 1
         context = domain.context(instance, node.state)
         t = time.perf_counter()
-        if lookahead and cast(BatchingSampler, sampler).needs_refill(context, k):  # one call for the next nodes too
+        if lookahead and batching.needs_refill(context, k):  # one call for the next nodes too
             upcoming = [nodes[i].state for _, i in heapq.nsmallest(lookahead, queue)]
-            cast(BatchingSampler, sampler).prefetch([context, *(domain.context(instance, s) for s in upcoming)], k, rng)
+            batching.prefetch([context, *(domain.context(instance, s) for s in upcoming)], k, rng)
         actions = sampler.sample(context, k, rng)
         t_sampled = time.perf_counter()
         transitions = domain.step_many(instance, node.state, actions)

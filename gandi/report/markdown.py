@@ -65,11 +65,12 @@ class TableSpec:
         return cls(parts[0], tuple(where), rows, cols)
 
 
-def _number(text: str) -> float | str:
+def _is_number(text: str) -> bool:
     try:
-        return float(text)
+        float(text)
     except ValueError:
-        return text
+        return False
+    return True
 
 
 def table(spec: TableSpec, root: Path) -> str:
@@ -86,7 +87,7 @@ def table(spec: TableSpec, root: Path) -> str:
             raise MarkdownError(f"{spec.csv}: has no column {key!r} (its columns: {', '.join(header)})")
     kept = [r for r in records if all((r[k] == v) == equal for k, equal, v in spec.where)]
     columns = list(dict.fromkeys(r[spec.cols] for r in kept if r[spec.cols]))  # names in the CSV's order
-    if all(isinstance(_number(c), float) for c in columns):
+    if all(_is_number(c) for c in columns):
         columns.sort(key=float)
     # a row key -> column -> seed -> value; a row without a column value (the uniform sampler's
     # episodes) holds in every column, and a seed's repeated rows count once
