@@ -55,7 +55,7 @@ def run_job(job: tuple[str, list[int], list[str]]) -> list[dict]:
     from hydra import compose, initialize_config_dir
 
     from gandi.config.schema import register_schema
-    from gandi.main import run
+    from gandi.run.job import run
 
     logging.disable(logging.INFO)
     torch.set_num_threads(1)

@@ -78,7 +78,7 @@ def schema_of(settings: type, exclude: tuple[str, ...] = ()) -> type:
 @dataclass
 class TrainSchema(schema_of(TrainSettings, exclude=("seed", "device"))):  # type: ignore[misc]
     """The train group: one seed's training (the run's seed and device are top-level), and
-    ``seeds``, the seeds one job runs (``gandi.main.run``), which no single run has."""
+    ``seeds``, the seeds one job runs (``gandi.run.job.run``), which no single run has."""
 
     seeds: list[int] | None = None
 

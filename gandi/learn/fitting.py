@@ -79,7 +79,7 @@ def check_networks(settings: LearnSettings, domain: Any) -> None:
 
 @dataclass(frozen=True)
 class TrainingRequest:
-    """What ``train_sampler`` takes: an experiment asks for its sampler with one of these."""
+    """What ``train_sampler`` takes: an experiment's collected experience, for its sampler."""
 
     settings: LearnSettings
     data: LabelledActions
@@ -230,15 +230,13 @@ def train_sampler(
     logger: TensorBoardLogger | None,
 ) -> TrainedSampler:
     """Train the sampler ``settings.model`` on ``data``; checkpoints go to ``workdir/checkpoints``."""
-    return train_samplers([TrainingRequest(settings, data, scaler, workdir, logger)])[0]
+    prepared = prepare_training(TrainingRequest(settings, data, scaler, workdir, logger))
+    return prepared if isinstance(prepared, TrainedSampler) else fit_prepared([prepared])[0]
 
 
-def train_samplers(requests: Sequence[TrainingRequest]) -> list[TrainedSampler]:
-    """Each request's sampler, as ``train_sampler`` would train it alone. Plain GANs of one
-    architecture and budget (the seeds of ``train.seeds``) train as one batch
-    (``gandi.learn.seed_batch``); the others one after another."""
-    prepared = [prepare_training(r) for r in requests]
-    jobs = [p for p in prepared if isinstance(p, TrainingJob)]
+def fit_prepared(jobs: Sequence[TrainingJob]) -> list[TrainedSampler]:
+    """Each job's trained sampler. Plain GANs of one architecture and budget (the seeds of
+    ``train.seeds``) train as one batch (``gandi.learn.seed_batch``); the others one after another."""
     results: list[FitResult] | None = None
     if batchable([j.module for j in jobs]):
         log.info("training seeds %s as one batch", ", ".join(str(j.trainer.seed) for j in jobs))
@@ -255,5 +253,4 @@ def train_samplers(requests: Sequence[TrainingRequest]) -> list[TrainedSampler]:
             log.info("training the seeds one at a time: %s", e)
     if results is None:
         results = [j.trainer.fit(j.module, j.batches, resume_from=j.last_path) for j in jobs]
-    finished = iter(finish_training(j, r) for j, r in zip(jobs, results))
-    return [next(finished) if isinstance(p, TrainingJob) else p for p in prepared]
+    return [finish_training(j, r) for j, r in zip(jobs, results)]

@@ -1,37 +1,78 @@
-"""An experiment (the toy's, the planning domains') is a generator: it runs its stages and,
-where it needs a trained sampler, yields a ``TrainingRequest`` and is sent the
-``TrainedSampler`` back; its return value is the run's results.
-
-Asking rather than calling ``train_sampler`` lets one job hold several seeds
-(``train.seeds``): every seed's experiment runs up to its request, the requests train together
-(``gandi.learn.fitting.train_samplers``, one batch where the models allow), and then each experiment
-goes on to selection and evaluation. One seed alone runs exactly as before.
-"""
+"""A domain's experiment: what the toy and the planning domains do at the stages of a job
+(``gandi.run.job``), which calls them in order. An experiment collects its experience, and
+then, given the sampler the job trained on it, selects its weights and evaluates them, adding
+to its ``out`` (the run's results) as it goes."""
 
 from __future__ import annotations
 
-from collections.abc import Generator, Iterator, Sequence
-from typing import Any
+import functools
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, Protocol
 
-from gandi.learn.fitting import TrainedSampler, TrainingRequest, train_samplers
+from gandi.config.settings import RunSettings
+from gandi.core.errors import ConfigError
+from gandi.learn.fitting import TrainedSampler, TrainingRequest, check_networks
+from gandi.learn.logger import TensorBoardLogger
+from gandi.plan.domains import PLANNING_DOMAINS, check_context_shape, make_planning_domain
 
-Experiment = Generator[TrainingRequest, TrainedSampler, dict[str, Any]]
+
+class Experiment(Protocol):
+    out: dict[str, Any]  # the run's results so far
+    collects: bool  # whether it has experience to collect (planning: a trained model, or stage=collect)
+    selects: bool  # whether it chooses among the trained weights (planning: a trained model)
+
+    def collect(self) -> TrainingRequest | None:
+        """Its experience, as the request for a sampler trained on it (None: nothing to train)."""
+        ...
+
+    def select(self, trained: TrainedSampler | None) -> None:
+        """Choose the weights to evaluate."""
+        ...
+
+    def evaluate(self, trained: TrainedSampler | None) -> None:
+        """Measure the chosen sampler (``trained``; None: the uniform sampler)."""
+        ...
+
+    def close(self) -> None: ...
 
 
-def run_experiments(experiments: Sequence[Experiment]) -> Iterator[tuple[int, dict[str, Any]]]:
-    """(index, results) of every experiment, as each finishes. Each may yield one training
-    request; those are trained together, then the experiments finish one after another."""
-    requests: dict[int, TrainingRequest] = {}
-    for i, experiment in enumerate(experiments):
-        try:
-            requests[i] = next(experiment)
-        except StopIteration as done:  # nothing to train (the uniform sampler, stage=collect)
-            yield i, done.value
-    trained = train_samplers(list(requests.values()))
-    for i, sampler in zip(requests, trained):
-        try:
-            experiments[i].send(sampler)
-        except StopIteration as done:
-            yield i, done.value
-        else:
-            raise RuntimeError("an experiment asked for a second trained sampler")
+# (workdir, logger) -> the experiment of one run, its domain built already
+ExperimentFactory = Callable[[Path, TensorBoardLogger], Experiment]
+
+
+def _toy(run: RunSettings) -> tuple[Any, ExperimentFactory]:
+    from gandi.run.toy import ToyExperiment
+    from gandi_tasks.toy_gmm import ToyConfigError, ToyGMM
+
+    try:
+        domain = ToyGMM.from_config(run.domain)
+    except ToyConfigError as e:  # tasks do not depend on gandi; their messages name the key
+        raise ConfigError(str(e)) from e
+    check_context_shape(run.domain, domain.context_shape)
+    return domain, functools.partial(ToyExperiment, run, domain)
+
+
+def _planning(run: RunSettings) -> tuple[Any, ExperimentFactory]:
+    from gandi.run.planning import PlanningExperiment
+
+    domain = make_planning_domain(run.domain)
+    return domain, functools.partial(PlanningExperiment, run, domain)
+
+
+# domain.name -> its experiment; every planning domain of gandi.plan.domains runs the planning experiment
+EXPERIMENTS: dict[str, Callable[[RunSettings], tuple[Any, ExperimentFactory]]] = {"toy_gmm": _toy}
+
+
+def experiment_factory(run: RunSettings) -> ExperimentFactory:
+    """The experiment of ``run``'s domain, with the domain built (and so its settings checked)
+    and the model's networks built for it once, before the run writes anything."""
+    name = run.domain["name"]
+    make = EXPERIMENTS.get(name, _planning if name in PLANNING_DOMAINS else None)
+    if make is None:
+        raise ConfigError(
+            f"domain.name: has no experiment; available: {', '.join([*EXPERIMENTS, *PLANNING_DOMAINS])} (got {name!r})"
+        )
+    domain, factory = make(run)
+    check_networks(run.learn, domain)
+    return factory

@@ -6,12 +6,13 @@
    ``eval.select_trials`` selection instances; the epoch with the most successes is chosen;
 4. evaluate: the chosen weights plan ``eval.repetitions`` held-out instances; success rate
    with a 95% Wilson interval. ``model=uniform`` skips 1-3.
+
+``gandi.run.job`` calls the stages in this order.
 """
 
 from __future__ import annotations
 
 import logging
-import time
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
@@ -33,7 +34,7 @@ from gandi.evaluate.trials import (
     selection_epochs,
     summarize,
 )
-from gandi.learn.fitting import TrainingRequest
+from gandi.learn.fitting import TrainedSampler, TrainingRequest
 from gandi.learn.logger import TensorBoardLogger
 from gandi.learn.registry import model_spec
 from gandi.plan.data import ActionScaler
@@ -43,7 +44,6 @@ from gandi.plan.instances import InstanceStore, instance_cache_dir
 from gandi.plan.samplers import domain_uniform_sampler, learned_actions
 from gandi.plan.search import Budget, PlannerSettings
 from gandi.run.cli import without_unset_added_keys
-from gandi.run.experiment import Experiment
 from gandi_tasks.base import PlanningDomain
 
 log = logging.getLogger(__name__)
@@ -151,74 +151,78 @@ def print_side_by_side(model: str, learned: dict[str, Any], uniform: dict[str, A
     print("\n".join(lines), flush=True)
 
 
-def run_planning(
-    run: RunSettings, domain: PlanningDomain, workdir: Path, logger: TensorBoardLogger | None
-) -> Experiment:
-    """The planning experiment (a generator, ``gandi.run.experiment``): it yields its training request."""
-    evaluation = evaluation_settings(run)
-    out: dict[str, Any] = {
-        "episodes": run.episodes,
-        "budget": asdict(evaluation.budget),
-        "uniform_mix": run.eval.uniform_mix,
-    }
-    spec = UNIFORM
-    model = model_spec(run.model)
-    trained = model.trained
-    stages: dict[str, float] = {}  # seconds by stage (benchmarks/sweep_cost.py adds them up over a sweep)
-    out["stage_seconds"] = stages
-    if run.stage == "collect" or trained:
+class PlanningExperiment:
+    """The planning experiment's stages (the module's docstring) for ``gandi.run.job``."""
+
+    def __init__(self, run: RunSettings, domain: PlanningDomain, workdir: Path, logger: TensorBoardLogger):
+        self.run, self.domain, self.workdir, self.logger = run, domain, workdir, logger
+        self.evaluation = evaluation_settings(run)
+        self.model = model_spec(run.model)
+        self.collects = run.stage == "collect" or self.model.trained
+        self.selects = self.model.trained
+        self.out: dict[str, Any] = {
+            "episodes": run.episodes,
+            "budget": asdict(self.evaluation.budget),
+            "uniform_mix": run.eval.uniform_mix,
+        }
+        self.spec = UNIFORM  # the weights evaluated: UNIFORM or a checkpoint's path
+        self._runner: TrialRunner | None = None
+
+    def collect(self) -> TrainingRequest:
+        run, domain = self.run, self.domain
         if run.episodes is None:
             raise ConfigError(f"train.episodes: must be set for model={run.model} on {domain.name} (got null)")
-        t0 = time.perf_counter()
         episodes, cache = collect_experience(run, domain, run.episodes)
-        stages["collect"] = round(time.perf_counter() - t0, 3)
-        out["experience"] = {
+        self.out["experience"] = {
             "cache": str(cache.dir.resolve()),
             "episodes": len(episodes),
             "failed_searches": len(cache.manifest["failed_seeds"]),
         }
-        if run.stage == "collect":
-            return out
-        fitted = slice(None, model.fitted_width(domain, run.learn.options))  # the action columns the model fits
+        fitted = slice(None, self.model.fitted_width(domain, run.learn.options))  # the action columns the model fits
         data = labelled_actions(episodes, lambda actions: learned_actions(domain, actions)[:, fitted])
         scaler = ActionScaler(np.asarray(domain.action_low)[fitted], np.asarray(domain.action_high)[fitted])
-        sampler = yield TrainingRequest(run.learn, data, scaler, workdir, logger)
-        out["training"] = sampler.info
-        stages.update(targets=sampler.info["targets_seconds"], train=sampler.info["train_seconds"])
-        if run.stage == "train":
-            return out
-    runner = TrialRunner(
-        TrialSetup.for_run(run, evaluation, instance_dir(run)),
-        workers=run.eval.workers,
-        progress_every_seconds=run.collect.progress_every_seconds,
-    )
-    seeds = run.eval.eval_seeds()
-    try:
-        t0 = time.perf_counter()
-        if trained and model.selects_epoch:
-            out["chosen_epoch"], out["selection"] = select_checkpoint(run, runner, workdir / "checkpoints", logger)
-            spec = str(checkpoint_epochs(workdir / "checkpoints")[out["chosen_epoch"]])
-            stages["selection"] = round(time.perf_counter() - t0, 3)
-        elif trained:  # no epochs to choose among (sir): its one checkpoint plans
-            spec = str(workdir / "checkpoints" / str(model.checkpoint))
-        t0 = time.perf_counter()
-        out.update(summarize(runner.run(spec, seeds, label=f"evaluate {run.model}"), evaluation.budget))
-        if run.eval.compare_uniform and trained:
-            uniform = summarize(runner.run(UNIFORM, seeds, label="evaluate uniform"), evaluation.budget)
+        return TrainingRequest(run.learn, data, scaler, self.workdir, self.logger)
+
+    @property
+    def runner(self) -> TrialRunner:
+        """The trial runner of selection and evaluation (its workers started once)."""
+        if self._runner is None:
+            self._runner = TrialRunner(
+                TrialSetup.for_run(self.run, self.evaluation, instance_dir(self.run)),
+                workers=self.run.eval.workers,
+                progress_every_seconds=self.run.collect.progress_every_seconds,
+            )
+        return self._runner
+
+    def select(self, trained: TrainedSampler | None) -> None:
+        ckpt_dir = self.workdir / "checkpoints"
+        if self.model.selects_epoch:
+            self.out["chosen_epoch"], self.out["selection"] = select_checkpoint(
+                self.run, self.runner, ckpt_dir, self.logger
+            )
+            self.spec = str(checkpoint_epochs(ckpt_dir)[self.out["chosen_epoch"]])
+        else:  # no epochs to choose among (sir): its one checkpoint plans
+            self.spec = str(ckpt_dir / str(self.model.checkpoint))
+
+    def evaluate(self, trained: TrainedSampler | None) -> None:
+        run, out, budget = self.run, self.out, self.evaluation.budget
+        seeds = run.eval.eval_seeds()
+        out.update(summarize(self.runner.run(self.spec, seeds, label=f"evaluate {run.model}"), budget))
+        if run.eval.compare_uniform and self.model.trained:
+            uniform = summarize(self.runner.run(UNIFORM, seeds, label="evaluate uniform"), budget)
             out["uniform"] = {
                 k: uniform[k]
                 for k in ("success_rate", "ci95_low", "ci95_high", "repetitions", "mean_checks", "success_by_budget")
             }
             print_side_by_side(run.model, out, uniform)
-        stages["evaluation"] = round(time.perf_counter() - t0, 3)
-    finally:
-        runner.close()
-    if logger is not None:
-        logger.log_metrics({"eval/final_success_rate": out["success_rate"]}, step=int(out.get("chosen_epoch", 0)))
-        log_anytime_curves(logger, "eval", out["success_by_budget"])
+        self.logger.log_metrics({"eval/final_success_rate": out["success_rate"]}, step=int(out.get("chosen_epoch", 0)))
+        log_anytime_curves(self.logger, "eval", out["success_by_budget"])
         if "uniform" in out:
-            log_anytime_curves(logger, "eval_uniform", out["uniform"]["success_by_budget"])
-    return out
+            log_anytime_curves(self.logger, "eval_uniform", out["uniform"]["success_by_budget"])
+
+    def close(self) -> None:
+        if self._runner is not None:
+            self._runner.close()
 
 
 def log_anytime_curves(logger: TensorBoardLogger, prefix: str, curves: dict[str, list[list[float]]]) -> None:

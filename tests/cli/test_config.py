@@ -11,7 +11,7 @@ from gandi.config.settings import arch_settings, learn_settings
 from gandi.core.errors import ConfigError
 from gandi.learn.nets import ConditionalNet
 from gandi.learn.registry import MODELS as REGISTRY
-from gandi.main import run
+from gandi.run.job import run
 
 MODELS = tuple(REGISTRY)  # every registered model has its conf/model file
 ARCHS = ("dense", "conv")

@@ -88,7 +88,7 @@ def snapshot(folder) -> dict[str, tuple[int, bytes]]:
 
 
 def test_collect_stage_only_collects(compose_cfg, tmp_path):
-    from gandi.main import run
+    from gandi.run.job import run
 
     cfg = compose_cfg(
         "domain=bin_packing", "stage=collect", "train.episodes=2", f"collect.cache_dir={tmp_path / 'cache'}"
@@ -100,7 +100,7 @@ def test_collect_stage_only_collects(compose_cfg, tmp_path):
 
 
 def test_train_stage_trains_without_selection_or_evaluation(compose_cfg, tmp_path):
-    from gandi.main import run
+    from gandi.run.job import run
 
     cfg = compose_cfg(
         "domain=bin_packing",

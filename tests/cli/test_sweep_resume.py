@@ -16,7 +16,7 @@ import pytest
 from helpers.cli import ROOT, SMALL, gandi_cli
 
 from gandi.core.errors import ConfigError
-from gandi.main import run
+from gandi.run.job import run
 
 # a GAN on 300 p samples: 10 steps an epoch, last.pt after every one, so a kill lands mid-training
 TOY_SWEEP = [
@@ -36,7 +36,7 @@ TOY_SWEEP = [
 ]
 
 
-TIMING_KEYS = ("seconds", "train_seconds", "targets_seconds", "steps_per_second", "resumed_from_epoch")
+TIMING_KEYS = ("seconds", "stage_seconds", "train_seconds", "targets_seconds", "steps_per_second", "resumed_from_epoch")
 
 
 def _results(sweep: Path) -> dict[str, dict]:

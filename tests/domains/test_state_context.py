@@ -14,10 +14,10 @@ from omegaconf import OmegaConf
 
 from gandi.config.settings import RunSettings
 from gandi.core.errors import ConfigError
-from gandi.main import run
 from gandi.plan.domains import make_planning_domain
 from gandi.plan.samplers import domain_uniform_sampler
 from gandi.plan.search import Budget, search
+from gandi.run.job import run
 from gandi.run.planning import experience_cache
 from gandi_tasks import bin_packing as bp
 from gandi_tasks import stow as st

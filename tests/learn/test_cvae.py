@@ -161,7 +161,7 @@ def test_mismatched_nets_are_refused():
 
 
 def test_toy_end_to_end(compose_cfg, tmp_path):
-    from gandi.main import run
+    from gandi.run.job import run
 
     run(compose_cfg("domain=toy_gmm", "model=cvae", "train.max_epochs=3"), tmp_path)
     r = json.loads((tmp_path / "results.json").read_text())
@@ -172,7 +172,7 @@ def test_toy_end_to_end(compose_cfg, tmp_path):
 
 
 def test_bin_packing_end_to_end(compose_cfg, tmp_path):
-    from gandi.main import run
+    from gandi.run.job import run
 
     cfg = compose_cfg(
         "domain=bin_packing",

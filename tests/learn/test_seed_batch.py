@@ -16,7 +16,7 @@ from gandi.learn.nets import ArchConfig
 from gandi.learn.seed_batch import NotInStep, SeedBatchedGAN, StackedNet, batchable, fit_seed_batch
 from gandi.learn.trainer import ShuffledBatches, Trainer, seed_everything
 from gandi.learn.weighted_gan import WeightedGANModule
-from gandi.main import run
+from gandi.run.job import run
 
 STABLE = GanOptim("stable", 2e-4, 2e-4, (0.5, 0.999), 0.999)  # with the EMA generator
 PAPER = GanOptim("paper", 1e-3, 1e-3, (0.5, 0.999), None)
@@ -140,6 +140,7 @@ TOY = [
 ]
 NOT_COMPARED = (  # timings, and which seeds shared the batch
     "seconds",
+    "stage_seconds",
     "train_seconds",
     "steps_per_second",
     "targets_seconds",

@@ -40,7 +40,7 @@ from pathlib import Path
 
 import pytest
 
-from gandi.main import run
+from gandi.run.job import run
 
 SEEDS = list(range(10, 20))
 MODELS = ("gandi", "gan_unweighted", "gan")

@@ -17,7 +17,7 @@ from gandi.learn.registry import MODELS, gan_module
 from gandi.learn.trainer import ShuffledBatches, Trainer, seed_everything
 from gandi.learn.training_data import TargetInputs
 from gandi.learn.weighted_gan import WeightedGANModule, weighted_gan_module, weighted_pool
-from gandi.main import run
+from gandi.run.job import run
 
 
 @pytest.fixture

@@ -153,7 +153,7 @@ def test_an_instance_file_with_a_matching_hash_is_used(domain, tmp_path, caplog)
 
 # ---- results.json -----------------------------------------------------------------------
 def test_results_name_the_experience_cache_absolutely(compose_cfg, tmp_path, monkeypatch):
-    from gandi.main import run
+    from gandi.run.job import run
 
     monkeypatch.chdir(tmp_path)  # a relative collect.cache_dir, as the default outputs/cache is
     cfg = compose_cfg("domain=bin_packing", "stage=collect", "train.episodes=1", "collect.cache_dir=cache")

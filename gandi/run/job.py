@@ -1,0 +1,245 @@
+"""One job, stage by stage: ``run_seeds`` below reads top to bottom.
+
+A job is one run, or with ``train.seeds`` one run per seed (``seed_config``). Every stage is
+one function here; the domain's part of it is its experiment's (``gandi.run.experiment``).
+The seeds go through each stage together, so that training, and training only, can take
+them as one batch.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import copy
+import json
+import logging
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, cast
+
+import torch
+from omegaconf import DictConfig, OmegaConf
+
+from gandi.config.settings import RunSettings
+from gandi.config.validation import validate
+from gandi.core.io import atomic_write_json, atomic_write_text
+from gandi.learn.fitting import TrainedSampler, TrainingJob, TrainingRequest, fit_prepared, prepare_training
+from gandi.learn.logger import TensorBoardLogger
+from gandi.learn.registry import model_spec
+from gandi.run.cli import finished_already
+from gandi.run.experiment import Experiment, ExperimentFactory, experiment_factory
+from gandi.run.uniform_cache import SharedResults
+
+log = logging.getLogger("gandi")
+
+HPARAM_KEYS = (
+    "domain.name",
+    "model.name",
+    "arch.kind",
+    "optim.name",
+    "seed",
+    "train.max_epochs",
+    "train.max_steps",
+    "train.batch_size",
+    "train.episodes",
+)
+
+# the stages a run goes through, by its ``stage`` setting
+STAGES_TO = {
+    "collect": ("collect",),
+    "train": ("collect", "targets", "train"),
+    "all": ("collect", "targets", "train", "selection", "evaluation"),
+}
+
+
+def run(cfg: DictConfig, workdir: Path) -> dict[str, Any]:
+    """Run one job into ``workdir`` and return its results (also written to results.json).
+
+    With ``train.seeds`` the job runs each of those seeds, into ``workdir/seed<N>/`` (each
+    folder exactly the run folder of ``seed=<N>`` alone), training them as one batch where the
+    model allows (``gandi.learn.seed_batch``); it returns ``{"seeds": {N: results}}``.
+
+    A workdir that already holds a finished run of the same settings returns that run's results
+    (a relaunched sweep skips its finished jobs); other settings raise ConfigError, unless
+    ``overwrite=true``."""
+    validate(cfg)
+    seeds = cfg.train.seeds
+    if seeds is None:
+        return run_seeds([cfg], [workdir])[0]
+    configs = [seed_config(cfg, seed) for seed in seeds]
+    results = run_seeds(configs, [workdir / f"seed{seed}" for seed in seeds])
+    return {"seeds": dict(zip((int(s) for s in seeds), results))}
+
+
+def seed_config(cfg: DictConfig, seed: int) -> DictConfig:
+    """``cfg`` as the run of ``seed`` alone: ``seed=<N>`` and no ``train.seeds``."""
+    single = copy.deepcopy(cfg)
+    single.seed, single.train.seeds = int(seed), None
+    return single
+
+
+def run_seeds(configs: list[DictConfig], workdirs: list[Path]) -> list[dict[str, Any]]:
+    """Each config's run (validated) in its workdir: finished runs are read back, the others
+    go through the stages together."""
+    t0 = time.perf_counter()
+    runs = [SeedRun.open(cfg, workdir) for cfg, workdir in zip(configs, workdirs)]
+    todo = [r for r in runs if r.results is None]
+    with contextlib.ExitStack() as stack:
+        for r in todo:
+            stack.enter_context(r.started())
+        for r in todo:
+            collect(r)
+        for r in todo:
+            build_targets(r)
+        train(todo)
+        for r in todo:
+            select(r)
+            evaluate(r)
+            write(r, time.perf_counter() - t0)
+    return [cast(dict[str, Any], r.results) for r in runs]  # every run's written or read back
+
+
+@dataclass
+class SeedRun:
+    """One seed's run as it goes through the stages."""
+
+    cfg: DictConfig
+    settings: RunSettings
+    workdir: Path
+    factory: ExperimentFactory
+    results: dict[str, Any] | None = None  # its results.json, once written (or read back)
+    experiment: Experiment | None = None
+    logger: TensorBoardLogger | None = None
+    request: TrainingRequest | None = None
+    training: TrainingJob | TrainedSampler | None = None
+    trained: TrainedSampler | None = None
+    stage_seconds: dict[str, float] = field(default_factory=dict)
+
+    @classmethod
+    def open(cls, cfg: DictConfig, workdir: Path) -> SeedRun:
+        """The run of ``cfg``: its settings read and its domain built (so checked) before anything is
+        written, and its results read back if ``workdir`` holds them finished already."""
+        settings = RunSettings.from_config(cfg)  # the one place the Hydra config is read
+        run = cls(cfg, settings, workdir, experiment_factory(settings))
+        results_path = workdir / "results.json"
+        if finished_already(cfg, workdir, results_path.name):
+            log.info("%s: finished already with these settings; skipped (overwrite=true reruns it)", results_path)
+            run.results = json.loads(results_path.read_text())
+        return run
+
+    @contextlib.contextmanager
+    def started(self) -> Iterator[SeedRun]:
+        """The run folder begun (its resolved config, its TensorBoard logger) until the job ends."""
+        torch.set_num_threads(int(self.cfg.threads))
+        atomic_write_text(self.workdir / "config_resolved.yaml", OmegaConf.to_yaml(self.cfg, resolve=True))
+        self.logger = TensorBoardLogger(self.workdir / "tb", enabled_histograms=self.settings.learn.train.histograms)
+        self.experiment = self.factory(self.workdir, self.logger)
+        with contextlib.ExitStack() as stack:
+            stack.callback(self.logger.close)
+            stack.callback(self.experiment.close)
+            yield self
+
+    @property
+    def out(self) -> dict[str, Any]:
+        assert self.experiment is not None, "the run has started"
+        return self.experiment.out
+
+    def goes_through(self, stage: str) -> bool:
+        return stage in STAGES_TO[self.settings.stage]
+
+    @contextlib.contextmanager
+    def timed(self, stage: str) -> Iterator[None]:
+        t0 = time.perf_counter()
+        yield
+        self.stage_seconds[stage] = round(time.perf_counter() - t0, 3)
+
+
+def collect(r: SeedRun) -> None:
+    """1. The experience to learn from: the planning domains' uniform-sampler searches (cached,
+    ``gandi.plan.experience``), the toy's samples of p and q."""
+    assert r.experiment is not None
+    if r.goes_through("collect") and r.experiment.collects:
+        with r.timed("collect"):
+            r.request = r.experiment.collect()
+
+
+def build_targets(r: SeedRun) -> None:
+    """2. The model's training data (GANDI: its ratio fit and bootstrap resampling) and its module."""
+    if r.goes_through("targets") and r.request is not None:
+        with r.timed("targets"):
+            r.training = prepare_training(r.request)
+
+
+def train(runs: list[SeedRun]) -> None:
+    """3. Each run's sampler, trained and checkpointed every epoch; the seeds as one batch where
+    the model allows (their train seconds are the batch's)."""
+    for r in runs:
+        if isinstance(r.training, TrainedSampler):  # nothing to train (the uniform sampler)
+            r.trained = r.training
+    training = [r for r in runs if isinstance(r.training, TrainingJob)]
+    trained = fit_prepared([r.training for r in training if isinstance(r.training, TrainingJob)])
+    for r, sampler in zip(training, trained):
+        r.trained = sampler
+    for r in runs:
+        if r.trained is not None:
+            r.out["training"] = r.trained.info
+            if "train_seconds" in r.trained.info:
+                r.stage_seconds["train"] = r.trained.info["train_seconds"]
+
+
+def select(r: SeedRun) -> None:
+    """4. The weights to evaluate: the best epoch on the selection instances (the paper's protocol)."""
+    assert r.experiment is not None
+    if r.goes_through("selection") and r.experiment.selects:
+        with r.timed("selection"):
+            r.experiment.select(r.trained)
+
+
+def evaluate(r: SeedRun) -> None:
+    """5. The chosen sampler on the held-out instances (the toy: against fresh samples of p).
+    An untrained sampler is evaluated once for every ``train.*`` setting (``gandi.run.uniform_cache``)."""
+    experiment = r.experiment
+    assert experiment is not None
+    if not r.goes_through("evaluation"):
+        return
+    if model_spec(r.settings.model).trained:
+        with r.timed("evaluation"):
+            experiment.evaluate(r.trained)
+        return
+    with SharedResults(r.cfg).locked() as shared:
+        stored = shared.load()
+        if stored is None:
+            with r.timed("evaluation"):
+                experiment.evaluate(r.trained)
+            shared.store({**experiment.out, "stage_seconds": r.stage_seconds})
+            return
+        log.info(
+            "model=%s: these settings were evaluated already, whatever train.*; results from %s",
+            r.settings.model,
+            shared.path,
+        )
+        experiment.out.update(stored, episodes=r.settings.episodes, shared_results=str(shared.path))
+        r.stage_seconds.clear()  # nothing ran here
+
+
+def write(r: SeedRun, seconds: float) -> None:
+    """6. results.json, and the run's settings and metrics as TensorBoard hparams."""
+    assert r.logger is not None
+    results = {
+        "domain": r.settings.domain["name"],
+        "model": r.settings.model,
+        "seed": r.settings.seed,
+        **r.out,
+        "stage_seconds": r.stage_seconds,
+        "seconds": round(seconds, 3),
+    }
+    scalars = {
+        f"metrics/{k}": float(v) for k, v in results.items() if isinstance(v, (int, float)) and not isinstance(v, bool)
+    }
+    r.logger.log_hparams({k: OmegaConf.select(r.cfg, k) for k in HPARAM_KEYS}, scalars)
+    results_path = r.workdir / "results.json"
+    atomic_write_json(results_path, results)
+    log.info("results: %s", json.dumps({k: v for k, v in results.items() if k != "training"}))
+    log.info("wrote %s", results_path)
+    r.results = results
