@@ -14,10 +14,10 @@ import numpy as np
 import torch
 
 from gandi.learn.callbacks import ModelCheckpoint, ProgressLog
-from gandi.learn.gan import GANModule, GanOptim
+from gandi.learn.gan import GANModule
 from gandi.learn.importance import RatioModule
 from gandi.learn.logger import TensorBoardLogger
-from gandi.learn.nets import ArchConfig
+from gandi.learn.options import ArchConfig, GanOptim
 from gandi.learn.seed_batch import fit_seed_batch
 from gandi.learn.trainer import ShuffledBatches, Trainer, seed_everything
 from gandi.plan.data import ActionScaler

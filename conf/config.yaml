@@ -46,3 +46,6 @@ hydra:
     subdir: ${hydra.job.num}_${domain.name}_${model.name}_${seed_label:${seed},${train.seeds}}
   job:
     chdir: false
+  callbacks:
+    output_folder:   # an unwritable hydra.run.dir / hydra.sweep.dir: one line, exit 2, before Hydra makes it
+      _target_: gandi.run.cli.OutputFolderCheck

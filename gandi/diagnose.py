@@ -3,13 +3,17 @@ and failure anatomy on held-out instances (gandi.run.diagnose)."""
 
 import sys
 
-from gandi.run.cli import resolve_printed_config
-from gandi.run.diagnose import main
+from gandi.run.cli import asks_for_help, command_line, help_page
 
 
 def cli() -> None:
     """The ``gandi-diagnose`` console script, as ``python -m gandi.diagnose``."""
-    sys.argv[1:] = resolve_printed_config(sys.argv[1:])
+    if asks_for_help(sys.argv[1:]):
+        print(help_page())
+        return
+    sys.argv[1:] = command_line(sys.argv[1:])
+    from gandi.run.diagnose import main  # torch and pybullet: not imported to print --help
+
     main()
 
 

@@ -12,8 +12,7 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
 from gandi.config.schema import register_schema
-from gandi.run.cli import one_line_errors, resolve_printed_config
-from gandi.run.job import run
+from gandi.run.cli import asks_for_help, command_line, help_page, one_line_errors
 
 
 def objective(results: dict[str, Any]) -> float | None:
@@ -32,12 +31,17 @@ register_schema()  # before Hydra composes: the presets name the schema
 @hydra.main(version_base="1.3", config_path="pkg://gandi_conf", config_name="config")
 @one_line_errors
 def main(cfg: DictConfig) -> float | None:
+    from gandi.run.job import run  # torch: not imported to print --help
+
     return objective(run(cfg, Path(HydraConfig.get().runtime.output_dir)))
 
 
 def cli() -> None:
     """The ``gandi`` console script, as ``python -m gandi.main``."""
-    sys.argv[1:] = resolve_printed_config(sys.argv[1:])
+    if asks_for_help(sys.argv[1:]):
+        print(help_page())
+        return
+    sys.argv[1:] = command_line(sys.argv[1:])
     main()
 
 

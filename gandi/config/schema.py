@@ -27,11 +27,7 @@ from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING
 
 from gandi.config.settings import CollectSettings, EvalSettings
-from gandi.learn.cvae import CVAESettings
-from gandi.learn.gan import GanOptim
-from gandi.learn.importance import RatioTraining
-from gandi.learn.nets import ArchConfig
-from gandi.learn.resampling import SIRSettings
+from gandi.learn.options import ArchConfig, CVAESettings, GanOptim, RatioTraining, SIRSettings
 from gandi.learn.settings import TrainSettings
 from gandi.plan.search import Budget, PlannerSettings
 

@@ -16,9 +16,7 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 
 from gandi.core.errors import ConfigError
-from gandi.learn.gan import GanOptim
-from gandi.learn.importance import RatioTraining
-from gandi.learn.nets import ArchConfig
+from gandi.learn.options import ArchConfig, GanOptim, RatioTraining
 from gandi.learn.settings import LearnSettings, TrainSettings
 from gandi.plan.domains import PLANNING_DOMAINS
 from gandi.plan.search import PlannerSettings

@@ -12,6 +12,7 @@ from typing import Any
 import torch
 from omegaconf import DictConfig, ListConfig, OmegaConf
 
+from gandi.config.inputs import check_inputs
 from gandi.core.errors import ConfigError
 from gandi.learn.nets import ACTIVATIONS, CONTEXT_ENCODERS, INITS
 from gandi.learn.registry import MODELS
@@ -61,6 +62,7 @@ def validate(cfg: DictConfig) -> None:
         key, declared = unknown[0]
         group = key.rpartition(".")[0] or "the config"
         raise ConfigError(f"{key}: not a key of {group}; its keys are {', '.join(declared)}")
+    check_inputs(cfg)
     _int(cfg, "seed", 0)
     seeds = cfg.train.seeds
     if seeds is not None and (not seeds or len(set(seeds)) != len(seeds) or any(s < 0 for s in seeds)):
@@ -93,9 +95,6 @@ def validate(cfg: DictConfig) -> None:
             f"selection tests only epochs that have a checkpoint (got {select})"
         )
     _int(cfg, "eval.sampler_lookahead", 0)
-    limit = cfg.eval.time_limit
-    if limit is not None and (isinstance(limit, bool) or not isinstance(limit, (int, float)) or limit <= 0):
-        raise ConfigError(f"eval.time_limit: must be a positive number of seconds or null (got {limit!r})")
     mix = cfg.eval.uniform_mix
     if not 0.0 <= mix <= 1.0:  # a number: the schema's job
         raise ConfigError(f"eval.uniform_mix: must be a number in [0, 1] (got {mix!r})")

@@ -40,8 +40,10 @@ def atomic_write(path: str | os.PathLike, write: Callable[[IO[bytes]], object]) 
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as e:
         Path(tmp).unlink(missing_ok=True)
+        if isinstance(e, OSError) and e.filename is None:  # a failed write names no file: name it
+            raise OSError(e.errno, e.strerror or str(e), str(path)) from e
         raise
     return path
 

@@ -14,6 +14,25 @@ import time
 
 from tqdm import tqdm
 
+_stage = ""  # the stage a job is in (gandi.run.job), for the line Ctrl-C prints
+_latest: Progress | None = None  # the progress shown last
+
+
+def enter_stage(name: str) -> None:
+    global _stage, _latest
+    _stage, _latest = name, None
+
+
+def where_now() -> str:
+    """The job's stage and the progress shown last: ``train (gan seed 0: 12/500 epochs)``."""
+    shown = ""
+    if _latest is not None:
+        of = f"/{_latest.total}" if _latest.total else ""
+        shown = f"{_latest.stage}: {_latest.count}{of} {_latest.unit}"
+    if _stage and shown:
+        return f"{_stage} ({shown})"
+    return _stage or shown or "start-up"
+
 
 def bars_wanted() -> bool:
     choice = os.environ.get("GANDI_PROGRESS", "auto")
@@ -37,6 +56,8 @@ class Progress:
         """``initial``: units done before this process started (a resumed stage); rates leave them out."""
         self.stage, self.total, self.unit, self.logger, self.every_seconds = stage, total, unit, logger, every_seconds
         self.count, self.initial, self.status = initial, initial, ""
+        global _latest
+        _latest = self
         self._t0 = self._last = time.perf_counter()
         self.bar = (
             tqdm(total=total, initial=initial, desc=stage, unit=f" {unit}", dynamic_ncols=True)

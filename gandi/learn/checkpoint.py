@@ -2,9 +2,8 @@
 
 from __future__ import annotations
 
+import io
 import os
-import pickle
-import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -19,8 +18,12 @@ RATIO_FORMAT = "gandi.ratio/1"  # the trained importance-ratio net
 
 
 def save_checkpoint(path: str | os.PathLike, payload: dict[str, Any], fmt: str) -> Path:
-    """Save ``payload`` (plain containers and tensors only) under the format tag ``fmt``."""
-    return atomic_write(path, lambda f: torch.save({"format": fmt, **payload}, f))
+    """Save ``payload`` (plain containers and tensors only) under the format tag ``fmt``. It is
+    serialised in memory first, so that a failed write (a full disk) raises the OSError itself,
+    not torch's RuntimeError about its zip stream."""
+    buffer = io.BytesIO()
+    torch.save({"format": fmt, **payload}, buffer)
+    return atomic_write(path, lambda f: f.write(buffer.getbuffer()))
 
 
 def unreadable_remedy(path: Path) -> str:
@@ -44,9 +47,10 @@ def load_checkpoint(path: str | os.PathLike, fmt: str, map_location: str = "cpu"
         raise CheckpointError(f"{path}: no such checkpoint file")
     try:
         obj = torch.load(path, map_location=map_location, weights_only=True)
-    except (RuntimeError, EOFError, pickle.UnpicklingError, zipfile.BadZipFile, OSError, ValueError) as e:
+    except Exception as e:  # whatever a foreign file makes the unpickler raise (KeyError for a text file)
         raise CheckpointError(
-            f"{path}: not a readable checkpoint (truncated or corrupt?): {e}. {unreadable_remedy(path)}"
+            f"{path}: not a readable checkpoint (truncated, corrupt or another kind of file: "
+            f"{type(e).__name__}). {unreadable_remedy(path)}"
         ) from e
     if not isinstance(obj, dict) or obj.get("format") != fmt:
         found = obj.get("format") if isinstance(obj, dict) else type(obj).__name__

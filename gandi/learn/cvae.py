@@ -14,45 +14,16 @@ noise: the decoder is exported as the ``generator`` net (noise, context) -> acti
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, fields
+from collections.abc import Sequence
 from typing import Any
 
 import torch
 
-from gandi.core.errors import ConfigError
 from gandi.core.rng import Streams
-from gandi.learn.gan import GanOptim
-from gandi.learn.nets import ArchConfig, ConditionalNet, NetSpec
+from gandi.learn.nets import ConditionalNet
+from gandi.learn.options import ArchConfig, CVAESettings, GanOptim, NetSpec
 from gandi.learn.settings import LearnSettings
 from gandi.learn.trainer import TrainModule
-
-
-@dataclass(frozen=True)
-class CVAESettings:
-    """The CVAE's own settings (``model.*`` of conf/model/cvae.yaml)."""
-
-    beta: float = 1.0  # weight of the KL term
-    # Fixed std of the Gaussian decoder, in the normalised action space. Since only the decoder's
-    # mean is sampled, this is the spread the model may leave unexplained by z: it must be well
-    # below the data's own spread (in a linear CVAE the sampled variance is var - decoder_std^2,
-    # and zero once decoder_std^2 >= var: "MSE + KL", decoder_std^2 = 0.5, collapses the toy's modes).
-    decoder_std: float = 0.05
-
-    def __post_init__(self) -> None:
-        for key in ("beta", "decoder_std"):
-            value = getattr(self, key)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
-                raise ConfigError(f"model.{key}: must be a number > 0 (got {value!r})")
-
-    @classmethod
-    def from_options(cls, options: Mapping[str, Any]) -> CVAESettings:
-        """From the model group's values (``name`` aside), refusing keys it does not have."""
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(options) - known - {"name"})
-        if unknown:
-            raise ConfigError(f"model.{unknown[0]}: not a key of model=cvae; its keys are {', '.join(sorted(known))}")
-        return cls(**{k: v for k, v in options.items() if k in known})
 
 
 def encoder_spec(arch: ArchConfig, action_dim: int, context_shape: Sequence[int]) -> NetSpec:

@@ -22,8 +22,9 @@ from gandi.learn.generator import GeneratorSampler
 from gandi.learn.importance import RatioModule
 from gandi.learn.logger import TensorBoardLogger
 from gandi.learn.nets import ConditionalNet
+from gandi.learn.options import SIRSettings
 from gandi.learn.registry import model_spec
-from gandi.learn.resampling import SIR_FORMAT, RatioScorer, ResamplingSampler, SIRSettings
+from gandi.learn.resampling import SIR_FORMAT, RatioScorer, ResamplingSampler
 from gandi.learn.seed_batch import NotInStep, batchable, fit_seed_batch
 from gandi.learn.settings import LearnSettings
 from gandi.learn.trainer import FitResult, GeneratorModule, ShuffledBatches, Trainer, TrainModule, seed_everything

@@ -10,33 +10,14 @@ checkpointed and sampled.
 from __future__ import annotations
 
 import copy
-from dataclasses import dataclass
 from typing import Any
 
 import torch
 import torch.nn.functional as F
 
-from gandi.core.errors import ConfigError
-from gandi.learn.nets import ConditionalNet, NetSpec
+from gandi.learn.nets import ConditionalNet
+from gandi.learn.options import GanOptim, NetSpec
 from gandi.learn.trainer import TrainModule
-
-
-@dataclass(frozen=True)
-class GanOptim:
-    """One optimiser preset (the ``optim`` config group)."""
-
-    name: str
-    d_lr: float
-    g_lr: float
-    betas: tuple[float, float]
-    ema_decay: float | None  # None: no EMA
-
-    def __post_init__(self) -> None:
-        for key in ("d_lr", "g_lr"):
-            if not getattr(self, key) > 0:
-                raise ConfigError(f"optim.{key}: must be > 0 (got {getattr(self, key)})")
-        if self.ema_decay is not None and not 0.0 <= self.ema_decay < 1.0:
-            raise ConfigError(f"optim.ema_decay: must be in [0, 1) or null (got {self.ema_decay})")
 
 
 @torch.no_grad()

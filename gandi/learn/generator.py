@@ -10,7 +10,8 @@ import torch
 
 from gandi.core.errors import CheckpointError
 from gandi.learn.checkpoint import GENERATOR_FORMAT, load_checkpoint
-from gandi.learn.nets import ConditionalNet, NetSpec
+from gandi.learn.nets import ConditionalNet
+from gandi.learn.options import NetSpec
 from gandi.plan.data import ActionScaler, ContextScaler, scalers_from_meta
 from gandi.plan.samplers import UniformMix, context_key, domain_uniform_sampler, planning_sampler
 from gandi.plan.search import Sampler
@@ -48,6 +49,10 @@ class GeneratorSampler:
         except (KeyError, RuntimeError, TypeError) as e:
             raise CheckpointError(f"{path}: generator weights do not load: {e}") from e
         return cls(net, scaler, context_scaler, device)
+
+    @property
+    def context_shape(self) -> tuple[int, ...]:
+        return tuple(self.spec.context_shape)
 
     def sample(self, context: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
         context = np.asarray(context, dtype=np.float32)

@@ -20,14 +20,13 @@ ratio is the optimum, so it does not reward overfitting the few on-target sample
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 import torch
 
 from gandi.core.errors import ConfigError
 from gandi.learn.callbacks import EarlyStopping
-from gandi.learn.nets import ConditionalNet, NetSpec
+from gandi.learn.nets import ConditionalNet
+from gandi.learn.options import NetSpec, RatioTraining
 from gandi.learn.trainer import PairedBatches, Trainer, TrainModule, seed_everything
 
 
@@ -67,53 +66,6 @@ class RatioModule(TrainModule):
     def weights(self, actions: torch.Tensor, context: torch.Tensor) -> torch.Tensor:
         """w_hat clipped at 0, shape (n,)."""
         return self.net(actions, context).clamp_min(0.0).squeeze(1)
-
-
-@dataclass(frozen=True)
-class RatioTraining:
-    """Settings of the importance-ratio fit (``model.importance`` in the config)."""
-
-    lr: float = 1.0
-    max_epochs: int = 5000
-    batches_per_epoch: int = 1  # 1 = full batch
-    val_fraction: float = 0.2
-    patience: int = 200
-    alpha: float = 0.0  # RuLSIF's relative ratio p / (alpha p + (1 - alpha) q); 0: the paper's p/q
-    clip_quantile: float | None = None  # cap w_hat at this quantile of its values on the pool; None: no cap
-    min_ess_share: float = 0.05  # warn when w_hat's effective sample size is below this share of the pool
-    context: str = "all"  # what w_hat conditions on: the sampler's context ("all") or the episode's omega only
-    # None: the joint ratio, as the paper's; "node": w_hat divided by its mean over the actions
-    # sampled at the same node (rows of one context), the conditional ratio p(a|s)/q(a|s) up to scale
-    normalise: str | None = None
-    # with normalise="node": a node's weights keep mean min(m, node_cap) instead of 1, m their
-    # mean before normalising, so the joint ratio's state factor is bounded, not removed
-    node_cap: float | None = None
-
-    def __post_init__(self) -> None:
-        if not 0.0 < self.val_fraction < 1.0:
-            raise ConfigError(f"model.importance.val_fraction: must be in (0, 1) (got {self.val_fraction})")
-        if not 0.0 <= self.alpha < 1.0:
-            raise ConfigError(f"model.importance.alpha: must be in [0, 1) (got {self.alpha})")
-        if self.clip_quantile is not None and not 0.0 < self.clip_quantile <= 1.0:
-            raise ConfigError(f"model.importance.clip_quantile: must be in (0, 1] or null (got {self.clip_quantile})")
-        if self.normalise not in (None, "node"):
-            raise ConfigError(f"model.importance.normalise: must be null or 'node' (got {self.normalise!r})")
-        if self.node_cap is not None:
-            cap = self.node_cap
-            if isinstance(cap, bool) or not isinstance(cap, (int, float)) or not np.isfinite(cap) or cap <= 0:
-                raise ConfigError(f"model.importance.node_cap: must be a finite number > 0 or null (got {cap!r})")
-            if self.normalise != "node":
-                raise ConfigError(
-                    "model.importance.node_cap: bounds the state factor that normalise=node removes, "
-                    f"so it needs model.importance.normalise=node (got normalise={self.normalise!r})"
-                )
-        if self.context not in ("all", "omega"):
-            raise ConfigError(f"model.importance.context: must be 'all' or 'omega' (got {self.context!r})")
-        if not 0.0 <= self.min_ess_share <= 1.0:
-            raise ConfigError(f"model.importance.min_ess_share: must be in [0, 1] (got {self.min_ess_share})")
-        for key in ("max_epochs", "batches_per_epoch", "patience"):
-            if int(getattr(self, key)) < 1:
-                raise ConfigError(f"model.importance.{key}: must be >= 1 (got {getattr(self, key)})")
 
 
 def split_holdout(n: int, fraction: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:

@@ -19,13 +19,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 
 import torch
 import torch.nn.functional as F
 from torch import nn
 
 from gandi.core.errors import ConfigError
+from gandi.learn.options import NetSpec
 
 ACTIVATIONS: dict[str, Callable[[], nn.Module]] = {
     "relu": nn.ReLU,
@@ -33,45 +33,6 @@ ACTIVATIONS: dict[str, Callable[[], nn.Module]] = {
     "tanh": nn.Tanh,
 }
 INITS = ("torch", "glorot")
-
-
-@dataclass(frozen=True)
-class NetSpec:
-    """Everything needed to rebuild a net from a checkpoint (plain types only)."""
-
-    kind: str  # "dense" | "conv"
-    in_dim: int  # size of x: action dim for D and w, noise dim for G
-    out_dim: int
-    context_shape: tuple[int, ...]
-    hidden: tuple[int, ...]
-    activation: str = "relu"
-    conv_filters: int = 256
-    init: str = "torch"  # only used when a net is built fresh; a checkpoint's weights replace it
-
-    def to_dict(self) -> dict:
-        return {
-            "kind": self.kind,
-            "in_dim": self.in_dim,
-            "out_dim": self.out_dim,
-            "context_shape": list(self.context_shape),
-            "hidden": list(self.hidden),
-            "activation": self.activation,
-            "conv_filters": self.conv_filters,
-            "init": self.init,
-        }
-
-    @classmethod
-    def from_dict(cls, d: dict) -> NetSpec:
-        return cls(
-            kind=d["kind"],
-            in_dim=int(d["in_dim"]),
-            out_dim=int(d["out_dim"]),
-            context_shape=tuple(int(s) for s in d["context_shape"]),
-            hidden=tuple(int(h) for h in d["hidden"]),
-            activation=d.get("activation", "relu"),
-            conv_filters=int(d.get("conv_filters", 256)),
-            init=d.get("init", "torch"),
-        )
 
 
 def _activation(name: str) -> nn.Module:
@@ -316,47 +277,3 @@ class ConditionalNet(nn.Module):
         if features is None:
             return self.head(x)
         return self.head(torch.cat([x, features], dim=1))
-
-
-@dataclass(frozen=True)
-class ArchConfig:
-    """The three nets' shapes for one domain, from the ``arch`` config group."""
-
-    kind: str
-    noise_dim: int
-    d_hidden: tuple[int, ...]
-    g_hidden: tuple[int, ...]
-    w_hidden: tuple[int, ...]
-    activation: str = "relu"
-    d_activation: str = "relu"
-    conv_filters: int = 256
-    init: str = "torch"
-
-    def discriminator(self, action_dim: int, context_shape: Sequence[int]) -> NetSpec:
-        return NetSpec(
-            self.kind,
-            action_dim,
-            1,
-            tuple(context_shape),
-            self.d_hidden,
-            self.d_activation,
-            self.conv_filters,
-            self.init,
-        )
-
-    def generator(self, action_dim: int, context_shape: Sequence[int]) -> NetSpec:
-        return NetSpec(
-            self.kind,
-            self.noise_dim,
-            action_dim,
-            tuple(context_shape),
-            self.g_hidden,
-            self.activation,
-            self.conv_filters,
-            self.init,
-        )
-
-    def ratio(self, action_dim: int, context_shape: Sequence[int]) -> NetSpec:
-        return NetSpec(
-            self.kind, action_dim, 1, tuple(context_shape), self.w_hidden, self.activation, self.conv_filters, self.init
-        )

@@ -23,10 +23,11 @@ from typing import Any, Protocol
 
 from gandi.core.errors import ConfigError
 from gandi.core.rng import Streams
-from gandi.learn.cvae import CVAESettings, cvae_module
+from gandi.learn.cvae import cvae_module
 from gandi.learn.gan import GANModule
 from gandi.learn.generator import GeneratorSampler, buffered_planning_sampler
-from gandi.learn.resampling import SIR_CHECKPOINT, RatioScorer, SIRSettings, fitted_width, resampling_planning_sampler
+from gandi.learn.options import CVAESettings, SIRSettings
+from gandi.learn.resampling import SIR_CHECKPOINT, RatioScorer, fitted_width, resampling_planning_sampler
 from gandi.learn.settings import LearnSettings
 from gandi.learn.trainer import TrainModule
 from gandi.learn.training_data import TargetBuilder, bootstrap, on_target, pool, ratio_only

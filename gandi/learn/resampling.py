@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
 
@@ -31,11 +30,12 @@ import numpy as np
 import torch
 from torch import nn
 
-from gandi.core.errors import CheckpointError, ConfigError
+from gandi.core.errors import CheckpointError
 from gandi.learn.checkpoint import load_checkpoint
 from gandi.learn.generator import BufferedSampler, GeneratorSampler
 from gandi.learn.importance import RatioModule
-from gandi.learn.nets import ConditionalNet, FlatContext, NetSpec
+from gandi.learn.nets import ConditionalNet, FlatContext
+from gandi.learn.options import NetSpec, SIRSettings
 from gandi.plan.data import ActionScaler, ContextScaler, scalers_from_meta
 from gandi.plan.samplers import UniformMix, context_key, domain_uniform_sampler, learned_actions, planning_sampler
 from gandi.plan.search import Sampler
@@ -44,58 +44,6 @@ from gandi_tasks.base import PlanningDomain
 SIR_FORMAT = "gandi.sir/1"  # the ratio net with the action box and context scaling it scores in
 SIR_CHECKPOINT = "sir.pt"  # under the run's checkpoints/: the one checkpoint a sir run plans with
 AUTO_EXPANSIONS_CAP = 8  # model.expansions_per_call=null scores at most this many expansions of a node at once
-SELECT_MODES = ("sample", "top")
-PROPOSALS = ("uniform", "generator")
-DOMAIN_CONTEXTS = ("state", "omega")
-
-
-@dataclass(frozen=True)
-class SIRSettings:
-    """The planning-time keys of ``model=sir`` (the ratio's own are ``model.importance``)."""
-
-    candidates: int = 8  # M: uninformed candidates per returned action
-    temperature: float = 1.0  # tau: draw proportional to w_hat ** (1 / tau); lower is greedier
-    select: str = "sample"  # sample: k drawn without replacement by weight; top: the k highest
-    proposal: str = "uniform"  # where the candidates come from: the domain's uninformed sampler, or a generator
-    generator: str | None = None  # proposal=generator: a trained generator's epoch_XXX.pt (same domain and context)
-    domain_context: str = "state"  # the domain.context this model asks for (bin packing, stow)
-    staged: bool = True  # with a StagedSampler: score first-stage candidates, complete the chosen only
-    # a node's next expansions whose candidates one net call draws and scores; None: as many as the
-    # search has expanded a node on average so far, at most AUTO_EXPANSIONS_CAP
-    expansions_per_call: int | None = None
-
-    def __post_init__(self) -> None:
-        for key in ("candidates", "expansions_per_call"):
-            c = getattr(self, key)
-            if (c is not None or key == "candidates") and (isinstance(c, bool) or not isinstance(c, int) or c < 1):
-                raise ConfigError(
-                    f"model.{key}: must be an integer >= 1{'' if key == 'candidates' else ' or null'} (got {c!r})"
-                )
-        t = self.temperature
-        if isinstance(t, bool) or not isinstance(t, (int, float)) or not np.isfinite(t) or t <= 0:
-            raise ConfigError(f"model.temperature: must be a finite number > 0 (got {t!r})")
-        if not isinstance(self.staged, bool):
-            raise ConfigError(f"model.staged: must be true or false (got {self.staged!r})")
-        if (self.proposal == "generator") != (self.generator is not None):
-            raise ConfigError(
-                "model.generator: a trained generator's checkpoint (epoch_XXX.pt) is needed with "
-                f"model.proposal=generator, and read with it only (got proposal={self.proposal!r}, "
-                f"generator={self.generator!r})"
-            )
-        if self.generator is not None and not Path(self.generator).is_file():
-            raise ConfigError(f"model.generator: no such checkpoint file (got {self.generator!r})")
-        for key, allowed in (("select", SELECT_MODES), ("proposal", PROPOSALS), ("domain_context", DOMAIN_CONTEXTS)):
-            if getattr(self, key) not in allowed:
-                raise ConfigError(f"model.{key}: must be one of {list(allowed)} (got {getattr(self, key)!r})")
-
-    @classmethod
-    def from_options(cls, options: Mapping[str, Any]) -> SIRSettings:
-        """From the model group's values (``name`` and ``importance`` aside), refusing keys it does not have."""
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(options) - known - {"name", "importance"})
-        if unknown:
-            raise ConfigError(f"model.{unknown[0]}: not a key of model=sir; its keys are {', '.join(sorted(known))}")
-        return cls(**{k: v for k, v in options.items() if k in known})
 
 
 @runtime_checkable

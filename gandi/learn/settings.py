@@ -7,9 +7,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from gandi.learn.gan import GanOptim
-from gandi.learn.importance import RatioTraining
-from gandi.learn.nets import ArchConfig
+from gandi.learn.options import ArchConfig, GanOptim, RatioTraining
 
 
 @dataclass(frozen=True)

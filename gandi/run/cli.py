@@ -7,18 +7,24 @@ from __future__ import annotations
 import copy
 import functools
 import os
+import shlex
 import shutil
 import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any, TypeVar, cast
 
+from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
+from gandi.config.inputs import folder_problem
 from gandi.core.errors import CheckpointError, ConfigError
+from gandi.core.progress import where_now
 from gandi.plan.experience import ExperienceError
 
 EXIT_BAD_INPUT = 2
+EXIT_FAILED = 1
+EXIT_INTERRUPTED = 130  # 128 + SIGINT, as a shell reports it
 # errors the project raises itself about what the user gave it (a config value, a file)
 USER_ERRORS = (ConfigError, CheckpointError, ExperienceError)
 # what Hydra writes into a run folder before the task starts: a folder holding only these is ours to remove
@@ -39,22 +45,155 @@ def resolve_printed_config(argv: list[str]) -> list[str]:
     return argv
 
 
+def command_line(argv: list[str]) -> list[str]:
+    """``argv`` as Hydra is to get it: ``resume=`` made the run folder, ``--resolve`` added to
+    ``--cfg job``. A bad ``resume=`` is one line and exit 2."""
+    try:
+        return resolve_printed_config(resolve_resume(argv))
+    except ConfigError as e:
+        print(f"error: {e}", file=sys.stderr)
+        sys.exit(EXIT_BAD_INPUT)
+
+
+def resolve_resume(argv: list[str], cwd: Path | None = None) -> list[str]:
+    """``argv`` with ``resume=<folder>`` or ``resume=last`` made ``hydra.run.dir=<folder>``
+    (``hydra.sweep.dir`` with ``--multirun``). ``last`` is the newest folder under
+    ``outputs/runs`` (``outputs/multirun``) launched with the same overrides. Raises ConfigError
+    when there is no such folder."""
+    given = [a for a in argv if a.startswith("resume=")]
+    if not given:
+        return argv
+    value = given[-1].partition("=")[2]
+    rest = [a for a in argv if not a.startswith("resume=")]
+    sweep = "--multirun" in rest or "-m" in rest
+    key = "hydra.sweep.dir" if sweep else "hydra.run.dir"
+    if any(a.startswith(f"{key}=") for a in rest):
+        raise ConfigError(f"resume: names the folder, so {key} must not be given too (got {value!r})")
+    if value == "last":
+        root = (cwd or Path.cwd()) / "outputs" / ("multirun" if sweep else "runs")
+        folder = newest_launch(root, [a for a in rest if not a.startswith(("-", "hydra."))], sweep)
+        if folder is None:
+            raise ConfigError(f"resume: no folder under {root} was launched with these overrides (got 'last')")
+    else:
+        folder = Path(value).resolve()
+        marker = folder / ("multirun.yaml" if sweep else ".hydra")
+        if not marker.exists():
+            what = "sweep folder (no multirun.yaml)" if sweep else "run folder (no .hydra/)"
+            raise ConfigError(f"resume: not a {what} (got {value!r})")
+    return [*rest, f"{key}={folder}"]
+
+
+def newest_launch(root: Path, overrides: list[str], sweep: bool) -> Path | None:
+    """The newest folder under ``root/<date>/`` whose launch had exactly ``overrides``."""
+    found = []
+    pattern = "*/*/multirun.yaml" if sweep else "*/*/.hydra/overrides.yaml"
+    for record in root.glob(pattern):
+        try:
+            loaded = OmegaConf.load(record)
+            launched = loaded.hydra.overrides.task if sweep else loaded
+        except Exception:  # a damaged record is not a match
+            continue
+        if sorted(str(o) for o in launched) == sorted(overrides):
+            folder = record.parent if sweep else record.parent.parent
+            found.append((record.stat().st_mtime, str(folder)))
+    return Path(max(found)[1]) if found else None
+
+
+def asks_for_help(argv: list[str]) -> bool:
+    return "--help" in argv or "-h" in argv
+
+
+def help_page() -> str:
+    """gandi's ``--help`` page (``conf/hydra/help/gandi.yaml``), rendered without composing the
+    config: Hydra's own rendering lists every config group first, which takes seconds."""
+    from importlib.resources import files
+
+    page = OmegaConf.create({"hydra": {"help": OmegaConf.load(str(files("gandi_conf") / "hydra/help/gandi.yaml"))}})
+    return str(page.hydra.help.template)
+
+
 def one_line_errors(task: Task) -> Task:
-    """Run ``task``; on a user error print ``error: <message>`` and exit 2, removing the run
-    folder if the task wrote nothing into it. ``HYDRA_FULL_ERROR=1`` re-raises instead."""
+    """Run ``task`` and end it with one line on stderr where it fails:
+
+    - a user error (``USER_ERRORS``): ``error: <message>``, exit 2, the run folder removed if
+      the task wrote nothing into it;
+    - a failure of the machine (``OSError``: a full disk, a lost mount): what failed and what
+      to do, exit 1; what the run wrote is complete (atomic writes), and a rerun resumes it;
+    - Ctrl-C: where the run was and the command that resumes it, exit 130.
+
+    ``HYDRA_FULL_ERROR=1`` re-raises instead."""
 
     @functools.wraps(task)
     def wrapper(cfg: DictConfig) -> Any:
         try:
             return task(cfg)
-        except USER_ERRORS as e:
+        except (*USER_ERRORS, OSError, KeyboardInterrupt) as e:
             if os.environ.get("HYDRA_FULL_ERROR") == "1":
                 raise
-            discard_unused_run_dir(_run_dir())
-            print(f"error: {e}", file=sys.stderr)
-            sys.exit(EXIT_BAD_INPUT)
+            run_dir = _run_dir()
+            if isinstance(e, USER_ERRORS):
+                discard_unused_run_dir(run_dir)
+                print(f"error: {e}", file=sys.stderr)
+                sys.exit(EXIT_BAD_INPUT)
+            if isinstance(e, KeyboardInterrupt):
+                print(f"interrupted at {where_now()}; resume with: {resume_command()}", file=sys.stderr)
+                sys.exit(EXIT_INTERRUPTED)
+            kept = "" if discard_unused_run_dir(run_dir) or run_dir is None else f" {run_dir} keeps what finished;"
+            print(
+                f"error: {_what_failed(e)} (at {where_now()});{kept} fix that and rerun the same command to resume",
+                file=sys.stderr,
+            )
+            sys.exit(EXIT_FAILED)
 
     return wrapper  # type: ignore[return-value]
+
+
+def _what_failed(e: OSError) -> str:
+    if e.filename is not None:
+        return f"{e.filename}: {e.strerror or e}"
+    return str(e) or type(e).__name__
+
+
+def resume_command(argv: list[str] | None = None) -> str:
+    """The command line of this process with the run folder (a sweep's: the sweep folder) named,
+    which resumes it."""
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.types import RunMode
+
+    argv = list(sys.argv if argv is None else argv)
+    script = Path(argv[0])
+    command = [script.name] if script.suffix != ".py" else ["python", "-m", f"gandi.{script.stem}"]
+    sweep = HydraConfig.initialized() and HydraConfig.get().mode == RunMode.MULTIRUN
+    key = "hydra.sweep.dir" if sweep else "hydra.run.dir"
+    if HydraConfig.initialized():
+        hydra = HydraConfig.get()
+        folder = hydra.sweep.dir if sweep else hydra.runtime.output_dir
+    else:
+        folder = "<the run folder>"
+    kept = [a for a in argv[1:] if not a.startswith((f"{key}=", "resume="))]
+    return shlex.join([*command, *kept, f"{key}={Path(folder).resolve()}"])
+
+
+class OutputFolderCheck(Callback):
+    """A Hydra callback (conf/config.yaml) that refuses, before Hydra makes it, a run folder
+    (``hydra.run.dir``) or sweep folder (``hydra.sweep.dir``) that cannot be made or written."""
+
+    def on_run_start(self, config: DictConfig, **kwargs: Any) -> None:
+        _check_output_folder("hydra.run.dir", config.hydra.run.dir)
+
+    def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
+        _check_output_folder("hydra.sweep.dir", config.hydra.sweep.dir)
+
+
+def _check_output_folder(key: str, path: str) -> None:
+    problem = folder_problem(path)
+    if problem is None:
+        return
+    error = ConfigError(f"{key}: {problem} (got {path!r})")
+    if os.environ.get("HYDRA_FULL_ERROR") == "1":
+        raise error
+    print(f"error: {error}", file=sys.stderr)
+    sys.exit(EXIT_BAD_INPUT)
 
 
 def _run_dir() -> Path | None:

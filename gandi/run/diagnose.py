@@ -43,7 +43,7 @@ from omegaconf import DictConfig
 from gandi.config.schema import register_schema
 from gandi.config.settings import RunSettings
 from gandi.config.validation import validate
-from gandi.core.errors import ConfigError
+from gandi.core.errors import CheckpointError, ConfigError
 from gandi.core.io import atomic_write_json
 from gandi.core.rng import Streams
 from gandi.core.stats import wilson_interval
@@ -274,6 +274,7 @@ def diagnose(run: RunSettings, settings: DiagnoseSettings) -> dict[str, Any]:
     if settings.checkpoint is not None:
         model = model_spec(run.model)
         loaded = model.load_sampler(settings.checkpoint, run.device)
+        check_checkpoint_fits(settings.checkpoint, loaded, domain, model.fitted_width(domain, run.learn.options))
         setup = TrialSetup.for_run(run, run.planned, None)
         learned[run.model] = lambda: model.plan_with(domain, loaded, setup)
     out = measure(domain, InstanceStore(domain, instance_dir(run)).get, run.planned, settings, learned, run.seed)
@@ -281,6 +282,18 @@ def diagnose(run: RunSettings, settings: DiagnoseSettings) -> dict[str, Any]:
     if settings.checkpoint is not None:
         out["learned"]["checkpoint"] = settings.checkpoint
     return out
+
+
+def check_checkpoint_fits(path: str, loaded: Any, domain: PlanningDomain, action_columns: int | None) -> None:
+    """Refuse a sampler checkpoint made for other contexts or actions than ``domain``'s (a toy
+    checkpoint on bin packing, an omega-context one on state contexts)."""
+    got = (tuple(loaded.context_shape), int(loaded.scaler.dim))
+    want = (tuple(domain.context_shape), len(domain.action_low) if action_columns is None else action_columns)
+    if got != want:
+        raise CheckpointError(
+            f"diagnose.checkpoint: made for contexts of shape {got[0]} and {got[1]} action columns, where "
+            f"{domain.name} with these settings has {want[0]} and {want[1]} (got {path!r})"
+        )
 
 
 def diagnose_settings(cfg: DictConfig) -> tuple[RunSettings, DiagnoseSettings]:

@@ -24,6 +24,8 @@ from omegaconf import DictConfig, OmegaConf
 from gandi.config.settings import RunSettings
 from gandi.config.validation import validate
 from gandi.core.io import atomic_write_json, atomic_write_text
+from gandi.core.progress import enter_stage
+from gandi.learn.checkpoint import TRAINER_FORMAT, load_checkpoint
 from gandi.learn.fitting import TrainedSampler, TrainingJob, TrainingRequest, fit_prepared, prepare_training
 from gandi.learn.logger import TensorBoardLogger
 from gandi.learn.registry import model_spec
@@ -126,6 +128,8 @@ class SeedRun:
         if finished_already(cfg, workdir, results_path.name):
             log.info("%s: finished already with these settings; skipped (overwrite=true reruns it)", results_path)
             run.results = json.loads(results_path.read_text())
+        elif (workdir / "checkpoints" / "last.pt").is_file():  # a resume: its state must load before work starts
+            load_checkpoint(workdir / "checkpoints" / "last.pt", TRAINER_FORMAT)
         return run
 
     @contextlib.contextmanager
@@ -158,6 +162,7 @@ class SeedRun:
 def collect(r: SeedRun) -> None:
     """1. The experience to learn from: the planning domains' uniform-sampler searches (cached,
     ``gandi.plan.experience``), the toy's samples of p and q."""
+    enter_stage("collect")
     assert r.experiment is not None
     if r.goes_through("collect") and r.experiment.collects:
         with r.timed("collect"):
@@ -166,6 +171,7 @@ def collect(r: SeedRun) -> None:
 
 def build_targets(r: SeedRun) -> None:
     """2. The model's training data (GANDI: its ratio fit and bootstrap resampling) and its module."""
+    enter_stage("targets")
     if r.goes_through("targets") and r.request is not None:
         with r.timed("targets"):
             r.training = prepare_training(r.request)
@@ -174,6 +180,7 @@ def build_targets(r: SeedRun) -> None:
 def train(runs: list[SeedRun]) -> None:
     """3. Each run's sampler, trained and checkpointed every epoch; the seeds as one batch where
     the model allows (their train seconds are the batch's)."""
+    enter_stage("train")
     for r in runs:
         if isinstance(r.training, TrainedSampler):  # nothing to train (the uniform sampler)
             r.trained = r.training
@@ -190,6 +197,7 @@ def train(runs: list[SeedRun]) -> None:
 
 def select(r: SeedRun) -> None:
     """4. The weights to evaluate: the best epoch on the selection instances (the paper's protocol)."""
+    enter_stage("selection")
     assert r.experiment is not None
     if r.goes_through("selection") and r.experiment.selects:
         with r.timed("selection"):
@@ -199,6 +207,7 @@ def select(r: SeedRun) -> None:
 def evaluate(r: SeedRun) -> None:
     """5. The chosen sampler on the held-out instances (the toy: against fresh samples of p).
     An untrained sampler is evaluated once for every ``train.*`` setting (``gandi.run.uniform_cache``)."""
+    enter_stage("evaluation")
     experiment = r.experiment
     assert experiment is not None
     if not r.goes_through("evaluation"):
@@ -225,6 +234,7 @@ def evaluate(r: SeedRun) -> None:
 
 def write(r: SeedRun, seconds: float) -> None:
     """6. results.json, and the run's settings and metrics as TensorBoard hparams."""
+    enter_stage("write")
     assert r.logger is not None
     results = {
         "domain": r.settings.domain["name"],

@@ -1,6 +1,11 @@
 """Bad input through the real command line: a short error naming the key, a non-zero exit
 (2 for the errors gandi raises itself, Hydra's own for its parser and the schema's types),
-and no run folder with a config_resolved.yaml."""
+no run folder and no cache file.
+
+gandi checks its inputs by class (gandi.config.inputs): numbers (finite, in range), integers
+(within int64), interpolations (resolve), folders (can be made and written) and checkpoints
+(the right format, fitting the domain); each class has cases here. ``{file}`` in a case is a
+regular file of the test's own."""
 
 from __future__ import annotations
 
@@ -51,6 +56,31 @@ BAD_INPUTS = [
     ("domain=stow domain.n_objects=0", "domain.n_objects", OURS),
     ("domain.context=bogus", "domain.context", OURS),
     ("model=cvae model.beta=0", "model.beta", OURS),
+    # numbers: finite and in range
+    ("planner.reconsider_penalty=nan", "planner.reconsider_penalty", OURS),
+    ("planner.reconsider_penalty=-1", "planner.reconsider_penalty", OURS),
+    ("planner.reconsider_penalty=inf", "planner.reconsider_penalty", OURS),
+    ("domain.reconsider_penalty=-1", "domain.reconsider_penalty", OURS),
+    ("eval.time_limit=nan", "eval.time_limit", OURS),
+    ("eval.time_limit=0", "eval.time_limit", OURS),
+    ("optim.betas=[1.5,0.9]", "optim.betas[0]", OURS),
+    ("domain=toy_gmm eval.mmd_bandwidth=0", "eval.mmd_bandwidth", OURS),
+    ("train.last_every_seconds=-1", "train.last_every_seconds", OURS),
+    ("collect.max_searches=0", "collect.max_searches", OURS),
+    ("model.importance.lr=-1", "model.importance.lr", OURS),
+    ("domain.width=inf", "domain.width", OURS),
+    # integers: within int64
+    ("seed=123456789012345678901234567890", "seed", OURS),
+    ("train.episodes=99999999999999999999999", "train.episodes", OURS),
+    ("domain=toy_gmm domain.n_q=99999999999999999999999", "domain.n_q", OURS),
+    # interpolations: resolve
+    ("train.max_epochs=${oops}", "train.max_epochs", OURS),
+    ("train.batch_size=${oc.env:GANDI_TEST_NOT_SET}", "train.batch_size", OURS),
+    # folders: can be made and written
+    ("hydra.run.dir=/proc/gandi_run", "hydra.run.dir", OURS),
+    ("hydra.run.dir={file}/run", "hydra.run.dir", OURS),
+    ("collect.cache_dir={file}", "collect.cache_dir", OURS),
+    ("collect.cache_dir=/proc/gandi_cache", "collect.cache_dir", OURS),
 ]
 
 
@@ -66,8 +96,13 @@ def _run_cli(monkeypatch: pytest.MonkeyPatch, args: list[str]) -> int:
 
 @pytest.mark.parametrize("overrides, key, status", BAD_INPUTS, ids=[b[0] for b in BAD_INPUTS])
 def test_bad_input_is_one_short_error_with_no_run_folder(monkeypatch, capsys, tmp_path, overrides, key, status):
-    run_dir = tmp_path / "run"
-    assert _run_cli(monkeypatch, [*overrides.split(), f"hydra.run.dir={run_dir}"]) == status
+    run_dir, cache = tmp_path / "run", tmp_path / "cache"
+    a_file = tmp_path / "a_file.txt"
+    a_file.write_text("not a folder\n")
+    args = overrides.replace("{file}", str(a_file)).split()
+    args += [f"{k}={v}" for k, v in (("hydra.run.dir", run_dir), ("collect.cache_dir", cache)) if k not in overrides]
+    monkeypatch.chdir(tmp_path)
+    assert _run_cli(monkeypatch, args) == status
     err = capsys.readouterr().err
     assert key in err
     assert "Traceback" not in err
@@ -76,6 +111,7 @@ def test_bad_input_is_one_short_error_with_no_run_folder(monkeypatch, capsys, tm
         assert len(lines) == 1 and lines[0].startswith("error: ") and len(lines[0]) < 400, err
     assert not list(tmp_path.rglob("config_resolved.yaml"))
     assert not run_dir.exists()  # Hydra's own files are removed with the folder they were alone in
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a_file.txt"]  # no cache, no outputs/, no probe left
 
 
 def test_the_errors_are_one_line_in_a_real_process_and_full_with_hydra_full_error(tmp_path):
@@ -91,3 +127,71 @@ def _env() -> dict[str, str]:
     import os
 
     return {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
+
+
+# checkpoints: the right format, fitting the domain
+
+
+def _run_diagnose(monkeypatch: pytest.MonkeyPatch, args: list[str]) -> int:
+    from gandi.run import diagnose
+
+    monkeypatch.setattr(sys, "argv", ["gandi.diagnose", *args])
+    monkeypatch.delenv("HYDRA_FULL_ERROR", raising=False)
+    with pytest.raises(SystemExit) as exit_info:
+        diagnose.main()
+    code = exit_info.value.code
+    return code if isinstance(code, int) else 1
+
+
+def _one_line(err: str) -> str:
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and "Traceback" not in err, err
+    return lines[0]
+
+
+@pytest.fixture(scope="module")
+def toy_checkpoint(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A toy GAN's epoch_001.pt: contexts of shape (0,), two action columns."""
+    from tests.helpers.cli import SMALL, gandi_cli
+
+    folder = tmp_path_factory.mktemp("toy")
+    gandi_cli(
+        *SMALL, "model=gan", "train.max_epochs=1", "train.checkpoint_every=1", f"hydra.run.dir={folder}/run", cwd=folder
+    )
+    return folder / "run" / "checkpoints" / "epoch_001.pt"
+
+
+@pytest.mark.parametrize("checkpoint", ["text", "toy"])
+def test_a_foreign_diagnose_checkpoint_is_one_line_before_any_work(
+    monkeypatch, capsys, tmp_path, checkpoint, toy_checkpoint
+):
+    path = tmp_path / "notes.txt"
+    path.write_text("these are not weights\n")
+    given = path if checkpoint == "text" else toy_checkpoint
+    monkeypatch.chdir(tmp_path)
+    args = [
+        "model=gan",
+        f"diagnose.checkpoint={given}",
+        "diagnose.instances=2",
+        f"hydra.run.dir={tmp_path / 'run'}",
+        f"collect.cache_dir={tmp_path / 'cache'}",
+    ]
+    assert _run_diagnose(monkeypatch, args) == OURS
+    line = _one_line(capsys.readouterr().err)
+    assert str(given) in line
+    assert ("not a readable checkpoint" if checkpoint == "text" else "contexts of shape (0,)") in line
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt"]  # no run folder, no cache
+
+
+def test_an_unreadable_last_pt_is_refused_before_the_run_writes_anything(monkeypatch, capsys, tmp_path):
+    run_dir = tmp_path / "run"
+    (run_dir / "checkpoints").mkdir(parents=True)
+    (run_dir / "checkpoints" / "last.pt").write_text("not a checkpoint\n")
+    monkeypatch.chdir(tmp_path)
+    args = ["domain=toy_gmm", f"hydra.run.dir={run_dir}", f"collect.cache_dir={tmp_path / 'cache'}"]
+    assert _run_cli(monkeypatch, args) == OURS
+    line = _one_line(capsys.readouterr().err)
+    assert "last.pt" in line and "delete" in line
+    assert sorted(p.name for p in (run_dir / "checkpoints").iterdir()) == ["last.pt"]  # no ratio.pt, no epochs
+    assert not (run_dir / "config_resolved.yaml").exists() and not (run_dir / "tb").exists()
+    assert not (tmp_path / "cache").exists()

@@ -20,8 +20,8 @@ from gandi.evaluate.trials import (
 )
 from gandi.learn.callbacks import epoch_checkpoint_name
 from gandi.learn.checkpoint import GENERATOR_FORMAT, save_checkpoint
-from gandi.learn.gan import GANModule, GanOptim
-from gandi.learn.nets import ArchConfig
+from gandi.learn.gan import GANModule
+from gandi.learn.options import ArchConfig, GanOptim
 from gandi.run.planning import evaluation_settings
 
 

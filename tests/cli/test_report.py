@@ -20,9 +20,9 @@ from matplotlib.colors import to_rgb
 from gandi.core.plots import plt
 from gandi.learn.callbacks import epoch_checkpoint_name
 from gandi.learn.checkpoint import GENERATOR_FORMAT, save_checkpoint
-from gandi.learn.gan import GANModule, GanOptim
+from gandi.learn.gan import GANModule
 from gandi.learn.generator import GeneratorSampler
-from gandi.learn.nets import ArchConfig
+from gandi.learn.options import ArchConfig, GanOptim
 from gandi.plan.experience import Episode, ExperienceCache
 from gandi.report.sample_figure import (
     N_SAMPLES,

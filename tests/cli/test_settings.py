@@ -19,9 +19,9 @@ NO_HYDRA = textwrap.dedent("""
     import numpy as np
     from gandi.plan.data import ActionScaler, LabelledActions
     from gandi.evaluate.trials import TrialRunner, TrialSetup, summarize
-    from gandi.learn.gan import GanOptim
+    from gandi.learn.options import GanOptim
     from gandi.learn.fitting import train_sampler
-    from gandi.learn.nets import ArchConfig
+    from gandi.learn.options import ArchConfig
     from gandi.plan.search import Budget, PlannerSettings
     from gandi.learn.settings import LearnSettings, TrainSettings
 

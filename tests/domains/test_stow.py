@@ -7,7 +7,8 @@ import numpy as np
 import pybullet
 import pytest
 
-from gandi.learn.resampling import ResamplingSampler, SIRSettings, fitted_width, staged_proposal
+from gandi.learn.options import SIRSettings
+from gandi.learn.resampling import ResamplingSampler, fitted_width, staged_proposal
 from gandi_tasks import pybullet_world as pw
 from gandi_tasks import stow as st
 from gandi_tasks.side_grasp import ANGLE_TOLERANCE, POSITION_TOLERANCE

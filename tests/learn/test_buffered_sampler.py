@@ -7,7 +7,8 @@ import torch
 from helpers.line_domain import LineDomain
 
 from gandi.learn.generator import BufferedSampler, GeneratorSampler
-from gandi.learn.nets import ArchConfig, ConditionalNet
+from gandi.learn.nets import ConditionalNet
+from gandi.learn.options import ArchConfig
 from gandi.plan.data import ActionScaler
 from gandi.plan.samplers import UniformMix, UniformSampler
 from gandi.plan.search import Budget, search

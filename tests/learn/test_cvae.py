@@ -13,9 +13,8 @@ import torch
 from gandi.core.errors import ConfigError
 from gandi.learn.callbacks import ModelCheckpoint
 from gandi.learn.checkpoint import GENERATOR_FORMAT, TRAINER_FORMAT, load_checkpoint
-from gandi.learn.cvae import CVAEModule, CVAESettings, cvae_module, encoder_spec
-from gandi.learn.gan import GanOptim
-from gandi.learn.nets import ArchConfig
+from gandi.learn.cvae import CVAEModule, cvae_module, encoder_spec
+from gandi.learn.options import ArchConfig, CVAESettings, GanOptim
 from gandi.learn.registry import MODELS, model_spec
 from gandi.learn.settings import LearnSettings, TrainSettings
 from gandi.learn.trainer import ShuffledBatches, Trainer

@@ -9,8 +9,8 @@ import torch
 from gandi.core.errors import ConfigError
 from gandi.evaluate.metrics import ratio_nmse
 from gandi.learn.callbacks import EarlyStopping
-from gandi.learn.importance import RatioTraining, bootstrap_indices, fit_ratio, lsif_loss, normalise_by_group
-from gandi.learn.nets import ArchConfig
+from gandi.learn.importance import bootstrap_indices, fit_ratio, lsif_loss, normalise_by_group
+from gandi.learn.options import ArchConfig, RatioTraining
 from gandi.learn.trainer import ShuffledBatches, Trainer, TrainModule
 from gandi_tasks.toy_gmm import GaussianMixture, ToyGMM
 
@@ -157,7 +157,7 @@ def _unsupported_bootstrap(alpha: float, seed: int):
     import tempfile
     from pathlib import Path
 
-    from gandi.learn.gan import GanOptim
+    from gandi.learn.options import GanOptim
     from gandi.learn.settings import LearnSettings, TrainSettings
     from gandi.learn.training_data import TargetInputs, bootstrap
 
@@ -196,7 +196,7 @@ def test_an_omega_conditioned_ratio_ignores_the_rest_of_the_context(tmp_path):
     """With model.importance.context=omega the ratio sees (action, omega); the GAN's data keeps
     the full context. Here the full context would give the on-target rows away (a flag column)."""
     from gandi.learn.fitting import train_sampler
-    from gandi.learn.gan import GanOptim
+    from gandi.learn.options import GanOptim
     from gandi.learn.settings import LearnSettings, TrainSettings
     from gandi.plan.data import ActionScaler, LabelledActions
 
@@ -228,7 +228,7 @@ def test_an_omega_conditioned_ratio_ignores_the_rest_of_the_context(tmp_path):
 
 def test_an_omega_conditioned_ratio_needs_omegas():
     from gandi.core.errors import ConfigError
-    from gandi.learn.gan import GanOptim
+    from gandi.learn.options import GanOptim
     from gandi.learn.settings import LearnSettings
     from gandi.learn.training_data import TargetInputs
 

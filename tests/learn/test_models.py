@@ -69,7 +69,8 @@ def test_a_registered_architecture_builds_nets_that_train(monkeypatch):
     import torch
     from torch import nn
 
-    from gandi.learn.nets import CONTEXT_ENCODERS, ArchConfig, ConditionalNet
+    from gandi.learn.nets import CONTEXT_ENCODERS, ConditionalNet
+    from gandi.learn.options import ArchConfig
 
     class MeanOfRows(nn.Module):
         """Encodes an (objects x pose) context by the mean pose: order-free, two features."""

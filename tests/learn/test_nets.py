@@ -11,7 +11,8 @@ import torch.nn.functional as F
 
 from gandi.core.errors import ConfigError
 from gandi.learn.generator import GeneratorSampler
-from gandi.learn.nets import ArchConfig, ConditionalNet, ConvContext, distinct_rows
+from gandi.learn.nets import ConditionalNet, ConvContext, distinct_rows
+from gandi.learn.options import ArchConfig
 from gandi.plan.data import ActionScaler
 
 DENSE = ArchConfig("dense", noise_dim=4, d_hidden=(64, 64), g_hidden=(64, 64), w_hidden=(64, 64))

@@ -11,8 +11,8 @@ import pytest
 import torch
 
 from gandi.learn.callbacks import ModelCheckpoint
-from gandi.learn.gan import GANModule, GanOptim
-from gandi.learn.nets import ArchConfig
+from gandi.learn.gan import GANModule
+from gandi.learn.options import ArchConfig, GanOptim
 from gandi.learn.seed_batch import NotInStep, SeedBatchedGAN, StackedNet, batchable, fit_seed_batch
 from gandi.learn.trainer import ShuffledBatches, Trainer, seed_everything
 from gandi.learn.weighted_gan import WeightedGANModule

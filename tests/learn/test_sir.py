@@ -11,9 +11,9 @@ from helpers.cli import ROOT, gandi_cli
 from helpers.dead_end_domain import DeadEndDomain
 
 from gandi.core.errors import ConfigError
-from gandi.learn.importance import RatioTraining, fit_ratio
-from gandi.learn.nets import ArchConfig
-from gandi.learn.resampling import AUTO_EXPANSIONS_CAP, RatioScorer, ResamplingSampler, SIRSettings, pick, pick_rows
+from gandi.learn.importance import fit_ratio
+from gandi.learn.options import ArchConfig, RatioTraining, SIRSettings
+from gandi.learn.resampling import AUTO_EXPANSIONS_CAP, RatioScorer, ResamplingSampler, pick, pick_rows
 from gandi.plan.data import ActionScaler, ContextScaler
 from gandi.plan.experience import Episode, labelled_actions
 from gandi.plan.samplers import UniformSampler
@@ -254,9 +254,9 @@ def test_null_expansions_per_call_scores_as_many_expansions_as_a_node_gets_on_av
 @pytest.fixture()
 def dead_end_generator(tmp_path) -> str:
     """An untrained (seeded) generator for DeadEndDomain, saved as the Trainer saves one."""
-    from gandi.config.settings import GanOptim
     from gandi.learn.checkpoint import GENERATOR_FORMAT, save_checkpoint
     from gandi.learn.gan import GANModule
+    from gandi.learn.options import GanOptim
 
     torch.manual_seed(0)
     arch = ArchConfig("dense", noise_dim=2, d_hidden=(8,), g_hidden=(8,), w_hidden=(8,))

@@ -10,8 +10,8 @@ import torch
 from gandi.core.errors import CheckpointError, ConfigError
 from gandi.learn.callbacks import ModelCheckpoint
 from gandi.learn.checkpoint import GENERATOR_FORMAT, TRAINER_FORMAT, load_checkpoint
-from gandi.learn.gan import GANModule, GanOptim
-from gandi.learn.nets import ArchConfig
+from gandi.learn.gan import GANModule
+from gandi.learn.options import ArchConfig, GanOptim
 from gandi.learn.trainer import Callback, ShuffledBatches, Trainer
 
 ARCH = ArchConfig(

@@ -18,9 +18,9 @@ from omegaconf import OmegaConf
 from gandi.core.errors import CheckpointError
 from gandi.learn.callbacks import ModelCheckpoint
 from gandi.learn.checkpoint import GENERATOR_FORMAT, load_checkpoint
-from gandi.learn.gan import GANModule, GanOptim
+from gandi.learn.gan import GANModule
 from gandi.learn.generator import GeneratorSampler
-from gandi.learn.nets import ArchConfig
+from gandi.learn.options import ArchConfig, GanOptim
 from gandi.learn.trainer import ShuffledBatches, Trainer
 from gandi.plan.domains import make_planning_domain
 from gandi.plan.instances import InstanceStore, hash_path

@@ -1,0 +1,129 @@
+"""A run stopped part-way, as a user meets it in a real process: Ctrl-C (SIGINT) prints where
+the run was and the command that resumes it, and that command finishes it as if it had never
+stopped; a failed write (a full disk, made here with RLIMIT_FSIZE) is one line naming the file,
+and leaves no half-written file."""
+
+from __future__ import annotations
+
+import json
+import os
+import resource
+import shlex
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from gandi.core.errors import ConfigError
+from gandi.run.cli import newest_launch, resolve_resume
+
+TOY_GAN = [
+    "domain=toy_gmm",
+    "model=gan",
+    "train.max_epochs=300",
+    "train.last_every_seconds=0",
+    "train.checkpoint_every=null",
+    "train.histograms=false",
+    "train.figure_every=100000",
+    "eval.n_samples=300",
+    "eval.ratio_points=300",
+]
+TIMINGS = ("seconds", "stage_seconds", "train_seconds", "targets_seconds", "steps_per_second", "resumed_from_epoch")
+
+
+def _env() -> dict[str, str]:
+    return {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
+
+
+def _results(run_dir: Path) -> dict:
+    results = json.loads((run_dir / "results.json").read_text())
+    for part in (results, results["training"]):
+        for key in TIMINGS:
+            part.pop(key, None)
+    return results
+
+
+def test_ctrl_c_prints_the_resume_command_and_it_finishes_the_run_as_if_uninterrupted(tmp_path):
+    whole = tmp_path / "whole"
+    subprocess.run(
+        [sys.executable, "-m", "gandi.main", *TOY_GAN, f"hydra.run.dir={whole}"],
+        cwd=tmp_path, env=_env(), check=True, capture_output=True,
+    )  # fmt: skip
+    stopped = tmp_path / "stopped"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "gandi.main", *TOY_GAN, f"hydra.run.dir={stopped}"],
+        cwd=tmp_path, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    last = stopped / "checkpoints" / "last.pt"
+    deadline = time.monotonic() + 120
+    while not last.exists() and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)  # training has begun: last.pt is written every epoch
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    [line] = err.strip().splitlines()
+    assert line.startswith("interrupted at train (gan seed 0: ") and "Traceback" not in err
+    command = shlex.split(line.partition("; resume with: ")[2])
+    assert command[:3] == ["python", "-m", "gandi.main"] and command[-1] == f"hydra.run.dir={stopped}"
+    assert not (stopped / "results.json").exists()
+    again = subprocess.run([sys.executable, *command[1:]], cwd=tmp_path, env=_env(), capture_output=True, text=True)
+    assert again.returncode == 0, again.stderr
+    resumed = json.loads((stopped / "results.json").read_text())
+    assert resumed["training"]["resumed_from_epoch"] > 0
+    assert _results(stopped) == _results(whole)
+
+
+def test_a_failed_write_is_one_line_naming_the_file_and_leaves_no_partial_file(tmp_path):
+    def small_files() -> None:  # every file this process writes stops at 30 kB: a disk that fills up
+        resource.setrlimit(resource.RLIMIT_FSIZE, (30_000, 30_000))
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+
+    run_dir = tmp_path / "run"
+    done = subprocess.run(
+        [sys.executable, "-m", "gandi.main", *TOY_GAN, "train.max_epochs=20", f"hydra.run.dir={run_dir}"],
+        cwd=tmp_path, env=_env(), capture_output=True, text=True, preexec_fn=small_files,
+    )  # fmt: skip
+    assert done.returncode == 1
+    [line] = done.stderr.strip().splitlines()
+    assert line.startswith(f"error: {run_dir / 'checkpoints'}") and "File too large" in line, line
+    assert "rerun the same command to resume" in line
+    assert not list(run_dir.rglob("*.tmp")) and not (run_dir / "results.json").exists()
+
+
+def _launch(folder: Path, overrides: list[str], mtime: float) -> Path:
+    record = folder / ".hydra" / "overrides.yaml"
+    record.parent.mkdir(parents=True)
+    record.write_text("".join(f"- {o}\n" for o in overrides))
+    os.utime(record, (mtime, mtime))
+    return folder
+
+
+def test_resume_last_is_the_newest_folder_launched_with_the_same_overrides(tmp_path):
+    runs = tmp_path / "outputs" / "runs" / "2026-12-18"
+    _launch(runs / "10-00-00_toy_gmm_gan_seed0", ["domain=toy_gmm", "model=gan"], 1000)
+    newest = _launch(runs / "11-00-00_toy_gmm_gan_seed0", ["model=gan", "domain=toy_gmm"], 2000)
+    _launch(runs / "12-00-00_toy_gmm_gan_seed1", ["domain=toy_gmm", "model=gan", "seed=1"], 3000)
+    argv = ["domain=toy_gmm", "resume=last", "model=gan"]
+    assert resolve_resume(argv, cwd=tmp_path) == ["domain=toy_gmm", "model=gan", f"hydra.run.dir={newest}"]
+    assert newest_launch(tmp_path / "outputs" / "runs", ["seed=2"], sweep=False) is None
+    with pytest.raises(ConfigError, match="resume: no folder under"):
+        resolve_resume(["seed=2", "resume=last"], cwd=tmp_path)
+    with pytest.raises(ConfigError, match=r"resume: not a run folder \(no .hydra/\)"):
+        resolve_resume([f"resume={tmp_path}"], cwd=tmp_path)
+    assert resolve_resume([f"resume={newest}"]) == [f"hydra.run.dir={newest}"]
+    assert resolve_resume(["seed=1"]) == ["seed=1"]
+
+
+def test_a_bad_resume_is_one_line_and_exit_2(tmp_path):
+    done = subprocess.run(
+        [sys.executable, "-m", "gandi.main", "resume=last", "domain=toy_gmm"],
+        cwd=tmp_path, env=_env(), capture_output=True, text=True,
+    )  # fmt: skip
+    assert done.returncode == 2
+    assert done.stderr.strip() == (
+        f"error: resume: no folder under {tmp_path / 'outputs' / 'runs'} was launched with these overrides (got 'last')"
+    )
+    assert list(tmp_path.iterdir()) == []
