@@ -23,8 +23,9 @@ from collections.abc import Callable, Sequence
 from typing import TypeVar
 
 import numpy as np
-import pybullet
 import pybullet_data
+
+from gandi_tasks.quiet_pybullet import pybullet
 
 Vector = Sequence[float] | np.ndarray  # a position, an orientation or joint values
 

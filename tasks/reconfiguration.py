@@ -84,11 +84,11 @@ from dataclasses import dataclass, field
 from typing import cast
 
 import numpy as np
-import pybullet
 
 from gandi_tasks import pybullet_world as pw
 from gandi_tasks import side_grasp
 from gandi_tasks.base import Transition
+from gandi_tasks.quiet_pybullet import pybullet
 from gandi_tasks.seed_table_cache import cached_seed_table
 from gandi_tasks.side_grasp import (  # noqa: F401 (re-exported: read as module attributes)
     ARM_CHECKS,

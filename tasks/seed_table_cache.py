@@ -24,8 +24,8 @@ from pathlib import Path
 from types import ModuleType
 
 import numpy as np
-import pybullet
 
+from gandi_tasks.quiet_pybullet import pybullet
 from gandi_tasks.side_grasp import SeedTable
 
 CACHE_ENV = "GANDI_SEED_TABLE_CACHE"

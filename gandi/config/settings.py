@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
-from typing import Any
+from typing import Any, ClassVar
 
 from omegaconf import DictConfig, OmegaConf
 
@@ -41,6 +41,9 @@ class EvalSettings:
     n_samples: int = 2000  # the toy
     mmd_bandwidth: float = 0.2
     ratio_points: int = 5000
+
+    # the keys the toy's evaluation reads; planning reads the others
+    TOY_KEYS: ClassVar[frozenset[str]] = frozenset({"n_samples", "mmd_bandwidth", "ratio_points"})
 
     def eval_seeds(self) -> list[int]:
         return list(range(self.seed_start, self.seed_start + self.repetitions))

@@ -45,12 +45,13 @@ def load_checkpoint(path: str | os.PathLike, fmt: str, map_location: str = "cpu"
     path = Path(path)
     if not path.is_file():
         raise CheckpointError(f"{path}: no such checkpoint file")
+    remedy = f". {unreadable_remedy(path)}" if path.parent.name == "checkpoints" else ""  # a run folder's
     try:
         obj = torch.load(path, map_location=map_location, weights_only=True)
     except Exception as e:  # whatever a foreign file makes the unpickler raise (KeyError for a text file)
         raise CheckpointError(
             f"{path}: not a readable checkpoint (truncated, corrupt or another kind of file: "
-            f"{type(e).__name__}). {unreadable_remedy(path)}"
+            f"{type(e).__name__}){remedy}"
         ) from e
     if not isinstance(obj, dict) or obj.get("format") != fmt:
         found = obj.get("format") if isinstance(obj, dict) else type(obj).__name__

@@ -1,4 +1,5 @@
-"""Report on a Hydra multirun of a planning domain: ``python -m gandi.report <multirun folder>``.
+"""Report on a Hydra multirun: ``python -m gandi.report <multirun folder>``. A sweep of the toy
+gets the toy's report instead (``gandi.report.toy_report``); a planning domain's is this:
 
 Gathers every job's results.json, names the jobs that failed or never ran (against the
 cartesian product of the sweep in multirun.yaml), and writes into ``--out`` (default: the
@@ -24,7 +25,6 @@ stale pages).
 
 from __future__ import annotations
 
-import argparse
 import csv
 import io
 import itertools
@@ -37,7 +37,6 @@ from typing import Any
 import numpy as np
 from matplotlib.ticker import MaxNLocator
 
-from gandi.core.errors import CheckpointError
 from gandi.core.io import atomic_write, atomic_write_text
 from gandi.core.plots import plt
 from gandi.learn.registry import MODELS
@@ -54,6 +53,7 @@ from gandi.report.sweep_results import (
     missing_report,
     run_name,
 )
+from gandi.report.toy_report import is_toy, write_toy_report
 
 MODEL_ORDER = tuple(MODELS)  # the registry's order; models it does not know come after, by name
 MODEL_COLOURS = {name: spec.colour for name, spec in MODELS.items()}
@@ -275,6 +275,11 @@ def write_report(
     missing = missing_report(sweep)
     say(missing)
     written = [atomic_write_text(out / "missing_jobs.txt", missing)]
+    toy = {is_toy(job.results) for job in sweep.finished}
+    if toy == {True}:
+        return written + write_toy_report(sweep, out, model_rank, MODEL_COLOURS, say, save_figure)
+    if len(toy) > 1:
+        raise ReportError(f"{sweep.folder}: holds toy and planning runs; report them as separate sweeps")
     rows = csv_rows(sweep.finished)
     written.append(atomic_write_text(out / "results.csv", csv_text(rows)))
     if not rows:
@@ -316,54 +321,3 @@ def refresh_markdown(pages: Sequence[Path], check: bool) -> int:
     verb = "stale" if check else "rewrote"
     print("\n".join(f"{verb}: {p}" for p in stale) or "every table is current")
     return 1 if check and stale else 0
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m gandi.report", description=__doc__.split("\n\n")[0])
-    parser.add_argument(
-        "multirun", type=Path, nargs="?", help="the sweep folder (holds multirun.yaml and the job folders)"
-    )
-    parser.add_argument(
-        "--markdown",
-        type=Path,
-        nargs="+",
-        metavar="PAGE",
-        help="instead: regenerate the tables marked in these markdown pages from their CSVs (gandi.report.markdown)",
-    )
-    parser.add_argument("--check", action="store_true", help="with --markdown: only name the stale pages (exit 1)")
-    parser.add_argument("--out", type=Path, default=None, help="where to write the report (default: the sweep folder)")
-    parser.add_argument(
-        "--episodes",
-        type=int,
-        default=None,
-        help="samples.png and anytime.png: the jobs with this many episodes (default: the most)",
-    )
-    parser.add_argument(
-        "--n-obj",
-        type=int,
-        default=5,
-        help="samples.png, bin packing: the first episode with this many objects (default 5)",
-    )
-    parser.add_argument(
-        "--episode-seed",
-        type=int,
-        default=None,
-        help="samples.png: the instance of the experience-cache episode with this seed (default: "
-        "bin packing as --n-obj says, other domains the cache's first episode)",
-    )
-    args = parser.parse_args(argv)
-    if args.markdown:
-        return refresh_markdown(args.markdown, args.check)
-    if args.multirun is None:
-        parser.error("give the sweep folder, or --markdown PAGE...")
-    try:
-        written = write_report(args.multirun, args.out, args.episodes, args.n_obj, episode_seed=args.episode_seed)
-    except (ReportError, CheckpointError) as e:  # ExperienceError is a CheckpointError
-        print(f"error: {e}", file=sys.stderr)
-        return 1
-    print("wrote:\n" + "\n".join(f"  {p}" for p in written))
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

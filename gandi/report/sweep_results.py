@@ -17,6 +17,7 @@ from omegaconf import OmegaConf
 from gandi.learn.registry import MODELS
 
 REQUIRED_KEYS = ("domain", "model", "episodes", "seed", "success_rate", "ci95_low", "ci95_high", "repetitions")
+TOY_KEYS = ("domain", "model", "seed", "n_p", "n_q", "distance_to_p", "off_mode_fraction")
 # untrained models: their success rate does not depend on train.episodes
 EPISODE_FREE_MODELS = frozenset(name for name, spec in MODELS.items() if not spec.trained)
 
@@ -101,15 +102,17 @@ def expected_jobs(multirun_yaml: Path) -> list[dict[str, str]]:
 
 
 def read_results(path: Path) -> dict[str, Any]:
-    """A planning job's results.json, checked for the keys the report reads."""
+    """A job's results.json (a planning run's or the toy's), checked for the keys the report reads."""
     try:
         results = json.loads(path.read_text())
     except (json.JSONDecodeError, UnicodeDecodeError) as e:
         raise ReportError(f"{path}: not valid JSON: {e}") from e
-    absent = [k for k in REQUIRED_KEYS if k not in results]
+    toy = "distance_to_p" in results  # gandi.report.toy_report
+    absent = [k for k in (TOY_KEYS if toy else REQUIRED_KEYS) if k not in results]
     if absent:
-        raise ReportError(f"{path}: no {', '.join(absent)}; the report covers planning-domain results")
-    if results["model"] not in EPISODE_FREE_MODELS and results["episodes"] is None:
+        kind = "a toy run" if toy else "a planning run"
+        raise ReportError(f"{path}: no {', '.join(absent)}, which the report reads from {kind}'s results")
+    if not toy and results["model"] not in EPISODE_FREE_MODELS and results["episodes"] is None:
         raise ReportError(f"{path}: episodes is null for the learned model {results['model']!r}")
     return results
 

@@ -273,7 +273,10 @@ def diagnose(run: RunSettings, settings: DiagnoseSettings) -> dict[str, Any]:
     learned: dict[str, Callable[[], Sampler]] = {}
     if settings.checkpoint is not None:
         model = model_spec(run.model)
-        loaded = model.load_sampler(settings.checkpoint, run.device)
+        try:
+            loaded = model.load_sampler(settings.checkpoint, run.device)
+        except CheckpointError as e:
+            raise CheckpointError(f"diagnose.checkpoint: {e}") from e
         check_checkpoint_fits(settings.checkpoint, loaded, domain, model.fitted_width(domain, run.learn.options))
         setup = TrialSetup.for_run(run, run.planned, None)
         learned[run.model] = lambda: model.plan_with(domain, loaded, setup)

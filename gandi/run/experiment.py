@@ -21,6 +21,7 @@ class Experiment(Protocol):
     out: dict[str, Any]  # the run's results so far
     collects: bool  # whether it has experience to collect (planning: a trained model, or stage=collect)
     selects: bool  # whether it chooses among the trained weights (planning: a trained model)
+    eval_keys: frozenset[str]  # the eval.* keys it reads (the others get a warning when set)
 
     def collect(self) -> TrainingRequest | None:
         """Its experience, as the request for a sampler trained on it (None: nothing to train)."""

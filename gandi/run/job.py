@@ -90,6 +90,8 @@ def run_seeds(configs: list[DictConfig], workdirs: list[Path]) -> list[dict[str,
     with contextlib.ExitStack() as stack:
         for r in todo:
             stack.enter_context(r.started())
+        if todo:
+            warn_unread_eval_keys(todo[0])
         for r in todo:
             collect(r)
         for r in todo:
@@ -100,6 +102,19 @@ def run_seeds(configs: list[DictConfig], workdirs: list[Path]) -> list[dict[str,
             evaluate(r)
             write(r, time.perf_counter() - t0)
     return [cast(dict[str, Any], r.results) for r in runs]  # every run's written or read back
+
+
+def warn_unread_eval_keys(r: SeedRun) -> None:
+    """Warn of the ``eval.*`` keys given on the command line that the run's domain does not
+    read (the toy's metrics on a planning domain, selection on the toy)."""
+    from hydra.core.hydra_config import HydraConfig
+
+    if not HydraConfig.initialized() or r.experiment is None:
+        return
+    given = {o.partition("=")[0].lstrip("+~") for o in HydraConfig.get().overrides.task}
+    unread = sorted(k for k in given if k.startswith("eval.") and k.removeprefix("eval.") not in r.experiment.eval_keys)
+    if unread:
+        log.warning("%s: not read by domain %s; ignored", ", ".join(unread), r.settings.domain["name"])
 
 
 @dataclass

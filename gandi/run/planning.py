@@ -13,13 +13,13 @@
 from __future__ import annotations
 
 import logging
-from dataclasses import asdict
+from dataclasses import asdict, fields
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from gandi.config.settings import RunSettings
+from gandi.config.settings import EvalSettings, RunSettings
 from gandi.core.errors import ConfigError
 from gandi.core.progress import Progress
 from gandi.core.rng import collection_planner
@@ -153,6 +153,8 @@ def print_side_by_side(model: str, learned: dict[str, Any], uniform: dict[str, A
 
 class PlanningExperiment:
     """The planning experiment's stages (the module's docstring) for ``gandi.run.job``."""
+
+    eval_keys = frozenset(f.name for f in fields(EvalSettings)) - EvalSettings.TOY_KEYS
 
     def __init__(self, run: RunSettings, domain: PlanningDomain, workdir: Path, logger: TensorBoardLogger):
         self.run, self.domain, self.workdir, self.logger = run, domain, workdir, logger

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from gandi.config.settings import RunSettings
+from gandi.config.settings import EvalSettings, RunSettings
 from gandi.core.plots import sample_scatter
 from gandi.core.rng import Streams
 from gandi.evaluate.metrics import energy_distance, mmd_rbf, ratio_nmse
@@ -21,12 +21,21 @@ from gandi_tasks.toy_gmm import ToyGMM
 W_ERROR_METRIC = "nmse: E_q[(w_hat - w)^2] / E_q[w^2] on fresh q samples, w_hat clipped at 0"
 
 
+def summary_table(model: str, metrics: dict[str, Any]) -> str:
+    """The toy's numbers at the end of a run, as planning runs print theirs."""
+    columns = ("distance_to_p", "distance_floor", "mmd_to_p", "off_mode_fraction", "w_error")
+    header = f"{'sampler':16s} " + " ".join(f"{c:>17s}" for c in columns)
+    cells = ("-" if metrics[c] is None else f"{metrics[c]:.4f}" for c in columns)
+    return header + "\n" + f"{model:16s} " + " ".join(f"{c:>17s}" for c in cells)
+
+
 class ToyExperiment:
     """The toy's stages for ``gandi.run.job``: its experience is drawn, not searched for, and
     there are no epochs to choose among."""
 
     collects = True
     selects = False
+    eval_keys = EvalSettings.TOY_KEYS
 
     def __init__(self, run: RunSettings, domain: ToyGMM, workdir: Path, logger: TensorBoardLogger):
         self.run, self.domain, self.workdir, self.logger = run, domain, workdir, logger
@@ -78,6 +87,7 @@ class ToyExperiment:
             step=int(trained.info.get("epochs", 0)),
         )
         self.out.update(metrics)
+        print(summary_table(run.model, metrics), flush=True)
 
     def close(self) -> None:
         pass

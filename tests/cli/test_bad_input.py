@@ -152,7 +152,7 @@ def _one_line(err: str) -> str:
 @pytest.fixture(scope="module")
 def toy_checkpoint(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A toy GAN's epoch_001.pt: contexts of shape (0,), two action columns."""
-    from tests.helpers.cli import SMALL, gandi_cli
+    from helpers.cli import SMALL, gandi_cli
 
     folder = tmp_path_factory.mktemp("toy")
     gandi_cli(

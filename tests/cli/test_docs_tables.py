@@ -8,8 +8,8 @@ from pathlib import Path
 import pytest
 from helpers.cli import ROOT
 
+from gandi.report.command import main
 from gandi.report.markdown import MarkdownError, TableSpec, refreshed, table
-from gandi.report.sweep_report import main
 
 PAGES = sorted([ROOT / "README.md", *(ROOT / "docs").rglob("*.md")])
 

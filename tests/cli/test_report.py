@@ -24,6 +24,7 @@ from gandi.learn.gan import GANModule
 from gandi.learn.generator import GeneratorSampler
 from gandi.learn.options import ArchConfig, GanOptim
 from gandi.plan.experience import Episode, ExperienceCache
+from gandi.report.command import main
 from gandi.report.sample_figure import (
     N_SAMPLES,
     PANEL_WIDTH,
@@ -39,7 +40,7 @@ from gandi.report.sample_figure import (
 )
 from gandi.report.sample_layouts import LAYOUTS, bin_packing_layout, reconfiguration_layout, stow_layout
 from gandi.report.scenes import reconfiguration_moves, reconfiguration_unreachable
-from gandi.report.sweep_report import aggregate, csv_rows, main, sample_jobs, success_curves
+from gandi.report.sweep_report import aggregate, csv_rows, sample_jobs, success_curves
 from gandi.report.sweep_results import FinishedJob, ReportError, expected_jobs, gather
 from gandi_tasks.bin_packing import DEFAULT_GEOMETRY, BinPacking
 from gandi_tasks.reconfiguration import Reconfiguration

@@ -18,7 +18,10 @@ footer: |
   A run folder holding a finished run of the same settings is skipped: relaunch a sweep with
   hydra.sweep.dir=<its folder> to resume it. overwrite=true replaces a finished run.
   Then: python -m gandi.report <sweep folder>; python -m gandi.diagnose domain=<domain>.
-  Bad input exits with status 2 and one line; HYDRA_FULL_ERROR=1 shows the traceback.
+  Bad input exits with status 2 and one line (error: <key>: <what> (got <value>)), except
+  Hydra's own refusals while it composes (a wrong type, an unknown key or preset): several lines,
+  status 1. Ctrl-C prints the command that resumes the run (resume=<folder> or resume=last does
+  the same). HYDRA_FULL_ERROR=1 shows the traceback.
   Hydra's own flags: --hydra-help.
 template: |
   ${hydra.help.header}
