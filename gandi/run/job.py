@@ -29,8 +29,8 @@ from gandi.learn.checkpoint import TRAINER_FORMAT, load_checkpoint
 from gandi.learn.fitting import TrainedSampler, TrainingJob, TrainingRequest, fit_prepared, prepare_training
 from gandi.learn.logger import TensorBoardLogger
 from gandi.learn.registry import model_spec
-from gandi.run.cli import finished_already
 from gandi.run.experiment import Experiment, ExperimentFactory, experiment_factory
+from gandi.run.resume import finished_already
 from gandi.run.uniform_cache import SharedResults
 
 log = logging.getLogger("gandi")

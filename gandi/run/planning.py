@@ -43,7 +43,7 @@ from gandi.plan.experience import Episode, ExperienceCache, collect, labelled_ac
 from gandi.plan.instances import InstanceStore, instance_cache_dir
 from gandi.plan.samplers import domain_uniform_sampler, learned_actions
 from gandi.plan.search import Budget, PlannerSettings
-from gandi.run.cli import without_unset_added_keys
+from gandi.run.resume import without_unset_added_keys
 from gandi_tasks.base import PlanningDomain
 
 log = logging.getLogger(__name__)

@@ -21,7 +21,7 @@ from typing import Any, cast
 from omegaconf import DictConfig, OmegaConf
 
 from gandi.core.io import atomic_write_json
-from gandi.run.cli import BOOKKEEPING_KEYS, flat_config, under, without_unset_added_keys
+from gandi.run.resume import BOOKKEEPING_KEYS, flat_config, under, without_unset_added_keys
 
 # what an untrained sampler's results do not depend on: the GAN's training, and where the caches are
 IGNORED_KEYS = ("train", "collect.cache_dir", *BOOKKEEPING_KEYS)

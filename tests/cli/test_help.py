@@ -5,6 +5,7 @@ from __future__ import annotations
 import subprocess
 import sys
 
+import pytest
 from conftest import CONF, ROOT
 
 from gandi.run.cli import resolve_printed_config
@@ -53,3 +54,26 @@ def test_resolve_is_added_for_the_jobs_config_only():
     assert resolve_printed_config(["--cfg", "job", "--resolve"]) == ["--cfg", "job", "--resolve"]
     assert resolve_printed_config(["--cfg", "hydra"]) == ["--cfg", "hydra"]
     assert resolve_printed_config(["seed=1"]) == ["seed=1"]
+
+
+HEAVY = ("torch", "pybullet", "matplotlib")
+PRINT_HELP_AND_LIST_HEAVY = """
+import runpy, sys
+sys.argv = [sys.argv[1], "--help"]
+try:
+    runpy.run_module(sys.argv[0], run_name="__main__")
+except SystemExit as e:
+    assert e.code in (None, 0), e.code
+print("loaded:", " ".join(m for m in {heavy!r} if m in sys.modules))
+"""
+
+
+@pytest.mark.parametrize("module", ["gandi.main", "gandi.diagnose", "gandi.report"])
+def test_help_loads_neither_torch_nor_pybullet_nor_matplotlib(module):
+    done = subprocess.run(
+        [sys.executable, "-c", PRINT_HELP_AND_LIST_HEAVY.format(heavy=HEAVY), module],
+        cwd=ROOT, capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert "usage" in done.stdout.lower() or done.stdout.startswith("gandi: learn")
+    assert done.stdout.rstrip().splitlines()[-1] == "loaded:"

@@ -18,7 +18,7 @@ from pathlib import Path
 import pytest
 
 from gandi.core.errors import ConfigError
-from gandi.run.cli import newest_launch, resolve_resume
+from gandi.run.resume import newest_launch, resolve_resume
 
 TOY_GAN = [
     "domain=toy_gmm",

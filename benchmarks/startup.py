@@ -1,0 +1,42 @@
+"""Start-up times of the command lines: ``--help`` of gandi, gandi.diagnose and gandi.report
+(none loads torch, pybullet or matplotlib), and for comparison the import of what a run
+loads. Each is the best of ``--repeats`` fresh processes, in seconds.
+
+    python benchmarks/startup.py [--repeats 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import time
+
+COMMANDS = {
+    "python -m gandi.main --help": [sys.executable, "-m", "gandi.main", "--help"],
+    "python -m gandi.diagnose --help": [sys.executable, "-m", "gandi.diagnose", "--help"],
+    "python -m gandi.report --help": [sys.executable, "-m", "gandi.report", "--help"],
+    "import gandi.run.job (a run's code)": [sys.executable, "-c", "import gandi.run.job"],
+    "import gandi.run.diagnose (pybullet too)": [sys.executable, "-c", "import gandi.run.diagnose"],
+}
+
+
+def best_of(command: list[str], repeats: int) -> float:
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        subprocess.run(command, check=True, capture_output=True)
+        times.append(time.perf_counter() - t0)
+    return min(times)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--repeats", type=int, default=3)
+    args = parser.parse_args()
+    for name, command in COMMANDS.items():
+        print(f"{name:45s} {best_of(command, args.repeats):6.2f} s", flush=True)
+
+
+if __name__ == "__main__":
+    main()
