@@ -40,19 +40,23 @@ def unreadable_remedy(path: Path) -> str:
     )
 
 
+class UnreadableCheckpoint(CheckpointError):
+    """A checkpoint file that does not load; the message says how a run folder recovers."""
+
+    def __init__(self, path: Path, reason: str):
+        self.path, self.reason = path, reason
+        super().__init__(f"{path}: not a readable checkpoint ({reason}). {unreadable_remedy(path)}")
+
+
 def load_checkpoint(path: str | os.PathLike, fmt: str, map_location: str = "cpu") -> dict[str, Any]:
     """Load a checkpoint of format ``fmt``; a missing, truncated or foreign file raises CheckpointError."""
     path = Path(path)
     if not path.is_file():
         raise CheckpointError(f"{path}: no such checkpoint file")
-    remedy = f". {unreadable_remedy(path)}" if path.parent.name == "checkpoints" else ""  # a run folder's
     try:
         obj = torch.load(path, map_location=map_location, weights_only=True)
     except Exception as e:  # whatever a foreign file makes the unpickler raise (KeyError for a text file)
-        raise CheckpointError(
-            f"{path}: not a readable checkpoint (truncated, corrupt or another kind of file: "
-            f"{type(e).__name__}){remedy}"
-        ) from e
+        raise UnreadableCheckpoint(path, f"truncated, corrupt or another kind of file: {type(e).__name__}") from e
     if not isinstance(obj, dict) or obj.get("format") != fmt:
         found = obj.get("format") if isinstance(obj, dict) else type(obj).__name__
         raise CheckpointError(f"{path}: expected a {fmt!r} checkpoint, found {found!r}")

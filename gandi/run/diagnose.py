@@ -48,6 +48,7 @@ from gandi.core.io import atomic_write_json
 from gandi.core.rng import Streams
 from gandi.core.stats import wilson_interval
 from gandi.evaluate.trials import TrialSetup
+from gandi.learn.checkpoint import UnreadableCheckpoint
 from gandi.learn.registry import model_spec
 from gandi.plan.domains import PLANNING_DOMAINS, make_planning_domain
 from gandi.plan.instances import InstanceStore
@@ -275,6 +276,8 @@ def diagnose(run: RunSettings, settings: DiagnoseSettings) -> dict[str, Any]:
         model = model_spec(run.model)
         try:
             loaded = model.load_sampler(settings.checkpoint, run.device)
+        except UnreadableCheckpoint as e:  # the user's file: no run folder to recover
+            raise CheckpointError(f"diagnose.checkpoint: not a readable checkpoint ({e.reason}) (got {e.path})") from e
         except CheckpointError as e:
             raise CheckpointError(f"diagnose.checkpoint: {e}") from e
         check_checkpoint_fits(settings.checkpoint, loaded, domain, model.fitted_width(domain, run.learn.options))
