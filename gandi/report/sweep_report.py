@@ -25,8 +25,6 @@ stale pages).
 
 from __future__ import annotations
 
-import csv
-import io
 import itertools
 import sys
 from collections.abc import Callable, Sequence
@@ -49,6 +47,7 @@ from gandi.report.sweep_results import (
     REQUIRED_KEYS,
     FinishedJob,
     ReportError,
+    csv_text,
     gather,
     missing_report,
     run_name,
@@ -105,14 +104,6 @@ def csv_rows(jobs: Sequence[FinishedJob]) -> list[dict[str, Any]]:
         for job in jobs
     ]
     return sorted(rows, key=lambda r: (model_rank(r["model"]), episodes_rank(r["episodes"]), r["seed"], r["job"]))
-
-
-def csv_text(rows: Sequence[dict[str, Any]]) -> str:
-    buf = io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=CSV_COLUMNS, lineterminator="\n")
-    writer.writeheader()
-    writer.writerows({k: "" if r[k] is None else r[k] for k in CSV_COLUMNS} for r in rows)
-    return buf.getvalue()
 
 
 def aggregate(rows: Sequence[dict[str, Any]]) -> list[Point]:
@@ -281,7 +272,7 @@ def write_report(
     if len(toy) > 1:
         raise ReportError(f"{sweep.folder}: holds toy and planning runs; report them as separate sweeps")
     rows = csv_rows(sweep.finished)
-    written.append(atomic_write_text(out / "results.csv", csv_text(rows)))
+    written.append(atomic_write_text(out / "results.csv", csv_text(rows, CSV_COLUMNS)))
     if not rows:
         say("no finished jobs: no summary table or figures")
         return written

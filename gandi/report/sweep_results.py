@@ -3,6 +3,8 @@ ones (against the cartesian product of the sweep in multirun.yaml)."""
 
 from __future__ import annotations
 
+import csv
+import io
 import itertools
 import json
 import sys
@@ -178,3 +180,12 @@ def missing_report(sweep: Sweep) -> str:
         lines.append("# no multirun.yaml: jobs whose folder is absent altogether cannot be named")
     lines += [job.describe(sweep.swept_keys) for job in sweep.missing]
     return "\n".join(lines) + "\n"
+
+
+def csv_text(rows: Sequence[dict[str, Any]], columns: Sequence[str]) -> str:
+    """``rows`` as CSV with these columns, None as an empty cell."""
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=columns, lineterminator="\n")
+    writer.writeheader()
+    writer.writerows({k: "" if r[k] is None else r[k] for k in columns} for r in rows)
+    return buf.getvalue()

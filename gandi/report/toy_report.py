@@ -11,8 +11,6 @@ hands over to when every finished job is a toy run:
 
 from __future__ import annotations
 
-import csv
-import io
 import statistics
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
@@ -22,7 +20,7 @@ import numpy as np
 
 from gandi.core.io import atomic_write_text
 from gandi.core.plots import plt
-from gandi.report.sweep_results import FinishedJob, Sweep, run_name
+from gandi.report.sweep_results import FinishedJob, Sweep, csv_text, run_name
 
 TOY_COLUMNS = (
     "model",
@@ -51,14 +49,6 @@ def toy_rows(jobs: Sequence[FinishedJob], model_rank: Callable[[str], Any]) -> l
     """One row per finished job, by model, n_p, seed."""
     rows = [{**{k: job.results.get(k) for k in TOY_COLUMNS}, "job": run_name(job.folder)} for job in jobs]
     return sorted(rows, key=lambda r: (model_rank(r["model"]), r["n_p"], r["seed"], r["job"]))
-
-
-def toy_csv(rows: Sequence[dict[str, Any]]) -> str:
-    buf = io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=TOY_COLUMNS, lineterminator="\n")
-    writer.writeheader()
-    writer.writerows({k: "" if r[k] is None else r[k] for k in TOY_COLUMNS} for r in rows)
-    return buf.getvalue()
 
 
 def _groups(rows: Sequence[dict[str, Any]]) -> dict[str, dict[int, list[dict[str, Any]]]]:
@@ -121,7 +111,7 @@ def write_toy_report(
 ) -> list[Path]:
     """results.csv, summary.txt and toy.png of a toy sweep into ``out``."""
     rows = toy_rows(sweep.finished, model_rank)
-    written = [atomic_write_text(out / "results.csv", toy_csv(rows))]
+    written = [atomic_write_text(out / "results.csv", csv_text(rows, TOY_COLUMNS))]
     table = toy_summary(rows)
     say(table)
     written.append(atomic_write_text(out / "summary.txt", table))

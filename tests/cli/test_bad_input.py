@@ -11,7 +11,9 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -84,12 +86,12 @@ BAD_INPUTS = [
 ]
 
 
-def _run_cli(monkeypatch: pytest.MonkeyPatch, args: list[str]) -> int:
-    """``python -m gandi.main <args>`` in this process; its exit status."""
-    monkeypatch.setattr(sys, "argv", ["gandi.main", *args])
+def _run_cli(monkeypatch: pytest.MonkeyPatch, args: list[str], entry: Callable[[], Any] | None = None) -> int:
+    """``python -m gandi.main <args>`` (or another Hydra entry point) in this process; its exit status."""
+    monkeypatch.setattr(sys, "argv", ["gandi", *args])
     monkeypatch.delenv("HYDRA_FULL_ERROR", raising=False)
     with pytest.raises(SystemExit) as exit_info:
-        gandi_main.main()
+        (entry or gandi_main.main)()
     code = exit_info.value.code
     return code if isinstance(code, int) else 1
 
@@ -132,17 +134,6 @@ def _env() -> dict[str, str]:
 # checkpoints: the right format, fitting the domain
 
 
-def _run_diagnose(monkeypatch: pytest.MonkeyPatch, args: list[str]) -> int:
-    from gandi.run import diagnose
-
-    monkeypatch.setattr(sys, "argv", ["gandi.diagnose", *args])
-    monkeypatch.delenv("HYDRA_FULL_ERROR", raising=False)
-    with pytest.raises(SystemExit) as exit_info:
-        diagnose.main()
-    code = exit_info.value.code
-    return code if isinstance(code, int) else 1
-
-
 def _one_line(err: str) -> str:
     lines = err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: ") and "Traceback" not in err, err
@@ -176,7 +167,9 @@ def test_a_foreign_diagnose_checkpoint_is_one_line_before_any_work(
         f"hydra.run.dir={tmp_path / 'run'}",
         f"collect.cache_dir={tmp_path / 'cache'}",
     ]
-    assert _run_diagnose(monkeypatch, args) == OURS
+    from gandi.run import diagnose
+
+    assert _run_cli(monkeypatch, args, diagnose.main) == OURS
     line = _one_line(capsys.readouterr().err)
     assert str(given) in line
     assert ("not a readable checkpoint" if checkpoint == "text" else "contexts of shape (0,)") in line
