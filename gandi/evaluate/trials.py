@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import logging
+import signal
 from collections import Counter
 from collections.abc import Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
@@ -141,7 +142,11 @@ class TrialRunner:
         if not isinstance(workers, int) or workers < 1:
             raise ConfigError(f"eval.workers: must be an integer >= 1 (got {workers!r})")
         self.setup, self.progress_every_seconds = setup, progress_every_seconds
-        self.pool = ProcessPoolExecutor(workers, mp_context=get_context("spawn")) if workers > 1 else None
+        self.pool = (
+            ProcessPoolExecutor(workers, mp_context=get_context("spawn"), initializer=_leave_ctrl_c_to_the_parent)
+            if workers > 1
+            else None
+        )
 
     def run(
         self, sampler_spec: str, seeds: Sequence[int], label: str = "", progress: Progress | None = None
@@ -164,8 +169,15 @@ class TrialRunner:
         return trials
 
     def close(self) -> None:
+        """Stop the workers; trials not yet begun (an interrupted run's) are dropped."""
         if self.pool is not None:
-            self.pool.shutdown()
+            self.pool.shutdown(cancel_futures=True)
+
+
+def _leave_ctrl_c_to_the_parent() -> None:
+    """A worker ignores SIGINT: Ctrl-C reaches the whole process group, and the parent alone
+    reports it and stops the pool (its running trials finish, the queued ones are dropped)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def select_epoch(successes: Mapping[int, int]) -> int:

@@ -11,7 +11,8 @@ from helpers.cli import SMALL, gandi_cli, run_module
 def test_the_report_on_a_toy_sweep_writes_its_csv_summary_and_curves(tmp_path):
     sweep = tmp_path / "sweep"
     done = gandi_cli(
-        "--multirun", *SMALL, "model=gandi", "domain.n_p=20,40", "eval.repetitions=5", f"hydra.sweep.dir={sweep}",
+        "--multirun", *SMALL, "model=gandi", "model.importance.max_epochs=200", "domain.n_p=20,40",
+        "eval.repetitions=5", f"hydra.sweep.dir={sweep}",
         cwd=tmp_path,
     )  # fmt: skip
     tables = [line for line in done.stdout.splitlines() if line.startswith("sampler ") and "distance_to_p" in line]
