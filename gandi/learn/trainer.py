@@ -11,6 +11,7 @@ Trainer's own seeded generator, so shuffling is part of the resumable state.
 
 from __future__ import annotations
 
+import ast
 import logging
 import math
 import random
@@ -222,7 +223,7 @@ class Trainer:
 
     def _restore(self, path: Path) -> None:
         state = load_checkpoint(path, TRAINER_FORMAT, map_location=str(self.device))
-        if state.get("fingerprint", {}) != self.fingerprint:
+        if not same_fingerprint(state.get("fingerprint", {}), self.fingerprint):
             saved = state.get("fingerprint", {})
             keys = sorted(k for k in set(saved) | set(self.fingerprint) if saved.get(k) != self.fingerprint.get(k))
             raise ConfigError(
@@ -314,3 +315,26 @@ class Trainer:
         return FitResult(
             self.epoch, self.global_step, self.global_step - start_step, time.perf_counter() - t0, start_epoch, metrics
         )
+
+
+def same_fingerprint(saved: dict[str, Any], current: dict[str, Any]) -> bool:
+    """Whether a ``last.pt`` written under ``saved`` resumes under ``current``. A setting one
+    lacks and the other holds as null is no difference: a key added since at its null default
+    (``model.importance.node_cap``) leaves earlier runs resumable, as it leaves finished runs
+    finished (``gandi.run.resume.changed_keys``)."""
+    return _without_nulls(saved) == _without_nulls(current)
+
+
+def _without_nulls(node: Any) -> Any:
+    """``node`` with its null dict entries dropped, at any depth; fingerprint values are the
+    ``repr`` of plain containers, read back with ``ast.literal_eval``."""
+    if isinstance(node, str):
+        try:
+            node = ast.literal_eval(node)
+        except (ValueError, SyntaxError):
+            return node
+    if isinstance(node, dict):
+        return {k: _without_nulls(v) for k, v in node.items() if v is not None and v != "None"}
+    if isinstance(node, (list, tuple)):
+        return [_without_nulls(v) for v in node]
+    return node

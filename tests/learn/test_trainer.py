@@ -121,6 +121,20 @@ def test_resume_refuses_a_different_configuration(tmp_path):
         trainer.fit(_module(), _data(), resume_from=tmp_path / "last.pt")
 
 
+def test_resume_accepts_a_key_added_since_at_its_null_default(tmp_path):
+    before = {"model": repr({"name": "gandi", "importance": {"alpha": 0.0}}), "seed": "0"}
+    Trainer(max_epochs=2, seed=0, callbacks=[ModelCheckpoint(tmp_path)], fingerprint=before).fit(_module(), _data())
+    now = {"model": repr({"name": "gandi", "importance": {"alpha": 0.0, "node_cap": None}}), "seed": "0"}
+    result = Trainer(max_epochs=3, seed=0, callbacks=[ModelCheckpoint(tmp_path)], fingerprint=now).fit(
+        _module(), _data(), resume_from=tmp_path / "last.pt"
+    )
+    assert result.resumed_from_epoch == 2
+    capped = {"model": repr({"name": "gandi", "importance": {"alpha": 0.0, "node_cap": 2.0}}), "seed": "0"}
+    trainer = Trainer(max_epochs=4, seed=0, callbacks=[ModelCheckpoint(tmp_path)], fingerprint=capped)
+    with pytest.raises(ConfigError, match=r"last.pt.*differs in: model"):
+        trainer.fit(_module(), _data(), resume_from=tmp_path / "last.pt")
+
+
 def test_truncated_checkpoint_names_the_file(tmp_path):
     _fit(tmp_path, max_epochs=1)
     path = tmp_path / "epoch_001.pt"
