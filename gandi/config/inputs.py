@@ -14,7 +14,7 @@ import math
 import os
 import tempfile
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
@@ -46,10 +46,11 @@ RANGES: dict[str, tuple[float, bool]] = {
 UNIT_INTERVALS = {"optim.betas": (0.0, 1.0)}
 
 
-def check_interpolations(cfg: DictConfig) -> None:
-    """Every ``${...}`` of the config resolves."""
+def resolved(cfg: DictConfig) -> dict[str, Any]:
+    """The config as plain containers, every ``${...}`` resolved (ConfigError naming the key
+    of one that does not)."""
     try:
-        OmegaConf.to_container(cfg, resolve=True)
+        return cast(dict[str, Any], OmegaConf.to_container(cfg, resolve=True))
     except OmegaConfBaseException as e:
         key = getattr(e, "full_key", None) or "the config"
         what = str(e).splitlines()[0]
@@ -72,9 +73,9 @@ def leaves(node: Any, prefix: str = "") -> list[tuple[str, Any]]:
     return [(prefix[:-1], node)]
 
 
-def check_numbers(cfg: DictConfig) -> None:
-    """Every number finite and within int64; those whose names imply a range, in it."""
-    plain = OmegaConf.to_container(cfg, resolve=True)
+def check_numbers(plain: dict[str, Any]) -> None:
+    """Every number of a resolved config finite and within int64; those whose names imply a
+    range, in it."""
     for key, value in leaves(plain):
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             continue
@@ -117,7 +118,7 @@ def check_folder(key: str, path: Any) -> None:
 
 
 def check_inputs(cfg: DictConfig) -> None:
-    """The checks of this module, interpolations first (the others read resolved values)."""
-    check_interpolations(cfg)
-    check_numbers(cfg)
-    check_folder("collect.cache_dir", cfg.collect.cache_dir)
+    """The checks of this module, on the config resolved once."""
+    plain = resolved(cfg)
+    check_numbers(plain)
+    check_folder("collect.cache_dir", plain["collect"]["cache_dir"])

@@ -9,12 +9,12 @@ import os
 import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, NoReturn, TypeVar
 
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
-from gandi.config.inputs import folder_problem
+from gandi.config.inputs import check_folder
 from gandi.core.errors import CheckpointError, ConfigError
 from gandi.core.progress import where_now
 from gandi.plan.experience import ExperienceError
@@ -47,8 +47,7 @@ def command_line(argv: list[str]) -> list[str]:
     try:
         return resolve_printed_config(resolve_resume(argv))
     except ConfigError as e:
-        print(f"error: {e}", file=sys.stderr)
-        sys.exit(EXIT_BAD_INPUT)
+        exit_bad_input(e)
 
 
 def asks_for_help(argv: list[str]) -> bool:
@@ -85,8 +84,7 @@ def one_line_errors(task: Task) -> Task:
             run_dir = _run_dir()
             if isinstance(e, USER_ERRORS):
                 discard_unused_run_dir(run_dir)
-                print(f"error: {e}", file=sys.stderr)
-                sys.exit(EXIT_BAD_INPUT)
+                exit_bad_input(e)
             if isinstance(e, KeyboardInterrupt):
                 print(f"interrupted at {where_now()}; resume with: {resume_command()}", file=sys.stderr)
                 sys.exit(EXIT_INTERRUPTED)
@@ -98,6 +96,11 @@ def one_line_errors(task: Task) -> Task:
             sys.exit(EXIT_FAILED)
 
     return wrapper  # type: ignore[return-value]
+
+
+def exit_bad_input(error: Exception) -> NoReturn:
+    print(f"error: {error}", file=sys.stderr)
+    sys.exit(EXIT_BAD_INPUT)
 
 
 def _what_failed(e: OSError) -> str:
@@ -118,14 +121,12 @@ class OutputFolderCheck(Callback):
 
 
 def _check_output_folder(key: str, path: str) -> None:
-    problem = folder_problem(path)
-    if problem is None:
-        return
-    error = ConfigError(f"{key}: {problem} (got {path!r})")
-    if os.environ.get("HYDRA_FULL_ERROR") == "1":
-        raise error
-    print(f"error: {error}", file=sys.stderr)
-    sys.exit(EXIT_BAD_INPUT)
+    try:
+        check_folder(key, path)
+    except ConfigError as e:
+        if os.environ.get("HYDRA_FULL_ERROR") == "1":
+            raise
+        exit_bad_input(e)
 
 
 def _run_dir() -> Path | None:

@@ -196,14 +196,10 @@ def train(runs: list[SeedRun]) -> None:
     """3. Each run's sampler, trained and checkpointed every epoch; the seeds as one batch where
     the model allows (their train seconds are the batch's)."""
     enter_stage("train")
-    for r in runs:
-        if isinstance(r.training, TrainedSampler):  # nothing to train (the uniform sampler)
-            r.trained = r.training
     training = [r for r in runs if isinstance(r.training, TrainingJob)]
-    trained = fit_prepared([r.training for r in training if isinstance(r.training, TrainingJob)])
-    for r, sampler in zip(training, trained):
-        r.trained = sampler
-    for r in runs:
+    trained = iter(fit_prepared([cast(TrainingJob, r.training) for r in training]))
+    for r in runs:  # a TrainedSampler already: nothing to train (the uniform sampler)
+        r.trained = next(trained) if isinstance(r.training, TrainingJob) else r.training
         if r.trained is not None:
             r.out["training"] = r.trained.info
             if "train_seconds" in r.trained.info:

@@ -72,13 +72,12 @@ def resume_command(argv: list[str] | None = None) -> str:
     argv = list(sys.argv if argv is None else argv)
     script = Path(argv[0])
     command = [script.name] if script.suffix != ".py" else ["python", "-m", f"gandi.{script.stem}"]
-    sweep = HydraConfig.initialized() and HydraConfig.get().mode == RunMode.MULTIRUN
-    key = "hydra.sweep.dir" if sweep else "hydra.run.dir"
+    sweep, folder = False, "<the run folder>"
     if HydraConfig.initialized():
         hydra = HydraConfig.get()
+        sweep = hydra.mode == RunMode.MULTIRUN
         folder = hydra.sweep.dir if sweep else hydra.runtime.output_dir
-    else:
-        folder = "<the run folder>"
+    key = "hydra.sweep.dir" if sweep else "hydra.run.dir"
     kept = [a for a in argv[1:] if not a.startswith((f"{key}=", "resume="))]
     return shlex.join([*command, *kept, f"{key}={Path(folder).resolve()}"])
 
