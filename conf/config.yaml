@@ -22,8 +22,10 @@ stage: all         # all | collect | train (planning domains: only collect searc
                    #   and train, checkpoints and training numbers without selection or evaluation)
 
 collect:                   # search experience with the uniform sampler (planning domains)
-  cache_dir: outputs/cache # shared by runs; keyed by domain, planner and seeds
-  seed_start: 0            # training instances use seeds from here on
+  cache_dir: outputs/cache # shared by runs; keyed by domain, planner and first seed
+  seed_start: 0            # training instances use seeds from here on: training seed s from seed_start + s * seed_stride
+  seed_stride: 10000       # each training seed's own range of instance seeds (so its own episodes)
+  shared_across_seeds: false  # true: every training seed learns from the episodes of seed_start (the old convention)
   max_searches: 10000      # give up if this many searches yield too few successes
   cache_instances: true    # keep costly instances (stow) under cache_dir/instances, shared by runs
   progress_every_seconds: 5

@@ -3,6 +3,7 @@ mmd_bandwidth: 0.2    # Gaussian-kernel bandwidth of distance_to_p (p's std by d
 ratio_points: 5000    # fresh q points for w_error
 # planning domains
 repetitions: 100          # held-out instances in the final evaluation
+planner_seeds: null       # searches of each of them, each with its own planner stream, for the sampler and uniform alike (null: 1)
 seed_start: 1000000       # their seeds start here (disjoint from training and selection)
 select_every: 10          # test every N-th epoch's weights (the paper: every epoch); null = last only
 select_trials: 10         # selection instances per tested epoch (the paper: 10)

@@ -36,6 +36,8 @@ RANGES: dict[str, tuple[float, bool]] = {
     "eval.mmd_bandwidth": (0, False),
     "eval.ratio_points": (1, True),
     "collect.max_searches": (1, True),
+    "collect.seed_stride": (1, True),
+    "eval.planner_seeds": (1, True),
     "diagnose.instances": (1, True),
     "diagnose.draws_per_state": (1, True),
     "diagnose.classify_per_state": (1, True),

@@ -27,6 +27,7 @@ class EvalSettings:
     """Selection and final evaluation by planning, and the toy's metrics (the ``eval`` group)."""
 
     repetitions: int = 100
+    planner_seeds: int | None = None  # searches of each held-out instance, each its own planner stream (null: 1)
     seed_start: int = 1_000_000
     select_every: int | None = 10
     select_trials: int = 10
@@ -45,6 +46,10 @@ class EvalSettings:
     # the keys the toy's evaluation reads; planning reads the others
     TOY_KEYS: ClassVar[frozenset[str]] = frozenset({"n_samples", "mmd_bandwidth", "ratio_points"})
 
+    @property
+    def searches_per_instance(self) -> int:
+        return 1 if self.planner_seeds is None else self.planner_seeds
+
     def eval_seeds(self) -> list[int]:
         return list(range(self.seed_start, self.seed_start + self.repetitions))
 
@@ -58,9 +63,19 @@ class CollectSettings:
 
     cache_dir: str = "outputs/cache"
     seed_start: int = 0
+    seed_stride: int = 10_000  # training seed s collects from seed_start + s * seed_stride, at most this many
+    shared_across_seeds: bool = False  # true: every training seed learns from the same episodes (before 2026-12-20)
     max_searches: int = 10000
     cache_instances: bool = True
     progress_every_seconds: float = 5.0
+
+    def first_seed(self, run_seed: int) -> int:
+        """The first instance seed the training seed ``run_seed`` collects its episodes from."""
+        return self.seed_start if self.shared_across_seeds else self.seed_start + run_seed * self.seed_stride
+
+    def seed_end(self, run_seed: int) -> int | None:
+        """The end of ``run_seed``'s collection range (None: unbounded, the shared convention)."""
+        return None if self.shared_across_seeds else self.first_seed(run_seed) + self.seed_stride
 
 
 @dataclass(frozen=True)
@@ -178,6 +193,10 @@ def training_fingerprint(cfg: DictConfig) -> dict[str, str]:
         value = OmegaConf.select(cfg, key)
         value = OmegaConf.to_container(value, resolve=True) if isinstance(value, DictConfig) else value
         out[key] = repr(value)
+    collect = _group(CollectSettings, "collect", cfg.collect)
+    first = collect.first_seed(int(cfg.seed))
+    if cfg.domain.name in PLANNING_DOMAINS and first != collect.seed_start:  # a seed's own episodes (absent: shared)
+        out["collect.first_seed"] = repr(first)
     return out
 
 

@@ -25,9 +25,10 @@ class Streams:
 
     seed: int
 
-    def planner(self, instance_seed: int) -> np.random.Generator:
-        """The planner's rng for one selection, evaluation or diagnostics search of an instance."""
-        return np.random.default_rng([self.seed, instance_seed])
+    def planner(self, instance_seed: int, repeat: int = 0) -> np.random.Generator:
+        """The planner's rng for one selection, evaluation or diagnostics search of an instance;
+        ``repeat`` r > 0 is the r-th further, independent search of it (``eval.planner_seeds``)."""
+        return np.random.default_rng([self.seed, instance_seed] if repeat == 0 else [self.seed, instance_seed, repeat])
 
     def bootstrap(self) -> np.random.Generator:
         """GANDI's resampling of the pool in proportion to w_hat."""

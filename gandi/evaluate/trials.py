@@ -50,9 +50,10 @@ class Trial:
     feasible_by_depth: Mapping[int, int] = field(default_factory=dict)  # depth -> feasible ones among them
     checks: int = 0  # arm checks (IK + collision), the sampler's included
     needed: Mapping[str, int] = field(default_factory=dict)  # on success: the least count budget per unit
+    repeat: int = 0  # which of the instance's planner streams (``eval.planner_seeds``)
 
     @classmethod
-    def from_search(cls, seed: int, result: SearchResult) -> Trial:
+    def from_search(cls, seed: int, result: SearchResult, repeat: int = 0) -> Trial:
         s = result.stats
         return cls(
             seed,
@@ -65,6 +66,7 @@ class Trial:
             dict(s.feasible_by_depth),
             s.checks,
             dict(s.needed),
+            repeat,
         )
 
 
@@ -120,15 +122,14 @@ def _sampler(spec: str, domain: Any, setup: TrialSetup) -> Sampler:
     return model.plan_with(domain, _loaded[key], setup)  # a fresh sampler (and buffer) per trial
 
 
-def run_trial(setup: TrialSetup, sampler_spec: str, seed: int) -> Trial:
-    """Plan instance ``seed`` once."""
+def run_trial(setup: TrialSetup, sampler_spec: str, seed: int, repeat: int = 0) -> Trial:
+    """Plan instance ``seed`` once, with its planner stream number ``repeat``."""
     key, domain = _domain(setup.domain_cfg)
     if (key, seed) not in _instances:
         _instances[(key, seed)] = InstanceStore(domain, setup.instance_dir).get(seed)
-    result = setup.planner.plan(
-        domain, _instances[(key, seed)], _sampler(sampler_spec, domain, setup), Streams(setup.run_seed).planner(seed)
-    )
-    return Trial.from_search(seed, result)
+    rng = Streams(setup.run_seed).planner(seed, repeat)
+    result = setup.planner.plan(domain, _instances[(key, seed)], _sampler(sampler_spec, domain, setup), rng)
+    return Trial.from_search(seed, result, repeat)
 
 
 def _run_trial_args(args: tuple) -> Trial:
@@ -149,14 +150,20 @@ class TrialRunner:
         )
 
     def run(
-        self, sampler_spec: str, seeds: Sequence[int], label: str = "", progress: Progress | None = None
+        self,
+        sampler_spec: str,
+        seeds: Sequence[int],
+        label: str = "",
+        progress: Progress | None = None,
+        repeats: int = 1,
     ) -> list[Trial]:
-        """One trial per seed; progress shown under ``label`` (or counted on ``progress``)."""
-        jobs = [(self.setup, sampler_spec, int(s)) for s in seeds]
+        """``repeats`` trials per seed, each with its own planner stream; progress shown under
+        ``label`` (or counted on ``progress``)."""
+        jobs = [(self.setup, sampler_spec, int(s), r) for s in seeds for r in range(repeats)]
         results = map(_run_trial_args, jobs) if self.pool is None else self.pool.map(_run_trial_args, jobs)
         own = progress is None and bool(label)
         if own:
-            progress = Progress(label, len(jobs), "instances", log, self.progress_every_seconds)
+            progress = Progress(label, len(jobs), "trials", log, self.progress_every_seconds)
         trials: list[Trial] = []
         solved = 0
         for trial in results:
@@ -214,6 +221,7 @@ def summarize(trials: Sequence[Trial], budget: Budget | None = None) -> dict[str
         "ci95_high": high,
         "ci_method": "wilson",
         "repetitions": n,
+        "instances": len({t.seed for t in trials}),
         "successes": successes,
         "mean_planning_seconds": float(np.mean([t.seconds for t in trials])),
         "mean_expansions": float(np.mean([t.expansions for t in trials])),

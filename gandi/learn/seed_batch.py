@@ -31,7 +31,7 @@ from torch import nn
 
 from gandi.learn.gan import GANModule, ema_step
 from gandi.learn.nets import ConditionalNet
-from gandi.learn.trainer import BatchSource, FitResult, Trainer
+from gandi.learn.trainer import BatchSource, FitResult, ShuffledBatches, Trainer
 
 
 class NotInStep(ValueError):
@@ -238,8 +238,8 @@ def fit_seed_batch(
         for t in trainers
     ):
         raise NotInStep("the seeds stand at different epochs or differ in budget")
-    if len({len(s) for s in sources}) != 1:
-        raise NotInStep("the seeds differ in batches an epoch")
+    if len({(len(s), s.n if isinstance(s, ShuffledBatches) else None) for s in sources}) != 1:
+        raise NotInStep("the seeds differ in batches an epoch or in rows (each seed its own episodes)")
     batch = SeedBatchedGAN(modules, [t.optimizers for t in trainers])
     for i, t in enumerate(trainers):  # a seed's last.pt holds its slice of the batch's Adam state
         t.before_state_dict = functools.partial(batch.copy_optimizer_state_into, i, t.optimizers)

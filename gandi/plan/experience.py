@@ -209,10 +209,12 @@ def collect(
     run_episode: Callable[[int], Episode | None],
     max_searches: int | None = None,
     progress_every_seconds: float = 5.0,
+    seed_end: int | None = None,
 ) -> list[Episode]:
     """Extend ``cache`` until it holds ``n_success`` successful episodes; return the first n.
 
     ``run_episode(seed)`` plans one instance and returns its labelled episode, or None on failure.
+    The instance seeds stay below ``seed_end`` (a training seed's own range), if given.
     """
     if n_success < 1:
         raise ConfigError(f"train.episodes: must be >= 1 (got {n_success})")
@@ -225,6 +227,12 @@ def collect(
                 f"(collect.max_searches={max_searches}); raise the planner budget or the limit"
             )
         seed = int(cache.manifest["next_seed"])
+        if seed_end is not None and seed >= seed_end:
+            raise RuntimeError(
+                f"collect: only {cache.n_success} successes in this training seed's instance range "
+                f"[{cache.fields['seed_start']}, {seed_end}) (collect.seed_stride); raise collect.seed_stride "
+                "or the planner budget"
+            )
         before = cache.n_success
         cache.add(run_episode(seed), seed)
         searches += 1

@@ -10,14 +10,19 @@ from pathlib import Path
 
 DESCRIPTION = (
     "Report on a Hydra multirun: python -m gandi.report <multirun folder> (a planning domain's, "
-    "or the toy's: gandi.report.sweep_report, gandi.report.toy_report)."
+    "or the toy's: gandi.report.sweep_report, gandi.report.toy_report); several sweep or run "
+    "folders give one report across them (--out names where)."
 )
 
 
 def report_parser(description: str = DESCRIPTION) -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m gandi.report", description=description)
     parser.add_argument(
-        "multirun", type=Path, nargs="?", help="the sweep folder (holds multirun.yaml and the job folders)"
+        "folders",
+        type=Path,
+        nargs="*",
+        metavar="FOLDER",
+        help="sweep folders (multirun.yaml and job folders) or run folders (results.json); several need --out",
     )
     parser.add_argument(
         "--markdown",
@@ -27,7 +32,9 @@ def report_parser(description: str = DESCRIPTION) -> argparse.ArgumentParser:
         help="instead: regenerate the tables marked in these markdown pages from their CSVs (gandi.report.markdown)",
     )
     parser.add_argument("--check", action="store_true", help="with --markdown: only name the stale pages (exit 1)")
-    parser.add_argument("--out", type=Path, default=None, help="where to write the report (default: the sweep folder)")
+    parser.add_argument(
+        "--out", type=Path, default=None, help="where to write the report (default: the one sweep folder)"
+    )
     parser.add_argument(
         "--episodes",
         type=int,
@@ -55,16 +62,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = report_parser()
     args = parser.parse_args(argv)  # --help and bad arguments end here, before matplotlib and torch load
     from gandi.core.errors import CheckpointError
+    from gandi.plan.outcomes import OutcomesError
     from gandi.report.sweep_report import refresh_markdown, write_report
     from gandi.report.sweep_results import ReportError
 
     if args.markdown:
         return refresh_markdown(args.markdown, args.check)
-    if args.multirun is None:
+    if not args.folders:
         parser.error("give the sweep folder, or --markdown PAGE...")
+    if len(args.folders) > 1 and args.out is None:
+        parser.error("--out: several folders make one report, so say where it goes")
     try:
-        written = write_report(args.multirun, args.out, args.episodes, args.n_obj, episode_seed=args.episode_seed)
-    except (ReportError, CheckpointError) as e:  # ExperienceError is a CheckpointError
+        written = write_report(args.folders, args.out, args.episodes, args.n_obj, episode_seed=args.episode_seed)
+    except (ReportError, CheckpointError, OutcomesError) as e:  # ExperienceError is a CheckpointError
         print(f"error: {e}", file=sys.stderr)
         return 1
     print("wrote:\n" + "\n".join(f"  {p}" for p in written))

@@ -38,8 +38,10 @@ from matplotlib.ticker import MaxNLocator
 from gandi.core.io import atomic_write, atomic_write_text
 from gandi.core.plots import plt
 from gandi.learn.registry import MODELS
+from gandi.plan.outcomes import TRIALS_FILE
 from gandi.report.anytime_figure import anytime_figure
 from gandi.report.markdown import MarkdownError, refresh_pages
+from gandi.report.paired import PAIRED_COLUMNS, paired_cells, paired_runs, paired_table, pooled_curves
 from gandi.report.sample_figure import pick_sample_job, samples_figure
 from gandi.report.selection_noise import selection_text
 from gandi.report.sweep_results import (
@@ -48,7 +50,7 @@ from gandi.report.sweep_results import (
     FinishedJob,
     ReportError,
     csv_text,
-    gather,
+    gather_folders,
     missing_report,
     run_name,
 )
@@ -251,8 +253,26 @@ def anytime_curves(
     return sorted(curves, key=lambda c: model_rank(c[0]))
 
 
+def write_paired(jobs: Sequence[FinishedJob], out: Path, say: Callable[[str], None]) -> list[Path]:
+    """paired.csv and paired.txt: each learned sampler against uniform on the same searches,
+    by dataset and over datasets (``gandi.report.paired``); nothing when no run kept trials.csv."""
+    runs = [pair for job in jobs for pair in paired_runs(job.folder, job.results)]
+    without = [j for j in jobs if j.results["model"] != "uniform" and not (j.folder / TRIALS_FILE).is_file()]
+    if without:
+        say(f"paired.csv: {len(without)} learned run(s) predate trials.csv; left out")
+    if not runs:
+        return []
+    rows = [cell.row() for cell in paired_cells(runs)]
+    table = paired_table(rows)
+    say(table)
+    return [
+        atomic_write_text(out / "paired.csv", csv_text(rows, PAIRED_COLUMNS)),
+        atomic_write_text(out / "paired.txt", table),
+    ]
+
+
 def write_report(
-    sweep_dir: str | Path,
+    sweep_dir: str | Path | Sequence[str | Path],
     out: str | Path | None = None,
     episodes: int | None = None,
     n_obj: int = 5,
@@ -260,8 +280,9 @@ def write_report(
     episode_seed: int | None = None,
 ) -> list[Path]:
     """Write the report files into ``out`` (default: the multirun folder) and return their paths;
-    the missing jobs, the summary table and notes on skipped parts go to ``say`` as they come."""
-    sweep = gather(sweep_dir)
+    the missing jobs, the summary table and notes on skipped parts go to ``say`` as they come.
+    Several folders (sweeps or runs) make one report across them."""
+    sweep = gather_folders([sweep_dir] if isinstance(sweep_dir, (str, Path)) else list(sweep_dir))
     out = Path(out) if out is not None else sweep.folder
     missing = missing_report(sweep)
     say(missing)
@@ -280,6 +301,7 @@ def write_report(
     table = summary_table(points)
     say(table)
     written.append(atomic_write_text(out / "summary.txt", table))
+    written += write_paired(sweep.finished, out, say)
     selection = selection_text([job.results for job in sweep.finished])
     say(selection)
     written.append(atomic_write_text(out / "selection.txt", selection))
@@ -289,6 +311,12 @@ def write_report(
     if anytime:
         title = f"{domains}: success against cost, {anytime_episodes(sweep.finished, episodes)} episodes"
         written.append(save_figure(anytime_figure(anytime, MODEL_COLOURS, title), out / "anytime.png"))
+    shown = anytime_episodes(sweep.finished, episodes)
+    pooled = pooled_curves([(j.folder, j.results) for j in sweep.finished], shown)
+    if pooled:
+        colours = {label: MODEL_COLOURS.get(label.split("/")[0].split(" ")[0], "0.2") for label, _ in pooled}
+        title = f"{domains}: every paired search pooled, {shown} episodes"
+        written.append(save_figure(anytime_figure(pooled, colours, title), out / "anytime_pooled.png"))
     jobs = sample_jobs(sweep.finished, episodes, say)
     if jobs:
         domain = next(iter(jobs.values())).results["domain"]

@@ -173,6 +173,29 @@ def gather(sweep_dir: str | Path) -> Sweep:
     return Sweep(sweep_dir, finished, missing, swept, multirun_yaml.is_file())
 
 
+def gather_folders(folders: Sequence[str | Path]) -> Sweep:
+    """Every run of several folders as one: each a sweep (``gather``), a run folder (its
+    results.json), or a ``train.seeds`` job folder (its ``seed<N>/`` runs)."""
+    sweeps = []
+    for folder in map(Path, folders):
+        runs = [r for r in run_folders(folder) if (r / "results.json").is_file()]
+        if folder.is_dir() and runs and not (folder / "multirun.yaml").is_file():
+            finished = [FinishedJob(r, {}, read_results(r / "results.json")) for r in runs]
+            sweeps.append(Sweep(folder, finished, [], (), False))
+        else:
+            sweeps.append(gather(folder))
+    if len(sweeps) == 1:
+        return sweeps[0]
+    swept = tuple(dict.fromkeys(k for s in sweeps for k in s.swept_keys))
+    return Sweep(
+        sweeps[0].folder,
+        [job for s in sweeps for job in s.finished],
+        [job for s in sweeps for job in s.missing],
+        swept,
+        all(s.has_multirun_yaml for s in sweeps),
+    )
+
+
 def missing_report(sweep: Sweep) -> str:
     """The text of missing_jobs.txt."""
     lines = [f"# {sweep.folder}: {len(sweep.missing)} failed or missing job(s), {len(sweep.finished)} finished"]

@@ -29,7 +29,9 @@ from gandi.learn.checkpoint import TRAINER_FORMAT, load_checkpoint
 from gandi.learn.fitting import TrainedSampler, TrainingJob, TrainingRequest, fit_prepared, prepare_training
 from gandi.learn.logger import TensorBoardLogger
 from gandi.learn.registry import model_spec
+from gandi.plan.outcomes import TRIALS_FILE, rows_text
 from gandi.run.experiment import Experiment, ExperimentFactory, experiment_factory
+from gandi.run.provenance import provenance
 from gandi.run.resume import finished_already
 from gandi.run.uniform_cache import SharedResults
 
@@ -232,13 +234,17 @@ def evaluate(r: SeedRun) -> None:
         if stored is None:
             with r.timed("evaluation"):
                 experiment.evaluate(r.trained)
-            shared.store({**experiment.out, "stage_seconds": r.stage_seconds})
+            shared.store(
+                {**experiment.out, "stage_seconds": r.stage_seconds, "provenance": provenance()},
+                experiment.outcomes,
+            )
             return
         log.info(
             "model=%s: these settings were evaluated already, whatever train.*; results from %s",
             r.settings.model,
             shared.path,
         )
+        stored, experiment.outcomes = shared.split(stored)
         experiment.out.update(stored, episodes=r.settings.episodes, shared_results=str(shared.path))
         r.stage_seconds.clear()  # nothing ran here
 
@@ -251,6 +257,7 @@ def write(r: SeedRun, seconds: float) -> None:
         "domain": r.settings.domain["name"],
         "model": r.settings.model,
         "seed": r.settings.seed,
+        "provenance": provenance(),  # shared results keep the provenance of where they were computed
         **r.out,
         "stage_seconds": r.stage_seconds,
         "seconds": round(seconds, 3),
@@ -260,6 +267,8 @@ def write(r: SeedRun, seconds: float) -> None:
     }
     r.logger.log_hparams({k: OmegaConf.select(r.cfg, k) for k in HPARAM_KEYS}, scalars)
     results_path = r.workdir / "results.json"
+    if r.experiment is not None and r.experiment.outcomes:
+        atomic_write_text(r.workdir / TRIALS_FILE, rows_text(r.experiment.outcomes))
     atomic_write_json(results_path, results)
     log.info("results: %s", json.dumps({k: v for k, v in results.items() if k != "training"}))
     log.info("wrote %s", results_path)

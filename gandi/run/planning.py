@@ -41,6 +41,7 @@ from gandi.plan.data import ActionScaler
 from gandi.plan.domains import SAMPLER_ONLY_KEYS
 from gandi.plan.experience import Episode, ExperienceCache, collect, labelled_actions
 from gandi.plan.instances import InstanceStore, instance_cache_dir
+from gandi.plan.outcomes import TRIALS_FILE, trial_rows
 from gandi.plan.samplers import domain_uniform_sampler, learned_actions
 from gandi.plan.search import Budget, PlannerSettings
 from gandi.run.resume import without_unset_added_keys
@@ -59,12 +60,12 @@ def evaluation_settings(run: RunSettings) -> PlannerSettings:
 
 def experience_cache(run: RunSettings, domain: PlanningDomain) -> ExperienceCache:
     """The cache of uniform-sampler episodes, keyed by the domain, the planner as configured
-    and the training seeds."""
+    and the first instance seed of the run's training seed (``CollectSettings.first_seed``)."""
     domain_fields = {k: v for k, v in run.domain.items() if k not in SAMPLER_ONLY_KEYS}
     if domain_fields.get("context") == "omega":  # the default, which predates the key: keeps existing caches
         del domain_fields["context"]
     keyed = without_unset_added_keys({"domain": domain_fields, "planner": dict(run.planner_config)})
-    fields = {**keyed, "seed_start": run.collect.seed_start, "sampler": "uniform"}
+    fields = {**keyed, "seed_start": run.collect.first_seed(run.seed), "sampler": "uniform"}
     if run.planned.budget.seconds is not None:
         log.warning("collecting under a wall-clock budget: the data depend on this machine's speed")
     return ExperienceCache(Path(run.collect.cache_dir) / domain.name, fields)
@@ -94,6 +95,8 @@ def collect_experience(
             return None
         return Episode.from_search(seed, domain.omega(instance), domain.initial_state(instance), result)
 
+    first = run.collect.first_seed(run.seed)
+    check_seed_ranges(first, run.eval, first + 1)  # before any search: the range must not start among them
     with cache.locked():  # parallel sweep jobs share the cache
         log.info("experience cache %s: %d episodes there, %d wanted", cache.dir, cache.n_success, n_episodes)
         episodes = collect(
@@ -102,8 +105,9 @@ def collect_experience(
             run_episode,
             max_searches=run.collect.max_searches,
             progress_every_seconds=run.collect.progress_every_seconds,
+            seed_end=run.collect.seed_end(run.seed),
         )
-        check_seed_ranges(run.collect.seed_start, run.eval, int(cache.manifest["next_seed"]))
+        check_seed_ranges(first, run.eval, int(cache.manifest["next_seed"]))
     return episodes, cache
 
 
@@ -166,8 +170,10 @@ class PlanningExperiment:
             "episodes": run.episodes,
             "budget": asdict(self.evaluation.budget),
             "uniform_mix": run.eval.uniform_mix,
+            "context": run.domain.get("context"),
         }
         self.spec = UNIFORM  # the weights evaluated: UNIFORM or a checkpoint's path
+        self.outcomes: list[dict[str, Any]] = []  # the evaluation's trials.csv rows (gandi.plan.outcomes)
         self._runner: TrialRunner | None = None
 
     def collect(self) -> TrainingRequest:
@@ -179,6 +185,9 @@ class PlanningExperiment:
             "cache": str(cache.dir.resolve()),
             "episodes": len(episodes),
             "failed_searches": len(cache.manifest["failed_seeds"]),
+            "seed_start": int(cache.fields["seed_start"]),  # the dataset: its first instance seed
+            "shared_across_seeds": run.collect.shared_across_seeds,
+            "episode_seeds": [e.seed for e in episodes],
         }
         fitted = slice(None, self.model.fitted_width(domain, run.learn.options))  # the action columns the model fits
         data = labelled_actions(episodes, lambda actions: learned_actions(domain, actions)[:, fitted])
@@ -208,13 +217,25 @@ class PlanningExperiment:
 
     def evaluate(self, trained: TrainedSampler | None) -> None:
         run, out, budget = self.run, self.out, self.evaluation.budget
-        seeds = run.eval.eval_seeds()
-        out.update(summarize(self.runner.run(self.spec, seeds, label=f"evaluate {run.model}"), budget))
+        seeds, repeats = run.eval.eval_seeds(), run.eval.searches_per_instance
+        trials = self.runner.run(self.spec, seeds, label=f"evaluate {run.model}", repeats=repeats)
+        out.update(summarize(trials, budget), planner_seeds=repeats, trials_file=TRIALS_FILE)
+        self.outcomes = trial_rows(trials, run.model, run.seed)
         if run.eval.compare_uniform and self.model.trained:
-            uniform = summarize(self.runner.run(UNIFORM, seeds, label="evaluate uniform"), budget)
+            uniform_trials = self.runner.run(UNIFORM, seeds, label="evaluate uniform", repeats=repeats)
+            self.outcomes += trial_rows(uniform_trials, UNIFORM, run.seed)
+            uniform = summarize(uniform_trials, budget)
             out["uniform"] = {
                 k: uniform[k]
-                for k in ("success_rate", "ci95_low", "ci95_high", "repetitions", "mean_checks", "success_by_budget")
+                for k in (
+                    "success_rate",
+                    "ci95_low",
+                    "ci95_high",
+                    "repetitions",
+                    "mean_checks",
+                    "mean_planning_seconds",
+                    "success_by_budget",
+                )
             }
             print_side_by_side(run.model, out, uniform)
         self.logger.log_metrics({"eval/final_success_rate": out["success_rate"]}, step=int(out.get("chosen_epoch", 0)))

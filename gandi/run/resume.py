@@ -14,6 +14,7 @@ from typing import Any, cast
 from omegaconf import DictConfig, OmegaConf
 
 from gandi.core.errors import ConfigError
+from gandi.plan.domains import PLANNING_DOMAINS
 
 # what Hydra writes into a run folder before the task starts: a folder holding only these is ours to remove
 HYDRA_ONLY = {".hydra", "main.log", "diagnose.log"}
@@ -116,7 +117,7 @@ BOOKKEEPING_KEYS = (
     "diagnose",
 )
 # keys added after caches and stored results were keyed: while null they are left out of keys
-KEYS_ADDED_SINCE = ("planner.budget.max_checks", "domain.budget.max_checks")
+KEYS_ADDED_SINCE = ("planner.budget.max_checks", "domain.budget.max_checks", "eval.planner_seeds")
 
 
 def without_unset_added_keys(nested: dict[str, Any]) -> dict[str, Any]:
@@ -151,8 +152,28 @@ def changed_keys(previous: DictConfig, current: DictConfig) -> list[str]:
     """The resolved keys whose values differ between two configs, bookkeeping keys aside. A key
     one config lacks and the other holds as null is no change: a key added since, at its null
     default (``planner.budget.max_checks``), leaves earlier runs finished."""
-    a, b = (flat_config(OmegaConf.to_container(c, resolve=True)) for c in (previous, current))
+    a, b = (
+        with_experience_first_seed(flat_config(OmegaConf.to_container(c, resolve=True))) for c in (previous, current)
+    )
     return sorted(k for k in set(a) | set(b) if not under(k, BOOKKEEPING_KEYS) and a.get(k) != b.get(k))
+
+
+EXPERIENCE_KEYS = ("collect.seed_stride", "collect.shared_across_seeds")
+
+
+def with_experience_first_seed(flat: dict[str, Any]) -> dict[str, Any]:
+    """A flat config with ``EXPERIENCE_KEYS`` replaced by what they decide, the first instance
+    seed of the run's episodes (``collect.first_seed``). A config from before the keys existed
+    shared its episodes across seeds, so a finished seed-0 run stays finished, and a finished run
+    of another seed is not taken for one with its own episodes."""
+    out = {k: v for k, v in flat.items() if k not in EXPERIENCE_KEYS}
+    if flat.get("domain.name") not in PLANNING_DOMAINS:  # the toy draws its samples from the run seed
+        return out
+    start = int(flat.get("collect.seed_start") or 0)
+    if not flat.get("collect.shared_across_seeds", True):
+        start += int(flat.get("seed") or 0) * int(flat["collect.seed_stride"])
+    out["collect.first_seed"] = start
+    return out
 
 
 def finished_already(cfg: DictConfig, workdir: Path, result_name: str) -> bool:

@@ -41,6 +41,7 @@ class ToyExperiment:
         self.run, self.domain, self.workdir, self.logger = run, domain, workdir, logger
         self.scaler = ActionScaler(domain.action_low, domain.action_high)
         self.out: dict[str, Any] = {"n_p": domain.n_p, "n_q": domain.n_q, "episodes": None}
+        self.outcomes: list[dict[str, Any]] = []  # no planning trials
 
     def collect(self) -> TrainingRequest:
         on, off = self.domain.sample_experience(Streams(self.run.seed).toy_experience())

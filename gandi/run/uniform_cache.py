@@ -21,10 +21,12 @@ from typing import Any, cast
 from omegaconf import DictConfig, OmegaConf
 
 from gandi.core.io import atomic_write_json
-from gandi.run.resume import BOOKKEEPING_KEYS, flat_config, under, without_unset_added_keys
+from gandi.run.resume import BOOKKEEPING_KEYS, EXPERIENCE_KEYS, flat_config, under, without_unset_added_keys
+
+OUTCOMES_KEY = "trial_rows"
 
 # what an untrained sampler's results do not depend on: the GAN's training, and where the caches are
-IGNORED_KEYS = ("train", "collect.cache_dir", *BOOKKEEPING_KEYS)
+IGNORED_KEYS = ("train", "collect.cache_dir", *EXPERIENCE_KEYS, *BOOKKEEPING_KEYS)
 
 
 def untrained_key(cfg: DictConfig) -> str:
@@ -66,5 +68,12 @@ class SharedResults:
         except (json.JSONDecodeError, UnicodeDecodeError):
             return None  # a damaged file is evaluated again and replaced
 
-    def store(self, results: dict[str, Any]) -> None:
-        atomic_write_json(self.path, results)
+    def store(self, results: dict[str, Any], outcomes: list[dict[str, Any]]) -> None:
+        """Store the results and their per-trial rows (trials.csv's, ``gandi.plan.outcomes``)."""
+        atomic_write_json(self.path, {**results, OUTCOMES_KEY: outcomes})
+
+    @staticmethod
+    def split(stored: dict[str, Any]) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+        """Stored results as (results, per-trial rows); results stored before the rows were kept have none."""
+        results = dict(stored)
+        return results, results.pop(OUTCOMES_KEY, [])

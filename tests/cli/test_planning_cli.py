@@ -70,7 +70,14 @@ def test_learned_sampler_collects_trains_and_evaluates(tmp_path, model):
     assert (
         again["experience"]
         == r["experience"]
-        == {"cache": str(key_dir), "episodes": 3, "failed_searches": len(manifest["failed_seeds"])}
+        == {
+            "cache": str(key_dir),
+            "episodes": 3,
+            "failed_searches": len(manifest["failed_seeds"]),
+            "seed_start": 0,
+            "shared_across_seeds": False,
+            "episode_seeds": [e["seed"] for e in manifest["episodes"]],
+        }
     )
     assert (again["training"]["n_on_target"], again["training"]["n_off_target"]) == (
         r["training"]["n_on_target"],

@@ -129,6 +129,7 @@ def test_a_sweep_of_seed_batches_reports_every_seed(tmp_path):
         "model=uniform,gan",
         "train.episodes=2",
         "train.seeds=[0,1]",
+        "collect.shared_across_seeds=true",  # one dataset for both: seeds with their own episodes train one at a time
         *TINY,
         cwd=ROOT,
     )

@@ -298,3 +298,41 @@ def test_a_generator_proposal_resamples_the_generators_draws(dead_end_generator)
 def test_a_generator_proposal_needs_its_checkpoint(options, key):
     with pytest.raises(ConfigError, match=f"^{key}"):
         SIRSettings.from_options(options)
+
+
+class CountingSampler:
+    """The uniform sampler, counting what it is asked to draw."""
+
+    def __init__(self, inner: UniformSampler):
+        self.inner, self.drawn = inner, 0
+
+    def sample(self, context: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
+        self.drawn += k
+        return self.inner.sample(context, k, rng)
+
+
+@pytest.mark.parametrize("per_call", [1, None])
+def test_sir_is_charged_the_k_actions_it_returns_not_the_m_k_candidates_it_draws(per_call):
+    """The equal-samples convention: an expansion costs k sampled actions of the budget, while
+    sir draws M x k uninformed candidates for it (more with expansions scored ahead), uncharged."""
+    domain, k, m = DeadEndDomain(length=4, trap_below=0.6), 3, 8
+    proposal = CountingSampler(UNIT)
+    sir = ResamplingSampler(
+        proposal, lambda c, a: 1.0 + a[:, 0], SIRSettings(candidates=m, expansions_per_call=per_call)
+    )
+    result = search(
+        domain,
+        domain.instance(3),
+        sir,
+        np.random.default_rng(0),
+        k=k,
+        policy="dfs",
+        budget=Budget(max_samples=60),
+        reconsider_penalty=1.0,
+    )
+    s = result.stats
+    assert s.sampled_actions == k * s.expansions and s.expansions > 1
+    if per_call == 1:
+        assert proposal.drawn == m * k * s.expansions
+    else:
+        assert proposal.drawn >= m * k * s.expansions

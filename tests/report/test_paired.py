@@ -1,0 +1,58 @@
+"""Paired comparisons against uniform (gandi.report.paired) on outcomes with known answers."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from gandi.plan.outcomes import Outcome
+from gandi.report.paired import PairedCell, PairedRun, bootstrap_difference, common_budget, mcnemar_p, solved_within
+
+
+def _run(learned, uniform, dataset="0") -> PairedRun:
+    return PairedRun(
+        "d", "s", 20, dataset, "samples", None, np.array(learned, float), np.array(uniform, float), Path(".")
+    )
+
+
+def _outcome(success: bool, checks: int, seconds: float, needed_checks: int | None = None) -> Outcome:
+    return Outcome("s", 0, 0, 0, success, 100, checks, seconds, 10, 90 if success else None, needed_checks)
+
+
+def test_mcnemar_is_the_exact_binomial_test_of_the_discordant_pairs():
+    assert mcnemar_p(10, 0) == pytest.approx(2 / 2**10)
+    assert mcnemar_p(0, 0) == 1.0 and mcnemar_p(3, 3) == 1.0
+    assert mcnemar_p(8, 2) == pytest.approx(2 * (1 + 10 + 45) / 2**10)  # P(X <= 2), X ~ Bin(10, 1/2), twice
+
+
+def test_the_paired_bootstrap_centres_on_the_mean_difference_and_holds_a_sure_win_fixed():
+    always = [_run([1] * 50, [0] * 50, str(i)) for i in range(3)]
+    assert bootstrap_difference(always) == (1.0, 1.0, 1.0)
+    rng = np.random.default_rng(0)
+    runs = [_run(rng.random(200) < 0.7, rng.random(200) < 0.5, str(i)) for i in range(5)]
+    diff, low, high = bootstrap_difference(runs)
+    assert diff == pytest.approx(np.mean([(r.learned - r.uniform).mean() for r in runs]))
+    assert low < diff < high and 0.0 < low  # a real gain of 0.2 over 1000 pairs
+    level = [_run(rng.random(200) < 0.5, rng.random(200) < 0.5, str(i)) for i in range(5)]
+    _, low, high = bootstrap_difference(level)
+    assert low < 0.0 < high
+
+
+def test_a_cell_gives_each_datasets_rate_ratio_and_test():
+    row = PairedCell((_run([1, 1, 0, 0], [1, 0, 0, 0], "0"), _run([1, 1, 1, 0], [0, 1, 1, 0], "10000"))).row()
+    assert (row["datasets"], row["runs"], row["pairs"]) == (2, 2, 8)
+    assert row["rates"] == "0.50 0.75" and row["uniform_rates"] == "0.25 0.50"
+    assert row["median_ratio"] == pytest.approx(1.75) and row["min_ratio"] == pytest.approx(1.5)
+    assert row["difference"] == pytest.approx(0.25) and row["dataset_ids"] == "0 10000"
+
+
+def test_the_equal_budget_is_where_both_samplers_typical_failed_search_got():
+    learned = [_outcome(True, 40, 0.1, needed_checks=30), _outcome(False, 80, 0.4), _outcome(False, 60, 0.2)]
+    uniform = [_outcome(True, 20, 0.1, needed_checks=20), _outcome(False, 100, 0.3)]
+    assert common_budget(learned, uniform, "checks") == 70  # min(median(80, 60), 100)
+    assert common_budget(learned, uniform, "seconds") == pytest.approx(0.3)
+    assert solved_within(learned, "checks", 25).tolist() == [0, 0, 0]  # needed 30 > 25
+    assert solved_within(learned, "checks", 30).tolist() == [1, 0, 0]
+    assert solved_within(learned, "samples", None).tolist() == [1, 0, 0]
