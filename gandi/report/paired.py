@@ -121,6 +121,42 @@ class PairedRun:
     def losses(self) -> int:
         return int(((self.learned == 0) & (self.uniform == 1)).sum())
 
+    def row(self, commit: str | None) -> dict[str, Any]:
+        return {
+            "domain": self.domain,
+            "sampler": self.sampler,
+            "episodes": self.episodes,
+            "dataset": self.dataset,
+            "unit": self.unit,
+            "budget": None if self.budget is None else round(self.budget, 6),
+            "pairs": self.pairs,
+            "rate": round(self.rate, 4),
+            "uniform_rate": round(self.uniform_rate, 4),
+            "wins": self.wins,
+            "losses": self.losses,
+            "mcnemar_p": round(mcnemar_p(self.wins, self.losses), 4),
+            "commit": commit,
+            "folder": str(self.folder),
+        }
+
+
+RUN_COLUMNS = (
+    "domain",
+    "sampler",
+    "episodes",
+    "dataset",
+    "unit",
+    "budget",
+    "pairs",
+    "rate",
+    "uniform_rate",
+    "wins",
+    "losses",
+    "mcnemar_p",
+    "commit",
+    "folder",
+)
+
 
 def paired_runs(folder: Path, results: dict[str, Any]) -> list[PairedRun]:
     """A learned run's pairs in each unit; none for a uniform run, one without trials.csv, or

@@ -41,7 +41,14 @@ from gandi.learn.registry import MODELS
 from gandi.plan.outcomes import TRIALS_FILE
 from gandi.report.anytime_figure import anytime_figure
 from gandi.report.markdown import MarkdownError, refresh_pages
-from gandi.report.paired import PAIRED_COLUMNS, paired_cells, paired_runs, paired_table, pooled_curves
+from gandi.report.paired import (
+    PAIRED_COLUMNS,
+    RUN_COLUMNS,
+    paired_cells,
+    paired_runs,
+    paired_table,
+    pooled_curves,
+)
 from gandi.report.sample_figure import pick_sample_job, samples_figure
 from gandi.report.selection_noise import selection_text
 from gandi.report.sweep_results import (
@@ -256,17 +263,19 @@ def anytime_curves(
 def write_paired(jobs: Sequence[FinishedJob], out: Path, say: Callable[[str], None]) -> list[Path]:
     """paired.csv and paired.txt: each learned sampler against uniform on the same searches,
     by dataset and over datasets (``gandi.report.paired``); nothing when no run kept trials.csv."""
-    runs = [pair for job in jobs for pair in paired_runs(job.folder, job.results)]
+    pairs = [(pair, job) for job in jobs for pair in paired_runs(job.folder, job.results)]
     without = [j for j in jobs if j.results["model"] != "uniform" and not (j.folder / TRIALS_FILE).is_file()]
     if without:
         say(f"paired.csv: {len(without)} learned run(s) predate trials.csv; left out")
-    if not runs:
+    if not pairs:
         return []
-    rows = [cell.row() for cell in paired_cells(runs)]
+    rows = [cell.row() for cell in paired_cells([pair for pair, _ in pairs])]
+    per_run = [pair.row((job.results.get("provenance") or {}).get("commit")) for pair, job in pairs]
     table = paired_table(rows)
     say(table)
     return [
         atomic_write_text(out / "paired.csv", csv_text(rows, PAIRED_COLUMNS)),
+        atomic_write_text(out / "paired_runs.csv", csv_text(per_run, RUN_COLUMNS)),
         atomic_write_text(out / "paired.txt", table),
     ]
 

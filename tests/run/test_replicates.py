@@ -104,6 +104,10 @@ def test_the_report_joins_folders_and_pairs_each_dataset_with_uniform(two_seeds,
     assert float(samples["mean_rate"]) == pytest.approx(np.mean(rates), abs=0.006)  # rates shown to 2 places
     assert float(samples["difference_low"]) <= float(samples["difference"]) <= float(samples["difference_high"])
     assert "sir/state" in (out / "paired.txt").read_text()
+    with open(out / "paired_runs.csv", newline="") as f:
+        runs = [r for r in csv.DictReader(f) if r["unit"] == "samples"]
+    assert sorted(r["dataset"] for r in runs) == ["0", "0", "10000"] and all(r["pairs"] == "6" for r in runs)
+    assert all(re.fullmatch(r"[0-9a-f]{40}", r["commit"]) for r in runs)
 
 
 def test_several_folders_need_out(two_seeds, capsys):
