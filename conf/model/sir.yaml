@@ -26,3 +26,5 @@ domain_context: state    # the domain.context this model asks for (bin packing, 
 staged: true             # stow: score placements, search bases for the chosen only (its sampler is staged)
 expansions_per_call: null  # a node's next expansions scored in one net call; null: the mean expansions per node
                          #   so far, at most 8 (a backtracking DFS re-expands its nodes, a BFS rarely)
+target_ess: null         # set tau at fit time so the ratio's mean effective share of a node's candidates is this
+                         #   (gandi/learn/sharpness.py); null: tau is temperature

@@ -17,6 +17,7 @@ _TOY_EXPERIENCE = 0
 _TOY_EVALUATION = 2
 _COLLECTION = 7
 _GAN_NOISE = 3
+_CALIBRATION = 11
 
 
 @dataclass(frozen=True)
@@ -37,6 +38,10 @@ class Streams:
     def rollout(self, instance_seed: int, sampler_index: int) -> np.random.Generator:
         """gandi.diagnose: the draws of sampler number ``sampler_index`` along an instance's rollout."""
         return np.random.default_rng([self.seed, instance_seed, _ROLLOUT, sampler_index])
+
+    def calibration(self) -> np.random.Generator:
+        """sir's uniform candidates that measure its ratio's sharpness (``gandi.learn.sharpness``)."""
+        return np.random.default_rng([self.seed, _CALIBRATION])
 
     def gan_noise_seed(self) -> int:
         """The seed of the torch generator the GAN draws its training noise from."""

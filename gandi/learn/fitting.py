@@ -15,6 +15,7 @@ from typing import Any, cast
 import numpy as np
 import torch
 
+from gandi.core.rng import Streams
 from gandi.learn.callbacks import GeneratorSpread, ModelCheckpoint, ProgressLog, SampleFigures, WeightHistograms
 from gandi.learn.checkpoint import save_checkpoint
 from gandi.learn.gan import GANModule
@@ -27,6 +28,7 @@ from gandi.learn.registry import model_spec
 from gandi.learn.resampling import SIR_FORMAT, RatioScorer, ResamplingSampler
 from gandi.learn.seed_batch import NotInStep, batchable, fit_seed_batch
 from gandi.learn.settings import LearnSettings
+from gandi.learn.sharpness import calibrated_temperature, candidate_weights, ess_share
 from gandi.learn.trainer import FitResult, GeneratorModule, ShuffledBatches, Trainer, TrainModule, seed_everything
 from gandi.learn.training_data import TargetInputs
 from gandi.plan.data import ActionScaler, ContextScaler, LabelledActions, scalers_to_meta
@@ -195,14 +197,44 @@ def ratio_sampler(
     context scaling it scores in as the model's one checkpoint, and the sampler it makes."""
     settings, scaler = request.settings, request.scaler
     assert inputs.ratio is not None, "the model's targets fit the ratio"
+    sir = SIRSettings.from_options(settings.options)
+    temperature = sharpen(inputs, sir, settings.train.seed)
     path = request.workdir / "checkpoints" / str(model_spec(settings.model).checkpoint)
     save_checkpoint(
-        path, {"module": inputs.ratio.state_dict(), "spec": inputs.ratio.net.spec.to_dict(), "meta": meta}, SIR_FORMAT
+        path,
+        {
+            "module": inputs.ratio.state_dict(),
+            "spec": inputs.ratio.net.spec.to_dict(),
+            "meta": meta,
+            "temperature": temperature,
+        },
+        SIR_FORMAT,
     )
     inputs.info.update(epochs=0, generator_steps=0, train_seconds=0.0)
-    scorer = RatioScorer(inputs.ratio, scaler, context_scaler, settings.train.device)
-    sampler = ResamplingSampler(UniformSampler(scaler), scorer, SIRSettings.from_options(settings.options))
+    scorer = RatioScorer(inputs.ratio, scaler, context_scaler, settings.train.device, temperature)
+    sampler = ResamplingSampler(UniformSampler(scaler), scorer, scorer.settings_for(sir))
     return TrainedSampler(sampler, inputs.info, inputs.ratio)
+
+
+def sharpen(inputs: TargetInputs, sir: SIRSettings, seed: int) -> float | None:
+    """The ratio's mean effective share of a node's M·k uniform candidates (k = 3, the paper's)
+    into the run's info, and with ``model.target_ess`` the temperature that brings it there."""
+    assert inputs.ratio is not None, "the model's targets fit the ratio"
+    on, off = inputs.ratio_inputs()
+    contexts = torch.cat([on[1], off[1]])
+    weights = candidate_weights(inputs.ratio, contexts, 3 * sir.candidates, Streams(seed).calibration())
+    inputs.info["candidate_ess_share"] = round(ess_share(weights), 4)
+    if sir.target_ess is None:
+        return None
+    temperature = calibrated_temperature(weights, sir.target_ess)
+    inputs.info["fitted_temperature"] = temperature
+    log.info(
+        "sir: candidates' effective share %.3f at temperature 1; temperature %.3g for model.target_ess=%g",
+        inputs.info["candidate_ess_share"],
+        temperature,
+        sir.target_ess,
+    )
+    return temperature
 
 
 def finish_training(job: TrainingJob, result: FitResult) -> TrainedSampler:

@@ -208,6 +208,9 @@ class SIRSettings:
     # a node's next expansions whose candidates one net call draws and scores; None: as many as the
     # search has expanded a node on average so far, at most AUTO_EXPANSIONS_CAP
     expansions_per_call: int | None = None
+    # set the temperature at fit time so that the ratio's mean effective share of a node's
+    # candidates is this (gandi.learn.sharpness); None: use ``temperature``
+    target_ess: float | None = None
 
     def __post_init__(self) -> None:
         for key in ("candidates", "expansions_per_call"):
@@ -219,6 +222,9 @@ class SIRSettings:
         t = self.temperature
         if isinstance(t, bool) or not isinstance(t, (int, float)) or not np.isfinite(t) or t <= 0:
             raise ConfigError(f"model.temperature: must be a finite number > 0 (got {t!r})")
+        e = self.target_ess
+        if e is not None and (isinstance(e, bool) or not isinstance(e, (int, float)) or not 0 < e <= 1):
+            raise ConfigError(f"model.target_ess: must be a number in (0, 1] or null (got {e!r})")
         if not isinstance(self.staged, bool):
             raise ConfigError(f"model.staged: must be true or false (got {self.staged!r})")
         if (self.proposal == "generator") != (self.generator is not None):

@@ -21,6 +21,7 @@ is constant at a node, which normalising over one node's candidates removes.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from collections.abc import Callable, Mapping
 from pathlib import Path
@@ -128,11 +129,32 @@ class RatioScorer:
     """w_hat(context, action) in planner units: actions in the action box, raw contexts. A
     dense ratio net runs in numpy (``DenseHead``), a conv one in torch."""
 
-    def __init__(self, ratio: RatioModule, scaler: ActionScaler, context_scaler: ContextScaler, device: str = "cpu"):
+    def __init__(
+        self,
+        ratio: RatioModule,
+        scaler: ActionScaler,
+        context_scaler: ContextScaler,
+        device: str = "cpu",
+        temperature: float | None = None,
+    ):
+        """``temperature``: the one fitted for ``model.target_ess`` (``gandi.learn.sharpness``), if any."""
         self.ratio = ratio.to(device).eval()
         self.scaler, self.context_scaler, self.device = scaler, context_scaler, torch.device(device)
         self.context_shape = tuple(ratio.net.spec.context_shape)
         self.dense = DenseHead.of(ratio.net)
+        self.temperature = temperature
+
+    def settings_for(self, settings: SIRSettings) -> SIRSettings:
+        """``settings`` with the fitted temperature in place of ``model.temperature`` when
+        ``model.target_ess`` asked for one."""
+        if settings.target_ess is None:
+            return settings
+        if self.temperature is None:
+            raise CheckpointError(
+                "model.target_ess: this sir checkpoint was fit without it, so it has no fitted temperature; "
+                "retrain with model.target_ess set, or evaluate it with model.target_ess=null"
+            )
+        return dataclasses.replace(settings, temperature=self.temperature)
 
     @classmethod
     def from_checkpoint(cls, path: str | Path, device: str = "cpu") -> RatioScorer:
@@ -144,7 +166,7 @@ class RatioScorer:
             scaler, context_scaler = scalers_from_meta(ckpt["meta"])
         except (KeyError, RuntimeError, TypeError) as e:
             raise CheckpointError(f"{path}: ratio weights do not load: {e}") from e
-        return cls(ratio, scaler, context_scaler, device)
+        return cls(ratio, scaler, context_scaler, device, ckpt.get("temperature"))
 
     def __call__(self, context: np.ndarray, actions: np.ndarray) -> np.ndarray:
         """w_hat (clipped at 0) of each action row at one context, in one network call."""
@@ -345,6 +367,8 @@ def resampling_planning_sampler(
     (``buffer_size``, ``eval.sampler_buffer``), which corrects the GAN by the ratio."""
     uninformed = domain_uniform_sampler(domain)
     settings = SIRSettings.from_options(options)
+    if isinstance(scorer, RatioScorer):
+        settings = scorer.settings_for(settings)
     staged = staged_proposal(uninformed, domain, settings)
     proposal = uninformed
     if settings.generator is not None:  # a GAN's draws, its discrete choice (if any) uniform in front
