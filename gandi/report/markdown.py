@@ -8,7 +8,8 @@ and, optionally, a filter, the columns that name a row and the column that heads
     (the generated table)
     <!-- end table -->
 
-A cell is the mean success rate over the rows' seeds, with each seed's value after it.
+A cell is the mean success rate (or the column ``value=`` names) over the rows' seeds, with
+each seed's value after it.
 ``python -m gandi.report --markdown PAGE...`` rewrites the blocks in place, and with ``--check``
 it only says which pages are stale.
 """
@@ -40,6 +41,7 @@ class TableSpec:
     where: tuple[tuple[str, bool, str], ...] = ()  # (column, equal or not, value)
     rows: tuple[str, ...] = ()  # empty: the CSV's model (or sampler) column, and variant when it has one
     cols: str = "episodes"
+    value: str = VALUE  # the column a cell averages
 
     @classmethod
     def parse(cls, text: str) -> TableSpec:
@@ -48,7 +50,7 @@ class TableSpec:
             raise MarkdownError("a table marker names no CSV")
         where: list[tuple[str, bool, str]] = []
         rows: tuple[str, ...] = ()
-        cols = "episodes"
+        cols, value_column = "episodes", VALUE
         for word in parts[1:]:
             if word == "where":
                 continue
@@ -58,11 +60,13 @@ class TableSpec:
                 rows = tuple(value.split(","))
             elif key == "cols":
                 cols = value
+            elif key == "value":
+                value_column = value
             elif value:
                 where.append((key, not negated, value))
             else:
                 raise MarkdownError(f"table marker {text!r}: {word!r} is not key=value")
-        return cls(parts[0], tuple(where), rows, cols)
+        return cls(parts[0], tuple(where), rows, cols, value_column)
 
 
 def _is_number(text: str) -> bool:
@@ -82,7 +86,7 @@ def table(spec: TableSpec, root: Path) -> str:
         records = list(csv.DictReader(f))
     header = records[0].keys() if records else []
     rows = spec.rows or (tuple(k for k in ROW_KEYS if k in header)[:1] + (("variant",) if "variant" in header else ()))
-    for key in (*rows, spec.cols, VALUE, *(k for k, _, _ in spec.where)):
+    for key in (*rows, spec.cols, spec.value, *(k for k, _, _ in spec.where)):
         if key not in header:
             raise MarkdownError(f"{spec.csv}: has no column {key!r} (its columns: {', '.join(header)})")
     kept = [r for r in records if all((r[k] == v) == equal for k, equal, v in spec.where)]
@@ -93,9 +97,9 @@ def table(spec: TableSpec, root: Path) -> str:
     # episodes) holds in every column, and a seed's repeated rows count once
     cells: dict[tuple[str, ...], dict[str, dict[str, float]]] = {}
     for i, r in enumerate(kept):
-        seed = r.get("seed", str(i))
+        seed = r.get("seed", r.get("dataset", str(i)))  # the replicate: a seed, or a dataset
         for c in [r[spec.cols]] if r[spec.cols] else columns:
-            cells.setdefault(tuple(r[k] for k in rows), {}).setdefault(c, {}).setdefault(seed, float(r[VALUE]))
+            cells.setdefault(tuple(r[k] for k in rows), {}).setdefault(c, {}).setdefault(seed, float(r[spec.value]))
     lines = [
         "| " + " | ".join([*rows, *(f"{spec.cols} {c}" for c in columns)]) + " |",
         "|" + "---|" * (len(rows) + len(columns)),

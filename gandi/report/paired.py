@@ -121,7 +121,8 @@ class PairedRun:
     def losses(self) -> int:
         return int(((self.learned == 0) & (self.uniform == 1)).sum())
 
-    def row(self, commit: str | None) -> dict[str, Any]:
+    def row(self, commit: str | None, run: str) -> dict[str, Any]:
+        """The run's CSV row; ``run`` names its folder (``gandi.report.sweep_results.run_name``)."""
         return {
             "domain": self.domain,
             "sampler": self.sampler,
@@ -130,13 +131,14 @@ class PairedRun:
             "unit": self.unit,
             "budget": None if self.budget is None else round(self.budget, 6),
             "pairs": self.pairs,
-            "rate": round(self.rate, 4),
+            "success_rate": round(self.rate, 4),
             "uniform_rate": round(self.uniform_rate, 4),
+            "difference": round(self.rate - self.uniform_rate, 4),
             "wins": self.wins,
             "losses": self.losses,
             "mcnemar_p": round(mcnemar_p(self.wins, self.losses), 4),
             "commit": commit,
-            "folder": str(self.folder),
+            "run": run,
         }
 
 
@@ -148,13 +150,14 @@ RUN_COLUMNS = (
     "unit",
     "budget",
     "pairs",
-    "rate",
+    "success_rate",
     "uniform_rate",
+    "difference",
     "wins",
     "losses",
     "mcnemar_p",
     "commit",
-    "folder",
+    "run",
 )
 
 

@@ -270,7 +270,9 @@ def write_paired(jobs: Sequence[FinishedJob], out: Path, say: Callable[[str], No
     if not pairs:
         return []
     rows = [cell.row() for cell in paired_cells([pair for pair, _ in pairs])]
-    per_run = [pair.row((job.results.get("provenance") or {}).get("commit")) for pair, job in pairs]
+    per_run = [
+        pair.row((job.results.get("provenance") or {}).get("commit"), run_name(job.folder)) for pair, job in pairs
+    ]
     table = paired_table(rows)
     say(table)
     return [

@@ -41,6 +41,14 @@ def test_a_cell_is_the_mean_over_seeds_with_each_seed_after_it(tmp_path):
     ]
 
 
+def test_value_names_the_column_a_cell_averages(tmp_path):
+    (tmp_path / "pairs.csv").write_text(
+        "sampler,episodes,seed,success_rate,difference\nsir,20,0,0.8,0.3\nsir,20,1,0.6,-0.1\n"
+    )
+    text = table(TableSpec.parse("pairs.csv value=difference"), tmp_path)
+    assert text.splitlines()[-1] == "| sir | 0.10 (0.30, -0.10) |"
+
+
 def test_the_cli_rewrites_a_stale_page_and_check_only_reports_it(tmp_path, monkeypatch, capsys):
     _csv(tmp_path)
     page = tmp_path / "page.md"
