@@ -161,9 +161,10 @@ RUN_COLUMNS = (
 )
 
 
-def paired_runs(folder: Path, results: dict[str, Any]) -> list[PairedRun]:
+def paired_runs(folder: Path, results: dict[str, Any], variant: str = "") -> list[PairedRun]:
     """A learned run's pairs in each unit; none for a uniform run, one without trials.csv, or
-    one evaluated without uniform beside it."""
+    one evaluated without uniform beside it. ``variant`` (the sweep's own keys, e.g.
+    ``model.target_ess=0.9``) follows the sampler's name."""
     path = folder / TRIALS_FILE
     if results["model"] == UNIFORM or not path.is_file():
         return []
@@ -180,7 +181,7 @@ def paired_runs(folder: Path, results: dict[str, Any]) -> list[PairedRun]:
         out.append(
             PairedRun(
                 results["domain"],
-                sampler_label(results),
+                f"{sampler_label(results)} {variant}".strip(),
                 results.get("episodes"),
                 dataset_label(results),
                 unit,

@@ -260,10 +260,21 @@ def anytime_curves(
     return sorted(curves, key=lambda c: model_rank(c[0]))
 
 
-def write_paired(jobs: Sequence[FinishedJob], out: Path, say: Callable[[str], None]) -> list[Path]:
-    """paired.csv and paired.txt: each learned sampler against uniform on the same searches,
-    by dataset and over datasets (``gandi.report.paired``); nothing when no run kept trials.csv."""
-    pairs = [(pair, job) for job in jobs for pair in paired_runs(job.folder, job.results)]
+# swept keys that say which run of a variant it is, not which variant
+REPLICATE_KEYS = ("model", "train.episodes", "seed", "train.seeds", "domain")
+
+
+def write_paired(
+    jobs: Sequence[FinishedJob], out: Path, say: Callable[[str], None], swept: Sequence[str] = ()
+) -> list[Path]:
+    """paired.csv, paired_runs.csv and paired.txt: each learned sampler against uniform on the
+    same searches, by dataset and over datasets (``gandi.report.paired``), a sampler's variants
+    told apart by the ``swept`` keys that are not replicate keys; nothing when no run kept trials.csv."""
+
+    def variant(job: FinishedJob) -> str:
+        return " ".join(f"{k}={v}" for k, v in job.overrides.items() if k in swept and k not in REPLICATE_KEYS)
+
+    pairs = [(pair, job) for job in jobs for pair in paired_runs(job.folder, job.results, variant(job))]
     without = [j for j in jobs if j.results["model"] != "uniform" and not (j.folder / TRIALS_FILE).is_file()]
     if without:
         say(f"paired.csv: {len(without)} learned run(s) predate trials.csv; left out")
@@ -312,7 +323,7 @@ def write_report(
     table = summary_table(points)
     say(table)
     written.append(atomic_write_text(out / "summary.txt", table))
-    written += write_paired(sweep.finished, out, say)
+    written += write_paired(sweep.finished, out, say, sweep.swept_keys)
     selection = selection_text([job.results for job in sweep.finished])
     say(selection)
     written.append(atomic_write_text(out / "selection.txt", selection))

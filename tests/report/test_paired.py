@@ -56,3 +56,36 @@ def test_the_equal_budget_is_where_both_samplers_typical_failed_search_got():
     assert solved_within(learned, "checks", 25).tolist() == [0, 0, 0]  # needed 30 > 25
     assert solved_within(learned, "checks", 30).tolist() == [1, 0, 0]
     assert solved_within(learned, "samples", None).tolist() == [1, 0, 0]
+
+
+def test_a_sweeps_own_keys_tell_a_samplers_variants_apart(tmp_path):
+    from gandi.plan.outcomes import rows_text
+    from gandi.report.sweep_report import write_paired
+    from gandi.report.sweep_results import FinishedJob
+
+    jobs = []
+    for i, (ess, seed) in enumerate([("null", 10), ("0.9", 10), ("0.9", 11)]):
+        folder = tmp_path / f"{i}_sir" / f"seed{seed}"
+        folder.mkdir(parents=True)
+        rows = []
+        for sampler in ("sir", "uniform"):
+            for n in range(4):  # sir solves every instance, uniform every other
+                solved = sampler == "sir" or n % 2 == 1
+                rows.append(
+                    {"sampler": sampler, "run_seed": seed, "instance": n, "repeat": 0, "success": int(solved),
+                     "sampled_actions": 10, "checks": 5, "seconds": 0.1, "expansions": 3,
+                     "needed_samples": 9 if solved else None, "needed_checks": 4 if solved else None}
+                )  # fmt: skip
+        (folder / "trials.csv").write_text(rows_text(rows))
+        results = {"domain": "bin_packing", "model": "sir", "episodes": 20, "context": "state",
+                   "experience": {"seed_start": seed * 10_000}}  # fmt: skip
+        overrides = {"model": "sir", "model.target_ess": ess, "train.seeds": f"[{seed}]"}
+        jobs.append(FinishedJob(folder, overrides, results))
+    write_paired(jobs, tmp_path, lambda text: None, swept=("model.target_ess", "train.seeds"))
+    import csv
+
+    with open(tmp_path / "paired.csv", newline="") as f:
+        cells = {(r["sampler"], r["unit"]): r for r in csv.DictReader(f)}
+    assert {s for s, _ in cells} == {"sir/state model.target_ess=null", "sir/state model.target_ess=0.9"}
+    both = cells["sir/state model.target_ess=0.9", "samples"]
+    assert (both["datasets"], both["pairs"], both["difference"]) == ("2", "8", "0.5")
