@@ -226,7 +226,11 @@ def save_figure(fig, path: Path) -> Path:
 def sample_jobs(
     jobs: Sequence[FinishedJob], episodes: int | None, say: Callable[[str], None]
 ) -> dict[str, FinishedJob]:
-    """The gan and gandi jobs to sample from, by model; a note for each one that is not usable."""
+    """The gan and gandi jobs to sample from, by model; a note for each one that is not usable.
+    They share one context (the figure draws one episode's): the paper's ω where jobs have it."""
+    contexts = [j.results.get("context") for j in jobs if j.results["model"] in SAMPLE_MODELS]
+    shared = next((c for c in contexts if c in (None, "omega")), contexts[0] if contexts else None)
+    jobs = [j for j in jobs if j.results.get("context") == shared]
     picked = {}
     for model in SAMPLE_MODELS:
         job = pick_sample_job(jobs, model, episodes)
@@ -260,19 +264,21 @@ def anytime_curves(
     return sorted(curves, key=lambda c: model_rank(c[0]))
 
 
-# swept keys that say which run of a variant it is, not which variant
-REPLICATE_KEYS = ("model", "train.episodes", "seed", "train.seeds", "domain")
+def variant_keys(jobs: Sequence[FinishedJob]) -> list[str]:
+    """The sampler options (``model.*`` overrides) whose values differ among ``jobs`` (absent counts
+    as a value): what tells one sampler's variants apart in a report."""
+    keys = sorted({k for j in jobs for k in j.overrides if k.startswith("model.")})
+    return [k for k in keys if len({j.overrides.get(k) for j in jobs}) > 1]
 
 
-def write_paired(
-    jobs: Sequence[FinishedJob], out: Path, say: Callable[[str], None], swept: Sequence[str] = ()
-) -> list[Path]:
+def write_paired(jobs: Sequence[FinishedJob], out: Path, say: Callable[[str], None]) -> list[Path]:
     """paired.csv, paired_runs.csv and paired.txt: each learned sampler against uniform on the
     same searches, by dataset and over datasets (``gandi.report.paired``), a sampler's variants
-    told apart by the ``swept`` keys that are not replicate keys; nothing when no run kept trials.csv."""
+    told apart by their ``variant_keys``; nothing when no run kept trials.csv."""
+    keys = variant_keys(jobs)
 
     def variant(job: FinishedJob) -> str:
-        return " ".join(f"{k}={v}" for k, v in job.overrides.items() if k in swept and k not in REPLICATE_KEYS)
+        return " ".join(f"{k}={job.overrides[k]}" for k in keys if k in job.overrides)
 
     pairs = [(pair, job) for job in jobs for pair in paired_runs(job.folder, job.results, variant(job))]
     without = [j for j in jobs if j.results["model"] != "uniform" and not (j.folder / TRIALS_FILE).is_file()]
@@ -323,7 +329,7 @@ def write_report(
     table = summary_table(points)
     say(table)
     written.append(atomic_write_text(out / "summary.txt", table))
-    written += write_paired(sweep.finished, out, say, sweep.swept_keys)
+    written += write_paired(sweep.finished, out, say)
     selection = selection_text([job.results for job in sweep.finished])
     say(selection)
     written.append(atomic_write_text(out / "selection.txt", selection))

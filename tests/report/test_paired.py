@@ -58,7 +58,7 @@ def test_the_equal_budget_is_where_both_samplers_typical_failed_search_got():
     assert solved_within(learned, "samples", None).tolist() == [1, 0, 0]
 
 
-def test_a_sweeps_own_keys_tell_a_samplers_variants_apart(tmp_path):
+def test_the_model_options_that_differ_tell_a_samplers_variants_apart(tmp_path):
     from gandi.plan.outcomes import rows_text
     from gandi.report.sweep_report import write_paired
     from gandi.report.sweep_results import FinishedJob
@@ -81,11 +81,12 @@ def test_a_sweeps_own_keys_tell_a_samplers_variants_apart(tmp_path):
                    "experience": {"seed_start": seed * 10_000}}  # fmt: skip
         overrides = {"model": "sir", "model.target_ess": ess, "train.seeds": f"[{seed}]"}
         jobs.append(FinishedJob(folder, overrides, results))
-    write_paired(jobs, tmp_path, lambda text: None, swept=("model.target_ess", "train.seeds"))
+    jobs.append(FinishedJob(folder, {"model": "sir", "train.seeds": "[12]"}, {**results, "episodes": 10}))
+    write_paired(jobs, tmp_path, lambda text: None)
     import csv
 
     with open(tmp_path / "paired.csv", newline="") as f:
         cells = {(r["sampler"], r["unit"]): r for r in csv.DictReader(f)}
-    assert {s for s, _ in cells} == {"sir/state model.target_ess=null", "sir/state model.target_ess=0.9"}
+    assert {s for s, _ in cells} == {"sir/state model.target_ess=null", "sir/state model.target_ess=0.9", "sir/state"}
     both = cells["sir/state model.target_ess=0.9", "samples"]
     assert (both["datasets"], both["pairs"], both["difference"]) == ("2", "8", "0.5")
