@@ -22,15 +22,20 @@ CONTEXTS = 256  # training contexts the share is measured at, at most
 TEMPERATURES = (0.125, 8.0)  # the range the calibration searches
 
 
+def unit_box_draws(n: int, dim: int, rng: np.random.Generator) -> np.ndarray:
+    """n uniform actions in the nets' action box [-1, 1]^dim (``gandi.plan.data.ActionScaler.to_unit``)."""
+    return 2.0 * rng.random((n, dim)) - 1.0
+
+
 def candidate_weights(
     ratio: RatioModule, contexts: torch.Tensor, candidates: int, rng: np.random.Generator
 ) -> np.ndarray:
-    """w_hat (m, candidates) of uniform unit-box actions at up to ``CONTEXTS`` distinct rows of ``contexts``."""
+    """w_hat (m, candidates) of uniform actions in the box at up to ``CONTEXTS`` distinct rows of ``contexts``."""
     flat = contexts.reshape(len(contexts), -1)
     distinct = torch.unique(flat, dim=0)
     rows = distinct[rng.permutation(len(distinct))[:CONTEXTS]] if len(distinct) > CONTEXTS else distinct
     m, d = len(rows), ratio.net.spec.in_dim
-    actions = torch.as_tensor(rng.random((m * candidates, d)), dtype=torch.float32)
+    actions = torch.as_tensor(unit_box_draws(m * candidates, d, rng), dtype=torch.float32)
     context = rows.repeat_interleave(candidates, dim=0).reshape(m * candidates, *contexts.shape[1:])
     with torch.no_grad():
         return ratio.weights(actions, context).cpu().numpy().astype(np.float64).reshape(m, candidates)

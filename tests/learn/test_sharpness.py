@@ -10,7 +10,7 @@ from gandi.core.errors import CheckpointError, ConfigError
 from gandi.learn.importance import RatioModule
 from gandi.learn.options import ArchConfig, SIRSettings
 from gandi.learn.resampling import RatioScorer
-from gandi.learn.sharpness import TEMPERATURES, calibrated_temperature, candidate_weights, ess_share
+from gandi.learn.sharpness import TEMPERATURES, calibrated_temperature, candidate_weights, ess_share, unit_box_draws
 from gandi.plan.data import ActionScaler, ContextScaler
 
 
@@ -60,3 +60,16 @@ def test_a_target_needs_a_checkpoint_fit_with_one():
     assert fitted.settings_for(SIRSettings()).temperature == 1.0  # the target unset: model.temperature
     with pytest.raises(ConfigError, match="model.target_ess"):
         SIRSettings(target_ess=0.0)
+
+
+def test_the_candidates_are_the_planners_uniform_draws_as_the_ratio_sees_them():
+    """sir's candidates are the uniform sampler's, scored in the nets' scaled space: the
+    calibration's draws must have their distribution there, [-1, 1] per column."""
+    from gandi.plan.samplers import UniformSampler
+
+    scaler = ActionScaler(np.array([0.2, -3.0]), np.array([0.5, 1.0]))
+    planner = scaler.to_unit(UniformSampler(scaler).sample(np.zeros(0), 4000, np.random.default_rng(0)))
+    draws = unit_box_draws(4000, 2, np.random.default_rng(1))
+    for column in range(2):
+        a, b = np.sort(planner[:, column]), np.sort(draws[:, column])
+        assert np.max(np.abs(a - b)) < 0.1  # the same quantiles: the same uniform distribution
