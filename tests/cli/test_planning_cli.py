@@ -48,7 +48,10 @@ def test_learned_sampler_collects_trains_and_evaluates(tmp_path, model):
         "train.episodes=3",
         "train.max_epochs=2",
         "eval.repetitions=4",
+        "eval.select_trials=2",
         "train.histograms=false",
+        "planner.budget.max_samples=500",
+        *(["model.importance.max_epochs=50"] if model == "gandi" else []),
     ]
     gandi_cli(f"hydra.run.dir={tmp_path / 'run'}", *args, cwd=ROOT)
     r = json.loads((tmp_path / "run" / "results.json").read_text())

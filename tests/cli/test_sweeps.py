@@ -21,6 +21,7 @@ TINY = [
     "eval.compare_uniform=false",
     "train.histograms=false",
     "train.figure_every=100",
+    "planner.budget.max_samples=500",  # a quarter of the domain's: what is tested is the sweep, not the search
 ]
 
 

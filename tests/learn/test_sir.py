@@ -159,6 +159,7 @@ def test_sir_trains_its_ratio_and_plans_without_selection_through_the_cli(tmp_pa
         "train.episodes=3",
         "eval.repetitions=4",
         "model.importance.max_epochs=50",
+        "planner.budget.max_samples=500",
         cwd=ROOT,
     )
     run = tmp_path / "run"

@@ -27,6 +27,7 @@ SIR = (
     "eval.repetitions=3",
     "eval.planner_seeds=2",
     "train.histograms=false",
+    "planner.budget.max_samples=500",
 )
 
 
