@@ -9,7 +9,8 @@ and, optionally, a filter, the columns that name a row and the column that heads
     <!-- end table -->
 
 A cell is the mean success rate (or the column ``value=`` names) over the rows' seeds, with
-each seed's value after it.
+each seed's value after it; a cell of one row whose CSV also has ``<value>_low`` and
+``<value>_high`` (``gandi-report``'s paired.csv) shows that interval after it instead.
 ``python -m gandi.report --markdown PAGE...`` rewrites the blocks in place, and with ``--check``
 it only says which pages are stale.
 """
@@ -96,10 +97,15 @@ def table(spec: TableSpec, root: Path) -> str:
     # a row key -> column -> seed -> value; a row without a column value (the uniform sampler's
     # episodes) holds in every column, and a seed's repeated rows count once
     cells: dict[tuple[str, ...], dict[str, dict[str, float]]] = {}
+    bounds = (f"{spec.value}_low", f"{spec.value}_high")
+    intervals: dict[tuple[tuple[str, ...], str], tuple[float, float]] = {}
     for i, r in enumerate(kept):
         seed = r.get("seed", r.get("dataset", str(i)))  # the replicate: a seed, or a dataset
+        row_key = tuple(r[k] for k in rows)
         for c in [r[spec.cols]] if r[spec.cols] else columns:
-            cells.setdefault(tuple(r[k] for k in rows), {}).setdefault(c, {}).setdefault(seed, float(r[spec.value]))
+            cells.setdefault(row_key, {}).setdefault(c, {}).setdefault(seed, float(r[spec.value]))
+            if all(r.get(k) for k in bounds):
+                intervals[row_key, c] = (float(r[bounds[0]]), float(r[bounds[1]]))
     lines = [
         "| " + " | ".join([*rows, *(f"{spec.cols} {c}" for c in columns)]) + " |",
         "|" + "---|" * (len(rows) + len(columns)),
@@ -112,7 +118,13 @@ def table(spec: TableSpec, root: Path) -> str:
                 shown.append("—")
                 continue
             mean = sum(values) / len(values)
-            shown.append(f"{mean:.2f}" + (f" ({', '.join(f'{v:.2f}' for v in values)})" if len(values) > 1 else ""))
+            if len(values) > 1:
+                shown.append(f"{mean:.2f} ({', '.join(f'{v:.2f}' for v in values)})")
+            elif (row_key, c) in intervals:
+                low, high = intervals[row_key, c]
+                shown.append(f"{mean:.2f} [{low:.2f}, {high:.2f}]")
+            else:
+                shown.append(f"{mean:.2f}")
         lines.append("| " + " | ".join([*row_key, *shown]) + " |")
     return "\n".join(lines) + "\n"
 

@@ -49,6 +49,15 @@ def test_value_names_the_column_a_cell_averages(tmp_path):
     assert text.splitlines()[-1] == "| sir | 0.10 (0.30, -0.10) |"
 
 
+def test_a_cell_of_one_row_with_an_interval_shows_the_interval(tmp_path):
+    (tmp_path / "cells.csv").write_text(
+        "sampler,episodes,unit,difference,difference_low,difference_high\n"
+        "sir,20,samples,0.29,0.23,0.35\nsir,10,samples,0.19,,\n"
+    )
+    text = table(TableSpec.parse("cells.csv value=difference"), tmp_path)
+    assert text.splitlines()[-1] == "| sir | 0.19 | 0.29 [0.23, 0.35] |"
+
+
 def test_the_cli_rewrites_a_stale_page_and_check_only_reports_it(tmp_path, monkeypatch, capsys):
     _csv(tmp_path)
     page = tmp_path / "page.md"
