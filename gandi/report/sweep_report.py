@@ -265,10 +265,10 @@ def anytime_curves(
 
 
 def variant_keys(jobs: Sequence[FinishedJob]) -> list[str]:
-    """The sampler options (``model.*`` overrides) whose values differ among ``jobs`` (absent counts
-    as a value): what tells one sampler's variants apart in a report."""
-    keys = sorted({k for j in jobs for k in j.overrides if k.startswith("model.")})
-    return [k for k in keys if len({j.overrides.get(k) for j in jobs}) > 1]
+    """The sampler options (``model.*`` overrides) any of ``jobs`` sets: what tells one sampler's
+    variants apart in a report, also when a folder holds one variant only, so that its rows keep
+    their name when joined with other folders' (``gandi-report DIR... --out``)."""
+    return sorted({k for j in jobs for k in j.overrides if k.startswith("model.")})
 
 
 def write_paired(jobs: Sequence[FinishedJob], out: Path, say: Callable[[str], None]) -> list[Path]:

@@ -58,7 +58,7 @@ def test_the_equal_budget_is_where_both_samplers_typical_failed_search_got():
     assert solved_within(learned, "samples", None).tolist() == [1, 0, 0]
 
 
-def test_the_model_options_that_differ_tell_a_samplers_variants_apart(tmp_path):
+def test_the_model_options_set_tell_a_samplers_variants_apart(tmp_path):
     from gandi.plan.outcomes import rows_text
     from gandi.report.sweep_report import write_paired
     from gandi.report.sweep_results import FinishedJob
@@ -90,3 +90,8 @@ def test_the_model_options_that_differ_tell_a_samplers_variants_apart(tmp_path):
     assert {s for s, _ in cells} == {"sir/state model.target_ess=null", "sir/state model.target_ess=0.9", "sir/state"}
     both = cells["sir/state model.target_ess=0.9", "samples"]
     assert (both["datasets"], both["pairs"], both["difference"]) == ("2", "8", "0.5")
+    alone = tmp_path / "alone"  # a folder of one variant keeps its name
+    alone.mkdir()
+    write_paired(jobs[1:3], alone, lambda text: None)
+    with open(alone / "paired.csv", newline="") as f:
+        assert {r["sampler"] for r in csv.DictReader(f)} == {"sir/state model.target_ess=0.9"}
