@@ -22,9 +22,8 @@ class Experiment(Protocol):
     collects: bool  # whether it has experience to collect (planning: a trained model, or stage=collect)
     selects: bool  # whether it chooses among the trained weights (planning: a trained model)
     eval_keys: frozenset[str]  # the eval.* keys it reads (the others get a warning when set)
-    outcomes: list[
-        dict[str, Any]
-    ]  # its evaluation's per-trial rows, trials.csv (gandi.plan.outcomes); the toy has none
+    # its evaluation's per-trial rows, trials.csv (gandi.plan.outcomes); the toy has none
+    outcomes: list[dict[str, Any]]
 
     def collect(self) -> TrainingRequest | None:
         """Its experience, as the request for a sampler trained on it (None: nothing to train)."""

@@ -201,7 +201,7 @@ class PlanningExperiment:
             self._runner = TrialRunner(
                 TrialSetup.for_run(self.run, self.evaluation, instance_dir(self.run)),
                 workers=self.run.eval.workers,
-                progress_every_seconds=self.run.collect.progress_every_seconds,
+                progress_every_seconds=self.run.eval.progress_every_seconds,
             )
         return self._runner
 
