@@ -1,5 +1,6 @@
 """The CLI for real: Hydra launches in subprocesses, runs write their folders, TensorBoard
-files read back, multirun with the basic and joblib launchers, resume on the same folder."""
+files read back, multirun (the joblib and submitit launchers: test_sweeps.py, test_sweep_resume.py;
+a run folder resumed: tests/run/test_resume_folder.py)."""
 
 from __future__ import annotations
 
@@ -7,7 +8,6 @@ import json
 from pathlib import Path
 
 import pytest
-import torch
 from helpers.cli import ROOT, SMALL, gandi_cli
 from omegaconf import OmegaConf
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
@@ -102,32 +102,6 @@ def test_histograms_can_be_turned_off(tmp_path):
     acc.Reload()
     assert acc.Tags()["histograms"] == []
     assert "train/loss_d" in acc.Tags()["scalars"]
-
-
-def test_a_stopped_run_resumes_on_the_same_folder(tmp_path):
-    """A run that stopped after 2 epochs (last.pt there, no results.json), started again on the
-    same folder with the full budget, ends with the weights of an uninterrupted run."""
-    straight, resumed = tmp_path / "straight", tmp_path / "resumed"
-    common = ["domain=toy_gmm", "model=gan_unweighted", "eval.n_samples=300", "train.histograms=false"]
-    gandi_cli(f"hydra.run.dir={straight}", *common, "train.max_epochs=4", cwd=ROOT)
-    gandi_cli(f"hydra.run.dir={resumed}", *common, "train.max_epochs=2", cwd=ROOT)
-    (resumed / "results.json").unlink()  # as if the process had been stopped after epoch 2
-    gandi_cli(f"hydra.run.dir={resumed}", *common, "train.max_epochs=4", cwd=ROOT)
-    results = json.loads((resumed / "results.json").read_text())
-    assert results["training"]["resumed_from_epoch"] == 2
-    a = load_checkpoint(straight / "checkpoints" / "epoch_004.pt", GENERATOR_FORMAT)["generator"]
-    b = load_checkpoint(resumed / "checkpoints" / "epoch_004.pt", GENERATOR_FORMAT)["generator"]
-    for k in a:
-        torch.testing.assert_close(a[k], b[k], rtol=0, atol=0)
-    assert json.loads((straight / "results.json").read_text())["distance_to_p"] == results["distance_to_p"]
-
-
-def test_resume_with_other_settings_is_refused(tmp_path):
-    gandi_cli(f"hydra.run.dir={tmp_path}", "model=gan", *SMALL, cwd=ROOT)
-    (tmp_path / "results.json").unlink()
-    proc = gandi_cli(f"hydra.run.dir={tmp_path}", "model=gan", *SMALL, "optim=paper", cwd=ROOT, check=False)
-    assert proc.returncode != 0
-    assert "different configuration" in proc.stderr and "optim" in proc.stderr
 
 
 def test_multirun_writes_one_results_file_per_job(tmp_path):

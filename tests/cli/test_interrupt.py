@@ -23,7 +23,7 @@ from gandi.run.resume import newest_launch, resolve_resume
 TOY_GAN = [
     "domain=toy_gmm",
     "model=gan",
-    "train.max_epochs=300",
+    "train.max_epochs=150",
     "train.last_every_seconds=0",
     "train.checkpoint_every=null",
     "train.histograms=false",

@@ -24,7 +24,7 @@ TOY_SWEEP = [
     "domain=toy_gmm",
     "domain.n_p=300",
     "model=gan",
-    "seed=0,1,2,3",
+    "seed=0,1,2",  # two run side by side, the third after one of them
     "train.max_epochs=40",
     "train.last_every_seconds=0",
     "eval.n_samples=300",
@@ -82,7 +82,7 @@ def test_a_killed_joblib_sweep_relaunched_gives_the_results_of_an_uninterrupted_
     gandi_cli(*TOY_SWEEP, f"hydra.sweep.dir={whole}", cwd=ROOT)
     _kill_when_some_jobs_are_done([*TOY_SWEEP, f"hydra.sweep.dir={killed}"], killed)
     done_before = set(_results(killed))
-    assert 1 <= len(done_before) < 4
+    assert 1 <= len(done_before) < 3
     resumed = gandi_cli(*TOY_SWEEP, f"hydra.sweep.dir={killed}", cwd=ROOT)
     log = resumed.stdout + resumed.stderr + "".join(p.read_text() for p in killed.glob("*/main.log"))
     assert log.count("finished already with these settings; skipped") >= len(done_before)
