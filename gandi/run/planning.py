@@ -1,13 +1,14 @@
-"""The planning experiment, stage by stage:
+"""The planning experiment, in the stages of ``gandi.run.job`` (named as there, in its log
+lines and in ``results.json``'s ``stage_seconds``):
 
 1. collect: successful uniform-sampler searches on training instances (cached, see experience);
-2. train: the configured sampler on the first ``train.episodes`` episodes, a checkpoint an epoch;
-3. select (the paper's protocol): every ``eval.select_every``-th epoch's weights plan
+2. targets (``gandi.learn.fitting``): what the sampler fits from them (GANDI's ratio and pool);
+3. train: the configured sampler on the first ``train.episodes`` episodes, a checkpoint an epoch;
+4. selection (the paper's protocol): every ``eval.select_every``-th epoch's weights plan
    ``eval.select_trials`` selection instances; the epoch with the most successes is chosen;
-4. evaluate: the chosen weights plan ``eval.repetitions`` held-out instances; success rate
-   with a 95% Wilson interval. ``model=uniform`` skips 1-3.
-
-``gandi.run.job`` calls the stages in this order.
+5. evaluation: the chosen weights plan ``eval.repetitions`` held-out instances; success rate
+   with a 95% Wilson interval. ``model=uniform`` skips 1-4; then ``gandi.run.job`` writes the
+   run folder.
 """
 
 from __future__ import annotations
