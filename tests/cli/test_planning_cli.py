@@ -8,6 +8,8 @@ import json
 import pytest
 from helpers.cli import ROOT, gandi_cli
 
+from gandi.run.job import run
+
 KEYS = {
     "domain",
     "model",
@@ -39,7 +41,7 @@ def test_uniform_sampler_success_rate_on_held_out_instances(tmp_path):
 
 
 @pytest.mark.parametrize("model", ["gan", "gandi"])
-def test_learned_sampler_collects_trains_and_evaluates(tmp_path, model):
+def test_learned_sampler_collects_trains_and_evaluates(tmp_path, model, compose_cfg):
     cache = tmp_path / "cache"
     args = [
         f"collect.cache_dir={cache}",
@@ -66,10 +68,10 @@ def test_learned_sampler_collects_trains_and_evaluates(tmp_path, model):
     assert len(manifest["episodes"]) == 3 and all(e["seed"] < 1_000_000 for e in manifest["episodes"])
     assert sorted(p.name for p in key_dir.glob("episode_*.npz")) == sorted(e["file"] for e in manifest["episodes"])
     before = snapshot(cache)
-    # a second run reuses the cache: no search recorded, no file written, the same training data
-    gandi_cli(f"hydra.run.dir={tmp_path / 'again'}", *args, cwd=ROOT)
+    # a second run (in-process: the command line is the first's) reuses the cache: no search
+    # recorded, no file written, the same training data
+    again = run(compose_cfg(*args), tmp_path / "again")
     assert snapshot(cache) == before
-    again = json.loads((tmp_path / "again" / "results.json").read_text())
     assert (
         again["experience"]
         == r["experience"]
