@@ -6,7 +6,7 @@ from __future__ import annotations
 import json
 
 import pytest
-from helpers.cli import ROOT, gandi_cli
+from helpers.cli import PIPELINE_BUDGET, ROOT, gandi_cli
 
 from gandi.run.job import run
 
@@ -52,7 +52,7 @@ def test_learned_sampler_collects_trains_and_evaluates(tmp_path, model, compose_
         "eval.repetitions=4",
         "eval.select_trials=2",
         "train.histograms=false",
-        "planner.budget.max_samples=500",
+        PIPELINE_BUDGET,
         *(["model.importance.max_epochs=50"] if model == "gandi" else []),
     ]
     gandi_cli(f"hydra.run.dir={tmp_path / 'run'}", *args, cwd=ROOT)

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers.cli import ROOT, gandi_cli
+from helpers.cli import PIPELINE_BUDGET, ROOT, gandi_cli
 from matplotlib.colors import to_rgb
 from matplotlib.image import imread
 
@@ -21,7 +21,7 @@ TINY = [
     "eval.compare_uniform=false",
     "train.histograms=false",
     "train.figure_every=100",
-    "planner.budget.max_samples=500",  # a quarter of the domain's: what is tested is the sweep, not the search
+    PIPELINE_BUDGET,
 ]
 
 

@@ -9,6 +9,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 SMALL = ["domain=toy_gmm", "train.max_epochs=3", "eval.n_samples=300", "eval.ratio_points=300"]
+# a quarter of bin packing's count budget, for tests of the pipeline rather than of the search
+PIPELINE_BUDGET = "planner.budget.max_samples=500"
 
 
 def run_module(module: str, *args: str, cwd: Path, check: bool = True) -> subprocess.CompletedProcess:

@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 import torch
-from helpers.cli import ROOT, gandi_cli
+from helpers.cli import PIPELINE_BUDGET, ROOT, gandi_cli
 from helpers.dead_end_domain import DeadEndDomain
 
 from gandi.core.errors import ConfigError
@@ -159,7 +159,7 @@ def test_sir_trains_its_ratio_and_plans_without_selection_through_the_cli(tmp_pa
         "train.episodes=3",
         "eval.repetitions=4",
         "model.importance.max_epochs=50",
-        "planner.budget.max_samples=500",
+        PIPELINE_BUDGET,
         cwd=ROOT,
     )
     run = tmp_path / "run"

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers.cli import PIPELINE_BUDGET
 from omegaconf import OmegaConf
 
 from gandi.config.settings import CollectSettings
@@ -27,7 +28,7 @@ SIR = (
     "eval.repetitions=3",
     "eval.planner_seeds=2",
     "train.histograms=false",
-    "planner.budget.max_samples=500",
+    PIPELINE_BUDGET,
 )
 
 
