@@ -23,10 +23,10 @@ import typing
 from dataclasses import dataclass, field
 from typing import Any, Optional, Union, cast
 
-from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING
 
-from gandi.config.settings import CollectSettings, EvalSettings
+from gandi.config.groups import CollectSettings, EvalSettings
+from gandi.core.declare import Added, Identity, Role, declared, metadata
 from gandi.learn.options import ArchConfig, CVAESettings, GanOptim, RatioTraining, SIRSettings
 from gandi.learn.settings import TrainSettings
 from gandi.plan.search import Budget, PlannerSettings
@@ -47,8 +47,8 @@ def _schema_type(hint: Any) -> Any:
 
 @functools.cache
 def schema_of(settings: type, exclude: tuple[str, ...] = ()) -> type:
-    """A mutable, OmegaConf-ready copy of the settings dataclass ``settings``: same fields and
-    defaults (MISSING where it has none), without ``exclude``."""
+    """A mutable, OmegaConf-ready copy of the settings dataclass ``settings``: same fields,
+    defaults (MISSING where it has none) and declarations (``gandi.core.declare``), without ``exclude``."""
     hints = typing.get_type_hints(settings)
     specs = []
     for f in dataclasses.fields(settings):
@@ -58,13 +58,14 @@ def schema_of(settings: type, exclude: tuple[str, ...] = ()) -> type:
         if f.default is not dataclasses.MISSING:
             default: Any = f.default
             if dataclasses.is_dataclass(default):
-                default = field(default_factory=functools.partial(kind, **dataclasses.asdict(cast(Any, default))))
+                factory = functools.partial(kind, **dataclasses.asdict(cast(Any, default)))
+                default = field(default_factory=factory, metadata=f.metadata)
             elif isinstance(default, tuple):
-                default = field(default_factory=functools.partial(list, default))
+                default = field(default_factory=functools.partial(list, default), metadata=f.metadata)
             else:
-                default = field(default=default)
+                default = field(default=default, metadata=f.metadata)
         else:
-            default = field(default=MISSING)
+            default = field(default=MISSING, metadata=f.metadata)
         specs.append((f.name, kind, default))
     schema = dataclasses.make_dataclass(f"{settings.__name__}Schema", specs)
     schema.__module__ = __name__  # named gandi.config.schema.<X>Schema in OmegaConf's messages
@@ -76,7 +77,7 @@ class TrainSchema(schema_of(TrainSettings, exclude=("seed", "device"))):  # type
     """The train group: one seed's training (the run's seed and device are top-level), and
     ``seeds``, the seeds one job runs (``gandi.run.job.run``), which no single run has."""
 
-    seeds: list[int] | None = None
+    seeds: list[int] | None = declared(None, role=Role.SCHEDULE)
 
 
 EvalSchema = schema_of(EvalSettings)
@@ -117,68 +118,86 @@ class WeightedModelSchema(ModelSchema):
     importance: ImportanceSchema = field(default_factory=ImportanceSchema)  # type: ignore[valid-type]  # built by schema_of
 
 
-SIRModelSchema = dataclasses.make_dataclass(
-    "SIRModelSchema",
-    [(f.name, f.type, field(default=f.default)) for f in dataclasses.fields(schema_of(SIRSettings))],
-    bases=(WeightedModelSchema,),
-)
+def _model_schema(name: str, settings: type, base: type) -> type:
+    """``base`` with the fields of the model's settings dataclass (their declarations too)."""
+    specs = [
+        (f.name, f.type, field(default=f.default, metadata=f.metadata)) for f in dataclasses.fields(schema_of(settings))
+    ]
+    return dataclasses.make_dataclass(name, specs, bases=(base,))
 
-CVAEModelSchema = dataclasses.make_dataclass(
-    "CVAEModelSchema",
-    [(f.name, f.type, field(default=f.default)) for f in dataclasses.fields(schema_of(CVAESettings))],
-    bases=(ModelSchema,),
-)
+
+SIRModelSchema = _model_schema("SIRModelSchema", SIRSettings, WeightedModelSchema)
+CVAEModelSchema = _model_schema("CVAEModelSchema", CVAESettings, ModelSchema)
 
 
 # ---- domains -------------------------------------------------------------------------------
 
 
+# Each domain key declares its role: PROBLEM keys make the instances, SEARCH keys change the
+# uniform searches on them, SAMPLER keys only the learned sampler (gandi.core.declare).
+PROBLEM = metadata(Role.PROBLEM)
+SAMPLER = metadata(Role.SAMPLER)
+CONTEXT = metadata(  # what learned samplers condition on; the experience cache predates the key
+    Role.SEARCH, Added(since="2026-12-15", absent="omega", omitted_from=frozenset({Identity.EXPERIENCE}))
+)
+IK = metadata(Role.PROBLEM, Added(since="2026-12-17", absent="pybullet"))  # pybullet: the only IK before
+
+
 @dataclass
 class PlanningDomainSchema:
-    name: str = MISSING
-    context_shape: list[int] | None = MISSING
-    train_epochs: int = MISSING
-    budget: BudgetSchema = field(default_factory=BudgetSchema)  # type: ignore[valid-type]  # built by schema_of
+    name: str = field(default=MISSING, metadata=PROBLEM)
+    context_shape: list[int] | None = field(default=MISSING, metadata=PROBLEM)
+    # not a search setting, but in the experience cache's key since its first caches
+    train_epochs: int = field(default=MISSING, metadata=metadata(Role.SEARCH))
+    budget: BudgetSchema = field(default_factory=BudgetSchema, metadata=metadata(Role.SEARCH))  # type: ignore[valid-type]  # built by schema_of
 
 
 @dataclass
 class BinPackingWideSchema(PlanningDomainSchema):
     """The paper's 1 m layout, calibrated before the backtracking search existed (no penalty key)."""
 
-    width: float = MISSING
-    depth: float = MISSING
-    n_obj_choices: list[int] = MISSING
-    size_min: list[float] = MISSING
-    size_max: list[float] = MISSING
-    context: str = "omega"
-    context_shapes: dict[str, list[int]] = MISSING
-    ik: str = "analytic"  # how the arm checks solve IK: analytic (panda_py's closed form) or pybullet
+    width: float = field(default=MISSING, metadata=PROBLEM)
+    depth: float = field(default=MISSING, metadata=PROBLEM)
+    n_obj_choices: list[int] = field(default=MISSING, metadata=PROBLEM)
+    size_min: list[float] = field(default=MISSING, metadata=PROBLEM)
+    size_max: list[float] = field(default=MISSING, metadata=PROBLEM)
+    context: str = field(default="omega", metadata=CONTEXT)
+    context_shapes: dict[str, list[int]] = field(default=MISSING, metadata=SAMPLER)
+    # how the arm checks solve IK: analytic (panda_py's closed form) or pybullet
+    ik: str = field(default="analytic", metadata=IK)
 
 
 @dataclass
 class BinPackingSchema(BinPackingWideSchema):
-    reconsider_penalty: float = MISSING
+    reconsider_penalty: float = field(default=MISSING, metadata=PROBLEM)
+
+
+def _crowding(absent: float) -> dict[str, Any]:
+    """A stow crowding key, added after the first stow runs, which had the paper's (gandi_tasks.stow.PAPER_CROWDING)."""
+    return metadata(Role.PROBLEM, Added(since="2026-12-15", absent=absent))
 
 
 @dataclass
 class StowSchema(PlanningDomainSchema):
-    context: str = "omega"
-    n_obstacles: int = MISSING
-    obstacle_size: float = MISSING
-    n_objects: int = MISSING
-    object_size: float = MISSING
-    context_shapes: dict[str, list[Any]] = MISSING  # entries interpolate n_obstacles and n_objects
-    uniform_placements: str = MISSING
-    reconsider_penalty: float = MISSING
-    ik: str = "analytic"
+    context: str = field(default="omega", metadata=CONTEXT)
+    n_obstacles: int = field(default=MISSING, metadata=_crowding(10))
+    obstacle_size: float = field(default=MISSING, metadata=_crowding(0.05))
+    n_objects: int = field(default=MISSING, metadata=_crowding(8))
+    object_size: float = field(default=MISSING, metadata=_crowding(0.07))
+    # entries interpolate n_obstacles and n_objects
+    context_shapes: dict[str, list[Any]] = field(default=MISSING, metadata=SAMPLER)
+    # box: the only placements before the key, in the bins' bounding box
+    uniform_placements: str = field(default=MISSING, metadata=metadata(Role.PROBLEM, Added("2026-12-15", "box")))
+    reconsider_penalty: float = field(default=MISSING, metadata=PROBLEM)
+    ik: str = field(default="analytic", metadata=IK)
 
 
 @dataclass
 class ReconfigurationSchema(PlanningDomainSchema):
-    min_blockers: int = MISSING
-    sampler_buffer: int = MISSING
-    sampler_lookahead: int = MISSING
-    ik: str = "analytic"
+    min_blockers: int = field(default=MISSING, metadata=PROBLEM)
+    sampler_buffer: int = field(default=MISSING, metadata=SAMPLER)
+    sampler_lookahead: int = field(default=MISSING, metadata=SAMPLER)
+    ik: str = field(default="analytic", metadata=IK)
 
 
 @dataclass
@@ -191,14 +210,14 @@ class MixtureSchema:
 
 @dataclass
 class ToyGMMSchema:
-    name: str = "toy_gmm"
-    n_p: int = MISSING
-    n_q: int = MISSING
-    p: MixtureSchema = MISSING
-    q: MixtureSchema = MISSING
-    action_low: list[float] = MISSING
-    action_high: list[float] = MISSING
-    context_shape: list[int] = MISSING
+    name: str = field(default="toy_gmm", metadata=PROBLEM)
+    n_p: int = field(default=MISSING, metadata=PROBLEM)
+    n_q: int = field(default=MISSING, metadata=PROBLEM)
+    p: MixtureSchema = field(default=MISSING, metadata=PROBLEM)
+    q: MixtureSchema = field(default=MISSING, metadata=PROBLEM)
+    action_low: list[float] = field(default=MISSING, metadata=PROBLEM)
+    action_high: list[float] = field(default=MISSING, metadata=PROBLEM)
+    context_shape: list[int] = field(default=MISSING, metadata=PROBLEM)
 
 
 # ---- the whole config ----------------------------------------------------------------------
@@ -206,22 +225,25 @@ class ToyGMMSchema:
 
 @dataclass
 class GandiConfig:
-    """The primary config's schema; ``domain`` and ``model`` take the schema their preset names."""
+    """The primary config's schema; ``domain`` and ``model`` take the schema their preset names.
+
+    A group's role is its keys' unless a key declares its own (the domain's and collect's keys
+    each declare one)."""
 
     domain: Any = MISSING
-    model: Any = MISSING
-    arch: ArchSchema = field(default_factory=ArchSchema)  # type: ignore[valid-type]  # built by schema_of
-    optim: OptimSchema = field(default_factory=OptimSchema)  # type: ignore[valid-type]  # built by schema_of
-    planner: PlannerSchema = field(default_factory=PlannerSchema)  # type: ignore[valid-type]  # built by schema_of
-    train: TrainSchema = field(default_factory=TrainSchema)
-    eval: EvalSchema = field(default_factory=EvalSchema)  # type: ignore[valid-type]  # built by schema_of
+    model: Any = field(default=MISSING, metadata=metadata(Role.SAMPLER))
+    arch: ArchSchema = field(default_factory=ArchSchema, metadata=metadata(Role.SAMPLER))  # type: ignore[valid-type]  # built by schema_of
+    optim: OptimSchema = field(default_factory=OptimSchema, metadata=metadata(Role.SAMPLER))  # type: ignore[valid-type]  # built by schema_of
+    planner: PlannerSchema = field(default_factory=PlannerSchema, metadata=metadata(Role.PLANNER))  # type: ignore[valid-type]  # built by schema_of
+    train: TrainSchema = field(default_factory=TrainSchema, metadata=metadata(Role.TRAINING))
+    eval: EvalSchema = field(default_factory=EvalSchema, metadata=metadata(Role.EVALUATION))  # type: ignore[valid-type]  # built by schema_of
     collect: CollectSchema = field(default_factory=CollectSchema)  # type: ignore[valid-type]  # built by schema_of
-    diagnose: DiagnoseSchema = field(default_factory=DiagnoseSchema)
-    seed: int = 0
-    device: str = "cpu"
-    threads: int = 1
-    overwrite: bool = False
-    stage: str = "all"
+    diagnose: DiagnoseSchema = field(default_factory=DiagnoseSchema, metadata=metadata(Role.BOOKKEEPING))
+    seed: int = declared(0, role=Role.SAMPLER)
+    device: str = declared("cpu", role=Role.EVALUATION)
+    threads: int = declared(1, role=Role.BOOKKEEPING)
+    overwrite: bool = declared(False, role=Role.BOOKKEEPING)
+    stage: str = declared("all", role=Role.EVALUATION)
 
 
 # Schemas the domain and model presets name in their defaults lists, e.g.
@@ -241,7 +263,9 @@ PRESET_SCHEMAS: dict[str, dict[str, type]] = {
 def register_schema() -> None:
     """Put the schema in Hydra's ConfigStore. The entry points do it on import; code that
     composes the config itself (Hydra's compose API) calls it first. Not done by ``import gandi``,
-    which stays free of Hydra for library use."""
+    which stays free of Hydra for library use (so Hydra is imported here, not with the schema)."""
+    from hydra.core.config_store import ConfigStore
+
     store = ConfigStore.instance()
     store.store(name="gandi_schema", node=GandiConfig)
     for group, schemas in PRESET_SCHEMAS.items():

@@ -11,71 +11,17 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
-from typing import Any, ClassVar
+from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
+from gandi.config.groups import CollectSettings, EvalSettings
+from gandi.config.identity import training_fingerprint
 from gandi.core.errors import ConfigError
 from gandi.learn.options import ArchConfig, GanOptim, RatioTraining
 from gandi.learn.settings import LearnSettings, TrainSettings
 from gandi.plan.domains import PLANNING_DOMAINS
 from gandi.plan.search import PlannerSettings
-
-
-@dataclass(frozen=True)
-class EvalSettings:
-    """Selection and final evaluation by planning, and the toy's metrics (the ``eval`` group)."""
-
-    repetitions: int = 100
-    planner_seeds: int | None = None  # searches of each held-out instance, each its own planner stream (null: 1)
-    seed_start: int = 1_000_000
-    select_every: int | None = 10
-    select_trials: int = 10
-    select_seed_start: int = 2_000_000
-    time_limit: float | None = None
-    sampler_buffer: int = 256
-    sampler_lookahead: int = 0
-    workers: int = 1
-    compare_uniform: bool = True
-    uniform_mix: float = 0.0  # share of a learned sampler's actions drawn uniformly (0: the paper's)
-    progress_every_seconds: float = 5.0
-    n_samples: int = 2000  # the toy
-    mmd_bandwidth: float = 0.2
-    ratio_points: int = 5000
-
-    # the keys the toy's evaluation reads; planning reads the others
-    TOY_KEYS: ClassVar[frozenset[str]] = frozenset({"n_samples", "mmd_bandwidth", "ratio_points"})
-
-    @property
-    def searches_per_instance(self) -> int:
-        return 1 if self.planner_seeds is None else self.planner_seeds
-
-    def eval_seeds(self) -> list[int]:
-        return list(range(self.seed_start, self.seed_start + self.repetitions))
-
-    def selection_seeds(self) -> list[int]:
-        return list(range(self.select_seed_start, self.select_seed_start + self.select_trials))
-
-
-@dataclass(frozen=True)
-class CollectSettings:
-    """Search experience with the uniform sampler (the ``collect`` group)."""
-
-    cache_dir: str = "outputs/cache"
-    seed_start: int = 0
-    seed_stride: int = 10_000  # training seed s collects from seed_start + s * seed_stride, at most this many
-    shared_across_seeds: bool = False  # true: every training seed learns from the same episodes (before 2026-12-20)
-    max_searches: int = 10000
-    cache_instances: bool = True
-    progress_every_seconds: float = 5.0
-
-    def first_seed(self, run_seed: int) -> int:
-        """The first instance seed the training seed ``run_seed`` collects its episodes from."""
-        return self.seed_start if self.shared_across_seeds else self.seed_start + run_seed * self.seed_stride
-
-    def seed_end(self, run_seed: int) -> int | None:
-        """The end of ``run_seed``'s collection range (None: unbounded, the shared convention)."""
-        return None if self.shared_across_seeds else self.first_seed(run_seed) + self.seed_stride
 
 
 @dataclass(frozen=True)
@@ -183,23 +129,6 @@ def train_settings(cfg: DictConfig) -> TrainSettings:
     )
 
 
-FINGERPRINT_KEYS = ("domain", "model", "arch", "optim", "seed", "train.batch_size", "train.episodes")
-
-
-def training_fingerprint(cfg: DictConfig) -> dict[str, str]:
-    """What a resumed run must share with the run that wrote ``last.pt`` (flat, plain strings)."""
-    out: dict[str, str] = {}
-    for key in FINGERPRINT_KEYS:
-        value = OmegaConf.select(cfg, key)
-        value = OmegaConf.to_container(value, resolve=True) if isinstance(value, DictConfig) else value
-        out[key] = repr(value)
-    collect = _group(CollectSettings, "collect", cfg.collect)
-    first = collect.first_seed(int(cfg.seed))
-    if cfg.domain.name in PLANNING_DOMAINS and first != collect.seed_start:  # a seed's own episodes (absent: shared)
-        out["collect.first_seed"] = repr(first)
-    return out
-
-
 def learn_settings(cfg: DictConfig) -> LearnSettings:
     importance = OmegaConf.select(cfg, "model.importance")
     options = {k: v for k, v in _plain(cfg.model).items() if k not in ("name", "importance")}
@@ -210,5 +139,5 @@ def learn_settings(cfg: DictConfig) -> LearnSettings:
         train=train_settings(cfg),
         importance=RatioTraining() if importance is None else _group(RatioTraining, "model.importance", importance),
         options=options,
-        fingerprint=training_fingerprint(cfg),
+        fingerprint=training_fingerprint(_plain(cfg)),
     )

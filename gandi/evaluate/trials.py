@@ -21,7 +21,8 @@ from typing import Any
 
 import numpy as np
 
-from gandi.config.settings import EvalSettings, RunSettings
+from gandi.config.groups import EvalSettings
+from gandi.config.settings import RunSettings
 from gandi.core.errors import ConfigError
 from gandi.core.progress import Progress
 from gandi.core.rng import Streams

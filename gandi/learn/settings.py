@@ -7,25 +7,28 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+from gandi.core.declare import Role, declared
 from gandi.learn.options import ArchConfig, GanOptim, RatioTraining
 
 
 @dataclass(frozen=True)
 class TrainSettings:
-    """The GAN's training budget and bookkeeping (the ``train`` group, with the run's seed and device)."""
+    """The GAN's training budget and bookkeeping (the ``train`` group, with the run's seed and
+    device). The group's role is TRAINING; the keys that only schedule or log it declare theirs."""
 
     seed: int = 0
     device: str = "cpu"
     episodes: int | None = None  # planning domains: train on the first N collected episodes
     batch_size: int = 32
-    max_epochs: int | None = 100
-    max_steps: int | None = None
-    checkpoint_every: int | None = None  # epoch_XXX.pt stride; None: the final epoch only
-    last_every_seconds: float = 10.0
-    progress_every_seconds: float = 5.0
-    figure_every: int = 10
-    histograms: bool = False
-    histogram_every: int = 10
+    max_epochs: int | None = declared(100, role=Role.SCHEDULE)
+    max_steps: int | None = declared(None, role=Role.SCHEDULE)
+    # epoch_XXX.pt stride; None: the final epoch only
+    checkpoint_every: int | None = declared(None, role=Role.SCHEDULE)
+    last_every_seconds: float = declared(10.0, role=Role.BOOKKEEPING)
+    progress_every_seconds: float = declared(5.0, role=Role.BOOKKEEPING)
+    figure_every: int = declared(10, role=Role.SCHEDULE)
+    histograms: bool = declared(False, role=Role.SCHEDULE)
+    histogram_every: int = declared(10, role=Role.SCHEDULE)
 
 
 @dataclass(frozen=True)

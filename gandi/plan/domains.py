@@ -1,4 +1,9 @@
-"""Building domains from their config (``cfg.domain``): the one place that maps names to tasks."""
+"""Building domains from their config (``cfg.domain``): the one place that maps names to tasks.
+
+A key the mapping lacks takes the task's own default, so a library caller may leave out
+``context``, ``ik`` and the like. A config read back from an older run folder goes through
+``gandi.config.identity.migrated`` first, which gives it the keys added since at the values
+runs had before them (``domain.ik``: pybullet)."""
 
 from __future__ import annotations
 
@@ -28,8 +33,7 @@ def _bin_packing(domain_cfg: Mapping[str, Any]) -> PlanningDomain:
             n_obj,
             sizes["size_min"],
             sizes["size_max"],
-            _context(domain_cfg),
-            _ik(domain_cfg),
+            **_given(domain_cfg, "context", "ik"),
         )
     except ValueError as e:
         raise ConfigError(f"domain.{e}") from e
@@ -38,47 +42,30 @@ def _bin_packing(domain_cfg: Mapping[str, Any]) -> PlanningDomain:
 def _stow(domain_cfg: Mapping[str, Any]) -> PlanningDomain:
     from gandi_tasks.stow import PAPER_CROWDING, Crowding, Stow
 
-    values: dict[str, Any] = {}
-    for key, default in vars(PAPER_CROWDING).items():  # keys absent from older configs: the paper's values
-        value = domain_cfg.get(key, default)
-        kind = int if isinstance(default, int) else (int, float)
+    crowding = _given(domain_cfg, *vars(PAPER_CROWDING))
+    for key, value in crowding.items():
+        kind = int if isinstance(getattr(PAPER_CROWDING, key), int) else (int, float)
         if isinstance(value, bool) or not isinstance(value, kind):
             raise ConfigError(f"domain.{key}: must be {'an integer' if kind is int else 'a number'} (got {value!r})")
-        values[key] = value
-    try:  # configs written before domain.uniform_placements existed drew placements in the bounding box
-        return Stow(
-            _context(domain_cfg), domain_cfg.get("uniform_placements", "box"), Crowding(**values), _ik(domain_cfg)
-        )
+    try:
+        return Stow(crowding=Crowding(**crowding), **_given(domain_cfg, "context", "uniform_placements", "ik"))
     except ValueError as e:  # the messages start with the bad argument's name, which is its key here
         raise ConfigError(f"domain.{e}") from e
 
 
-def _context(domain_cfg: Mapping[str, Any]) -> Any:
-    """``domain.context``: what learned samplers condition on (bin packing, stow); "omega",
-    the paper's, when the config has no such key (configs written before it existed)."""
-    return domain_cfg.get("context", "omega")
-
-
-def _ik(domain_cfg: Mapping[str, Any]) -> Any:
-    """``domain.ik``: how the arm checks solve IK (gandi_tasks.side_grasp.IK_METHODS); "pybullet",
-    the only one before the key existed, when the config has no such key."""
-    return domain_cfg.get("ik", "pybullet")
+def _given(domain_cfg: Mapping[str, Any], *keys: str) -> dict[str, Any]:
+    """Those of ``keys`` the domain's config has (the others take the task's defaults)."""
+    return {key: domain_cfg[key] for key in keys if key in domain_cfg}
 
 
 def _reconfiguration(domain_cfg: Mapping[str, Any]) -> PlanningDomain:
     from gandi_tasks.reconfiguration import Reconfiguration
 
     try:
-        return Reconfiguration(min_blockers=int(domain_cfg["min_blockers"]), ik=_ik(domain_cfg))
+        return Reconfiguration(min_blockers=int(domain_cfg["min_blockers"]), **_given(domain_cfg, "ik"))
     except ValueError as e:
         raise ConfigError(f"domain (reconfiguration): {e}") from e
 
-
-# Domain config keys that change no uniform-sampler search: how learned samplers are batched
-# at evaluation, and the table of context shapes per domain.context (``context_shape``, the
-# one in use, stays in the keys). Caches of instances and experience leave them out of their
-# keys. ``context`` itself stays in: episodes store contexts.
-SAMPLER_ONLY_KEYS = ("sampler_buffer", "sampler_lookahead", "context_shapes")
 
 PLANNING_DOMAINS = {"bin_packing": _bin_packing, "stow": _stow, "reconfiguration": _reconfiguration}
 

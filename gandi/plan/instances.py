@@ -24,20 +24,17 @@ from typing import Any
 import numpy as np
 
 from gandi.core.io import atomic_write
-from gandi.plan.domains import SAMPLER_ONLY_KEYS
 from gandi.plan.experience import cache_key
 from gandi_tasks.base import offers
 
 log = logging.getLogger(__name__)
 
 
-def instance_cache_dir(root: str | Path, domain_cfg: Mapping[str, Any]) -> Path:
-    """Instances depend on the domain's problem keys, not on its budget, its training epochs or
-    the context kind (``context_shape`` stays in the key, as it was before ``context`` existed,
-    so existing caches remain valid; a state-context run makes its own copy once)."""
-    ignored = ("budget", "train_epochs", "context", *SAMPLER_ONLY_KEYS)
-    fields = {k: v for k, v in domain_cfg.items() if k not in ignored}
-    return Path(root) / "instances" / str(domain_cfg["name"]) / cache_key(fields)
+def instance_cache_dir(root: str | Path, domain_name: str, fields: Mapping[str, Any]) -> Path:
+    """The folder of a domain's instances, keyed by ``fields``: the domain's problem keys
+    (``gandi.config.identity.instance_fields``), not its budget, its training epochs or its
+    context kind."""
+    return Path(root) / "instances" / domain_name / cache_key(dict(fields))
 
 
 class InstanceStore:

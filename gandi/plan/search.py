@@ -18,6 +18,7 @@ from typing import Any, Protocol, cast
 
 import numpy as np
 
+from gandi.core.declare import Added, declared
 from gandi.core.errors import ConfigError
 from gandi_tasks.base import PlanningDomain
 
@@ -61,7 +62,8 @@ class Budget:
     seconds: float | None = None
     max_samples: int | None = None
     max_expansions: int | None = None
-    max_checks: int | None = None  # the domain's arm checks (DomainBase.arm_checks), samplers' included
+    # the domain's arm checks (DomainBase.arm_checks), samplers' included
+    max_checks: int | None = declared(None, added=Added(since="2026-12-17"))
 
     def __post_init__(self) -> None:
         if all(getattr(self, key) is None for key in BUDGET_KEYS):

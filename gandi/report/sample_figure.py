@@ -9,11 +9,12 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from omegaconf import OmegaConf
 
+from gandi.config.identity import migrated
 from gandi.core.errors import ConfigError
 from gandi.core.plots import Figure, plt
 from gandi.learn.callbacks import epoch_checkpoint_name
@@ -103,10 +104,10 @@ def job_domain(job: FinishedJob) -> PlanningDomain | None:
     if not path.is_file():
         return None
     try:
-        domain_cfg = OmegaConf.load(path).domain
-        if domain_cfg.name not in PLANNING_DOMAINS:
+        config = migrated(cast(dict[str, Any], OmegaConf.to_container(OmegaConf.load(path), resolve=True)))
+        if config["domain"]["name"] not in PLANNING_DOMAINS:
             return None
-        return make_planning_domain(domain_cfg)
+        return make_planning_domain(config["domain"])
     except ConfigError as e:
         raise ReportError(f"{path}: {e}") from e
     except Exception as e:  # YAML or OmegaConf errors, a missing key

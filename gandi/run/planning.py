@@ -20,7 +20,9 @@ from typing import Any
 
 import numpy as np
 
-from gandi.config.settings import EvalSettings, RunSettings
+from gandi.config.groups import EvalSettings
+from gandi.config.identity import experience_fields, instance_fields
+from gandi.config.settings import RunSettings
 from gandi.core.errors import ConfigError
 from gandi.core.progress import Progress
 from gandi.core.rng import collection_planner
@@ -39,13 +41,11 @@ from gandi.learn.fitting import TrainedSampler, TrainingRequest
 from gandi.learn.logger import TensorBoardLogger
 from gandi.learn.registry import model_spec
 from gandi.plan.data import ActionScaler
-from gandi.plan.domains import SAMPLER_ONLY_KEYS
 from gandi.plan.experience import Episode, ExperienceCache, collect, labelled_actions
 from gandi.plan.instances import InstanceStore, instance_cache_dir
 from gandi.plan.outcomes import TRIALS_FILE, trial_rows
 from gandi.plan.samplers import domain_uniform_sampler, learned_actions
 from gandi.plan.search import Budget, PlannerSettings
-from gandi.run.resume import without_unset_added_keys
 from gandi_tasks.base import PlanningDomain
 
 log = logging.getLogger(__name__)
@@ -62,11 +62,7 @@ def evaluation_settings(run: RunSettings) -> PlannerSettings:
 def experience_cache(run: RunSettings, domain: PlanningDomain) -> ExperienceCache:
     """The cache of uniform-sampler episodes, keyed by the domain, the planner as configured
     and the first instance seed of the run's training seed (``CollectSettings.first_seed``)."""
-    domain_fields = {k: v for k, v in run.domain.items() if k not in SAMPLER_ONLY_KEYS}
-    if domain_fields.get("context") == "omega":  # the default, which predates the key: keeps existing caches
-        del domain_fields["context"]
-    keyed = without_unset_added_keys({"domain": domain_fields, "planner": dict(run.planner_config)})
-    fields = {**keyed, "seed_start": run.collect.first_seed(run.seed), "sampler": "uniform"}
+    fields = experience_fields(run.domain, run.planner_config, run.collect.first_seed(run.seed))
     if run.planned.budget.seconds is not None:
         log.warning("collecting under a wall-clock budget: the data depend on this machine's speed")
     return ExperienceCache(Path(run.collect.cache_dir) / domain.name, fields)
@@ -76,7 +72,7 @@ def instance_dir(run: RunSettings) -> Path | None:
     """Where instances are cached (``collect.cache_instances``), keyed by the domain config."""
     if not run.collect.cache_instances:
         return None
-    return instance_cache_dir(run.collect.cache_dir, run.domain)
+    return instance_cache_dir(run.collect.cache_dir, str(run.domain["name"]), instance_fields(run.domain))
 
 
 def collect_experience(

@@ -4,7 +4,6 @@ command line that resumes an interrupted run."""
 
 from __future__ import annotations
 
-import copy
 import shlex
 import shutil
 import sys
@@ -13,8 +12,8 @@ from typing import Any, cast
 
 from omegaconf import DictConfig, OmegaConf
 
+from gandi.config.identity import migrated, run_identity
 from gandi.core.errors import ConfigError
-from gandi.plan.domains import PLANNING_DOMAINS
 
 # what Hydra writes into a run folder before the task starts: a folder holding only these is ours to remove
 HYDRA_ONLY = {".hydra", "main.log", "diagnose.log"}
@@ -104,76 +103,15 @@ def clear_run_dir(path: Path) -> None:
             entry.unlink()
 
 
-# Keys that change how a run is carried out or logged, not what it computes: a finished job
-# launched again with other values of these is still the same job.
-BOOKKEEPING_KEYS = (
-    "overwrite",
-    "threads",
-    "eval.workers",
-    "train.last_every_seconds",
-    "train.progress_every_seconds",
-    "eval.progress_every_seconds",
-    "collect.progress_every_seconds",
-    "diagnose",
-)
-# keys added after caches and stored results were keyed: while null they are left out of keys
-KEYS_ADDED_SINCE = ("planner.budget.max_checks", "domain.budget.max_checks", "eval.planner_seeds")
-
-
-def without_unset_added_keys(nested: dict[str, Any]) -> dict[str, Any]:
-    """``nested`` (a plain config, or part of one) without the ``KEYS_ADDED_SINCE`` that are null."""
-    out = copy.deepcopy(nested)
-    for key in KEYS_ADDED_SINCE:
-        *path, leaf = key.split(".")
-        node: Any = out
-        for part in path:
-            node = node.get(part) if isinstance(node, dict) else None
-        if isinstance(node, dict) and leaf in node and node[leaf] is None:
-            del node[leaf]
-    return out
-
-
-def flat_config(node: Any, prefix: str = "") -> dict[str, Any]:
-    """A plain (resolved) config as {dotted key: value}."""
-    if isinstance(node, dict):
-        out: dict[str, Any] = {}
-        for key, value in node.items():
-            out.update(flat_config(value, f"{prefix}{key}."))
-        return out
-    return {prefix[:-1]: node}
-
-
-def under(key: str, groups: tuple[str, ...]) -> bool:
-    """Whether the dotted ``key`` is one of ``groups`` or inside one of them."""
-    return any(key == g or key.startswith(f"{g}.") for g in groups)
-
-
 def changed_keys(previous: DictConfig, current: DictConfig) -> list[str]:
-    """The resolved keys whose values differ between two configs, bookkeeping keys aside. A key
-    one config lacks and the other holds as null is no change: a key added since, at its null
-    default (``planner.budget.max_checks``), leaves earlier runs finished."""
+    """The keys whose values differ between a finished run's config (read back, so migrated)
+    and this one, in what identifies a run (``gandi.config.identity.run_identity``). A key one
+    config lacks and the other holds as null is no change."""
     a, b = (
-        with_experience_first_seed(flat_config(OmegaConf.to_container(c, resolve=True))) for c in (previous, current)
+        run_identity(migrated(cast(dict[str, Any], OmegaConf.to_container(c, resolve=True))))
+        for c in (previous, current)
     )
-    return sorted(k for k in set(a) | set(b) if not under(k, BOOKKEEPING_KEYS) and a.get(k) != b.get(k))
-
-
-EXPERIENCE_KEYS = ("collect.seed_stride", "collect.shared_across_seeds")
-
-
-def with_experience_first_seed(flat: dict[str, Any]) -> dict[str, Any]:
-    """A flat config with ``EXPERIENCE_KEYS`` replaced by what they decide, the first instance
-    seed of the run's episodes (``collect.first_seed``). A config from before the keys existed
-    shared its episodes across seeds, so a finished seed-0 run stays finished, and a finished run
-    of another seed is not taken for one with its own episodes."""
-    out = {k: v for k, v in flat.items() if k not in EXPERIENCE_KEYS}
-    if flat.get("domain.name") not in PLANNING_DOMAINS:  # the toy draws its samples from the run seed
-        return out
-    start = int(flat.get("collect.seed_start") or 0)
-    if not flat.get("collect.shared_across_seeds", True):
-        start += int(flat.get("seed") or 0) * int(flat["collect.seed_stride"])
-    out["collect.first_seed"] = start
-    return out
+    return sorted(k for k in set(a) | set(b) if a.get(k) != b.get(k))
 
 
 def finished_already(cfg: DictConfig, workdir: Path, result_name: str) -> bool:

@@ -9,7 +9,8 @@ from typing import Any
 import numpy as np
 import torch
 
-from gandi.config.settings import EvalSettings, RunSettings
+from gandi.config.groups import EvalSettings
+from gandi.config.settings import RunSettings
 from gandi.core.plots import sample_scatter
 from gandi.core.rng import Streams
 from gandi.evaluate.metrics import energy_distance, mmd_rbf, ratio_nmse

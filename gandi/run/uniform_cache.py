@@ -20,19 +20,15 @@ from typing import Any, cast
 
 from omegaconf import DictConfig, OmegaConf
 
+from gandi.config.identity import untrained_fields
 from gandi.core.io import atomic_write_json
-from gandi.run.resume import BOOKKEEPING_KEYS, EXPERIENCE_KEYS, flat_config, under, without_unset_added_keys
 
 OUTCOMES_KEY = "trial_rows"
 
-# what an untrained sampler's results do not depend on: the GAN's training, and where the caches are
-IGNORED_KEYS = ("train", "collect.cache_dir", *EXPERIENCE_KEYS, *BOOKKEEPING_KEYS)
-
 
 def untrained_key(cfg: DictConfig) -> str:
-    """The hash of the settings an untrained sampler's results depend on."""
-    flat = flat_config(without_unset_added_keys(cast(dict[str, Any], OmegaConf.to_container(cfg, resolve=True))))
-    kept = {k: v for k, v in flat.items() if not under(k, IGNORED_KEYS)}
+    """The hash of the settings an untrained sampler's results depend on (``Identity.UNTRAINED``)."""
+    kept = untrained_fields(cast(dict[str, Any], OmegaConf.to_container(cfg, resolve=True)))
     return hashlib.sha256(json.dumps(kept, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 

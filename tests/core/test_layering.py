@@ -18,7 +18,7 @@ ALLOWED = {
     "gandi.plan": {"gandi_tasks", "gandi.core"},
     "gandi.learn": {"gandi_tasks", "gandi.core", "gandi.plan"},
     "gandi.config": {"gandi_tasks", "gandi.core", "gandi.plan", "gandi.learn"},
-    "gandi.report": {"gandi_tasks", "gandi.core", "gandi.plan", "gandi.learn"},
+    "gandi.report": {"gandi_tasks", "gandi.core", "gandi.plan", "gandi.learn", "gandi.config"},
     "gandi.evaluate": {"gandi_tasks", "gandi.core", "gandi.plan", "gandi.learn", "gandi.config", "gandi.report"},
     "gandi.run": {
         "gandi_tasks",

@@ -7,7 +7,8 @@ import pytest
 import torch
 from omegaconf import OmegaConf
 
-from gandi.config.settings import EvalSettings, RunSettings
+from gandi.config.groups import EvalSettings
+from gandi.config.settings import RunSettings
 from gandi.core.errors import ConfigError
 from gandi.evaluate.trials import (
     UNIFORM,

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gandi.plan.instances import InstanceStore, instance_cache_dir
+from gandi.plan.instances import InstanceStore
 from gandi_tasks.base import DomainBase
 
 
@@ -57,11 +57,3 @@ def test_without_a_directory_or_the_inverse_nothing_is_written(tmp_path):
     assert InstanceStore(CostlyDomain(), None).get(1).seed == 1
     assert InstanceStore(UncachedDomain(), tmp_path).get(1).seed == 1
     assert list(tmp_path.iterdir()) == []
-
-
-def test_the_key_ignores_the_budget_but_not_the_instance_settings(tmp_path):
-    cfg = {"name": "bin_packing", "n_obj_choices": [5, 6], "budget": {"max_samples": 35}}
-    same = instance_cache_dir(tmp_path, {**cfg, "budget": {"max_samples": 99}})
-    other = instance_cache_dir(tmp_path, {**cfg, "n_obj_choices": [5]})
-    assert instance_cache_dir(tmp_path, cfg) == same != other
-    assert same.parent == tmp_path / "instances" / "bin_packing"

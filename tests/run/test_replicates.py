@@ -13,7 +13,7 @@ import pytest
 from helpers.cli import PIPELINE_BUDGET
 from omegaconf import OmegaConf
 
-from gandi.config.settings import CollectSettings
+from gandi.config.groups import CollectSettings
 from gandi.core.errors import ConfigError
 from gandi.core.rng import Streams
 from gandi.report.command import main as report_main

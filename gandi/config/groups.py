@@ -1,0 +1,68 @@
+"""The settings of the ``eval`` and ``collect`` groups, which no lower layer owns (the other
+groups' settings live with the code that reads them: ``gandi.learn``, ``gandi.plan.search``)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar
+
+from gandi.core.declare import Added, Role, declared
+
+
+@dataclass(frozen=True)
+class EvalSettings:
+    """Selection and final evaluation by planning, and the toy's metrics (the ``eval`` group)."""
+
+    repetitions: int = 100
+    # searches of each held-out instance, each its own planner stream (null: 1)
+    planner_seeds: int | None = declared(None, added=Added(since="2026-12-20"))
+    seed_start: int = 1_000_000
+    select_every: int | None = 10
+    select_trials: int = 10
+    select_seed_start: int = 2_000_000
+    time_limit: float | None = None
+    sampler_buffer: int = 256
+    sampler_lookahead: int = 0
+    workers: int = declared(1, role=Role.BOOKKEEPING)
+    compare_uniform: bool = True
+    uniform_mix: float = 0.0  # share of a learned sampler's actions drawn uniformly (0: the paper's)
+    progress_every_seconds: float = declared(5.0, role=Role.BOOKKEEPING)
+    n_samples: int = 2000  # the toy
+    mmd_bandwidth: float = 0.2
+    ratio_points: int = 5000
+
+    # the keys the toy's evaluation reads; planning reads the others
+    TOY_KEYS: ClassVar[frozenset[str]] = frozenset({"n_samples", "mmd_bandwidth", "ratio_points"})
+
+    @property
+    def searches_per_instance(self) -> int:
+        return 1 if self.planner_seeds is None else self.planner_seeds
+
+    def eval_seeds(self) -> list[int]:
+        return list(range(self.seed_start, self.seed_start + self.repetitions))
+
+    def selection_seeds(self) -> list[int]:
+        return list(range(self.select_seed_start, self.select_seed_start + self.select_trials))
+
+
+@dataclass(frozen=True)
+class CollectSettings:
+    """Search experience with the uniform sampler (the ``collect`` group; each key declares its role)."""
+
+    cache_dir: str = declared("outputs/cache", role=Role.SCHEDULE)
+    seed_start: int = declared(0, role=Role.EVALUATION)
+    # training seed s collects from seed_start + s * seed_stride, at most this many
+    seed_stride: int = declared(10_000, role=Role.EPISODES)
+    # true: every training seed learns from the same episodes (every run's, before the key)
+    shared_across_seeds: bool = declared(False, role=Role.EPISODES, added=Added(since="2026-12-20", absent=True))
+    max_searches: int = declared(10000, role=Role.EVALUATION)
+    cache_instances: bool = declared(True, role=Role.EVALUATION)
+    progress_every_seconds: float = declared(5.0, role=Role.BOOKKEEPING)
+
+    def first_seed(self, run_seed: int) -> int:
+        """The first instance seed the training seed ``run_seed`` collects its episodes from."""
+        return self.seed_start if self.shared_across_seeds else self.seed_start + run_seed * self.seed_stride
+
+    def seed_end(self, run_seed: int) -> int | None:
+        """The end of ``run_seed``'s collection range (None: unbounded, the shared convention)."""
+        return None if self.shared_across_seeds else self.first_seed(run_seed) + self.seed_stride

@@ -1,0 +1,240 @@
+"""Every fingerprint and cache key of a run, derived from the roles its schema declares.
+
+Each schema field declares its ``Role`` (``gandi.core.declare``), or inherits its group's;
+``declarations`` reads them all, refusing a field that has none, by name. From them:
+
+- ``run_identity``: what a finished run in a folder is compared by (``gandi.run.resume``);
+- ``training_fingerprint``: what a ``last.pt`` resumes under (the trainer);
+- ``experience_fields``, ``instance_fields``, ``untrained_fields``: the keys of the caches of
+  episodes, instances and untrained-sampler results.
+
+The seed a run's episodes start from (``collect.first_seed``) is derived from ``seed`` and the
+``collect`` keys whose role is ``EPISODES``. ``migrated`` brings a config read back from an old
+run folder up to date: every key added since (``Added``) that it lacks, at its ``absent`` value.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import functools
+import types
+import typing
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any, Union
+
+from gandi.config.schema import PRESET_SCHEMAS, GandiConfig
+from gandi.core.declare import ADDED, ROLE, ROLE_IDENTITIES, Added, Identity, Role
+from gandi.plan.domains import PLANNING_DOMAINS
+
+FIRST_SEED = "collect.first_seed"
+# the groups whose schema is the preset's: what the config's ``domain.name`` names, for the domain
+PRESET_GROUPS = ("domain", "model")
+
+
+class UndeclaredRole(TypeError):
+    """A schema field declares no role and inherits none: a defect of the schema, not of a config."""
+
+
+@dataclass(frozen=True)
+class Declaration:
+    """One schema field's declarations (its own, or inherited from the field holding it)."""
+
+    key: str  # dotted, e.g. "domain.budget.max_checks"
+    role: Role | None  # None: a group whose fields declare their own
+    added: Added | None = None
+    group: bool = False  # holds declared fields of its own
+
+    def identities(self) -> frozenset[Identity]:
+        """The identities the key is part of (a group without a role of its own: all, to be safe)."""
+        return frozenset(Identity) if self.role is None else ROLE_IDENTITIES[self.role]
+
+
+def declarations(
+    root: type = GandiConfig, presets: Mapping[str, Mapping[str, type]] = PRESET_SCHEMAS
+) -> dict[str, Declaration]:
+    """{dotted key: its Declaration} for every field of ``root``, the preset schemas of the
+    ``PRESET_GROUPS`` merged (a key two presets declare differently is refused). Raises
+    UndeclaredRole naming a field with no role."""
+    out: dict[str, Declaration] = {}
+    _walk(root, "", None, presets, out)
+    return out
+
+
+@functools.cache
+def _declared() -> dict[str, Declaration]:
+    return declarations()
+
+
+def _walk(
+    schema: type, prefix: str, inherited: Role | None, presets: Mapping[str, Mapping[str, type]], out: dict
+) -> None:
+    hints = typing.get_type_hints(schema)
+    for f in dataclasses.fields(schema):
+        key = f"{prefix}{f.name}"
+        role = f.metadata.get(ROLE, inherited)
+        nested = list(presets[key].values()) if key in presets else _dataclass_in(hints[f.name])
+        if role is None and not nested:
+            raise UndeclaredRole(
+                f"{key}: the schema field {schema.__name__}.{f.name} declares no role; give it "
+                "metadata=gandi.core.declare.metadata(Role....), or its group one"
+            )
+        declaration = Declaration(key, role, f.metadata.get(ADDED), group=bool(nested))
+        if out.setdefault(key, declaration) != declaration:
+            raise UndeclaredRole(f"{key}: declared as {out[key]} by one preset schema and {declaration} by another")
+        for inner in nested:
+            _walk(inner, f"{key}.", role, presets, out)
+
+
+def _dataclass_in(hint: Any) -> list[type]:
+    """The schema a field's type holds, as a one-item list (unwrapping Optional), else []."""
+    if typing.get_origin(hint) in (Union, types.UnionType):
+        return [t for arg in typing.get_args(hint) for t in _dataclass_in(arg)]
+    return [hint] if isinstance(hint, type) and dataclasses.is_dataclass(hint) else []
+
+
+def declaration_of(key: str) -> Declaration | None:
+    """The declaration that governs the dotted ``key``: its own, or that of the nearest field
+    holding it (a dict-valued field's entries); None for a key no schema declares."""
+    declared = _declared()
+    parts = key.split(".")
+    for n in range(len(parts), 0, -1):
+        found = declared.get(".".join(parts[:n]))
+        if found is not None:
+            return found
+    return None
+
+
+def keyed(node: Mapping[str, Any], identity: Identity, prefix: str = "") -> dict[str, Any]:
+    """The part of the plain (nested) config ``node``, found at ``prefix``, that ``identity``
+    depends on: the entries whose role is in it, less the keys added since that it was made
+    before, while they hold their ``absent`` value. A key its group's schema does not declare
+    takes the group's role, and one outside every group is kept: such keys only come from configs
+    read back from older run folders, and are compared as they are."""
+    out: dict[str, Any] = {}
+    for name, value in node.items():
+        key = f"{prefix}{name}"
+        declared = declaration_of(key)
+        if declared is not None and declared.group and isinstance(value, Mapping) and value:
+            inner = keyed(value, identity, f"{key}.")
+            if inner:
+                out[name] = inner
+            continue
+        if declared is None:
+            out[name] = value
+            continue
+        if identity not in declared.identities():
+            continue
+        added = declared.added if declared.key == key else None  # a dict-valued field's entries were not added
+        if added is not None and added.omitted(identity) and value == added.absent:
+            continue
+        out[name] = value
+    return out
+
+
+def flat(node: Any, prefix: str = "") -> dict[str, Any]:
+    """A plain config as {dotted key: value} (lists are values)."""
+    if isinstance(node, Mapping):
+        out: dict[str, Any] = {}
+        for key, value in node.items():
+            out.update(flat(value, f"{prefix}{key}."))
+        return out
+    return {prefix[:-1]: node}
+
+
+def first_seed(plain: Mapping[str, Any]) -> int | None:
+    """The first instance seed of the run's episodes (None: the domain is not planned, the toy
+    draws its samples from the run seed)."""
+    if plain.get("domain", {}).get("name") not in PLANNING_DOMAINS:
+        return None
+    collect = plain.get("collect", {})
+    start = int(collect.get("seed_start") or 0)
+    if collect.get("shared_across_seeds", True):
+        return start
+    return start + int(plain.get("seed") or 0) * int(collect["seed_stride"])
+
+
+def run_identity(plain: Mapping[str, Any]) -> dict[str, Any]:
+    """{dotted key: value} a finished run is compared by, with ``collect.first_seed``."""
+    out = flat(keyed(plain, Identity.RUN))
+    seed = first_seed(plain)
+    if seed is not None:
+        out[FIRST_SEED] = seed
+    return out
+
+
+def training_fingerprint(plain: Mapping[str, Any]) -> dict[str, str]:
+    """What a resumed run must share with the run that wrote ``last.pt``: {key: repr(value)},
+    a whole group where all of its keys are in the training identity, else its keys one by one,
+    and ``collect.first_seed`` where the run's episodes are its own (absent: shared)."""
+    out: dict[str, str] = {}
+    declared = _declared()
+    for key in _fingerprint_keys(declared, ""):
+        value: Any = plain
+        for part in key.split("."):
+            value = value.get(part) if isinstance(value, Mapping) else None
+        out[key] = repr(value)
+    seed = first_seed(plain)
+    if seed is not None and seed != int(plain["collect"]["seed_start"]):
+        out[FIRST_SEED] = repr(seed)
+    return out
+
+
+def _fingerprint_keys(declared: Mapping[str, Declaration], prefix: str) -> list[str]:
+    keys = []
+    for key, d in declared.items():
+        if not key.startswith(prefix) or "." in key[len(prefix) :]:
+            continue  # not a direct child of prefix
+        inner = [v for k, v in declared.items() if k.startswith(f"{key}.")]
+        if all(Identity.TRAINING in v.identities() for v in [d, *inner]):
+            keys.append(key)
+        elif d.group:
+            keys.extend(_fingerprint_keys(declared, f"{key}."))
+    return keys
+
+
+def experience_fields(domain: Mapping[str, Any], planner: Mapping[str, Any], seed_start: int) -> dict[str, Any]:
+    """The experience cache's key fields: what the uniform searches of one seed's episodes depend on."""
+    return {
+        "domain": keyed(domain, Identity.EXPERIENCE, "domain."),
+        "planner": keyed(planner, Identity.EXPERIENCE, "planner."),
+        "seed_start": seed_start,
+        "sampler": "uniform",
+    }
+
+
+def instance_fields(domain: Mapping[str, Any]) -> dict[str, Any]:
+    """The instance cache's key fields: the domain's problem keys."""
+    return keyed(domain, Identity.INSTANCES, "domain.")
+
+
+def untrained_fields(plain: Mapping[str, Any]) -> dict[str, Any]:
+    """{dotted key: value} an untrained sampler's evaluation depends on."""
+    return flat(keyed(plain, Identity.UNTRAINED))
+
+
+def migrated(plain: Mapping[str, Any]) -> dict[str, Any]:
+    """A plain config read back from a run folder, with every key added since that its groups
+    lack at its ``absent`` value (a domain's, for the keys its domain's schema has)."""
+    out = copy.deepcopy(dict(plain))
+    domain_schema = _domain_schema(out)
+    for key, d in _declared().items():
+        if d.added is None:
+            continue
+        *path, leaf = key.split(".")
+        if path[0] in PRESET_GROUPS and not (path == ["domain"] and leaf in domain_schema):
+            continue
+        node: Any = out
+        for part in path:
+            node = node.get(part) if isinstance(node, dict) else None
+        if isinstance(node, dict) and leaf not in node:
+            node[leaf] = copy.deepcopy(d.added.absent)
+    return out
+
+
+def _domain_schema(plain: Mapping[str, Any]) -> set[str]:
+    """The keys of the schema of the config's domain (by ``domain.name``), or none."""
+    name = plain.get("domain", {}).get("name")
+    schema = PRESET_SCHEMAS["domain"].get(str(name))
+    return {f.name for f in dataclasses.fields(schema)} if schema is not None else set()

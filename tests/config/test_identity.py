@@ -1,0 +1,137 @@
+"""A run's identities derived from the roles its schema declares: every field declares one, the
+cache keys on disk keep their values, and old configs are migrated once."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+from omegaconf import OmegaConf
+
+from gandi.config import identity
+from gandi.config.identity import UndeclaredRole, declarations, migrated
+from gandi.config.schema import PRESET_SCHEMAS, GandiConfig, ReconfigurationSchema
+from gandi.config.settings import RunSettings, learn_settings
+from gandi.core.declare import ROLE_IDENTITIES, Identity, Role, metadata
+from gandi.run.planning import instance_dir
+from gandi.run.resume import changed_keys
+from gandi.run.uniform_cache import untrained_key
+
+
+def _with_field(schema: type, name: str, **meta) -> type:
+    """A copy of ``schema`` with one more int field, declared by ``meta``."""
+    extra = (name, int, dataclasses.field(default=0, metadata=metadata(**meta)))
+    return dataclasses.make_dataclass(f"{schema.__name__}Copy", [extra], bases=(schema,))
+
+
+def test_every_schema_field_has_a_role():
+    declared = declarations()
+    assert all(d.role is not None for d in declared.values() if not d.group)
+    assert {"domain.ik", "model.importance.node_cap", "planner.budget.max_checks", "diagnose.instances"} <= set(
+        declared
+    )
+
+
+def test_a_field_without_a_role_is_refused_by_name():
+    with pytest.raises(UndeclaredRole, match=r"^lr_decay: the schema field GandiConfigCopy.lr_decay declares no role"):
+        declarations(_with_field(GandiConfig, "lr_decay"))
+    presets = {**PRESET_SCHEMAS, "domain": {"reconfiguration": _with_field(ReconfigurationSchema, "n_shelves")}}
+    with pytest.raises(UndeclaredRole, match=r"^domain.n_shelves: "):
+        declarations(GandiConfig, presets)
+    assert "n_shelves" in {
+        k.split(".")[-1]
+        for k in declarations(
+            GandiConfig,
+            {**presets, "domain": {"r": _with_field(ReconfigurationSchema, "n_shelves", role=Role.PROBLEM)}},
+        )
+    }
+
+
+def test_two_presets_declaring_one_key_differently_are_refused():
+    presets = {
+        **PRESET_SCHEMAS,
+        "domain": {
+            "a": _with_field(ReconfigurationSchema, "n_shelves", role=Role.PROBLEM),
+            "b": _with_field(ReconfigurationSchema, "n_shelves", role=Role.SAMPLER),
+        },
+    }
+    with pytest.raises(UndeclaredRole, match=r"^domain.n_shelves: declared as"):
+        declarations(GandiConfig, presets)
+
+
+def test_a_role_decides_which_identities_a_key_is_in(compose_cfg):
+    plain = OmegaConf.to_container(compose_cfg("domain=reconfiguration"), resolve=True)
+    instances = identity.instance_fields(plain["domain"])
+    assert "min_blockers" in instances and not {"budget", "train_epochs", "sampler_buffer"} & set(instances)
+    experience = identity.experience_fields(plain["domain"], plain["planner"], 0)["domain"]
+    assert {"budget", "train_epochs", "min_blockers"} <= set(experience) and "sampler_buffer" not in experience
+    untrained = identity.untrained_fields(plain)
+    assert "eval.repetitions" in untrained and "domain.sampler_buffer" in untrained
+    assert not {"eval.workers", "train.episodes", "collect.cache_dir", "collect.seed_stride"} & set(untrained)
+    assert ROLE_IDENTITIES[Role.BOOKKEEPING] == frozenset() and ROLE_IDENTITIES[Role.PROBLEM] == frozenset(Identity)
+
+
+def test_a_key_added_since_is_left_out_of_older_caches_at_its_absent_value(compose_cfg):
+    plain = OmegaConf.to_container(compose_cfg(), resolve=True)
+    assert plain["domain"]["context"] == "omega" and plain["planner"]["budget"]["max_checks"] is None
+    experience = identity.experience_fields(plain["domain"], plain["planner"], 0)
+    assert "context" not in experience["domain"] and "max_checks" not in experience["planner"]["budget"]
+    assert "domain.context" in identity.untrained_fields(plain)  # the untrained results came after the key
+    checked = OmegaConf.to_container(compose_cfg("planner.budget.max_checks=100"), resolve=True)
+    assert (
+        identity.experience_fields(checked["domain"], checked["planner"], 0)["planner"]["budget"]["max_checks"] == 100
+    )
+
+
+@pytest.mark.parametrize(
+    "overrides, instances, untrained",
+    [
+        ((), "21ddfaa81857a204", "2ff70deb9dd47def"),
+        (("model=uniform",), "21ddfaa81857a204", "b8d8cb1386152a49"),
+        (("model=uniform", "eval.planner_seeds=3"), "21ddfaa81857a204", "40e3b526dbd56171"),
+        (("domain=stow",), "9d946a121186ffd1", "8036f48579fac4b7"),
+        (("domain=reconfiguration", "planner=bfs"), "fd034bda33e1d466", "aa0ff60568810468"),
+    ],
+)
+def test_existing_instance_and_untrained_caches_keep_their_keys(compose_cfg, overrides, instances, untrained):
+    """The keys of main at 41d2e03, before the roles were declared: a change here orphans caches on disk."""
+    cfg = compose_cfg(*overrides)
+    run_dir = instance_dir(RunSettings.from_config(cfg))
+    assert run_dir is not None and (run_dir.name, untrained_key(cfg)) == (instances, untrained)
+
+
+def test_the_training_fingerprint_takes_whole_groups_and_a_seeds_own_first_seed(compose_cfg):
+    shared = learn_settings(compose_cfg("seed=3", "collect.shared_across_seeds=true")).resume_fingerprint()
+    assert set(shared) == {"domain", "model", "arch", "optim", "seed", "train.batch_size", "train.episodes"}
+    own = learn_settings(compose_cfg("seed=3")).resume_fingerprint()
+    assert own == {**shared, "collect.first_seed": "30000"}
+    schedule = learn_settings(compose_cfg("train.max_epochs=7", "train.progress_every_seconds=1")).resume_fingerprint()
+    assert schedule == learn_settings(compose_cfg()).resume_fingerprint()
+
+
+def test_an_old_config_is_migrated_once_to_the_keys_added_since(compose_cfg):
+    current = OmegaConf.to_container(compose_cfg("domain=stow"), resolve=True)
+    old = {**current, "domain": {k: v for k, v in current["domain"].items() if k not in ("ik", "uniform_placements")}}
+    old["collect"] = {k: v for k, v in current["collect"].items() if k != "shared_across_seeds"}
+    new = migrated(old)
+    assert (new["domain"]["ik"], new["domain"]["uniform_placements"]) == ("pybullet", "box")
+    assert new["collect"]["shared_across_seeds"] is True and "ik" not in old["domain"]  # a copy
+    toy = OmegaConf.to_container(compose_cfg("domain=toy_gmm"), resolve=True)
+    assert migrated(toy) == toy  # the toy's schema has none of the domain keys added since
+
+
+def test_a_finished_run_of_another_ik_is_another_run(compose_cfg):
+    """A config from before domain.ik solved IK with pybullet: not a finished analytic run, but a pybullet one."""
+    current = compose_cfg("domain=reconfiguration")
+    old = OmegaConf.create(OmegaConf.to_container(current, resolve=True))
+    del old.domain["ik"]
+    assert changed_keys(old, current) == ["domain.ik"]
+    assert changed_keys(old, compose_cfg("domain=reconfiguration", "domain.ik=pybullet")) == []
+
+
+def test_stows_crowding_keys_read_as_the_papers_when_absent():
+    from gandi_tasks.stow import PAPER_CROWDING
+
+    declared = declarations()
+    absent = {key: declared[f"domain.{key}"].added.absent for key in vars(PAPER_CROWDING)}  # type: ignore[union-attr]
+    assert absent == vars(PAPER_CROWDING)
