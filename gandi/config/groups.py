@@ -6,30 +6,31 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar
 
-from gandi.core.declare import Added, Role, declared
+from gandi.core.declare import Added, Range, Role, above, at_least, declared
 
 
 @dataclass(frozen=True)
 class EvalSettings:
     """Selection and final evaluation by planning, and the toy's metrics (the ``eval`` group)."""
 
-    repetitions: int = 100
+    repetitions: int = declared(100, range=at_least(1))
     # searches of each held-out instance, each its own planner stream (null: 1)
-    planner_seeds: int | None = declared(None, added=Added(since="2026-12-20"))
-    seed_start: int = 1_000_000
-    select_every: int | None = 10
-    select_trials: int = 10
-    select_seed_start: int = 2_000_000
-    time_limit: float | None = None
-    sampler_buffer: int = 256
-    sampler_lookahead: int = 0
-    workers: int = declared(1, role=Role.BOOKKEEPING)
+    planner_seeds: int | None = declared(None, added=Added(since="2026-12-20"), range=at_least(1))
+    seed_start: int = declared(1_000_000, range=at_least(0))
+    select_every: int | None = declared(10, range=at_least(1))
+    select_trials: int = declared(10, range=at_least(1))
+    select_seed_start: int = declared(2_000_000, range=at_least(0))
+    time_limit: float | None = declared(None, range=above(0))
+    sampler_buffer: int = declared(256, range=at_least(1))
+    sampler_lookahead: int = declared(0, range=at_least(0))
+    workers: int = declared(1, role=Role.BOOKKEEPING, range=at_least(1))
     compare_uniform: bool = True
-    uniform_mix: float = 0.0  # share of a learned sampler's actions drawn uniformly (0: the paper's)
-    progress_every_seconds: float = declared(5.0, role=Role.BOOKKEEPING)
-    n_samples: int = 2000  # the toy
-    mmd_bandwidth: float = 0.2
-    ratio_points: int = 5000
+    # share of a learned sampler's actions drawn uniformly (0: the paper's)
+    uniform_mix: float = declared(0.0, range=Range(0.0, high=1.0))
+    progress_every_seconds: float = declared(5.0, role=Role.BOOKKEEPING, range=at_least(0))
+    n_samples: int = declared(2000, range=at_least(1))  # the toy
+    mmd_bandwidth: float = declared(0.2, range=above(0))
+    ratio_points: int = declared(5000, range=at_least(1))
 
     # the keys the toy's evaluation reads; planning reads the others
     TOY_KEYS: ClassVar[frozenset[str]] = frozenset({"n_samples", "mmd_bandwidth", "ratio_points"})
@@ -50,14 +51,14 @@ class CollectSettings:
     """Search experience with the uniform sampler (the ``collect`` group; each key declares its role)."""
 
     cache_dir: str = declared("outputs/cache", role=Role.SCHEDULE)
-    seed_start: int = declared(0, role=Role.EVALUATION)
+    seed_start: int = declared(0, role=Role.EVALUATION, range=at_least(0))
     # training seed s collects from seed_start + s * seed_stride, at most this many
-    seed_stride: int = declared(10_000, role=Role.EPISODES)
+    seed_stride: int = declared(10_000, role=Role.EPISODES, range=at_least(1))
     # true: every training seed learns from the same episodes (every run's, before the key)
     shared_across_seeds: bool = declared(False, role=Role.EPISODES, added=Added(since="2026-12-20", absent=True))
-    max_searches: int = declared(10000, role=Role.EVALUATION)
+    max_searches: int = declared(10000, role=Role.EVALUATION, range=at_least(1))
     cache_instances: bool = declared(True, role=Role.EVALUATION)
-    progress_every_seconds: float = declared(5.0, role=Role.BOOKKEEPING)
+    progress_every_seconds: float = declared(5.0, role=Role.BOOKKEEPING, range=at_least(0))
 
     def first_seed(self, run_seed: int) -> int:
         """The first instance seed the training seed ``run_seed`` collects its episodes from."""

@@ -1,7 +1,5 @@
-"""Every fingerprint and cache key of a run, derived from the roles its schema declares.
-
-Each schema field declares its ``Role`` (``gandi.core.declare``), or inherits its group's;
-``declarations`` reads them all, refusing a field that has none, by name. From them:
+"""Every fingerprint and cache key of a run, derived from the roles its schema declares
+(``gandi.config.declarations``):
 
 - ``run_identity``: what a finished run in a folder is compared by (``gandi.run.resume``);
 - ``training_fingerprint``: what a ``last.pt`` resumes under (the trainer);
@@ -17,93 +15,15 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-import functools
-import types
-import typing
 from collections.abc import Mapping
-from dataclasses import dataclass
-from typing import Any, Union
+from typing import Any
 
-from gandi.config.schema import PRESET_SCHEMAS, GandiConfig
-from gandi.core.declare import ADDED, ROLE, ROLE_IDENTITIES, Added, Identity, Role
+from gandi.config.declarations import PRESET_GROUPS, Declaration, declaration_of, declared_keys
+from gandi.config.schema import PRESET_SCHEMAS
+from gandi.core.declare import Identity
 from gandi.plan.domains import PLANNING_DOMAINS
 
 FIRST_SEED = "collect.first_seed"
-# the groups whose schema is the preset's: what the config's ``domain.name`` names, for the domain
-PRESET_GROUPS = ("domain", "model")
-
-
-class UndeclaredRole(TypeError):
-    """A schema field declares no role and inherits none: a defect of the schema, not of a config."""
-
-
-@dataclass(frozen=True)
-class Declaration:
-    """One schema field's declarations (its own, or inherited from the field holding it)."""
-
-    key: str  # dotted, e.g. "domain.budget.max_checks"
-    role: Role | None  # None: a group whose fields declare their own
-    added: Added | None = None
-    group: bool = False  # holds declared fields of its own
-
-    def identities(self) -> frozenset[Identity]:
-        """The identities the key is part of (a group without a role of its own: all, to be safe)."""
-        return frozenset(Identity) if self.role is None else ROLE_IDENTITIES[self.role]
-
-
-def declarations(
-    root: type = GandiConfig, presets: Mapping[str, Mapping[str, type]] = PRESET_SCHEMAS
-) -> dict[str, Declaration]:
-    """{dotted key: its Declaration} for every field of ``root``, the preset schemas of the
-    ``PRESET_GROUPS`` merged (a key two presets declare differently is refused). Raises
-    UndeclaredRole naming a field with no role."""
-    out: dict[str, Declaration] = {}
-    _walk(root, "", None, presets, out)
-    return out
-
-
-@functools.cache
-def _declared() -> dict[str, Declaration]:
-    return declarations()
-
-
-def _walk(
-    schema: type, prefix: str, inherited: Role | None, presets: Mapping[str, Mapping[str, type]], out: dict
-) -> None:
-    hints = typing.get_type_hints(schema)
-    for f in dataclasses.fields(schema):
-        key = f"{prefix}{f.name}"
-        role = f.metadata.get(ROLE, inherited)
-        nested = list(presets[key].values()) if key in presets else _dataclass_in(hints[f.name])
-        if role is None and not nested:
-            raise UndeclaredRole(
-                f"{key}: the schema field {schema.__name__}.{f.name} declares no role; give it "
-                "metadata=gandi.core.declare.metadata(Role....), or its group one"
-            )
-        declaration = Declaration(key, role, f.metadata.get(ADDED), group=bool(nested))
-        if out.setdefault(key, declaration) != declaration:
-            raise UndeclaredRole(f"{key}: declared as {out[key]} by one preset schema and {declaration} by another")
-        for inner in nested:
-            _walk(inner, f"{key}.", role, presets, out)
-
-
-def _dataclass_in(hint: Any) -> list[type]:
-    """The schema a field's type holds, as a one-item list (unwrapping Optional), else []."""
-    if typing.get_origin(hint) in (Union, types.UnionType):
-        return [t for arg in typing.get_args(hint) for t in _dataclass_in(arg)]
-    return [hint] if isinstance(hint, type) and dataclasses.is_dataclass(hint) else []
-
-
-def declaration_of(key: str) -> Declaration | None:
-    """The declaration that governs the dotted ``key``: its own, or that of the nearest field
-    holding it (a dict-valued field's entries); None for a key no schema declares."""
-    declared = _declared()
-    parts = key.split(".")
-    for n in range(len(parts), 0, -1):
-        found = declared.get(".".join(parts[:n]))
-        if found is not None:
-            return found
-    return None
 
 
 def keyed(node: Mapping[str, Any], identity: Identity, prefix: str = "") -> dict[str, Any]:
@@ -169,7 +89,7 @@ def training_fingerprint(plain: Mapping[str, Any]) -> dict[str, str]:
     a whole group where all of its keys are in the training identity, else its keys one by one,
     and ``collect.first_seed`` where the run's episodes are its own (absent: shared)."""
     out: dict[str, str] = {}
-    declared = _declared()
+    declared = declared_keys()
     for key in _fingerprint_keys(declared, ""):
         value: Any = plain
         for part in key.split("."):
@@ -219,7 +139,7 @@ def migrated(plain: Mapping[str, Any]) -> dict[str, Any]:
     lack at its ``absent`` value (a domain's, for the keys its domain's schema has)."""
     out = copy.deepcopy(dict(plain))
     domain_schema = _domain_schema(out)
-    for key, d in _declared().items():
+    for key, d in declared_keys().items():
         if d.added is None:
             continue
         *path, leaf = key.split(".")

@@ -1,5 +1,5 @@
 """Checks of the composed config by class of value, before anything is written: every
-interpolation resolves, every number is finite and within int64 and in its key's range, and
+interpolation resolves, every number is finite and within int64 and in its key's declared range, and
 every folder a run writes to can be made and written. Each failure is a ConfigError naming
 the key, ``<key>: <what> (got <value>)``.
 
@@ -9,7 +9,6 @@ Keys with a rule of their own (a choice, a list, a cross-key constraint) are che
 
 from __future__ import annotations
 
-import fnmatch
 import math
 import os
 import tempfile
@@ -19,33 +18,12 @@ from typing import Any, cast
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
+from gandi.config.declarations import declared_keys
+from gandi.config.identity import flat
+from gandi.core.declare import range_problem
 from gandi.core.errors import ConfigError
 
 INT64 = (-(2**63), 2**63 - 1)
-
-# key pattern (fnmatch, on the dotted key) -> (lowest value, whether the lowest is allowed):
-# the ranges a number's name implies
-RANGES: dict[str, tuple[float, bool]] = {
-    "seed": (0, True),
-    "*seed_start": (0, True),
-    "*reconsider_penalty": (0, True),
-    "*_seconds": (0, True),  # progress and checkpoint intervals: 0 is every time
-    "*budget.seconds": (0, False),
-    "eval.time_limit": (0, False),
-    "*lr": (0, False),
-    "eval.mmd_bandwidth": (0, False),
-    "eval.ratio_points": (1, True),
-    "collect.max_searches": (1, True),
-    "collect.seed_stride": (1, True),
-    "eval.planner_seeds": (1, True),
-    "diagnose.instances": (1, True),
-    "diagnose.draws_per_state": (1, True),
-    "diagnose.classify_per_state": (1, True),
-    "diagnose.max_depth": (1, True),
-    "diagnose.solver_samples": (1, True),
-}
-# keys whose every element lies in [low, high)
-UNIT_INTERVALS = {"optim.betas": (0.0, 1.0)}
 
 
 def resolved(cfg: DictConfig) -> dict[str, Any]:
@@ -75,9 +53,10 @@ def leaves(node: Any, prefix: str = "") -> list[tuple[str, Any]]:
     return [(prefix[:-1], node)]
 
 
-def check_numbers(plain: dict[str, Any]) -> None:
-    """Every number of a resolved config finite and within int64; those whose names imply a
-    range, in it."""
+def check_numbers(plain: dict[str, Any], interpolated: frozenset[str] = frozenset()) -> None:
+    """Every number of a resolved config finite and within int64, and every key that declares a
+    range (``gandi.core.declare.Range``) in it; the keys set by an interpolation last, so that
+    an error names the key that was given (``eval.select_every``, not ``train.checkpoint_every``)."""
     for key, value in leaves(plain):
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             continue
@@ -85,14 +64,12 @@ def check_numbers(plain: dict[str, Any]) -> None:
             raise ConfigError(f"{key}: must be a finite number (got {value})")
         if isinstance(value, int) and not INT64[0] <= value <= INT64[1]:
             raise ConfigError(f"{key}: must be an integer within int64, |n| < 2**63 (got {value})")
-        bare = key.split("[")[0]
-        for pattern, (low, inclusive) in RANGES.items():
-            if fnmatch.fnmatchcase(bare, pattern) and (value < low or (value == low and not inclusive)):
-                raise ConfigError(f"{key}: must be {'>=' if inclusive else '>'} {low:g} (got {value})")
-        if bare in UNIT_INTERVALS:
-            lo, hi = UNIT_INTERVALS[bare]
-            if not lo <= value < hi:
-                raise ConfigError(f"{key}: must be in [{lo:g}, {hi:g}) (got {value})")
+    for key, value in sorted(flat(plain).items(), key=lambda item: item[0] in interpolated):
+        d = declared_keys().get(key)
+        if d is not None and d.range is not None:
+            problem = range_problem(key, value, d.range, d.integer, d.nullable)
+            if problem is not None:
+                raise ConfigError(problem)
 
 
 def folder_problem(path: str | os.PathLike) -> str | None:
@@ -122,5 +99,6 @@ def check_folder(key: str, path: Any) -> None:
 def check_inputs(cfg: DictConfig) -> None:
     """The checks of this module, on the config resolved once."""
     plain = resolved(cfg)
-    check_numbers(plain)
+    raw = flat(OmegaConf.to_container(cfg, resolve=False))
+    check_numbers(plain, frozenset(k for k, v in raw.items() if isinstance(v, str) and "${" in v))
     check_folder("collect.cache_dir", plain["collect"]["cache_dir"])

@@ -10,7 +10,9 @@ Most groups mirror a settings dataclass (``gandi.config.settings``, ``gandi.lear
 tasks read plain mappings), so their schemas are written here; each declares exactly the keys
 its presets have, because the domain's keys are part of the experience and instance cache keys.
 
-Types only: ranges (k >= 1, budgets > 0, ...) are checked by ``gandi.config.validation.validate`` before
+Each field also declares what it is for (its ``Role``) and, for a number, its ``Range``
+(``gandi.core.declare``): ``gandi.config.identity`` derives a run's fingerprints and cache keys
+from the roles, and ``gandi.config.inputs`` checks every number against its range before
 anything is written.
 """
 
@@ -26,7 +28,7 @@ from typing import Any, Optional, Union, cast
 from omegaconf import MISSING
 
 from gandi.config.groups import CollectSettings, EvalSettings
-from gandi.core.declare import Added, Identity, Role, declared, metadata
+from gandi.core.declare import Added, Identity, Role, at_least, declared, metadata
 from gandi.learn.options import ArchConfig, CVAESettings, GanOptim, RatioTraining, SIRSettings
 from gandi.learn.settings import TrainSettings
 from gandi.plan.search import Budget, PlannerSettings
@@ -77,7 +79,7 @@ class TrainSchema(schema_of(TrainSettings, exclude=("seed", "device"))):  # type
     """The train group: one seed's training (the run's seed and device are top-level), and
     ``seeds``, the seeds one job runs (``gandi.run.job.run``), which no single run has."""
 
-    seeds: list[int] | None = declared(None, role=Role.SCHEDULE)
+    seeds: list[int] | None = declared(None, role=Role.SCHEDULE, range=at_least(0))
 
 
 EvalSchema = schema_of(EvalSettings)
@@ -93,13 +95,13 @@ ImportanceSchema = schema_of(RatioTraining)
 class DiagnoseSchema:
     """``python -m gandi.diagnose``'s keys (conf/config.yaml documents each)."""
 
-    instances: int = 20
-    seed_start: int = MISSING
-    budgets: list[int] | None = None
-    draws_per_state: int = 30
-    classify_per_state: int = 8
-    max_depth: int = 10
-    solver_samples: int = 1000
+    instances: int = declared(20, range=at_least(1))
+    seed_start: int = declared(MISSING, range=at_least(0))
+    budgets: list[int] | None = declared(None, range=at_least(1))
+    draws_per_state: int = declared(30, range=at_least(1))
+    classify_per_state: int = declared(8, range=at_least(1))
+    max_depth: int = declared(10, range=at_least(1))
+    solver_samples: int = declared(1000, range=at_least(1))
     checkpoint: str | None = None
 
 
@@ -136,6 +138,7 @@ CVAEModelSchema = _model_schema("CVAEModelSchema", CVAESettings, ModelSchema)
 # Each domain key declares its role: PROBLEM keys make the instances, SEARCH keys change the
 # uniform searches on them, SAMPLER keys only the learned sampler (gandi.core.declare).
 PROBLEM = metadata(Role.PROBLEM)
+PENALTY = metadata(Role.PROBLEM, range=at_least(0))  # per earlier expansion of a node, as planner.reconsider_penalty
 SAMPLER = metadata(Role.SAMPLER)
 CONTEXT = metadata(  # what learned samplers condition on; the experience cache predates the key
     Role.SEARCH, Added(since="2026-12-15", absent="omega", omitted_from=frozenset({Identity.EXPERIENCE}))
@@ -169,7 +172,7 @@ class BinPackingWideSchema(PlanningDomainSchema):
 
 @dataclass
 class BinPackingSchema(BinPackingWideSchema):
-    reconsider_penalty: float = field(default=MISSING, metadata=PROBLEM)
+    reconsider_penalty: float = field(default=MISSING, metadata=PENALTY)
 
 
 def _crowding(absent: float) -> dict[str, Any]:
@@ -188,7 +191,7 @@ class StowSchema(PlanningDomainSchema):
     context_shapes: dict[str, list[Any]] = field(default=MISSING, metadata=SAMPLER)
     # box: the only placements before the key, in the bins' bounding box
     uniform_placements: str = field(default=MISSING, metadata=metadata(Role.PROBLEM, Added("2026-12-15", "box")))
-    reconsider_penalty: float = field(default=MISSING, metadata=PROBLEM)
+    reconsider_penalty: float = field(default=MISSING, metadata=PENALTY)
     ik: str = field(default="analytic", metadata=IK)
 
 
@@ -239,9 +242,9 @@ class GandiConfig:
     eval: EvalSchema = field(default_factory=EvalSchema, metadata=metadata(Role.EVALUATION))  # type: ignore[valid-type]  # built by schema_of
     collect: CollectSchema = field(default_factory=CollectSchema)  # type: ignore[valid-type]  # built by schema_of
     diagnose: DiagnoseSchema = field(default_factory=DiagnoseSchema, metadata=metadata(Role.BOOKKEEPING))
-    seed: int = declared(0, role=Role.SAMPLER)
+    seed: int = declared(0, role=Role.SAMPLER, range=at_least(0))
     device: str = declared("cpu", role=Role.EVALUATION)
-    threads: int = declared(1, role=Role.BOOKKEEPING)
+    threads: int = declared(1, role=Role.BOOKKEEPING, range=at_least(1))
     overwrite: bool = declared(False, role=Role.BOOKKEEPING)
     stage: str = declared("all", role=Role.EVALUATION)
 

@@ -1,7 +1,9 @@
 """Checks of the composed config, run before anything is written, with errors naming the key.
 
-Types are the schema's job (``gandi/config/schema.py``, checked by OmegaConf while Hydra composes);
-what is left here is what a type cannot say: keys added with ``+``, ranges, and choices.
+Types are the schema's job (``gandi/config/schema.py``, checked by OmegaConf while Hydra
+composes), and each number's range is declared beside its field and checked by
+``gandi.config.inputs``. What is left here is what neither can say: keys added with ``+``, rules
+that span several keys, and choices whose table lives in torch code (models, nets).
 """
 
 from __future__ import annotations
@@ -15,16 +17,7 @@ from omegaconf import DictConfig, ListConfig, OmegaConf
 from gandi.config.inputs import check_inputs
 from gandi.core.errors import ConfigError
 from gandi.learn.nets import ACTIVATIONS, CONTEXT_ENCODERS, INITS
-from gandi.learn.registry import MODELS
-
-
-def _int(cfg: DictConfig, key: str, minimum: int, nullable: bool = False) -> None:
-    value: Any = OmegaConf.select(cfg, key, throw_on_missing=True)
-    if value is None and nullable:
-        return
-    if not isinstance(value, int) or isinstance(value, bool) or value < minimum:
-        null = " or null" if nullable else ""
-        raise ConfigError(f"{key}: must be an integer >= {minimum}{null} (got {value!r})")
+from gandi.learn.registry import model_spec
 
 
 def unknown_keys(node: Any, prefix: str = "") -> list[tuple[str, list[str]]]:
@@ -45,9 +38,9 @@ def unknown_keys(node: Any, prefix: str = "") -> list[tuple[str, list[str]]]:
     return out
 
 
-def _positive_ints(cfg: DictConfig, key: str) -> None:
+def _non_empty(cfg: DictConfig, key: str) -> None:
     values = OmegaConf.select(cfg, key)
-    if not values or any(isinstance(v, bool) or not isinstance(v, int) or v < 1 for v in values):
+    if not values:
         raise ConfigError(f"{key}: must be a non-empty list of integers >= 1 (got {_shown(values)})")
 
 
@@ -63,51 +56,26 @@ def validate(cfg: DictConfig) -> None:
         group = key.rpartition(".")[0] or "the config"
         raise ConfigError(f"{key}: not a key of {group}; its keys are {', '.join(declared)}")
     check_inputs(cfg)
-    _int(cfg, "seed", 0)
     seeds = cfg.train.seeds
-    if seeds is not None and (not seeds or len(set(seeds)) != len(seeds) or any(s < 0 for s in seeds)):
+    if seeds is not None and (not seeds or len(set(seeds)) != len(seeds)):
         raise ConfigError(
             f"train.seeds: must be null or a non-empty list of distinct integers >= 0 (got {_shown(seeds)})"
         )
-    _int(cfg, "threads", 1)
-    _int(cfg, "train.episodes", 1, nullable=True)
-    _int(cfg, "train.max_epochs", 1, nullable=True)
-    _int(cfg, "train.max_steps", 1, nullable=True)
     if cfg.train.max_epochs is None and cfg.train.max_steps is None:
         raise ConfigError("train.max_epochs: null, and so is train.max_steps; set at least one (got null)")
-    for key in (
-        "train.batch_size",
-        "train.figure_every",
-        "train.histogram_every",
-        "eval.n_samples",
-        "eval.repetitions",
-        "eval.select_trials",
-        "eval.workers",
-        "eval.sampler_buffer",
-    ):
-        _int(cfg, key, 1)
-    _int(cfg, "eval.select_every", 1, nullable=True)
-    _int(cfg, "train.checkpoint_every", 1, nullable=True)
     select, every = cfg.eval.select_every, cfg.train.checkpoint_every
     if select is not None and every is not None and select % every != 0:
         raise ConfigError(
             f"eval.select_every: must be a multiple of train.checkpoint_every ({every}), since "
             f"selection tests only epochs that have a checkpoint (got {select})"
         )
-    _int(cfg, "eval.sampler_lookahead", 0)
-    mix = cfg.eval.uniform_mix
-    if not 0.0 <= mix <= 1.0:  # a number: the schema's job
-        raise ConfigError(f"eval.uniform_mix: must be a number in [0, 1] (got {mix!r})")
-    if cfg.model.name not in MODELS:
-        raise ConfigError(f"model.name: must be one of {list(MODELS)} (got {cfg.model.name!r})")
+    model_spec(cfg.model.name)  # one of the registry's
     if cfg.stage not in ("all", "collect", "train"):
         raise ConfigError(f"stage: must be 'all', 'collect' or 'train' (got {cfg.stage!r})")
     if cfg.arch.kind not in CONTEXT_ENCODERS:
         raise ConfigError(f"arch.kind: must be one of {list(CONTEXT_ENCODERS)} (got {cfg.arch.kind!r})")
-    _int(cfg, "arch.noise_dim", 1)
-    _int(cfg, "arch.conv_filters", 1)
     for key in ("arch.d_hidden", "arch.g_hidden", "arch.w_hidden"):
-        _positive_ints(cfg, key)
+        _non_empty(cfg, key)
     for key in ("arch.activation", "arch.d_activation"):
         if OmegaConf.select(cfg, key) not in ACTIVATIONS:
             raise ConfigError(f"{key}: must be one of {sorted(ACTIVATIONS)} (got {OmegaConf.select(cfg, key)!r})")

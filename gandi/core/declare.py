@@ -22,6 +22,7 @@ from __future__ import annotations
 import dataclasses
 import enum
 import functools
+import math
 import typing
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -103,6 +104,8 @@ class Range:
     high_open: bool = False  # < high rather than <= high
 
     def holds(self, value: float) -> bool:
+        if not math.isfinite(value):
+            return False
         if self.low is not None and (value < self.low or (self.low_open and value == self.low)):
             return False
         return self.high is None or not (value > self.high or (self.high_open and value == self.high))
@@ -154,7 +157,7 @@ def range_problem(key: str, value: Any, allowed: Range, integer: bool, nullable:
     for i, v in enumerate(values):
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not allowed.holds(v):
             shown = f"{key}[{i}]" if isinstance(value, (list, tuple)) else key
-            kind = "an integer" if integer else "a number"
+            kind = "an integer" if integer else "a finite number"
             return f"{shown}: must be {kind} {allowed}{' or null' if nullable else ''} (got {v!r})"
     return None
 
@@ -162,14 +165,15 @@ def range_problem(key: str, value: Any, allowed: Range, integer: bool, nullable:
 def check(settings: Any, prefix: str) -> None:
     """Raise ConfigError for the first field of the dataclass ``settings`` outside its declared
     range, named ``<prefix>.<field>``."""
-    for f, integer, nullable in _ranged_fields(type(settings)):
+    cls: Any = type(settings)
+    for f, integer, nullable in _ranged_fields(cls):
         problem = range_problem(f"{prefix}.{f.name}", getattr(settings, f.name), f.metadata[RANGE], integer, nullable)
         if problem is not None:
             raise ConfigError(problem)
 
 
 @functools.cache
-def _ranged_fields(cls: type) -> list[tuple[dataclasses.Field, bool, bool]]:
+def _ranged_fields(cls: Any) -> list[tuple[dataclasses.Field, bool, bool]]:
     hints = typing.get_type_hints(cls)
     return [(f, *number_kind(hints[f.name])) for f in dataclasses.fields(cls) if RANGE in f.metadata]
 

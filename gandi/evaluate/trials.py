@@ -141,8 +141,6 @@ class TrialRunner:
     """Runs trials serially or on ``workers`` spawned processes (kept for the runner's life)."""
 
     def __init__(self, setup: TrialSetup, workers: int = 1, progress_every_seconds: float = 5.0):
-        if not isinstance(workers, int) or workers < 1:
-            raise ConfigError(f"eval.workers: must be an integer >= 1 (got {workers!r})")
         self.setup, self.progress_every_seconds = setup, progress_every_seconds
         self.pool = (
             ProcessPoolExecutor(workers, mp_context=get_context("spawn"), initializer=_leave_ctrl_c_to_the_parent)

@@ -7,7 +7,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from gandi.core.declare import Role, declared
+from gandi.core.declare import Role, at_least, check, declared
 from gandi.learn.options import ArchConfig, GanOptim, RatioTraining
 
 
@@ -18,17 +18,21 @@ class TrainSettings:
 
     seed: int = 0
     device: str = "cpu"
-    episodes: int | None = None  # planning domains: train on the first N collected episodes
-    batch_size: int = 32
-    max_epochs: int | None = declared(100, role=Role.SCHEDULE)
-    max_steps: int | None = declared(None, role=Role.SCHEDULE)
+    # planning domains: train on the first N collected episodes
+    episodes: int | None = declared(None, range=at_least(1))
+    batch_size: int = declared(32, range=at_least(1))
+    max_epochs: int | None = declared(100, role=Role.SCHEDULE, range=at_least(1))
+    max_steps: int | None = declared(None, role=Role.SCHEDULE, range=at_least(1))
     # epoch_XXX.pt stride; None: the final epoch only
-    checkpoint_every: int | None = declared(None, role=Role.SCHEDULE)
-    last_every_seconds: float = declared(10.0, role=Role.BOOKKEEPING)
-    progress_every_seconds: float = declared(5.0, role=Role.BOOKKEEPING)
-    figure_every: int = declared(10, role=Role.SCHEDULE)
+    checkpoint_every: int | None = declared(None, role=Role.SCHEDULE, range=at_least(1))
+    last_every_seconds: float = declared(10.0, role=Role.BOOKKEEPING, range=at_least(0))
+    progress_every_seconds: float = declared(5.0, role=Role.BOOKKEEPING, range=at_least(0))
+    figure_every: int = declared(10, role=Role.SCHEDULE, range=at_least(1))
     histograms: bool = declared(False, role=Role.SCHEDULE)
-    histogram_every: int = declared(10, role=Role.SCHEDULE)
+    histogram_every: int = declared(10, role=Role.SCHEDULE, range=at_least(1))
+
+    def __post_init__(self) -> None:
+        check(self, "train")
 
 
 @dataclass(frozen=True)

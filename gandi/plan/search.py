@@ -18,7 +18,7 @@ from typing import Any, Protocol, cast
 
 import numpy as np
 
-from gandi.core.declare import Added, declared
+from gandi.core.declare import Added, above, at_least, check, declared, metadata, range_problem
 from gandi.core.errors import ConfigError
 from gandi_tasks.base import PlanningDomain
 
@@ -59,19 +59,16 @@ BUDGET_KEYS = ("seconds", "max_samples", "max_expansions", "max_checks")
 class Budget:
     """Any of the limits may be None; at least one must be set."""
 
-    seconds: float | None = None
-    max_samples: int | None = None
-    max_expansions: int | None = None
+    seconds: float | None = declared(None, range=above(0))
+    max_samples: int | None = declared(None, range=above(0))
+    max_expansions: int | None = declared(None, range=above(0))
     # the domain's arm checks (DomainBase.arm_checks), samplers' included
-    max_checks: int | None = declared(None, added=Added(since="2026-12-17"))
+    max_checks: int | None = declared(None, added=Added(since="2026-12-17"), range=above(0))
 
     def __post_init__(self) -> None:
         if all(getattr(self, key) is None for key in BUDGET_KEYS):
             raise ConfigError(f"planner.budget: set at least one of {', '.join(BUDGET_KEYS)} (got all null)")
-        for key in BUDGET_KEYS:
-            value = getattr(self, key)
-            if value is not None and value <= 0:
-                raise ConfigError(f"planner.budget.{key}: must be > 0 or null (got {value})")
+        check(self, "planner.budget")
 
 
 @dataclass
@@ -154,11 +151,15 @@ QUEUE_POLICIES: dict[str, Callable[[Node, int, float], tuple]] = {
 }
 
 
+K_RANGE = at_least(1)
+
+
 def check_policy(policy: str, k: int) -> None:
     if policy not in QUEUE_POLICIES:
         raise ConfigError(f"planner.policy: must be one of {sorted(QUEUE_POLICIES)} (got {policy!r})")
-    if not isinstance(k, int) or isinstance(k, bool) or k < 1:
-        raise ConfigError(f"planner.k: must be an integer >= 1 (got {k!r})")
+    problem = range_problem("planner.k", k, K_RANGE, integer=True, nullable=False)
+    if problem is not None:
+        raise ConfigError(problem)
 
 
 @dataclass(frozen=True)
@@ -166,13 +167,14 @@ class PlannerSettings:
     """Algorithm 1's settings as plain values (they travel to worker processes)."""
 
     policy: str
-    k: int
+    k: int = field(metadata=metadata(range=K_RANGE))
     reconsider: bool
-    reconsider_penalty: float
+    reconsider_penalty: float = field(metadata=metadata(range=at_least(0)))
     budget: Budget
 
     def __post_init__(self) -> None:
         check_policy(self.policy, self.k)
+        check(self, "planner")
 
     @classmethod
     def from_config(cls, planner: Mapping[str, Any]) -> PlannerSettings:

@@ -77,20 +77,12 @@ class DiagnoseSettings:
 
     @classmethod
     def from_cfg(cls, cfg: DictConfig, configured_budget: int) -> DiagnoseSettings:
-        d = cfg.diagnose
-        for key in ("instances", "draws_per_state", "classify_per_state", "max_depth", "solver_samples"):
-            value = d[key]
-            if not isinstance(value, int) or isinstance(value, bool) or value < 1:
-                raise ConfigError(f"diagnose.{key}: must be an integer >= 1 (got {value!r})")
-        if not isinstance(d.seed_start, int) or d.seed_start < 0:
-            raise ConfigError(f"diagnose.seed_start: must be an integer >= 0 (got {d.seed_start!r})")
+        d = cfg.diagnose  # its numbers' ranges were checked with the config's (gandi.config.inputs)
         budgets = (
             [max(1, round(configured_budget * f)) for f in (0.25, 0.5, 1, 2, 4)]
             if d.budgets is None
             else list(d.budgets)
         )
-        if not budgets or any(not isinstance(b, int) or b < 1 for b in budgets):
-            raise ConfigError(f"diagnose.budgets: must be null or a list of integers >= 1 (got {budgets!r})")
         checkpoint = None if d.checkpoint is None else str(d.checkpoint)
         if checkpoint is not None and not Path(checkpoint).is_file():
             raise ConfigError(f"diagnose.checkpoint: no such file (got {checkpoint!r})")

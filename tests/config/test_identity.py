@@ -1,62 +1,18 @@
-"""A run's identities derived from the roles its schema declares: every field declares one, the
-cache keys on disk keep their values, and old configs are migrated once."""
+"""A run's identities derived from the roles its schema declares: each key is in the identities
+its role names, the cache keys on disk keep their values, and old configs are migrated once."""
 
 from __future__ import annotations
-
-import dataclasses
 
 import pytest
 from omegaconf import OmegaConf
 
 from gandi.config import identity
-from gandi.config.identity import UndeclaredRole, declarations, migrated
-from gandi.config.schema import PRESET_SCHEMAS, GandiConfig, ReconfigurationSchema
+from gandi.config.identity import migrated
 from gandi.config.settings import RunSettings, learn_settings
-from gandi.core.declare import ROLE_IDENTITIES, Identity, Role, metadata
+from gandi.core.declare import ROLE_IDENTITIES, Identity, Role
 from gandi.run.planning import instance_dir
 from gandi.run.resume import changed_keys
 from gandi.run.uniform_cache import untrained_key
-
-
-def _with_field(schema: type, name: str, **meta) -> type:
-    """A copy of ``schema`` with one more int field, declared by ``meta``."""
-    extra = (name, int, dataclasses.field(default=0, metadata=metadata(**meta)))
-    return dataclasses.make_dataclass(f"{schema.__name__}Copy", [extra], bases=(schema,))
-
-
-def test_every_schema_field_has_a_role():
-    declared = declarations()
-    assert all(d.role is not None for d in declared.values() if not d.group)
-    assert {"domain.ik", "model.importance.node_cap", "planner.budget.max_checks", "diagnose.instances"} <= set(
-        declared
-    )
-
-
-def test_a_field_without_a_role_is_refused_by_name():
-    with pytest.raises(UndeclaredRole, match=r"^lr_decay: the schema field GandiConfigCopy.lr_decay declares no role"):
-        declarations(_with_field(GandiConfig, "lr_decay"))
-    presets = {**PRESET_SCHEMAS, "domain": {"reconfiguration": _with_field(ReconfigurationSchema, "n_shelves")}}
-    with pytest.raises(UndeclaredRole, match=r"^domain.n_shelves: "):
-        declarations(GandiConfig, presets)
-    assert "n_shelves" in {
-        k.split(".")[-1]
-        for k in declarations(
-            GandiConfig,
-            {**presets, "domain": {"r": _with_field(ReconfigurationSchema, "n_shelves", role=Role.PROBLEM)}},
-        )
-    }
-
-
-def test_two_presets_declaring_one_key_differently_are_refused():
-    presets = {
-        **PRESET_SCHEMAS,
-        "domain": {
-            "a": _with_field(ReconfigurationSchema, "n_shelves", role=Role.PROBLEM),
-            "b": _with_field(ReconfigurationSchema, "n_shelves", role=Role.SAMPLER),
-        },
-    }
-    with pytest.raises(UndeclaredRole, match=r"^domain.n_shelves: declared as"):
-        declarations(GandiConfig, presets)
 
 
 def test_a_role_decides_which_identities_a_key_is_in(compose_cfg):
@@ -127,11 +83,3 @@ def test_a_finished_run_of_another_ik_is_another_run(compose_cfg):
     del old.domain["ik"]
     assert changed_keys(old, current) == ["domain.ik"]
     assert changed_keys(old, compose_cfg("domain=reconfiguration", "domain.ik=pybullet")) == []
-
-
-def test_stows_crowding_keys_read_as_the_papers_when_absent():
-    from gandi_tasks.stow import PAPER_CROWDING
-
-    declared = declarations()
-    absent = {key: declared[f"domain.{key}"].added.absent for key in vars(PAPER_CROWDING)}  # type: ignore[union-attr]
-    assert absent == vars(PAPER_CROWDING)
