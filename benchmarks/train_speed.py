@@ -17,15 +17,15 @@ from gandi.learn.callbacks import ModelCheckpoint, ProgressLog
 from gandi.learn.gan import GANModule
 from gandi.learn.importance import RatioModule
 from gandi.learn.logger import TensorBoardLogger
-from gandi.learn.options import ArchConfig, GanOptim
+from gandi.learn.options import ArchSettings, OptimSettings
 from gandi.learn.seed_batch import fit_seed_batch
 from gandi.learn.trainer import ShuffledBatches, Trainer, seed_everything
 from gandi.plan.data import ActionScaler
 
-ARCH = ArchConfig(
+ARCH = ArchSettings(
     "dense", noise_dim=4, d_hidden=(64, 64), g_hidden=(64, 64), w_hidden=(64, 64), d_activation="leaky_relu"
 )
-STABLE = GanOptim("stable", 2e-4, 2e-4, (0.5, 0.999), 0.999)
+STABLE = OptimSettings("stable", 2e-4, 2e-4, (0.5, 0.999), 0.999)
 
 
 def _data(n: int) -> tuple[torch.Tensor, torch.Tensor]:
@@ -90,7 +90,7 @@ SEED_BATCH_CASES = {
     "dense 64-64, context (2,)": (ARCH, (2,), 3),
     **{
         f"conv {filters} filters, context (10, 2)": (
-            ArchConfig(
+            ArchSettings(
                 "conv",
                 noise_dim=32,
                 d_hidden=(32, 256, 32),
@@ -115,7 +115,7 @@ def _seed_batch_data(context: tuple[int, ...], action_dim: int, n: int = 2000, d
     return torch.rand(n, action_dim, generator=g) * 2 - 1, contexts
 
 
-def _gan(arch: ArchConfig, context: tuple[int, ...], action_dim: int, seed: int) -> GANModule:
+def _gan(arch: ArchSettings, context: tuple[int, ...], action_dim: int, seed: int) -> GANModule:
     seed_everything(seed)
     return GANModule(
         arch.discriminator(action_dim, context), arch.generator(action_dim, context), STABLE, noise_seed=seed
@@ -123,7 +123,7 @@ def _gan(arch: ArchConfig, context: tuple[int, ...], action_dim: int, seed: int)
 
 
 def seed_batch_rates(
-    arch: ArchConfig, context: tuple[int, ...], action_dim: int, steps: int, seeds: int = 3
+    arch: ArchSettings, context: tuple[int, ...], action_dim: int, steps: int, seeds: int = 3
 ) -> tuple[float, float]:
     """(steps/s of one seed alone, steps/s of each seed of a batch of ``seeds``), Trainer with no callbacks."""
     data = _seed_batch_data(context, action_dim)

@@ -29,7 +29,7 @@ from omegaconf import MISSING
 
 from gandi.config.groups import CollectSettings, EvalSettings
 from gandi.core.declare import Added, Identity, Role, at_least, declared, metadata
-from gandi.learn.options import ArchConfig, CVAESettings, GanOptim, RatioTraining, SIRSettings
+from gandi.learn.options import ArchSettings, CVAESettings, OptimSettings, RatioSettings, SIRSettings
 from gandi.learn.settings import TrainSettings
 from gandi.plan.search import Budget, PlannerSettings
 
@@ -84,11 +84,11 @@ class TrainSchema(schema_of(TrainSettings, exclude=("seed", "device"))):  # type
 
 EvalSchema = schema_of(EvalSettings)
 CollectSchema = schema_of(CollectSettings)
-ArchSchema = schema_of(ArchConfig)
-OptimSchema = schema_of(GanOptim)
+ArchSchema = schema_of(ArchSettings)
+OptimSchema = schema_of(OptimSettings)
 PlannerSchema = schema_of(PlannerSettings)
 BudgetSchema = schema_of(Budget)
-ImportanceSchema = schema_of(RatioTraining)
+ImportanceSchema = schema_of(RatioSettings)
 
 
 @dataclass

@@ -18,7 +18,7 @@ from omegaconf import DictConfig, OmegaConf
 from gandi.config.groups import CollectSettings, EvalSettings
 from gandi.config.identity import training_fingerprint
 from gandi.core.errors import ConfigError
-from gandi.learn.options import ArchConfig, GanOptim, RatioTraining
+from gandi.learn.options import ArchSettings, OptimSettings, RatioSettings
 from gandi.learn.settings import LearnSettings, TrainSettings
 from gandi.plan.domains import PLANNING_DOMAINS
 from gandi.plan.search import PlannerSettings
@@ -85,9 +85,9 @@ def _group(cls: type, key: str, node: Any) -> Any:
     return cls(**values)
 
 
-def arch_settings(cfg: DictConfig) -> ArchConfig:
+def arch_settings(cfg: DictConfig) -> ArchSettings:
     a = cfg.arch
-    return ArchConfig(
+    return ArchSettings(
         kind=a.kind,
         noise_dim=int(a.noise_dim),
         d_hidden=tuple(a.d_hidden),
@@ -100,9 +100,9 @@ def arch_settings(cfg: DictConfig) -> ArchConfig:
     )
 
 
-def optim_settings(cfg: DictConfig) -> GanOptim:
+def optim_settings(cfg: DictConfig) -> OptimSettings:
     o = cfg.optim
-    return GanOptim(
+    return OptimSettings(
         name=o.name,
         d_lr=float(o.d_lr),
         g_lr=float(o.g_lr),
@@ -137,7 +137,7 @@ def learn_settings(cfg: DictConfig) -> LearnSettings:
         arch=arch_settings(cfg),
         optim=optim_settings(cfg),
         train=train_settings(cfg),
-        importance=RatioTraining() if importance is None else _group(RatioTraining, "model.importance", importance),
+        importance=RatioSettings() if importance is None else _group(RatioSettings, "model.importance", importance),
         options=options,
         fingerprint=training_fingerprint(_plain(cfg)),
     )

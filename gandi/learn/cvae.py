@@ -21,12 +21,12 @@ import torch
 
 from gandi.core.rng import Streams
 from gandi.learn.nets import ConditionalNet
-from gandi.learn.options import ArchConfig, CVAESettings, GanOptim, NetSpec
+from gandi.learn.options import ArchSettings, CVAESettings, NetSpec, OptimSettings
 from gandi.learn.settings import LearnSettings
 from gandi.learn.trainer import TrainModule
 
 
-def encoder_spec(arch: ArchConfig, action_dim: int, context_shape: Sequence[int]) -> NetSpec:
+def encoder_spec(arch: ArchSettings, action_dim: int, context_shape: Sequence[int]) -> NetSpec:
     """q(z | x, c): the discriminator's shape (hidden sizes, activation), 2 * noise_dim outputs."""
     return NetSpec(
         arch.kind,
@@ -54,7 +54,7 @@ class CVAEModule(TrainModule):
         self,
         encoder: NetSpec,
         decoder: NetSpec,
-        optim: GanOptim,
+        optim: OptimSettings,
         options: CVAESettings = CVAESettings(),
         noise_seed: int | None = None,
     ):

@@ -16,7 +16,7 @@ import torch
 import torch.nn.functional as F
 
 from gandi.learn.nets import ConditionalNet
-from gandi.learn.options import GanOptim, NetSpec
+from gandi.learn.options import NetSpec, OptimSettings
 from gandi.learn.trainer import TrainModule
 
 
@@ -41,7 +41,7 @@ class GANModule(TrainModule):
     ema: ConditionalNet | None
     ema_updates: torch.Tensor
 
-    def __init__(self, d_spec: NetSpec, g_spec: NetSpec, optim: GanOptim, noise_seed: int | None = None):
+    def __init__(self, d_spec: NetSpec, g_spec: NetSpec, optim: OptimSettings, noise_seed: int | None = None):
         super().__init__()
         self.noise = None if noise_seed is None else torch.Generator().manual_seed(noise_seed)
         self.discriminator = ConditionalNet(d_spec)

@@ -26,7 +26,7 @@ import torch
 from gandi.core.errors import ConfigError
 from gandi.learn.callbacks import EarlyStopping
 from gandi.learn.nets import ConditionalNet
-from gandi.learn.options import NetSpec, RatioTraining
+from gandi.learn.options import NetSpec, RatioSettings
 from gandi.learn.trainer import PairedBatches, Trainer, TrainModule, seed_everything
 
 
@@ -79,7 +79,7 @@ def fit_ratio(
     spec: NetSpec,
     on_target: tuple[torch.Tensor, torch.Tensor],
     off_target: tuple[torch.Tensor, torch.Tensor],
-    settings: RatioTraining,
+    settings: RatioSettings,
     seed: int,
     logger=None,
     callbacks=(),

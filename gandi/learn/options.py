@@ -55,7 +55,7 @@ class NetSpec:
 
 
 @dataclass(frozen=True)
-class ArchConfig:
+class ArchSettings:
     """The three nets' shapes for one domain, from the ``arch`` config group."""
 
     kind: str
@@ -102,7 +102,7 @@ class ArchConfig:
 
 
 @dataclass(frozen=True)
-class GanOptim:
+class OptimSettings:
     """One optimiser preset (the ``optim`` config group)."""
 
     name: str
@@ -116,7 +116,7 @@ class GanOptim:
 
 
 @dataclass(frozen=True)
-class RatioTraining:
+class RatioSettings:
     """Settings of the importance-ratio fit (``model.importance`` in the config)."""
 
     lr: float = declared(1.0, range=above(0))

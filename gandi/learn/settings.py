@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from gandi.core.declare import Role, at_least, check, declared
-from gandi.learn.options import ArchConfig, GanOptim, RatioTraining
+from gandi.learn.options import ArchSettings, OptimSettings, RatioSettings
 
 
 @dataclass(frozen=True)
@@ -40,10 +40,10 @@ class LearnSettings:
     """Everything ``gandi.learn.fitting.train_sampler`` needs."""
 
     model: str  # a gandi.learn.registry entry
-    arch: ArchConfig
-    optim: GanOptim
+    arch: ArchSettings
+    optim: OptimSettings
     train: TrainSettings = TrainSettings()
-    importance: RatioTraining = RatioTraining()
+    importance: RatioSettings = RatioSettings()
     options: Mapping[str, Any] = field(default_factory=dict)  # the model group's own keys (e.g. the CVAE's beta)
     # what a resumed run must share with the run that wrote last.pt; None: these settings
     fingerprint: Mapping[str, str] | None = None

@@ -29,11 +29,11 @@ class Experiment(Protocol):
         """Its experience, as the request for a sampler trained on it (None: nothing to train)."""
         ...
 
-    def select(self, trained: TrainedSampler | None) -> None:
+    def selection(self, trained: TrainedSampler | None) -> None:
         """Choose the weights to evaluate."""
         ...
 
-    def evaluate(self, trained: TrainedSampler | None) -> None:
+    def evaluation(self, trained: TrainedSampler | None) -> None:
         """Measure the chosen sampler (``trained``; None: the uniform sampler)."""
         ...
 

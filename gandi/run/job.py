@@ -97,11 +97,11 @@ def run_seeds(configs: list[DictConfig], workdirs: list[Path]) -> list[dict[str,
         for r in todo:
             collect(r)
         for r in todo:
-            build_targets(r)
+            targets(r)
         train(todo)
         for r in todo:
-            select(r)
-            evaluate(r)
+            selection(r)
+            evaluation(r)
             write(r, time.perf_counter() - t0)
     return [cast(dict[str, Any], r.results) for r in runs]  # every run's written or read back
 
@@ -186,7 +186,7 @@ def collect(r: SeedRun) -> None:
             r.request = r.experiment.collect()
 
 
-def build_targets(r: SeedRun) -> None:
+def targets(r: SeedRun) -> None:
     """2. The model's training data (GANDI: its ratio fit and bootstrap resampling) and its module."""
     enter_stage("targets")
     if r.goes_through("targets") and r.request is not None:
@@ -208,16 +208,16 @@ def train(runs: list[SeedRun]) -> None:
                 r.stage_seconds["train"] = r.trained.info["train_seconds"]
 
 
-def select(r: SeedRun) -> None:
+def selection(r: SeedRun) -> None:
     """4. The weights to evaluate: the best epoch on the selection instances (the paper's protocol)."""
     enter_stage("selection")
     assert r.experiment is not None
     if r.goes_through("selection") and r.experiment.selects:
         with r.timed("selection"):
-            r.experiment.select(r.trained)
+            r.experiment.selection(r.trained)
 
 
-def evaluate(r: SeedRun) -> None:
+def evaluation(r: SeedRun) -> None:
     """5. The chosen sampler on the held-out instances (the toy: against fresh samples of p).
     An untrained sampler is evaluated once for every ``train.*`` setting (``gandi.run.uniform_cache``)."""
     enter_stage("evaluation")
@@ -227,13 +227,13 @@ def evaluate(r: SeedRun) -> None:
         return
     if model_spec(r.settings.model).trained:
         with r.timed("evaluation"):
-            experiment.evaluate(r.trained)
+            experiment.evaluation(r.trained)
         return
     with SharedResults(r.cfg).locked() as shared:
         stored = shared.load()
         if stored is None:
             with r.timed("evaluation"):
-                experiment.evaluate(r.trained)
+                experiment.evaluation(r.trained)
             shared.store(
                 {**experiment.out, "stage_seconds": r.stage_seconds, "provenance": provenance()},
                 experiment.outcomes,

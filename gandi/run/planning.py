@@ -159,13 +159,13 @@ class PlanningExperiment:
 
     def __init__(self, run: RunSettings, domain: PlanningDomain, workdir: Path, logger: TensorBoardLogger):
         self.run, self.domain, self.workdir, self.logger = run, domain, workdir, logger
-        self.evaluation = evaluation_settings(run)
+        self.evaluation_planner = evaluation_settings(run)
         self.model = model_spec(run.model)
         self.collects = run.stage == "collect" or self.model.trained
         self.selects = self.model.trained
         self.out: dict[str, Any] = {
             "episodes": run.episodes,
-            "budget": asdict(self.evaluation.budget),
+            "budget": asdict(self.evaluation_planner.budget),
             "uniform_mix": run.eval.uniform_mix,
             "context": run.domain.get("context"),
         }
@@ -196,13 +196,13 @@ class PlanningExperiment:
         """The trial runner of selection and evaluation (its workers started once)."""
         if self._runner is None:
             self._runner = TrialRunner(
-                TrialSetup.for_run(self.run, self.evaluation, instance_dir(self.run)),
+                TrialSetup.for_run(self.run, self.evaluation_planner, instance_dir(self.run)),
                 workers=self.run.eval.workers,
                 progress_every_seconds=self.run.eval.progress_every_seconds,
             )
         return self._runner
 
-    def select(self, trained: TrainedSampler | None) -> None:
+    def selection(self, trained: TrainedSampler | None) -> None:
         ckpt_dir = self.workdir / "checkpoints"
         if self.model.selects_epoch:
             self.out["chosen_epoch"], self.out["selection"] = select_checkpoint(
@@ -212,8 +212,8 @@ class PlanningExperiment:
         else:  # no epochs to choose among (sir): its one checkpoint plans
             self.spec = str(ckpt_dir / str(self.model.checkpoint))
 
-    def evaluate(self, trained: TrainedSampler | None) -> None:
-        run, out, budget = self.run, self.out, self.evaluation.budget
+    def evaluation(self, trained: TrainedSampler | None) -> None:
+        run, out, budget = self.run, self.out, self.evaluation_planner.budget
         seeds, repeats = run.eval.eval_seeds(), run.eval.searches_per_instance
         trials = self.runner.run(self.spec, seeds, label=f"evaluate {run.model}", repeats=repeats)
         out.update(summarize(trials, budget), planner_seeds=repeats, trials_file=TRIALS_FILE)

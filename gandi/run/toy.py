@@ -49,10 +49,10 @@ class ToyExperiment:
         data = LabelledActions.without_context(on, off)
         return TrainingRequest(self.run.learn, data, self.scaler, self.workdir, self.logger)
 
-    def select(self, trained: TrainedSampler | None) -> None:
+    def selection(self, trained: TrainedSampler | None) -> None:
         pass
 
-    def evaluate(self, trained: TrainedSampler | None) -> None:
+    def evaluation(self, trained: TrainedSampler | None) -> None:
         run, domain, scaler = self.run, self.domain, self.scaler
         assert trained is not None, "the toy trains every model, the uniform sampler included"
         rng = Streams(run.seed).toy_evaluation()

@@ -19,9 +19,9 @@ NO_HYDRA = textwrap.dedent("""
     import numpy as np
     from gandi.plan.data import ActionScaler, LabelledActions
     from gandi.evaluate.trials import TrialRunner, TrialSetup, summarize
-    from gandi.learn.options import GanOptim
+    from gandi.learn.options import OptimSettings
     from gandi.learn.fitting import train_sampler
-    from gandi.learn.options import ArchConfig
+    from gandi.learn.options import ArchSettings
     from gandi.plan.search import Budget, PlannerSettings
     from gandi.learn.settings import LearnSettings, TrainSettings
 
@@ -31,8 +31,8 @@ NO_HYDRA = textwrap.dedent("""
     on = np.column_stack([rng.uniform(-0.27, -0.15, 64), rng.uniform(0.0, 0.3, 64)])
     off = np.column_stack([rng.uniform(-0.27, 0.27, 64), rng.uniform(0.0, 0.3, 64)])
     data = LabelledActions(on, contexts, off, contexts)
-    settings = LearnSettings("gandi", ArchConfig("dense", 4, (16,), (16,), (16,)),
-                             GanOptim("stable", 2e-4, 2e-4, (0.5, 0.999), None),
+    settings = LearnSettings("gandi", ArchSettings("dense", 4, (16,), (16,), (16,)),
+                             OptimSettings("stable", 2e-4, 2e-4, (0.5, 0.999), None),
                              TrainSettings(max_epochs=2, checkpoint_every=1))
     workdir = Path(sys.argv[1])
     trained = train_sampler(settings, data, ActionScaler(np.array([-0.275, 0.0]), np.array([0.275, 0.3])),

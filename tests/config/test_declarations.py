@@ -12,7 +12,7 @@ from gandi.config.inputs import check_numbers
 from gandi.config.schema import PRESET_SCHEMAS, GandiConfig, ReconfigurationSchema
 from gandi.core.declare import Range, Role, metadata
 from gandi.core.errors import ConfigError
-from gandi.learn.options import GanOptim, RatioTraining
+from gandi.learn.options import OptimSettings, RatioSettings
 from gandi.plan.search import Budget
 
 
@@ -74,11 +74,11 @@ def test_a_declared_range_is_checked_for_a_config_and_for_settings_built_by_hand
     ):
         check_numbers(plain)
     with pytest.raises(ConfigError, match=r"^optim.betas\[1\]: must be a finite number in \[0, 1\) \(got 1.0\)$"):
-        GanOptim("adam", 1e-3, 1e-3, (0.5, 1.0), None)
+        OptimSettings("adam", 1e-3, 1e-3, (0.5, 1.0), None)
     with pytest.raises(ConfigError, match=r"^planner.budget.max_checks: must be an integer > 0 or null \(got 0\)$"):
         Budget(max_checks=0)
     with pytest.raises(
         ConfigError, match=r"^model.importance.node_cap: must be a finite number > 0 or null \(got nan\)$"
     ):
-        RatioTraining(normalise="node", node_cap=float("nan"))
+        RatioSettings(normalise="node", node_cap=float("nan"))
     assert str(Range(0.0, low_open=True, high=1.0)) == "in (0, 1]" and Range(1).holds(1) and not Range(1).holds(0)

@@ -22,7 +22,7 @@ from gandi.evaluate.trials import (
 from gandi.learn.callbacks import epoch_checkpoint_name
 from gandi.learn.checkpoint import GENERATOR_FORMAT, save_checkpoint
 from gandi.learn.gan import GANModule
-from gandi.learn.options import ArchConfig, GanOptim
+from gandi.learn.options import ArchSettings, OptimSettings
 from gandi.run.planning import evaluation_settings
 
 
@@ -56,9 +56,9 @@ def test_training_selection_and_evaluation_seeds_must_be_disjoint(compose_cfg):
 def generator_checkpoint(tmp_path_factory):
     """An untrained (seeded) generator for bin packing, saved as the Trainer would save it."""
     torch.manual_seed(0)
-    arch = ArchConfig("dense", noise_dim=4, d_hidden=(32,), g_hidden=(32, 32), w_hidden=(32,))
+    arch = ArchSettings("dense", noise_dim=4, d_hidden=(32,), g_hidden=(32, 32), w_hidden=(32,))
     module = GANModule(
-        arch.discriminator(2, (2,)), arch.generator(2, (2,)), GanOptim("stable", 2e-4, 2e-4, (0.5, 0.999), None)
+        arch.discriminator(2, (2,)), arch.generator(2, (2,)), OptimSettings("stable", 2e-4, 2e-4, (0.5, 0.999), None)
     )
     path = tmp_path_factory.mktemp("ckpt") / epoch_checkpoint_name(1)
     meta = {

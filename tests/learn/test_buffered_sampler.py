@@ -8,12 +8,12 @@ from helpers.line_domain import LineDomain
 
 from gandi.learn.generator import BufferedSampler, GeneratorSampler
 from gandi.learn.nets import ConditionalNet
-from gandi.learn.options import ArchConfig
+from gandi.learn.options import ArchSettings
 from gandi.plan.data import ActionScaler
 from gandi.plan.samplers import UniformMix, UniformSampler
 from gandi.plan.search import Budget, search
 
-ARCH = ArchConfig("dense", noise_dim=2, d_hidden=(16,), g_hidden=(16,), w_hidden=(16,))
+ARCH = ArchSettings("dense", noise_dim=2, d_hidden=(16,), g_hidden=(16,), w_hidden=(16,))
 
 
 class CountingGenerator(GeneratorSampler):

@@ -14,16 +14,16 @@ from gandi.core.errors import ConfigError
 from gandi.learn.callbacks import ModelCheckpoint
 from gandi.learn.checkpoint import GENERATOR_FORMAT, TRAINER_FORMAT, load_checkpoint
 from gandi.learn.cvae import CVAEModule, cvae_module, encoder_spec
-from gandi.learn.options import ArchConfig, CVAESettings, GanOptim
+from gandi.learn.options import ArchSettings, CVAESettings, OptimSettings
 from gandi.learn.registry import MODELS, model_spec
 from gandi.learn.settings import LearnSettings, TrainSettings
 from gandi.learn.trainer import ShuffledBatches, Trainer
 from gandi.learn.training_data import on_target
 
-ARCH = ArchConfig(
+ARCH = ArchSettings(
     "dense", noise_dim=4, d_hidden=(32, 32), g_hidden=(32, 32), w_hidden=(32, 32), d_activation="leaky_relu"
 )
-PAPER = GanOptim("paper", 1e-3, 1e-3, (0.9, 0.999), None)
+PAPER = OptimSettings("paper", 1e-3, 1e-3, (0.9, 0.999), None)
 
 
 DEFAULT_OPTIONS = CVAESettings()
@@ -133,7 +133,7 @@ def test_registered_on_the_on_target_actions_with_the_configured_nets():
 
 
 def test_the_conv_architecture_builds_and_steps():
-    conv = ArchConfig(
+    conv = ArchSettings(
         "conv", noise_dim=4, d_hidden=(32, 256, 32), g_hidden=(32, 32, 32), w_hidden=(32,), conv_filters=8
     )
     module = CVAEModule(encoder_spec(conv, 2, (6, 3)), conv.generator(2, (6, 3)), PAPER, noise_seed=0)

@@ -10,12 +10,12 @@ from gandi.core.errors import ConfigError
 from gandi.evaluate.metrics import ratio_nmse
 from gandi.learn.callbacks import EarlyStopping
 from gandi.learn.importance import bootstrap_indices, fit_ratio, lsif_loss, normalise_by_group
-from gandi.learn.options import ArchConfig, RatioTraining
+from gandi.learn.options import ArchSettings, RatioSettings
 from gandi.learn.trainer import ShuffledBatches, Trainer, TrainModule
 from gandi_tasks.toy_gmm import GaussianMixture, ToyGMM
 
-ARCH = ArchConfig("dense", noise_dim=4, d_hidden=(64, 64), g_hidden=(64, 64), w_hidden=(64, 64))
-FIT = RatioTraining(max_epochs=3000, patience=200)
+ARCH = ArchSettings("dense", noise_dim=4, d_hidden=(64, 64), g_hidden=(64, 64), w_hidden=(64, 64))
+FIT = RatioSettings(max_epochs=3000, patience=200)
 
 
 def _no_context(x: np.ndarray) -> tuple[torch.Tensor, torch.Tensor]:
@@ -143,7 +143,7 @@ def test_rulsif_recovers_the_relative_ratio_and_is_bounded():
     p, q, held = 0.5 * rng.standard_normal((2000, 1)), rng.standard_normal((2000, 1)), rng.standard_normal((5000, 1))
     spec = ARCH.ratio(1, (0,))
     module, _ = fit_ratio(
-        spec, _no_context(p), _no_context(q), RatioTraining(max_epochs=3000, patience=200, alpha=0.5), seed=0
+        spec, _no_context(p), _no_context(q), RatioSettings(max_epochs=3000, patience=200, alpha=0.5), seed=0
     )
     w_hat = module.weights(*_no_context(held)).numpy()
     w = 2.0 * np.exp(-1.5 * held[:, 0] ** 2)
@@ -157,7 +157,7 @@ def _unsupported_bootstrap(alpha: float, seed: int):
     import tempfile
     from pathlib import Path
 
-    from gandi.learn.options import GanOptim
+    from gandi.learn.options import OptimSettings
     from gandi.learn.settings import LearnSettings, TrainSettings
     from gandi.learn.training_data import TargetInputs, bootstrap
 
@@ -167,9 +167,9 @@ def _unsupported_bootstrap(alpha: float, seed: int):
     settings = LearnSettings(
         "gandi",
         ARCH,
-        GanOptim("stable", 2e-4, 2e-4, (0.5, 0.999), None),
+        OptimSettings("stable", 2e-4, 2e-4, (0.5, 0.999), None),
         TrainSettings(seed=seed),
-        RatioTraining(alpha=alpha),
+        RatioSettings(alpha=alpha),
     )
     with tempfile.TemporaryDirectory() as tmp:
         inputs = TargetInputs(settings, _no_context(on), _no_context(off), Path(tmp), None)
@@ -196,7 +196,7 @@ def test_an_omega_conditioned_ratio_ignores_the_rest_of_the_context(tmp_path):
     """With model.importance.context=omega the ratio sees (action, omega); the GAN's data keeps
     the full context. Here the full context would give the on-target rows away (a flag column)."""
     from gandi.learn.fitting import train_sampler
-    from gandi.learn.options import GanOptim
+    from gandi.learn.options import OptimSettings
     from gandi.learn.settings import LearnSettings, TrainSettings
     from gandi.plan.data import ActionScaler, LabelledActions
 
@@ -211,9 +211,9 @@ def test_an_omega_conditioned_ratio_ignores_the_rest_of_the_context(tmp_path):
         settings = LearnSettings(
             "gandi",
             ARCH,
-            GanOptim("stable", 2e-4, 2e-4, (0.5, 0.999), None),
+            OptimSettings("stable", 2e-4, 2e-4, (0.5, 0.999), None),
             TrainSettings(max_epochs=1),
-            RatioTraining(max_epochs=2000, context=context),
+            RatioSettings(max_epochs=2000, context=context),
         )
         trained = train_sampler(
             settings, data, ActionScaler(np.array([-1.0]), np.array([1.0])), tmp_path / context, None
@@ -228,12 +228,15 @@ def test_an_omega_conditioned_ratio_ignores_the_rest_of_the_context(tmp_path):
 
 def test_an_omega_conditioned_ratio_needs_omegas():
     from gandi.core.errors import ConfigError
-    from gandi.learn.options import GanOptim
+    from gandi.learn.options import OptimSettings
     from gandi.learn.settings import LearnSettings
     from gandi.learn.training_data import TargetInputs
 
     settings = LearnSettings(
-        "gandi", ARCH, GanOptim("stable", 2e-4, 2e-4, (0.5, 0.999), None), importance=RatioTraining(context="omega")
+        "gandi",
+        ARCH,
+        OptimSettings("stable", 2e-4, 2e-4, (0.5, 0.999), None),
+        importance=RatioSettings(context="omega"),
     )
     inputs = TargetInputs(settings, _no_context(np.zeros((3, 1))), _no_context(np.zeros((3, 1))), None, None)
     with pytest.raises(ConfigError, match=r"model\.importance\.context: omega needs"):
@@ -250,7 +253,7 @@ def test_node_normalisation_divides_each_weight_by_its_nodes_mean():
 
 def test_an_unknown_normalisation_is_refused_naming_the_key():
     with pytest.raises(ConfigError, match=r"model\.importance\.normalise: must be null or 'node' \(got 'state'\)"):
-        RatioTraining(normalise="state")
+        RatioSettings(normalise="state")
 
 
 def test_a_node_cap_bounds_each_nodes_mean_and_leaves_nodes_below_it_alone():
@@ -271,4 +274,4 @@ def test_a_node_cap_bounds_each_nodes_mean_and_leaves_nodes_below_it_alone():
 )
 def test_a_bad_node_cap_is_refused_naming_the_key(bad, match):
     with pytest.raises(ConfigError, match=r"model\.importance\." + match):
-        RatioTraining(**{"normalise": "node", **bad})
+        RatioSettings(**{"normalise": "node", **bad})

@@ -70,7 +70,7 @@ def test_a_registered_architecture_builds_nets_that_train(monkeypatch):
     from torch import nn
 
     from gandi.learn.nets import CONTEXT_ENCODERS, ConditionalNet
-    from gandi.learn.options import ArchConfig
+    from gandi.learn.options import ArchSettings
 
     class MeanOfRows(nn.Module):
         """Encodes an (objects x pose) context by the mean pose: order-free, two features."""
@@ -83,7 +83,7 @@ def test_a_registered_architecture_builds_nets_that_train(monkeypatch):
             return c.mean(dim=1)
 
     monkeypatch.setitem(CONTEXT_ENCODERS, "mean_rows", lambda spec: MeanOfRows(spec.context_shape))
-    arch = ArchConfig("mean_rows", noise_dim=4, d_hidden=(16,), g_hidden=(16,), w_hidden=(16,))
+    arch = ArchSettings("mean_rows", noise_dim=4, d_hidden=(16,), g_hidden=(16,), w_hidden=(16,))
     net = ConditionalNet(arch.discriminator(2, (5, 2)))
     c = torch.randn(8, 5, 2)
     out = net(torch.randn(8, 2), c)

@@ -12,11 +12,11 @@ import torch.nn.functional as F
 from gandi.core.errors import ConfigError
 from gandi.learn.generator import GeneratorSampler
 from gandi.learn.nets import ConditionalNet, ConvContext, distinct_rows
-from gandi.learn.options import ArchConfig
+from gandi.learn.options import ArchSettings
 from gandi.plan.data import ActionScaler
 
-DENSE = ArchConfig("dense", noise_dim=4, d_hidden=(64, 64), g_hidden=(64, 64), w_hidden=(64, 64))
-CONV = ArchConfig("conv", noise_dim=4, d_hidden=(32, 256, 32), g_hidden=(32, 32, 32), w_hidden=(32, 32, 32))
+DENSE = ArchSettings("dense", noise_dim=4, d_hidden=(64, 64), g_hidden=(64, 64), w_hidden=(64, 64))
+CONV = ArchSettings("conv", noise_dim=4, d_hidden=(32, 256, 32), g_hidden=(32, 32, 32), w_hidden=(32, 32, 32))
 
 
 @pytest.mark.parametrize("context_shape", [(0,), (2,), (10, 2)])
@@ -123,7 +123,7 @@ def test_glorot_init_zeroes_biases_and_draws_weights_uniformly_within_the_glorot
     """Glorot-uniform: U(-b, b) with b = sqrt(6 / (fan_in + fan_out)), the fans counted over the
     kernel's receptive field for a conv layer, so the weights' std is b / sqrt(3)."""
     torch.manual_seed(0)
-    glorot = ArchConfig(
+    glorot = ArchSettings(
         "conv", noise_dim=32, d_hidden=(32, 256, 32), g_hidden=(32, 32, 32), w_hidden=(32, 32, 32), init="glorot"
     )
     net = ConditionalNet(glorot.generator(4, (10, 2)))

@@ -12,24 +12,24 @@ import torch
 
 from gandi.learn.callbacks import ModelCheckpoint
 from gandi.learn.gan import GANModule
-from gandi.learn.options import ArchConfig, GanOptim
+from gandi.learn.options import ArchSettings, OptimSettings
 from gandi.learn.seed_batch import NotInStep, SeedBatchedGAN, StackedNet, batchable, fit_seed_batch
 from gandi.learn.trainer import ShuffledBatches, Trainer, seed_everything
 from gandi.learn.weighted_gan import WeightedGANModule
 from gandi.run.job import run
 
-STABLE = GanOptim("stable", 2e-4, 2e-4, (0.5, 0.999), 0.999)  # with the EMA generator
-PAPER = GanOptim("paper", 1e-3, 1e-3, (0.5, 0.999), None)
+STABLE = OptimSettings("stable", 2e-4, 2e-4, (0.5, 0.999), 0.999)  # with the EMA generator
+PAPER = OptimSettings("paper", 1e-3, 1e-3, (0.5, 0.999), None)
 CASES = {  # (architecture, context shape): the toy's empty context, a vector, the conv stack's matrix
-    "dense_no_context": (ArchConfig("dense", 4, (32, 32), (32, 32), (32, 32), d_activation="leaky_relu"), (0,)),
-    "dense": (ArchConfig("dense", 4, (32, 32), (32, 32), (32, 32)), (6,)),
-    "conv": (ArchConfig("conv", 8, (16, 32, 16), (16, 16), (16, 16), conv_filters=8, init="glorot"), (6, 3)),
+    "dense_no_context": (ArchSettings("dense", 4, (32, 32), (32, 32), (32, 32), d_activation="leaky_relu"), (0,)),
+    "dense": (ArchSettings("dense", 4, (32, 32), (32, 32), (32, 32)), (6,)),
+    "conv": (ArchSettings("conv", 8, (16, 32, 16), (16, 16), (16, 16), conv_filters=8, init="glorot"), (6, 3)),
 }
 SEEDS = (0, 1, 2)
 NO_FILE = Path("/nonexistent/last.pt")
 
 
-def _gan(case: str, seed: int, optim: GanOptim = STABLE) -> GANModule:
+def _gan(case: str, seed: int, optim: OptimSettings = STABLE) -> GANModule:
     arch, context = CASES[case]
     seed_everything(seed)  # as gandi.learn.fitting builds a seed's module
     return GANModule(arch.discriminator(2, context), arch.generator(2, context), optim, noise_seed=1000 + seed)

@@ -8,7 +8,7 @@ import torch
 
 from gandi.core.errors import CheckpointError, ConfigError
 from gandi.learn.importance import RatioModule
-from gandi.learn.options import ArchConfig, SIRSettings
+from gandi.learn.options import ArchSettings, SIRSettings
 from gandi.learn.resampling import RatioScorer
 from gandi.learn.sharpness import TEMPERATURES, calibrated_temperature, candidate_weights, ess_share, unit_box_draws
 from gandi.plan.data import ActionScaler, ContextScaler
@@ -39,7 +39,7 @@ def test_out_of_range_targets_take_the_nearest_end():
 
 
 def test_the_candidates_are_scored_at_distinct_training_contexts():
-    spec = ArchConfig("dense", 4, (8,), (8,), (16,)).ratio(2, (3,))
+    spec = ArchSettings("dense", 4, (8,), (8,), (16,)).ratio(2, (3,))
     torch.manual_seed(0)
     ratio = RatioModule(spec)
     contexts = torch.tensor([[0.0, 1.0, 2.0]] * 5 + [[1.0, 0.0, 0.0]] * 3)
@@ -48,7 +48,7 @@ def test_the_candidates_are_scored_at_distinct_training_contexts():
 
 
 def test_a_target_needs_a_checkpoint_fit_with_one():
-    spec = ArchConfig("dense", 4, (8,), (8,), (16,)).ratio(1, (1,))
+    spec = ArchSettings("dense", 4, (8,), (8,), (16,)).ratio(1, (1,))
     scaler = ActionScaler(np.zeros(1), np.ones(1))
     contexts = ContextScaler.fit(np.zeros((2, 1)))
     plain = RatioScorer(RatioModule(spec), scaler, contexts)

@@ -12,7 +12,7 @@ from helpers.dead_end_domain import DeadEndDomain
 
 from gandi.core.errors import ConfigError
 from gandi.learn.importance import fit_ratio
-from gandi.learn.options import ArchConfig, RatioTraining, SIRSettings
+from gandi.learn.options import ArchSettings, RatioSettings, SIRSettings
 from gandi.learn.resampling import AUTO_EXPANSIONS_CAP, RatioScorer, ResamplingSampler, pick, pick_rows
 from gandi.plan.data import ActionScaler, ContextScaler
 from gandi.plan.experience import Episode, labelled_actions
@@ -129,8 +129,8 @@ def test_on_the_dead_end_domain_sir_solves_more_than_uniform_at_the_same_budget(
         )
         for a, c in ((data.on_actions, data.on_contexts), (data.off_actions, data.off_contexts))
     ]
-    spec = ArchConfig("dense", 4, (16,), (16,), (32, 32)).ratio(1, (1,))
-    ratio, _ = fit_ratio(spec, tensors[0], tensors[1], RatioTraining(alpha=0.1, max_epochs=2000), seed=0)
+    spec = ArchSettings("dense", 4, (16,), (16,), (32, 32)).ratio(1, (1,))
+    ratio, _ = fit_ratio(spec, tensors[0], tensors[1], RatioSettings(alpha=0.1, max_epochs=2000), seed=0)
     sir = ResamplingSampler(UNIT, RatioScorer(ratio, scaler, contexts), SIRSettings())
     solved = {}
     for name, sampler in (("uniform", UNIT), ("sir", sir)):
@@ -257,12 +257,12 @@ def dead_end_generator(tmp_path) -> str:
     """An untrained (seeded) generator for DeadEndDomain, saved as the Trainer saves one."""
     from gandi.learn.checkpoint import GENERATOR_FORMAT, save_checkpoint
     from gandi.learn.gan import GANModule
-    from gandi.learn.options import GanOptim
+    from gandi.learn.options import OptimSettings
 
     torch.manual_seed(0)
-    arch = ArchConfig("dense", noise_dim=2, d_hidden=(8,), g_hidden=(8,), w_hidden=(8,))
+    arch = ArchSettings("dense", noise_dim=2, d_hidden=(8,), g_hidden=(8,), w_hidden=(8,))
     module = GANModule(
-        arch.discriminator(1, (1,)), arch.generator(1, (1,)), GanOptim("stable", 2e-4, 2e-4, (0.5, 0.999), None)
+        arch.discriminator(1, (1,)), arch.generator(1, (1,)), OptimSettings("stable", 2e-4, 2e-4, (0.5, 0.999), None)
     )
     path = tmp_path / "epoch_001.pt"
     meta = {"action_low": [0.0], "action_high": [1.0], "context_mean": [0.0], "context_std": [1.0]}

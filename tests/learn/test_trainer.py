@@ -11,13 +11,13 @@ from gandi.core.errors import CheckpointError, ConfigError
 from gandi.learn.callbacks import ModelCheckpoint
 from gandi.learn.checkpoint import GENERATOR_FORMAT, TRAINER_FORMAT, load_checkpoint
 from gandi.learn.gan import GANModule
-from gandi.learn.options import ArchConfig, GanOptim
+from gandi.learn.options import ArchSettings, OptimSettings
 from gandi.learn.trainer import Callback, ShuffledBatches, Trainer
 
-ARCH = ArchConfig(
+ARCH = ArchSettings(
     "dense", noise_dim=4, d_hidden=(32, 32), g_hidden=(32, 32), w_hidden=(32, 32), d_activation="leaky_relu"
 )
-STABLE = GanOptim("stable", 2e-4, 2e-4, (0.5, 0.999), 0.999)
+STABLE = OptimSettings("stable", 2e-4, 2e-4, (0.5, 0.999), 0.999)
 
 
 def _data(n: int = 100) -> ShuffledBatches:

@@ -20,14 +20,14 @@ from gandi.learn.callbacks import ModelCheckpoint
 from gandi.learn.checkpoint import GENERATOR_FORMAT, load_checkpoint
 from gandi.learn.gan import GANModule
 from gandi.learn.generator import GeneratorSampler
-from gandi.learn.options import ArchConfig, GanOptim
+from gandi.learn.options import ArchSettings, OptimSettings
 from gandi.learn.trainer import ShuffledBatches, Trainer
 from gandi.plan.domains import make_planning_domain
 from gandi.plan.instances import InstanceStore, hash_path
 
 CONF = Path(__file__).resolve().parents[2] / "conf" / "domain"
-ARCH = ArchConfig("dense", noise_dim=4, d_hidden=(16,), g_hidden=(16,), w_hidden=(16,), d_activation="leaky_relu")
-STABLE = GanOptim("stable", 2e-4, 2e-4, (0.5, 0.999), 0.999)
+ARCH = ArchSettings("dense", noise_dim=4, d_hidden=(16,), g_hidden=(16,), w_hidden=(16,), d_activation="leaky_relu")
+STABLE = OptimSettings("stable", 2e-4, 2e-4, (0.5, 0.999), 0.999)
 # what the evaluator needs to rebuild a sampler from an epoch_XXX.pt (no contexts here)
 META = {"action_low": [-1.0, -1.0], "action_high": [1.0, 1.0], "context_mean": [], "context_std": []}
 

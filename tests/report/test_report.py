@@ -22,7 +22,7 @@ from gandi.learn.callbacks import epoch_checkpoint_name
 from gandi.learn.checkpoint import GENERATOR_FORMAT, save_checkpoint
 from gandi.learn.gan import GANModule
 from gandi.learn.generator import GeneratorSampler
-from gandi.learn.options import ArchConfig, GanOptim
+from gandi.learn.options import ArchSettings, OptimSettings
 from gandi.plan.experience import Episode, ExperienceCache
 from gandi.report.command import main
 from gandi.report.sample_figure import (
@@ -46,8 +46,8 @@ from gandi_tasks.bin_packing import DEFAULT_GEOMETRY, BinPacking
 from gandi_tasks.reconfiguration import Reconfiguration
 from gandi_tasks.stow import Stow
 
-ARCH = ArchConfig("dense", noise_dim=4, d_hidden=(16,), g_hidden=(16,), w_hidden=(16,))
-OPTIM = GanOptim("stable", 2e-4, 2e-4, (0.5, 0.999), 0.999)
+ARCH = ArchSettings("dense", noise_dim=4, d_hidden=(16,), g_hidden=(16,), w_hidden=(16,))
+OPTIM = OptimSettings("stable", 2e-4, 2e-4, (0.5, 0.999), 0.999)
 ACTION_LOW, ACTION_HIGH = [-0.5, 0.0], [0.5, 0.3]
 OMEGA_5 = np.array([5.0, 0.07], dtype=np.float32)
 OMEGA_6 = np.array([6.0, 0.09], dtype=np.float32)
