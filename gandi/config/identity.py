@@ -136,14 +136,16 @@ def untrained_fields(plain: Mapping[str, Any]) -> dict[str, Any]:
 
 def migrated(plain: Mapping[str, Any]) -> dict[str, Any]:
     """A plain config read back from a run folder, with every key added since that its groups
-    lack at its ``absent`` value (a domain's, for the keys its domain's schema has)."""
+    lack at its ``absent`` value (a domain's, for the keys its domain's schema has; the model's
+    keys added since are null when absent, and a null is no difference anywhere)."""
     out = copy.deepcopy(dict(plain))
     domain_schema = _domain_schema(out)
     for key, d in declared_keys().items():
         if d.added is None:
             continue
         *path, leaf = key.split(".")
-        if path[0] in PRESET_GROUPS and not (path == ["domain"] and leaf in domain_schema):
+        group = path[0] if path else None
+        if group in PRESET_GROUPS and not (group == "domain" and key.split(".")[1] in domain_schema):
             continue
         node: Any = out
         for part in path:

@@ -20,10 +20,12 @@ import pytest
 from gandi.core.errors import ConfigError
 from gandi.run.resume import newest_launch, resolve_resume
 
+# A GAN step an epoch (30 on-target samples), last.pt every epoch: 400 epochs leave seconds of training after the
+# first last.pt, so that Ctrl-C lands while it trains even on a loaded machine (150 did not).
 TOY_GAN = [
     "domain=toy_gmm",
     "model=gan",
-    "train.max_epochs=150",
+    "train.max_epochs=400",
     "train.last_every_seconds=0",
     "train.checkpoint_every=null",
     "train.histograms=false",
