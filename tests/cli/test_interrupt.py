@@ -20,12 +20,10 @@ import pytest
 from gandi.core.errors import ConfigError
 from gandi.run.resume import newest_launch, resolve_resume
 
-# A GAN step an epoch (30 on-target samples), last.pt every epoch: 400 epochs leave seconds of training after the
-# first last.pt, so that Ctrl-C lands while it trains even on a loaded machine (150 did not).
 TOY_GAN = [
     "domain=toy_gmm",
     "model=gan",
-    "train.max_epochs=400",
+    "train.max_epochs=150",
     "train.last_every_seconds=0",
     "train.checkpoint_every=null",
     "train.histograms=false",
@@ -34,6 +32,14 @@ TOY_GAN = [
     "eval.ratio_points=300",
 ]
 TIMINGS = ("seconds", "stage_seconds", "train_seconds", "targets_seconds", "steps_per_second", "resumed_from_epoch")
+
+
+def _ctrl_c_as_in_a_shell() -> None:
+    """SIGINT at its default and unblocked in the child, as a shell starts a command: a test
+    worker may have inherited it ignored (a process that starts with SIGINT ignored never gets
+    Python's KeyboardInterrupt handler; a fresh-clone CI run met it twice)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
 
 
 def _env() -> dict[str, str]:
@@ -58,6 +64,7 @@ def test_ctrl_c_prints_the_resume_command_and_it_finishes_the_run_as_if_uninterr
     proc = subprocess.Popen(
         [sys.executable, "-m", "gandi.main", *TOY_GAN, f"hydra.run.dir={stopped}"],
         cwd=tmp_path, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        preexec_fn=_ctrl_c_as_in_a_shell,
     )  # fmt: skip
     last = stopped / "checkpoints" / "last.pt"
     deadline = time.monotonic() + 120
