@@ -35,6 +35,7 @@ from hydra import compose, initialize_config_dir
 from gandi.config.schema import register_schema
 from gandi.config.settings import RunSettings
 from gandi.learn.generator import GeneratorSampler, buffered_planning_sampler
+from gandi.learn.options import SIRSettings
 from gandi.learn.resampling import SIR_CHECKPOINT, RatioScorer, resampling_planning_sampler
 from gandi.plan.domains import make_planning_domain
 from gandi.plan.samplers import Sampler, domain_uniform_sampler
@@ -87,7 +88,7 @@ def main() -> None:
         for m in (int(c) for c in args.candidates.split(",")):
             for r in (None if e == "auto" else int(e) for e in args.expansions.split(",")):
                 for ahead in (int(a) for a in args.lookaheads.split(",")):
-                    options = {"candidates": m, "expansions_per_call": r}
+                    options = SIRSettings(candidates=m, expansions_per_call=r)
 
                     def make(options=options, ahead=ahead) -> Sampler:
                         return resampling_planning_sampler(domain, scorer, options, lookahead=ahead)

@@ -19,6 +19,7 @@ from gandi.config.groups import CollectSettings, EvalSettings
 from gandi.config.identity import training_fingerprint
 from gandi.core.errors import ConfigError
 from gandi.learn.options import ArchSettings, OptimSettings, RatioSettings
+from gandi.learn.registry import model_spec
 from gandi.learn.settings import LearnSettings, TrainSettings
 from gandi.plan.domains import PLANNING_DOMAINS
 from gandi.plan.search import PlannerSettings
@@ -131,13 +132,14 @@ def train_settings(cfg: DictConfig) -> TrainSettings:
 
 def learn_settings(cfg: DictConfig) -> LearnSettings:
     importance = OmegaConf.select(cfg, "model.importance")
-    options = {k: v for k, v in _plain(cfg.model).items() if k not in ("name", "importance")}
+    own = {k: v for k, v in _plain(cfg.model).items() if k not in ("name", "importance")}
+    parse = model_spec(str(cfg.model.name)).options
     return LearnSettings(
         model=str(cfg.model.name),
         arch=arch_settings(cfg),
         optim=optim_settings(cfg),
         train=train_settings(cfg),
         importance=RatioSettings() if importance is None else _group(RatioSettings, "model.importance", importance),
-        options=options,
+        options=None if parse is None else parse(own),
         fingerprint=training_fingerprint(_plain(cfg)),
     )

@@ -83,7 +83,7 @@ class TrialSetup:
     sampler_lookahead: int = 0  # queued nodes whose buffers one network call fills (BufferedSampler)
     model: str = "gandi"  # the registry entry (gandi.learn.registry) that loads a checkpoint spec's sampler
     uniform_mix: float = 0.0  # share of a learned sampler's actions drawn by the uninformed sampler
-    model_options: Mapping[str, Any] = field(default_factory=dict)  # the model group's own keys (sir's candidates)
+    model_options: Any = None  # the model's own settings (LearnSettings.options: sir's candidates, ...)
 
     @classmethod
     def for_run(cls, run: RunSettings, planner: PlannerSettings, instance_dir: str | Path | None) -> TrialSetup:
@@ -96,7 +96,7 @@ class TrialSetup:
             run.eval.sampler_lookahead,
             run.model,
             run.eval.uniform_mix,
-            dict(run.learn.options),
+            run.learn.options,
         )
 
 

@@ -71,8 +71,6 @@ def check_networks(settings: LearnSettings, domain: Any) -> None:
     model = model_spec(settings.model)
     if model.targets is None:
         return
-    if model.options is not None:
-        model.options(settings.options)
     action_dim, context_shape = len(domain.action_low), tuple(domain.context_shape)
     with torch.random.fork_rng(devices=[]):
         if model.checkpoint is None:  # a model with a generator
@@ -197,7 +195,7 @@ def ratio_sampler(
     context scaling it scores in as the model's one checkpoint, and the sampler it makes."""
     settings, scaler = request.settings, request.scaler
     assert inputs.ratio is not None, "the model's targets fit the ratio"
-    sir = SIRSettings.from_options(settings.options)
+    sir = settings.options if isinstance(settings.options, SIRSettings) else SIRSettings()
     temperature = sharpen(inputs, sir, settings.train.seed)
     path = request.workdir / "checkpoints" / str(model_spec(settings.model).checkpoint)
     save_checkpoint(

@@ -60,7 +60,7 @@ class SamplerSetup(Protocol):
     @property
     def uniform_mix(self) -> float: ...
     @property
-    def model_options(self) -> Mapping[str, Any]: ...
+    def model_options(self) -> Any: ...
 
 
 def generator_planning_sampler(domain: Any, generator: GeneratorSampler, setup: SamplerSetup) -> Sampler:
@@ -88,10 +88,10 @@ class ModelSpec:
     plan_with: Callable[[Any, Any, SamplerSetup], Sampler] = generator_planning_sampler
     build_module: ModuleBuilder = gan_module
     checkpoint: str | None = None  # a model without epochs: the file under checkpoints/ it plans with
-    # parses the model group's own keys (``LearnSettings.options``), raising ConfigError on a bad one
+    # parses the model group's own keys into its settings (``LearnSettings.options``), raising ConfigError on a bad one
     options: Callable[[Mapping[str, Any]], Any] | None = None
     # (domain, model options) -> how many leading action columns it fits (None: all of them)
-    fitted_width: Callable[[Any, Mapping[str, Any]], int | None] = lambda domain, options: None
+    fitted_width: Callable[[Any, Any], int | None] = lambda domain, options: None
 
     @property
     def selects_epoch(self) -> bool:

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
 
@@ -66,10 +66,10 @@ def staged_proposal(uninformed: Sampler, domain: PlanningDomain, settings: SIRSe
     return uninformed if isinstance(uninformed, StagedSampler) else None
 
 
-def fitted_width(domain: PlanningDomain, options: Mapping[str, Any]) -> int | None:
+def fitted_width(domain: PlanningDomain, settings: SIRSettings | None) -> int | None:
     """How many leading action columns sir's ratio is fit on: the first stage's when staged,
     else None (all the columns learned samplers model)."""
-    staged = staged_proposal(domain_uniform_sampler(domain), domain, SIRSettings.from_options(options))
+    staged = staged_proposal(domain_uniform_sampler(domain), domain, settings or SIRSettings())
     return None if staged is None else int(staged.first_stage_dim)
 
 
@@ -354,7 +354,7 @@ def trained_generator(path: str) -> GeneratorSampler:
 def resampling_planning_sampler(
     domain: PlanningDomain,
     scorer: Scorer,
-    options: Mapping[str, Any],
+    options: SIRSettings | None,
     uniform_mix: float = 0.0,
     lookahead: int = 0,
     buffer_size: int = 256,
@@ -366,7 +366,7 @@ def resampling_planning_sampler(
     ``model.proposal=generator`` the candidates are a trained generator's, buffered per context
     (``buffer_size``, ``eval.sampler_buffer``), which corrects the GAN by the ratio."""
     uninformed = domain_uniform_sampler(domain)
-    settings = SIRSettings.from_options(options)
+    settings = options or SIRSettings()
     if isinstance(scorer, RatioScorer):
         settings = scorer.settings_for(settings)
     staged = staged_proposal(uninformed, domain, settings)

@@ -4,7 +4,7 @@ from the composed config)."""
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 from gandi.core.declare import Role, at_least, check, declared
@@ -44,7 +44,9 @@ class LearnSettings:
     optim: OptimSettings
     train: TrainSettings = TrainSettings()
     importance: RatioSettings = RatioSettings()
-    options: Mapping[str, Any] = field(default_factory=dict)  # the model group's own keys (e.g. the CVAE's beta)
+    # the model's own settings (SIRSettings, CVAESettings), parsed from the model group's keys once
+    # by its registry entry's ``options``; None: the model has none
+    options: Any = None
     # what a resumed run must share with the run that wrote last.pt; None: these settings
     fingerprint: Mapping[str, str] | None = None
 

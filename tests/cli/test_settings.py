@@ -12,6 +12,7 @@ from conftest import ROOT
 
 from gandi.config.settings import RunSettings
 from gandi.core.errors import ConfigError
+from gandi.learn.options import CVAESettings
 
 NO_HYDRA = textwrap.dedent("""
     import sys
@@ -75,8 +76,7 @@ def test_a_models_own_keys_reach_its_module(compose_cfg):
     from gandi.learn.cvae import cvae_module
 
     learn = RunSettings.from_config(compose_cfg("domain=bin_packing", "model=cvae", "model.decoder_std=0.2")).learn
-    assert dict(learn.options) == {"beta": 1.0, "decoder_std": 0.2}
+    assert learn.options == CVAESettings(beta=1.0, decoder_std=0.2)  # parsed once, typed
     assert cvae_module(learn, 2, (2,)).options.decoder_std == 0.2
-    bad = RunSettings.from_config(compose_cfg("domain=bin_packing", "model=cvae", "+model.betta=2")).learn
     with pytest.raises(ConfigError, match=r"model\.betta: not a key of model=cvae"):
-        cvae_module(bad, 2, (2,))
+        RunSettings.from_config(compose_cfg("domain=bin_packing", "model=cvae", "+model.betta=2"))

@@ -192,7 +192,7 @@ def test_sir_scores_placements_and_searches_bases_for_the_chosen_only(domain):
     obstacles = np.array(((-0.55, 0.25), (0.4, 0.2)))
     uniform = domain.uniform_sampler()
     assert staged_proposal(uniform, domain, SIRSettings()) is uniform
-    assert fitted_width(domain, {}) == 2 and fitted_width(domain, {"staged": False}) is None
+    assert fitted_width(domain, SIRSettings()) == 2 and fitted_width(domain, SIRSettings(staged=False)) is None
     right_bin = lambda context, placements: (placements[:, 0] > 0.3).astype(float)  # noqa: E731
     staged = ResamplingSampler(uniform, right_bin, SIRSettings(candidates=8), staged=uniform)
     rng = np.random.default_rng(3)

@@ -276,14 +276,14 @@ def test_a_generator_proposal_resamples_the_generators_draws(dead_end_generator)
     from gandi.learn.generator import BufferedSampler, GeneratorSampler
     from gandi.learn.resampling import resampling_planning_sampler
 
-    options = {"proposal": "generator", "generator": dead_end_generator, "select": "top", "expansions_per_call": 1}
+    options = SIRSettings(proposal="generator", generator=dead_end_generator, select="top", expansions_per_call=1)
     sampler = resampling_planning_sampler(DeadEndDomain(), lambda c, a: np.ones(len(a)), options)
     context = np.zeros(1, np.float32)
     chosen = sampler.sample(context, 3, np.random.default_rng(5))
     generator = BufferedSampler(GeneratorSampler.from_checkpoint(dead_end_generator), 256)
     np.testing.assert_array_equal(chosen, generator.sample(context, 24, np.random.default_rng(5))[:3])
     uniform = resampling_planning_sampler(
-        DeadEndDomain(), lambda c, a: np.ones(len(a)), {"select": "top", "expansions_per_call": 1}
+        DeadEndDomain(), lambda c, a: np.ones(len(a)), SIRSettings(select="top", expansions_per_call=1)
     )
     assert not np.array_equal(uniform.sample(context, 3, np.random.default_rng(5)), chosen)
 
