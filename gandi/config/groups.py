@@ -4,7 +4,7 @@ groups' settings live with the code that reads them: ``gandi.learn``, ``gandi.pl
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import ClassVar, cast
 
 from gandi.core.declare import Added, Range, Role, above, at_least, declared
 
@@ -46,6 +46,12 @@ class EvalSettings:
         return list(range(self.select_seed_start, self.select_seed_start + self.select_trials))
 
 
+def first_episode_seed(seed_start: int, run_seed: int, seed_stride: int | None, shared: bool) -> int:
+    """The first instance seed of ``run_seed``'s episodes: ``seed_start`` when every seed shares
+    them (``seed_stride`` unused), else its own range's start."""
+    return seed_start if shared else seed_start + run_seed * int(cast(int, seed_stride))
+
+
 @dataclass(frozen=True)
 class CollectSettings:
     """Search experience with the uniform sampler (the ``collect`` group; each key declares its role)."""
@@ -62,7 +68,7 @@ class CollectSettings:
 
     def first_seed(self, run_seed: int) -> int:
         """The first instance seed the training seed ``run_seed`` collects its episodes from."""
-        return self.seed_start if self.shared_across_seeds else self.seed_start + run_seed * self.seed_stride
+        return first_episode_seed(self.seed_start, run_seed, self.seed_stride, self.shared_across_seeds)
 
     def seed_end(self, run_seed: int) -> int | None:
         """The end of ``run_seed``'s collection range (None: unbounded, the shared convention)."""

@@ -19,6 +19,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from gandi.config.declarations import PRESET_GROUPS, Declaration, declaration_of, declared_keys
+from gandi.config.groups import first_episode_seed
 from gandi.config.schema import PRESET_SCHEMAS
 from gandi.core.declare import Identity
 from gandi.plan.domains import PLANNING_DOMAINS
@@ -69,10 +70,12 @@ def first_seed(plain: Mapping[str, Any]) -> int | None:
     if plain.get("domain", {}).get("name") not in PLANNING_DOMAINS:
         return None
     collect = plain.get("collect", {})
-    start = int(collect.get("seed_start") or 0)
-    if collect.get("shared_across_seeds", True):
-        return start
-    return start + int(plain.get("seed") or 0) * int(collect["seed_stride"])
+    return first_episode_seed(
+        int(collect.get("seed_start") or 0),
+        int(plain.get("seed") or 0),
+        collect.get("seed_stride"),
+        bool(collect.get("shared_across_seeds", True)),
+    )
 
 
 def run_identity(plain: Mapping[str, Any]) -> dict[str, Any]:

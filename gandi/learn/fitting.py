@@ -195,7 +195,7 @@ def ratio_sampler(
     context scaling it scores in as the model's one checkpoint, and the sampler it makes."""
     settings, scaler = request.settings, request.scaler
     assert inputs.ratio is not None, "the model's targets fit the ratio"
-    sir = settings.options if isinstance(settings.options, SIRSettings) else SIRSettings()
+    sir = settings.options or SIRSettings()
     temperature = sharpen(inputs, sir, settings.train.seed)
     path = request.workdir / "checkpoints" / str(model_spec(settings.model).checkpoint)
     save_checkpoint(

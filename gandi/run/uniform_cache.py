@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import contextlib
 import fcntl
-import hashlib
 import json
 from collections.abc import Iterator
 from pathlib import Path
@@ -22,6 +21,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from gandi.config.identity import untrained_fields
 from gandi.core.io import atomic_write_json
+from gandi.plan.experience import cache_key
 
 OUTCOMES_KEY = "trial_rows"
 
@@ -29,7 +29,7 @@ OUTCOMES_KEY = "trial_rows"
 def untrained_key(cfg: DictConfig) -> str:
     """The hash of the settings an untrained sampler's results depend on (``Identity.UNTRAINED``)."""
     kept = untrained_fields(cast(dict[str, Any], OmegaConf.to_container(cfg, resolve=True)))
-    return hashlib.sha256(json.dumps(kept, sort_keys=True, default=str).encode()).hexdigest()[:16]
+    return cache_key(kept)
 
 
 class SharedResults:
