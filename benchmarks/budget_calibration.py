@@ -25,10 +25,10 @@ import numpy as np
 from hydra import compose, initialize_config_dir
 
 from gandi.config.schema import register_schema
+from gandi.diagnose.anatomy import success_by_budget
 from gandi.plan.domains import make_planning_domain
 from gandi.plan.samplers import domain_uniform_sampler
 from gandi.plan.search import Budget, search
-from gandi.run.diagnose import success_by_budget
 
 CONF = Path(__file__).resolve().parents[1] / "conf"
 

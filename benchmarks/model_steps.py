@@ -1,7 +1,7 @@
-"""Training step time of every trained model in the registry, on bin-packing-shaped batches.
+"""Training step time of every model in the registry that trains a module, on bin-packing-shaped batches.
 
-Each model's module is built as training builds it (``ModelSpec.build_module`` from the
-composed config), then ``training_step`` runs on random batches of 32 rows of the domain's
+Each model's module is built as training builds it (its ``TrainModuleFit.build_module`` from the
+composed config; sir trains none), then ``training_step`` runs on random batches of 32 rows of the domain's
 action and context shapes (weights of 1 for a weighted loss). Rounds alternate between the
 models, so a loaded machine slows them alike; prints steps/s and the ratio to the GAN.
 
@@ -20,6 +20,7 @@ from hydra import compose, initialize_config_dir
 
 from gandi.config.schema import register_schema
 from gandi.config.settings import RunSettings
+from gandi.learn.module_fit import TrainModuleFit
 from gandi.learn.registry import MODELS
 from gandi.learn.trainer import seed_everything
 
@@ -33,7 +34,9 @@ def steps_per_second(model: str, overrides: list[str], steps: int) -> float:
     learn = RunSettings.from_config(cfg).learn
     context_shape = tuple(cfg.domain.context_shape)
     seed_everything(0)
-    module = MODELS[model].build_module(learn, 2, context_shape)
+    fit = MODELS[model].fit
+    assert isinstance(fit, TrainModuleFit)
+    module = fit.build_module(learn, 2, context_shape)
     optimizers = module.configure_optimizers()
     g = torch.Generator().manual_seed(0)
     batch = (torch.rand(32, 2, generator=g) * 2 - 1, torch.randn(32, *context_shape, generator=g), torch.ones(32))
@@ -51,7 +54,7 @@ def main() -> None:
     parser.add_argument("overrides", nargs="*")
     args = parser.parse_args()
     torch.set_num_threads(1)
-    trained = [name for name, spec in MODELS.items() if spec.trained]
+    trained = [name for name, spec in MODELS.items() if spec.trained and isinstance(spec.fit, TrainModuleFit)]
     rates: dict[str, list[float]] = {name: [] for name in trained}
     for _ in range(args.rounds):
         for name in trained:

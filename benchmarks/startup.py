@@ -17,7 +17,7 @@ COMMANDS = {
     "python -m gandi.diagnose --help": [sys.executable, "-m", "gandi.diagnose", "--help"],
     "python -m gandi.report --help": [sys.executable, "-m", "gandi.report", "--help"],
     "import gandi.run.job (a run's code)": [sys.executable, "-c", "import gandi.run.job"],
-    "import gandi.run.diagnose (pybullet too)": [sys.executable, "-c", "import gandi.run.diagnose"],
+    "import gandi.diagnose.job (pybullet too)": [sys.executable, "-c", "import gandi.diagnose.job"],
 }
 
 

@@ -20,8 +20,8 @@ importance:
 candidates: 8            # M: uninformed candidates per returned action
 temperature: 1.0         # tau: keep candidates with probability proportional to w_hat ** (1 / tau)
 select: sample           # sample: k drawn without replacement by weight; top: the k highest
-proposal: uniform        # the candidates' source: uniform = the domain's uninformed sampler, generator = a GAN's
-generator: null          # proposal=generator: a trained generator's checkpoints/epoch_XXX.pt (same domain and context)
+generator: null          # the candidates' source: null = the domain's uninformed sampler; a trained generator's
+                         #   checkpoints/epoch_XXX.pt (same domain and context) = that GAN's draws
 domain_context: state    # the domain.context this model asks for (bin packing, stow; reconfiguration's is the state)
 staged: true             # stow: score placements, search bases for the chosen only (its sampler is staged)
 expansions_per_call: null  # a node's next expansions scored in one net call; null: the mean expansions per node

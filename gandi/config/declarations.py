@@ -17,10 +17,17 @@ from dataclasses import dataclass
 from typing import Any, Union
 
 from gandi.config.schema import PRESET_SCHEMAS, GandiConfig
-from gandi.core.declare import ADDED, RANGE, ROLE, ROLE_IDENTITIES, Added, Identity, Range, Role, number_kind
+from gandi.core.declare import ADDED, RANGE, ROLE, ROLE_IDENTITIES, Added, Identity, Range, Removed, Role, number_kind
 
 # the groups whose schema is the preset's: what the config's ``domain.name`` and ``model`` name
 PRESET_GROUPS = ("domain", "model")
+
+# keys the schema no longer has, which configs read back from older run folders may carry
+REMOVED: Mapping[str, Removed] = {
+    "model.proposal": Removed(
+        "2026-12-21", "model.generator alone: null for the uninformed sampler's candidates, a checkpoint for a GAN's"
+    ),
+}
 
 
 class UndeclaredRole(TypeError):

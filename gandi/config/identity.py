@@ -8,7 +8,8 @@
 
 The seed a run's episodes start from (``collect.first_seed``) is derived from ``seed`` and the
 ``collect`` keys whose role is ``EPISODES``. ``migrated`` brings a config read back from an old
-run folder up to date: every key added since (``Added``) that it lacks, at its ``absent`` value.
+run folder up to date: the keys removed since (``Removed``) dropped, and every key added since
+(``Added``) that it lacks, at its ``absent`` value.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ import dataclasses
 from collections.abc import Mapping
 from typing import Any
 
-from gandi.config.declarations import PRESET_GROUPS, Declaration, declaration_of, declared_keys
+from gandi.config.declarations import PRESET_GROUPS, REMOVED, Declaration, declaration_of, declared_keys
 from gandi.config.groups import first_episode_seed
 from gandi.config.schema import PRESET_SCHEMAS
 from gandi.core.declare import Identity
@@ -138,10 +139,18 @@ def untrained_fields(plain: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def migrated(plain: Mapping[str, Any]) -> dict[str, Any]:
-    """A plain config read back from a run folder, with every key added since that its groups
-    lack at its ``absent`` value (a domain's, for the keys its domain's schema has; the model's
-    keys added since are null when absent, and a null is no difference anywhere)."""
+    """A plain config read back from a run folder, without the keys removed since (``REMOVED``)
+    and with every key added since that its groups lack at its ``absent`` value (a domain's, for
+    the keys its domain's schema has; the model's keys added since are null when absent, and a
+    null is no difference anywhere)."""
     out = copy.deepcopy(dict(plain))
+    for key in REMOVED:
+        *path, leaf = key.split(".")
+        node: Any = out
+        for part in path:
+            node = node.get(part) if isinstance(node, dict) else None
+        if isinstance(node, dict):
+            node.pop(leaf, None)
     domain_schema = _domain_schema(out)
     for key, d in declared_keys().items():
         if d.added is None:
@@ -150,7 +159,7 @@ def migrated(plain: Mapping[str, Any]) -> dict[str, Any]:
         group = path[0] if path else None
         if group in PRESET_GROUPS and not (group == "domain" and key.split(".")[1] in domain_schema):
             continue
-        node: Any = out
+        node = out
         for part in path:
             node = node.get(part) if isinstance(node, dict) else None
         if isinstance(node, dict) and leaf not in node:

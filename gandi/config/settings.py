@@ -9,6 +9,8 @@ ready to back a structured config.
 
 from __future__ import annotations
 
+import functools
+import typing
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from typing import Any
@@ -37,7 +39,11 @@ class RunSettings:
     seed: int = 0
     device: str = "cpu"
     stage: str = "all"  # all | collect | train (collect and train, no selection or evaluation)
-    planner_config: Mapping[str, Any] = field(default_factory=dict)  # as configured: the experience cache's key
+    threads: int = 1  # torch's intra-op threads
+    overwrite: bool = False  # replace a finished run in the run folder
+    # the whole config, resolved, as plain values: what the run folder records and its identities
+    # (gandi.config.identity) are derived from
+    resolved: Mapping[str, Any] = field(default_factory=dict)
 
     @property
     def model(self) -> str:
@@ -46,6 +52,11 @@ class RunSettings:
     @property
     def episodes(self) -> int | None:
         return self.learn.train.episodes
+
+    @property
+    def planner_config(self) -> Mapping[str, Any]:
+        """The planner group as configured: part of the experience cache's key."""
+        return self.resolved.get("planner", {})
 
     @property
     def planned(self) -> PlannerSettings:
@@ -57,18 +68,20 @@ class RunSettings:
     @classmethod
     def from_config(cls, cfg: DictConfig) -> RunSettings:
         """The composed config as settings (its values checked by gandi.config.validation.validate first)."""
-        planner = _plain(cfg.planner)
+        resolved = _plain(cfg)
         planned = cfg.domain.name in PLANNING_DOMAINS
         return cls(
-            domain=_plain(cfg.domain),
-            planner=PlannerSettings.from_config(planner) if planned else None,
+            domain=resolved["domain"],
+            planner=PlannerSettings.from_config(resolved["planner"]) if planned else None,
             learn=learn_settings(cfg),
             eval=_group(EvalSettings, "eval", cfg.eval),
             collect=_group(CollectSettings, "collect", cfg.collect),
             seed=int(cfg.seed),
             device=str(cfg.device),
             stage=str(cfg.stage),
-            planner_config=planner,
+            threads=int(cfg.threads),
+            overwrite=bool(cfg.overwrite),
+            resolved=resolved,
         )
 
 
@@ -76,58 +89,25 @@ def _plain(node: Any) -> dict[str, Any]:
     return OmegaConf.to_container(node, resolve=True)  # type: ignore[return-value]
 
 
-def _group(cls: type, key: str, node: Any) -> Any:
-    """``cls`` from the config group ``key``, refusing keys it does not have."""
-    values = _plain(node)
+def _group(cls: type, key: str, node: Any, handled: frozenset[str] = frozenset(), **given: Any) -> Any:
+    """``cls`` from the config group ``key`` (its lists as tuples where the field is a tuple) and
+    the values ``given`` from outside the group, refusing keys ``cls`` does not have except the
+    ``handled`` ones, which the caller reads itself."""
+    values = {k: v for k, v in _plain(node).items() if k not in handled}
     known = {f.name for f in fields(cls)}
     unknown = sorted(set(values) - known)
     if unknown:
-        raise ConfigError(f"{key}.{unknown[0]}: not a key of {key}; its keys are {', '.join(sorted(known))}")
-    return cls(**values)
+        raise ConfigError(
+            f"{key}.{unknown[0]}: not a key of {key}; its keys are {', '.join(sorted(known - set(given)))}"
+        )
+    tuples = _tuple_fields(cls)
+    return cls(**{k: tuple(v) if k in tuples and isinstance(v, list) else v for k, v in values.items()}, **given)
 
 
-def arch_settings(cfg: DictConfig) -> ArchSettings:
-    a = cfg.arch
-    return ArchSettings(
-        kind=a.kind,
-        noise_dim=int(a.noise_dim),
-        d_hidden=tuple(a.d_hidden),
-        g_hidden=tuple(a.g_hidden),
-        w_hidden=tuple(a.w_hidden),
-        activation=a.activation,
-        d_activation=a.d_activation,
-        conv_filters=int(a.conv_filters),
-        init=str(a.init),
-    )
-
-
-def optim_settings(cfg: DictConfig) -> OptimSettings:
-    o = cfg.optim
-    return OptimSettings(
-        name=o.name,
-        d_lr=float(o.d_lr),
-        g_lr=float(o.g_lr),
-        betas=tuple(o.betas),
-        ema_decay=None if o.ema_decay is None else float(o.ema_decay),
-    )
-
-
-def train_settings(cfg: DictConfig) -> TrainSettings:
-    t = cfg.train
-    return TrainSettings(
-        seed=int(cfg.seed),
-        device=str(cfg.device),
-        episodes=t.episodes,
-        batch_size=int(t.batch_size),
-        max_epochs=t.max_epochs,
-        max_steps=t.max_steps,
-        checkpoint_every=t.checkpoint_every,
-        last_every_seconds=float(t.last_every_seconds),
-        progress_every_seconds=float(t.progress_every_seconds),
-        figure_every=int(t.figure_every),
-        histograms=bool(t.histograms),
-        histogram_every=int(t.histogram_every),
-    )
+@functools.cache
+def _tuple_fields(cls: type) -> frozenset[str]:
+    hints = typing.get_type_hints(cls)
+    return frozenset(f.name for f in fields(cls) if typing.get_origin(hints[f.name]) is tuple)
 
 
 def learn_settings(cfg: DictConfig) -> LearnSettings:
@@ -136,9 +116,12 @@ def learn_settings(cfg: DictConfig) -> LearnSettings:
     parse = model_spec(str(cfg.model.name)).options
     return LearnSettings(
         model=str(cfg.model.name),
-        arch=arch_settings(cfg),
-        optim=optim_settings(cfg),
-        train=train_settings(cfg),
+        arch=_group(ArchSettings, "arch", cfg.arch),
+        optim=_group(OptimSettings, "optim", cfg.optim),
+        # train.seeds is the job's: it runs each of them as a run of its own seed
+        train=_group(
+            TrainSettings, "train", cfg.train, frozenset({"seeds"}), seed=int(cfg.seed), device=str(cfg.device)
+        ),
         importance=RatioSettings() if importance is None else _group(RatioSettings, "model.importance", importance),
         options=None if parse is None else parse(own),
         fingerprint=training_fingerprint(_plain(cfg)),

@@ -11,10 +11,11 @@ A number's range (``Range``) is declared the same way and checked in one place, 
 a config by ``gandi.config.inputs`` before anything is written, for a settings dataclass built
 by hand by its ``__post_init__``.
 
-A key added after runs and caches existed declares ``Added``: the value that reproduces what
-runs did before it (``absent``; configs read back without the key read as this), and the cache
-keys made before it (``omitted_from``), which leave it out while it holds that value, so those
-caches stay valid.
+A key removed from the schema is declared ``Removed`` (``gandi.config.declarations.REMOVED``),
+so that configs read back from run folders that carry it still compare. A key added after runs
+and caches existed declares ``Added``: the value that reproduces what runs did before it
+(``absent``; configs read back without the key read as this), and the cache keys made before it
+(``omitted_from``), which leave it out while it holds that value, so those caches stay valid.
 """
 
 from __future__ import annotations
@@ -92,6 +93,15 @@ class Added:
         if self.omitted_from is None:
             return self.absent is None and identity in CACHES
         return identity in self.omitted_from
+
+
+@dataclass(frozen=True)
+class Removed:
+    """A key that runs before ``since`` wrote and the schema no longer has: configs read back
+    drop it (``instead`` says what carries its meaning now, for the reader)."""
+
+    since: str
+    instead: str
 
 
 @dataclass(frozen=True)

@@ -7,10 +7,12 @@ that files and Slurm logs stay readable.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
 import sys
 import time
+from collections.abc import Iterator
 
 from tqdm import tqdm
 
@@ -21,6 +23,14 @@ _latest: Progress | None = None  # the progress shown last
 def enter_stage(name: str) -> None:
     global _stage, _latest
     _stage, _latest = name, None
+
+
+@contextlib.contextmanager
+def timed(seconds: dict[str, float], stage: str) -> Iterator[None]:
+    """Record the wall-clock seconds of the block as ``seconds[stage]`` (results.json's ``stage_seconds``)."""
+    t0 = time.perf_counter()
+    yield
+    seconds[stage] = round(time.perf_counter() - t0, 3)
 
 
 def where_now() -> str:

@@ -176,7 +176,6 @@ class CVAESettings:
 
 
 SELECT_MODES = ("sample", "top")
-PROPOSALS = ("uniform", "generator")
 DOMAIN_CONTEXTS = ("state", "omega")
 
 
@@ -188,8 +187,9 @@ class SIRSettings:
     # tau: draw proportional to w_hat ** (1 / tau); lower is greedier
     temperature: float = declared(1.0, range=above(0))
     select: str = "sample"  # sample: k drawn without replacement by weight; top: the k highest
-    proposal: str = "uniform"  # where the candidates come from: the domain's uninformed sampler, or a generator
-    generator: str | None = None  # proposal=generator: a trained generator's epoch_XXX.pt (same domain and context)
+    # where the candidates come from: None, the domain's uninformed sampler; a trained generator's
+    # epoch_XXX.pt (same domain and context), that generator
+    generator: str | None = None
     domain_context: str = "state"  # the domain.context this model asks for (bin packing, stow)
     staged: bool = True  # with a StagedSampler: score first-stage candidates, complete the chosen only
     # a node's next expansions whose candidates one net call draws and scores; None: as many as the
@@ -203,15 +203,9 @@ class SIRSettings:
         check(self, "model")
         if not isinstance(self.staged, bool):
             raise ConfigError(f"model.staged: must be true or false (got {self.staged!r})")
-        if (self.proposal == "generator") != (self.generator is not None):
-            raise ConfigError(
-                "model.generator: a trained generator's checkpoint (epoch_XXX.pt) is needed with "
-                f"model.proposal=generator, and read with it only (got proposal={self.proposal!r}, "
-                f"generator={self.generator!r})"
-            )
         if self.generator is not None and not Path(self.generator).is_file():
             raise ConfigError(f"model.generator: no such checkpoint file (got {self.generator!r})")
-        for key, allowed in (("select", SELECT_MODES), ("proposal", PROPOSALS), ("domain_context", DOMAIN_CONTEXTS)):
+        for key, allowed in (("select", SELECT_MODES), ("domain_context", DOMAIN_CONTEXTS)):
             if getattr(self, key) not in allowed:
                 raise ConfigError(f"model.{key}: must be one of {list(allowed)} (got {getattr(self, key)!r})")
 

@@ -1,17 +1,17 @@
 """The model registry: every sampler the framework trains, evaluates and reports, in one table.
 
 An entry says what the sampler trains on (a ``gandi.learn.training_data`` builder, or None for an
-untrained sampler), which module is trained on it (``build_module``; default the GAN), how a
-trained one is loaded from a checkpoint for planning, and how the report draws it. Training
-(``gandi.learn.fitting``), evaluation (``gandi.evaluate.trials``), the config check and the report read this
-table; a new sampler is an entry here plus a ``conf/model/`` file.
+untrained sampler), how it becomes a sampler from that (``fit``, a ``FitStrategy``; default:
+train the GAN), how a trained one is loaded from a checkpoint for planning, and how the report
+draws it. Training (``gandi.learn.fitting``), evaluation (``gandi.evaluate.trials``), the config
+check and the report read this table; a new sampler is an entry here plus a ``conf/model/`` file.
 
-A module is a ``gandi.learn.trainer.TrainModule`` trained on the builder's tensors (rows of
-(action, context[, weight])), with ``sample(context, noise)`` for the training figures, a
+``TrainModuleFit`` trains a ``gandi.learn.trainer.TrainModule`` on the builder's tensors (rows of
+(action, context[, weight])): one with ``sample(context, noise)`` for the training figures, a
 ``sampling_generator`` (the net (noise, context) -> action that plans after training) and
 ``export_weights()`` holding that net as ``generator``, which is what
-``GeneratorSampler.from_checkpoint`` loads. A model without a generator (``sir``) names the one
-``checkpoint`` it writes instead: it has no epochs, so evaluation plans with that checkpoint and
+``GeneratorSampler.from_checkpoint`` loads. ``RatioFit`` (``sir``) has no generator: it writes
+one ``checkpoint`` instead, and with no epochs, evaluation plans with that checkpoint and
 selects none.
 """
 
@@ -26,17 +26,15 @@ from gandi.core.rng import Streams
 from gandi.learn.cvae import cvae_module
 from gandi.learn.gan import GANModule
 from gandi.learn.generator import GeneratorSampler, buffered_planning_sampler
+from gandi.learn.module_fit import TrainModuleFit
 from gandi.learn.options import CVAESettings, SIRSettings
-from gandi.learn.resampling import SIR_CHECKPOINT, RatioScorer, fitted_width, resampling_planning_sampler
+from gandi.learn.ratio_fit import RatioFit
+from gandi.learn.resampling import RatioScorer, fitted_width, resampling_planning_sampler
 from gandi.learn.settings import LearnSettings
-from gandi.learn.trainer import TrainModule
 from gandi.learn.training_data import TargetBuilder, bootstrap, on_target, pool, ratio_only
+from gandi.learn.training_job import FitStrategy
 from gandi.learn.weighted_gan import weighted_gan_module, weighted_pool
 from gandi.plan.search import Sampler
-
-# (settings, action dim, context shape) -> the module to train, its initial weights drawn from
-# torch's global generator, which training seeds just before
-ModuleBuilder = Callable[[LearnSettings, int, tuple[int, ...]], TrainModule]
 
 
 def gan_module(settings: LearnSettings, action_dim: int, context_shape: tuple[int, ...]) -> GANModule:
@@ -86,12 +84,16 @@ class ModelSpec:
     # (checkpoint path, device) -> what plan_with turns into the sampler a trial plans with
     load_sampler: Callable[[str, str], Any] = GeneratorSampler.from_checkpoint
     plan_with: Callable[[Any, Any, SamplerSetup], Sampler] = generator_planning_sampler
-    build_module: ModuleBuilder = gan_module
-    checkpoint: str | None = None  # a model without epochs: the file under checkpoints/ it plans with
+    fit: FitStrategy = TrainModuleFit(gan_module)  # how its targets become its sampler
     # parses the model group's own keys into its settings (``LearnSettings.options``), raising ConfigError on a bad one
     options: Callable[[Mapping[str, Any]], Any] | None = None
     # (domain, model options) -> how many leading action columns it fits (None: all of them)
     fitted_width: Callable[[Any, Any], int | None] = lambda domain, options: None
+
+    @property
+    def checkpoint(self) -> str | None:
+        """A model without epochs: the file under checkpoints/ it plans with."""
+        return self.fit.checkpoint
 
     @property
     def selects_epoch(self) -> bool:
@@ -109,16 +111,16 @@ MODELS: dict[str, ModelSpec] = {
         ModelSpec("uniform", None, "0.4"),
         ModelSpec("gan", on_target, "tab:blue", in_sample_figure=True),
         ModelSpec("gan_unweighted", pool, "tab:orange"),
-        ModelSpec("gan_weighted", weighted_pool, "tab:brown", build_module=weighted_gan_module),
+        ModelSpec("gan_weighted", weighted_pool, "tab:brown", fit=TrainModuleFit(weighted_gan_module)),
         ModelSpec("gandi", bootstrap, "tab:red", in_sample_figure=True),
-        ModelSpec("cvae", on_target, "tab:purple", build_module=cvae_module, options=CVAESettings.from_options),
+        ModelSpec("cvae", on_target, "tab:purple", fit=TrainModuleFit(cvae_module), options=CVAESettings.from_options),
         ModelSpec(
             "sir",
             ratio_only,
             "tab:green",
             load_sampler=RatioScorer.from_checkpoint,
             plan_with=sir_planning_sampler,
-            checkpoint=SIR_CHECKPOINT,
+            fit=RatioFit(),
             options=SIRSettings.from_options,
             fitted_width=fitted_width,
         ),

@@ -61,7 +61,7 @@ class StagedSampler(Protocol):
 
 def staged_proposal(uninformed: Sampler, domain: PlanningDomain, settings: SIRSettings) -> StagedSampler | None:
     """``uninformed`` (the domain's) when ``model=sir`` resamples it at its first stage, else None."""
-    if not settings.staged or settings.proposal != "uniform" or domain.n_choices is not None:
+    if not settings.staged or settings.generator is not None or domain.n_choices is not None:
         return None
     return uninformed if isinstance(uninformed, StagedSampler) else None
 
@@ -351,6 +351,35 @@ def trained_generator(path: str) -> GeneratorSampler:
     return GeneratorSampler.from_checkpoint(path)
 
 
+def sir_sampler(
+    scorer: Scorer,
+    options: SIRSettings | None,
+    uninformed: Sampler,
+    *,
+    proposal: Sampler | None = None,
+    columns: Callable[[np.ndarray], np.ndarray] = lambda a: a,
+    staged: StagedSampler | None = None,
+    lookahead: int = 0,
+    uniform_mix: float = 0.0,
+) -> Sampler:
+    """``model=sir``'s sampler, the one wiring of it: ``proposal``'s candidates (by default the
+    ``uninformed`` sampler's) resampled by ``scorer`` (at the temperature its checkpoint holds,
+    where it has one), and with ``uniform_mix`` > 0 each action drawn from ``uninformed`` alone
+    with that probability."""
+    settings = options or SIRSettings()
+    if isinstance(scorer, RatioScorer):
+        settings = scorer.settings_for(settings)
+    sampler: Sampler = ResamplingSampler(
+        uninformed if proposal is None else proposal,
+        scorer,
+        settings,
+        columns=columns,
+        staged=staged,
+        lookahead=lookahead,
+    )
+    return sampler if uniform_mix == 0.0 else UniformMix(sampler, uninformed, uniform_mix)
+
+
 def resampling_planning_sampler(
     domain: PlanningDomain,
     scorer: Scorer,
@@ -359,18 +388,15 @@ def resampling_planning_sampler(
     lookahead: int = 0,
     buffer_size: int = 256,
 ) -> Sampler:
-    """``model=sir`` as evaluation plans with it: the domain's uninformed sampler (its discrete
-    choice included) resampled by ``scorer`` on the continuous columns, and with
-    ``uniform_mix`` > 0 each action drawn from the uninformed sampler alone with that probability.
+    """``model=sir`` as a planning domain plans with it: the domain's uninformed sampler (its
+    discrete choice included) resampled on the continuous columns (``sir_sampler``).
     ``lookahead`` (``eval.sampler_lookahead``) queued nodes are scored in the same call. With
-    ``model.proposal=generator`` the candidates are a trained generator's, buffered per context
+    ``model.generator`` the candidates are that trained generator's, buffered per context
     (``buffer_size``, ``eval.sampler_buffer``), which corrects the GAN by the ratio."""
     uninformed = domain_uniform_sampler(domain)
     settings = options or SIRSettings()
-    if isinstance(scorer, RatioScorer):
-        settings = scorer.settings_for(settings)
     staged = staged_proposal(uninformed, domain, settings)
-    proposal = uninformed
+    proposal = None
     if settings.generator is not None:  # a GAN's draws, its discrete choice (if any) uniform in front
         proposal = planning_sampler(domain, BufferedSampler(trained_generator(settings.generator), buffer_size))
     width = getattr(getattr(scorer, "scaler", None), "dim", None)
@@ -381,12 +407,13 @@ def resampling_planning_sampler(
             f"{str(settings.staged).lower()} on {domain.name} scores {expected}: evaluate it with "
             "the model.staged it was trained with"
         )
-    sampler: Sampler = ResamplingSampler(
-        proposal,
+    return sir_sampler(
         scorer,
         settings,
+        uninformed,
+        proposal=proposal,
         columns=lambda actions: learned_actions(domain, actions),
         staged=staged,
         lookahead=lookahead,
+        uniform_mix=uniform_mix,
     )
-    return sampler if uniform_mix == 0.0 else UniformMix(sampler, uninformed, uniform_mix)

@@ -14,6 +14,7 @@ from typing import Any, NoReturn, TypeVar
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
+from gandi.config.declarations import REMOVED
 from gandi.config.inputs import check_folder
 from gandi.core.errors import CheckpointError, ConfigError
 from gandi.core.progress import where_now
@@ -41,10 +42,20 @@ def resolve_printed_config(argv: list[str]) -> list[str]:
     return argv
 
 
+def refuse_removed_keys(argv: list[str]) -> None:
+    """Raise ConfigError for an override of a key the schema no longer has, saying what replaced
+    it (Hydra's own error would only call it unknown)."""
+    for arg in argv:
+        key = arg.partition("=")[0].lstrip("+~")
+        if key in REMOVED:
+            raise ConfigError(f"{key}: removed on {REMOVED[key].since}; use {REMOVED[key].instead} (got {arg!r})")
+
+
 def command_line(argv: list[str]) -> list[str]:
     """``argv`` as Hydra is to get it: ``resume=`` made the run folder, ``--resolve`` added to
-    ``--cfg job``. A bad ``resume=`` is one line and exit 2."""
+    ``--cfg job``. A bad ``resume=`` or a removed key is one line and exit 2."""
     try:
+        refuse_removed_keys(argv)
         return resolve_printed_config(resolve_resume(argv))
     except ConfigError as e:
         exit_bad_input(e)

@@ -12,15 +12,18 @@ from typing import Any, Protocol
 
 from gandi.config.settings import RunSettings
 from gandi.core.errors import ConfigError
-from gandi.learn.fitting import TrainedSampler, TrainingRequest, check_networks
+from gandi.learn.fitting import check_networks
 from gandi.learn.logger import TensorBoardLogger
+from gandi.learn.training_job import TrainedSampler, TrainingRequest
 from gandi.plan.domains import PLANNING_DOMAINS, check_context_shape, make_planning_domain
 
 
 class Experiment(Protocol):
     out: dict[str, Any]  # the run's results so far
-    collects: bool  # whether it has experience to collect (planning: a trained model, or stage=collect)
-    selects: bool  # whether it chooses among the trained weights (planning: a trained model)
+    # whether an untrained sampler's run collects and prepares it too (the toy measures its uniform
+    # sampler on the box of its experience; planning evaluates the domain's own uninformed sampler)
+    learns_untrained: bool
+    selects: bool  # whether it chooses among a trained model's weights (planning: yes; the toy: no)
     eval_keys: frozenset[str]  # the eval.* keys it reads (the others get a warning when set)
     # its evaluation's per-trial rows, trials.csv (gandi.plan.outcomes); the toy has none
     outcomes: list[dict[str, Any]]

@@ -16,24 +16,26 @@ import time
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, cast
+from typing import Any
 
 import torch
 from omegaconf import DictConfig, OmegaConf
 
+from gandi.config.identity import flat
 from gandi.config.settings import RunSettings
 from gandi.config.validation import validate
 from gandi.core.io import atomic_write_json, atomic_write_text
-from gandi.core.progress import enter_stage
+from gandi.core.progress import enter_stage, timed
 from gandi.learn.checkpoint import TRAINER_FORMAT, load_checkpoint
-from gandi.learn.fitting import TrainedSampler, TrainingJob, TrainingRequest, fit_prepared, prepare_training
+from gandi.learn.fitting import fit_prepared, prepare_training
 from gandi.learn.logger import TensorBoardLogger
 from gandi.learn.registry import model_spec
+from gandi.learn.training_job import TrainedSampler, TrainingJob, TrainingRequest
 from gandi.plan.outcomes import TRIALS_FILE, rows_text
 from gandi.run.experiment import Experiment, ExperimentFactory, experiment_factory
 from gandi.run.provenance import provenance
 from gandi.run.resume import finished_already
-from gandi.run.uniform_cache import SharedResults
+from gandi.run.uniform_cache import Evaluate, SharedEvaluation, timed_evaluation
 
 log = logging.getLogger("gandi")
 
@@ -87,31 +89,29 @@ def run_seeds(configs: list[DictConfig], workdirs: list[Path]) -> list[dict[str,
     """Each config's run (validated) in its workdir: finished runs are read back, the others
     go through the stages together."""
     t0 = time.perf_counter()
-    runs = [SeedRun.open(cfg, workdir) for cfg, workdir in zip(configs, workdirs)]
-    todo = [r for r in runs if r.results is None]
+    runs = [OpenedRun.open(cfg, workdir) for cfg, workdir in zip(configs, workdirs)]
+    written = []
     with contextlib.ExitStack() as stack:
-        for r in todo:
-            stack.enter_context(r.started())
-        if todo:
-            warn_unread_eval_keys(todo[0])
-        for r in todo:
-            collect(r)
-        for r in todo:
-            targets(r)
-        train(todo)
-        for r in todo:
-            selection(r)
-            evaluation(r)
-            write(r, time.perf_counter() - t0)
-    return [cast(dict[str, Any], r.results) for r in runs]  # every run's written or read back
+        started = [stack.enter_context(r.started()) for r in runs if r.results is None]
+        if started:
+            warn_unread_eval_keys(started[0])
+        requests = [collect(r) for r in started]
+        prepared = [targets(r, request) for r, request in zip(started, requests)]
+        trained = train(started, prepared)
+        for r, sampler in zip(started, trained):
+            selection(r, sampler)
+            evaluation(r, sampler)
+            written.append(write(r, time.perf_counter() - t0))
+    fresh = iter(written)
+    return [r.results if r.results is not None else next(fresh) for r in runs]
 
 
-def warn_unread_eval_keys(r: SeedRun) -> None:
+def warn_unread_eval_keys(r: StartedRun) -> None:
     """Warn of the ``eval.*`` keys given on the command line that the run's domain does not
     read (the toy's metrics on a planning domain, selection on the toy)."""
     from hydra.core.hydra_config import HydraConfig
 
-    if not HydraConfig.initialized() or r.experiment is None:
+    if not HydraConfig.initialized():
         return
     given = {o.partition("=")[0].lstrip("+~") for o in HydraConfig.get().overrides.task}
     unread = sorted(k for k in given if k.startswith("eval.") and k.removeprefix("eval.") not in r.experiment.eval_keys)
@@ -119,157 +119,153 @@ def warn_unread_eval_keys(r: SeedRun) -> None:
         log.warning("%s: not read by domain %s; ignored", ", ".join(unread), r.settings.domain["name"])
 
 
-@dataclass
-class SeedRun:
-    """One seed's run as it goes through the stages."""
+def stages_of(settings: RunSettings, experiment: Experiment) -> frozenset[str]:
+    """The stages a run goes through: those its ``stage`` setting asks for (``STAGES_TO``), less
+    those its model (``gandi.learn.registry``) or its domain's experiment has nothing to do in.
+    The one place this is decided."""
+    trained = model_spec(settings.model).trained
+    learns = trained or experiment.learns_untrained
+    has = {
+        "collect": learns or settings.stage == "collect",  # stage=collect fills the cache for any model
+        "targets": learns,
+        "train": learns,
+        "selection": trained and experiment.selects,
+        "evaluation": True,
+    }
+    return frozenset(stage for stage in STAGES_TO[settings.stage] if has[stage])
 
-    cfg: DictConfig
+
+@dataclass
+class OpenedRun:
+    """One seed's run before it writes anything: its settings read, its domain built (so
+    checked), and its results read back if its folder holds it finished already."""
+
     settings: RunSettings
     workdir: Path
     factory: ExperimentFactory
-    results: dict[str, Any] | None = None  # its results.json, once written (or read back)
-    experiment: Experiment | None = None
-    logger: TensorBoardLogger | None = None
-    request: TrainingRequest | None = None
-    training: TrainingJob | TrainedSampler | None = None
-    trained: TrainedSampler | None = None
-    stage_seconds: dict[str, float] = field(default_factory=dict)
+    results: dict[str, Any] | None  # its results.json, when finished already
 
     @classmethod
-    def open(cls, cfg: DictConfig, workdir: Path) -> SeedRun:
-        """The run of ``cfg``: its settings read and its domain built (so checked) before anything is
-        written, and its results read back if ``workdir`` holds them finished already."""
-        settings = RunSettings.from_config(cfg)  # the one place the Hydra config is read
-        run = cls(cfg, settings, workdir, experiment_factory(settings))
+    def open(cls, cfg: DictConfig, workdir: Path) -> OpenedRun:
+        """The run of ``cfg`` in ``workdir``: the one place the Hydra config is read."""
+        settings = RunSettings.from_config(cfg)
+        factory = experiment_factory(settings)
         results_path = workdir / "results.json"
-        if finished_already(cfg, workdir, results_path.name):
+        results = None
+        if finished_already(settings.resolved, settings.overwrite, workdir, results_path.name):
             log.info("%s: finished already with these settings; skipped (overwrite=true reruns it)", results_path)
-            run.results = json.loads(results_path.read_text())
+            results = json.loads(results_path.read_text())
         elif (workdir / "checkpoints" / "last.pt").is_file():  # a resume: its state must load before work starts
             load_checkpoint(workdir / "checkpoints" / "last.pt", TRAINER_FORMAT)
-        return run
+        return cls(settings, workdir, factory, results)
 
     @contextlib.contextmanager
-    def started(self) -> Iterator[SeedRun]:
-        """The run folder begun (its resolved config, its TensorBoard logger) until the job ends."""
-        torch.set_num_threads(int(self.cfg.threads))
-        atomic_write_text(self.workdir / "config_resolved.yaml", OmegaConf.to_yaml(self.cfg, resolve=True))
-        self.logger = TensorBoardLogger(self.workdir / "tb", enabled_histograms=self.settings.learn.train.histograms)
-        self.experiment = self.factory(self.workdir, self.logger)
+    def started(self) -> Iterator[StartedRun]:
+        """The run folder begun (its resolved config, its TensorBoard logger, its experiment)
+        until the job ends."""
+        settings = self.settings
+        torch.set_num_threads(settings.threads)
+        atomic_write_text(self.workdir / "config_resolved.yaml", OmegaConf.to_yaml(dict(settings.resolved)))
+        logger = TensorBoardLogger(self.workdir / "tb", enabled_histograms=settings.learn.train.histograms)
         with contextlib.ExitStack() as stack:
-            stack.callback(self.logger.close)
-            stack.callback(self.experiment.close)
-            yield self
+            stack.callback(logger.close)
+            experiment = self.factory(self.workdir, logger)
+            stack.callback(experiment.close)
+            evaluate = (
+                timed_evaluation(experiment)
+                if model_spec(settings.model).trained
+                else SharedEvaluation(settings, experiment)
+            )
+            yield StartedRun(settings, self.workdir, experiment, logger, stages_of(settings, experiment), evaluate)
 
-    @property
-    def out(self) -> dict[str, Any]:
-        assert self.experiment is not None, "the run has started"
-        return self.experiment.out
+
+@dataclass
+class StartedRun:
+    """One seed's run as it goes through its stages."""
+
+    settings: RunSettings
+    workdir: Path
+    experiment: Experiment
+    logger: TensorBoardLogger
+    stages: frozenset[str]  # the stages it goes through (``stages_of``)
+    evaluate: Evaluate  # its evaluation: the experiment's, or shared by every train.* setting
+    stage_seconds: dict[str, float] = field(default_factory=dict)
 
     def goes_through(self, stage: str) -> bool:
-        return stage in STAGES_TO[self.settings.stage]
-
-    @contextlib.contextmanager
-    def timed(self, stage: str) -> Iterator[None]:
-        t0 = time.perf_counter()
-        yield
-        self.stage_seconds[stage] = round(time.perf_counter() - t0, 3)
+        return stage in self.stages
 
 
-def collect(r: SeedRun) -> None:
+def collect(r: StartedRun) -> TrainingRequest | None:
     """1. The experience to learn from: the planning domains' uniform-sampler searches (cached,
     ``gandi.plan.experience``), the toy's samples of p and q."""
     enter_stage("collect")
-    assert r.experiment is not None
-    if r.goes_through("collect") and r.experiment.collects:
-        with r.timed("collect"):
-            r.request = r.experiment.collect()
+    if not r.goes_through("collect"):
+        return None
+    with timed(r.stage_seconds, "collect"):
+        return r.experiment.collect()
 
 
-def targets(r: SeedRun) -> None:
+def targets(r: StartedRun, request: TrainingRequest | None) -> TrainingJob | TrainedSampler | None:
     """2. The model's training data (GANDI: its ratio fit and bootstrap resampling) and its module."""
     enter_stage("targets")
-    if r.goes_through("targets") and r.request is not None:
-        with r.timed("targets"):
-            r.training = prepare_training(r.request)
+    if not r.goes_through("targets") or request is None:
+        return None
+    with timed(r.stage_seconds, "targets"):
+        return prepare_training(request)
 
 
-def train(runs: list[SeedRun]) -> None:
+def train(runs: list[StartedRun], prepared: list[TrainingJob | TrainedSampler | None]) -> list[TrainedSampler | None]:
     """3. Each run's sampler, trained and checkpointed every epoch; the seeds as one batch where
-    the model allows (their train seconds are the batch's)."""
+    the model allows (their train seconds are the batch's). A sampler with nothing to train (the
+    uniform sampler) is prepared already."""
     enter_stage("train")
-    training = [r for r in runs if isinstance(r.training, TrainingJob)]
-    trained = iter(fit_prepared([cast(TrainingJob, r.training) for r in training]))
-    for r in runs:  # a TrainedSampler already: nothing to train (the uniform sampler)
-        r.trained = next(trained) if isinstance(r.training, TrainingJob) else r.training
-        if r.trained is not None:
-            r.out["training"] = r.trained.info
-            if "train_seconds" in r.trained.info:
-                r.stage_seconds["train"] = r.trained.info["train_seconds"]
+    fitted = iter(fit_prepared([p for p in prepared if isinstance(p, TrainingJob)]))
+    trained = [next(fitted) if isinstance(p, TrainingJob) else p for p in prepared]
+    for r, sampler in zip(runs, trained):
+        if sampler is not None:
+            r.experiment.out["training"] = sampler.info
+            if "train_seconds" in sampler.info:
+                r.stage_seconds["train"] = sampler.info["train_seconds"]
+    return trained
 
 
-def selection(r: SeedRun) -> None:
+def selection(r: StartedRun, trained: TrainedSampler | None) -> None:
     """4. The weights to evaluate: the best epoch on the selection instances (the paper's protocol)."""
     enter_stage("selection")
-    assert r.experiment is not None
-    if r.goes_through("selection") and r.experiment.selects:
-        with r.timed("selection"):
-            r.experiment.selection(r.trained)
+    if r.goes_through("selection"):
+        with timed(r.stage_seconds, "selection"):
+            r.experiment.selection(trained)
 
 
-def evaluation(r: SeedRun) -> None:
+def evaluation(r: StartedRun, trained: TrainedSampler | None) -> None:
     """5. The chosen sampler on the held-out instances (the toy: against fresh samples of p).
     An untrained sampler is evaluated once for every ``train.*`` setting (``gandi.run.uniform_cache``)."""
     enter_stage("evaluation")
-    experiment = r.experiment
-    assert experiment is not None
-    if not r.goes_through("evaluation"):
-        return
-    if model_spec(r.settings.model).trained:
-        with r.timed("evaluation"):
-            experiment.evaluation(r.trained)
-        return
-    with SharedResults(r.cfg).locked() as shared:
-        stored = shared.load()
-        if stored is None:
-            with r.timed("evaluation"):
-                experiment.evaluation(r.trained)
-            shared.store(
-                {**experiment.out, "stage_seconds": r.stage_seconds, "provenance": provenance()},
-                experiment.outcomes,
-            )
-            return
-        log.info(
-            "model=%s: these settings were evaluated already, whatever train.*; results from %s",
-            r.settings.model,
-            shared.path,
-        )
-        stored, experiment.outcomes = shared.split(stored)
-        experiment.out.update(stored, episodes=r.settings.episodes, shared_results=str(shared.path))
-        r.stage_seconds.clear()  # nothing ran here
+    if r.goes_through("evaluation"):
+        r.evaluate(trained, r.stage_seconds)
 
 
-def write(r: SeedRun, seconds: float) -> None:
+def write(r: StartedRun, seconds: float) -> dict[str, Any]:
     """6. results.json, and the run's settings and metrics as TensorBoard hparams."""
     enter_stage("write")
-    assert r.logger is not None
     results = {
         "domain": r.settings.domain["name"],
         "model": r.settings.model,
         "seed": r.settings.seed,
         "provenance": provenance(),  # shared results keep the provenance of where they were computed
-        **r.out,
+        **r.experiment.out,
         "stage_seconds": r.stage_seconds,
         "seconds": round(seconds, 3),
     }
     scalars = {
         f"metrics/{k}": float(v) for k, v in results.items() if isinstance(v, (int, float)) and not isinstance(v, bool)
     }
-    r.logger.log_hparams({k: OmegaConf.select(r.cfg, k) for k in HPARAM_KEYS}, scalars)
+    settings = flat(r.settings.resolved)
+    r.logger.log_hparams({k: settings.get(k) for k in HPARAM_KEYS}, scalars)
     results_path = r.workdir / "results.json"
-    if r.experiment is not None and r.experiment.outcomes:
+    if r.experiment.outcomes:
         atomic_write_text(r.workdir / TRIALS_FILE, rows_text(r.experiment.outcomes))
     atomic_write_json(results_path, results)
     log.info("results: %s", json.dumps({k: v for k, v in results.items() if k != "training"}))
     log.info("wrote %s", results_path)
-    r.results = results
+    return results

@@ -37,9 +37,9 @@ from gandi.evaluate.trials import (
     selection_epochs,
     summarize,
 )
-from gandi.learn.fitting import TrainedSampler, TrainingRequest
 from gandi.learn.logger import TensorBoardLogger
 from gandi.learn.registry import model_spec
+from gandi.learn.training_job import TrainedSampler, TrainingRequest
 from gandi.plan.data import ActionScaler
 from gandi.plan.experience import Episode, ExperienceCache, collect, labelled_actions
 from gandi.plan.instances import InstanceStore, instance_cache_dir
@@ -156,13 +156,13 @@ class PlanningExperiment:
     """The planning experiment's stages (the module's docstring) for ``gandi.run.job``."""
 
     eval_keys = frozenset(f.name for f in fields(EvalSettings)) - EvalSettings.TOY_KEYS
+    learns_untrained = False
+    selects = True
 
     def __init__(self, run: RunSettings, domain: PlanningDomain, workdir: Path, logger: TensorBoardLogger):
         self.run, self.domain, self.workdir, self.logger = run, domain, workdir, logger
         self.evaluation_planner = evaluation_settings(run)
         self.model = model_spec(run.model)
-        self.collects = run.stage == "collect" or self.model.trained
-        self.selects = self.model.trained
         self.out: dict[str, Any] = {
             "episodes": run.episodes,
             "budget": asdict(self.evaluation_planner.budget),

@@ -7,10 +7,11 @@ from __future__ import annotations
 import shlex
 import shutil
 import sys
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, cast
 
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import OmegaConf
 
 from gandi.config.identity import migrated, run_identity
 from gandi.core.errors import ConfigError
@@ -103,19 +104,16 @@ def clear_run_dir(path: Path) -> None:
             entry.unlink()
 
 
-def changed_keys(previous: DictConfig, current: DictConfig) -> list[str]:
-    """The keys whose values differ between a finished run's config (read back, so migrated)
-    and this one, in what identifies a run (``gandi.config.identity.run_identity``). A key one
-    config lacks and the other holds as null is no change."""
-    a, b = (
-        run_identity(migrated(cast(dict[str, Any], OmegaConf.to_container(c, resolve=True))))
-        for c in (previous, current)
-    )
+def changed_keys(previous: Mapping[str, Any], current: Mapping[str, Any]) -> list[str]:
+    """The keys whose values differ between a finished run's plain config (read back, so
+    migrated) and this one, in what identifies a run (``gandi.config.identity.run_identity``).
+    A key one config lacks and the other holds as null is no change."""
+    a, b = (run_identity(migrated(c)) for c in (previous, current))
     return sorted(k for k in set(a) | set(b) if a.get(k) != b.get(k))
 
 
-def finished_already(cfg: DictConfig, workdir: Path, result_name: str) -> bool:
-    """Whether ``workdir`` holds a finished run of these same settings (True: skip it).
+def finished_already(resolved: Mapping[str, Any], overwrite: bool, workdir: Path, result_name: str) -> bool:
+    """Whether ``workdir`` holds a finished run of the settings ``resolved`` (True: skip it).
 
     False when there is nothing finished there, or with ``overwrite=true``, which first clears
     the finished run (its checkpoints too, so that training starts afresh). A finished run of
@@ -123,14 +121,15 @@ def finished_already(cfg: DictConfig, workdir: Path, result_name: str) -> bool:
     result = workdir / result_name
     if not result.exists():
         return False
-    if cfg.overwrite:
+    if overwrite:
         clear_run_dir(workdir)
         return False
     config = workdir / "config_resolved.yaml"
     remedy = "pass overwrite=true to replace it, or choose another hydra.run.dir (hydra.sweep.dir for a sweep)"
     if not config.is_file():
         raise ConfigError(f"{result} exists: this run is complete and its config_resolved.yaml is missing; {remedy}")
-    changed = changed_keys(cast(DictConfig, OmegaConf.load(config)), cfg)
+    previous = OmegaConf.to_container(OmegaConf.load(config), resolve=True)
+    changed = changed_keys(cast(dict[str, Any], previous), resolved)
     if changed:
         shown = ", ".join(changed[:8]) + (", ..." if len(changed) > 8 else "")
         raise ConfigError(f"{result} exists with other settings (differs in: {shown}); {remedy}")

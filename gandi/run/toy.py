@@ -14,8 +14,8 @@ from gandi.config.settings import RunSettings
 from gandi.core.plots import sample_scatter
 from gandi.core.rng import Streams
 from gandi.evaluate.metrics import energy_distance, mmd_rbf, ratio_nmse
-from gandi.learn.fitting import TrainedSampler, TrainingRequest
 from gandi.learn.logger import TensorBoardLogger
+from gandi.learn.training_job import TrainedSampler, TrainingRequest
 from gandi.plan.data import ActionScaler, LabelledActions
 from gandi_tasks.toy_gmm import ToyGMM
 
@@ -34,7 +34,7 @@ class ToyExperiment:
     """The toy's stages for ``gandi.run.job``: its experience is drawn, not searched for, and
     there are no epochs to choose among."""
 
-    collects = True
+    learns_untrained = True
     selects = False
     eval_keys = EvalSettings.TOY_KEYS
 

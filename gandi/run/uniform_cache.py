@@ -13,36 +13,83 @@ from __future__ import annotations
 import contextlib
 import fcntl
 import json
-from collections.abc import Iterator
+import logging
+from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
-from typing import Any, cast
-
-from omegaconf import DictConfig, OmegaConf
+from typing import Any
 
 from gandi.config.identity import untrained_fields
+from gandi.config.settings import RunSettings
 from gandi.core.io import atomic_write_json
+from gandi.core.progress import timed
+from gandi.learn.training_job import TrainedSampler
 from gandi.plan.experience import cache_key
+from gandi.run.experiment import Experiment
+from gandi.run.provenance import provenance
+
+log = logging.getLogger("gandi")
 
 OUTCOMES_KEY = "trial_rows"
 
 
-def untrained_key(cfg: DictConfig) -> str:
+# (the sampler, the run's stage_seconds) -> None: a run's evaluation stage
+Evaluate = Callable[[TrainedSampler | None, dict[str, float]], None]
+
+
+def timed_evaluation(experiment: Experiment) -> Evaluate:
+    """The experiment's own evaluation, timed."""
+
+    def evaluate(trained: TrainedSampler | None, stage_seconds: dict[str, float]) -> None:
+        with timed(stage_seconds, "evaluation"):
+            experiment.evaluation(trained)
+
+    return evaluate
+
+
+class SharedEvaluation:
+    """An untrained sampler's evaluation: the experiment's, run by the first run of these
+    settings and read back by the others (the module's docstring)."""
+
+    def __init__(self, settings: RunSettings, experiment: Experiment):
+        self.settings, self.experiment = settings, experiment
+        self.shared = SharedResults(settings)
+
+    def __call__(self, trained: TrainedSampler | None, stage_seconds: dict[str, float]) -> None:
+        experiment, shared = self.experiment, self.shared
+        with shared.locked():
+            stored = shared.load()
+            if stored is None:
+                timed_evaluation(experiment)(trained, stage_seconds)
+                shared.store(
+                    {**experiment.out, "stage_seconds": stage_seconds, "provenance": provenance()}, experiment.outcomes
+                )
+                return
+        log.info(
+            "model=%s: these settings were evaluated already, whatever train.*; results from %s",
+            self.settings.model,
+            shared.path,
+        )
+        stored, experiment.outcomes = shared.split(stored)
+        experiment.out.update(stored, episodes=self.settings.episodes, shared_results=str(shared.path))
+        stage_seconds.clear()  # nothing ran here
+
+
+def untrained_key(plain: Mapping[str, Any]) -> str:
     """The hash of the settings an untrained sampler's results depend on (``Identity.UNTRAINED``)."""
-    kept = untrained_fields(cast(dict[str, Any], OmegaConf.to_container(cfg, resolve=True)))
-    return cache_key(kept)
+    return cache_key(untrained_fields(plain))
 
 
 class SharedResults:
     """The stored results of one untrained-sampler evaluation (``path``), under a lock."""
 
-    def __init__(self, cfg: DictConfig):
+    def __init__(self, settings: RunSettings):
         self.path = (
-            Path(cfg.collect.cache_dir).resolve()
-            / str(cfg.domain.name)
+            Path(settings.collect.cache_dir).resolve()
+            / str(settings.domain["name"])
             / "untrained_results"
-            / f"{untrained_key(cfg)}.json"
+            / f"{untrained_key(settings.resolved)}.json"
         )
-        self.fresh = bool(cfg.overwrite)
+        self.fresh = settings.overwrite
 
     @contextlib.contextmanager
     def locked(self) -> Iterator[SharedResults]:

@@ -167,7 +167,7 @@ def test_a_foreign_diagnose_checkpoint_is_one_line_before_any_work(
         f"hydra.run.dir={tmp_path / 'run'}",
         f"collect.cache_dir={tmp_path / 'cache'}",
     ]
-    from gandi.run import diagnose
+    from gandi.diagnose import diagnose
 
     assert _run_cli(monkeypatch, args, diagnose.main) == OURS
     line = _one_line(capsys.readouterr().err)

@@ -7,7 +7,7 @@ import itertools
 import pytest
 from hydra.errors import MissingConfigException
 
-from gandi.config.settings import arch_settings, learn_settings
+from gandi.config.settings import learn_settings
 from gandi.core.errors import ConfigError
 from gandi.learn.nets import ConditionalNet
 from gandi.learn.registry import MODELS as REGISTRY
@@ -104,5 +104,5 @@ def test_experiment_presets_compose(compose_cfg, experiment, domain, arch):
         arch,
         500 if "equal" not in experiment else None,
     )
-    spec = arch_settings(cfg).generator(2, tuple(cfg.domain.context_shape))
+    spec = learn_settings(cfg).arch.generator(2, tuple(cfg.domain.context_shape))
     ConditionalNet(spec)

@@ -52,8 +52,9 @@ def test_a_key_added_since_is_left_out_of_older_caches_at_its_absent_value(compo
 def test_existing_instance_and_untrained_caches_keep_their_keys(compose_cfg, overrides, instances, untrained):
     """The keys of main at 41d2e03, before the roles were declared: a change here orphans caches on disk."""
     cfg = compose_cfg(*overrides)
-    run_dir = instance_dir(RunSettings.from_config(cfg))
-    assert run_dir is not None and (run_dir.name, untrained_key(cfg)) == (instances, untrained)
+    run = RunSettings.from_config(cfg)
+    run_dir = instance_dir(run)
+    assert run_dir is not None and (run_dir.name, untrained_key(run.resolved)) == (instances, untrained)
 
 
 def test_the_training_fingerprint_takes_whole_groups_and_a_seeds_own_first_seed(compose_cfg):
@@ -78,8 +79,19 @@ def test_an_old_config_is_migrated_once_to_the_keys_added_since(compose_cfg):
 
 def test_a_finished_run_of_another_ik_is_another_run(compose_cfg):
     """A config from before domain.ik solved IK with pybullet: not a finished analytic run, but a pybullet one."""
-    current = compose_cfg("domain=reconfiguration")
-    old = OmegaConf.create(OmegaConf.to_container(current, resolve=True))
-    del old.domain["ik"]
+    current = RunSettings.from_config(compose_cfg("domain=reconfiguration")).resolved
+    old = {**current, "domain": {k: v for k, v in current["domain"].items() if k != "ik"}}
     assert changed_keys(old, current) == ["domain.ik"]
-    assert changed_keys(old, compose_cfg("domain=reconfiguration", "domain.ik=pybullet")) == []
+    pybullet = RunSettings.from_config(compose_cfg("domain=reconfiguration", "domain.ik=pybullet")).resolved
+    assert changed_keys(old, pybullet) == []
+
+
+@pytest.mark.parametrize("generator", [None, "epoch_170.pt"])
+def test_a_finished_run_that_spelled_the_proposal_twice_is_the_same_run(compose_cfg, generator):
+    """Runs before 2026-12-21 wrote model.proposal beside model.generator: read back, the
+    removed key is dropped, and the run is the one that names only model.generator."""
+    current = RunSettings.from_config(compose_cfg("model=sir")).resolved
+    current = {**current, "model": {**current["model"], "generator": generator}}
+    old = {**current, "model": {**current["model"], "proposal": "uniform" if generator is None else "generator"}}
+    assert "proposal" not in migrated(old)["model"] and "proposal" in old["model"]  # a copy
+    assert changed_keys(old, current) == []

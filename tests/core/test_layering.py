@@ -1,6 +1,7 @@
 """The layering, read from the source: every import counts, those inside functions too.
 
-gandi's sub-packages import one way, core <- plan <- learn <- config <- report <- evaluate <- run,
+gandi's sub-packages import one way, core <- plan <- learn <- config <- report <- evaluate <- run
+<- diagnose,
 with tasks/ (installed as gandi_tasks) beside core: it knows nothing of gandi. No module graph
 has a circle, and what plan/ and tasks/ reach imports neither torch nor matplotlib."""
 
@@ -29,8 +30,18 @@ ALLOWED = {
         "gandi.report",
         "gandi.evaluate",
     },
+    "gandi.diagnose": {
+        "gandi_tasks",
+        "gandi.core",
+        "gandi.plan",
+        "gandi.learn",
+        "gandi.config",
+        "gandi.report",
+        "gandi.evaluate",
+        "gandi.run",
+    },
 }
-TOP_LEVEL = "gandi"  # gandi/__init__.py, the command modules (main, diagnose) and api may import any layer
+TOP_LEVEL = "gandi"  # gandi/__init__.py, the command module main and api may import any layer
 HEAVY = ("torch", "matplotlib")
 INSTALLED_AS = {"tasks": "gandi_tasks"}  # the folder tasks/ installs as the package gandi_tasks (pyproject.toml)
 

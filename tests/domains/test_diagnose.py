@@ -6,9 +6,12 @@ import numpy as np
 import pytest
 from helpers.dead_end_domain import DeadEndDomain
 
+from gandi.diagnose.anatomy import success_by_budget
+from gandi.diagnose.measure import measure
+from gandi.diagnose.settings import DiagnoseSettings
+from gandi.diagnose.table import format_table
 from gandi.plan.samplers import domain_uniform_sampler
 from gandi.plan.search import Budget, PlannerSettings
-from gandi.run.diagnose import DiagnoseSettings, format_table, measure, success_by_budget
 
 DOMAIN = DeadEndDomain(length=4, trap_below=0.6)  # 60% of uniform actions are dead ends at every depth
 
@@ -178,7 +181,7 @@ def test_the_cli_diagnoses_bin_packing_with_a_learned_sampler(tmp_path):
 )
 def test_bad_diagnose_settings_name_the_key(compose_cfg, override, key):
     from gandi.core.errors import ConfigError
-    from gandi.run.diagnose import diagnose_settings
+    from gandi.diagnose.settings import diagnose_settings
 
     overrides = [override] if override.startswith("domain=") else ["domain=bin_packing", override]
     if "max_samples=null" in override:
@@ -197,7 +200,7 @@ def test_the_depth_first_planners_compose(compose_cfg):
 
 
 def test_the_solver_backtracks_even_when_the_planner_does_not():
-    from gandi.run.diagnose import solver_settings
+    from gandi.diagnose.settings import solver_settings
 
     strict = solver_settings(PlannerSettings("dfs_strict", 3, True, 0.0, Budget(max_samples=10)), 500)
     assert (strict.policy, strict.reconsider_penalty, strict.max_samples) == ("dfs", 1.0, 500)

@@ -14,6 +14,7 @@ from gandi.core.errors import ConfigError
 from gandi.learn.callbacks import ModelCheckpoint
 from gandi.learn.checkpoint import GENERATOR_FORMAT, TRAINER_FORMAT, load_checkpoint
 from gandi.learn.cvae import CVAEModule, cvae_module, encoder_spec
+from gandi.learn.module_fit import TrainModuleFit
 from gandi.learn.options import ArchSettings, CVAESettings, OptimSettings
 from gandi.learn.registry import MODELS, model_spec
 from gandi.learn.settings import LearnSettings, TrainSettings
@@ -117,7 +118,7 @@ def test_resume_equals_an_uninterrupted_run(tmp_path):
 
 def test_registered_on_the_on_target_actions_with_the_configured_nets():
     spec = model_spec("cvae")
-    assert spec.targets is on_target and spec.build_module is cvae_module and "cvae" in MODELS
+    assert spec.targets is on_target and spec.fit == TrainModuleFit(cvae_module) and "cvae" in MODELS
     settings = LearnSettings(model="cvae", arch=ARCH, optim=PAPER, train=TrainSettings(seed=7))
     module = cvae_module(settings, 3, (2,))
     assert module.decoder.spec == ARCH.generator(3, (2,))

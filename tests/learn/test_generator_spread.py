@@ -5,7 +5,7 @@ from __future__ import annotations
 import torch
 
 from gandi.learn.callbacks import GeneratorSpread
-from gandi.learn.fitting import health_contexts
+from gandi.learn.module_fit import health_contexts
 from gandi.learn.trainer import TrainModule
 
 

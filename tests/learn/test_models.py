@@ -3,6 +3,8 @@ sampler is one entry (plus its conf/model file) and no other code changes."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import pytest
 from omegaconf import open_dict
@@ -13,6 +15,7 @@ from gandi.core.errors import ConfigError
 from gandi.core.rng import Streams
 from gandi.learn.fitting import train_sampler
 from gandi.learn.registry import MODELS, ModelSpec, model_spec
+from gandi.learn.training_job import TrainedSampler
 from gandi.plan.data import ActionScaler, LabelledActions
 from gandi_tasks.toy_gmm import ToyGMM
 
@@ -47,6 +50,54 @@ def test_a_registered_model_trains_and_loads_without_other_changes(compose_cfg, 
     sampler = model_spec(registered).load_sampler(str(checkpoint), "cpu")
     samples = sampler.sample(np.zeros(0), 50, np.random.default_rng(0))
     assert samples.shape == (50, 2) and np.all(np.isfinite(samples))
+
+
+@dataclass(frozen=True)
+class NearestOnTarget:
+    """A fit strategy with nothing to train: plans with the on-target actions themselves."""
+
+    checkpoint: str = "on_target.npy"
+
+    def check_networks(self, settings, action_dim, context_shape):
+        pass
+
+    def prepare(self, targets):
+        actions = targets.request.scaler.from_unit(targets.rows[0].numpy())
+        np.save(targets.request.checkpoint_dir / self.checkpoint, actions)
+        return TrainedSampler(ChoiceSampler(actions), {"n_train": targets.inputs.info["n_train"]})
+
+
+class ChoiceSampler:
+    def __init__(self, actions):
+        self.actions = actions
+
+    def sample(self, context, k, rng):
+        return self.actions[rng.integers(len(self.actions), size=k)]
+
+
+def test_a_model_brings_its_own_fit_strategy(compose_cfg, tmp_path, monkeypatch):
+    """fitting.py holds no model's branch: a registry entry with its own ``fit`` is prepared by it."""
+    from gandi.learn.training_data import on_target
+
+    monkeypatch.setitem(MODELS, "replay", ModelSpec("replay", on_target, "tab:grey", fit=NearestOnTarget()))
+    cfg = compose_cfg("domain=toy_gmm", "model=gan")
+    with open_dict(cfg):
+        cfg.model.name = "replay"
+    domain = ToyGMM.from_config(cfg.domain)
+    on, off = domain.sample_experience(Streams(0).toy_experience())
+    (tmp_path / "checkpoints").mkdir()
+    trained = train_sampler(
+        RunSettings.from_config(cfg).learn,
+        LabelledActions.without_context(on, off),
+        ActionScaler(domain.action_low, domain.action_high),
+        tmp_path,
+        logger=None,
+    )
+    assert trained.info == {"n_train": len(on)}
+    np.testing.assert_allclose(np.load(tmp_path / "checkpoints" / "on_target.npy"), on, atol=1e-5)
+    assert model_spec("replay").checkpoint == "on_target.npy" and not model_spec("replay").selects_epoch
+    drawn = trained.sampler.sample(np.zeros(0), 5, np.random.default_rng(0))
+    assert all(any(np.allclose(d, a, atol=1e-5) for a in on) for d in drawn)
 
 
 def test_an_unknown_model_is_refused_naming_the_key(compose_cfg):

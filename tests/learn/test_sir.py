@@ -271,12 +271,12 @@ def dead_end_generator(tmp_path) -> str:
 
 
 def test_a_generator_proposal_resamples_the_generators_draws(dead_end_generator):
-    """With model.proposal=generator the candidates are the GAN's: under equal weights, top
+    """With model.generator set the candidates are that GAN's: under equal weights, top
     keeps the first k of them, which are the generator's own first draws."""
     from gandi.learn.generator import BufferedSampler, GeneratorSampler
     from gandi.learn.resampling import resampling_planning_sampler
 
-    options = SIRSettings(proposal="generator", generator=dead_end_generator, select="top", expansions_per_call=1)
+    options = SIRSettings(generator=dead_end_generator, select="top", expansions_per_call=1)
     sampler = resampling_planning_sampler(DeadEndDomain(), lambda c, a: np.ones(len(a)), options)
     context = np.zeros(1, np.float32)
     chosen = sampler.sample(context, 3, np.random.default_rng(5))
@@ -288,17 +288,10 @@ def test_a_generator_proposal_resamples_the_generators_draws(dead_end_generator)
     assert not np.array_equal(uniform.sample(context, 3, np.random.default_rng(5)), chosen)
 
 
-@pytest.mark.parametrize(
-    "options, key",
-    [
-        ({"proposal": "generator"}, "model.generator"),
-        ({"generator": "x.pt"}, "model.generator"),
-        ({"proposal": "generator", "generator": "/no/such.pt"}, "model.generator"),
-    ],
-)
-def test_a_generator_proposal_needs_its_checkpoint(options, key):
-    with pytest.raises(ConfigError, match=f"^{key}"):
-        SIRSettings.from_options(options)
+@pytest.mark.parametrize("generator", ["x.pt", "/no/such.pt"])
+def test_a_generator_proposal_needs_its_checkpoint(generator):
+    with pytest.raises(ConfigError, match="^model.generator: no such checkpoint file"):
+        SIRSettings.from_options({"generator": generator})
 
 
 class CountingSampler:

@@ -13,6 +13,7 @@ import pytest
 import torch
 
 from gandi.config.settings import learn_settings
+from gandi.learn.module_fit import TrainModuleFit
 from gandi.learn.registry import MODELS, gan_module
 from gandi.learn.trainer import ShuffledBatches, Trainer, seed_everything
 from gandi.learn.training_data import TargetInputs
@@ -30,7 +31,7 @@ def settings(compose_cfg):
 
 def test_the_registry_trains_the_weighted_module_on_the_weighted_pool():
     spec = MODELS["gan_weighted"]
-    assert spec.targets is weighted_pool and spec.build_module is weighted_gan_module and spec.trained
+    assert spec.targets is weighted_pool and spec.fit == TrainModuleFit(weighted_gan_module) and spec.trained
 
 
 @pytest.mark.parametrize("optim", ["stable", "paper"])  # with and without the EMA generator

@@ -20,6 +20,11 @@ from gandi.report.command import main as report_main
 from gandi.run.job import run
 from gandi.run.resume import changed_keys
 
+
+def plain(cfg):
+    return OmegaConf.to_container(cfg, resolve=True)
+
+
 SIR = (
     "domain=bin_packing",
     "model=sir",
@@ -122,11 +127,13 @@ def test_a_finished_run_from_before_the_experience_keys_keeps_its_convention(com
     """A config written before collect.seed_stride existed shared its episodes: it stays the
     finished run of seed 0, and is not taken for seed 1's run with its own episodes."""
     for seed, changed in ((0, []), (1, ["collect.first_seed"])):
-        current = compose_cfg("domain=bin_packing", f"seed={seed}")
-        old = OmegaConf.create(OmegaConf.to_container(current, resolve=True))
-        del old.collect["seed_stride"], old.collect["shared_across_seeds"]
+        current = plain(compose_cfg("domain=bin_packing", f"seed={seed}"))
+        old = {
+            **current,
+            "collect": {k: v for k, v in current["collect"].items() if k not in ("seed_stride", "shared_across_seeds")},
+        }
         assert changed_keys(old, current) == changed
-        shared = compose_cfg("domain=bin_packing", f"seed={seed}", "collect.shared_across_seeds=true")
+        shared = plain(compose_cfg("domain=bin_packing", f"seed={seed}", "collect.shared_across_seeds=true"))
         assert changed_keys(old, shared) == []
 
 
