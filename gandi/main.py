@@ -3,7 +3,6 @@ stage, is ``gandi.run.job``."""
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 from typing import Any, cast
 
@@ -12,7 +11,7 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
 from gandi.config.schema import register_schema
-from gandi.run.cli import asks_for_help, command_line, help_page, one_line_errors
+from gandi.run.cli import launch, one_line_errors
 
 
 def objective(results: dict[str, Any]) -> float | None:
@@ -38,11 +37,7 @@ def main(cfg: DictConfig) -> float | None:
 
 def cli() -> None:
     """The ``gandi`` console script, as ``python -m gandi.main``."""
-    if asks_for_help(sys.argv[1:]):
-        print(help_page())
-        return
-    sys.argv[1:] = command_line(sys.argv[1:])
-    main()
+    launch(lambda: main)
 
 
 if __name__ == "__main__":

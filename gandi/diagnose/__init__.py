@@ -29,17 +29,17 @@ checkpoint) and ``diagnose`` (the Hydra entry point). What it measures (keys of 
   ``no_progress_by_depth`` holds each sampler's no-progress share per depth side by side.
 """
 
-import sys
+from collections.abc import Callable
 
-from gandi.run.cli import asks_for_help, command_line, help_page
+from gandi.run.cli import launch
+
+
+def _main() -> Callable[[], object]:
+    from gandi.diagnose.diagnose import main  # torch and pybullet: not imported to print --help
+
+    return main
 
 
 def cli() -> None:
     """The ``gandi-diagnose`` console script, as ``python -m gandi.diagnose``."""
-    if asks_for_help(sys.argv[1:]):
-        print(help_page())
-        return
-    sys.argv[1:] = command_line(sys.argv[1:])
-    from gandi.diagnose.diagnose import main  # torch and pybullet: not imported to print --help
-
-    main()
+    launch(_main)

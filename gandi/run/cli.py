@@ -65,6 +65,16 @@ def asks_for_help(argv: list[str]) -> bool:
     return "--help" in argv or "-h" in argv
 
 
+def launch(hydra_main: Callable[[], Callable[[], object]]) -> None:
+    """A console script: gandi's ``--help`` page printed without composing, else the Hydra main
+    that ``hydra_main`` returns (imported only then) run on ``command_line``'s arguments."""
+    if asks_for_help(sys.argv[1:]):
+        print(help_page())
+        return
+    sys.argv[1:] = command_line(sys.argv[1:])
+    hydra_main()()
+
+
 def help_page() -> str:
     """gandi's ``--help`` page (``conf/hydra/help/gandi.yaml``), rendered without composing the
     config: Hydra's own rendering lists every config group first, which takes seconds."""

@@ -12,34 +12,21 @@ from pathlib import Path
 
 from conftest import ROOT
 
-# sub-package -> the sub-packages its modules may import (their own always)
+# the layers, lowest first: each may import those below it and gandi_tasks (its own always)
+LAYERS = (
+    "gandi.core",
+    "gandi.plan",
+    "gandi.learn",
+    "gandi.config",
+    "gandi.report",
+    "gandi.evaluate",
+    "gandi.run",
+    "gandi.diagnose",
+)
 ALLOWED = {
     "gandi_tasks": set(),
     "gandi.core": set(),
-    "gandi.plan": {"gandi_tasks", "gandi.core"},
-    "gandi.learn": {"gandi_tasks", "gandi.core", "gandi.plan"},
-    "gandi.config": {"gandi_tasks", "gandi.core", "gandi.plan", "gandi.learn"},
-    "gandi.report": {"gandi_tasks", "gandi.core", "gandi.plan", "gandi.learn", "gandi.config"},
-    "gandi.evaluate": {"gandi_tasks", "gandi.core", "gandi.plan", "gandi.learn", "gandi.config", "gandi.report"},
-    "gandi.run": {
-        "gandi_tasks",
-        "gandi.core",
-        "gandi.plan",
-        "gandi.learn",
-        "gandi.config",
-        "gandi.report",
-        "gandi.evaluate",
-    },
-    "gandi.diagnose": {
-        "gandi_tasks",
-        "gandi.core",
-        "gandi.plan",
-        "gandi.learn",
-        "gandi.config",
-        "gandi.report",
-        "gandi.evaluate",
-        "gandi.run",
-    },
+    **{layer: {"gandi_tasks", *LAYERS[:i]} for i, layer in enumerate(LAYERS) if i},
 }
 TOP_LEVEL = "gandi"  # gandi/__init__.py, the command module main and api may import any layer
 HEAVY = ("torch", "matplotlib")

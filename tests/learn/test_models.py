@@ -31,20 +31,21 @@ def registered(monkeypatch):
     return "gan_off_target"
 
 
+def trained_on_the_toy(cfg, workdir):
+    """(the sampler of ``cfg``'s model trained on the toy's experience, its on- and off-target actions)."""
+    domain = ToyGMM.from_config(cfg.domain)
+    on, off = domain.sample_experience(Streams(0).toy_experience())
+    data = LabelledActions.without_context(on, off)
+    scaler = ActionScaler(domain.action_low, domain.action_high)
+    return train_sampler(RunSettings.from_config(cfg).learn, data, scaler, workdir, logger=None), on, off
+
+
 def test_a_registered_model_trains_and_loads_without_other_changes(compose_cfg, tmp_path, registered):
     cfg = compose_cfg("domain=toy_gmm", "model=gan", "train.max_epochs=2", "train.histograms=false")
     with open_dict(cfg):
         cfg.model.name = registered
     validate(cfg)  # the config check reads the registry
-    domain = ToyGMM.from_config(cfg.domain)
-    on, off = domain.sample_experience(Streams(0).toy_experience())
-    trained = train_sampler(
-        RunSettings.from_config(cfg).learn,
-        LabelledActions.without_context(on, off),
-        ActionScaler(domain.action_low, domain.action_high),
-        tmp_path,
-        logger=None,
-    )
+    trained, on, off = trained_on_the_toy(cfg, tmp_path)
     assert trained.info["n_train"] == len(off)  # it trained on what its builder returned
     checkpoint = sorted((tmp_path / "checkpoints").glob("epoch_*.pt"))[-1]
     sampler = model_spec(registered).load_sampler(str(checkpoint), "cpu")
@@ -83,16 +84,8 @@ def test_a_model_brings_its_own_fit_strategy(compose_cfg, tmp_path, monkeypatch)
     cfg = compose_cfg("domain=toy_gmm", "model=gan")
     with open_dict(cfg):
         cfg.model.name = "replay"
-    domain = ToyGMM.from_config(cfg.domain)
-    on, off = domain.sample_experience(Streams(0).toy_experience())
     (tmp_path / "checkpoints").mkdir()
-    trained = train_sampler(
-        RunSettings.from_config(cfg).learn,
-        LabelledActions.without_context(on, off),
-        ActionScaler(domain.action_low, domain.action_high),
-        tmp_path,
-        logger=None,
-    )
+    trained, on, _ = trained_on_the_toy(cfg, tmp_path)
     assert trained.info == {"n_train": len(on)}
     np.testing.assert_allclose(np.load(tmp_path / "checkpoints" / "on_target.npy"), on, atol=1e-5)
     assert model_spec("replay").checkpoint == "on_target.npy" and not model_spec("replay").selects_epoch
