@@ -142,13 +142,20 @@ def _one_line(err: str) -> str:
 
 @pytest.fixture(scope="module")
 def toy_checkpoint(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A toy GAN's epoch_001.pt: contexts of shape (0,), two action columns."""
-    from helpers.cli import SMALL, gandi_cli
+    """A toy GAN's epoch_001.pt: contexts of shape (0,), two action columns (a run in this
+    process: the checkpoint is the input here, the command line is the diagnose one below)."""
+    from conftest import CONF
+    from helpers.cli import SMALL
+    from hydra import compose, initialize_config_dir
+
+    from gandi.config.schema import register_schema
+    from gandi.run.job import run
 
     folder = tmp_path_factory.mktemp("toy")
-    gandi_cli(
-        *SMALL, "model=gan", "train.max_epochs=1", "train.checkpoint_every=1", f"hydra.run.dir={folder}/run", cwd=folder
-    )
+    register_schema()
+    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+        cfg = compose("config", overrides=[*SMALL, "model=gan", "train.max_epochs=1", "train.checkpoint_every=1"])
+    run(cfg, folder / "run")
     return folder / "run" / "checkpoints" / "epoch_001.pt"
 
 
