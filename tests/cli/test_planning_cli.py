@@ -129,7 +129,8 @@ def test_train_stage_trains_without_selection_or_evaluation(compose_cfg, tmp_pat
     assert len(r["training"]["spread_share"]) == 2 and all(v > 0 for v in r["training"]["spread_share"])
 
 
-def test_uniform_mix_runs_and_is_recorded_with_the_coverage(tmp_path):
+def test_uniform_mix_runs_and_is_recorded_with_the_coverage(tmp_path, compose_cfg):
+    # in this process: the command line is the tests' above, this one is about what a mixed sampler records
     args = [
         f"collect.cache_dir={tmp_path / 'cache'}",
         "domain=bin_packing",
@@ -142,7 +143,7 @@ def test_uniform_mix_runs_and_is_recorded_with_the_coverage(tmp_path):
         "planner.budget.max_samples=300",
         "eval.compare_uniform=false",
     ]
-    gandi_cli(f"hydra.run.dir={tmp_path / 'mixed'}", *args, "eval.uniform_mix=0.5", cwd=ROOT)
+    run(compose_cfg(*args, "eval.uniform_mix=0.5"), tmp_path / "mixed")
     r = json.loads((tmp_path / "mixed" / "results.json").read_text())
     assert r["uniform_mix"] == 0.5 and 0 < r["feasible_share"] <= 1
     assert r["feasible_share_by_depth"]["0"] > 0 and set(r["feasible_share_by_depth"]) >= {"0", "1"}
