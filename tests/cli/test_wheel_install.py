@@ -120,7 +120,13 @@ def test_the_installed_cli_composes_the_config(target, tmp_path, module):
 
 
 def test_runs_still_go_under_the_working_folder(target, tmp_path):
-    small = ["domain=toy_gmm", "train.max_epochs=1", "eval.n_samples=100", "eval.ratio_points=100"]
+    small = [
+        "domain=toy_gmm",
+        "train.max_epochs=1",
+        "model.importance.max_epochs=50",  # the folder is the point here, not the ratio
+        "eval.n_samples=100",
+        "eval.ratio_points=100",
+    ]
     python_from(target, "-m", "gandi.main", *small, cwd=tmp_path)
     # hydra.run.dir is relative: to the cwd, not to where the configs were installed
     (results,) = tmp_path.glob("outputs/runs/*/*_toy_gmm_gandi_seed0/results.json")
