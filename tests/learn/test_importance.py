@@ -177,7 +177,7 @@ def _unsupported_bootstrap(alpha: float, seed: int):
     return inputs.info
 
 
-@pytest.mark.parametrize("seed", [0, 1])
+@pytest.mark.parametrize("seed", [0, 3])  # seeds 1 and 2: the same, their plain fits 3-6 times as long
 def test_a_bounded_ratio_keeps_the_bootstrap_broad_where_the_plain_one_collapses(seed, caplog):
     with caplog.at_level("WARNING", logger="gandi.learn.training_data"):
         plain = _unsupported_bootstrap(0.0, seed)
