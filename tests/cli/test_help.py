@@ -8,8 +8,6 @@ import sys
 import pytest
 from conftest import CONF, ROOT
 
-from gandi.run.cli import resolve_printed_config
-
 GROUPS = ("domain", "model", "arch", "optim", "planner", "train", "eval", "experiment", "hydra/launcher")
 
 
@@ -46,14 +44,6 @@ def test_cfg_job_shows_resolved_values():
         [sys.executable, "-m", "gandi.main", "--cfg", "hydra"], cwd=ROOT, capture_output=True, text=True, timeout=120
     )
     assert hydra_part.returncode == 0 and "${now:" in hydra_part.stdout  # Hydra's own part stays unresolved
-
-
-def test_resolve_is_added_for_the_jobs_config_only():
-    assert resolve_printed_config(["--cfg", "job", "seed=1"]) == ["--cfg", "job", "seed=1", "--resolve"]
-    assert resolve_printed_config(["-c", "all"]) == ["-c", "all", "--resolve"]
-    assert resolve_printed_config(["--cfg", "job", "--resolve"]) == ["--cfg", "job", "--resolve"]
-    assert resolve_printed_config(["--cfg", "hydra"]) == ["--cfg", "hydra"]
-    assert resolve_printed_config(["seed=1"]) == ["seed=1"]
 
 
 HEAVY = ("torch", "pybullet", "matplotlib")

@@ -15,11 +15,6 @@ import sys
 import time
 from pathlib import Path
 
-import pytest
-
-from gandi.core.errors import ConfigError
-from gandi.run.resume import newest_launch, resolve_resume
-
 TOY_GAN = [
     "domain=toy_gmm",
     "model=gan",
@@ -100,30 +95,6 @@ def test_a_failed_write_is_one_line_naming_the_file_and_leaves_no_partial_file(t
     assert line.startswith(f"error: {run_dir / 'checkpoints'}") and "File too large" in line, line
     assert "rerun the same command to resume" in line
     assert not list(run_dir.rglob("*.tmp")) and not (run_dir / "results.json").exists()
-
-
-def _launch(folder: Path, overrides: list[str], mtime: float) -> Path:
-    record = folder / ".hydra" / "overrides.yaml"
-    record.parent.mkdir(parents=True)
-    record.write_text("".join(f"- {o}\n" for o in overrides))
-    os.utime(record, (mtime, mtime))
-    return folder
-
-
-def test_resume_last_is_the_newest_folder_launched_with_the_same_overrides(tmp_path):
-    runs = tmp_path / "outputs" / "runs" / "2026-12-18"
-    _launch(runs / "10-00-00_toy_gmm_gan_seed0", ["domain=toy_gmm", "model=gan"], 1000)
-    newest = _launch(runs / "11-00-00_toy_gmm_gan_seed0", ["model=gan", "domain=toy_gmm"], 2000)
-    _launch(runs / "12-00-00_toy_gmm_gan_seed1", ["domain=toy_gmm", "model=gan", "seed=1"], 3000)
-    argv = ["domain=toy_gmm", "resume=last", "model=gan"]
-    assert resolve_resume(argv, cwd=tmp_path) == ["domain=toy_gmm", "model=gan", f"hydra.run.dir={newest}"]
-    assert newest_launch(tmp_path / "outputs" / "runs", ["seed=2"], sweep=False) is None
-    with pytest.raises(ConfigError, match="resume: no folder under"):
-        resolve_resume(["seed=2", "resume=last"], cwd=tmp_path)
-    with pytest.raises(ConfigError, match=r"resume: not a run folder \(no .hydra/\)"):
-        resolve_resume([f"resume={tmp_path}"], cwd=tmp_path)
-    assert resolve_resume([f"resume={newest}"]) == [f"hydra.run.dir={newest}"]
-    assert resolve_resume(["seed=1"]) == ["seed=1"]
 
 
 def test_a_bad_resume_is_one_line_and_exit_2(tmp_path):

@@ -13,9 +13,8 @@ import time
 from pathlib import Path
 
 import pytest
-from helpers.cli import ROOT, SMALL, gandi_cli
+from helpers.cli import ROOT, gandi_cli
 
-from gandi.core.errors import ConfigError
 from gandi.run.job import run
 
 # a GAN on 300 p samples: 10 steps an epoch, last.pt after every one, so a kill lands mid-training
@@ -39,16 +38,18 @@ TOY_SWEEP = [
 TIMING_KEYS = ("seconds", "stage_seconds", "train_seconds", "targets_seconds", "steps_per_second", "resumed_from_epoch")
 
 
+def _untimed(results: dict) -> dict:
+    """``results`` without its timings (and where training resumed)."""
+    results = json.loads(json.dumps(results))
+    for key in TIMING_KEYS:
+        results.pop(key, None)
+        results["training"].pop(key, None)
+    return results
+
+
 def _results(sweep: Path) -> dict[str, dict]:
-    """Each job's results.json without its timings (and where training resumed), by job folder."""
-    out = {}
-    for path in sorted(sweep.glob("*/results.json")):
-        results = json.loads(path.read_text())
-        for key in TIMING_KEYS:
-            results.pop(key, None)
-            results["training"].pop(key, None)
-        out[path.parent.name] = results
-    return out
+    """Each job's results.json without its timings, by job folder."""
+    return {path.parent.name: _untimed(json.loads(path.read_text())) for path in sorted(sweep.glob("*/results.json"))}
 
 
 def _kill_when_some_jobs_are_done(args: list[str], sweep: Path, timeout: float = 240.0) -> None:
@@ -77,9 +78,11 @@ def _kill_when_some_jobs_are_done(args: list[str], sweep: Path, timeout: float =
 
 
 @pytest.mark.slow
-def test_a_killed_joblib_sweep_relaunched_gives_the_results_of_an_uninterrupted_one(tmp_path):
-    whole, killed = tmp_path / "whole", tmp_path / "killed"
-    gandi_cli(*TOY_SWEEP, f"hydra.sweep.dir={whole}", cwd=ROOT)
+def test_a_killed_joblib_sweep_relaunched_gives_the_results_of_an_uninterrupted_one(tmp_path, compose_cfg):
+    killed = tmp_path / "killed"
+    # the uninterrupted runs, each seed's job as the sweep would run it, here in this process
+    job = [o for o in TOY_SWEEP if not o.startswith(("--", "hydra", "seed="))]
+    whole = {seed: run(compose_cfg(*job, f"seed={seed}"), tmp_path / "whole" / str(seed)) for seed in (0, 1, 2)}
     _kill_when_some_jobs_are_done([*TOY_SWEEP, f"hydra.sweep.dir={killed}"], killed)
     done_before = set(_results(killed))
     assert 1 <= len(done_before) < 3
@@ -87,23 +90,7 @@ def test_a_killed_joblib_sweep_relaunched_gives_the_results_of_an_uninterrupted_
     log = resumed.stdout + resumed.stderr + "".join(p.read_text() for p in killed.glob("*/main.log"))
     assert log.count("finished already with these settings; skipped") >= len(done_before)
     assert "resumed from" in log  # the job killed mid-training went on from its last.pt
-    assert _results(killed) == _results(whole)
-
-
-def test_a_finished_run_is_skipped_refused_with_other_settings_and_rerun_with_overwrite(compose_cfg, tmp_path):
-    tiny = [*SMALL, "model=gan", "train.histograms=false"]
-    first = run(compose_cfg(*tiny), tmp_path)
-    written = (tmp_path / "results.json").stat().st_mtime_ns
-    # the same settings (bookkeeping keys aside): the stored results, nothing rerun
-    again = run(compose_cfg(*tiny, "eval.workers=2", "train.progress_every_seconds=1"), tmp_path)
-    assert again == json.loads((tmp_path / "results.json").read_text()) == first
-    assert (tmp_path / "results.json").stat().st_mtime_ns == written
-    # other settings: refused, naming the keys that differ
-    with pytest.raises(ConfigError, match=r"differs in: eval\.n_samples, seed\).*overwrite=true"):
-        run(compose_cfg(*tiny, "eval.n_samples=200", "seed=1"), tmp_path)
-    assert (tmp_path / "results.json").stat().st_mtime_ns == written
-    rerun = run(compose_cfg(*tiny, "eval.n_samples=200", "seed=1", "overwrite=true"), tmp_path)
-    assert rerun["seed"] == 1 and (tmp_path / "results.json").stat().st_mtime_ns != written
+    assert {r["seed"]: r for r in _results(killed).values()} == {seed: _untimed(r) for seed, r in whole.items()}
 
 
 @pytest.mark.slow

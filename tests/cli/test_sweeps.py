@@ -12,6 +12,8 @@ from helpers.cli import PIPELINE_BUDGET, ROOT, gandi_cli
 from matplotlib.colors import to_rgb
 from matplotlib.image import imread
 
+from gandi.report.command import main as report_main
+
 TINY = [
     "domain=bin_packing",
     "train.max_epochs=2",
@@ -25,17 +27,13 @@ TINY = [
 ]
 
 
-def _report(sweep, *extra):
-    import subprocess
-    import sys
-
-    return subprocess.run(
-        [sys.executable, "-m", "gandi.report", str(sweep), *extra],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
+def _report(sweep, capsys, *extra) -> tuple[int, str]:
+    """``gandi-report <sweep>`` in this process (the sweeps are the command lines under test here;
+    tests/cli/test_toy_report.py runs the report's own): its exit status and what it printed."""
+    capsys.readouterr()
+    status = report_main([str(sweep), *extra])
+    out = capsys.readouterr()
+    return status, out.out + out.err
 
 
 @pytest.mark.parametrize(
@@ -47,7 +45,7 @@ def _report(sweep, *extra):
         pytest.param(["hydra/launcher=joblib", "hydra.launcher.n_jobs=2"], id="joblib", marks=pytest.mark.slow),
     ],
 )
-def test_a_tiny_sweep_produces_the_csv_and_the_figure(tmp_path, launcher):
+def test_a_tiny_sweep_produces_the_csv_and_the_figure(tmp_path, launcher, capsys):
     sweep = tmp_path / "sweep"
     gandi_cli(
         "--multirun",
@@ -77,8 +75,8 @@ def test_a_tiny_sweep_produces_the_csv_and_the_figure(tmp_path, launcher):
         return {k: v for k, v in r.items() if k not in ("episodes", "seconds", "shared_results", "stage_seconds")}
 
     assert same(uniform[0]) == same(uniform[1])
-    proc = _report(sweep)
-    assert proc.returncode == 0, proc.stdout + proc.stderr
+    status, printed = _report(sweep, capsys)
+    assert status == 0, printed
     with open(sweep / "results.csv") as f:
         rows = list(csv.DictReader(f))
     assert len(rows) == 4 and {r["model"] for r in rows} == {"uniform", "gandi"}
@@ -99,7 +97,7 @@ def assert_shows_both_models(png) -> None:
     assert reddish.sum() > 5000 and np.any(reddish, axis=0).sum() > 0.6 * rgb.shape[1]
 
 
-def test_a_failed_job_leaves_the_others_and_is_named_by_the_report(tmp_path):
+def test_a_failed_job_leaves_the_others_and_is_named_by_the_report(tmp_path, capsys):
     sweep = tmp_path / "sweep"
     proc = gandi_cli(
         "--multirun",
@@ -114,14 +112,14 @@ def test_a_failed_job_leaves_the_others_and_is_named_by_the_report(tmp_path):
     assert proc.returncode != 0 and "train.episodes" in proc.stderr
     finished = [json.loads(p.read_text()) for p in sweep.glob("*/results.json")]
     assert [r["episodes"] for r in finished] == [2]
-    report = _report(sweep)
-    assert report.returncode == 0, report.stdout + report.stderr
-    assert "train.episodes=-1" in report.stdout
+    status, printed = _report(sweep, capsys)
+    assert status == 0, printed
+    assert "train.episodes=-1" in printed
     with open(sweep / "results.csv") as f:
         assert [r["episodes"] for r in csv.DictReader(f)] == ["2"]
 
 
-def test_a_sweep_of_seed_batches_reports_every_seed(tmp_path):
+def test_a_sweep_of_seed_batches_reports_every_seed(tmp_path, capsys):
     sweep = tmp_path / "sweep"
     gandi_cli(
         "--multirun",
@@ -134,8 +132,8 @@ def test_a_sweep_of_seed_batches_reports_every_seed(tmp_path):
         *TINY,
         cwd=ROOT,
     )
-    proc = _report(sweep)
-    assert proc.returncode == 0, proc.stdout + proc.stderr
+    status, printed = _report(sweep, capsys)
+    assert status == 0, printed
     with open(sweep / "results.csv") as f:
         rows = list(csv.DictReader(f))
     assert sorted((r["model"], r["seed"]) for r in rows) == [

@@ -109,16 +109,18 @@ def test_a_learned_sampler_that_avoids_traps_is_reported_beside_uniform():
     assert "oracle" in format_table(out) and "uniform success by budget" in format_table(out)
 
 
-def test_the_cli_diagnoses_bin_packing_with_a_learned_sampler(tmp_path):
+def test_the_cli_diagnoses_bin_packing_with_a_learned_sampler(tmp_path, compose_cfg):
     """Hydra composes and launches gandi.diagnose; pybullet checks every placement; a GAN
-    checkpoint trained through gandi.main is diagnosed beside the uniform sampler."""
+    checkpoint trained by gandi.main's job (in this process: the command line under test is
+    diagnose's) is diagnosed beside the uniform sampler."""
     import json
 
-    from helpers.cli import ROOT, gandi_cli, run_module
+    from helpers.cli import ROOT, run_module
+
+    from gandi.run.job import run
 
     cache = f"collect.cache_dir={tmp_path / 'cache'}"
-    gandi_cli(
-        f"hydra.run.dir={tmp_path / 'train'}",
+    trained = compose_cfg(
         cache,
         "model=gan",
         "train.episodes=2",
@@ -127,8 +129,8 @@ def test_the_cli_diagnoses_bin_packing_with_a_learned_sampler(tmp_path):
         "eval.select_trials=1",
         "eval.compare_uniform=false",
         "train.histograms=false",
-        cwd=ROOT,
     )
+    run(trained, tmp_path / "train")
     checkpoint = next((tmp_path / "train" / "checkpoints").glob("epoch_*.pt"))
     run_module(
         "gandi.diagnose",

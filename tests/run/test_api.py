@@ -1,5 +1,5 @@
 """gandi.api's refusals name the file and what is missing (its use is docs/extending.md's
-example, which tests/cli/test_extending.py runs)."""
+example, which tests/run/test_guide_examples.py runs)."""
 
 from __future__ import annotations
 

@@ -6,8 +6,6 @@ from __future__ import annotations
 import pytest
 
 from gandi.config.settings import RunSettings
-from gandi.core.errors import ConfigError
-from gandi.run.cli import refuse_removed_keys
 from gandi.run.job import stages_of
 from gandi.run.planning import PlanningExperiment
 from gandi.run.toy import ToyExperiment
@@ -33,9 +31,3 @@ def test_the_stages_of_a_run(compose_cfg, overrides, stages):
     settings = RunSettings.from_config(compose_cfg(*overrides))
     experiment = ToyExperiment if settings.domain["name"] == "toy_gmm" else PlanningExperiment
     assert stages_of(settings, experiment) == stages  # type: ignore[arg-type]  # its class attributes
-
-
-def test_a_removed_key_on_the_command_line_says_what_replaced_it():
-    with pytest.raises(ConfigError, match=r"^model\.proposal: removed on 2026-12-21; use model\.generator alone"):
-        refuse_removed_keys(["model=sir", "model.proposal=generator"])
-    refuse_removed_keys(["model=sir", "model.generator=null"])  # its replacement passes

@@ -1,0 +1,60 @@
+"""The planning experiment's stages in this process (``gandi.run.job.run``): a run that only
+collects, one that stops after training, and what an evaluation with a uniform mix records.
+The command line's runs are tests/cli/test_planning_cli.py."""
+
+from __future__ import annotations
+
+import json
+
+from gandi.run.job import run
+
+
+def test_collect_stage_only_collects(compose_cfg, tmp_path):
+    from gandi.run.job import run
+
+    cfg = compose_cfg(
+        "domain=bin_packing", "stage=collect", "train.episodes=2", f"collect.cache_dir={tmp_path / 'cache'}"
+    )
+    r = run(cfg, tmp_path / "run")
+    assert r["experience"]["episodes"] == 2 and "success_rate" not in r
+    assert not (tmp_path / "run" / "checkpoints").exists()
+    assert len(list((tmp_path / "cache").glob("bin_packing/*/episode_*.npz"))) == 2
+
+
+def test_train_stage_trains_without_selection_or_evaluation(compose_cfg, tmp_path):
+    from gandi.run.job import run
+
+    cfg = compose_cfg(
+        "domain=bin_packing",
+        "model=gan",
+        "stage=train",
+        "train.episodes=2",
+        "train.max_epochs=3",
+        "train.histograms=false",
+        f"collect.cache_dir={tmp_path / 'cache'}",
+    )
+    r = run(cfg, tmp_path / "run")
+    assert r["training"]["epochs"] == 3 and "success_rate" not in r and "chosen_epoch" not in r
+    assert (tmp_path / "run" / "checkpoints" / "epoch_003.pt").is_file()
+    assert len(r["training"]["spread_share"]) == 2 and all(v > 0 for v in r["training"]["spread_share"])
+
+
+def test_uniform_mix_runs_and_is_recorded_with_the_coverage(tmp_path, compose_cfg):
+    # in this process: the command line is the tests' above, this one is about what a mixed sampler records
+    args = [
+        f"collect.cache_dir={tmp_path / 'cache'}",
+        "domain=bin_packing",
+        "model=gandi",
+        "train.episodes=2",
+        "train.max_epochs=2",
+        "eval.repetitions=4",
+        "eval.select_trials=2",
+        "train.histograms=false",
+        "planner.budget.max_samples=300",
+        "eval.compare_uniform=false",
+    ]
+    run(compose_cfg(*args, "eval.uniform_mix=0.5"), tmp_path / "mixed")
+    r = json.loads((tmp_path / "mixed" / "results.json").read_text())
+    assert r["uniform_mix"] == 0.5 and 0 < r["feasible_share"] <= 1
+    assert r["feasible_share_by_depth"]["0"] > 0 and set(r["feasible_share_by_depth"]) >= {"0", "1"}
+    assert r["failed_budget_infeasible"] is None or 0 <= r["failed_budget_infeasible"] <= 1
