@@ -1,6 +1,9 @@
 """Search experience: run the planner with the uniform sampler on seeded instances, label every
 (context, action) edge of each successful search tree on-target (on the solution path) or
-off-target (in the tree, not on the path), and keep the episodes in an on-disk cache.
+off-target (in the tree, not on the path), and keep the episodes in an on-disk cache. An
+episode also keeps every action its search drew (``Draws``), the infeasible ones included,
+with its outcome and the arm checks of its expansion; episode files written before
+``EPISODE_FORMAT`` 2 have none.
 
 The cache lives under a key derived from everything that produced it (the domain and planner
 settings, the first seed, the sampler), so runs share it; asking for more episodes extends it
@@ -27,15 +30,51 @@ from gandi.core.errors import CheckpointError, ConfigError
 from gandi.core.io import atomic_write, atomic_write_json
 from gandi.core.progress import Progress
 from gandi.plan.data import LabelledActions
-from gandi.plan.search import SearchResult
+from gandi.plan.search import FEASIBLE, DrawLog, SearchResult
 
 log = logging.getLogger(__name__)
 
-FORMAT = "gandi.experience/1"
+FORMAT = "gandi.experience/1"  # the manifest's
+EPISODE_FORMAT = 2  # an episode file's: 2 adds the draws (files without a format are 1)
 
 
 class ExperienceError(CheckpointError):
     """An experience file is missing, corrupt or from another cache; the message names it."""
+
+
+@dataclass
+class Draws:
+    """Every action one search drew: ``actions[i]`` was drawn at expansion ``expansion[i]``, for
+    the context ``contexts[expansion[i]]``; its outcome is ``reasons[outcome[i]]`` (reasons[0]
+    is feasible, ""); ``checks[e]`` are the arm checks expansion e cost, its sampler's included."""
+
+    contexts: np.ndarray  # (expansions, *context_shape)
+    expansion: np.ndarray  # (draws,) int
+    actions: np.ndarray  # (draws, action_dim)
+    outcome: np.ndarray  # (draws,) int, an index into reasons
+    reasons: list[str]
+    checks: np.ndarray  # (expansions,) int
+
+    @classmethod
+    def from_log(cls, log: DrawLog, like_context: Any, like_action: Any) -> Draws:
+        reasons = [FEASIBLE, *sorted({o for outcomes in log.outcomes for o in outcomes} - {FEASIBLE})]
+        index = {r: i for i, r in enumerate(reasons)}
+        sizes = [len(a) for a in log.actions]
+        return cls(
+            np.stack(log.contexts) if log.contexts else np.zeros((0, *np.shape(like_context))),
+            np.repeat(np.arange(len(sizes)), sizes),
+            np.concatenate(log.actions) if log.actions else np.zeros((0, *np.shape(like_action))),
+            np.array([index[o] for outcomes in log.outcomes for o in outcomes], dtype=np.int64),
+            reasons,
+            np.asarray(log.checks, dtype=np.int64),
+        )
+
+    @property
+    def feasible(self) -> np.ndarray:
+        return self.outcome == 0
+
+    def __len__(self) -> int:
+        return len(self.actions)
 
 
 @dataclass
@@ -47,6 +86,7 @@ class Episode:
     on_actions: np.ndarray
     off_contexts: np.ndarray
     off_actions: np.ndarray
+    draws: Draws | None = None  # None: an episode file from before the draws were kept
 
     @classmethod
     def from_search(cls, seed: int, omega: np.ndarray, s0: Any, result: SearchResult) -> Episode:
@@ -68,10 +108,23 @@ class Episode:
             stack(on, "action", like_a),
             stack(off, "context", like_c),
             stack(off, "action", like_a),
+            Draws.from_log(result.draws, like_c, like_a),
         )
 
     def to_bytes(self) -> bytes:
         buf = io.BytesIO()
+        draws = {}
+        if self.draws is not None:
+            d = self.draws
+            draws = {
+                "format": np.int64(EPISODE_FORMAT),
+                "draw_contexts": d.contexts,
+                "draw_expansion": d.expansion,
+                "draw_actions": d.actions,
+                "draw_outcome": d.outcome,
+                "draw_reasons": np.array(d.reasons, dtype=str),
+                "draw_checks": d.checks,
+            }
         np.savez(
             buf,
             seed=np.int64(self.seed),
@@ -81,6 +134,7 @@ class Episode:
             on_actions=self.on_actions,
             off_contexts=self.off_contexts,
             off_actions=self.off_actions,
+            **draws,
         )
         return buf.getvalue()
 
@@ -88,6 +142,16 @@ class Episode:
     def from_file(cls, path: Path) -> Episode:
         try:
             with np.load(path) as z:
+                draws = None
+                if "draw_actions" in z.files:
+                    draws = Draws(
+                        z["draw_contexts"],
+                        z["draw_expansion"],
+                        z["draw_actions"],
+                        z["draw_outcome"],
+                        [str(r) for r in z["draw_reasons"]],
+                        z["draw_checks"],
+                    )
                 return cls(
                     int(z["seed"]),
                     z["omega"],
@@ -96,6 +160,7 @@ class Episode:
                     z["on_actions"],
                     z["off_contexts"],
                     z["off_actions"],
+                    draws,
                 )
         except Exception as e:  # numpy raises several types for a bad zip
             raise ExperienceError(f"{path}: not a readable episode file: {e}") from e
@@ -185,6 +250,7 @@ class ExperienceCache:
                     "sha256": hashlib.sha256(data).hexdigest(),
                     "n_on": len(episode.on_actions),
                     "n_off": len(episode.off_actions),
+                    "n_draws": None if episode.draws is None else len(episode.draws),
                 }
             )
         self.manifest["next_seed"] = seed + 1
@@ -242,6 +308,13 @@ def collect(
         )
     progress.close()
     return cache.load(n_success)
+
+
+def n_draws(episodes: list[Episode]) -> int | None:
+    """How many actions the episodes' searches drew, or None when some episode predates the draws."""
+    if any(e.draws is None for e in episodes):
+        return None
+    return sum(len(e.draws) for e in episodes if e.draws is not None)
 
 
 def labelled_actions(

@@ -103,12 +103,31 @@ class SearchStats:
         }
 
 
+FEASIBLE = ""  # a draw's outcome when it was feasible; else the domain's reason for refusing it
+
+
+@dataclass
+class DrawLog:
+    """Every action the search drew, by expansion: the tree keeps only the feasible ones."""
+
+    nodes: list[int] = field(default_factory=list)  # the expanded node's id
+    contexts: list[np.ndarray] = field(default_factory=list)  # the context its actions were drawn for
+    actions: list[np.ndarray] = field(default_factory=list)  # (k, action_dim) each
+    outcomes: list[list[str]] = field(default_factory=list)  # per action: FEASIBLE or the reason
+    checks: list[int] = field(default_factory=list)  # the domain's arm checks of the expansion's k actions
+
+    @property
+    def n_draws(self) -> int:
+        return sum(len(a) for a in self.actions)
+
+
 @dataclass
 class SearchResult:
     success: bool
     nodes: list[Node]  # the search tree; nodes[i].id == i, nodes[0] is the root
     goal: int | None
     stats: SearchStats
+    draws: DrawLog = field(default_factory=DrawLog)
 
     @property
     def path(self) -> list[int]:
@@ -225,6 +244,7 @@ def search(
     lookahead = int(getattr(sampler, "lookahead", 0))  # a batching sampler (BufferedSampler)
     batching = cast(BatchingSampler, sampler)  # used only when lookahead > 0
     stats = SearchStats()
+    draws = DrawLog()
     checks_before = domain.arm_checks()
     passed = {"samples": -1, "checks": -1, "expansions": -1}  # spent at the last budget test passed
     t0 = time.perf_counter()
@@ -242,7 +262,7 @@ def search(
         stats.stop, stats.seconds = stop, time.perf_counter() - t0
         if goal is not None:
             stats.needed = {unit: spent + 1 for unit, spent in passed.items()}
-        return SearchResult(goal is not None, nodes, goal, stats)
+        return SearchResult(goal is not None, nodes, goal, stats, draws)
 
     push(nodes[0])
     while True:
@@ -272,7 +292,13 @@ def search(
         transitions = domain.step_many(instance, node.state, actions)
         stats.sampler_seconds += t_sampled - t
         stats.transition_seconds += time.perf_counter() - t_sampled
-        stats.checks = domain.arm_checks() - checks_before
+        checks = domain.arm_checks() - checks_before
+        draws.nodes.append(node.id)
+        draws.contexts.append(context)
+        draws.actions.append(np.asarray(actions))
+        draws.outcomes.append([FEASIBLE if tr.feasible else (tr.reason or "infeasible") for tr in transitions])
+        draws.checks.append(checks - stats.checks)
+        stats.checks = checks
         stats.sampled_actions += len(actions)
         stats.sampled_by_depth[node.depth] += len(actions)
         for action, tr in zip(actions, transitions):

@@ -41,7 +41,7 @@ from gandi.learn.logger import TensorBoardLogger
 from gandi.learn.registry import model_spec
 from gandi.learn.training_job import TrainedSampler, TrainingRequest
 from gandi.plan.data import ActionScaler
-from gandi.plan.experience import Episode, ExperienceCache, collect, labelled_actions
+from gandi.plan.experience import Episode, ExperienceCache, collect, labelled_actions, n_draws
 from gandi.plan.instances import InstanceStore, instance_cache_dir
 from gandi.plan.outcomes import TRIALS_FILE, trial_rows
 from gandi.plan.samplers import domain_uniform_sampler, learned_actions
@@ -181,6 +181,7 @@ class PlanningExperiment:
         self.out["experience"] = {
             "cache": str(cache.dir.resolve()),
             "episodes": len(episodes),
+            "n_draws": n_draws(episodes),  # every action the searches drew, the infeasible ones included
             "failed_searches": len(cache.manifest["failed_seeds"]),
             "seed_start": int(cache.fields["seed_start"]),  # the dataset: its first instance seed
             "shared_across_seeds": run.collect.shared_across_seeds,

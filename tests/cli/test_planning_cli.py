@@ -78,6 +78,7 @@ def test_learned_sampler_collects_trains_and_evaluates(tmp_path, model, compose_
         == {
             "cache": str(key_dir),
             "episodes": 3,
+            "n_draws": sum(e["n_draws"] for e in manifest["episodes"]),
             "failed_searches": len(manifest["failed_seeds"]),
             "seed_start": 0,
             "shared_across_seeds": False,

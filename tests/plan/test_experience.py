@@ -11,7 +11,7 @@ from helpers.line_domain import LineDomain
 from gandi.config.settings import RunSettings
 from gandi.core.errors import ConfigError
 from gandi.plan.domains import make_planning_domain
-from gandi.plan.experience import ExperienceError, labelled_actions
+from gandi.plan.experience import Episode, ExperienceError, labelled_actions, n_draws
 from gandi.run.planning import collect_experience, experience_cache
 
 DOMAIN = LineDomain(min_step=0.6)  # 20% of samples feasible: ~40% of searches succeed in 20 samples
@@ -72,6 +72,22 @@ def test_the_key_follows_the_settings(cfg, compose_cfg, tmp_path):
     )
     # learned-sampler batching changes no search
     assert experience_cache(batching, DOMAIN).key == experience_cache(cfg, DOMAIN).key
+
+
+def test_episodes_keep_their_draws_and_files_from_before_them_still_load(cfg, tmp_path):
+    episodes, cache = collect_experience(cfg, DOMAIN, 2)
+    for e, entry in zip(episodes, cache.manifest["episodes"]):
+        assert e.draws is not None and entry["n_draws"] == len(e.draws)
+        assert int(e.draws.feasible.sum()) == len(e.on_actions) + len(e.off_actions)  # the tree's edges
+        assert len(e.draws) > int(e.draws.feasible.sum())  # and the draws it dropped
+    assert n_draws(episodes) == sum(len(e.draws) for e in episodes if e.draws is not None)
+    old = tmp_path / "episode_old.npz"  # format 1: the edges only
+    e = episodes[0]
+    np.savez(old, seed=np.int64(e.seed), omega=e.omega, s0=e.s0, on_contexts=e.on_contexts,
+             on_actions=e.on_actions, off_contexts=e.off_contexts, off_actions=e.off_actions)  # fmt: skip
+    loaded = Episode.from_file(old)
+    assert loaded.draws is None and n_draws([loaded, *episodes]) is None
+    np.testing.assert_array_equal(loaded.off_actions, e.off_actions)
 
 
 def test_a_corrupted_episode_is_named(cfg):

@@ -11,7 +11,7 @@ from gandi.core.errors import ConfigError
 from gandi.plan.data import ActionScaler
 from gandi.plan.experience import Episode
 from gandi.plan.samplers import UniformSampler
-from gandi.plan.search import QUEUE_POLICIES, Budget, search
+from gandi.plan.search import FEASIBLE, QUEUE_POLICIES, Budget, search
 
 UNIFORM = UniformSampler(ActionScaler(np.array([-1.0]), np.array([1.0])))
 
@@ -126,6 +126,24 @@ def test_labels_are_exactly_the_solution_path_and_the_rest():
     np.testing.assert_array_equal(episode.off_actions, np.stack([result.nodes[i].action for i in off_ids]))
     assert len(episode.on_actions) + len(episode.off_actions) == len(result.nodes) - 1
     assert len(episode.off_actions) > 0
+
+
+def test_the_search_records_every_draw_the_tree_drops_the_infeasible_ones():
+    result = _search(LineDomain(min_step=0.9), budget=Budget(max_samples=300), k=3)
+    draws = result.draws
+    assert draws.n_draws == result.stats.sampled_actions == 3 * result.stats.expansions
+    outcomes = [o for per_expansion in draws.outcomes for o in per_expansion]
+    assert outcomes.count(FEASIBLE) == len(result.nodes) - 1 and outcomes.count("too_small") > 0
+    assert sum(draws.checks) == result.stats.checks
+    episode = Episode.from_search(0, np.zeros(2), 0.0, result)
+    d = episode.draws
+    assert d is not None and len(d) == draws.n_draws and d.reasons == [FEASIBLE, "too_small"]
+    feasible = np.sort(d.actions[d.feasible, 0])
+    np.testing.assert_array_equal(feasible, np.sort([n.action[0] for n in result.nodes[1:]]))  # the tree's edges
+    assert np.all(d.actions[~d.feasible, 0] < 0.9)  # LineDomain refuses steps below min_step
+    np.testing.assert_array_equal(
+        d.contexts[d.expansion][:, 0], [result.nodes[i].state for i in np.repeat(draws.nodes, 3)]
+    )
 
 
 def test_same_seed_and_count_budget_give_an_identical_search():

@@ -5,6 +5,7 @@ The command line's runs are tests/cli/test_planning_cli.py."""
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 from gandi.run.job import run
 
@@ -17,6 +18,9 @@ def test_collect_stage_only_collects(compose_cfg, tmp_path):
     )
     r = run(cfg, tmp_path / "run")
     assert r["experience"]["episodes"] == 2 and "success_rate" not in r
+    manifest = json.loads((Path(r["experience"]["cache"]) / "manifest.json").read_text())
+    edges = sum(e["n_on"] + e["n_off"] for e in manifest["episodes"])
+    assert r["experience"]["n_draws"] == sum(e["n_draws"] for e in manifest["episodes"]) > edges  # and the dropped
     assert not (tmp_path / "run" / "checkpoints").exists()
     assert len(list((tmp_path / "cache").glob("bin_packing/*/episode_*.npz"))) == 2
 
