@@ -95,10 +95,7 @@ def training_fingerprint(plain: Mapping[str, Any]) -> dict[str, str]:
     out: dict[str, str] = {}
     declared = declared_keys()
     for key in _fingerprint_keys(declared, ""):
-        value: Any = plain
-        for part in key.split("."):
-            value = value.get(part) if isinstance(value, Mapping) else None
-        out[key] = repr(value)
+        out[key] = repr(_at(plain, key.split(".")))
     seed = first_seed(plain)
     if seed is not None and seed != int(plain["collect"]["seed_start"]):
         out[FIRST_SEED] = repr(seed)
@@ -146,9 +143,7 @@ def migrated(plain: Mapping[str, Any]) -> dict[str, Any]:
     out = copy.deepcopy(dict(plain))
     for key in REMOVED:
         *path, leaf = key.split(".")
-        node: Any = out
-        for part in path:
-            node = node.get(part) if isinstance(node, dict) else None
+        node = _at(out, path)
         if isinstance(node, dict):
             node.pop(leaf, None)
     domain_schema = _domain_schema(out)
@@ -159,12 +154,17 @@ def migrated(plain: Mapping[str, Any]) -> dict[str, Any]:
         group = path[0] if path else None
         if group in PRESET_GROUPS and not (group == "domain" and key.split(".")[1] in domain_schema):
             continue
-        node = out
-        for part in path:
-            node = node.get(part) if isinstance(node, dict) else None
+        node = _at(out, path)
         if isinstance(node, dict) and leaf not in node:
             node[leaf] = copy.deepcopy(d.added.absent)
     return out
+
+
+def _at(plain: Any, path: list[str]) -> Any:
+    """The value at the dotted ``path`` of a plain config, or None where it has none."""
+    for part in path:
+        plain = plain.get(part) if isinstance(plain, Mapping) else None
+    return plain
 
 
 def _domain_schema(plain: Mapping[str, Any]) -> set[str]:

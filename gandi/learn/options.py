@@ -7,7 +7,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar, TypeVar, cast
 
 from gandi.core.declare import Range, above, at_least, check, declared, metadata
 from gandi.core.errors import ConfigError
@@ -151,9 +151,32 @@ class RatioSettings:
             raise ConfigError(f"model.importance.context: must be 'all' or 'omega' (got {self.context!r})")
 
 
+_Options = TypeVar("_Options", bound="ModelOptions")
+
+
+class ModelOptions:
+    """A model's own settings: the model group's keys besides ``name`` and ``importance``
+    (the ratio's, ``RatioSettings``), parsed once into the subclass for ``model=<MODEL>``."""
+
+    MODEL: ClassVar[str]
+
+    @classmethod
+    def from_options(cls: type[_Options], options: Mapping[str, Any]) -> _Options:
+        """From the model group's values, refusing keys the settings do not have."""
+        known = {f.name for f in fields(cast(Any, cls))}
+        unknown = sorted(set(options) - known - {"name", "importance"})
+        if unknown:
+            raise ConfigError(
+                f"model.{unknown[0]}: not a key of model={cls.MODEL}; its keys are {', '.join(sorted(known))}"
+            )
+        return cast(Any, cls)(**{k: v for k, v in options.items() if k in known})
+
+
 @dataclass(frozen=True)
-class CVAESettings:
+class CVAESettings(ModelOptions):
     """The CVAE's own settings (``model.*`` of conf/model/cvae.yaml)."""
+
+    MODEL: ClassVar[str] = "cvae"
 
     beta: float = declared(1.0, range=above(0))  # weight of the KL term
     # Fixed std of the Gaussian decoder, in the normalised action space. Since only the decoder's
@@ -165,23 +188,16 @@ class CVAESettings:
     def __post_init__(self) -> None:
         check(self, "model")
 
-    @classmethod
-    def from_options(cls, options: Mapping[str, Any]) -> CVAESettings:
-        """From the model group's values (``name`` aside), refusing keys it does not have."""
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(options) - known - {"name"})
-        if unknown:
-            raise ConfigError(f"model.{unknown[0]}: not a key of model=cvae; its keys are {', '.join(sorted(known))}")
-        return cls(**{k: v for k, v in options.items() if k in known})
-
 
 SELECT_MODES = ("sample", "top")
 DOMAIN_CONTEXTS = ("state", "omega")
 
 
 @dataclass(frozen=True)
-class SIRSettings:
+class SIRSettings(ModelOptions):
     """The planning-time keys of ``model=sir`` (the ratio's own are ``model.importance``)."""
+
+    MODEL: ClassVar[str] = "sir"
 
     candidates: int = declared(8, range=at_least(1))  # M: uninformed candidates per returned action
     # tau: draw proportional to w_hat ** (1 / tau); lower is greedier
@@ -208,12 +224,3 @@ class SIRSettings:
         for key, allowed in (("select", SELECT_MODES), ("domain_context", DOMAIN_CONTEXTS)):
             if getattr(self, key) not in allowed:
                 raise ConfigError(f"model.{key}: must be one of {list(allowed)} (got {getattr(self, key)!r})")
-
-    @classmethod
-    def from_options(cls, options: Mapping[str, Any]) -> SIRSettings:
-        """From the model group's values (``name`` and ``importance`` aside), refusing keys it does not have."""
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(options) - known - {"name", "importance"})
-        if unknown:
-            raise ConfigError(f"model.{unknown[0]}: not a key of model=sir; its keys are {', '.join(sorted(known))}")
-        return cls(**{k: v for k, v in options.items() if k in known})

@@ -90,7 +90,8 @@ class Episode:
 
     @classmethod
     def from_search(cls, seed: int, omega: np.ndarray, s0: Any, result: SearchResult) -> Episode:
-        """Label the tree's edges: on-target on the root-goal path, off-target elsewhere."""
+        """Label the tree's edges: on-target on the root-goal path, off-target elsewhere; with the
+        search's draws where it recorded them."""
         on_path = set(result.path)
         edges = result.nodes[1:]
         on = [n for n in edges if n.id in on_path]
@@ -108,7 +109,7 @@ class Episode:
             stack(on, "action", like_a),
             stack(off, "context", like_c),
             stack(off, "action", like_a),
-            Draws.from_log(result.draws, like_c, like_a),
+            None if result.draws is None else Draws.from_log(result.draws, like_c, like_a),
         )
 
     def to_bytes(self) -> bytes:

@@ -127,7 +127,7 @@ class SearchResult:
     nodes: list[Node]  # the search tree; nodes[i].id == i, nodes[0] is the root
     goal: int | None
     stats: SearchStats
-    draws: DrawLog = field(default_factory=DrawLog)
+    draws: DrawLog | None = None  # every draw, when the search was asked to record them
 
     @property
     def path(self) -> list[int]:
@@ -207,7 +207,14 @@ class PlannerSettings:
     def with_budget(self, budget: Budget) -> PlannerSettings:
         return PlannerSettings(self.policy, self.k, self.reconsider, self.reconsider_penalty, budget)
 
-    def plan(self, domain: PlanningDomain, instance: Any, sampler: Sampler, rng: np.random.Generator) -> SearchResult:
+    def plan(
+        self,
+        domain: PlanningDomain,
+        instance: Any,
+        sampler: Sampler,
+        rng: np.random.Generator,
+        record_draws: bool = False,
+    ) -> SearchResult:
         return search(
             domain,
             instance,
@@ -218,6 +225,7 @@ class PlannerSettings:
             budget=self.budget,
             reconsider=self.reconsider,
             reconsider_penalty=self.reconsider_penalty,
+            record_draws=record_draws,
         )
 
 
@@ -233,18 +241,20 @@ def search(
     reconsider: bool = True,
     reconsider_penalty: float = 0.0,
     start: Any | None = None,
+    record_draws: bool = False,
 ) -> SearchResult:
     """Run Algorithm 1 on one instance; returns the tree, the goal node (if found) and stats.
 
     ``start`` replaces the instance's initial state as the root (solvability checks search from
-    states inside a tree); depths then count from it.
+    states inside a tree); depths then count from it. ``record_draws`` keeps every drawn action
+    with its outcome (``SearchResult.draws``): what experience collection stores.
     """
     check_policy(policy, k)
     key = QUEUE_POLICIES[policy]
     lookahead = int(getattr(sampler, "lookahead", 0))  # a batching sampler (BufferedSampler)
     batching = cast(BatchingSampler, sampler)  # used only when lookahead > 0
     stats = SearchStats()
-    draws = DrawLog()
+    draws = DrawLog() if record_draws else None
     checks_before = domain.arm_checks()
     passed = {"samples": -1, "checks": -1, "expansions": -1}  # spent at the last budget test passed
     t0 = time.perf_counter()
@@ -293,18 +303,22 @@ def search(
         stats.sampler_seconds += t_sampled - t
         stats.transition_seconds += time.perf_counter() - t_sampled
         checks = domain.arm_checks() - checks_before
-        draws.nodes.append(node.id)
-        draws.contexts.append(context)
-        draws.actions.append(np.asarray(actions))
-        draws.outcomes.append([FEASIBLE if tr.feasible else (tr.reason or "infeasible") for tr in transitions])
-        draws.checks.append(checks - stats.checks)
+        if draws is not None:
+            draws.nodes.append(node.id)
+            draws.contexts.append(context)
+            draws.actions.append(np.asarray(actions))
+            draws.checks.append(checks - stats.checks)
         stats.checks = checks
         stats.sampled_actions += len(actions)
         stats.sampled_by_depth[node.depth] += len(actions)
+        outcomes = []
         for action, tr in zip(actions, transitions):
             if not tr.feasible:
-                stats.infeasible[tr.reason or "infeasible"] += 1
+                reason = tr.reason or "infeasible"
+                stats.infeasible[reason] += 1
+                outcomes.append(reason)
                 continue
+            outcomes.append(FEASIBLE)
             stats.feasible_by_depth[node.depth] += 1
             child = Node(
                 len(nodes),
@@ -319,5 +333,7 @@ def search(
             nodes.append(child)
             stats.no_progress += child.h == node.h
             push(child)
+        if draws is not None:
+            draws.outcomes.append(outcomes)
         if reconsider:
             push(node)

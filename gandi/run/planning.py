@@ -87,7 +87,7 @@ def collect_experience(
 
     def run_episode(seed: int) -> Episode | None:
         instance = instances.get(seed)
-        result = planner.plan(domain, instance, uniform, collection_planner(seed))
+        result = planner.plan(domain, instance, uniform, collection_planner(seed), record_draws=True)
         if not result.success:
             return None
         return Episode.from_search(seed, domain.omega(instance), domain.initial_state(instance), result)

@@ -129,8 +129,9 @@ def test_labels_are_exactly_the_solution_path_and_the_rest():
 
 
 def test_the_search_records_every_draw_the_tree_drops_the_infeasible_ones():
-    result = _search(LineDomain(min_step=0.9), budget=Budget(max_samples=300), k=3)
+    result = _search(LineDomain(min_step=0.9), budget=Budget(max_samples=300), k=3, record_draws=True)
     draws = result.draws
+    assert draws is not None and _search(LineDomain(min_step=0.9), budget=Budget(max_samples=300)).draws is None
     assert draws.n_draws == result.stats.sampled_actions == 3 * result.stats.expansions
     outcomes = [o for per_expansion in draws.outcomes for o in per_expansion]
     assert outcomes.count(FEASIBLE) == len(result.nodes) - 1 and outcomes.count("too_small") > 0
