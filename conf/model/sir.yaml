@@ -28,3 +28,6 @@ expansions_per_call: null  # a node's next expansions scored in one net call; nu
                          #   so far, at most 8 (a backtracking DFS re-expands its nodes, a BFS rarely)
 target_ess: null         # set tau at fit time so the ratio's mean effective share of a node's candidates is this
                          #   (gandi/learn/sharpness.py); null: tau is temperature
+feasibility: false       # true: weigh candidates by w_hat * P_hat(feasible) ** feasibility_power, P_hat a classifier
+                         #   fit on every draw of the experience's searches, the refused ones included (gandi/learn/feasibility.py)
+feasibility_power: 1.0   # the exponent of P_hat; 1: the product, the on-target density among the uninformed draws

@@ -9,7 +9,7 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any, ClassVar, TypeVar, cast
 
-from gandi.core.declare import Range, above, at_least, check, declared, metadata
+from gandi.core.declare import Added, Range, above, at_least, check, declared, metadata
 from gandi.core.errors import ConfigError
 
 UNIT = Range(0.0, high=1.0, high_open=True)  # [0, 1)
@@ -160,6 +160,12 @@ class ModelOptions:
 
     MODEL: ClassVar[str]
 
+    @property
+    def needs_draws(self) -> bool:
+        """Whether the model learns from every draw of the searches (``gandi.plan.experience.Draws``),
+        not only from the tree's edges."""
+        return False
+
     @classmethod
     def from_options(cls: type[_Options], options: Mapping[str, Any]) -> _Options:
         """From the model group's values, refusing keys the settings do not have."""
@@ -214,13 +220,34 @@ class SIRSettings(ModelOptions):
     # set the temperature at fit time so that the ratio's mean effective share of a node's
     # candidates is this (gandi.learn.sharpness); None: use ``temperature``
     target_ess: float | None = declared(None, range=Range(0.0, low_open=True, high=1.0))
+    # score candidates by w_hat * P_hat(feasible) ** feasibility_power, P_hat fit on every draw of
+    # the experience's searches (gandi.learn.feasibility)
+    feasibility: bool = declared(False, added=Added(since="2026-12-22", absent=False))
+    feasibility_power: float = declared(1.0, added=Added(since="2026-12-22", absent=1.0), range=at_least(0))
 
     def __post_init__(self) -> None:
         check(self, "model")
-        if not isinstance(self.staged, bool):
-            raise ConfigError(f"model.staged: must be true or false (got {self.staged!r})")
+        for key in ("staged", "feasibility"):
+            if not isinstance(getattr(self, key), bool):
+                raise ConfigError(f"model.{key}: must be true or false (got {getattr(self, key)!r})")
         if self.generator is not None and not Path(self.generator).is_file():
             raise ConfigError(f"model.generator: no such checkpoint file (got {self.generator!r})")
         for key, allowed in (("select", SELECT_MODES), ("domain_context", DOMAIN_CONTEXTS)):
             if getattr(self, key) not in allowed:
                 raise ConfigError(f"model.{key}: must be one of {list(allowed)} (got {getattr(self, key)!r})")
+
+    @property
+    def needs_draws(self) -> bool:
+        return self.feasibility
+
+
+@dataclass(frozen=True)
+class FeasibilitySettings:
+    """The fit of the feasibility classifier (``gandi.learn.feasibility``): Adam on mini-batches
+    of the draws, early-stopped on the log loss of held-out episodes' draws. Not config keys."""
+
+    lr: float = 1e-3
+    batch_size: int = 1024
+    max_epochs: int = 200
+    patience: int = 15
+    val_fraction: float = 0.2  # held-out share of the episodes

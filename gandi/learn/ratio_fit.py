@@ -1,6 +1,7 @@
 """The fit strategy of ``model=sir``: its ratio net, fit with its targets, is the model. It is
 saved with the action box and the context scaling it scores in as the run's one checkpoint
-(``checkpoints/sir.pt``), with the temperature ``model.target_ess`` calibrates."""
+(``checkpoints/sir.pt``), with the temperature ``model.target_ess`` calibrates and, with
+``model.feasibility``, the feasibility classifier fit on every draw (``gandi.learn.feasibility``)."""
 
 from __future__ import annotations
 
@@ -9,9 +10,11 @@ from dataclasses import dataclass
 
 import torch
 
+from gandi.core.errors import ConfigError
 from gandi.core.rng import Streams
 from gandi.learn.checkpoint import save_checkpoint
-from gandi.learn.options import SIRSettings
+from gandi.learn.feasibility import FeasibilityModule, FeasibilityScorer, fit_feasibility
+from gandi.learn.options import FeasibilitySettings, SIRSettings
 from gandi.learn.resampling import SIR_CHECKPOINT, SIR_FORMAT, RatioScorer, sir_sampler
 from gandi.learn.settings import LearnSettings
 from gandi.learn.sharpness import calibrated_temperature, candidate_weights, ess_share
@@ -37,6 +40,7 @@ class RatioFit:
         assert inputs.ratio is not None, "the model's targets fit the ratio"
         sir = settings.options or SIRSettings()
         temperature = sharpen(inputs, sir, settings.train.seed)
+        feasibility = fit_draws(targets) if sir.feasibility else None
         save_checkpoint(
             request.checkpoint_dir / self.checkpoint,
             {
@@ -44,12 +48,48 @@ class RatioFit:
                 "spec": inputs.ratio.net.spec.to_dict(),
                 "meta": targets.meta,
                 "temperature": temperature,
+                "feasibility": None
+                if feasibility is None
+                else {"module": feasibility.state_dict(), "spec": feasibility.net.spec.to_dict()},
             },
             SIR_FORMAT,
         )
         inputs.info.update(epochs=0, generator_steps=0, train_seconds=0.0)
-        scorer = RatioScorer(inputs.ratio, scaler, targets.context_scaler, settings.train.device, temperature)
+        device = settings.train.device
+        scorer = RatioScorer(
+            inputs.ratio,
+            scaler,
+            targets.context_scaler,
+            device,
+            temperature,
+            None
+            if feasibility is None
+            else FeasibilityScorer(feasibility, scaler, targets.context_scaler, device=device),
+        )
         return TrainedSampler(sir_sampler(scorer, sir, UniformSampler(scaler)), inputs.info, inputs.ratio)
+
+
+def fit_draws(targets: Targets) -> FeasibilityModule:
+    """The feasibility classifier fit on the request's draws, in the ratio's units and of its
+    shape; its summary goes into the run's info as ``feasibility``."""
+    request = targets.request
+    if request.draws is None:
+        raise ConfigError("model.feasibility: learns from the searches' draws, and this experience has none")
+    settings, draws = request.settings, request.draws
+    spec = settings.arch.ratio(draws.actions.shape[1], tuple(draws.contexts.shape[1:]))
+    module, summary = fit_feasibility(
+        spec,
+        draws,
+        request.scaler,
+        targets.context_scaler,
+        FeasibilitySettings(),
+        settings.train.seed,
+        request.logger,
+        settings.train.progress_every_seconds,
+        settings.train.device,
+    )
+    targets.inputs.info["feasibility"] = summary
+    return module
 
 
 def sharpen(inputs: TargetInputs, sir: SIRSettings, seed: int) -> float | None:

@@ -21,21 +21,22 @@ is constant at a node, which normalising over one node's candidates removes.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import functools
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Protocol, runtime_checkable
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 import torch
-from torch import nn
 
 from gandi.core.errors import CheckpointError
 from gandi.learn.checkpoint import load_checkpoint
+from gandi.learn.feasibility import FeasibilityModule, FeasibilityScorer
 from gandi.learn.generator import BufferedSampler, GeneratorSampler
 from gandi.learn.importance import RatioModule
-from gandi.learn.nets import ConditionalNet, FlatContext
+from gandi.learn.numpy_head import DenseHead
 from gandi.learn.options import NetSpec, SIRSettings
 from gandi.plan.data import ActionScaler, ContextScaler, scalers_from_meta
 from gandi.plan.samplers import UniformMix, context_key, domain_uniform_sampler, learned_actions, planning_sampler
@@ -73,58 +74,6 @@ def fitted_width(domain: PlanningDomain, settings: SIRSettings | None) -> int | 
     return None if staged is None else int(staged.first_stage_dim)
 
 
-NUMPY_ACTIVATIONS: dict[type, Callable[[Any, np.ndarray], np.ndarray]] = {
-    nn.ReLU: lambda m, h: np.maximum(h, 0.0),
-    # max(h, slope * h) is LeakyReLU for 0 <= slope <= 1, and several times cheaper than np.where
-    nn.LeakyReLU: lambda m, h: (
-        np.maximum(h, m.negative_slope * h)
-        if 0.0 <= m.negative_slope <= 1.0
-        else np.where(h > 0.0, h, m.negative_slope * h)
-    ),
-    nn.Tanh: lambda m, h: np.tanh(h),
-}
-
-
-class DenseHead:
-    """A dense ``ConditionalNet`` evaluated in numpy at one context for many actions. The
-    context's part of the first layer is computed once per call, and a node's whole batch
-    costs a few small matrix products instead of torch's per-call overhead."""
-
-    def __init__(
-        self, layers: list[tuple[np.ndarray, np.ndarray, Callable[[np.ndarray], np.ndarray]]], action_dim: int
-    ):
-        self.layers, self.action_dim = layers, action_dim
-        first = layers[0][0]  # the first layer's action and context parts, transposed once (contiguous for BLAS)
-        self._first_actions = np.ascontiguousarray(first[:, :action_dim].T)
-        self._first_features = np.ascontiguousarray(first[:, action_dim:].T)
-        self._rest = [(np.ascontiguousarray(w.T), b, act) for w, b, act in layers[1:]]
-
-    @classmethod
-    def of(cls, net: ConditionalNet) -> DenseHead | None:
-        """The numpy form of ``net``, or None when its context encoder is not a flattening (conv)."""
-        if not isinstance(net.context, FlatContext):
-            return None
-        modules = list(net.head)
-        layers = []
-        for i in range(0, len(modules), 2):
-            linear, act = modules[i], modules[i + 1] if i + 1 < len(modules) else None
-            if not isinstance(linear, nn.Linear) or (act is not None and type(act) not in NUMPY_ACTIVATIONS):
-                return None
-            numpy_act = (lambda h: h) if act is None else functools.partial(NUMPY_ACTIVATIONS[type(act)], act)
-            layers.append((linear.weight.detach().cpu().numpy(), linear.bias.detach().cpu().numpy(), numpy_act))
-        return cls(layers, net.spec.in_dim)
-
-    def many(self, actions: np.ndarray, features: np.ndarray) -> np.ndarray:
-        """The net's output (m, n) for ``actions`` (m, n, action_dim) at m contexts' ``features`` (m, f)."""
-        m, n = actions.shape[:2]
-        b, act = self.layers[0][1:]
-        h = actions.reshape(m * n, -1) @ self._first_actions
-        h = act((h.reshape(m, n, -1) + (features @ self._first_features + b)[:, None, :]).reshape(m * n, -1))
-        for w_t, b, act in self._rest:
-            h = act(h @ w_t + b)
-        return h[:, 0].reshape(m, n)
-
-
 class RatioScorer:
     """w_hat(context, action) in planner units: actions in the action box, raw contexts. A
     dense ratio net runs in numpy (``DenseHead``), a conv one in torch."""
@@ -136,13 +85,16 @@ class RatioScorer:
         context_scaler: ContextScaler,
         device: str = "cpu",
         temperature: float | None = None,
+        feasibility: FeasibilityScorer | None = None,
     ):
-        """``temperature``: the one fitted for ``model.target_ess`` (``gandi.learn.sharpness``), if any."""
+        """``temperature``: the one fitted for ``model.target_ess`` (``gandi.learn.sharpness``), if
+        any; ``feasibility``: P_hat ** power, by which every weight is multiplied (``model.feasibility``)."""
         self.ratio = ratio.to(device).eval()
         self.scaler, self.context_scaler, self.device = scaler, context_scaler, torch.device(device)
         self.context_shape = tuple(ratio.net.spec.context_shape)
         self.dense = DenseHead.of(ratio.net)
         self.temperature = temperature
+        self.feasibility = feasibility
 
     def settings_for(self, settings: SIRSettings) -> SIRSettings:
         """``settings`` with the fitted temperature in place of ``model.temperature`` when
@@ -156,6 +108,23 @@ class RatioScorer:
             )
         return dataclasses.replace(settings, temperature=self.temperature)
 
+    def scoring(self, settings: SIRSettings) -> RatioScorer:
+        """This scorer as ``settings`` ask: with P_hat ** ``model.feasibility_power`` where
+        ``model.feasibility``, the ratio alone where not (a checkpoint with a feasibility model
+        can be evaluated either way)."""
+        if settings.feasibility and self.feasibility is None:
+            raise CheckpointError(
+                "model.feasibility: this sir checkpoint was fit without a feasibility model; retrain with "
+                "model.feasibility=true, or evaluate it with model.feasibility=false"
+            )
+        scorer = copy.copy(self)
+        scorer.feasibility = (
+            dataclasses.replace(self.feasibility, power=settings.feasibility_power)
+            if settings.feasibility and self.feasibility is not None
+            else None
+        )
+        return scorer
+
     @classmethod
     def from_checkpoint(cls, path: str | Path, device: str = "cpu") -> RatioScorer:
         """Rebuild from a run's ``checkpoints/sir.pt``."""
@@ -164,9 +133,14 @@ class RatioScorer:
             ratio = RatioModule(NetSpec.from_dict(ckpt["spec"]))
             ratio.load_state_dict(ckpt["module"])
             scaler, context_scaler = scalers_from_meta(ckpt["meta"])
+            feasibility = None
+            if ckpt.get("feasibility") is not None:
+                module = FeasibilityModule(NetSpec.from_dict(ckpt["feasibility"]["spec"]))
+                module.load_state_dict(ckpt["feasibility"]["module"])
+                feasibility = FeasibilityScorer(module, scaler, context_scaler, device=device)
         except (KeyError, RuntimeError, TypeError) as e:
             raise CheckpointError(f"{path}: ratio weights do not load: {e}") from e
-        return cls(ratio, scaler, context_scaler, device, ckpt.get("temperature"))
+        return cls(ratio, scaler, context_scaler, device, ckpt.get("temperature"), feasibility)
 
     def __call__(self, context: np.ndarray, actions: np.ndarray) -> np.ndarray:
         """w_hat (clipped at 0) of each action row at one context, in one network call."""
@@ -174,12 +148,17 @@ class RatioScorer:
 
     @torch.no_grad()
     def many(self, contexts: np.ndarray, actions: np.ndarray) -> np.ndarray:
-        """w_hat (clipped at 0), shape (m, n), of ``actions`` (m, n, d) at ``contexts`` (m, ...), in one call."""
+        """w_hat (clipped at 0), times P_hat ** power with a feasibility model, shape (m, n), of
+        ``actions`` (m, n, d) at ``contexts`` (m, ...), in one call."""
         contexts = np.asarray(contexts, dtype=np.float32)
         if contexts.shape[1:] != self.context_shape:
             raise ValueError(
                 f"contexts have shape {contexts.shape[1:]}, expected {self.context_shape} (domain.context_shape)"
             )
+        w = self._ratio_many(contexts, actions)
+        return w if self.feasibility is None else w * self.feasibility.many(contexts, actions)
+
+    def _ratio_many(self, contexts: np.ndarray, actions: np.ndarray) -> np.ndarray:
         m, n = actions.shape[:2]
         scaled = self.context_scaler.apply(contexts)
         if self.dense is not None:
@@ -369,6 +348,7 @@ def sir_sampler(
     settings = options or SIRSettings()
     if isinstance(scorer, RatioScorer):
         settings = scorer.settings_for(settings)
+        scorer = scorer.scoring(settings)
     sampler: Sampler = ResamplingSampler(
         uninformed if proposal is None else proposal,
         scorer,

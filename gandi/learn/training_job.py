@@ -19,7 +19,7 @@ from gandi.learn.logger import TensorBoardLogger
 from gandi.learn.settings import LearnSettings
 from gandi.learn.trainer import ShuffledBatches, Trainer, TrainModule
 from gandi.learn.training_data import TargetInputs
-from gandi.plan.data import ActionScaler, ContextScaler, LabelledActions
+from gandi.plan.data import ActionScaler, ContextScaler, LabelledActions, LabelledDraws
 from gandi.plan.samplers import Sampler
 
 
@@ -39,6 +39,7 @@ class TrainingRequest:
     scaler: ActionScaler
     workdir: Path
     logger: TensorBoardLogger | None
+    draws: LabelledDraws | None = None  # every draw of the searches, where the experience kept them
 
     @property
     def checkpoint_dir(self) -> Path:

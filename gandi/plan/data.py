@@ -117,3 +117,25 @@ class LabelledActions:
     @property
     def context_shape(self) -> tuple[int, ...]:
         return tuple(self.on_contexts.shape[1:])
+
+
+@dataclass(frozen=True)
+class LabelledDraws:
+    """Every action the experience's searches drew, with its context and whether it was
+    feasible; ``episode`` (n,) numbers each draw's episode, for splits that hold out whole episodes."""
+
+    actions: np.ndarray  # (n, action_dim)
+    contexts: np.ndarray  # (n, *context_shape)
+    feasible: np.ndarray  # (n,) bool
+    episode: np.ndarray  # (n,) int
+
+    def __post_init__(self) -> None:
+        n = len(self.actions)
+        if self.actions.ndim != 2 or any(len(a) != n for a in (self.contexts, self.feasible, self.episode)):
+            raise ValueError(
+                f"draws' actions {self.actions.shape}, contexts {self.contexts.shape}, feasible "
+                f"{self.feasible.shape} and episode {self.episode.shape} do not line up"
+            )
+
+    def __len__(self) -> int:
+        return len(self.actions)

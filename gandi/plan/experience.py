@@ -29,7 +29,7 @@ import numpy as np
 from gandi.core.errors import CheckpointError, ConfigError
 from gandi.core.io import atomic_write, atomic_write_json
 from gandi.core.progress import Progress
-from gandi.plan.data import LabelledActions
+from gandi.plan.data import LabelledActions, LabelledDraws
 from gandi.plan.search import FEASIBLE, DrawLog, SearchResult
 
 log = logging.getLogger(__name__)
@@ -338,4 +338,20 @@ def labelled_actions(
         cat("off_contexts"),
         omegas("on_actions"),
         omegas("off_actions"),
+    )
+
+
+def labelled_draws(
+    episodes: list[Episode], columns: Callable[[np.ndarray], np.ndarray] = lambda a: a
+) -> LabelledDraws | None:
+    """Every draw of the episodes' searches, each with its context and feasibility; None when some
+    episode predates the draws. ``columns`` picks the action columns to learn, as ``labelled_actions``."""
+    if any(e.draws is None for e in episodes):
+        return None
+    draws = [e.draws for e in episodes if e.draws is not None]
+    return LabelledDraws(
+        columns(np.concatenate([d.actions for d in draws])),
+        np.concatenate([d.contexts[d.expansion] for d in draws]),
+        np.concatenate([d.feasible for d in draws]),
+        np.concatenate([np.full(len(d), i) for i, d in enumerate(draws)]),
     )

@@ -41,7 +41,7 @@ from gandi.learn.logger import TensorBoardLogger
 from gandi.learn.registry import model_spec
 from gandi.learn.training_job import TrainedSampler, TrainingRequest
 from gandi.plan.data import ActionScaler
-from gandi.plan.experience import Episode, ExperienceCache, collect, labelled_actions, n_draws
+from gandi.plan.experience import Episode, ExperienceCache, collect, labelled_actions, labelled_draws, n_draws
 from gandi.plan.instances import InstanceStore, instance_cache_dir
 from gandi.plan.outcomes import TRIALS_FILE, trial_rows
 from gandi.plan.samplers import domain_uniform_sampler, learned_actions
@@ -106,6 +106,11 @@ def collect_experience(
         )
         check_seed_ranges(first, run.eval, int(cache.manifest["next_seed"]))
     return episodes, cache
+
+
+def needs_draws(run: RunSettings) -> bool:
+    """Whether the run's model learns from every draw of the searches (``ModelOptions.needs_draws``)."""
+    return bool(getattr(run.learn.options, "needs_draws", False))
 
 
 def select_checkpoint(
@@ -188,9 +193,17 @@ class PlanningExperiment:
             "episode_seeds": [e.seed for e in episodes],
         }
         fitted = slice(None, self.model.fitted_width(domain, run.learn.options))  # the action columns the model fits
-        data = labelled_actions(episodes, lambda actions: learned_actions(domain, actions)[:, fitted])
+        columns = lambda actions: learned_actions(domain, actions)[:, fitted]  # noqa: E731
+        data = labelled_actions(episodes, columns)
+        draws = labelled_draws(episodes, columns) if needs_draws(run) else None
+        if needs_draws(run) and draws is None:
+            raise ConfigError(
+                f"model.feasibility: learns from every draw of the searches, and the experience cache {cache.dir} "
+                "was collected before the episodes kept them (episode format 1); recollect it: move that folder "
+                "away, or set collect.cache_dir to a new one"
+            )
         scaler = ActionScaler(np.asarray(domain.action_low)[fitted], np.asarray(domain.action_high)[fitted])
-        return TrainingRequest(run.learn, data, scaler, self.workdir, self.logger)
+        return TrainingRequest(run.learn, data, scaler, self.workdir, self.logger, draws)
 
     @property
     def runner(self) -> TrialRunner:

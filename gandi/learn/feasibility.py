@@ -1,0 +1,229 @@
+"""P_hat(feasible | context, action): a classifier fit on every draw of the experience's searches.
+
+The ratio w_hat is fit on the tree's edges, which are all feasible; the searches drew many more
+actions that the domain refused (``gandi.plan.experience.Draws``). This net learns from all of
+them: a ``ConditionalNet`` of the ratio's shape with one logit, fit with the binary cross-entropy
+on the draws of 1 - ``val_fraction`` of the episodes and early-stopped on the held-out
+episodes' log loss. Its held-out quality (AUC, log loss against the constant's, calibration)
+goes into the run's info and TensorBoard. ``FeasibilityScorer`` evaluates it at planning time
+in the units the ratio scores in; ``model.feasibility`` makes sir weigh its candidates by
+w_hat * P_hat ** ``model.feasibility_power``.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from gandi.core.errors import ConfigError
+from gandi.learn.callbacks import EarlyStopping, ProgressLog
+from gandi.learn.logger import TensorBoardLogger
+from gandi.learn.nets import ConditionalNet
+from gandi.learn.numpy_head import DenseHead
+from gandi.learn.options import FeasibilitySettings, NetSpec
+from gandi.learn.trainer import ShuffledBatches, Trainer, TrainModule, seed_everything
+from gandi.plan.data import ActionScaler, ContextScaler, LabelledDraws
+
+log = logging.getLogger(__name__)
+
+CALIBRATION_BINS = 10
+QUALITY_SCALARS = ("auc", "log_loss", "log_loss_constant", "ece")  # what TensorBoard shows of the held-out quality
+
+
+class FeasibilityModule(TrainModule):
+    """The logit of P(feasible | action, context), fit with the binary cross-entropy."""
+
+    def __init__(self, spec: NetSpec, lr: float = 1e-3):
+        super().__init__()
+        self.net = ConditionalNet(spec)
+        self.lr = lr
+
+    def configure_optimizers(self) -> dict[str, torch.optim.Optimizer]:
+        return {"f": torch.optim.Adam(self.net.parameters(), lr=self.lr)}
+
+    def loss(self, batch: tuple[torch.Tensor, ...]) -> torch.Tensor:
+        actions, contexts, feasible = batch
+        return F.binary_cross_entropy_with_logits(self.net(actions, contexts).squeeze(1), feasible)
+
+    def training_step(self, batch, optimizers) -> dict[str, torch.Tensor]:
+        loss = self.loss(batch)
+        opt = optimizers["f"]
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+        return {"loss_f": loss.detach()}
+
+    def validation_step(self, batch) -> dict[str, float]:
+        return {"loss_f": float(self.loss(batch))}
+
+    @torch.no_grad()
+    def probabilities(self, actions: torch.Tensor, contexts: torch.Tensor) -> torch.Tensor:
+        return torch.sigmoid(self.net(actions, contexts).squeeze(1))
+
+
+def auc(scores: np.ndarray, labels: np.ndarray) -> float | None:
+    """The area under the ROC curve (ties count one half), or None when one class is missing."""
+    labels = np.asarray(labels, bool)
+    n_pos, n_neg = int(labels.sum()), int((~labels).sum())
+    if n_pos == 0 or n_neg == 0:
+        return None
+    order = np.argsort(scores, kind="stable")
+    ranks = np.empty(len(scores))
+    sorted_scores = np.asarray(scores)[order]
+    _, first, counts = np.unique(sorted_scores, return_index=True, return_counts=True)
+    ranks[order] = np.repeat(first + (counts + 1) / 2.0, counts)  # average 1-based ranks of ties
+    return float((ranks[labels].sum() - n_pos * (n_pos + 1) / 2.0) / (n_pos * n_neg))
+
+
+def log_loss(p: np.ndarray, labels: np.ndarray) -> float:
+    p = np.clip(np.asarray(p, float), 1e-7, 1 - 1e-7)
+    y = np.asarray(labels, float)
+    return float(-np.mean(y * np.log(p) + (1 - y) * np.log(1 - p)))
+
+
+def calibration(p: np.ndarray, labels: np.ndarray, bins: int = CALIBRATION_BINS) -> tuple[float, list[list[float]]]:
+    """The expected calibration error over ``bins`` equal-width bins of P_hat, and each non-empty
+    bin's [mean P_hat, feasible share, count]."""
+    p, y = np.asarray(p, float), np.asarray(labels, float)
+    which = np.minimum((p * bins).astype(int), bins - 1)
+    rows, error = [], 0.0
+    for b in range(bins):
+        mask = which == b
+        if mask.any():
+            rows.append([round(float(p[mask].mean()), 4), round(float(y[mask].mean()), 4), int(mask.sum())])
+            error += mask.sum() * abs(p[mask].mean() - y[mask].mean())
+    return float(error / max(len(p), 1)), rows
+
+
+def held_out_quality(p: np.ndarray, labels: np.ndarray, train_share: float) -> dict[str, Any]:
+    """P_hat's quality on held-out draws: AUC, log loss, the log loss of the constant training
+    share, and calibration."""
+    ece, bins = calibration(p, labels)
+    area = auc(p, labels)
+    return {
+        "auc": None if area is None else round(area, 4),
+        "log_loss": round(log_loss(p, labels), 4),
+        "log_loss_constant": round(log_loss(np.full(len(labels), train_share), labels), 4),
+        "ece": round(ece, 4),
+        "calibration": bins,
+        "n_val": int(len(labels)),
+        "val_feasible_share": round(float(np.mean(labels)), 4) if len(labels) else None,
+    }
+
+
+def split_episodes(episode: np.ndarray, fraction: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """Row indices (train, held-out), holding out whole episodes: at least one of each kind when
+    there are two episodes or more."""
+    episodes = np.unique(episode)
+    if len(episodes) < 2:
+        raise ConfigError(
+            f"train.episodes: the feasibility model holds out whole episodes and needs at least 2 (got {len(episodes)})"
+        )
+    n_val = min(max(1, round(fraction * len(episodes))), len(episodes) - 1)
+    held = np.isin(episode, rng.permutation(episodes)[:n_val])
+    return np.flatnonzero(~held), np.flatnonzero(held)
+
+
+def fit_feasibility(
+    spec: NetSpec,
+    draws: LabelledDraws,
+    scaler: ActionScaler,
+    context_scaler: ContextScaler,
+    settings: FeasibilitySettings,
+    seed: int,
+    logger: TensorBoardLogger | None = None,
+    progress_every_seconds: float = 10.0,
+    device: str = "cpu",
+) -> tuple[FeasibilityModule, dict[str, Any]]:
+    """Fit P_hat on ``draws`` (actions scaled by ``scaler``, contexts by ``context_scaler``, the
+    ratio's); returns the module at its best held-out epoch and a summary of the fit."""
+    rng = np.random.default_rng([seed, 13])
+    train, held = split_episodes(draws.episode, settings.val_fraction, rng)
+
+    def tensors(idx: np.ndarray) -> tuple[torch.Tensor, ...]:
+        return (
+            torch.as_tensor(scaler.to_unit(draws.actions[idx]), dtype=torch.float32, device=device),
+            torch.as_tensor(context_scaler.apply(draws.contexts[idx]), dtype=torch.float32, device=device),
+            torch.as_tensor(draws.feasible[idx], dtype=torch.float32, device=device),
+        )
+
+    seed_everything(seed)
+    module = FeasibilityModule(spec, settings.lr)
+    stopper = EarlyStopping("val/loss_f", patience=settings.patience)
+    trainer = Trainer(
+        max_epochs=settings.max_epochs,
+        seed=seed,
+        callbacks=[stopper, ProgressLog("feasibility", progress_every_seconds)],
+        logger=logger,
+        device=device,
+        log_prefix="feasibility/train_",
+    )
+    val = tensors(held)
+    result = trainer.fit(module, ShuffledBatches(tensors(train), settings.batch_size), val=val)
+    p = module.probabilities(*val[:2]).cpu().numpy()
+    train_share = float(draws.feasible[train].mean())
+    summary = {
+        "epochs": result.epochs,
+        "best_epoch": stopper.best_epoch,
+        "seconds": round(result.seconds, 3),
+        "n_draws": int(len(draws)),
+        "n_train": int(len(train)),
+        "feasible_share": round(float(draws.feasible.mean()), 4),
+        **held_out_quality(p, draws.feasible[held], train_share),
+    }
+    if logger is not None:
+        logger.log_metrics(
+            {
+                f"feasibility/{k}": summary[k]
+                for k in ("auc", "log_loss", "log_loss_constant", "ece")
+                if summary[k] is not None
+            },
+            step=0,
+        )
+    log.info(
+        "feasibility: %d draws (%.1f%% feasible), %d epochs; held-out AUC %s, log loss %.4f (a constant's %.4f)",
+        len(draws),
+        100 * summary["feasible_share"],
+        result.epochs,
+        summary["auc"],
+        summary["log_loss"],
+        summary["log_loss_constant"],
+    )
+    return module, summary
+
+
+@dataclass
+class FeasibilityScorer:
+    """P_hat ** ``power`` in planner units (actions in the action box, raw contexts), in numpy
+    for a dense net and in torch for a conv one."""
+
+    module: FeasibilityModule
+    scaler: ActionScaler
+    context_scaler: ContextScaler
+    power: float = 1.0
+    device: str = "cpu"
+
+    def __post_init__(self) -> None:
+        self.module = self.module.to(self.device).eval()
+        self.dense = DenseHead.of(self.module.net)
+
+    @torch.no_grad()
+    def many(self, contexts: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        """P_hat ** power, shape (m, n), of ``actions`` (m, n, d) at ``contexts`` (m, ...)."""
+        m, n = actions.shape[:2]
+        scaled = self.context_scaler.apply(np.asarray(contexts, dtype=np.float32))
+        unit = self.scaler.to_unit(actions).astype(np.float32)
+        if self.dense is not None:
+            logits = self.dense.many(unit, scaled.reshape(m, -1).astype(np.float32)).astype(np.float64)
+        else:
+            c = torch.as_tensor(np.ascontiguousarray(np.repeat(scaled, n, axis=0), dtype=np.float32))
+            a = torch.as_tensor(unit.reshape(m * n, -1))
+            logits = self.module.net(a.to(self.device), c.to(self.device)).squeeze(1).cpu().numpy()
+            logits = logits.astype(np.float64).reshape(m, n)
+        # P ** power = exp(-power * log(1 + exp(-logit))), without overflow for large |logit|
+        return np.exp(-self.power * np.logaddexp(0.0, -logits))
