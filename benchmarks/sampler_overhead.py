@@ -17,6 +17,9 @@ queued nodes scored with it (``--lookaheads``):
 
     python benchmarks/sampler_overhead.py <run>/checkpoints/sir.pt model=sir [--candidates 8,32] \
         [--expansions 1,4,8] [--lookaheads 0,16]
+
+A sir.pt fit with ``model.feasibility=true`` is measured with its feasibility model and without
+(the same ratio alone), each setting of the grid.
 """
 
 from __future__ import annotations
@@ -85,20 +88,18 @@ def main() -> None:
     rows = [("uniform", measure(planner, domain, instances, lambda: domain_uniform_sampler(domain)))]
     if Path(args.checkpoint).name == SIR_CHECKPOINT:
         scorer = RatioScorer.from_checkpoint(args.checkpoint)
+        feasibility = (False, True) if scorer.feasibility is not None else (False,)
         for m in (int(c) for c in args.candidates.split(",")):
             for r in (None if e == "auto" else int(e) for e in args.expansions.split(",")):
                 for ahead in (int(a) for a in args.lookaheads.split(",")):
-                    options = SIRSettings(candidates=m, expansions_per_call=r)
+                    for feasible in feasibility:
+                        options = SIRSettings(candidates=m, expansions_per_call=r, feasibility=feasible)
 
-                    def make(options=options, ahead=ahead) -> Sampler:
-                        return resampling_planning_sampler(domain, scorer, options, lookahead=ahead)
+                        def make(options=options, ahead=ahead) -> Sampler:
+                            return resampling_planning_sampler(domain, scorer, options, lookahead=ahead)
 
-                    rows.append(
-                        (
-                            f"sir, M={m}, {r or 'auto'} expansions, lookahead {ahead}",
-                            measure(planner, domain, instances, make),
-                        )
-                    )
+                        name = f"sir{'+P_hat' if feasible else ''}, M={m}, {r or 'auto'} expansions, lookahead {ahead}"
+                        rows.append((name, measure(planner, domain, instances, make)))
     else:
         generator = GeneratorSampler.from_checkpoint(args.checkpoint)
         for size in (int(b) for b in args.buffers.split(",")):
@@ -111,14 +112,14 @@ def main() -> None:
     base = rows[0][1]["expansions"] / rows[0][1]["seconds"]
     print(f"{domain.name}, policy {planner.policy}, k={planner.k}, {args.instances} instances, budget {planner.budget}")
     print(
-        f"{'sampler':36s} {'expansions/s':>12s} {'vs uniform':>10s} {'sampler share':>13s} {'solved':>6s} "
+        f"{'sampler':44s} {'expansions/s':>12s} {'vs uniform':>10s} {'sampler share':>13s} {'solved':>6s} "
         f"{'s per solved':>12s}"
     )
     for name, t in rows:
         rate = t["expansions"] / t["seconds"]
         per_solved = t["seconds"] / t["solved"] if t["solved"] else float("inf")
         print(
-            f"{name:36s} {rate:12.0f} {rate / base:10.2f} {t['sampler_seconds'] / t['seconds']:13.1%} "
+            f"{name:44s} {rate:12.0f} {rate / base:10.2f} {t['sampler_seconds'] / t['seconds']:13.1%} "
             f"{int(t['solved']):6d} {per_solved:12.3f}"
         )
 

@@ -42,6 +42,13 @@ def report_parser(description: str = DESCRIPTION) -> argparse.ArgumentParser:
         help="samples.png and anytime.png: the jobs with this many episodes (default: the most)",
     )
     parser.add_argument(
+        "--against",
+        default=None,
+        metavar="SAMPLER",
+        help="also pair each learned sampler with this one's run on the same dataset (as paired.csv names "
+        "samplers, e.g. 'sir/state model.feasibility=false'): against.csv, against_runs.csv, against.txt",
+    )
+    parser.add_argument(
         "--n-obj",
         type=int,
         default=5,
@@ -73,7 +80,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     if len(args.folders) > 1 and args.out is None:
         parser.error("--out: several folders make one report, so say where it goes")
     try:
-        written = write_report(args.folders, args.out, args.episodes, args.n_obj, episode_seed=args.episode_seed)
+        written = write_report(
+            args.folders, args.out, args.episodes, args.n_obj, episode_seed=args.episode_seed, against=args.against
+        )
     except (ReportError, CheckpointError, OutcomesError) as e:  # ExperienceError is a CheckpointError
         print(f"error: {e}", file=sys.stderr)
         return 1

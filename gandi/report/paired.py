@@ -169,12 +169,33 @@ def paired_runs(folder: Path, results: dict[str, Any], variant: str = "") -> lis
     if results["model"] == UNIFORM or not path.is_file():
         return []
     rows = read_outcomes(path)
-    learned = {o.pair_key: o for o in rows if o.sampler == results["model"]}
-    uniform = {o.pair_key: o for o in rows if o.sampler == UNIFORM}
-    keys = sorted(learned.keys() & uniform.keys())
-    if not keys:  # evaluated without uniform beside it (eval.compare_uniform=false)
+    learned = [o for o in rows if o.sampler == results["model"]]
+    return _paired(folder, results, variant, learned, [o for o in rows if o.sampler == UNIFORM])
+
+
+def paired_against(
+    folder: Path, results: dict[str, Any], variant: str, baseline_folder: Path, baseline_results: dict[str, Any]
+) -> list[PairedRun]:
+    """A learned run's pairs against another learned run's searches of the same instances with
+    the same planner streams (``gandi-report --against``): the baseline's rate takes the place of
+    uniform's. None where either run lacks trials.csv."""
+    paths = folder / TRIALS_FILE, baseline_folder / TRIALS_FILE
+    if not all(p.is_file() for p in paths):
         return []
-    a, b = [learned[k] for k in keys], [uniform[k] for k in keys]
+    learned = [o for o in read_outcomes(paths[0]) if o.sampler == results["model"]]
+    baseline = [o for o in read_outcomes(paths[1]) if o.sampler == baseline_results["model"]]
+    return _paired(folder, results, variant, learned, baseline)
+
+
+def _paired(
+    folder: Path, results: dict[str, Any], variant: str, learned: Sequence[Outcome], baseline: Sequence[Outcome]
+) -> list[PairedRun]:
+    """The searches of ``learned`` and ``baseline`` paired by instance and planner stream, in each unit."""
+    by_key = {o.pair_key: o for o in learned}, {o.pair_key: o for o in baseline}
+    keys = sorted(by_key[0].keys() & by_key[1].keys())
+    if not keys:  # evaluated without the baseline beside it (eval.compare_uniform=false)
+        return []
+    a, b = [by_key[0][k] for k in keys], [by_key[1][k] for k in keys]
     out = []
     for unit in UNITS:
         budget = None if unit == "samples" else common_budget(a, b, unit)
@@ -277,10 +298,10 @@ def paired_cells(runs: Sequence[PairedRun]) -> list[PairedCell]:
     return [PairedCell(tuple(sorted(groups[k], key=lambda r: r.dataset))) for k in keys]
 
 
-def paired_table(rows: Sequence[dict[str, Any]]) -> str:
+def paired_table(rows: Sequence[dict[str, Any]], baseline: str = UNIFORM) -> str:
     """The cells as text: a line per (domain, sampler, episodes), its three budgets side by side."""
     lines = [
-        "paired against uniform on the same instances and planner streams; mean over datasets "
+        f"paired against {baseline} on the same instances and planner streams; mean over datasets "
         "(each dataset's rate), difference [95% paired bootstrap], median ratio"
     ]
     header = ("domain", "sampler", "episodes", "datasets", *UNITS)

@@ -44,10 +44,13 @@ from gandi.report.markdown import MarkdownError, refresh_pages
 from gandi.report.paired import (
     PAIRED_COLUMNS,
     RUN_COLUMNS,
+    dataset_label,
+    paired_against,
     paired_cells,
     paired_runs,
     paired_table,
     pooled_curves,
+    sampler_label,
 )
 from gandi.report.sample_figure import pick_sample_job, samples_figure
 from gandi.report.selection_noise import selection_text
@@ -271,16 +274,35 @@ def variant_keys(jobs: Sequence[FinishedJob]) -> list[str]:
     return sorted({k for j in jobs for k in j.overrides if k.startswith("model.")})
 
 
-def write_paired(jobs: Sequence[FinishedJob], out: Path, say: Callable[[str], None]) -> list[Path]:
+def write_paired(
+    jobs: Sequence[FinishedJob], out: Path, say: Callable[[str], None], against: str | None = None
+) -> list[Path]:
     """paired.csv, paired_runs.csv and paired.txt: each learned sampler against uniform on the
     same searches, by dataset and over datasets (``gandi.report.paired``), a sampler's variants
-    told apart by their ``variant_keys``; nothing when no run kept trials.csv."""
+    told apart by their ``variant_keys``; nothing when no run kept trials.csv. With ``against``
+    (a sampler as the report names it, variant included), each other learned sampler against that
+    one's run on the same dataset instead, into against.csv, against_runs.csv and against.txt."""
     keys = variant_keys(jobs)
 
     def variant(job: FinishedJob) -> str:
         return " ".join(f"{k}={job.overrides[k]}" for k in keys if k in job.overrides)
 
-    pairs = [(pair, job) for job in jobs for pair in paired_runs(job.folder, job.results, variant(job))]
+    def label(job: FinishedJob) -> str:
+        return f"{sampler_label(job.results)} {variant(job)}".strip()
+
+    if against is None:
+        pairs = [(pair, job) for job in jobs for pair in paired_runs(job.folder, job.results, variant(job))]
+    else:
+        cell = lambda j: (j.results["domain"], j.results.get("episodes"), dataset_label(j.results))  # noqa: E731
+        baselines = {cell(j): j for j in jobs if label(j) == against}
+        if not baselines:
+            raise ReportError(f"--against: no finished run of {against!r} among {sorted({label(j) for j in jobs})}")
+        pairs = []
+        for job in jobs:
+            base = baselines.get(cell(job))
+            if job.results["model"] != "uniform" and label(job) != against and base is not None:
+                found = paired_against(job.folder, job.results, variant(job), base.folder, base.results)
+                pairs += [(pair, job) for pair in found]
     without = [j for j in jobs if j.results["model"] != "uniform" and not (j.folder / TRIALS_FILE).is_file()]
     if without:
         say(f"paired.csv: {len(without)} learned run(s) predate trials.csv; left out")
@@ -290,12 +312,13 @@ def write_paired(jobs: Sequence[FinishedJob], out: Path, say: Callable[[str], No
     per_run = [
         pair.row((job.results.get("provenance") or {}).get("commit"), run_name(job.folder)) for pair, job in pairs
     ]
-    table = paired_table(rows)
+    table = paired_table(rows, against or "uniform")
     say(table)
+    stem = "paired" if against is None else "against"
     return [
-        atomic_write_text(out / "paired.csv", csv_text(rows, PAIRED_COLUMNS)),
-        atomic_write_text(out / "paired_runs.csv", csv_text(per_run, RUN_COLUMNS)),
-        atomic_write_text(out / "paired.txt", table),
+        atomic_write_text(out / f"{stem}.csv", csv_text(rows, PAIRED_COLUMNS)),
+        atomic_write_text(out / f"{stem}_runs.csv", csv_text(per_run, RUN_COLUMNS)),
+        atomic_write_text(out / f"{stem}.txt", table),
     ]
 
 
@@ -306,6 +329,7 @@ def write_report(
     n_obj: int = 5,
     say: Callable[[str], None] = print,
     episode_seed: int | None = None,
+    against: str | None = None,
 ) -> list[Path]:
     """Write the report files into ``out`` (default: the multirun folder) and return their paths;
     the missing jobs, the summary table and notes on skipped parts go to ``say`` as they come.
@@ -330,6 +354,8 @@ def write_report(
     say(table)
     written.append(atomic_write_text(out / "summary.txt", table))
     written += write_paired(sweep.finished, out, say)
+    if against is not None:
+        written += write_paired(sweep.finished, out, say, against)
     selection = selection_text([job.results for job in sweep.finished])
     say(selection)
     written.append(atomic_write_text(out / "selection.txt", selection))

@@ -180,7 +180,9 @@ def gather_folders(folders: Sequence[str | Path]) -> Sweep:
     for folder in map(Path, folders):
         runs = [r for r in run_folders(folder) if (r / "results.json").is_file()]
         if folder.is_dir() and runs and not (folder / "multirun.yaml").is_file():
-            finished = [FinishedJob(r, {}, read_results(r / "results.json")) for r in runs]
+            # a run folder's own overrides tell its sampler's variants apart, as a sweep's do
+            given = read_job_overrides(folder) if (folder / ".hydra" / "overrides.yaml").is_file() else {}
+            finished = [FinishedJob(r, given, read_results(r / "results.json")) for r in runs]
             sweeps.append(Sweep(folder, finished, [], (), False))
         else:
             sweeps.append(gather(folder))

@@ -95,3 +95,55 @@ def test_the_model_options_set_tell_a_samplers_variants_apart(tmp_path):
     write_paired(jobs[1:3], alone, lambda text: None)
     with open(alone / "paired.csv", newline="") as f:
         assert {r["sampler"] for r in csv.DictReader(f)} == {"sir/state model.target_ess=0.9"}
+
+
+def _job_with_trials(tmp_path: Path, name: str, seed: int, solves: dict[str, set[int]], overrides: dict[str, str]):
+    """A finished sir run folder whose trials.csv holds four instances, each sampler solving ``solves[sampler]``."""
+    from gandi.plan.outcomes import rows_text
+    from gandi.report.sweep_results import FinishedJob
+
+    folder = tmp_path / name / f"seed{seed}"
+    folder.mkdir(parents=True)
+    rows = []
+    for sampler, solved_ones in solves.items():
+        for n in range(4):
+            solved = n in solved_ones
+            rows.append(
+                {"sampler": sampler, "run_seed": seed, "instance": n, "repeat": 0, "success": int(solved),
+                 "sampled_actions": 10, "checks": 5, "seconds": 0.1, "expansions": 3,
+                 "needed_samples": 9 if solved else None, "needed_checks": 4 if solved else None}
+            )  # fmt: skip
+    (folder / "trials.csv").write_text(rows_text(rows))
+    results = {"domain": "bin_packing", "model": "sir", "episodes": 20, "context": "state",
+               "experience": {"seed_start": seed * 10_000}}  # fmt: skip
+    return FinishedJob(folder, {"model": "sir", **overrides, "train.seeds": f"[{seed}]"}, results)
+
+
+def test_against_pairs_each_sampler_with_another_samplers_run_on_the_same_dataset(tmp_path):
+    import csv
+
+    from gandi.report.sweep_report import write_paired
+    from gandi.report.sweep_results import ReportError
+
+    uniform = {1, 3}
+    jobs = [
+        _job_with_trials(tmp_path, f"{i}_sir", seed, {"sir": solves, "uniform": uniform}, {"model.feasibility": flag})
+        for i, (flag, seed, solves) in enumerate(
+            [("false", 10, {0, 1}), ("true", 10, {0, 1, 2, 3}), ("false", 11, {0}), ("true", 11, {0, 1, 2})]
+        )
+    ]
+    write_paired(jobs, tmp_path, lambda text: None, against="sir/state model.feasibility=false")
+    with open(tmp_path / "against.csv", newline="") as f:
+        cells = {(r["sampler"], r["unit"]): r for r in csv.DictReader(f)}
+    assert {s for s, _ in cells} == {"sir/state model.feasibility=true"}  # the baseline is not paired with itself
+    row = cells["sir/state model.feasibility=true", "samples"]
+    assert (row["datasets"], row["pairs"], row["rates"], row["uniform_rates"]) == ("2", "8", "1.00 0.75", "0.50 0.25")
+    assert row["difference"] == "0.5"
+    with open(tmp_path / "against_runs.csv", newline="") as f:
+        per_run = [r for r in csv.DictReader(f) if r["unit"] == "samples"]
+    assert sorted((r["dataset"], r["wins"], r["losses"]) for r in per_run) == [
+        ("100000", "2", "0"),
+        ("110000", "2", "0"),
+    ]
+    with pytest.raises(ReportError, match="--against: no finished run of 'gan'"):
+        write_paired(jobs, tmp_path, lambda text: None, against="gan")

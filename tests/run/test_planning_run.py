@@ -62,3 +62,46 @@ def test_uniform_mix_runs_and_is_recorded_with_the_coverage(tmp_path, compose_cf
     assert r["uniform_mix"] == 0.5 and 0 < r["feasible_share"] <= 1
     assert r["feasible_share_by_depth"]["0"] > 0 and set(r["feasible_share_by_depth"]) >= {"0", "1"}
     assert r["failed_budget_infeasible"] is None or 0 <= r["failed_budget_infeasible"] <= 1
+
+
+def test_sir_with_the_feasibility_model_learns_from_every_draw_and_an_old_cache_is_refused(compose_cfg, tmp_path):
+    import hashlib
+
+    import pytest
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    from gandi.core.errors import ConfigError
+    from gandi.plan.experience import Episode
+
+    cache = tmp_path / "cache"
+    args = [
+        f"collect.cache_dir={cache}",
+        "domain=bin_packing",
+        "model=sir",
+        "model.feasibility=true",
+        "train.episodes=3",
+        "eval.repetitions=4",
+        "model.importance.max_epochs=50",
+        "planner.budget.max_samples=300",
+        "eval.compare_uniform=false",
+    ]
+    r = run(compose_cfg(*args), tmp_path / "run")
+    fit = r["training"]["feasibility"]
+    assert r["experience"]["n_draws"] == fit["n_draws"] > r["training"]["n_on_target"] + r["training"]["n_off_target"]
+    assert 0.5 < fit["auc"] <= 1 and fit["log_loss"] < fit["log_loss_constant"]
+    acc = EventAccumulator(str(tmp_path / "run" / "tb"), size_guidance={"scalars": 0})
+    acc.Reload()
+    assert {"feasibility/auc", "feasibility/log_loss", "val/loss_f"} <= set(acc.Tags()["scalars"])
+    assert acc.Scalars("feasibility/auc")[0].value == pytest.approx(fit["auc"], abs=1e-4)
+
+    manifest_path = Path(r["experience"]["cache"]) / "manifest.json"  # the cache as it was before the draws
+    manifest = json.loads(manifest_path.read_text())
+    for entry in manifest["episodes"]:
+        path = manifest_path.parent / entry["file"]
+        episode = Episode.from_file(path)
+        episode.draws = None
+        path.write_bytes(episode.to_bytes())
+        entry["sha256"] = hashlib.sha256(path.read_bytes()).hexdigest()
+    manifest_path.write_text(json.dumps(manifest))
+    with pytest.raises(ConfigError, match=rf"model.feasibility: .* cache {manifest_path.parent} .* recollect it"):
+        run(compose_cfg(*args), tmp_path / "again")
