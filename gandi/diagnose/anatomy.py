@@ -1,15 +1,16 @@
 """What the diagnostics count: where a search tree's samples went (``TreeAnatomy``), what each
-sampler's draws are at the rollout states of each depth (``DepthCounts``), and success by budget."""
+sampler's draws are at the rollout states of each depth (``DepthCounts``), how a learned scorer
+ranks uniform's draws there (``Ranking``), and success by budget."""
 
 from __future__ import annotations
 
-from collections.abc import Iterable
-from dataclasses import asdict, dataclass
+from collections.abc import Callable, Iterable
+from dataclasses import asdict, dataclass, field
 from typing import Any, cast
 
 import numpy as np
 
-from gandi.core.stats import wilson_interval
+from gandi.core.stats import auc, wilson_interval
 from gandi.plan.samplers import Sampler
 from gandi.plan.search import SearchResult
 from gandi.plan.solvability import SolvabilityOracle
@@ -34,6 +35,54 @@ class DepthCounts:
             "dead_end_fraction": _share(self.dead_ends, self.classified),
             "no_progress_fraction": _share(self.no_progress, self.feasible),
         }
+
+
+Scores = Callable[[np.ndarray, np.ndarray], dict[str, np.ndarray]]  # (context, actions) -> name -> score per action
+
+
+@dataclass
+class Ranking:
+    """A learned scorer's scores (``Scores``: sir's w_hat, and with a feasibility model P_hat and
+    their product) of uniform's draws at the rollout states, with what the draws turned out to
+    be: feasible or not, and for the feasible ones judged, live or a dead end."""
+
+    depths: list[int] = field(default_factory=list)
+    scores: list[dict[str, np.ndarray]] = field(default_factory=list)
+    feasible: list[np.ndarray] = field(default_factory=list)
+    live: list[np.ndarray] = field(default_factory=list)  # 1 live, 0 dead end, nan not judged
+
+    def add(self, depth: int, scores: dict[str, np.ndarray], feasible: list[bool], verdicts: list[bool]) -> None:
+        flags = np.asarray(feasible, bool)
+        live = np.full(len(flags), np.nan)
+        live[np.flatnonzero(flags)[: len(verdicts)]] = verdicts
+        self.depths.append(depth)
+        self.scores.append(scores)
+        self.feasible.append(flags)
+        self.live.append(live)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Per score, the AUC of ranking feasible draws above infeasible ones and live ones above
+        dead ends (among the judged), pooled over the states and by depth."""
+        if not self.scores:
+            return {}
+        depths = np.repeat(self.depths, [len(f) for f in self.feasible])
+        feasible, live = np.concatenate(self.feasible), np.concatenate(self.live)
+        judged = ~np.isnan(live)
+        out: dict[str, Any] = {"draws": int(len(feasible)), "judged": int(judged.sum())}
+        for name in self.scores[0]:
+            score = np.concatenate([s[name] for s in self.scores])
+            by_depth = [depths == d for d in range(int(depths.max()) + 1)]
+            out[name] = {
+                "feasible_auc": _rounded(auc(score, feasible)),
+                "live_auc": _rounded(auc(score[judged], live[judged] == 1)),
+                "feasible_auc_by_depth": [_rounded(auc(score[d], feasible[d])) for d in by_depth],
+                "live_auc_by_depth": [_rounded(auc(score[d & judged], live[d & judged] == 1)) for d in by_depth],
+            }
+        return out
+
+
+def _rounded(value: float | None) -> float | None:
+    return None if value is None else round(value, 4)
 
 
 @dataclass
@@ -120,8 +169,11 @@ def rollout_depths(
     classify_per_state: int,
     rngs: dict[str, np.random.Generator],
     counts: dict[str, list[DepthCounts]],
+    rank: Scores | None = None,
+    ranking: Ranking | None = None,
 ) -> None:
-    """One uniform rollout through live states; at each, every sampler's draws are judged.
+    """One uniform rollout through live states; at each, every sampler's draws are judged, and
+    with ``rank`` uniform's draws are scored into ``ranking``.
 
     Each sampler draws from its own rng, and the rollout steps with uniform's, so the uniform
     numbers are the same whether or not a learned sampler is measured beside it."""
@@ -136,7 +188,8 @@ def rollout_depths(
             c = _at_depth(counts[name], depth)
             c.states += 1
             actions = sampler.sample(context, draws_per_state, rngs[name])
-            feasible = [t.state for t in domain.step_many(instance, state, actions) if t.feasible]
+            transitions = domain.step_many(instance, state, actions)
+            feasible = [t.state for t in transitions if t.feasible]
             c.draws += len(actions)
             c.feasible += len(feasible)
             c.no_progress += sum(domain.heuristic(instance, s) == h for s in feasible)
@@ -146,6 +199,8 @@ def rollout_depths(
             c.dead_ends += sum(not v for v in verdicts)
             if name == "uniform":
                 next_states = [s for s, v in zip(judged, verdicts) if v]
+                if rank is not None and ranking is not None:
+                    ranking.add(depth, rank(context, actions), [t.feasible for t in transitions], verdicts)
         if not next_states:
             return
         state = next_states[int(rngs["uniform"].integers(len(next_states)))]

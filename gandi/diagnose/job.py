@@ -3,25 +3,29 @@ checked against the domain, the measurements, then diagnostics.json, its figure 
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from omegaconf import DictConfig
 
 from gandi.config.settings import RunSettings
 from gandi.core.errors import CheckpointError, ConfigError
 from gandi.core.io import atomic_write_json
+from gandi.diagnose.anatomy import Scores
 from gandi.diagnose.measure import measure
 from gandi.diagnose.settings import DiagnoseSettings, diagnose_settings
 from gandi.diagnose.table import format_table
 from gandi.evaluate.trials import TrialSetup
 from gandi.learn.checkpoint import UnreadableCheckpoint
 from gandi.learn.registry import model_spec
+from gandi.learn.resampling import RatioScorer
 from gandi.plan.domains import make_planning_domain
 from gandi.plan.instances import InstanceStore
-from gandi.plan.samplers import Sampler
+from gandi.plan.samplers import Sampler, learned_actions
 from gandi.report.diagnose_figure import diagnostics_figure
 from gandi.report.sweep_report import save_figure
 from gandi.run.planning import instance_dir
@@ -35,6 +39,7 @@ def diagnose(run: RunSettings, settings: DiagnoseSettings) -> dict[str, Any]:
     ``settings.checkpoint``) learned sampler."""
     domain = make_planning_domain(run.domain)
     learned: dict[str, Callable[[], Sampler]] = {}
+    rank: Scores | None = None
     if settings.checkpoint is not None:
         model = model_spec(run.model)
         try:
@@ -43,14 +48,34 @@ def diagnose(run: RunSettings, settings: DiagnoseSettings) -> dict[str, Any]:
             raise CheckpointError(f"diagnose.checkpoint: not a readable checkpoint ({e.reason}) (got {e.path})") from e
         except CheckpointError as e:
             raise CheckpointError(f"diagnose.checkpoint: {e}") from e
-        check_checkpoint_fits(settings.checkpoint, loaded, domain, model.fitted_width(domain, run.learn.options))
+        width = model.fitted_width(domain, run.learn.options)
+        check_checkpoint_fits(settings.checkpoint, loaded, domain, width)
         setup = TrialSetup.for_run(run, run.planned, None)
         learned[run.model] = lambda: model.plan_with(domain, loaded, setup)
-    out = measure(domain, InstanceStore(domain, instance_dir(run)).get, run.planned, settings, learned, run.seed)
+        if isinstance(loaded, RatioScorer):
+            rank = ratio_ranking(loaded, run.learn.options, lambda a: learned_actions(domain, a)[:, slice(None, width)])
+    instances = InstanceStore(domain, instance_dir(run)).get
+    out = measure(domain, instances, run.planned, settings, learned, run.seed, rank)
     out["domain"] = domain.name
     if settings.checkpoint is not None:
         out["learned"]["checkpoint"] = settings.checkpoint
     return out
+
+
+def ratio_ranking(scorer: RatioScorer, options: Any, columns: Callable[[np.ndarray], np.ndarray]) -> Scores:
+    """sir's scores of uninformed draws (their ``columns`` the scorer takes): w_hat, and where the
+    checkpoint holds a feasibility model P_hat and w_hat * P_hat ** ``model.feasibility_power``."""
+    power = getattr(options, "feasibility_power", 1.0)
+
+    def scores(context: np.ndarray, actions: np.ndarray) -> dict[str, np.ndarray]:
+        c, a = np.asarray(context)[None], columns(np.asarray(actions))[None]
+        w = scorer.ratio_many(c, a)[0]
+        if scorer.feasibility is None:
+            return {"ratio": w}
+        p = dataclasses.replace(scorer.feasibility, power=1.0).many(c, a)[0]
+        return {"ratio": w, "feasibility": p, "product": w * p**power}
+
+    return scores
 
 
 def check_checkpoint_fits(path: str, loaded: Any, domain: PlanningDomain, action_columns: int | None) -> None:

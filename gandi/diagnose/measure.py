@@ -10,7 +10,15 @@ from collections.abc import Callable
 from typing import Any
 
 from gandi.core.rng import Streams
-from gandi.diagnose.anatomy import DepthCounts, TreeAnatomy, add_failed_tree, rollout_depths, success_by_budget
+from gandi.diagnose.anatomy import (
+    DepthCounts,
+    Ranking,
+    Scores,
+    TreeAnatomy,
+    add_failed_tree,
+    rollout_depths,
+    success_by_budget,
+)
 from gandi.diagnose.settings import DiagnoseSettings, solver_settings
 from gandi.plan.samplers import Sampler, domain_uniform_sampler
 from gandi.plan.search import Budget, PlannerSettings
@@ -37,7 +45,7 @@ class Measurement:
     """The counts of the uniform sampler and at most one learned one, over the instances added.
 
     ``learned`` maps at most one sampler name to a maker of fresh samplers (a fresh buffer per
-    search, as in evaluation)."""
+    search, as in evaluation); ``rank`` scores uniform's draws at the rollout states (``Ranking``)."""
 
     def __init__(
         self,
@@ -46,6 +54,7 @@ class Measurement:
         settings: DiagnoseSettings,
         learned: dict[str, Callable[[], Sampler]],
         run_seed: int,
+        rank: Scores | None = None,
     ):
         if len(learned) > 1:
             raise ValueError("measure takes at most one learned sampler")
@@ -61,6 +70,7 @@ class Measurement:
         self.anatomy = {name: TreeAnatomy() for name in self.fresh}
         self.samples_to_goal: list[int | None] = []
         self.longest = planner.with_budget(Budget(max_samples=settings.budgets[-1]))
+        self.rank, self.ranking = rank, Ranking()
 
     def add(self, seed: int, instance: Any) -> None:
         """Measure one instance: each sampler's search at the planner's budget, uniform's at the
@@ -88,6 +98,8 @@ class Measurement:
             s.classify_per_state,
             rngs,
             self.by_depth,
+            self.rank,
+            self.ranking,
         )
 
     def results(self) -> dict[str, Any]:
@@ -127,6 +139,8 @@ class Measurement:
         }
         for name in self.learned:
             out["learned"] = {"model": name, **self.anatomy[name].to_dict()}
+        if self.rank is not None:
+            out["ranking"] = self.ranking.to_dict()
         return out
 
 
@@ -137,10 +151,11 @@ def measure(
     settings: DiagnoseSettings,
     learned: dict[str, Callable[[], Sampler]],
     run_seed: int,
+    rank: Scores | None = None,
 ) -> dict[str, Any]:
     """The measurements on ``settings.instances`` instances from ``settings.seed_start``
     (``Measurement``), logging progress after each."""
-    measurement = Measurement(domain, planner, settings, learned, run_seed)
+    measurement = Measurement(domain, planner, settings, learned, run_seed, rank)
     t0 = time.perf_counter()
     for i, seed in enumerate(range(settings.seed_start, settings.seed_start + settings.instances)):
         measurement.add(seed, make_instance(seed))

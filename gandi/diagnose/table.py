@@ -52,6 +52,16 @@ def format_table(out: dict[str, Any]) -> str:
             f"budget {pct(ln['failed_budget_below_dead_ends'])} at dead ends, "
             f"{pct(ln['failed_budget_infeasible_at_live'])} infeasible at live states"
         )
+    ranking = out.get("ranking") or {}
+    scores = [name for name in ranking if isinstance(ranking[name], dict)]
+    if scores:
+        lines.append(
+            f"ranking of uniform's {ranking['draws']} draws at the rollout states (AUC): "
+            + "; ".join(
+                f"{name} feasible {_fmt(ranking[name]['feasible_auc'])}, live {_fmt(ranking[name]['live_auc'])}"
+                for name in scores
+            )
+        )
     return "\n".join(lines)
 
 

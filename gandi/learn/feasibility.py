@@ -21,6 +21,7 @@ import torch
 import torch.nn.functional as F
 
 from gandi.core.errors import ConfigError
+from gandi.core.stats import auc
 from gandi.learn.callbacks import EarlyStopping, ProgressLog
 from gandi.learn.logger import TensorBoardLogger
 from gandi.learn.nets import ConditionalNet
@@ -64,20 +65,6 @@ class FeasibilityModule(TrainModule):
     @torch.no_grad()
     def probabilities(self, actions: torch.Tensor, contexts: torch.Tensor) -> torch.Tensor:
         return torch.sigmoid(self.net(actions, contexts).squeeze(1))
-
-
-def auc(scores: np.ndarray, labels: np.ndarray) -> float | None:
-    """The area under the ROC curve (ties count one half), or None when one class is missing."""
-    labels = np.asarray(labels, bool)
-    n_pos, n_neg = int(labels.sum()), int((~labels).sum())
-    if n_pos == 0 or n_neg == 0:
-        return None
-    order = np.argsort(scores, kind="stable")
-    ranks = np.empty(len(scores))
-    sorted_scores = np.asarray(scores)[order]
-    _, first, counts = np.unique(sorted_scores, return_index=True, return_counts=True)
-    ranks[order] = np.repeat(first + (counts + 1) / 2.0, counts)  # average 1-based ranks of ties
-    return float((ranks[labels].sum() - n_pos * (n_pos + 1) / 2.0) / (n_pos * n_neg))
 
 
 def log_loss(p: np.ndarray, labels: np.ndarray) -> float:

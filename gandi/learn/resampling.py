@@ -155,10 +155,11 @@ class RatioScorer:
             raise ValueError(
                 f"contexts have shape {contexts.shape[1:]}, expected {self.context_shape} (domain.context_shape)"
             )
-        w = self._ratio_many(contexts, actions)
+        w = self.ratio_many(contexts, actions)
         return w if self.feasibility is None else w * self.feasibility.many(contexts, actions)
 
-    def _ratio_many(self, contexts: np.ndarray, actions: np.ndarray) -> np.ndarray:
+    def ratio_many(self, contexts: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        """w_hat alone (clipped at 0), shape (m, n), without the feasibility model."""
         m, n = actions.shape[:2]
         scaled = self.context_scaler.apply(contexts)
         if self.dense is not None:

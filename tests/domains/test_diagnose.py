@@ -264,3 +264,22 @@ def test_the_cli_diagnoses_stow_and_reconfiguration_with_the_dead_end_keys(tmp_p
     assert out["domain"] == domain and out["uniform_instances"] == 1
     assert [r["max_samples"] for r in out["uniform_success_by_budget"]] == [30, 60]
     assert 1 <= len(out["no_progress_by_depth"]["uniform"]) <= 2
+
+
+def test_the_ranking_gives_each_scores_auc_for_feasible_and_for_live_draws():
+    from gandi.diagnose.anatomy import Ranking
+
+    class AvoidsTraps:  # scores the action itself: the higher, the further from a trap
+        def __call__(self, context, actions):
+            return {"perfect": actions[:, 0], "flat": np.ones(len(actions))}
+
+    planner = PlannerSettings("dfs", 3, True, 1.0, Budget(max_samples=200))
+    out = measure(DOMAIN, DOMAIN.instance, planner, _settings(instances=5), {}, run_seed=0, rank=AvoidsTraps())
+    ranking = out["ranking"]
+    assert ranking["judged"] > 50 and ranking["perfect"]["live_auc"] == 1.0 and ranking["flat"]["live_auc"] == 0.5
+    assert ranking["perfect"]["feasible_auc"] is None  # every action is feasible at a live state here
+    assert len(ranking["perfect"]["live_auc_by_depth"]) == len(out["by_depth"]["uniform"])
+    assert "perfect feasible –, live 1.00" in format_table(out)
+    rows = Ranking()
+    rows.add(0, {"p": np.array([0.9, 0.1, 0.8, 0.2])}, [True, False, True, False], [True])  # the second feasible not judged
+    assert rows.to_dict()["p"]["feasible_auc"] == 1.0 and rows.to_dict()["judged"] == 1

@@ -10,7 +10,8 @@ import torch
 from helpers.line_domain import LineDomain
 
 from gandi.core.errors import CheckpointError, ConfigError
-from gandi.learn.feasibility import FeasibilityScorer, auc, calibration, fit_feasibility, split_episodes
+from gandi.core.stats import auc
+from gandi.learn.feasibility import FeasibilityScorer, calibration, fit_feasibility, split_episodes
 from gandi.learn.importance import fit_ratio
 from gandi.learn.options import ArchSettings, FeasibilitySettings, RatioSettings, SIRSettings
 from gandi.learn.resampling import RatioScorer, sir_sampler

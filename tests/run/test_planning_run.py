@@ -94,6 +94,17 @@ def test_sir_with_the_feasibility_model_learns_from_every_draw_and_an_old_cache_
     assert {"feasibility/auc", "feasibility/log_loss", "val/loss_f"} <= set(acc.Tags()["scalars"])
     assert acc.Scalars("feasibility/auc")[0].value == pytest.approx(fit["auc"], abs=1e-4)
 
+    from gandi.diagnose.job import run as diagnose
+
+    checkpoint = tmp_path / "run" / "checkpoints" / "sir.pt"
+    diagnosed = diagnose(
+        compose_cfg(*args, f"diagnose.checkpoint={checkpoint}", "diagnose.instances=2", "diagnose.max_depth=3"),
+        tmp_path / "diagnose",
+    )
+    ranking = diagnosed["ranking"]  # the feasibility model's ranking at the rollout states, beside the ratio's
+    assert set(ranking) == {"draws", "judged", "ratio", "feasibility", "product"} and 0 < ranking["draws"] <= 2 * 3 * 30
+    assert ranking["feasibility"]["feasible_auc"] > 0.6, ranking
+
     manifest_path = Path(r["experience"]["cache"]) / "manifest.json"  # the cache as it was before the draws
     manifest = json.loads(manifest_path.read_text())
     for entry in manifest["episodes"]:
