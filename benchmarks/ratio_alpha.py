@@ -103,7 +103,7 @@ def main() -> None:
     scaler = ActionScaler(domain.action_low, domain.action_high)
     for n in (int(e) for e in args.episodes.split(",")):
         episodes, _ = collect_experience(run, domain, n)
-        data = labelled_actions(episodes, lambda actions: learned_actions(domain, actions))
+        data = labelled_actions(episodes, lambda contexts, actions: learned_actions(domain, actions))
         context_scaler = ContextScaler.fit(np.concatenate([data.on_contexts, data.off_contexts]))
         on = training_tensors(data.on_actions, data.on_contexts, scaler, context_scaler)
         off = training_tensors(data.off_actions, data.off_contexts, scaler, context_scaler)

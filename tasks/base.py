@@ -76,6 +76,12 @@ class PlanningDomain(Protocol):
     def complete(self, instance: Any, state: Any) -> Any | None:
         """A fast completion to a goal state, or None (``DomainBase.complete``)."""
 
+    def choice_view(self, contexts: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        """A relational view of whole actions, the discrete choice included (``DomainBase.choice_view``)."""
+
+    def choice_view_box(self) -> tuple[np.ndarray, np.ndarray]:
+        """The box the rows of ``choice_view`` lie in (``DomainBase.choice_view``)."""
+
 
 class DomainBase:
     """The optional features of a planning domain, with their defaults. Planning domains inherit
@@ -109,6 +115,18 @@ class DomainBase:
         made so far, those inside the domain's samplers included; the planner charges a search
         what it grows by. The default domain has none to count."""
         return 0
+
+    def choice_view(self, contexts: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        """What a scorer of whole actions (sir with ``model.score_choice``) takes of ``actions``
+        (n, d) at ``contexts`` (n, ...): rows (n, w) relating the discrete choice to the context
+        (reconfiguration: the chosen obstacle and the placement in the target's frame), inside
+        ``choice_view_box()``. The default declares none: the choice is then scored one-hot
+        beside the continuous columns (``gandi.plan.views``)."""
+        raise NotImplementedError(f"{type(self).__name__} declares no choice view")
+
+    def choice_view_box(self) -> tuple[np.ndarray, np.ndarray]:
+        """(low, high) of ``choice_view``'s rows."""
+        raise NotImplementedError(f"{type(self).__name__} declares no choice view")
 
 
 def offers(domain: object, feature: str) -> bool:

@@ -531,6 +531,18 @@ class Reconfiguration(ShelfDomain):
     def omega(self, instance: ReconfigurationInstance) -> np.ndarray:
         return np.array(list(instance.obstacles) + [instance.target], dtype=float).ravel()
 
+    def choice_view(self, contexts: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        """The moved obstacle where it stands and its placement, both relative to the target:
+        (n, 4) rows of actions (n, 3) at contexts (n, N_OBSTACLES + 1, 2) (``context``)."""
+        contexts, actions = np.asarray(contexts, float), np.asarray(actions, float)
+        target = contexts[:, -1]
+        moved = contexts[np.arange(len(actions)), self._choices(actions[:, 0])]
+        return np.concatenate([moved - target, actions[:, 1:] - target], axis=1)
+
+    def choice_view_box(self) -> tuple[np.ndarray, np.ndarray]:
+        span = REGION_HIGH - REGION_LOW  # two points of the region differ by at most this
+        return np.concatenate([-span, -span]), np.concatenate([span, span])
+
     def complete(self, instance: ReconfigurationInstance, state: State) -> State | None:
         """The goal state ``hill_climb`` reaches from ``state``, or None (no proof of a dead end)."""
         climbed = hill_climb(self, instance, tuple(state))

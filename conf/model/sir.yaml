@@ -31,3 +31,5 @@ target_ess: null         # set tau at fit time so the ratio's mean effective sha
 feasibility: false       # true: weigh candidates by w_hat * P_hat(feasible) ** feasibility_power, P_hat a classifier
                          #   fit on every draw of the experience's searches, the refused ones included (gandi/learn/feasibility.py)
 feasibility_power: 1.0   # the exponent of P_hat; 1: the product, the on-target density among the uninformed draws
+score_choice: false      # true: score the whole action, its discrete choice included (reconfiguration: which obstacle
+                         #   moves), by the domain's relational view of it or the choice one-hot (gandi/plan/views.py)

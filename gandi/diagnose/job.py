@@ -25,7 +25,7 @@ from gandi.learn.registry import model_spec
 from gandi.learn.resampling import RatioScorer
 from gandi.plan.domains import make_planning_domain
 from gandi.plan.instances import InstanceStore
-from gandi.plan.samplers import Sampler, learned_actions
+from gandi.plan.samplers import Sampler
 from gandi.report.diagnose_figure import diagnostics_figure
 from gandi.report.sweep_report import save_figure
 from gandi.run.planning import instance_dir
@@ -48,12 +48,12 @@ def diagnose(run: RunSettings, settings: DiagnoseSettings) -> dict[str, Any]:
             raise CheckpointError(f"diagnose.checkpoint: not a readable checkpoint ({e.reason}) (got {e.path})") from e
         except CheckpointError as e:
             raise CheckpointError(f"diagnose.checkpoint: {e}") from e
-        width = model.fitted_width(domain, run.learn.options)
-        check_checkpoint_fits(settings.checkpoint, loaded, domain, width)
+        view = model.view(domain, run.learn.options)
+        check_checkpoint_fits(settings.checkpoint, loaded, domain, view.width)
         setup = TrialSetup.for_run(run, run.planned, None)
         learned[run.model] = lambda: model.plan_with(domain, loaded, setup)
         if isinstance(loaded, RatioScorer):
-            rank = ratio_ranking(loaded, run.learn.options, lambda a: learned_actions(domain, a)[:, slice(None, width)])
+            rank = ratio_ranking(loaded, run.learn.options, view.at)
     instances = InstanceStore(domain, instance_dir(run)).get
     out = measure(domain, instances, run.planned, settings, learned, run.seed, rank)
     out["domain"] = domain.name
@@ -62,13 +62,14 @@ def diagnose(run: RunSettings, settings: DiagnoseSettings) -> dict[str, Any]:
     return out
 
 
-def ratio_ranking(scorer: RatioScorer, options: Any, columns: Callable[[np.ndarray], np.ndarray]) -> Scores:
-    """sir's scores of uninformed draws (their ``columns`` the scorer takes): w_hat, and where the
-    checkpoint holds a feasibility model P_hat and w_hat * P_hat ** ``model.feasibility_power``."""
+def ratio_ranking(scorer: RatioScorer, options: Any, columns: Callable[[np.ndarray, np.ndarray], np.ndarray]) -> Scores:
+    """sir's scores of uninformed draws (``columns``: what the scorer takes of them at a context):
+    w_hat, and where the checkpoint holds a feasibility model P_hat and w_hat * P_hat **
+    ``model.feasibility_power``."""
     power = getattr(options, "feasibility_power", 1.0)
 
     def scores(context: np.ndarray, actions: np.ndarray) -> dict[str, np.ndarray]:
-        c, a = np.asarray(context)[None], columns(np.asarray(actions))[None]
+        c, a = np.asarray(context)[None], columns(context, np.asarray(actions))[None]
         w = scorer.ratio_many(c, a)[0]
         if scorer.feasibility is None:
             return {"ratio": w}
@@ -78,11 +79,11 @@ def ratio_ranking(scorer: RatioScorer, options: Any, columns: Callable[[np.ndarr
     return scores
 
 
-def check_checkpoint_fits(path: str, loaded: Any, domain: PlanningDomain, action_columns: int | None) -> None:
+def check_checkpoint_fits(path: str, loaded: Any, domain: PlanningDomain, action_columns: int) -> None:
     """Refuse a sampler checkpoint made for other contexts or actions than ``domain``'s (a toy
     checkpoint on bin packing, an omega-context one on state contexts)."""
     got = (tuple(loaded.context_shape), int(loaded.scaler.dim))
-    want = (tuple(domain.context_shape), len(domain.action_low) if action_columns is None else action_columns)
+    want = (tuple(domain.context_shape), action_columns)
     if got != want:
         raise CheckpointError(
             f"diagnose.checkpoint: made for contexts of shape {got[0]} and {got[1]} action columns, where "

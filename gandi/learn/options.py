@@ -224,10 +224,12 @@ class SIRSettings(ModelOptions):
     # the experience's searches (gandi.learn.feasibility)
     feasibility: bool = declared(False, added=Added(since="2026-12-22", absent=False))
     feasibility_power: float = declared(1.0, added=Added(since="2026-12-22", absent=1.0), range=at_least(0))
+    # score the whole action, its discrete choice included (gandi.plan.views), not the continuous columns only
+    score_choice: bool = declared(False, added=Added(since="2026-12-22", absent=False))
 
     def __post_init__(self) -> None:
         check(self, "model")
-        for key in ("staged", "feasibility"):
+        for key in ("staged", "feasibility", "score_choice"):
             if not isinstance(getattr(self, key), bool):
                 raise ConfigError(f"model.{key}: must be true or false (got {getattr(self, key)!r})")
         if self.generator is not None and not Path(self.generator).is_file():

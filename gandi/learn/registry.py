@@ -29,12 +29,13 @@ from gandi.learn.generator import GeneratorSampler, buffered_planning_sampler
 from gandi.learn.module_fit import TrainModuleFit
 from gandi.learn.options import CVAESettings, SIRSettings
 from gandi.learn.ratio_fit import RatioFit
-from gandi.learn.resampling import RatioScorer, fitted_width, resampling_planning_sampler
+from gandi.learn.resampling import RatioScorer, resampling_planning_sampler, scored_view
 from gandi.learn.settings import LearnSettings
 from gandi.learn.training_data import TargetBuilder, bootstrap, on_target, pool, ratio_only
 from gandi.learn.training_job import FitStrategy
 from gandi.learn.weighted_gan import weighted_gan_module, weighted_pool
 from gandi.plan.search import Sampler
+from gandi.plan.views import ActionView, learned_view
 
 
 def gan_module(settings: LearnSettings, action_dim: int, context_shape: tuple[int, ...]) -> GANModule:
@@ -87,8 +88,8 @@ class ModelSpec:
     fit: FitStrategy = TrainModuleFit(gan_module)  # how its targets become its sampler
     # parses the model group's own keys into its settings (``LearnSettings.options``), raising ConfigError on a bad one
     options: Callable[[Mapping[str, Any]], Any] | None = None
-    # (domain, model options) -> how many leading action columns it fits (None: all of them)
-    fitted_width: Callable[[Any, Any], int | None] = lambda domain, options: None
+    # (domain, model options) -> what it learns of an action (default: the continuous columns)
+    view: Callable[[Any, Any], ActionView] = lambda domain, options: learned_view(domain)
 
     @property
     def checkpoint(self) -> str | None:
@@ -122,7 +123,7 @@ MODELS: dict[str, ModelSpec] = {
             plan_with=sir_planning_sampler,
             fit=RatioFit(),
             options=SIRSettings.from_options,
-            fitted_width=fitted_width,
+            view=scored_view,
         ),
     )
 }

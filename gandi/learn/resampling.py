@@ -39,8 +39,9 @@ from gandi.learn.importance import RatioModule
 from gandi.learn.numpy_head import DenseHead
 from gandi.learn.options import NetSpec, SIRSettings
 from gandi.plan.data import ActionScaler, ContextScaler, scalers_from_meta
-from gandi.plan.samplers import UniformMix, context_key, domain_uniform_sampler, learned_actions, planning_sampler
+from gandi.plan.samplers import UniformMix, context_key, domain_uniform_sampler, planning_sampler
 from gandi.plan.search import Sampler
+from gandi.plan.views import ActionView, learned_view, whole_action_view
 from gandi_tasks.base import PlanningDomain
 
 SIR_FORMAT = "gandi.sir/1"  # the ratio net with the action box and context scaling it scores in
@@ -67,11 +68,14 @@ def staged_proposal(uninformed: Sampler, domain: PlanningDomain, settings: SIRSe
     return uninformed if isinstance(uninformed, StagedSampler) else None
 
 
-def fitted_width(domain: PlanningDomain, settings: SIRSettings | None) -> int | None:
-    """How many leading action columns sir's ratio is fit on: the first stage's when staged,
-    else None (all the columns learned samplers model)."""
-    staged = staged_proposal(domain_uniform_sampler(domain), domain, settings or SIRSettings())
-    return None if staged is None else int(staged.first_stage_dim)
+def scored_view(domain: PlanningDomain, settings: SIRSettings | None) -> ActionView:
+    """What sir's ratio is fit on and scores: with ``model.score_choice`` the whole action
+    (``whole_action_view``); else the continuous columns, only the first stage's when staged."""
+    settings = settings or SIRSettings()
+    if settings.score_choice:
+        return whole_action_view(domain)
+    staged = staged_proposal(domain_uniform_sampler(domain), domain, settings)
+    return learned_view(domain, None if staged is None else int(staged.first_stage_dim))
 
 
 class RatioScorer:
@@ -229,17 +233,17 @@ def pick_rows(
 class ResamplingSampler:
     """k of ``candidates`` x k draws of ``proposal``, chosen by ``scorer`` (see the module docstring).
 
-    ``columns`` maps the proposal's actions to what the scorer takes (a domain's leading
-    discrete choice dropped). ``fallbacks`` counts the expansions whose candidates' weights were
-    all zero or not finite (when they were scored), which get their first k candidates
-    (uninformed draws)."""
+    ``columns`` maps the proposal's actions at a context to what the scorer takes
+    (``gandi.plan.views.ActionView.at``: by default a domain's leading discrete choice dropped).
+    ``fallbacks`` counts the expansions whose candidates' weights were all zero or not finite
+    (when they were scored), which get their first k candidates (uninformed draws)."""
 
     def __init__(
         self,
         proposal: Sampler,
         scorer: Scorer,
         settings: SIRSettings = SIRSettings(),
-        columns: Callable[[np.ndarray], np.ndarray] = lambda a: a,
+        columns: Callable[[np.ndarray, np.ndarray], np.ndarray] = lambda c, a: a,
         staged: StagedSampler | None = None,
         lookahead: int = 0,
     ):
@@ -270,7 +274,7 @@ class ResamplingSampler:
             first = self.staged.first_stage(context, n, rng)
             return first, first
         candidates = self.proposal.sample(context, n, rng)
-        return candidates, self.columns(candidates)
+        return candidates, self.columns(context, candidates)
 
     def _fill(self, contexts: list[np.ndarray], k: int, rng: np.random.Generator) -> None:
         """For each context, the chosen candidates of its next expansions (``expansions_per_fill``):
@@ -337,7 +341,7 @@ def sir_sampler(
     uninformed: Sampler,
     *,
     proposal: Sampler | None = None,
-    columns: Callable[[np.ndarray], np.ndarray] = lambda a: a,
+    columns: Callable[[np.ndarray, np.ndarray], np.ndarray] = lambda c, a: a,
     staged: StagedSampler | None = None,
     lookahead: int = 0,
     uniform_mix: float = 0.0,
@@ -370,7 +374,7 @@ def resampling_planning_sampler(
     buffer_size: int = 256,
 ) -> Sampler:
     """``model=sir`` as a planning domain plans with it: the domain's uninformed sampler (its
-    discrete choice included) resampled on the continuous columns (``sir_sampler``).
+    discrete choice included) resampled by the scorer of its ``scored_view`` (``sir_sampler``).
     ``lookahead`` (``eval.sampler_lookahead``) queued nodes are scored in the same call. With
     ``model.generator`` the candidates are that trained generator's, buffered per context
     (``buffer_size``, ``eval.sampler_buffer``), which corrects the GAN by the ratio."""
@@ -380,20 +384,20 @@ def resampling_planning_sampler(
     proposal = None
     if settings.generator is not None:  # a GAN's draws, its discrete choice (if any) uniform in front
         proposal = planning_sampler(domain, BufferedSampler(trained_generator(settings.generator), buffer_size))
+    view = scored_view(domain, settings)
     width = getattr(getattr(scorer, "scaler", None), "dim", None)
-    expected = len(domain.action_low) if staged is None else staged.first_stage_dim
-    if width is not None and width != expected:
+    if width is not None and width != view.width:
         raise CheckpointError(
             f"the sir checkpoint scores {width} action columns, but model=sir with model.staged="
-            f"{str(settings.staged).lower()} on {domain.name} scores {expected}: evaluate it with "
-            "the model.staged it was trained with"
+            f"{str(settings.staged).lower()} and model.score_choice={str(settings.score_choice).lower()} on "
+            f"{domain.name} scores {view.width}: evaluate it with the settings it was trained with"
         )
     return sir_sampler(
         scorer,
         settings,
         uninformed,
         proposal=proposal,
-        columns=lambda actions: learned_actions(domain, actions),
+        columns=view.at,
         staged=staged,
         lookahead=lookahead,
         uniform_mix=uniform_mix,

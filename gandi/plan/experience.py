@@ -318,10 +318,12 @@ def n_draws(episodes: list[Episode]) -> int | None:
     return sum(len(e.draws) for e in episodes if e.draws is not None)
 
 
-def labelled_actions(
-    episodes: list[Episode], columns: Callable[[np.ndarray], np.ndarray] = lambda a: a
-) -> LabelledActions:
-    """Pool the episodes' on- and off-target pairs; ``columns`` picks the action columns to learn."""
+Columns = Callable[[np.ndarray, np.ndarray], np.ndarray]  # (contexts, actions) -> what is learned of the actions
+
+
+def labelled_actions(episodes: list[Episode], columns: Columns = lambda c, a: a) -> LabelledActions:
+    """Pool the episodes' on- and off-target pairs; ``columns`` maps the actions, at their
+    contexts, to what is learned of them (``gandi.plan.views.ActionView.rows``)."""
 
     def cat(attr: str) -> np.ndarray:
         return np.concatenate([getattr(e, attr) for e in episodes])
@@ -332,26 +334,25 @@ def labelled_actions(
         )
 
     return LabelledActions(
-        columns(cat("on_actions")),
+        columns(cat("on_contexts"), cat("on_actions")),
         cat("on_contexts"),
-        columns(cat("off_actions")),
+        columns(cat("off_contexts"), cat("off_actions")),
         cat("off_contexts"),
         omegas("on_actions"),
         omegas("off_actions"),
     )
 
 
-def labelled_draws(
-    episodes: list[Episode], columns: Callable[[np.ndarray], np.ndarray] = lambda a: a
-) -> LabelledDraws | None:
+def labelled_draws(episodes: list[Episode], columns: Columns = lambda c, a: a) -> LabelledDraws | None:
     """Every draw of the episodes' searches, each with its context and feasibility; None when some
     episode predates the draws. ``columns`` picks the action columns to learn, as ``labelled_actions``."""
     if any(e.draws is None for e in episodes):
         return None
     draws = [e.draws for e in episodes if e.draws is not None]
+    contexts = np.concatenate([d.contexts[d.expansion] for d in draws])
     return LabelledDraws(
-        columns(np.concatenate([d.actions for d in draws])),
-        np.concatenate([d.contexts[d.expansion] for d in draws]),
+        columns(contexts, np.concatenate([d.actions for d in draws])),
+        contexts,
         np.concatenate([d.feasible for d in draws]),
         np.concatenate([np.full(len(d), i) for i, d in enumerate(draws)]),
     )

@@ -18,8 +18,6 @@ from dataclasses import asdict, fields
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from gandi.config.groups import EvalSettings
 from gandi.config.identity import experience_fields, instance_fields
 from gandi.config.settings import RunSettings
@@ -40,11 +38,10 @@ from gandi.evaluate.trials import (
 from gandi.learn.logger import TensorBoardLogger
 from gandi.learn.registry import model_spec
 from gandi.learn.training_job import TrainedSampler, TrainingRequest
-from gandi.plan.data import ActionScaler
 from gandi.plan.experience import Episode, ExperienceCache, collect, labelled_actions, labelled_draws, n_draws
 from gandi.plan.instances import InstanceStore, instance_cache_dir
 from gandi.plan.outcomes import TRIALS_FILE, trial_rows
-from gandi.plan.samplers import domain_uniform_sampler, learned_actions
+from gandi.plan.samplers import domain_uniform_sampler
 from gandi.plan.search import Budget, PlannerSettings
 from gandi_tasks.base import PlanningDomain
 
@@ -192,18 +189,16 @@ class PlanningExperiment:
             "shared_across_seeds": run.collect.shared_across_seeds,
             "episode_seeds": [e.seed for e in episodes],
         }
-        fitted = slice(None, self.model.fitted_width(domain, run.learn.options))  # the action columns the model fits
-        columns = lambda actions: learned_actions(domain, actions)[:, fitted]  # noqa: E731
-        data = labelled_actions(episodes, columns)
-        draws = labelled_draws(episodes, columns) if needs_draws(run) else None
+        view = self.model.view(domain, run.learn.options)  # what the model learns of an action
+        data = labelled_actions(episodes, view.rows)
+        draws = labelled_draws(episodes, view.rows) if needs_draws(run) else None
         if needs_draws(run) and draws is None:
             raise ConfigError(
                 f"model.feasibility: learns from every draw of the searches, and the experience cache {cache.dir} "
                 "was collected before the episodes kept them (episode format 1); recollect it: move that folder "
                 "away, or set collect.cache_dir to a new one"
             )
-        scaler = ActionScaler(np.asarray(domain.action_low)[fitted], np.asarray(domain.action_high)[fitted])
-        return TrainingRequest(run.learn, data, scaler, self.workdir, self.logger, draws)
+        return TrainingRequest(run.learn, data, view.scaler, self.workdir, self.logger, draws)
 
     @property
     def runner(self) -> TrialRunner:

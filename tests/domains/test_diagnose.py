@@ -281,5 +281,7 @@ def test_the_ranking_gives_each_scores_auc_for_feasible_and_for_live_draws():
     assert len(ranking["perfect"]["live_auc_by_depth"]) == len(out["by_depth"]["uniform"])
     assert "perfect feasible –, live 1.00" in format_table(out)
     rows = Ranking()
-    rows.add(0, {"p": np.array([0.9, 0.1, 0.8, 0.2])}, [True, False, True, False], [True])  # the second feasible not judged
+    rows.add(
+        0, {"p": np.array([0.9, 0.1, 0.8, 0.2])}, [True, False, True, False], [True]
+    )  # the second feasible not judged
     assert rows.to_dict()["p"]["feasible_auc"] == 1.0 and rows.to_dict()["judged"] == 1

@@ -8,7 +8,7 @@ import pybullet
 import pytest
 
 from gandi.learn.options import SIRSettings
-from gandi.learn.resampling import ResamplingSampler, fitted_width, staged_proposal
+from gandi.learn.resampling import ResamplingSampler, scored_view, staged_proposal
 from gandi_tasks import pybullet_world as pw
 from gandi_tasks import stow as st
 from gandi_tasks.side_grasp import ANGLE_TOLERANCE, POSITION_TOLERANCE
@@ -192,7 +192,7 @@ def test_sir_scores_placements_and_searches_bases_for_the_chosen_only(domain):
     obstacles = np.array(((-0.55, 0.25), (0.4, 0.2)))
     uniform = domain.uniform_sampler()
     assert staged_proposal(uniform, domain, SIRSettings()) is uniform
-    assert fitted_width(domain, SIRSettings()) == 2 and fitted_width(domain, SIRSettings(staged=False)) is None
+    assert scored_view(domain, SIRSettings()).width == 2 and scored_view(domain, SIRSettings(staged=False)).width == 4
     right_bin = lambda context, placements: (placements[:, 0] > 0.3).astype(float)  # noqa: E731
     staged = ResamplingSampler(uniform, right_bin, SIRSettings(candidates=8), staged=uniform)
     rng = np.random.default_rng(3)

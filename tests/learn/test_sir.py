@@ -110,7 +110,7 @@ def _dead_end_experience(domain: DeadEndDomain, seeds: range):
         )
         if result.success:
             episodes.append(Episode.from_search(seed, domain.omega(domain.instance(seed)), np.zeros(1), result))
-    return labelled_actions(episodes, lambda a: a)
+    return labelled_actions(episodes)
 
 
 def test_on_the_dead_end_domain_sir_solves_more_than_uniform_at_the_same_budget():
