@@ -80,6 +80,7 @@ bins``, the paper's), or over the bounding box of the three bins (``box``; docs/
 from __future__ import annotations
 
 import sys
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from typing import cast
 
@@ -139,6 +140,10 @@ SEED_NEIGHBOURS = 9  # at most this many neighbouring solutions seed a cell
 MAX_SEEDS_PER_CHECK = 12
 TABLE_BASE = (0.0, -5.0)  # where the base stands while the table is built, far from the bins
 SAMPLER_BASE_TRIES = 50
+BASE_PROPOSALS = ("uniform", "learned")  # learned: ranked by a model of the experience's base tries
+BASE_CANDIDATES = 4  # a learned base proposal ranks this many uniform bases per try it may make
+# (obstacles (n, 2), placement (2,), uniform bases (m, 2)) -> the bases to try, in order
+BaseOrder = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 GREEDY_STEP = 0.02
 GREEDY_BASE_OFFSETS = ((0.0, 0.60), (0.0, 0.70), (-0.15, 0.65), (0.15, 0.65))  # placement - base
 MAX_INSTANCE_DRAWS = 100
@@ -488,6 +493,12 @@ class UniformStowSampler:
     Placements failing the numpy checks against the obstacles (overlapping or behind an
     obstacle, or outside every bin) are infeasible from any base: they get one uniform base
     without a search.
+
+    ``base_order`` (a learned base proposal) reorders the search: it is handed the obstacles,
+    the placement and ``tries`` x BASE_CANDIDATES uniform bases, and returns the ``tries`` it
+    tries first, in order; the search is otherwise the same, with the same maximum tries. With
+    ``recording``, every base tried is kept as a row (placement x, y, base x, y, reached) until
+    ``take_tries``.
     """
 
     placements: str = "bins"
@@ -496,6 +507,9 @@ class UniformStowSampler:
     ik: str = DEFAULT_IK  # how its base search solves IK (IK_METHODS)
     exhausted: int = 0  # actions whose base search found no reaching base
     searched: int = 0  # actions whose placement passed the numpy checks and got a base search
+    base_order: BaseOrder | None = None
+    recording: bool = False
+    _tries: list[tuple[float, float, float, float, bool]] = field(default_factory=list, init=False, repr=False)
 
     first_stage_dim = 2  # the placement (x, y): what first_stage draws, before any arm check
 
@@ -518,19 +532,33 @@ class UniformStowSampler:
         actions = np.empty((k, 4))
         for i, ((x, y), reason) in enumerate(zip(placements, reasons)):
             if reason is None:
-                actions[i] = (x, y, *self._reaching_base(world, float(x), float(y), rng))
+                actions[i] = (x, y, *self._reaching_base(world, obstacles, float(x), float(y), rng))
             else:
                 actions[i] = (x, y, *rng.uniform(BASE_LOW, BASE_HIGH))
         return actions
 
-    def _reaching_base(self, world: StowWorld, x: float, y: float, rng: np.random.Generator) -> np.ndarray:
+    def _reaching_base(
+        self, world: StowWorld, obstacles: np.ndarray, x: float, y: float, rng: np.random.Generator
+    ) -> np.ndarray:
         self.searched += 1
-        for _ in range(self.tries):
-            base = rng.uniform(BASE_LOW, BASE_HIGH)
-            if fast_arm_check(world, x, y, float(base[0]), float(base[1]), self.ik).reason is None:
+        if self.base_order is None:
+            bases: Iterable[np.ndarray] = (rng.uniform(BASE_LOW, BASE_HIGH) for _ in range(self.tries))
+        else:
+            uniform = rng.uniform(BASE_LOW, BASE_HIGH, (self.tries * BASE_CANDIDATES, 2))
+            bases = self.base_order(obstacles, np.array([x, y]), uniform)[: self.tries]
+        for base in bases:
+            reached = fast_arm_check(world, x, y, float(base[0]), float(base[1]), self.ik).reason is None
+            if self.recording:
+                self._tries.append((x, y, float(base[0]), float(base[1]), reached))
+            if reached:
                 return base
         self.exhausted += 1
         return base
+
+    def take_tries(self) -> np.ndarray:
+        """The bases tried since the last call, (n, 5) rows (placement x, y, base x, y, reached)."""
+        rows, self._tries = np.array(self._tries, dtype=float).reshape(-1, 5), []
+        return rows
 
 
 class Stow(ShelfDomain):
@@ -547,12 +575,18 @@ class Stow(ShelfDomain):
         uniform_placements: str = "bins",
         crowding: Crowding = PAPER_CROWDING,
         ik: str = DEFAULT_IK,
+        base_proposal: str = "uniform",
     ):
         """``context`` is one of CONTEXTS, ``uniform_placements`` one of PLACEMENT_SAMPLERS (the
         uniform sampler's), ``crowding`` the obstacles and objects, ``ik`` one of IK_METHODS
-        (how the arm checks solve IK); a ValueError's message starts with the argument's name."""
+        (how the arm checks solve IK), ``base_proposal`` one of BASE_PROPOSALS (how a learned
+        sampler's base search proposes bases; the uniform sampler's are uniform either way); a
+        ValueError's message starts with the argument's name."""
         check_ik_method(ik)
         self.ik = ik
+        if base_proposal not in BASE_PROPOSALS:
+            raise ValueError(f"base_proposal: must be one of {list(BASE_PROPOSALS)} (got {base_proposal!r})")
+        self.base_proposal = base_proposal
         if context not in CONTEXTS:
             raise ValueError(f"context: must be one of {list(CONTEXTS)} (got {context!r})")
         if uniform_placements not in PLACEMENT_SAMPLERS:

@@ -193,6 +193,8 @@ class StowSchema(PlanningDomainSchema):
     uniform_placements: str = field(default=MISSING, metadata=metadata(Role.PROBLEM, Added("2026-12-15", "box")))
     reconsider_penalty: float = field(default=MISSING, metadata=PENALTY)
     ik: str = field(default="analytic", metadata=IK)
+    # how sir's staged base search proposes bases: uniform, or ranked by a model of the base tries
+    base_proposal: str = field(default="uniform", metadata=metadata(Role.SAMPLER, Added("2026-12-22", "uniform")))
 
 
 @dataclass

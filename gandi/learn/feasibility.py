@@ -39,10 +39,10 @@ QUALITY_SCALARS = ("auc", "log_loss", "log_loss_constant", "ece")  # what Tensor
 class FeasibilityModule(TrainModule):
     """The logit of P(feasible | action, context), fit with the binary cross-entropy."""
 
-    def __init__(self, spec: NetSpec, lr: float = 1e-3):
+    def __init__(self, spec: NetSpec, lr: float = 1e-3, metric: str = "loss"):
         super().__init__()
         self.net = ConditionalNet(spec)
-        self.lr = lr
+        self.lr, self.metric = lr, metric
 
     def configure_optimizers(self) -> dict[str, torch.optim.Optimizer]:
         return {"f": torch.optim.Adam(self.net.parameters(), lr=self.lr)}
@@ -57,10 +57,10 @@ class FeasibilityModule(TrainModule):
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()
-        return {"loss_f": loss.detach()}
+        return {self.metric: loss.detach()}
 
     def validation_step(self, batch) -> dict[str, float]:
-        return {"loss_f": float(self.loss(batch))}
+        return {self.metric: float(self.loss(batch))}
 
     @torch.no_grad()
     def probabilities(self, actions: torch.Tensor, contexts: torch.Tensor) -> torch.Tensor:
@@ -126,9 +126,11 @@ def fit_feasibility(
     logger: TensorBoardLogger | None = None,
     progress_every_seconds: float = 10.0,
     device: str = "cpu",
+    name: str = "feasibility",
 ) -> tuple[FeasibilityModule, dict[str, Any]]:
     """Fit P_hat on ``draws`` (actions scaled by ``scaler``, contexts by ``context_scaler``, the
-    ratio's); returns the module at its best held-out epoch and a summary of the fit."""
+    ratio's); returns the module at its best held-out epoch and a summary of the fit. ``name``
+    prefixes its TensorBoard tags and log lines (the base reach is such a classifier too)."""
     rng = np.random.default_rng([seed, 13])
     train, held = split_episodes(draws.episode, settings.val_fraction, rng)
 
@@ -140,15 +142,15 @@ def fit_feasibility(
         )
 
     seed_everything(seed)
-    module = FeasibilityModule(spec, settings.lr)
-    stopper = EarlyStopping("val/loss_f", patience=settings.patience)
+    module = FeasibilityModule(spec, settings.lr, metric=f"loss_{name}")
+    stopper = EarlyStopping(f"val/loss_{name}", patience=settings.patience)
     trainer = Trainer(
         max_epochs=settings.max_epochs,
         seed=seed,
-        callbacks=[stopper, ProgressLog("feasibility", progress_every_seconds)],
+        callbacks=[stopper, ProgressLog(name, progress_every_seconds)],
         logger=logger,
         device=device,
-        log_prefix="feasibility/train_",
+        log_prefix=f"{name}/train_",
     )
     val = tensors(held)
     result = trainer.fit(module, ShuffledBatches(tensors(train), settings.batch_size), val=val)
@@ -173,7 +175,8 @@ def fit_feasibility(
             step=0,
         )
     log.info(
-        "feasibility: %d draws (%.1f%% feasible), %d epochs; held-out AUC %s, log loss %.4f (a constant's %.4f)",
+        "%s: %d draws (%.1f%% positive), %d epochs; held-out AUC %s, log loss %.4f (a constant's %.4f)",
+        name,
         len(draws),
         100 * summary["feasible_share"],
         result.epochs,

@@ -12,6 +12,7 @@ import torch
 
 from gandi.core.errors import ConfigError
 from gandi.core.rng import Streams
+from gandi.learn.base_reach import fit_base_reach, reach_entry
 from gandi.learn.checkpoint import save_checkpoint
 from gandi.learn.feasibility import FeasibilityModule, FeasibilityScorer, fit_feasibility
 from gandi.learn.options import FeasibilitySettings, SIRSettings
@@ -41,6 +42,9 @@ class RatioFit:
         sir = settings.options or SIRSettings()
         temperature = sharpen(inputs, sir, settings.train.seed)
         feasibility = fit_draws(targets) if sir.feasibility else None
+        reach = None
+        if request.base_tries is not None:
+            reach, inputs.info["base_reach"] = fit_base_reach(request.base_tries, settings, request.logger)
         save_checkpoint(
             request.checkpoint_dir / self.checkpoint,
             {
@@ -51,6 +55,7 @@ class RatioFit:
                 "feasibility": None
                 if feasibility is None
                 else {"module": feasibility.state_dict(), "spec": feasibility.net.spec.to_dict()},
+                "base_reach": None if reach is None else reach_entry(reach),
             },
             SIR_FORMAT,
         )

@@ -26,12 +26,13 @@ import dataclasses
 import functools
 from collections.abc import Callable
 from pathlib import Path
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, cast, runtime_checkable
 
 import numpy as np
 import torch
 
-from gandi.core.errors import CheckpointError
+from gandi.core.errors import CheckpointError, ConfigError
+from gandi.learn.base_reach import base_ranking, reach_from_entry
 from gandi.learn.checkpoint import load_checkpoint
 from gandi.learn.feasibility import FeasibilityModule, FeasibilityScorer
 from gandi.learn.generator import BufferedSampler, GeneratorSampler
@@ -90,15 +91,18 @@ class RatioScorer:
         device: str = "cpu",
         temperature: float | None = None,
         feasibility: FeasibilityScorer | None = None,
+        base_reach: FeasibilityScorer | None = None,
     ):
         """``temperature``: the one fitted for ``model.target_ess`` (``gandi.learn.sharpness``), if
-        any; ``feasibility``: P_hat ** power, by which every weight is multiplied (``model.feasibility``)."""
+        any; ``feasibility``: P_hat ** power, by which every weight is multiplied (``model.feasibility``);
+        ``base_reach``: the model that orders a staged sampler's base search (``domain.base_proposal``)."""
         self.ratio = ratio.to(device).eval()
         self.scaler, self.context_scaler, self.device = scaler, context_scaler, torch.device(device)
         self.context_shape = tuple(ratio.net.spec.context_shape)
         self.dense = DenseHead.of(ratio.net)
         self.temperature = temperature
         self.feasibility = feasibility
+        self.base_reach = base_reach
 
     def settings_for(self, settings: SIRSettings) -> SIRSettings:
         """``settings`` with the fitted temperature in place of ``model.temperature`` when
@@ -142,9 +146,10 @@ class RatioScorer:
                 module = FeasibilityModule(NetSpec.from_dict(ckpt["feasibility"]["spec"]))
                 module.load_state_dict(ckpt["feasibility"]["module"])
                 feasibility = FeasibilityScorer(module, scaler, context_scaler, device=device)
+            reach = None if ckpt.get("base_reach") is None else reach_from_entry(ckpt["base_reach"], device)
         except (KeyError, RuntimeError, TypeError) as e:
             raise CheckpointError(f"{path}: ratio weights do not load: {e}") from e
-        return cls(ratio, scaler, context_scaler, device, ckpt.get("temperature"), feasibility)
+        return cls(ratio, scaler, context_scaler, device, ckpt.get("temperature"), feasibility, reach)
 
     def __call__(self, context: np.ndarray, actions: np.ndarray) -> np.ndarray:
         """w_hat (clipped at 0) of each action row at one context, in one network call."""
@@ -365,6 +370,25 @@ def sir_sampler(
     return sampler if uniform_mix == 0.0 else UniformMix(sampler, uninformed, uniform_mix)
 
 
+def with_base_proposal(staged: StagedSampler | None, domain: PlanningDomain, scorer: Scorer) -> StagedSampler | None:
+    """``staged`` with its base search ordered by the checkpoint's base reach where the domain
+    asks for a learned base proposal (``domain.base_proposal=learned``)."""
+    if getattr(domain, "base_proposal", "uniform") != "learned":
+        return staged
+    reach = getattr(scorer, "base_reach", None)
+    if staged is None or not hasattr(staged, "base_order"):
+        raise ConfigError(
+            "domain.base_proposal: learned orders sir's staged base search (model.staged=true on stow), "
+            "which this sampler does not run"
+        )
+    if reach is None:
+        raise CheckpointError(
+            "domain.base_proposal: this sir checkpoint holds no base reach model; retrain it with "
+            "domain.base_proposal=learned, or evaluate it with domain.base_proposal=uniform"
+        )
+    return cast(StagedSampler, dataclasses.replace(cast(Any, staged), base_order=base_ranking(reach)))
+
+
 def resampling_planning_sampler(
     domain: PlanningDomain,
     scorer: Scorer,
@@ -380,7 +404,7 @@ def resampling_planning_sampler(
     (``buffer_size``, ``eval.sampler_buffer``), which corrects the GAN by the ratio."""
     uninformed = domain_uniform_sampler(domain)
     settings = options or SIRSettings()
-    staged = staged_proposal(uninformed, domain, settings)
+    staged = with_base_proposal(staged_proposal(uninformed, domain, settings), domain, scorer)
     proposal = None
     if settings.generator is not None:  # a GAN's draws, its discrete choice (if any) uniform in front
         proposal = planning_sampler(domain, BufferedSampler(trained_generator(settings.generator), buffer_size))

@@ -31,6 +31,15 @@ class TrainedSampler:
 
 
 @dataclass(frozen=True)
+class BaseTries:
+    """Every base a staged sampler's searches tried (placement and base as actions, the episode's
+    omega as context), labelled reached or not, and the box of those actions."""
+
+    draws: LabelledDraws
+    scaler: ActionScaler
+
+
+@dataclass(frozen=True)
 class TrainingRequest:
     """What training takes: an experiment's collected experience, for its sampler."""
 
@@ -40,6 +49,7 @@ class TrainingRequest:
     workdir: Path
     logger: TensorBoardLogger | None
     draws: LabelledDraws | None = None  # every draw of the searches, where the experience kept them
+    base_tries: BaseTries | None = None  # stow's bases tried, for a learned base proposal (domain.base_proposal)
 
     @property
     def checkpoint_dir(self) -> Path:

@@ -35,7 +35,9 @@ from gandi.plan.search import FEASIBLE, DrawLog, SearchResult
 log = logging.getLogger(__name__)
 
 FORMAT = "gandi.experience/1"  # the manifest's
-EPISODE_FORMAT = 2  # an episode file's: 2 adds the draws (files without a format are 1)
+EPISODE_FORMAT = (
+    3  # an episode file's: 2 adds the draws, 3 a staged sampler's inner tries (files without a format are 1)
+)
 
 
 class ExperienceError(CheckpointError):
@@ -87,11 +89,15 @@ class Episode:
     off_contexts: np.ndarray
     off_actions: np.ndarray
     draws: Draws | None = None  # None: an episode file from before the draws were kept
+    # stow's bases tried, (n, 5) rows (placement x, y, base x, y, reached); None: not recorded
+    base_tries: np.ndarray | None = None
 
     @classmethod
-    def from_search(cls, seed: int, omega: np.ndarray, s0: Any, result: SearchResult) -> Episode:
+    def from_search(
+        cls, seed: int, omega: np.ndarray, s0: Any, result: SearchResult, base_tries: np.ndarray | None = None
+    ) -> Episode:
         """Label the tree's edges: on-target on the root-goal path, off-target elsewhere; with the
-        search's draws where it recorded them."""
+        search's draws where it recorded them, and its sampler's base tries where given."""
         on_path = set(result.path)
         edges = result.nodes[1:]
         on = [n for n in edges if n.id in on_path]
@@ -110,6 +116,7 @@ class Episode:
             stack(off, "context", like_c),
             stack(off, "action", like_a),
             None if result.draws is None else Draws.from_log(result.draws, like_c, like_a),
+            base_tries,
         )
 
     def to_bytes(self) -> bytes:
@@ -126,6 +133,8 @@ class Episode:
                 "draw_reasons": np.array(d.reasons, dtype=str),
                 "draw_checks": d.checks,
             }
+        if self.base_tries is not None:
+            draws["base_tries"] = self.base_tries
         np.savez(
             buf,
             seed=np.int64(self.seed),
@@ -162,6 +171,7 @@ class Episode:
                     z["off_contexts"],
                     z["off_actions"],
                     draws,
+                    z["base_tries"] if "base_tries" in z.files else None,
                 )
         except Exception as e:  # numpy raises several types for a bad zip
             raise ExperienceError(f"{path}: not a readable episode file: {e}") from e
@@ -252,6 +262,7 @@ class ExperienceCache:
                     "n_on": len(episode.on_actions),
                     "n_off": len(episode.off_actions),
                     "n_draws": None if episode.draws is None else len(episode.draws),
+                    "n_base_tries": None if episode.base_tries is None else len(episode.base_tries),
                 }
             )
         self.manifest["next_seed"] = seed + 1
@@ -355,4 +366,19 @@ def labelled_draws(episodes: list[Episode], columns: Columns = lambda c, a: a) -
         contexts,
         np.concatenate([d.feasible for d in draws]),
         np.concatenate([np.full(len(d), i) for i, d in enumerate(draws)]),
+    )
+
+
+def labelled_base_tries(episodes: list[Episode]) -> LabelledDraws | None:
+    """Every base the episodes' searches tried: rows (placement x, y, base x, y) at the omega of
+    their episode (stow's: the obstacles), labelled reached or not; None when some episode
+    predates the base tries."""
+    if any(e.base_tries is None for e in episodes):
+        return None
+    tries = [np.asarray(e.base_tries, float).reshape(-1, 5) for e in episodes]
+    return LabelledDraws(
+        np.concatenate([t[:, :4] for t in tries]),
+        np.concatenate([np.repeat(np.asarray(e.omega, float)[None], len(t), axis=0) for e, t in zip(episodes, tries)]),
+        np.concatenate([t[:, 4] > 0.5 for t in tries]),
+        np.concatenate([np.full(len(t), i) for i, t in enumerate(tries)]),
     )

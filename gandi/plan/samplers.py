@@ -8,13 +8,24 @@ uninformed samplers and the wrappers that put a learned one into the planner's h
 
 from __future__ import annotations
 
-from typing import cast
+from typing import Protocol, cast, runtime_checkable
 
 import numpy as np
 
 from gandi.plan.data import ActionScaler
 from gandi.plan.search import BatchingSampler, Sampler  # the protocol lives with the planner that calls it
 from gandi_tasks.base import PlanningDomain
+
+
+@runtime_checkable
+class TryRecorder(Protocol):
+    """A sampler that can keep the inner tries its draws cost (stow's base search), for experience."""
+
+    recording: bool
+
+    def take_tries(self) -> np.ndarray:
+        """The tries since the last call, one row each."""
+        ...
 
 
 class UniformSampler:

@@ -18,6 +18,8 @@ from dataclasses import asdict, fields
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from gandi.config.groups import EvalSettings
 from gandi.config.identity import experience_fields, instance_fields
 from gandi.config.settings import RunSettings
@@ -37,11 +39,20 @@ from gandi.evaluate.trials import (
 )
 from gandi.learn.logger import TensorBoardLogger
 from gandi.learn.registry import model_spec
-from gandi.learn.training_job import TrainedSampler, TrainingRequest
-from gandi.plan.experience import Episode, ExperienceCache, collect, labelled_actions, labelled_draws, n_draws
+from gandi.learn.training_job import BaseTries, TrainedSampler, TrainingRequest
+from gandi.plan.data import ActionScaler
+from gandi.plan.experience import (
+    Episode,
+    ExperienceCache,
+    collect,
+    labelled_actions,
+    labelled_base_tries,
+    labelled_draws,
+    n_draws,
+)
 from gandi.plan.instances import InstanceStore, instance_cache_dir
 from gandi.plan.outcomes import TRIALS_FILE, trial_rows
-from gandi.plan.samplers import domain_uniform_sampler
+from gandi.plan.samplers import TryRecorder, domain_uniform_sampler
 from gandi.plan.search import Budget, PlannerSettings
 from gandi_tasks.base import PlanningDomain
 
@@ -82,12 +93,17 @@ def collect_experience(
     instances = InstanceStore(domain, instance_dir(run))
     planner = run.planned
 
+    recorder = uniform if isinstance(uniform, TryRecorder) else None  # stow's base search
+    if recorder is not None:
+        recorder.recording = True
+
     def run_episode(seed: int) -> Episode | None:
         instance = instances.get(seed)
         result = planner.plan(domain, instance, uniform, collection_planner(seed), record_draws=True)
+        tries = None if recorder is None else recorder.take_tries()
         if not result.success:
             return None
-        return Episode.from_search(seed, domain.omega(instance), domain.initial_state(instance), result)
+        return Episode.from_search(seed, domain.omega(instance), domain.initial_state(instance), result, tries)
 
     first = run.collect.first_seed(run.seed)
     check_seed_ranges(first, run.eval, first + 1)  # before any search: the range must not start among them
@@ -103,6 +119,22 @@ def collect_experience(
         )
         check_seed_ranges(first, run.eval, int(cache.manifest["next_seed"]))
     return episodes, cache
+
+
+def base_tries(domain: PlanningDomain, episodes: list[Episode]) -> BaseTries | None:
+    """Stow's bases tried, for a learned base proposal (``domain.base_proposal=learned``); None
+    where the domain does not ask for one. A cache collected before the tries were kept is refused."""
+    if getattr(domain, "base_proposal", "uniform") != "learned":
+        return None
+    draws = labelled_base_tries(episodes)
+    if draws is None:
+        raise ConfigError(
+            "domain.base_proposal: learned learns from the bases the searches tried, and this experience cache "
+            "was collected before the episodes kept them (episode format 2 or older); recollect it: move its "
+            "folder away, or set collect.cache_dir to a new one"
+        )
+    low, high = np.asarray(domain.action_low, float), np.asarray(domain.action_high, float)
+    return BaseTries(draws, ActionScaler(low, high))
 
 
 def needs_draws(run: RunSettings) -> bool:
@@ -179,6 +211,11 @@ class PlanningExperiment:
         run, domain = self.run, self.domain
         if run.episodes is None:
             raise ConfigError(f"train.episodes: must be set for model={run.model} on {domain.name} (got null)")
+        if getattr(domain, "base_proposal", "uniform") == "learned" and run.model != "sir":
+            raise ConfigError(
+                f"domain.base_proposal: learned orders sir's staged base search, and model={run.model} runs none; "
+                "set domain.base_proposal=uniform"
+            )
         episodes, cache = collect_experience(run, domain, run.episodes)
         self.out["experience"] = {
             "cache": str(cache.dir.resolve()),
@@ -198,7 +235,9 @@ class PlanningExperiment:
                 "was collected before the episodes kept them (episode format 1); recollect it: move that folder "
                 "away, or set collect.cache_dir to a new one"
             )
-        return TrainingRequest(run.learn, data, view.scaler, self.workdir, self.logger, draws)
+        return TrainingRequest(
+            run.learn, data, view.scaler, self.workdir, self.logger, draws, base_tries(domain, episodes)
+        )
 
     @property
     def runner(self) -> TrialRunner:

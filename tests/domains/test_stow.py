@@ -344,3 +344,48 @@ def test_the_context_shape_follows_the_crowding_in_the_config(compose_cfg):
         cfg = compose_cfg("domain=stow", *overrides)
         assert tuple(cfg.domain.context_shape) == shape
         assert make_planning_domain(cfg.domain).context_shape == shape
+
+
+def test_a_learned_base_proposal_reaches_more_placements_in_fewer_tries_and_a_flat_one_does_not(domain):
+    """The base tries of 200 placements' searches (10 tries at most, each a real IK and collision
+    check), kept by a recording sampler, train a reach classifier. Ranking uniform bases by it
+    must reach at least 0.12 more of 80 new placements within the same 10 tries, in at most
+    three quarters of the uniform search's tries (measured: 0.63 against 0.43, 4.4 against 7.8
+    tries); a flat model (its last layer zeroed: the drawn order) must not."""
+    import torch
+
+    from gandi.learn.base_reach import base_ranking
+    from gandi.learn.feasibility import FeasibilityScorer, fit_feasibility
+    from gandi.learn.options import ArchSettings, FeasibilitySettings
+    from gandi.plan.data import ActionScaler, ContextScaler, LabelledDraws
+
+    obstacles = np.array(((-0.55, 0.25), (0.4, 0.2)))
+    recorder = st.UniformStowSampler(tries=10, recording=True)
+    recorder.sample(obstacles, 200, np.random.default_rng(0))
+    tries = recorder.take_tries()
+    assert len(tries) >= recorder.searched and recorder.take_tries().shape == (0, 5)
+    assert int(tries[:, 4].sum()) == recorder.searched - recorder.exhausted  # one reaching base per success
+    contexts = np.repeat(obstacles.reshape(1, -1), len(tries), axis=0)
+    draws = LabelledDraws(tries[:, :4], contexts, tries[:, 4] > 0.5, np.arange(len(tries)) % 10)
+    box, context_scaler = ActionScaler(domain.action_low, domain.action_high), ContextScaler.fit(contexts)
+    spec = ArchSettings("dense", 4, (16,), (16,), (32, 32)).ratio(4, (4,))
+    module, _ = fit_feasibility(spec, draws, box, context_scaler, FeasibilitySettings(max_epochs=150, patience=20), 0)
+    learned = FeasibilityScorer(module, box, context_scaler)
+    flat_module, _ = fit_feasibility(spec, draws, box, context_scaler, FeasibilitySettings(max_epochs=1), 0)
+    with torch.no_grad():
+        flat_module.net.head[-1].weight.zero_()
+    orders = {
+        "uniform": None,
+        "learned": base_ranking(learned),
+        "flat": base_ranking(FeasibilityScorer(flat_module, box, context_scaler)),
+    }
+    tries_per_placement, reached = {}, {}
+    for name, order in orders.items():
+        sampler = st.UniformStowSampler(tries=10, base_order=order, recording=True)
+        sampler.sample(obstacles, 80, np.random.default_rng(2))
+        tries_per_placement[name] = len(sampler.take_tries()) / sampler.searched
+        reached[name] = 1 - sampler.exhausted / sampler.searched
+    assert reached["learned"] >= reached["uniform"] + 0.12, (reached, tries_per_placement)
+    assert tries_per_placement["learned"] <= 0.75 * tries_per_placement["uniform"], tries_per_placement
+    assert reached["flat"] <= reached["uniform"] + 0.1, reached
+    assert tries_per_placement["flat"] >= 0.8 * tries_per_placement["uniform"], tries_per_placement

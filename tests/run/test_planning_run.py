@@ -64,14 +64,27 @@ def test_uniform_mix_runs_and_is_recorded_with_the_coverage(tmp_path, compose_cf
     assert r["failed_budget_infeasible"] is None or 0 <= r["failed_budget_infeasible"] <= 1
 
 
-def test_sir_with_the_feasibility_model_learns_from_every_draw_and_an_old_cache_is_refused(compose_cfg, tmp_path):
+def _forget(cache: Path, attribute: str) -> None:
+    """Rewrite a cache's episodes without ``attribute`` (an older episode format), hashes updated."""
     import hashlib
 
+    from gandi.plan.experience import Episode
+
+    manifest = json.loads((cache / "manifest.json").read_text())
+    for entry in manifest["episodes"]:
+        path = cache / entry["file"]
+        episode = Episode.from_file(path)
+        setattr(episode, attribute, None)
+        path.write_bytes(episode.to_bytes())
+        entry["sha256"] = hashlib.sha256(path.read_bytes()).hexdigest()
+    (cache / "manifest.json").write_text(json.dumps(manifest))
+
+
+def test_sir_with_the_feasibility_model_learns_from_every_draw_and_an_old_cache_is_refused(compose_cfg, tmp_path):
     import pytest
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
     from gandi.core.errors import ConfigError
-    from gandi.plan.experience import Episode
 
     cache = tmp_path / "cache"
     args = [
@@ -91,7 +104,7 @@ def test_sir_with_the_feasibility_model_learns_from_every_draw_and_an_old_cache_
     assert 0.5 < fit["auc"] <= 1 and fit["log_loss"] < fit["log_loss_constant"]
     acc = EventAccumulator(str(tmp_path / "run" / "tb"), size_guidance={"scalars": 0})
     acc.Reload()
-    assert {"feasibility/auc", "feasibility/log_loss", "val/loss_f"} <= set(acc.Tags()["scalars"])
+    assert {"feasibility/auc", "feasibility/log_loss", "val/loss_feasibility"} <= set(acc.Tags()["scalars"])
     assert acc.Scalars("feasibility/auc")[0].value == pytest.approx(fit["auc"], abs=1e-4)
 
     from gandi.diagnose.job import run as diagnose
@@ -105,14 +118,39 @@ def test_sir_with_the_feasibility_model_learns_from_every_draw_and_an_old_cache_
     assert set(ranking) == {"draws", "judged", "ratio", "feasibility", "product"} and 0 < ranking["draws"] <= 2 * 3 * 30
     assert ranking["feasibility"]["feasible_auc"] > 0.6, ranking
 
-    manifest_path = Path(r["experience"]["cache"]) / "manifest.json"  # the cache as it was before the draws
-    manifest = json.loads(manifest_path.read_text())
-    for entry in manifest["episodes"]:
-        path = manifest_path.parent / entry["file"]
-        episode = Episode.from_file(path)
-        episode.draws = None
-        path.write_bytes(episode.to_bytes())
-        entry["sha256"] = hashlib.sha256(path.read_bytes()).hexdigest()
-    manifest_path.write_text(json.dumps(manifest))
-    with pytest.raises(ConfigError, match=rf"model.feasibility: .* cache {manifest_path.parent} .* recollect it"):
+    cache = Path(r["experience"]["cache"])
+    _forget(cache, "draws")  # the cache as it was before the draws
+    with pytest.raises(ConfigError, match=rf"model.feasibility: .* cache {cache} .* recollect it"):
         run(compose_cfg(*args), tmp_path / "again")
+
+
+def test_a_learned_base_proposal_trains_on_the_base_tries_and_is_refused_where_it_cannot_apply(compose_cfg, tmp_path):
+    import pytest
+
+    from gandi.core.errors import ConfigError
+    from gandi.learn.resampling import RatioScorer
+
+    args = [
+        f"collect.cache_dir={tmp_path / 'cache'}",
+        "domain=stow",
+        "domain.n_objects=4",
+        "train.episodes=3",
+        "eval.repetitions=2",
+        "planner.budget.max_samples=300",
+        "eval.compare_uniform=false",
+    ]
+    sir = ["model=sir", "model.importance.max_epochs=50"]
+    r = run(compose_cfg(*args, *sir, "domain.base_proposal=learned"), tmp_path / "learned")
+    manifest = json.loads((Path(r["experience"]["cache"]) / "manifest.json").read_text())
+    tried = sum(e["n_base_tries"] for e in manifest["episodes"])
+    assert r["training"]["base_reach"]["n_draws"] == tried > 0 and r["training"]["base_reach"]["auc"] is not None
+    assert RatioScorer.from_checkpoint(tmp_path / "learned" / "checkpoints" / "sir.pt").base_reach is not None
+    _forget(Path(r["experience"]["cache"]), "base_tries")  # the cache as episode format 2 wrote it
+    with pytest.raises(ConfigError, match="domain.base_proposal: learned learns from the bases .* recollect it"):
+        run(compose_cfg(*args, *sir, "domain.base_proposal=learned"), tmp_path / "again")
+    with pytest.raises(
+        ConfigError, match="domain.base_proposal: learned orders sir's staged base search, and model=gan"
+    ):
+        run(compose_cfg(*args, "domain.base_proposal=learned", "model=gan"), tmp_path / "gan")
+    with pytest.raises(ConfigError, match="domain.base_proposal: must be one of"):
+        run(compose_cfg(*args, *sir, "domain.base_proposal=ranked"), tmp_path / "bad")
