@@ -69,6 +69,7 @@ def main() -> None:
     parser.add_argument("--buffers", default="3,12,48,256")
     parser.add_argument("--lookaheads", default="0,16,64", help="queued nodes batched into one network call")
     parser.add_argument("--candidates", default="8,32", help="sir.pt: uninformed candidates per returned action")
+    parser.add_argument("--feasibility-power", type=float, default=1.0, help="with a feasibility model: its beta")
     parser.add_argument(
         "--expansions",
         default="1,8,auto",
@@ -93,7 +94,12 @@ def main() -> None:
             for r in (None if e == "auto" else int(e) for e in args.expansions.split(",")):
                 for ahead in (int(a) for a in args.lookaheads.split(",")):
                     for feasible in feasibility:
-                        options = SIRSettings(candidates=m, expansions_per_call=r, feasibility=feasible)
+                        options = SIRSettings(
+                            candidates=m,
+                            expansions_per_call=r,
+                            feasibility=feasible,
+                            feasibility_power=args.feasibility_power,
+                        )
 
                         def make(options=options, ahead=ahead) -> Sampler:
                             return resampling_planning_sampler(domain, scorer, options, lookahead=ahead)

@@ -28,7 +28,7 @@ from typing import Any, Optional, Union, cast
 from omegaconf import MISSING
 
 from gandi.config.groups import CollectSettings, EvalSettings
-from gandi.core.declare import Added, Identity, Role, at_least, declared, metadata
+from gandi.core.declare import SAMPLER_FINGERPRINTS, Added, Identity, Role, at_least, declared, metadata
 from gandi.learn.options import ArchSettings, CVAESettings, OptimSettings, RatioSettings, SIRSettings
 from gandi.learn.settings import TrainSettings
 from gandi.plan.search import Budget, PlannerSettings
@@ -144,6 +144,7 @@ CONTEXT = metadata(  # what learned samplers condition on; the experience cache 
     Role.SEARCH, Added(since="2026-12-15", absent="omega", omitted_from=frozenset({Identity.EXPERIENCE}))
 )
 IK = metadata(Role.PROBLEM, Added(since="2026-12-17", absent="pybullet"))  # pybullet: the only IK before
+BASE_PROPOSAL = metadata(Role.SAMPLER, Added("2026-12-22", "uniform", SAMPLER_FINGERPRINTS))
 
 
 @dataclass
@@ -194,7 +195,7 @@ class StowSchema(PlanningDomainSchema):
     reconsider_penalty: float = field(default=MISSING, metadata=PENALTY)
     ik: str = field(default="analytic", metadata=IK)
     # how sir's staged base search proposes bases: uniform, or ranked by a model of the base tries
-    base_proposal: str = field(default="uniform", metadata=metadata(Role.SAMPLER, Added("2026-12-22", "uniform")))
+    base_proposal: str = field(default="uniform", metadata=BASE_PROPOSAL)
 
 
 @dataclass

@@ -47,6 +47,9 @@ class Identity(str, enum.Enum):
 
 
 CACHES = frozenset({Identity.EXPERIENCE, Identity.INSTANCES, Identity.UNTRAINED})
+# what a sampler key added later leaves at its old value (``Added.omitted_from``): the trainer's
+# fingerprints and the uniform results made before it, which it does not change
+SAMPLER_FINGERPRINTS = frozenset({Identity.TRAINING, Identity.UNTRAINED})
 
 
 class Role(str, enum.Enum):

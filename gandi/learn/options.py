@@ -9,7 +9,7 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any, ClassVar, TypeVar, cast
 
-from gandi.core.declare import Added, Range, above, at_least, check, declared, metadata
+from gandi.core.declare import SAMPLER_FINGERPRINTS, Added, Range, above, at_least, check, declared, metadata
 from gandi.core.errors import ConfigError
 
 UNIT = Range(0.0, high=1.0, high_open=True)  # [0, 1)
@@ -222,10 +222,10 @@ class SIRSettings(ModelOptions):
     target_ess: float | None = declared(None, range=Range(0.0, low_open=True, high=1.0))
     # score candidates by w_hat * P_hat(feasible) ** feasibility_power, P_hat fit on every draw of
     # the experience's searches (gandi.learn.feasibility)
-    feasibility: bool = declared(False, added=Added(since="2026-12-22", absent=False))
-    feasibility_power: float = declared(1.0, added=Added(since="2026-12-22", absent=1.0), range=at_least(0))
+    feasibility: bool = declared(False, added=Added("2026-12-22", False, SAMPLER_FINGERPRINTS))
+    feasibility_power: float = declared(1.0, added=Added("2026-12-22", 1.0, SAMPLER_FINGERPRINTS), range=at_least(0))
     # score the whole action, its discrete choice included (gandi.plan.views), not the continuous columns only
-    score_choice: bool = declared(False, added=Added(since="2026-12-22", absent=False))
+    score_choice: bool = declared(False, added=Added("2026-12-22", False, SAMPLER_FINGERPRINTS))
 
     def __post_init__(self) -> None:
         check(self, "model")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -59,28 +60,15 @@ def test_the_equal_budget_is_where_both_samplers_typical_failed_search_got():
 
 
 def test_the_model_options_set_tell_a_samplers_variants_apart(tmp_path):
-    from gandi.plan.outcomes import rows_text
     from gandi.report.sweep_report import write_paired
     from gandi.report.sweep_results import FinishedJob
 
-    jobs = []
-    for i, (ess, seed) in enumerate([("null", 10), ("0.9", 10), ("0.9", 11)]):
-        folder = tmp_path / f"{i}_sir" / f"seed{seed}"
-        folder.mkdir(parents=True)
-        rows = []
-        for sampler in ("sir", "uniform"):
-            for n in range(4):  # sir solves every instance, uniform every other
-                solved = sampler == "sir" or n % 2 == 1
-                rows.append(
-                    {"sampler": sampler, "run_seed": seed, "instance": n, "repeat": 0, "success": int(solved),
-                     "sampled_actions": 10, "checks": 5, "seconds": 0.1, "expansions": 3,
-                     "needed_samples": 9 if solved else None, "needed_checks": 4 if solved else None}
-                )  # fmt: skip
-        (folder / "trials.csv").write_text(rows_text(rows))
-        results = {"domain": "bin_packing", "model": "sir", "episodes": 20, "context": "state",
-                   "experience": {"seed_start": seed * 10_000}}  # fmt: skip
-        overrides = {"model": "sir", "model.target_ess": ess, "train.seeds": f"[{seed}]"}
-        jobs.append(FinishedJob(folder, overrides, results))
+    solves = {"sir": {0, 1, 2, 3}, "uniform": {1, 3}}  # sir solves every instance, uniform every other
+    jobs = [
+        _job_with_trials(tmp_path, f"{i}_sir", seed, solves, {"model.target_ess": ess})
+        for i, (ess, seed) in enumerate([("null", 10), ("0.9", 10), ("0.9", 11)])
+    ]
+    folder, results = jobs[-1].folder, jobs[-1].results
     jobs.append(FinishedJob(folder, {"model": "sir", "train.seeds": "[12]"}, {**results, "episodes": 10}))
     write_paired(jobs, tmp_path, lambda text: None)
     import csv
@@ -147,3 +135,31 @@ def test_against_pairs_each_sampler_with_another_samplers_run_on_the_same_datase
     ]
     with pytest.raises(ReportError, match="--against: no finished run of 'gan'"):
         write_paired(jobs, tmp_path, lambda text: None, against="gan")
+
+
+def test_run_folders_are_told_apart_by_their_own_hydra_overrides(tmp_path):
+    import csv
+
+    from gandi.report.sweep_report import write_report
+
+    uniform = {1, 3}
+    folders = []
+    for flag, solves in (("false", {0, 1}), ("true", {0, 1, 2, 3})):
+        job = _job_with_trials(tmp_path, f"run_{flag}", 0, {"sir": solves, "uniform": uniform}, {})
+        folder = job.folder
+        (folder / ".hydra").mkdir()
+        (folder / ".hydra" / "overrides.yaml").write_text(f"- model=sir\n- model.feasibility={flag}\n")
+        results = {**job.results, "seed": 0, "success_rate": len(solves) / 4, "ci95_low": 0.0, "ci95_high": 1.0}
+        results["repetitions"] = 4
+        (folder / "results.json").write_text(json.dumps(results))
+        folders.append(folder)
+    write_report(folders, tmp_path / "out", say=lambda text: None, against="sir/state model.feasibility=False")
+    with open(tmp_path / "out" / "paired.csv", newline="") as f:
+        assert {r["sampler"] for r in csv.DictReader(f)} == {
+            "sir/state model.feasibility=False",
+            "sir/state model.feasibility=True",
+        }
+    with open(tmp_path / "out" / "against.csv", newline="") as f:
+        assert [(r["sampler"], r["difference"]) for r in csv.DictReader(f) if r["unit"] == "samples"] == [
+            ("sir/state model.feasibility=True", "0.5")
+        ]
