@@ -3,7 +3,8 @@
 The ratio w_hat is fit on the tree's edges, which are all feasible; the searches drew many more
 actions that the domain refused (``gandi.plan.experience.Draws``). This net learns from all of
 them: a ``ConditionalNet`` of the ratio's shape with one logit, fit with the binary cross-entropy
-on the draws of 1 - ``val_fraction`` of the episodes and early-stopped on the held-out
+on the draws of 1 - ``val_fraction`` of the episodes (its output bias starting at their
+feasible share, an epoch a fixed number of batches) and early-stopped on the held-out
 episodes' log loss. Its held-out quality (AUC, log loss against the constant's, calibration)
 goes into the run's info and TensorBoard. ``FeasibilityScorer`` evaluates it at planning time
 in the units the ratio scores in; ``model.feasibility`` makes sir weigh its candidates by
@@ -13,6 +14,7 @@ w_hat * P_hat ** ``model.feasibility_power``.
 from __future__ import annotations
 
 import logging
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -153,9 +155,13 @@ def fit_feasibility(
         log_prefix=f"{name}/train_",
     )
     val = tensors(held)
-    result = trainer.fit(module, ShuffledBatches(tensors(train), settings.batch_size), val=val)
-    p = module.probabilities(*val[:2]).cpu().numpy()
     train_share = float(draws.feasible[train].mean())
+    with torch.no_grad():  # start at the training share, not at one half
+        share = min(max(train_share, 1e-4), 1 - 1e-4)
+        module.net.head[-1].bias.fill_(math.log(share / (1 - share)))
+    batch_size = min(settings.max_batch_size, math.ceil(len(train) / settings.batches_per_epoch))
+    result = trainer.fit(module, ShuffledBatches(tensors(train), batch_size), val=val)
+    p = module.probabilities(*val[:2]).cpu().numpy()
     summary = {
         "epochs": result.epochs,
         "best_epoch": stopper.best_epoch,

@@ -246,10 +246,13 @@ class SIRSettings(ModelOptions):
 @dataclass(frozen=True)
 class FeasibilitySettings:
     """The fit of the feasibility classifier (``gandi.learn.feasibility``): Adam on mini-batches
-    of the draws, early-stopped on the log loss of held-out episodes' draws. Not config keys."""
+    of the draws, early-stopped on the log loss of held-out episodes' draws. An epoch is a fixed
+    number of batches, so that the fit takes as many steps on 3,000 draws as on 15,000. Not
+    config keys."""
 
     lr: float = 1e-3
-    batch_size: int = 1024
+    batches_per_epoch: int = 16
+    max_batch_size: int = 1024
     max_epochs: int = 200
     patience: int = 15
     val_fraction: float = 0.2  # held-out share of the episodes

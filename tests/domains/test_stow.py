@@ -351,7 +351,7 @@ def test_a_learned_base_proposal_reaches_more_placements_in_fewer_tries_and_a_fl
     check), kept by a recording sampler, train a reach classifier. Ranking uniform bases by it
     must reach at least 0.12 more of 80 new placements within the same 10 tries, in at most
     three quarters of the uniform search's tries (measured: 0.63 against 0.43, 4.4 against 7.8
-    tries); a flat model (its last layer zeroed: the drawn order) must not."""
+    tries); a flat model (its last layer zeroed: the drawn order) must not (0.47, 7.1 tries)."""
     import torch
 
     from gandi.learn.base_reach import base_ranking

@@ -103,8 +103,8 @@ def _line_experience(domain: LineDomain, seeds: range) -> list[Episode]:
 def test_on_a_domain_that_refuses_most_draws_sir_with_feasibility_solves_more_and_a_flat_model_does_not():
     """The line refuses every step below 0.6 (80% of uniform draws); the ratio sees only the
     feasible tree edges. Weighing candidates by P_hat must solve at least 15 more of 60 searches
-    at 18 samples than sir alone (measured: 44 against 17); a feasibility model fit on shuffled
-    labels must not help (19)."""
+    at 18 samples than sir alone (measured: 60 against 17); a feasibility model fit on shuffled
+    labels must not help (18)."""
     domain = LineDomain(min_step=0.6)
     episodes = _line_experience(domain, range(20))
     data, draws = labelled_actions(episodes), labelled_draws(episodes)
