@@ -18,6 +18,7 @@ _TOY_EVALUATION = 2
 _COLLECTION = 7
 _GAN_NOISE = 3
 _CALIBRATION = 11
+_FEASIBILITY_SPLIT = 13
 
 
 @dataclass(frozen=True)
@@ -42,6 +43,10 @@ class Streams:
     def calibration(self) -> np.random.Generator:
         """sir's uniform candidates that measure its ratio's sharpness (``gandi.learn.sharpness``)."""
         return np.random.default_rng([self.seed, _CALIBRATION])
+
+    def feasibility_split(self) -> np.random.Generator:
+        """Which episodes' draws a feasibility (or base reach) classifier holds out (``gandi.learn.feasibility``)."""
+        return np.random.default_rng([self.seed, _FEASIBILITY_SPLIT])
 
     def gan_noise_seed(self) -> int:
         """The seed of the torch generator the GAN draws its training noise from."""

@@ -1,7 +1,8 @@
 """A learned base proposal for stow's base search (``domain.base_proposal=learned``).
 
-The uniform stow sampler tries up to ``tries`` uniform bases per placement until one reaches it
-(an IK call and a collision check each). Every try is a labelled sample of the unstated
+The uniform stow sampler tries up to ``tries`` uniform bases per placement until one reaches it.
+A try is a seed-table lookup, free where the base is out of the arm's reach, and otherwise an
+IK call and a collision check (an arm check). Every try is a labelled sample of the unstated
 constraint the paper credits the learned samplers' win in stow to: that the base reach the
 placement. Experience keeps them (``Episode.base_tries``); this module fits P_hat(reached |
 obstacles, placement, base) on them, a classifier as ``gandi.learn.feasibility``'s, and ranks

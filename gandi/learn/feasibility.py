@@ -16,13 +16,15 @@ from __future__ import annotations
 import logging
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import torch
 import torch.nn.functional as F
+from torch import nn
 
 from gandi.core.errors import ConfigError
+from gandi.core.rng import Streams
 from gandi.core.stats import auc
 from gandi.learn.callbacks import EarlyStopping, ProgressLog
 from gandi.learn.logger import TensorBoardLogger
@@ -133,8 +135,7 @@ def fit_feasibility(
     """Fit P_hat on ``draws`` (actions scaled by ``scaler``, contexts by ``context_scaler``, the
     ratio's); returns the module at its best held-out epoch and a summary of the fit. ``name``
     prefixes its TensorBoard tags and log lines (the base reach is such a classifier too)."""
-    rng = np.random.default_rng([seed, 13])
-    train, held = split_episodes(draws.episode, settings.val_fraction, rng)
+    train, held = split_episodes(draws.episode, settings.val_fraction, Streams(seed).feasibility_split())
 
     def tensors(idx: np.ndarray) -> tuple[torch.Tensor, ...]:
         return (
@@ -158,7 +159,7 @@ def fit_feasibility(
     train_share = float(draws.feasible[train].mean())
     with torch.no_grad():  # start at the training share, not at one half
         share = min(max(train_share, 1e-4), 1 - 1e-4)
-        module.net.head[-1].bias.fill_(math.log(share / (1 - share)))
+        cast(nn.Linear, module.net.head[-1]).bias.fill_(math.log(share / (1 - share)))
     batch_size = min(settings.max_batch_size, math.ceil(len(train) / settings.batches_per_epoch))
     result = trainer.fit(module, ShuffledBatches(tensors(train), batch_size), val=val)
     p = module.probabilities(*val[:2]).cpu().numpy()
