@@ -35,6 +35,8 @@ from typing import Any
 import numpy as np
 from matplotlib.ticker import MaxNLocator
 
+from gandi.config.declarations import declaration_of
+from gandi.core.declare import Role
 from gandi.core.io import atomic_write, atomic_write_text
 from gandi.core.plots import plt
 from gandi.learn.registry import MODELS
@@ -268,10 +270,18 @@ def anytime_curves(
 
 
 def variant_keys(jobs: Sequence[FinishedJob]) -> list[str]:
-    """The sampler options (``model.*`` overrides) any of ``jobs`` sets: what tells one sampler's
-    variants apart in a report, also when a folder holds one variant only, so that its rows keep
-    their name when joined with other folders' (``gandi-report DIR... --out``)."""
-    return sorted({k for j in jobs for k in j.overrides if k.startswith("model.")})
+    """The sampler options any of ``jobs`` sets (``model.*`` overrides, and the domain's keys of
+    the sampler's role, such as ``domain.base_proposal``): what tells one sampler's variants
+    apart in a report, also when a folder holds one variant only, so that its rows keep their
+    name when joined with other folders' (``gandi-report DIR... --out``)."""
+    return sorted({k for j in jobs for k in j.overrides if is_sampler_option(k)})
+
+
+def is_sampler_option(key: str) -> bool:
+    if key.startswith("model."):
+        return True
+    declared = declaration_of(key) if key.startswith("domain.") else None
+    return declared is not None and declared.role is Role.SAMPLER
 
 
 def write_paired(

@@ -163,3 +163,11 @@ def test_run_folders_are_told_apart_by_their_own_hydra_overrides(tmp_path):
         assert [(r["sampler"], r["difference"]) for r in csv.DictReader(f) if r["unit"] == "samples"] == [
             ("sir/state model.feasibility=True", "0.5")
         ]
+
+
+def test_a_samplers_variants_are_its_model_keys_and_the_domains_keys_of_the_samplers_role():
+    from gandi.report.sweep_report import is_sampler_option
+
+    assert is_sampler_option("model.feasibility") and is_sampler_option("domain.base_proposal")
+    assert not is_sampler_option("domain.budget.max_samples") and not is_sampler_option("domain.n_objects")
+    assert not is_sampler_option("train.episodes") and not is_sampler_option("domain.no_such_key")
