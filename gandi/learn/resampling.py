@@ -40,7 +40,7 @@ from gandi.learn.importance import RatioModule
 from gandi.learn.numpy_head import DenseHead
 from gandi.learn.options import NetSpec, SIRSettings
 from gandi.plan.data import ActionScaler, ContextScaler, scalers_from_meta
-from gandi.plan.samplers import UniformMix, context_key, domain_uniform_sampler, planning_sampler
+from gandi.plan.samplers import UniformMix, context_key, domain_uniform_sampler, learns_base_proposal, planning_sampler
 from gandi.plan.search import Sampler
 from gandi.plan.views import ActionView, learned_view, whole_action_view
 from gandi_tasks.base import PlanningDomain
@@ -373,7 +373,7 @@ def sir_sampler(
 def with_base_proposal(staged: StagedSampler | None, domain: PlanningDomain, scorer: Scorer) -> StagedSampler | None:
     """``staged`` with its base search ordered by the checkpoint's base reach where the domain
     asks for a learned base proposal (``domain.base_proposal=learned``)."""
-    if getattr(domain, "base_proposal", "uniform") != "learned":
+    if not learns_base_proposal(domain):
         return staged
     reach = getattr(scorer, "base_reach", None)
     if staged is None or not hasattr(staged, "base_order"):

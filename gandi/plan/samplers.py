@@ -28,6 +28,12 @@ class TryRecorder(Protocol):
         ...
 
 
+def learns_base_proposal(domain: PlanningDomain) -> bool:
+    """Whether the domain asks for a learned base proposal in sir's staged search (stow's
+    ``domain.base_proposal=learned``)."""
+    return getattr(domain, "base_proposal", "uniform") == "learned"
+
+
 class UniformSampler:
     """Uniform over the domain's action box."""
 

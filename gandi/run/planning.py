@@ -52,7 +52,7 @@ from gandi.plan.experience import (
 )
 from gandi.plan.instances import InstanceStore, instance_cache_dir
 from gandi.plan.outcomes import TRIALS_FILE, trial_rows
-from gandi.plan.samplers import TryRecorder, domain_uniform_sampler
+from gandi.plan.samplers import TryRecorder, domain_uniform_sampler, learns_base_proposal
 from gandi.plan.search import Budget, PlannerSettings
 from gandi_tasks.base import PlanningDomain
 
@@ -121,17 +121,17 @@ def collect_experience(
     return episodes, cache
 
 
-def base_tries(domain: PlanningDomain, episodes: list[Episode]) -> BaseTries | None:
+def base_tries(domain: PlanningDomain, episodes: list[Episode], cache: ExperienceCache) -> BaseTries | None:
     """Stow's bases tried, for a learned base proposal (``domain.base_proposal=learned``); None
     where the domain does not ask for one. A cache collected before the tries were kept is refused."""
-    if getattr(domain, "base_proposal", "uniform") != "learned":
+    if not learns_base_proposal(domain):
         return None
     draws = labelled_base_tries(episodes)
     if draws is None:
         raise ConfigError(
-            "domain.base_proposal: learned learns from the bases the searches tried, and this experience cache "
-            "was collected before the episodes kept them (episode format 2 or older); recollect it: move its "
-            "folder away, or set collect.cache_dir to a new one"
+            f"domain.base_proposal: learned learns from the bases the searches tried, and the experience cache "
+            f"{cache.dir} was collected before the episodes kept them (episode format 2 or older); recollect it: "
+            "move that folder away, or set collect.cache_dir to a new one"
         )
     low, high = np.asarray(domain.action_low, float), np.asarray(domain.action_high, float)
     return BaseTries(draws, ActionScaler(low, high))
@@ -211,7 +211,7 @@ class PlanningExperiment:
         run, domain = self.run, self.domain
         if run.episodes is None:
             raise ConfigError(f"train.episodes: must be set for model={run.model} on {domain.name} (got null)")
-        if getattr(domain, "base_proposal", "uniform") == "learned" and run.model != "sir":
+        if learns_base_proposal(domain) and run.model != "sir":
             raise ConfigError(
                 f"domain.base_proposal: learned orders sir's staged base search, and model={run.model} runs none; "
                 "set domain.base_proposal=uniform"
@@ -236,7 +236,7 @@ class PlanningExperiment:
                 "away, or set collect.cache_dir to a new one"
             )
         return TrainingRequest(
-            run.learn, data, view.scaler, self.workdir, self.logger, draws, base_tries(domain, episodes)
+            run.learn, data, view.scaler, self.workdir, self.logger, draws, base_tries(domain, episodes, cache)
         )
 
     @property
