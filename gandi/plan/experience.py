@@ -35,9 +35,8 @@ from gandi.plan.search import FEASIBLE, DrawLog, SearchResult
 log = logging.getLogger(__name__)
 
 FORMAT = "gandi.experience/1"  # the manifest's
-EPISODE_FORMAT = (
-    3  # an episode file's: 2 adds the draws, 3 a staged sampler's inner tries (files without a format are 1)
-)
+# an episode file's: 2 adds the draws, 3 a staged sampler's inner tries (files without a format are 1)
+EPISODE_FORMAT = 3
 
 
 class ExperienceError(CheckpointError):
