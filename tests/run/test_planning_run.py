@@ -146,7 +146,8 @@ def test_a_learned_base_proposal_trains_on_the_base_tries_and_is_refused_where_i
     assert r["training"]["base_reach"]["n_draws"] == tried > 0 and r["training"]["base_reach"]["auc"] is not None
     assert RatioScorer.from_checkpoint(tmp_path / "learned" / "checkpoints" / "sir.pt").base_reach is not None
     _forget(Path(r["experience"]["cache"]), "base_tries")  # the cache as episode format 2 wrote it
-    with pytest.raises(ConfigError, match=r"domain.base_proposal: learned learns from the bases .* cache .* recollect it"):
+    refused = r"domain.base_proposal: learned learns from the bases .* cache .* recollect it"
+    with pytest.raises(ConfigError, match=refused):
         run(compose_cfg(*args, *sir, "domain.base_proposal=learned"), tmp_path / "again")
     with pytest.raises(
         ConfigError, match="domain.base_proposal: learned orders sir's staged base search, and model=gan"
