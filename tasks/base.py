@@ -6,7 +6,7 @@ through ``sample(context, k, rng)``. Domains know nothing of learning.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -23,6 +23,11 @@ class Transition:
     @property
     def feasible(self) -> bool:
         return self.state is not None
+
+
+# a staged sampler's learned base proposal (stow's): (obstacles (n, 2), placement (2,), uniform
+# bases (m, 2)) -> the bases to try, in order
+BaseOrder = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 
 
 class PlanningDomain(Protocol):

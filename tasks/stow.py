@@ -80,7 +80,7 @@ bins``, the paper's), or over the bounding box of the three bins (``box``; docs/
 from __future__ import annotations
 
 import sys
-from collections.abc import Callable, Iterable
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import cast
 
@@ -88,7 +88,7 @@ import numpy as np
 
 from gandi_tasks import pybullet_world as pw
 from gandi_tasks import side_grasp
-from gandi_tasks.base import Transition
+from gandi_tasks.base import BaseOrder, Transition
 from gandi_tasks.seed_table_cache import cached_seed_table
 from gandi_tasks.side_grasp import (
     BODY_HEIGHT,
@@ -142,8 +142,6 @@ TABLE_BASE = (0.0, -5.0)  # where the base stands while the table is built, far 
 SAMPLER_BASE_TRIES = 50
 BASE_PROPOSALS = ("uniform", "learned")  # learned: ranked by a model of the experience's base tries
 BASE_CANDIDATES = 4  # a learned base proposal ranks this many uniform bases per try it may make
-# (obstacles (n, 2), placement (2,), uniform bases (m, 2)) -> the bases to try, in order
-BaseOrder = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 GREEDY_STEP = 0.02
 GREEDY_BASE_OFFSETS = ((0.0, 0.60), (0.0, 0.70), (-0.15, 0.65), (0.15, 0.65))  # placement - base
 MAX_INSTANCE_DRAWS = 100

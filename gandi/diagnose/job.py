@@ -67,13 +67,14 @@ def ratio_ranking(scorer: RatioScorer, options: Any, columns: Callable[[np.ndarr
     w_hat, and where the checkpoint holds a feasibility model P_hat and w_hat * P_hat **
     ``model.feasibility_power``."""
     power = getattr(options, "feasibility_power", 1.0)
+    feasibility = None if scorer.feasibility is None else dataclasses.replace(scorer.feasibility, power=1.0)
 
     def scores(context: np.ndarray, actions: np.ndarray) -> dict[str, np.ndarray]:
         c, a = np.asarray(context)[None], columns(context, np.asarray(actions))[None]
         w = scorer.ratio_many(c, a)[0]
-        if scorer.feasibility is None:
+        if feasibility is None:
             return {"ratio": w}
-        p = dataclasses.replace(scorer.feasibility, power=1.0).many(c, a)[0]
+        p = feasibility.many(c, a)[0]
         return {"ratio": w, "feasibility": p, "product": w * p**power}
 
     return scores

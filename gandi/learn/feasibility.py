@@ -29,10 +29,11 @@ from gandi.core.stats import auc
 from gandi.learn.callbacks import EarlyStopping, ProgressLog
 from gandi.learn.logger import TensorBoardLogger
 from gandi.learn.nets import ConditionalNet
-from gandi.learn.numpy_head import DenseHead
+from gandi.learn.numpy_head import DenseHead, ScaledNet
 from gandi.learn.options import FeasibilitySettings, NetSpec
+from gandi.learn.settings import LearnSettings
 from gandi.learn.trainer import ShuffledBatches, Trainer, TrainModule, seed_everything
-from gandi.plan.data import ActionScaler, ContextScaler, LabelledDraws
+from gandi.plan.data import ActionScaler, ContextScaler, LabelledDraws, scalers_from_meta, scalers_to_meta
 
 log = logging.getLogger(__name__)
 
@@ -173,14 +174,7 @@ def fit_feasibility(
         **held_out_quality(p, draws.feasible[held], train_share),
     }
     if logger is not None:
-        logger.log_metrics(
-            {
-                f"feasibility/{k}": summary[k]
-                for k in ("auc", "log_loss", "log_loss_constant", "ece")
-                if summary[k] is not None
-            },
-            step=0,
-        )
+        logger.log_metrics({f"{name}/{k}": summary[k] for k in QUALITY_SCALARS if summary[k] is not None}, step=0)
     log.info(
         "%s: %d draws (%.1f%% positive), %d epochs; held-out AUC %s, log loss %.4f (a constant's %.4f)",
         name,
@@ -197,7 +191,7 @@ def fit_feasibility(
 @dataclass
 class FeasibilityScorer:
     """P_hat ** ``power`` in planner units (actions in the action box, raw contexts), in numpy
-    for a dense net and in torch for a conv one."""
+    for a dense net and in torch for a conv one (``ScaledNet``)."""
 
     module: FeasibilityModule
     scaler: ActionScaler
@@ -207,20 +201,65 @@ class FeasibilityScorer:
 
     def __post_init__(self) -> None:
         self.module = self.module.to(self.device).eval()
-        self.dense = DenseHead.of(self.module.net)
+        self.head = ScaledNet(self.module.net, self.scaler, self.context_scaler, self.device)
 
-    @torch.no_grad()
+    @property
+    def dense(self) -> DenseHead | None:
+        return self.head.dense
+
     def many(self, contexts: np.ndarray, actions: np.ndarray) -> np.ndarray:
         """P_hat ** power, shape (m, n), of ``actions`` (m, n, d) at ``contexts`` (m, ...)."""
-        m, n = actions.shape[:2]
-        scaled = self.context_scaler.apply(np.asarray(contexts, dtype=np.float32))
-        unit = self.scaler.to_unit(actions).astype(np.float32)
-        if self.dense is not None:
-            logits = self.dense.many(unit, scaled.reshape(m, -1).astype(np.float32)).astype(np.float64)
-        else:
-            c = torch.as_tensor(np.ascontiguousarray(np.repeat(scaled, n, axis=0), dtype=np.float32))
-            a = torch.as_tensor(unit.reshape(m * n, -1))
-            logits = self.module.net(a.to(self.device), c.to(self.device)).squeeze(1).cpu().numpy()
-            logits = logits.astype(np.float64).reshape(m, n)
+        return self.at_inputs(*self.head.inputs(np.asarray(contexts, dtype=np.float32), actions))
+
+    def at_inputs(self, unit: np.ndarray, scaled: np.ndarray) -> np.ndarray:
+        """``many`` at inputs already scaled (``ScaledNet.inputs``)."""
+        logits = self.head.outputs(unit, scaled)
         # P ** power = exp(-power * log(1 + exp(-logit))), without overflow for large |logit|
         return np.exp(-self.power * np.logaddexp(0.0, -logits))
+
+
+def fit_classifier(
+    draws: LabelledDraws,
+    scaler: ActionScaler,
+    context_scaler: ContextScaler,
+    settings: LearnSettings,
+    logger: TensorBoardLogger | None,
+    name: str = "feasibility",
+) -> tuple[FeasibilityScorer, dict[str, Any]]:
+    """A classifier of ``draws`` (``fit_feasibility``) with the ratio's net shape and the run's
+    seed and device, as a scorer in the units of ``scaler`` and ``context_scaler``, and its summary."""
+    spec = settings.arch.ratio(draws.actions.shape[1], tuple(draws.contexts.shape[1:]))
+    train = settings.train
+    module, summary = fit_feasibility(
+        spec,
+        draws,
+        scaler,
+        context_scaler,
+        FeasibilitySettings(),
+        train.seed,
+        logger,
+        train.progress_every_seconds,
+        train.device,
+        name=name,
+    )
+    return FeasibilityScorer(module, scaler, context_scaler, device=train.device), summary
+
+
+def classifier_entry(scorer: FeasibilityScorer) -> dict[str, Any]:
+    """A classifier as a checkpoint entry: its weights, its net's spec and its scalers."""
+    return {
+        "module": scorer.module.state_dict(),
+        "spec": scorer.module.net.spec.to_dict(),
+        "meta": scalers_to_meta(scorer.scaler, scorer.context_scaler),
+    }
+
+
+def classifier_from_entry(
+    entry: dict[str, Any], device: str = "cpu", scalers: tuple[ActionScaler, ContextScaler] | None = None
+) -> FeasibilityScorer:
+    """The inverse of ``classifier_entry``, on ``scalers`` where given (sir's feasibility model,
+    which scores in its ratio's units); a bad entry raises KeyError, RuntimeError or TypeError."""
+    module = FeasibilityModule(NetSpec.from_dict(entry["spec"]))
+    module.load_state_dict(entry["module"])
+    scaler, context_scaler = scalers if scalers is not None else scalers_from_meta(entry["meta"])
+    return FeasibilityScorer(module, scaler, context_scaler, device=device)

@@ -1,16 +1,20 @@
 """A dense ``ConditionalNet`` in numpy: what a sampler's scorer runs at every node, where
-torch's per-call overhead would cost more than the few small matrix products of the net."""
+torch's per-call overhead would cost more than the few small matrix products of the net; and
+``ScaledNet``, a net on planner units that runs in numpy where it can."""
 
 from __future__ import annotations
 
 import functools
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import torch
 from torch import nn
 
 from gandi.learn.nets import ConditionalNet, FlatContext
+from gandi.plan.data import ActionScaler, ContextScaler
 
 NUMPY_ACTIVATIONS: dict[type, Callable[[Any, np.ndarray], np.ndarray]] = {
     nn.ReLU: lambda m, h: np.maximum(h, 0.0),
@@ -62,3 +66,37 @@ class DenseHead:
         for w_t, b, act in self._rest:
             h = act(h @ w_t + b)
         return h[:, 0].reshape(m, n)
+
+
+@dataclass
+class ScaledNet:
+    """A ``ConditionalNet`` on planner units: actions in their box (mapped to [-1, 1]) and raw
+    contexts (standardised), many actions per context. ``inputs`` scales once, so that two nets
+    on the same scalers (sir's ratio and its feasibility model) share the work; ``outputs`` runs
+    the net in numpy where it is dense (``DenseHead``), else in torch."""
+
+    net: ConditionalNet
+    scaler: ActionScaler
+    context_scaler: ContextScaler
+    device: str = "cpu"
+
+    def __post_init__(self) -> None:
+        self.dense = DenseHead.of(self.net)
+
+    def shares_scalers(self, other: ScaledNet) -> bool:
+        return self.scaler is other.scaler and self.context_scaler is other.context_scaler
+
+    def inputs(self, contexts: np.ndarray, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(actions (m, n, d) in [-1, 1] as float32, contexts (m, ...) standardised)."""
+        return self.scaler.to_unit(actions).astype(np.float32), self.context_scaler.apply(contexts)
+
+    @torch.no_grad()
+    def outputs(self, unit: np.ndarray, scaled: np.ndarray) -> np.ndarray:
+        """The net's output, shape (m, n), float64, at ``inputs``' values."""
+        m, n = unit.shape[:2]
+        if self.dense is not None:
+            return self.dense.many(unit, scaled.reshape(m, -1).astype(np.float32)).astype(np.float64)
+        device = torch.device(self.device)
+        a = torch.as_tensor(unit.reshape(m * n, -1), device=device)
+        c = torch.as_tensor(np.ascontiguousarray(np.repeat(scaled, n, axis=0), dtype=np.float32), device=device)
+        return self.net(a, c).squeeze(1).cpu().numpy().astype(np.float64).reshape(m, n)

@@ -12,15 +12,15 @@ import torch
 
 from gandi.core.errors import ConfigError
 from gandi.core.rng import Streams
-from gandi.learn.base_reach import fit_base_reach, reach_entry
 from gandi.learn.checkpoint import save_checkpoint
-from gandi.learn.feasibility import FeasibilityModule, FeasibilityScorer, fit_feasibility
-from gandi.learn.options import FeasibilitySettings, SIRSettings
+from gandi.learn.feasibility import FeasibilityScorer, classifier_entry, fit_classifier
+from gandi.learn.options import SIRSettings
 from gandi.learn.resampling import SIR_CHECKPOINT, SIR_FORMAT, RatioScorer, sir_sampler
 from gandi.learn.settings import LearnSettings
 from gandi.learn.sharpness import calibrated_temperature, candidate_weights, ess_share
 from gandi.learn.training_data import TargetInputs
 from gandi.learn.training_job import Targets, TrainedSampler
+from gandi.plan.data import ContextScaler
 from gandi.plan.samplers import UniformSampler
 
 log = logging.getLogger(__name__)
@@ -44,7 +44,15 @@ class RatioFit:
         feasibility = fit_draws(targets) if sir.feasibility else None
         reach = None
         if request.base_tries is not None:
-            reach, inputs.info["base_reach"] = fit_base_reach(request.base_tries, settings, request.logger)
+            tries = request.base_tries
+            reach, inputs.info["base_reach"] = fit_classifier(
+                tries.draws,
+                tries.scaler,
+                ContextScaler.fit(tries.draws.contexts),
+                settings,
+                request.logger,
+                "base_reach",
+            )
         save_checkpoint(
             request.checkpoint_dir / self.checkpoint,
             {
@@ -52,49 +60,28 @@ class RatioFit:
                 "spec": inputs.ratio.net.spec.to_dict(),
                 "meta": targets.meta,
                 "temperature": temperature,
-                "feasibility": None
-                if feasibility is None
-                else {"module": feasibility.state_dict(), "spec": feasibility.net.spec.to_dict()},
-                "base_reach": None if reach is None else reach_entry(reach),
+                "feasibility": None if feasibility is None else classifier_entry(feasibility),
+                "base_reach": None if reach is None else classifier_entry(reach),
             },
             SIR_FORMAT,
         )
         inputs.info.update(epochs=0, generator_steps=0, train_seconds=0.0)
-        device = settings.train.device
         scorer = RatioScorer(
-            inputs.ratio,
-            scaler,
-            targets.context_scaler,
-            device,
-            temperature,
-            None
-            if feasibility is None
-            else FeasibilityScorer(feasibility, scaler, targets.context_scaler, device=device),
+            inputs.ratio, scaler, targets.context_scaler, settings.train.device, temperature, feasibility, reach
         )
         return TrainedSampler(sir_sampler(scorer, sir, UniformSampler(scaler)), inputs.info, inputs.ratio)
 
 
-def fit_draws(targets: Targets) -> FeasibilityModule:
+def fit_draws(targets: Targets) -> FeasibilityScorer:
     """The feasibility classifier fit on the request's draws, in the ratio's units and of its
     shape; its summary goes into the run's info as ``feasibility``."""
     request = targets.request
     if request.draws is None:
         raise ConfigError("model.feasibility: learns from the searches' draws, and this experience has none")
-    settings, draws = request.settings, request.draws
-    spec = settings.arch.ratio(draws.actions.shape[1], tuple(draws.contexts.shape[1:]))
-    module, summary = fit_feasibility(
-        spec,
-        draws,
-        request.scaler,
-        targets.context_scaler,
-        FeasibilitySettings(),
-        settings.train.seed,
-        request.logger,
-        settings.train.progress_every_seconds,
-        settings.train.device,
+    scorer, targets.inputs.info["feasibility"] = fit_classifier(
+        request.draws, request.scaler, targets.context_scaler, request.settings, request.logger
     )
-    targets.inputs.info["feasibility"] = summary
-    return module
+    return scorer
 
 
 def sharpen(inputs: TargetInputs, sir: SIRSettings, seed: int) -> float | None:

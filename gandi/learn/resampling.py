@@ -32,12 +32,12 @@ import numpy as np
 import torch
 
 from gandi.core.errors import CheckpointError, ConfigError
-from gandi.learn.base_reach import base_ranking, reach_from_entry
+from gandi.learn.base_reach import base_ranking
 from gandi.learn.checkpoint import load_checkpoint
-from gandi.learn.feasibility import FeasibilityModule, FeasibilityScorer
+from gandi.learn.feasibility import FeasibilityScorer, classifier_from_entry
 from gandi.learn.generator import BufferedSampler, GeneratorSampler
 from gandi.learn.importance import RatioModule
-from gandi.learn.numpy_head import DenseHead
+from gandi.learn.numpy_head import ScaledNet
 from gandi.learn.options import NetSpec, SIRSettings
 from gandi.plan.data import ActionScaler, ContextScaler, scalers_from_meta
 from gandi.plan.samplers import UniformMix, context_key, domain_uniform_sampler, learns_base_proposal, planning_sampler
@@ -97,9 +97,9 @@ class RatioScorer:
         any; ``feasibility``: P_hat ** power, by which every weight is multiplied (``model.feasibility``);
         ``base_reach``: the model that orders a staged sampler's base search (``domain.base_proposal``)."""
         self.ratio = ratio.to(device).eval()
-        self.scaler, self.context_scaler, self.device = scaler, context_scaler, torch.device(device)
+        self.scaler, self.context_scaler = scaler, context_scaler
         self.context_shape = tuple(ratio.net.spec.context_shape)
-        self.dense = DenseHead.of(ratio.net)
+        self.head = ScaledNet(self.ratio.net, scaler, context_scaler, device)
         self.temperature = temperature
         self.feasibility = feasibility
         self.base_reach = base_reach
@@ -141,12 +141,12 @@ class RatioScorer:
             ratio = RatioModule(NetSpec.from_dict(ckpt["spec"]))
             ratio.load_state_dict(ckpt["module"])
             scaler, context_scaler = scalers_from_meta(ckpt["meta"])
-            feasibility = None
-            if ckpt.get("feasibility") is not None:
-                module = FeasibilityModule(NetSpec.from_dict(ckpt["feasibility"]["spec"]))
-                module.load_state_dict(ckpt["feasibility"]["module"])
-                feasibility = FeasibilityScorer(module, scaler, context_scaler, device=device)
-            reach = None if ckpt.get("base_reach") is None else reach_from_entry(ckpt["base_reach"], device)
+            feasibility = ckpt.get("feasibility")
+            if feasibility is not None:  # in the ratio's units
+                feasibility = classifier_from_entry(feasibility, device, (scaler, context_scaler))
+            reach = ckpt.get("base_reach")
+            if reach is not None:
+                reach = classifier_from_entry(reach, device)
         except (KeyError, RuntimeError, TypeError) as e:
             raise CheckpointError(f"{path}: ratio weights do not load: {e}") from e
         return cls(ratio, scaler, context_scaler, device, ckpt.get("temperature"), feasibility, reach)
@@ -164,20 +164,17 @@ class RatioScorer:
             raise ValueError(
                 f"contexts have shape {contexts.shape[1:]}, expected {self.context_shape} (domain.context_shape)"
             )
-        w = self.ratio_many(contexts, actions)
-        return w if self.feasibility is None else w * self.feasibility.many(contexts, actions)
+        unit, scaled = self.head.inputs(contexts, actions)
+        w = np.maximum(self.head.outputs(unit, scaled), 0.0)
+        if self.feasibility is None:
+            return w
+        if self.feasibility.head.shares_scalers(self.head):  # scaled once for both nets
+            return w * self.feasibility.at_inputs(unit, scaled)
+        return w * self.feasibility.many(contexts, actions)
 
     def ratio_many(self, contexts: np.ndarray, actions: np.ndarray) -> np.ndarray:
         """w_hat alone (clipped at 0), shape (m, n), without the feasibility model."""
-        m, n = actions.shape[:2]
-        scaled = self.context_scaler.apply(contexts)
-        if self.dense is not None:
-            unit = self.scaler.to_unit(actions).astype(np.float32)
-            return np.maximum(self.dense.many(unit, scaled.reshape(m, -1).astype(np.float32)), 0.0).astype(np.float64)
-        c = np.repeat(scaled, n, axis=0)
-        a = torch.as_tensor(self.scaler.to_unit(actions.reshape(m * n, -1)), dtype=torch.float32, device=self.device)
-        w = self.ratio.weights(a, torch.as_tensor(np.ascontiguousarray(c, dtype=np.float32), device=self.device))
-        return w.cpu().numpy().astype(np.float64).reshape(m, n)
+        return np.maximum(self.head.outputs(*self.head.inputs(contexts, actions)), 0.0)
 
 
 Scorer = Callable[[np.ndarray, np.ndarray], np.ndarray]  # (context, actions (n, d)) -> weights (n,)
