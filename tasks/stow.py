@@ -140,7 +140,9 @@ SEED_NEIGHBOURS = 9  # at most this many neighbouring solutions seed a cell
 MAX_SEEDS_PER_CHECK = 12
 TABLE_BASE = (0.0, -5.0)  # where the base stands while the table is built, far from the bins
 SAMPLER_BASE_TRIES = 50
-BASE_PROPOSALS = ("uniform", "learned")  # learned: ranked by a model of the experience's base tries
+# learned: uniform bases ranked by a model of the experience's base tries; learned_same_checks: only
+# those the seed table admits, within the arm checks of the uniform search (UniformStowSampler)
+BASE_PROPOSALS = ("uniform", "learned", "learned_same_checks")
 BASE_CANDIDATES = 4  # a learned base proposal ranks this many uniform bases per try it may make
 GREEDY_STEP = 0.02
 GREEDY_BASE_OFFSETS = ((0.0, 0.60), (0.0, 0.70), (-0.15, 0.65), (0.15, 0.65))  # placement - base
@@ -495,8 +497,11 @@ class UniformStowSampler:
     ``base_order`` (a learned base proposal) reorders the search: it is handed the obstacles,
     the placement and ``tries`` x BASE_CANDIDATES uniform bases, and returns the ``tries`` it
     tries first, in order; the search is otherwise the same, with the same maximum tries. With
-    ``recording``, every base tried is kept as a row (placement x, y, base x, y, reached) until
-    ``take_tries``.
+    ``same_checks``, it is handed only the candidates the seed table admits (any other try fails
+    with no arm check), and the search makes at most as many arm checks as the uniform search of
+    the first ``tries`` candidates would if none reached: the count of those the table admits.
+    With ``recording``, every base tried is kept as a row (placement x, y, base x, y, reached)
+    until ``take_tries``.
     """
 
     placements: str = "bins"
@@ -506,6 +511,7 @@ class UniformStowSampler:
     exhausted: int = 0  # actions whose base search found no reaching base
     searched: int = 0  # actions whose placement passed the numpy checks and got a base search
     base_order: BaseOrder | None = None
+    same_checks: bool = False  # base_order ranks the admitted bases within uniform's arm checks
     recording: bool = False
     _tries: list[tuple[float, float, float, float, bool]] = field(default_factory=list, init=False, repr=False)
 
@@ -542,8 +548,7 @@ class UniformStowSampler:
         if self.base_order is None:
             bases: Iterable[np.ndarray] = (rng.uniform(BASE_LOW, BASE_HIGH) for _ in range(self.tries))
         else:
-            uniform = rng.uniform(BASE_LOW, BASE_HIGH, (self.tries * BASE_CANDIDATES, 2))
-            bases = self.base_order(obstacles, np.array([x, y]), uniform)[: self.tries]
+            bases = self._ranked_bases(world, obstacles, x, y, rng)
         for base in bases:
             reached = fast_arm_check(world, x, y, float(base[0]), float(base[1]), self.ik).reason is None
             if self.recording:
@@ -552,6 +557,20 @@ class UniformStowSampler:
                 return base
         self.exhausted += 1
         return base
+
+    def _ranked_bases(
+        self, world: StowWorld, obstacles: np.ndarray, x: float, y: float, rng: np.random.Generator
+    ) -> np.ndarray:
+        """The bases a learned proposal tries at placement (x, y), in order (see the class docstring)."""
+        assert self.base_order is not None
+        uniform = rng.uniform(BASE_LOW, BASE_HIGH, (self.tries * BASE_CANDIDATES, 2))
+        if not self.same_checks:
+            return self.base_order(obstacles, np.array([x, y]), uniform)[: self.tries]
+        admitted = np.array([bool(table_seeds(world, x - bx, y - by)) for bx, by in uniform])
+        budget = int(admitted[: self.tries].sum())
+        if budget == 0:  # the uniform search would have made no arm check: its last try, which fails free
+            return uniform[self.tries - 1 : self.tries]
+        return self.base_order(obstacles, np.array([x, y]), uniform[admitted])[:budget]
 
     def take_tries(self) -> np.ndarray:
         """The bases tried since the last call, (n, 5) rows (placement x, y, base x, y, reached)."""

@@ -21,8 +21,9 @@ ik: analytic             # how the arm checks solve IK: analytic = panda_py's cl
 uniform_placements: bins # the uniform sampler's placements: bins = uniform over the bins' usable area (the
                          #   paper's), box = over the bounding box of the three bins (docs/history.md)
 base_proposal: uniform   # how sir's base search proposes bases: uniform (the paper's), or learned = uniform bases
-                         #   ranked by a classifier of the experience's base tries (gandi/learn/base_reach.py);
-                         #   the uniform sampler it is compared with keeps uniform bases
+                         #   ranked by a classifier of the experience's base tries (gandi/learn/base_reach.py),
+                         #   or learned_same_checks = only those the seed table admits, ranked, within the arm
+                         #   checks of the uniform search; the uniform sampler compared with keeps uniform bases
 train_epochs: 500        # GAN epochs by default here: the paper's cap
 # Calibrated on uniform-sampler diagnostics only (benchmarks/budget_calibration.py and python -m
 # gandi.diagnose on held-out instances; docs/results/stow.md), before any learned sampler

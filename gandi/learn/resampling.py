@@ -40,7 +40,14 @@ from gandi.learn.importance import RatioModule
 from gandi.learn.numpy_head import ScaledNet
 from gandi.learn.options import NetSpec, SIRSettings
 from gandi.plan.data import ActionScaler, ContextScaler, scalers_from_meta
-from gandi.plan.samplers import UniformMix, context_key, domain_uniform_sampler, learns_base_proposal, planning_sampler
+from gandi.plan.samplers import (
+    UniformMix,
+    base_proposal_within_uniform_checks,
+    context_key,
+    domain_uniform_sampler,
+    learns_base_proposal,
+    planning_sampler,
+)
 from gandi.plan.search import Sampler
 from gandi.plan.views import ActionView, learned_view, whole_action_view
 from gandi_tasks.base import PlanningDomain
@@ -383,7 +390,11 @@ def with_base_proposal(staged: StagedSampler | None, domain: PlanningDomain, sco
             "domain.base_proposal: this sir checkpoint holds no base reach model; retrain it with "
             "domain.base_proposal=learned, or evaluate it with domain.base_proposal=uniform"
         )
-    return cast(StagedSampler, dataclasses.replace(cast(Any, staged), base_order=base_ranking(reach)))
+    same_checks = base_proposal_within_uniform_checks(domain)
+    return cast(
+        StagedSampler,
+        dataclasses.replace(cast(Any, staged), base_order=base_ranking(reach), same_checks=same_checks),
+    )
 
 
 def resampling_planning_sampler(

@@ -30,8 +30,14 @@ class TryRecorder(Protocol):
 
 def learns_base_proposal(domain: PlanningDomain) -> bool:
     """Whether the domain asks for a learned base proposal in sir's staged search (stow's
-    ``domain.base_proposal=learned``)."""
-    return getattr(domain, "base_proposal", "uniform") == "learned"
+    ``domain.base_proposal=learned`` or ``learned_same_checks``)."""
+    return getattr(domain, "base_proposal", "uniform") != "uniform"
+
+
+def base_proposal_within_uniform_checks(domain: PlanningDomain) -> bool:
+    """Whether the learned base proposal keeps to the uniform search's arm checks
+    (``domain.base_proposal=learned_same_checks``)."""
+    return getattr(domain, "base_proposal", "uniform") == "learned_same_checks"
 
 
 class UniformSampler:

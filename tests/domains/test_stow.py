@@ -389,3 +389,23 @@ def test_a_learned_base_proposal_reaches_more_placements_in_fewer_tries_and_a_fl
     assert tries_per_placement["learned"] <= 0.75 * tries_per_placement["uniform"], tries_per_placement
     assert reached["flat"] <= reached["uniform"] + 0.1, reached
     assert tries_per_placement["flat"] >= 0.8 * tries_per_placement["uniform"], tries_per_placement
+
+    # learned_same_checks: the bases the seed table admits, ranked, as many as the table admits
+    # of the uniform search's own tries (the first ``tries`` candidates)
+    within = st.UniformStowSampler(tries=10, base_order=orders["learned"], same_checks=True)
+    world = st.stow_world()
+    world.pose_scene(tuple(map(tuple, obstacles)), ())
+    budgets = []
+    for seed in range(40):
+        x, y = st.uniform_placements(np.random.default_rng(seed), 1, "bins")[0]
+        bases = within._ranked_bases(world, obstacles, x, y, np.random.default_rng(seed))
+        candidates = np.random.default_rng(seed).uniform(st.BASE_LOW, st.BASE_HIGH, (10 * st.BASE_CANDIDATES, 2))
+        admits = [bool(st.table_seeds(world, x - bx, y - by)) for bx, by in candidates]
+        budgets.append(budget := sum(admits[:10]))
+        if budget == 0:
+            np.testing.assert_array_equal(bases, candidates[9:10])  # fails free, as the uniform search would
+            continue
+        assert len(bases) == budget and all(st.table_seeds(world, x - bx, y - by) for bx, by in bases)
+        p = learned.many(obstacles.reshape(1, -1), np.hstack([np.tile((x, y), (budget, 1)), bases])[None])[0]
+        assert np.all(np.diff(p) <= 1e-6), p  # the most promising first
+    assert 0 < sum(b == 0 for b in budgets) < len(budgets) and max(budgets) >= 2, budgets
