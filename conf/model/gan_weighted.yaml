@@ -16,3 +16,6 @@ importance:
   context: all           # what w_hat conditions on: the sampler's context (all) or the episode's omega only (omega)
   normalise: null        # null: the joint ratio (the paper's); node: over its mean at each node, the conditional ratio
   node_cap: null         # with normalise=node: a node's weights keep mean min(their mean, node_cap) instead of 1
+feasibility: false       # true: weigh generated candidates by P_hat(feasible), as model=gan's (conf/model/gan.yaml)
+feasibility_power: 1.0
+feasibility_candidates: 8

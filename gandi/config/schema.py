@@ -29,7 +29,7 @@ from omegaconf import MISSING
 
 from gandi.config.groups import CollectSettings, EvalSettings
 from gandi.core.declare import SAMPLER_FINGERPRINTS, Added, Identity, Role, at_least, declared, metadata
-from gandi.learn.options import ArchSettings, CVAESettings, OptimSettings, RatioSettings, SIRSettings
+from gandi.learn.options import ArchSettings, CVAESettings, GeneratorSettings, OptimSettings, RatioSettings, SIRSettings
 from gandi.learn.settings import TrainSettings
 from gandi.plan.search import Budget, PlannerSettings
 
@@ -128,6 +128,8 @@ def _model_schema(name: str, settings: type, base: type) -> type:
     return dataclasses.make_dataclass(name, specs, bases=(base,))
 
 
+GeneratorModelSchema = _model_schema("GeneratorModelSchema", GeneratorSettings, ModelSchema)
+WeightedGeneratorModelSchema = _model_schema("WeightedGeneratorModelSchema", GeneratorSettings, WeightedModelSchema)
 SIRModelSchema = _model_schema("SIRModelSchema", SIRSettings, WeightedModelSchema)
 CVAEModelSchema = _model_schema("CVAEModelSchema", CVAESettings, ModelSchema)
 
@@ -262,7 +264,13 @@ PRESET_SCHEMAS: dict[str, dict[str, type]] = {
         "reconfiguration": ReconfigurationSchema,
         "toy_gmm": ToyGMMSchema,
     },
-    "model": {"plain": ModelSchema, "weighted": WeightedModelSchema, "cvae": CVAEModelSchema, "sir": SIRModelSchema},
+    "model": {
+        "plain": ModelSchema,
+        "generator": GeneratorModelSchema,
+        "weighted": WeightedGeneratorModelSchema,
+        "cvae": CVAEModelSchema,
+        "sir": SIRModelSchema,
+    },
 }
 
 

@@ -33,6 +33,7 @@ from gandi.learn.numpy_head import DenseHead, ScaledNet
 from gandi.learn.options import FeasibilitySettings, NetSpec
 from gandi.learn.settings import LearnSettings
 from gandi.learn.trainer import ShuffledBatches, Trainer, TrainModule, seed_everything
+from gandi.learn.training_job import Targets
 from gandi.plan.data import ActionScaler, ContextScaler, LabelledDraws, scalers_from_meta, scalers_to_meta
 
 log = logging.getLogger(__name__)
@@ -263,3 +264,16 @@ def classifier_from_entry(
     module.load_state_dict(entry["module"])
     scaler, context_scaler = scalers if scalers is not None else scalers_from_meta(entry["meta"])
     return FeasibilityScorer(module, scaler, context_scaler, device=device)
+
+
+def fit_draws(targets: Targets) -> FeasibilityScorer:
+    """The feasibility classifier fit on a training request's draws, in its model's units (the
+    targets' action box and context scaling) and of the ratio's shape; its summary goes into the
+    run's info as ``feasibility``."""
+    request = targets.request
+    if request.draws is None:
+        raise ConfigError("model.feasibility: learns from the searches' draws, and this experience has none")
+    scorer, targets.inputs.info["feasibility"] = fit_classifier(
+        request.draws, request.scaler, targets.context_scaler, request.settings, request.logger
+    )
+    return scorer

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Protocol
 
 import numpy as np
 import torch
@@ -16,6 +17,17 @@ from gandi.plan.data import ActionScaler, ContextScaler, scalers_from_meta
 from gandi.plan.samplers import UniformMix, context_key, domain_uniform_sampler, planning_sampler
 from gandi.plan.search import Sampler
 from gandi_tasks.base import PlanningDomain
+
+
+class ActionGenerator(Protocol):
+    """What ``BufferedSampler`` draws from: a generator of actions in the action box, one per
+    context row (``GeneratorSampler``, or one weighed by the feasibility model)."""
+
+    scaler: ActionScaler
+
+    def sample(self, context: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray: ...
+
+    def sample_batch(self, contexts: np.ndarray, rng: np.random.Generator) -> np.ndarray: ...
 
 
 class GeneratorSampler:
@@ -32,11 +44,13 @@ class GeneratorSampler:
         scaler: ActionScaler,
         context_scaler: ContextScaler | None = None,
         device: str = "cpu",
+        source: Path | None = None,
     ):
         self.generator = generator.to(device).eval()
         self.scaler, self.device = scaler, torch.device(device)
         self.spec = generator.spec
         self.context_scaler = context_scaler
+        self.source = source  # the checkpoint it was loaded from, where it was
 
     @classmethod
     def from_checkpoint(cls, path: str | Path, device: str = "cpu") -> GeneratorSampler:
@@ -48,7 +62,7 @@ class GeneratorSampler:
             scaler, context_scaler = scalers_from_meta(ckpt["meta"])
         except (KeyError, RuntimeError, TypeError) as e:
             raise CheckpointError(f"{path}: generator weights do not load: {e}") from e
-        return cls(net, scaler, context_scaler, device)
+        return cls(net, scaler, context_scaler, device, Path(path))
 
     @property
     def context_shape(self) -> tuple[int, ...]:
@@ -82,7 +96,7 @@ class BufferedSampler:
     when a node's buffer runs dry it passes the contexts of the next ``lookahead`` queued nodes
     to ``prefetch``, which fills all their buffers in one network call."""
 
-    def __init__(self, inner: GeneratorSampler, buffer_size: int = 256, lookahead: int = 0):
+    def __init__(self, inner: ActionGenerator, buffer_size: int = 256, lookahead: int = 0):
         self.inner, self.buffer_size, self.lookahead = inner, buffer_size, lookahead
         self._buffers: dict[bytes, tuple[np.ndarray, int]] = {}
 
@@ -123,7 +137,7 @@ class BufferedSampler:
 
 
 def buffered_planning_sampler(
-    domain: PlanningDomain, generator: GeneratorSampler, buffer_size: int, lookahead: int, uniform_mix: float = 0.0
+    domain: PlanningDomain, generator: ActionGenerator, buffer_size: int, lookahead: int, uniform_mix: float = 0.0
 ) -> Sampler:
     """A trained generator as evaluation plans with it: buffered per context (a fresh buffer
     for each search keeps searches independent), the domain's discrete choice in front, and

@@ -1,5 +1,6 @@
 """The fit strategy of the models with a generator (the GANs, the CVAE): their module, trained
-by the Trainer and checkpointed every epoch, then its generator as the sampler."""
+by the Trainer and checkpointed every epoch, then its generator as the sampler; with
+``model.feasibility``, the feasibility classifier fit beforehand into ``checkpoints/feasibility.pt``."""
 
 from __future__ import annotations
 
@@ -10,10 +11,12 @@ from typing import cast
 import torch
 
 from gandi.learn.callbacks import GeneratorSpread, ModelCheckpoint, ProgressLog, SampleFigures, WeightHistograms
+from gandi.learn.feasibility import fit_draws
 from gandi.learn.generator import GeneratorSampler
 from gandi.learn.settings import LearnSettings
 from gandi.learn.trainer import FitResult, GeneratorModule, ShuffledBatches, Trainer, TrainModule, seed_everything
 from gandi.learn.training_job import Targets, TrainedSampler, TrainingJob
+from gandi.learn.weighted_draws import save_feasibility
 
 # (settings, action dim, context shape) -> the module to train, its initial weights drawn from
 # torch's global generator, which training seeds just before
@@ -45,6 +48,8 @@ class TrainModuleFit:
         request, rows = targets.request, targets.rows
         settings, scaler, logger = request.settings, request.scaler, request.logger
         name, tcfg = settings.model, settings.train
+        if getattr(settings.options, "feasibility", False):  # refit on a resume too: it is deterministic
+            save_feasibility(request.checkpoint_dir, fit_draws(targets))
         seed_everything(tcfg.seed)
         module = self.build_module(settings, scaler.dim, tuple(request.data.context_shape))
         callbacks = [

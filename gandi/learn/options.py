@@ -172,14 +172,44 @@ class ModelOptions:
         known = {f.name for f in fields(cast(Any, cls))}
         unknown = sorted(set(options) - known - {"name", "importance"})
         if unknown:
+            model = options.get("name", cls.MODEL)
             raise ConfigError(
-                f"model.{unknown[0]}: not a key of model={cls.MODEL}; its keys are {', '.join(sorted(known))}"
+                f"model.{unknown[0]}: not a key of model={model}; its keys are {', '.join(sorted(known))}"
             )
         return cast(Any, cls)(**{k: v for k, v in options.items() if k in known})
 
 
+def check_flags(options: object, *keys: str) -> None:
+    """A ConfigError naming the first of ``keys`` of ``options`` that is not a bool."""
+    for key in keys:
+        if not isinstance(getattr(options, key), bool):
+            raise ConfigError(f"model.{key}: must be true or false (got {getattr(options, key)!r})")
+
+
 @dataclass(frozen=True)
-class CVAESettings(ModelOptions):
+class GeneratorSettings(ModelOptions):
+    """The planning-time keys of the models that plan with a trained generator (the GANs, the
+    CVAE): with ``feasibility``, each action returned is one of ``feasibility_candidates``
+    generated ones, drawn by P_hat(feasible) ** ``feasibility_power``, P_hat fit on every draw of
+    the experience's searches (``gandi.learn.weighted_draws``)."""
+
+    MODEL: ClassVar[str] = "gan"
+
+    feasibility: bool = declared(False, added=Added("2026-12-22", False, SAMPLER_FINGERPRINTS))
+    feasibility_power: float = declared(1.0, added=Added("2026-12-22", 1.0, SAMPLER_FINGERPRINTS), range=at_least(0))
+    feasibility_candidates: int = declared(8, added=Added("2026-12-22", 8, SAMPLER_FINGERPRINTS), range=at_least(1))
+
+    def __post_init__(self) -> None:
+        check(self, "model")
+        check_flags(self, "feasibility")
+
+    @property
+    def needs_draws(self) -> bool:
+        return self.feasibility
+
+
+@dataclass(frozen=True)
+class CVAESettings(GeneratorSettings):
     """The CVAE's own settings (``model.*`` of conf/model/cvae.yaml)."""
 
     MODEL: ClassVar[str] = "cvae"
@@ -190,9 +220,6 @@ class CVAESettings(ModelOptions):
     # below the data's own spread (in a linear CVAE the sampled variance is var - decoder_std^2,
     # and zero once decoder_std^2 >= var: "MSE + KL", decoder_std^2 = 0.5, collapses the toy's modes).
     decoder_std: float = declared(0.05, range=above(0))
-
-    def __post_init__(self) -> None:
-        check(self, "model")
 
 
 SELECT_MODES = ("sample", "top")
@@ -229,9 +256,7 @@ class SIRSettings(ModelOptions):
 
     def __post_init__(self) -> None:
         check(self, "model")
-        for key in ("staged", "feasibility", "score_choice"):
-            if not isinstance(getattr(self, key), bool):
-                raise ConfigError(f"model.{key}: must be true or false (got {getattr(self, key)!r})")
+        check_flags(self, "staged", "feasibility", "score_choice")
         if self.generator is not None and not Path(self.generator).is_file():
             raise ConfigError(f"model.generator: no such checkpoint file (got {self.generator!r})")
         for key, allowed in (("select", SELECT_MODES), ("domain_context", DOMAIN_CONTEXTS)):

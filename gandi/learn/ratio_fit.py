@@ -10,10 +10,9 @@ from dataclasses import dataclass
 
 import torch
 
-from gandi.core.errors import ConfigError
 from gandi.core.rng import Streams
 from gandi.learn.checkpoint import save_checkpoint
-from gandi.learn.feasibility import FeasibilityScorer, classifier_entry, fit_classifier
+from gandi.learn.feasibility import classifier_entry, fit_classifier, fit_draws
 from gandi.learn.options import SIRSettings
 from gandi.learn.resampling import SIR_CHECKPOINT, SIR_FORMAT, RatioScorer, sir_sampler
 from gandi.learn.settings import LearnSettings
@@ -70,18 +69,6 @@ class RatioFit:
             inputs.ratio, scaler, targets.context_scaler, settings.train.device, temperature, feasibility, reach
         )
         return TrainedSampler(sir_sampler(scorer, sir, UniformSampler(scaler)), inputs.info, inputs.ratio)
-
-
-def fit_draws(targets: Targets) -> FeasibilityScorer:
-    """The feasibility classifier fit on the request's draws, in the ratio's units and of its
-    shape; its summary goes into the run's info as ``feasibility``."""
-    request = targets.request
-    if request.draws is None:
-        raise ConfigError("model.feasibility: learns from the searches' draws, and this experience has none")
-    scorer, targets.inputs.info["feasibility"] = fit_classifier(
-        request.draws, request.scaler, targets.context_scaler, request.settings, request.logger
-    )
-    return scorer
 
 
 def sharpen(inputs: TargetInputs, sir: SIRSettings, seed: int) -> float | None:

@@ -27,12 +27,13 @@ from gandi.learn.cvae import cvae_module
 from gandi.learn.gan import GANModule
 from gandi.learn.generator import GeneratorSampler, buffered_planning_sampler
 from gandi.learn.module_fit import TrainModuleFit
-from gandi.learn.options import CVAESettings, SIRSettings
+from gandi.learn.options import CVAESettings, GeneratorSettings, SIRSettings
 from gandi.learn.ratio_fit import RatioFit
 from gandi.learn.resampling import RatioScorer, resampling_planning_sampler, scored_view
 from gandi.learn.settings import LearnSettings
 from gandi.learn.training_data import TargetBuilder, bootstrap, on_target, pool, ratio_only
 from gandi.learn.training_job import FitStrategy
+from gandi.learn.weighted_draws import weighted_generator
 from gandi.learn.weighted_gan import weighted_gan_module, weighted_pool
 from gandi.plan.search import Sampler
 from gandi.plan.views import ActionView, learned_view
@@ -63,9 +64,14 @@ class SamplerSetup(Protocol):
 
 
 def generator_planning_sampler(domain: Any, generator: GeneratorSampler, setup: SamplerSetup) -> Sampler:
-    """A trained generator, buffered per context (``gandi.learn.generator.buffered_planning_sampler``)."""
+    """A trained generator, weighed by its feasibility model where ``model.feasibility`` asks
+    (``gandi.learn.weighted_draws``), buffered per context (``gandi.learn.generator.buffered_planning_sampler``)."""
     return buffered_planning_sampler(
-        domain, generator, setup.sampler_buffer, setup.sampler_lookahead, setup.uniform_mix
+        domain,
+        weighted_generator(generator, setup.model_options),
+        setup.sampler_buffer,
+        setup.sampler_lookahead,
+        setup.uniform_mix,
     )
 
 
@@ -106,14 +112,22 @@ class ModelSpec:
         return self.targets is not None
 
 
+GENERATOR_OPTIONS = GeneratorSettings.from_options
+
 MODELS: dict[str, ModelSpec] = {
     spec.name: spec
     for spec in (
         ModelSpec("uniform", None, "0.4"),
-        ModelSpec("gan", on_target, "tab:blue", in_sample_figure=True),
-        ModelSpec("gan_unweighted", pool, "tab:orange"),
-        ModelSpec("gan_weighted", weighted_pool, "tab:brown", fit=TrainModuleFit(weighted_gan_module)),
-        ModelSpec("gandi", bootstrap, "tab:red", in_sample_figure=True),
+        ModelSpec("gan", on_target, "tab:blue", in_sample_figure=True, options=GENERATOR_OPTIONS),
+        ModelSpec("gan_unweighted", pool, "tab:orange", options=GENERATOR_OPTIONS),
+        ModelSpec(
+            "gan_weighted",
+            weighted_pool,
+            "tab:brown",
+            fit=TrainModuleFit(weighted_gan_module),
+            options=GENERATOR_OPTIONS,
+        ),
+        ModelSpec("gandi", bootstrap, "tab:red", in_sample_figure=True, options=GENERATOR_OPTIONS),
         ModelSpec("cvae", on_target, "tab:purple", fit=TrainModuleFit(cvae_module), options=CVAESettings.from_options),
         ModelSpec(
             "sir",

@@ -64,6 +64,41 @@ def test_uniform_mix_runs_and_is_recorded_with_the_coverage(tmp_path, compose_cf
     assert r["failed_budget_infeasible"] is None or 0 <= r["failed_budget_infeasible"] <= 1
 
 
+def test_a_gan_weighed_by_the_feasibility_model_trains_it_beside_its_epochs_and_plans_with_it(compose_cfg, tmp_path):
+    import torch
+
+    from gandi.learn.checkpoint import GENERATOR_FORMAT, load_checkpoint
+    from gandi.learn.weighted_draws import FEASIBILITY_CHECKPOINT, load_feasibility
+
+    args = [
+        f"collect.cache_dir={tmp_path / 'cache'}",
+        "domain=bin_packing",
+        "model=gandi",
+        "model.feasibility=true",
+        "model.feasibility_candidates=4",
+        "train.episodes=3",
+        "train.max_epochs=2",
+        "eval.repetitions=3",
+        "eval.select_trials=2",
+        "train.histograms=false",
+        "planner.budget.max_samples=300",
+        "eval.compare_uniform=false",
+    ]
+    r = run(compose_cfg(*args), tmp_path / "run")
+    fit, checkpoints = r["training"]["feasibility"], tmp_path / "run" / "checkpoints"
+    assert fit["n_draws"] == r["experience"]["n_draws"] and 0.5 < fit["auc"] <= 1, fit
+    assert r["repetitions"] == 3 and (checkpoints / FEASIBILITY_CHECKPOINT).is_file()
+    assert load_feasibility(checkpoints / "epoch_002.pt").module.net.spec.in_dim == 2  # the placement (x, y)
+    plain = [a for a in args if not a.startswith("model.feasibility")]
+    run(compose_cfg(*plain, "stage=train"), tmp_path / "plain")  # the ablation trains the same generator
+    weights = [
+        load_checkpoint(folder / "checkpoints" / "epoch_002.pt", GENERATOR_FORMAT)["generator"]
+        for folder in (tmp_path / "run", tmp_path / "plain")
+    ]
+    assert all(torch.equal(weights[0][k], weights[1][k]) for k in weights[0])
+    assert not (tmp_path / "plain" / "checkpoints" / FEASIBILITY_CHECKPOINT).exists()
+
+
 def _forget(cache: Path, attribute: str) -> None:
     """Rewrite a cache's episodes without ``attribute`` (an older episode format), hashes updated."""
     import hashlib
