@@ -19,6 +19,7 @@ class Transition:
 
     state: Any | None
     reason: str | None = None  # e.g. "outside_bin", "overlap", "no_ik", "arm_collision", "approach_blocked"
+    checks: int = 0  # the arm checks (DomainBase.arm_checks) that checking this action made
 
     @property
     def feasible(self) -> bool:

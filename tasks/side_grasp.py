@@ -459,12 +459,17 @@ def checked_transitions(
     successor: Callable[[np.ndarray], Any],
 ) -> list[Transition]:
     """One Transition per action: infeasible for the cheap checks' reason, else for
-    ``arm_reason(action)`` (the pybullet checks, run only here), else ``successor(action)``."""
+    ``arm_reason(action)`` (the pybullet checks, run only here, their arm checks counted in
+    the transition), else ``successor(action)``."""
     transitions = []
     for action, reason in zip(actions, reasons):
+        checks = 0
         if reason is None:
+            before = ARM_CHECKS.value
             reason = arm_reason(action)
-        transitions.append(Transition(successor(action)) if reason is None else Transition(None, reason))
+            checks = ARM_CHECKS.value - before
+        state = successor(action) if reason is None else None
+        transitions.append(Transition(state, reason, checks))
     return transitions
 
 

@@ -2,7 +2,7 @@
 (context, action) edge of each successful search tree on-target (on the solution path) or
 off-target (in the tree, not on the path), and keep the episodes in an on-disk cache. An
 episode also keeps every action its search drew (``Draws``), the infeasible ones included,
-with its outcome and the arm checks of its expansion; episode files written before
+with its outcome, its own arm checks and those of its expansion; episode files written before
 ``EPISODE_FORMAT`` 2 have none.
 
 The cache lives under a key derived from everything that produced it (the domain and planner
@@ -35,8 +35,9 @@ from gandi.plan.search import FEASIBLE, DrawLog, SearchResult
 log = logging.getLogger(__name__)
 
 FORMAT = "gandi.experience/1"  # the manifest's
-# an episode file's: 2 adds the draws, 3 a staged sampler's inner tries (files without a format are 1)
-EPISODE_FORMAT = 3
+# an episode file's: 2 adds the draws, 3 a staged sampler's inner tries, 4 each draw's own arm
+# checks (files without a format are 1)
+EPISODE_FORMAT = 4
 
 
 class ExperienceError(CheckpointError):
@@ -47,7 +48,9 @@ class ExperienceError(CheckpointError):
 class Draws:
     """Every action one search drew: ``actions[i]`` was drawn at expansion ``expansion[i]``, for
     the context ``contexts[expansion[i]]``; its outcome is ``reasons[outcome[i]]`` (reasons[0]
-    is feasible, ""); ``checks[e]`` are the arm checks expansion e cost, its sampler's included."""
+    is feasible, ""); ``checks[e]`` are the arm checks expansion e cost, its sampler's included,
+    and ``action_checks[i]`` those of draw i's own feasibility check (the rest of an expansion's
+    are its sampler's: stow's base search)."""
 
     contexts: np.ndarray  # (expansions, *context_shape)
     expansion: np.ndarray  # (draws,) int
@@ -55,6 +58,7 @@ class Draws:
     outcome: np.ndarray  # (draws,) int, an index into reasons
     reasons: list[str]
     checks: np.ndarray  # (expansions,) int
+    action_checks: np.ndarray | None = None  # (draws,) int; None: an episode file of format 3 or older
 
     @classmethod
     def from_log(cls, log: DrawLog, like_context: Any, like_action: Any) -> Draws:
@@ -68,6 +72,7 @@ class Draws:
             np.array([index[o] for outcomes in log.outcomes for o in outcomes], dtype=np.int64),
             reasons,
             np.asarray(log.checks, dtype=np.int64),
+            np.array([c for per_expansion in log.action_checks for c in per_expansion], dtype=np.int64),
         )
 
     @property
@@ -132,6 +137,8 @@ class Episode:
                 "draw_reasons": np.array(d.reasons, dtype=str),
                 "draw_checks": d.checks,
             }
+            if d.action_checks is not None:
+                draws["draw_action_checks"] = d.action_checks
         if self.base_tries is not None:
             draws["base_tries"] = self.base_tries
         np.savez(
@@ -160,6 +167,7 @@ class Episode:
                         z["draw_outcome"],
                         [str(r) for r in z["draw_reasons"]],
                         z["draw_checks"],
+                        z["draw_action_checks"] if "draw_action_checks" in z.files else None,
                     )
                 return cls(
                     int(z["seed"]),

@@ -115,6 +115,7 @@ class DrawLog:
     actions: list[np.ndarray] = field(default_factory=list)  # (k, action_dim) each
     outcomes: list[list[str]] = field(default_factory=list)  # per action: FEASIBLE or the reason
     checks: list[int] = field(default_factory=list)  # the domain's arm checks of the expansion's k actions
+    action_checks: list[list[int]] = field(default_factory=list)  # per action: its transition's own checks
 
     @property
     def n_draws(self) -> int:
@@ -335,5 +336,6 @@ def search(
             push(child)
         if draws is not None:
             draws.outcomes.append(outcomes)
+            draws.action_checks.append([tr.checks for tr in transitions])
         if reconsider:
             push(node)

@@ -65,7 +65,9 @@ def test_a_check_budget_stops_the_search(bin_packing):
 
 def test_a_trials_arm_checks_count_every_ik_call_stows_base_search_included(monkeypatch):
     """Stow's uniform sampler searches up to 50 bases per action, one arm check each: the trial
-    is charged all of them, as many as the IK was called."""
+    is charged all of them, as many as the IK was called. The recorded draws keep each one's own:
+    one for an action that passed the arm check or collided, none for one the cheap checks
+    refused; the rest are the sampler's."""
     ik_calls = []
     real = side_grasp.analytic_solutions
 
@@ -79,6 +81,16 @@ def test_a_trials_arm_checks_count_every_ik_call_stows_base_search_included(monk
     sampler = domain_uniform_sampler(domain)
     planner = PlannerSettings("dfs", 3, True, 0.5, Budget(max_samples=12))
     ik_calls.clear()  # making the instance checked placements too
-    trial = Trial.from_search(0, planner.plan(domain, instance, sampler, np.random.default_rng(0)))
+    result = planner.plan(domain, instance, sampler, np.random.default_rng(0), record_draws=True)
+    trial = Trial.from_search(0, result)
     assert trial.checks == len(ik_calls) > trial.sampled_actions
     assert sampler.searched > 0  # the sampler's base search ran and was charged
+    assert result.draws is not None
+    own = [c for per in result.draws.action_checks for c in per]
+    outcomes = [o for per in result.draws.outcomes for o in per]
+    for checks, outcome in zip(own, outcomes, strict=True):
+        if outcome in ("", "arm_collision"):
+            assert checks == 1, (own, outcomes)
+        elif outcome != "no_ik":  # a base out of the seed table's reach fails with no arm check
+            assert checks == 0, (own, outcomes)  # the cheap checks refused it
+    assert 0 < sum(own) < sum(result.draws.checks) == trial.checks

@@ -81,6 +81,10 @@ def test_episodes_keep_their_draws_and_files_from_before_them_still_load(cfg, tm
         assert int(e.draws.feasible.sum()) == len(e.on_actions) + len(e.off_actions)  # the tree's edges
         assert len(e.draws) > int(e.draws.feasible.sum())  # and the draws it dropped
     assert n_draws(episodes) == sum(len(e.draws) for e in episodes if e.draws is not None)
+    e = Episode.from_file(cache.dir / cache.manifest["episodes"][0]["file"])  # read back
+    assert e.draws is not None and e.draws.action_checks is not None and episodes[0].draws is not None
+    np.testing.assert_array_equal(e.draws.action_checks, np.zeros(len(e.draws)))  # the line makes no arm check
+    assert episodes[0].draws.action_checks is not None and len(episodes[0].draws.action_checks) == len(e.draws)
     old = tmp_path / "episode_old.npz"  # format 1: the edges only
     e = episodes[0]
     np.savez(old, seed=np.int64(e.seed), omega=e.omega, s0=e.s0, on_contexts=e.on_contexts,

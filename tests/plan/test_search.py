@@ -136,6 +136,7 @@ def test_the_search_records_every_draw_the_tree_drops_the_infeasible_ones():
     outcomes = [o for per_expansion in draws.outcomes for o in per_expansion]
     assert outcomes.count(FEASIBLE) == len(result.nodes) - 1 and outcomes.count("too_small") > 0
     assert sum(draws.checks) == result.stats.checks
+    assert [len(c) for c in draws.action_checks] == [3] * result.stats.expansions  # the line makes no arm check
     episode = Episode.from_search(0, np.zeros(2), 0.0, result)
     d = episode.draws
     assert d is not None and len(d) == draws.n_draws and d.reasons == [FEASIBLE, "too_small"]

@@ -7,6 +7,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
+
 from gandi.run.job import run
 
 
@@ -23,6 +25,13 @@ def test_collect_stage_only_collects(compose_cfg, tmp_path):
     assert r["experience"]["n_draws"] == sum(e["n_draws"] for e in manifest["episodes"]) > edges  # and the dropped
     assert not (tmp_path / "run" / "checkpoints").exists()
     assert len(list((tmp_path / "cache").glob("bin_packing/*/episode_*.npz"))) == 2
+    from gandi.plan.experience import Episode
+
+    draws = Episode.from_file(Path(r["experience"]["cache"]) / manifest["episodes"][0]["file"]).draws
+    assert draws is not None and draws.action_checks is not None  # each draw's own arm checks, read back
+    assert draws.action_checks[draws.feasible].min() >= 1  # a feasible placement passed the arm check
+    by_expansion = np.bincount(draws.expansion, weights=draws.action_checks, minlength=len(draws.checks))
+    assert np.all(by_expansion <= draws.checks) and draws.action_checks.sum() > 0
 
 
 def test_train_stage_trains_without_selection_or_evaluation(compose_cfg, tmp_path):
