@@ -54,3 +54,29 @@ class LineDomain(DomainBase):
 
     def omega(self, instance: LineInstance) -> np.ndarray:
         return np.array([instance.goal_low, instance.goal_high])
+
+
+def line_experience(domain: LineDomain, seeds: range) -> list:
+    """Episodes of the uniform sampler's searches on ``domain`` (400 samples each, k = 3), with
+    every draw recorded; the failed searches leave none."""
+    from gandi.plan.data import ActionScaler
+    from gandi.plan.experience import Episode
+    from gandi.plan.samplers import UniformSampler
+    from gandi.plan.search import Budget, search
+
+    uniform = UniformSampler(ActionScaler(domain.action_low, domain.action_high))
+    episodes = []
+    for seed in seeds:
+        instance = domain.instance(seed)
+        result = search(
+            domain,
+            instance,
+            uniform,
+            np.random.default_rng(seed),
+            k=3,
+            budget=Budget(max_samples=400),
+            record_draws=True,
+        )
+        if result.success:
+            episodes.append(Episode.from_search(seed, domain.omega(instance), np.zeros(1), result))
+    return episodes

@@ -7,7 +7,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-from helpers.line_domain import LineDomain
+from helpers.line_domain import LineDomain, line_experience
+from helpers.searches import solved as solved_searches
 
 from gandi.core.errors import CheckpointError, ConfigError
 from gandi.core.stats import auc
@@ -16,9 +17,8 @@ from gandi.learn.importance import fit_ratio
 from gandi.learn.options import ArchSettings, FeasibilitySettings, RatioSettings, SIRSettings
 from gandi.learn.resampling import RatioScorer, sir_sampler
 from gandi.plan.data import ActionScaler, ContextScaler, LabelledDraws
-from gandi.plan.experience import Episode, labelled_actions, labelled_draws
+from gandi.plan.experience import labelled_actions, labelled_draws
 from gandi.plan.samplers import UniformSampler
-from gandi.plan.search import Budget, search
 
 BOX = ActionScaler(np.array([-1.0, -1.0]), np.array([1.0, 1.0]))
 FAST = FeasibilitySettings(max_epochs=80, patience=10)
@@ -81,32 +81,13 @@ def test_the_numpy_scorer_is_the_nets_probability_to_the_power():
     np.testing.assert_allclose(scorer.many(contexts, actions), p.numpy().reshape(3, 5) ** 2, rtol=1e-4, atol=1e-6)
 
 
-def _line_experience(domain: LineDomain, seeds: range) -> list[Episode]:
-    uniform = UniformSampler(ActionScaler(domain.action_low, domain.action_high))
-    episodes = []
-    for seed in seeds:
-        instance = domain.instance(seed)
-        result = search(
-            domain,
-            instance,
-            uniform,
-            np.random.default_rng(seed),
-            k=3,
-            budget=Budget(max_samples=400),
-            record_draws=True,
-        )
-        if result.success:
-            episodes.append(Episode.from_search(seed, domain.omega(instance), np.zeros(1), result))
-    return episodes
-
-
 def test_on_a_domain_that_refuses_most_draws_sir_with_feasibility_solves_more_and_a_flat_model_does_not():
     """The line refuses every step below 0.6 (80% of uniform draws); the ratio sees only the
     feasible tree edges. Weighing candidates by P_hat must solve at least 15 more of 60 searches
     at 18 samples than sir alone (measured: 60 against 17); a feasibility model fit on shuffled
     labels must not help (18)."""
     domain = LineDomain(min_step=0.6)
-    episodes = _line_experience(domain, range(20))
+    episodes = line_experience(domain, range(20))
     data, draws = labelled_actions(episodes), labelled_draws(episodes)
     assert draws is not None and len(draws) > data.n_on + data.n_off and draws.feasible.mean() < 0.35
     scaler = ActionScaler(domain.action_low, domain.action_high)
@@ -136,16 +117,8 @@ def test_on_a_domain_that_refuses_most_draws_sir_with_feasibility_solves_more_an
     solved = {}
     for name, model in (("sir", None), ("learned", feasibility["learned"]), ("flat", feasibility["flat"])):
         scorer = RatioScorer(ratio, scaler, contexts, feasibility=model)
-        solved[name] = sum(
-            search(
-                domain,
-                domain.instance(s),
-                sir_sampler(scorer, SIRSettings(feasibility=model is not None), uniform),
-                np.random.default_rng(10_000 + s),
-                k=3,
-                budget=Budget(max_samples=18),
-            ).success
-            for s in range(60)
+        solved[name] = solved_searches(
+            domain, sir_sampler(scorer, SIRSettings(feasibility=model is not None), uniform), samples=18
         )
     assert solved["learned"] >= solved["sir"] + 15, solved
     assert solved["flat"] <= solved["sir"] + 8, solved

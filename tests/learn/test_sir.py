@@ -9,6 +9,7 @@ import pytest
 import torch
 from helpers.cli import PIPELINE_BUDGET, ROOT, gandi_cli
 from helpers.dead_end_domain import DeadEndDomain
+from helpers.searches import solved as solved_searches
 
 from gandi.core.errors import ConfigError
 from gandi.learn.importance import fit_ratio
@@ -134,18 +135,8 @@ def test_on_the_dead_end_domain_sir_solves_more_than_uniform_at_the_same_budget(
     sir = ResamplingSampler(UNIT, RatioScorer(ratio, scaler, contexts), SIRSettings())
     solved = {}
     for name, sampler in (("uniform", UNIT), ("sir", sir)):
-        solved[name] = sum(
-            search(
-                domain,
-                domain.instance(s),
-                sampler,
-                np.random.default_rng(10_000 + s),
-                k=3,
-                policy="dfs",
-                budget=Budget(max_samples=30),
-                reconsider_penalty=1.0,
-            ).success
-            for s in range(100, 160)
+        solved[name] = solved_searches(
+            domain, sampler, samples=30, seeds=range(100, 160), policy="dfs", reconsider_penalty=1.0
         )
     assert solved["sir"] >= solved["uniform"] + 20, solved
 

@@ -7,7 +7,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-from helpers.line_domain import LineDomain
+from helpers.line_domain import LineDomain, line_experience
+from helpers.searches import solved as solved_searches
 
 from gandi.core.errors import CheckpointError
 from gandi.learn.callbacks import ModelCheckpoint
@@ -18,9 +19,7 @@ from gandi.learn.options import ArchSettings, FeasibilitySettings, GeneratorSett
 from gandi.learn.trainer import ShuffledBatches, Trainer
 from gandi.learn.weighted_draws import FeasibilityWeighted, save_feasibility, weighted_choice, weighted_generator
 from gandi.plan.data import ActionScaler, ContextScaler, LabelledDraws, scalers_to_meta
-from gandi.plan.experience import Episode, labelled_actions, labelled_draws
-from gandi.plan.samplers import UniformSampler
-from gandi.plan.search import Budget, search
+from gandi.plan.experience import labelled_actions, labelled_draws
 
 ARCH = ArchSettings("dense", 4, (32, 32), (32, 32), (32, 32), d_activation="leaky_relu")
 STABLE = OptimSettings("stable", 2e-4, 2e-4, (0.5, 0.999), 0.999)
@@ -34,25 +33,6 @@ def test_the_pick_follows_the_weights_and_is_uniform_where_they_are_all_zero():
     assert all(abs((picks[:, 1] == j).mean() - 1 / 3) < 0.03 for j in range(3))
 
 
-def _line_experience(domain: LineDomain) -> list[Episode]:
-    uniform = UniformSampler(ActionScaler(domain.action_low, domain.action_high))
-    episodes = []
-    for seed in range(20):
-        instance = domain.instance(seed)
-        result = search(
-            domain,
-            instance,
-            uniform,
-            np.random.default_rng(seed),
-            k=3,
-            budget=Budget(max_samples=400),
-            record_draws=True,
-        )
-        if result.success:
-            episodes.append(Episode.from_search(seed, domain.omega(instance), np.zeros(1), result))
-    return episodes
-
-
 def test_a_gan_weighed_by_the_feasibility_model_solves_more_and_one_weighed_by_a_flat_model_does_not(tmp_path):
     """The line refuses every step below 0.6 (80% of uniform draws). A GAN on the on-target
     steps, at the epochs it is learning them (30-45), plans with each epoch's checkpoint alone,
@@ -61,7 +41,7 @@ def test_a_gan_weighed_by_the_feasibility_model_solves_more_and_one_weighed_by_a
     searches each at 18 samples, P_hat must solve at least 40 more than the GAN alone
     (measured: 175 against 99); the flat model must not solve 20 more (101)."""
     domain = LineDomain(min_step=0.6)
-    episodes = _line_experience(domain)
+    episodes = line_experience(domain, range(20))
     data, draws = labelled_actions(episodes), labelled_draws(episodes)
     assert draws is not None and draws.feasible.mean() < 0.35
     scaler = ActionScaler(domain.action_low, domain.action_high)
@@ -100,17 +80,7 @@ def test_a_gan_weighed_by_the_feasibility_model_solves_more_and_one_weighed_by_a
         }
         assert isinstance(samplers["learned"], FeasibilityWeighted) and isinstance(samplers["gan"], GeneratorSampler)
         for name, sampler in samplers.items():
-            solved[name] += sum(
-                search(
-                    domain,
-                    domain.instance(s),
-                    sampler,
-                    np.random.default_rng(10_000 + s),
-                    k=3,
-                    budget=Budget(max_samples=18),
-                ).success
-                for s in range(60)
-            )
+            solved[name] += solved_searches(domain, sampler, samples=18)
     assert solved["learned"] >= solved["gan"] + 40, solved
     assert solved["flat"] < solved["gan"] + 20, solved
 
