@@ -19,7 +19,9 @@ queued nodes scored with it (``--lookaheads``):
         [--expansions 1,4,8] [--lookaheads 0,16]
 
 A sir.pt fit with ``model.feasibility=true`` is measured with its feasibility model and without
-(the same ratio alone), each setting of the grid.
+(the same ratio alone), each setting of the grid; so is a generator whose run saved a
+``feasibility.pt`` beside its epochs (``--candidates`` then counts the generated candidates per
+returned action, ``model.feasibility_candidates``).
 """
 
 from __future__ import annotations
@@ -37,9 +39,10 @@ from hydra import compose, initialize_config_dir
 
 from gandi.config.schema import register_schema
 from gandi.config.settings import RunSettings
-from gandi.learn.generator import GeneratorSampler, buffered_planning_sampler
-from gandi.learn.options import SIRSettings
+from gandi.learn.generator import ActionGenerator, GeneratorSampler, buffered_planning_sampler
+from gandi.learn.options import GeneratorSettings, SIRSettings
 from gandi.learn.resampling import SIR_CHECKPOINT, RatioScorer, resampling_planning_sampler
+from gandi.learn.weighted_draws import FEASIBILITY_CHECKPOINT, weighted_generator
 from gandi.plan.domains import make_planning_domain
 from gandi.plan.samplers import Sampler, domain_uniform_sampler
 from gandi.plan.search import PlannerSettings
@@ -68,7 +71,9 @@ def main() -> None:
     parser.add_argument("--instances", type=int, default=20)
     parser.add_argument("--buffers", default="3,12,48,256")
     parser.add_argument("--lookaheads", default="0,16,64", help="queued nodes batched into one network call")
-    parser.add_argument("--candidates", default="8,32", help="sir.pt: uninformed candidates per returned action")
+    parser.add_argument(
+        "--candidates", default="8,32", help="candidates per returned action: sir's uninformed, or P_hat's generated"
+    )
     parser.add_argument("--feasibility-power", type=float, default=1.0, help="with a feasibility model: its beta")
     parser.add_argument(
         "--expansions",
@@ -107,14 +112,21 @@ def main() -> None:
                         name = f"sir{'+P_hat' if feasible else ''}, M={m}, {r or 'auto'} expansions, lookahead {ahead}"
                         rows.append((name, measure(planner, domain, instances, make)))
     else:
-        generator = GeneratorSampler.from_checkpoint(args.checkpoint)
-        for size in (int(b) for b in args.buffers.split(",")):
-            for ahead in (int(a) for a in args.lookaheads.split(",")):
+        plain = GeneratorSampler.from_checkpoint(args.checkpoint)
+        generators: list[tuple[str, ActionGenerator]] = [("learned", plain)]
+        if (Path(args.checkpoint).parent / FEASIBILITY_CHECKPOINT).is_file():
+            for m in (int(c) for c in args.candidates.split(",")):
+                weighed = GeneratorSettings(True, args.feasibility_power, m)
+                generators.append((f"learned+P_hat, M={m}", weighted_generator(plain, weighed)))
+        for label, generator in generators:
+            for size in (int(b) for b in args.buffers.split(",")):
+                for ahead in (int(a) for a in args.lookaheads.split(",")):
 
-                def make(size=size, ahead=ahead) -> Sampler:
-                    return buffered_planning_sampler(domain, generator, size, ahead)
+                    def buffered(generator=generator, size=size, ahead=ahead) -> Sampler:
+                        return buffered_planning_sampler(domain, generator, size, ahead)
 
-                rows.append((f"learned, buffer {size}, lookahead {ahead}", measure(planner, domain, instances, make)))
+                    name = f"{label}, buffer {size}, lookahead {ahead}"
+                    rows.append((name, measure(planner, domain, instances, buffered)))
     base = rows[0][1]["expansions"] / rows[0][1]["seconds"]
     print(f"{domain.name}, policy {planner.policy}, k={planner.k}, {args.instances} instances, budget {planner.budget}")
     print(
