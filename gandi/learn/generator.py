@@ -4,7 +4,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 import torch
@@ -30,6 +30,14 @@ class ActionGenerator(Protocol):
     def sample_batch(self, contexts: np.ndarray, rng: np.random.Generator) -> np.ndarray: ...
 
 
+def repeated_context(context: np.ndarray, shape: tuple[int, ...], k: int) -> np.ndarray:
+    """``context`` as k rows of float32, or a ValueError where it is not of ``shape``."""
+    context = np.asarray(context, dtype=np.float32)
+    if context.shape != tuple(shape):
+        raise ValueError(f"context has shape {context.shape}, expected {tuple(shape)} (domain.context_shape)")
+    return np.repeat(context[None], k, axis=0)
+
+
 class GeneratorSampler:
     """Samples from a trained generator G(z, c), mapped back from [-1, 1] to the action box.
 
@@ -51,6 +59,7 @@ class GeneratorSampler:
         self.spec = generator.spec
         self.context_scaler = context_scaler
         self.source = source  # the checkpoint it was loaded from, where it was
+        self.feasibility: Any = None  # the classifier saved beside it, loaded once where a run weighs it
 
     @classmethod
     def from_checkpoint(cls, path: str | Path, device: str = "cpu") -> GeneratorSampler:
@@ -69,12 +78,7 @@ class GeneratorSampler:
         return tuple(self.spec.context_shape)
 
     def sample(self, context: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
-        context = np.asarray(context, dtype=np.float32)
-        if context.shape != self.spec.context_shape:
-            raise ValueError(
-                f"context has shape {context.shape}, expected {self.spec.context_shape} (domain.context_shape)"
-            )
-        return self.sample_batch(np.repeat(context[None], k, axis=0), rng)
+        return self.sample_batch(repeated_context(context, self.context_shape, k), rng)
 
     @torch.no_grad()
     def sample_batch(self, contexts: np.ndarray, rng: np.random.Generator) -> np.ndarray:

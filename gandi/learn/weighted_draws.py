@@ -18,7 +18,7 @@ import numpy as np
 from gandi.core.errors import CheckpointError
 from gandi.learn.checkpoint import load_checkpoint, save_checkpoint
 from gandi.learn.feasibility import FeasibilityScorer, classifier_entry, classifier_from_entry
-from gandi.learn.generator import GeneratorSampler
+from gandi.learn.generator import GeneratorSampler, repeated_context
 from gandi.learn.options import GeneratorSettings
 
 FEASIBILITY_FORMAT = "gandi.feasibility/1"  # a generator model's feasibility classifier
@@ -70,10 +70,7 @@ class FeasibilityWeighted:
         return self.inner.context_shape
 
     def sample(self, context: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
-        context = np.asarray(context, dtype=np.float32)
-        if context.shape != self.context_shape:
-            raise ValueError(f"context has shape {context.shape}, expected {self.context_shape} (domain.context_shape)")
-        return self.sample_batch(np.repeat(context[None], k, axis=0), rng)
+        return self.sample_batch(repeated_context(context, self.context_shape, k), rng)
 
     def sample_batch(self, contexts: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """One action per context row, each the pick of ``candidates`` generated at that row."""
@@ -91,8 +88,9 @@ def weighted_generator(
     beside its checkpoint where ``model.feasibility`` asks for it."""
     if options is None or not options.feasibility:
         return generator
-    if generator.source is None:
-        raise CheckpointError("model.feasibility: weighs a generator loaded from its checkpoint, and this one was not")
-    scorer = load_feasibility(generator.source, str(generator.device))
-    scorer = dataclasses.replace(scorer, power=options.feasibility_power)
+    if generator.feasibility is None:  # once per loaded generator, not per search
+        if generator.source is None:
+            raise CheckpointError("model.feasibility: weighs a generator loaded from its checkpoint; this one was not")
+        generator.feasibility = load_feasibility(generator.source, str(generator.device))
+    scorer = dataclasses.replace(generator.feasibility, power=options.feasibility_power)
     return FeasibilityWeighted(generator, scorer, options.feasibility_candidates)
