@@ -18,6 +18,8 @@ device: cpu        # or cuda / cuda:N
 threads: 1         # torch intra-op threads; the nets are tiny, a second thread does not help
 overwrite: false   # true: replace a finished run in the run folder (checkpoints too); false: a finished run
                    #   of the same settings is skipped (a relaunched sweep resumes), of other settings refused
+rule_commit: null   # the commit that wrote the rule this run is under (docs/); needed on the final range
+                   #   (eval.seed_start 8,000,000+), and checked to be an ancestor of the launch commit
 stage: all         # all | collect | train (planning domains: only collect search experience; or collect
                    #   and train, checkpoints and training numbers without selection or evaluation)
 

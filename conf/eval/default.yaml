@@ -12,5 +12,5 @@ time_limit: null          # seconds per search (the paper: 5); null = the planne
 sampler_buffer: ${oc.select:domain.sampler_buffer,256}  # learned actions generated per context at once
 sampler_lookahead: ${oc.select:domain.sampler_lookahead,0}  # queued nodes sampled in the same network call
 workers: 1                # processes for selection and evaluation, each with its own pybullet world
-compare_uniform: true     # also evaluate the uniform sampler on the same instances, side by side
+compare_uniform: true     # also plan each instance and planner stream with the uniform sampler, the two back to back
 uniform_mix: 0.0          # each action of a learned sampler drawn by the uninformed one with this probability (0: the paper's)

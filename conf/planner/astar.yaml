@@ -8,3 +8,4 @@ budget:
   max_samples: ${oc.select:domain.budget.max_samples,null}
   max_expansions: ${oc.select:domain.budget.max_expansions,null}
   max_checks: ${oc.select:domain.budget.max_checks,null}
+  clock: cpu              # what seconds counts: cpu (the searching thread's CPU time) or wall

@@ -49,7 +49,7 @@ def keyed(node: Mapping[str, Any], identity: Identity, prefix: str = "") -> dict
         if identity not in declared.identities():
             continue
         added = declared.added if declared.key == key else None  # a dict-valued field's entries were not added
-        if added is not None and added.omitted(identity) and value == added.absent:
+        if added is not None and added.left_out(identity, value, node):
             continue
         out[name] = value
     return out

@@ -87,7 +87,7 @@ CollectSchema = schema_of(CollectSettings)
 ArchSchema = schema_of(ArchSettings)
 OptimSchema = schema_of(OptimSettings)
 PlannerSchema = schema_of(PlannerSettings)
-BudgetSchema = schema_of(Budget)
+BudgetSchema = schema_of(Budget, exclude=("clock",))  # a domain's budget; the clock is the planner's
 ImportanceSchema = schema_of(RatioSettings)
 
 
@@ -251,6 +251,7 @@ class GandiConfig:
     device: str = declared("cpu", role=Role.EVALUATION)
     threads: int = declared(1, role=Role.BOOKKEEPING, range=at_least(1))
     overwrite: bool = declared(False, role=Role.BOOKKEEPING)
+    rule_commit: str | None = declared(None, role=Role.BOOKKEEPING)  # the commit of the rule a run is under
     stage: str = declared("all", role=Role.EVALUATION)
 
 

@@ -41,6 +41,7 @@ class RunSettings:
     stage: str = "all"  # all | collect | train (collect and train, no selection or evaluation)
     threads: int = 1  # torch's intra-op threads
     overwrite: bool = False  # replace a finished run in the run folder
+    rule_commit: str | None = None  # the commit of the rule the run is under (gandi.run.provenance)
     # the whole config, resolved, as plain values: what the run folder records and its identities
     # (gandi.config.identity) are derived from
     resolved: Mapping[str, Any] = field(default_factory=dict)
@@ -81,6 +82,7 @@ class RunSettings:
             stage=str(cfg.stage),
             threads=int(cfg.threads),
             overwrite=bool(cfg.overwrite),
+            rule_commit=None if cfg.rule_commit is None else str(cfg.rule_commit),
             resolved=resolved,
         )
 

@@ -91,6 +91,15 @@ class Added:
     # the cache keys made before it, which leave it out while it is ``absent``; None: every cache when
     # ``absent`` is null, none otherwise
     omitted_from: frozenset[Identity] | None = None
+    # a sibling key whose value this one qualifies (planner.budget.clock qualifies seconds): while
+    # that sibling is null, the keys of ``omitted_from`` leave this one out whatever its value
+    qualifies: str | None = None
+
+    def left_out(self, identity: Identity, value: Any, siblings: Mapping[str, Any]) -> bool:
+        """Whether a cache key of ``identity`` leaves the key out at ``value``, beside ``siblings``."""
+        if not self.omitted(identity):
+            return False
+        return value == self.absent or (self.qualifies is not None and siblings.get(self.qualifies) is None)
 
     def omitted(self, identity: Identity) -> bool:
         if self.omitted_from is None:

@@ -8,6 +8,7 @@ Workers are spawned processes, each with its own pybullet world, domain and samp
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import logging
 import signal
@@ -52,6 +53,9 @@ class Trial:
     checks: int = 0  # arm checks (IK + collision), the sampler's included
     needed: Mapping[str, int] = field(default_factory=dict)  # on success: the least count budget per unit
     repeat: int = 0  # which of the instance's planner streams (``eval.planner_seeds``)
+    cpu_seconds: float = 0.0  # the searching thread's CPU time (``seconds`` is the wall clock's)
+    stop: str = ""  # what ended the search (``SearchStats.stop``)
+    order: int | None = None  # in an interleaved pair (``TrialRunner.run_pairs``): 0 ran first, 1 second
 
     @classmethod
     def from_search(cls, seed: int, result: SearchResult, repeat: int = 0) -> Trial:
@@ -68,6 +72,8 @@ class Trial:
             s.checks,
             dict(s.needed),
             repeat,
+            s.cpu_seconds,
+            s.stop,
         )
 
 
@@ -137,6 +143,20 @@ def _run_trial_args(args: tuple) -> Trial:
     return run_trial(*args)
 
 
+def run_pair(setup: TrialSetup, sampler_spec: str, seed: int, repeat: int, learned_first: bool) -> tuple[Trial, Trial]:
+    """Plan instance ``seed`` with planner stream ``repeat`` by ``sampler_spec`` and by the uniform
+    sampler, back to back in this process, ``learned_first`` deciding which goes first; returns
+    (learned, uniform), each with its ``order``."""
+    specs = (sampler_spec, UNIFORM) if learned_first else (UNIFORM, sampler_spec)
+    first, second = (run_trial(setup, spec, seed, repeat) for spec in specs)
+    first, second = dataclasses.replace(first, order=0), dataclasses.replace(second, order=1)
+    return (first, second) if learned_first else (second, first)
+
+
+def _run_pair_args(args: tuple) -> tuple[Trial, Trial]:
+    return run_pair(*args)
+
+
 class TrialRunner:
     """Runs trials serially or on ``workers`` spawned processes (kept for the runner's life)."""
 
@@ -173,6 +193,29 @@ class TrialRunner:
         if own and progress is not None:
             progress.close()
         return trials
+
+    def run_pairs(
+        self, sampler_spec: str, seeds: Sequence[int], label: str = "", repeats: int = 1
+    ) -> tuple[list[Trial], list[Trial]]:
+        """The searches of ``sampler_spec`` and of the uniform sampler, interleaved: each
+        (instance, planner stream) by both back to back in one process, the learned one first in
+        every other pair, so that the two sides of a pair run under the same load. Returns
+        (learned trials, uniform trials), in the order of ``run``'s."""
+        jobs = [
+            (self.setup, sampler_spec, int(s), r, (i * repeats + r) % 2 == 0)
+            for i, s in enumerate(seeds)
+            for r in range(repeats)
+        ]
+        results = map(_run_pair_args, jobs) if self.pool is None else self.pool.map(_run_pair_args, jobs)
+        progress = Progress(label or "pairs", len(jobs), "pairs", log, self.progress_every_seconds)
+        learned: list[Trial] = []
+        uniform: list[Trial] = []
+        for a, b in results:
+            learned.append(a)
+            uniform.append(b)
+            progress.update(1, f"{sum(t.success for t in learned)} vs {sum(t.success for t in uniform)} solved")
+        progress.close()
+        return learned, uniform
 
     def close(self) -> None:
         """Stop the workers; trials not yet begun (an interrupted run's) are dropped."""
@@ -222,7 +265,8 @@ def summarize(trials: Sequence[Trial], budget: Budget | None = None) -> dict[str
         "repetitions": n,
         "instances": len({t.seed for t in trials}),
         "successes": successes,
-        "mean_planning_seconds": float(np.mean([t.seconds for t in trials])),
+        "mean_planning_seconds": float(np.mean([t.seconds for t in trials])),  # wall clock
+        "mean_cpu_seconds": float(np.mean([t.cpu_seconds for t in trials])),
         "mean_expansions": float(np.mean([t.expansions for t in trials])),
         "mean_sampled_actions": float(np.mean([t.sampled_actions for t in trials])),
         "mean_checks": float(np.mean([t.checks for t in trials])),

@@ -3,7 +3,9 @@
 A row names the sampler, the run seed and the instance seed with its planner stream
 (``repeat``), so that two samplers' rows on the same instance and stream pair up, across
 runs and folders (``gandi.report.paired``). It keeps what the search spent, in each unit of
-``gandi.plan.anytime``, and on success the least count budget that still succeeds.
+``gandi.plan.anytime``, on success the least count budget that still succeeds, what stopped
+it (``stop``), and in an interleaved pair whether it ran first (``order`` 0) or second (1).
+Files written before ``cpu_seconds``, ``stop`` and ``order`` existed read with them None.
 """
 
 from __future__ import annotations
@@ -28,7 +30,11 @@ COLUMNS = (
     "expansions",
     "needed_samples",
     "needed_checks",
+    "cpu_seconds",
+    "stop",
+    "order",
 )
+ADDED_COLUMNS = ("cpu_seconds", "stop", "order")  # absent from files written before 2026-12-24
 
 
 class OutcomesError(ValueError):
@@ -50,6 +56,9 @@ class Outcome:
     expansions: int
     needed_samples: int | None
     needed_checks: int | None
+    cpu_seconds: float | None = None  # the searching thread's CPU time (``seconds``: the wall clock's)
+    stop: str | None = None  # what ended the search: "goal", "empty_queue" or the budget key that ran out
+    order: int | None = None  # in an interleaved pair: 0 ran first, 1 second; None: not interleaved
 
     @property
     def pair_key(self) -> tuple[int, int, int]:
@@ -78,6 +87,9 @@ def trial_rows(trials: Iterable[Any], sampler: str, run_seed: int) -> list[dict[
             "expansions": t.expansions,
             "needed_samples": t.needed.get("samples") if t.success else None,
             "needed_checks": t.needed.get("checks") if t.success else None,
+            "cpu_seconds": round(float(t.cpu_seconds), 6),
+            "stop": t.stop,
+            "order": t.order,
         }
         for t in trials
     ]
@@ -88,12 +100,16 @@ def rows_text(rows: Sequence[dict[str, Any]]) -> str:
     buf = io.StringIO()
     writer = csv.DictWriter(buf, fieldnames=COLUMNS, lineterminator="\n")
     writer.writeheader()
-    writer.writerows({k: "" if r[k] is None else r[k] for k in COLUMNS} for r in rows)
+    writer.writerows({k: "" if r.get(k) is None else r[k] for k in COLUMNS} for r in rows)
     return buf.getvalue()
 
 
-def _optional_int(value: str) -> int | None:
-    return None if value == "" else int(value)
+def _optional_int(value: str | None) -> int | None:
+    return None if value in ("", None) else int(value)
+
+
+def _optional_float(value: str | None) -> float | None:
+    return None if value in ("", None) else float(value)
 
 
 def read_outcomes(path: Path) -> list[Outcome]:
@@ -101,7 +117,7 @@ def read_outcomes(path: Path) -> list[Outcome]:
     try:
         with open(path, newline="") as f:
             reader = csv.DictReader(f)
-            missing = [c for c in COLUMNS if c not in (reader.fieldnames or [])]
+            missing = [c for c in COLUMNS if c not in (reader.fieldnames or []) and c not in ADDED_COLUMNS]
             if missing:
                 raise OutcomesError(f"{path}: no column {', '.join(missing)} (not a trials.csv)")
             return [
@@ -117,6 +133,9 @@ def read_outcomes(path: Path) -> list[Outcome]:
                     int(r["expansions"]),
                     _optional_int(r["needed_samples"]),
                     _optional_int(r["needed_checks"]),
+                    _optional_float(r.get("cpu_seconds")),
+                    r.get("stop") or None,
+                    _optional_int(r.get("order")),
                 )
                 for r in reader
             ]

@@ -3,8 +3,9 @@
 Pop the best node by the queue policy; if it is a goal, return; sample k actions at once from
 the sampler; push the feasible successors; push the popped node back (reconsideration, which
 makes the search probabilistically complete). The search ends as a failure when a budget runs
-out: wall-clock seconds, sampled actions, expansions or arm checks, whichever comes first; with a
-count budget and a seeded rng the search is identical on every machine.
+out: seconds (the searching thread's CPU time, or with ``clock="wall"`` the wall clock), sampled
+actions, expansions or arm checks, whichever comes first; with a count budget and a seeded rng the
+search is identical on every machine. Every search records both clocks.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from typing import Any, Protocol, cast
 
 import numpy as np
 
-from gandi.core.declare import Added, above, at_least, check, declared, metadata, range_problem
+from gandi.core.declare import Added, Identity, above, at_least, check, declared, metadata, range_problem
 from gandi.core.errors import ConfigError
 from gandi_tasks.base import PlanningDomain
 
@@ -53,6 +54,7 @@ class Node:
 
 
 BUDGET_KEYS = ("seconds", "max_samples", "max_expansions", "max_checks")
+CLOCKS = ("cpu", "wall")  # what Budget.seconds counts: the searching thread's CPU time, or the wall clock
 
 
 @dataclass(frozen=True)
@@ -64,11 +66,24 @@ class Budget:
     max_expansions: int | None = declared(None, range=above(0))
     # the domain's arm checks (DomainBase.arm_checks), samplers' included
     max_checks: int | None = declared(None, added=Added(since="2026-12-17"), range=above(0))
+    # runs before the key timed their searches on the wall clock; without a seconds budget the
+    # clock changes no search, so the experience caches made before it keep their keys
+    clock: str = declared(
+        "cpu", added=Added("2026-12-24", "wall", frozenset({Identity.EXPERIENCE}), qualifies="seconds")
+    )
 
     def __post_init__(self) -> None:
         if all(getattr(self, key) is None for key in BUDGET_KEYS):
             raise ConfigError(f"planner.budget: set at least one of {', '.join(BUDGET_KEYS)} (got all null)")
+        if self.clock not in CLOCKS:
+            raise ConfigError(f"planner.budget.clock: must be one of {', '.join(CLOCKS)} (got {self.clock!r})")
         check(self, "planner.budget")
+
+    def elapsed(self) -> Callable[[], float]:
+        """A clock that reads the seconds this budget counts since the call, for one search."""
+        read = time.thread_time if self.clock == "cpu" else time.perf_counter
+        start = read()
+        return lambda: read() - start
 
 
 @dataclass
@@ -80,7 +95,8 @@ class SearchStats:
     sampled_by_depth: Counter = field(default_factory=Counter)  # depth of the expanded node -> actions sampled
     feasible_by_depth: Counter = field(default_factory=Counter)  # depth of the expanded node -> feasible ones
     checks: int = 0  # the domain's arm checks during the search (DomainBase.arm_checks), samplers' included
-    seconds: float = 0.0
+    seconds: float = 0.0  # wall clock
+    cpu_seconds: float = 0.0  # the searching thread's CPU time
     sampler_seconds: float = 0.0
     transition_seconds: float = 0.0
     stop: str = ""  # "goal" | "empty_queue" | the budget key that ran out
@@ -96,6 +112,7 @@ class SearchStats:
             "no_progress": self.no_progress,
             "infeasible": dict(self.infeasible),
             "seconds": self.seconds,
+            "cpu_seconds": self.cpu_seconds,
             "sampler_seconds": self.sampler_seconds,
             "transition_seconds": self.transition_seconds,
             "stop": self.stop,
@@ -200,7 +217,7 @@ class PlannerSettings:
     def from_config(cls, planner: Mapping[str, Any]) -> PlannerSettings:
         """From the ``planner`` config as a plain mapping."""
         b = planner["budget"]
-        budget = Budget(**{key: b.get(key) for key in BUDGET_KEYS})
+        budget = Budget(**{key: b.get(key) for key in BUDGET_KEYS}, clock=b.get("clock", "cpu"))
         return cls(
             planner["policy"], planner["k"], bool(planner["reconsider"]), float(planner["reconsider_penalty"]), budget
         )
@@ -258,7 +275,8 @@ def search(
     draws = DrawLog() if record_draws else None
     checks_before = domain.arm_checks()
     passed = {"samples": -1, "checks": -1, "expansions": -1}  # spent at the last budget test passed
-    t0 = time.perf_counter()
+    t0, cpu0 = time.perf_counter(), time.thread_time()
+    elapsed = budget.elapsed()
     s0 = domain.initial_state(instance) if start is None else start
     nodes = [Node(0, None, None, None, s0, 0, 0.0, domain.heuristic(instance, s0))]
     queue: list[tuple[tuple, int]] = []
@@ -270,7 +288,7 @@ def search(
         pushes += 1
 
     def finish(stop: str, goal: int | None) -> SearchResult:
-        stats.stop, stats.seconds = stop, time.perf_counter() - t0
+        stats.stop, stats.seconds, stats.cpu_seconds = stop, time.perf_counter() - t0, time.thread_time() - cpu0
         if goal is not None:
             stats.needed = {unit: spent + 1 for unit, spent in passed.items()}
         return SearchResult(goal is not None, nodes, goal, stats, draws)
@@ -282,7 +300,7 @@ def search(
         node = nodes[heapq.heappop(queue)[1]]
         if domain.is_goal(instance, node.state):
             return finish("goal", node.id)
-        if budget.seconds is not None and time.perf_counter() - t0 >= budget.seconds:
+        if budget.seconds is not None and elapsed() >= budget.seconds:
             return finish("seconds", None)
         if budget.max_expansions is not None and stats.expansions >= budget.max_expansions:
             return finish("max_expansions", None)

@@ -1,5 +1,6 @@
 """The report's ``anytime.png``: success against sampled actions, arm checks and seconds, one
-step curve per job (``results.json``'s ``success_by_budget``), coloured by model."""
+step curve per job (``results.json``'s ``success_by_budget``), coloured by model; CPU and
+wall-clock seconds each have a panel."""
 
 from __future__ import annotations
 
@@ -11,7 +12,12 @@ from matplotlib.figure import Figure
 from gandi.core.plots import plt
 from gandi.plan.anytime import UNITS
 
-AXIS_LABELS = {"samples": "sampled actions", "checks": "arm checks (IK + collision)", "seconds": "seconds"}
+AXIS_LABELS = {
+    "samples": "sampled actions",
+    "checks": "arm checks (IK + collision)",
+    "seconds": "CPU seconds",
+    "wall_seconds": "wall-clock seconds",
+}
 
 
 def anytime_figure(curves: Sequence[tuple[str, Mapping[str, Any]]], colours: Mapping[str, str], title: str) -> Figure:

@@ -49,6 +49,14 @@ def report_parser(description: str = DESCRIPTION) -> argparse.ArgumentParser:
         "samplers, e.g. 'sir/state model.feasibility=false'): against.csv, against_runs.csv, against.txt",
     )
     parser.add_argument(
+        "--keep-runs",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="also keep every finished run's cited files (results.json, trials.csv, provenance) under "
+        "DIR/<run id>/, e.g. docs/results/runs (gandi.report.run_files)",
+    )
+    parser.add_argument(
         "--n-obj",
         type=int,
         default=5,
@@ -70,6 +78,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)  # --help and bad arguments end here, before matplotlib and torch load
     from gandi.core.errors import CheckpointError
     from gandi.plan.outcomes import OutcomesError
+    from gandi.report.run_files import RunFilesError
     from gandi.report.sweep_report import refresh_markdown, write_report
     from gandi.report.sweep_results import ReportError
 
@@ -81,9 +90,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error("--out: several folders make one report, so say where it goes")
     try:
         written = write_report(
-            args.folders, args.out, args.episodes, args.n_obj, episode_seed=args.episode_seed, against=args.against
+            args.folders,
+            args.out,
+            args.episodes,
+            args.n_obj,
+            episode_seed=args.episode_seed,
+            against=args.against,
+            keep_runs=args.keep_runs,
         )
-    except (ReportError, CheckpointError, OutcomesError) as e:  # ExperienceError is a CheckpointError
+    except (ReportError, CheckpointError, OutcomesError, RunFilesError) as e:  # ExperienceError: a CheckpointError
         print(f"error: {e}", file=sys.stderr)
         return 1
     print("wrote:\n" + "\n".join(f"  {p}" for p in written))

@@ -1,20 +1,26 @@
 """Learned samplers against uniform in pairs: the same instances, the same planner streams.
 
 A learned run evaluates its sampler and the uniform sampler on the same held-out instances
-with the same planner streams (``eval.compare_uniform``) and keeps every search in trials.csv
-(``gandi.plan.outcomes``). A replicate is a dataset (the run's own episodes, named by the first
-instance seed they were collected from) and a net trained on it. Per cell (domain, sampler,
-episodes) this module gives each dataset's rates and their paired difference, and over the
-datasets the mean difference with a 95% interval from a two-level paired bootstrap: datasets
-resampled, then the paired searches within each.
+with the same planner streams, each pair back to back (``eval.compare_uniform``), and keeps
+every search in trials.csv (``gandi.plan.outcomes``). A replicate is a dataset (the run's own
+episodes, named by the first instance seed they were collected from) and a net trained on it.
+Per cell (domain, sampler, episodes) this module gives each dataset's rates and their paired
+difference, and over the datasets the mean difference with a 95% interval clustered by instance
+(``gandi.core.clustered``: datasets and instances resampled crossed, an instance's planner
+streams kept together), and the verdict the interval allows (``verdict``).
 
-Rates are given at three equal budgets:
-- ``samples``: as evaluated (both samplers under the planner's count budget; sir draws M·k
-  candidates per expansion and is charged the k it returns);
-- ``checks`` and ``seconds``: a search counts as solved within budget b if it succeeded having
-  needed at most b, where b is the smaller of the two samplers' median spending over their
-  failed searches (the budget a typical failed search of either reached). A search the sample
-  budget stopped before it spent b counts as failed, so both rates are lower bounds.
+Rates are given at four equal budgets, in samples, arm checks, CPU seconds (``seconds``) and
+wall-clock seconds (``wall_seconds``). A search counts as solved within budget B when it
+succeeded having spent at most B. B is set so that every search's outcome within B is observed
+(``equal_budget``):
+- ``direct``: both samplers searched under that unit's own budget, which is B;
+- ``least_failed``: B is the least that any failed search of either sampler spent in that unit
+  before another budget stopped it, so no failed search stopped short of B;
+- ``none_failed``: no search failed short of its end (an empty queue fails at every budget).
+
+A search that failed having spent less than B, stopped by another budget, is censored: its
+outcome within B is unknown. Each row says how many were (``censored_share``); by the rules
+above it is 0, and files written before searches recorded what stopped them may not reach it.
 """
 
 from __future__ import annotations
@@ -27,14 +33,16 @@ from typing import Any
 
 import numpy as np
 
-from gandi.plan.anytime import success_by_budget
+from gandi.core.clustered import crossed_interval
+from gandi.plan.anytime import UNITS, budget_limit, spent, success_by_budget
 from gandi.plan.outcomes import TRIALS_FILE, Outcome, read_outcomes
 from gandi.plan.search import Budget
 
 UNIFORM = "uniform"
-UNITS = ("samples", "checks", "seconds")
 BOOTSTRAP_DRAWS = 4000
 BOOTSTRAP_SEED = 20261220
+LEVEL_MARGIN = 0.05  # "level": the whole interval within this of 0
+WALL_CLOCK = {"clock": "wall"}  # results.json budgets from before the clock key timed on the wall clock
 
 
 def sampler_label(results: dict[str, Any]) -> str:
@@ -52,29 +60,62 @@ def dataset_label(results: dict[str, Any]) -> str:
     return f"shared:{Path(str(experience.get('cache', '?'))).name}"
 
 
-def spent(o: Outcome, unit: str) -> float:
-    """What a search spent in ``unit``; on success the least it needed."""
-    if unit == "seconds":
-        return o.seconds
-    if o.success:
-        return float(o.needed[unit])
-    return float(o.sampled_actions if unit == "samples" else o.checks)
+def run_budget(results: dict[str, Any]) -> Budget | None:
+    """The budget a run's searches ran under (``results.json``'s), or None where it has none."""
+    budget = results.get("budget")
+    return None if budget is None else Budget(**{**WALL_CLOCK, **budget})
 
 
-def common_budget(a: Sequence[Outcome], b: Sequence[Outcome], unit: str) -> float:
-    """The equal budget in ``unit``: the smaller of the two samplers' median spending over their
-    failed searches (over all their searches when none failed)."""
+@dataclass(frozen=True)
+class EqualBudget:
+    """The equal budget of a pair of samplers in one unit, the rule that set it, and the share
+    of their searches whose outcome within it is unknown (``censored_share``)."""
 
-    def typical(outcomes: Sequence[Outcome]) -> float:
-        failed = [spent(o, unit) for o in outcomes if not o.success]
-        return float(np.median(failed if failed else [spent(o, unit) for o in outcomes]))
-
-    return min(typical(a), typical(b))
+    value: float
+    rule: str  # "direct" | "least_failed" | "none_failed"
+    censored_share: float
 
 
-def solved_within(outcomes: Sequence[Outcome], unit: str, budget: float | None) -> np.ndarray:
-    """Per search, 1 if it succeeded within ``budget`` in ``unit`` (None: as evaluated)."""
-    return np.array([o.success and (budget is None or spent(o, unit) <= budget) for o in outcomes], float)
+def stopped_short(o: Outcome, unit: str, budget: float) -> bool:
+    """Whether ``o`` failed having spent less than ``budget`` in ``unit``, stopped by another
+    budget, so that its outcome within ``budget`` is unknown (an empty queue fails at any)."""
+    return not o.success and o.stop != "empty_queue" and spent(o, unit) < budget
+
+
+def equal_budget(
+    a: Sequence[Outcome], b: Sequence[Outcome], unit: str, limits: tuple[Budget | None, Budget | None]
+) -> EqualBudget:
+    """The budget in ``unit`` at which both samplers' outcomes are observed (the module's rules)."""
+    own = [None if limit is None else budget_limit(limit, unit) for limit in limits]
+    if own[0] is not None and own[0] == own[1]:
+        value, rule = float(own[0]), "direct"
+    else:
+        failed = [spent(o, unit) for o in (*a, *b) if not o.success and o.stop != "empty_queue"]
+        value, rule = (
+            (min(failed), "least_failed") if failed else (max(spent(o, unit) for o in (*a, *b)), "none_failed")
+        )
+    censored = sum(stopped_short(o, unit, value) for o in (*a, *b)) / (len(a) + len(b))
+    return EqualBudget(float(value), rule, censored)
+
+
+def solved_within(outcomes: Sequence[Outcome], unit: str, budget: float) -> np.ndarray:
+    """Per search, 1 if it succeeded having spent at most ``budget`` in ``unit``."""
+    return np.array([o.success and spent(o, unit) <= budget for o in outcomes], float)
+
+
+def verdict(low: float, high: float, censored_share: float) -> str:
+    """The word a paired interval allows: "ahead" or "behind" when it excludes 0, "level" when
+    it lies within ±``LEVEL_MARGIN``, else "unresolved"; "censored" when some outcome within the
+    budget is unknown."""
+    if censored_share > 0:
+        return "censored"
+    if low > 0:
+        return "ahead"
+    if high < 0:
+        return "behind"
+    if -LEVEL_MARGIN <= low and high <= LEVEL_MARGIN:
+        return "level"
+    return "unresolved"
 
 
 def mcnemar_p(wins: int, losses: int) -> float:
@@ -96,10 +137,12 @@ class PairedRun:
     episodes: int | None
     dataset: str
     unit: str
-    budget: float | None  # the equal budget in ``unit`` (None for samples: as evaluated)
-    learned: np.ndarray  # per pair, 1 if the learned sampler solved it
+    budget: EqualBudget
+    learned: np.ndarray  # per pair, 1 if the learned sampler solved it within the budget
     uniform: np.ndarray
     folder: Path
+    instances: np.ndarray  # per pair, its instance seed
+    streams: np.ndarray  # per pair, its planner stream
 
     @property
     def pairs(self) -> int:
@@ -121,15 +164,18 @@ class PairedRun:
     def losses(self) -> int:
         return int(((self.learned == 0) & (self.uniform == 1)).sum())
 
-    def row(self, commit: str | None, run: str) -> dict[str, Any]:
-        """The run's CSV row; ``run`` names its folder (``gandi.report.sweep_results.run_name``)."""
+    def row(self, provenance: dict[str, Any], run: str) -> dict[str, Any]:
+        """The run's CSV row; ``provenance`` is its results.json's, ``run`` names its folder
+        (``gandi.report.sweep_results.run_name``)."""
         return {
             "domain": self.domain,
             "sampler": self.sampler,
             "episodes": self.episodes,
             "dataset": self.dataset,
             "unit": self.unit,
-            "budget": None if self.budget is None else round(self.budget, 6),
+            "budget": round(self.budget.value, 6),
+            "budget_rule": self.budget.rule,
+            "censored_share": round(self.budget.censored_share, 4),
             "pairs": self.pairs,
             "success_rate": round(self.rate, 4),
             "uniform_rate": round(self.uniform_rate, 4),
@@ -137,9 +183,18 @@ class PairedRun:
             "wins": self.wins,
             "losses": self.losses,
             "mcnemar_p": round(mcnemar_p(self.wins, self.losses), 4),
-            "commit": commit,
+            **provenance_columns(provenance),
             "run": run,
         }
+
+
+def provenance_columns(provenance: dict[str, Any]) -> dict[str, Any]:
+    """What a CSV row keeps of a run's provenance (``gandi.run.provenance``): the commit it was
+    launched at, whether its tree was dirty, its CPU, and the rule commit it was run under."""
+    return {key: provenance.get(key) for key in PROVENANCE_COLUMNS}
+
+
+PROVENANCE_COLUMNS = ("commit", "dirty", "cpu", "rule_commit")
 
 
 RUN_COLUMNS = (
@@ -149,6 +204,8 @@ RUN_COLUMNS = (
     "dataset",
     "unit",
     "budget",
+    "budget_rule",
+    "censored_share",
     "pairs",
     "success_rate",
     "uniform_rate",
@@ -156,7 +213,7 @@ RUN_COLUMNS = (
     "wins",
     "losses",
     "mcnemar_p",
-    "commit",
+    *PROVENANCE_COLUMNS,
     "run",
 )
 
@@ -170,7 +227,8 @@ def paired_runs(folder: Path, results: dict[str, Any], variant: str = "") -> lis
         return []
     rows = read_outcomes(path)
     learned = [o for o in rows if o.sampler == results["model"]]
-    return _paired(folder, results, variant, learned, [o for o in rows if o.sampler == UNIFORM])
+    uniform = [o for o in rows if o.sampler == UNIFORM]
+    return _paired(folder, results, variant, learned, uniform, (run_budget(results), run_budget(results)))
 
 
 def paired_against(
@@ -184,21 +242,31 @@ def paired_against(
         return []
     learned = [o for o in read_outcomes(paths[0]) if o.sampler == results["model"]]
     baseline = [o for o in read_outcomes(paths[1]) if o.sampler == baseline_results["model"]]
-    return _paired(folder, results, variant, learned, baseline)
+    limits = run_budget(results), run_budget(baseline_results)
+    return _paired(folder, results, variant, learned, baseline, limits)
 
 
 def _paired(
-    folder: Path, results: dict[str, Any], variant: str, learned: Sequence[Outcome], baseline: Sequence[Outcome]
+    folder: Path,
+    results: dict[str, Any],
+    variant: str,
+    learned: Sequence[Outcome],
+    baseline: Sequence[Outcome],
+    limits: tuple[Budget | None, Budget | None],
 ) -> list[PairedRun]:
-    """The searches of ``learned`` and ``baseline`` paired by instance and planner stream, in each unit."""
+    """The searches of ``learned`` and ``baseline`` paired by instance and planner stream, in each
+    unit their outcomes allow (CPU seconds only where both recorded them)."""
     by_key = {o.pair_key: o for o in learned}, {o.pair_key: o for o in baseline}
     keys = sorted(by_key[0].keys() & by_key[1].keys())
     if not keys:  # evaluated without the baseline beside it (eval.compare_uniform=false)
         return []
     a, b = [by_key[0][k] for k in keys], [by_key[1][k] for k in keys]
+    timed_on_cpu = all(o.cpu_seconds is not None for o in (*a, *b))
     out = []
     for unit in UNITS:
-        budget = None if unit == "samples" else common_budget(a, b, unit)
+        if unit == "seconds" and not timed_on_cpu:
+            continue
+        budget = equal_budget(a, b, unit, limits)
         out.append(
             PairedRun(
                 results["domain"],
@@ -207,24 +275,31 @@ def _paired(
                 dataset_label(results),
                 unit,
                 budget,
-                solved_within(a, unit, budget),
-                solved_within(b, unit, budget),
+                solved_within(a, unit, budget.value),
+                solved_within(b, unit, budget.value),
                 folder,
+                np.array([o.instance for o in a]),
+                np.array([o.repeat for o in a]),
             )
         )
     return out
 
 
-def bootstrap_difference(runs: Sequence[PairedRun], draws: int = BOOTSTRAP_DRAWS) -> tuple[float, float, float]:
-    """The mean over datasets of the paired difference (learned − uniform) and its 95% interval:
-    datasets resampled with replacement, then each one's pairs."""
-    rng = np.random.default_rng(BOOTSTRAP_SEED)
-    diffs = [r.learned - r.uniform for r in runs]
-    inner = np.stack([d[rng.integers(len(d), size=(draws, len(d)))].mean(axis=1) for d in diffs])  # (datasets, draws)
-    picked = rng.integers(len(runs), size=(draws, len(runs)))
-    means = inner[picked, np.arange(draws)[:, None]].mean(axis=1)
-    low, high = np.quantile(means, [0.025, 0.975])
-    return float(np.mean([d.mean() for d in diffs])), float(low), float(high)
+def paired_differences(runs: Sequence[PairedRun]) -> np.ndarray:
+    """The runs' paired differences (learned − uniform) as (run, instance, planner stream), NaN
+    where a run lacks that search."""
+    instances = np.unique(np.concatenate([r.instances for r in runs]))
+    streams = np.unique(np.concatenate([r.streams for r in runs]))
+    out = np.full((len(runs), len(instances), len(streams)), np.nan)
+    for d, r in enumerate(runs):
+        out[d, np.searchsorted(instances, r.instances), np.searchsorted(streams, r.streams)] = r.learned - r.uniform
+    return out
+
+
+def clustered_difference(runs: Sequence[PairedRun], draws: int = BOOTSTRAP_DRAWS) -> tuple[float, float, float, str]:
+    """The mean paired difference over the runs and its 95% interval clustered by instance
+    (``gandi.core.clustered``), with the method's name."""
+    return crossed_interval(paired_differences(runs), draws=draws, seed=BOOTSTRAP_SEED)
 
 
 @dataclass(frozen=True)
@@ -242,7 +317,8 @@ class PairedCell:
         rates = [r.rate for r in self.runs]
         uniform = [r.uniform_rate for r in self.runs]
         ratios = [r.rate / u if u > 0 else math.inf for r, u in zip(self.runs, uniform)]
-        diff, low, high = bootstrap_difference(self.runs)
+        diff, low, high, interval = clustered_difference(self.runs)
+        censored = max(r.budget.censored_share for r in self.runs)
         domain, sampler, episodes, unit = self.key
         return {
             "domain": domain,
@@ -257,6 +333,11 @@ class PairedCell:
             "difference": round(diff, 4),
             "difference_low": round(low, 4),
             "difference_high": round(high, 4),
+            "interval": interval,
+            "censored_share": round(censored, 4),
+            "verdict": verdict(low, high, censored),
+            "budget_rules": " ".join(sorted({r.budget.rule for r in self.runs})),
+            "budgets": " ".join(f"{r.budget.value:.6g}" for r in self.runs),
             "median_ratio": round(float(np.median(ratios)), 3),
             "min_ratio": round(float(min(ratios)), 3),
             "rates": " ".join(f"{x:.2f}" for x in rates),
@@ -279,6 +360,11 @@ PAIRED_COLUMNS = (
     "difference",
     "difference_low",
     "difference_high",
+    "interval",
+    "censored_share",
+    "verdict",
+    "budget_rules",
+    "budgets",
     "median_ratio",
     "min_ratio",
     "rates",
@@ -302,7 +388,7 @@ def paired_table(rows: Sequence[dict[str, Any]], baseline: str = UNIFORM) -> str
     """The cells as text: a line per (domain, sampler, episodes), its three budgets side by side."""
     lines = [
         f"paired against {baseline} on the same instances and planner streams; mean over datasets "
-        "(each dataset's rate), difference [95% paired bootstrap], median ratio"
+        "(each dataset's rate), difference [95% interval clustered by instance], median ratio, verdict"
     ]
     header = ("domain", "sampler", "episodes", "datasets", *UNITS)
     table: list[tuple[str, ...]] = [header]
@@ -310,7 +396,8 @@ def paired_table(rows: Sequence[dict[str, Any]], baseline: str = UNIFORM) -> str
     for r in rows:
         text = (
             f"{r['mean_rate']:.2f} ({r['rates']}) vs {r['mean_uniform']:.2f}: "
-            f"{r['difference']:+.2f} [{r['difference_low']:+.2f}, {r['difference_high']:+.2f}] {r['median_ratio']:.2f}x"
+            f"{r['difference']:+.2f} [{r['difference_low']:+.2f}, {r['difference_high']:+.2f}] "
+            f"{r['median_ratio']:.2f}x {r['verdict']}"
         )
         cells.setdefault((r["domain"], r["sampler"], r["episodes"], r["datasets"]), {})[r["unit"]] = text
     for (domain, sampler, episodes, datasets), by_unit in cells.items():
@@ -339,5 +426,5 @@ def pooled_curves(
             pooled.setdefault(label, []).append(o)
     if budget is None:
         return []
-    limits = Budget(**budget)
+    limits = Budget(**{**WALL_CLOCK, **budget})
     return [(label, success_by_budget(outcomes, limits)) for label, outcomes in pooled.items()]

@@ -54,6 +54,7 @@ from gandi.report.paired import (
     pooled_curves,
     sampler_label,
 )
+from gandi.report.run_files import keep_run, run_id
 from gandi.report.sample_figure import pick_sample_job, samples_figure
 from gandi.report.selection_noise import selection_text
 from gandi.report.sweep_results import (
@@ -319,9 +320,7 @@ def write_paired(
     if not pairs:
         return []
     rows = [cell.row() for cell in paired_cells([pair for pair, _ in pairs])]
-    per_run = [
-        pair.row((job.results.get("provenance") or {}).get("commit"), run_name(job.folder)) for pair, job in pairs
-    ]
+    per_run = [pair.row(job.results.get("provenance") or {}, run_id(job.folder, job.results)) for pair, job in pairs]
     table = paired_table(rows, against or "uniform")
     say(table)
     stem = "paired" if against is None else "against"
@@ -340,12 +339,17 @@ def write_report(
     say: Callable[[str], None] = print,
     episode_seed: int | None = None,
     against: str | None = None,
+    keep_runs: Path | None = None,
 ) -> list[Path]:
     """Write the report files into ``out`` (default: the multirun folder) and return their paths;
     the missing jobs, the summary table and notes on skipped parts go to ``say`` as they come.
-    Several folders (sweeps or runs) make one report across them."""
+    Several folders (sweeps or runs) make one report across them. With ``keep_runs``, every
+    finished run's cited files are kept there too (``gandi.report.run_files``)."""
     sweep = gather_folders([sweep_dir] if isinstance(sweep_dir, (str, Path)) else list(sweep_dir))
     out = Path(out) if out is not None else sweep.folder
+    if keep_runs is not None:
+        kept = [keep_run(job.folder, job.results, keep_runs) for job in sweep.finished]
+        say(f"kept {len(kept)} run(s) under {keep_runs}")
     missing = missing_report(sweep)
     say(missing)
     written = [atomic_write_text(out / "missing_jobs.txt", missing)]

@@ -21,6 +21,7 @@ from typing import Any
 import torch
 from omegaconf import DictConfig, OmegaConf
 
+from gandi.config.groups import FINAL_RANGE_START
 from gandi.config.identity import flat
 from gandi.config.settings import RunSettings
 from gandi.config.validation import validate
@@ -33,7 +34,7 @@ from gandi.learn.registry import model_spec
 from gandi.learn.training_job import TrainedSampler, TrainingJob, TrainingRequest
 from gandi.plan.outcomes import TRIALS_FILE, rows_text
 from gandi.run.experiment import Experiment, ExperimentFactory, experiment_factory
-from gandi.run.provenance import provenance
+from gandi.run.provenance import launch_provenance, run_provenance
 from gandi.run.resume import finished_already
 from gandi.run.uniform_cache import Evaluate, SharedEvaluation, timed_evaluation
 
@@ -87,12 +88,14 @@ def seed_config(cfg: DictConfig, seed: int) -> DictConfig:
 
 def run_seeds(configs: list[DictConfig], workdirs: list[Path]) -> list[dict[str, Any]]:
     """Each config's run (validated) in its workdir: finished runs are read back, the others
-    go through the stages together."""
+    go through the stages together, under the provenance taken here, before any stage."""
     t0 = time.perf_counter()
     runs = [OpenedRun.open(cfg, workdir) for cfg, workdir in zip(configs, workdirs)]
+    first = runs[0].settings
+    launch = launch_provenance(first.rule_commit, on_final_range(first))
     written = []
     with contextlib.ExitStack() as stack:
-        started = [stack.enter_context(r.started()) for r in runs if r.results is None]
+        started = [stack.enter_context(r.started(launch)) for r in runs if r.results is None]
         if started:
             warn_unread_eval_keys(started[0])
         requests = [collect(r) for r in started]
@@ -104,6 +107,11 @@ def run_seeds(configs: list[DictConfig], workdirs: list[Path]) -> list[dict[str,
             written.append(write(r, time.perf_counter() - t0))
     fresh = iter(written)
     return [r.results if r.results is not None else next(fresh) for r in runs]
+
+
+def on_final_range(settings: RunSettings) -> bool:
+    """Whether the run evaluates on the final range (``FINAL_RANGE_START``)."""
+    return settings.planner is not None and max(settings.eval.eval_seeds(), default=0) >= FINAL_RANGE_START
 
 
 def warn_unread_eval_keys(r: StartedRun) -> None:
@@ -160,11 +168,12 @@ class OpenedRun:
         return cls(settings, workdir, factory, results)
 
     @contextlib.contextmanager
-    def started(self) -> Iterator[StartedRun]:
-        """The run folder begun (its resolved config, its TensorBoard logger, its experiment)
-        until the job ends."""
+    def started(self, launch: dict[str, Any]) -> Iterator[StartedRun]:
+        """The run folder begun (its provenance from ``launch``, its resolved config, its
+        TensorBoard logger, its experiment) until the job ends."""
         settings = self.settings
         torch.set_num_threads(settings.threads)
+        recorded = run_provenance(self.workdir, launch, fresh=settings.overwrite)
         atomic_write_text(self.workdir / "config_resolved.yaml", OmegaConf.to_yaml(dict(settings.resolved)))
         logger = TensorBoardLogger(self.workdir / "tb", enabled_histograms=settings.learn.train.histograms)
         with contextlib.ExitStack() as stack:
@@ -174,9 +183,10 @@ class OpenedRun:
             evaluate = (
                 timed_evaluation(experiment)
                 if model_spec(settings.model).trained
-                else SharedEvaluation(settings, experiment)
+                else SharedEvaluation(settings, experiment, recorded)
             )
-            yield StartedRun(settings, self.workdir, experiment, logger, stages_of(settings, experiment), evaluate)
+            stages = stages_of(settings, experiment)
+            yield StartedRun(settings, self.workdir, experiment, logger, stages, evaluate, recorded)
 
 
 @dataclass
@@ -189,6 +199,7 @@ class StartedRun:
     logger: TensorBoardLogger
     stages: frozenset[str]  # the stages it goes through (``stages_of``)
     evaluate: Evaluate  # its evaluation: the experiment's, or shared by every train.* setting
+    provenance: dict[str, Any]  # taken at launch (gandi.run.provenance.run_provenance)
     stage_seconds: dict[str, float] = field(default_factory=dict)
 
     def goes_through(self, stage: str) -> bool:
@@ -252,7 +263,7 @@ def write(r: StartedRun, seconds: float) -> dict[str, Any]:
         "domain": r.settings.domain["name"],
         "model": r.settings.model,
         "seed": r.settings.seed,
-        "provenance": provenance(),  # shared results keep the provenance of where they were computed
+        "provenance": r.provenance,  # shared results keep the provenance of where they were computed
         **r.experiment.out,
         "stage_seconds": r.stage_seconds,
         "seconds": round(seconds, 3),

@@ -61,10 +61,10 @@ log = logging.getLogger(__name__)
 
 def evaluation_settings(run: RunSettings) -> PlannerSettings:
     """The planner for selection and evaluation: with ``eval.time_limit`` its budget is that many
-    wall-clock seconds only (the paper's protocol), else the planner's own."""
+    seconds only (the paper's protocol, on the planner's clock), else the planner's own."""
     if run.eval.time_limit is None:
         return run.planned
-    return run.planned.with_budget(Budget(seconds=float(run.eval.time_limit)))
+    return run.planned.with_budget(Budget(seconds=float(run.eval.time_limit), clock=run.planned.budget.clock))
 
 
 def experience_cache(run: RunSettings, domain: PlanningDomain) -> ExperienceCache:
@@ -72,7 +72,7 @@ def experience_cache(run: RunSettings, domain: PlanningDomain) -> ExperienceCach
     and the first instance seed of the run's training seed (``CollectSettings.first_seed``)."""
     fields = experience_fields(run.domain, run.planner_config, run.collect.first_seed(run.seed))
     if run.planned.budget.seconds is not None:
-        log.warning("collecting under a wall-clock budget: the data depend on this machine's speed")
+        log.warning("collecting under a seconds budget: the data depend on this machine's speed")
     return ExperienceCache(Path(run.collect.cache_dir) / domain.name, fields)
 
 
@@ -263,11 +263,16 @@ class PlanningExperiment:
     def evaluation(self, trained: TrainedSampler | None) -> None:
         run, out, budget = self.run, self.out, self.evaluation_planner.budget
         seeds, repeats = run.eval.eval_seeds(), run.eval.searches_per_instance
-        trials = self.runner.run(self.spec, seeds, label=f"evaluate {run.model}", repeats=repeats)
-        out.update(summarize(trials, budget), planner_seeds=repeats, trials_file=TRIALS_FILE)
+        paired = run.eval.compare_uniform and self.model.trained
+        if paired:  # each pair back to back, alternating which goes first
+            trials, uniform_trials = self.runner.run_pairs(
+                self.spec, seeds, label=f"evaluate {run.model} and uniform, interleaved", repeats=repeats
+            )
+        else:
+            trials = self.runner.run(self.spec, seeds, label=f"evaluate {run.model}", repeats=repeats)
+        out.update(summarize(trials, budget), planner_seeds=repeats, trials_file=TRIALS_FILE, interleaved=paired)
         self.outcomes = trial_rows(trials, run.model, run.seed)
-        if run.eval.compare_uniform and self.model.trained:
-            uniform_trials = self.runner.run(UNIFORM, seeds, label="evaluate uniform", repeats=repeats)
+        if paired:
             self.outcomes += trial_rows(uniform_trials, UNIFORM, run.seed)
             uniform = summarize(uniform_trials, budget)
             out["uniform"] = {
@@ -279,6 +284,7 @@ class PlanningExperiment:
                     "repetitions",
                     "mean_checks",
                     "mean_planning_seconds",
+                    "mean_cpu_seconds",
                     "success_by_budget",
                 )
             }
@@ -295,10 +301,10 @@ class PlanningExperiment:
 
 def log_anytime_curves(logger: TensorBoardLogger, prefix: str, curves: dict[str, list[list[float]]]) -> None:
     """Each unit's curve as a scalar series whose step is the budget (seconds in milliseconds,
-    since TensorBoard steps are integers): ``<prefix>/success_by_samples`` and so on."""
+    since TensorBoard steps are integers): ``<prefix>/success_by_samples``, ``_by_checks``,
+    ``_by_cpu_milliseconds`` and ``_by_wall_milliseconds``."""
+    timed = {"seconds": "cpu_milliseconds", "wall_seconds": "wall_milliseconds"}
     for unit, rows in curves.items():
-        tag, scale = (
-            (f"{prefix}/success_by_milliseconds", 1000.0) if unit == "seconds" else (f"{prefix}/success_by_{unit}", 1.0)
-        )
+        tag, scale = f"{prefix}/success_by_{timed.get(unit, unit)}", 1000.0 if unit in timed else 1.0
         for budget, rate in rows:
             logger.log_metrics({tag: rate}, step=int(round(budget * scale)))

@@ -25,7 +25,6 @@ from gandi.core.progress import timed
 from gandi.learn.training_job import TrainedSampler
 from gandi.plan.experience import cache_key
 from gandi.run.experiment import Experiment
-from gandi.run.provenance import provenance
 
 log = logging.getLogger("gandi")
 
@@ -50,8 +49,8 @@ class SharedEvaluation:
     """An untrained sampler's evaluation: the experiment's, run by the first run of these
     settings and read back by the others (the module's docstring)."""
 
-    def __init__(self, settings: RunSettings, experiment: Experiment):
-        self.settings, self.experiment = settings, experiment
+    def __init__(self, settings: RunSettings, experiment: Experiment, provenance: dict[str, Any]):
+        self.settings, self.experiment, self.provenance = settings, experiment, provenance
         self.shared = SharedResults(settings)
 
     def __call__(self, trained: TrainedSampler | None, stage_seconds: dict[str, float]) -> None:
@@ -61,7 +60,8 @@ class SharedEvaluation:
             if stored is None:
                 timed_evaluation(experiment)(trained, stage_seconds)
                 shared.store(
-                    {**experiment.out, "stage_seconds": stage_seconds, "provenance": provenance()}, experiment.outcomes
+                    {**experiment.out, "stage_seconds": stage_seconds, "provenance": self.provenance},
+                    experiment.outcomes,
                 )
                 return
         log.info(

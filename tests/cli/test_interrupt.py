@@ -42,7 +42,9 @@ def _env() -> dict[str, str]:
 
 
 def _results(run_dir: Path) -> dict:
+    """The run's results without its timings and its launches (provenance)."""
     results = json.loads((run_dir / "results.json").read_text())
+    results.pop("provenance")
     for part in (results, results["training"]):
         for key in TIMINGS:
             part.pop(key, None)
@@ -77,6 +79,8 @@ def test_ctrl_c_prints_the_resume_command_and_it_finishes_the_run_as_if_uninterr
     assert again.returncode == 0, again.stderr
     resumed = json.loads((stopped / "results.json").read_text())
     assert resumed["training"]["resumed_from_epoch"] > 0
+    first, resumes = resumed["provenance"], resumed["provenance"]["resumes"]
+    assert len(resumes) == 1 and resumes[0]["launched_at"] >= first["launched_at"]  # its launch, then its resume
     assert _results(stopped) == _results(whole)
 
 

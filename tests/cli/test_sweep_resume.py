@@ -39,8 +39,9 @@ TIMING_KEYS = ("seconds", "stage_seconds", "train_seconds", "targets_seconds", "
 
 
 def _untimed(results: dict) -> dict:
-    """``results`` without its timings (and where training resumed)."""
+    """``results`` without its timings, where training resumed and its launches (provenance)."""
     results = json.loads(json.dumps(results))
+    results.pop("provenance")
     for key in TIMING_KEYS:
         results.pop(key, None)
         results["training"].pop(key, None)

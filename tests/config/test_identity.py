@@ -39,18 +39,34 @@ def test_a_key_added_since_is_left_out_of_older_caches_at_its_absent_value(compo
     )
 
 
+def test_the_clock_is_in_the_experience_key_only_beside_a_seconds_budget(compose_cfg):
+    """planner.budget.clock qualifies planner.budget.seconds: with no seconds budget it changes
+    no search, so the experience caches made before it keep their keys; so do those collected
+    under a seconds budget on the wall clock, as every search was before the key."""
+
+    def experience(*overrides: str) -> dict:
+        plain = OmegaConf.to_container(compose_cfg(*overrides), resolve=True)
+        return identity.experience_fields(plain["domain"], plain["planner"], 0)["planner"]["budget"]
+
+    assert "clock" not in experience() and "clock" not in experience("planner.budget.clock=wall")
+    assert experience("planner.budget.seconds=5")["clock"] == "cpu"
+    assert "clock" not in experience("planner.budget.seconds=5", "planner.budget.clock=wall")
+
+
 @pytest.mark.parametrize(
     "overrides, instances, untrained",
     [
-        ((), "21ddfaa81857a204", "2ff70deb9dd47def"),
-        (("model=uniform",), "21ddfaa81857a204", "b8d8cb1386152a49"),
-        (("model=uniform", "eval.planner_seeds=3"), "21ddfaa81857a204", "40e3b526dbd56171"),
-        (("domain=stow",), "9d946a121186ffd1", "8036f48579fac4b7"),
-        (("domain=reconfiguration", "planner=bfs"), "fd034bda33e1d466", "aa0ff60568810468"),
+        ((), "21ddfaa81857a204", "d4f1cbeb66fc5b8f"),
+        (("model=uniform",), "21ddfaa81857a204", "6e5bfa2225f4935a"),
+        (("model=uniform", "eval.planner_seeds=3"), "21ddfaa81857a204", "660cca67fcaf3935"),
+        (("domain=stow",), "9d946a121186ffd1", "4ade322242827839"),
+        (("domain=reconfiguration", "planner=bfs"), "fd034bda33e1d466", "ba67bd39ed8a8f0c"),
     ],
 )
 def test_existing_instance_and_untrained_caches_keep_their_keys(compose_cfg, overrides, instances, untrained):
-    """The keys of main at 41d2e03, before the roles were declared: a change here orphans caches on disk."""
+    """The instance keys of main at 41d2e03, before the roles were declared: a change here orphans
+    caches on disk. The untrained keys changed on purpose with ``planner.budget.clock``: uniform
+    results stored before it lack their searches' CPU seconds."""
     cfg = compose_cfg(*overrides)
     run = RunSettings.from_config(cfg)
     run_dir = instance_dir(run)

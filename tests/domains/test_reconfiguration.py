@@ -273,7 +273,8 @@ def test_seeded_searches_are_identical(domain):
             budget=Budget(max_samples=150),
         )
         stats = result.stats.to_dict()
-        stats.pop("seconds"), stats.pop("sampler_seconds"), stats.pop("transition_seconds")
+        for clock in ("seconds", "cpu_seconds", "sampler_seconds", "transition_seconds"):
+            stats.pop(clock)
         return [(n.state, n.parent, None if n.action is None else tuple(n.action)) for n in result.nodes], stats
 
     first = run()

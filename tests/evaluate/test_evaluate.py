@@ -93,10 +93,36 @@ def test_parallel_and_serial_evaluation_agree(compose_cfg, generator_checkpoint)
     assert summarize(a)["success_rate"] == np.mean(outcomes)
 
 
+def test_interleaved_pairs_are_the_searches_each_sampler_makes_alone(compose_cfg, generator_checkpoint):
+    """Under a count budget a pair's two searches, run back to back in either order, are the
+    searches each sampler makes alone; which goes first alternates from pair to pair."""
+    cfg = compose_cfg("domain=bin_packing", "planner.budget.max_samples=60")
+    setup = TrialSetup(
+        OmegaConf.to_container(cfg.domain, resolve=True), RunSettings.from_config(cfg).planner, run_seed=3
+    )
+    seeds = list(range(1_000_000, 1_000_004))
+    strip = lambda ts: [(t.seed, t.repeat, t.success, t.expansions, t.sampled_actions, t.checks) for t in ts]  # noqa: E731
+    serial, parallel = TrialRunner(setup, workers=1), TrialRunner(setup, workers=2)
+    try:
+        learned, uniform = serial.run_pairs(generator_checkpoint, seeds, repeats=2)
+        assert strip(learned) == strip(serial.run(generator_checkpoint, seeds, repeats=2))
+        assert strip(uniform) == strip(serial.run(UNIFORM, seeds, repeats=2))
+        assert [t.order for t in learned] == [0, 1] * 4 and [t.order for t in uniform] == [1, 0] * 4
+        assert all(t.order is None for t in serial.run(UNIFORM, seeds[:1]))
+        learned_parallel, uniform_parallel = parallel.run_pairs(generator_checkpoint, seeds, repeats=2)
+        assert strip(learned_parallel) == strip(learned) and strip(uniform_parallel) == strip(uniform)
+    finally:
+        serial.close()
+        parallel.close()
+    assert all(t.cpu_seconds > 0 and t.stop for t in learned + uniform)
+
+
 def test_a_time_limit_replaces_the_count_budget(compose_cfg):
     run = RunSettings.from_config(compose_cfg("domain=bin_packing", "eval.time_limit=5"))
     planner = evaluation_settings(run)
-    assert (planner.budget.seconds, planner.budget.max_samples) == (5.0, None)
+    assert (planner.budget.seconds, planner.budget.max_samples, planner.budget.clock) == (5.0, None, "cpu")
+    wall = RunSettings.from_config(compose_cfg("domain=bin_packing", "eval.time_limit=5", "planner.budget.clock=wall"))
+    assert evaluation_settings(wall).budget.clock == "wall"
     assert run.planner.budget.max_samples == 2000  # collection keeps the count budget
     counted = RunSettings.from_config(compose_cfg("domain=bin_packing"))
     assert evaluation_settings(counted) == counted.planner == run.planner

@@ -138,7 +138,8 @@ TOY = [
     "train.histograms=false",
     "train.figure_every=1000",
 ]
-NOT_COMPARED = (  # timings, and which seeds shared the batch
+NOT_COMPARED = (  # timings, when they were launched, and which seeds shared the batch
+    "provenance",
     "seconds",
     "stage_seconds",
     "train_seconds",

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pytest
 from helpers.dead_end_domain import DeadEndDomain
@@ -155,11 +157,8 @@ def test_same_seed_and_count_budget_give_an_identical_search():
         _search(domain, seed=4, budget=Budget(max_samples=300)),
     )
     assert [n.state for n in a.nodes] == [n.state for n in b.nodes]
-    assert a.stats.to_dict() | {"seconds": 0, "sampler_seconds": 0, "transition_seconds": 0} == b.stats.to_dict() | {
-        "seconds": 0,
-        "sampler_seconds": 0,
-        "transition_seconds": 0,
-    }
+    clocks = {"seconds": 0, "cpu_seconds": 0, "sampler_seconds": 0, "transition_seconds": 0}
+    assert a.stats.to_dict() | clocks == b.stats.to_dict() | clocks
 
 
 @pytest.mark.parametrize(
@@ -226,3 +225,27 @@ def test_no_progress_successors_are_counted():
     expected = sum(n.h == nodes[n.parent].h for n in nodes[1:])
     assert result.stats.no_progress == expected > 0
     assert result.stats.to_dict()["no_progress"] == expected
+
+
+class _SleepingSampler:
+    """The uniform sampler, sleeping before each call: wall-clock time passes, CPU time hardly."""
+
+    def sample(self, context: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
+        time.sleep(0.01)
+        return UNIFORM.sample(context, k, rng)
+
+
+@pytest.mark.parametrize("clock, stop", [("cpu", "max_expansions"), ("wall", "seconds")])
+def test_the_seconds_budget_counts_the_clock_it_is_given(clock, stop):
+    """20 expansions sleep 0.2 s: past a 0.05 s budget on the wall clock, far inside it on the
+    searching thread's CPU clock; every search records both."""
+    domain = LineDomain(min_step=0.95)  # hardly any step is feasible: no goal within 20 expansions
+    budget = Budget(seconds=0.05, max_expansions=20, clock=clock)
+    result = search(domain, domain.instance(0), _SleepingSampler(), np.random.default_rng(0), budget=budget)
+    assert not result.success and result.stats.stop == stop
+    assert result.stats.cpu_seconds < 0.05 <= result.stats.seconds
+
+
+def test_a_budget_names_its_clock():
+    with pytest.raises(ConfigError, match=r"^planner.budget.clock: must be one of cpu, wall \(got 'gpu'\)"):
+        Budget(seconds=1.0, clock="gpu")

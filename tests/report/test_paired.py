@@ -9,17 +9,32 @@ import numpy as np
 import pytest
 
 from gandi.plan.outcomes import Outcome
-from gandi.report.paired import PairedCell, PairedRun, bootstrap_difference, common_budget, mcnemar_p, solved_within
+from gandi.plan.search import Budget
+from gandi.report.paired import (
+    EqualBudget,
+    PairedCell,
+    PairedRun,
+    clustered_difference,
+    equal_budget,
+    mcnemar_p,
+    paired_differences,
+    solved_within,
+    verdict,
+)
 
 
-def _run(learned, uniform, dataset="0") -> PairedRun:
+def _run(learned, uniform, dataset="0", streams=1) -> PairedRun:
+    n = len(learned)
     return PairedRun(
-        "d", "s", 20, dataset, "samples", None, np.array(learned, float), np.array(uniform, float), Path(".")
-    )
+        "d", "s", 20, dataset, "samples", EqualBudget(100.0, "direct", 0.0), np.array(learned, float),
+        np.array(uniform, float), Path("."), np.arange(n) // streams, np.arange(n) % streams,
+    )  # fmt: skip
 
 
-def _outcome(success: bool, checks: int, seconds: float, needed_checks: int | None = None) -> Outcome:
-    return Outcome("s", 0, 0, 0, success, 100, checks, seconds, 10, 90 if success else None, needed_checks)
+def _outcome(success: bool, checks: int, seconds: float, needed_checks: int | None = None, stop: str | None = None):
+    stop = stop or ("goal" if success else "max_samples")
+    needed_samples = 90 if success else None
+    return Outcome("s", 0, 0, 0, success, 100, checks, seconds, 10, needed_samples, needed_checks, seconds, stop)
 
 
 def test_mcnemar_is_the_exact_binomial_test_of_the_discordant_pairs():
@@ -28,35 +43,63 @@ def test_mcnemar_is_the_exact_binomial_test_of_the_discordant_pairs():
     assert mcnemar_p(8, 2) == pytest.approx(2 * (1 + 10 + 45) / 2**10)  # P(X <= 2), X ~ Bin(10, 1/2), twice
 
 
-def test_the_paired_bootstrap_centres_on_the_mean_difference_and_holds_a_sure_win_fixed():
+def test_the_clustered_interval_centres_on_the_mean_difference_and_holds_a_sure_win_fixed():
     always = [_run([1] * 50, [0] * 50, str(i)) for i in range(3)]
-    assert bootstrap_difference(always) == (1.0, 1.0, 1.0)
+    diff, low, high, method = clustered_difference(always)
+    assert (diff, low, high) == (1.0, 1.0, 1.0) and method
     rng = np.random.default_rng(0)
-    runs = [_run(rng.random(200) < 0.7, rng.random(200) < 0.5, str(i)) for i in range(5)]
-    diff, low, high = bootstrap_difference(runs)
+    runs = [_run(rng.random(300) < 0.7, rng.random(300) < 0.5, str(i), streams=3) for i in range(5)]
+    diff, low, high, _ = clustered_difference(runs)
     assert diff == pytest.approx(np.mean([(r.learned - r.uniform).mean() for r in runs]))
-    assert low < diff < high and 0.0 < low  # a real gain of 0.2 over 1000 pairs
-    level = [_run(rng.random(200) < 0.5, rng.random(200) < 0.5, str(i)) for i in range(5)]
-    _, low, high = bootstrap_difference(level)
+    assert low < diff < high and 0.0 < low  # a real gain of 0.2 over 1500 pairs
+    level = [_run(rng.random(300) < 0.5, rng.random(300) < 0.5, str(i), streams=3) for i in range(5)]
+    _, low, high, _ = clustered_difference(level)
     assert low < 0.0 < high
 
 
-def test_a_cell_gives_each_datasets_rate_ratio_and_test():
+def test_the_paired_differences_are_laid_out_by_run_instance_and_planner_stream():
+    a, b = _run([1, 0, 1, 1], [0, 0, 1, 0], "0", streams=2), _run([1, 1], [1, 0], "1", streams=2)
+    grid = paired_differences([a, b])
+    assert grid.shape == (2, 2, 2)
+    assert grid[0].tolist() == [[1.0, 0.0], [0.0, 1.0]] and grid[1, 0].tolist() == [0.0, 1.0]
+    assert np.isnan(grid[1, 1]).all()  # the second run has no instance 1
+
+
+def test_a_cell_gives_each_datasets_rate_ratio_test_and_verdict():
     row = PairedCell((_run([1, 1, 0, 0], [1, 0, 0, 0], "0"), _run([1, 1, 1, 0], [0, 1, 1, 0], "10000"))).row()
     assert (row["datasets"], row["runs"], row["pairs"]) == (2, 2, 8)
     assert row["rates"] == "0.50 0.75" and row["uniform_rates"] == "0.25 0.50"
     assert row["median_ratio"] == pytest.approx(1.75) and row["min_ratio"] == pytest.approx(1.5)
     assert row["difference"] == pytest.approx(0.25) and row["dataset_ids"] == "0 10000"
+    assert row["interval"] and row["censored_share"] == 0 and row["budget_rules"] == "direct"
+    assert row["verdict"] == verdict(row["difference_low"], row["difference_high"], 0.0)
 
 
-def test_the_equal_budget_is_where_both_samplers_typical_failed_search_got():
+def test_the_verdict_words_follow_the_interval():
+    assert verdict(0.01, 0.2, 0.0) == "ahead" and verdict(-0.3, -0.02, 0.0) == "behind"
+    assert verdict(-0.04, 0.05, 0.0) == "level" and verdict(-0.06, 0.04, 0.0) == "unresolved"
+    assert verdict(0.1, 0.2, 0.01) == "censored"  # an outcome within the budget is unknown
+
+
+def test_the_equal_budget_is_where_no_failed_search_of_either_sampler_stopped_short():
     learned = [_outcome(True, 40, 0.1, needed_checks=30), _outcome(False, 80, 0.4), _outcome(False, 60, 0.2)]
     uniform = [_outcome(True, 20, 0.1, needed_checks=20), _outcome(False, 100, 0.3)]
-    assert common_budget(learned, uniform, "checks") == 70  # min(median(80, 60), 100)
-    assert common_budget(learned, uniform, "seconds") == pytest.approx(0.3)
+    limits = (Budget(max_samples=100), Budget(max_samples=100))
+    assert equal_budget(learned, uniform, "checks", limits) == EqualBudget(60.0, "least_failed", 0.0)
+    assert equal_budget(learned, uniform, "seconds", limits) == EqualBudget(pytest.approx(0.2), "least_failed", 0.0)
+    assert equal_budget(learned, uniform, "samples", limits) == EqualBudget(100.0, "direct", 0.0)
     assert solved_within(learned, "checks", 25).tolist() == [0, 0, 0]  # needed 30 > 25
     assert solved_within(learned, "checks", 30).tolist() == [1, 0, 0]
-    assert solved_within(learned, "samples", None).tolist() == [1, 0, 0]
+    # a search whose queue ran empty fails at every budget: it does not lower the budget
+    ended = [*learned, _outcome(False, 5, 0.01, stop="empty_queue")]
+    assert equal_budget(ended, uniform, "checks", limits) == EqualBudget(60.0, "least_failed", 0.0)
+    # both under a checks budget: that budget, and a search the samples stopped short is censored
+    checked = (Budget(max_samples=100, max_checks=70), Budget(max_samples=100, max_checks=70))
+    assert equal_budget(learned, uniform, "checks", checked) == EqualBudget(70.0, "direct", pytest.approx(1 / 5))
+    # files from before searches recorded their stop: every failed search may have stopped short
+    old = [Outcome("s", 0, 0, 0, False, 100, 5, 0.01, 10, None, None)]
+    assert equal_budget([*learned, *old], uniform, "checks", limits).value == 5.0
+    assert equal_budget([learned[0]], [uniform[0]], "checks", limits) == EqualBudget(30.0, "none_failed", 0.0)
 
 
 def test_the_model_options_set_tell_a_samplers_variants_apart(tmp_path):

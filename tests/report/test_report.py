@@ -561,7 +561,12 @@ def test_the_anytime_figure_shows_the_most_episodes_and_the_untrained_jobs(tmp_p
     assert [m for m, _ in anytime_curves(jobs, 10, notes.append)] == ["uniform", "gandi"]
     fig = anytime_figure(picked, MODEL_COLOURS, "bin_packing")
     axes = fig.axes
-    assert [ax.get_xlabel() for ax in axes] == ["sampled actions", "arm checks (IK + collision)", "seconds"]
+    assert [ax.get_xlabel() for ax in axes] == [
+        "sampled actions",
+        "arm checks (IK + collision)",
+        "CPU seconds",
+        "wall-clock seconds",
+    ]
     (line, *_) = axes[0].get_lines()
     assert list(line.get_xdata()) == [0.0, 100, 200] and list(line.get_ydata()) == [0.0, 0.2, 0.5]
     assert [t.get_text() for t in axes[0].get_legend().get_texts()] == ["uniform", "gandi", "sir"]

@@ -90,9 +90,17 @@ def test_every_search_is_kept_with_its_pair_and_the_result_names_its_commit(two_
         assert (r["needed_samples"] != "") == (r["success"] == "1")
         if r["success"] == "1":
             assert 0 < int(r["needed_samples"]) <= int(r["sampled_actions"])
+    for r in rows:  # each search's CPU time, what stopped it, and its place in its interleaved pair
+        assert float(r["cpu_seconds"]) > 0 and r["stop"] in ("goal", "max_samples", "empty_queue")
+    orders = {(r["instance"], r["repeat"]): {} for r in rows}
+    for r in rows:
+        orders[r["instance"], r["repeat"]][r["sampler"]] = r["order"]
+    assert all(sorted(pair.values()) == ["0", "1"] for pair in orders.values())
+    assert [pair["sir"] for _, pair in sorted(orders.items())] == ["0", "1"] * 3  # sir goes first every other pair
     provenance = results["provenance"]
     assert re.fullmatch(r"[0-9a-f]{40}", provenance["commit"]) and isinstance(provenance["dirty"], bool)
-    assert provenance["cpu"] and provenance["torch_cpu_capability"]
+    assert provenance["cpu"] and provenance["torch_cpu_capability"] and provenance["launched_at"]
+    assert json.loads((folder / "provenance.json").read_text()) == provenance  # written at launch
 
 
 def test_the_report_joins_folders_and_pairs_each_dataset_with_uniform(two_seeds, tmp_path):
@@ -103,7 +111,9 @@ def test_the_report_joins_folders_and_pairs_each_dataset_with_uniform(two_seeds,
     assert jobs == {"own/seed0", "own/seed1", "shared/seed1"}
     with open(out / "paired.csv", newline="") as f:
         cells = {r["unit"]: r for r in csv.DictReader(f)}
-    assert set(cells) == {"samples", "checks", "seconds"}
+    assert set(cells) == {"samples", "checks", "seconds", "wall_seconds"}
+    assert all(c["censored_share"] == "0.0" and c["interval"] and c["verdict"] for c in cells.values())
+    assert cells["samples"]["budget_rules"] == "direct" and cells["checks"]["budget_rules"] != "direct"
     samples = cells["samples"]
     assert (samples["sampler"], samples["datasets"], samples["runs"], samples["pairs"]) == ("sir/state", "2", "3", "18")
     assert samples["dataset_ids"].split() == ["0", "0", "10000"]  # shared seed 1 learned from seed 0's dataset
@@ -114,7 +124,8 @@ def test_the_report_joins_folders_and_pairs_each_dataset_with_uniform(two_seeds,
     with open(out / "paired_runs.csv", newline="") as f:
         runs = [r for r in csv.DictReader(f) if r["unit"] == "samples"]
     assert sorted(r["dataset"] for r in runs) == ["0", "0", "10000"] and all(r["pairs"] == "6" for r in runs)
-    assert all(re.fullmatch(r"[0-9a-f]{40}", r["commit"]) for r in runs)
+    assert all(re.fullmatch(r"[0-9a-f]{40}", r["commit"]) and r["dirty"] in ("True", "False") for r in runs)
+    assert all(r["cpu"] and r["budget_rule"] == "direct" and r["budget"] == "500.0" for r in runs)
 
 
 def test_several_folders_need_out(two_seeds, capsys):
@@ -157,3 +168,10 @@ def test_the_first_planner_stream_is_the_one_evaluations_always_had():
     assert np.array_equal(first, np.random.default_rng([4, 9]).random(3))
     assert np.array_equal(Streams(4).planner(9, 0).random(3), first)
     assert not np.array_equal(Streams(4).planner(9, 1).random(3), first)
+
+
+def test_a_run_on_the_final_range_without_a_rule_commit_is_refused_before_it_starts(compose_cfg, tmp_path):
+    cfg = compose_cfg(*SIR, "eval.seed_start=8000000", f"collect.cache_dir={tmp_path / 'cache'}")
+    with pytest.raises(ConfigError, match=r"^rule_commit: eval.seed_start reaches the final range"):
+        run(cfg, tmp_path / "run")
+    assert not (tmp_path / "run").exists() and not (tmp_path / "cache").exists()
