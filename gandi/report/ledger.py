@@ -114,6 +114,19 @@ def ledger_text(rows: Sequence[dict[str, Any]]) -> str:
     return buf.getvalue()
 
 
+ROUNDING = 2e-4  # numbers are written to 4 places; another machine's last bits may round the other way
+
+
+def same_cell(made: str | None, written: str) -> bool:
+    """Whether a ledger cell made again equals the written one: numbers within ``ROUNDING``."""
+    if made == written:
+        return True
+    try:
+        return made is not None and abs(float(made) - float(written)) <= ROUNDING
+    except ValueError:
+        return False
+
+
 def ledger_problems(path: Path, runs_root: Path) -> list[str]:
     """What is wrong with the ledger at ``path``: each problem names its claim."""
     problems: list[str] = []
@@ -131,7 +144,7 @@ def ledger_problems(path: Path, runs_root: Path) -> list[str]:
             problems.append(str(e))
             continue
         made = {k: "" if v is None else str(v) for k, v in fresh.get(row["unit"], {}).items()}
-        stale = [k for k in LEDGER_COLUMNS if made.get(k) != row[k]]
+        stale = [k for k in LEDGER_COLUMNS if not same_cell(made.get(k), row[k])]
         if stale:
             problems.append(f"{claim!r} ({row['unit']}): stale in {', '.join(stale)}; its runs give {made}")
         for run, commit in zip(runs, row["run_commits"].split()):
