@@ -9,8 +9,8 @@ in every dataset (``shared_uniform``); under a time budget each dataset runs its
 is the population mean difference over new datasets and new instances, by Gauss-Hermite
 integration (checked against a large Monte Carlo), not from the studies.
 
-Per setting it prints the coverage of the 95% intervals of: the current two-level bootstrap
-(datasets, then searches as if independent: gandi.report.paired.bootstrap_difference); the plain
+Per setting it prints the coverage of the 95% intervals of: the former two-level bootstrap
+(datasets, then searches as if independent: the report's interval until 2026-12-24); the plain
 crossed bootstrap; the crossed bootstrap rescaled to the unbiased variance with normal quantiles
 (moment_z) and with Satterthwaite-t quantiles (moment_t), the alternatives rejected; and
 ``crossed_interval`` (the generalized pivot). Then the mean widths of crossed_interval and

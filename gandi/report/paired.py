@@ -39,8 +39,6 @@ from gandi.plan.outcomes import TRIALS_FILE, Outcome, read_outcomes
 from gandi.plan.search import Budget
 
 UNIFORM = "uniform"
-BOOTSTRAP_DRAWS = 4000
-BOOTSTRAP_SEED = 20261220
 LEVEL_MARGIN = 0.05  # "level": the whole interval within this of 0
 WALL_CLOCK = {"clock": "wall"}  # results.json budgets from before the clock key timed on the wall clock
 
@@ -296,10 +294,10 @@ def paired_differences(runs: Sequence[PairedRun]) -> np.ndarray:
     return out
 
 
-def clustered_difference(runs: Sequence[PairedRun], draws: int = BOOTSTRAP_DRAWS) -> tuple[float, float, float, str]:
+def clustered_difference(runs: Sequence[PairedRun]) -> tuple[float, float, float, str]:
     """The mean paired difference over the runs and its 95% interval clustered by instance
     (``gandi.core.clustered``), with the method's name."""
-    return crossed_interval(paired_differences(runs), draws=draws, seed=BOOTSTRAP_SEED)
+    return crossed_interval(paired_differences(runs))
 
 
 @dataclass(frozen=True)
