@@ -10,7 +10,8 @@ and, optionally, a filter, the columns that name a row and the column that heads
 
 A cell is the mean success rate (or the column ``value=`` names) over the rows' seeds, with
 each seed's value after it; a cell of one row whose CSV also has ``<value>_low`` and
-``<value>_high`` (``gandi-report``'s paired.csv) shows that interval after it instead.
+``<value>_high`` (``gandi-report``'s paired.csv) shows that interval after it instead, and the
+row's ``verdict`` after that where the CSV has one (the final ledger).
 ``python -m gandi.report --markdown PAGE...`` rewrites the blocks in place, and with ``--check``
 it only says which pages are stale.
 """
@@ -99,6 +100,7 @@ def table(spec: TableSpec, root: Path) -> str:
     cells: dict[tuple[str, ...], dict[str, dict[str, float]]] = {}
     bounds = (f"{spec.value}_low", f"{spec.value}_high")
     intervals: dict[tuple[tuple[str, ...], str], tuple[float, float]] = {}
+    verdicts: dict[tuple[tuple[str, ...], str], str] = {}  # the interval's word, where the CSV has one
     for i, r in enumerate(kept):
         seed = r.get("seed", r.get("dataset", str(i)))  # the replicate: a seed, or a dataset
         row_key = tuple(r[k] for k in rows)
@@ -106,6 +108,7 @@ def table(spec: TableSpec, root: Path) -> str:
             cells.setdefault(row_key, {}).setdefault(c, {}).setdefault(seed, float(r[spec.value]))
             if all(r.get(k) for k in bounds):
                 intervals[row_key, c] = (float(r[bounds[0]]), float(r[bounds[1]]))
+                verdicts[row_key, c] = r.get("verdict", "")
     lines = [
         "| " + " | ".join([*rows, *(f"{spec.cols} {c}" for c in columns)]) + " |",
         "|" + "---|" * (len(rows) + len(columns)),
@@ -122,7 +125,7 @@ def table(spec: TableSpec, root: Path) -> str:
                 shown.append(f"{mean:.2f} ({', '.join(f'{v:.2f}' for v in values)})")
             elif (row_key, c) in intervals:
                 low, high = intervals[row_key, c]
-                shown.append(f"{mean:.2f} [{low:.2f}, {high:.2f}]")
+                shown.append(f"{mean:.2f} [{low:.2f}, {high:.2f}] {verdicts[row_key, c]}".rstrip())
             else:
                 shown.append(f"{mean:.2f}")
         lines.append("| " + " | ".join([*row_key, *shown]) + " |")

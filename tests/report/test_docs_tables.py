@@ -56,6 +56,11 @@ def test_a_cell_of_one_row_with_an_interval_shows_the_interval(tmp_path):
     )
     text = table(TableSpec.parse("cells.csv value=difference"), tmp_path)
     assert text.splitlines()[-1] == "| sir | 0.19 | 0.29 [0.23, 0.35] |"
+    (tmp_path / "ledger.csv").write_text(
+        "claim,unit,difference,difference_low,difference_high,verdict\n1,samples,0.25,0.14,0.37,ahead\n"
+    )
+    text = table(TableSpec.parse("ledger.csv value=difference rows=claim cols=unit"), tmp_path)
+    assert text.splitlines()[-1] == "| 1 | 0.25 [0.14, 0.37] ahead |"  # and the interval's word
 
 
 def test_the_cli_rewrites_a_stale_page_and_check_only_reports_it(tmp_path, monkeypatch, capsys):
