@@ -90,6 +90,7 @@ class TrialSetup:
     model: str = "gandi"  # the registry entry (gandi.learn.registry) that loads a checkpoint spec's sampler
     uniform_mix: float = 0.0  # share of a learned sampler's actions drawn by the uninformed sampler
     model_options: Any = None  # the model's own settings (LearnSettings.options: sir's candidates, ...)
+    threads: int = 1  # torch's intra-op threads in a worker, as the run's (so a search's CPU time is its thread's)
 
     @classmethod
     def for_run(cls, run: RunSettings, planner: PlannerSettings, instance_dir: str | Path | None) -> TrialSetup:
@@ -103,6 +104,7 @@ class TrialSetup:
             run.model,
             run.eval.uniform_mix,
             run.learn.options,
+            run.threads,
         )
 
 
@@ -163,7 +165,9 @@ class TrialRunner:
     def __init__(self, setup: TrialSetup, workers: int = 1, progress_every_seconds: float = 5.0):
         self.setup, self.progress_every_seconds = setup, progress_every_seconds
         self.pool = (
-            ProcessPoolExecutor(workers, mp_context=get_context("spawn"), initializer=_leave_ctrl_c_to_the_parent)
+            ProcessPoolExecutor(
+                workers, mp_context=get_context("spawn"), initializer=_start_worker, initargs=(setup.threads,)
+            )
             if workers > 1
             else None
         )
@@ -223,10 +227,15 @@ class TrialRunner:
             self.pool.shutdown(cancel_futures=True)
 
 
-def _leave_ctrl_c_to_the_parent() -> None:
+def _start_worker(threads: int) -> None:
     """A worker ignores SIGINT: Ctrl-C reaches the whole process group, and the parent alone
-    reports it and stops the pool (its running trials finish, the queued ones are dropped)."""
+    reports it and stops the pool (its running trials finish, the queued ones are dropped). It
+    runs torch on the run's ``threads``, as the parent does: with more, a network call's work
+    would spread over threads whose CPU time a search does not count."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    import torch  # loaded already with this module's registry: set here, in the worker, not at import
+
+    torch.set_num_threads(threads)
 
 
 def select_epoch(successes: Mapping[int, int]) -> int:

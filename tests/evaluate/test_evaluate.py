@@ -111,6 +111,7 @@ def test_interleaved_pairs_are_the_searches_each_sampler_makes_alone(compose_cfg
         assert all(t.order is None for t in serial.run(UNIFORM, seeds[:1]))
         learned_parallel, uniform_parallel = parallel.run_pairs(generator_checkpoint, seeds, repeats=2)
         assert strip(learned_parallel) == strip(learned) and strip(uniform_parallel) == strip(uniform)
+        assert parallel.pool is not None and parallel.pool.submit(torch.get_num_threads).result() == setup.threads == 1
     finally:
         serial.close()
         parallel.close()
