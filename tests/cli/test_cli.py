@@ -96,18 +96,30 @@ def test_tensorboard_holds_losses_figures_histograms_and_hparams(gandi_run):
     assert "_hparams_/experiment" in hparams and "_hparams_/session_start_info" in hparams
 
 
-def test_histograms_can_be_turned_off(tmp_path):
-    gandi_cli(f"hydra.run.dir={tmp_path}", "model=gan", *SMALL, "train.histograms=false", cwd=ROOT)
-    acc = EventAccumulator(str(tmp_path / "tb"), size_guidance={"histograms": 0})
+@pytest.fixture(scope="module")
+def toy_sweep(tmp_path_factory) -> Path:
+    """One small sweep through the CLI, uniform and a GAN, with histograms off."""
+    # the joblib and submitit launchers: tests/cli/test_sweeps.py and tests/cli/test_sweep_resume.py
+    sweep = tmp_path_factory.mktemp("sweep")
+    gandi_cli("--multirun", f"hydra.sweep.dir={sweep}", "model=uniform,gan", *SMALL, "train.histograms=false", cwd=ROOT)
+    return sweep
+
+
+def job_folder(sweep: Path, model: str) -> Path:
+    """The folder of ``sweep``'s job of ``model``."""
+    (folder,) = [p.parent for p in sweep.glob("*/results.json") if json.loads(p.read_text())["model"] == model]
+    return folder
+
+
+def test_histograms_can_be_turned_off(toy_sweep):
+    acc = EventAccumulator(str(job_folder(toy_sweep, "gan") / "tb"), size_guidance={"histograms": 0})
     acc.Reload()
     assert acc.Tags()["histograms"] == []
     assert "train/loss_d" in acc.Tags()["scalars"]
 
 
-def test_multirun_writes_one_results_file_per_job(tmp_path):
-    # the joblib and submitit launchers: tests/cli/test_sweeps.py and tests/cli/test_sweep_resume.py
-    gandi_cli("--multirun", f"hydra.sweep.dir={tmp_path}", "model=uniform,gan", *SMALL, cwd=ROOT)
-    results = sorted(tmp_path.glob("*/results.json"))
+def test_multirun_writes_one_results_file_per_job(toy_sweep):
+    results = sorted(toy_sweep.glob("*/results.json"))
     assert len(results) == 2
     assert sorted(json.loads(p.read_text())["model"] for p in results) == ["gan", "uniform"]
 

@@ -15,6 +15,8 @@ import sys
 import time
 from pathlib import Path
 
+from gandi.run.job import run
+
 TOY_GAN = [
     "domain=toy_gmm",
     "model=gan",
@@ -51,12 +53,9 @@ def _results(run_dir: Path) -> dict:
     return results
 
 
-def test_ctrl_c_prints_the_resume_command_and_it_finishes_the_run_as_if_uninterrupted(tmp_path):
+def test_ctrl_c_prints_the_resume_command_and_it_finishes_the_run_as_if_uninterrupted(tmp_path, compose_cfg):
     whole = tmp_path / "whole"
-    subprocess.run(
-        [sys.executable, "-m", "gandi.main", *TOY_GAN, f"hydra.run.dir={whole}"],
-        cwd=tmp_path, env=_env(), check=True, capture_output=True,
-    )  # fmt: skip
+    run(compose_cfg(*TOY_GAN), whole)  # the uninterrupted reference, in this process: the stop is under test
     stopped = tmp_path / "stopped"
     proc = subprocess.Popen(
         [sys.executable, "-m", "gandi.main", *TOY_GAN, f"hydra.run.dir={stopped}"],

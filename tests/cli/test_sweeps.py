@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import csv
 import json
+import runpy
+import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -119,7 +122,16 @@ def test_a_failed_job_leaves_the_others_and_is_named_by_the_report(tmp_path, cap
         assert [r["episodes"] for r in csv.DictReader(f)] == ["2"]
 
 
-def test_a_sweep_of_seed_batches_reports_every_seed(tmp_path, capsys):
+def _script(path: Path, args: list[str], monkeypatch, capsys) -> tuple[str, dict[str, Any]]:
+    """``python <path> <args>`` run in this process as ``__main__`` (the sweep is the command line
+    under test here): what it printed, and its module's namespace."""
+    monkeypatch.setattr(sys, "argv", [str(path), *args])
+    capsys.readouterr()
+    namespace = runpy.run_path(str(path), run_name="__main__")
+    return capsys.readouterr().out, namespace
+
+
+def test_a_sweep_of_seed_batches_reports_every_seed(tmp_path, capsys, monkeypatch):
     sweep = tmp_path / "sweep"
     gandi_cli(
         "--multirun",
@@ -146,19 +158,10 @@ def test_a_sweep_of_seed_batches_reports_every_seed(tmp_path, capsys):
     gan_log = next(sweep.glob("*gan*/main.log")).read_text()
     assert "training seeds 0, 1 as one batch" in gan_log
     # the time split: the two seeds' batched training counted once
-    import subprocess
-    import sys
-
-    cost = subprocess.run(
-        [sys.executable, "benchmarks/sweep_cost.py", str(sweep)], cwd=ROOT, capture_output=True, text=True, timeout=120
-    )
-    assert cost.returncode == 0, cost.stderr
-    lines = {line.split()[0] for line in cost.stdout.splitlines()[1:] if line.strip()}
+    printed, sweep_cost = _script(ROOT / "benchmarks" / "sweep_cost.py", [str(sweep)], monkeypatch, capsys)
+    lines = {line.split()[0] for line in printed.splitlines()[1:] if line.strip()}
     assert {"collect", "targets", "train", "selection", "evaluation", "all", "wall"} <= lines
-    sys.path.insert(0, str(ROOT / "benchmarks"))
-    from sweep_cost import stage_totals
-
-    totals, runs, untimed = stage_totals(sweep)
+    totals, runs, untimed = sweep_cost["stage_totals"](sweep)
     gan = [json.loads(p.read_text()) for p in sweep.glob("*gan*/seed*/results.json")]
     assert gan[0]["training"]["trained_with_seeds"] == [0, 1] and (runs, untimed) == (4, 0)
     assert totals["train"] == max(r["stage_seconds"]["train"] for r in gan)  # counted once, not per seed

@@ -112,11 +112,14 @@ def test_a_learned_sampler_that_avoids_traps_is_reported_beside_uniform():
 def test_the_cli_diagnoses_bin_packing_with_a_learned_sampler(tmp_path, compose_cfg):
     """Hydra composes and launches gandi.diagnose; pybullet checks every placement; a GAN
     checkpoint trained by gandi.main's job (in this process: the command line under test is
-    diagnose's) is diagnosed beside the uniform sampler."""
+    diagnose's) is diagnosed beside the uniform sampler. A second diagnosis into the same folder
+    is refused (in this process; the one-line error of the command: tests/run/test_one_line_errors.py)."""
     import json
 
     from helpers.cli import ROOT, run_module
 
+    from gandi.core.errors import ConfigError
+    from gandi.diagnose.job import run as diagnose
     from gandi.run.job import run
 
     cache = f"collect.cache_dir={tmp_path / 'cache'}"
@@ -165,10 +168,8 @@ def test_the_cli_diagnoses_bin_packing_with_a_learned_sampler(tmp_path, compose_
     assert set(out["by_depth"]) == {"uniform", "gan"}
     assert "uniform success by budget" in (tmp_path / "diag" / "diagnose.log").read_text()
     assert (tmp_path / "diag" / "diagnostics.png").stat().st_size > 10_000
-    again = run_module(
-        "gandi.diagnose", f"hydra.run.dir={tmp_path / 'diag'}", cache, "diagnose.instances=2", cwd=ROOT, check=False
-    )
-    assert again.returncode != 0 and "diagnostics.json: exists" in again.stderr
+    with pytest.raises(ConfigError, match="diagnostics.json: exists"):  # the same folder again, in this process
+        diagnose(compose_cfg(cache, "diagnose.instances=2"), tmp_path / "diag")
 
 
 @pytest.mark.parametrize(

@@ -11,6 +11,7 @@ import json
 import numpy as np
 import pytest
 import torch
+from helpers.cli import PIPELINE_BUDGET, SMALL
 
 from gandi.config.settings import learn_settings
 from gandi.learn.module_fit import TrainModuleFit
@@ -135,7 +136,7 @@ def test_the_weighted_pool_is_the_whole_pool_with_mean_one_weights(settings, tmp
 
 
 def test_toy_end_to_end(compose_cfg, tmp_path):
-    cfg = compose_cfg("domain=toy_gmm", "model=gan_weighted", "train.max_epochs=3")
+    cfg = compose_cfg(*SMALL, "model=gan_weighted", "model.importance.max_epochs=200")  # SMALL: 3 epochs
     run(cfg, tmp_path)
     r = json.loads((tmp_path / "results.json").read_text())
     assert r["model"] == "gan_weighted" and r["w_error"] is not None and r["w_error"] >= 0
@@ -154,7 +155,7 @@ def test_bin_packing_end_to_end(compose_cfg, tmp_path):
         "eval.repetitions=2",
         "eval.select_trials=2",
         "eval.select_every=1",
-        "planner.budget.max_samples=50",
+        PIPELINE_BUDGET,  # most searches solve at this budget: collecting the 2 episodes takes few
         f"collect.cache_dir={tmp_path / 'cache'}",
     )
     run(cfg, tmp_path / "run")
