@@ -9,7 +9,11 @@ Facts about pybullet this module works around:
 - ``resetBasePositionAndOrientation`` places the base's inertial frame, which on the Panda
   sits 5 cm above link 0; ``set_base_link_pose`` adds that offset back.
 - ``performCollisionDetection`` misses contacts between two mass-0 bodies, so collisions are
-  tested with ``getClosestPoints`` at distance 0.
+  tested with ``getClosestPoints`` at distance 0. That tests each collider of body A against
+  each of body B on its own (``contactPairTest``), so a body's query is the union of its
+  links' queries (``ArmContacts`` asks links one by one).
+- Every call copies pybullet's command struct, and arguments given as numpy arrays are parsed
+  several times slower than tuples of floats (``plain``).
 - ``calculateInverseKinematics`` with joint limits converges slowly and without them breaks
   the limits; rounds of a few dozen iterations with ``restPoses`` set to the current solution,
   clipped to the real Panda limits after each round, converge well.
@@ -18,8 +22,10 @@ Facts about pybullet this module works around:
 from __future__ import annotations
 
 import functools
+import math
 import os
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
 from typing import TypeVar
 
 import numpy as np
@@ -87,11 +93,27 @@ def load_panda(client: int, base_position: Vector, base_yaw: float) -> int:
     return robot
 
 
-def set_base_link_pose(client: int, body: int, position: Vector, orientation: Vector) -> None:
-    """Place the base link's frame (not its inertial frame, which pybullet's reset uses)."""
-    inertial_offset = pybullet.getDynamicsInfo(body, -1, physicsClientId=client)[3]
+def set_base_link_pose(
+    client: int, body: int, position: Vector, orientation: Vector, inertial_offset: Vector | None = None
+) -> None:
+    """Place the base link's frame (not its inertial frame, which pybullet's reset uses);
+    ``inertial_offset`` is ``base_inertial_offset(client, body)``, when it was read already."""
+    if inertial_offset is None:
+        inertial_offset = base_inertial_offset(client, body)
+    position, orientation = plain(position), plain(orientation)
     shifted, _ = pybullet.multiplyTransforms(position, orientation, inertial_offset, (0, 0, 0, 1))
     pybullet.resetBasePositionAndOrientation(body, shifted, orientation, physicsClientId=client)
+
+
+def plain(v: Vector) -> tuple[float, ...]:
+    """``v`` as a tuple of floats, the same numbers: pybullet parses those several times faster
+    than numpy arrays."""
+    return tuple(v.tolist()) if isinstance(v, np.ndarray) else tuple(v)
+
+
+def base_inertial_offset(client: int, body: int) -> tuple[float, float, float]:
+    """Where the base's inertial frame sits in the base link's frame."""
+    return pybullet.getDynamicsInfo(body, -1, physicsClientId=client)[3]
 
 
 def create_box(client: int, half_extents: Vector, position: Vector, rgba: Vector = (0.8, 0.5, 0.2, 1.0)) -> int:
@@ -191,6 +213,116 @@ def self_collision(client: int, robot: int, link_pairs: Sequence[tuple[int, int]
     return any(pairwise_collision(client, robot, robot, a, b) for a, b in link_pairs)
 
 
+def collider_links(client: int, body: int) -> tuple[int, ...]:
+    """The links of ``body`` (its base -1 included) that have a collision shape."""
+    n = pybullet.getNumJoints(body, physicsClientId=client)
+    return tuple(link for link in range(-1, n) if pybullet.getCollisionShapeData(body, link, physicsClientId=client))
+
+
+def aabbs(client: int, pairs: Sequence[tuple[int, int]]) -> np.ndarray:
+    """(n, 2, 3) world AABBs (low, high corners) of the (body, link) pairs as posed now."""
+    corners = [pybullet.getAABB(body, link, physicsClientId=client) for body, link in pairs]
+    return np.array([v for low_high in corners for corner in low_high for v in corner]).reshape(-1, 2, 3)
+
+
+def aabbs_near(a: np.ndarray, b: np.ndarray, slack: float) -> np.ndarray:
+    """Bools, broadcast over the leading axes of AABBs ``a`` and ``b`` (..., 2, 3): the boxes come
+    within ``slack`` of each other on every axis."""
+    return np.all((a[..., 0, :] <= b[..., 1, :] + slack) & (b[..., 0, :] <= a[..., 1, :] + slack), axis=-1)
+
+
+# A contact pybullet may report: (robot link, other body, the other body's link or None for all).
+Contact = tuple[int, int, int | None]
+CONTACT_SLACK = 0.01  # m; pybullet's AABBs hold the collision margins, this is on top of them
+RECENT_CONTACTS = 2  # contacts ArmContacts asks first
+
+
+@dataclass
+class ArmContacts:
+    """Whether a robot, as posed now, touches given bodies or itself: what ``pairwise_collision``
+    on each body or ``self_collision`` answers, from fewer ``getClosestPoints`` queries.
+
+    The contacts found last are asked first: one grasp's candidates mostly hit the same wall
+    with the same link. Failing those, the bodies and then the self pairs are asked in order,
+    each only if its AABB comes within CONTACT_SLACK of a link's: a body near one link is asked
+    about that link only, a body near several about the whole robot (one query is cheaper than
+    several). Of the links a whole-robot query finds touching, the one with the fewest hull
+    vertices is remembered: a query that touches costs about in proportion to them (the
+    penetration depth is searched over the hull). pybullet answers a body query pair by pair
+    (each robot link against the body), so a hit on one pair is a hit of the body's query and
+    the union of the links' queries is that query; shapes whose AABBs lie apart cannot touch.
+    The answer is therefore the same; only queries that cannot hit, or need not be asked, are
+    skipped.
+    """
+
+    client: int
+    robot: int
+    self_pairs: Sequence[tuple[int, int]] = PANDA_SELF_COLLISION_PAIRS
+    links: tuple[int, ...] = field(init=False)
+    recent: list[Contact] = field(default_factory=list, init=False)
+
+    def __post_init__(self) -> None:
+        self.links = collider_links(self.client, self.robot)
+        self._vertices = {
+            link: pybullet.getMeshData(self.robot, link, physicsClientId=self.client)[0] for link in self.links
+        }
+        slot = {link: i for i, link in enumerate(self.links)}
+        self._pair_slots = np.array([(slot[a], slot[b]) for a, b in self.self_pairs], dtype=int).reshape(-1, 2).T
+
+    def touches(self, bodies: Sequence[int]) -> bool:
+        """True if the robot touches one of ``bodies`` or itself (a self pair)."""
+        for contact in self.recent:
+            if (contact[1] == self.robot or contact[1] in bodies) and self._touch(contact):
+                self._remember(contact)
+                return True
+        found = self._first_contact(bodies)
+        if found is not None:
+            self._remember(found)
+        return found is not None
+
+    def _remember(self, contact: Contact) -> None:
+        if self.recent and self.recent[0] == contact:
+            return
+        self.recent = [contact, *(c for c in self.recent if c != contact)][:RECENT_CONTACTS]
+
+    def _touch(self, contact: Contact) -> bool:
+        """``pairwise_collision`` of the contact's pair."""
+        link, body, body_link = contact
+        if body_link is None:
+            points = pybullet.getClosestPoints(self.robot, body, 0.0, linkIndexA=link, physicsClientId=self.client)
+        else:
+            points = pybullet.getClosestPoints(
+                self.robot, body, 0.0, linkIndexA=link, linkIndexB=body_link, physicsClientId=self.client
+            )
+        return len(points) > 0
+
+    def _first_contact(self, bodies: Sequence[int]) -> Contact | None:
+        """A touching contact, bodies in order, then the self pairs; None if none touches."""
+        links = aabbs(self.client, [(self.robot, link) for link in self.links])
+        if len(bodies):
+            near = aabbs_near(aabbs(self.client, [(body, -1) for body in bodies])[:, None], links[None], CONTACT_SLACK)
+            for b in np.flatnonzero(near.any(axis=1)).tolist():
+                found = self._body_contact(bodies[b], np.flatnonzero(near[b]).tolist())
+                if found is not None:
+                    return found
+        a, b = self._pair_slots
+        for p in np.flatnonzero(aabbs_near(links[a], links[b], CONTACT_SLACK)).tolist():
+            contact = (self.self_pairs[p][0], self.robot, self.self_pairs[p][1])
+            if self._touch(contact):
+                return contact
+        return None
+
+    def _body_contact(self, body: int, near: list[int]) -> Contact | None:
+        """A touching contact of ``body`` with the robot, whose links of slots ``near`` are the ones near it."""
+        if len(near) == 1:
+            contact = (self.links[near[0]], body, None)
+            return contact if self._touch(contact) else None
+        points = pybullet.getClosestPoints(self.robot, body, 0.0, physicsClientId=self.client)
+        if not points:
+            return None
+        return (min((point[3] for point in points), key=self._vertices.__getitem__), body, None)
+
+
 def quaternion_angle(q1: np.ndarray, q2: np.ndarray) -> float:
     """Angle in radians of the rotation between two unit quaternions (xyzw)."""
     return float(2.0 * np.arccos(np.clip(abs(np.dot(q1, q2)), 0.0, 1.0)))
@@ -261,29 +393,47 @@ def inverse_kinematics(
 PANDA_EE_TO_GRASP_LINK = 0.105 - 0.1034
 
 
-def matrix_from_pose(position: Vector, orientation: Vector) -> np.ndarray:
-    """The 4 x 4 homogeneous transform of a pose (quaternion xyzw)."""
-    transform = np.eye(4)
-    transform[:3, :3] = np.reshape(pybullet.getMatrixFromQuaternion(orientation), (3, 3))
-    transform[:3, 3] = position
-    return transform
-
-
 def base_link_pose(client: int, body: int) -> Pose:
     """World pose of the base link's frame (what ``set_base_link_pose`` placed)."""
+    position, orientation = plain_base_link_pose(client, body)
+    return np.array(position), np.array(orientation)
+
+
+PlainPose = tuple[tuple[float, ...], tuple[float, ...]]  # a Pose as tuples of floats (``plain``)
+
+
+def plain_base_link_pose(client: int, body: int) -> PlainPose:
+    """``base_link_pose`` as tuples of floats."""
     position, orientation = pybullet.getBasePositionAndOrientation(body, physicsClientId=client)
     inertial_offset = pybullet.getDynamicsInfo(body, -1, physicsClientId=client)[3]
     back, _ = pybullet.multiplyTransforms((0, 0, 0), orientation, [-v for v in inertial_offset], (0, 0, 0, 1))
-    return np.add(position, back), np.array(orientation)
+    return tuple(p + b for p, b in zip(position, back)), tuple(orientation)
 
 
-def analytic_ik_target(client: int, robot: int, position: Vector, orientation: Vector) -> np.ndarray:
+def inverse_base_link_pose(client: int, robot: int) -> PlainPose:
+    """The inverse of ``base_link_pose``: the world in link 0's frame."""
+    position, orientation = pybullet.invertTransform(*plain_base_link_pose(client, robot))
+    return tuple(position), tuple(orientation)
+
+
+def analytic_ik_target(
+    client: int, robot: int, position: Vector, orientation: Vector, base_inverse: PlainPose | None = None
+) -> np.ndarray:
     """The end-effector pose (4 x 4, link 0's frame) panda_py's IK solves for, so that
-    panda_grasptarget lands at the world pose (``position``, ``orientation``)."""
-    inverse = pybullet.invertTransform(*base_link_pose(client, robot))
-    target = matrix_from_pose(*pybullet.multiplyTransforms(*inverse, position, orientation))
-    target[:3, 3] -= PANDA_EE_TO_GRASP_LINK * target[:3, 2]
-    return target
+    panda_grasptarget lands at the world pose (``position``, ``orientation``); ``base_inverse``
+    is ``inverse_base_link_pose``, when it was read already."""
+    inverse = inverse_base_link_pose(client, robot) if base_inverse is None else base_inverse
+    (x, y, z), quaternion = pybullet.multiplyTransforms(*inverse, plain(position), plain(orientation))
+    m = pybullet.getMatrixFromQuaternion(quaternion)  # row-major rotation; column 2 is the approach
+    d = PANDA_EE_TO_GRASP_LINK
+    return np.array(
+        [
+            [m[0], m[1], m[2], x - d * m[2]],
+            [m[3], m[4], m[5], y - d * m[5]],
+            [m[6], m[7], m[8], z - d * m[8]],
+            [0.0, 0.0, 0.0, 1.0],
+        ]
+    )
 
 
 @functools.cache
@@ -299,6 +449,11 @@ def within_limits(q: np.ndarray) -> bool:
     return bool(np.all((q >= PANDA_LOWER) & (q <= PANDA_UPPER)))
 
 
+def rows_within_limits(q: np.ndarray) -> np.ndarray:
+    """``within_limits`` of each row of q (..., 7)."""
+    return np.all((q >= PANDA_LOWER) & (q <= PANDA_UPPER), axis=-1)
+
+
 def analytic_ik(target: np.ndarray, q_init: np.ndarray, q7: float, all_branches: bool = False) -> list[np.ndarray]:
     """Closed-form solutions for the end-effector pose ``target`` (``analytic_ik_target``) with
     joint 7 at ``q7``, within the datasheet limits: the one of ``q_init``'s branch (shoulder and
@@ -308,8 +463,86 @@ def analytic_ik(target: np.ndarray, q_init: np.ndarray, q7: float, all_branches:
     if not all_branches:
         q = np.asarray(ik.ik(target, q_init, float(q7)))
         return [q] if within_limits(q) else []
-    solutions = [q for q in np.asarray(ik.ik_full(target, q_init, float(q7))) if within_limits(q)]
-    return sorted(solutions, key=lambda q: float(np.max(np.abs(q - q_init))))
+    return list(nearest_first(np.asarray(ik.ik_full(target, q_init, float(q7)))[None], q_init[None, None])[0])
+
+
+def own_branch_ik(targets: Sequence[np.ndarray], seeds: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """``analytic_ik(target, seed, seed[6])`` for each (target, seed) at once: the (n, 7) solutions
+    and (n,) bools, whether each is within the limits (else it is no solution)."""
+    ik = analytic_ik_module()
+    q = np.array([ik.ik(target, seed, float(seed[6])) for target, seed in zip(targets, seeds)]).reshape(-1, 7)
+    return q, rows_within_limits(q)
+
+
+def all_branches_ik(
+    targets: Sequence[np.ndarray], seeds: Sequence[np.ndarray], q7s: Sequence[float]
+) -> tuple[np.ndarray, np.ndarray]:
+    """``analytic_ik(target, seed, q7, all_branches=True)`` for each (target, seed, q7) at once: the
+    solutions in the order of the calls and each call's own order, (m, 7), and (m,) indices of
+    the call each came from."""
+    ik = analytic_ik_module()
+    branches = np.array([ik.ik_full(t, s, float(q7)) for t, s, q7 in zip(targets, seeds, q7s)]).reshape(-1, 4, 7)
+    rows, kept = nearest_first(branches, np.asarray(seeds, float).reshape(-1, 1, 7))
+    return rows, np.nonzero(kept)[0]
+
+
+def nearest_first(branches: np.ndarray, inits: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per call, its branches (c, b, 7) within the limits, sorted (stably) by their largest joint
+    difference to the call's initial joints (c, 1, 7): the rows in call order, (m, 7), and the
+    (c, b) mask of which sorted slots hold one."""
+    valid = rows_within_limits(branches)
+    keys = np.where(valid, np.abs(branches - inits).max(axis=-1), np.inf)
+    calls, order = np.arange(len(branches))[:, None], np.argsort(keys, axis=1, kind="stable")
+    kept = valid[calls, order]
+    return branches[calls, order][kept], kept
+
+
+# Within this of a tolerance, ``joints_accepted``'s plain float arithmetic could round a decision
+# differently from numpy's: such a pose is decided as ``accept_joints`` decides it.
+ACCEPTANCE_EDGE = 1e-9
+
+
+def pose_arm(client: int, robot: int, q: np.ndarray) -> None:
+    """Put the arm joints at ``q`` (as ``accept_joints`` does)."""
+    pybullet.resetJointStatesMultiDof(robot, PANDA_ARM_JOINTS, q[:, None].tolist(), physicsClientId=client)
+
+
+def joints_accepted(
+    client: int,
+    robot: int,
+    q: np.ndarray,
+    position: Sequence[float],
+    orientation: Sequence[float],
+    position_tolerance: float,
+    angle_tolerance: float,
+    link: int = PANDA_GRASP_LINK,
+) -> bool:
+    """``accept_joints(...) is not None``: pose the arm at ``q``; whether forward kinematics then
+    puts ``link`` within the tolerances of the target pose. The errors are taken with plain
+    floats (numpy's per-call cost on 3-vectors is most of the test's); they differ from
+    numpy's by a few roundings at most, far below ACCEPTANCE_EDGE."""
+    pose_arm(client, robot, q)
+    return pose_accepted(client, robot, position, orientation, position_tolerance, angle_tolerance, link)
+
+
+def pose_accepted(
+    client: int,
+    robot: int,
+    position: Sequence[float],
+    orientation: Sequence[float],
+    position_tolerance: float,
+    angle_tolerance: float,
+    link: int = PANDA_GRASP_LINK,
+) -> bool:
+    """``joints_accepted`` of the arm as posed now."""
+    state = pybullet.getLinkState(robot, link, computeForwardKinematics=True, physicsClientId=client)
+    pos_err = math.dist(state[4], position)
+    (a, b, c, d), (e, f, g, h) = state[5], orientation
+    ang_err = 2.0 * math.acos(min(abs(a * e + b * f + c * g + d * h), 1.0))
+    if abs(pos_err - position_tolerance) > ACCEPTANCE_EDGE and abs(ang_err - angle_tolerance) > ACCEPTANCE_EDGE:
+        return pos_err <= position_tolerance and ang_err <= angle_tolerance
+    pos_err, ang_err = link_pose_error(client, robot, link, position, orientation)
+    return pos_err <= position_tolerance and ang_err <= angle_tolerance
 
 
 def accept_joints(

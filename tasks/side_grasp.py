@@ -7,7 +7,7 @@ from __future__ import annotations
 import collections
 import functools
 import time
-from collections.abc import Callable, Iterable, Iterator, Sequence
+from collections.abc import Callable, Generator, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -20,6 +20,7 @@ from gandi_tasks.pybullet_world import PANDA_LOWER, PANDA_UPPER
 # Hand pointing +y (into the shelf), fingers closing along x: palm x-axis up, or (rotated
 # about the approach) down.
 GRASP_ORIENTATIONS = (np.array([0.5, 0.5, 0.5, -0.5]), np.array([-0.5, 0.5, 0.5, 0.5]))
+GRASP_ORIENTATION_TUPLES = tuple(pw.plain(q) for q in GRASP_ORIENTATIONS)  # the same, as pybullet parses fastest
 
 # The shelf bins and the side grasp, the same in the three domains (metres, radians).
 WALL_THICKNESS = 0.02
@@ -157,13 +158,39 @@ def first_collision_free_solution(
         result.reason = "arm_collision"
 
 
+def first_free_analytic_solution(
+    client: int, robot: int, position: np.ndarray, seeds: Sequence[Seed], collides: Callable[[], bool]
+) -> ArmCheck:
+    """``first_collision_free_solution`` of ``analytic_solutions``, the collision test handed to
+    the search (which then tests collisions before forward kinematics): the same outcome."""
+    collision_seconds = 0.0
+
+    def timed_collides() -> bool:
+        nonlocal collision_seconds
+        start = time.perf_counter()
+        hit = collides()
+        collision_seconds += time.perf_counter() - start
+        return hit
+
+    start = time.perf_counter()
+    solutions = analytic_solutions(client, robot, position, seeds, collides=timed_collides)
+    try:
+        joints, orientation = next(solutions)
+        reason, grasp = None, GRASP_ORIENTATIONS[orientation]
+    except StopIteration as spent:
+        joints, reason, grasp = None, "arm_collision" if spent.value else "no_ik", None
+    ik_seconds = time.perf_counter() - start - collision_seconds
+    return ArmCheck(reason, joints, grasp, ik_seconds, collision_seconds)
+
+
 def analytic_solutions(
     client: int,
     robot: int,
     position: np.ndarray,
     seeds: Sequence[Seed],
     q7_offsets: Sequence[float] = ANALYTIC_Q7_OFFSETS,
-) -> Iterator[tuple[np.ndarray, int]]:
+    collides: Callable[[], bool] | None = None,
+) -> Generator[tuple[np.ndarray, int], None, bool]:
     """Side-grasp solutions at ``position`` by panda_py's closed-form IK, each yielded with its
     orientation index once the arm is posed at it and pybullet's forward kinematics has put the
     grasp link within POSITION_TOLERANCE and ANGLE_TOLERANCE of the target (what the pybullet
@@ -173,45 +200,112 @@ def analytic_solutions(
     table found collision-free in the empty scene); then, for the first seed of each
     orientation, all four branches (those within the limits, nearest the seed first) at its
     joint 7 moved by each of ``q7_offsets`` (within joint 7's limits). A solution within
-    SAME_SOLUTION of one already tried is skipped: it would collide the same way.
+    SAME_SOLUTION of one already tried is skipped: it would collide the same way. Each of the
+    two stages is solved and sifted at once, the second only when the first is spent; its
+    candidates are then posed and tested one by one, in order.
+
+    With ``collides`` (the collision test of the arm as posed), only the solutions that pass it
+    are yielded, and the generator returns whether some solution collided: what a check needs,
+    its first collision-free solution, or else "arm_collision" or "no_ik". Each candidate is then
+    tested for collision first, and forward kinematics decides only where the verdict needs it:
+    for a free candidate, and for colliding ones until one of them is a solution.
     """
-    targets: dict[int, np.ndarray] = {}
-    tried: list[np.ndarray] = []
+    if not seeds:
+        return False
+    targets = grasp_targets(client, robot, position, [o for _, o in seeds])
+    tried = TriedSolutions()
+    goal = tuple(position.tolist())
+    collided = False  # a solution collided
 
-    def accepted(candidates: list[np.ndarray], orientation: int) -> Iterator[tuple[np.ndarray, int]]:
-        for q in candidates:
-            if any(np.max(np.abs(q - other)) <= SAME_SOLUTION for other in tried):
+    def stages() -> Iterator[tuple[np.ndarray, list[int]]]:
+        yield own_branch_candidates(seeds, targets)
+        yield other_branch_candidates(seeds, targets, q7_offsets)
+
+    for joints, orientations in stages():
+        for i in tried.add_new(joints):
+            q, orientation = joints[i], orientations[i]
+            grasp = GRASP_ORIENTATION_TUPLES[orientation]
+            if collides is None:
+                if pw.joints_accepted(client, robot, q, goal, grasp, POSITION_TOLERANCE, ANGLE_TOLERANCE):
+                    yield q, orientation
                 continue
-            tried.append(q)
-            if (
-                pw.accept_joints(
-                    client,
-                    robot,
-                    q,
-                    position,
-                    GRASP_ORIENTATIONS[orientation],
-                    position_tolerance=POSITION_TOLERANCE,
-                    angle_tolerance=ANGLE_TOLERANCE,
-                )
-                is not None
-            ):
-                yield q, orientation
+            pw.pose_arm(client, robot, q)
+            if not collides():
+                if pw.pose_accepted(client, robot, goal, grasp, POSITION_TOLERANCE, ANGLE_TOLERANCE):
+                    yield q, orientation
+            elif not collided:
+                collided = pw.pose_accepted(client, robot, goal, grasp, POSITION_TOLERANCE, ANGLE_TOLERANCE)
+    return collided
 
-    def target(orientation: int) -> np.ndarray:
-        if orientation not in targets:
-            targets[orientation] = pw.analytic_ik_target(client, robot, position, GRASP_ORIENTATIONS[orientation])
-        return targets[orientation]
 
-    for seed, orientation in seeds:
-        yield from accepted(pw.analytic_ik(target(orientation), seed, seed[6]), orientation)
+def grasp_targets(client: int, robot: int, position: np.ndarray, orientations: Iterable[int]) -> dict[int, np.ndarray]:
+    """panda_py's end-effector target (``pybullet_world.analytic_ik_target``) for a grasp at
+    ``position`` in each of the orientation indices, the robot's base pose read once."""
+    inverse, goal = pw.inverse_base_link_pose(client, robot), pw.plain(position)
+    return {
+        o: pw.analytic_ik_target(client, robot, goal, GRASP_ORIENTATION_TUPLES[o], inverse)
+        for o in dict.fromkeys(orientations)
+    }
+
+
+def own_branch_candidates(seeds: Sequence[Seed], targets: dict[int, np.ndarray]) -> tuple[np.ndarray, list[int]]:
+    """The first stage of ``analytic_solutions``: each seed's own-branch solution at its joint 7,
+    those within the limits, in seed order, (n, 7), and their orientation indices."""
+    joints, valid = pw.own_branch_ik([targets[o] for _, o in seeds], [q for q, _ in seeds])
+    return joints[valid], [o for (_, o), ok in zip(seeds, valid.tolist()) if ok]
+
+
+def other_branch_candidates(
+    seeds: Sequence[Seed], targets: dict[int, np.ndarray], q7_offsets: Sequence[float]
+) -> tuple[np.ndarray, list[int]]:
+    """The second stage of ``analytic_solutions``: for the first seed of each orientation, every
+    branch within the limits at each of its moved joint 7s (within joint 7's limits), nearest
+    the seed first, (m, 7), and their orientation indices."""
     first: dict[int, np.ndarray] = {}
     for seed, orientation in seeds:
         first.setdefault(orientation, seed)
-    for orientation, seed in first.items():
-        for offset in q7_offsets:
-            q7 = seed[6] + offset
-            if PANDA_LOWER[6] <= q7 <= PANDA_UPPER[6]:
-                yield from accepted(pw.analytic_ik(target(orientation), seed, q7, all_branches=True), orientation)
+    low, high = PANDA_LOWER[6], PANDA_UPPER[6]
+    calls = [
+        (orientation, seed, q7)
+        for orientation, seed in first.items()
+        for q7 in (seed[6] + offset for offset in q7_offsets)
+        if low <= q7 <= high
+    ]
+    if not calls:
+        return np.zeros((0, 7)), []
+    orientations, inits, q7s = zip(*calls)
+    joints, call = pw.all_branches_ik([targets[o] for o in orientations], inits, q7s)
+    return joints, [orientations[c] for c in call.tolist()]
+
+
+class TriedSolutions:
+    """The analytic solutions tried so far at one grasp: a candidate within SAME_SOLUTION (every
+    joint) of one of them is not tried again."""
+
+    def __init__(self) -> None:
+        self.joints: list[list[float]] = []
+
+    def add_new(self, candidates: np.ndarray) -> list[int]:
+        """Indices of the candidates (n, 7), in order, that are not within SAME_SOLUTION of a tried
+        solution or of an earlier new one; these join the tried. (Plain floats: a pair mostly
+        differs by more at its first joint already, and numpy's per-call cost is most of a
+        test of a few rows.)"""
+        new = []
+        for i, joints in enumerate(candidates.tolist()):
+            if not self.near(joints):
+                self.joints.append(joints)
+                new.append(i)
+        return new
+
+    def near(self, joints: list[float]) -> bool:
+        """Some tried solution has every joint within SAME_SOLUTION of ``joints``."""
+        for other in self.joints:
+            for a, b in zip(joints, other):
+                if abs(a - b) > SAME_SOLUTION:
+                    break
+            else:
+                return True
+        return False
 
 
 def restarted_check(
@@ -389,6 +483,36 @@ def offset_seeds(
     return _corner_seeds(table, fx, fy, int(np.floor(fx)), int(np.floor(fy)), limit)
 
 
+@dataclass(frozen=True)
+class SeededOffsets:
+    """The cells of an offset seed table that hold solutions, as a grid: ``admits`` answers
+    ``bool(offset_seeds(table, dx, dy))`` (some solution around the offset) for many offsets at once."""
+
+    low: tuple[int, int]  # the grid's first cell
+    seeded: np.ndarray  # (ni, nj) bools: cell low + (i, j) holds a solution
+    step: float = SEED_GRID_STEP
+
+    @classmethod
+    def of(cls, table: SeedTable, step: float = SEED_GRID_STEP) -> SeededOffsets:
+        cells = np.array([cell for cell, seeds in table.items() if seeds], dtype=int).reshape(-1, 2)
+        low = cells.min(axis=0) if len(cells) else np.zeros(2, dtype=int)
+        size = cells.max(axis=0) - low + 1 if len(cells) else np.zeros(2, dtype=int)
+        # two empty cells around the grid: an offset's corners, clipped to them, find nothing
+        seeded = np.zeros(size + 4, dtype=bool)
+        seeded[tuple((cells - low + 2).T)] = True
+        return cls((int(low[0]), int(low[1])), seeded, step)
+
+    def admits(self, dx: np.ndarray, dy: np.ndarray) -> np.ndarray:
+        """(n,) bools: the four cells around each offset (dx[k], dy[k]) hold a solution between them."""
+        i, j, g = self._corner(dx, 0), self._corner(dy, 1), self.seeded
+        return g[i, j] | g[i + 1, j] | g[i, j + 1] | g[i + 1, j + 1]
+
+    def _corner(self, offsets: np.ndarray, axis: int) -> np.ndarray:
+        """Each offset's lower corner cell along ``axis`` as an index of ``seeded``, clipped into its padding."""
+        cell = np.floor(np.asarray(offsets) / self.step).astype(int) - self.low[axis]
+        return np.maximum(np.minimum(cell, self.seeded.shape[axis] - 4), -2) + 2
+
+
 # ---------------------------------------------------------------- the world and the domain
 
 
@@ -413,15 +537,19 @@ class ShelfWorld:
     client: int
     robot: int
     seed_table: SeedTable = field(default_factory=dict, kw_only=True)
+    contacts: pw.ArmContacts = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        self.contacts = pw.ArmContacts(self.client, self.robot)
 
     def solve_grasp(self, x: float, y: float, seed: np.ndarray, orientation: int, rounds: int) -> np.ndarray | None:
         """IK for the side grasp of a body centred at (x, y) on the floor; leaves the arm posed."""
         return solve_side_grasp(self.client, self.robot, grasp_position(x, y), orientation, seed, rounds)
 
-    def touches(self, bodies: Iterable[int]) -> bool:
-        """True if the arm, as posed now, touches one of ``bodies`` (tested in order) or itself."""
-        c, robot = self.client, self.robot
-        return any(pw.pairwise_collision(c, robot, body) for body in bodies) or pw.self_collision(c, robot)
+    def touches(self, bodies: Sequence[int]) -> bool:
+        """True if the arm, as posed now, touches one of ``bodies`` or itself: ``pairwise_collision``
+        on each body or ``self_collision``, asked through ``pybullet_world.ArmContacts``."""
+        return self.contacts.touches(bodies)
 
     def seeded_check(
         self, x: float, y: float, seeds: Sequence[Seed], collides: Callable[[], bool], ik: str = DEFAULT_IK
@@ -431,9 +559,7 @@ class ShelfWorld:
         solutions of ``analytic_solutions``."""
         ARM_CHECKS.value += 1
         if ik == "analytic":
-            return first_collision_free_solution(
-                analytic_solutions(self.client, self.robot, grasp_position(x, y), seeds), collides, GRASP_ORIENTATIONS
-            )
+            return first_free_analytic_solution(self.client, self.robot, grasp_position(x, y), seeds, collides)
         check_ik_method(ik)
         return first_collision_free(
             seeds, lambda seed, orientation: self.solve_grasp(x, y, seed, orientation, 1), collides, GRASP_ORIENTATIONS

@@ -79,8 +79,8 @@ bins``, the paper's), or over the bounding box of the three bins (``box``; docs/
 
 from __future__ import annotations
 
+import functools
 import sys
-from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import cast
 
@@ -102,6 +102,7 @@ from gandi_tasks.side_grasp import (
     ArmCheck,
     Cell,
     Seed,
+    SeededOffsets,
     SeedTable,
     ShelfDomain,
     ShelfWorld,
@@ -119,12 +120,14 @@ from gandi_tasks.side_grasp import (
 SEED_TABLE_SOURCES = (pw, side_grasp, sys.modules[__name__])  # what this domain's IK seed table is built by
 
 BIN_CENTRES_X = (-0.5, 0.0, 0.5)
+BIN_CENTRES = np.array(BIN_CENTRES_X)
 BIN_HALF_WIDTH = 0.2
 BIN_DEPTH = 0.3
 REGION_LOW = np.array([-0.7, 0.0])  # bounding box of the three placement regions, (x, y)
 REGION_HIGH = np.array([0.7, 0.3])
 BASE_LOW = np.array([-2.0, -1.5])  # region of the Panda's link 0, (x, y)
 BASE_HIGH = np.array([2.0, -0.3])
+BASE_ORIENTATION = pw.plain(pw.yaw_quaternion(PANDA_BASE_YAW))  # of the Panda's link 0
 WALL_MARGIN = 0.03  # side walls stand this far outside each placement region
 N_OBJECTS = 8
 OBJECT_SIZE = 0.07
@@ -198,7 +201,7 @@ class StowInstance:
 def bin_of(xy: np.ndarray, size: float = OBJECT_SIZE) -> np.ndarray:
     """(k,) index of the bin whose placement region holds each footprint of side ``size``, or -1."""
     half = size / 2
-    centres = np.array(BIN_CENTRES_X)
+    centres = BIN_CENTRES
     inside_x = np.abs(xy[:, None, 0] - centres[None, :]) <= BIN_HALF_WIDTH - half + 1e-9
     inside_y = (xy[:, 1] >= half - 1e-9) & (xy[:, 1] <= BIN_DEPTH - half + 1e-9)
     inside = inside_x & inside_y[:, None]
@@ -239,9 +242,22 @@ def numpy_rejection(
     )
 
 
+def placements_free(xy: np.ndarray, obstacles: np.ndarray, crowding: Crowding = PAPER_CROWDING) -> np.ndarray:
+    """(k,) bools: the placements (k, 2) pass the cheap checks against the obstacles alone, from a
+    base inside the base region (``numpy_rejection`` with nothing placed, its reason None)."""
+    size = crowding.object_size
+    centres, halves = blockers(obstacles, np.zeros((0, 2)), crowding)
+    overlap = square_overlaps(xy, size / 2, centres, halves)
+    return (bin_of(xy, size) >= 0) & ~overlap & ~corridor_blocked(xy, centres, halves)
+
+
 @dataclass
 class StowWorld(ShelfWorld):
-    """The pybullet scene for stowing, built once per process and re-posed per check."""
+    """The pybullet scene for stowing, built once per process and re-posed per check.
+
+    Only the bodies of ``scene_bodies`` are ever tested against the arm, so a pose moves just the
+    bodies whose place changes and leaves the objects it does not use where they stand.
+    """
 
     bin_bodies: list[int]
     obstacle_bodies: list[int] = field(default_factory=list)
@@ -249,6 +265,9 @@ class StowWorld(ShelfWorld):
     crowding: Crowding | None = None  # what the obstacle and object bodies are made for
     posed_scene: tuple[tuple[Placement, ...], State] | None = None
     scene_bodies: list[int] = field(default_factory=list)  # bins and the posed obstacles and objects
+    _positions: dict[int, tuple[float, ...]] = field(default_factory=dict, init=False, repr=False)
+    _seeded: tuple[SeedTable, SeededOffsets] | None = field(default=None, init=False, repr=False, compare=False)
+    _base_offset: tuple[float, float, float] | None = field(default=None, init=False, repr=False, compare=False)
 
     @classmethod
     def build(cls) -> StowWorld:
@@ -282,7 +301,7 @@ class StowWorld(ShelfWorld):
             for _ in range(c.n_objects)
         ]
         pw.set_joint_positions(self.client, self.robot, pw.PANDA_FINGER_JOINTS, [c.object_size / 2] * 2)
-        self.crowding, self.posed_scene = crowding, None
+        self.crowding, self.posed_scene, self._positions = crowding, None, {}
 
     def pose_scene(self, obstacles: tuple[Placement, ...], state: State) -> None:
         """Pose the obstacles and the placed objects (a no-op when they are posed already)."""
@@ -294,20 +313,32 @@ class StowWorld(ShelfWorld):
                 f"at most {len(self.obstacle_bodies)} and {len(self.object_bodies)} fit the world"
             )
         for bodies, centres in ((self.obstacle_bodies, obstacles), (self.object_bodies, state)):
-            for i, body in enumerate(bodies):
-                if i < len(centres):
-                    pw.set_pose(self.client, body, (*centres[i], FLOOR_HEIGHT + BODY_HEIGHT / 2))
-                else:
-                    pw.set_pose(self.client, body, PARKED)
+            for body, centre in zip(bodies, centres):
+                self._place(body, centre)
         self.posed_scene = (obstacles, state)
         self.scene_bodies = self.bin_bodies + self.obstacle_bodies[: len(obstacles)] + self.object_bodies[: len(state)]
 
+    def _place(self, body: int, centre: Placement) -> None:
+        """Stand ``body`` on the floor at ``centre`` (no pybullet call when it stands there)."""
+        position = (*centre, FLOOR_HEIGHT + BODY_HEIGHT / 2)
+        if self._positions.get(body) != position:
+            pw.set_pose(self.client, body, position)
+            self._positions[body] = position
+
+    def seeded_offsets(self) -> SeededOffsets:
+        """The seed table's seeded cells (``SeededOffsets``), made once per table."""
+        if self._seeded is None or self._seeded[0] is not self.seed_table:
+            self._seeded = (self.seed_table, SeededOffsets.of(self.seed_table))
+        return self._seeded[1]
+
     def set_base(self, x: float, y: float) -> None:
-        pw.set_base_link_pose(self.client, self.robot, (x, y, 0.0), pw.yaw_quaternion(PANDA_BASE_YAW))
+        if self._base_offset is None:
+            self._base_offset = pw.base_inertial_offset(self.client, self.robot)
+        pw.set_base_link_pose(self.client, self.robot, (x, y, 0.0), BASE_ORIENTATION, self._base_offset)
 
     def arm_collides(self) -> bool:
         """True if the arm, as posed now, touches a bin, an obstacle, a placed object or itself."""
-        return self.touches(self.scene_bodies)
+        return self.contacts.touches(self.scene_bodies)
 
     def self_collides(self) -> bool:
         """True if the arm, as posed now, touches itself."""
@@ -466,6 +497,16 @@ def state_context(obstacles: tuple[Placement, ...], state: State, crowding: Crow
     return rows
 
 
+def peek_uniform(rng: np.random.Generator, low: np.ndarray, high: np.ndarray, n: int) -> np.ndarray:
+    """The next n draws of ``rng.uniform(low, high)``, (n, len(low)), leaving ``rng`` as it was.
+    Drawn at once they are the draws one at a time would give, in order, so a search may look
+    ahead and then draw only as many as it used."""
+    state = rng.bit_generator.state
+    draws = rng.uniform(low, high, (n, len(low)))
+    rng.bit_generator.state = state
+    return draws
+
+
 def uniform_placements(rng: np.random.Generator, k: int, where: str = "bins", size: float = OBJECT_SIZE) -> np.ndarray:
     """(k, 2) uniform object placements: ``bins`` (the paper's) uniformly over the bins' usable
     area (a bin drawn uniformly, the bins being equal, then a footprint of side ``size`` inside it), or ``box``
@@ -474,10 +515,16 @@ def uniform_placements(rng: np.random.Generator, k: int, where: str = "bins", si
         return rng.uniform(REGION_LOW, REGION_HIGH, (k, 2))
     if where != "bins":
         raise ValueError(f"placement sampler must be one of {list(PLACEMENT_SAMPLERS)}, got {where!r}")
-    half = size / 2
-    centres = np.array(BIN_CENTRES_X)[rng.integers(len(BIN_CENTRES_X), size=k)]
-    offsets = rng.uniform((-BIN_HALF_WIDTH + half, half), (BIN_HALF_WIDTH - half, BIN_DEPTH - half), (k, 2))
+    centres = BIN_CENTRES[rng.integers(len(BIN_CENTRES_X), size=k)]
+    offsets = rng.uniform(*placement_offsets(size), (k, 2))
     return offsets + np.stack([centres, np.zeros(k)], axis=1)
+
+
+@functools.cache
+def placement_offsets(size: float) -> tuple[np.ndarray, np.ndarray]:
+    """The box of a footprint's centre (x, y) relative to its bin's centre line, low and high corners."""
+    half = size / 2
+    return np.array([-BIN_HALF_WIDTH + half, half]), np.array([BIN_HALF_WIDTH - half, BIN_DEPTH - half])
 
 
 @dataclass
@@ -530,15 +577,11 @@ class UniformStowSampler:
         obstacles = context_obstacles(context)
         world = stow_world(self.crowding)
         world.pose_scene(tuple(map(tuple, obstacles)), ())
-        k = len(placements)
-        inside = np.tile((BASE_LOW + BASE_HIGH) / 2, (k, 1))
-        reasons = numpy_rejection(np.hstack([placements, inside]), obstacles, np.zeros((0, 2)), self.crowding)
-        actions = np.empty((k, 4))
-        for i, ((x, y), reason) in enumerate(zip(placements, reasons)):
-            if reason is None:
-                actions[i] = (x, y, *self._reaching_base(world, obstacles, float(x), float(y), rng))
-            else:
-                actions[i] = (x, y, *rng.uniform(BASE_LOW, BASE_HIGH))
+        free = placements_free(placements, obstacles, self.crowding)
+        actions = np.empty((len(placements), 4))
+        for i, ((x, y), searched) in enumerate(zip(placements.tolist(), free.tolist())):
+            base = self._reaching_base(world, obstacles, x, y, rng) if searched else rng.uniform(BASE_LOW, BASE_HIGH)
+            actions[i] = (x, y, *base)
         return actions
 
     def _reaching_base(
@@ -546,17 +589,31 @@ class UniformStowSampler:
     ) -> np.ndarray:
         self.searched += 1
         if self.base_order is None:
-            bases: Iterable[np.ndarray] = (rng.uniform(BASE_LOW, BASE_HIGH) for _ in range(self.tries))
+            bases = peek_uniform(rng, BASE_LOW, BASE_HIGH, self.tries)
         else:
             bases = self._ranked_bases(world, obstacles, x, y, rng)
-        for base in bases:
-            reached = fast_arm_check(world, x, y, float(base[0]), float(base[1]), self.ik).reason is None
-            if self.recording:
-                self._tries.append((x, y, float(base[0]), float(base[1]), reached))
-            if reached:
-                return base
-        self.exhausted += 1
-        return base
+        hit = self._first_reaching(world, x, y, bases)
+        if self.base_order is None:  # draw what the tries used, one base each
+            rng.uniform(BASE_LOW, BASE_HIGH, (len(bases) if hit is None else hit + 1, 2))
+        if hit is None:
+            self.exhausted += 1
+            return bases[-1]
+        return bases[hit]
+
+    def _first_reaching(self, world: StowWorld, x: float, y: float, bases: np.ndarray) -> int | None:
+        """The index of the first of ``bases`` (n, 2) whose ``fast_arm_check`` at (x, y) passes, or
+        None; the bases are tried in order (and recorded when recording). Those the seed table
+        does not admit fail without an arm check, as in ``fast_arm_check``, so only the rest are checked."""
+        admitted = world.seeded_offsets().admits(x - bases[:, 0], y - bases[:, 1])
+        hit = None
+        for i in np.flatnonzero(admitted).tolist():
+            if fast_arm_check(world, x, y, float(bases[i, 0]), float(bases[i, 1]), self.ik).reason is None:
+                hit = i
+                break
+        if self.recording:
+            tried = bases[: len(bases) if hit is None else hit + 1].tolist()
+            self._tries.extend((x, y, bx, by, i == hit) for i, (bx, by) in enumerate(tried))
+        return hit
 
     def _ranked_bases(
         self, world: StowWorld, obstacles: np.ndarray, x: float, y: float, rng: np.random.Generator
@@ -566,7 +623,7 @@ class UniformStowSampler:
         uniform = rng.uniform(BASE_LOW, BASE_HIGH, (self.tries * BASE_CANDIDATES, 2))
         if not self.same_checks:
             return self.base_order(obstacles, np.array([x, y]), uniform)[: self.tries]
-        admitted = np.array([bool(table_seeds(world, x - bx, y - by)) for bx, by in uniform])
+        admitted = world.seeded_offsets().admits(x - uniform[:, 0], y - uniform[:, 1])
         budget = int(admitted[: self.tries].sum())
         if budget == 0:  # the uniform search would have made no arm check: its last try, which fails free
             return uniform[self.tries - 1 : self.tries]
