@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import io
 import json
 import sys
 from collections.abc import Sequence
@@ -28,8 +27,9 @@ from gandi.core.io import atomic_write_text
 from gandi.plan.outcomes import TRIALS_FILE, read_outcomes
 from gandi.report.paired import PairedCell, paired_cells, paired_runs
 from gandi.report.run_files import RESULTS_FILE
-from gandi.report.sweep_results import ReportError
+from gandi.report.sweep_results import ReportError, csv_text
 
+CELL_KEYS = ("datasets", "pairs", "difference", "difference_low", "difference_high", "interval", "censored_share")
 LEDGER_COLUMNS = (
     "claim",
     "domain",
@@ -39,16 +39,9 @@ LEDGER_COLUMNS = (
     "rule_commit",
     "runs",
     "run_commits",
-    "datasets",
-    "pairs",
-    "difference",
-    "difference_low",
-    "difference_high",
-    "interval",
-    "censored_share",
+    *CELL_KEYS,
     "verdict",
 )
-CELL_KEYS = ("datasets", "pairs", "difference", "difference_low", "difference_high", "interval", "censored_share")
 
 
 def _results(runs_root: Path, run: str) -> dict[str, Any]:
@@ -104,14 +97,6 @@ def read_ledger(path: Path) -> list[dict[str, str]]:
         if tuple(reader.fieldnames or ()) != LEDGER_COLUMNS:
             raise ReportError(f"{path}: its columns are not the ledger's ({', '.join(LEDGER_COLUMNS)})")
         return list(reader)
-
-
-def ledger_text(rows: Sequence[dict[str, Any]]) -> str:
-    buf = io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=LEDGER_COLUMNS, lineterminator="\n")
-    writer.writeheader()
-    writer.writerows({k: "" if r.get(k) is None else r[k] for k in LEDGER_COLUMNS} for r in rows)
-    return buf.getvalue()
 
 
 ROUNDING = 2e-4  # numbers are written to 4 places; another machine's last bits may round the other way
@@ -177,7 +162,7 @@ def append_claim(path: Path, claim: str, runs_root: Path, runs: Sequence[str]) -
     if any(r["claim"] == claim for r in rows):
         raise ReportError(f"{path}: {claim!r} is settled already; the final range settles a claim once")
     new = ledger_rows(claim, runs_root, runs)
-    atomic_write_text(path, ledger_text([*rows, *new]))
+    atomic_write_text(path, csv_text([*rows, *new], LEDGER_COLUMNS))
     return new
 
 

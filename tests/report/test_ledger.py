@@ -11,9 +11,9 @@ import pytest
 
 from gandi.core.git import full_commit
 from gandi.plan.outcomes import rows_text
-from gandi.report.ledger import ledger_problems, ledger_rows, ledger_text, read_ledger, rule_problems
+from gandi.report.ledger import LEDGER_COLUMNS, ledger_problems, ledger_rows, read_ledger, rule_problems
 from gandi.report.run_files import keep_run, run_id
-from gandi.report.sweep_results import ReportError
+from gandi.report.sweep_results import ReportError, csv_text
 
 DOCS_RESULTS = Path(__file__).resolve().parents[2] / "docs" / "results"
 HEAD, PARENT = full_commit("HEAD"), full_commit("HEAD~1")
@@ -45,7 +45,7 @@ def _run_folder(root: Path, seed: int, rule: str | None, commit: str | None, fir
 
 def _ledger(tmp_path: Path, rows: list[dict]) -> Path:
     path = tmp_path / "final_ledger.csv"
-    path.write_text(ledger_text(rows))
+    path.write_text(csv_text(rows, LEDGER_COLUMNS))
     return path
 
 
