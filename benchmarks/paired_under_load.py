@@ -42,7 +42,7 @@ def differences(folder: Path) -> dict[str, tuple[str, str, str, str, str]]:
     """unit -> (difference, low, high, budget rule, budgets) from the run's paired.csv."""
     with open(folder / "paired.csv", newline="") as f:
         return {
-            r["unit"]: (r["difference"], r["difference_low"], r["difference_high"], r["budget_rules"], r["budgets"])
+            r["unit"]: (r["difference"], r["difference_low"], r["difference_high"], r["budget_rule"], r["budget"])
             for r in csv.DictReader(f)
         }
 

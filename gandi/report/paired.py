@@ -334,8 +334,8 @@ class PairedCell:
             "interval": interval,
             "censored_share": round(censored, 4),
             "verdict": verdict(low, high, censored),
-            "budget_rules": " ".join(sorted({r.budget.rule for r in self.runs})),
-            "budgets": " ".join(f"{r.budget.value:.6g}" for r in self.runs),
+            "budget_rule": " ".join(sorted({r.budget.rule for r in self.runs})),  # each dataset's, once
+            "budget": " ".join(f"{r.budget.value:.6g}" for r in self.runs),  # each dataset's
             "median_ratio": round(float(np.median(ratios)), 3),
             "min_ratio": round(float(min(ratios)), 3),
             "rates": " ".join(f"{x:.2f}" for x in rates),
@@ -361,8 +361,8 @@ PAIRED_COLUMNS = (
     "interval",
     "censored_share",
     "verdict",
-    "budget_rules",
-    "budgets",
+    "budget_rule",
+    "budget",
     "median_ratio",
     "min_ratio",
     "rates",

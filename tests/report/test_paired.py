@@ -71,7 +71,7 @@ def test_a_cell_gives_each_datasets_rate_ratio_test_and_verdict():
     assert row["rates"] == "0.50 0.75" and row["uniform_rates"] == "0.25 0.50"
     assert row["median_ratio"] == pytest.approx(1.75) and row["min_ratio"] == pytest.approx(1.5)
     assert row["difference"] == pytest.approx(0.25) and row["dataset_ids"] == "0 10000"
-    assert row["interval"] and row["censored_share"] == 0 and row["budget_rules"] == "direct"
+    assert row["interval"] and row["censored_share"] == 0 and row["budget_rule"] == "direct"
     assert row["verdict"] == verdict(row["difference_low"], row["difference_high"], 0.0)
 
 

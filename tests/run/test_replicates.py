@@ -113,7 +113,7 @@ def test_the_report_joins_folders_and_pairs_each_dataset_with_uniform(two_seeds,
         cells = {r["unit"]: r for r in csv.DictReader(f)}
     assert set(cells) == {"samples", "checks", "seconds", "wall_seconds"}
     assert all(c["censored_share"] == "0.0" and c["interval"] and c["verdict"] for c in cells.values())
-    assert cells["samples"]["budget_rules"] == "direct" and cells["checks"]["budget_rules"] != "direct"
+    assert cells["samples"]["budget_rule"] == "direct" and cells["checks"]["budget_rule"] != "direct"
     samples = cells["samples"]
     assert (samples["sampler"], samples["datasets"], samples["runs"], samples["pairs"]) == ("sir/state", "2", "3", "18")
     assert samples["dataset_ids"].split() == ["0", "0", "10000"]  # shared seed 1 learned from seed 0's dataset
