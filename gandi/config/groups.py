@@ -10,7 +10,6 @@ from gandi.core.declare import Added, Range, Role, above, at_least, declared
 
 # instance ranges: selection from 2,000,000 (eval.select_seed_start), development looks on the
 # held-out range from 5,000,000, and claims settled once on the final range (docs/usage.md)
-HELD_OUT_RANGE_START = 5_000_000
 FINAL_RANGE_START = 8_000_000
 
 

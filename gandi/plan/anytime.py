@@ -18,6 +18,7 @@ from typing import Any, Protocol
 from gandi.plan.search import Budget
 
 UNITS = ("samples", "checks", "seconds", "wall_seconds")  # seconds: CPU seconds
+TIMED_UNITS = ("seconds", "wall_seconds")
 POINTS = 20  # budgets per curve
 
 
@@ -55,13 +56,9 @@ def budget_limit(budget: Budget, unit: str) -> float | None:
     return {"samples": budget.max_samples, "checks": budget.max_checks, "seconds": cpu, "wall_seconds": wall}[unit]
 
 
-def timed(unit: str) -> bool:
-    return unit in ("seconds", "wall_seconds")
-
-
 def budget_grid(limit: float, unit: str) -> list[float]:
     """``POINTS`` budgets up to ``limit``: whole counts, or seconds."""
-    if timed(unit):
+    if unit in TIMED_UNITS:
         return [limit * i / POINTS for i in range(1, POINTS + 1)]
     return sorted({max(1, math.ceil(limit * i / POINTS)) for i in range(1, POINTS + 1)})
 
