@@ -11,13 +11,17 @@ import torch
 from torch.utils.tensorboard import SummaryWriter
 from torch.utils.tensorboard.summary import hparams
 
+FLUSH_SECONDS = 5
+
 
 class TensorBoardLogger:
     """A thin wrapper over ``SummaryWriter`` that keeps everything under one ``log_dir``."""
 
     def __init__(self, log_dir: str | Path, enabled_histograms: bool = True):
         self.log_dir = Path(log_dir)
-        self.writer = SummaryWriter(log_dir=str(self.log_dir))
+        # a Ctrl-C inside the writer's queue can lose its wake-up, and closing then waits out
+        # the flush interval (120 s by default): keep it short
+        self.writer = SummaryWriter(log_dir=str(self.log_dir), flush_secs=FLUSH_SECONDS)
         self.histograms = enabled_histograms
 
     def log_metrics(self, metrics: Mapping[str, float], step: int) -> None:
