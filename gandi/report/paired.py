@@ -74,10 +74,15 @@ class EqualBudget:
     censored_share: float
 
 
+def cut_short(o: Outcome) -> bool:
+    """Whether ``o`` failed because a budget stopped it (an empty queue fails at any budget)."""
+    return not o.success and o.stop != "empty_queue"
+
+
 def stopped_short(o: Outcome, unit: str, budget: float) -> bool:
     """Whether ``o`` failed having spent less than ``budget`` in ``unit``, stopped by another
-    budget, so that its outcome within ``budget`` is unknown (an empty queue fails at any)."""
-    return not o.success and o.stop != "empty_queue" and spent(o, unit) < budget
+    budget, so that its outcome within ``budget`` is unknown."""
+    return cut_short(o) and spent(o, unit) < budget
 
 
 def equal_budget(
@@ -88,7 +93,7 @@ def equal_budget(
     if own[0] is not None and own[0] == own[1]:
         value, rule = float(own[0]), "direct"
     else:
-        failed = [spent(o, unit) for o in (*a, *b) if not o.success and o.stop != "empty_queue"]
+        failed = [spent(o, unit) for o in (*a, *b) if cut_short(o)]
         value, rule = (
             (min(failed), "least_failed") if failed else (max(spent(o, unit) for o in (*a, *b)), "none_failed")
         )
@@ -163,8 +168,8 @@ class PairedRun:
         return int(((self.learned == 0) & (self.uniform == 1)).sum())
 
     def row(self, provenance: dict[str, Any], run: str) -> dict[str, Any]:
-        """The run's CSV row; ``provenance`` is its results.json's, ``run`` names its folder
-        (``gandi.report.sweep_results.run_name``)."""
+        """The run's CSV row; ``provenance`` is its results.json's, ``run`` its id
+        (``gandi.report.run_files.run_id``)."""
         return {
             "domain": self.domain,
             "sampler": self.sampler,
@@ -411,18 +416,17 @@ def pooled_curves(
     """(sampler, success_by_budget) over every search of the learned runs at ``episodes`` (all
     when None), each sampler's runs pooled, and uniform pooled over the same runs' paired searches."""
     pooled: dict[str, list[Outcome]] = {}
-    budget: dict[str, Any] | None = None
+    budget: Budget | None = None
     for folder, results in jobs:
         path = folder / TRIALS_FILE
         if results["model"] == UNIFORM or not path.is_file():
             continue
         if episodes is not None and results.get("episodes") != episodes:
             continue
-        budget = budget or results.get("budget")
+        budget = budget or run_budget(results)
         for o in read_outcomes(path):
             label = sampler_label(results) if o.sampler == results["model"] else f"{UNIFORM} (paired)"
             pooled.setdefault(label, []).append(o)
     if budget is None:
         return []
-    limits = Budget(**{**WALL_CLOCK, **budget})
-    return [(label, success_by_budget(outcomes, limits)) for label, outcomes in pooled.items()]
+    return [(label, success_by_budget(outcomes, budget)) for label, outcomes in pooled.items()]
