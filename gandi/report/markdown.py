@@ -12,6 +12,8 @@ A cell is the mean success rate (or the column ``value=`` names) over the rows' 
 each seed's value after it; a cell of one row whose CSV also has ``<value>_low`` and
 ``<value>_high`` (``gandi-report``'s paired.csv) shows that interval after it instead, and the
 row's ``verdict`` after that where the CSV has one (the final ledger).
+A table whose CSV is listed in ``docs/results/untraced.csv`` (``gandi.report.traceability``)
+gets a line under it saying that its runs were not kept, and why.
 ``python -m gandi.report --markdown PAGE...`` rewrites the blocks in place, and with ``--check``
 it only says which pages are stale.
 """
@@ -25,6 +27,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from gandi.core.io import atomic_write_text
+from gandi.report.traceability import untraced
 
 BLOCK = re.compile(r"(<!-- table: (?P<spec>[^>]*?) -->\n)(?P<body>.*?)(<!-- end table -->)", re.S)
 ROW_KEYS = ("model", "sampler")  # the first of these a CSV has names its rows by default
@@ -134,12 +137,16 @@ def table(spec: TableSpec, root: Path) -> str:
 
 def refreshed(text: str, root: Path, page: str = "page") -> str:
     """``text`` with every marked table generated afresh from its CSV."""
+    not_kept = untraced(root)
 
     def replace(m: re.Match[str]) -> str:
         try:
-            generated = table(TableSpec.parse(m.group("spec")), root)
+            spec = TableSpec.parse(m.group("spec"))
+            generated = table(spec, root)
         except MarkdownError as e:
             raise MarkdownError(f"{page}: {e}") from e
+        if spec.csv in not_kept:
+            generated += f"\n*Untraced: {not_kept[spec.csv]}.*\n"
         return m.group(1) + generated + m.group(4)
 
     return BLOCK.sub(replace, text)
