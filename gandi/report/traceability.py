@@ -35,7 +35,7 @@ def cited_csvs(pages: Iterable[Path], root: Path) -> set[str]:
                 if path.is_file() and path.parent == results:
                     cited.add(str(path.relative_to(root.resolve())))
                     break
-    return cited
+    return cited - {UNTRACED}
 
 
 def untraced(root: Path) -> dict[str, str]:
