@@ -48,7 +48,7 @@ class TrainedRun:
         """A fresh sampler (its own buffers): ``sample(context, k, rng)`` gives k actions for a
         context of ``domain.context(instance, state)``."""
         setup = TrialSetup.for_run(self.settings, self.planner, None)
-        return model_spec(self.settings.model).plan_with(self.domain, self.loaded, setup)
+        return model_spec(self.settings.model, self.settings.learn.options).plan_with(self.domain, self.loaded, setup)
 
     def instance(self, seed: int) -> Any:
         """The domain's instance for ``seed`` (the run evaluated seeds ``eval.seed_start`` on)."""
@@ -69,7 +69,7 @@ def load_run(folder: str | Path, checkpoint: str | Path | None = None, device: s
     if plain["domain"]["name"] not in PLANNING_DOMAINS:
         raise ConfigError(f"{config_path}: domain {plain['domain']['name']!r} is not planned, so it has no planner")
     settings = RunSettings.from_config(OmegaConf.create(plain))
-    spec = model_spec(settings.model)
+    spec = model_spec(settings.model, settings.learn.options)
     if spec.targets is None:
         raise ConfigError(f"{config_path}: model {settings.model!r} is not trained; it has no checkpoint")
     path = Path(checkpoint) if checkpoint is not None else _evaluated_checkpoint(folder, spec.checkpoint)

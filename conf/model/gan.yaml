@@ -9,3 +9,6 @@ feasibility: false       # true: each action is one of feasibility_candidates ge
                          #   experience's searches (gandi/learn/weighted_draws.py; checkpoints/feasibility.pt)
 feasibility_power: 1.0   # the exponent of P_hat
 feasibility_candidates: 8  # M: generated candidates per returned action
+# model.family: gan (the paper's; default) | replay (the targets themselves, drawn at a context's
+#   model.replay_neighbours nearest rows with jitter model.replay_jitter; nothing trained) | flow
+#   (a conditional normalizing flow, weighted maximum likelihood); see gandi/learn/options.py FamilySettings

@@ -29,7 +29,7 @@ from omegaconf import MISSING
 
 from gandi.config.groups import CollectSettings, EvalSettings
 from gandi.core.declare import SAMPLER_FINGERPRINTS, Added, Identity, Role, at_least, declared, metadata
-from gandi.learn.options import ArchSettings, CVAESettings, GeneratorSettings, OptimSettings, RatioSettings, SIRSettings
+from gandi.learn.options import ArchSettings, CVAESettings, FamilySettings, OptimSettings, RatioSettings, SIRSettings
 from gandi.learn.settings import TrainSettings
 from gandi.plan.search import Budget, PlannerSettings
 
@@ -123,13 +123,20 @@ class WeightedModelSchema(ModelSchema):
 def _model_schema(name: str, settings: type, base: type) -> type:
     """``base`` with the fields of the model's settings dataclass (their declarations too)."""
     specs = [
-        (f.name, f.type, field(default=f.default, metadata=f.metadata)) for f in dataclasses.fields(schema_of(settings))
+        (
+            f.name,
+            f.type,
+            field(default_factory=f.default_factory, metadata=f.metadata)
+            if f.default_factory is not dataclasses.MISSING
+            else field(default=f.default, metadata=f.metadata),
+        )
+        for f in dataclasses.fields(schema_of(settings))
     ]
     return dataclasses.make_dataclass(name, specs, bases=(base,))
 
 
-GeneratorModelSchema = _model_schema("GeneratorModelSchema", GeneratorSettings, ModelSchema)
-WeightedGeneratorModelSchema = _model_schema("WeightedGeneratorModelSchema", GeneratorSettings, WeightedModelSchema)
+GeneratorModelSchema = _model_schema("GeneratorModelSchema", FamilySettings, ModelSchema)
+WeightedGeneratorModelSchema = _model_schema("WeightedGeneratorModelSchema", FamilySettings, WeightedModelSchema)
 SIRModelSchema = _model_schema("SIRModelSchema", SIRSettings, WeightedModelSchema)
 CVAEModelSchema = _model_schema("CVAEModelSchema", CVAESettings, ModelSchema)
 

@@ -41,7 +41,7 @@ def diagnose(run: RunSettings, settings: DiagnoseSettings) -> dict[str, Any]:
     learned: dict[str, Callable[[], Sampler]] = {}
     rank: Scores | None = None
     if settings.checkpoint is not None:
-        model = model_spec(run.model)
+        model = model_spec(run.model, run.learn.options)
         try:
             loaded = model.load_sampler(settings.checkpoint, run.device)
         except UnreadableCheckpoint as e:  # the user's file: no run folder to recover

@@ -125,7 +125,7 @@ def _domain(domain_cfg: Mapping[str, Any]) -> tuple[str, Any]:
 def _sampler(spec: str, domain: Any, setup: TrialSetup) -> Sampler:
     if spec == UNIFORM:
         return domain_uniform_sampler(domain)
-    model, key = model_spec(setup.model), (setup.model, spec)
+    model, key = model_spec(setup.model, setup.model_options), (setup.model, spec)
     if key not in _loaded:
         _loaded[key] = model.load_sampler(spec, "cpu")
     return model.plan_with(domain, _loaded[key], setup)  # a fresh sampler (and buffer) per trial

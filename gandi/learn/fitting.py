@@ -19,7 +19,7 @@ from gandi.learn.gan import GANModule
 from gandi.learn.logger import TensorBoardLogger
 from gandi.learn.module_fit import finish_training
 from gandi.learn.nets import ConditionalNet
-from gandi.learn.registry import model_spec
+from gandi.learn.registry import DEFAULT_FAMILY, model_spec
 from gandi.learn.seed_batch import NotInStep, batchable, fit_seed_batch
 from gandi.learn.settings import LearnSettings
 from gandi.learn.trainer import FitResult
@@ -45,7 +45,7 @@ def check_networks(settings: LearnSettings, domain: Any) -> None:
     """Build the model's networks for ``domain`` once, before a run writes anything, so that an
     architecture that does not fit the domain (``arch=conv`` on a vector context) is refused up
     front, naming the key. The global torch rng is left as it was."""
-    model = model_spec(settings.model)
+    model = model_spec(settings.model, settings.options)
     if model.targets is None:
         return
     action_dim, context_shape = len(domain.action_low), tuple(domain.context_shape)
@@ -59,7 +59,7 @@ def prepare_training(request: TrainingRequest) -> TrainingJob | TrainedSampler:
     train (the uniform sampler; sir, once its ratio is fit). Builds the model's targets (GANDI and
     sir fit their ratio net here), then hands them to the model's fit strategy."""
     settings, data, scaler = request.settings, request.data, request.scaler
-    model = model_spec(settings.model)
+    model = model_spec(settings.model, settings.options)
     if model.targets is None:
         return TrainedSampler(UniformSampler(scaler), {"generator_steps": 0, "epochs": 0})
     device = settings.train.device
@@ -82,7 +82,8 @@ def prepare_training(request: TrainingRequest) -> TrainingJob | TrainedSampler:
     rows = model.targets(inputs)
     inputs.info["n_train"] = int(len(rows[0])) if rows else 0
     inputs.info["targets_seconds"] = round(time.perf_counter() - t0, 3)  # GANDI's ratio fit and bootstrap
-    meta = {"model": settings.model, **scalers_to_meta(scaler, context_scaler)}
+    family = getattr(settings.options, "family", DEFAULT_FAMILY)
+    meta = {"model": settings.model, "family": family, **scalers_to_meta(scaler, context_scaler)}
     return model.fit.prepare(Targets(request, inputs, rows, context_scaler, meta))
 
 

@@ -208,6 +208,41 @@ class GeneratorSettings(ModelOptions):
         return self.feasibility
 
 
+FAMILIES = ("gan", "replay", "flow")
+FAMILY_ADDED = "2026-12-24"
+
+
+@dataclass(frozen=True)
+class FamilySettings(GeneratorSettings):
+    """The keys of the models whose generator is one of several families (``model.family``):
+    the paper's GAN; ``replay``, the target set itself drawn at a context's nearest rows with
+    Gaussian jitter (``gandi.learn.replay``), nothing trained; ``flow``, a conditional
+    normalizing flow fit by (w_hat-)weighted maximum likelihood (``gandi.learn.flow``)."""
+
+    MODEL: ClassVar[str] = "gandi"
+
+    family: str = declared("gan", added=Added(FAMILY_ADDED, "gan", SAMPLER_FINGERPRINTS))
+    # replay: the std of the Gaussian jitter, in the normalised action space [-1, 1]
+    replay_jitter: float = declared(0.05, added=Added(FAMILY_ADDED, 0.05, SAMPLER_FINGERPRINTS), range=at_least(0))
+    # replay: a context draws from its this many nearest target rows (and every row tied with the last)
+    replay_neighbours: int = declared(30, added=Added(FAMILY_ADDED, 30, SAMPLER_FINGERPRINTS), range=at_least(1))
+    # flow: the number of coupling transforms, and each one's conditioner widths
+    flow_transforms: int = declared(3, added=Added(FAMILY_ADDED, 3, SAMPLER_FINGERPRINTS), range=at_least(1))
+    flow_hidden: tuple[int, ...] = declared(
+        (64, 64), added=Added(FAMILY_ADDED, [64, 64], SAMPLER_FINGERPRINTS), range=at_least(1)
+    )
+    # flow: the held-out share of the target rows whose weighted likelihood is logged and may select the epoch
+    flow_val_fraction: float = declared(
+        0.2, added=Added(FAMILY_ADDED, 0.2, SAMPLER_FINGERPRINTS), range=Range(0.0, True, 1.0, True)
+    )
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        object.__setattr__(self, "flow_hidden", tuple(self.flow_hidden))  # a YAML list
+        if self.family not in FAMILIES:
+            raise ConfigError(f"model.family: must be one of {list(FAMILIES)} (got {self.family!r})")
+
+
 @dataclass(frozen=True)
 class CVAESettings(GeneratorSettings):
     """The CVAE's own settings (``model.*`` of conf/model/cvae.yaml)."""

@@ -17,8 +17,9 @@ selects none.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 from gandi.core.errors import ConfigError
@@ -27,8 +28,9 @@ from gandi.learn.cvae import cvae_module
 from gandi.learn.gan import GANModule
 from gandi.learn.generator import GeneratorSampler, buffered_planning_sampler
 from gandi.learn.module_fit import TrainModuleFit
-from gandi.learn.options import CVAESettings, GeneratorSettings, SIRSettings
+from gandi.learn.options import CVAESettings, FamilySettings, SIRSettings
 from gandi.learn.ratio_fit import RatioFit
+from gandi.learn.replay import ReplayFit, ReplaySampler
 from gandi.learn.resampling import RatioScorer, resampling_planning_sampler, scored_view
 from gandi.learn.settings import LearnSettings
 from gandi.learn.training_data import TargetBuilder, bootstrap, on_target, pool, ratio_only
@@ -83,6 +85,19 @@ def sir_planning_sampler(domain: Any, scorer: RatioScorer, setup: SamplerSetup) 
 
 
 @dataclass(frozen=True)
+class Family:
+    """What ``model.family=<name>`` changes of a model's entry: how its targets become its
+    sampler and how that is loaded; its targets too, where the family learns from others."""
+
+    fit: FitStrategy
+    load_sampler: Callable[[str, str], Any]
+    targets: TargetBuilder | None = None  # None: the model's own
+
+
+REPLAY = Family(ReplayFit(), ReplaySampler.from_checkpoint)
+
+
+@dataclass(frozen=True)
 class ModelSpec:
     name: str
     targets: TargetBuilder | None  # what its GAN trains on; None: not trained (the uniform sampler)
@@ -96,6 +111,24 @@ class ModelSpec:
     options: Callable[[Mapping[str, Any]], Any] | None = None
     # (domain, model options) -> what it learns of an action (default: the continuous columns)
     view: Callable[[Any, Any], ActionView] = lambda domain, options: learned_view(domain)
+    # model.family -> its entry's changes; the default family, gan, is the entry itself
+    families: Mapping[str, Family] = field(default_factory=dict)
+
+    def of_family(self, family: str) -> ModelSpec:
+        """The entry as ``model.family=<family>`` trains and plans with it."""
+        if family == DEFAULT_FAMILY:
+            return self
+        if family not in self.families:
+            known = [DEFAULT_FAMILY, *self.families]
+            raise ConfigError(f"model.family: model={self.name} has the families {known} (got {family!r})")
+        chosen = self.families[family]
+        return dataclasses.replace(
+            self,
+            fit=chosen.fit,
+            load_sampler=chosen.load_sampler,
+            targets=chosen.targets or self.targets,
+            families={},
+        )
 
     @property
     def checkpoint(self) -> str | None:
@@ -112,14 +145,18 @@ class ModelSpec:
         return self.targets is not None
 
 
-GENERATOR_OPTIONS = GeneratorSettings.from_options
+DEFAULT_FAMILY = "gan"
+GENERATOR_OPTIONS = FamilySettings.from_options
+GENERATOR_FAMILIES = {"replay": REPLAY}
 
 MODELS: dict[str, ModelSpec] = {
     spec.name: spec
     for spec in (
         ModelSpec("uniform", None, "0.4"),
-        ModelSpec("gan", on_target, "tab:blue", in_sample_figure=True, options=GENERATOR_OPTIONS),
-        ModelSpec("gan_unweighted", pool, "tab:orange", options=GENERATOR_OPTIONS),
+        ModelSpec(
+            "gan", on_target, "tab:blue", in_sample_figure=True, options=GENERATOR_OPTIONS, families=GENERATOR_FAMILIES
+        ),
+        ModelSpec("gan_unweighted", pool, "tab:orange", options=GENERATOR_OPTIONS, families=GENERATOR_FAMILIES),
         ModelSpec(
             "gan_weighted",
             weighted_pool,
@@ -127,7 +164,9 @@ MODELS: dict[str, ModelSpec] = {
             fit=TrainModuleFit(weighted_gan_module),
             options=GENERATOR_OPTIONS,
         ),
-        ModelSpec("gandi", bootstrap, "tab:red", in_sample_figure=True, options=GENERATOR_OPTIONS),
+        ModelSpec(
+            "gandi", bootstrap, "tab:red", in_sample_figure=True, options=GENERATOR_OPTIONS, families=GENERATOR_FAMILIES
+        ),
         ModelSpec("cvae", on_target, "tab:purple", fit=TrainModuleFit(cvae_module), options=CVAESettings.from_options),
         ModelSpec(
             "sir",
@@ -143,8 +182,9 @@ MODELS: dict[str, ModelSpec] = {
 }
 
 
-def model_spec(name: str) -> ModelSpec:
-    """The registry entry for ``model.name``, or a ConfigError naming the key."""
+def model_spec(name: str, options: Any = None) -> ModelSpec:
+    """The registry entry for ``model.name``, of the family ``options`` (the model's parsed
+    settings) names where they have one; a ConfigError naming the key."""
     if name not in MODELS:
         raise ConfigError(f"model.name: must be one of {list(MODELS)} (got {name!r})")
-    return MODELS[name]
+    return MODELS[name].of_family(getattr(options, "family", DEFAULT_FAMILY))

@@ -18,7 +18,7 @@ from gandi.config.identity import migrated
 from gandi.core.errors import ConfigError
 from gandi.core.plots import Figure, plt
 from gandi.learn.callbacks import epoch_checkpoint_name
-from gandi.learn.registry import model_spec
+from gandi.learn.registry import DEFAULT_FAMILY, model_spec
 from gandi.plan.domains import PLANNING_DOMAINS, make_planning_domain
 from gandi.plan.experience import Episode, ExperienceCache, ExperienceError
 from gandi.plan.samplers import learned_actions
@@ -90,7 +90,10 @@ def pick_sample_job(jobs: Sequence[FinishedJob], model: str, episodes: int | Non
     return max(candidates, key=lambda j: (int(j.results["episodes"]), -int(j.results["seed"]), j.folder.name))
 
 
-def chosen_checkpoint(job: FinishedJob) -> Path:
+def chosen_checkpoint(job: FinishedJob, own_file: str | None = None) -> Path:
+    """The checkpoint the job's evaluation planned with: the model's own file, or the chosen epoch's."""
+    if own_file is not None:
+        return job.folder / "checkpoints" / own_file
     epoch = job.results.get("chosen_epoch")
     if epoch is None:
         raise ReportError(f"{job.folder / 'results.json'}: no chosen_epoch, so no checkpoint to sample from")
@@ -203,11 +206,12 @@ def sample_data(
     instance = SampleInstance(str(first.results["domain"]), episode, context, on_actions, planning)
     panels = []
     for model, job in jobs.items():
-        path = chosen_checkpoint(job)
-        sampler = model_spec(model).load_sampler(str(path), "cpu")
-        if context.shape != tuple(sampler.spec.context_shape):
+        spec = model_spec(model).of_family(job.results.get("family") or DEFAULT_FAMILY)
+        path = chosen_checkpoint(job, spec.checkpoint)
+        sampler = spec.load_sampler(str(path), "cpu")
+        if context.shape != tuple(sampler.context_shape):
             raise ReportError(
-                f"{path}: the generator takes contexts of shape {list(sampler.spec.context_shape)}, "
+                f"{path}: the generator takes contexts of shape {list(sampler.context_shape)}, "
                 f"the episodes of {source} have {list(context.shape)}"
             )
         samples = sampler.sample(context, N_SAMPLES, np.random.default_rng(0))

@@ -196,12 +196,13 @@ class PlanningExperiment:
     def __init__(self, run: RunSettings, domain: PlanningDomain, workdir: Path, logger: TensorBoardLogger):
         self.run, self.domain, self.workdir, self.logger = run, domain, workdir, logger
         self.evaluation_planner = evaluation_settings(run)
-        self.model = model_spec(run.model)
+        self.model = model_spec(run.model, run.learn.options)
         self.out: dict[str, Any] = {
             "episodes": run.episodes,
             "budget": asdict(self.evaluation_planner.budget),
             "uniform_mix": run.eval.uniform_mix,
             "context": run.domain.get("context"),
+            "family": getattr(run.learn.options, "family", None),
         }
         self.spec = UNIFORM  # the weights evaluated: UNIFORM or a checkpoint's path
         self.outcomes: list[dict[str, Any]] = []  # the evaluation's trials.csv rows (gandi.plan.outcomes)
