@@ -44,9 +44,11 @@ WALL_CLOCK = {"clock": "wall"}  # results.json budgets from before the clock key
 
 
 def sampler_label(results: dict[str, Any]) -> str:
-    """A run's sampler as the report names it: the model, and the context when not the paper's ω."""
-    context = results.get("context")
-    return results["model"] if context in (None, "omega") else f"{results['model']}/{context}"
+    """A run's sampler as the report names it: the model with its family when not the paper's
+    GAN (``gandi-replay``), and the context when not the paper's ω (``sir/state``)."""
+    family, context = results.get("family"), results.get("context")
+    model = results["model"] if family in (None, "gan") else f"{results['model']}-{family}"
+    return model if context in (None, "omega") else f"{model}/{context}"
 
 
 def dataset_label(results: dict[str, Any]) -> str:
