@@ -6,7 +6,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar, cast
 
-from gandi.core.declare import Added, Range, Role, above, at_least, declared
+from gandi.core.declare import SAMPLER_FINGERPRINTS, Added, Range, Role, above, at_least, declared
+from gandi.core.errors import ConfigError
 
 # instance ranges: selection from 2,000,000 (eval.select_seed_start), development looks on the
 # held-out range from 5,000,000, and claims settled once on the final range (docs/usage.md)
@@ -24,6 +25,9 @@ class EvalSettings:
     select_every: int | None = declared(10, range=at_least(1))
     select_trials: int = declared(10, range=at_least(1))
     select_seed_start: int = declared(2_000_000, range=at_least(0))
+    # how the evaluated epoch is chosen: trials, the paper's selection searches; nll, the lowest
+    # held-out negative log-likelihood of a model that logs one (model.family=flow), no searches
+    select_by: str = declared("trials", added=Added("2026-12-24", "trials", SAMPLER_FINGERPRINTS))
     time_limit: float | None = declared(None, range=above(0))
     sampler_buffer: int = declared(256, range=at_least(1))
     sampler_lookahead: int = declared(0, range=at_least(0))
@@ -38,6 +42,11 @@ class EvalSettings:
 
     # the keys the toy's evaluation reads; planning reads the others
     TOY_KEYS: ClassVar[frozenset[str]] = frozenset({"n_samples", "mmd_bandwidth", "ratio_points"})
+    SELECT_BY: ClassVar[tuple[str, ...]] = ("trials", "nll")
+
+    def __post_init__(self) -> None:
+        if self.select_by not in self.SELECT_BY:
+            raise ConfigError(f"eval.select_by: must be one of {list(self.SELECT_BY)} (got {self.select_by!r})")
 
     @property
     def searches_per_instance(self) -> int:

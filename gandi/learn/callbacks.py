@@ -56,6 +56,7 @@ class ModelCheckpoint(Callback):
         final = trainer.budget_spent() or trainer.should_stop
         if (self.every_n_epochs is not None and trainer.epoch % self.every_n_epochs == 0) or final:
             payload = {"epoch": trainer.epoch, "global_step": trainer.global_step, "meta": self.meta}
+            payload["metrics"] = metrics  # what the epoch logged: a held-out likelihood may choose it
             payload.update(module.export_weights())
             save_checkpoint(self.dirpath / epoch_checkpoint_name(trainer.epoch), payload, GENERATOR_FORMAT)
         if final or time.monotonic() - self._last_saved_at >= self.last_every_seconds:
@@ -104,6 +105,23 @@ class EarlyStopping(Callback):
         self.best = state.get("best", math.inf)
         self.best_epoch = state.get("best_epoch", 0)
         self.best_state = state.get("best_state")
+
+
+class MetricHistory(Callback):
+    """One logged metric's value at every epoch, kept across a resume (``values``)."""
+
+    def __init__(self, key: str):
+        self.key = key
+        self.values: list[float] = []
+
+    def on_epoch_end(self, trainer: Trainer, module: TrainModule, metrics: dict[str, float]) -> None:
+        self.values.append(float(metrics[self.key]))
+
+    def state_dict(self) -> dict[str, Any]:
+        return {"values": list(self.values)}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.values = list(state.get("values", []))
 
 
 class ProgressLog(Callback):

@@ -117,5 +117,5 @@ def fit_prepared(jobs: Sequence[TrainingJob]) -> list[TrainedSampler]:
         except NotInStep as e:
             log.info("training the seeds one at a time: %s", e)
     if results is None:
-        results = [j.trainer.fit(j.module, j.batches, resume_from=j.last_path) for j in jobs]
+        results = [j.trainer.fit(j.module, j.batches, val=j.val, resume_from=j.last_path) for j in jobs]
     return [finish_training(j, r) for j, r in zip(jobs, results)]

@@ -1,26 +1,64 @@
-"""The fit strategy of the models with a generator (the GANs, the CVAE): their module, trained
-by the Trainer and checkpointed every epoch, then its generator as the sampler; with
-``model.feasibility``, the feasibility classifier fit beforehand into ``checkpoints/feasibility.pt``."""
+"""The fit strategy of the models with a generator (the GANs, the CVAE, the flow): their module,
+trained by the Trainer and checkpointed every epoch, then its generator as the sampler; with
+``model.feasibility``, the feasibility classifier fit beforehand into ``checkpoints/feasibility.pt``.
+A module with a likelihood (the flow) is fit on all but a held-out share of the target rows,
+whose (weighted) negative log-likelihood is logged every epoch (``val/heldout_nll``), kept in
+each epoch's checkpoint and in the run's ``training.heldout_nll``."""
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import cast
+from typing import Any, cast
 
 import torch
 
-from gandi.learn.callbacks import GeneratorSpread, ModelCheckpoint, ProgressLog, SampleFigures, WeightHistograms
+from gandi.learn.callbacks import (
+    EarlyStopping,
+    GeneratorSpread,
+    MetricHistory,
+    ModelCheckpoint,
+    ProgressLog,
+    SampleFigures,
+    WeightHistograms,
+)
 from gandi.learn.feasibility import fit_draws
-from gandi.learn.generator import GeneratorSampler
+from gandi.learn.flow import FlowModule
+from gandi.learn.generator import ActionGenerator, GeneratorSampler
 from gandi.learn.settings import LearnSettings
-from gandi.learn.trainer import FitResult, GeneratorModule, ShuffledBatches, Trainer, TrainModule, seed_everything
+from gandi.learn.trainer import (
+    Callback,
+    FitResult,
+    GeneratorModule,
+    ShuffledBatches,
+    Trainer,
+    TrainModule,
+    seed_everything,
+)
 from gandi.learn.training_job import Targets, TrainedSampler, TrainingJob
 from gandi.learn.weighted_draws import save_feasibility
 
 # (settings, action dim, context shape) -> the module to train, its initial weights drawn from
 # torch's global generator, which training seeds just before
 ModuleBuilder = Callable[[LearnSettings, int, tuple[int, ...]], TrainModule]
+HELD_OUT_NLL = "val/heldout_nll"
+
+
+def held_out_split(
+    rows: tuple[torch.Tensor, ...], share: float, seed: int
+) -> tuple[tuple[torch.Tensor, ...], tuple[torch.Tensor, ...]]:
+    """(training rows, held-out rows): whole contexts held out, drawn by ``seed``, until they
+    hold about ``share`` of the rows, so that rows of one search state or episode stay together."""
+    contexts = rows[1].reshape(len(rows[1]), -1)
+    groups = torch.unique(contexts, dim=0, return_inverse=True)[1] if contexts.shape[1] else torch.arange(len(contexts))
+    order = torch.randperm(int(groups.max()) + 1, generator=torch.Generator().manual_seed(seed))
+    sizes = torch.bincount(groups)[order]
+    held_groups = order[: int(torch.searchsorted(torch.cumsum(sizes, 0), share * len(groups))) + 1]
+    held = torch.isin(groups, held_groups.to(groups.device))
+    if held.all():  # a single context: nothing would be left to train on
+        held = torch.zeros_like(held)
+        held[torch.randperm(len(held), generator=torch.Generator().manual_seed(seed))[: int(share * len(held))]] = True
+    return tuple(t[~held] for t in rows), tuple(t[held] for t in rows)
 
 
 def health_contexts(contexts: torch.Tensor, count: int = 8) -> torch.Tensor:
@@ -39,6 +77,9 @@ class TrainModuleFit:
 
     build_module: ModuleBuilder
     checkpoint: None = None  # it checkpoints every epoch
+    # (the share of the target rows held out for the module's likelihood, the epochs without a
+    # better one before training stops, or None); None: no held-out rows (the GANs)
+    held_out: Callable[[LearnSettings], tuple[float, int | None]] | None = None
 
     def check_networks(self, settings: LearnSettings, action_dim: int, context_shape: tuple[int, ...]) -> None:
         self.build_module(settings, action_dim, context_shape)
@@ -52,7 +93,16 @@ class TrainModuleFit:
             save_feasibility(request.checkpoint_dir, fit_draws(targets))
         seed_everything(tcfg.seed)
         module = self.build_module(settings, scaler.dim, tuple(request.data.context_shape))
-        callbacks = [
+        val, history = None, None
+        callbacks: list[Callback] = []  # these first: their state is in the epoch's last.pt, and a stop is final
+        if self.held_out is not None:
+            share, patience = self.held_out(settings)
+            rows, val = held_out_split(rows, share, tcfg.seed)
+            history = MetricHistory(HELD_OUT_NLL)
+            callbacks.append(history)
+            if patience is not None:
+                callbacks.append(EarlyStopping(HELD_OUT_NLL, patience, restore_best=False))
+        callbacks += [
             ModelCheckpoint(
                 request.checkpoint_dir,
                 every_n_epochs=tcfg.checkpoint_every,
@@ -98,6 +148,8 @@ class TrainModuleFit:
             targets.context_scaler,
             targets.inputs.info,
             targets.inputs.ratio,
+            val,
+            history,
         )
 
 
@@ -111,10 +163,13 @@ def finish_training(job: TrainingJob, result: FitResult) -> TrainedSampler:
         steps_per_second=round(result.steps_run / max(result.seconds, 1e-9), 1),
         spread_share=[round(v, 3) for v in job.spread.last or []],
     )
-    sampler = GeneratorSampler(
-        cast(GeneratorModule, job.module).sampling_generator,
-        job.request.scaler,
-        job.context_scaler,
-        job.request.settings.train.device,
-    )
-    return TrainedSampler(sampler, job.info, job.ratio)
+    device = job.request.settings.train.device
+    if job.held_out_nll is not None:
+        job.info["heldout_nll"] = [round(v, 4) for v in job.held_out_nll.values]
+        job.info["n_heldout"] = int(len(job.val[0])) if job.val is not None else 0
+    if isinstance(job.module, FlowModule):
+        sampler: ActionGenerator = job.module.planning_sampler(job.request.scaler, job.context_scaler, device)
+    else:
+        module = cast(GeneratorModule, job.module)
+        sampler = GeneratorSampler(module.sampling_generator, job.request.scaler, job.context_scaler, device)
+    return TrainedSampler(cast(Any, sampler), job.info, job.ratio)

@@ -236,6 +236,9 @@ class FamilySettings(GeneratorSettings):
         0.2, added=Added(FAMILY_ADDED, 0.2, SAMPLER_FINGERPRINTS), range=Range(0.0, True, 1.0, True)
     )
 
+    # flow: stop after this many epochs without a better held-out likelihood; None: train the whole budget
+    flow_patience: int | None = declared(50, added=Added(FAMILY_ADDED, 50, SAMPLER_FINGERPRINTS), range=at_least(1))
+
     def __post_init__(self) -> None:
         super().__post_init__()
         object.__setattr__(self, "flow_hidden", tuple(self.flow_hidden))  # a YAML list

@@ -25,6 +25,7 @@ from typing import Any, Protocol
 from gandi.core.errors import ConfigError
 from gandi.core.rng import Streams
 from gandi.learn.cvae import cvae_module
+from gandi.learn.flow import FlowSampler, flow_module
 from gandi.learn.gan import GANModule
 from gandi.learn.generator import GeneratorSampler, buffered_planning_sampler
 from gandi.learn.module_fit import TrainModuleFit
@@ -95,6 +96,13 @@ class Family:
 
 
 REPLAY = Family(ReplayFit(), ReplaySampler.from_checkpoint)
+FLOW_FIT = TrainModuleFit(
+    flow_module, held_out=lambda settings: (settings.options.flow_val_fraction, settings.options.flow_patience)
+)
+# the flow learns the targets' density: from the on-target rows for gan, and for gandi from the
+# pool weighted by w_hat, the bootstrap's expectation without its resampling noise
+FLOW = Family(FLOW_FIT, FlowSampler.from_checkpoint)
+WEIGHTED_FLOW = Family(FLOW_FIT, FlowSampler.from_checkpoint, weighted_pool)
 
 
 @dataclass(frozen=True)
@@ -141,13 +149,18 @@ class ModelSpec:
         return self.checkpoint is None
 
     @property
+    def held_out_likelihood(self) -> bool:
+        """Whether its training logs a held-out likelihood every epoch (``eval.select_by=nll``)."""
+        return isinstance(self.fit, TrainModuleFit) and self.fit.held_out is not None
+
+    @property
     def trained(self) -> bool:
         return self.targets is not None
 
 
 DEFAULT_FAMILY = "gan"
 GENERATOR_OPTIONS = FamilySettings.from_options
-GENERATOR_FAMILIES = {"replay": REPLAY}
+GENERATOR_FAMILIES = {"replay": REPLAY, "flow": FLOW}
 
 MODELS: dict[str, ModelSpec] = {
     spec.name: spec
@@ -165,7 +178,12 @@ MODELS: dict[str, ModelSpec] = {
             options=GENERATOR_OPTIONS,
         ),
         ModelSpec(
-            "gandi", bootstrap, "tab:red", in_sample_figure=True, options=GENERATOR_OPTIONS, families=GENERATOR_FAMILIES
+            "gandi",
+            bootstrap,
+            "tab:red",
+            in_sample_figure=True,
+            options=GENERATOR_OPTIONS,
+            families={"replay": REPLAY, "flow": WEIGHTED_FLOW},
         ),
         ModelSpec("cvae", on_target, "tab:purple", fit=TrainModuleFit(cvae_module), options=CVAESettings.from_options),
         ModelSpec(

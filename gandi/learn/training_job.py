@@ -13,7 +13,7 @@ from typing import Any, Protocol
 
 import torch
 
-from gandi.learn.callbacks import GeneratorSpread
+from gandi.learn.callbacks import GeneratorSpread, MetricHistory
 from gandi.learn.importance import RatioModule
 from gandi.learn.logger import TensorBoardLogger
 from gandi.learn.settings import LearnSettings
@@ -79,6 +79,8 @@ class TrainingJob:
     context_scaler: ContextScaler
     info: dict[str, Any]
     ratio: RatioModule | None
+    val: tuple[torch.Tensor, ...] | None = None  # held-out rows whose likelihood is logged every epoch
+    held_out_nll: MetricHistory | None = None  # their negative log-likelihood, epoch by epoch
 
     @property
     def last_path(self) -> Path:

@@ -23,7 +23,7 @@ import numpy as np
 from gandi.config.groups import EvalSettings
 from gandi.config.identity import experience_fields, instance_fields
 from gandi.config.settings import RunSettings
-from gandi.core.errors import ConfigError
+from gandi.core.errors import CheckpointError, ConfigError
 from gandi.core.progress import Progress
 from gandi.core.rng import collection_planner
 from gandi.evaluate.trials import (
@@ -37,7 +37,9 @@ from gandi.evaluate.trials import (
     selection_epochs,
     summarize,
 )
+from gandi.learn.checkpoint import GENERATOR_FORMAT, load_checkpoint
 from gandi.learn.logger import TensorBoardLogger
+from gandi.learn.module_fit import HELD_OUT_NLL
 from gandi.learn.registry import model_spec
 from gandi.learn.training_job import BaseTries, TrainedSampler, TrainingRequest
 from gandi.plan.data import ActionScaler
@@ -179,6 +181,24 @@ def select_checkpoint(
     return chosen, {e: s / len(seeds) for e, s in successes.items()}
 
 
+def select_by_likelihood(ckpt_dir: Path) -> tuple[int, dict[int, float]]:
+    """The epoch whose checkpoint holds the lowest held-out negative log-likelihood, and each
+    epoch's; ties go to the earliest. No searches."""
+    nll = {}
+    for epoch, path in sorted(checkpoint_epochs(ckpt_dir).items()):
+        metrics = load_checkpoint(path, GENERATOR_FORMAT).get("metrics") or {}
+        if HELD_OUT_NLL not in metrics:
+            raise CheckpointError(
+                f"{path}: holds no {HELD_OUT_NLL}, so eval.select_by=nll cannot choose among its epochs"
+            )
+        nll[epoch] = float(metrics[HELD_OUT_NLL])
+    if not nll:
+        raise ConfigError(f"{ckpt_dir}: no epoch_XXX.pt checkpoints to select from")
+    chosen = min(nll, key=lambda e: (nll[e], e))
+    log.info("selection by held-out NLL: %d epochs; best epoch %d (%.4f)", len(nll), chosen, nll[chosen])
+    return chosen, nll
+
+
 def print_side_by_side(model: str, learned: dict[str, Any], uniform: dict[str, Any]) -> None:
     rows = [(model, learned), ("uniform", uniform)]
     lines = [f"{'sampler':16s} {'success':>8s}  95% CI (Wilson)"]
@@ -197,6 +217,11 @@ class PlanningExperiment:
         self.run, self.domain, self.workdir, self.logger = run, domain, workdir, logger
         self.evaluation_planner = evaluation_settings(run)
         self.model = model_spec(run.model, run.learn.options)
+        if run.eval.select_by == "nll" and not self.model.held_out_likelihood:
+            raise ConfigError(
+                f"eval.select_by: nll chooses by a held-out likelihood, and model={run.model} with its family "
+                "logs none (model.family=flow does); use eval.select_by=trials"
+            )
         self.out: dict[str, Any] = {
             "episodes": run.episodes,
             "budget": asdict(self.evaluation_planner.budget),
@@ -253,7 +278,10 @@ class PlanningExperiment:
 
     def selection(self, trained: TrainedSampler | None) -> None:
         ckpt_dir = self.workdir / "checkpoints"
-        if self.model.selects_epoch:
+        if self.model.selects_epoch and self.run.eval.select_by == "nll":
+            self.out["chosen_epoch"], self.out["selection_nll"] = select_by_likelihood(ckpt_dir)
+            self.spec = str(checkpoint_epochs(ckpt_dir)[self.out["chosen_epoch"]])
+        elif self.model.selects_epoch:
             self.out["chosen_epoch"], self.out["selection"] = select_checkpoint(
                 self.run, self.runner, ckpt_dir, self.logger
             )
