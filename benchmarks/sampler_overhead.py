@@ -5,7 +5,8 @@ buffer sizes (generated actions per context and refill, ``eval.sampler_buffer``)
 lookaheads (queued nodes whose actions are generated in the same network call,
 ``eval.sampler_lookahead``).
 
-Any checkpoint of the domain works (the rates do not depend on how well it was trained):
+Any checkpoint of the domain works (the rates do not depend on how well it was trained): a
+GAN's or CVAE's ``epoch_XXX.pt``, a flow's (``model.family=flow``) or a ``replay.pt``:
 
     python benchmarks/sampler_overhead.py outputs/runs/.../checkpoints/epoch_030.pt \
         domain=reconfiguration planner=bfs [--instances 20] [--buffers 3,12,48,256] [--lookaheads 0,16,64]
@@ -28,6 +29,7 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import Any, cast
 
 # isort: off
 import gandi  # noqa: F401  (before numpy: numpy's BLAS then runs one thread, as runs do; gandi/__init__.py)
@@ -39,8 +41,11 @@ from hydra import compose, initialize_config_dir
 
 from gandi.config.schema import register_schema
 from gandi.config.settings import RunSettings
+from gandi.learn.checkpoint import GENERATOR_FORMAT, load_checkpoint
+from gandi.learn.flow import FlowSampler
 from gandi.learn.generator import ActionGenerator, GeneratorSampler, buffered_planning_sampler
 from gandi.learn.options import GeneratorSettings, SIRSettings
+from gandi.learn.replay import REPLAY_FILE, ReplaySampler
 from gandi.learn.resampling import SIR_CHECKPOINT, RatioScorer, resampling_planning_sampler
 from gandi.learn.weighted_draws import FEASIBILITY_CHECKPOINT, weighted_generator
 from gandi.plan.domains import make_planning_domain
@@ -48,6 +53,15 @@ from gandi.plan.samplers import Sampler, domain_uniform_sampler
 from gandi.plan.search import PlannerSettings
 
 CONF = Path(__file__).resolve().parents[1] / "conf"
+
+
+def load_generator(path: str) -> GeneratorSampler | FlowSampler | ReplaySampler:
+    """The generator a checkpoint holds, of whichever family wrote it."""
+    if Path(path).name == REPLAY_FILE:
+        return ReplaySampler.from_checkpoint(path)
+    if "flow_spec" in load_checkpoint(path, GENERATOR_FORMAT):
+        return FlowSampler.from_checkpoint(path)
+    return GeneratorSampler.from_checkpoint(path)
 
 
 def measure(planner: PlannerSettings, domain, instances, make_sampler) -> dict[str, float]:
@@ -112,12 +126,12 @@ def main() -> None:
                         name = f"sir{'+P_hat' if feasible else ''}, M={m}, {r or 'auto'} expansions, lookahead {ahead}"
                         rows.append((name, measure(planner, domain, instances, make)))
     else:
-        plain = GeneratorSampler.from_checkpoint(args.checkpoint)
+        plain = load_generator(args.checkpoint)
         generators: list[tuple[str, ActionGenerator]] = [("learned", plain)]
         if (Path(args.checkpoint).parent / FEASIBILITY_CHECKPOINT).is_file():
             for m in (int(c) for c in args.candidates.split(",")):
                 weighed = GeneratorSettings(True, args.feasibility_power, m)
-                generators.append((f"learned+P_hat, M={m}", weighted_generator(plain, weighed)))
+                generators.append((f"learned+P_hat, M={m}", weighted_generator(cast(Any, plain), weighed)))
         for label, generator in generators:
             for size in (int(b) for b in args.buffers.split(",")):
                 for ahead in (int(a) for a in args.lookaheads.split(",")):

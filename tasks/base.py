@@ -73,6 +73,9 @@ class PlanningDomain(Protocol):
     def arm_checks(self) -> int:
         """The costly feasibility checks made so far in this process (``DomainBase`` counts none)."""
 
+    def cheap_refusals(self, instance: Any, state: Any, actions: np.ndarray) -> np.ndarray:
+        """Which actions the checks before the arm check refuse (``DomainBase.cheap_refusals``)."""
+
     def uniform_sampler(self) -> Any | None:
         """The domain's own uninformed sampler, or None (``DomainBase.uniform_sampler``)."""
 
@@ -115,6 +118,12 @@ class DomainBase:
         sufficient test of solvability, which gandi.diagnose tries before its backtracking
         search (bin packing: greedy packing in several orders); the default never completes."""
         return None
+
+    def cheap_refusals(self, instance: Any, state: Any, actions: np.ndarray) -> np.ndarray:
+        """Which of ``actions`` (n, d) at ``state`` the domain's cheap checks refuse, the ones
+        that run before its arm check (outside the region, overlap, approach blocked), as (n,)
+        booleans; the planner redraws these with ``model.prefilter``. The default refuses none."""
+        return np.zeros(len(actions), dtype=bool)
 
     def arm_checks(self) -> int:
         """How many costly feasibility checks (an arm's IK and collision checks) this process has

@@ -516,6 +516,11 @@ class Reconfiguration(ShelfDomain):
 
         return checked_transitions(actions, reasons, arm_reason, moved)
 
+    def cheap_refusals(self, instance: ReconfigurationInstance, state: State, actions: np.ndarray) -> np.ndarray:
+        actions = np.asarray(actions, float).reshape(-1, 3)
+        reasons = numpy_rejection(as_state(state), instance.target, self._choices(actions[:, 0]), actions[:, 1:])
+        return np.array([reason is not None for reason in reasons], dtype=bool)
+
     def _choices(self, column: np.ndarray) -> np.ndarray:
         choices = column.astype(int)
         if np.any(choices < 0) or np.any(choices >= self.n_choices) or np.any(choices != column):

@@ -86,7 +86,7 @@ EvalSchema = schema_of(EvalSettings)
 CollectSchema = schema_of(CollectSettings)
 ArchSchema = schema_of(ArchSettings)
 OptimSchema = schema_of(OptimSettings)
-PlannerSchema = schema_of(PlannerSettings)
+PlannerSchema = schema_of(PlannerSettings, exclude=("prefilter_draws",))  # set from model.prefilter
 BudgetSchema = schema_of(Budget, exclude=("clock",))  # a domain's budget; the clock is the planner's
 ImportanceSchema = schema_of(RatioSettings)
 
@@ -108,9 +108,18 @@ class DiagnoseSchema:
 # ---- models: the name, plus the keys of the models that have them -------------------------
 
 
+PREFILTER_ADDED = Added("2026-12-24", False, SAMPLER_FINGERPRINTS)
+
+
 @dataclass
 class ModelSchema:
+    """The keys every model has: its name, and the planning-time prefilter (``gandi.plan.search.prefiltered``)."""
+
     name: str = MISSING
+    # redraw the actions the domain's cheap checks refuse before the arm check, in selection and
+    # evaluation (uniform's paired searches too), at most prefilter_draws per returned action
+    prefilter: bool = declared(False, added=PREFILTER_ADDED)
+    prefilter_draws: int = declared(8, added=Added("2026-12-24", 8, SAMPLER_FINGERPRINTS), range=at_least(2))
 
 
 @dataclass

@@ -42,6 +42,9 @@ class RunSettings:
     threads: int = 1  # torch's intra-op threads
     overwrite: bool = False  # replace a finished run in the run folder
     rule_commit: str | None = None  # the commit of the rule the run is under (gandi.run.provenance)
+    # model.prefilter: draws per returned action under which selection and evaluation redraw the
+    # domain's cheap refusals; None: the paper's planner
+    prefilter_draws: int | None = None
     # the whole config, resolved, as plain values: what the run folder records and its identities
     # (gandi.config.identity) are derived from
     resolved: Mapping[str, Any] = field(default_factory=dict)
@@ -83,6 +86,7 @@ class RunSettings:
             threads=int(cfg.threads),
             overwrite=bool(cfg.overwrite),
             rule_commit=None if cfg.rule_commit is None else str(cfg.rule_commit),
+            prefilter_draws=prefilter_draws(cfg.model),
             resolved=resolved,
         )
 
@@ -112,9 +116,20 @@ def _tuple_fields(cls: type) -> frozenset[str]:
     return frozenset(f.name for f in fields(cls) if typing.get_origin(hints[f.name]) is tuple)
 
 
+PREFILTER_KEYS = ("prefilter", "prefilter_draws")  # every model's (gandi.config.schema.ModelSchema), the planner's
+
+
+def prefilter_draws(model: DictConfig) -> int | None:
+    """``model.prefilter_draws`` where ``model.prefilter`` is on, else None."""
+    prefilter = OmegaConf.select(model, "prefilter", default=False)
+    if not isinstance(prefilter, bool):
+        raise ConfigError(f"model.prefilter: must be true or false (got {prefilter!r})")
+    return int(OmegaConf.select(model, "prefilter_draws", default=8)) if prefilter else None
+
+
 def learn_settings(cfg: DictConfig) -> LearnSettings:
     importance = OmegaConf.select(cfg, "model.importance")
-    own = {k: v for k, v in _plain(cfg.model).items() if k not in ("name", "importance")}
+    own = {k: v for k, v in _plain(cfg.model).items() if k not in ("name", "importance", *PREFILTER_KEYS)}
     parse = model_spec(str(cfg.model.name)).options
     return LearnSettings(
         model=str(cfg.model.name),

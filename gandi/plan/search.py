@@ -10,6 +10,8 @@ search is identical on every machine. Every search records both clocks.
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import heapq
 import time
 from collections import Counter
@@ -99,6 +101,7 @@ class SearchStats:
     cpu_seconds: float = 0.0  # the searching thread's CPU time
     sampler_seconds: float = 0.0
     transition_seconds: float = 0.0
+    prefiltered: int = 0  # candidates the domain's cheap checks refused and the prefilter redrew (not sampled actions)
     stop: str = ""  # "goal" | "empty_queue" | the budget key that ran out
     # on success, the smallest count budget under which this same search succeeds: one more than
     # what it had spent at the last budget test it passed (0: the root was a goal)
@@ -115,6 +118,7 @@ class SearchStats:
             "cpu_seconds": self.cpu_seconds,
             "sampler_seconds": self.sampler_seconds,
             "transition_seconds": self.transition_seconds,
+            "prefiltered": self.prefiltered,
             "stop": self.stop,
             "needed": dict(self.needed),
         }
@@ -191,6 +195,33 @@ QUEUE_POLICIES: dict[str, Callable[[Node, int, float], tuple]] = {
 K_RANGE = at_least(1)
 
 
+def sample_at(sampler: Sampler, context: np.ndarray, rng: np.random.Generator, k: int) -> np.ndarray:
+    return sampler.sample(context, k, rng)
+
+
+def prefiltered(
+    actions: np.ndarray,
+    draw: Callable[[int], np.ndarray],
+    refused: Callable[[np.ndarray], np.ndarray],
+    draws: int,
+) -> tuple[np.ndarray, int]:
+    """``actions`` with each one that ``refused`` marks drawn again (``draw(n)`` gives n more),
+    until it passes or ``draws`` were drawn for it (the last is then kept, and the domain refuses
+    it); and how many were drawn again."""
+    actions = np.array(actions, dtype=float, copy=True)
+    bad = np.asarray(refused(actions), dtype=bool)
+    redrawn = 0
+    for _ in range(draws - 1):
+        slots = np.flatnonzero(bad)
+        if not len(slots):
+            break
+        fresh = draw(len(slots))
+        actions[slots] = fresh
+        bad[slots] = refused(fresh)
+        redrawn += len(slots)
+    return actions, redrawn
+
+
 def check_policy(policy: str, k: int) -> None:
     if policy not in QUEUE_POLICIES:
         raise ConfigError(f"planner.policy: must be one of {sorted(QUEUE_POLICIES)} (got {policy!r})")
@@ -208,6 +239,8 @@ class PlannerSettings:
     reconsider: bool
     reconsider_penalty: float = field(metadata=metadata(range=at_least(0)))
     budget: Budget
+    # draws per returned action under which the domain's cheap refusals are redrawn (model.prefilter); None: none
+    prefilter_draws: int | None = None
 
     def __post_init__(self) -> None:
         check_policy(self.policy, self.k)
@@ -223,7 +256,10 @@ class PlannerSettings:
         )
 
     def with_budget(self, budget: Budget) -> PlannerSettings:
-        return PlannerSettings(self.policy, self.k, self.reconsider, self.reconsider_penalty, budget)
+        return dataclasses.replace(self, budget=budget)
+
+    def with_prefilter(self, draws: int | None) -> PlannerSettings:
+        return dataclasses.replace(self, prefilter_draws=draws)
 
     def plan(
         self,
@@ -244,6 +280,7 @@ class PlannerSettings:
             reconsider=self.reconsider,
             reconsider_penalty=self.reconsider_penalty,
             record_draws=record_draws,
+            prefilter_draws=self.prefilter_draws,
         )
 
 
@@ -260,12 +297,15 @@ def search(
     reconsider_penalty: float = 0.0,
     start: Any | None = None,
     record_draws: bool = False,
+    prefilter_draws: int | None = None,
 ) -> SearchResult:
     """Run Algorithm 1 on one instance; returns the tree, the goal node (if found) and stats.
 
     ``start`` replaces the instance's initial state as the root (solvability checks search from
     states inside a tree); depths then count from it. ``record_draws`` keeps every drawn action
     with its outcome (``SearchResult.draws``): what experience collection stores.
+    ``prefilter_draws`` redraws the actions the domain's cheap checks refuse
+    (``DomainBase.cheap_refusals``), up to that many draws per returned action (``prefiltered``).
     """
     check_policy(policy, k)
     key = QUEUE_POLICIES[policy]
@@ -317,6 +357,14 @@ def search(
             upcoming = [nodes[i].state for _, i in heapq.nsmallest(lookahead, queue)]
             batching.prefetch([context, *(domain.context(instance, s) for s in upcoming)], k, rng)
         actions = sampler.sample(context, k, rng)
+        if prefilter_draws is not None:
+            actions, redrawn = prefiltered(
+                actions,
+                functools.partial(sample_at, sampler, context, rng),
+                functools.partial(domain.cheap_refusals, instance, node.state),
+                prefilter_draws,
+            )
+            stats.prefiltered += redrawn
         t_sampled = time.perf_counter()
         transitions = domain.step_many(instance, node.state, actions)
         stats.sampler_seconds += t_sampled - t

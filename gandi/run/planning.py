@@ -63,10 +63,12 @@ log = logging.getLogger(__name__)
 
 def evaluation_settings(run: RunSettings) -> PlannerSettings:
     """The planner for selection and evaluation: with ``eval.time_limit`` its budget is that many
-    seconds only (the paper's protocol, on the planner's clock), else the planner's own."""
+    seconds only (the paper's protocol, on the planner's clock), else the planner's own; with
+    ``model.prefilter``, redrawing the domain's cheap refusals (experience is collected without)."""
+    planner = run.planned.with_prefilter(run.prefilter_draws)
     if run.eval.time_limit is None:
-        return run.planned
-    return run.planned.with_budget(Budget(seconds=float(run.eval.time_limit), clock=run.planned.budget.clock))
+        return planner
+    return planner.with_budget(Budget(seconds=float(run.eval.time_limit), clock=planner.budget.clock))
 
 
 def experience_cache(run: RunSettings, domain: PlanningDomain) -> ExperienceCache:
