@@ -446,7 +446,7 @@ def analytic_ik_module():
 
 def within_limits(q: np.ndarray) -> bool:
     """The joints are numbers within the robot's datasheet limits."""
-    return bool(np.all((q >= PANDA_LOWER) & (q <= PANDA_UPPER)))
+    return bool(((q >= PANDA_LOWER) & (q <= PANDA_UPPER)).all())
 
 
 def rows_within_limits(q: np.ndarray) -> np.ndarray:

@@ -15,6 +15,7 @@ import numpy as np
 
 from gandi_tasks import pybullet_world as pw
 from gandi_tasks.base import DomainBase, Transition
+from gandi_tasks.grasp_pretest import GraspVerdict, grasp_target, unposed_acceptance
 from gandi_tasks.pybullet_world import PANDA_LOWER, PANDA_UPPER
 
 # Hand pointing +y (into the shelf), fingers closing along x: palm x-axis up, or (rotated
@@ -159,10 +160,16 @@ def first_collision_free_solution(
 
 
 def first_free_analytic_solution(
-    client: int, robot: int, position: np.ndarray, seeds: Sequence[Seed], collides: Callable[[], bool]
+    client: int,
+    robot: int,
+    position: np.ndarray,
+    seeds: Sequence[Seed],
+    collides: Callable[[], bool],
+    verdict: GraspVerdict | None = None,
 ) -> ArmCheck:
     """``first_collision_free_solution`` of ``analytic_solutions``, the collision test handed to
-    the search (which then tests collisions before forward kinematics): the same outcome."""
+    the search (which then tests collisions before forward kinematics): the same outcome.
+    ``verdict``: a collision pre-test's at the grasp (see ``analytic_solutions``)."""
     collision_seconds = 0.0
 
     def timed_collides() -> bool:
@@ -173,7 +180,7 @@ def first_free_analytic_solution(
         return hit
 
     start = time.perf_counter()
-    solutions = analytic_solutions(client, robot, position, seeds, collides=timed_collides)
+    solutions = analytic_solutions(client, robot, position, seeds, collides=timed_collides, verdict=verdict)
     try:
         joints, orientation = next(solutions)
         reason, grasp = None, GRASP_ORIENTATIONS[orientation]
@@ -190,6 +197,7 @@ def analytic_solutions(
     seeds: Sequence[Seed],
     q7_offsets: Sequence[float] = ANALYTIC_Q7_OFFSETS,
     collides: Callable[[], bool] | None = None,
+    verdict: GraspVerdict | None = None,
 ) -> Generator[tuple[np.ndarray, int], None, bool]:
     """Side-grasp solutions at ``position`` by panda_py's closed-form IK, each yielded with its
     orientation index once the arm is posed at it and pybullet's forward kinematics has put the
@@ -209,6 +217,14 @@ def analytic_solutions(
     its first collision-free solution, or else "arm_collision" or "no_ik". Each candidate is then
     tested for collision first, and forward kinematics decides only where the verdict needs it:
     for a free candidate, and for colliding ones until one of them is a solution.
+
+    A ``verdict`` (``grasp_pretest.GraspVerdict``, a conservative collision pre-test at the
+    grasp) spares ``collides`` where it proves the answer: in its doomed orientations every
+    solution that forward kinematics accepts collides, so their candidates get forward
+    kinematics only (until a solution collided), and once a solution collided and every
+    orientation is doomed the generator returns at once; elsewhere a candidate that the
+    verdict's ``unposed_errors`` (panda_py's forward kinematics) show to collide surely is
+    neither posed nor asked.
     """
     if not seeds:
         return False
@@ -217,17 +233,45 @@ def analytic_solutions(
     goal = tuple(position.tolist())
     collided = False  # a solution collided
 
+    doomed = () if verdict is None else verdict.doomed
+    grasp_goal = functools.cache(lambda orientation: grasp_target(targets[orientation]))
+    hopeless = collides is not None and all(o in doomed for _, o in seeds)  # no solution can be free
+
     def stages() -> Iterator[tuple[np.ndarray, list[int]]]:
-        yield own_branch_candidates(seeds, targets)
+        if hopeless:  # the first accepted solution settles it: solve seed by seed
+            yield from (own_branch_candidates([seed], targets) for seed in seeds)
+        else:
+            yield own_branch_candidates(seeds, targets)
         yield other_branch_candidates(seeds, targets, q7_offsets)
+
+    def accepts(q: np.ndarray, grasp: tuple[float, ...]) -> bool:
+        return pw.joints_accepted(client, robot, q, goal, grasp, POSITION_TOLERANCE, ANGLE_TOLERANCE)
+
+    def accepts_unposed(q: np.ndarray, orientation: int, estimate: tuple[float, float] | None = None) -> bool:
+        """``accepts``, by panda_py's forward kinematics (``estimate``, the errors) where they decide."""
+        kinematics = None if verdict is None else verdict.kinematics
+        if estimate is None and kinematics is not None:
+            estimate = kinematics.errors(q, grasp_goal(orientation))
+        decided = None if estimate is None else unposed_acceptance(estimate, POSITION_TOLERANCE, ANGLE_TOLERANCE)
+        return accepts(q, GRASP_ORIENTATION_TUPLES[orientation]) if decided is None else decided
 
     for joints, orientations in stages():
         for i in tried.add_new(joints):
             q, orientation = joints[i], orientations[i]
             grasp = GRASP_ORIENTATION_TUPLES[orientation]
             if collides is None:
-                if pw.joints_accepted(client, robot, q, goal, grasp, POSITION_TOLERANCE, ANGLE_TOLERANCE):
+                if accepts(q, grasp):
                     yield q, orientation
+                continue
+            if orientation in doomed:
+                if not collided:
+                    collided = accepts_unposed(q, orientation)
+                    if collided and hopeless:
+                        return True
+                continue
+            estimate = None if verdict is None else verdict.unposed_errors(q, orientation, grasp_goal(orientation))
+            if estimate is not None:  # surely collides: the arm need not be posed
+                collided = collided or accepts_unposed(q, orientation, estimate)
                 continue
             pw.pose_arm(client, robot, q)
             if not collides():
@@ -551,6 +595,11 @@ class ShelfWorld:
         on each body or ``self_collision``, asked through ``pybullet_world.ArmContacts``."""
         return self.contacts.touches(bodies)
 
+    def grasp_verdict(self, position: np.ndarray) -> GraspVerdict | None:
+        """A conservative collision pre-test's verdict at a grasp at ``position``
+        (``grasp_pretest``), or None where a world has none."""
+        return None
+
     def seeded_check(
         self, x: float, y: float, seeds: Sequence[Seed], collides: Callable[[], bool], ik: str = DEFAULT_IK
     ) -> ArmCheck:
@@ -559,7 +608,9 @@ class ShelfWorld:
         solutions of ``analytic_solutions``."""
         ARM_CHECKS.value += 1
         if ik == "analytic":
-            return first_free_analytic_solution(self.client, self.robot, grasp_position(x, y), seeds, collides)
+            position = grasp_position(x, y)
+            verdict = self.grasp_verdict(position) if seeds else None
+            return first_free_analytic_solution(self.client, self.robot, position, seeds, collides, verdict)
         check_ik_method(ik)
         return first_collision_free(
             seeds, lambda seed, orientation: self.solve_grasp(x, y, seed, orientation, 1), collides, GRASP_ORIENTATIONS
@@ -630,8 +681,8 @@ def square_overlaps(
     if len(centres) == 0:
         return np.zeros(len(xy), bool)
     gap = np.abs(xy[:, None, :] - centres[None, :, :])
-    hit = np.all(gap < (half + halves)[None, :, None] - 1e-9, axis=-1)
-    return np.any(hit if active is None else hit & active, axis=1)
+    hit = (gap < (half + halves)[None, :, None] - 1e-9).all(axis=-1)
+    return (hit if active is None else hit & active).any(axis=1)
 
 
 def corridor_hits(

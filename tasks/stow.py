@@ -44,7 +44,9 @@ fixed, a solution depends only on this offset. A query tries the stored solution
 surrounding grid points, nearest first (at most 12 seeds), and accepts the first that passes
 the collision check. Offsets beyond the table's reach fail at once. How a seed becomes a
 solution is ``ik`` (config ``domain.ik``): panda_py's closed form (the default) or one round of
-pybullet's IK, as in bin packing.
+pybullet's IK, as in bin packing. A conservative pre-test (``grasp_pretest``: spheres
+inscribed in the hand and fingers against the scene's boxes) spares the pybullet queries whose
+answer, a collision, it proves.
 
 Crowding (``Crowding``; config ``domain.n_obstacles``, ``obstacle_size``, ``n_objects``,
 ``object_size``): the paper's 10 obstacles of 0.05 m and 8 objects of 0.07 m by default; the
@@ -89,14 +91,18 @@ import numpy as np
 from gandi_tasks import pybullet_world as pw
 from gandi_tasks import side_grasp
 from gandi_tasks.base import BaseOrder, Transition
+from gandi_tasks.grasp_pretest import GraspKinematics, GraspPretest, GraspVerdict, shrunk_boxes
 from gandi_tasks.seed_table_cache import cached_seed_table
 from gandi_tasks.side_grasp import (
+    ANGLE_TOLERANCE,
     BODY_HEIGHT,
     COVER_CLEARANCE,
     DEFAULT_IK,
     FLOOR_HEIGHT,
+    GRASP_ORIENTATION_TUPLES,
     PANDA_BASE_YAW,
     PARKED,
+    POSITION_TOLERANCE,
     SEED_GRID_STEP,
     WALL_THICKNESS,
     ArmCheck,
@@ -141,6 +147,8 @@ SEED_RESTARTS = 4  # per cell, where continuation from its neighbours finds noth
 SEEDS_PER_CELL = 6
 SEED_NEIGHBOURS = 9  # at most this many neighbouring solutions seed a cell
 MAX_SEEDS_PER_CHECK = 12
+VERDICT_CACHE_LIMIT = 4096  # grasp positions whose pre-test verdict a world keeps
+PRETEST_LINKS = (pw.PANDA_HAND_LINK, *pw.PANDA_FINGER_JOINTS)  # rigid with the grasp link (fingers' link = joint index)
 TABLE_BASE = (0.0, -5.0)  # where the base stands while the table is built, far from the bins
 SAMPLER_BASE_TRIES = 50
 # learned: uniform bases ranked by a model of the experience's base tries; learned_same_checks: only
@@ -268,6 +276,10 @@ class StowWorld(ShelfWorld):
     _positions: dict[int, tuple[float, ...]] = field(default_factory=dict, init=False, repr=False)
     _seeded: tuple[SeedTable, SeededOffsets] | None = field(default=None, init=False, repr=False, compare=False)
     _base_offset: tuple[float, float, float] | None = field(default=None, init=False, repr=False, compare=False)
+    _pretest: GraspPretest | None = field(default=None, init=False, repr=False, compare=False)
+    _kinematics: GraspKinematics | None = field(default=None, init=False, repr=False, compare=False)
+    _boxes: tuple[np.ndarray, np.ndarray] = field(default=(np.zeros((0, 3)), np.zeros((0, 3))), init=False, repr=False)
+    _verdicts: dict[tuple[float, ...], GraspVerdict] = field(default_factory=dict, init=False, repr=False)
 
     @classmethod
     def build(cls) -> StowWorld:
@@ -301,7 +313,17 @@ class StowWorld(ShelfWorld):
             for _ in range(c.n_objects)
         ]
         pw.set_joint_positions(self.client, self.robot, pw.PANDA_FINGER_JOINTS, [c.object_size / 2] * 2)
-        self.crowding, self.posed_scene, self._positions = crowding, None, {}
+        self.crowding, self.posed_scene, self._positions, self._verdicts = crowding, None, {}, {}
+        self._pretest = GraspPretest.of(
+            self.client,
+            self.robot,
+            PRETEST_LINKS,
+            pw.PANDA_GRASP_LINK,
+            GRASP_ORIENTATION_TUPLES,
+            POSITION_TOLERANCE,
+            ANGLE_TOLERANCE,
+        )
+        self._kinematics = GraspKinematics.calibrated(self.client, self.robot, np.random.default_rng(0))
 
     def pose_scene(self, obstacles: tuple[Placement, ...], state: State) -> None:
         """Pose the obstacles and the placed objects (a no-op when they are posed already)."""
@@ -317,6 +339,8 @@ class StowWorld(ShelfWorld):
                 self._place(body, centre)
         self.posed_scene = (obstacles, state)
         self.scene_bodies = self.bin_bodies + self.obstacle_bodies[: len(obstacles)] + self.object_bodies[: len(state)]
+        self._boxes = scene_boxes(obstacles, state, self.crowding or PAPER_CROWDING)
+        self._verdicts = {}
 
     def _place(self, body: int, centre: Placement) -> None:
         """Stand ``body`` on the floor at ``centre`` (no pybullet call when it stands there)."""
@@ -336,6 +360,20 @@ class StowWorld(ShelfWorld):
             self._base_offset = pw.base_inertial_offset(self.client, self.robot)
         pw.set_base_link_pose(self.client, self.robot, (x, y, 0.0), BASE_ORIENTATION, self._base_offset)
 
+    def grasp_verdict(self, position: np.ndarray) -> GraspVerdict | None:
+        """The hand and fingers' collision pre-test (``grasp_pretest``) at a grasp at ``position``
+        against the bins and the posed obstacles and objects, kept per position until the scene
+        changes (a base search asks it about one placement from many bases)."""
+        if self._pretest is None:
+            return None
+        key = tuple(position.tolist())
+        verdict = self._verdicts.get(key)
+        if verdict is None:
+            if len(self._verdicts) >= VERDICT_CACHE_LIMIT:
+                self._verdicts.clear()
+            verdict = self._verdicts[key] = self._pretest.verdict(position, *self._boxes, self._kinematics)
+        return verdict
+
     def arm_collides(self) -> bool:
         """True if the arm, as posed now, touches a bin, an obstacle, a placed object or itself."""
         return self.contacts.touches(self.scene_bodies)
@@ -350,6 +388,16 @@ def bin_parts(centre_x: float) -> list[pw.BoxPart]:
     return pw.shelf_bin_parts(
         centre_x, BIN_HALF_WIDTH + WALL_MARGIN, BIN_DEPTH, WALL_THICKNESS, FLOOR_HEIGHT, COVER_CLEARANCE
     )
+
+
+def scene_boxes(obstacles: tuple[Placement, ...], state: State, crowding: Crowding) -> tuple[np.ndarray, np.ndarray]:
+    """Low and high corners (b, 3) of the bins' parts, the obstacles and the placed objects, as the
+    pre-test takes them (``grasp_pretest.shrunk_boxes``)."""
+    parts = [part for cx in BIN_CENTRES_X for part in bin_parts(cx)]
+    for centres, size in ((obstacles, crowding.obstacle_size), (state, crowding.object_size)):
+        half = (size / 2, size / 2, BODY_HEIGHT / 2)
+        parts += [(half, (x, y, FLOOR_HEIGHT + BODY_HEIGHT / 2)) for x, y in centres]
+    return shrunk_boxes(np.array([h for h, _ in parts]), np.array([c for _, c in parts]))
 
 
 def table_cells() -> set[Cell]:

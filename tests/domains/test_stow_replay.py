@@ -1,5 +1,6 @@
 """Uniform stow searches replayed against a recording: the speed-ups of the arm check
-(tasks/side_grasp.py, tasks/pybullet_world.py, tasks/stow.py) leave every search as it was.
+(tasks/side_grasp.py, tasks/pybullet_world.py, tasks/stow.py, tasks/grasp_pretest.py) leave every
+search as it was.
 
 The fixture (fixtures/stow_replay.json) holds 20 uniform searches on instances 9,000,000 on,
 recorded with the code of commit 71cb378, before those speed-ups, under the planner and budget
@@ -25,6 +26,7 @@ tolerance back to the exact test, so it decides as the old code on any machine.
 from __future__ import annotations
 
 import argparse
+import collections
 import hashlib
 import json
 from pathlib import Path
@@ -35,8 +37,8 @@ import pytest
 
 from gandi.plan.samplers import domain_uniform_sampler
 from gandi.plan.search import Budget, PlannerSettings, SearchResult
+from gandi_tasks import grasp_pretest, side_grasp
 from gandi_tasks import pybullet_world as pw
-from gandi_tasks import side_grasp
 from gandi_tasks import stow as st
 from gandi_tasks.quiet_pybullet import pybullet
 
@@ -239,6 +241,106 @@ def test_the_plain_float_acceptance_decides_as_accept_joints(world):
         assert fast == (exact is not None)
         decisions.append(fast)
     assert 100 < sum(decisions) < 500
+
+
+def pretest_spheres(world: st.StowWorld) -> tuple[np.ndarray, np.ndarray]:
+    """The pre-test's sphere centres in the grasp link's frame (s, 3) and their radii (s,)."""
+    pretest = world._pretest
+    assert pretest is not None
+    turn = grasp_pretest.rotation(side_grasp.GRASP_ORIENTATION_TUPLES[0])
+    return pretest.centres[0] @ turn, pretest.radii
+
+
+def test_pretest_spheres_lie_inside_the_hand_and_fingers(world):
+    """pybullet finds each sphere at least its diameter deep in the hand or a finger (it would
+    need to move that far out): the sphere lies inside their collision shapes."""
+    client, robot = world.client, world.robot
+    pw.pose_arm(client, robot, pw.PANDA_HOME)
+    position, quaternion = pw.get_link_pose(client, robot, pw.PANDA_GRASP_LINK)
+    turn = grasp_pretest.rotation(quaternion)
+    centres, radii = pretest_spheres(world)
+    assert len(radii) > 50
+    for centre, radius in zip(centres @ turn.T + position, radii):
+        shape = pybullet.createCollisionShape(pybullet.GEOM_SPHERE, radius=float(radius), physicsClientId=client)
+        points = pybullet.getClosestPoints(
+            robot, -1, 0.0, collisionShapeB=shape, collisionShapePositionB=centre.tolist(), physicsClientId=client
+        )
+        pybullet.removeCollisionShape(shape, physicsClientId=client)
+        depth = -min(p[8] for p in points if p[3] in st.PRETEST_LINKS)
+        assert depth >= 2 * radius - 1e-4
+
+
+def test_pretest_claims_only_collisions_pybullet_finds(world):
+    """Along the analytic solutions of many grasps in a crowded scene: a candidate the verdict
+    says surely collides without posing it does collide and is accepted where its panda_py
+    errors decide it, and in a doomed orientation every accepted candidate collides."""
+    instance = st.Stow().instance(9_000_003)
+    world.pose_scene(instance.obstacles, ((0.0, 0.1), (0.45, 0.2), (-0.55, 0.05)))
+    client, robot, tolerances = world.client, world.robot, (side_grasp.POSITION_TOLERANCE, side_grasp.ANGLE_TOLERANCE)
+    claims = collections.Counter()
+    for x, y, bx, by in grasp_candidates(world, 150, np.random.default_rng(9)):
+        world.set_base(bx, by)
+        position = side_grasp.grasp_position(x, y)
+        seeds = st.table_seeds(world, x - bx, y - by)
+        verdict = world.grasp_verdict(position)
+        assert verdict is not None
+        targets = side_grasp.grasp_targets(client, robot, position, [o for _, o in seeds])
+        for stage in (
+            side_grasp.own_branch_candidates(seeds, targets),
+            side_grasp.other_branch_candidates(seeds, targets, side_grasp.ANALYTIC_Q7_OFFSETS),
+        ):
+            for q, o in zip(*stage):
+                grasp = side_grasp.GRASP_ORIENTATION_TUPLES[o]
+                estimate = verdict.unposed_errors(q, o, grasp_pretest.grasp_target(targets[o]))
+                accepted = pw.joints_accepted(client, robot, q, tuple(position.tolist()), grasp, *tolerances)
+                hit = world.arm_collides()
+                if estimate is not None:
+                    decided = grasp_pretest.unposed_acceptance(estimate, *tolerances)
+                    assert hit and decided in (None, accepted)
+                    claims["unposed"] += 1
+                if o in verdict.doomed and accepted:
+                    assert hit
+                    claims["doomed"] += 1
+                claims["hit" if hit else "free"] += 1
+    assert claims["unposed"] > 300 and claims["doomed"] > 50 and claims["free"] > 50, claims
+
+
+def test_panda_py_kinematics_give_pybullets_grasp_errors(world):
+    """At random joints, panda_py's grasp frame (``GraspKinematics``) is pybullet's within
+    FK_MISMATCH; against targets near the angle tolerance (where the angle is well conditioned),
+    ``GraspKinematics.errors`` are ``link_pose_error``'s within FK_MISMATCH."""
+    kinematics = world._kinematics
+    assert kinematics is not None
+    client, robot = world.client, world.robot
+    world.set_base(0.2, -0.7)
+    rng = np.random.default_rng(10)
+    inverse = pw.inverse_base_link_pose(client, robot)
+    for q in rng.uniform(pw.PANDA_LOWER, pw.PANDA_UPPER, (200, 7)):
+        assert max(kinematics.errors(q, grasp_pretest.pybullet_grasp(client, robot, q))) <= grasp_pretest.FK_MISMATCH
+        position, quaternion = pw.get_link_pose(client, robot, pw.PANDA_GRASP_LINK)
+        goal = tuple((position + rng.normal(scale=0.003, size=3)).tolist())
+        turn = pybullet.getQuaternionFromAxisAngle(rng.normal(size=3), rng.uniform(0.05, 0.15))
+        grasp = pybullet.multiplyTransforms((0, 0, 0), quaternion.tolist(), (0, 0, 0), turn)[1]
+        target = grasp_pretest.grasp_target(pw.analytic_ik_target(client, robot, goal, grasp, inverse))
+        errors = pw.link_pose_error(client, robot, pw.PANDA_GRASP_LINK, goal, grasp)
+        assert np.allclose(kinematics.errors(q, target), errors, rtol=0, atol=grasp_pretest.FK_MISMATCH)
+
+
+def test_an_unsound_pretest_does_not_replay():
+    """The replay can fail: with the pre-test's spheres swollen 2 cm past the slack, the first
+    recorded search draws other outcomes."""
+    fixture = json.loads(FIXTURE.read_text())
+    domain = st.Stow(**fixture["domain"])
+    old = fixture["searches"][0]
+    instance = domain.instance(old["seed"])
+    world = st.stow_world(domain.crowding)
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(grasp_pretest, "PRETEST_SLACK", -0.02)
+        world._verdicts.clear()
+        new = run_searches(planner_settings(fixture["planner"]), domain, [instance])[0]
+    world._verdicts.clear()
+    assert new["obstacles"] == old["obstacles"]
+    assert new["outcomes"] != old["outcomes"]
 
 
 def fixture_text(fixture: dict[str, Any]) -> str:
