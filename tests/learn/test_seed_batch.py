@@ -14,7 +14,7 @@ from gandi.learn.callbacks import ModelCheckpoint
 from gandi.learn.gan import GANModule
 from gandi.learn.options import ArchSettings, OptimSettings
 from gandi.learn.seed_batch import NotInStep, SeedBatchedGAN, StackedNet, batchable, fit_seed_batch
-from gandi.learn.trainer import ShuffledBatches, Trainer, seed_everything
+from gandi.learn.trainer import Callback, ShuffledBatches, Trainer, seed_everything
 from gandi.learn.weighted_gan import WeightedGANModule
 from gandi.run.job import run
 
@@ -54,6 +54,9 @@ def test_a_stacked_net_computes_each_seeds_net(case):
     x, c = torch.randn(3, 10, 2), _data(case, 30)[1].reshape(3, 10, *CASES[case][1])
     expected = torch.stack([net(x[i], c[i]) for i, net in enumerate(nets)])
     assert torch.allclose(stacked(x, c), expected, atol=1e-6)
+    # some of the copies: a slice of consecutive ones, or their indices
+    assert torch.allclose(stacked(x[1:], c[1:], slice(1, 3)), expected[1:], atol=1e-6)
+    assert torch.allclose(stacked(x[::2], c[::2], torch.tensor([0, 2])), expected[::2], atol=1e-6)
 
 
 @pytest.mark.parametrize("case, optim", [("dense_no_context", STABLE), ("dense", PAPER), ("conv", STABLE)])
@@ -101,6 +104,119 @@ def test_a_batch_resumes_from_each_seeds_last_pt_as_a_single_run_would(tmp_path,
         straight = _gan(case, seed)
         Trainer(max_epochs=6, seed=seed).fit(straight, ShuffledBatches(data, 32))
         _assert_same_weights(straight, module)
+
+
+RAGGED = {0: 37, 1: 50, 2: 64}  # each seed its own episodes: 3, 4 and 4 batches of 16, the last of 5, 2 and 16 rows
+
+
+def _ragged(case: str) -> dict[int, ShuffledBatches]:
+    return {s: ShuffledBatches(_data(case, n), 16) for s, n in RAGGED.items()}
+
+
+def _assert_close_weights(a: torch.nn.Module, b: torch.nn.Module, margin: float = 1e-4) -> None:
+    """Equal up to float rounding, on any machine's kernels: a margin relative to the weights' scale
+    (a step taken or missed moves a weight by about the learning rate, 1e-3)."""
+    for (name, x), y in zip(a.state_dict().items(), b.state_dict().values()):
+        if x.is_floating_point():
+            scale = max(1.0, float(x.abs().max()))
+            assert torch.allclose(x, y, atol=margin * scale, rtol=0), f"{name}: max diff {(x - y).abs().max():.3g}"
+
+
+@pytest.mark.parametrize(
+    "case, optim, budget",
+    [
+        ("dense", PAPER, {"max_epochs": 4}),
+        ("dense_no_context", STABLE, {"max_epochs": 4}),  # the EMA: each seed's warm-up at its own count
+        ("conv", STABLE, {"max_epochs": None, "max_steps": 10}),  # each seed stops at its own 10th step
+    ],
+)
+def test_seeds_with_different_rows_train_as_their_own_runs(case, optim, budget):
+    alone = {}
+    for seed, source in _ragged(case).items():
+        trainer = Trainer(seed=seed, **budget)
+        alone[seed] = (_gan(case, seed, optim), trainer)
+        trainer.fit(alone[seed][0], source)
+    batched = [_gan(case, s, optim) for s in SEEDS]
+    trainers = [Trainer(seed=s, **budget) for s in SEEDS]
+    results = fit_seed_batch(trainers, batched, list(_ragged(case).values()), [NO_FILE] * 3)
+    for seed, module, trainer, result in zip(SEEDS, batched, trainers, results):
+        single_module, single = alone[seed]
+        assert (trainer.epoch, trainer.global_step) == (single.epoch, single.global_step)
+        assert (result.epochs, result.steps) == (single.epoch, single.global_step)
+        assert int(module.ema_updates) == int(single_module.ema_updates)
+        _assert_close_weights(single_module, module)
+    assert [t.global_step for t in trainers] == ([12, 16, 16] if budget["max_epochs"] else [10, 10, 10])
+
+
+def test_a_seed_with_no_batch_at_a_step_keeps_its_weights_adam_and_ema():
+    members = [_gan("dense", s) for s in SEEDS]
+    trainers = [Trainer(max_epochs=1, seed=s) for s in SEEDS]
+    for t, m in zip(trainers, members):
+        t.start(m)
+    batch = SeedBatchedGAN(members, [t.optimizers for t in trainers])
+    real, context = _data("dense", 16)
+    batch.training_step([(real, context)] * 3)
+
+    def seed1() -> list[torch.Tensor]:
+        nets = (batch.discriminator, batch.generator, batch.ema)
+        state = [p[1].clone() for net in nets if net is not None for p in net.stacked]
+        for adam in batch.adam.values():
+            state += [t.clone() for t in (*adam.steps[1], *adam.moments[1][0], *adam.moments[1][1])]
+        return state
+
+    before, noise = seed1(), members[1].noise.get_state()
+    out = batch.training_step([(real, context), None, (real[:5], context[:5])])
+    assert all(torch.equal(a, b) for a, b in zip(before, seed1()))
+    assert torch.equal(members[1].noise.get_state(), noise)  # it drew no noise
+    assert batch.ema_updates == [2, 1, 2] and all(adam.counts == [2, 1, 2] for adam in batch.adam.values())
+    assert float(out["loss_d"][1]) == 0.0 and float(out["loss_d"][2]) > 0
+
+
+def test_ragged_seeds_checkpoint_and_resume_as_single_runs(tmp_path):
+    def trainer(seed: int, max_epochs: int, root: Path) -> Trainer:
+        return Trainer(max_epochs=max_epochs, seed=seed, callbacks=[ModelCheckpoint(root / f"seed{seed}")])
+
+    root, sources = tmp_path / "batch", _ragged("dense")
+    last = [root / f"seed{s}" / "last.pt" for s in SEEDS]
+    # 2 epochs: seeds 0 and 1 batched, seed 2 alone; then all three batched on to 4 from their last.pt
+    fit_seed_batch(
+        [trainer(s, 2, root) for s in (0, 1)], [_gan("dense", s) for s in (0, 1)], [sources[0], sources[1]], last
+    )
+    trainer(2, 2, root).fit(_gan("dense", 2), sources[2])
+    resumed = [_gan("dense", s) for s in SEEDS]
+    fit_seed_batch([trainer(s, 4, root) for s in SEEDS], resumed, list(sources.values()), last)
+    for seed, module in zip(SEEDS, resumed):
+        straight = _gan("dense", seed)
+        trainer(seed, 4, tmp_path / "alone").fit(straight, sources[seed])
+        _assert_close_weights(straight, module)
+        alone = sorted(p.name for p in (tmp_path / "alone" / f"seed{seed}").iterdir())
+        assert sorted(p.name for p in last[seed].parent.iterdir()) == alone
+    # a single-seed run goes on from a batched seed's last.pt as from its own
+    single = _gan("dense", 1)
+    Trainer(max_epochs=6, seed=1).fit(single, sources[1], resume_from=last[1])
+    straight = _gan("dense", 1)
+    Trainer(max_epochs=6, seed=1).fit(straight, sources[1])
+    _assert_close_weights(straight, single)
+
+
+class _StopAt(Callback):
+    def __init__(self, epoch: int):
+        self.epoch = epoch
+
+    def on_epoch_end(self, trainer, module, metrics) -> None:
+        trainer.should_stop = trainer.should_stop or trainer.epoch >= self.epoch
+
+
+def test_a_seed_stopped_by_its_callbacks_stops_and_the_others_go_on():
+    stops = {0: 4, 1: 2, 2: 4}
+    batched = [_gan("dense", s) for s in SEEDS]
+    trainers = [Trainer(max_epochs=4, seed=s, callbacks=[_StopAt(stops[s])]) for s in SEEDS]
+    fit_seed_batch(trainers, batched, list(_ragged("dense").values()), [NO_FILE] * 3)
+    assert [t.epoch for t in trainers] == [4, 2, 4]
+    for seed, module in zip(SEEDS, batched):
+        alone = _gan("dense", seed)
+        Trainer(max_epochs=4, seed=seed, callbacks=[_StopAt(stops[seed])]).fit(alone, _ragged("dense")[seed])
+        _assert_close_weights(alone, module)
 
 
 def test_seeds_at_different_epochs_are_not_batched(tmp_path):
