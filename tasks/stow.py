@@ -160,6 +160,12 @@ GREEDY_BASE_OFFSETS = ((0.0, 0.60), (0.0, 0.70), (-0.15, 0.65), (0.15, 0.65))  #
 MAX_INSTANCE_DRAWS = 100
 CONTEXTS = ("omega", "state")  # what learned samplers condition on (see the module docstring)
 PLACEMENT_SAMPLERS = ("bins", "box")  # where the uniform sampler draws placements (UniformStowSampler)
+# how an action gives the base: absolute (x, y) (the paper's), or relative to the placement as
+# (distance, bearing): base = placement + distance (cos bearing, sin bearing)
+BASE_FRAMES = ("absolute", "relative")
+# the relative frame's box: the arm reaches the seed table's offsets, and the base stands in front (-y) of the bins
+RELATIVE_LOW = np.array([-BASE_HIGH[1], -np.pi])
+RELATIVE_HIGH = np.array([1.15, 0.0])
 OBSTACLE_KIND, OBJECT_KIND = -1.0, 1.0  # a state context's third column; empty object rows hold 0
 
 Placement = tuple[float, float]
@@ -555,6 +561,35 @@ def peek_uniform(rng: np.random.Generator, low: np.ndarray, high: np.ndarray, n:
     return draws
 
 
+def absolute_bases(actions: np.ndarray) -> np.ndarray:
+    """Relative-frame actions (x, y, distance, bearing) as the paper's (x, y, base x, base y)."""
+    actions = np.asarray(actions, float).reshape(-1, 4)
+    distance, bearing = actions[:, 2], actions[:, 3]
+    bases = actions[:, :2] + np.stack([distance * np.cos(bearing), distance * np.sin(bearing)], axis=1)
+    return np.concatenate([actions[:, :2], bases], axis=1)
+
+
+def relative_bases(actions: np.ndarray) -> np.ndarray:
+    """The inverse of ``absolute_bases``."""
+    actions = np.asarray(actions, float).reshape(-1, 4)
+    offset = actions[:, 2:] - actions[:, :2]
+    polar = np.stack([np.hypot(offset[:, 0], offset[:, 1]), np.arctan2(offset[:, 1], offset[:, 0])], axis=1)
+    return np.concatenate([actions[:, :2], polar], axis=1)
+
+
+@dataclass
+class RelativeUniformStowSampler:
+    """The uninformed sampler of the relative frame: a placement as the paper's sampler draws it,
+    and a base uniform over the relative box (distance, bearing from the placement); no search."""
+
+    placements: str = "bins"
+    crowding: Crowding = PAPER_CROWDING
+
+    def sample(self, context: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
+        xy = uniform_placements(rng, k, self.placements, self.crowding.object_size)
+        return np.concatenate([xy, rng.uniform(RELATIVE_LOW, RELATIVE_HIGH, (k, 2))], axis=1)
+
+
 def uniform_placements(rng: np.random.Generator, k: int, where: str = "bins", size: float = OBJECT_SIZE) -> np.ndarray:
     """(k, 2) uniform object placements: ``bins`` (the paper's) uniformly over the bins' usable
     area (a bin drawn uniformly, the bins being equal, then a footprint of side ``size`` inside it), or ``box``
@@ -698,13 +733,28 @@ class Stow(ShelfDomain):
         crowding: Crowding = PAPER_CROWDING,
         ik: str = DEFAULT_IK,
         base_proposal: str = "uniform",
+        base_frame: str = "absolute",
     ):
         """``context`` is one of CONTEXTS, ``uniform_placements`` one of PLACEMENT_SAMPLERS (the
         uniform sampler's), ``crowding`` the obstacles and objects, ``ik`` one of IK_METHODS
         (how the arm checks solve IK), ``base_proposal`` one of BASE_PROPOSALS (how a learned
         sampler's base search proposes bases; the uniform sampler's are uniform either way); a
-        ValueError's message starts with the argument's name."""
+        ValueError's message starts with the argument's name. ``base_frame`` (one of BASE_FRAMES)
+        is how an action gives the base: in the relative frame, actions, learned samplers and
+        the uniform sampler (``RelativeUniformStowSampler``) are (x, y, distance, bearing), and
+        the checks map them to the absolute base first."""
         check_ik_method(ik)
+        if base_frame not in BASE_FRAMES:
+            raise ValueError(f"base_frame: must be one of {list(BASE_FRAMES)} (got {base_frame!r})")
+        if base_frame == "relative" and base_proposal != "uniform":
+            raise ValueError(
+                "base_proposal: orders the paper's base search, which the relative frame has none of "
+                f"(got {base_proposal!r})"
+            )
+        self.base_frame = base_frame
+        if base_frame == "relative":
+            self.action_low = np.concatenate([REGION_LOW, RELATIVE_LOW])
+            self.action_high = np.concatenate([REGION_HIGH, RELATIVE_HIGH])
         self.ik = ik
         if base_proposal not in BASE_PROPOSALS:
             raise ValueError(f"base_proposal: must be one of {list(BASE_PROPOSALS)} (got {base_proposal!r})")
@@ -736,8 +786,19 @@ class Stow(ShelfDomain):
     def is_goal(self, instance: StowInstance, state: State) -> bool:
         return len(state) == self.crowding.n_objects
 
-    def step_many(self, instance: StowInstance, state: State, actions: np.ndarray) -> list[Transition]:
+    def absolute(self, actions: np.ndarray) -> np.ndarray:
+        """``actions`` (n, 4) with the absolute base the checks take."""
         actions = np.asarray(actions, float).reshape(-1, 4)
+        return absolute_bases(actions) if self.base_frame == "relative" else actions
+
+    def cheap_refusals(self, instance: StowInstance, state: State, actions: np.ndarray) -> np.ndarray:
+        obstacles = np.array(instance.obstacles, float).reshape(-1, 2)
+        placed = np.array(state, float).reshape(-1, 2)
+        reasons = numpy_rejection(self.absolute(actions), obstacles, placed, self.crowding)
+        return np.array([reason is not None for reason in reasons], dtype=bool)
+
+    def step_many(self, instance: StowInstance, state: State, actions: np.ndarray) -> list[Transition]:
+        actions = self.absolute(actions)
         if len(state) >= self.crowding.n_objects:
             raise ValueError(f"state already holds all {self.crowding.n_objects} objects; no action applies")
         obstacles = np.array(instance.obstacles, float).reshape(-1, 2)
@@ -775,5 +836,7 @@ class Stow(ShelfDomain):
         """``greedy_stow`` from ``state``: a full state, or None (which does not prove a dead end)."""
         return greedy_stow(instance.obstacles, tuple(state), self.crowding, self.ik)
 
-    def uniform_sampler(self) -> UniformStowSampler:
+    def uniform_sampler(self) -> UniformStowSampler | RelativeUniformStowSampler:
+        if self.base_frame == "relative":
+            return RelativeUniformStowSampler(self.uniform_placements, self.crowding)
         return UniformStowSampler(self.uniform_placements, self.crowding, ik=self.ik)

@@ -214,6 +214,11 @@ class StowSchema(PlanningDomainSchema):
     ik: str = field(default="analytic", metadata=IK)
     # how sir's staged base search proposes bases: uniform, or ranked by a model of the base tries
     base_proposal: str = field(default="uniform", metadata=BASE_PROPOSAL)
+    # how an action gives the base: absolute (x, y), the paper's, or relative to the placement (distance, bearing)
+    base_frame: str = field(
+        default="absolute",
+        metadata=metadata(Role.SEARCH, Added("2026-12-24", "absolute", frozenset(Identity) - {Identity.RUN})),
+    )
 
 
 @dataclass

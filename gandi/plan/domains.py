@@ -49,7 +49,8 @@ def _stow(domain_cfg: Mapping[str, Any]) -> PlanningDomain:
             raise ConfigError(f"domain.{key}: must be {'an integer' if kind is int else 'a number'} (got {value!r})")
     try:
         return Stow(
-            crowding=Crowding(**crowding), **_given(domain_cfg, "context", "uniform_placements", "ik", "base_proposal")
+            crowding=Crowding(**crowding),
+            **_given(domain_cfg, "context", "uniform_placements", "ik", "base_proposal", "base_frame"),
         )
     except ValueError as e:  # the messages start with the bad argument's name, which is its key here
         raise ConfigError(f"domain.{e}") from e
