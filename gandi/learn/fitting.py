@@ -100,8 +100,8 @@ def train_sampler(
 
 
 def fit_prepared(jobs: Sequence[TrainingJob]) -> list[TrainedSampler]:
-    """Each job's trained sampler. Plain GANs of one architecture and budget (the seeds of
-    ``train.seeds``) train as one batch (``gandi.learn.seed_batch``); the others one after another."""
+    """Each job's trained sampler. Plain GANs of one architecture (the seeds of ``train.seeds``,
+    each with its own rows) train as one batch (``gandi.learn.seed_batch``); the others one after another."""
     results: list[FitResult] | None = None
     if batchable([j.module for j in jobs]):
         log.info("training seeds %s as one batch", ", ".join(str(j.trainer.seed) for j in jobs))

@@ -140,7 +140,6 @@ def test_a_sweep_of_seed_batches_reports_every_seed(tmp_path, capsys, monkeypatc
         "model=uniform,gan",
         "train.episodes=2",
         "train.seeds=[0,1]",
-        "collect.shared_across_seeds=true",  # one dataset for both: seeds with their own episodes train one at a time
         *TINY,
         cwd=ROOT,
     )
