@@ -13,6 +13,9 @@ check and the report read this table; a new sampler is an entry here plus a ``co
 ``GeneratorSampler.from_checkpoint`` loads. ``RatioFit`` (``sir``) has no generator: it writes
 one ``checkpoint`` instead, and with no epochs, evaluation plans with that checkpoint and
 selects none.
+
+An entry's ``families`` are the other generators of its targets (``model.family``: ``replay``,
+``flow``); ``model_spec(name, options)`` returns the entry as the options' family changes it.
 """
 
 from __future__ import annotations
