@@ -278,7 +278,12 @@ def variant_keys(jobs: Sequence[FinishedJob]) -> list[str]:
     return sorted({k for j in jobs for k in j.overrides if is_sampler_option(k)})
 
 
+NAMED_BY_THE_LABEL = frozenset({"model.family"})  # sampler_label names it (gandi-replay)
+
+
 def is_sampler_option(key: str) -> bool:
+    if key in NAMED_BY_THE_LABEL:
+        return False
     if key.startswith("model."):
         return True
     declared = declaration_of(key) if key.startswith("domain.") else None

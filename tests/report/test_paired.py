@@ -214,6 +214,7 @@ def test_a_samplers_variants_are_its_model_keys_and_the_domains_keys_of_the_samp
     assert is_sampler_option("model.feasibility") and is_sampler_option("domain.base_proposal")
     assert not is_sampler_option("domain.budget.max_samples") and not is_sampler_option("domain.n_objects")
     assert not is_sampler_option("train.episodes") and not is_sampler_option("domain.no_such_key")
+    assert not is_sampler_option("model.family")  # the sampler's label names it
 
 
 def test_a_sampler_is_named_by_its_model_family_and_context():
