@@ -472,7 +472,7 @@ class BinPacking(ShelfDomain):
     def cheap_refusals(self, instance: BinPackingInstance, state: State, actions: np.ndarray) -> np.ndarray:
         placed = np.array(state, float).reshape(-1, 2)
         reasons = numpy_rejection(np.asarray(actions, float).reshape(-1, 2), placed, instance.size, self.geometry)
-        return np.array([reason is not None for reason in reasons], dtype=bool)
+        return side_grasp.refused(reasons)
 
     def complete(self, instance: BinPackingInstance, state: State) -> State | None:
         """A full state reached from ``state`` by greedy packing on a 1 cm grid, trying each of

@@ -519,7 +519,7 @@ class Reconfiguration(ShelfDomain):
     def cheap_refusals(self, instance: ReconfigurationInstance, state: State, actions: np.ndarray) -> np.ndarray:
         actions = np.asarray(actions, float).reshape(-1, 3)
         reasons = numpy_rejection(as_state(state), instance.target, self._choices(actions[:, 0]), actions[:, 1:])
-        return np.array([reason is not None for reason in reasons], dtype=bool)
+        return side_grasp.refused(reasons)
 
     def _choices(self, column: np.ndarray) -> np.ndarray:
         choices = column.astype(int)

@@ -123,6 +123,11 @@ def first_failures(n: int, checks: Sequence[tuple[str, np.ndarray]]) -> list[str
     return reasons
 
 
+def refused(reasons: Sequence[str | None]) -> np.ndarray:
+    """Which of ``first_failures``' candidates failed a check, as booleans (``cheap_refusals``)."""
+    return np.array([reason is not None for reason in reasons], dtype=bool)
+
+
 def first_collision_free(
     seeds: Iterable[Seed],
     solve: Callable[[np.ndarray, int], np.ndarray | None],

@@ -795,7 +795,7 @@ class Stow(ShelfDomain):
         obstacles = np.array(instance.obstacles, float).reshape(-1, 2)
         placed = np.array(state, float).reshape(-1, 2)
         reasons = numpy_rejection(self.absolute(actions), obstacles, placed, self.crowding)
-        return np.array([reason is not None for reason in reasons], dtype=bool)
+        return side_grasp.refused(reasons)
 
     def step_many(self, instance: StowInstance, state: State, actions: np.ndarray) -> list[Transition]:
         actions = self.absolute(actions)

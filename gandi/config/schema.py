@@ -108,9 +108,6 @@ class DiagnoseSchema:
 # ---- models: the name, plus the keys of the models that have them -------------------------
 
 
-PREFILTER_ADDED = Added("2026-12-24", False, SAMPLER_FINGERPRINTS)
-
-
 @dataclass
 class ModelSchema:
     """The keys every model has: its name, and the planning-time prefilter (``gandi.plan.search.prefiltered``)."""
@@ -118,7 +115,7 @@ class ModelSchema:
     name: str = MISSING
     # redraw the actions the domain's cheap checks refuse before the arm check, in selection and
     # evaluation (uniform's paired searches too), at most prefilter_draws per returned action
-    prefilter: bool = declared(False, added=PREFILTER_ADDED)
+    prefilter: bool = declared(False, added=Added("2026-12-24", False, SAMPLER_FINGERPRINTS))
     prefilter_draws: int = declared(8, added=Added("2026-12-24", 8, SAMPLER_FINGERPRINTS), range=at_least(2))
 
 

@@ -120,11 +120,8 @@ PREFILTER_KEYS = ("prefilter", "prefilter_draws")  # every model's (gandi.config
 
 
 def prefilter_draws(model: DictConfig) -> int | None:
-    """``model.prefilter_draws`` where ``model.prefilter`` is on, else None."""
-    prefilter = OmegaConf.select(model, "prefilter", default=False)
-    if not isinstance(prefilter, bool):
-        raise ConfigError(f"model.prefilter: must be true or false (got {prefilter!r})")
-    return int(OmegaConf.select(model, "prefilter_draws", default=8)) if prefilter else None
+    """``model.prefilter_draws`` where ``model.prefilter`` is on, else None (the schema types both)."""
+    return int(model.prefilter_draws) if OmegaConf.select(model, "prefilter", default=False) else None
 
 
 def learn_settings(cfg: DictConfig) -> LearnSettings:

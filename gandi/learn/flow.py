@@ -18,7 +18,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import torch
@@ -249,6 +249,11 @@ class FlowSampler:
         unit = self.flow.log_prob(x, self._contexts(contexts)).cpu().numpy().astype(float)
         inside = np.all(np.abs(u) <= 1.0, axis=1)
         return np.where(inside, unit - self._log_half_widths, -np.inf)
+
+
+def flow_sampler(module: TrainModule, scaler: ActionScaler, context_scaler: ContextScaler, device: str) -> FlowSampler:
+    """A trained ``FlowModule`` as the sampler it plans as (``TrainModuleFit.as_sampler``)."""
+    return cast(FlowModule, module).planning_sampler(scaler, context_scaler, device)
 
 
 def flow_module(settings: LearnSettings, action_dim: int, context_shape: tuple[int, ...]) -> FlowModule:

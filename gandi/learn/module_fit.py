@@ -23,8 +23,7 @@ from gandi.learn.callbacks import (
     WeightHistograms,
 )
 from gandi.learn.feasibility import fit_draws
-from gandi.learn.flow import FlowModule
-from gandi.learn.generator import ActionGenerator, GeneratorSampler
+from gandi.learn.generator import GeneratorSampler
 from gandi.learn.settings import LearnSettings
 from gandi.learn.trainer import (
     Callback,
@@ -37,10 +36,13 @@ from gandi.learn.trainer import (
 )
 from gandi.learn.training_job import Targets, TrainedSampler, TrainingJob
 from gandi.learn.weighted_draws import save_feasibility
+from gandi.plan.data import ActionScaler, ContextScaler
 
 # (settings, action dim, context shape) -> the module to train, its initial weights drawn from
 # torch's global generator, which training seeds just before
 ModuleBuilder = Callable[[LearnSettings, int, tuple[int, ...]], TrainModule]
+# (trained module, action box, context scaler, device) -> the sampler it plans as
+SamplerMaker = Callable[[TrainModule, ActionScaler, ContextScaler, str], Any]
 HELD_OUT_NLL = "val/heldout_nll"
 
 
@@ -59,6 +61,11 @@ def held_out_split(
         held = torch.zeros_like(held)
         held[torch.randperm(len(held), generator=torch.Generator().manual_seed(seed))[: int(share * len(held))]] = True
     return tuple(t[~held] for t in rows), tuple(t[held] for t in rows)
+
+
+def generator_sampler(module: TrainModule, scaler: ActionScaler, context_scaler: ContextScaler, device: str) -> Any:
+    """A GAN's or CVAE's: its generator net fed noise (``GeneratorSampler``)."""
+    return GeneratorSampler(cast(GeneratorModule, module).sampling_generator, scaler, context_scaler, device)
 
 
 def health_contexts(contexts: torch.Tensor, count: int = 8) -> torch.Tensor:
@@ -80,6 +87,7 @@ class TrainModuleFit:
     # (the share of the target rows held out for the module's likelihood, the epochs without a
     # better one before training stops, or None); None: no held-out rows (the GANs)
     held_out: Callable[[LearnSettings], tuple[float, int | None]] | None = None
+    as_sampler: SamplerMaker = generator_sampler  # what the trained module plans as
 
     def check_networks(self, settings: LearnSettings, action_dim: int, context_shape: tuple[int, ...]) -> None:
         self.build_module(settings, action_dim, context_shape)
@@ -148,6 +156,7 @@ class TrainModuleFit:
             targets.context_scaler,
             targets.inputs.info,
             targets.inputs.ratio,
+            self.as_sampler,
             val,
             history,
         )
@@ -167,9 +176,5 @@ def finish_training(job: TrainingJob, result: FitResult) -> TrainedSampler:
     if job.held_out_nll is not None:
         job.info["heldout_nll"] = [round(v, 4) for v in job.held_out_nll.values]
         job.info["n_heldout"] = int(len(job.val[0])) if job.val is not None else 0
-    if isinstance(job.module, FlowModule):
-        sampler: ActionGenerator = job.module.planning_sampler(job.request.scaler, job.context_scaler, device)
-    else:
-        module = cast(GeneratorModule, job.module)
-        sampler = GeneratorSampler(module.sampling_generator, job.request.scaler, job.context_scaler, device)
-    return TrainedSampler(cast(Any, sampler), job.info, job.ratio)
+    sampler = job.as_sampler(job.module, job.request.scaler, job.context_scaler, device)
+    return TrainedSampler(sampler, job.info, job.ratio)

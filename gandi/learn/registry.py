@@ -28,7 +28,7 @@ from typing import Any, Protocol
 from gandi.core.errors import ConfigError
 from gandi.core.rng import Streams
 from gandi.learn.cvae import cvae_module
-from gandi.learn.flow import FlowSampler, flow_module
+from gandi.learn.flow import FlowSampler, flow_module, flow_sampler
 from gandi.learn.gan import GANModule
 from gandi.learn.generator import GeneratorSampler, buffered_planning_sampler
 from gandi.learn.module_fit import TrainModuleFit
@@ -100,7 +100,9 @@ class Family:
 
 REPLAY = Family(ReplayFit(), ReplaySampler.from_checkpoint)
 FLOW_FIT = TrainModuleFit(
-    flow_module, held_out=lambda settings: (settings.options.flow_val_fraction, settings.options.flow_patience)
+    flow_module,
+    held_out=lambda settings: (settings.options.flow_val_fraction, settings.options.flow_patience),
+    as_sampler=flow_sampler,
 )
 # the flow learns the targets' density: from the on-target rows for gan, and for gandi from the
 # pool weighted by w_hat, the bootstrap's expectation without its resampling noise

@@ -7,6 +7,7 @@ trainer) or straight into a ``TrainedSampler`` (``sir``: its ratio is the model)
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
@@ -79,6 +80,8 @@ class TrainingJob:
     context_scaler: ContextScaler
     info: dict[str, Any]
     ratio: RatioModule | None
+    # (trained module, action box, context scaler, device) -> the sampler it plans as
+    as_sampler: Callable[[TrainModule, ActionScaler, ContextScaler, str], Sampler]
     val: tuple[torch.Tensor, ...] | None = None  # held-out rows whose likelihood is logged every epoch
     held_out_nll: MetricHistory | None = None  # their negative log-likelihood, epoch by epoch
 
