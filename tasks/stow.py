@@ -163,6 +163,9 @@ PLACEMENT_SAMPLERS = ("bins", "box")  # where the uniform sampler draws placemen
 # how an action gives the base: absolute (x, y) (the paper's), or relative to the placement as
 # (distance, bearing): base = placement + distance (cos bearing, sin bearing)
 BASE_FRAMES = ("absolute", "relative")
+# the relative frame's uniform sampler: uninformed (a placement, a uniform base in the relative box) or the
+# paper's (a placement, then its base search), its actions mapped into the frame
+RELATIVE_UNIFORMS = ("uninformed", "paper")
 # the relative frame's box: the arm reaches the seed table's offsets, and the base stands in front (-y) of the bins
 RELATIVE_LOW = np.array([-BASE_HIGH[1], -np.pi])
 RELATIVE_HIGH = np.array([1.15, 0.0])
@@ -590,6 +593,17 @@ class RelativeUniformStowSampler:
         return np.concatenate([xy, rng.uniform(RELATIVE_LOW, RELATIVE_HIGH, (k, 2))], axis=1)
 
 
+@dataclass
+class PaperUniformInRelativeFrame:
+    """The paper's uniform sampler (a placement, then a base search) with its actions given in
+    the relative frame: the same draws, mapped by ``relative_bases``."""
+
+    paper: UniformStowSampler
+
+    def sample(self, context: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
+        return relative_bases(self.paper.sample(context, k, rng))
+
+
 def uniform_placements(rng: np.random.Generator, k: int, where: str = "bins", size: float = OBJECT_SIZE) -> np.ndarray:
     """(k, 2) uniform object placements: ``bins`` (the paper's) uniformly over the bins' usable
     area (a bin drawn uniformly, the bins being equal, then a footprint of side ``size`` inside it), or ``box``
@@ -734,6 +748,7 @@ class Stow(ShelfDomain):
         ik: str = DEFAULT_IK,
         base_proposal: str = "uniform",
         base_frame: str = "absolute",
+        relative_uniform: str = "uninformed",
     ):
         """``context`` is one of CONTEXTS, ``uniform_placements`` one of PLACEMENT_SAMPLERS (the
         uniform sampler's), ``crowding`` the obstacles and objects, ``ik`` one of IK_METHODS
@@ -742,7 +757,9 @@ class Stow(ShelfDomain):
         ValueError's message starts with the argument's name. ``base_frame`` (one of BASE_FRAMES)
         is how an action gives the base: in the relative frame, actions, learned samplers and
         the uniform sampler (``RelativeUniformStowSampler``) are (x, y, distance, bearing), and
-        the checks map them to the absolute base first."""
+        the checks map them to the absolute base first; ``relative_uniform`` (one of
+        RELATIVE_UNIFORMS) is that frame's uniform sampler, for collection and the paired
+        baseline alike."""
         check_ik_method(ik)
         if base_frame not in BASE_FRAMES:
             raise ValueError(f"base_frame: must be one of {list(BASE_FRAMES)} (got {base_frame!r})")
@@ -751,7 +768,13 @@ class Stow(ShelfDomain):
                 "base_proposal: orders the paper's base search, which the relative frame has none of "
                 f"(got {base_proposal!r})"
             )
-        self.base_frame = base_frame
+        if relative_uniform not in RELATIVE_UNIFORMS:
+            raise ValueError(f"relative_uniform: must be one of {list(RELATIVE_UNIFORMS)} (got {relative_uniform!r})")
+        if relative_uniform != "uninformed" and base_frame != "relative":
+            raise ValueError(
+                f"relative_uniform: chooses the relative frame's uniform sampler, and base_frame is {base_frame!r}"
+            )
+        self.base_frame, self.relative_uniform = base_frame, relative_uniform
         if base_frame == "relative":
             self.action_low = np.concatenate([REGION_LOW, RELATIVE_LOW])
             self.action_high = np.concatenate([REGION_HIGH, RELATIVE_HIGH])
@@ -836,7 +859,10 @@ class Stow(ShelfDomain):
         """``greedy_stow`` from ``state``: a full state, or None (which does not prove a dead end)."""
         return greedy_stow(instance.obstacles, tuple(state), self.crowding, self.ik)
 
-    def uniform_sampler(self) -> UniformStowSampler | RelativeUniformStowSampler:
-        if self.base_frame == "relative":
-            return RelativeUniformStowSampler(self.uniform_placements, self.crowding)
-        return UniformStowSampler(self.uniform_placements, self.crowding, ik=self.ik)
+    def uniform_sampler(self) -> UniformStowSampler | RelativeUniformStowSampler | PaperUniformInRelativeFrame:
+        paper = UniformStowSampler(self.uniform_placements, self.crowding, ik=self.ik)
+        if self.base_frame == "absolute":
+            return paper
+        if self.relative_uniform == "paper":
+            return PaperUniformInRelativeFrame(paper)
+        return RelativeUniformStowSampler(self.uniform_placements, self.crowding)

@@ -26,6 +26,8 @@ base_proposal: uniform   # how sir's base search proposes bases: uniform (the pa
                          #   checks of the uniform search; the uniform sampler compared with keeps uniform bases
 base_frame: absolute     # how an action gives the base: absolute (x, y), the paper's, or relative = (distance,
                          #   bearing) from the placement, for learned and uniform samplers alike (tasks/stow.py)
+relative_uniform: uninformed # the relative frame's uniform sampler, for collection and the paired baseline:
+                         #   uninformed = a uniform base over the frame's box, paper = the paper's base search
 train_epochs: 500        # GAN epochs by default here: the paper's cap
 # Calibrated on uniform-sampler diagnostics only (benchmarks/budget_calibration.py and python -m
 # gandi.diagnose on held-out instances; docs/results/stow.md), before any learned sampler

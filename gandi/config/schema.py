@@ -216,6 +216,11 @@ class StowSchema(PlanningDomainSchema):
         default="absolute",
         metadata=metadata(Role.SEARCH, Added("2026-12-24", "absolute", frozenset(Identity) - {Identity.RUN})),
     )
+    # the relative frame's uniform sampler: uninformed (a uniform base in the frame's box) or paper (its base search)
+    relative_uniform: str = field(
+        default="uninformed",
+        metadata=metadata(Role.SEARCH, Added("2026-12-24", "uninformed", frozenset(Identity) - {Identity.RUN})),
+    )
 
 
 @dataclass

@@ -9,6 +9,7 @@ import pytest
 from gandi_tasks.stow import (
     RELATIVE_HIGH,
     RELATIVE_LOW,
+    PaperUniformInRelativeFrame,
     RelativeUniformStowSampler,
     Stow,
     absolute_bases,
@@ -52,6 +53,24 @@ def test_the_relative_uniform_sampler_draws_in_its_box_and_the_frame_refuses_a_b
         Stow(base_frame="relative", base_proposal="learned")
     with pytest.raises(ValueError, match="^base_frame: must be one of"):
         Stow(base_frame="polar")
+
+
+def test_the_paper_uniform_in_the_relative_frame_draws_the_papers_actions():
+    paper, relative = Stow(), Stow(base_frame="relative", relative_uniform="paper")
+    sampler = relative.uniform_sampler()
+    assert isinstance(sampler, PaperUniformInRelativeFrame)
+    instance = paper.instance(9_100_001)
+    context = paper.context(instance, paper.initial_state(instance))
+    expected = paper.uniform_sampler().sample(context, 8, np.random.default_rng(3))
+    got = sampler.sample(context, 8, np.random.default_rng(3))
+    np.testing.assert_allclose(absolute_bases(got), expected, atol=1e-9)
+    assert [t.reason for t in relative.step_many(instance, (), got)] == [
+        t.reason for t in paper.step_many(instance, (), expected)
+    ]
+    with pytest.raises(ValueError, match="^relative_uniform: chooses the relative frame's"):
+        Stow(relative_uniform="paper")
+    with pytest.raises(ValueError, match="^relative_uniform: must be one of"):
+        Stow(base_frame="relative", relative_uniform="search")
 
 
 def test_gandis_flow_trains_and_plans_in_the_relative_frame(compose_cfg, tmp_path):
