@@ -216,6 +216,8 @@ def sample_data(
             )
         samples = sampler.sample(context, N_SAMPLES, np.random.default_rng(0))
         targets = plotted_actions(instance.on_actions, sampler.scaler.dim, job_domain(job))
+        if layout is not None and layout.drawn is not None:
+            samples, targets = layout.drawn(samples), layout.drawn(targets)
         panels.append(SamplePanel(model, job, samples, targets, sampler.scaler.low, sampler.scaler.high))
     return instance, panels
 

@@ -58,6 +58,9 @@ class SampleLayout:
     # (omega, the report's --n-obj) -> whether to show this episode; the figure shows the first
     # episode it accepts, or the cache's first when it accepts none or is None
     prefer_episode: Callable[[np.ndarray, int], bool] | None = None
+    # the generator's actions as the views draw them (stow's relative frame: with the absolute
+    # base), applied to samples and on-target actions alike; None draws them as generated
+    drawn: Callable[[np.ndarray], np.ndarray] | None = None
 
 
 # ---------------------------------------------------------------- the domains' layouts
@@ -88,9 +91,10 @@ def bin_packing_layout(geometry: BinGeometry) -> SampleLayout:
     )
 
 
-def stow_layout(obstacle_size: float = 0.05) -> SampleLayout:
+def stow_layout(obstacle_size: float = 0.05, base_frame: str = "absolute") -> SampleLayout:
     """Two rows: the object placements over the three bins, the base poses in front of them
-    (obstacles drawn as squares of side ``obstacle_size``)."""
+    (obstacles drawn as squares of side ``obstacle_size``); actions of the relative
+    ``base_frame`` are drawn with their absolute base."""
 
     def obstacles(instance: FigureInstance) -> np.ndarray:
         return stow.context_obstacles(instance.context)  # either context kind starts with the obstacles' (x, y)
@@ -128,7 +132,8 @@ def stow_layout(obstacle_size: float = 0.05) -> SampleLayout:
         note=reach,
         target_label="on-target base poses",
     )
-    return SampleLayout((placements, base_poses), lambda i: f"{len(obstacles(i))} obstacles")
+    drawn = stow.absolute_bases if base_frame == "relative" else None
+    return SampleLayout((placements, base_poses), lambda i: f"{len(obstacles(i))} obstacles", drawn=drawn)
 
 
 def reconfiguration_layout() -> SampleLayout:
@@ -159,7 +164,7 @@ def reconfiguration_layout() -> SampleLayout:
 # domain.name -> the layout of that domain, built from the domain's own values
 LAYOUTS: dict[str, Callable[[Any], SampleLayout]] = {
     "bin_packing": lambda domain: bin_packing_layout(domain.geometry),
-    "stow": lambda domain: stow_layout(domain.crowding.obstacle_size),
+    "stow": lambda domain: stow_layout(domain.crowding.obstacle_size, domain.base_frame),
     "reconfiguration": lambda domain: reconfiguration_layout(),
 }
 

@@ -462,6 +462,14 @@ def test_the_domains_are_laid_out_by_name():
         assert [(v.title, v.columns, v.limits) for v in offered.views] == [
             (v.title, v.columns, v.limits) for v in layout.views
         ], planning.name
+        assert offered.drawn is None, planning.name  # actions are drawn as generated
+
+
+def test_stows_relative_frame_is_drawn_with_its_absolute_base():
+    relative = np.array([[0.1, 0.2, 0.5, -np.pi / 2], [-0.3, 0.1, 0.8, -np.pi]])
+    drawn = LAYOUTS["stow"](Stow(base_frame="relative")).drawn
+    assert drawn is not None
+    np.testing.assert_allclose(drawn(relative), [[0.1, 0.2, 0.1, -0.3], [-0.3, 0.1, -1.1, 0.1]], atol=1e-12)
 
 
 def test_the_bin_packing_layout_draws_the_jobs_bin():
