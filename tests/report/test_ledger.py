@@ -19,10 +19,13 @@ DOCS_RESULTS = Path(__file__).resolve().parents[2] / "docs" / "results"
 HEAD, PARENT = full_commit("HEAD"), full_commit("HEAD~1")
 
 
-def _run_folder(root: Path, seed: int, rule: str | None, commit: str | None, first: int = 8_000_000) -> Path:
-    """A finished sir run of 20 instances from ``first``, 2 planner streams each, kept as
-    ``gandi-report --keep-runs`` keeps it: sir solves every search, uniform every other instance."""
-    folder = root / "outputs" / f"{seed}_bin_packing_sir_seed{seed}"
+def _run_folder(
+    root: Path, seed: int, rule: str | None, commit: str | None, first: int = 8_000_000, model: str = "sir"
+) -> Path:
+    """A finished run of 20 instances from ``first``, 2 planner streams each, kept as
+    ``gandi-report --keep-runs`` keeps it: sir solves every search, another model every third
+    instance, uniform every other instance."""
+    folder = root / "outputs" / f"{seed}_bin_packing_{model}_seed{seed}"
     (folder / ".hydra").mkdir(parents=True)
     rows = [
         {"sampler": sampler, "run_seed": seed, "instance": first + n, "repeat": r, "success": int(solved),
@@ -30,12 +33,12 @@ def _run_folder(root: Path, seed: int, rule: str | None, commit: str | None, fir
          "needed_samples": 9 if solved else None, "needed_checks": 4 if solved else None,
          "stop": "goal" if solved else "max_samples", "order": int(sampler == "uniform") ^ r}
         for n in range(20) for r in range(2)
-        for sampler, solved in (("sir", True), ("uniform", n % 2 == 0))
+        for sampler, solved in ((model, model == "sir" or n % 3 == 0), ("uniform", n % 2 == 0))
     ]  # fmt: skip
     (folder / "trials.csv").write_text(rows_text(rows))
     provenance = {"launched_at": f"2026-12-24T10:0{seed}:00+00:00", "commit": commit, "dirty": False,
                   "cpu": "test", "rule_commit": rule}  # fmt: skip
-    results = {"domain": "bin_packing", "model": "sir", "episodes": 20, "context": "state", "seed": seed,
+    results = {"domain": "bin_packing", "model": model, "episodes": 20, "context": "state", "seed": seed,
                "experience": {"seed_start": seed * 10_000}, "provenance": provenance,
                "budget": {"max_samples": 10}}  # fmt: skip
     (folder / "results.json").write_text(json.dumps(results))
@@ -65,6 +68,7 @@ def test_a_ledger_row_is_made_from_kept_runs_and_checked_again(tmp_path):
     assert [r["unit"] for r in rows] == ["samples", "checks", "seconds", "wall_seconds"]
     samples = rows[0]
     assert (samples["difference"], samples["verdict"], samples["rule_commit"]) == (0.5, "ahead", PARENT)
+    assert (samples["baseline"], samples["baseline_runs"]) == ("uniform", "")
     assert samples["run_commits"] == f"{HEAD} {HEAD}" and samples["pairs"] == 80
     good = _ledger(tmp_path, rows)
     assert ledger_problems(good, tmp_path / "runs") == []
@@ -77,6 +81,27 @@ def test_a_ledger_row_is_made_from_kept_runs_and_checked_again(tmp_path):
     ]
     twice = _ledger(tmp_path, [*rows, rows[0]])
     assert "'sir ahead of uniform in bin packing' (samples): settled twice" in ledger_problems(twice, tmp_path / "runs")
+
+
+def test_a_claim_against_another_samplers_runs_pairs_each_dataset_with_its_own(tmp_path):
+    assert HEAD is not None and PARENT is not None
+    ids = {}
+    for model in ("sir", "gan"):
+        for seed in (0, 1):
+            folder = _run_folder(tmp_path, seed, PARENT, HEAD, model=model)
+            ids[model, seed] = run_id(folder, json.loads((folder / "results.json").read_text()))
+    sir, gan = [ids["sir", s] for s in (0, 1)], [ids["gan", s] for s in (0, 1)]
+    rows = ledger_rows("sir ahead of the gan", tmp_path / "runs", sir, gan)
+    samples = rows[0]
+    # sir solves all 20 instances, the gan 7 of them (every third): a difference of 13/20
+    assert (samples["baseline"], samples["difference"], samples["verdict"]) == ("gan/state", 0.65, "ahead")
+    assert samples["baseline_runs"] == " ".join(gan) and len(samples["run_commits"].split()) == 4
+    assert ledger_problems(_ledger(tmp_path, rows), tmp_path / "runs") == []
+    assert ledger_rows("against uniform", tmp_path / "runs", sir)[0]["difference"] == 0.5
+    with pytest.raises(ReportError, match="no baseline run of its dataset"):
+        ledger_rows("one short", tmp_path / "runs", sir, gan[:1])
+    with pytest.raises(ReportError, match="are of the same dataset"):
+        ledger_rows("twice", tmp_path / "runs", sir, [gan[0], gan[0]])
 
 
 def test_a_rule_after_its_runs_a_run_below_the_final_range_and_mixed_rules_are_refused(tmp_path):
