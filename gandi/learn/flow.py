@@ -9,7 +9,8 @@ Rows at (or rounded onto) the box's faces are moved ``eps`` inside before atanh,
 their log density finite; the density itself is that of the bijection tanh, so it integrates
 to one over the box and every sample lies inside it. Training minimises the (row-weighted)
 mean negative log-likelihood. ``FlowSampler`` plans with the trained flow: base noise from the
-caller's numpy generator, pushed through the inverse transform.
+caller's numpy generator, pushed through the inverse transform (on CPU by
+``gandi.learn.flow_inference``'s numpy copy of it, which costs a fraction of zuko's per call).
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from torch import nn
 from gandi.core.errors import CheckpointError
 from gandi.core.rng import Streams
 from gandi.learn.checkpoint import GENERATOR_FORMAT, load_checkpoint
+from gandi.learn.flow_inference import LeanInverse, UnsupportedFlow
 from gandi.learn.generator import repeated_context
 from gandi.learn.options import FamilySettings, OptimSettings
 from gandi.learn.settings import LearnSettings
@@ -185,6 +187,12 @@ class FlowSampler:
     Base noise comes from ``rng`` (numpy), so a call is reproducible from the caller's generator
     and does not touch torch's random state. Contexts are standardised with the training data's
     ``context_scaler`` before they reach the flow.
+
+    On CPU, ``sample_batch`` runs ``lean``, a numpy copy of the flow's inverse
+    (``gandi.learn.flow_inference``) that snapshots the weights when the sampler is made: a flow
+    trained further afterwards (``FlowModule.planning_sampler`` shares the module's) needs
+    ``snapshot_weights``. Elsewhere, or for a flow the copy does not reproduce, it runs zuko's.
+    ``log_prob`` always runs zuko's.
     """
 
     def __init__(
@@ -204,6 +212,18 @@ class FlowSampler:
         self.source = source  # the checkpoint it was loaded from, where it was
         self.feasibility: Any = None  # the classifier saved beside it, loaded once where a run weighs it
         self._log_half_widths = float(np.log(0.5 * (scaler.high - scaler.low)).sum())
+        self.lean: LeanInverse | None = None
+        self.snapshot_weights()
+
+    def snapshot_weights(self) -> None:
+        """(Re)build ``lean`` from the flow's current weights (None off CPU or for a flow it
+        does not reproduce)."""
+        self.lean = None
+        if self.device.type == "cpu":
+            try:
+                self.lean = LeanInverse.from_flow(self.flow)
+            except UnsupportedFlow:
+                pass
 
     @classmethod
     def from_checkpoint(cls, path: str | Path, device: str = "cpu") -> FlowSampler:
@@ -221,21 +241,26 @@ class FlowSampler:
     def context_shape(self) -> tuple[int, ...]:
         return tuple(self.spec.context_shape)
 
-    def _contexts(self, contexts: np.ndarray) -> torch.Tensor:
+    def _scaled(self, contexts: np.ndarray) -> np.ndarray:
         if self.context_scaler is not None:
             contexts = self.context_scaler.apply(contexts)
-        return torch.as_tensor(np.ascontiguousarray(contexts, dtype=np.float32), device=self.device)
+        return np.ascontiguousarray(contexts, dtype=np.float32)
+
+    def _contexts(self, contexts: np.ndarray) -> torch.Tensor:
+        return torch.as_tensor(self._scaled(contexts), device=self.device)
 
     def sample(self, context: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
         return self.sample_batch(repeated_context(context, self.context_shape, k), rng)
 
-    @torch.no_grad()
     def sample_batch(self, contexts: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """One action per context row: contexts of shape (n, *context_shape)."""
         if len(contexts) == 0:  # zuko's transforms do not take empty batches
             return np.zeros((0, self.scaler.dim))
         z = rng.standard_normal((len(contexts), self.spec.action_dim), dtype=np.float32)
-        x = self.flow.inverse(torch.as_tensor(z, device=self.device), self._contexts(contexts))
+        if self.lean is not None:
+            return self.scaler.from_unit(self.lean(z, self._scaled(contexts)))
+        with torch.no_grad():
+            x = self.flow.inverse(torch.as_tensor(z, device=self.device), self._contexts(contexts))
         return self.scaler.from_unit(x.cpu().numpy())
 
     @torch.no_grad()

@@ -50,7 +50,9 @@ def _stow(domain_cfg: Mapping[str, Any]) -> PlanningDomain:
     try:
         return Stow(
             crowding=Crowding(**crowding),
-            **_given(domain_cfg, "context", "uniform_placements", "ik", "base_proposal", "base_frame", "relative_uniform"),
+            **_given(
+                domain_cfg, "context", "uniform_placements", "ik", "base_proposal", "base_frame", "relative_uniform"
+            ),
         )
     except ValueError as e:  # the messages start with the bad argument's name, which is its key here
         raise ConfigError(f"domain.{e}") from e
