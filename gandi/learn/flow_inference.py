@@ -21,7 +21,7 @@ import functools
 import inspect
 import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import Any, Protocol
 
 import numpy as np
 import torch
@@ -33,10 +33,25 @@ from zuko.nn import Linear as ZukoLinear
 from zuko.nn import MaskedLinear
 from zuko.transforms import MonotonicAffineTransform, MonotonicRQSTransform
 
-if TYPE_CHECKING:
-    from gandi.learn.flow import BoxFlow
-
 Array = np.ndarray
+
+
+class FlowSizes(Protocol):
+    @property
+    def action_dim(self) -> int: ...
+
+    @property
+    def context_dim(self) -> int: ...
+
+
+class BoxFlowLike(Protocol):
+    """What ``from_flow`` reads of a ``gandi.learn.flow.BoxFlow`` (which imports this module)."""
+
+    @property
+    def spec(self) -> FlowSizes: ...
+
+    @property
+    def flow(self) -> Any: ...  # the zuko flow
 
 
 class UnsupportedFlow(ValueError):
@@ -306,7 +321,7 @@ class LeanInverse:
     steps: tuple[Step, ...]  # the flow's transforms, first to last
 
     @classmethod
-    def from_flow(cls, flow: BoxFlow) -> LeanInverse:
+    def from_flow(cls, flow: BoxFlowLike) -> LeanInverse:
         """The lean copy of ``flow``; ``UnsupportedFlow`` for a flow zuko builds otherwise."""
         d, context = flow.spec.action_dim, flow.spec.context_dim
         composed = flow.flow.transform
