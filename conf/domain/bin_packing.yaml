@@ -19,6 +19,8 @@ context_shapes:      # the context's shape per choice; state: 2 + 3 x max(n_obj_
   omega: [2]
   state: [26]
 context_shape: ${oc.select:.context_shapes.${.context},null}  # follows domain.context (checked against the domain)
+gandi_family: flow   # model=gandi's generator family here (model.family's default): the flow, which the final range
+                     #   found ahead of the paper's GAN (docs/final.md, round 2 claim 8); experiment=paper_* keep gan
 ik: analytic         # how the arm checks solve IK: analytic = panda_py's closed form (joint 7 free), pybullet =
                      #   one round of pybullet's IK per seed-table seed (tasks/side_grasp.py; docs/history.md)
 # Calibrated on uniform-sampler diagnostics only (python -m gandi.diagnose, 100 held-out

@@ -8,7 +8,8 @@ seed_start: 1000000       # their seeds start here (disjoint from training and s
 select_every: 10          # test every N-th epoch's weights (the paper: every epoch); null = last only
 select_trials: 10         # selection instances per tested epoch (the paper: 10)
 select_seed_start: 2000000
-select_by: trials         # trials: the paper's selection searches; nll: the lowest held-out NLL (model.family=flow), no searches
+select_by: ${selection_of:${oc.select:model.family,gan}}  # trials: the paper's selection searches; nll: the lowest
+                          #   held-out NLL, no searches; by default nll for a flow (model.family=flow), else trials
 time_limit: null          # seconds per search (the paper: 5); null = the planner's count budget
 sampler_buffer: ${oc.select:domain.sampler_buffer,256}  # learned actions generated per context at once
 sampler_lookahead: ${oc.select:domain.sampler_lookahead,0}  # queued nodes sampled in the same network call

@@ -9,6 +9,8 @@ defaults:
   - override /train: paper
   - override /optim: stable
 
+domain:
+  gandi_family: gan        # the paper's GANDI trains a GAN (the domain's own default is the flow)
 eval:
   select_every: 10
   compare_uniform: false   # the uniform sampler is a job of the sweep

@@ -19,6 +19,7 @@ importance:
 feasibility: false       # true: weigh generated candidates by P_hat(feasible), as model=gan's (conf/model/gan.yaml)
 feasibility_power: 1.0
 feasibility_candidates: 8
-# model.family: gan (the paper's; default) | replay (the targets themselves, drawn at a context's
+family: ${oc.select:domain.gandi_family,gan}  # the domain's choice: bin packing's is the flow (conf/domain/bin_packing.yaml)
+# model.family: gan (the paper's) | replay (the targets themselves, drawn at a context's
 #   model.replay_neighbours nearest rows with jitter model.replay_jitter; nothing trained) | flow
 #   (a conditional normalizing flow, weighted maximum likelihood); see gandi/learn/options.py FamilySettings

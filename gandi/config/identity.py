@@ -95,11 +95,22 @@ def training_fingerprint(plain: Mapping[str, Any]) -> dict[str, str]:
     out: dict[str, str] = {}
     declared = declared_keys()
     for key in _fingerprint_keys(declared, ""):
-        out[key] = repr(_at(plain, key.split(".")))
+        out[key] = repr(_tracked(_at(plain, key.split(".")), key, declared))
     seed = first_seed(plain)
     if seed is not None and seed != int(plain["collect"]["seed_start"]):
         out[FIRST_SEED] = repr(seed)
     return out
+
+
+def _tracked(value: Any, key: str, declared: Mapping[str, Declaration]) -> Any:
+    """``value`` (the config at ``key``) without the keys below it that are of no identity."""
+    if not isinstance(value, Mapping):
+        return value
+    return {
+        k: _tracked(v, f"{key}.{k}", declared)
+        for k, v in value.items()
+        if f"{key}.{k}" not in declared or declared[f"{key}.{k}"].identities()
+    }
 
 
 def _fingerprint_keys(declared: Mapping[str, Declaration], prefix: str) -> list[str]:
@@ -107,7 +118,8 @@ def _fingerprint_keys(declared: Mapping[str, Declaration], prefix: str) -> list[
     for key, d in declared.items():
         if not key.startswith(prefix) or "." in key[len(prefix) :]:
             continue  # not a direct child of prefix
-        inner = [v for k, v in declared.items() if k.startswith(f"{key}.")]
+        # keys of no identity (a group's bookkeeping) neither split a whole group nor enter it
+        inner = [v for k, v in declared.items() if k.startswith(f"{key}.") and v.identities()]
         if all(Identity.TRAINING in v.identities() for v in [d, *inner]):
             keys.append(key)
         elif d.group:

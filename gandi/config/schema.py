@@ -189,6 +189,8 @@ class BinPackingWideSchema(PlanningDomainSchema):
 @dataclass
 class BinPackingSchema(BinPackingWideSchema):
     reconsider_penalty: float = field(default=MISSING, metadata=PENALTY)
+    # model=gandi's generator family in this domain; read only as model.family's default, which identities hold
+    gandi_family: str = field(default="gan", metadata=metadata(Role.BOOKKEEPING))
 
 
 def _crowding(absent: float) -> dict[str, Any]:

@@ -118,12 +118,18 @@ class BoxFlow(nn.Module):
         return torch.tanh(y).clamp(-1.0, 1.0)
 
 
-def weighted_mean(values: torch.Tensor, weights: torch.Tensor | None) -> torch.Tensor:
-    """Mean of ``values``, weighted by ``weights`` (None: unweighted)."""
+def weighted_mean(values: torch.Tensor, weights: torch.Tensor | None, empty: str = "zero") -> torch.Tensor:
+    """Mean of ``values``, weighted by ``weights`` (None: unweighted). Rows whose weights sum to 0
+    (a batch of actions w_hat gives no weight) have no weighted mean: ``empty`` says what stands
+    in, ``zero`` (a training batch that moves nothing) or ``unweighted`` (a held-out set, whose
+    likelihood is then the rows' plain mean, the same at every epoch)."""
     if weights is None:
         return values.mean()
     weights = weights.reshape(-1).to(values.dtype)
-    return (values * weights).sum() / weights.sum()
+    total = weights.sum()
+    if total > 0:
+        return (values * weights).sum() / total
+    return values.mean() if empty == "unweighted" else (values * weights).sum()
 
 
 class FlowModule(TrainModule):
@@ -159,7 +165,7 @@ class FlowModule(TrainModule):
     def validation_step(self, batch: Sequence[torch.Tensor]) -> dict[str, float]:
         with torch.no_grad():
             nll = self.nll(batch[0], batch[1])
-            return {"heldout_nll": float(weighted_mean(nll, batch[2] if len(batch) > 2 else None))}
+            return {"heldout_nll": float(weighted_mean(nll, batch[2] if len(batch) > 2 else None, "unweighted"))}
 
     def export_weights(self) -> dict[str, Any]:
         return {"flow": self.flow.state_dict(), "flow_spec": self.spec.to_dict()}

@@ -14,6 +14,7 @@ lines and in ``results.json``'s ``stage_seconds``):
 from __future__ import annotations
 
 import logging
+import math
 from dataclasses import asdict, fields
 from pathlib import Path
 from typing import Any
@@ -185,7 +186,8 @@ def select_checkpoint(
 
 def select_by_likelihood(ckpt_dir: Path) -> tuple[int, dict[int, float]]:
     """The epoch whose checkpoint holds the lowest held-out negative log-likelihood, and each
-    epoch's; ties go to the earliest. No searches."""
+    epoch's; ties go to the earliest, and an epoch whose likelihood is not finite (a diverged
+    fit's, whose weights are too) is never chosen. No searches."""
     nll = {}
     for epoch, path in sorted(checkpoint_epochs(ckpt_dir).items()):
         metrics = load_checkpoint(path, GENERATOR_FORMAT).get("metrics") or {}
@@ -196,7 +198,13 @@ def select_by_likelihood(ckpt_dir: Path) -> tuple[int, dict[int, float]]:
         nll[epoch] = float(metrics[HELD_OUT_NLL])
     if not nll:
         raise ConfigError(f"{ckpt_dir}: no epoch_XXX.pt checkpoints to select from")
-    chosen = min(nll, key=lambda e: (nll[e], e))
+    finite = [e for e in nll if math.isfinite(nll[e])]
+    if not finite:
+        raise CheckpointError(
+            f"{ckpt_dir}: no epoch has a finite {HELD_OUT_NLL} ({nll}): the fit diverged before its first "
+            "checkpoint (train.checkpoint_every), so no epoch can plan"
+        )
+    chosen = min(finite, key=lambda e: (nll[e], e))
     log.info("selection by held-out NLL: %d epochs; best epoch %d (%.4f)", len(nll), chosen, nll[chosen])
     return chosen, nll
 

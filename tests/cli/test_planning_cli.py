@@ -53,7 +53,7 @@ def test_learned_sampler_collects_trains_and_evaluates(tmp_path, model, compose_
         "eval.select_trials=2",
         "train.histograms=false",
         PIPELINE_BUDGET,
-        *(["model.importance.max_epochs=50"] if model == "gandi" else []),
+        *(["model.importance.max_epochs=50", "model.family=gan"] if model == "gandi" else []),  # the paper's GANDI
     ]
     gandi_cli(f"hydra.run.dir={tmp_path / 'run'}", *args, cwd=ROOT)
     r = json.loads((tmp_path / "run" / "results.json").read_text())

@@ -98,6 +98,7 @@ def test_a_finished_run_is_not_overwritten(compose_cfg, tmp_path):
 )
 def test_experiment_presets_compose(compose_cfg, experiment, domain, arch):
     cfg = compose_cfg(f"experiment={experiment}")
+    assert (cfg.model.family, cfg.eval.select_by) == ("gan", "trials")  # the paper's GANDI, its selection
     assert cfg.train.checkpoint_every == cfg.eval.select_every  # checkpoints exactly where selection looks
     assert (cfg.domain.name, cfg.arch.kind, cfg.train.max_epochs) == (
         domain,
@@ -106,3 +107,21 @@ def test_experiment_presets_compose(compose_cfg, experiment, domain, arch):
     )
     spec = learn_settings(cfg).arch.generator(2, tuple(cfg.domain.context_shape))
     ConditionalNet(spec)
+
+
+@pytest.mark.parametrize(
+    "overrides, family, select_by",
+    [
+        ((), "flow", "nll"),  # the main command: bin packing's GANDI trains the flow (docs/final.md, round 2)
+        (("model.family=gan",), "gan", "trials"),
+        (("model.family=flow", "eval.select_by=trials"), "flow", "trials"),
+        (("domain=stow",), "gan", "trials"),
+        (("domain=reconfiguration",), "gan", "trials"),
+        (("domain=toy_gmm",), "gan", "trials"),
+        (("model=gan",), "gan", "trials"),
+        (("model=gan", "model.family=flow"), "flow", "nll"),
+    ],
+)
+def test_gandis_family_is_its_domains_and_a_flow_is_chosen_by_likelihood(compose_cfg, overrides, family, select_by):
+    cfg = compose_cfg(*overrides)
+    assert (cfg.model.family, cfg.eval.select_by) == (family, select_by)

@@ -56,7 +56,8 @@ def test_the_clock_is_in_the_experience_key_only_beside_a_seconds_budget(compose
 @pytest.mark.parametrize(
     "overrides, instances, untrained",
     [
-        ((), "21ddfaa81857a204", "d4f1cbeb66fc5b8f"),
+        (("model.family=gan",), "21ddfaa81857a204", "d4f1cbeb66fc5b8f"),  # the default before gandi's flow
+        ((), "21ddfaa81857a204", "e3209d8c15575060"),
         (("model=uniform",), "21ddfaa81857a204", "6e5bfa2225f4935a"),
         (("model=uniform", "eval.planner_seeds=3"), "21ddfaa81857a204", "660cca67fcaf3935"),
         (("domain=stow",), "9d946a121186ffd1", "4ade322242827839"),

@@ -201,6 +201,7 @@ def test_gandi_trains_and_evaluates_on_state_contexts(compose_cfg, tmp_path):
     cfg = compose_cfg(
         "domain=bin_packing",
         "model=gandi",
+        "model.family=gan",  # the paper's GANDI, whose epochs are chosen by trials
         "domain.context=state",
         "train.episodes=2",
         "train.max_epochs=2",

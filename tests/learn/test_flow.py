@@ -92,6 +92,20 @@ def test_zero_weights_remove_a_mode():
         assert np.mean(samples[:, 0] < 0) < 0.05, context
 
 
+def test_a_batch_without_weight_moves_nothing_and_a_weightless_held_out_set_is_read_unweighted():
+    """The pool's rows w_hat gives no weight: a batch of only those once made the weighted loss
+    0 / 0, NaN, and every weight after it (docs/final.md, round 2, claim 7)."""
+    x, c = _mixture(64, 3)
+    module = _module(3)
+    before = [p.detach().clone() for p in module.parameters()]
+    sgd = {"flow": torch.optim.SGD(module.parameters(), lr=0.1)}
+    out = module.training_step((x, c, torch.zeros(len(x))), sgd)
+    assert float(out["loss"]) == 0.0 and np.isfinite(float(out["nll"]))
+    assert all(torch.equal(a, b) for a, b in zip(before, module.parameters()))
+    held_out = module.validation_step((x, c, torch.zeros(len(x))))["heldout_nll"]
+    assert held_out == pytest.approx(module.validation_step((x, c))["heldout_nll"], abs=1e-6)
+
+
 def _grid(n: int, low: np.ndarray, high: np.ndarray) -> tuple[np.ndarray, float]:
     """Midpoints of an n^d grid over the box and the volume of one cell."""
     axes = [lo + (np.arange(n) + 0.5) * (hi - lo) / n for lo, hi in zip(low, high)]

@@ -79,3 +79,24 @@ def test_selection_by_likelihood_is_refused_for_a_model_that_logs_none(compose_c
     with pytest.raises(ConfigError, match="eval.select_by: nll chooses by a held-out likelihood, and model=gan"):
         _flow_run(compose_cfg, tmp_path, "model=gan", "eval.select_by=nll")
     assert not (tmp_path / "cache").exists()
+
+
+def test_selection_by_likelihood_never_chooses_a_diverged_epoch(tmp_path):
+    from gandi.core.errors import CheckpointError
+    from gandi.learn.callbacks import epoch_checkpoint_name
+    from gandi.learn.checkpoint import save_checkpoint
+    from gandi.run.planning import select_by_likelihood
+
+    def saved(epoch: int, nll: float) -> None:
+        payload = {"epoch": epoch, "metrics": {HELD_OUT_NLL: nll}}
+        save_checkpoint(tmp_path / epoch_checkpoint_name(epoch), payload, GENERATOR_FORMAT)
+
+    saved(2, 1.0)
+    saved(4, float("nan"))  # a fit that diverged: its last checkpoint holds non-finite weights too
+    assert select_by_likelihood(tmp_path)[0] == 2
+    saved(6, 0.5)
+    assert select_by_likelihood(tmp_path)[0] == 6
+    for epoch in (2, 6):
+        (tmp_path / epoch_checkpoint_name(epoch)).unlink()
+    with pytest.raises(CheckpointError, match="no epoch has a finite val/heldout_nll"):
+        select_by_likelihood(tmp_path)

@@ -83,6 +83,7 @@ def test_a_gan_weighed_by_the_feasibility_model_trains_it_beside_its_epochs_and_
         f"collect.cache_dir={tmp_path / 'cache'}",
         "domain=bin_packing",
         "model=gandi",
+        "model.family=gan",  # the paper's GANDI: a GAN whose generated candidates P_hat weighs
         "model.feasibility=true",
         "model.feasibility_candidates=4",
         "train.episodes=3",
