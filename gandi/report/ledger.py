@@ -5,12 +5,12 @@ A row is one claim in one unit: the sampler against its baseline in a domain (un
 runs' own paired searches, or another learned sampler's kept runs of the same datasets, as
 ``gandi-report --against`` pairs them), the rule's commit, the kept runs it rests on
 (``gandi.report.run_files``: ``docs/results/runs/<run id>/``), their launch commits, the paired
-difference with its clustered interval, and the verdict. Rows are
-made from the kept runs and nothing else (``ledger_rows``), and ``ledger_problems`` makes them
-again to check that none is stale, that each rule commit is an ancestor of its runs' launch
-commits and is the one they were launched under, that the runs are on the final range, and
-that no claim is settled twice. ``rule_problems`` checks any results CSV the same way: each
-row's rule commit must be an ancestor of its launch commit.
+difference with its clustered interval, and the verdict. Rows are made from the kept runs and
+nothing else (``ledger_rows``), and ``ledger_problems`` makes them again to check that none is
+stale, that each rule commit is an ancestor of its runs' launch commits and is the one they
+were launched under, that the runs are on the final range, and that no claim is settled twice.
+``rule_problems`` checks any results CSV the same way: each row's rule commit must be an
+ancestor of its launch commit.
 """
 
 from __future__ import annotations
