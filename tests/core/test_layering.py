@@ -8,6 +8,7 @@ has a circle, and what plan/ and tasks/ reach imports neither torch nor matplotl
 from __future__ import annotations
 
 import ast
+import re
 from pathlib import Path
 
 from conftest import ROOT
@@ -137,3 +138,39 @@ def test_the_rules_see_imports_inside_functions(tmp_path):
     source = tmp_path / "lazy.py"
     source.write_text("def f():\n    import torch\n    from gandi.plan import search\n")
     assert {"torch", "gandi.plan", "gandi.plan.search"} <= imported_names(source)
+
+
+ARCHITECTURE = ROOT / "docs" / "architecture.md"
+
+
+def pictured_layers() -> tuple[dict[str, str], set[tuple[str, str]]]:
+    """docs/architecture.md's layer picture (its first mermaid block): {node: package}, arrows."""
+    block = ARCHITECTURE.read_text().split("```mermaid", 1)[1].split("```", 1)[0]
+    nodes, arrows = {}, set()
+    for line in block.splitlines():
+        node = re.match(r'\s*(\w+)\["([\w.]+)<br/>', line)
+        arrow = re.match(r"\s*(\w+) --> (\w+)\s*$", line)
+        if node:
+            nodes[node[1]] = node[2]
+        elif arrow:
+            arrows.add((arrow[1], arrow[2]))
+    return nodes, arrows
+
+
+def test_the_architecture_picture_draws_the_layers_imports():
+    """Each arrow is an import between two layers, and each import between layers is a path of
+    arrows: the picture may leave out what a path implies, never add what is not there."""
+    nodes, arrows = pictured_layers()
+    assert sorted(nodes.values()) == sorted(ALLOWED), "the picture's nodes are the layers"
+    drawn = {(nodes[a], nodes[b]) for a, b in arrows}
+    internal, _ = import_graph()
+    real = {
+        (package_of(m), package_of(n))
+        for m, imported in internal.items()
+        for n in imported
+        if TOP_LEVEL not in (package_of(m), package_of(n)) and package_of(m) != package_of(n)
+    }
+    assert drawn - real == set(), f"arrows that are no import: {sorted(drawn - real)}"
+    paths = {layer: reach(layer, {k: {b for a, b in drawn if a == k} for k in ALLOWED}) for layer in ALLOWED}
+    missing = sorted((a, b) for a, b in real if b not in paths[a])
+    assert not missing, f"imports the picture has no path for: {missing}"
