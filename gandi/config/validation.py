@@ -16,7 +16,7 @@ from omegaconf import DictConfig, ListConfig, OmegaConf
 
 from gandi.config.inputs import check_inputs
 from gandi.core.errors import ConfigError
-from gandi.learn.nets import ACTIVATIONS, CONTEXT_ENCODERS, INITS
+from gandi.learn.nets import CONTEXT_ENCODERS
 from gandi.learn.registry import model_spec
 
 
@@ -72,15 +72,10 @@ def validate(cfg: DictConfig) -> None:
     model_spec(cfg.model.name)  # one of the registry's
     if cfg.stage not in ("all", "collect", "train"):
         raise ConfigError(f"stage: must be 'all', 'collect' or 'train' (got {cfg.stage!r})")
-    if cfg.arch.kind not in CONTEXT_ENCODERS:
+    if cfg.arch.kind not in CONTEXT_ENCODERS:  # an open registry: extensions add kinds to it
         raise ConfigError(f"arch.kind: must be one of {list(CONTEXT_ENCODERS)} (got {cfg.arch.kind!r})")
     for key in ("arch.d_hidden", "arch.g_hidden", "arch.w_hidden"):
         _non_empty(cfg, key)
-    for key in ("arch.activation", "arch.d_activation"):
-        if OmegaConf.select(cfg, key) not in ACTIVATIONS:
-            raise ConfigError(f"{key}: must be one of {sorted(ACTIVATIONS)} (got {OmegaConf.select(cfg, key)!r})")
-    if cfg.arch.init not in INITS:
-        raise ConfigError(f"arch.init: must be one of {list(INITS)} (got {cfg.arch.init!r})")
     device = str(cfg.device)
     if device.startswith("cuda") and not torch.cuda.is_available():
         raise ConfigError(f"device: torch sees no CUDA device on this machine; use device=cpu (got {device!r})")

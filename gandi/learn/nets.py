@@ -27,18 +27,16 @@ from torch import nn
 from gandi.core.errors import ConfigError
 from gandi.learn.options import NetSpec
 
-ACTIVATIONS: dict[str, Callable[[], nn.Module]] = {
+# each of gandi.learn.options.ACTIVATIONS, built (NetSpec checked the name)
+ACTIVATION_MODULES: dict[str, Callable[[], nn.Module]] = {
     "relu": nn.ReLU,
     "leaky_relu": lambda: nn.LeakyReLU(0.2),
     "tanh": nn.Tanh,
 }
-INITS = ("torch", "glorot")
 
 
 def _activation(name: str) -> nn.Module:
-    if name not in ACTIVATIONS:
-        raise ConfigError(f"unknown activation {name!r}; choose one of {sorted(ACTIVATIONS)}")
-    return ACTIVATIONS[name]()
+    return ACTIVATION_MODULES[name]()
 
 
 Weights = dict[str, torch.Tensor]
@@ -252,8 +250,6 @@ class ConditionalNet(nn.Module):
             width = h
         layers.append(nn.Linear(width, spec.out_dim))
         self.head = nn.Sequential(*layers)
-        if spec.init not in INITS:
-            raise ConfigError(f"arch.init: must be one of {list(INITS)} (got {spec.init!r})")
         if spec.init == "glorot":
             for m in self.modules():
                 if isinstance(m, (nn.Linear, nn.Conv2d)):

@@ -15,11 +15,25 @@ from gandi.core.errors import ConfigError
 UNIT = Range(0.0, high=1.0, high_open=True)  # [0, 1)
 
 
+# the nets' fixed choices by name (gandi.learn.nets builds each; a test keeps the lists equal).
+# arch.kind is not among them: its registry, nets.CONTEXT_ENCODERS, is open to new kinds.
+ACTIVATIONS = ("relu", "leaky_relu", "tanh")  # nets.ACTIVATION_MODULES
+INITS = ("torch", "glorot")
+
+
+def check_arch_choices(init: str, **activations: str) -> None:
+    """A ConfigError naming the first of ``arch.<activation key>`` and ``arch.init`` that is
+    not one of its choices."""
+    for key, value, choices in (*((k, v, ACTIVATIONS) for k, v in activations.items()), ("init", init, INITS)):
+        if value not in choices:
+            raise ConfigError(f"arch.{key}: must be one of {list(choices)} (got {value!r})")
+
+
 @dataclass(frozen=True)
 class NetSpec:
     """Everything needed to rebuild a net from a checkpoint (plain types only)."""
 
-    kind: str  # "dense" | "conv"
+    kind: str  # a key of gandi.learn.nets.CONTEXT_ENCODERS
     in_dim: int  # size of x: action dim for D and w, noise dim for G
     out_dim: int
     context_shape: tuple[int, ...]
@@ -27,6 +41,9 @@ class NetSpec:
     activation: str = "relu"
     conv_filters: int = 256
     init: str = "torch"  # only used when a net is built fresh; a checkpoint's weights replace it
+
+    def __post_init__(self) -> None:
+        check_arch_choices(self.init, activation=self.activation)
 
     def to_dict(self) -> dict:
         return {
@@ -70,6 +87,7 @@ class ArchSettings:
 
     def __post_init__(self) -> None:
         check(self, "arch")
+        check_arch_choices(self.init, activation=self.activation, d_activation=self.d_activation)
 
     def discriminator(self, action_dim: int, context_shape: Sequence[int]) -> NetSpec:
         return NetSpec(

@@ -126,6 +126,8 @@ class ModelSpec:
     view: Callable[[Any, Any], ActionView] = lambda domain, options: learned_view(domain)
     # model.family -> its entry's changes; the default family, gan, is the entry itself
     families: Mapping[str, Family] = field(default_factory=dict)
+    # it plans with a staged base search, which a learned domain.base_proposal orders (sir's)
+    stages_bases: bool = False
 
     def of_family(self, family: str) -> ModelSpec:
         """The entry as ``model.family=<family>`` trains and plans with it."""
@@ -200,6 +202,7 @@ MODELS: dict[str, ModelSpec] = {
             fit=RatioFit(),
             options=SIRSettings.from_options,
             view=scored_view,
+            stages_bases=True,
         ),
     )
 }

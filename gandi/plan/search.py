@@ -222,12 +222,9 @@ def prefiltered(
     return actions, redrawn
 
 
-def check_policy(policy: str, k: int) -> None:
+def check_policy(policy: str) -> None:
     if policy not in QUEUE_POLICIES:
         raise ConfigError(f"planner.policy: must be one of {sorted(QUEUE_POLICIES)} (got {policy!r})")
-    problem = range_problem("planner.k", k, K_RANGE, integer=True, nullable=False)
-    if problem is not None:
-        raise ConfigError(problem)
 
 
 @dataclass(frozen=True)
@@ -243,8 +240,8 @@ class PlannerSettings:
     prefilter_draws: int | None = None
 
     def __post_init__(self) -> None:
-        check_policy(self.policy, self.k)
-        check(self, "planner")
+        check_policy(self.policy)
+        check(self, "planner")  # k's declared range among the others
 
     @classmethod
     def from_config(cls, planner: Mapping[str, Any]) -> PlannerSettings:
@@ -307,7 +304,10 @@ def search(
     ``prefilter_draws`` redraws the actions the domain's cheap checks refuse
     (``DomainBase.cheap_refusals``), up to that many draws per returned action (``prefiltered``).
     """
-    check_policy(policy, k)
+    check_policy(policy)
+    problem = range_problem("planner.k", k, K_RANGE, integer=True, nullable=False)  # no PlannerSettings checked it
+    if problem is not None:
+        raise ConfigError(problem)
     key = QUEUE_POLICIES[policy]
     lookahead = int(getattr(sampler, "lookahead", 0))  # a batching sampler (BufferedSampler)
     batching = cast(BatchingSampler, sampler)  # used only when lookahead > 0

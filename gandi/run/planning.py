@@ -247,7 +247,7 @@ class PlanningExperiment:
         run, domain = self.run, self.domain
         if run.episodes is None:
             raise ConfigError(f"train.episodes: must be set for model={run.model} on {domain.name} (got null)")
-        if learns_base_proposal(domain) and run.model != "sir":
+        if learns_base_proposal(domain) and not self.model.stages_bases:
             raise ConfigError(
                 f"domain.base_proposal: learned orders sir's staged base search, and model={run.model} runs none; "
                 "set domain.base_proposal=uniform"

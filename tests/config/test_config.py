@@ -68,6 +68,9 @@ def test_unknown_group_option_names_the_group(compose_cfg):
         ("bin_packing", "domain.context_shape=[3]", "domain.context_shape"),
         ("bin_packing", "eval.sampler_buffer=0", "eval.sampler_buffer"),
         ("bin_packing", "arch.init=he", "arch.init"),
+        ("bin_packing", "arch.kind=mlp", "arch.kind"),
+        ("bin_packing", "arch.d_activation=swish", "arch.d_activation"),
+        ("toy_gmm", "arch.activation=swish", "arch.activation"),
         ("bin_packing", "eval.sampler_lookahead=-1", "eval.sampler_lookahead"),
         ("bin_packing", "train.checkpoint_every=0", "train.checkpoint_every"),
         ("bin_packing", "train.checkpoint_every=3", "multiple of train.checkpoint_every"),  # select_every is 10

@@ -163,3 +163,12 @@ def test_sampler_is_reproducible_from_its_rng_and_stays_in_scale():
     b = sampler.sample(np.zeros(0), 50, np.random.default_rng(3))
     np.testing.assert_array_equal(a, b)
     np.testing.assert_allclose(scaler.from_unit(scaler.to_unit(a)), a, atol=1e-12)
+
+
+def test_the_nets_build_every_activation_the_settings_accept_and_no_other():
+    from gandi.learn.nets import ACTIVATION_MODULES
+    from gandi.learn.options import ACTIVATIONS, NetSpec
+
+    assert set(ACTIVATION_MODULES) == set(ACTIVATIONS)
+    with pytest.raises(ConfigError, match=r"^arch\.activation: must be one of \['relu'"):
+        NetSpec("dense", 2, 1, (2,), (8,), activation="swish")  # a checkpoint's spec is checked too
