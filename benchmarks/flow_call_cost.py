@@ -1,5 +1,5 @@
 """What one call of the flow's inverse costs: zuko's (``BoxFlow.inverse``, as the sampler ran it
-before) against the numpy one (``gandi.learn.flow_inference.LeanInverse``, what ``FlowSampler``
+before) against the numpy one (``gandi.learn.generators.flow_inference.LeanInverse``, what ``FlowSampler``
 runs on CPU), per batch size, for a flow of the default size (an NSF of 3 transforms of
 (64, 64), 8 bins) with 3 action dims and a context of 20. One thread; the median of many calls
 (calls alternate between the two, so a loaded machine slows both alike); the largest difference
@@ -20,8 +20,8 @@ import numpy as np
 import torch
 
 # isort: on
-from gandi.learn.flow import BoxFlow, FlowSampler, FlowSpec
-from gandi.learn.flow_inference import LeanInverse
+from gandi.learn.generators.flow import BoxFlow, FlowSampler, FlowSpec
+from gandi.learn.generators.flow_inference import LeanInverse
 from gandi.plan.data import ActionScaler, ContextScaler
 
 

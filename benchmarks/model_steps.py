@@ -20,9 +20,9 @@ from hydra import compose, initialize_config_dir
 
 from gandi.config.schema import register_schema
 from gandi.config.settings import RunSettings
-from gandi.learn.module_fit import TrainModuleFit
 from gandi.learn.registry import MODELS
-from gandi.learn.trainer import seed_everything
+from gandi.learn.training.module_fit import TrainModuleFit
+from gandi.learn.training.trainer import seed_everything
 
 CONF = str(Path(__file__).resolve().parents[1] / "conf")
 

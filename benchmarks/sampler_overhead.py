@@ -41,13 +41,13 @@ from hydra import compose, initialize_config_dir
 
 from gandi.config.schema import register_schema
 from gandi.config.settings import RunSettings
-from gandi.learn.checkpoint import GENERATOR_FORMAT, load_checkpoint
-from gandi.learn.flow import FlowSampler
-from gandi.learn.generator import ActionGenerator, GeneratorSampler, buffered_planning_sampler
+from gandi.learn.generators.flow import FlowSampler
+from gandi.learn.generators.generator import ActionGenerator, GeneratorSampler, buffered_planning_sampler
+from gandi.learn.generators.replay import REPLAY_FILE, ReplaySampler
+from gandi.learn.generators.weighted_draws import FEASIBILITY_CHECKPOINT, weighted_generator
 from gandi.learn.options import GeneratorSettings, SIRSettings
-from gandi.learn.replay import REPLAY_FILE, ReplaySampler
-from gandi.learn.resampling import SIR_CHECKPOINT, RatioScorer, resampling_planning_sampler
-from gandi.learn.weighted_draws import FEASIBILITY_CHECKPOINT, weighted_generator
+from gandi.learn.ratio.resampling import SIR_CHECKPOINT, RatioScorer, resampling_planning_sampler
+from gandi.learn.training.checkpoint import GENERATOR_FORMAT, load_checkpoint
 from gandi.plan.domains import make_planning_domain
 from gandi.plan.samplers import Sampler, domain_uniform_sampler
 from gandi.plan.search import PlannerSettings

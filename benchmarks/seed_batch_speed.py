@@ -1,6 +1,6 @@
 """Three seeds of bin packing's GAN (conf/arch/dense.yaml, the stable preset, batch 32, omega
 context (2,), 3-d actions) trained one after another against as one batch
-(``gandi.learn.seed_batch``), when each seed has its own number of rows (its own episodes) and
+(``gandi.learn.training.seed_batch``), when each seed has its own number of rows (its own episodes) and
 when all have the same. Trainer with no callbacks, one torch thread; prints each repeat's
 seconds and the min and median.
 
@@ -19,8 +19,8 @@ from pathlib import Path
 import torch
 from train_speed import ARCH, _gan, _seed_batch_data
 
-from gandi.learn.seed_batch import fit_seed_batch
-from gandi.learn.trainer import ShuffledBatches, Trainer
+from gandi.learn.training.seed_batch import fit_seed_batch
+from gandi.learn.training.trainer import ShuffledBatches, Trainer
 
 CONTEXT, ACTION_DIM, BATCH = (2,), 3, 32
 

@@ -1,6 +1,6 @@
 """Training speed: steps/s for GAN and GANDI on the toy, the Trainer's overhead against a bare
 torch loop doing the same steps, and one seed against three seeds trained as one batch
-(``train.seeds``, ``gandi.learn.seed_batch``) on the dense and the conv architectures.
+(``train.seeds``, ``gandi.learn.training.seed_batch``) on the dense and the conv architectures.
 Prints tables; run: python benchmarks/train_speed.py"""
 
 from __future__ import annotations
@@ -13,13 +13,13 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from gandi.learn.callbacks import ModelCheckpoint, ProgressLog
-from gandi.learn.gan import GANModule
-from gandi.learn.importance import RatioModule
-from gandi.learn.logger import TensorBoardLogger
+from gandi.learn.generators.gan import GANModule
 from gandi.learn.options import ArchSettings, OptimSettings
-from gandi.learn.seed_batch import fit_seed_batch
-from gandi.learn.trainer import ShuffledBatches, Trainer, seed_everything
+from gandi.learn.ratio.importance import RatioModule
+from gandi.learn.training.callbacks import ModelCheckpoint, ProgressLog
+from gandi.learn.training.logger import TensorBoardLogger
+from gandi.learn.training.seed_batch import fit_seed_batch
+from gandi.learn.training.trainer import ShuffledBatches, Trainer, seed_everything
 from gandi.plan.data import ActionScaler
 
 ARCH = ArchSettings(
@@ -140,8 +140,8 @@ def seed_batch_rates(
 
 def print_seed_batches(repeats: int) -> None:
     print(
-        f"\n3 seeds: one at a time against one batch (gandi.learn.seed_batch); GAN steps, batch 32, stable optim "
-        f"(EMA); best of {repeats}"
+        "\n3 seeds: one at a time against one batch (gandi.learn.training.seed_batch); GAN steps, batch 32, "
+        f"stable optim (EMA); best of {repeats}"
     )
     print(f"{'architecture':36s} {'1 seed steps/s':>15s} {'batch: steps/s/seed':>20s} {'throughput':>11s}")
     for label, (arch, context, action_dim) in SEED_BATCH_CASES.items():

@@ -21,8 +21,8 @@ from gandi.config.identity import migrated
 from gandi.config.settings import RunSettings
 from gandi.core.errors import ConfigError
 from gandi.evaluate.trials import TrialSetup
-from gandi.learn.callbacks import epoch_checkpoint_name
 from gandi.learn.registry import model_spec
+from gandi.learn.training.callbacks import epoch_checkpoint_name
 from gandi.plan.domains import PLANNING_DOMAINS, make_planning_domain
 from gandi.plan.search import PlannerSettings, Sampler, SearchResult
 from gandi_tasks.base import PlanningDomain

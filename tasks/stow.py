@@ -665,7 +665,7 @@ class UniformStowSampler:
         return self.complete(context, self.first_stage(context, k, rng), rng)
 
     def first_stage(self, context: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
-        """(k, 2) uniform placements: the cheap half of an action (``gandi.learn.resampling`` scores these
+        """(k, 2) uniform placements: the cheap half of an action (``gandi.learn.ratio.resampling`` scores these
         before any base is searched)."""
         return uniform_placements(rng, k, self.placements, self.crowding.object_size)
 

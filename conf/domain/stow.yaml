@@ -21,7 +21,7 @@ ik: analytic             # how the arm checks solve IK: analytic = panda_py's cl
 uniform_placements: bins # the uniform sampler's placements: bins = uniform over the bins' usable area (the
                          #   paper's), box = over the bounding box of the three bins (docs/history.md)
 base_proposal: uniform   # how sir's base search proposes bases: uniform (the paper's), or learned = uniform bases
-                         #   ranked by a classifier of the experience's base tries (gandi/learn/base_reach.py),
+                         #   ranked by a classifier of the experience's base tries (gandi/learn/classifiers/base_reach.py),
                          #   or learned_same_checks = only those the seed table admits, ranked, within the arm
                          #   checks of the uniform search; the uniform sampler compared with keeps uniform bases
 base_frame: absolute     # how an action gives the base: absolute (x, y), the paper's, or relative = (distance,

@@ -1,4 +1,4 @@
-# SIR: the domain's uninformed sampler, resampled by GANDI's importance ratio (gandi/learn/resampling.py).
+# SIR: the domain's uninformed sampler, resampled by GANDI's importance ratio (gandi/learn/ratio/resampling.py).
 # At a node, M = candidates uninformed actions per requested one are scored by w_hat(state, action)
 # in one net call, and k are kept, drawn without replacement by weight. No GAN is trained, so
 # there are no epochs to select: the run plans with checkpoints/sir.pt.
@@ -27,9 +27,9 @@ staged: true             # stow: score placements, search bases for the chosen o
 expansions_per_call: null  # a node's next expansions scored in one net call; null: the mean expansions per node
                          #   so far, at most 8 (a backtracking DFS re-expands its nodes, a BFS rarely)
 target_ess: null         # set tau at fit time so the ratio's mean effective share of a node's candidates is this
-                         #   (gandi/learn/sharpness.py); null: tau is temperature
+                         #   (gandi/learn/ratio/sharpness.py); null: tau is temperature
 feasibility: false       # true: weigh candidates by w_hat * P_hat(feasible) ** feasibility_power, P_hat a classifier
-                         #   fit on every draw of the experience's searches, the refused ones included (gandi/learn/feasibility.py)
+                         #   fit on every draw of the experience's searches, the refused ones included (gandi/learn/classifiers/feasibility.py)
 feasibility_power: 1.0   # the exponent of P_hat; 1: the product, the on-target density among the uninformed draws
 score_choice: false      # true: score the whole action, its discrete choice included (reconfiguration: which obstacle
                          #   moves), by the domain's relational view of it or the choice one-hot (gandi/plan/views.py)

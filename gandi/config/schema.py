@@ -4,8 +4,8 @@ key. (Hydra lets ``+key=value`` add a key even to a typed node; ``gandi.config.v
 refuses those, by the schema, before anything is written.)
 
 Most groups mirror a settings dataclass (``gandi.config.settings``, ``gandi.learn.settings``,
-``gandi.learn.nets``, ``gandi.learn.gan``, ``gandi.plan.search``, ``gandi.learn.importance``,
-``gandi.learn.cvae``), and their schemas are derived from it
+``gandi.learn.nets``, ``gandi.learn.generators.gan``, ``gandi.plan.search``, ``gandi.learn.ratio.importance``,
+``gandi.learn.generators.cvae``), and their schemas are derived from it
 (``schema_of``), so a field is declared once. The domains have no settings class (their
 tasks read plain mappings), so their schemas are written here; each declares exactly the keys
 its presets have, because the domain's keys are part of the experience and instance cache keys.

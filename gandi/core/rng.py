@@ -41,11 +41,12 @@ class Streams:
         return np.random.default_rng([self.seed, instance_seed, _ROLLOUT, sampler_index])
 
     def calibration(self) -> np.random.Generator:
-        """sir's uniform candidates that measure its ratio's sharpness (``gandi.learn.sharpness``)."""
+        """sir's uniform candidates that measure its ratio's sharpness (``gandi.learn.ratio.sharpness``)."""
         return np.random.default_rng([self.seed, _CALIBRATION])
 
     def feasibility_split(self) -> np.random.Generator:
-        """Which episodes' draws a feasibility (or base reach) classifier holds out (``gandi.learn.feasibility``)."""
+        """Which episodes' draws a feasibility (or base reach) classifier holds out
+        (``gandi.learn.classifiers.feasibility``)."""
         return np.random.default_rng([self.seed, _FEASIBILITY_SPLIT])
 
     def gan_noise_seed(self) -> int:

@@ -20,9 +20,9 @@ from gandi.diagnose.measure import measure
 from gandi.diagnose.settings import DiagnoseSettings, diagnose_settings
 from gandi.diagnose.table import format_table
 from gandi.evaluate.trials import TrialSetup
-from gandi.learn.checkpoint import UnreadableCheckpoint
+from gandi.learn.ratio.resampling import RatioScorer
 from gandi.learn.registry import model_spec
-from gandi.learn.resampling import RatioScorer
+from gandi.learn.training.checkpoint import UnreadableCheckpoint
 from gandi.plan.domains import make_planning_domain
 from gandi.plan.instances import InstanceStore
 from gandi.plan.samplers import Sampler

@@ -15,14 +15,14 @@ from typing import Any, cast
 import numpy as np
 import torch
 
-from gandi.learn.gan import GANModule
-from gandi.learn.logger import TensorBoardLogger
-from gandi.learn.module_fit import finish_training
+from gandi.learn.generators.gan import GANModule
 from gandi.learn.nets import ConditionalNet
 from gandi.learn.registry import DEFAULT_FAMILY, model_spec
-from gandi.learn.seed_batch import NotInStep, batchable, fit_seed_batch
 from gandi.learn.settings import LearnSettings
-from gandi.learn.trainer import FitResult
+from gandi.learn.training.logger import TensorBoardLogger
+from gandi.learn.training.module_fit import finish_training
+from gandi.learn.training.seed_batch import NotInStep, batchable, fit_seed_batch
+from gandi.learn.training.trainer import FitResult
 from gandi.learn.training_data import TargetInputs
 from gandi.learn.training_job import Targets, TrainedSampler, TrainingJob, TrainingRequest
 from gandi.plan.data import ActionScaler, ContextScaler, LabelledActions, scalers_to_meta
@@ -101,7 +101,7 @@ def train_sampler(
 
 def fit_prepared(jobs: Sequence[TrainingJob]) -> list[TrainedSampler]:
     """Each job's trained sampler. Plain GANs of one architecture (the seeds of ``train.seeds``,
-    each with its own rows) train as one batch (``gandi.learn.seed_batch``); the others one after another."""
+    each with its own rows) train as one batch (``gandi.learn.training.seed_batch``); the others one after another."""
     results: list[FitResult] | None = None
     if batchable([j.module for j in jobs]):
         log.info("training seeds %s as one batch", ", ".join(str(j.trainer.seed) for j in jobs))

@@ -222,7 +222,7 @@ class ConvContext(nn.Module):
 
 # The architecture registry (``arch.kind``): how each kind encodes the context. A new kind is
 # an encoder module with ``out_dim``, ``forward(c)`` and ``forward_with(c, weights)`` (the same
-# features under given weights, optionally stacked on c's leading axes: ``gandi.learn.seed_batch``
+# features under given weights, optionally stacked on c's leading axes: ``gandi.learn.training.seed_batch``
 # runs several seeds' encoders that way), plus an entry here and a conf/arch file.
 CONTEXT_ENCODERS: dict[str, Callable[[NetSpec], FlatContext | ConvContext]] = {
     "dense": lambda spec: FlatContext(spec.context_shape),

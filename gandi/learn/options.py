@@ -209,7 +209,7 @@ class GeneratorSettings(ModelOptions):
     """The planning-time keys of the models that plan with a trained generator (the GANs, the
     CVAE): with ``feasibility``, each action returned is one of ``feasibility_candidates``
     generated ones, drawn by P_hat(feasible) ** ``feasibility_power``, P_hat fit on every draw of
-    the experience's searches (``gandi.learn.weighted_draws``)."""
+    the experience's searches (``gandi.learn.generators.weighted_draws``)."""
 
     MODEL: ClassVar[str] = "gan"
 
@@ -234,8 +234,8 @@ FAMILY_ADDED = "2026-12-24"
 class FamilySettings(GeneratorSettings):
     """The keys of the models whose generator is one of several families (``model.family``):
     the paper's GAN; ``replay``, the target set itself drawn at a context's nearest rows with
-    Gaussian jitter (``gandi.learn.replay``), nothing trained; ``flow``, a conditional
-    normalizing flow fit by (w_hat-)weighted maximum likelihood (``gandi.learn.flow``)."""
+    Gaussian jitter (``gandi.learn.generators.replay``), nothing trained; ``flow``, a conditional
+    normalizing flow fit by (w_hat-)weighted maximum likelihood (``gandi.learn.generators.flow``)."""
 
     MODEL: ClassVar[str] = "gandi"
 
@@ -301,10 +301,10 @@ class SIRSettings(ModelOptions):
     # search has expanded a node on average so far, at most AUTO_EXPANSIONS_CAP
     expansions_per_call: int | None = declared(None, range=at_least(1))
     # set the temperature at fit time so that the ratio's mean effective share of a node's
-    # candidates is this (gandi.learn.sharpness); None: use ``temperature``
+    # candidates is this (gandi.learn.ratio.sharpness); None: use ``temperature``
     target_ess: float | None = declared(None, range=Range(0.0, low_open=True, high=1.0))
     # score candidates by w_hat * P_hat(feasible) ** feasibility_power, P_hat fit on every draw of
-    # the experience's searches (gandi.learn.feasibility)
+    # the experience's searches (gandi.learn.classifiers.feasibility)
     feasibility: bool = declared(False, added=Added("2026-12-22", False, SAMPLER_FINGERPRINTS))
     feasibility_power: float = declared(1.0, added=Added("2026-12-22", 1.0, SAMPLER_FINGERPRINTS), range=at_least(0))
     # score the whole action, its discrete choice included (gandi.plan.views), not the continuous columns only
@@ -326,7 +326,7 @@ class SIRSettings(ModelOptions):
 
 @dataclass(frozen=True)
 class FeasibilitySettings:
-    """The fit of the feasibility classifier (``gandi.learn.feasibility``): Adam on mini-batches
+    """The fit of the feasibility classifier (``gandi.learn.classifiers.feasibility``): Adam on mini-batches
     of the draws, early-stopped on the log loss of held-out episodes' draws. An epoch is a fixed
     number of batches, so that the fit takes as many steps on 3,000 draws as on 15,000. Not
     config keys."""

@@ -6,7 +6,7 @@ train the GAN), how a trained one is loaded from a checkpoint for planning, and 
 draws it. Training (``gandi.learn.fitting``), evaluation (``gandi.evaluate.trials``), the config
 check and the report read this table; a new sampler is an entry here plus a ``conf/model/`` file.
 
-``TrainModuleFit`` trains a ``gandi.learn.trainer.TrainModule`` on the builder's tensors (rows of
+``TrainModuleFit`` trains a ``gandi.learn.training.trainer.TrainModule`` on the builder's tensors (rows of
 (action, context[, weight])): one with ``sample(context, noise)`` for the training figures, a
 ``sampling_generator`` (the net (noise, context) -> action that plans after training) and
 ``export_weights()`` holding that net as ``generator``, which is what
@@ -27,20 +27,20 @@ from typing import Any, Protocol
 
 from gandi.core.errors import ConfigError
 from gandi.core.rng import Streams
-from gandi.learn.cvae import cvae_module
-from gandi.learn.flow import FlowSampler, flow_module, flow_sampler
-from gandi.learn.gan import GANModule
-from gandi.learn.generator import GeneratorSampler, buffered_planning_sampler
-from gandi.learn.module_fit import TrainModuleFit
+from gandi.learn.generators.cvae import cvae_module
+from gandi.learn.generators.flow import FlowSampler, flow_module, flow_sampler
+from gandi.learn.generators.gan import GANModule
+from gandi.learn.generators.generator import GeneratorSampler, buffered_planning_sampler
+from gandi.learn.generators.replay import ReplayFit, ReplaySampler
+from gandi.learn.generators.weighted_draws import weighted_generator
+from gandi.learn.generators.weighted_gan import weighted_gan_module, weighted_pool
 from gandi.learn.options import CVAESettings, FamilySettings, SIRSettings
-from gandi.learn.ratio_fit import RatioFit
-from gandi.learn.replay import ReplayFit, ReplaySampler
-from gandi.learn.resampling import RatioScorer, resampling_planning_sampler, scored_view
+from gandi.learn.ratio.ratio_fit import RatioFit
+from gandi.learn.ratio.resampling import RatioScorer, resampling_planning_sampler, scored_view
 from gandi.learn.settings import LearnSettings
+from gandi.learn.training.module_fit import TrainModuleFit
 from gandi.learn.training_data import TargetBuilder, bootstrap, on_target, pool, ratio_only
 from gandi.learn.training_job import FitStrategy
-from gandi.learn.weighted_draws import weighted_generator
-from gandi.learn.weighted_gan import weighted_gan_module, weighted_pool
 from gandi.plan.search import Sampler
 from gandi.plan.views import ActionView, learned_view
 
@@ -71,7 +71,8 @@ class SamplerSetup(Protocol):
 
 def generator_planning_sampler(domain: Any, generator: GeneratorSampler, setup: SamplerSetup) -> Sampler:
     """A trained generator, weighed by its feasibility model where ``model.feasibility`` asks
-    (``gandi.learn.weighted_draws``), buffered per context (``gandi.learn.generator.buffered_planning_sampler``)."""
+    (``gandi.learn.generators.weighted_draws``), buffered per context
+    (``gandi.learn.generators.generator.buffered_planning_sampler``)."""
     return buffered_planning_sampler(
         domain,
         weighted_generator(generator, setup.model_options),
@@ -82,7 +83,7 @@ def generator_planning_sampler(domain: Any, generator: GeneratorSampler, setup: 
 
 
 def sir_planning_sampler(domain: Any, scorer: RatioScorer, setup: SamplerSetup) -> Sampler:
-    """The domain's uninformed sampler resampled by the ratio (``gandi.learn.resampling``)."""
+    """The domain's uninformed sampler resampled by the ratio (``gandi.learn.ratio.resampling``)."""
     return resampling_planning_sampler(
         domain, scorer, setup.model_options, setup.uniform_mix, setup.sampler_lookahead, setup.sampler_buffer
     )

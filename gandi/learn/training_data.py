@@ -8,7 +8,7 @@ fit to, and may add to ``inputs.info`` (the run's training summary) and set ``in
 * ``ratio_only``: the ratio net alone (``sir``, which resamples uninformed candidates by it);
 * ``bootstrap``: GANDI's LSIF ratio w_hat = p/q (or RuLSIF's relative ratio, with
   ``model.importance.alpha`` > 0) fit on Dp and Dq, then Dp u Dq resampled with probability
-  proportional to w_hat (``pool_weights``, which ``gandi.learn.weighted_gan`` shares). The ratio
+  proportional to w_hat (``pool_weights``, which ``gandi.learn.generators.weighted_gan`` shares). The ratio
   conditions on the sampler's context, or with ``model.importance.context=omega`` on each row's
   episode omega (``TargetInputs.ratio_inputs``).
 """
@@ -26,9 +26,7 @@ import torch
 
 from gandi.core.errors import CheckpointError, ConfigError
 from gandi.core.rng import Streams
-from gandi.learn.callbacks import ProgressLog
-from gandi.learn.checkpoint import RATIO_FORMAT, load_checkpoint, save_checkpoint
-from gandi.learn.importance import (
+from gandi.learn.ratio.importance import (
     RatioModule,
     bootstrap_indices,
     clip_at_quantile,
@@ -36,8 +34,10 @@ from gandi.learn.importance import (
     fit_ratio,
     normalise_by_group,
 )
-from gandi.learn.logger import TensorBoardLogger
 from gandi.learn.settings import LearnSettings
+from gandi.learn.training.callbacks import ProgressLog
+from gandi.learn.training.checkpoint import RATIO_FORMAT, load_checkpoint, save_checkpoint
+from gandi.learn.training.logger import TensorBoardLogger
 
 log = logging.getLogger(__name__)
 

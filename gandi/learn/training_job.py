@@ -14,11 +14,11 @@ from typing import Any, Protocol
 
 import torch
 
-from gandi.learn.callbacks import GeneratorSpread, MetricHistory
-from gandi.learn.importance import RatioModule
-from gandi.learn.logger import TensorBoardLogger
+from gandi.learn.ratio.importance import RatioModule
 from gandi.learn.settings import LearnSettings
-from gandi.learn.trainer import ShuffledBatches, Trainer, TrainModule
+from gandi.learn.training.callbacks import GeneratorSpread, MetricHistory
+from gandi.learn.training.logger import TensorBoardLogger
+from gandi.learn.training.trainer import ShuffledBatches, Trainer, TrainModule
 from gandi.learn.training_data import TargetInputs
 from gandi.plan.data import ActionScaler, ContextScaler, LabelledActions, LabelledDraws
 from gandi.plan.samplers import Sampler

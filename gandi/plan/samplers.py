@@ -1,7 +1,7 @@
 """Action samplers: ``sample(context, k, rng)`` returns k actions for one context.
 
 The planner (and the toy's evaluation) knows a sampler only through this call, plus, for a
-sampler with ``lookahead`` > 0 (``gandi.learn.generator.BufferedSampler``), ``needs_refill`` and
+sampler with ``lookahead`` > 0 (``gandi.learn.generators.generator.BufferedSampler``), ``needs_refill`` and
 ``prefetch``, through which it batches the network calls of the next queued nodes. Here: the
 uninformed samplers and the wrappers that put a learned one into the planner's hands; no torch.
 """

@@ -17,8 +17,8 @@ from omegaconf import OmegaConf
 from gandi.config.identity import migrated
 from gandi.core.errors import ConfigError
 from gandi.core.plots import Figure, plt
-from gandi.learn.callbacks import epoch_checkpoint_name
 from gandi.learn.registry import DEFAULT_FAMILY, model_spec
+from gandi.learn.training.callbacks import epoch_checkpoint_name
 from gandi.plan.domains import PLANNING_DOMAINS, make_planning_domain
 from gandi.plan.experience import Episode, ExperienceCache, ExperienceError
 from gandi.plan.samplers import learned_actions

@@ -13,7 +13,7 @@ from typing import Any, Protocol
 from gandi.config.settings import RunSettings
 from gandi.core.errors import ConfigError
 from gandi.learn.fitting import check_networks
-from gandi.learn.logger import TensorBoardLogger
+from gandi.learn.training.logger import TensorBoardLogger
 from gandi.learn.training_job import TrainedSampler, TrainingRequest
 from gandi.plan.domains import PLANNING_DOMAINS, check_context_shape, make_planning_domain
 

@@ -27,10 +27,10 @@ from gandi.config.settings import RunSettings
 from gandi.config.validation import validate
 from gandi.core.io import atomic_write_json, atomic_write_text
 from gandi.core.progress import enter_stage, timed
-from gandi.learn.checkpoint import TRAINER_FORMAT, load_checkpoint
 from gandi.learn.fitting import fit_prepared, prepare_training
-from gandi.learn.logger import TensorBoardLogger
 from gandi.learn.registry import model_spec
+from gandi.learn.training.checkpoint import TRAINER_FORMAT, load_checkpoint
+from gandi.learn.training.logger import TensorBoardLogger
 from gandi.learn.training_job import TrainedSampler, TrainingJob, TrainingRequest
 from gandi.plan.outcomes import TRIALS_FILE, rows_text
 from gandi.run.experiment import Experiment, ExperimentFactory, experiment_factory
@@ -65,7 +65,7 @@ def run(cfg: DictConfig, workdir: Path) -> dict[str, Any]:
 
     With ``train.seeds`` the job runs each of those seeds, into ``workdir/seed<N>/`` (each
     folder exactly the run folder of ``seed=<N>`` alone), training them as one batch where the
-    model allows (``gandi.learn.seed_batch``); it returns ``{"seeds": {N: results}}``.
+    model allows (``gandi.learn.training.seed_batch``); it returns ``{"seeds": {N: results}}``.
 
     A workdir that already holds a finished run of the same settings returns that run's results
     (a relaunched sweep skips its finished jobs); other settings raise ConfigError, unless

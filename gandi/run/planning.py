@@ -38,10 +38,10 @@ from gandi.evaluate.trials import (
     selection_epochs,
     summarize,
 )
-from gandi.learn.checkpoint import GENERATOR_FORMAT, load_checkpoint
-from gandi.learn.logger import TensorBoardLogger
-from gandi.learn.module_fit import HELD_OUT_NLL
 from gandi.learn.registry import model_spec
+from gandi.learn.training.checkpoint import GENERATOR_FORMAT, load_checkpoint
+from gandi.learn.training.logger import TensorBoardLogger
+from gandi.learn.training.module_fit import HELD_OUT_NLL
 from gandi.learn.training_job import BaseTries, TrainedSampler, TrainingRequest
 from gandi.plan.data import ActionScaler
 from gandi.plan.experience import (

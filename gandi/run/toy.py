@@ -14,7 +14,7 @@ from gandi.config.settings import RunSettings
 from gandi.core.plots import sample_scatter
 from gandi.core.rng import Streams
 from gandi.evaluate.metrics import energy_distance, mmd_rbf, ratio_nmse
-from gandi.learn.logger import TensorBoardLogger
+from gandi.learn.training.logger import TensorBoardLogger
 from gandi.learn.training_job import TrainedSampler, TrainingRequest
 from gandi.plan.data import ActionScaler, LabelledActions
 from gandi_tasks.toy_gmm import ToyGMM

@@ -12,7 +12,7 @@ from helpers.cli import ROOT, SMALL, gandi_cli
 from omegaconf import OmegaConf
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
-from gandi.learn.checkpoint import GENERATOR_FORMAT, load_checkpoint
+from gandi.learn.training.checkpoint import GENERATOR_FORMAT, load_checkpoint
 
 
 @pytest.fixture(scope="module")

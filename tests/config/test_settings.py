@@ -24,7 +24,7 @@ def test_an_unknown_key_of_a_group_is_named(compose_cfg):
 
 
 def test_a_models_own_keys_reach_its_module(compose_cfg):
-    from gandi.learn.cvae import cvae_module
+    from gandi.learn.generators.cvae import cvae_module
 
     learn = RunSettings.from_config(compose_cfg("domain=bin_packing", "model=cvae", "model.decoder_std=0.2")).learn
     assert learn.options == CVAESettings(beta=1.0, decoder_std=0.2)  # parsed once, typed

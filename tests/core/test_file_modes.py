@@ -22,7 +22,7 @@ from pathlib import Path
 os.umask(int(sys.argv[1], 8))
 import torch
 import gandi.core.io
-from gandi.learn.checkpoint import GENERATOR_FORMAT, save_checkpoint
+from gandi.learn.training.checkpoint import GENERATOR_FORMAT, save_checkpoint
 if sys.argv[3] == "fallback":
     gandi.core.io._PROC_STATUS = Path("/nonexistent/status")
 out = Path(sys.argv[2])

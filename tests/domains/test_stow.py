@@ -8,7 +8,7 @@ import pybullet
 import pytest
 
 from gandi.learn.options import SIRSettings
-from gandi.learn.resampling import ResamplingSampler, scored_view, staged_proposal
+from gandi.learn.ratio.resampling import ResamplingSampler, scored_view, staged_proposal
 from gandi_tasks import pybullet_world as pw
 from gandi_tasks import stow as st
 from gandi_tasks.side_grasp import ANGLE_TOLERANCE, POSITION_TOLERANCE
@@ -354,8 +354,8 @@ def test_a_learned_base_proposal_reaches_more_placements_in_fewer_tries_and_a_fl
     tries); a flat model (its last layer zeroed: the drawn order) must not (0.47, 7.1 tries)."""
     import torch
 
-    from gandi.learn.base_reach import base_ranking
-    from gandi.learn.feasibility import FeasibilityScorer, fit_feasibility
+    from gandi.learn.classifiers.base_reach import base_ranking
+    from gandi.learn.classifiers.feasibility import FeasibilityScorer, fit_feasibility
     from gandi.learn.options import ArchSettings, FeasibilitySettings
     from gandi.plan.data import ActionScaler, ContextScaler, LabelledDraws
 

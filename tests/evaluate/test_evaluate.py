@@ -19,10 +19,10 @@ from gandi.evaluate.trials import (
     selection_epochs,
     summarize,
 )
-from gandi.learn.callbacks import epoch_checkpoint_name
-from gandi.learn.checkpoint import GENERATOR_FORMAT, save_checkpoint
-from gandi.learn.gan import GANModule
+from gandi.learn.generators.gan import GANModule
 from gandi.learn.options import ArchSettings, OptimSettings
+from gandi.learn.training.callbacks import epoch_checkpoint_name
+from gandi.learn.training.checkpoint import GENERATOR_FORMAT, save_checkpoint
 from gandi.run.planning import evaluation_settings
 
 

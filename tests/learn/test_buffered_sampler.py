@@ -6,7 +6,7 @@ import numpy as np
 import torch
 from helpers.line_domain import LineDomain
 
-from gandi.learn.generator import BufferedSampler, GeneratorSampler
+from gandi.learn.generators.generator import BufferedSampler, GeneratorSampler
 from gandi.learn.nets import ConditionalNet
 from gandi.learn.options import ArchSettings
 from gandi.plan.data import ActionScaler

@@ -11,14 +11,14 @@ import pytest
 import torch
 
 from gandi.core.errors import ConfigError
-from gandi.learn.callbacks import ModelCheckpoint
-from gandi.learn.checkpoint import GENERATOR_FORMAT, TRAINER_FORMAT, load_checkpoint
-from gandi.learn.cvae import CVAEModule, cvae_module, encoder_spec
-from gandi.learn.module_fit import TrainModuleFit
+from gandi.learn.generators.cvae import CVAEModule, cvae_module, encoder_spec
 from gandi.learn.options import ArchSettings, CVAESettings, OptimSettings
 from gandi.learn.registry import MODELS, model_spec
 from gandi.learn.settings import LearnSettings, TrainSettings
-from gandi.learn.trainer import ShuffledBatches, Trainer
+from gandi.learn.training.callbacks import ModelCheckpoint
+from gandi.learn.training.checkpoint import GENERATOR_FORMAT, TRAINER_FORMAT, load_checkpoint
+from gandi.learn.training.module_fit import TrainModuleFit
+from gandi.learn.training.trainer import ShuffledBatches, Trainer
 from gandi.learn.training_data import on_target
 
 ARCH = ArchSettings(

@@ -1,4 +1,4 @@
-"""The feasibility model (gandi.learn.feasibility): its held-out measures on known answers, its
+"""The feasibility model (gandi.learn.classifiers.feasibility): its held-out measures on known answers, its
 fit on draws that carry a signal and on draws that carry none, its planning-time scorer, and sir
 weighing candidates by it on a domain where most uniform draws are refused."""
 
@@ -12,10 +12,10 @@ from helpers.searches import solved as solved_searches
 
 from gandi.core.errors import CheckpointError, ConfigError
 from gandi.core.stats import auc
-from gandi.learn.feasibility import FeasibilityScorer, calibration, fit_feasibility, split_episodes
-from gandi.learn.importance import fit_ratio
+from gandi.learn.classifiers.feasibility import FeasibilityScorer, calibration, fit_feasibility, split_episodes
 from gandi.learn.options import ArchSettings, FeasibilitySettings, RatioSettings, SIRSettings
-from gandi.learn.resampling import RatioScorer, sir_sampler
+from gandi.learn.ratio.importance import fit_ratio
+from gandi.learn.ratio.resampling import RatioScorer, sir_sampler
 from gandi.plan.data import ActionScaler, ContextScaler, LabelledDraws
 from gandi.plan.experience import labelled_actions, labelled_draws
 from gandi.plan.samplers import UniformSampler

@@ -1,4 +1,4 @@
-"""The normalizing flow sampler (gandi.learn.flow): it learns a conditional two-mode mixture by
+"""The normalizing flow sampler (gandi.learn.generators.flow): it learns a conditional two-mode mixture by
 (weighted) maximum likelihood, its density is one on the action box, its samples stay inside the
 box and are reproducible from numpy, and it reloads from an epoch checkpoint."""
 
@@ -9,12 +9,12 @@ import pytest
 import torch
 
 from gandi.core.errors import CheckpointError
-from gandi.learn.callbacks import ModelCheckpoint
-from gandi.learn.checkpoint import GENERATOR_FORMAT, TRAINER_FORMAT, load_checkpoint, save_checkpoint
-from gandi.learn.flow import BoxFlow, FlowModule, FlowSampler, FlowSpec, flow_module
+from gandi.learn.generators.flow import BoxFlow, FlowModule, FlowSampler, FlowSpec, flow_module
 from gandi.learn.options import ArchSettings, FamilySettings, OptimSettings
 from gandi.learn.settings import LearnSettings, TrainSettings
-from gandi.learn.trainer import Callback, ShuffledBatches, Trainer
+from gandi.learn.training.callbacks import ModelCheckpoint
+from gandi.learn.training.checkpoint import GENERATOR_FORMAT, TRAINER_FORMAT, load_checkpoint, save_checkpoint
+from gandi.learn.training.trainer import Callback, ShuffledBatches, Trainer
 from gandi.plan.data import ActionScaler, ContextScaler, scalers_to_meta
 
 FAST = OptimSettings("fast", 1e-3, 1e-2, (0.9, 0.999), None)

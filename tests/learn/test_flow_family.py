@@ -11,10 +11,10 @@ import torch
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
 from gandi.core.errors import ConfigError
-from gandi.learn.checkpoint import GENERATOR_FORMAT, load_checkpoint
-from gandi.learn.module_fit import HELD_OUT_NLL, held_out_split
 from gandi.learn.options import FamilySettings
 from gandi.learn.registry import model_spec
+from gandi.learn.training.checkpoint import GENERATOR_FORMAT, load_checkpoint
+from gandi.learn.training.module_fit import HELD_OUT_NLL, held_out_split
 
 
 def test_whole_contexts_are_held_out_until_they_hold_the_share():
@@ -83,8 +83,8 @@ def test_selection_by_likelihood_is_refused_for_a_model_that_logs_none(compose_c
 
 def test_selection_by_likelihood_never_chooses_a_diverged_epoch(tmp_path):
     from gandi.core.errors import CheckpointError
-    from gandi.learn.callbacks import epoch_checkpoint_name
-    from gandi.learn.checkpoint import save_checkpoint
+    from gandi.learn.training.callbacks import epoch_checkpoint_name
+    from gandi.learn.training.checkpoint import save_checkpoint
     from gandi.run.planning import select_by_likelihood
 
     def saved(epoch: int, nll: float) -> None:

@@ -1,4 +1,4 @@
-"""The flow's numpy inverse (gandi.learn.flow_inference): the same function as zuko's
+"""The flow's numpy inverse (gandi.learn.generators.flow_inference): the same function as zuko's
 ``BoxFlow.inverse`` (to float32 rounding) for NSF and MAF flows of several sizes, with and without
 context, at initialisation and after a few training steps, into the splines' identity tails; and
 ``FlowSampler`` runs it on CPU with the draws it made before."""
@@ -11,8 +11,8 @@ import torch
 import zuko
 from torch import nn
 
-from gandi.learn.flow import BoxFlow, FlowSampler, FlowSpec
-from gandi.learn.flow_inference import LeanInverse, UnsupportedFlow
+from gandi.learn.generators.flow import BoxFlow, FlowSampler, FlowSpec
+from gandi.learn.generators.flow_inference import LeanInverse, UnsupportedFlow
 from gandi.plan.data import ActionScaler, ContextScaler
 
 ATOL = 1e-4  # float32 rounding differs between the two (and between machines' kernels), not the function

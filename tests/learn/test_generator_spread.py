@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import torch
 
-from gandi.learn.callbacks import GeneratorSpread
-from gandi.learn.module_fit import health_contexts
-from gandi.learn.trainer import TrainModule
+from gandi.learn.training.callbacks import GeneratorSpread
+from gandi.learn.training.module_fit import health_contexts
+from gandi.learn.training.trainer import TrainModule
 
 
 class ScaledNoise(TrainModule):

@@ -8,10 +8,10 @@ import torch
 
 from gandi.core.errors import ConfigError
 from gandi.evaluate.metrics import ratio_nmse
-from gandi.learn.callbacks import EarlyStopping
-from gandi.learn.importance import bootstrap_indices, fit_ratio, lsif_loss, normalise_by_group
 from gandi.learn.options import ArchSettings, RatioSettings
-from gandi.learn.trainer import ShuffledBatches, Trainer, TrainModule
+from gandi.learn.ratio.importance import bootstrap_indices, fit_ratio, lsif_loss, normalise_by_group
+from gandi.learn.training.callbacks import EarlyStopping
+from gandi.learn.training.trainer import ShuffledBatches, Trainer, TrainModule
 from gandi_tasks.toy_gmm import GaussianMixture, ToyGMM
 
 ARCH = ArchSettings("dense", noise_dim=4, d_hidden=(64, 64), g_hidden=(64, 64), w_hidden=(64, 64))
@@ -129,7 +129,7 @@ def test_early_stopping_stops_at_a_non_finite_metric_and_restores_the_best_weigh
 
 
 def test_effective_sample_size_of_equal_and_concentrated_weights():
-    from gandi.learn.importance import effective_sample_size
+    from gandi.learn.ratio.importance import effective_sample_size
 
     assert effective_sample_size(np.ones(50)) == pytest.approx(50.0)
     assert effective_sample_size(np.array([0.0, 0.0, 7.0, -1.0])) == pytest.approx(1.0)  # negatives clip to 0

@@ -10,7 +10,7 @@ import torch
 import torch.nn.functional as F
 
 from gandi.core.errors import ConfigError
-from gandi.learn.generator import GeneratorSampler
+from gandi.learn.generators.generator import GeneratorSampler
 from gandi.learn.nets import ConditionalNet, ConvContext, distinct_rows
 from gandi.learn.options import ArchSettings
 from gandi.plan.data import ActionScaler

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from gandi.core.errors import ConfigError
+from gandi.learn.generators.replay import REPLAY_FILE, ReplaySampler
 from gandi.learn.options import FamilySettings
 from gandi.learn.registry import model_spec
-from gandi.learn.replay import REPLAY_FILE, ReplaySampler
 from gandi.plan.data import ActionScaler, ContextScaler
 
 BOX = ActionScaler(np.array([0.0, -1.0]), np.array([2.0, 1.0]))
@@ -84,7 +84,7 @@ def test_the_family_picks_the_fit_and_a_model_without_families_refuses_one():
 
 @pytest.mark.parametrize("model", ["gan", "gandi"])
 def test_replay_runs_for_gan_and_gandi_and_plans_with_its_targets(compose_cfg, tmp_path, model):
-    from gandi.learn.replay import REPLAY_FORMAT
+    from gandi.learn.generators.replay import REPLAY_FORMAT
     from gandi.run.job import run
 
     cfg = compose_cfg(

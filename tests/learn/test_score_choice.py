@@ -10,9 +10,9 @@ import torch
 from helpers.lever_domain import LeverDomain, RelationalLeverDomain
 
 from gandi.core.errors import ConfigError
-from gandi.learn.importance import fit_ratio
 from gandi.learn.options import ArchSettings, RatioSettings, SIRSettings
-from gandi.learn.resampling import RatioScorer, scored_view, sir_sampler
+from gandi.learn.ratio.importance import fit_ratio
+from gandi.learn.ratio.resampling import RatioScorer, scored_view, sir_sampler
 from gandi.plan.data import ContextScaler, LabelledActions
 from gandi.plan.experience import Episode, labelled_actions
 from gandi.plan.samplers import domain_uniform_sampler

@@ -1,4 +1,4 @@
-"""Seeds trained as one batch (``gandi.learn.seed_batch``, ``train.seeds``) are the seeds trained
+"""Seeds trained as one batch (``gandi.learn.training.seed_batch``, ``train.seeds``) are the seeds trained
 one at a time: the same weights after the same steps (to float rounding), the same resume,
 and run folders a single-seed run would write."""
 
@@ -10,12 +10,12 @@ from pathlib import Path
 import pytest
 import torch
 
-from gandi.learn.callbacks import ModelCheckpoint
-from gandi.learn.gan import GANModule
+from gandi.learn.generators.gan import GANModule
+from gandi.learn.generators.weighted_gan import WeightedGANModule
 from gandi.learn.options import ArchSettings, OptimSettings
-from gandi.learn.seed_batch import NotInStep, SeedBatchedGAN, StackedNet, batchable, fit_seed_batch
-from gandi.learn.trainer import Callback, ShuffledBatches, Trainer, seed_everything
-from gandi.learn.weighted_gan import WeightedGANModule
+from gandi.learn.training.callbacks import ModelCheckpoint
+from gandi.learn.training.seed_batch import NotInStep, SeedBatchedGAN, StackedNet, batchable, fit_seed_batch
+from gandi.learn.training.trainer import Callback, ShuffledBatches, Trainer, seed_everything
 from gandi.run.job import run
 
 STABLE = OptimSettings("stable", 2e-4, 2e-4, (0.5, 0.999), 0.999)  # with the EMA generator

@@ -1,4 +1,4 @@
-"""sir's sharpness at a node and the temperature fitted to a target (gandi.learn.sharpness)."""
+"""sir's sharpness at a node and the temperature fitted to a target (gandi.learn.ratio.sharpness)."""
 
 from __future__ import annotations
 
@@ -7,10 +7,16 @@ import pytest
 import torch
 
 from gandi.core.errors import CheckpointError, ConfigError
-from gandi.learn.importance import RatioModule
 from gandi.learn.options import ArchSettings, SIRSettings
-from gandi.learn.resampling import RatioScorer
-from gandi.learn.sharpness import TEMPERATURES, calibrated_temperature, candidate_weights, ess_share, unit_box_draws
+from gandi.learn.ratio.importance import RatioModule
+from gandi.learn.ratio.resampling import RatioScorer
+from gandi.learn.ratio.sharpness import (
+    TEMPERATURES,
+    calibrated_temperature,
+    candidate_weights,
+    ess_share,
+    unit_box_draws,
+)
 from gandi.plan.data import ActionScaler, ContextScaler
 
 

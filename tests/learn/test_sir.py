@@ -1,4 +1,4 @@
-"""model=sir: uninformed candidates resampled by the importance ratio (gandi/learn/resampling.py)."""
+"""model=sir: uninformed candidates resampled by the importance ratio (gandi/learn/ratio/resampling.py)."""
 
 from __future__ import annotations
 
@@ -12,9 +12,9 @@ from helpers.dead_end_domain import DeadEndDomain
 from helpers.searches import solved as solved_searches
 
 from gandi.core.errors import ConfigError
-from gandi.learn.importance import fit_ratio
 from gandi.learn.options import ArchSettings, RatioSettings, SIRSettings
-from gandi.learn.resampling import AUTO_EXPANSIONS_CAP, RatioScorer, ResamplingSampler, pick, pick_rows
+from gandi.learn.ratio.importance import fit_ratio
+from gandi.learn.ratio.resampling import AUTO_EXPANSIONS_CAP, RatioScorer, ResamplingSampler, pick, pick_rows
 from gandi.plan.data import ActionScaler, ContextScaler
 from gandi.plan.experience import Episode, labelled_actions
 from gandi.plan.samplers import UniformSampler
@@ -246,9 +246,9 @@ def test_null_expansions_per_call_scores_as_many_expansions_as_a_node_gets_on_av
 @pytest.fixture()
 def dead_end_generator(tmp_path) -> str:
     """An untrained (seeded) generator for DeadEndDomain, saved as the Trainer saves one."""
-    from gandi.learn.checkpoint import GENERATOR_FORMAT, save_checkpoint
-    from gandi.learn.gan import GANModule
+    from gandi.learn.generators.gan import GANModule
     from gandi.learn.options import OptimSettings
+    from gandi.learn.training.checkpoint import GENERATOR_FORMAT, save_checkpoint
 
     torch.manual_seed(0)
     arch = ArchSettings("dense", noise_dim=2, d_hidden=(8,), g_hidden=(8,), w_hidden=(8,))
@@ -264,8 +264,8 @@ def dead_end_generator(tmp_path) -> str:
 def test_a_generator_proposal_resamples_the_generators_draws(dead_end_generator):
     """With model.generator set the candidates are that GAN's: under equal weights, top
     keeps the first k of them, which are the generator's own first draws."""
-    from gandi.learn.generator import BufferedSampler, GeneratorSampler
-    from gandi.learn.resampling import resampling_planning_sampler
+    from gandi.learn.generators.generator import BufferedSampler, GeneratorSampler
+    from gandi.learn.ratio.resampling import resampling_planning_sampler
 
     options = SIRSettings(generator=dead_end_generator, select="top", expansions_per_call=1)
     sampler = resampling_planning_sampler(DeadEndDomain(), lambda c, a: np.ones(len(a)), options)

@@ -8,11 +8,11 @@ import pytest
 import torch
 
 from gandi.core.errors import CheckpointError, ConfigError
-from gandi.learn.callbacks import ModelCheckpoint
-from gandi.learn.checkpoint import GENERATOR_FORMAT, TRAINER_FORMAT, load_checkpoint
-from gandi.learn.gan import GANModule
+from gandi.learn.generators.gan import GANModule
 from gandi.learn.options import ArchSettings, OptimSettings
-from gandi.learn.trainer import Callback, ShuffledBatches, Trainer
+from gandi.learn.training.callbacks import ModelCheckpoint
+from gandi.learn.training.checkpoint import GENERATOR_FORMAT, TRAINER_FORMAT, load_checkpoint
+from gandi.learn.training.trainer import Callback, ShuffledBatches, Trainer
 
 ARCH = ArchSettings(
     "dense", noise_dim=4, d_hidden=(32, 32), g_hidden=(32, 32), w_hidden=(32, 32), d_activation="leaky_relu"
@@ -174,7 +174,7 @@ def test_bad_budgets_are_named(kw, key):
 
 
 def test_logging_figures_does_not_change_training(tmp_path):
-    from gandi.learn.callbacks import SampleFigures
+    from gandi.learn.training.callbacks import SampleFigures
 
     class Figures:  # a stand-in TensorBoard sink that only keeps what it is given
         def __init__(self):

@@ -1,4 +1,4 @@
-"""A trained generator's draws weighed by the feasibility model (gandi.learn.weighted_draws):
+"""A trained generator's draws weighed by the feasibility model (gandi.learn.generators.weighted_draws):
 the weighted pick, the classifier saved beside the epochs' weights and loaded with them, and a
 GAN weighed by it on a domain where most uniform draws are refused."""
 
@@ -11,13 +11,18 @@ from helpers.line_domain import LineDomain, line_experience
 from helpers.searches import solved as solved_searches
 
 from gandi.core.errors import CheckpointError
-from gandi.learn.callbacks import ModelCheckpoint
-from gandi.learn.feasibility import FeasibilityScorer, fit_feasibility
-from gandi.learn.gan import GANModule
-from gandi.learn.generator import GeneratorSampler
+from gandi.learn.classifiers.feasibility import FeasibilityScorer, fit_feasibility
+from gandi.learn.generators.gan import GANModule
+from gandi.learn.generators.generator import GeneratorSampler
+from gandi.learn.generators.weighted_draws import (
+    FeasibilityWeighted,
+    save_feasibility,
+    weighted_choice,
+    weighted_generator,
+)
 from gandi.learn.options import ArchSettings, FeasibilitySettings, GeneratorSettings, OptimSettings
-from gandi.learn.trainer import ShuffledBatches, Trainer
-from gandi.learn.weighted_draws import FeasibilityWeighted, save_feasibility, weighted_choice, weighted_generator
+from gandi.learn.training.callbacks import ModelCheckpoint
+from gandi.learn.training.trainer import ShuffledBatches, Trainer
 from gandi.plan.data import ActionScaler, ContextScaler, LabelledDraws, scalers_to_meta
 from gandi.plan.experience import labelled_actions, labelled_draws
 

@@ -14,11 +14,11 @@ import torch
 from helpers.cli import PIPELINE_BUDGET, SMALL
 
 from gandi.config.settings import learn_settings
-from gandi.learn.module_fit import TrainModuleFit
+from gandi.learn.generators.weighted_gan import WeightedGANModule, weighted_gan_module, weighted_pool
 from gandi.learn.registry import MODELS, gan_module
-from gandi.learn.trainer import ShuffledBatches, Trainer, seed_everything
+from gandi.learn.training.module_fit import TrainModuleFit
+from gandi.learn.training.trainer import ShuffledBatches, Trainer, seed_everything
 from gandi.learn.training_data import TargetInputs
-from gandi.learn.weighted_gan import WeightedGANModule, weighted_gan_module, weighted_pool
 from gandi.run.job import run
 
 

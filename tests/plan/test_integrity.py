@@ -16,12 +16,12 @@ import torch
 from omegaconf import OmegaConf
 
 from gandi.core.errors import CheckpointError
-from gandi.learn.callbacks import ModelCheckpoint
-from gandi.learn.checkpoint import GENERATOR_FORMAT, load_checkpoint
-from gandi.learn.gan import GANModule
-from gandi.learn.generator import GeneratorSampler
+from gandi.learn.generators.gan import GANModule
+from gandi.learn.generators.generator import GeneratorSampler
 from gandi.learn.options import ArchSettings, OptimSettings
-from gandi.learn.trainer import ShuffledBatches, Trainer
+from gandi.learn.training.callbacks import ModelCheckpoint
+from gandi.learn.training.checkpoint import GENERATOR_FORMAT, load_checkpoint
+from gandi.learn.training.trainer import ShuffledBatches, Trainer
 from gandi.plan.domains import make_planning_domain
 from gandi.plan.instances import InstanceStore, hash_path
 

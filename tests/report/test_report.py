@@ -18,11 +18,11 @@ from matplotlib.collections import PathCollection
 from matplotlib.colors import to_rgb
 
 from gandi.core.plots import plt
-from gandi.learn.callbacks import epoch_checkpoint_name
-from gandi.learn.checkpoint import GENERATOR_FORMAT, save_checkpoint
-from gandi.learn.gan import GANModule
-from gandi.learn.generator import GeneratorSampler
+from gandi.learn.generators.gan import GANModule
+from gandi.learn.generators.generator import GeneratorSampler
 from gandi.learn.options import ArchSettings, OptimSettings
+from gandi.learn.training.callbacks import epoch_checkpoint_name
+from gandi.learn.training.checkpoint import GENERATOR_FORMAT, save_checkpoint
 from gandi.plan.experience import Episode, ExperienceCache
 from gandi.report.command import main
 from gandi.report.sample_figure import (

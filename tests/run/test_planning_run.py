@@ -76,8 +76,8 @@ def test_uniform_mix_runs_and_is_recorded_with_the_coverage(tmp_path, compose_cf
 def test_a_gan_weighed_by_the_feasibility_model_trains_it_beside_its_epochs_and_plans_with_it(compose_cfg, tmp_path):
     import torch
 
-    from gandi.learn.checkpoint import GENERATOR_FORMAT, load_checkpoint
-    from gandi.learn.weighted_draws import FEASIBILITY_CHECKPOINT, load_feasibility
+    from gandi.learn.generators.weighted_draws import FEASIBILITY_CHECKPOINT, load_feasibility
+    from gandi.learn.training.checkpoint import GENERATOR_FORMAT, load_checkpoint
 
     args = [
         f"collect.cache_dir={tmp_path / 'cache'}",
@@ -173,7 +173,7 @@ def test_a_learned_base_proposal_trains_on_the_base_tries_and_is_refused_where_i
     import pytest
 
     from gandi.core.errors import ConfigError
-    from gandi.learn.resampling import RatioScorer
+    from gandi.learn.ratio.resampling import RatioScorer
 
     args = [
         f"collect.cache_dir={tmp_path / 'cache'}",

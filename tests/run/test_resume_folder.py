@@ -14,7 +14,7 @@ import torch
 from helpers.cli import SMALL
 
 from gandi.core.errors import ConfigError
-from gandi.learn.checkpoint import GENERATOR_FORMAT, load_checkpoint
+from gandi.learn.training.checkpoint import GENERATOR_FORMAT, load_checkpoint
 from gandi.run.job import run
 from gandi.run.resume import newest_launch, resolve_resume
 

@@ -1,7 +1,7 @@
 """How sharply sir's ratio picks among a node's candidates, and the temperature that sets it.
 
 At a node sir keeps k of M·k uniform candidates, drawn in proportion to w_hat ** (1 / tau)
-(``gandi.learn.resampling``). The effective share of candidates that carry the draw,
+(``gandi.learn.ratio.resampling``). The effective share of candidates that carry the draw,
 (Σw)² / (n Σw²) over one node's n candidates, says how much the ratio steers there: 1 is a
 flat ratio (uniform's draws), 1/n one candidate taking all. ``candidate_ess_share`` measures its
 mean over the training contexts with uniform candidates in the action box, and
@@ -16,7 +16,7 @@ import math
 import numpy as np
 import torch
 
-from gandi.learn.importance import RatioModule
+from gandi.learn.ratio.importance import RatioModule
 
 CONTEXTS = 256  # training contexts the share is measured at, at most
 TEMPERATURES = (0.125, 8.0)  # the range the calibration searches

@@ -37,9 +37,9 @@ import torch.nn.functional as F
 from torch import nn
 from torch.optim.adam import adam as adam_update
 
-from gandi.learn.gan import GANModule, ema_step
+from gandi.learn.generators.gan import GANModule, ema_step
 from gandi.learn.nets import ConditionalNet
-from gandi.learn.trainer import BatchSource, FitResult, Trainer
+from gandi.learn.training.trainer import BatchSource, FitResult, Trainer
 
 
 class NotInStep(ValueError):

@@ -17,7 +17,7 @@ import torch.nn.functional as F
 
 from gandi.learn.nets import ConditionalNet
 from gandi.learn.options import NetSpec, OptimSettings
-from gandi.learn.trainer import TrainModule
+from gandi.learn.training.trainer import TrainModule
 
 
 @torch.no_grad()
@@ -56,7 +56,8 @@ class GANModule(TrainModule):
     def configure_optimizers(self) -> dict[str, torch.optim.Optimizer]:
         o = self.optim
         # foreach, not fused: fused Adam rounds differently, which changes recorded runs
-        # (docs/benchmarks.md, "fused Adam"). ``gandi.learn.seed_batch`` fuses, as it did when its runs were recorded.
+        # (docs/benchmarks.md, "fused Adam"). ``gandi.learn.training.seed_batch`` fuses, as it did when
+        # its runs were recorded.
         return {
             "d": torch.optim.Adam(self.discriminator.parameters(), lr=o.d_lr, betas=o.betas, foreach=True),
             "g": torch.optim.Adam(self.generator.parameters(), lr=o.g_lr, betas=o.betas, foreach=True),
@@ -64,7 +65,8 @@ class GANModule(TrainModule):
 
     def d_row_weights(self, batch: tuple[torch.Tensor, ...]) -> torch.Tensor | None:
         """Weights (2n, 1) of D's BCE rows [real; fake], or None for all ones (the paper's GAN).
-        D skips its step when the real rows' weights sum to 0 (``gandi.learn.weighted_gan`` overrides this)."""
+        D skips its step when the real rows' weights sum to 0 (``gandi.learn.generators.weighted_gan``
+        overrides this)."""
         return None
 
     def training_step(self, batch: tuple[torch.Tensor, ...], optimizers: dict) -> dict[str, torch.Tensor]:

@@ -4,9 +4,9 @@ The uniform stow sampler tries up to ``tries`` uniform bases per placement until
 A try is a seed-table lookup, free where the base is out of the arm's reach, and otherwise an
 IK call and a collision check (an arm check). Every try is a labelled sample of the unstated
 constraint the paper credits the learned samplers' win in stow to: that the base reach the
-placement. Experience keeps them (``Episode.base_tries``). ``gandi.learn.ratio_fit`` fits
+placement. Experience keeps them (``Episode.base_tries``). ``gandi.learn.ratio.ratio_fit`` fits
 P_hat(reached | obstacles, placement, base) on them with sir's ratio, a classifier as
-``gandi.learn.feasibility``'s, into its checkpoint; ``base_ranking`` orders uniform bases by
+``gandi.learn.classifiers.feasibility``'s, into its checkpoint; ``base_ranking`` orders uniform bases by
 it: the search tries the most promising first, with the same maximum tries.
 """
 
@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from gandi.learn.feasibility import FeasibilityScorer
+from gandi.learn.classifiers.feasibility import FeasibilityScorer
 from gandi_tasks.base import BaseOrder
 
 

@@ -26,13 +26,13 @@ from torch import nn
 from gandi.core.errors import ConfigError
 from gandi.core.rng import Streams
 from gandi.core.stats import auc
-from gandi.learn.callbacks import EarlyStopping, ProgressLog
-from gandi.learn.logger import TensorBoardLogger
 from gandi.learn.nets import ConditionalNet
 from gandi.learn.numpy_head import DenseHead, ScaledNet
 from gandi.learn.options import FeasibilitySettings, NetSpec
 from gandi.learn.settings import LearnSettings
-from gandi.learn.trainer import ShuffledBatches, Trainer, TrainModule, seed_everything
+from gandi.learn.training.callbacks import EarlyStopping, ProgressLog
+from gandi.learn.training.logger import TensorBoardLogger
+from gandi.learn.training.trainer import ShuffledBatches, Trainer, TrainModule, seed_everything
 from gandi.learn.training_job import Targets
 from gandi.plan.data import ActionScaler, ContextScaler, LabelledDraws, scalers_from_meta, scalers_to_meta
 

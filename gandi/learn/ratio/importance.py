@@ -24,10 +24,10 @@ import numpy as np
 import torch
 
 from gandi.core.errors import ConfigError
-from gandi.learn.callbacks import EarlyStopping
 from gandi.learn.nets import ConditionalNet
 from gandi.learn.options import NetSpec, RatioSettings
-from gandi.learn.trainer import PairedBatches, Trainer, TrainModule, seed_everything
+from gandi.learn.training.callbacks import EarlyStopping
+from gandi.learn.training.trainer import PairedBatches, Trainer, TrainModule, seed_everything
 
 
 def lsif_loss(w_p: torch.Tensor, w_q: torch.Tensor, alpha: float = 0.0) -> torch.Tensor:

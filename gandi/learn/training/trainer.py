@@ -26,8 +26,8 @@ import torch
 from torch import nn
 
 from gandi.core.errors import CheckpointError, ConfigError
-from gandi.learn.checkpoint import TRAINER_FORMAT, load_checkpoint
 from gandi.learn.nets import ConditionalNet
+from gandi.learn.training.checkpoint import TRAINER_FORMAT, load_checkpoint
 
 log = logging.getLogger(__name__)
 
@@ -190,7 +190,8 @@ class Trainer:
         self.generator = torch.Generator()
         self.optimizers: dict[str, torch.optim.Optimizer] = {}
         self.module: TrainModule | None = None
-        # called before the state is taken: a batch of seeds (gandi.learn.seed_batch) copies its optimiser state in
+        # called before the state is taken: a batch of seeds (gandi.learn.training.seed_batch) copies its
+        # optimiser state in
         self.before_state_dict: Callable[[], None] | None = None
 
     # ---- budget -------------------------------------------------------------------------

@@ -23,7 +23,7 @@ from gandi.core.rng import Streams
 from gandi.learn.nets import ConditionalNet
 from gandi.learn.options import ArchSettings, CVAESettings, NetSpec, OptimSettings
 from gandi.learn.settings import LearnSettings
-from gandi.learn.trainer import TrainModule
+from gandi.learn.training.trainer import TrainModule
 
 
 def encoder_spec(arch: ArchSettings, action_dim: int, context_shape: Sequence[int]) -> NetSpec:

@@ -16,12 +16,12 @@ from typing import Any
 import numpy as np
 
 from gandi.core.errors import CheckpointError
-from gandi.learn.checkpoint import load_checkpoint, save_checkpoint
-from gandi.learn.feasibility import fit_draws
-from gandi.learn.generator import repeated_context
+from gandi.learn.classifiers.feasibility import fit_draws
+from gandi.learn.generators.generator import repeated_context
+from gandi.learn.generators.weighted_draws import save_feasibility
 from gandi.learn.options import FamilySettings
+from gandi.learn.training.checkpoint import load_checkpoint, save_checkpoint
 from gandi.learn.training_job import Targets, TrainedSampler
-from gandi.learn.weighted_draws import save_feasibility
 from gandi.plan.data import ActionScaler, ContextScaler, scalers_from_meta
 
 REPLAY_FORMAT = "gandi.replay/1"

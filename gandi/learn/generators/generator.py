@@ -10,9 +10,9 @@ import numpy as np
 import torch
 
 from gandi.core.errors import CheckpointError
-from gandi.learn.checkpoint import GENERATOR_FORMAT, load_checkpoint
 from gandi.learn.nets import ConditionalNet
 from gandi.learn.options import NetSpec
+from gandi.learn.training.checkpoint import GENERATOR_FORMAT, load_checkpoint
 from gandi.plan.data import ActionScaler, ContextScaler, scalers_from_meta
 from gandi.plan.samplers import UniformMix, context_key, domain_uniform_sampler, planning_sampler
 from gandi.plan.search import Sampler

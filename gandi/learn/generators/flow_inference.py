@@ -45,7 +45,7 @@ class FlowSizes(Protocol):
 
 
 class BoxFlowLike(Protocol):
-    """What ``from_flow`` reads of a ``gandi.learn.flow.BoxFlow`` (which imports this module)."""
+    """What ``from_flow`` reads of a ``gandi.learn.generators.flow.BoxFlow`` (which imports this module)."""
 
     @property
     def spec(self) -> FlowSizes: ...

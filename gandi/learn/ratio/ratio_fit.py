@@ -1,7 +1,7 @@
 """The fit strategy of ``model=sir``: its ratio net, fit with its targets, is the model. It is
 saved with the action box and the context scaling it scores in as the run's one checkpoint
 (``checkpoints/sir.pt``), with the temperature ``model.target_ess`` calibrates and, with
-``model.feasibility``, the feasibility classifier fit on every draw (``gandi.learn.feasibility``)."""
+``model.feasibility``, the feasibility classifier fit on every draw (``gandi.learn.classifiers.feasibility``)."""
 
 from __future__ import annotations
 
@@ -11,12 +11,12 @@ from dataclasses import dataclass
 import torch
 
 from gandi.core.rng import Streams
-from gandi.learn.checkpoint import save_checkpoint
-from gandi.learn.feasibility import classifier_entry, fit_classifier, fit_draws
+from gandi.learn.classifiers.feasibility import classifier_entry, fit_classifier, fit_draws
 from gandi.learn.options import SIRSettings
-from gandi.learn.resampling import SIR_CHECKPOINT, SIR_FORMAT, RatioScorer, sir_sampler
+from gandi.learn.ratio.resampling import SIR_CHECKPOINT, SIR_FORMAT, RatioScorer, sir_sampler
+from gandi.learn.ratio.sharpness import calibrated_temperature, candidate_weights, ess_share
 from gandi.learn.settings import LearnSettings
-from gandi.learn.sharpness import calibrated_temperature, candidate_weights, ess_share
+from gandi.learn.training.checkpoint import save_checkpoint
 from gandi.learn.training_data import TargetInputs
 from gandi.learn.training_job import Targets, TrainedSampler
 from gandi.plan.data import ContextScaler

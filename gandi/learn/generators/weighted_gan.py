@@ -50,7 +50,7 @@ import numpy as np
 import torch
 
 from gandi.core.rng import Streams
-from gandi.learn.gan import GANModule
+from gandi.learn.generators.gan import GANModule
 from gandi.learn.settings import LearnSettings
 from gandi.learn.training_data import TargetInputs, fit_or_load_ratio, pool_weights
 

@@ -2,7 +2,7 @@
 models with a generator: the GANs, the CVAE).
 
 Training fits P_hat(feasible | context, action) on every draw of the experience's searches
-(``gandi.learn.feasibility``) beside the generator, into ``checkpoints/feasibility.pt``. At
+(``gandi.learn.classifiers.feasibility``) beside the generator, into ``checkpoints/feasibility.pt``. At
 planning time each action returned is one of ``feasibility_candidates`` generated ones, drawn
 with probability proportional to P_hat ** ``feasibility_power``: sampling importance
 resampling of the generator toward what the domain accepts.
@@ -16,10 +16,10 @@ from pathlib import Path
 import numpy as np
 
 from gandi.core.errors import CheckpointError
-from gandi.learn.checkpoint import load_checkpoint, save_checkpoint
-from gandi.learn.feasibility import FeasibilityScorer, classifier_entry, classifier_from_entry
-from gandi.learn.generator import GeneratorSampler, repeated_context
+from gandi.learn.classifiers.feasibility import FeasibilityScorer, classifier_entry, classifier_from_entry
+from gandi.learn.generators.generator import GeneratorSampler, repeated_context
 from gandi.learn.options import GeneratorSettings
+from gandi.learn.training.checkpoint import load_checkpoint, save_checkpoint
 
 FEASIBILITY_FORMAT = "gandi.feasibility/1"  # a generator model's feasibility classifier
 FEASIBILITY_CHECKPOINT = "feasibility.pt"  # under the run's checkpoints/, beside the epochs' weights

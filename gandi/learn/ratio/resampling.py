@@ -13,7 +13,7 @@ base that reaches it) is resampled at its first stage with ``staged`` (the defau
 is fit on the first-stage columns, the M x k candidates are placements, and only the k chosen
 ones pay the costly second stage, so a node costs the arm checks of a uniform node.
 
-The ratio is GANDI's net (``gandi.learn.importance``), fit on the same data, bounded by RuLSIF's
+The ratio is GANDI's net (``gandi.learn.ratio.importance``), fit on the same data, bounded by RuLSIF's
 alpha (0.1 by default here), and by default conditioned on the search state
 (``model.domain_context=state``): p(s, a) / q(s, a) is p(a | s) / q(a | s) times a factor that
 is constant at a node, which normalising over one node's candidates removes.
@@ -32,13 +32,13 @@ import numpy as np
 import torch
 
 from gandi.core.errors import CheckpointError, ConfigError
-from gandi.learn.base_reach import base_ranking
-from gandi.learn.checkpoint import load_checkpoint
-from gandi.learn.feasibility import FeasibilityScorer, classifier_from_entry
-from gandi.learn.generator import BufferedSampler, GeneratorSampler
-from gandi.learn.importance import RatioModule
+from gandi.learn.classifiers.base_reach import base_ranking
+from gandi.learn.classifiers.feasibility import FeasibilityScorer, classifier_from_entry
+from gandi.learn.generators.generator import BufferedSampler, GeneratorSampler
 from gandi.learn.numpy_head import ScaledNet
 from gandi.learn.options import NetSpec, SIRSettings
+from gandi.learn.ratio.importance import RatioModule
+from gandi.learn.training.checkpoint import load_checkpoint
 from gandi.plan.data import ActionScaler, ContextScaler, scalers_from_meta
 from gandi.plan.samplers import (
     UniformMix,
@@ -100,7 +100,7 @@ class RatioScorer:
         feasibility: FeasibilityScorer | None = None,
         base_reach: FeasibilityScorer | None = None,
     ):
-        """``temperature``: the one fitted for ``model.target_ess`` (``gandi.learn.sharpness``), if
+        """``temperature``: the one fitted for ``model.target_ess`` (``gandi.learn.ratio.sharpness``), if
         any; ``feasibility``: P_hat ** power, by which every weight is multiplied (``model.feasibility``);
         ``base_reach``: the model that orders a staged sampler's base search (``domain.base_proposal``)."""
         self.ratio = ratio.to(device).eval()

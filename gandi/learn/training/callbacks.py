@@ -14,8 +14,8 @@ from typing import Any, cast
 import torch
 
 from gandi.core.progress import Progress
-from gandi.learn.checkpoint import GENERATOR_FORMAT, TRAINER_FORMAT, save_checkpoint
-from gandi.learn.trainer import Callback, GeneratorModule, Trainer, TrainModule
+from gandi.learn.training.checkpoint import GENERATOR_FORMAT, TRAINER_FORMAT, save_checkpoint
+from gandi.learn.training.trainer import Callback, GeneratorModule, Trainer, TrainModule
 
 log = logging.getLogger(__name__)
 

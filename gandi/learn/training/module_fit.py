@@ -13,7 +13,11 @@ from typing import Any, cast
 
 import torch
 
-from gandi.learn.callbacks import (
+from gandi.learn.classifiers.feasibility import fit_draws
+from gandi.learn.generators.generator import GeneratorSampler
+from gandi.learn.generators.weighted_draws import save_feasibility
+from gandi.learn.settings import LearnSettings
+from gandi.learn.training.callbacks import (
     EarlyStopping,
     GeneratorSpread,
     MetricHistory,
@@ -22,10 +26,7 @@ from gandi.learn.callbacks import (
     SampleFigures,
     WeightHistograms,
 )
-from gandi.learn.feasibility import fit_draws
-from gandi.learn.generator import GeneratorSampler
-from gandi.learn.settings import LearnSettings
-from gandi.learn.trainer import (
+from gandi.learn.training.trainer import (
     Callback,
     FitResult,
     GeneratorModule,
@@ -35,7 +36,6 @@ from gandi.learn.trainer import (
     seed_everything,
 )
 from gandi.learn.training_job import Targets, TrainedSampler, TrainingJob
-from gandi.learn.weighted_draws import save_feasibility
 from gandi.plan.data import ActionScaler, ContextScaler
 
 # (settings, action dim, context shape) -> the module to train, its initial weights drawn from

@@ -10,7 +10,7 @@ their log density finite; the density itself is that of the bijection tanh, so i
 to one over the box and every sample lies inside it. Training minimises the (row-weighted)
 mean negative log-likelihood. ``FlowSampler`` plans with the trained flow: base noise from the
 caller's numpy generator, pushed through the inverse transform (on CPU by
-``gandi.learn.flow_inference``'s numpy copy of it, which costs a fraction of zuko's per call).
+``gandi.learn.generators.flow_inference``'s numpy copy of it, which costs a fraction of zuko's per call).
 """
 
 from __future__ import annotations
@@ -28,12 +28,12 @@ from torch import nn
 
 from gandi.core.errors import CheckpointError
 from gandi.core.rng import Streams
-from gandi.learn.checkpoint import GENERATOR_FORMAT, load_checkpoint
-from gandi.learn.flow_inference import LeanInverse, UnsupportedFlow
-from gandi.learn.generator import repeated_context
+from gandi.learn.generators.flow_inference import LeanInverse, UnsupportedFlow
+from gandi.learn.generators.generator import repeated_context
 from gandi.learn.options import FamilySettings, OptimSettings
 from gandi.learn.settings import LearnSettings
-from gandi.learn.trainer import TrainModule
+from gandi.learn.training.checkpoint import GENERATOR_FORMAT, load_checkpoint
+from gandi.learn.training.trainer import TrainModule
 from gandi.plan.data import ActionScaler, ContextScaler, scalers_from_meta
 
 FLOW_KINDS = ("nsf", "maf")
@@ -195,7 +195,7 @@ class FlowSampler:
     ``context_scaler`` before they reach the flow.
 
     On CPU, ``sample_batch`` runs ``lean``, a numpy copy of the flow's inverse
-    (``gandi.learn.flow_inference``) that snapshots the weights when the sampler is made: a flow
+    (``gandi.learn.generators.flow_inference``) that snapshots the weights when the sampler is made: a flow
     trained further afterwards (``FlowModule.planning_sampler`` shares the module's) needs
     ``snapshot_weights``. Elsewhere, or for a flow the copy does not reproduce, it runs zuko's.
     ``log_prob`` always runs zuko's.

@@ -1,0 +1,1 @@
+"""The classifiers beside a sampler: the feasibility model P_hat and stow's base reach."""
