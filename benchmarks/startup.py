@@ -1,6 +1,7 @@
 """Start-up times of the command lines: ``--help`` of gandi, gandi.diagnose and gandi.report
-(none loads torch, pybullet or matplotlib), and for comparison the import of what a run
-loads. Each is the best of ``--repeats`` fresh processes, in seconds.
+(none loads torch, pybullet or matplotlib), two refusals of bad input (a bad value, exit 2; the
+report on a missing folder, exit 1), and for comparison the import of what a run loads. Each is
+the best of ``--repeats`` fresh processes, in seconds.
 
     python benchmarks/startup.py [--repeats 3]
 """
@@ -14,6 +15,8 @@ import time
 
 COMMANDS = {
     "python -m gandi.main --help": [sys.executable, "-m", "gandi.main", "--help"],
+    "python -m gandi.main train.episodes=-1 (refused)": [sys.executable, "-m", "gandi.main", "train.episodes=-1"],
+    "gandi-report on a missing folder (exit 1)": [sys.executable, "-m", "gandi.report", "/no/such/folder"],
     "python -m gandi.diagnose --help": [sys.executable, "-m", "gandi.diagnose", "--help"],
     "python -m gandi.report --help": [sys.executable, "-m", "gandi.report", "--help"],
     "import gandi.run.job (a run's code)": [sys.executable, "-c", "import gandi.run.job"],
@@ -25,7 +28,7 @@ def best_of(command: list[str], repeats: int) -> float:
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
-        subprocess.run(command, check=True, capture_output=True)
+        subprocess.run(command, capture_output=True)  # the refusals exit non-zero
         times.append(time.perf_counter() - t0)
     return min(times)
 

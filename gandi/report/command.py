@@ -76,6 +76,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     """The report (or ``--markdown``'s tables) for the command line ``argv``; its exit status."""
     parser = report_parser()
     args = parser.parse_args(argv)  # --help and bad arguments end here, before matplotlib and torch load
+    missing = next((folder for folder in args.folders if not folder.is_dir()), None)
+    if missing is not None:  # refused before the report's modules load (gandi.report.sweep_results says the same)
+        print(f"error: {missing}: no such folder", file=sys.stderr)
+        return 1
     from gandi.core.errors import CheckpointError
     from gandi.plan.outcomes import OutcomesError
     from gandi.report.run_files import RunFilesError

@@ -23,3 +23,15 @@ def _env() -> dict[str, str]:
     import os
 
     return {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
+
+
+def test_the_report_refuses_a_missing_folder_before_torch_or_matplotlib_load(tmp_path):
+    missing = tmp_path / "no_such_sweep"
+    probe = (
+        "import sys\nfrom gandi.report.command import main\n"
+        f"status = main([{str(missing)!r}])\n"
+        "print(status, sorted(m for m in ('torch', 'matplotlib') if m in sys.modules))"
+    )
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, env=_env())
+    assert done.stdout.strip() == "1 []", done.stderr
+    assert done.stderr.strip() == f"error: {missing}: no such folder"
