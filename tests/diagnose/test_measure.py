@@ -1,4 +1,4 @@
-"""gandi.diagnose: dead ends, failure anatomy and budgets measured on a domain whose answers are known."""
+"""gandi.diagnose.measure: dead ends, failure anatomy and budgets measured on a domain whose answers are known."""
 
 from __future__ import annotations
 
@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 from helpers.dead_end_domain import DeadEndDomain
 
-from gandi.diagnose.anatomy import success_by_budget
 from gandi.diagnose.measure import measure
 from gandi.diagnose.settings import DiagnoseSettings
 from gandi.diagnose.table import format_table
@@ -90,11 +89,6 @@ def test_measurements_are_deterministic(backtracking):
     }
 
 
-def test_success_by_budget_counts_the_last_expansion():
-    rows = success_by_budget([3, 9, None, 10], [1, 7, 8, 100], k=3)
-    assert [r["successes"] for r in rows] == [1, 2, 3, 3]
-
-
 def test_a_learned_sampler_that_avoids_traps_is_reported_beside_uniform():
     class AvoidsTraps:
         def sample(self, context, k, rng):
@@ -107,99 +101,6 @@ def test_a_learned_sampler_that_avoids_traps_is_reported_beside_uniform():
     assert set(out["no_progress_by_depth"]) == {"uniform", "oracle"}
     assert out["no_progress_by_depth"]["oracle"] == [r["no_progress_fraction"] for r in out["by_depth"]["oracle"]]
     assert "oracle" in format_table(out) and "uniform success by budget" in format_table(out)
-
-
-def test_the_cli_diagnoses_bin_packing_with_a_learned_sampler(tmp_path, compose_cfg):
-    """Hydra composes and launches gandi.diagnose; pybullet checks every placement; a GAN
-    checkpoint trained by gandi.main's job (in this process: the command line under test is
-    diagnose's) is diagnosed beside the uniform sampler. A second diagnosis into the same folder
-    is refused (in this process; the one-line error of the command: tests/run/test_one_line_errors.py)."""
-    import json
-
-    from helpers.cli import ROOT, run_module
-
-    from gandi.core.errors import ConfigError
-    from gandi.diagnose.job import run as diagnose
-    from gandi.run.job import run
-
-    cache = f"collect.cache_dir={tmp_path / 'cache'}"
-    trained = compose_cfg(
-        cache,
-        "model=gan",
-        "train.episodes=2",
-        "train.max_epochs=1",
-        "eval.repetitions=1",
-        "eval.select_trials=1",
-        "eval.compare_uniform=false",
-        "train.histograms=false",
-    )
-    run(trained, tmp_path / "train")
-    checkpoint = next((tmp_path / "train" / "checkpoints").glob("epoch_*.pt"))
-    run_module(
-        "gandi.diagnose",
-        f"hydra.run.dir={tmp_path / 'diag'}",
-        cache,
-        "model=gan",
-        f"diagnose.checkpoint={checkpoint}",
-        "diagnose.instances=2",
-        "diagnose.max_depth=2",
-        "diagnose.budgets=[100,500]",
-        "planner.budget.max_samples=200",
-        cwd=ROOT,
-    )
-    out = json.loads((tmp_path / "diag" / "diagnostics.json").read_text())
-    for key in (
-        "dead_end_fraction_by_depth",
-        "uniform_success_by_budget",
-        "failed_budget_below_dead_ends",
-        "failed_budget_infeasible_at_live",
-        "off_on_ratio",
-        "mean_tree_size",
-        "uniform_success_rate",
-        "uniform_instances",
-        "solver",
-        "learned",
-        "by_depth",
-    ):
-        assert key in out, key
-    assert out["uniform_instances"] == 2 and len(out["dead_end_fraction_by_depth"]) <= 2
-    assert [r["max_samples"] for r in out["uniform_success_by_budget"]] == [100, 200, 500]
-    assert out["learned"]["model"] == "gan" and out["learned"]["instances"] == 2
-    assert set(out["by_depth"]) == {"uniform", "gan"}
-    assert "uniform success by budget" in (tmp_path / "diag" / "diagnose.log").read_text()
-    assert (tmp_path / "diag" / "diagnostics.png").stat().st_size > 10_000
-    with pytest.raises(ConfigError, match="diagnostics.json: exists"):  # the same folder again, in this process
-        diagnose(compose_cfg(cache, "diagnose.instances=2"), tmp_path / "diag")
-
-
-@pytest.mark.parametrize(
-    "override, key",
-    [
-        ("diagnose.instances=0", "diagnose.instances"),
-        ("diagnose.budgets=[100,-1]", "diagnose.budgets"),
-        ("diagnose.checkpoint=/no/such/epoch_001.pt", "diagnose.checkpoint"),
-        ("planner.budget.max_samples=null", "planner.budget.max_samples"),
-        ("domain=toy_gmm", "domain.name"),
-    ],
-)
-def test_bad_diagnose_settings_name_the_key(compose_cfg, override, key):
-    from gandi.core.errors import ConfigError
-    from gandi.diagnose.settings import diagnose_settings
-
-    overrides = [override] if override.startswith("domain=") else ["domain=bin_packing", override]
-    if "max_samples=null" in override:
-        overrides.append("planner.budget.max_expansions=100")
-    with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
-        diagnose_settings(compose_cfg(*overrides))
-
-
-def test_the_depth_first_planners_compose(compose_cfg):
-    assert compose_cfg("domain=bin_packing").planner.reconsider_penalty == 0.5  # the domain's calibration
-    stow = compose_cfg("domain=stow").planner
-    assert (stow.reconsider_penalty, stow.budget.max_samples) == (0.5, 1800)
-    assert compose_cfg("domain=reconfiguration", "planner=dfs").planner.reconsider_penalty == 1.0  # no calibration
-    strict = compose_cfg("domain=bin_packing_wide", "planner=dfs_strict").planner
-    assert (strict.policy, strict.budget.max_samples) == ("dfs_strict", 35)
 
 
 def test_the_solver_backtracks_even_when_the_planner_does_not():
@@ -223,48 +124,6 @@ def test_uniform_numbers_do_not_move_when_a_learned_sampler_is_measured_beside_t
     beside = measure(DOMAIN, DOMAIN.instance, planner, _settings(instances=8), {"oracle": AvoidsTraps}, run_seed=0)
     assert alone["by_depth"]["uniform"] == beside["by_depth"]["uniform"]
     assert alone["uniform_success_by_budget"] == beside["uniform_success_by_budget"]
-
-
-@pytest.mark.parametrize("domain, extra", [("stow", []), ("reconfiguration", ["planner=bfs"])])
-def test_the_cli_diagnoses_stow_and_reconfiguration_with_the_dead_end_keys(tmp_path, domain, extra):
-    """Hydra launches gandi.diagnose on the two other robot domains (pybullet checking every
-    action); diagnostics.json has the dead-end issue's keys and the no-progress shares."""
-    import json
-
-    from helpers.cli import ROOT, run_module
-
-    run_module(
-        "gandi.diagnose",
-        f"hydra.run.dir={tmp_path}",
-        f"domain={domain}",
-        *extra,
-        "diagnose.instances=1",
-        "diagnose.max_depth=2",
-        "diagnose.draws_per_state=6",
-        "diagnose.classify_per_state=2",
-        "diagnose.solver_samples=60",
-        "diagnose.budgets=[30,60]",
-        "planner.budget.max_samples=60",
-        f"collect.cache_dir={tmp_path / 'cache'}",
-        cwd=ROOT,
-    )
-    out = json.loads((tmp_path / "diagnostics.json").read_text())
-    for key in (
-        "dead_end_fraction_by_depth",
-        "uniform_success_by_budget",
-        "failed_budget_below_dead_ends",
-        "failed_budget_infeasible_at_live",
-        "off_on_ratio",
-        "mean_tree_size",
-        "uniform_success_rate",
-        "solver",
-        "by_depth",
-        "no_progress_by_depth",
-    ):
-        assert key in out, key
-    assert out["domain"] == domain and out["uniform_instances"] == 1
-    assert [r["max_samples"] for r in out["uniform_success_by_budget"]] == [30, 60]
-    assert 1 <= len(out["no_progress_by_depth"]["uniform"]) <= 2
 
 
 def test_the_ranking_gives_each_scores_auc_for_feasible_and_for_live_draws():
