@@ -5,6 +5,19 @@ from __future__ import annotations
 
 import pytest
 
+# what every diagnostics.json holds: the dead-end issue's keys, the solver's verdict, the per-depth rows
+DIAGNOSTICS_KEYS = (
+    "dead_end_fraction_by_depth",
+    "uniform_success_by_budget",
+    "failed_budget_below_dead_ends",
+    "failed_budget_infeasible_at_live",
+    "off_on_ratio",
+    "mean_tree_size",
+    "uniform_success_rate",
+    "solver",
+    "by_depth",
+)
+
 
 def test_the_cli_diagnoses_bin_packing_with_a_learned_sampler(tmp_path, compose_cfg):
     """Hydra composes and launches gandi.diagnose; pybullet checks every placement; a GAN
@@ -45,19 +58,7 @@ def test_the_cli_diagnoses_bin_packing_with_a_learned_sampler(tmp_path, compose_
         cwd=ROOT,
     )
     out = json.loads((tmp_path / "diag" / "diagnostics.json").read_text())
-    for key in (
-        "dead_end_fraction_by_depth",
-        "uniform_success_by_budget",
-        "failed_budget_below_dead_ends",
-        "failed_budget_infeasible_at_live",
-        "off_on_ratio",
-        "mean_tree_size",
-        "uniform_success_rate",
-        "uniform_instances",
-        "solver",
-        "learned",
-        "by_depth",
-    ):
+    for key in (*DIAGNOSTICS_KEYS, "uniform_instances", "learned"):
         assert key in out, key
     assert out["uniform_instances"] == 2 and len(out["dead_end_fraction_by_depth"]) <= 2
     assert [r["max_samples"] for r in out["uniform_success_by_budget"]] == [100, 200, 500]
@@ -93,18 +94,7 @@ def test_the_cli_diagnoses_stow_and_reconfiguration_with_the_dead_end_keys(tmp_p
         cwd=ROOT,
     )
     out = json.loads((tmp_path / "diagnostics.json").read_text())
-    for key in (
-        "dead_end_fraction_by_depth",
-        "uniform_success_by_budget",
-        "failed_budget_below_dead_ends",
-        "failed_budget_infeasible_at_live",
-        "off_on_ratio",
-        "mean_tree_size",
-        "uniform_success_rate",
-        "solver",
-        "by_depth",
-        "no_progress_by_depth",
-    ):
+    for key in (*DIAGNOSTICS_KEYS, "no_progress_by_depth"):
         assert key in out, key
     assert out["domain"] == domain and out["uniform_instances"] == 1
     assert [r["max_samples"] for r in out["uniform_success_by_budget"]] == [30, 60]

@@ -127,9 +127,10 @@ def weighted_mean(values: torch.Tensor, weights: torch.Tensor | None, empty: str
         return values.mean()
     weights = weights.reshape(-1).to(values.dtype)
     total = weights.sum()
-    if total > 0:
-        return (values * weights).sum() / total
-    return values.mean() if empty == "unweighted" else (values * weights).sum()
+    if empty == "unweighted" and not total > 0:
+        return values.mean()
+    # all-zero weights give 0 / tiny = 0 (the clamp only guards the division), with no host sync per step
+    return (values * weights).sum() / total.clamp_min(torch.finfo(values.dtype).tiny)
 
 
 class FlowModule(TrainModule):
