@@ -23,7 +23,7 @@ from gandi.core.errors import ConfigError
 from gandi.evaluate.trials import TrialSetup
 from gandi.learn.registry import model_spec
 from gandi.learn.training.callbacks import epoch_checkpoint_name
-from gandi.plan.domains import PLANNING_DOMAINS, make_planning_domain
+from gandi.plan.domains import is_planned, make_planning_domain
 from gandi.plan.search import PlannerSettings, Sampler, SearchResult
 from gandi_tasks.base import PlanningDomain
 
@@ -66,7 +66,7 @@ def load_run(folder: str | Path, checkpoint: str | Path | None = None, device: s
     if not config_path.is_file():
         raise ConfigError(f"{config_path}: no such file, so {folder} is not a run folder")
     plain = migrated(cast(dict[str, Any], OmegaConf.to_container(OmegaConf.load(config_path), resolve=True)))
-    if plain["domain"]["name"] not in PLANNING_DOMAINS:
+    if not is_planned(plain["domain"]["name"]):
         raise ConfigError(f"{config_path}: domain {plain['domain']['name']!r} is not planned, so it has no planner")
     settings = RunSettings.from_config(OmegaConf.create(plain))
     spec = model_spec(settings.model, settings.learn.options)

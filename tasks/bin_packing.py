@@ -78,12 +78,15 @@ from __future__ import annotations
 import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
+from gandi.core.declare import Role, metadata
 from gandi_tasks import pybullet_world as pw
 from gandi_tasks import side_grasp
 from gandi_tasks.base import Transition
+from gandi_tasks.figure import SampleLayout, SampleView, Shelf
 from gandi_tasks.seed_table_cache import cached_seed_table
 from gandi_tasks.side_grasp import (
     BODY_HEIGHT,
@@ -111,6 +114,7 @@ from gandi_tasks.side_grasp import (
     square_overlaps,
     with_placement,
 )
+from gandi_tasks.spec import CONTEXT, IK, MISSING, PENALTY, PROBLEM, SAMPLER, DomainSpec, register
 
 SEED_TABLE_SOURCES = (pw, side_grasp, sys.modules[__name__])  # what this domain's IK seed table is built by
 
@@ -504,3 +508,78 @@ class BinPacking(ShelfDomain):
         if np.shape(omega) != (2,):
             raise ValueError(f"a bin packing omega is [n_obj, size], got shape {np.shape(omega)}")
         return BinPackingInstance(seed, int(omega[0]), float(omega[1]))
+
+
+# ---------------------------------------------------------------- the spec (gandi_tasks.spec)
+
+
+@dataclass
+class BinPackingWideKeys:
+    """The keys of conf/domain/bin_packing_wide.yaml, the paper's 1 m layout (calibrated before
+    the backtracking search existed, so without the penalty key)."""
+
+    width: float = field(default=MISSING, metadata=PROBLEM)
+    depth: float = field(default=MISSING, metadata=PROBLEM)
+    n_obj_choices: list[int] = field(default=MISSING, metadata=PROBLEM)
+    size_min: list[float] = field(default=MISSING, metadata=PROBLEM)
+    size_max: list[float] = field(default=MISSING, metadata=PROBLEM)
+    context: str = field(default="omega", metadata=CONTEXT)
+    context_shapes: dict[str, list[int]] = field(default=MISSING, metadata=SAMPLER)
+    # how the arm checks solve IK: analytic (panda_py's closed form) or pybullet
+    ik: str = field(default="analytic", metadata=IK)
+
+
+@dataclass
+class BinPackingKeys(BinPackingWideKeys):
+    """The keys of conf/domain/bin_packing.yaml."""
+
+    reconsider_penalty: float = field(default=MISSING, metadata=PENALTY)
+    # model=gandi's generator family in this domain; read only as model.family's default, which identities hold
+    gandi_family: str = field(default="gan", metadata=metadata(Role.BOOKKEEPING))
+
+
+def from_config(domain_cfg: Mapping[str, Any]) -> BinPacking:
+    """The domain of a bin packing preset; a key the mapping lacks takes the class's default."""
+    n_obj = list(domain_cfg["n_obj_choices"])
+    sizes: dict[str, dict[int, float]] = {}
+    for key in ("size_min", "size_max"):
+        values = list(domain_cfg[key])
+        if len(values) != len(n_obj):
+            raise ValueError(f"{key}: needs one entry per domain.n_obj_choices ({len(n_obj)}) (got {len(values)})")
+        sizes[key] = {int(n): float(v) for n, v in zip(n_obj, values)}
+    geometry = BinGeometry(float(domain_cfg["width"]), float(domain_cfg["depth"]))
+    given = {key: domain_cfg[key] for key in ("context", "ik") if key in domain_cfg}
+    return BinPacking(geometry, n_obj, sizes["size_min"], sizes["size_max"], **given)
+
+
+def sample_layout(domain: BinPacking) -> SampleLayout:
+    """The placements over the domain's bin; the episode shown has the report's n_obj objects
+    (omega = [n_obj, size])."""
+    geometry = domain.geometry
+    shelf = Shelf(0.0, geometry.width / 2, geometry.depth, WALL_MARGIN, WALL_THICKNESS, label="placement region")
+    low, high = geometry.region_low, geometry.region_high
+    pad = WALL_MARGIN + WALL_THICKNESS + 0.01
+    limits = ((float(low[0] - pad), float(high[0] + pad)), (-0.02, float(high[1] + WALL_THICKNESS + 0.01)))
+    view = SampleView(
+        "placements",
+        (0, 1),
+        ("x [m]", "y [m]"),
+        limits,
+        lambda instance: [shelf],
+        target_label="on-target placements (episodes with this omega)",
+    )
+    return SampleLayout(
+        (view,),
+        lambda i: f"omega = [n_obj {i.omega[0]:.0f}, size {i.omega[1]:.3f}]",
+        prefer_episode=lambda omega, n_obj: int(round(float(omega[0]))) == n_obj,
+    )
+
+
+SPEC = register(
+    DomainSpec(
+        "bin_packing",
+        from_config,
+        presets={"bin_packing": BinPackingKeys, "bin_packing_wide": BinPackingWideKeys},
+        layout=sample_layout,
+    )
+)

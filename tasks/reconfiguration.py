@@ -78,16 +78,18 @@ indexes it).
 
 from __future__ import annotations
 
+import functools
 import sys
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import cast
+from typing import Any, cast
 
 import numpy as np
 
 from gandi_tasks import pybullet_world as pw
 from gandi_tasks import side_grasp
 from gandi_tasks.base import Transition
+from gandi_tasks.figure import Cells, FigureInstance, Moves, SampleLayout, SampleView, Shape, Shelf, Squares
 from gandi_tasks.quiet_pybullet import pybullet
 from gandi_tasks.seed_table_cache import cached_seed_table
 from gandi_tasks.side_grasp import (  # noqa: F401 (re-exported: read as module attributes)
@@ -119,6 +121,7 @@ from gandi_tasks.side_grasp import (  # noqa: F401 (re-exported: read as module 
     random_joints,
     square_overlaps,
 )
+from gandi_tasks.spec import IK, MISSING, PROBLEM, SAMPLER, DomainSpec, register
 
 SEED_TABLE_SOURCES = (pw, side_grasp, sys.modules[__name__])  # what this domain's IK seed table is built by
 
@@ -623,3 +626,106 @@ def greedy_reconfigure(
     """A plan that clears the target from the initial state (``hill_climb``), or None."""
     climbed = hill_climb(domain, instance, domain.initial_state(instance), max_moves)
     return None if climbed is None else climbed[0]
+
+
+# ---------------------------------------------------------------- the spec (gandi_tasks.spec)
+
+
+@dataclass
+class ReconfigurationKeys:
+    """The keys of conf/domain/reconfiguration.yaml."""
+
+    min_blockers: int = field(default=MISSING, metadata=PROBLEM)
+    sampler_buffer: int = field(default=MISSING, metadata=SAMPLER)
+    sampler_lookahead: int = field(default=MISSING, metadata=SAMPLER)
+    ik: str = field(default="analytic", metadata=IK)
+
+
+def from_config(domain_cfg: Mapping[str, Any]) -> Reconfiguration:
+    """The domain of conf/domain/reconfiguration.yaml; ``ik`` defaults to the class's."""
+    return Reconfiguration(
+        min_blockers=int(domain_cfg["min_blockers"]), **{k: domain_cfg[k] for k in ("ik",) if k in domain_cfg}
+    )
+
+
+@functools.lru_cache(maxsize=4)
+def unreachable_cells(step: float | None = None) -> Cells:
+    """Where the empty bin has no collision-free side grasp: the domain's own arm check
+    (``fast_arm_check``: IK from the seed table, then the collision check against the bin and
+    the arm itself) at the centres of a ``step`` grid (default: the seed table's) over the
+    obstacle centres' range. Builds the world on first use; the grid takes well under a second."""
+    step = SEED_GRID_STEP if step is None else float(step)
+    half = OBSTACLE_SIZE / 2
+    xs = np.arange(REGION_LOW[0] + half, REGION_HIGH[0] - half + 1e-9, step)
+    ys = np.arange(REGION_LOW[1] + half, REGION_HIGH[1] - half + 1e-9, step)
+    world = reconfiguration_world()
+    world.pose_scene((), None)
+    mask = np.array([[fast_arm_check(world, float(x), float(y), None).reason is not None for x in xs] for y in ys])
+    edges = lambda centres: np.concatenate([centres - step / 2, centres[-1:] + step / 2])  # noqa: E731
+    return Cells(edges(xs), edges(ys), mask, "no collision-free side grasp (empty bin)")
+
+
+def solution_moves(on_contexts: np.ndarray, on_actions: np.ndarray) -> np.ndarray:
+    """(n, 2, 2) from-to (x, y) of the moves on a solution path: move i takes obstacle
+    ``on_actions[i, 0]`` from where it stands in ``on_contexts[i]`` (the state it was sampled in)
+    to ``on_actions[i, 1:]``."""
+    contexts = np.asarray(on_contexts, float).reshape(len(on_contexts), -1, 2)
+    actions = np.asarray(on_actions, float).reshape(len(on_actions), -1)
+    if len(actions) == 0:
+        return np.zeros((0, 2, 2))
+    choices = actions[:, 0].astype(int)
+    return np.stack([contexts[np.arange(len(actions)), choices], actions[:, 1:3]], axis=1)
+
+
+def scene(context: np.ndarray, moves: np.ndarray | None = None, unreachable: bool = True) -> list[Shape]:
+    """The bin, the region without a collision-free side grasp in the empty bin, the obstacles
+    and the target as ``context`` ((6, 2): five obstacles, then the target) places them, and the
+    ``moves`` of a solution (n, 2, 2)."""
+    half_width = float(REGION_HIGH[0] - REGION_LOW[0]) / 2
+    shelf = Shelf(
+        float(REGION_LOW[0] + half_width),
+        half_width,
+        float(REGION_HIGH[1]),
+        WALL_MARGIN,
+        WALL_THICKNESS,
+        "placement region",
+    )
+    xy = np.asarray(context, float).reshape(-1, 2)
+    shapes: list[Shape] = [unreachable_cells()] if unreachable else []
+    shapes += [
+        shelf,
+        Squares(xy[:N_OBSTACLES], OBSTACLE_SIZE, "obstacle", "obstacles (initial state)"),
+        Squares(xy[N_OBSTACLES:], TARGET_SIZE, "target", "target"),
+    ]
+    if moves is not None and len(moves):
+        shapes.append(Moves(np.asarray(moves, float), "solution's moves, in order"))
+    return shapes
+
+
+def sample_layout(domain: Reconfiguration) -> SampleLayout:
+    """The placements over the bin in its initial state, with the solution's moves as arrows."""
+
+    def instance_scene(instance: FigureInstance) -> list[Shape]:
+        actions = np.asarray(instance.on_actions)
+        full = actions.ndim == 2 and actions.shape[1] == 3  # (choice, x, y): the moves can be drawn
+        return scene(instance.context, solution_moves(instance.on_contexts, actions) if full else None)
+
+    pad = WALL_MARGIN + WALL_THICKNESS + 0.01
+    limits = (
+        (float(REGION_LOW[0] - pad), float(REGION_HIGH[0] + pad)),
+        (-0.02, float(REGION_HIGH[1] + WALL_THICKNESS + 0.01)),
+    )
+    view = SampleView(
+        "object placements",
+        (0, 1),
+        ("x [m]", "y [m]"),
+        limits,
+        instance_scene,
+        target_label="on-target placements (the solution's)",
+    )
+    return SampleLayout((view,), lambda i: f"initial state; the solution has {len(i.on_actions)} moves")
+
+
+SPEC = register(
+    DomainSpec("reconfiguration", from_config, presets={"reconfiguration": ReconfigurationKeys}, layout=sample_layout)
+)

@@ -83,14 +83,17 @@ from __future__ import annotations
 
 import functools
 import sys
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import cast
+from typing import Any, cast
 
 import numpy as np
 
+from gandi.core.declare import SAMPLER_FINGERPRINTS, Added, Identity, Role, metadata
 from gandi_tasks import pybullet_world as pw
 from gandi_tasks import side_grasp
 from gandi_tasks.base import BaseOrder, Transition
+from gandi_tasks.figure import FigureInstance, Outline, SampleLayout, SampleView, Shape, Shelf, Squares
 from gandi_tasks.grasp_pretest import GraspKinematics, GraspPretest, GraspVerdict, shrunk_boxes
 from gandi_tasks.seed_table_cache import cached_seed_table
 from gandi_tasks.side_grasp import (
@@ -122,6 +125,7 @@ from gandi_tasks.side_grasp import (
     square_overlaps,
     with_placement,
 )
+from gandi_tasks.spec import CONTEXT, IK, MISSING, PENALTY, SAMPLER, DomainSpec, register
 
 SEED_TABLE_SOURCES = (pw, side_grasp, sys.modules[__name__])  # what this domain's IK seed table is built by
 
@@ -866,3 +870,116 @@ class Stow(ShelfDomain):
         if self.relative_uniform == "paper":
             return PaperUniformInRelativeFrame(paper)
         return RelativeUniformStowSampler(self.uniform_placements, self.crowding)
+
+
+# ---------------------------------------------------------------- the spec (gandi_tasks.spec)
+
+
+def _crowding(absent: float) -> dict[str, Any]:
+    """A crowding key, added after the first stow runs, which had the paper's (PAPER_CROWDING)."""
+    return metadata(Role.PROBLEM, Added(since="2026-12-15", absent=absent))
+
+
+def _frame_key(absent: str) -> dict[str, Any]:
+    """A key of the relative base frame, added after the first runs (only their run identity lacks it)."""
+    return metadata(Role.SEARCH, Added("2026-12-24", absent, frozenset(Identity) - {Identity.RUN}))
+
+
+@dataclass
+class StowKeys:
+    """The keys of conf/domain/stow.yaml."""
+
+    context: str = field(default="omega", metadata=CONTEXT)
+    n_obstacles: int = field(default=MISSING, metadata=_crowding(10))
+    obstacle_size: float = field(default=MISSING, metadata=_crowding(0.05))
+    n_objects: int = field(default=MISSING, metadata=_crowding(8))
+    object_size: float = field(default=MISSING, metadata=_crowding(0.07))
+    # entries interpolate n_obstacles and n_objects
+    context_shapes: dict[str, list[Any]] = field(default=MISSING, metadata=SAMPLER)
+    # box: the only placements before the key, in the bins' bounding box
+    uniform_placements: str = field(default=MISSING, metadata=metadata(Role.PROBLEM, Added("2026-12-15", "box")))
+    reconsider_penalty: float = field(default=MISSING, metadata=PENALTY)
+    ik: str = field(default="analytic", metadata=IK)
+    # how sir's staged base search proposes bases: uniform, or ranked by a model of the base tries
+    base_proposal: str = field(
+        default="uniform", metadata=metadata(Role.SAMPLER, Added("2026-12-22", "uniform", SAMPLER_FINGERPRINTS))
+    )
+    # how an action gives the base: absolute (x, y), the paper's, or relative to the placement (distance, bearing)
+    base_frame: str = field(default="absolute", metadata=_frame_key("absolute"))
+    # the relative frame's uniform sampler: uninformed (a uniform base in the frame's box) or paper (its base search)
+    relative_uniform: str = field(default="uninformed", metadata=_frame_key("uninformed"))
+
+
+def from_config(domain_cfg: Mapping[str, Any]) -> Stow:
+    """The domain of conf/domain/stow.yaml; a key the mapping lacks takes the class's default."""
+    crowding = {key: domain_cfg[key] for key in vars(PAPER_CROWDING) if key in domain_cfg}
+    for key, value in crowding.items():
+        kind = int if isinstance(getattr(PAPER_CROWDING, key), int) else (int, float)
+        if isinstance(value, bool) or not isinstance(value, kind):
+            raise ValueError(f"{key}: must be {'an integer' if kind is int else 'a number'} (got {value!r})")
+    keys = ("context", "uniform_placements", "ik", "base_proposal", "base_frame", "relative_uniform")
+    return Stow(crowding=Crowding(**crowding), **{key: domain_cfg[key] for key in keys if key in domain_cfg})
+
+
+def within_reach(actions: np.ndarray) -> np.ndarray:
+    """(k,) bools: the base of each action (object x, y, base x, y) lies where the IK seed table
+    covers the placement (offset at most SEED_TABLE_REACH, at least SEED_TABLE_MIN_DY ahead): a
+    necessary condition for reaching it, geometry only (no IK, no collisions)."""
+    offset = np.asarray(actions, float)[:, :2] - np.asarray(actions, float)[:, 2:4]
+    return (np.hypot(offset[:, 0], offset[:, 1]) <= SEED_TABLE_REACH) & (offset[:, 1] >= SEED_TABLE_MIN_DY)
+
+
+def bins_scene(obstacles: np.ndarray, obstacle_size: float) -> list[Shape]:
+    """The three bins and the instance's obstacles ((n, 2) centres)."""
+    shelves: list[Shape] = [
+        Shelf(cx, BIN_HALF_WIDTH, BIN_DEPTH, WALL_MARGIN, WALL_THICKNESS, "placement regions" if i == 0 else None)
+        for i, cx in enumerate(BIN_CENTRES_X)
+    ]
+    return [*shelves, Squares(obstacles, obstacle_size, "obstacle", "obstacles")]
+
+
+def sample_layout(domain: Stow) -> SampleLayout:
+    """Two rows: the object placements over the three bins, the base poses in front of them;
+    actions of the relative base frame are drawn with their absolute base."""
+    size = domain.crowding.obstacle_size
+
+    def bins(instance: FigureInstance) -> list[Shape]:
+        return bins_scene(context_obstacles(instance.context), size)  # either context starts with the obstacles
+
+    def bases(instance: FigureInstance) -> list[Shape]:
+        low, high = (float(BASE_LOW[0]), float(BASE_LOW[1])), (float(BASE_HIGH[0]), float(BASE_HIGH[1]))
+        return [*bins(instance), Outline(low, high, "base region")]
+
+    def reach(samples: np.ndarray) -> str:
+        return f"{within_reach(samples).mean():.0%} of the bases within IK reach of their placement"
+
+    pad = WALL_MARGIN + WALL_THICKNESS + 0.03
+    placements = SampleView(
+        "object placements",
+        (0, 1),
+        ("x [m]", "y [m]"),
+        (
+            (float(REGION_LOW[0] - pad), float(REGION_HIGH[0] + pad)),
+            (-0.03, float(BIN_DEPTH + WALL_THICKNESS + 0.02)),
+        ),
+        bins,
+        target_label="on-target placements",
+    )
+    base_poses = SampleView(
+        "base poses",
+        (2, 3),
+        ("base x [m]", "base y [m]"),
+        (
+            (float(BASE_LOW[0] - 0.05), float(BASE_HIGH[0] + 0.05)),
+            (float(BASE_LOW[1] - 0.05), float(BIN_DEPTH + 0.05)),
+        ),
+        bases,
+        note=reach,
+        target_label="on-target base poses",
+    )
+    drawn = absolute_bases if domain.base_frame == "relative" else None
+    describe = lambda i: f"{len(context_obstacles(i.context))} obstacles"  # noqa: E731
+    return SampleLayout((placements, base_poses), describe, drawn=drawn)
+
+
+SPEC = register(DomainSpec("stow", from_config, presets={"stow": StowKeys}, layout=sample_layout))

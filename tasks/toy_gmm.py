@@ -8,14 +8,12 @@ available, so a learned ratio and a learned sampler can be measured exactly.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-
-class ToyConfigError(ValueError):
-    """A toy-domain setting is invalid; the message names the key."""
+from gandi_tasks.spec import MISSING, PROBLEM, DomainSpec, register
 
 
 @dataclass(frozen=True)
@@ -27,27 +25,28 @@ class GaussianMixture:
     @classmethod
     def from_config(cls, cfg: Mapping[str, Any], key: str) -> GaussianMixture:
         """Build from ``means``, ``weights`` and either ``covs`` (K full matrices) or ``stds``
-        (K isotropic standard deviations); ``key`` names the block in error messages."""
+        (K isotropic standard deviations); ``key`` names the block in the domain group, which a
+        ValueError's message starts with."""
         means = np.asarray(cfg["means"], dtype=float)
         if means.ndim != 2 or len(means) == 0:
-            raise ToyConfigError(f"{key}.means: must be a non-empty list of points (got {cfg['means']})")
+            raise ValueError(f"{key}.means: must be a non-empty list of points (got {cfg['means']})")
         k, d = means.shape
         if cfg.get("covs") is not None:
             covs = np.asarray(cfg["covs"], dtype=float)
             if covs.shape != (k, d, d):
-                raise ToyConfigError(f"{key}.covs: must have shape ({k}, {d}, {d}) (got {covs.shape})")
+                raise ValueError(f"{key}.covs: must have shape ({k}, {d}, {d}) (got {covs.shape})")
         else:
             stds = np.asarray(cfg["stds"], dtype=float)
             if stds.shape != (k,) or np.any(stds <= 0):
-                raise ToyConfigError(f"{key}.stds: must be {k} positive numbers (got {cfg['stds']})")
+                raise ValueError(f"{key}.stds: must be {k} positive numbers (got {cfg['stds']})")
             covs = stds[:, None, None] ** 2 * np.eye(d)
         try:
             np.linalg.cholesky(covs)
         except np.linalg.LinAlgError as e:
-            raise ToyConfigError(f"{key}.covs: must be symmetric positive definite (got {covs.tolist()})") from e
+            raise ValueError(f"{key}.covs: must be symmetric positive definite (got {covs.tolist()})") from e
         weights = np.asarray(cfg["weights"], dtype=float)
         if weights.shape != (k,) or np.any(weights < 0) or weights.sum() <= 0:
-            raise ToyConfigError(
+            raise ValueError(
                 f"{key}.weights: must be {k} non-negative numbers with a positive sum (got {cfg['weights']})"
             )
         return cls(means, covs, weights / weights.sum())
@@ -93,16 +92,16 @@ class ToyGMM:
         action_high: Sequence[float],
     ):
         if p.dim != q.dim:
-            raise ToyConfigError(f"domain.q: must have the dimension of domain.p ({p.dim}) (got {q.dim})")
-        for key, n in (("domain.n_p", n_p), ("domain.n_q", n_q)):
+            raise ValueError(f"q: must have the dimension of domain.p ({p.dim}) (got {q.dim})")
+        for key, n in (("n_p", n_p), ("n_q", n_q)):
             if not isinstance(n, int) or isinstance(n, bool) or n < 2:
-                raise ToyConfigError(f"{key}: must be an integer >= 2 (got {n!r})")
+                raise ValueError(f"{key}: must be an integer >= 2 (got {n!r})")
         self.p, self.q, self.n_p, self.n_q = p, q, n_p, n_q
         self.action_low = np.asarray(action_low, float)
         self.action_high = np.asarray(action_high, float)
         if self.action_low.shape != (p.dim,) or self.action_high.shape != (p.dim,):
-            raise ToyConfigError(
-                f"domain.action_low, domain.action_high: must each have {p.dim} entries "
+            raise ValueError(
+                f"action_low, domain.action_high: must each have {p.dim} entries "
                 f"(got {list(action_low)}, {list(action_high)})"
             )
         # q's components whose mean is not a mean of p: the modes p lacks
@@ -111,8 +110,8 @@ class ToyGMM:
     @classmethod
     def from_config(cls, cfg: Mapping[str, Any]) -> ToyGMM:
         return cls(
-            GaussianMixture.from_config(cfg["p"], "domain.p"),
-            GaussianMixture.from_config(cfg["q"], "domain.q"),
+            GaussianMixture.from_config(cfg["p"], "p"),
+            GaussianMixture.from_config(cfg["q"], "q"),
             cfg["n_p"],
             cfg["n_q"],
             cfg["action_low"],
@@ -130,3 +129,31 @@ class ToyGMM:
         """Share of samples whose most responsible q component is a mode p lacks."""
         owner = self.q.component_log_densities(x).argmax(axis=1)
         return float(self.off_modes[owner].mean())
+
+
+# ---------------------------------------------------------------- the spec (gandi_tasks.spec)
+
+
+@dataclass
+class MixtureKeys:
+    means: list[list[float]] = MISSING
+    stds: list[float] | None = None
+    covs: list[Any] | None = None  # full covariance matrices, one per component
+    weights: list[float] = MISSING
+
+
+@dataclass
+class ToyGMMKeys:
+    """The keys of conf/domain/toy_gmm.yaml: the whole group, the toy being no planned domain."""
+
+    name: str = field(default="toy_gmm", metadata=PROBLEM)
+    n_p: int = field(default=MISSING, metadata=PROBLEM)
+    n_q: int = field(default=MISSING, metadata=PROBLEM)
+    p: MixtureKeys = field(default=MISSING, metadata=PROBLEM)
+    q: MixtureKeys = field(default=MISSING, metadata=PROBLEM)
+    action_low: list[float] = field(default=MISSING, metadata=PROBLEM)
+    action_high: list[float] = field(default=MISSING, metadata=PROBLEM)
+    context_shape: list[int] = field(default=MISSING, metadata=PROBLEM)
+
+
+SPEC = register(DomainSpec("toy_gmm", ToyGMM.from_config, presets={"toy_gmm": ToyGMMKeys}, planned=False))

@@ -23,7 +23,7 @@ from gandi.config.declarations import PRESET_GROUPS, REMOVED, Declaration, decla
 from gandi.config.groups import first_episode_seed
 from gandi.config.schema import PRESET_SCHEMAS
 from gandi.core.declare import Identity
-from gandi.plan.domains import PLANNING_DOMAINS
+from gandi.plan.domains import is_planned
 
 FIRST_SEED = "collect.first_seed"
 
@@ -68,7 +68,7 @@ def flat(node: Any, prefix: str = "") -> dict[str, Any]:
 def first_seed(plain: Mapping[str, Any]) -> int | None:
     """The first instance seed of the run's episodes (None: the domain is not planned, the toy
     draws its samples from the run seed)."""
-    if plain.get("domain", {}).get("name") not in PLANNING_DOMAINS:
+    if not is_planned(plain.get("domain", {}).get("name")):
         return None
     collect = plain.get("collect", {})
     return first_episode_seed(

@@ -6,9 +6,9 @@ refuses those, by the schema, before anything is written.)
 Most groups mirror a settings dataclass (``gandi.config.settings``, ``gandi.learn.settings``,
 ``gandi.learn.nets``, ``gandi.learn.generators.gan``, ``gandi.plan.search``, ``gandi.learn.ratio.importance``,
 ``gandi.learn.generators.cvae``), and their schemas are derived from it
-(``schema_of``), so a field is declared once. The domains have no settings class (their
-tasks read plain mappings), so their schemas are written here; each declares exactly the keys
-its presets have, because the domain's keys are part of the experience and instance cache keys.
+(``schema_of``), so a field is declared once. A domain's spec declares its presets' own keys
+(``gandi_tasks.spec``), exactly those its presets have, because they are part of the
+experience and instance cache keys; a planned domain's schema adds the keys all of them have.
 
 Each field also declares what it is for (its ``Role``) and, for a number, its ``Range``
 (``gandi.core.declare``): ``gandi.config.identity`` derives a run's fingerprints and cache keys
@@ -28,10 +28,11 @@ from typing import Any, Optional, Union, cast
 from omegaconf import MISSING
 
 from gandi.config.groups import CollectSettings, EvalSettings
-from gandi.core.declare import SAMPLER_FINGERPRINTS, Added, Identity, Role, at_least, declared, metadata
+from gandi.core.declare import SAMPLER_FINGERPRINTS, Added, Role, at_least, declared, metadata
 from gandi.learn.options import ArchSettings, CVAESettings, FamilySettings, OptimSettings, RatioSettings, SIRSettings
 from gandi.learn.settings import TrainSettings
 from gandi.plan.search import Budget, PlannerSettings
+from gandi_tasks.spec import domain_specs
 
 
 def _schema_type(hint: Any) -> Any:
@@ -147,110 +148,33 @@ SIRModelSchema = _model_schema("SIRModelSchema", SIRSettings, WeightedModelSchem
 CVAEModelSchema = _model_schema("CVAEModelSchema", CVAESettings, ModelSchema)
 
 
-# ---- domains -------------------------------------------------------------------------------
-
-
-# Each domain key declares its role: PROBLEM keys make the instances, SEARCH keys change the
-# uniform searches on them, SAMPLER keys only the learned sampler (gandi.core.declare).
-PROBLEM = metadata(Role.PROBLEM)
-PENALTY = metadata(Role.PROBLEM, range=at_least(0))  # per earlier expansion of a node, as planner.reconsider_penalty
-SAMPLER = metadata(Role.SAMPLER)
-CONTEXT = metadata(  # what learned samplers condition on; the experience cache predates the key
-    Role.SEARCH, Added(since="2026-12-15", absent="omega", omitted_from=frozenset({Identity.EXPERIENCE}))
-)
-IK = metadata(Role.PROBLEM, Added(since="2026-12-17", absent="pybullet"))  # pybullet: the only IK before
-BASE_PROPOSAL = metadata(Role.SAMPLER, Added("2026-12-22", "uniform", SAMPLER_FINGERPRINTS))
+# ---- domains: the keys every planned domain has, and each preset's own (gandi_tasks.spec) ----
 
 
 @dataclass
 class PlanningDomainSchema:
-    name: str = field(default=MISSING, metadata=PROBLEM)
-    context_shape: list[int] | None = field(default=MISSING, metadata=PROBLEM)
+    name: str = field(default=MISSING, metadata=metadata(Role.PROBLEM))
+    context_shape: list[int] | None = field(default=MISSING, metadata=metadata(Role.PROBLEM))
     # not a search setting, but in the experience cache's key since its first caches
     train_epochs: int = field(default=MISSING, metadata=metadata(Role.SEARCH))
     budget: BudgetSchema = field(default_factory=BudgetSchema, metadata=metadata(Role.SEARCH))  # type: ignore[valid-type]  # built by schema_of
 
 
-@dataclass
-class BinPackingWideSchema(PlanningDomainSchema):
-    """The paper's 1 m layout, calibrated before the backtracking search existed (no penalty key)."""
-
-    width: float = field(default=MISSING, metadata=PROBLEM)
-    depth: float = field(default=MISSING, metadata=PROBLEM)
-    n_obj_choices: list[int] = field(default=MISSING, metadata=PROBLEM)
-    size_min: list[float] = field(default=MISSING, metadata=PROBLEM)
-    size_max: list[float] = field(default=MISSING, metadata=PROBLEM)
-    context: str = field(default="omega", metadata=CONTEXT)
-    context_shapes: dict[str, list[int]] = field(default=MISSING, metadata=SAMPLER)
-    # how the arm checks solve IK: analytic (panda_py's closed form) or pybullet
-    ik: str = field(default="analytic", metadata=IK)
+def _domain_schema(keys: type, planned: bool) -> type:
+    """A preset's schema: its domain's own keys, after those every planned domain has (the toy's are all its own)."""
+    name = keys.__name__.removesuffix("Keys") + "Schema"  # as OmegaConf's messages name it
+    schema = dataclasses.make_dataclass(name, [], bases=(keys, PlanningDomainSchema) if planned else (keys,))
+    schema.__module__ = __name__
+    return schema
 
 
-@dataclass
-class BinPackingSchema(BinPackingWideSchema):
-    reconsider_penalty: float = field(default=MISSING, metadata=PENALTY)
-    # model=gandi's generator family in this domain; read only as model.family's default, which identities hold
-    gandi_family: str = field(default="gan", metadata=metadata(Role.BOOKKEEPING))
-
-
-def _crowding(absent: float) -> dict[str, Any]:
-    """A stow crowding key, added after the first stow runs, which had the paper's (gandi_tasks.stow.PAPER_CROWDING)."""
-    return metadata(Role.PROBLEM, Added(since="2026-12-15", absent=absent))
-
-
-@dataclass
-class StowSchema(PlanningDomainSchema):
-    context: str = field(default="omega", metadata=CONTEXT)
-    n_obstacles: int = field(default=MISSING, metadata=_crowding(10))
-    obstacle_size: float = field(default=MISSING, metadata=_crowding(0.05))
-    n_objects: int = field(default=MISSING, metadata=_crowding(8))
-    object_size: float = field(default=MISSING, metadata=_crowding(0.07))
-    # entries interpolate n_obstacles and n_objects
-    context_shapes: dict[str, list[Any]] = field(default=MISSING, metadata=SAMPLER)
-    # box: the only placements before the key, in the bins' bounding box
-    uniform_placements: str = field(default=MISSING, metadata=metadata(Role.PROBLEM, Added("2026-12-15", "box")))
-    reconsider_penalty: float = field(default=MISSING, metadata=PENALTY)
-    ik: str = field(default="analytic", metadata=IK)
-    # how sir's staged base search proposes bases: uniform, or ranked by a model of the base tries
-    base_proposal: str = field(default="uniform", metadata=BASE_PROPOSAL)
-    # how an action gives the base: absolute (x, y), the paper's, or relative to the placement (distance, bearing)
-    base_frame: str = field(
-        default="absolute",
-        metadata=metadata(Role.SEARCH, Added("2026-12-24", "absolute", frozenset(Identity) - {Identity.RUN})),
-    )
-    # the relative frame's uniform sampler: uninformed (a uniform base in the frame's box) or paper (its base search)
-    relative_uniform: str = field(
-        default="uninformed",
-        metadata=metadata(Role.SEARCH, Added("2026-12-24", "uninformed", frozenset(Identity) - {Identity.RUN})),
-    )
-
-
-@dataclass
-class ReconfigurationSchema(PlanningDomainSchema):
-    min_blockers: int = field(default=MISSING, metadata=PROBLEM)
-    sampler_buffer: int = field(default=MISSING, metadata=SAMPLER)
-    sampler_lookahead: int = field(default=MISSING, metadata=SAMPLER)
-    ik: str = field(default="analytic", metadata=IK)
-
-
-@dataclass
-class MixtureSchema:
-    means: list[list[float]] = MISSING
-    stds: list[float] | None = None
-    covs: list[Any] | None = None  # full covariance matrices, one per component
-    weights: list[float] = MISSING
-
-
-@dataclass
-class ToyGMMSchema:
-    name: str = field(default="toy_gmm", metadata=PROBLEM)
-    n_p: int = field(default=MISSING, metadata=PROBLEM)
-    n_q: int = field(default=MISSING, metadata=PROBLEM)
-    p: MixtureSchema = field(default=MISSING, metadata=PROBLEM)
-    q: MixtureSchema = field(default=MISSING, metadata=PROBLEM)
-    action_low: list[float] = field(default=MISSING, metadata=PROBLEM)
-    action_high: list[float] = field(default=MISSING, metadata=PROBLEM)
-    context_shape: list[int] = field(default=MISSING, metadata=PROBLEM)
+def domain_schemas() -> dict[str, type]:
+    """conf/domain/ preset -> its schema, from every domain's spec."""
+    return {
+        preset: _domain_schema(keys, spec.planned)
+        for spec in domain_specs().values()
+        for preset, keys in spec.presets.items()
+    }
 
 
 # ---- the whole config ----------------------------------------------------------------------
@@ -283,13 +207,7 @@ class GandiConfig:
 # Schemas the domain and model presets name in their defaults lists, e.g.
 # ``- /schema/domain@_here_: stow`` then ``- _self_`` (kept out of the groups users pick from).
 PRESET_SCHEMAS: dict[str, dict[str, type]] = {
-    "domain": {
-        "bin_packing": BinPackingSchema,
-        "bin_packing_wide": BinPackingWideSchema,
-        "stow": StowSchema,
-        "reconfiguration": ReconfigurationSchema,
-        "toy_gmm": ToyGMMSchema,
-    },
+    "domain": domain_schemas(),
     "model": {
         "plain": ModelSchema,
         "generator": GeneratorModelSchema,

@@ -23,7 +23,7 @@ from gandi.core.errors import ConfigError
 from gandi.learn.options import ArchSettings, OptimSettings, RatioSettings
 from gandi.learn.registry import model_spec
 from gandi.learn.settings import LearnSettings, TrainSettings
-from gandi.plan.domains import PLANNING_DOMAINS
+from gandi.plan.domains import is_planned
 from gandi.plan.search import PlannerSettings
 
 
@@ -73,7 +73,7 @@ class RunSettings:
     def from_config(cls, cfg: DictConfig) -> RunSettings:
         """The composed config as settings (its values checked by gandi.config.validation.validate first)."""
         resolved = _plain(cfg)
-        planned = cfg.domain.name in PLANNING_DOMAINS
+        planned = is_planned(cfg.domain.name)
         return cls(
             domain=resolved["domain"],
             planner=PlannerSettings.from_config(resolved["planner"]) if planned else None,

@@ -13,7 +13,7 @@ from gandi.config.settings import RunSettings
 from gandi.config.validation import validate
 from gandi.core.errors import ConfigError
 from gandi.learn.registry import model_spec
-from gandi.plan.domains import PLANNING_DOMAINS
+from gandi.plan.domains import planned_spec
 from gandi.plan.search import PlannerSettings
 from gandi.plan.solvability import SolverSettings
 
@@ -58,11 +58,7 @@ class DiagnoseSettings:
 def diagnose_settings(cfg: DictConfig) -> tuple[RunSettings, DiagnoseSettings]:
     """The composed config as the run's and the diagnostics' settings, checked."""
     validate(cfg)
-    if cfg.domain.name not in PLANNING_DOMAINS:
-        raise ConfigError(
-            f"domain.name: not a planning domain; gandi.diagnose takes "
-            f"{', '.join(PLANNING_DOMAINS)} (got {cfg.domain.name!r})"
-        )
+    planned_spec(str(cfg.domain.name))  # gandi.diagnose takes only those
     run = RunSettings.from_config(cfg)
     budget = run.planned.budget
     if budget.max_samples is None or budget.seconds is not None:

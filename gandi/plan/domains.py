@@ -1,4 +1,5 @@
-"""Building domains from their config (``cfg.domain``): the one place that maps names to tasks.
+"""Building domains from their config (``cfg.domain``) by their specs: each domain's module of
+gandi_tasks registers one (``gandi_tasks.spec``), and nothing here names a domain.
 
 A key the mapping lacks takes the task's own default, so a library caller may leave out
 ``context``, ``ik`` and the like. A config read back from an older run folder goes through
@@ -12,77 +13,48 @@ from typing import Any
 
 from gandi.core.errors import ConfigError
 from gandi_tasks.base import PlanningDomain
+from gandi_tasks.spec import DomainSpec, domain_specs
 
 
-def _bin_packing(domain_cfg: Mapping[str, Any]) -> PlanningDomain:
-    from gandi_tasks.bin_packing import BinGeometry, BinPacking
-
-    n_obj = list(domain_cfg["n_obj_choices"])
-    sizes: dict[str, dict[int, float]] = {}
-    for key in ("size_min", "size_max"):
-        values = list(domain_cfg[key])
-        if len(values) != len(n_obj):
-            raise ConfigError(
-                f"domain.{key}: needs one entry per domain.n_obj_choices ({len(n_obj)}) (got {len(values)})"
-            )
-        sizes[key] = {int(n): float(v) for n, v in zip(n_obj, values)}
-    width, depth = float(domain_cfg["width"]), float(domain_cfg["depth"])
-    try:  # the messages start with the bad argument's name, which is its key here
-        return BinPacking(
-            BinGeometry(width, depth),
-            n_obj,
-            sizes["size_min"],
-            sizes["size_max"],
-            **_given(domain_cfg, "context", "ik"),
-        )
-    except ValueError as e:
-        raise ConfigError(f"domain.{e}") from e
+def domain_spec(name: str) -> DomainSpec:
+    """The spec of ``domain.name``; a ConfigError listing the known domains."""
+    specs = domain_specs()
+    if name not in specs:
+        raise ConfigError(f"domain.name: not a domain; available: {', '.join(sorted(specs))} (got {name!r})")
+    return specs[name]
 
 
-def _stow(domain_cfg: Mapping[str, Any]) -> PlanningDomain:
-    from gandi_tasks.stow import PAPER_CROWDING, Crowding, Stow
+def is_planned(name: object) -> bool:
+    """Whether ``name`` is a domain the planner plans (not the toy, not an unknown name)."""
+    spec = domain_specs().get(str(name))
+    return spec is not None and spec.planned
 
-    crowding = _given(domain_cfg, *vars(PAPER_CROWDING))
-    for key, value in crowding.items():
-        kind = int if isinstance(getattr(PAPER_CROWDING, key), int) else (int, float)
-        if isinstance(value, bool) or not isinstance(value, kind):
-            raise ConfigError(f"domain.{key}: must be {'an integer' if kind is int else 'a number'} (got {value!r})")
+
+def build_domain(domain_cfg: Mapping[str, Any]) -> Any:
+    """The domain ``domain_cfg`` configures, its context shape checked against the config's;
+    a bad value is a ConfigError naming its key."""
+    spec = domain_spec(str(domain_cfg["name"]))
     try:
-        return Stow(
-            crowding=Crowding(**crowding),
-            **_given(
-                domain_cfg, "context", "uniform_placements", "ik", "base_proposal", "base_frame", "relative_uniform"
-            ),
-        )
-    except ValueError as e:  # the messages start with the bad argument's name, which is its key here
+        domain = spec.build(domain_cfg)
+    except ValueError as e:  # the spec's messages start with the bad key's name in the group
         raise ConfigError(f"domain.{e}") from e
+    check_context_shape(domain_cfg, tuple(domain.context_shape))
+    return domain
 
 
-def _given(domain_cfg: Mapping[str, Any], *keys: str) -> dict[str, Any]:
-    """Those of ``keys`` the domain's config has (the others take the task's defaults)."""
-    return {key: domain_cfg[key] for key in keys if key in domain_cfg}
-
-
-def _reconfiguration(domain_cfg: Mapping[str, Any]) -> PlanningDomain:
-    from gandi_tasks.reconfiguration import Reconfiguration
-
-    try:
-        return Reconfiguration(min_blockers=int(domain_cfg["min_blockers"]), **_given(domain_cfg, "ik"))
-    except ValueError as e:
-        raise ConfigError(f"domain (reconfiguration): {e}") from e
-
-
-PLANNING_DOMAINS = {"bin_packing": _bin_packing, "stow": _stow, "reconfiguration": _reconfiguration}
+def planned_spec(name: str) -> DomainSpec:
+    """The spec of a domain the planner plans; a ConfigError listing those domains."""
+    spec = domain_spec(name)
+    if not spec.planned:
+        planned = sorted(n for n, s in domain_specs().items() if s.planned)
+        raise ConfigError(f"domain.name: not a planning domain; available: {', '.join(planned)} (got {name!r})")
+    return spec
 
 
 def make_planning_domain(domain_cfg: Mapping[str, Any]) -> PlanningDomain:
-    name = domain_cfg["name"]
-    if name not in PLANNING_DOMAINS:
-        raise ConfigError(
-            f"domain.name: not a planning domain; available: {', '.join(PLANNING_DOMAINS)} (got {name!r})"
-        )
-    domain = PLANNING_DOMAINS[name](domain_cfg)
-    check_context_shape(domain_cfg, tuple(domain.context_shape))
+    """``build_domain`` for a domain the planner plans."""
+    planned_spec(str(domain_cfg["name"]))
+    domain: PlanningDomain = build_domain(domain_cfg)
     return domain
 
 

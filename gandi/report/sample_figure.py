@@ -1,6 +1,6 @@
 """The report's samples figure: one instance (an episode of the experience cache), one context
 (the episode's root context), N_SAMPLES generated actions per model over the instance's
-on-target actions, drawn as the job's domain lays it out (``gandi.report.sample_layouts.LAYOUTS``:
+on-target actions, drawn as the job's domain lays it out (its spec's ``layout``, ``gandi_tasks.figure``:
 which action columns, the axes, the scene behind them, the episode to show); a domain without
 a layout gets plain scatters of consecutive action columns over the checkpoint's action box."""
 
@@ -19,12 +19,13 @@ from gandi.core.errors import ConfigError
 from gandi.core.plots import Figure, plt
 from gandi.learn.registry import DEFAULT_FAMILY, model_spec
 from gandi.learn.training.callbacks import epoch_checkpoint_name
-from gandi.plan.domains import PLANNING_DOMAINS, make_planning_domain
+from gandi.plan.domains import domain_spec, is_planned, make_planning_domain
 from gandi.plan.experience import Episode, ExperienceCache, ExperienceError
 from gandi.plan.samplers import learned_actions
-from gandi.report.sample_layouts import FigureInstance, SampleLayout, SampleView, domain_layout
+from gandi.report.scenes import draw_scene
 from gandi.report.sweep_results import FinishedJob, ReportError
 from gandi_tasks.base import PlanningDomain
+from gandi_tasks.figure import FigureInstance, SampleLayout, SampleView
 
 N_SAMPLES = 1000
 
@@ -70,6 +71,12 @@ def generic_layout(action_dim: int) -> SampleLayout:
     return SampleLayout(views, lambda instance: f"omega of {np.asarray(instance.omega).size} values")
 
 
+def domain_layout(domain: PlanningDomain | None) -> SampleLayout | None:
+    """The layout ``domain``'s spec gives (``DomainSpec.layout``), or None for no domain or one without a layout."""
+    make = None if domain is None else domain_spec(domain.name).layout
+    return None if make is None else make(domain)
+
+
 def sample_layout(planning: PlanningDomain | None, action_dim: int) -> SampleLayout:
     """The layout of the job's ``planning`` domain, or the generic one when it offers none (or
     there is no domain: a job folder without config_resolved.yaml, or the generator's action
@@ -108,7 +115,7 @@ def job_domain(job: FinishedJob) -> PlanningDomain | None:
         return None
     try:
         config = migrated(cast(dict[str, Any], OmegaConf.to_container(OmegaConf.load(path), resolve=True)))
-        if config["domain"]["name"] not in PLANNING_DOMAINS:
+        if not is_planned(config["domain"]["name"]):
             return None
         return make_planning_domain(config["domain"])
     except ConfigError as e:
@@ -232,7 +239,7 @@ def view_limits(view: SampleView, panel: SamplePanel) -> tuple[tuple[float, floa
 def draw_view(ax: Any, view: SampleView, instance: SampleInstance, panel: SamplePanel, legend: bool) -> None:
     """One panel: the scene, the generated samples (blue) and the on-target actions (green)."""
     if view.scene is not None:
-        view.scene(ax, instance.figure_instance)
+        draw_scene(ax, view.scene(instance.figure_instance))
     i, j = view.columns
     ax.scatter(
         panel.samples[:, i],

@@ -11,11 +11,10 @@ from pathlib import Path
 from typing import Any, Protocol
 
 from gandi.config.settings import RunSettings
-from gandi.core.errors import ConfigError
 from gandi.learn.fitting import check_networks
 from gandi.learn.training.logger import TensorBoardLogger
 from gandi.learn.training_job import TrainedSampler, TrainingRequest
-from gandi.plan.domains import PLANNING_DOMAINS, check_context_shape, make_planning_domain
+from gandi.plan.domains import build_domain, domain_spec
 
 
 class Experiment(Protocol):
@@ -47,38 +46,22 @@ class Experiment(Protocol):
 ExperimentFactory = Callable[[Path, TensorBoardLogger], Experiment]
 
 
-def _toy(run: RunSettings) -> tuple[Any, ExperimentFactory]:
+def _toy(run: RunSettings, domain: Any) -> ExperimentFactory:
     from gandi.run.toy import ToyExperiment
-    from gandi_tasks.toy_gmm import ToyConfigError, ToyGMM
 
-    try:
-        domain = ToyGMM.from_config(run.domain)
-    except ToyConfigError as e:  # tasks do not depend on gandi; their messages name the key
-        raise ConfigError(str(e)) from e
-    check_context_shape(run.domain, domain.context_shape)
-    return domain, functools.partial(ToyExperiment, run, domain)
+    return functools.partial(ToyExperiment, run, domain)
 
 
-def _planning(run: RunSettings) -> tuple[Any, ExperimentFactory]:
+def _planning(run: RunSettings, domain: Any) -> ExperimentFactory:
     from gandi.run.planning import PlanningExperiment
 
-    domain = make_planning_domain(run.domain)
-    return domain, functools.partial(PlanningExperiment, run, domain)
-
-
-# domain.name -> its experiment; every planning domain of gandi.plan.domains runs the planning experiment
-EXPERIMENTS: dict[str, Callable[[RunSettings], tuple[Any, ExperimentFactory]]] = {"toy_gmm": _toy}
+    return functools.partial(PlanningExperiment, run, domain)
 
 
 def experiment_factory(run: RunSettings) -> ExperimentFactory:
     """The experiment of ``run``'s domain, with the domain built (and so its settings checked)
     and the model's networks built for it once, before the run writes anything."""
-    name = run.domain["name"]
-    make = EXPERIMENTS.get(name, _planning if name in PLANNING_DOMAINS else None)
-    if make is None:
-        raise ConfigError(
-            f"domain.name: has no experiment; available: {', '.join([*EXPERIMENTS, *PLANNING_DOMAINS])} (got {name!r})"
-        )
-    domain, factory = make(run)
+    domain = build_domain(run.domain)
+    make = _planning if domain_spec(str(run.domain["name"])).planned else _toy
     check_networks(run.learn, domain)
-    return factory
+    return make(run, domain)

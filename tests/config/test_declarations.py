@@ -9,7 +9,7 @@ import pytest
 
 from gandi.config.declarations import UndeclaredRole, declarations
 from gandi.config.inputs import check_numbers
-from gandi.config.schema import PRESET_SCHEMAS, GandiConfig, ReconfigurationSchema
+from gandi.config.schema import PRESET_SCHEMAS, GandiConfig
 from gandi.core.declare import Range, Role, metadata
 from gandi.core.errors import ConfigError
 from gandi.learn.options import OptimSettings, RatioSettings
@@ -33,14 +33,22 @@ def test_every_schema_field_has_a_role():
 def test_a_field_without_a_role_is_refused_by_name():
     with pytest.raises(UndeclaredRole, match=r"^lr_decay: the schema field GandiConfigCopy.lr_decay declares no role"):
         declarations(_with_field(GandiConfig, "lr_decay"))
-    presets = {**PRESET_SCHEMAS, "domain": {"reconfiguration": _with_field(ReconfigurationSchema, "n_shelves")}}
+    presets = {
+        **PRESET_SCHEMAS,
+        "domain": {"reconfiguration": _with_field(PRESET_SCHEMAS["domain"]["reconfiguration"], "n_shelves")},
+    }
     with pytest.raises(UndeclaredRole, match=r"^domain.n_shelves: "):
         declarations(GandiConfig, presets)
     assert "n_shelves" in {
         k.split(".")[-1]
         for k in declarations(
             GandiConfig,
-            {**presets, "domain": {"r": _with_field(ReconfigurationSchema, "n_shelves", role=Role.PROBLEM)}},
+            {
+                **presets,
+                "domain": {
+                    "r": _with_field(PRESET_SCHEMAS["domain"]["reconfiguration"], "n_shelves", role=Role.PROBLEM)
+                },
+            },
         )
     }
 
@@ -49,8 +57,8 @@ def test_two_presets_declaring_one_key_differently_are_refused():
     presets = {
         **PRESET_SCHEMAS,
         "domain": {
-            "a": _with_field(ReconfigurationSchema, "n_shelves", role=Role.PROBLEM),
-            "b": _with_field(ReconfigurationSchema, "n_shelves", role=Role.SAMPLER),
+            "a": _with_field(PRESET_SCHEMAS["domain"]["reconfiguration"], "n_shelves", role=Role.PROBLEM),
+            "b": _with_field(PRESET_SCHEMAS["domain"]["reconfiguration"], "n_shelves", role=Role.SAMPLER),
         },
     }
     with pytest.raises(UndeclaredRole, match=r"^domain.n_shelves: declared as"):

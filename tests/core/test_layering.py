@@ -2,7 +2,8 @@
 
 gandi's sub-packages import one way, core <- plan <- learn <- config <- report <- evaluate <- run
 <- diagnose,
-with tasks/ (installed as gandi_tasks) beside core: it knows nothing of gandi. No module graph
+with tasks/ (installed as gandi_tasks) between core and plan: it knows only core's vocabulary
+(the declarations its domains' keys use). No module graph
 has a circle, and what plan/ and tasks/ reach imports neither torch nor matplotlib."""
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ LAYERS = (
     "gandi.diagnose",
 )
 ALLOWED = {
-    "gandi_tasks": set(),
+    "gandi_tasks": {"gandi.core"},
     "gandi.core": set(),
     **{layer: {"gandi_tasks", *LAYERS[:i]} for i, layer in enumerate(LAYERS) if i},
 }

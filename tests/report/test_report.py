@@ -23,6 +23,7 @@ from gandi.learn.generators.generator import GeneratorSampler
 from gandi.learn.options import ArchSettings, OptimSettings
 from gandi.learn.training.callbacks import epoch_checkpoint_name
 from gandi.learn.training.checkpoint import GENERATOR_FORMAT, save_checkpoint
+from gandi.plan.domains import domain_spec
 from gandi.plan.experience import Episode, ExperienceCache
 from gandi.report.command import main
 from gandi.report.sample_figure import (
@@ -38,12 +39,12 @@ from gandi.report.sample_figure import (
     sample_data,
     sample_layout,
 )
-from gandi.report.sample_layouts import LAYOUTS, bin_packing_layout, reconfiguration_layout, stow_layout
-from gandi.report.scenes import reconfiguration_moves, reconfiguration_unreachable
 from gandi.report.sweep_report import aggregate, csv_rows, sample_jobs, success_curves
 from gandi.report.sweep_results import FinishedJob, ReportError, expected_jobs, gather
-from gandi_tasks.bin_packing import DEFAULT_GEOMETRY, BinPacking
-from gandi_tasks.reconfiguration import Reconfiguration
+from gandi_tasks import bin_packing, reconfiguration
+from gandi_tasks import stow as stow_domain
+from gandi_tasks.bin_packing import BinPacking
+from gandi_tasks.reconfiguration import Reconfiguration, solution_moves, unreachable_cells
 from gandi_tasks.stow import Stow
 
 ARCH = ArchSettings("dense", noise_dim=4, d_hidden=(16,), g_hidden=(16,), w_hidden=(16,))
@@ -296,7 +297,7 @@ def test_bin_packing_samples_are_for_the_root_context_of_an_n_obj_episode(sweep)
         for ax, panel in zip(axes, panels):
             assert ax.get_title().endswith(": placements")
             assert scatter_sizes(ax) == [N_SAMPLES, len(panel.targets)]
-            assert ax.get_xlim() == pytest.approx(bin_packing_layout(DEFAULT_GEOMETRY).views[0].limits[0])
+            assert ax.get_xlim() == pytest.approx(bin_packing.sample_layout(BinPacking()).views[0].limits[0])
             assert len(ax.patches) == 4  # the placement region and three walls
         assert "n_obj 5" in fig.get_suptitle()
     finally:
@@ -427,37 +428,38 @@ def test_the_episode_is_chosen_by_seed_or_by_the_layouts_preference():
         )
         for s, n in ((10, 6), (11, 5), (12, 5))
     ]
-    prefer_episode = bin_packing_layout(DEFAULT_GEOMETRY).prefer_episode
+    prefer_episode = bin_packing.sample_layout(BinPacking()).prefer_episode
     n_obj = lambda n: lambda omega: prefer_episode(omega, n)  # noqa: E731
     assert choose_episode(bins, n_obj(5), None, Path("c")).seed == 11
     assert choose_episode(bins, n_obj(8), None, Path("c")).seed == 10  # none with 8: the first
     assert choose_episode(bins, None, None, Path("c")).seed == 10  # no preference: the first
     assert choose_episode(bins, n_obj(5), 12, Path("c")).seed == 12
-    assert reconfiguration_layout().prefer_episode is None and stow_layout().prefer_episode is None
+    assert reconfiguration.sample_layout(Reconfiguration()).prefer_episode is None
+    assert stow_domain.sample_layout(Stow()).prefer_episode is None
     with pytest.raises(ReportError, match="no episode with seed 99; the cache holds seeds 10, 11, 12"):
         choose_episode(bins, None, 99, Path("c"))
 
 
 def test_the_domain_layouts_and_a_plain_scatter_without_one():
-    stow = stow_layout()
+    stow = stow_domain.sample_layout(Stow())
     assert [v.columns for v in stow.views] == [(0, 1), (2, 3)]
     assert [v.labels for v in stow.views] == [("x [m]", "y [m]"), ("base x [m]", "base y [m]")]
     assert all(v.scene is not None for v in stow.views)
-    reconfiguration = reconfiguration_layout()
-    assert [v.columns for v in reconfiguration.views] == [(0, 1)] and reconfiguration.views[0].scene is not None
+    layout = reconfiguration.sample_layout(Reconfiguration())
+    assert [v.columns for v in layout.views] == [(0, 1)] and layout.views[0].scene is not None
     for planning in (None, Stow()):  # no domain (no config_resolved.yaml), or too few columns for stow's layout
         generic = sample_layout(planning, 3)
         assert [v.columns for v in generic.views] == [(0, 1), (1, 2)] and all(v.scene is None for v in generic.views)
 
 
-def test_the_domains_are_laid_out_by_name():
-    """Needs LAYOUTS' entries for BinPacking, Stow and Reconfiguration, built from each domain's values."""
+def test_the_domains_are_laid_out_by_their_specs():
+    """Needs the specs of BinPacking, Stow and Reconfiguration to name their layouts, built from the domain's values."""
     for planning, layout, action_dim in (
-        (BinPacking.wide(), bin_packing_layout(BinPacking.wide().geometry), 2),
-        (Stow(), stow_layout(), 4),
-        (Reconfiguration(), reconfiguration_layout(), 2),
+        (BinPacking.wide(), bin_packing.sample_layout(BinPacking.wide()), 2),
+        (Stow(), stow_domain.sample_layout(Stow()), 4),
+        (Reconfiguration(), reconfiguration.sample_layout(Reconfiguration()), 2),
     ):
-        assert planning.name in LAYOUTS
+        assert domain_spec(planning.name).layout is not None
         offered = sample_layout(planning, action_dim)
         assert [(v.title, v.columns, v.limits) for v in offered.views] == [
             (v.title, v.columns, v.limits) for v in layout.views
@@ -467,13 +469,13 @@ def test_the_domains_are_laid_out_by_name():
 
 def test_stows_relative_frame_is_drawn_with_its_absolute_base():
     relative = np.array([[0.1, 0.2, 0.5, -np.pi / 2], [-0.3, 0.1, 0.8, -np.pi]])
-    drawn = LAYOUTS["stow"](Stow(base_frame="relative")).drawn
+    drawn = domain_spec("stow").layout(Stow(base_frame="relative")).drawn
     assert drawn is not None
     np.testing.assert_allclose(drawn(relative), [[0.1, 0.2, 0.1, -0.3], [-0.3, 0.1, -1.1, 0.1]], atol=1e-12)
 
 
 def test_the_bin_packing_layout_draws_the_jobs_bin():
-    wide, default = (bin_packing_layout(g).views[0].limits for g in (BinPacking.wide().geometry, DEFAULT_GEOMETRY))
+    wide, default = (bin_packing.sample_layout(d).views[0].limits for d in (BinPacking.wide(), BinPacking()))
     assert wide[0][1] - wide[0][0] == pytest.approx(default[0][1] - default[0][0] + 1.0 - 0.55)
     assert wide[1] == default[1]
 
@@ -497,7 +499,7 @@ def test_the_stow_layout_draws_bins_bases_and_the_reach_note(tmp_path):
         Stow.action_low,
         Stow.action_high,
     )
-    fig = draw_samples(instance, [panel], stow_layout())
+    fig = draw_samples(instance, [panel], stow_domain.sample_layout(Stow()))
     try:
         placements, bases = fig.get_axes()
         assert placements.get_title().endswith(": object placements")
@@ -512,7 +514,7 @@ def test_the_stow_layout_draws_bins_bases_and_the_reach_note(tmp_path):
 
 def test_the_solution_moves_start_where_the_moved_obstacle_stands():
     episode = reconfiguration_episode(1)
-    moves = reconfiguration_moves(episode.on_contexts, episode.on_actions)
+    moves = solution_moves(episode.on_contexts, episode.on_actions)
     np.testing.assert_allclose(moves[0], [episode.on_contexts[0][1], [-0.25, 0.1]])
     np.testing.assert_allclose(moves[1], [episode.on_contexts[1][3], [0.25, 0.2]])
 
@@ -520,7 +522,8 @@ def test_the_solution_moves_start_where_the_moved_obstacle_stands():
 def test_the_unreachable_region_is_the_back_corners_of_the_empty_bin():
     """The domain's arm check on the grid (tasks/reconfiguration.py: back-left and back-right
     corners unreachable, the front middle reachable)."""
-    x_edges, y_edges, mask = reconfiguration_unreachable()
+    cells = unreachable_cells()
+    x_edges, y_edges, mask = cells.x_edges, cells.y_edges, cells.mask
     assert mask.shape == (len(y_edges) - 1, len(x_edges) - 1)
     cell = lambda x, y: mask[np.searchsorted(y_edges, y) - 1, np.searchsorted(x_edges, x) - 1]  # noqa: E731
     assert cell(-0.3, 0.37) and cell(0.3, 0.37)

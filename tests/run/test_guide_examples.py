@@ -11,15 +11,14 @@ from conftest import ROOT
 
 from gandi.learn.nets import CONTEXT_ENCODERS
 from gandi.learn.registry import MODELS
-from gandi.plan.domains import PLANNING_DOMAINS
 
 GUIDE = ROOT / "docs" / "extending.md"
 
 
 @pytest.fixture
 def registries_restored():
-    """The guide registers a domain, a model and an architecture; other tests must not see them."""
-    saved = [(table, dict(table)) for table in (PLANNING_DOMAINS, MODELS, CONTEXT_ENCODERS)]
+    """The guide registers a model and an architecture; other tests must not see them."""
+    saved = [(table, dict(table)) for table in (MODELS, CONTEXT_ENCODERS)]
     yield
     for table, contents in saved:
         table.clear()
@@ -28,13 +27,14 @@ def registries_restored():
 
 def test_the_guide_s_examples_run(registries_restored, monkeypatch):
     blocks = re.findall(r"```python\n(.*?)```", GUIDE.read_text(), flags=re.S)
-    assert len(blocks) >= 5  # a domain, planning it, registering it, a sampler (two), an architecture
+    assert len(blocks) >= 5  # a domain, planning it, a sampler (two), an architecture
+    assert blocks[0] == (ROOT / "tasks" / "corridor.py").read_text()  # the domain: its module, shown whole
     monkeypatch.chdir(ROOT)  # the guide composes conf/ from the project root
     module = types.ModuleType("extending_guide")  # a real module: the guide's dataclasses need one
     monkeypatch.setitem(sys.modules, module.__name__, module)
-    for block in blocks:
+    for block in blocks[1:]:
         exec(compile(block, str(GUIDE), "exec"), module.__dict__)
-    assert {"corridor"} <= set(PLANNING_DOMAINS) and "gan_off_target" in MODELS and "mean_pose" in CONTEXT_ENCODERS
+    assert "gan_off_target" in MODELS and "mean_pose" in CONTEXT_ENCODERS
 
 
 def test_the_guide_s_config_files_compose():
@@ -42,6 +42,7 @@ def test_the_guide_s_config_files_compose():
     import yaml
 
     blocks = re.findall(r"```yaml\n(.*?)```", GUIDE.read_text(), flags=re.S)
+    assert blocks[0] == (ROOT / "conf" / "domain" / "corridor.yaml").read_text()
     domain = yaml.safe_load(blocks[0])
     assert {"name", "context_shape", "train_epochs", "budget"} <= set(domain)
     preset = yaml.safe_load(blocks[1])
