@@ -534,8 +534,9 @@ class BinPackingKeys(BinPackingWideKeys):
     """The keys of conf/domain/bin_packing.yaml."""
 
     reconsider_penalty: float = field(default=MISSING, metadata=PENALTY)
-    # model=gandi's generator family in this domain; read only as model.family's default, which identities hold
-    gandi_family: str = field(default="gan", metadata=metadata(Role.BOOKKEEPING))
+    # model=gandi's generator family in this domain (the preset's finding); read only as model.family's
+    # default, which identities hold
+    gandi_family: str = field(default=MISSING, metadata=metadata(Role.BOOKKEEPING))
 
 
 def from_config(domain_cfg: Mapping[str, Any]) -> BinPacking:

@@ -1,17 +1,16 @@
-"""The settings of the ``eval`` and ``collect`` groups, which no lower layer owns (the other
+"""The settings of the ``eval``, ``collect`` and ``diagnose`` groups, which no lower layer owns (the other
 groups' settings live with the code that reads them: ``gandi.learn``, ``gandi.plan.search``)."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import ClassVar, cast
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, ClassVar
 
-from gandi.core.declare import SAMPLER_FINGERPRINTS, Added, Range, Role, above, at_least, declared
+from gandi.config.seed_ranges import HELD_OUT_RANGE_START, SELECTION_RANGE_START, collection_end, first_episode_seed
+from gandi.core.declare import SAMPLER_FINGERPRINTS, Added, Range, Role, above, at_least, check, declared, metadata
 from gandi.core.errors import ConfigError
-
-# instance ranges: selection from 2,000,000 (eval.select_seed_start), development looks on the
-# held-out range from 5,000,000, and claims settled once on the final range (docs/usage.md)
-FINAL_RANGE_START = 8_000_000
 
 
 @dataclass(frozen=True)
@@ -21,10 +20,10 @@ class EvalSettings:
     repetitions: int = declared(100, range=at_least(1))
     # searches of each held-out instance, each its own planner stream (null: 1)
     planner_seeds: int | None = declared(None, added=Added(since="2026-12-20"), range=at_least(1))
-    seed_start: int = declared(1_000_000, range=at_least(0))
+    seed_start: int = declared(HELD_OUT_RANGE_START, range=at_least(0))
     select_every: int | None = declared(10, range=at_least(1))
     select_trials: int = declared(10, range=at_least(1))
-    select_seed_start: int = declared(2_000_000, range=at_least(0))
+    select_seed_start: int = declared(SELECTION_RANGE_START, range=at_least(0))
     # how the evaluated epoch is chosen: trials, the paper's selection searches; nll, the lowest
     # held-out negative log-likelihood of a model that logs one (model.family=flow), no searches
     select_by: str = declared("trials", added=Added("2026-12-24", "trials", SAMPLER_FINGERPRINTS))
@@ -45,6 +44,7 @@ class EvalSettings:
     SELECT_BY: ClassVar[tuple[str, ...]] = ("trials", "nll")
 
     def __post_init__(self) -> None:
+        check(self, "eval")
         if self.select_by not in self.SELECT_BY:
             raise ConfigError(f"eval.select_by: must be one of {list(self.SELECT_BY)} (got {self.select_by!r})")
 
@@ -57,12 +57,6 @@ class EvalSettings:
 
     def selection_seeds(self) -> list[int]:
         return list(range(self.select_seed_start, self.select_seed_start + self.select_trials))
-
-
-def first_episode_seed(seed_start: int, run_seed: int, seed_stride: int | None, shared: bool) -> int:
-    """The first instance seed of ``run_seed``'s episodes: ``seed_start`` when every seed shares
-    them (``seed_stride`` unused), else its own range's start."""
-    return seed_start if shared else seed_start + run_seed * int(cast(int, seed_stride))
 
 
 @dataclass(frozen=True)
@@ -79,10 +73,56 @@ class CollectSettings:
     cache_instances: bool = declared(True, role=Role.EVALUATION)
     progress_every_seconds: float = declared(5.0, role=Role.BOOKKEEPING, range=at_least(0))
 
+    def __post_init__(self) -> None:
+        check(self, "collect")
+
     def first_seed(self, run_seed: int) -> int:
         """The first instance seed the training seed ``run_seed`` collects its episodes from."""
         return first_episode_seed(self.seed_start, run_seed, self.seed_stride, self.shared_across_seeds)
 
     def seed_end(self, run_seed: int) -> int | None:
         """The end of ``run_seed``'s collection range (None: unbounded, the shared convention)."""
-        return None if self.shared_across_seeds else self.first_seed(run_seed) + self.seed_stride
+        return collection_end(self.seed_start, run_seed, self.seed_stride, self.shared_across_seeds)
+
+
+@dataclass(frozen=True)
+class DiagnoseSettings:
+    """What ``python -m gandi.diagnose`` measures (the ``diagnose`` group; conf/config.yaml
+    documents each key). From the config, ``budgets`` holds the count budgets measured, the
+    planner's included (``from_group``)."""
+
+    seed_start: int = field(metadata=metadata(range=at_least(0)))
+    instances: int = declared(20, range=at_least(1))
+    # count budgets for uniform_success_by_budget; null: 1/4, 1/2, 1, 2 and 4 times the planner's
+    budgets: tuple[int, ...] | None = declared(None, range=at_least(1))
+    draws_per_state: int = declared(30, range=at_least(1))  # actions each sampler draws at a rollout state
+    classify_per_state: int = declared(8, range=at_least(1))  # of their feasible ones, those judged live or dead
+    max_depth: int = declared(10, range=at_least(1))  # rollout states deeper than this are not measured
+    solver_samples: int = declared(1000, range=at_least(1))
+    checkpoint: str | None = None
+
+    def __post_init__(self) -> None:
+        check(self, "diagnose")
+
+    @classmethod
+    def from_group(cls, d: Mapping[str, Any], configured_budget: int) -> DiagnoseSettings:
+        """From the plain ``diagnose`` group (its numbers' ranges checked with the config's,
+        ``gandi.config.inputs``) and the planner's count budget."""
+        budgets = (
+            [max(1, round(configured_budget * f)) for f in (0.25, 0.5, 1, 2, 4)]
+            if d["budgets"] is None
+            else d["budgets"]
+        )
+        checkpoint = None if d["checkpoint"] is None else str(d["checkpoint"])
+        if checkpoint is not None and not Path(checkpoint).is_file():
+            raise ConfigError(f"diagnose.checkpoint: no such file (got {checkpoint!r})")
+        return cls(
+            int(d["seed_start"]),
+            int(d["instances"]),
+            tuple(sorted(set(budgets) | {configured_budget})),
+            int(d["draws_per_state"]),
+            int(d["classify_per_state"]),
+            int(d["max_depth"]),
+            int(d["solver_samples"]),
+            checkpoint,
+        )

@@ -20,8 +20,8 @@ from collections.abc import Mapping
 from typing import Any
 
 from gandi.config.declarations import PRESET_GROUPS, REMOVED, Declaration, declaration_of, declared_keys
-from gandi.config.groups import first_episode_seed
 from gandi.config.schema import PRESET_SCHEMAS
+from gandi.config.seed_ranges import first_episode_seed
 from gandi.core.declare import Identity
 from gandi.plan.domains import is_planned
 

@@ -27,7 +27,7 @@ from typing import Any, Optional, Union, cast
 
 from omegaconf import MISSING
 
-from gandi.config.groups import CollectSettings, EvalSettings
+from gandi.config.groups import CollectSettings, DiagnoseSettings, EvalSettings
 from gandi.core.declare import SAMPLER_FINGERPRINTS, Added, Role, at_least, declared, metadata
 from gandi.learn.options import ArchSettings, CVAESettings, FamilySettings, OptimSettings, RatioSettings, SIRSettings
 from gandi.learn.settings import TrainSettings
@@ -92,18 +92,7 @@ BudgetSchema = schema_of(Budget, exclude=("clock",))  # a domain's budget; the c
 ImportanceSchema = schema_of(RatioSettings)
 
 
-@dataclass
-class DiagnoseSchema:
-    """``python -m gandi.diagnose``'s keys (conf/config.yaml documents each)."""
-
-    instances: int = declared(20, range=at_least(1))
-    seed_start: int = declared(MISSING, range=at_least(0))
-    budgets: list[int] | None = declared(None, range=at_least(1))
-    draws_per_state: int = declared(30, range=at_least(1))
-    classify_per_state: int = declared(8, range=at_least(1))
-    max_depth: int = declared(10, range=at_least(1))
-    solver_samples: int = declared(1000, range=at_least(1))
-    checkpoint: str | None = None
+DiagnoseSchema = schema_of(DiagnoseSettings)  # python -m gandi.diagnose's keys
 
 
 # ---- models: the name, plus the keys of the models that have them -------------------------
@@ -195,7 +184,7 @@ class GandiConfig:
     train: TrainSchema = field(default_factory=TrainSchema, metadata=metadata(Role.TRAINING))
     eval: EvalSchema = field(default_factory=EvalSchema, metadata=metadata(Role.EVALUATION))  # type: ignore[valid-type]  # built by schema_of
     collect: CollectSchema = field(default_factory=CollectSchema)  # type: ignore[valid-type]  # built by schema_of
-    diagnose: DiagnoseSchema = field(default_factory=DiagnoseSchema, metadata=metadata(Role.BOOKKEEPING))
+    diagnose: DiagnoseSchema = field(default_factory=DiagnoseSchema, metadata=metadata(Role.BOOKKEEPING))  # type: ignore[valid-type]  # built by schema_of
     seed: int = declared(0, role=Role.SAMPLER, range=at_least(0))
     device: str = declared("cpu", role=Role.EVALUATION)
     threads: int = declared(1, role=Role.BOOKKEEPING, range=at_least(1))

@@ -12,12 +12,13 @@ from typing import Any
 import numpy as np
 from omegaconf import DictConfig
 
+from gandi.config.groups import DiagnoseSettings
 from gandi.config.settings import RunSettings
 from gandi.core.errors import CheckpointError, ConfigError
 from gandi.core.io import atomic_write_json
 from gandi.diagnose.anatomy import Scores
 from gandi.diagnose.measure import measure
-from gandi.diagnose.settings import DiagnoseSettings, diagnose_settings
+from gandi.diagnose.settings import diagnose_settings
 from gandi.diagnose.table import format_table
 from gandi.evaluate.trials import TrialSetup
 from gandi.learn.ratio.resampling import RatioScorer

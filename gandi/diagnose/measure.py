@@ -9,6 +9,7 @@ import time
 from collections.abc import Callable
 from typing import Any
 
+from gandi.config.groups import DiagnoseSettings
 from gandi.core.rng import Streams
 from gandi.diagnose.anatomy import (
     DepthCounts,
@@ -19,7 +20,7 @@ from gandi.diagnose.anatomy import (
     rollout_depths,
     success_by_budget,
 )
-from gandi.diagnose.settings import DiagnoseSettings, solver_settings
+from gandi.diagnose.settings import solver_settings
 from gandi.plan.samplers import Sampler, domain_uniform_sampler
 from gandi.plan.search import Budget, PlannerSettings
 from gandi.plan.solvability import SolvabilityOracle

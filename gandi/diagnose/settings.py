@@ -2,13 +2,9 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-from dataclasses import dataclass
-from pathlib import Path
-from typing import Any
-
 from omegaconf import DictConfig
 
+from gandi.config.groups import DiagnoseSettings
 from gandi.config.settings import RunSettings
 from gandi.config.validation import validate
 from gandi.core.errors import ConfigError
@@ -16,43 +12,6 @@ from gandi.learn.registry import model_spec
 from gandi.plan.domains import planned_spec
 from gandi.plan.search import PlannerSettings
 from gandi.plan.solvability import SolverSettings
-
-
-@dataclass(frozen=True)
-class DiagnoseSettings:
-    """What the diagnostics measure (the ``diagnose`` group)."""
-
-    instances: int
-    seed_start: int
-    budgets: list[int]  # count budgets for uniform_success_by_budget (the configured one included)
-    draws_per_state: int  # actions each sampler draws at a rollout state
-    classify_per_state: int  # of their feasible ones, how many are judged live or dead
-    max_depth: int  # rollout states deeper than this are not measured
-    solver_samples: int
-    checkpoint: str | None
-
-    @classmethod
-    def from_group(cls, d: Mapping[str, Any], configured_budget: int) -> DiagnoseSettings:
-        """From the plain ``diagnose`` group (its numbers' ranges checked with the config's,
-        ``gandi.config.inputs``) and the planner's count budget."""
-        budgets = (
-            [max(1, round(configured_budget * f)) for f in (0.25, 0.5, 1, 2, 4)]
-            if d["budgets"] is None
-            else list(d["budgets"])
-        )
-        checkpoint = None if d["checkpoint"] is None else str(d["checkpoint"])
-        if checkpoint is not None and not Path(checkpoint).is_file():
-            raise ConfigError(f"diagnose.checkpoint: no such file (got {checkpoint!r})")
-        return cls(
-            int(d["instances"]),
-            int(d["seed_start"]),
-            sorted(set(budgets) | {configured_budget}),
-            int(d["draws_per_state"]),
-            int(d["classify_per_state"]),
-            int(d["max_depth"]),
-            int(d["solver_samples"]),
-            checkpoint,
-        )
 
 
 def diagnose_settings(cfg: DictConfig) -> tuple[RunSettings, DiagnoseSettings]:

@@ -22,9 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from gandi.config.groups import EvalSettings
 from gandi.config.settings import RunSettings
-from gandi.core.errors import ConfigError
 from gandi.core.progress import Progress
 from gandi.core.rng import Streams
 from gandi.core.stats import wilson_interval
@@ -306,22 +304,3 @@ def coverage(trials: Sequence[Trial]) -> dict[str, Any]:
         "feasible_share_by_depth": {int(d): round(feasible[d] / sampled[d], 4) for d in sorted(sampled)},
         "failed_budget_infeasible": failed_infeasible / failed_sampled if failed_sampled else None,
     }
-
-
-def check_seed_ranges(collect_seed_start: int, evaluation: EvalSettings, training_end: int) -> None:
-    """Training [collect.seed_start, training_end), selection and final evaluation seeds must not meet."""
-    e = evaluation
-    ranges = {
-        "collect.seed_start": (collect_seed_start, training_end),
-        "eval.select_seed_start": (e.select_seed_start, e.select_seed_start + e.select_trials),
-        "eval.seed_start": (e.seed_start, e.seed_start + e.repetitions),
-    }
-    names = list(ranges)
-    for i, a in enumerate(names):
-        for b in names[i + 1 :]:
-            (a0, a1), (b0, b1) = ranges[a], ranges[b]
-            if a0 < b1 and b0 < a1:
-                raise ConfigError(
-                    f"{b}: its instance seeds overlap {a}'s; training, selection and evaluation "
-                    f"instances must be disjoint (got [{b0}, {b1}) against [{a0}, {a1}))"
-                )

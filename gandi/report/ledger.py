@@ -23,7 +23,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from gandi.config.groups import FINAL_RANGE_START
+from gandi.config.seed_ranges import FINAL_RANGE_START
 from gandi.core.git import is_ancestor
 from gandi.core.io import atomic_write_text
 from gandi.plan.outcomes import TRIALS_FILE, read_outcomes

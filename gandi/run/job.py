@@ -21,7 +21,7 @@ from typing import Any
 import torch
 from omegaconf import DictConfig, OmegaConf
 
-from gandi.config.groups import FINAL_RANGE_START
+from gandi.config.seed_ranges import FINAL_RANGE_START
 from gandi.config.identity import flat
 from gandi.config.settings import RunSettings
 from gandi.config.validation import validate

@@ -23,6 +23,7 @@ import numpy as np
 
 from gandi.config.groups import EvalSettings
 from gandi.config.identity import experience_fields, instance_fields
+from gandi.config.seed_ranges import check_seed_ranges
 from gandi.config.settings import RunSettings
 from gandi.core.errors import CheckpointError, ConfigError
 from gandi.core.progress import Progress
@@ -31,7 +32,6 @@ from gandi.evaluate.trials import (
     UNIFORM,
     TrialRunner,
     TrialSetup,
-    check_seed_ranges,
     checkpoint_epochs,
     coverage,
     select_epoch,

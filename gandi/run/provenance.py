@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from gandi.config.groups import FINAL_RANGE_START
+from gandi.config.seed_ranges import FINAL_RANGE_START
 from gandi.core.errors import ConfigError
 from gandi.core.git import SOURCE_ROOT, full_commit, git, is_ancestor
 from gandi.core.io import atomic_write_json

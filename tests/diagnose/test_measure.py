@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from helpers.dead_end_domain import DeadEndDomain
 
+from gandi.config.groups import DiagnoseSettings
 from gandi.diagnose.measure import measure
-from gandi.diagnose.settings import DiagnoseSettings
 from gandi.diagnose.table import format_table
 from gandi.plan.samplers import domain_uniform_sampler
 from gandi.plan.search import Budget, PlannerSettings

@@ -8,13 +8,13 @@ import torch
 from omegaconf import OmegaConf
 
 from gandi.config.groups import EvalSettings
+from gandi.config.seed_ranges import check_seed_ranges
 from gandi.config.settings import RunSettings
 from gandi.core.errors import ConfigError
 from gandi.evaluate.trials import (
     UNIFORM,
     TrialRunner,
     TrialSetup,
-    check_seed_ranges,
     select_epoch,
     selection_epochs,
     summarize,
