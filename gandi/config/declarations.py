@@ -17,7 +17,19 @@ from dataclasses import dataclass
 from typing import Any, Union
 
 from gandi.config.schema import PRESET_SCHEMAS, GandiConfig
-from gandi.core.declare import ADDED, RANGE, ROLE, ROLE_IDENTITIES, Added, Identity, Range, Removed, Role, number_kind
+from gandi.core.declare import (
+    ADDED,
+    CHOICES,
+    RANGE,
+    ROLE,
+    ROLE_IDENTITIES,
+    Added,
+    Identity,
+    Range,
+    Removed,
+    Role,
+    number_kind,
+)
 
 # the groups whose schema is the preset's: what the config's ``domain.name`` and ``model`` name
 PRESET_GROUPS = ("domain", "model")
@@ -45,10 +57,11 @@ class Declaration:
     range: Range | None = None
     integer: bool = False  # the type is int (or a list of ints)
     nullable: bool = False  # the type admits null
+    choices: tuple[str, ...] | None = None
 
     def declared(self) -> tuple[Any, ...]:
         """What the field declares (its type aside), which every preset declaring the key must agree on."""
-        return (self.role, self.added, self.range, self.group)
+        return (self.role, self.added, self.range, self.group, self.choices)
 
     def identities(self) -> frozenset[Identity]:
         """The identities the key is part of (a group without a role of its own: all, to be safe)."""
@@ -86,7 +99,14 @@ def _walk(
             )
         integer, nullable = number_kind(hints[f.name])
         declaration = Declaration(
-            key, role, f.metadata.get(ADDED), bool(nested), f.metadata.get(RANGE), integer, nullable
+            key,
+            role,
+            f.metadata.get(ADDED),
+            bool(nested),
+            f.metadata.get(RANGE),
+            integer,
+            nullable,
+            f.metadata.get(CHOICES),
         )
         earlier = out.setdefault(key, declaration)
         if earlier.declared() != declaration.declared():

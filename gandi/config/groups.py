@@ -26,7 +26,9 @@ class EvalSettings:
     select_seed_start: int = declared(SELECTION_RANGE_START, range=at_least(0))
     # how the evaluated epoch is chosen: trials, the paper's selection searches; nll, the lowest
     # held-out negative log-likelihood of a model that logs one (model.family=flow), no searches
-    select_by: str = declared("trials", added=Added("2026-12-24", "trials", SAMPLER_FINGERPRINTS))
+    select_by: str = declared(
+        "trials", added=Added("2026-12-24", "trials", SAMPLER_FINGERPRINTS), choices=("trials", "nll")
+    )
     time_limit: float | None = declared(None, range=above(0))
     sampler_buffer: int = declared(256, range=at_least(1))
     sampler_lookahead: int = declared(0, range=at_least(0))
@@ -41,12 +43,9 @@ class EvalSettings:
 
     # the keys the toy's evaluation reads; planning reads the others
     TOY_KEYS: ClassVar[frozenset[str]] = frozenset({"n_samples", "mmd_bandwidth", "ratio_points"})
-    SELECT_BY: ClassVar[tuple[str, ...]] = ("trials", "nll")
 
     def __post_init__(self) -> None:
         check(self, "eval")
-        if self.select_by not in self.SELECT_BY:
-            raise ConfigError(f"eval.select_by: must be one of {list(self.SELECT_BY)} (got {self.select_by!r})")
 
     @property
     def searches_per_instance(self) -> int:

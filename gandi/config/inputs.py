@@ -20,7 +20,7 @@ from omegaconf.errors import OmegaConfBaseException
 
 from gandi.config.declarations import declared_keys
 from gandi.config.identity import flat
-from gandi.core.declare import range_problem
+from gandi.core.declare import choice_problem, range_problem
 from gandi.core.errors import ConfigError
 
 INT64 = (-(2**63), 2**63 - 1)
@@ -55,8 +55,8 @@ def leaves(node: Any, prefix: str = "") -> list[tuple[str, Any]]:
 
 def check_numbers(plain: dict[str, Any], interpolated: frozenset[str] = frozenset()) -> None:
     """Every number of a resolved config finite and within int64, and every key that declares a
-    range (``gandi.core.declare.Range``) in it; the keys set by an interpolation last, so that
-    an error names the key that was given (``eval.select_every``, not ``train.checkpoint_every``)."""
+    range (``gandi.core.declare.Range``) or choices in it; the keys set by an interpolation last,
+    so that an error names the key that was given (``eval.select_every``, not ``train.checkpoint_every``)."""
     for key, value in leaves(plain):
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             continue
@@ -66,10 +66,15 @@ def check_numbers(plain: dict[str, Any], interpolated: frozenset[str] = frozense
             raise ConfigError(f"{key}: must be an integer within int64, |n| < 2**63 (got {value})")
     for key, value in sorted(flat(plain).items(), key=lambda item: item[0] in interpolated):
         d = declared_keys().get(key)
-        if d is not None and d.range is not None:
+        if d is None:
+            continue
+        problem = None
+        if d.range is not None:
             problem = range_problem(key, value, d.range, d.integer, d.nullable)
-            if problem is not None:
-                raise ConfigError(problem)
+        elif d.choices is not None:
+            problem = choice_problem(key, value, d.choices)
+        if problem is not None:
+            raise ConfigError(problem)
 
 
 def folder_problem(path: str | os.PathLike) -> str | None:

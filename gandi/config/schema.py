@@ -190,7 +190,7 @@ class GandiConfig:
     threads: int = declared(1, role=Role.BOOKKEEPING, range=at_least(1))
     overwrite: bool = declared(False, role=Role.BOOKKEEPING)
     rule_commit: str | None = declared(None, role=Role.BOOKKEEPING)  # the commit of the rule a run is under
-    stage: str = declared("all", role=Role.EVALUATION)
+    stage: str = declared("all", role=Role.EVALUATION, choices=("all", "collect", "train"))
 
 
 # Schemas the domain and model presets name in their defaults lists, e.g.

@@ -7,9 +7,9 @@ is part of (``ROLE_IDENTITIES``): whether changing it makes another run, another
 experience, other instances or other uniform-sampler results. ``gandi.config.identity`` derives
 every fingerprint and cache key from these declarations alone.
 
-A number's range (``Range``) is declared the same way and checked in one place, ``check``: for
-a config by ``gandi.config.inputs`` before anything is written, for a settings dataclass built
-by hand by its ``__post_init__``.
+A number's range (``Range``), or a name's choices, is declared the same way and checked in one
+place, ``check``: for a config by ``gandi.config.inputs`` before anything is written, for a
+settings dataclass built by hand by its ``__post_init__``.
 
 A key removed from the schema is declared ``Removed`` (``gandi.config.declarations.REMOVED``),
 so that configs read back from run folders that carry it still compare. A key added after runs
@@ -34,6 +34,7 @@ from gandi.core.errors import ConfigError
 ROLE = "gandi.role"
 ADDED = "gandi.added"
 RANGE = "gandi.range"
+CHOICES = "gandi.choices"
 
 
 class Identity(str, enum.Enum):
@@ -148,8 +149,13 @@ def above(low: float) -> Range:
     return Range(low, low_open=True)
 
 
-def metadata(role: Role | None = None, added: Added | None = None, range: Range | None = None) -> dict[str, Any]:
-    """A field's metadata declaring its role, its range and, for a key added later, ``added``."""
+def metadata(
+    role: Role | None = None,
+    added: Added | None = None,
+    range: Range | None = None,
+    choices: tuple[str, ...] | None = None,
+) -> dict[str, Any]:
+    """A field's metadata declaring its role, its range or its choices and, for a key added later, ``added``."""
     out: dict[str, Any] = {}
     if role is not None:
         out[ROLE] = role
@@ -157,6 +163,8 @@ def metadata(role: Role | None = None, added: Added | None = None, range: Range 
         out[ADDED] = added
     if range is not None:
         out[RANGE] = range
+    if choices is not None:
+        out[CHOICES] = tuple(choices)
     return out
 
 
@@ -166,9 +174,10 @@ def declared(
     role: Role | None = None,
     added: Added | None = None,
     range: Range | None = None,
+    choices: tuple[str, ...] | None = None,
 ) -> Any:
     """A dataclass field with ``default`` and its declarations."""
-    return dataclasses.field(default=default, metadata=metadata(role, added, range))
+    return dataclasses.field(default=default, metadata=metadata(role, added, range, choices))
 
 
 def range_problem(key: str, value: Any, allowed: Range, integer: bool, nullable: bool) -> str | None:
@@ -184,20 +193,30 @@ def range_problem(key: str, value: Any, allowed: Range, integer: bool, nullable:
     return None
 
 
+def choice_problem(key: str, value: Any, choices: tuple[str, ...]) -> str | None:
+    """The error for ``value`` of ``key`` not among ``choices``, or None."""
+    return None if value in choices else f"{key}: must be one of {list(choices)} (got {value!r})"
+
+
 def check(settings: Any, prefix: str) -> None:
     """Raise ConfigError for the first field of the dataclass ``settings`` outside its declared
-    range, named ``<prefix>.<field>``."""
+    range or choices, named ``<prefix>.<field>``."""
     cls: Any = type(settings)
-    for f, integer, nullable in _ranged_fields(cls):
-        problem = range_problem(f"{prefix}.{f.name}", getattr(settings, f.name), f.metadata[RANGE], integer, nullable)
+    for f, integer, nullable in _declared_fields(cls):
+        key, value = f"{prefix}.{f.name}", getattr(settings, f.name)
+        if RANGE in f.metadata:
+            problem = range_problem(key, value, f.metadata[RANGE], integer, nullable)
+        else:
+            problem = choice_problem(key, value, f.metadata[CHOICES])
         if problem is not None:
             raise ConfigError(problem)
 
 
 @functools.cache
-def _ranged_fields(cls: Any) -> list[tuple[dataclasses.Field, bool, bool]]:
+def _declared_fields(cls: Any) -> list[tuple[dataclasses.Field, bool, bool]]:
     hints = typing.get_type_hints(cls)
-    return [(f, *number_kind(hints[f.name])) for f in dataclasses.fields(cls) if RANGE in f.metadata]
+    fields = [f for f in dataclasses.fields(cls) if RANGE in f.metadata or CHOICES in f.metadata]
+    return [(f, *number_kind(hints[f.name])) for f in fields]
 
 
 def number_kind(hint: Any) -> tuple[bool, bool]:

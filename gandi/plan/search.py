@@ -21,7 +21,17 @@ from typing import Any, Protocol, cast
 
 import numpy as np
 
-from gandi.core.declare import Added, Identity, above, at_least, check, declared, metadata, range_problem
+from gandi.core.declare import (
+    Added,
+    Identity,
+    above,
+    at_least,
+    check,
+    choice_problem,
+    declared,
+    metadata,
+    range_problem,
+)
 from gandi.core.errors import ConfigError
 from gandi_tasks.base import PlanningDomain
 
@@ -71,14 +81,12 @@ class Budget:
     # runs before the key timed their searches on the wall clock; without a seconds budget the
     # clock changes no search, so the experience caches made before it keep their keys
     clock: str = declared(
-        "cpu", added=Added("2026-12-24", "wall", frozenset({Identity.EXPERIENCE}), qualifies="seconds")
+        "cpu", added=Added("2026-12-24", "wall", frozenset({Identity.EXPERIENCE}), qualifies="seconds"), choices=CLOCKS
     )
 
     def __post_init__(self) -> None:
         if all(getattr(self, key) is None for key in BUDGET_KEYS):
             raise ConfigError(f"planner.budget: set at least one of {', '.join(BUDGET_KEYS)} (got all null)")
-        if self.clock not in CLOCKS:
-            raise ConfigError(f"planner.budget.clock: must be one of {', '.join(CLOCKS)} (got {self.clock!r})")
         check(self, "planner.budget")
 
     def elapsed(self) -> Callable[[], float]:
@@ -222,16 +230,14 @@ def prefiltered(
     return actions, redrawn
 
 
-def check_policy(policy: str) -> None:
-    if policy not in QUEUE_POLICIES:
-        raise ConfigError(f"planner.policy: must be one of {sorted(QUEUE_POLICIES)} (got {policy!r})")
+POLICIES = tuple(sorted(QUEUE_POLICIES))
 
 
 @dataclass(frozen=True)
 class PlannerSettings:
     """Algorithm 1's settings as plain values (they travel to worker processes)."""
 
-    policy: str
+    policy: str = field(metadata=metadata(choices=POLICIES))
     k: int = field(metadata=metadata(range=K_RANGE))
     reconsider: bool
     reconsider_penalty: float = field(metadata=metadata(range=at_least(0)))
@@ -240,8 +246,7 @@ class PlannerSettings:
     prefilter_draws: int | None = None
 
     def __post_init__(self) -> None:
-        check_policy(self.policy)
-        check(self, "planner")  # k's declared range among the others
+        check(self, "planner")  # the policy's choices and k's range among the others
 
     @classmethod
     def from_config(cls, planner: Mapping[str, Any]) -> PlannerSettings:
@@ -304,8 +309,10 @@ def search(
     ``prefilter_draws`` redraws the actions the domain's cheap checks refuse
     (``DomainBase.cheap_refusals``), up to that many draws per returned action (``prefiltered``).
     """
-    check_policy(policy)
-    problem = range_problem("planner.k", k, K_RANGE, integer=True, nullable=False)  # no PlannerSettings checked it
+    # no PlannerSettings checked them
+    problem = choice_problem("planner.policy", policy, POLICIES) or range_problem(
+        "planner.k", k, K_RANGE, integer=True, nullable=False
+    )
     if problem is not None:
         raise ConfigError(problem)
     key = QUEUE_POLICIES[policy]

@@ -247,5 +247,5 @@ def test_the_seconds_budget_counts_the_clock_it_is_given(clock, stop):
 
 
 def test_a_budget_names_its_clock():
-    with pytest.raises(ConfigError, match=r"^planner.budget.clock: must be one of cpu, wall \(got 'gpu'\)"):
+    with pytest.raises(ConfigError, match=r"^planner.budget.clock: must be one of \['cpu', 'wall'\] \(got 'gpu'\)"):
         Budget(seconds=1.0, clock="gpu")
