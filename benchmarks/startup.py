@@ -1,7 +1,8 @@
 """Start-up times of the command lines: ``--help`` of gandi, gandi.diagnose and gandi.report
-(none loads torch, pybullet or matplotlib), two refusals of bad input (a bad value, exit 2; the
-report on a missing folder, exit 1), and for comparison the import of what a run loads. Each is
-the best of ``--repeats`` fresh processes, in seconds.
+(none loads torch, pybullet or matplotlib), three refusals of bad input (a bad value and a
+missing option of a group, Hydra's own error, exit 2; the report on a missing folder, exit 1),
+and for comparison the import of what a run loads. Each is the best of ``--repeats`` fresh
+processes, in seconds.
 
     python benchmarks/startup.py [--repeats 3]
 """
@@ -16,6 +17,7 @@ import time
 COMMANDS = {
     "python -m gandi.main --help": [sys.executable, "-m", "gandi.main", "--help"],
     "python -m gandi.main train.episodes=-1 (refused)": [sys.executable, "-m", "gandi.main", "train.episodes=-1"],
+    "python -m gandi.main model=nosuch (Hydra's, refused)": [sys.executable, "-m", "gandi.main", "model=nosuch"],
     "gandi-report on a missing folder (exit 1)": [sys.executable, "-m", "gandi.report", "/no/such/folder"],
     "python -m gandi.diagnose --help": [sys.executable, "-m", "gandi.diagnose", "--help"],
     "python -m gandi.report --help": [sys.executable, "-m", "gandi.report", "--help"],

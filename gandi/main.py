@@ -30,7 +30,10 @@ register_schema()  # before Hydra composes: the presets name the schema
 @hydra.main(version_base="1.3", config_path="pkg://gandi_conf", config_name="config")
 @one_line_errors
 def main(cfg: DictConfig) -> float | None:
-    from gandi.run.job import run  # torch: not imported to print --help
+    from gandi.run.checks import check_config
+
+    check_config(cfg)  # bad input is refused before torch loads
+    from gandi.run.job import run  # torch: not imported to print --help or to refuse bad input
 
     return objective(run(cfg, Path(HydraConfig.get().runtime.output_dir)))
 

@@ -1,10 +1,12 @@
-"""``pybullet``, imported without the "pybullet build time" line it prints on stderr (C code,
-so only the file descriptor can be silenced): a one-line error would otherwise be two lines."""
+"""``pybullet``, imported on first use (so that a command refusing its input, or printing its
+help, does not pay for it) and without the "pybullet build time" line it prints on stderr (C
+code, so only the file descriptor can be silenced): a one-line error would otherwise be two lines."""
 
 from __future__ import annotations
 
 import os
 import sys
+from typing import Any
 
 
 def _import_quietly():
@@ -22,4 +24,13 @@ def _import_quietly():
     return module
 
 
-pybullet = _import_quietly()
+class _OnFirstUse:
+    """The module's attributes, each looked up once on the module imported at the first."""
+
+    def __getattr__(self, name: str) -> Any:
+        value = getattr(_import_quietly(), name)
+        setattr(self, name, value)
+        return value
+
+
+pybullet: Any = _OnFirstUse()

@@ -84,15 +84,17 @@ class CollectSettings:
         return collection_end(self.seed_start, run_seed, self.seed_stride, self.shared_across_seeds)
 
 
+BUDGET_FACTORS = (0.25, 0.5, 1, 2, 4)  # diagnose.budgets=null: these multiples of the planner's count budget
+
+
 @dataclass(frozen=True)
 class DiagnoseSettings:
     """What ``python -m gandi.diagnose`` measures (the ``diagnose`` group; conf/config.yaml
-    documents each key). From the config, ``budgets`` holds the count budgets measured, the
-    planner's included (``from_group``)."""
+    documents each key)."""
 
     seed_start: int = field(metadata=metadata(range=at_least(0)))
     instances: int = declared(20, range=at_least(1))
-    # count budgets for uniform_success_by_budget; null: 1/4, 1/2, 1, 2 and 4 times the planner's
+    # count budgets for uniform_success_by_budget besides the planner's; null: BUDGET_FACTORS times it
     budgets: tuple[int, ...] | None = declared(None, range=at_least(1))
     draws_per_state: int = declared(30, range=at_least(1))  # actions each sampler draws at a rollout state
     classify_per_state: int = declared(8, range=at_least(1))  # of their feasible ones, those judged live or dead
@@ -103,22 +105,22 @@ class DiagnoseSettings:
     def __post_init__(self) -> None:
         check(self, "diagnose")
 
+    def measured_budgets(self, configured: int) -> tuple[int, ...]:
+        """The count budgets measured, the planner's ``configured`` one among them."""
+        given = self.budgets if self.budgets is not None else [max(1, round(configured * f)) for f in BUDGET_FACTORS]
+        return tuple(sorted(set(given) | {configured}))
+
     @classmethod
-    def from_group(cls, d: Mapping[str, Any], configured_budget: int) -> DiagnoseSettings:
-        """From the plain ``diagnose`` group (its numbers' ranges checked with the config's,
-        ``gandi.config.inputs``) and the planner's count budget."""
-        budgets = (
-            [max(1, round(configured_budget * f)) for f in (0.25, 0.5, 1, 2, 4)]
-            if d["budgets"] is None
-            else d["budgets"]
-        )
+    def from_group(cls, d: Mapping[str, Any]) -> DiagnoseSettings:
+        """From the plain ``diagnose`` group (its ranges checked with the config's, ``gandi.config.inputs``)."""
         checkpoint = None if d["checkpoint"] is None else str(d["checkpoint"])
         if checkpoint is not None and not Path(checkpoint).is_file():
             raise ConfigError(f"diagnose.checkpoint: no such file (got {checkpoint!r})")
+        budgets = None if d["budgets"] is None else tuple(int(b) for b in d["budgets"])
         return cls(
             int(d["seed_start"]),
             int(d["instances"]),
-            tuple(sorted(set(budgets) | {configured_budget})),
+            budgets,
             int(d["draws_per_state"]),
             int(d["classify_per_state"]),
             int(d["max_depth"]),

@@ -20,8 +20,8 @@ from omegaconf import DictConfig, OmegaConf
 from gandi.config.groups import CollectSettings, EvalSettings
 from gandi.config.identity import training_fingerprint
 from gandi.core.errors import ConfigError
+from gandi.learn.models import model_of
 from gandi.learn.options import ArchSettings, OptimSettings, RatioSettings
-from gandi.learn.registry import model_spec
 from gandi.learn.settings import LearnSettings, TrainSettings
 from gandi.plan.domains import is_planned
 from gandi.plan.search import PlannerSettings
@@ -127,7 +127,6 @@ def prefilter_draws(model: DictConfig) -> int | None:
 def learn_settings(cfg: DictConfig) -> LearnSettings:
     importance = OmegaConf.select(cfg, "model.importance")
     own = {k: v for k, v in _plain(cfg.model).items() if k not in ("name", "importance", *PREFILTER_KEYS)}
-    parse = model_spec(str(cfg.model.name)).options
     return LearnSettings(
         model=str(cfg.model.name),
         arch=_group(ArchSettings, "arch", cfg.arch),
@@ -137,6 +136,6 @@ def learn_settings(cfg: DictConfig) -> LearnSettings:
             TrainSettings, "train", cfg.train, frozenset({"seeds"}), seed=int(cfg.seed), device=str(cfg.device)
         ),
         importance=RatioSettings() if importance is None else _group(RatioSettings, "model.importance", importance),
-        options=None if parse is None else parse(own),
+        options=model_of(str(cfg.model.name)).parse_options(own),
         fingerprint=training_fingerprint(_plain(cfg)),
     )

@@ -3,21 +3,23 @@
 Types are the schema's job (``gandi/config/schema.py``, checked by OmegaConf while Hydra
 composes), and each number's range is declared beside its field and checked by
 ``gandi.config.inputs``. What is left here is what neither can say: keys added with ``+``, rules
-that span several keys, and choices whose table lives in torch code (models, nets).
+that span several keys, and choices of open tables (models, context encoders), read from their
+torch-free sides (``gandi.learn.models``, ``gandi.learn.options.CONTEXT_KINDS``): torch loads only
+to ask whether a CUDA device is there.
 """
 
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
 from typing import Any
 
-import torch
 from omegaconf import DictConfig, ListConfig, OmegaConf
 
 from gandi.config.inputs import check_inputs
 from gandi.core.errors import ConfigError
-from gandi.learn.nets import CONTEXT_ENCODERS
-from gandi.learn.registry import model_spec
+from gandi.learn.models import model_of
+from gandi.learn.options import CONTEXT_KINDS
 
 
 def unknown_keys(node: Any, prefix: str = "") -> list[tuple[str, list[str]]]:
@@ -38,6 +40,12 @@ def unknown_keys(node: Any, prefix: str = "") -> list[tuple[str, list[str]]]:
     return out
 
 
+def not_a_key(key: str, declared: Sequence[str]) -> str:
+    """The refusal of ``key``, which its group's schema does not declare (``declared`` are its keys)."""
+    group = key.rpartition(".")[0] or "the config"
+    return f"{key}: not a key of {group}; its keys are {', '.join(declared)}"
+
+
 def _non_empty(cfg: DictConfig, key: str) -> None:
     values = OmegaConf.select(cfg, key)
     if not values:
@@ -52,32 +60,32 @@ def validate(cfg: DictConfig) -> None:
     """Raise ConfigError naming the first bad key."""
     unknown = unknown_keys(cfg)
     if unknown:
-        key, declared = unknown[0]
-        group = key.rpartition(".")[0] or "the config"
-        raise ConfigError(f"{key}: not a key of {group}; its keys are {', '.join(declared)}")
+        raise ConfigError(not_a_key(*unknown[0]))
     check_inputs(cfg)
     seeds = cfg.train.seeds
     if seeds is not None and (not seeds or len(set(seeds)) != len(seeds)):
         raise ConfigError(
             f"train.seeds: must be null or a non-empty list of distinct integers >= 0 (got {_shown(seeds)})"
         )
-    if cfg.train.max_epochs is None and cfg.train.max_steps is None:
-        raise ConfigError("train.max_epochs: null, and so is train.max_steps; set at least one (got null)")
     select, every = cfg.eval.select_every, cfg.train.checkpoint_every
     if select is not None and every is not None and select % every != 0:
         raise ConfigError(
             f"eval.select_every: must be a multiple of train.checkpoint_every ({every}), since "
             f"selection tests only epochs that have a checkpoint (got {select})"
         )
-    model_spec(cfg.model.name)  # one of the registry's
-    if cfg.stage not in ("all", "collect", "train"):
-        raise ConfigError(f"stage: must be 'all', 'collect' or 'train' (got {cfg.stage!r})")
-    if cfg.arch.kind not in CONTEXT_ENCODERS:  # an open registry: extensions add kinds to it
-        raise ConfigError(f"arch.kind: must be one of {list(CONTEXT_ENCODERS)} (got {cfg.arch.kind!r})")
+    model_of(cfg.model.name)  # one of the registry's
+    if cfg.arch.kind not in CONTEXT_KINDS:  # an open registry: extensions add kinds to it
+        raise ConfigError(f"arch.kind: must be one of {CONTEXT_KINDS} (got {cfg.arch.kind!r})")
     for key in ("arch.d_hidden", "arch.g_hidden", "arch.w_hidden"):
         _non_empty(cfg, key)
     device = str(cfg.device)
-    if device.startswith("cuda") and not torch.cuda.is_available():
+    if device.startswith("cuda") and not _cuda_available():
         raise ConfigError(f"device: torch sees no CUDA device on this machine; use device=cpu (got {device!r})")
     if not (device == "cpu" or device.startswith("cuda")):
         raise ConfigError(f"device: must be 'cpu' or 'cuda[:N]' (got {device!r})")
+
+
+def _cuda_available() -> bool:
+    import torch  # only for a cuda device: the other checks run before torch loads
+
+    return bool(torch.cuda.is_available())

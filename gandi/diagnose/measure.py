@@ -7,7 +7,7 @@ import functools
 import logging
 import time
 from collections.abc import Callable
-from typing import Any
+from typing import Any, cast
 
 from gandi.config.groups import DiagnoseSettings
 from gandi.core.rng import Streams
@@ -70,7 +70,10 @@ class Measurement:
         self.by_depth: dict[str, list[DepthCounts]] = {name: [] for name in self.fresh}
         self.anatomy = {name: TreeAnatomy() for name in self.fresh}
         self.samples_to_goal: list[int | None] = []
-        self.longest = planner.with_budget(Budget(max_samples=settings.budgets[-1]))
+        self.budgets = settings.measured_budgets(
+            cast(int, planner.budget.max_samples)
+        )  # a count budget (diagnose_settings)
+        self.longest = planner.with_budget(Budget(max_samples=self.budgets[-1]))
         self.rank, self.ranking = rank, Ranking()
 
     def add(self, seed: int, instance: Any) -> None:
@@ -126,7 +129,7 @@ class Measurement:
             "no_progress_by_depth": {
                 name: [c.to_dict()["no_progress_fraction"] for c in per_depth] for name, per_depth in by_depth.items()
             },
-            "uniform_success_by_budget": success_by_budget(self.samples_to_goal, settings.budgets, planner.k),
+            "uniform_success_by_budget": success_by_budget(self.samples_to_goal, self.budgets, planner.k),
             "uniform_success_rate": uniform_anatomy["success_rate"],
             "uniform_ci95": uniform_anatomy["ci95"],
             "uniform_instances": settings.instances,
@@ -135,7 +138,7 @@ class Measurement:
                 "draws_per_state": settings.draws_per_state,
                 "classify_per_state": settings.classify_per_state,
                 "max_depth": settings.max_depth,
-                "budgets": settings.budgets,
+                "budgets": list(self.budgets),
             },
         }
         for name in self.learned:

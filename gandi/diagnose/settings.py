@@ -26,7 +26,7 @@ def diagnose_settings(cfg: DictConfig) -> tuple[RunSettings, DiagnoseSettings]:
             f"and planner.budget.seconds=null (got max_samples={budget.max_samples}, "
             f"seconds={budget.seconds})"
         )
-    settings = DiagnoseSettings.from_group(run.resolved["diagnose"], int(budget.max_samples))
+    settings = DiagnoseSettings.from_group(run.resolved["diagnose"])
     if settings.checkpoint is not None and not model_spec(run.model).trained:
         raise ConfigError(
             f"model: diagnose.checkpoint is set, so model= must name the trained sampler it holds (got {run.model!r})"

@@ -25,7 +25,8 @@ import torch.nn.functional as F
 from torch import nn
 
 from gandi.core.errors import ConfigError
-from gandi.learn.options import NetSpec
+from gandi.core.tables import MirroredTable
+from gandi.learn.options import CONTEXT_KINDS, NetSpec
 
 # each of gandi.learn.options.ACTIVATIONS, built (NetSpec checked the name)
 ACTIVATION_MODULES: dict[str, Callable[[], nn.Module]] = {
@@ -220,14 +221,24 @@ class ConvContext(nn.Module):
         return encoded.gather(-2, inverse.unsqueeze(-1).expand(*inverse.shape, encoded.shape[-1]))
 
 
+def _add_kind(kind: str, encoder: object) -> None:
+    if kind not in CONTEXT_KINDS:
+        CONTEXT_KINDS.append(kind)
+
+
 # The architecture registry (``arch.kind``): how each kind encodes the context. A new kind is
 # an encoder module with ``out_dim``, ``forward(c)`` and ``forward_with(c, weights)`` (the same
 # features under given weights, optionally stacked on c's leading axes: ``gandi.learn.training.seed_batch``
-# runs several seeds' encoders that way), plus an entry here and a conf/arch file.
-CONTEXT_ENCODERS: dict[str, Callable[[NetSpec], FlatContext | ConvContext]] = {
-    "dense": lambda spec: FlatContext(spec.context_shape),
-    "conv": lambda spec: ConvContext(spec.context_shape, spec.conv_filters, spec.activation),
-}
+# runs several seeds' encoders that way), plus an entry here and a conf/arch file. Each entry set
+# or deleted here is in gandi.learn.options.CONTEXT_KINDS, the names the config check reads.
+CONTEXT_ENCODERS: MirroredTable[Callable[[NetSpec], FlatContext | ConvContext]] = MirroredTable(
+    {
+        "dense": lambda spec: FlatContext(spec.context_shape),
+        "conv": lambda spec: ConvContext(spec.context_shape, spec.conv_filters, spec.activation),
+    },
+    on_set=_add_kind,
+    on_delete=CONTEXT_KINDS.remove,
+)
 
 
 class ConditionalNet(nn.Module):

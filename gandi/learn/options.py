@@ -16,9 +16,12 @@ UNIT = Range(0.0, high=1.0, high_open=True)  # [0, 1)
 
 
 # the nets' fixed choices by name (gandi.learn.nets builds each; a test keeps the lists equal).
-# arch.kind is not among them: its registry, nets.CONTEXT_ENCODERS, is open to new kinds.
 ACTIVATIONS = ("relu", "leaky_relu", "tanh")  # nets.ACTIVATION_MODULES
 INITS = ("torch", "glorot")
+# arch.kind's choices, read by the config check without torch: the kinds of nets.CONTEXT_ENCODERS,
+# an open registry. An encoder registered there adds its kind here (gandi.core.tables.MirroredTable);
+# one written into nets.py is named here too, for the command line, which checks before torch loads.
+CONTEXT_KINDS: list[str] = ["dense", "conv"]
 
 
 def check_arch_choices(init: str, **activations: str) -> None:
@@ -33,7 +36,7 @@ def check_arch_choices(init: str, **activations: str) -> None:
 class NetSpec:
     """Everything needed to rebuild a net from a checkpoint (plain types only)."""
 
-    kind: str  # a key of gandi.learn.nets.CONTEXT_ENCODERS
+    kind: str  # one of CONTEXT_KINDS: a key of gandi.learn.nets.CONTEXT_ENCODERS
     in_dim: int  # size of x: action dim for D and w, noise dim for G
     out_dim: int
     context_shape: tuple[int, ...]

@@ -3,8 +3,11 @@
 An entry says what the sampler trains on (a ``gandi.learn.training_data`` builder, or None for an
 untrained sampler), how it becomes a sampler from that (``fit``, a ``FitStrategy``; default:
 train the GAN), how a trained one is loaded from a checkpoint for planning, and how the report
-draws it. Training (``gandi.learn.fitting``), evaluation (``gandi.evaluate.trials``), the config
-check and the report read this table; a new sampler is an entry here plus a ``conf/model/`` file.
+draws it. Training (``gandi.learn.fitting``) and evaluation (``gandi.evaluate.trials``) read this
+table. What the torch-free code reads of each entry (its name, colour, flags, options and family
+names: ``ModelSpec.about``) is ``gandi.learn.models.MODELS``, where the built-in entries are
+written and which this table keeps in step: an entry set here at run time is there too. A new
+sampler is an entry there, its torch-backed parts here, and a ``conf/model/`` file.
 
 ``TrainModuleFit`` trains a ``gandi.learn.training.trainer.TrainModule`` on the builder's tensors (rows of
 (action, context[, weight])): one with ``sample(context, noise)`` for the training figures, a
@@ -25,8 +28,8 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
-from gandi.core.errors import ConfigError
 from gandi.core.rng import Streams
+from gandi.core.tables import MirroredTable
 from gandi.learn.generators.cvae import cvae_module
 from gandi.learn.generators.flow import FlowSampler, flow_module, flow_sampler
 from gandi.learn.generators.gan import GANModule
@@ -34,7 +37,8 @@ from gandi.learn.generators.generator import GeneratorSampler, buffered_planning
 from gandi.learn.generators.replay import ReplayFit, ReplaySampler
 from gandi.learn.generators.weighted_draws import weighted_generator
 from gandi.learn.generators.weighted_gan import weighted_gan_module, weighted_pool
-from gandi.learn.options import CVAESettings, FamilySettings, SIRSettings
+from gandi.learn.models import DEFAULT_FAMILY, Model, model_of
+from gandi.learn.models import MODELS as ABOUT
 from gandi.learn.ratio.ratio_fit import RatioFit
 from gandi.learn.ratio.resampling import RatioScorer, resampling_planning_sampler, scored_view
 from gandi.learn.settings import LearnSettings
@@ -130,13 +134,41 @@ class ModelSpec:
     # it plans with a staged base search, which a learned domain.base_proposal orders (sir's)
     stages_bases: bool = False
 
+    @classmethod
+    def of(cls, model: Model, targets: TargetBuilder | None, **parts: Any) -> ModelSpec:
+        """``model`` (``gandi.learn.models``) with its torch-backed ``parts``: a ValueError
+        where they disagree with it (trained or not, its family names)."""
+        spec = cls(
+            model.name,
+            targets,
+            model.colour,
+            model.in_sample_figure,
+            options=model.options,
+            stages_bases=model.stages_bases,
+            **parts,
+        )
+        if spec.about != model:
+            raise ValueError(f"the registry's parts of model {model.name!r} make {spec.about}, not {model}")
+        return spec
+
+    @property
+    def about(self) -> Model:
+        """What the torch-free code reads of the entry (``gandi.learn.models.MODELS``)."""
+        return Model(
+            self.name,
+            self.colour,
+            self.trained,
+            self.in_sample_figure,
+            self.options,
+            tuple(self.families),
+            self.stages_bases,
+        )
+
     def of_family(self, family: str) -> ModelSpec:
         """The entry as ``model.family=<family>`` trains and plans with it."""
+        self.about.check_family(family)
         if family == DEFAULT_FAMILY:
             return self
-        if family not in self.families:
-            known = [DEFAULT_FAMILY, *self.families]
-            raise ConfigError(f"model.family: model={self.name} has the families {known} (got {family!r})")
         chosen = self.families[family]
         return dataclasses.replace(
             self,
@@ -166,52 +198,50 @@ class ModelSpec:
         return self.targets is not None
 
 
-DEFAULT_FAMILY = "gan"
-GENERATOR_OPTIONS = FamilySettings.from_options
 GENERATOR_FAMILIES = {"replay": REPLAY, "flow": FLOW}
 
-MODELS: dict[str, ModelSpec] = {
-    spec.name: spec
-    for spec in (
-        ModelSpec("uniform", None, "0.4"),
-        ModelSpec(
-            "gan", on_target, "tab:blue", in_sample_figure=True, options=GENERATOR_OPTIONS, families=GENERATOR_FAMILIES
-        ),
-        ModelSpec("gan_unweighted", pool, "tab:orange", options=GENERATOR_OPTIONS, families=GENERATOR_FAMILIES),
-        ModelSpec(
-            "gan_weighted",
-            weighted_pool,
-            "tab:brown",
-            fit=TrainModuleFit(weighted_gan_module),
-            options=GENERATOR_OPTIONS,
-        ),
-        ModelSpec(
-            "gandi",
-            bootstrap,
-            "tab:red",
-            in_sample_figure=True,
-            options=GENERATOR_OPTIONS,
-            families={"replay": REPLAY, "flow": WEIGHTED_FLOW},
-        ),
-        ModelSpec("cvae", on_target, "tab:purple", fit=TrainModuleFit(cvae_module), options=CVAESettings.from_options),
-        ModelSpec(
-            "sir",
-            ratio_only,
-            "tab:green",
-            load_sampler=RatioScorer.from_checkpoint,
-            plan_with=sir_planning_sampler,
-            fit=RatioFit(),
-            options=SIRSettings.from_options,
-            view=scored_view,
-            stages_bases=True,
-        ),
-    )
-}
+
+def _set_about(name: str, spec: ModelSpec) -> None:
+    ABOUT[name] = spec.about
+
+
+def _delete_about(name: str) -> None:
+    ABOUT.pop(name, None)
+
+
+def _spec(name: str, targets: TargetBuilder | None, **parts: Any) -> ModelSpec:
+    """The entry of ``gandi.learn.models.MODELS[name]`` with its torch-backed parts."""
+    return ModelSpec.of(ABOUT[name], targets, **parts)
+
+
+# by name, in gandi.learn.models.MODELS's order (a test keeps the two tables' names equal)
+MODELS: MirroredTable[ModelSpec] = MirroredTable(
+    {
+        spec.name: spec
+        for spec in (
+            _spec("uniform", None),
+            _spec("gan", on_target, families=GENERATOR_FAMILIES),
+            _spec("gan_unweighted", pool, families=GENERATOR_FAMILIES),
+            _spec("gan_weighted", weighted_pool, fit=TrainModuleFit(weighted_gan_module)),
+            _spec("gandi", bootstrap, families={"replay": REPLAY, "flow": WEIGHTED_FLOW}),
+            _spec("cvae", on_target, fit=TrainModuleFit(cvae_module)),
+            _spec(
+                "sir",
+                ratio_only,
+                load_sampler=RatioScorer.from_checkpoint,
+                plan_with=sir_planning_sampler,
+                fit=RatioFit(),
+                view=scored_view,
+            ),
+        )
+    },
+    on_set=_set_about,
+    on_delete=_delete_about,
+)
 
 
 def model_spec(name: str, options: Any = None) -> ModelSpec:
     """The registry entry for ``model.name``, of the family ``options`` (the model's parsed
     settings) names where they have one; a ConfigError naming the key."""
-    if name not in MODELS:
-        raise ConfigError(f"model.name: must be one of {list(MODELS)} (got {name!r})")
+    model_of(name)  # the ConfigError of an unknown name
     return MODELS[name].of_family(getattr(options, "family", DEFAULT_FAMILY))

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from gandi.core.declare import Role, at_least, check, declared
+from gandi.core.errors import ConfigError
 from gandi.learn.options import ArchSettings, OptimSettings, RatioSettings
 
 
@@ -33,6 +34,8 @@ class TrainSettings:
 
     def __post_init__(self) -> None:
         check(self, "train")
+        if self.max_epochs is None and self.max_steps is None:
+            raise ConfigError("train.max_epochs: null, and so is train.max_steps; set at least one (got null)")
 
 
 @dataclass(frozen=True)

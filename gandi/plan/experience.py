@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from gandi.core.errors import CheckpointError, ConfigError
+from gandi.core.errors import CheckpointError
 from gandi.core.io import atomic_write, atomic_write_json
 from gandi.core.progress import Progress
 from gandi.plan.data import LabelledActions, LabelledDraws
@@ -301,8 +301,8 @@ def collect(
     ``run_episode(seed)`` plans one instance and returns its labelled episode, or None on failure.
     The instance seeds stay below ``seed_end`` (a training seed's own range), if given.
     """
-    if n_success < 1:
-        raise ConfigError(f"train.episodes: must be >= 1 (got {n_success})")
+    if n_success < 1:  # train.episodes' declared range keeps a config's out of here
+        raise ValueError(f"collecting needs at least one episode (got {n_success})")
     progress = Progress("collect", n_success, "episodes", log, progress_every_seconds, initial=cache.n_success)
     searches = 0
     while cache.n_success < n_success:

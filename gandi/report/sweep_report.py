@@ -39,7 +39,7 @@ from gandi.config.declarations import declaration_of
 from gandi.core.declare import Role
 from gandi.core.io import atomic_write, atomic_write_text
 from gandi.core.plots import plt
-from gandi.learn.registry import MODELS
+from gandi.learn.models import MODELS
 from gandi.plan.outcomes import TRIALS_FILE
 from gandi.report.anytime_figure import anytime_figure
 from gandi.report.markdown import MarkdownError, refresh_pages

@@ -16,7 +16,7 @@ from typing import Any
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from omegaconf import OmegaConf
 
-from gandi.learn.registry import MODELS
+from gandi.learn.models import MODELS
 
 REQUIRED_KEYS = ("domain", "model", "episodes", "seed", "success_rate", "ci95_low", "ci95_high", "repetitions")
 TOY_KEYS = ("domain", "model", "seed", "n_p", "n_q", "distance_to_p", "off_mode_fraction")

@@ -1,6 +1,7 @@
 """What the entry points share: the command line as Hydra gets it (``--help``, ``resume=``,
 ``--cfg job`` resolved), and every failure as one line on stderr with its exit status (bad
-input 2, a failed write 1, Ctrl-C 130) and no half-made run folder left behind."""
+input 2, Hydra's composition errors among it; a failed write 1; Ctrl-C 130) and no half-made
+run folder left behind."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ import os
 import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any, NoReturn, TypeVar
+from typing import Any, ClassVar, NoReturn, TypeVar
 
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
@@ -19,6 +20,7 @@ from gandi.config.inputs import check_folder
 from gandi.core.errors import CheckpointError, ConfigError
 from gandi.core.progress import where_now
 from gandi.plan.experience import ExperienceError
+from gandi.run.hydra_errors import hydra_errors_as_one_line
 from gandi.run.resume import discard_unused_run_dir, resolve_resume, resume_command
 
 EXIT_BAD_INPUT = 2
@@ -67,12 +69,24 @@ def asks_for_help(argv: list[str]) -> bool:
 
 def launch(hydra_main: Callable[[], Callable[[], object]]) -> None:
     """A console script: gandi's ``--help`` page printed without composing, else the Hydra main
-    that ``hydra_main`` returns (imported only then) run on ``command_line``'s arguments."""
+    that ``hydra_main`` returns (imported only then) run on ``command_line``'s arguments, Hydra's
+    composition errors as one line and exit 2 (``gandi.run.hydra_errors``)."""
     if asks_for_help(sys.argv[1:]):
         print(help_page())
         return
     sys.argv[1:] = command_line(sys.argv[1:])
-    hydra_main()()
+    OutputFolderCheck.sweep_dirs.clear()  # this launch's
+    with hydra_errors_as_one_line(refuse_composition):
+        hydra_main()()
+
+
+def refuse_composition(line: str) -> NoReturn:
+    """One of Hydra's composition errors as gandi's one line and exit 2. No run folder exists
+    yet; the folder of a sweep refused as it composes its jobs is removed where it holds only
+    Hydra's multirun.yaml."""
+    for sweep_dir in OutputFolderCheck.sweep_dirs:
+        discard_unused_run_dir(sweep_dir, {"multirun.yaml"})
+    exit_bad_input(ConfigError(line))
 
 
 def help_page() -> str:
@@ -132,13 +146,17 @@ def _what_failed(e: OSError) -> str:
 
 class OutputFolderCheck(Callback):
     """A Hydra callback (conf/config.yaml) that refuses, before Hydra makes it, a run folder
-    (``hydra.run.dir``) or sweep folder (``hydra.sweep.dir``) that cannot be made or written."""
+    (``hydra.run.dir``) or sweep folder (``hydra.sweep.dir``) that cannot be made or written.
+    It notes the sweep folders of this process's launches (``refuse_composition`` reads them)."""
+
+    sweep_dirs: ClassVar[list[Path]] = []
 
     def on_run_start(self, config: DictConfig, **kwargs: Any) -> None:
         _check_output_folder("hydra.run.dir", config.hydra.run.dir)
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
         _check_output_folder("hydra.sweep.dir", config.hydra.sweep.dir)
+        OutputFolderCheck.sweep_dirs.append(Path(config.hydra.sweep.dir))
 
 
 def _check_output_folder(key: str, path: str) -> None:

@@ -21,10 +21,9 @@ from typing import Any
 import torch
 from omegaconf import DictConfig, OmegaConf
 
-from gandi.config.seed_ranges import FINAL_RANGE_START
 from gandi.config.identity import flat
+from gandi.config.seed_ranges import FINAL_RANGE_START
 from gandi.config.settings import RunSettings
-from gandi.config.validation import validate
 from gandi.core.io import atomic_write_json, atomic_write_text
 from gandi.core.progress import enter_stage, timed
 from gandi.learn.fitting import fit_prepared, prepare_training
@@ -33,6 +32,7 @@ from gandi.learn.training.checkpoint import TRAINER_FORMAT, load_checkpoint
 from gandi.learn.training.logger import TensorBoardLogger
 from gandi.learn.training_job import TrainedSampler, TrainingJob, TrainingRequest
 from gandi.plan.outcomes import TRIALS_FILE, rows_text
+from gandi.run.checks import check_config
 from gandi.run.experiment import Experiment, ExperimentFactory, experiment_factory
 from gandi.run.provenance import launch_provenance, run_provenance
 from gandi.run.resume import finished_already
@@ -70,7 +70,7 @@ def run(cfg: DictConfig, workdir: Path) -> dict[str, Any]:
     A workdir that already holds a finished run of the same settings returns that run's results
     (a relaunched sweep skips its finished jobs); other settings raise ConfigError, unless
     ``overwrite=true``."""
-    validate(cfg)
+    check_config(cfg)
     seeds = cfg.train.seeds
     if seeds is None:
         return run_seeds([cfg], [workdir])[0]

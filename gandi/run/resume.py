@@ -7,7 +7,7 @@ from __future__ import annotations
 import shlex
 import shutil
 import sys
-from collections.abc import Mapping
+from collections.abc import Mapping, Set
 from pathlib import Path
 from typing import Any, cast
 
@@ -83,14 +83,28 @@ def resume_command(argv: list[str] | None = None) -> str:
     return shlex.join([*command, *kept, f"{key}={Path(folder).resolve()}"])
 
 
-def discard_unused_run_dir(path: Path | None) -> bool:
-    """Remove ``path`` if it holds nothing but what Hydra put there; return whether it did."""
+def discard_unused_run_dir(path: Path | None, hydra_only: Set[str] = HYDRA_ONLY) -> bool:
+    """Remove ``path`` if it holds nothing but what Hydra put there (``hydra_only``: a run
+    folder's by default), and the folders above it that this leaves empty inside the working
+    folder (``outputs/runs/<date>/``); return whether it did."""
     if path is None or not path.is_dir():
         return False
-    if not {p.name for p in path.iterdir()} <= HYDRA_ONLY:
+    if not {p.name for p in path.iterdir()} <= hydra_only:
         return False
     shutil.rmtree(path, ignore_errors=True)
+    _remove_empty_parents(path)
     return True
+
+
+def _remove_empty_parents(path: Path) -> None:
+    cwd = Path.cwd().resolve()
+    for parent in path.resolve().parents:
+        if cwd not in parent.parents:
+            return
+        try:
+            parent.rmdir()
+        except OSError:  # not empty: another run's, or the user's
+            return
 
 
 def clear_run_dir(path: Path) -> None:

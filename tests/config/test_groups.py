@@ -17,7 +17,10 @@ from gandi.core.errors import ConfigError
         (lambda: EvalSettings(select_by="luck"), r"^eval\.select_by: must be one of \['trials', 'nll'\]"),
         (lambda: CollectSettings(seed_stride=0), r"^collect\.seed_stride: must be an integer >= 1 \(got 0\)$"),
         (lambda: DiagnoseSettings(seed_start=-1), r"^diagnose\.seed_start: must be an integer >= 0 \(got -1\)$"),
-        (lambda: DiagnoseSettings(seed_start=0, budgets=(10, 0)), r"^diagnose\.budgets\[1\]: must be an integer >= 1 or null \(got 0\)$"),
+        (
+            lambda: DiagnoseSettings(seed_start=0, budgets=(10, 0)),
+            r"^diagnose\.budgets\[1\]: must be an integer >= 1 or null \(got 0\)$",
+        ),
     ],
 )
 def test_a_group_refuses_a_value_outside_its_declared_range(build, message):

@@ -103,6 +103,30 @@ def test_an_unknown_model_is_refused_naming_the_key(compose_cfg):
         validate(cfg)
 
 
+def test_the_torch_free_table_names_every_entry_with_its_flags():
+    """gandi.learn.models is what the config check reads; the registry builds its entries from it."""
+    from gandi.learn import models
+
+    assert list(MODELS) == list(models.MODELS)
+    assert all(MODELS[name].about == models.MODELS[name] for name in MODELS)
+
+
+def test_a_model_registered_at_run_time_is_in_the_torch_free_table_until_removed(monkeypatch):
+    from gandi.learn.models import MODELS as ABOUT
+    from gandi.learn.models import model_of
+
+    with monkeypatch.context() as patched:
+        patched.setitem(MODELS, "gan_off_target", ModelSpec("gan_off_target", off_target_only, "tab:green"))
+        assert model_of("gan_off_target").colour == "tab:green" and model_of("gan_off_target").trained
+    assert "gan_off_target" not in ABOUT and "gan_off_target" not in MODELS
+
+
+def test_a_family_the_model_lacks_is_refused_as_its_options_are_read(compose_cfg):
+    cfg = compose_cfg("domain=toy_gmm", "model=gan_weighted", "model.family=flow")
+    with pytest.raises(ConfigError, match=r"^model\.family: model=gan_weighted has the families \['gan'\]"):
+        RunSettings.from_config(cfg)
+
+
 def test_untrained_models_are_the_episode_free_ones_of_the_report():
     from gandi.report.sweep_results import EPISODE_FREE_MODELS
 
@@ -114,7 +138,7 @@ def test_a_registered_architecture_builds_nets_that_train(monkeypatch):
     from torch import nn
 
     from gandi.learn.nets import CONTEXT_ENCODERS, ConditionalNet
-    from gandi.learn.options import ArchSettings
+    from gandi.learn.options import CONTEXT_KINDS, ArchSettings
 
     class MeanOfRows(nn.Module):
         """Encodes an (objects x pose) context by the mean pose: order-free, two features."""
@@ -127,6 +151,7 @@ def test_a_registered_architecture_builds_nets_that_train(monkeypatch):
             return c.mean(dim=1)
 
     monkeypatch.setitem(CONTEXT_ENCODERS, "mean_rows", lambda spec: MeanOfRows(spec.context_shape))
+    assert "mean_rows" in CONTEXT_KINDS  # what the config check reads, torch-free
     arch = ArchSettings("mean_rows", noise_dim=4, d_hidden=(16,), g_hidden=(16,), w_hidden=(16,))
     net = ConditionalNet(arch.discriminator(2, (5, 2)))
     c = torch.randn(8, 5, 2)

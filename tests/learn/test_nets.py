@@ -165,6 +165,17 @@ def test_sampler_is_reproducible_from_its_rng_and_stays_in_scale():
     np.testing.assert_allclose(scaler.from_unit(scaler.to_unit(a)), a, atol=1e-12)
 
 
+def test_the_config_check_knows_the_kinds_of_the_context_encoders_and_no_other(monkeypatch):
+    from gandi.learn.nets import CONTEXT_ENCODERS
+    from gandi.learn.options import CONTEXT_KINDS
+
+    assert list(CONTEXT_ENCODERS) == CONTEXT_KINDS == ["dense", "conv"]
+    with monkeypatch.context() as patched:
+        patched.setitem(CONTEXT_ENCODERS, "mean_pose", CONTEXT_ENCODERS["dense"])
+        assert CONTEXT_KINDS == ["dense", "conv", "mean_pose"]
+    assert CONTEXT_KINDS == ["dense", "conv"]
+
+
 def test_the_nets_build_every_activation_the_settings_accept_and_no_other():
     from gandi.learn.nets import ACTIVATION_MODULES
     from gandi.learn.options import ACTIVATIONS, NetSpec

@@ -10,6 +10,7 @@ import torch
 from gandi.core.errors import CheckpointError, ConfigError
 from gandi.learn.generators.gan import GANModule
 from gandi.learn.options import ArchSettings, OptimSettings
+from gandi.learn.settings import TrainSettings
 from gandi.learn.training.callbacks import ModelCheckpoint
 from gandi.learn.training.checkpoint import GENERATOR_FORMAT, TRAINER_FORMAT, load_checkpoint
 from gandi.learn.training.trainer import Callback, ShuffledBatches, Trainer
@@ -170,7 +171,12 @@ def test_a_trainer_checkpoint_is_not_a_generator_checkpoint(tmp_path):
 )
 def test_bad_budgets_are_named(kw, key):
     with pytest.raises(ConfigError, match=key):
-        Trainer(**kw)
+        TrainSettings(**kw)
+
+
+def test_a_trainer_needs_a_stopping_rule():
+    with pytest.raises(ValueError, match="needs max_epochs or max_steps"):
+        Trainer(max_epochs=None)
 
 
 def test_logging_figures_does_not_change_training(tmp_path):

@@ -1,6 +1,7 @@
 """Bad input through the Hydra entry points, run in this process with their command line: a
-short error naming the key, a non-zero exit (2 for the errors gandi raises itself, Hydra's own
-for its parser and the schema's types), no run folder and no cache file. The same in a real
+short error naming the key, exit 2 (the errors gandi raises itself, and Hydra's own while it
+composes: its parser's, the schema's types', a missing option of a group, which the command
+line turns into gandi's one line), no run folder and no cache file. The same in a real
 process: tests/cli/test_bad_input.py.
 
 gandi checks its inputs by class (gandi.config.inputs): numbers (finite, in range), integers
@@ -21,96 +22,101 @@ from gandi import main as gandi_main
 
 ROOT = Path(__file__).resolve().parents[2]
 
-HYDRA, OURS = 1, 2  # exit statuses: Hydra's composition errors, gandi's own (gandi.run.cli.EXIT_BAD_INPUT)
+OURS = 2  # gandi's exit status for bad input (gandi.run.cli.EXIT_BAD_INPUT), Hydra's composition errors too
 
 BAD_INPUTS = [
-    # (overrides, text the error must contain, exit status)
-    ("+train.epochz=3", "train.epochz", OURS),  # a +-added key the code would never read
-    ("+domain.foo=1", "domain.foo", OURS),
-    ("+newkey=1", "newkey", OURS),
-    ("planner.reconsider=maybe", "planner.reconsider", HYDRA),
-    ("planner.reconsider_penalty=abc", "planner.reconsider_penalty", HYDRA),
-    ("planner.budget.max_samples=abc", "planner.budget.max_samples", HYDRA),
-    ("eval.repetitions=1.5", "eval.repetitions", HYDRA),
-    ("collect.cache_instances=maybe", "collect.cache_instances", HYDRA),
-    ("seed=abc", "seed", HYDRA),
-    ("train.epochz=3", "train.epochz", HYDRA),
-    ("model=nosuchmodel", "nosuchmodel", HYDRA),
-    ("domain=toy_gmm arch.noise_dim=0", "arch.noise_dim", OURS),
-    ("domain.n_obj_choices=[] domain.size_min=[] domain.size_max=[]", "domain.n_obj_choices", OURS),
-    ("domain=toy_gmm arch=conv", "domain.context_shape", OURS),
-    ("domain=toy_gmm domain.n_p=0", "domain.n_p", OURS),
-    ("train.episodes=0", "train.episodes", OURS),
-    ("planner.k=0", "planner.k", OURS),
-    ("planner.policy=best_first", "planner.policy", OURS),
-    ("planner.budget.max_samples=0", "planner.budget.max_samples", OURS),
-    ("eval.uniform_mix=1.5", "eval.uniform_mix", OURS),
-    ("eval.time_limit=-1", "eval.time_limit", OURS),
-    ("device=tpu", "device", OURS),
-    ("stage=deploy", "stage", OURS),
-    ("seed=-1", "seed", OURS),
-    ("model.importance.alpha=1.5", "model.importance.alpha", OURS),
-    ("optim.d_lr=0", "optim.d_lr", OURS),
-    ("arch.activation=swish", "arch.activation", OURS),
-    ("arch.d_hidden=[]", "arch.d_hidden", OURS),
-    ("train.checkpoint_every=3", "train.checkpoint_every", OURS),  # selection looks every 10th epoch
-    ("domain.width=-0.2", "domain.width", OURS),
-    ("domain=stow domain.n_objects=0", "domain.n_objects", OURS),
-    ("domain.context=bogus", "domain.context", OURS),
-    ("model=cvae model.beta=0", "model.beta", OURS),
+    # (overrides, text the error must contain)
+    ("+train.epochz=3", "train.epochz"),  # a +-added key the code would never read
+    ("+domain.foo=1", "domain.foo"),
+    ("+newkey=1", "newkey"),
+    ("planner.reconsider=maybe", "planner.reconsider"),
+    ("planner.reconsider_penalty=abc", "planner.reconsider_penalty"),
+    ("planner.budget.max_samples=abc", "planner.budget.max_samples"),
+    ("eval.repetitions=1.5", "eval.repetitions"),
+    ("collect.cache_instances=maybe", "collect.cache_instances"),
+    ("seed=abc", "seed"),
+    ("train.epochz=3", "train.epochz"),
+    ("model=nosuchmodel", "nosuchmodel"),
+    ("domain=nosuch", "domain: must be one of ["),  # a group's missing option
+    ("arch=nosuch", "arch: must be one of ['conv', 'dense'] (got 'nosuch')"),
+    ("train.episodes=abc", "train.episodes: must be an integer (got 'abc')"),
+    ("train.episodes=[1", "train.episodes: not an override Hydra can parse"),
+    ("~nosuchkey", "nosuchkey"),
+    ("model=gan_weighted model.family=flow", "model.family: model=gan_weighted has the families ['gan']"),
+    ("domain=toy_gmm arch.noise_dim=0", "arch.noise_dim"),
+    ("domain.n_obj_choices=[] domain.size_min=[] domain.size_max=[]", "domain.n_obj_choices"),
+    ("domain=toy_gmm arch=conv", "domain.context_shape"),
+    ("domain=toy_gmm domain.n_p=0", "domain.n_p"),
+    ("train.episodes=0", "train.episodes"),
+    ("planner.k=0", "planner.k"),
+    ("planner.policy=best_first", "planner.policy"),
+    ("planner.budget.max_samples=0", "planner.budget.max_samples"),
+    ("eval.uniform_mix=1.5", "eval.uniform_mix"),
+    ("eval.time_limit=-1", "eval.time_limit"),
+    ("device=tpu", "device"),
+    ("stage=deploy", "stage"),
+    ("seed=-1", "seed"),
+    ("model.importance.alpha=1.5", "model.importance.alpha"),
+    ("optim.d_lr=0", "optim.d_lr"),
+    ("arch.activation=swish", "arch.activation"),
+    ("arch.d_hidden=[]", "arch.d_hidden"),
+    ("train.checkpoint_every=3", "train.checkpoint_every"),  # selection looks every 10th epoch
+    ("domain.width=-0.2", "domain.width"),
+    ("domain=stow domain.n_objects=0", "domain.n_objects"),
+    ("domain.context=bogus", "domain.context"),
+    ("model=cvae model.beta=0", "model.beta"),
     # numbers: finite and in range
-    ("planner.reconsider_penalty=nan", "planner.reconsider_penalty", OURS),
-    ("planner.reconsider_penalty=-1", "planner.reconsider_penalty", OURS),
-    ("planner.reconsider_penalty=inf", "planner.reconsider_penalty", OURS),
-    ("domain.reconsider_penalty=-1", "domain.reconsider_penalty", OURS),
-    ("eval.time_limit=nan", "eval.time_limit", OURS),
-    ("eval.time_limit=0", "eval.time_limit", OURS),
-    ("optim.betas=[1.5,0.9]", "optim.betas[0]", OURS),
-    ("domain=toy_gmm eval.mmd_bandwidth=0", "eval.mmd_bandwidth", OURS),
-    ("train.last_every_seconds=-1", "train.last_every_seconds", OURS),
-    ("collect.max_searches=0", "collect.max_searches", OURS),
-    ("model.importance.lr=-1", "model.importance.lr", OURS),
-    ("domain.width=inf", "domain.width", OURS),
+    ("planner.reconsider_penalty=nan", "planner.reconsider_penalty"),
+    ("planner.reconsider_penalty=-1", "planner.reconsider_penalty"),
+    ("planner.reconsider_penalty=inf", "planner.reconsider_penalty"),
+    ("domain.reconsider_penalty=-1", "domain.reconsider_penalty"),
+    ("eval.time_limit=nan", "eval.time_limit"),
+    ("eval.time_limit=0", "eval.time_limit"),
+    ("optim.betas=[1.5,0.9]", "optim.betas[0]"),
+    ("domain=toy_gmm eval.mmd_bandwidth=0", "eval.mmd_bandwidth"),
+    ("train.last_every_seconds=-1", "train.last_every_seconds"),
+    ("collect.max_searches=0", "collect.max_searches"),
+    ("model.importance.lr=-1", "model.importance.lr"),
+    ("domain.width=inf", "domain.width"),
     # integers: within int64
-    ("seed=123456789012345678901234567890", "seed", OURS),
-    ("train.episodes=99999999999999999999999", "train.episodes", OURS),
-    ("domain=toy_gmm domain.n_q=99999999999999999999999", "domain.n_q", OURS),
+    ("seed=123456789012345678901234567890", "seed"),
+    ("train.episodes=99999999999999999999999", "train.episodes"),
+    ("domain=toy_gmm domain.n_q=99999999999999999999999", "domain.n_q"),
     # interpolations: resolve
-    ("train.max_epochs=${oops}", "train.max_epochs", OURS),
-    ("train.batch_size=${oc.env:GANDI_TEST_NOT_SET}", "train.batch_size", OURS),
+    ("train.max_epochs=${oops}", "train.max_epochs"),
+    ("train.batch_size=${oc.env:GANDI_TEST_NOT_SET}", "train.batch_size"),
     # folders: can be made and written
-    ("hydra.run.dir=/proc/gandi_run", "hydra.run.dir", OURS),
-    ("hydra.run.dir={file}/run", "hydra.run.dir", OURS),
-    ("collect.cache_dir={file}", "collect.cache_dir", OURS),
-    ("collect.cache_dir=/proc/gandi_cache", "collect.cache_dir", OURS),
+    ("hydra.run.dir=/proc/gandi_run", "hydra.run.dir"),
+    ("hydra.run.dir={file}/run", "hydra.run.dir"),
+    ("collect.cache_dir={file}", "collect.cache_dir"),
+    ("collect.cache_dir=/proc/gandi_cache", "collect.cache_dir"),
 ]
 
 
 def _run_cli(monkeypatch: pytest.MonkeyPatch, args: list[str], entry: Callable[[], Any] | None = None) -> int:
-    """``python -m gandi.main <args>`` (or another Hydra entry point) in this process; its exit status."""
+    """``python -m gandi.main <args>`` (the console script, or another entry point) in this process; its exit status."""
     monkeypatch.setattr(sys, "argv", ["gandi", *args])
     monkeypatch.delenv("HYDRA_FULL_ERROR", raising=False)
     with pytest.raises(SystemExit) as exit_info:
-        (entry or gandi_main.main)()
+        (entry or gandi_main.cli)()
     code = exit_info.value.code
     return code if isinstance(code, int) else 1
 
 
-@pytest.mark.parametrize("overrides, key, status", BAD_INPUTS, ids=[b[0] for b in BAD_INPUTS])
-def test_bad_input_is_one_short_error_with_no_run_folder(monkeypatch, capsys, tmp_path, overrides, key, status):
+@pytest.mark.parametrize("overrides, key", BAD_INPUTS, ids=[b[0] for b in BAD_INPUTS])
+def test_bad_input_is_one_short_error_with_no_run_folder(monkeypatch, capsys, tmp_path, overrides, key):
     run_dir, cache = tmp_path / "run", tmp_path / "cache"
     a_file = tmp_path / "a_file.txt"
     a_file.write_text("not a folder\n")
     args = overrides.replace("{file}", str(a_file)).split()
     args += [f"{k}={v}" for k, v in (("hydra.run.dir", run_dir), ("collect.cache_dir", cache)) if k not in overrides]
     monkeypatch.chdir(tmp_path)
-    assert _run_cli(monkeypatch, args) == status
+    assert _run_cli(monkeypatch, args) == OURS
     err = capsys.readouterr().err
     assert key in err
     assert "Traceback" not in err
-    if status == OURS:
-        lines = err.strip().splitlines()
-        assert len(lines) == 1 and lines[0].startswith("error: ") and len(lines[0]) < 400, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and len(lines[0]) < 400, err
     assert not list(tmp_path.rglob("config_resolved.yaml"))
     assert not run_dir.exists()  # Hydra's own files are removed with the folder they were alone in
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a_file.txt"]  # no cache, no outputs/, no probe left

@@ -26,7 +26,7 @@ footer: |
 template: |
   ${hydra.help.header}
   == Groups (group=option) ==
-  domain       bin_packing (default), bin_packing_wide, stow, reconfiguration, toy_gmm
+  domain       bin_packing (default), bin_packing_wide, stow, reconfiguration, toy_gmm, corridor (the smallest)
   model        the sampler: uniform, gan (on-target actions), gan_unweighted (the whole tree),
                gandi (default: importance ratio + bootstrap), gan_weighted, cvae,
                sir (uniform candidates resampled by the ratio, no GAN)

@@ -82,8 +82,8 @@ class ShuffledBatches:
             raise ValueError("all tensors of a batch source need the same number of rows")
         if n == 0:
             raise ValueError("cannot train on an empty data set")
-        if batch_size < 1:
-            raise ConfigError(f"train.batch_size: must be >= 1 (got {batch_size})")
+        if batch_size < 1:  # the settings' declared ranges keep a config's out of here
+            raise ValueError(f"a batch size must be >= 1 (got {batch_size})")
         self.tensors, self.n, self.batch_size, self.drop_last = tuple(tensors), n, batch_size, drop_last
 
     def __len__(self) -> int:
@@ -174,11 +174,8 @@ class Trainer:
         fingerprint: dict[str, Any] | None = None,
         log_prefix: str = "train/",
     ):
-        if max_epochs is None and max_steps is None:
-            raise ConfigError("train.max_epochs: null, and so is train.max_steps; set at least one (got null)")
-        for key, value in (("train.max_epochs", max_epochs), ("train.max_steps", max_steps)):
-            if value is not None and (not isinstance(value, int) or value < 1):
-                raise ConfigError(f"{key}: must be a positive integer or null (got {value!r})")
+        if max_epochs is None and max_steps is None:  # the settings check their own (TrainSettings)
+            raise ValueError("a Trainer needs max_epochs or max_steps to stop")
         self.max_epochs, self.max_steps = max_epochs, max_steps
         self.seed, self.device = seed, torch.device(device)
         self.callbacks, self.logger = list(callbacks), logger
