@@ -3,6 +3,7 @@
 # one Adam over both with optim.g_lr and optim.betas (no EMA). Sampling: z ~ N(0, I) -> decoder.
 defaults:
   - /schema/model@_here_: cvae   # the types of this group's keys (gandi/config/schema.py)
+  - keys/generator_feasibility@_here_   # the feasibility classifier's keys (conf/model/keys/)
   - _self_
 
 name: cvae
@@ -10,6 +11,3 @@ beta: 1.0           # weight of KL(q(z | a, c) || N(0, I)) in the loss
 decoder_std: 0.05   # fixed std of the Gaussian decoder in the normalised action space [-1, 1];
                     # must stay well below the data's spread (0.5**0.5, i.e. plain MSE + KL,
                     # collapses every sample onto the mean)
-feasibility: false       # true: weigh generated candidates by P_hat(feasible), as model=gan's (conf/model/gan.yaml)
-feasibility_power: 1.0
-feasibility_candidates: 8

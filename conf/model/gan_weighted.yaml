@@ -1,6 +1,7 @@
 # GANDI's LSIF importance ratio as a per-row weight in D's loss on the pool Dp u Dq (no bootstrap).
 defaults:
   - /schema/model@_here_: weighted   # the types of this group's keys (gandi/config/schema.py)
+  - keys/generator_feasibility@_here_   # the feasibility classifier's keys (conf/model/keys/)
   - _self_
 
 name: gan_weighted
@@ -16,6 +17,3 @@ importance:
   context: all           # what w_hat conditions on: the sampler's context (all) or the episode's omega only (omega)
   normalise: null        # null: the joint ratio (the paper's); node: over its mean at each node, the conditional ratio
   node_cap: null         # with normalise=node: a node's weights keep mean min(their mean, node_cap) instead of 1
-feasibility: false       # true: weigh generated candidates by P_hat(feasible), as model=gan's (conf/model/gan.yaml)
-feasibility_power: 1.0
-feasibility_candidates: 8

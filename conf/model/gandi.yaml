@@ -1,6 +1,7 @@
 # GANDI: LSIF importance ratio, bootstrap of the pool with p ~ w_hat, GAN on the result.
 defaults:
   - /schema/model@_here_: weighted   # the types of this group's keys (gandi/config/schema.py)
+  - keys/generator_feasibility@_here_   # the feasibility classifier's keys (conf/model/keys/)
   - _self_
 
 name: gandi
@@ -16,9 +17,6 @@ importance:
   context: all           # what w_hat conditions on: the sampler's context (all) or the episode's omega only (omega)
   normalise: null        # null: the joint ratio (the paper's); node: over its mean at each node, the conditional ratio
   node_cap: null         # with normalise=node: a node's weights keep mean min(their mean, node_cap) instead of 1
-feasibility: false       # true: weigh generated candidates by P_hat(feasible), as model=gan's (conf/model/gan.yaml)
-feasibility_power: 1.0
-feasibility_candidates: 8
 family: ${oc.select:domain.gandi_family,gan}  # the domain's choice: bin packing's is the flow (conf/domain/bin_packing.yaml)
 # model.family: gan (the paper's) | replay (the targets themselves, drawn at a context's
 #   model.replay_neighbours nearest rows with jitter model.replay_jitter; nothing trained) | flow

@@ -4,6 +4,7 @@
 # there are no epochs to select: the run plans with checkpoints/sir.pt.
 defaults:
   - /schema/model@_here_: sir   # the types of this group's keys (gandi/config/schema.py)
+  - keys/feasibility@_here_   # the feasibility classifier's keys (conf/model/keys/)
   - _self_
 
 name: sir
@@ -28,8 +29,5 @@ expansions_per_call: null  # a node's next expansions scored in one net call; nu
                          #   so far, at most 8 (a backtracking DFS re-expands its nodes, a BFS rarely)
 target_ess: null         # set tau at fit time so the ratio's mean effective share of a node's candidates is this
                          #   (gandi/learn/ratio/sharpness.py); null: tau is temperature
-feasibility: false       # true: weigh candidates by w_hat * P_hat(feasible) ** feasibility_power, P_hat a classifier
-                         #   fit on every draw of the experience's searches, the refused ones included (gandi/learn/classifiers/feasibility.py)
-feasibility_power: 1.0   # the exponent of P_hat; 1: the product, the on-target density among the uninformed draws
 score_choice: false      # true: score the whole action, its discrete choice included (reconfiguration: which obstacle
                          #   moves), by the domain's relational view of it or the choice one-hot (gandi/plan/views.py)

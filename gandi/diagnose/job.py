@@ -21,6 +21,7 @@ from gandi.diagnose.measure import measure
 from gandi.diagnose.settings import diagnose_settings
 from gandi.diagnose.table import format_table
 from gandi.evaluate.trials import TrialSetup
+from gandi.learn.options import SIRSettings
 from gandi.learn.ratio.resampling import RatioScorer
 from gandi.learn.registry import model_spec
 from gandi.learn.training.checkpoint import UnreadableCheckpoint
@@ -54,7 +55,7 @@ def diagnose(run: RunSettings, settings: DiagnoseSettings) -> dict[str, Any]:
         setup = TrialSetup.for_run(run, run.planned, None)
         learned[run.model] = lambda: model.plan_with(domain, loaded, setup)
         if isinstance(loaded, RatioScorer):
-            rank = ratio_ranking(loaded, run.learn.options, view.at)
+            rank = ratio_ranking(loaded, run.learn.options_as(SIRSettings), view.at)
     instances = InstanceStore(domain, instance_dir(run)).get
     out = measure(domain, instances, run.planned, settings, learned, run.seed, rank)
     out["domain"] = domain.name
@@ -63,11 +64,13 @@ def diagnose(run: RunSettings, settings: DiagnoseSettings) -> dict[str, Any]:
     return out
 
 
-def ratio_ranking(scorer: RatioScorer, options: Any, columns: Callable[[np.ndarray, np.ndarray], np.ndarray]) -> Scores:
+def ratio_ranking(
+    scorer: RatioScorer, options: SIRSettings, columns: Callable[[np.ndarray, np.ndarray], np.ndarray]
+) -> Scores:
     """sir's scores of uninformed draws (``columns``: what the scorer takes of them at a context):
     w_hat, and where the checkpoint holds a feasibility model P_hat and w_hat * P_hat **
     ``model.feasibility_power``."""
-    power = getattr(options, "feasibility_power", 1.0)
+    power = options.feasibility_power
     feasibility = None if scorer.feasibility is None else dataclasses.replace(scorer.feasibility, power=1.0)
 
     def scores(context: np.ndarray, actions: np.ndarray) -> dict[str, np.ndarray]:

@@ -26,6 +26,7 @@ from gandi.config.settings import RunSettings
 from gandi.core.progress import Progress
 from gandi.core.rng import Streams
 from gandi.core.stats import wilson_interval
+from gandi.learn.options import ModelOptions
 from gandi.learn.registry import model_spec
 from gandi.plan.anytime import success_by_budget
 from gandi.plan.domains import make_planning_domain
@@ -87,7 +88,7 @@ class TrialSetup:
     sampler_lookahead: int = 0  # queued nodes whose buffers one network call fills (BufferedSampler)
     model: str = "gandi"  # the registry entry (gandi.learn.registry) that loads a checkpoint spec's sampler
     uniform_mix: float = 0.0  # share of a learned sampler's actions drawn by the uninformed sampler
-    model_options: Any = None  # the model's own settings (LearnSettings.options: sir's candidates, ...)
+    model_options: ModelOptions | None = None  # the model's own settings (LearnSettings.options: sir's candidates, ...)
     threads: int = 1  # torch's intra-op threads in a worker, as the run's (so a search's CPU time is its thread's)
 
     @classmethod

@@ -17,6 +17,7 @@ import torch
 
 from gandi.learn.generators.gan import GANModule
 from gandi.learn.nets import ConditionalNet
+from gandi.learn.options import family_of
 from gandi.learn.registry import DEFAULT_FAMILY, model_spec
 from gandi.learn.settings import LearnSettings
 from gandi.learn.training.logger import TensorBoardLogger
@@ -82,7 +83,7 @@ def prepare_training(request: TrainingRequest) -> TrainingJob | TrainedSampler:
     rows = model.targets(inputs)
     inputs.info["n_train"] = int(len(rows[0])) if rows else 0
     inputs.info["targets_seconds"] = round(time.perf_counter() - t0, 3)  # GANDI's ratio fit and bootstrap
-    family = getattr(settings.options, "family", DEFAULT_FAMILY)
+    family = family_of(settings.options) or DEFAULT_FAMILY
     meta = {"model": settings.model, "family": family, **scalers_to_meta(scaler, context_scaler)}
     return model.fit.prepare(Targets(request, inputs, rows, context_scaler, meta))
 

@@ -208,25 +208,33 @@ def check_flags(options: object, *keys: str) -> None:
 
 
 @dataclass(frozen=True)
-class GeneratorSettings(ModelOptions):
-    """The planning-time keys of the models that plan with a trained generator (the GANs, the
-    CVAE): with ``feasibility``, each action returned is one of ``feasibility_candidates``
-    generated ones, drawn by P_hat(feasible) ** ``feasibility_power``, P_hat fit on every draw of
-    the experience's searches (``gandi.learn.generators.weighted_draws``)."""
-
-    MODEL: ClassVar[str] = "gan"
+class Feasibility(ModelOptions):
+    """The feasibility classifier's keys, which every model that plans with it shares
+    (conf/model/keys/feasibility.yaml): with ``feasibility``, its candidates are weighed by
+    P_hat(feasible) ** ``feasibility_power``, P_hat fit on every draw of the experience's searches
+    (``gandi.learn.classifiers.feasibility``)."""
 
     feasibility: bool = declared(False, added=Added("2026-12-22", False, SAMPLER_FINGERPRINTS))
     feasibility_power: float = declared(1.0, added=Added("2026-12-22", 1.0, SAMPLER_FINGERPRINTS), range=at_least(0))
+
+    @property
+    def needs_draws(self) -> bool:
+        return self.feasibility
+
+
+@dataclass(frozen=True)
+class GeneratorSettings(Feasibility):
+    """The planning-time keys of the models that plan with a trained generator (the GANs, the
+    CVAE): with ``feasibility``, each action returned is one of ``feasibility_candidates``
+    generated ones, drawn by their weight (``gandi.learn.generators.weighted_draws``)."""
+
+    MODEL: ClassVar[str] = "gan"
+
     feasibility_candidates: int = declared(8, added=Added("2026-12-22", 8, SAMPLER_FINGERPRINTS), range=at_least(1))
 
     def __post_init__(self) -> None:
         check(self, "model")
         check_flags(self, "feasibility")
-
-    @property
-    def needs_draws(self) -> bool:
-        return self.feasibility
 
 
 FAMILIES = ("gan", "replay", "flow")
@@ -242,7 +250,7 @@ class FamilySettings(GeneratorSettings):
 
     MODEL: ClassVar[str] = "gandi"
 
-    family: str = declared("gan", added=Added(FAMILY_ADDED, "gan", SAMPLER_FINGERPRINTS))
+    family: str = declared("gan", added=Added(FAMILY_ADDED, "gan", SAMPLER_FINGERPRINTS), choices=FAMILIES)
     # replay: the std of the Gaussian jitter, in the normalised action space [-1, 1]
     replay_jitter: float = declared(0.05, added=Added(FAMILY_ADDED, 0.05, SAMPLER_FINGERPRINTS), range=at_least(0))
     # replay: a context draws from its this many nearest target rows (and every row tied with the last)
@@ -263,8 +271,11 @@ class FamilySettings(GeneratorSettings):
     def __post_init__(self) -> None:
         super().__post_init__()
         object.__setattr__(self, "flow_hidden", tuple(self.flow_hidden))  # a YAML list
-        if self.family not in FAMILIES:
-            raise ConfigError(f"model.family: must be one of {list(FAMILIES)} (got {self.family!r})")
+
+
+def family_of(options: ModelOptions | None) -> str | None:
+    """``model.family`` of the options that have one (``FamilySettings``), else None."""
+    return options.family if isinstance(options, FamilySettings) else None
 
 
 @dataclass(frozen=True)
@@ -286,7 +297,7 @@ DOMAIN_CONTEXTS = ("state", "omega")
 
 
 @dataclass(frozen=True)
-class SIRSettings(ModelOptions):
+class SIRSettings(Feasibility):
     """The planning-time keys of ``model=sir`` (the ratio's own are ``model.importance``)."""
 
     MODEL: ClassVar[str] = "sir"
@@ -294,11 +305,14 @@ class SIRSettings(ModelOptions):
     candidates: int = declared(8, range=at_least(1))  # M: uninformed candidates per returned action
     # tau: draw proportional to w_hat ** (1 / tau); lower is greedier
     temperature: float = declared(1.0, range=above(0))
-    select: str = "sample"  # sample: k drawn without replacement by weight; top: the k highest
+    # sample: k drawn without replacement by weight; top: the k highest
+    select: str = declared("sample", choices=SELECT_MODES)
     # where the candidates come from: None, the domain's uninformed sampler; a trained generator's
     # epoch_XXX.pt (same domain and context), that generator
     generator: str | None = None
-    domain_context: str = "state"  # the domain.context this model asks for (bin packing, stow)
+    domain_context: str = declared(
+        "state", choices=DOMAIN_CONTEXTS
+    )  # the domain.context it asks for (bin packing, stow)
     staged: bool = True  # with a StagedSampler: score first-stage candidates, complete the chosen only
     # a node's next expansions whose candidates one net call draws and scores; None: as many as the
     # search has expanded a node on average so far, at most AUTO_EXPANSIONS_CAP
@@ -306,10 +320,7 @@ class SIRSettings(ModelOptions):
     # set the temperature at fit time so that the ratio's mean effective share of a node's
     # candidates is this (gandi.learn.ratio.sharpness); None: use ``temperature``
     target_ess: float | None = declared(None, range=Range(0.0, low_open=True, high=1.0))
-    # score candidates by w_hat * P_hat(feasible) ** feasibility_power, P_hat fit on every draw of
-    # the experience's searches (gandi.learn.classifiers.feasibility)
-    feasibility: bool = declared(False, added=Added("2026-12-22", False, SAMPLER_FINGERPRINTS))
-    feasibility_power: float = declared(1.0, added=Added("2026-12-22", 1.0, SAMPLER_FINGERPRINTS), range=at_least(0))
+    # with feasibility (Feasibility's keys), candidates are scored by w_hat * P_hat(feasible) ** feasibility_power
     # score the whole action, its discrete choice included (gandi.plan.views), not the continuous columns only
     score_choice: bool = declared(False, added=Added("2026-12-22", False, SAMPLER_FINGERPRINTS))
 
@@ -318,13 +329,6 @@ class SIRSettings(ModelOptions):
         check_flags(self, "staged", "feasibility", "score_choice")
         if self.generator is not None and not Path(self.generator).is_file():
             raise ConfigError(f"model.generator: no such checkpoint file (got {self.generator!r})")
-        for key, allowed in (("select", SELECT_MODES), ("domain_context", DOMAIN_CONTEXTS)):
-            if getattr(self, key) not in allowed:
-                raise ConfigError(f"model.{key}: must be one of {list(allowed)} (got {getattr(self, key)!r})")
-
-    @property
-    def needs_draws(self) -> bool:
-        return self.feasibility
 
 
 @dataclass(frozen=True)

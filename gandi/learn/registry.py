@@ -39,6 +39,7 @@ from gandi.learn.generators.weighted_draws import weighted_generator
 from gandi.learn.generators.weighted_gan import weighted_gan_module, weighted_pool
 from gandi.learn.models import DEFAULT_FAMILY, Model, model_of
 from gandi.learn.models import MODELS as ABOUT
+from gandi.learn.options import FamilySettings, ModelOptions, family_of
 from gandi.learn.ratio.ratio_fit import RatioFit
 from gandi.learn.ratio.resampling import RatioScorer, resampling_planning_sampler, scored_view
 from gandi.learn.settings import LearnSettings
@@ -106,7 +107,10 @@ class Family:
 REPLAY = Family(ReplayFit(), ReplaySampler.from_checkpoint)
 FLOW_FIT = TrainModuleFit(
     flow_module,
-    held_out=lambda settings: (settings.options.flow_val_fraction, settings.options.flow_patience),
+    held_out=lambda settings: (
+        settings.options_as(FamilySettings).flow_val_fraction,
+        settings.options_as(FamilySettings).flow_patience,
+    ),
     as_sampler=flow_sampler,
 )
 # the flow learns the targets' density: from the on-target rows for gan, and for gandi from the
@@ -240,8 +244,8 @@ MODELS: MirroredTable[ModelSpec] = MirroredTable(
 )
 
 
-def model_spec(name: str, options: Any = None) -> ModelSpec:
+def model_spec(name: str, options: ModelOptions | None = None) -> ModelSpec:
     """The registry entry for ``model.name``, of the family ``options`` (the model's parsed
     settings) names where they have one; a ConfigError naming the key."""
     model_of(name)  # the ConfigError of an unknown name
-    return MODELS[name].of_family(getattr(options, "family", DEFAULT_FAMILY))
+    return MODELS[name].of_family(family_of(options) or DEFAULT_FAMILY)

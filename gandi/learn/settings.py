@@ -5,11 +5,13 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import TypeVar
 
 from gandi.core.declare import Role, at_least, check, declared
 from gandi.core.errors import ConfigError
-from gandi.learn.options import ArchSettings, OptimSettings, RatioSettings
+from gandi.learn.options import ArchSettings, ModelOptions, OptimSettings, RatioSettings
+
+_Options = TypeVar("_Options", bound=ModelOptions)
 
 
 @dataclass(frozen=True)
@@ -49,9 +51,17 @@ class LearnSettings:
     importance: RatioSettings = RatioSettings()
     # the model's own settings (SIRSettings, CVAESettings), parsed from the model group's keys once
     # by its registry entry's ``options``; None: the model has none
-    options: Any = None
+    options: ModelOptions | None = None
     # what a resumed run must share with the run that wrote last.pt; None: these settings
     fingerprint: Mapping[str, str] | None = None
+
+    def options_as(self, kind: type[_Options]) -> _Options:
+        """The model's options as ``kind``, its defaults where the model has none (a TypeError for another kind)."""
+        if self.options is None:
+            return kind()
+        if not isinstance(self.options, kind):
+            raise TypeError(f"model={self.model} has {type(self.options).__name__}, not {kind.__name__}")
+        return self.options
 
     def resume_fingerprint(self) -> dict[str, str]:
         if self.fingerprint is not None:

@@ -38,6 +38,7 @@ from gandi.evaluate.trials import (
     selection_epochs,
     summarize,
 )
+from gandi.learn.options import family_of
 from gandi.learn.registry import model_spec
 from gandi.learn.training.checkpoint import GENERATOR_FORMAT, load_checkpoint
 from gandi.learn.training.logger import TensorBoardLogger
@@ -144,7 +145,7 @@ def base_tries(domain: PlanningDomain, episodes: list[Episode], cache: Experienc
 
 def needs_draws(run: RunSettings) -> bool:
     """Whether the run's model learns from every draw of the searches (``ModelOptions.needs_draws``)."""
-    return bool(getattr(run.learn.options, "needs_draws", False))
+    return run.learn.options is not None and run.learn.options.needs_draws
 
 
 def select_checkpoint(
@@ -237,7 +238,7 @@ class PlanningExperiment:
             "budget": asdict(self.evaluation_planner.budget),
             "uniform_mix": run.eval.uniform_mix,
             "context": run.domain.get("context"),
-            "family": getattr(run.learn.options, "family", None),
+            "family": family_of(run.learn.options),
         }
         self.spec = UNIFORM  # the weights evaluated: UNIFORM or a checkpoint's path
         self.outcomes: list[dict[str, Any]] = []  # the evaluation's trials.csv rows (gandi.plan.outcomes)

@@ -120,6 +120,6 @@ def cvae_module(settings: LearnSettings, action_dim: int, context_shape: tuple[i
         encoder_spec(arch, action_dim, context_shape),
         arch.generator(action_dim, context_shape),
         settings.optim,
-        settings.options or CVAESettings(),
+        settings.options_as(CVAESettings),
         noise_seed=Streams(settings.train.seed).gan_noise_seed(),
     )

@@ -38,7 +38,7 @@ class RatioFit:
         request, inputs = targets.request, targets.inputs
         settings, scaler = request.settings, request.scaler
         assert inputs.ratio is not None, "the model's targets fit the ratio"
-        sir = settings.options or SIRSettings()
+        sir = settings.options_as(SIRSettings)
         temperature = sharpen(inputs, sir, settings.train.seed)
         feasibility = fit_draws(targets) if sir.feasibility else None
         reach = None

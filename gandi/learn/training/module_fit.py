@@ -16,6 +16,7 @@ import torch
 from gandi.learn.classifiers.feasibility import fit_draws
 from gandi.learn.generators.generator import GeneratorSampler
 from gandi.learn.generators.weighted_draws import save_feasibility
+from gandi.learn.options import Feasibility
 from gandi.learn.settings import LearnSettings
 from gandi.learn.training.callbacks import (
     EarlyStopping,
@@ -97,7 +98,8 @@ class TrainModuleFit:
         request, rows = targets.request, targets.rows
         settings, scaler, logger = request.settings, request.scaler, request.logger
         name, tcfg = settings.model, settings.train
-        if getattr(settings.options, "feasibility", False):  # refit on a resume too: it is deterministic
+        options = settings.options
+        if isinstance(options, Feasibility) and options.feasibility:  # refit on a resume too: it is deterministic
             save_feasibility(request.checkpoint_dir, fit_draws(targets))
         seed_everything(tcfg.seed)
         module = self.build_module(settings, scaler.dim, tuple(request.data.context_shape))
