@@ -38,6 +38,14 @@ def repeated_defaults(composed: DictConfig, declared: DictConfig, prefix: str = 
     return out
 
 
+def preset_repeats(group: str, path, compose_cfg) -> dict[str, tuple]:
+    """``repeated_defaults`` of the ``group`` preset at ``path`` against the schema its defaults list names."""
+    defaults = yaml.safe_load(path.read_text())["defaults"]
+    schema = next(d[f"/schema/{group}@_here_"] for d in defaults if isinstance(d, dict))
+    composed = compose_cfg(f"{group}={path.stem}")[group]
+    return repeated_defaults(composed, OmegaConf.structured(PRESET_SCHEMAS[group][schema]), f"{group}.")
+
+
 def differing(preset: str, repeated: dict[str, tuple]) -> dict[str, tuple]:
     return {k: v for k, v in repeated.items() if v[0] != v[1] and (preset, k) not in OVERRIDES}
 
@@ -55,22 +63,14 @@ def test_the_default_run_repeats_only_declared_defaults(compose_cfg):
 
 @pytest.mark.parametrize("path", sorted((CONF / "model").glob("*.yaml")), ids=lambda p: p.stem)
 def test_each_model_preset_repeats_only_declared_defaults(path, compose_cfg):
-    schema = next(
-        d["/schema/model@_here_"] for d in yaml.safe_load(path.read_text())["defaults"] if isinstance(d, dict)
-    )
-    composed = compose_cfg(f"model={path.stem}").model
-    repeated = repeated_defaults(composed, OmegaConf.structured(PRESET_SCHEMAS["model"][schema]), "model.")
+    repeated = preset_repeats("model", path, compose_cfg)
     assert differing(path.stem, repeated) == {}
     assert all(repeated[key][0] != repeated[key][1] for preset, key in OVERRIDES if preset == path.stem)
 
 
 @pytest.mark.parametrize("path", sorted((CONF / "domain").glob("*.yaml")), ids=lambda p: p.stem)
 def test_each_domain_preset_repeats_only_its_specs_defaults(path, compose_cfg):
-    schema = next(
-        d["/schema/domain@_here_"] for d in yaml.safe_load(path.read_text())["defaults"] if isinstance(d, dict)
-    )
-    composed = compose_cfg(f"domain={path.stem}").domain
-    repeated = repeated_defaults(composed, OmegaConf.structured(PRESET_SCHEMAS["domain"][schema]), "domain.")
+    repeated = preset_repeats("domain", path, compose_cfg)
     own = {k: v for k, v in repeated.items() if not k.startswith("domain.budget.")}  # each domain's, calibrated
     assert "domain.name" not in own or path.stem == "toy_gmm"  # a planned domain's name has no default
     assert differing(path.stem, own) == {}
