@@ -1,2 +1,3 @@
-"""Problem domains. Nothing here knows about learning: domains make instances and data,
-and judge actions or samples."""
+"""Problem domains, each one module with its spec (``gandi_tasks.spec``: its keys, builder and
+figure layout), registered when the module is imported. Nothing here knows about learning:
+domains make instances and data, and judge actions or samples."""

@@ -31,7 +31,9 @@ from gandi.plan.search import PlannerSettings
 class RunSettings:
     """One run of ``gandi.main`` (or ``gandi.diagnose``)."""
 
-    domain: Mapping[str, Any]  # the domain group as plain values (gandi.plan.domains builds from it)
+    # the domain group as plain values: its spec's keys typed it while Hydra composed, its builder
+    # reads it (gandi.plan.domains), and the identities and the workers' domain caches take it as is
+    domain: Mapping[str, Any]
     planner: PlannerSettings | None  # None for a domain that is not planned (the toy)
     learn: LearnSettings
     eval: EvalSettings = EvalSettings()
@@ -50,6 +52,10 @@ class RunSettings:
     resolved: Mapping[str, Any] = field(default_factory=dict)
 
     @property
+    def domain_name(self) -> str:
+        return str(self.domain["name"])
+
+    @property
     def model(self) -> str:
         return self.learn.model
 
@@ -66,7 +72,7 @@ class RunSettings:
     def planned(self) -> PlannerSettings:
         """The planner of a planning domain's run (``planner`` is None for the toy)."""
         if self.planner is None:
-            raise ConfigError(f"domain.name: {self.domain['name']!r} is not planned, so the run has no planner")
+            raise ConfigError(f"domain.name: {self.domain_name!r} is not planned, so the run has no planner")
         return self.planner
 
     @classmethod

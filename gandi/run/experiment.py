@@ -62,6 +62,6 @@ def experiment_factory(run: RunSettings) -> ExperimentFactory:
     """The experiment of ``run``'s domain, with the domain built (and so its settings checked)
     and the model's networks built for it once, before the run writes anything."""
     domain = build_domain(run.domain)
-    make = _planning if domain_spec(str(run.domain["name"])).planned else _toy
+    make = _planning if domain_spec(run.domain_name).planned else _toy
     check_networks(run.learn, domain)
     return make(run, domain)

@@ -124,7 +124,7 @@ def warn_unread_eval_keys(r: StartedRun) -> None:
     given = {o.partition("=")[0].lstrip("+~") for o in HydraConfig.get().overrides.task}
     unread = sorted(k for k in given if k.startswith("eval.") and k.removeprefix("eval.") not in r.experiment.eval_keys)
     if unread:
-        log.warning("%s: not read by domain %s; ignored", ", ".join(unread), r.settings.domain["name"])
+        log.warning("%s: not read by domain %s; ignored", ", ".join(unread), r.settings.domain_name)
 
 
 def stages_of(settings: RunSettings, experiment: Experiment) -> frozenset[str]:
@@ -260,7 +260,7 @@ def write(r: StartedRun, seconds: float) -> dict[str, Any]:
     """6. results.json, and the run's settings and metrics as TensorBoard hparams."""
     enter_stage("write")
     results = {
-        "domain": r.settings.domain["name"],
+        "domain": r.settings.domain_name,
         "model": r.settings.model,
         "seed": r.settings.seed,
         "provenance": r.provenance,  # shared results keep the provenance of where they were computed

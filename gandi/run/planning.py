@@ -86,7 +86,7 @@ def instance_dir(run: RunSettings) -> Path | None:
     """Where instances are cached (``collect.cache_instances``), keyed by the domain config."""
     if not run.collect.cache_instances:
         return None
-    return instance_cache_dir(run.collect.cache_dir, str(run.domain["name"]), instance_fields(run.domain))
+    return instance_cache_dir(run.collect.cache_dir, run.domain_name, instance_fields(run.domain))
 
 
 def collect_experience(

@@ -85,7 +85,7 @@ class SharedResults:
     def __init__(self, settings: RunSettings):
         self.path = (
             Path(settings.collect.cache_dir).resolve()
-            / str(settings.domain["name"])
+            / settings.domain_name
             / "untrained_results"
             / f"{untrained_key(settings.resolved)}.json"
         )
