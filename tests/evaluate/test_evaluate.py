@@ -71,50 +71,56 @@ def generator_checkpoint(tmp_path_factory):
     return str(path)
 
 
-def test_parallel_and_serial_evaluation_agree(compose_cfg, generator_checkpoint):
-    cfg = compose_cfg("domain=bin_packing", "planner.budget.max_samples=60")
+@pytest.fixture(scope="module")
+def runners():
+    """A serial and a 2-process runner of the same bin-packing setup (run seed 3, a count budget
+    of 60 samples), shared by the tests below: the pool's processes start once."""
+    from conftest import CONF
+    from hydra import compose, initialize_config_dir
+
+    from gandi.config.schema import register_schema
+
+    register_schema()
+    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+        cfg = compose("config", overrides=["domain=bin_packing", "planner.budget.max_samples=60"])
     setup = TrialSetup(
         OmegaConf.to_container(cfg.domain, resolve=True), RunSettings.from_config(cfg).planner, run_seed=3
     )
-    seeds = list(range(1_000_000, 1_000_008))
-    serial = TrialRunner(setup, workers=1)
-    parallel = TrialRunner(setup, workers=2)
+    serial, parallel = TrialRunner(setup, workers=1), TrialRunner(setup, workers=2)
     try:
-        for spec in (UNIFORM, generator_checkpoint):
-            a, b = serial.run(spec, seeds), parallel.run(spec, seeds)
-            strip = lambda ts: [(t.seed, t.success, t.expansions, t.sampled_actions) for t in ts]  # noqa: E731
-            assert strip(a) == strip(b)
-        # and order does not matter: the same trials in reverse give the same outcomes
-        assert strip(serial.run(UNIFORM, seeds[::-1]))[::-1] == strip(serial.run(UNIFORM, seeds))
+        yield setup, serial, parallel
     finally:
         serial.close()
         parallel.close()
+
+
+def test_parallel_and_serial_evaluation_agree(runners, generator_checkpoint):
+    _, serial, parallel = runners
+    seeds = list(range(1_000_000, 1_000_008))
+    for spec in (UNIFORM, generator_checkpoint):
+        a, b = serial.run(spec, seeds), parallel.run(spec, seeds)
+        strip = lambda ts: [(t.seed, t.success, t.expansions, t.sampled_actions) for t in ts]  # noqa: E731
+        assert strip(a) == strip(b)
+    # and order does not matter: the same trials in reverse give the same outcomes
+    assert strip(serial.run(UNIFORM, seeds[::-1]))[::-1] == strip(serial.run(UNIFORM, seeds))
     outcomes = [t.success for t in a]
     assert summarize(a)["success_rate"] == np.mean(outcomes)
 
 
-def test_interleaved_pairs_are_the_searches_each_sampler_makes_alone(compose_cfg, generator_checkpoint):
+def test_interleaved_pairs_are_the_searches_each_sampler_makes_alone(runners, generator_checkpoint):
     """Under a count budget a pair's two searches, run back to back in either order, are the
     searches each sampler makes alone; which goes first alternates from pair to pair."""
-    cfg = compose_cfg("domain=bin_packing", "planner.budget.max_samples=60")
-    setup = TrialSetup(
-        OmegaConf.to_container(cfg.domain, resolve=True), RunSettings.from_config(cfg).planner, run_seed=3
-    )
+    setup, serial, parallel = runners
     seeds = list(range(1_000_000, 1_000_004))
     strip = lambda ts: [(t.seed, t.repeat, t.success, t.expansions, t.sampled_actions, t.checks) for t in ts]  # noqa: E731
-    serial, parallel = TrialRunner(setup, workers=1), TrialRunner(setup, workers=2)
-    try:
-        learned, uniform = serial.run_pairs(generator_checkpoint, seeds, repeats=2)
-        assert strip(learned) == strip(serial.run(generator_checkpoint, seeds, repeats=2))
-        assert strip(uniform) == strip(serial.run(UNIFORM, seeds, repeats=2))
-        assert [t.order for t in learned] == [0, 1] * 4 and [t.order for t in uniform] == [1, 0] * 4
-        assert all(t.order is None for t in serial.run(UNIFORM, seeds[:1]))
-        learned_parallel, uniform_parallel = parallel.run_pairs(generator_checkpoint, seeds, repeats=2)
-        assert strip(learned_parallel) == strip(learned) and strip(uniform_parallel) == strip(uniform)
-        assert parallel.pool is not None and parallel.pool.submit(torch.get_num_threads).result() == setup.threads == 1
-    finally:
-        serial.close()
-        parallel.close()
+    learned, uniform = serial.run_pairs(generator_checkpoint, seeds, repeats=2)
+    assert strip(learned) == strip(serial.run(generator_checkpoint, seeds, repeats=2))
+    assert strip(uniform) == strip(serial.run(UNIFORM, seeds, repeats=2))
+    assert [t.order for t in learned] == [0, 1] * 4 and [t.order for t in uniform] == [1, 0] * 4
+    assert all(t.order is None for t in serial.run(UNIFORM, seeds[:1]))
+    learned_parallel, uniform_parallel = parallel.run_pairs(generator_checkpoint, seeds, repeats=2)
+    assert strip(learned_parallel) == strip(learned) and strip(uniform_parallel) == strip(uniform)
+    assert parallel.pool is not None and parallel.pool.submit(torch.get_num_threads).result() == setup.threads == 1
     assert all(t.cpu_seconds > 0 and t.stop for t in learned + uniform)
 
 

@@ -15,7 +15,9 @@ from gandi.learn.training.trainer import ShuffledBatches, Trainer, TrainModule
 from gandi_tasks.toy_gmm import GaussianMixture, ToyGMM
 
 ARCH = ArchSettings("dense", noise_dim=4, d_hidden=(64, 64), g_hidden=(64, 64), w_hidden=(64, 64))
-FIT = RatioSettings(max_epochs=3000, patience=200)
+# patience 100 (the default is 200): the fits below stop 1-4 times as early, and each assertion's
+# margin was measured under it over 6 seeds (its comment)
+FIT = RatioSettings(max_epochs=3000, patience=100)
 
 
 def _no_context(x: np.ndarray) -> tuple[torch.Tensor, torch.Tensor]:
@@ -41,7 +43,8 @@ def test_lsif_recovers_an_analytic_gaussian_ratio():
     p, q, held = 0.5 * rng.standard_normal((2000, 1)), rng.standard_normal((2000, 1)), rng.standard_normal((5000, 1))
     w_hat = _fit(p, q)(held)
     w = 2.0 * np.exp(-1.5 * held[:, 0] ** 2)
-    # measured 0.004-0.013 over 4 seeds; an estimate that ignores x (w_hat = 1) scores 0.34
+    # measured 0.005-0.015 over 6 seeds (0.014 here, in 446 epochs; patience 200: 0.009 in 1792);
+    # an estimate that ignores x (w_hat = 1) scores 0.34
     assert ratio_nmse(w_hat, w) < 0.05
 
 
@@ -49,7 +52,7 @@ def test_ratio_is_one_when_p_equals_q():
     rng = np.random.default_rng(1)
     p, q, held = (rng.standard_normal((2000, 2)) for _ in range(3))
     w_hat = _fit(p, q)(held)
-    # measured over 4 seeds: mean w_hat 0.97-1.01, mean |w_hat - 1| 0.06-0.10
+    # measured over 6 seeds: |mean w_hat - 1| 0.001-0.036, mean |w_hat - 1| 0.059-0.104
     assert abs(w_hat.mean() - 1.0) < 0.1
     assert np.mean(np.abs(w_hat - 1.0)) < 0.15
 
@@ -67,7 +70,7 @@ def test_log_ratio_is_higher_on_p_than_on_q():
     w_hat = _fit(on, off)
     rng = np.random.default_rng(3)
     log_w = lambda x: np.log(np.maximum(w_hat(x), 1e-6)).mean()  # noqa: E731
-    # true mean log w: ~1.2 on p, ~-1.5 on q; require a clear gap
+    # true mean log w: ~1.2 on p, ~-1.5 on q; require a clear gap (measured 1.8-6.8 over 6 seeds, 2.9 here)
     assert log_w(toy.p.sample(2000, rng)) > log_w(toy.q.sample(2000, rng)) + 1.0
 
 
@@ -143,11 +146,12 @@ def test_rulsif_recovers_the_relative_ratio_and_is_bounded():
     p, q, held = 0.5 * rng.standard_normal((2000, 1)), rng.standard_normal((2000, 1)), rng.standard_normal((5000, 1))
     spec = ARCH.ratio(1, (0,))
     module, _ = fit_ratio(
-        spec, _no_context(p), _no_context(q), RatioSettings(max_epochs=3000, patience=200, alpha=0.5), seed=0
+        spec, _no_context(p), _no_context(q), RatioSettings(max_epochs=3000, patience=100, alpha=0.5), seed=0
     )
     w_hat = module.weights(*_no_context(held)).numpy()
     w = 2.0 * np.exp(-1.5 * held[:, 0] ** 2)
     relative = w / (0.5 * w + 0.5)
+    # measured over 6 seeds: 0.0015-0.017 against the relative ratio, 5.7-53 times less than against p/q
     assert ratio_nmse(w_hat, relative) < 0.05
     assert ratio_nmse(w_hat, w) > 4 * ratio_nmse(w_hat, relative)  # it fits the relative ratio, not p/q
 
@@ -213,14 +217,15 @@ def test_an_omega_conditioned_ratio_ignores_the_rest_of_the_context(tmp_path):
             ARCH,
             OptimSettings("stable", 2e-4, 2e-4, (0.5, 0.999), None),
             TrainSettings(max_epochs=1),
-            RatioSettings(max_epochs=2000, context=context),
+            RatioSettings(max_epochs=2000, patience=100, context=context),
         )
         trained = train_sampler(
             settings, data, ActionScaler(np.array([-1.0]), np.array([1.0])), tmp_path / context, None
         )
         assert trained.ratio.net.spec.context_shape == ((2,) if context == "all" else (1,))
         shares[context] = trained.info["w_hat_ess_share"]
-    # measured: ESS 16.7% (= 60/360: all weight on the on-target rows) with the flag, 55.8% without;
+    # measured: ESS 16.7% (= 60/360: all weight on the on-target rows) with the flag, 56.6% without
+    # (data seeds 0-2: 16.7% and 56.6-75.3%);
     # the flag lets the full-context ratio put all weight on the on-target rows (ESS ~ n_on / pool);
     # on omega alone it can only weigh actions, and |a| < 0.5 covers half the off-target rows too
     assert shares["all"] < 0.25 < shares["omega"]
