@@ -82,7 +82,7 @@ from typing import Any
 
 import numpy as np
 
-from gandi.core.declare import Role, metadata
+from gandi.core.declare import Role, above, at_least, metadata
 from gandi_tasks import pybullet_world as pw
 from gandi_tasks import side_grasp
 from gandi_tasks.base import Transition
@@ -114,7 +114,7 @@ from gandi_tasks.side_grasp import (
     square_overlaps,
     with_placement,
 )
-from gandi_tasks.spec import CONTEXT, IK, MISSING, PENALTY, PROBLEM, SAMPLER, DomainSpec, register
+from gandi_tasks.spec import CONTEXT, IK, MISSING, PENALTY, SAMPLER, DomainSpec, register
 
 SEED_TABLE_SOURCES = (pw, side_grasp, sys.modules[__name__])  # what this domain's IK seed table is built by
 
@@ -518,11 +518,11 @@ class BinPackingWideKeys:
     """The keys of conf/domain/bin_packing_wide.yaml, the paper's 1 m layout (calibrated before
     the backtracking search existed, so without the penalty key)."""
 
-    width: float = field(default=MISSING, metadata=PROBLEM)
-    depth: float = field(default=MISSING, metadata=PROBLEM)
-    n_obj_choices: list[int] = field(default=MISSING, metadata=PROBLEM)
-    size_min: list[float] = field(default=MISSING, metadata=PROBLEM)
-    size_max: list[float] = field(default=MISSING, metadata=PROBLEM)
+    width: float = field(default=MISSING, metadata=metadata(Role.PROBLEM, range=above(0)))
+    depth: float = field(default=MISSING, metadata=metadata(Role.PROBLEM, range=above(0)))
+    n_obj_choices: list[int] = field(default=MISSING, metadata=metadata(Role.PROBLEM, range=at_least(1)))
+    size_min: list[float] = field(default=MISSING, metadata=metadata(Role.PROBLEM, range=above(0)))
+    size_max: list[float] = field(default=MISSING, metadata=metadata(Role.PROBLEM, range=above(0)))
     context: str = field(default="omega", metadata=CONTEXT)
     context_shapes: dict[str, list[int]] = field(default=MISSING, metadata=SAMPLER)
     # how the arm checks solve IK: analytic (panda_py's closed form) or pybullet

@@ -86,6 +86,7 @@ from typing import Any, cast
 
 import numpy as np
 
+from gandi.core.declare import Range, Role, at_least, metadata
 from gandi_tasks import pybullet_world as pw
 from gandi_tasks import side_grasp
 from gandi_tasks.base import Transition
@@ -121,7 +122,7 @@ from gandi_tasks.side_grasp import (  # noqa: F401 (re-exported: read as module 
     random_joints,
     square_overlaps,
 )
-from gandi_tasks.spec import IK, MISSING, PROBLEM, SAMPLER, DomainSpec, register
+from gandi_tasks.spec import IK, MISSING, DomainSpec, register
 
 SEED_TABLE_SOURCES = (pw, side_grasp, sys.modules[__name__])  # what this domain's IK seed table is built by
 
@@ -635,9 +636,9 @@ def greedy_reconfigure(
 class ReconfigurationKeys:
     """The keys of conf/domain/reconfiguration.yaml."""
 
-    min_blockers: int = field(default=MISSING, metadata=PROBLEM)
-    sampler_buffer: int = field(default=MISSING, metadata=SAMPLER)
-    sampler_lookahead: int = field(default=MISSING, metadata=SAMPLER)
+    min_blockers: int = field(default=MISSING, metadata=metadata(Role.PROBLEM, range=Range(1, high=N_OBSTACLES)))
+    sampler_buffer: int = field(default=MISSING, metadata=metadata(Role.SAMPLER, range=at_least(1)))
+    sampler_lookahead: int = field(default=MISSING, metadata=metadata(Role.SAMPLER, range=at_least(0)))
     ik: str = field(default="analytic", metadata=IK)
 
 

@@ -89,7 +89,7 @@ from typing import Any, cast
 
 import numpy as np
 
-from gandi.core.declare import SAMPLER_FINGERPRINTS, Added, Identity, Role, metadata
+from gandi.core.declare import SAMPLER_FINGERPRINTS, Added, Identity, Range, Role, above, at_least, metadata
 from gandi_tasks import pybullet_world as pw
 from gandi_tasks import side_grasp
 from gandi_tasks.base import BaseOrder, Transition
@@ -875,9 +875,9 @@ class Stow(ShelfDomain):
 # ---------------------------------------------------------------- the spec (gandi_tasks.spec)
 
 
-def _crowding(absent: float) -> dict[str, Any]:
+def _crowding(absent: float, allowed: Range) -> dict[str, Any]:
     """A crowding key, added after the first stow runs, which had the paper's (PAPER_CROWDING)."""
-    return metadata(Role.PROBLEM, Added(since="2026-12-15", absent=absent))
+    return metadata(Role.PROBLEM, Added(since="2026-12-15", absent=absent), range=allowed)
 
 
 def _frame_key(absent: str) -> dict[str, Any]:
@@ -890,10 +890,10 @@ class StowKeys:
     """The keys of conf/domain/stow.yaml."""
 
     context: str = field(default="omega", metadata=CONTEXT)
-    n_obstacles: int = field(default=MISSING, metadata=_crowding(10))
-    obstacle_size: float = field(default=MISSING, metadata=_crowding(0.05))
-    n_objects: int = field(default=MISSING, metadata=_crowding(8))
-    object_size: float = field(default=MISSING, metadata=_crowding(0.07))
+    n_obstacles: int = field(default=MISSING, metadata=_crowding(10, at_least(0)))
+    obstacle_size: float = field(default=MISSING, metadata=_crowding(0.05, above(0)))
+    n_objects: int = field(default=MISSING, metadata=_crowding(8, at_least(1)))
+    object_size: float = field(default=MISSING, metadata=_crowding(0.07, above(0)))
     # entries interpolate n_obstacles and n_objects
     context_shapes: dict[str, list[Any]] = field(default=MISSING, metadata=SAMPLER)
     # box: the only placements before the key, in the bins' bounding box

@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from gandi.core.declare import Role, at_least, metadata
 from gandi_tasks.spec import MISSING, PROBLEM, DomainSpec, register
 
 
@@ -147,8 +148,8 @@ class ToyGMMKeys:
     """The keys of conf/domain/toy_gmm.yaml: the whole group, the toy being no planned domain."""
 
     name: str = field(default="toy_gmm", metadata=PROBLEM)
-    n_p: int = field(default=MISSING, metadata=PROBLEM)
-    n_q: int = field(default=MISSING, metadata=PROBLEM)
+    n_p: int = field(default=MISSING, metadata=metadata(Role.PROBLEM, range=at_least(2)))
+    n_q: int = field(default=MISSING, metadata=metadata(Role.PROBLEM, range=at_least(2)))
     p: MixtureKeys = field(default=MISSING, metadata=PROBLEM)
     q: MixtureKeys = field(default=MISSING, metadata=PROBLEM)
     action_low: list[float] = field(default=MISSING, metadata=PROBLEM)
