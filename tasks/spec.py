@@ -24,6 +24,7 @@ from typing import Any
 from omegaconf import MISSING as MISSING  # the schema's unset value, for the domains' keys
 
 from gandi.core.declare import Added, Identity, Role, at_least, metadata
+from gandi_tasks.figure import SampleLayout
 
 PROBLEM = metadata(Role.PROBLEM)
 SAMPLER = metadata(Role.SAMPLER)
@@ -46,8 +47,8 @@ class DomainSpec:
     presets: Mapping[str, type] = field(default_factory=dict)
     # planned by Algorithm 1 (a gandi_tasks.base.PlanningDomain); False: the toy's density experiment
     planned: bool = True
-    # the built domain -> its samples figure (gandi_tasks.figure.SampleLayout); None: plain scatters
-    layout: Callable[[Any], Any] | None = None
+    # the built domain -> its samples figure; None: plain scatters
+    layout: Callable[[Any], SampleLayout] | None = None
 
 
 _SPECS: dict[str, DomainSpec] = {}
