@@ -15,6 +15,7 @@ searches on them, SAMPLER keys only the learned sampler; they decide the caches'
 
 from __future__ import annotations
 
+import functools
 import importlib
 import pkgutil
 from collections.abc import Callable, Mapping
@@ -62,9 +63,15 @@ def register(spec: DomainSpec) -> DomainSpec:
     return spec
 
 
-def domain_specs() -> Mapping[str, DomainSpec]:
-    """Every registered domain by name, this package's modules imported first."""
+@functools.cache
+def _import_the_domains() -> None:
+    """Import every module of this package, so that each domain's module registers its spec."""
     package = importlib.import_module(__package__ or "gandi_tasks")
     for module in pkgutil.iter_modules(package.__path__):
         importlib.import_module(f"{package.__name__}.{module.name}")
+
+
+def domain_specs() -> Mapping[str, DomainSpec]:
+    """Every registered domain by name, this package's modules imported first (once)."""
+    _import_the_domains()
     return _SPECS

@@ -291,6 +291,6 @@ def flow_sampler(module: TrainModule, scaler: ActionScaler, context_scaler: Cont
 def flow_module(settings: LearnSettings, action_dim: int, context_shape: tuple[int, ...]) -> FlowModule:
     """The flow of the configured size (``model.flow_transforms``, ``model.flow_hidden``),
     trained with the ``optim`` preset."""
-    options = settings.options if isinstance(settings.options, FamilySettings) else FamilySettings()
+    options = settings.options_as(FamilySettings)
     spec = FlowSpec(action_dim, tuple(context_shape), options.flow_transforms, options.flow_hidden)
     return FlowModule(spec, settings.optim, noise_seed=Streams(settings.train.seed).gan_noise_seed())
